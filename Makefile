@@ -1,0 +1,40 @@
+# wbcgen — two entry points for a fresh clone:
+#   make demo   set up, generate, build, simulate, plot
+#   make test   set up, then run the whole test suite
+# Both do every set-up step themselves (apt packages when run as root, a venv, pip install).
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+APT_PACKAGES := gcc-arm-none-eabi gcc-aarch64-linux-gnu clang libclang-rt-14-dev libeigen3-dev valgrind
+
+.PHONY: setup apt venv test demo clean
+
+setup: apt venv
+
+# Debian packages: cross-compilers, clang (sanitizers, libFuzzer), Eigen (Pinocchio C++ bench), valgrind.
+apt:
+	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then echo "[setup] apt-get install$$missing"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  else echo "[setup] missing Debian packages:$$missing (run as root or: sudo apt-get install$$missing)"; fi; \
+	fi
+
+venv: $(BIN)/.installed
+
+$(BIN)/.installed: pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	@touch $@
+
+test: setup
+	$(MAKE) -C runtime_c
+	$(BIN)/python -m pytest -q
+
+demo: setup
+	$(BIN)/wbcgen demo
+
+clean:
+	rm -rf runtime_c/build build .pytest_cache
