@@ -1,0 +1,116 @@
+"""The ``wbcgen`` command.
+
+    wbcgen generate URDF [--spec robot.toml] [--frames F1,F2] --out DIR [--name NAME]
+    wbcgen build DIR
+    wbcgen check URDF [--spec robot.toml] [--frames F1,F2] [--samples N]
+    wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp
+
+Bad input ends with one line on stderr naming the file, the element and the problem, and exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from .errors import WbcgenError
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _frames(text: str | None) -> list[str]:
+    return [f for f in (text or "").split(",") if f]
+
+
+def _urdf_and_spec(args):
+    from .spec import load_spec
+    spec = load_spec(args.spec) if args.spec else None
+    urdf = args.urdf or (spec.urdf if spec else None)
+    if not urdf:
+        raise WbcgenError("wbcgen", "URDF", "give a URDF file or --spec robot.toml")
+    return urdf, spec
+
+
+def cmd_generate(args) -> int:
+    from .emit import generate
+    urdf, spec = _urdf_and_spec(args)
+    os.makedirs(args.out, exist_ok=True)
+    generate(urdf, args.out, name=args.name, frames=_frames(args.frames), spec=spec)
+    return 0
+
+
+def cmd_build(args) -> int:
+    from .build import build
+    build(args.dir, cc=args.cc, cflags=args.cflags)
+    return 0
+
+
+def cmd_check(args) -> int:
+    from .check import TOLERANCE, check
+    urdf, spec = _urdf_and_spec(args)
+    worst = check(urdf, frames=_frames(args.frames), name=args.name, spec=spec, samples=args.samples,
+                  out_dir=args.out)
+    width = max(len(k) for k in worst)
+    print(f"{'function':<{width}}  worst relative error vs Pinocchio ({args.samples} random states)")
+    for fn, err in worst.items():
+        print(f"{fn:<{width}}  {err:.2e}  {'ok' if err <= TOLERANCE else 'FAIL'}")
+    bad = [fn for fn, err in worst.items() if not err <= TOLERANCE]
+    print(f"{len(worst) - len(bad)} passed, {len(bad)} failed (tolerance {TOLERANCE:g})")
+    return 1 if bad else 0
+
+
+def cmd_bench(args) -> int:
+    if args.what == "dynamics":
+        from sim_harness.bench import dynamics
+        return dynamics.main(args.rest)
+    if args.what == "qp":
+        from sim_harness.bench import qp
+        return qp.main(args.rest)
+    raise WbcgenError("wbcgen bench", args.what, "unknown benchmark (dynamics, qp)")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="wbcgen", description="URDF -> whole-body controller in C")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def model_args(sp, urdf_required=False):
+        sp.add_argument("urdf", nargs=None if urdf_required else "?", help="URDF file")
+        sp.add_argument("--spec", help="robot.toml (frames, contacts, couplings)")
+        sp.add_argument("--frames", help="comma-separated URDF link/joint names to export kinematics for")
+        sp.add_argument("--name", help="C prefix (default: the spec's or the URDF's robot name)")
+
+    g = sub.add_parser("generate", help="write the C kernels of a URDF into DIR")
+    model_args(g)
+    g.add_argument("--out", required=True, help="output folder")
+    g.set_defaults(func=cmd_generate)
+    b = sub.add_parser("build", help="compile DIR into DIR/build/libNAME.{so,a}")
+    b.add_argument("dir")
+    b.add_argument("--cc", help="C compiler (default: cc)")
+    b.add_argument("--cflags", help="override CFLAGS")
+    b.set_defaults(func=cmd_build)
+    c = sub.add_parser("check", help="generate, build and compare every function with Pinocchio")
+    model_args(c)
+    c.add_argument("--samples", type=int, default=20)
+    c.add_argument("--out", help="keep the generated folder here")
+    c.set_defaults(func=cmd_check)
+    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp")
+    be.add_argument("what", choices=["dynamics", "qp"])
+    be.add_argument("rest", nargs=argparse.REMAINDER)
+    be.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except WbcgenError as exc:
+        print(f"wbcgen: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("wbcgen: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""Kernels → a self-contained C folder (DESIGN.md §2; acados-style generate step).
+
+``generate(urdf, out_dir, name, frames, spec)`` writes::
+
+    DIR/manifest.json        the saved intermediate: sizes, joints, frames, functions, signatures
+    DIR/<name>.h             one header: sizes, joint indices, every function
+    DIR/src/<function>.c/.h  one CasADi-generated C file per function (they build in parallel)
+    DIR/Makefile, DIR/CMakeLists.txt
+    DIR/robot.urdf           a copy of the source URDF (what the cross-checks load)
+
+Output is byte-identical for identical inputs: no dates, no absolute paths, sorted JSON.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import sys
+
+import casadi as ca
+import jinja2
+
+from . import __version__
+from .errors import WbcgenError
+from .kernels import build_kernels
+from .model import RobotModel, load_urdf
+from .names import c_identifier, unique_identifiers
+from .spec import RobotSpec, check_against_model
+
+TEMPLATES = os.path.join(os.path.dirname(__file__), "templates")
+_FUNC_DEF = re.compile(r"^(?:static |CASADI_SYMBOL_EXPORT )[\w \*]*?\b\w+\(([^()]*)\) ?\{$")
+
+
+def progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def resolve_frames(model: RobotModel, requested: list[str], spec: RobotSpec | None, source: str) -> dict[str, str]:
+    """URDF frame name → C identifier for every frame asked for (``--frames``, spec frames, contacts)."""
+    names: list[str] = []
+    for f in list(requested) + (list(spec.frames) + [c.frame for c in spec.contacts] if spec else []):
+        if f not in names:
+            names.append(f)
+    known = {fr.name for fr in model.frames}
+    for f in names:
+        if f not in known:
+            raise WbcgenError(source, "--frames", f"no link or joint named {f!r} in the URDF")
+    return unique_identifiers(names)
+
+
+def silence_unused_parameters(code: str) -> str:
+    """Add ``(void)p;`` for each parameter of each function CasADi emits, so that the files compile
+    with -Wall -Wextra -Werror (CasADi leaves iw, w and mem unused)."""
+    out = []
+    for line in code.splitlines():
+        out.append(line)
+        m = _FUNC_DEF.match(line)
+        if m and m.group(1).strip() not in ("", "void"):
+            params = [re.findall(r"\w+", p)[-1] for p in m.group(1).split(",")]
+            out.append("  " + " ".join(f"(void){p};" for p in params))
+    return "\n".join(out) + "\n"
+
+
+def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str] | None = None,
+             spec: RobotSpec | None = None) -> dict:
+    model = load_urdf(urdf)
+    if spec is not None:
+        check_against_model(spec, model)
+    name = c_identifier(name or (spec.name if spec else model.name), "robot")
+    frame_ids = resolve_frames(model, frames or [], spec, urdf)
+    progress(f"[wbcgen] {name}: nq={model.nq} nv={model.nv}, {len(model.joints)} joints, "
+             f"{len(frame_ids)} frames")
+    kernels = build_kernels(model, name, frame_ids)
+
+    src = os.path.join(out_dir, "src")
+    if os.path.isdir(src):
+        shutil.rmtree(src)
+    os.makedirs(src, exist_ok=True)
+    signatures = {}
+    for k, kern in enumerate(kernels, start=1):
+        f = kern.function
+        progress(f"[{k}/{len(kernels)}] {f.name()}: {f.n_instructions()} operations")
+        cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": True, "casadi_real": "double",
+                                                "verbose": False})
+        cg.add(f)
+        cg.generate(src + os.sep)
+        path = os.path.join(src, f"{f.name()}.c")
+        with open(path) as fh:
+            code = fh.read()
+        with open(path, "w") as fh:
+            fh.write(silence_unused_parameters(code))
+        signatures[f.name()] = {
+            "doc": kern.doc,
+            "inputs": [[f.name_in(i), f.size1_in(i), f.size2_in(i)] for i in range(f.n_in())],
+            "outputs": [[f.name_out(i), f.size1_out(i), f.size2_out(i)] for i in range(f.n_out())],
+            "operations": int(f.n_instructions()),
+        }
+
+    with open(urdf, "rb") as fh:
+        urdf_bytes = fh.read()
+    with open(os.path.join(out_dir, "robot.urdf"), "wb") as fh:
+        fh.write(urdf_bytes)
+    joint_ids = unique_identifiers([b.name for b in model.joints])
+    manifest = {
+        "name": name,
+        "nq": model.nq,
+        "nv": model.nv,
+        "joints": [b.name for b in model.joints],
+        "joint_types": [b.jtype for b in model.joints],
+        "joint_ids": [joint_ids[b.name] for b in model.joints],
+        "frames": frame_ids,
+        "functions": [k.function.name() for k in kernels],
+        "signatures": signatures,
+        "matrix_layout": "column-major",
+        "urdf": "robot.urdf",
+        "urdf_sha256": hashlib.sha256(urdf_bytes).hexdigest(),
+        "total_mass": model.total_mass,
+        "generator": {"wbcgen": __version__, "casadi": ca.__version__},
+        "spec": _spec_summary(spec),
+    }
+    with open(os.path.join(out_dir, "manifest.json"), "w") as fh:
+        json.dump(manifest, fh, indent=1, sort_keys=True)
+        fh.write("\n")
+
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
+                             keep_trailing_newline=True)
+    ctx = dict(name=name, NAME=name.upper(), guard=f"WBCGEN_{name.upper()}_H", nq=model.nq, nv=model.nv,
+               version=__version__, casadi_version=ca.__version__,
+               joints=[dict(ident=joint_ids[b.name], idx_q=b.idx_q, idx_v=b.idx_v) for b in model.joints],
+               functions=[dict(name=k.function.name(), doc=k.doc,
+                               inputs=[f"{n}[{r}]" for n, r, _ in signatures[k.function.name()]["inputs"]],
+                               outputs=[f"{n}[{r}x{c}]" for n, r, c in signatures[k.function.name()]["outputs"]])
+                          for k in kernels])
+    for template, target in (("header.h.j2", f"{name}.h"), ("Makefile.j2", "Makefile"),
+                             ("CMakeLists.txt.j2", "CMakeLists.txt")):
+        with open(os.path.join(out_dir, target), "w") as fh:
+            fh.write(env.get_template(template).render(**ctx))
+    progress(f"[wbcgen] wrote {len(kernels)} functions to {out_dir}")
+    return manifest
+
+
+def _spec_summary(spec: RobotSpec | None):
+    if spec is None:
+        return None
+    return {"contacts": [c.__dict__ for c in spec.contacts], "couplings": [c.__dict__ for c in spec.couplings]}

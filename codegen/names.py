@@ -1,0 +1,37 @@
+"""URDF names → safe C identifiers (DESIGN.md §6: a hostile name must not inject code).
+
+Only [A-Za-z0-9_] survive; everything else (quotes, ``*/``, newlines, non-ASCII) becomes ``_``. An
+identifier never starts with a digit, is never empty, never a C keyword, and is at most 48 characters.
+"""
+from __future__ import annotations
+
+import re
+
+C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum extern float for
+goto if inline int long register restrict return short signed sizeof static struct switch typedef union
+unsigned void volatile while _Bool _Complex _Imaginary""".split())
+MAX_LEN = 48
+
+
+def c_identifier(name: str, fallback: str = "x") -> str:
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", str(name))
+    ident = re.sub(r"_+", "_", ident).strip("_") or fallback
+    if ident[0].isdigit():
+        ident = "_" + ident
+    if ident in C_KEYWORDS:
+        ident += "_"
+    return ident[:MAX_LEN]
+
+
+def unique_identifiers(names: list[str]) -> dict[str, str]:
+    """Map each name to a distinct identifier (``_2``, ``_3`` … appended on collision)."""
+    out: dict[str, str] = {}
+    used: set[str] = set()
+    for name in names:
+        base = c_identifier(name)
+        ident, k = base, 2
+        while ident in used:
+            ident, k = f"{base}_{k}", k + 1
+        used.add(ident)
+        out[name] = ident
+    return out
