@@ -14,7 +14,7 @@
     <body name="base_link" pos="0 0 0.53">
       <freejoint name="root"/>
       <inertial pos="0 0 0.08" mass="65.6" fullinertia="0.718716412737 3.37621333333 3.6414969206 0 0.153598305064 0"/>
-      <geom type="box" size="0.38 0.15 0.1" pos="0 0 0" contype="0" conaffinity="0" group="1" rgba="0.3 0.35 0.45 1"/>
+      <geom type="box" size="0.38 0.15 0.1" pos="0 0 0" contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001" group="0" rgba="0.3 0.35 0.45 1"/>
       <body name="fl_hip_link" pos="0.3 0.12 0">
         <joint name="fl_haa" type="hinge" axis="1 0 0" range="-0.6 0.6"/>
         <inertial pos="0 0.0405 0" mass="1.6" fullinertia="0.00330163333333 0.00266666666667 0.00330163333333 0 0 0"/>
@@ -106,10 +106,10 @@
     </body>
   </worldbody>
   <equality>
-    <joint name="fl_ankle_coupling" joint1="fl_ankle" joint2="fl_kfe" polycoef="0 -1 0 0 0"/>
-    <joint name="fr_ankle_coupling" joint1="fr_ankle" joint2="fr_kfe" polycoef="0 -1 0 0 0"/>
-    <joint name="hl_ankle_coupling" joint1="hl_ankle" joint2="hl_kfe" polycoef="0 -1 0 0 0"/>
-    <joint name="hr_ankle_coupling" joint1="hr_ankle" joint2="hr_kfe" polycoef="0 -1 0 0 0"/>
+    <joint name="fl_ankle_coupling" joint1="fl_ankle" joint2="fl_kfe" polycoef="0 -1 0 0 0" solref="0.002 1" solimp="0.99 0.999 0.001"/>
+    <joint name="fr_ankle_coupling" joint1="fr_ankle" joint2="fr_kfe" polycoef="0 -1 0 0 0" solref="0.002 1" solimp="0.99 0.999 0.001"/>
+    <joint name="hl_ankle_coupling" joint1="hl_ankle" joint2="hl_kfe" polycoef="0 -1 0 0 0" solref="0.002 1" solimp="0.99 0.999 0.001"/>
+    <joint name="hr_ankle_coupling" joint1="hr_ankle" joint2="hr_kfe" polycoef="0 -1 0 0 0" solref="0.002 1" solimp="0.99 0.999 0.001"/>
   </equality>
   <actuator>
     <motor name="fl_haa_motor" joint="fl_haa" gear="1" ctrlrange="-150 150"/>

@@ -8,6 +8,7 @@
       <inertia ixx="0.718716412737" ixy="0" ixz="0.153598305064" iyy="3.37621333333" iyz="0" izz="3.6414969206"/>
     </inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.76 0.3 0.2"/></geometry></visual>
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.76 0.3 0.2"/></geometry></collision>
   </link>
   <link name="fl_hip_link">
     <inertial>

@@ -14,7 +14,7 @@
     <body name="base_link" pos="0 0 0.44119273431">
       <freejoint name="root"/>
       <inertial pos="0 0 0.08" mass="65.6" fullinertia="0.718716412737 3.37621333333 3.6414969206 0 0.153598305064 0"/>
-      <geom type="box" size="0.38 0.15 0.1" pos="0 0 0" contype="0" conaffinity="0" group="1" rgba="0.3 0.35 0.45 1"/>
+      <geom type="box" size="0.38 0.15 0.1" pos="0 0 0" contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001" group="0" rgba="0.3 0.35 0.45 1"/>
       <body name="fl_hip_link" pos="0.3 0.12 0">
         <joint name="fl_haa" type="hinge" axis="1 0 0" range="-0.6 0.6"/>
         <inertial pos="0 0.05 0" mass="2.4" fullinertia="0.00488 0.00576 0.00488 0 0 0"/>
