@@ -442,3 +442,24 @@ def test_generator_is_reproducible(tmp_path):
             a = open(os.path.join(ROBOTS_DIR, n, f"{n}.{ext}")).read()
             b = open(os.path.join(tmp_path, n, f"{n}.{ext}")).read()
             assert a == b, f"{n}.{ext} is stale: run python robots/build_robots.py"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_files_are_strict_xml(name):
+    """Strict XML parsers (ElementTree, lxml in yourdfpy) accept both files (no '--' in comments...)."""
+    import xml.etree.ElementTree as ET
+
+    for ext in ("urdf", "xml"):
+        ET.parse(os.path.join(ROBOTS_DIR, name, f"{name}.{ext}"))
+    root = ET.parse(os.path.join(ROBOTS_DIR, name, f"{name}.urdf")).getroot()
+    assert not root.findall(".//mimic") and not root.findall(".//mesh")
+    for link in root.findall("link"):
+        inert = link.find("inertial")
+        if inert is not None:
+            assert inert.find("origin") is not None and float(inert.find("mass").get("value")) > 0
+    for j in root.findall("joint"):
+        lim = j.find("limit")
+        if j.get("type") == "revolute":
+            assert all(lim.get(k) is not None for k in ("lower", "upper", "effort", "velocity"))
+        elif j.get("type") == "continuous":
+            assert lim.get("effort") is not None and lim.get("velocity") is not None
