@@ -1,7 +1,9 @@
 """URDF names → safe C identifiers (DESIGN.md §6: a hostile name must not inject code).
 
 Only [A-Za-z0-9_] survive; everything else (quotes, ``*/``, newlines, non-ASCII) becomes ``_``. An
-identifier never starts with a digit, is never empty, never a C keyword, and is at most 48 characters.
+identifier starts with a letter, has no doubled, leading or trailing underscore (CasADi's rule for
+function names, which are ``<robot>_<identifier>_<quantity>``), is never a C keyword and is at most 48
+characters.
 """
 from __future__ import annotations
 
@@ -16,11 +18,11 @@ MAX_LEN = 48
 def c_identifier(name: str, fallback: str = "x") -> str:
     ident = re.sub(r"[^A-Za-z0-9_]", "_", str(name))
     ident = re.sub(r"_+", "_", ident).strip("_") or fallback
-    if ident[0].isdigit():
-        ident = "_" + ident
+    if not ident[0].isalpha():
+        ident = "x" + ident
     if ident in C_KEYWORDS:
-        ident += "_"
-    return ident[:MAX_LEN]
+        ident += "_x"
+    return ident[:MAX_LEN].rstrip("_")
 
 
 def unique_identifiers(names: list[str]) -> dict[str, str]:
