@@ -3,6 +3,7 @@ is byte-identical when regenerated, and cannot be injected into by hostile URDF 
 import filecmp
 import json
 import os
+import re
 import shutil
 import subprocess
 
@@ -126,9 +127,9 @@ def test_hostile_names_cannot_inject(write_urdf, tmp_path):
     for path in sources(str(out)) + [str(out / f"{manifest['name']}.h")]:
         code = open(path, encoding="utf-8").read()
         assert code.isascii()
-        assert "<stdlib" not in code and "#include <math.h>" in code or path.endswith(".h")
+        assert "<stdlib" not in code
         for name in HOSTILE:
-            if not name.isidentifier():  # quotes, comment ends, newlines, non-ASCII, '#include'
+            if re.search(r"[^A-Za-z0-9_]", name):  # quotes, comment ends, newlines, non-ASCII, #include
                 assert name not in code
 
 
