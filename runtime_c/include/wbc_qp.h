@@ -1,0 +1,117 @@
+/*
+ * wbc_qp.h - allocation-free dense convex QP solver (dual active-set, warm-started).
+ *
+ * Solves
+ *     minimize    1/2 x'Hx + g'x
+ *     subject to  lbA <= A x <= ubA      (m general rows)
+ *                 lb  <=   x <= ub       (n simple bounds)
+ * with H (n x n) symmetric positive definite, A (m x n), both dense and row-major.
+ * Bounds may be +-INFINITY (one-sided or free rows); lbA[i] == ubA[i] (or lb[j] == ub[j])
+ * is an equality.
+ *
+ * Algorithm: a dual active-set method of the Goldfarb-Idnani family, written as a primal
+ * active-set method on the dual problem  min_{lam_I >= 0} 1/2 lam'MM'lam + d'lam  with
+ * M = A L^-T (H = L L'), d = b + M L^-1 g. Only the rows of M in the working set are ever
+ * formed; the Gram matrix M_W M_W' of the working set is kept as an LDL' factor updated
+ * by one row/column per iteration. Infeasibility is a certificate: a violated row that is
+ * linearly dependent on the working set with no blocking multiplier (dual unbounded ray).
+ *
+ * Memory: the caller owns everything. wbc_qp_work_size(n, m) bytes of scratch, which also
+ * carry the working set and multipliers of the last successful solve (the warm start) to
+ * the next call with the same n and m. No malloc, no stdio, no global mutable state.
+ *
+ * Warm start reset: zero the work buffer (memset(work, 0, work_size)) or call
+ * wbc_qp_reset(work, work_size). A buffer of unknown content is safe: the stored working
+ * set is validated (magic, n, m, indices) and discarded if it does not fit. Any failed
+ * solve resets the warm start. A changed n or m resets it too.
+ */
+#ifndef WBC_QP_H
+#define WBC_QP_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Status codes: 0 optimal, > 0 success with a remark (none defined yet), < 0 failure. */
+typedef enum {
+    WBC_QP_OPTIMAL = 0,                /* solved to tolerance */
+    WBC_QP_INFEASIBLE = -1,            /* constraints contradict (dual unbounded ray found) */
+    WBC_QP_ITERATION_LIMIT = -2,       /* max_iter reached before optimality */
+    WBC_QP_INVALID_SIZE = -3,          /* n <= 0, m < 0, or sizes too large */
+    WBC_QP_NULL_INPUT = -4,            /* required pointer is NULL */
+    WBC_QP_NONFINITE_INPUT = -5,       /* NaN/inf in H, g or A, or NaN in a bound */
+    WBC_QP_INCONSISTENT_BOUNDS = -6,   /* lb > ub, lbA > ubA, lower = +inf or upper = -inf */
+    WBC_QP_NOT_SYMMETRIC = -7,         /* H differs from H' beyond 1e-10 relative */
+    WBC_QP_NOT_POSITIVE_DEFINITE = -8, /* Cholesky of H failed (or pivot below 1e-14 max|H_ii|) */
+    WBC_QP_WORK_TOO_SMALL = -9,        /* work_size < wbc_qp_work_size(n, m) */
+    WBC_QP_NUMERICAL_ERROR = -10,      /* overflow or non-finite iterate */
+    WBC_QP_INVALID_SETTINGS = -11      /* settings out of range */
+} wbc_qp_status;
+
+/* Problem data (DAQP/OSQP style): pointers are borrowed, never written. */
+typedef struct {
+    int n;             /* number of variables, >= 1 */
+    int m;             /* number of general rows, >= 0 */
+    const double *H;   /* (n x n) row-major, symmetric positive definite */
+    const double *g;   /* (n) linear cost */
+    const double *A;   /* (m x n) row-major; may be NULL when m == 0 */
+    const double *lbA; /* (m) lower row bounds, -INFINITY allowed; NULL when m == 0 */
+    const double *ubA; /* (m) upper row bounds, +INFINITY allowed; NULL when m == 0 */
+    const double *lb;  /* (n) lower variable bounds or NULL (no lower bounds) */
+    const double *ub;  /* (n) upper variable bounds or NULL (no upper bounds) */
+} wbc_qp_problem;
+
+/* Solver settings; fill with wbc_qp_default_settings() then override. */
+typedef struct {
+    int max_iter;      /* working-set changes allowed; 0 = default 4 (n + m) + 50 */
+    int warm_start;    /* 1: start from the working set stored in work, 0: cold */
+    double primal_tol; /* row violation allowed, relative to 1 + |bound| (default 1e-9) */
+    double dual_tol;   /* negative multiplier allowed before dropping a row (default 1e-12) */
+    double zero_tol;   /* relative pivot below which a row is dependent (default 1e-11) */
+} wbc_qp_settings;
+
+/* Solve summary. */
+typedef struct {
+    int status;        /* wbc_qp_status */
+    int iterations;    /* working-set changes performed */
+    int n_active;      /* size of the final working set */
+    int warm_started;  /* 1 if a stored working set was used */
+    double objective;  /* 1/2 x'Hx + g'x at the returned x (0 on failure) */
+} wbc_qp_result;
+
+/* Bytes of work buffer needed for n variables and m general rows (0 if sizes are invalid). */
+size_t wbc_qp_work_size(int n, int m);
+
+/* Forget the stored warm start (equivalent to zeroing the buffer). Safe on any buffer. */
+void wbc_qp_reset(void *work, size_t work_size);
+
+/* Fill settings with defaults (warm start on). */
+void wbc_qp_default_settings(wbc_qp_settings *settings);
+
+/*
+ * Solve with the struct API. x (n) receives the solution; lambda (m + n) may be NULL, else
+ * receives multipliers with H x + g + A' lambda[0..m) + lambda[m..m+n) = 0, lambda_i > 0 on an
+ * active upper bound, < 0 on an active lower bound (either sign on an equality).
+ * settings may be NULL (defaults); result may be NULL.
+ * On failure x (and lambda) hold no NaN: the last finite iterate for INFEASIBLE and
+ * ITERATION_LIMIT, zeros otherwise; the warm start is reset.
+ */
+int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
+                 double *x, double *lambda, void *work, size_t work_size,
+                 wbc_qp_result *result);
+
+/* Flat ABI: wbc_qp_solve with default settings (warm start on). Returns a wbc_qp_status. */
+int wbc_qp_solve_dense(int n, int m, const double *H, const double *g, const double *A,
+                       const double *lbA, const double *ubA, const double *lb,
+                       const double *ub, double *x, void *work, size_t work_size);
+
+/* Human-readable message for a status code (never NULL). */
+const char *wbc_qp_status_message(int status);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* WBC_QP_H */

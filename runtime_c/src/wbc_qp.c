@@ -1,0 +1,888 @@
+/*
+ * wbc_qp.c - dense dual active-set QP solver (Goldfarb-Idnani family), allocation-free.
+ *
+ * Problem:  min 1/2 x'Hx + g'x   s.t.  lo_c <= a_c'x <= hi_c,  c = 0 .. m+n-1
+ * where rows c < m are the rows of A and rows c >= m are the simple bounds e_{c-m}.
+ *
+ * With H = L L' (Cholesky, L lower), an active row c with side s (+1 upper, -1 lower) reads
+ * s a_c'x <= s b_c. Writing m_c = L^-1 (s a_c) and v = L^-1 g, the minimizer for multipliers
+ * lam on a working set W is
+ *     x = -L^-T (v + M_W' lam)                                   (1)
+ * and the slack of row c (>= 0 when satisfied) is
+ *     mu_c = s b_c - s a_c'x = d_c + m_c' M_W' lam,  d_c = s b_c + m_c'v.   (2)
+ * The dual  min 1/2 lam'(M M')lam + d'lam,  lam_I >= 0  is solved by a primal active-set
+ * method: on W, lam* solves G lam* = -d_W with G = M_W M_W' = L_G D_G L_G' (kept factored);
+ *   - lam* dual feasible: take it, form x by (1); if no row is violated, x is optimal;
+ *     else add the most violated row k. If m_k is dependent on M_W (zero pivot), step along
+ *     the null direction p = [-L_G^-T l_k; 1] until a multiplier of W hits zero and drop that
+ *     row; if none can, the dual is unbounded: the primal is infeasible.
+ *   - lam* not dual feasible: step from lam towards lam* until the first multiplier hits zero
+ *     and drop that row.
+ * Equality rows enter W like any violated row (with the side that makes them violated) and
+ * are never dropped: their multiplier is free.
+ *
+ * Sizes: n variables, m general rows; |W| <= n always.
+ */
+#include "wbc_qp.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* ---- limits and constants ---------------------------------------------------------- */
+
+#define WBC_QP_MAX_N 4096
+#define WBC_QP_MAX_M (1 << 20)
+#define WBC_QP_MAGIC 0x57424351u /* "WBCQ" */
+#define WBC_QP_SYM_TOL 1e-10     /* relative asymmetry of H tolerated */
+#define WBC_QP_PD_TOL 1e-14      /* Cholesky pivot relative to H_ii below which H is not PD */
+
+/* ---- workspace layout ---------------------------------------------------------------- */
+
+/* Header at the (8-byte aligned) start of the work buffer; persists the warm start. */
+typedef struct {
+    unsigned int magic; /* WBC_QP_MAGIC when the stored working set is valid */
+    int n;              /* sizes the stored working set belongs to */
+    int m;
+    int nW;             /* stored working-set size */
+    double pad;         /* keeps the doubles that follow 8-byte aligned */
+} qp_header;
+
+/* Views into the work buffer (all arrays owned by the caller's buffer). */
+typedef struct {
+    int n, m;
+    qp_header *hdr;
+    double *Lh;      /* (n x n) Cholesky factor of H, lower, row-major */
+    double *dinv;    /* (n) 1 / Lh_ii */
+    double *v;       /* (n) L^-1 g */
+    double *MW;      /* (n x n) rows m_c of the working set, in W order */
+    double *LG;      /* (n x n) unit-lower LDL' factor of G = M_W M_W' */
+    double *DG;      /* (n) diagonal of that factor */
+    double *lam;     /* (n) multipliers of W (persist) */
+    double *dW;      /* (n) d_c of W rows */
+    double *lams;    /* (n) lam* */
+    double *mk;      /* (n) m_k of the row being added */
+    double *lk;      /* (n) L_G row of the row being added */
+    double *tmp;     /* (n) scratch */
+    double *u;       /* (n) v + M_W' lam */
+    double *xi;      /* (n) current primal iterate */
+    int *Widx;       /* (n) row index of each W entry (persist) */
+    int *Wside;      /* (n) side +1 / -1 of each W entry (persist) */
+    unsigned char *inW; /* (m + n) 1 if the row is in W, 2 if skipped as degenerate */
+    int nskip;       /* rows currently marked 2 in inW */
+} qp_ws;
+
+static size_t align8(size_t s) { return (s + 7u) & ~(size_t)7u; }
+
+static int sizes_ok(int n, int m)
+{
+    return n >= 1 && n <= WBC_QP_MAX_N && m >= 0 && m <= WBC_QP_MAX_M;
+}
+
+size_t wbc_qp_work_size(int n, int m)
+{
+    size_t nn, s;
+    if (!sizes_ok(n, m)) {
+        return 0;
+    }
+    nn = (size_t)n;
+    s = 8u; /* alignment slack */
+    s += align8(sizeof(qp_header));
+    s += sizeof(double) * (3u * nn * nn + 11u * nn);
+    s += align8(sizeof(int) * 2u * nn);
+    s += align8((size_t)m + nn);
+    return s;
+}
+
+static qp_header *header_of(void *work)
+{
+    const size_t off = (size_t)((8u - ((uintptr_t)work & 7u)) & 7u);
+    return (qp_header *)(void *)((unsigned char *)work + off);
+}
+
+void wbc_qp_reset(void *work, size_t work_size)
+{
+    if (work != NULL && work_size >= 8u + sizeof(qp_header)) {
+        qp_header *h = header_of(work);
+        h->magic = 0u;
+        h->nW = 0;
+    }
+}
+
+/* Hand out `count` doubles from the cursor *p. */
+static double *take(unsigned char **p, size_t count)
+{
+    double *out = (double *)(void *)*p;
+    *p += sizeof(double) * count;
+    return out;
+}
+
+static void ws_map(qp_ws *w, void *work, int n, int m)
+{
+    const size_t nn = (size_t)n;
+    unsigned char *p;
+    w->n = n;
+    w->m = m;
+    w->hdr = header_of(work);
+    p = (unsigned char *)w->hdr + align8(sizeof(qp_header));
+    /* (n x n) blocks */
+    w->Lh = take(&p, nn * nn);
+    w->MW = take(&p, nn * nn);
+    w->LG = take(&p, nn * nn);
+    /* (n) vectors */
+    w->dinv = take(&p, nn);
+    w->v = take(&p, nn);
+    w->DG = take(&p, nn);
+    w->lam = take(&p, nn);
+    w->dW = take(&p, nn);
+    w->lams = take(&p, nn);
+    w->mk = take(&p, nn);
+    w->lk = take(&p, nn);
+    w->tmp = take(&p, nn);
+    w->u = take(&p, nn);
+    w->xi = take(&p, nn);
+    /* integer and byte arrays */
+    w->Widx = (int *)(void *)p;
+    w->Wside = w->Widx + n;
+    p += align8(sizeof(int) * 2u * nn);
+    w->inW = p;
+}
+
+/* ---- status messages ----------------------------------------------------------------- */
+
+const char *wbc_qp_status_message(int status)
+{
+    switch (status) {
+    case WBC_QP_OPTIMAL: return "optimal";
+    case WBC_QP_INFEASIBLE: return "infeasible: constraints contradict each other";
+    case WBC_QP_ITERATION_LIMIT: return "iteration limit reached before optimality";
+    case WBC_QP_INVALID_SIZE: return "invalid size: need n >= 1, m >= 0 (and not huge)";
+    case WBC_QP_NULL_INPUT: return "a required pointer is NULL";
+    case WBC_QP_NONFINITE_INPUT: return "NaN or inf in H, g or A, or NaN in a bound";
+    case WBC_QP_INCONSISTENT_BOUNDS: return "inconsistent bounds: lower > upper, or infinite equality";
+    case WBC_QP_NOT_SYMMETRIC: return "H is not symmetric";
+    case WBC_QP_NOT_POSITIVE_DEFINITE: return "H is not positive definite";
+    case WBC_QP_WORK_TOO_SMALL: return "work buffer smaller than wbc_qp_work_size(n, m)";
+    case WBC_QP_NUMERICAL_ERROR: return "numerical error: overflow or non-finite iterate";
+    case WBC_QP_INVALID_SETTINGS: return "invalid settings";
+    default: return "unknown status";
+    }
+}
+
+void wbc_qp_default_settings(wbc_qp_settings *s)
+{
+    if (s == NULL) {
+        return;
+    }
+    s->max_iter = 0;
+    s->warm_start = 1;
+    s->primal_tol = 1e-9;
+    s->dual_tol = 1e-12;
+    s->zero_tol = 1e-11;
+}
+
+/* ---- small dense kernels ------------------------------------------------------------- */
+
+static double dot(const double *a, const double *b, int n)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+        s0 += a[i] * b[i];
+        s1 += a[i + 1] * b[i + 1];
+        s2 += a[i + 2] * b[i + 2];
+        s3 += a[i + 3] * b[i + 3];
+    }
+    for (; i < n; ++i) {
+        s0 += a[i] * b[i];
+    }
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* 0.0 if every entry is finite, NaN otherwise (inf * 0 = NaN). */
+static int all_finite(const double *a, size_t len)
+{
+    double s = 0.0;
+    size_t i;
+    for (i = 0; i < len; ++i) {
+        s += a[i] * 0.0;
+    }
+    return s == 0.0;
+}
+
+/* Bounds of row c: rows of A first, then the simple bounds. */
+static void row_bounds(const wbc_qp_problem *p, int c, double *lo, double *hi)
+{
+    if (c < p->m) {
+        *lo = p->lbA[c];
+        *hi = p->ubA[c];
+    } else {
+        int j = c - p->m;
+        *lo = p->lb != NULL ? p->lb[j] : -INFINITY;
+        *hi = p->ub != NULL ? p->ub[j] : INFINITY;
+    }
+}
+
+/* s b_c: the right-hand side of the active row c written as s a_c'x <= s b_c. */
+static double btilde(const wbc_qp_problem *p, int c, int s)
+{
+    double lo, hi;
+    row_bounds(p, c, &lo, &hi);
+    return s > 0 ? hi : -lo;
+}
+
+/* out = L^-1 (s a_c). */
+static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, double *out)
+{
+    const int n = w->n;
+    const double *Lh = w->Lh;
+    int i, j0;
+    if (c < p->m) {
+        const double *a = p->A + (size_t)c * (size_t)n;
+        double sg = (double)s;
+        for (i = 0; i < n; ++i) {
+            out[i] = (sg * a[i] - dot(Lh + (size_t)i * (size_t)n, out, i)) * w->dinv[i];
+        }
+        return;
+    }
+    j0 = c - p->m;
+    for (i = 0; i < j0; ++i) {
+        out[i] = 0.0;
+    }
+    out[j0] = (double)s * w->dinv[j0];
+    for (i = j0 + 1; i < n; ++i) {
+        const double *Li = Lh + (size_t)i * (size_t)n;
+        out[i] = -dot(Li + j0, out + j0, i - j0) * w->dinv[i];
+    }
+}
+
+/* x = -L^-T (v + M_W' lam); returns 0 if x is not finite. */
+static int form_x(qp_ws *w)
+{
+    const int n = w->n, nW = w->hdr->nW;
+    double *u = w->u, *x = w->xi;
+    int i, k;
+    memcpy(u, w->v, sizeof(double) * (size_t)n);
+    for (k = 0; k < nW; ++k) {
+        const double *mr = w->MW + (size_t)k * (size_t)n;
+        const double lk = w->lam[k];
+        for (i = 0; i < n; ++i) {
+            u[i] += lk * mr[i];
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        const double *Li = w->Lh + (size_t)i * (size_t)n;
+        const double xv = -u[i] * w->dinv[i];
+        x[i] = xv;
+        for (k = 0; k < i; ++k) {
+            u[k] += Li[k] * xv;
+        }
+    }
+    return all_finite(x, (size_t)n);
+}
+
+/* Solve G y = rhs with G = L_G D_G L_G' (y may alias rhs). */
+static void ldl_solve(const qp_ws *w, const double *rhs, double *y)
+{
+    const int n = w->n, nW = w->hdr->nW;
+    int i, k;
+    for (i = 0; i < nW; ++i) {
+        y[i] = rhs[i] - dot(w->LG + (size_t)i * (size_t)n, y, i);
+    }
+    for (i = 0; i < nW; ++i) {
+        y[i] /= w->DG[i];
+    }
+    for (i = nW - 1; i >= 0; --i) {
+        const double *Li = w->LG + (size_t)i * (size_t)n;
+        const double yi = y[i];
+        for (k = 0; k < i; ++k) {
+            y[k] -= Li[k] * yi;
+        }
+    }
+}
+
+/*
+ * Prepare the L_G row of m_k (in w->mk) against the current W: lk = D^-1 L^-1 (M_W m_k),
+ * returns the pivot D_k = |m_k|^2 - sum y_i l_i, or 0 if m_k is (numerically) dependent.
+ */
+static double ldl_probe(qp_ws *w, double zero_tol)
+{
+    const int n = w->n, nW = w->hdr->nW;
+    double *y = w->tmp, *l = w->lk;
+    double nrm2, proj = 0.0, dk;
+    int i;
+    for (i = 0; i < nW; ++i) {
+        y[i] = dot(w->MW + (size_t)i * (size_t)n, w->mk, n);
+    }
+    for (i = 0; i < nW; ++i) {
+        y[i] -= dot(w->LG + (size_t)i * (size_t)n, y, i);
+    }
+    for (i = 0; i < nW; ++i) {
+        l[i] = y[i] / w->DG[i];
+        proj += y[i] * l[i];
+    }
+    nrm2 = dot(w->mk, w->mk, n);
+    dk = nrm2 - proj;
+    if (nW >= n || !(dk > zero_tol * nrm2)) {
+        return 0.0;
+    }
+    return dk;
+}
+
+/* Append row c (side s, m_c in w->mk, L_G row in w->lk, pivot dk) to W with multiplier lam0. */
+static void ldl_append(qp_ws *w, int c, int s, double dk, double dc, double lam0)
+{
+    const int n = w->n;
+    const int k = w->hdr->nW;
+    memcpy(w->MW + (size_t)k * (size_t)n, w->mk, sizeof(double) * (size_t)n);
+    memcpy(w->LG + (size_t)k * (size_t)n, w->lk, sizeof(double) * (size_t)k);
+    w->DG[k] = dk;
+    w->dW[k] = dc;
+    w->lam[k] = lam0;
+    w->Widx[k] = c;
+    w->Wside[k] = s;
+    w->inW[c] = 1u;
+    w->hdr->nW = k + 1;
+}
+
+/*
+ * One step of iterative refinement of c ~ argmin |M_W'c - m_k| (semi-normal equations):
+ * c += G^-1 M_W (m_k - M_W'c). Uses w->u and w->lams as scratch.
+ */
+static void ray_refine(qp_ws *w, double *c)
+{
+    const int n = w->n, nW = w->hdr->nW;
+    double *r = w->u, *t = w->lams;
+    int i, k;
+    memcpy(r, w->mk, sizeof(double) * (size_t)n);
+    for (k = 0; k < nW; ++k) {
+        const double *mr = w->MW + (size_t)k * (size_t)n;
+        for (i = 0; i < n; ++i) {
+            r[i] -= c[k] * mr[i];
+        }
+    }
+    for (k = 0; k < nW; ++k) {
+        t[k] = dot(w->MW + (size_t)k * (size_t)n, r, n);
+    }
+    ldl_solve(w, t, t);
+    for (k = 0; k < nW; ++k) {
+        c[k] += t[k];
+    }
+}
+
+/*
+ * Iterative refinement of lam* against the stored rows: mu_W = d_W + M_W (M_W' lam*) must be
+ * 0; while it is not (to 1e-3 primal_tol), lam* -= G^-1 mu_W. Scratch: w->u, w->tmp.
+ */
+static void lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
+{
+    const int n = w->n, nW = w->hdr->nW;
+    double *u = w->u, *mu = w->tmp;
+    int pass, i, k;
+    for (pass = 0; pass < 2; ++pass) {
+        double worst = 0.0;
+        memset(u, 0, sizeof(double) * (size_t)n);
+        for (k = 0; k < nW; ++k) {
+            const double *mr = w->MW + (size_t)k * (size_t)n;
+            const double lk = w->lams[k];
+            for (i = 0; i < n; ++i) {
+                u[i] += lk * mr[i];
+            }
+        }
+        for (k = 0; k < nW; ++k) {
+            const double r = w->dW[k] + dot(w->MW + (size_t)k * (size_t)n, u, n);
+            const double rel = fabs(r) / (1.0 + fabs(btilde(p, w->Widx[k], w->Wside[k])));
+            mu[k] = r;
+            if (rel > worst) {
+                worst = rel;
+            }
+        }
+        if (!(worst > 1e-3 * ptol)) {
+            return;
+        }
+        ldl_solve(w, mu, mu);
+        for (k = 0; k < nW; ++k) {
+            w->lams[k] -= mu[k];
+        }
+    }
+}
+
+/* Remove W entry j: rank-one update of the trailing LDL' block, then compact all arrays. */
+static void ldl_remove(qp_ws *w, int j)
+{
+    /* Rows skipped as degenerate for the old W must be looked at again. */
+    if (w->nskip > 0) {
+        int c;
+        for (c = 0; c < w->m + w->n; ++c) {
+            if (w->inW[c] == 2u) {
+                w->inW[c] = 0u;
+            }
+        }
+        w->nskip = 0;
+    }
+    w->inW[w->Widx[j]] = 0u;
+    const int n = w->n, nW = w->hdr->nW;
+    double *LG = w->LG, *DG = w->DG, *z = w->tmp;
+    double alpha = DG[j];
+    int t = nW - j - 1, i, r, q, c;
+    /* z = column j below the diagonal; G22 + alpha z z' refactored in place (Gill et al. C1). */
+    for (i = 0; i < t; ++i) {
+        z[i] = LG[(size_t)(j + 1 + i) * (size_t)n + (size_t)j];
+    }
+    for (i = 0; i < t; ++i) {
+        const int qi = j + 1 + i;
+        const double pz = z[i];
+        const double dold = DG[qi];
+        const double dnew = dold + alpha * pz * pz;
+        const double beta = pz * alpha / dnew;
+        alpha = alpha * dold / dnew;
+        DG[qi] = dnew;
+        for (r = i + 1; r < t; ++r) {
+            double *Lrq = &LG[(size_t)(j + 1 + r) * (size_t)n + (size_t)qi];
+            z[r] -= pz * *Lrq;
+            *Lrq += beta * z[r];
+        }
+    }
+    /* Compact: row q -> q-1 without column j. */
+    for (q = j + 1; q < nW; ++q) {
+        const double *src = LG + (size_t)q * (size_t)n;
+        double *dst = LG + (size_t)(q - 1) * (size_t)n;
+        for (c = 0; c < j; ++c) {
+            dst[c] = src[c];
+        }
+        for (c = j + 1; c < q; ++c) {
+            dst[c - 1] = src[c];
+        }
+        memcpy(w->MW + (size_t)(q - 1) * (size_t)n, w->MW + (size_t)q * (size_t)n,
+               sizeof(double) * (size_t)n);
+        DG[q - 1] = DG[q];
+        w->dW[q - 1] = w->dW[q];
+        w->lam[q - 1] = w->lam[q];
+        w->lams[q - 1] = w->lams[q];
+        w->Widx[q - 1] = w->Widx[q];
+        w->Wside[q - 1] = w->Wside[q];
+    }
+    w->hdr->nW = nW - 1;
+}
+
+/* ---- input validation ---------------------------------------------------------------- */
+
+static int check_problem(const wbc_qp_problem *p)
+{
+    const int n = p->n, m = p->m;
+    size_t nn = (size_t)n;
+    int i, j;
+    if (p->H == NULL || p->g == NULL || (m > 0 && (p->A == NULL || p->lbA == NULL || p->ubA == NULL))) {
+        return WBC_QP_NULL_INPUT;
+    }
+    if (!all_finite(p->H, nn * nn) || !all_finite(p->g, nn) ||
+        (m > 0 && !all_finite(p->A, (size_t)m * nn))) {
+        return WBC_QP_NONFINITE_INPUT;
+    }
+    for (i = 0; i < m + n; ++i) {
+        double lo, hi;
+        row_bounds(p, i, &lo, &hi);
+        if (lo != lo || hi != hi) {
+            return WBC_QP_NONFINITE_INPUT;
+        }
+        if (lo > hi || lo == INFINITY || hi == -INFINITY) {
+            return WBC_QP_INCONSISTENT_BOUNDS;
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        const double hii = fabs(p->H[(size_t)i * nn + (size_t)i]);
+        for (j = 0; j < i; ++j) {
+            const double a = p->H[(size_t)i * nn + (size_t)j];
+            const double b = p->H[(size_t)j * nn + (size_t)i];
+            const double diff = a - b;
+            if (diff != 0.0) {
+                const double hjj = fabs(p->H[(size_t)j * nn + (size_t)j]);
+                /* |H_ij - H_ji| <= tol sqrt(H_ii H_jj), the natural scale of H_ij */
+                if (diff * diff > WBC_QP_SYM_TOL * WBC_QP_SYM_TOL * hii * hjj) {
+                    return WBC_QP_NOT_SYMMETRIC;
+                }
+            }
+        }
+    }
+    return WBC_QP_OPTIMAL;
+}
+
+/* H = L L' from the lower triangle of H. */
+static int cholesky(qp_ws *w, const double *H)
+{
+    const int n = w->n;
+    const size_t nn = (size_t)n;
+    double *L = w->Lh;
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        double *Li = L + (size_t)i * nn;
+        const double *Hi = H + (size_t)i * nn;
+        for (j = 0; j < i; ++j) {
+            const double *Lj = L + (size_t)j * nn;
+            Li[j] = (Hi[j] - dot(Li, Lj, j)) * w->dinv[j];
+        }
+        {
+            const double piv = Hi[i] - dot(Li, Li, i);
+            if (!(piv > WBC_QP_PD_TOL * Hi[i]) || !(Hi[i] > 0.0) || !(piv < INFINITY)) {
+                return WBC_QP_NOT_POSITIVE_DEFINITE;
+            }
+            Li[i] = sqrt(piv);
+            w->dinv[i] = 1.0 / Li[i];
+        }
+    }
+    return WBC_QP_OPTIMAL;
+}
+
+/* ---- the solver ---------------------------------------------------------------------- */
+
+/* Most violated row not in W; returns its index (or -1) and its side in *side. */
+static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, int *side)
+{
+    const int n = w->n, m = w->m;
+    const double *x = w->xi;
+    double best = 0.0;
+    int c, kbest = -1;
+    for (c = 0; c < m + n; ++c) {
+        double lo, hi, val, viol;
+        if (w->inW[c]) {
+            continue;
+        }
+        if (c < m) {
+            lo = p->lbA[c];
+            hi = p->ubA[c];
+            if (lo == -INFINITY && hi == INFINITY) {
+                continue;
+            }
+            val = dot(p->A + (size_t)c * (size_t)n, x, n);
+        } else {
+            row_bounds(p, c, &lo, &hi);
+            val = x[c - m];
+        }
+        viol = val - hi;
+        if (viol > ptol * (1.0 + fabs(hi)) && viol > best) {
+            best = viol;
+            kbest = c;
+            *side = 1;
+        }
+        viol = lo - val;
+        if (viol > ptol * (1.0 + fabs(lo)) && viol > best) {
+            best = viol;
+            kbest = c;
+            *side = -1;
+        }
+    }
+    return kbest;
+}
+
+/* d_c = s b_c + m_c'v for the row whose m_c is in w->mk. */
+static double form_d(const qp_ws *w, const wbc_qp_problem *p, int c, int s)
+{
+    double lo, hi;
+    row_bounds(p, c, &lo, &hi);
+    return (s > 0 ? hi : -lo) + dot(w->mk, w->v, w->n);
+}
+
+static int is_equality(const wbc_qp_problem *p, int c)
+{
+    double lo, hi;
+    row_bounds(p, c, &lo, &hi);
+    return lo == hi;
+}
+
+/* Rebuild the stored working set against the current data; drops entries that no longer fit. */
+static int warm_rebuild(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st)
+{
+    const int nold = w->hdr->nW;
+    int i;
+    w->hdr->nW = 0;
+    if (nold < 0 || nold > w->n) {
+        return 0;
+    }
+    for (i = 0; i < nold; ++i) {
+        const int c = w->Widx[i];
+        const int s = w->Wside[i];
+        double lam0 = w->lam[i];
+        double lo, hi, dk;
+        if (c < 0 || c >= w->m + w->n || (s != 1 && s != -1) || w->inW[c] || !(fabs(lam0) < INFINITY)) {
+            continue;
+        }
+        row_bounds(p, c, &lo, &hi);
+        if (fabs(s > 0 ? hi : lo) == INFINITY) {
+            continue;
+        }
+        if (lo != hi && lam0 < 0.0) {
+            lam0 = 0.0;
+        }
+        form_m(w, p, c, s, w->mk);
+        dk = ldl_probe(w, st->zero_tol);
+        if (dk > 0.0) {
+            ldl_append(w, c, s, dk, form_d(w, p, c, s), lam0);
+        }
+    }
+    return w->hdr->nW > 0;
+}
+
+int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings, double *x,
+                 double *lambda, void *work, size_t work_size, wbc_qp_result *result)
+{
+    wbc_qp_settings st;
+    wbc_qp_result res;
+    qp_ws w;
+    int status, n, m, i, max_iter, iter = 0;
+
+    res.status = WBC_QP_OPTIMAL;
+    res.iterations = 0;
+    res.n_active = 0;
+    res.warm_started = 0;
+    res.objective = 0.0;
+    if (settings != NULL) {
+        st = *settings;
+    } else {
+        wbc_qp_default_settings(&st);
+    }
+
+    /* Sizes, pointers, buffer. */
+    if (problem == NULL || x == NULL) {
+        status = WBC_QP_NULL_INPUT;
+        goto fail_early;
+    }
+    n = problem->n;
+    m = problem->m;
+    if (!sizes_ok(n, m)) {
+        status = WBC_QP_INVALID_SIZE;
+        goto fail_early;
+    }
+    if (work == NULL) {
+        status = WBC_QP_NULL_INPUT;
+        goto fail_zero;
+    }
+    if (work_size < wbc_qp_work_size(n, m)) {
+        status = WBC_QP_WORK_TOO_SMALL;
+        goto fail_zero;
+    }
+    if (!(st.max_iter >= 0) || !(st.primal_tol > 0.0 && st.primal_tol < 1.0) ||
+        !(st.dual_tol >= 0.0 && st.dual_tol < 1.0) || !(st.zero_tol > 0.0 && st.zero_tol < 1.0)) {
+        status = WBC_QP_INVALID_SETTINGS;
+        goto fail_reset;
+    }
+    max_iter = st.max_iter > 0 ? st.max_iter : 4 * (n + m) + 50;
+    ws_map(&w, work, n, m);
+
+    /* Data checks and factorization. */
+    status = check_problem(problem);
+    if (status != WBC_QP_OPTIMAL) {
+        goto fail_reset;
+    }
+    status = cholesky(&w, problem->H);
+    if (status != WBC_QP_OPTIMAL) {
+        goto fail_reset;
+    }
+    for (i = 0; i < n; ++i) {
+        w.v[i] = (problem->g[i] - dot(w.Lh + (size_t)i * (size_t)n, w.v, i)) * w.dinv[i];
+    }
+    if (!all_finite(w.v, (size_t)n)) {
+        status = WBC_QP_NUMERICAL_ERROR;
+        goto fail_reset;
+    }
+
+    /* Working set: warm (validated) or empty. */
+    memset(w.inW, 0, (size_t)(m + n));
+    w.nskip = 0;
+    if (st.warm_start && w.hdr->magic == WBC_QP_MAGIC && w.hdr->n == n && w.hdr->m == m) {
+        res.warm_started = warm_rebuild(&w, problem, &st);
+    } else {
+        w.hdr->nW = 0;
+    }
+    w.hdr->magic = 0u; /* invalid until this solve succeeds */
+    w.hdr->n = n;
+    w.hdr->m = m;
+
+    /* Main loop: each pass either drops one row (lam* infeasible) or adds one row. */
+    for (;;) {
+        const int nW = w.hdr->nW;
+        double amin = INFINITY;
+        int jblock = -1, k, side = 0;
+
+        for (i = 0; i < nW; ++i) {
+            w.lams[i] = -w.dW[i];
+        }
+        ldl_solve(&w, w.lams, w.lams);
+        lam_refine(&w, problem, st.primal_tol);
+        for (i = 0; i < nW; ++i) {
+            if (w.lams[i] < -st.dual_tol && !is_equality(problem, w.Widx[i])) {
+                const double a = w.lam[i] / (w.lam[i] - w.lams[i]);
+                if (a < amin) {
+                    amin = a;
+                    jblock = i;
+                }
+            }
+        }
+        if (jblock >= 0) {
+            /* Partial step towards lam*, drop the blocking row. */
+            if (iter >= max_iter) {
+                status = WBC_QP_ITERATION_LIMIT;
+                goto fail_iterate;
+            }
+            ++iter;
+            for (i = 0; i < nW; ++i) {
+                w.lam[i] += amin * (w.lams[i] - w.lam[i]);
+            }
+            ldl_remove(&w, jblock);
+            continue;
+        }
+
+        /* lam* is dual feasible: take it and look for a violated row. */
+        for (i = 0; i < nW; ++i) {
+            const double li = w.lams[i];
+            w.lam[i] = (li < 0.0 && !is_equality(problem, w.Widx[i])) ? 0.0 : li;
+        }
+        if (!form_x(&w)) {
+            status = WBC_QP_NUMERICAL_ERROR;
+            goto fail_reset;
+        }
+        k = most_violated(&w, problem, st.primal_tol, &side);
+        if (k < 0) {
+            break; /* optimal */
+        }
+        if (iter >= max_iter) {
+            status = WBC_QP_ITERATION_LIMIT;
+            goto fail_iterate;
+        }
+        ++iter;
+
+        /* Add row k; while it is dependent on W, move along the dual ray and drop a row. */
+        form_m(&w, problem, k, side, w.mk);
+        {
+            const double dk0 = form_d(&w, problem, k, side);
+            double lamk = 0.0, dk;
+            int skipped = 0;
+            while (!((dk = ldl_probe(&w, st.zero_tol)) > 0.0)) {
+                const int nWc = w.hdr->nW;
+                double *pdir = w.tmp;
+                int r;
+                /* p_W = -L_G^-T l_k (lk holds D^-1 L^-1 M_W m_k) */
+                for (i = 0; i < nWc; ++i) {
+                    pdir[i] = w.lk[i];
+                }
+                for (i = nWc - 1; i >= 0; --i) {
+                    const double *Li = w.LG + (size_t)i * (size_t)n;
+                    for (r = 0; r < i; ++r) {
+                        pdir[r] -= Li[r] * pdir[i];
+                    }
+                }
+                ray_refine(&w, pdir);
+                amin = INFINITY;
+                jblock = -1;
+                for (i = 0; i < nWc; ++i) {
+                    const double pi = -pdir[i];
+                    if (pi < 0.0 && !is_equality(problem, w.Widx[i])) {
+                        const double a = w.lam[i] / (-pi);
+                        if (a < amin) {
+                            amin = a;
+                            jblock = i;
+                        }
+                    }
+                }
+                if (jblock < 0) {
+                    /* Farkas: every x meeting W has s a_k'x >= sum c_i btilde_i = bk + gap. */
+                    double gap = -btilde(problem, k, side), scale = fabs(gap);
+                    for (i = 0; i < nWc; ++i) {
+                        const double t = pdir[i] * btilde(problem, w.Widx[i], w.Wside[i]);
+                        gap += t;
+                        scale += fabs(t);
+                    }
+                    if (gap > st.primal_tol * (1.0 + scale)) {
+                        status = WBC_QP_INFEASIBLE;
+                        goto fail_iterate;
+                    }
+                    /* Degenerate: row k is implied by W up to rounding; skip it this solve. */
+                    w.inW[k] = 2u;
+                    ++w.nskip;
+                    skipped = 1;
+                    break;
+                }
+                for (i = 0; i < nWc; ++i) {
+                    w.lam[i] -= amin * pdir[i];
+                }
+                w.lam[jblock] = 0.0;
+                lamk += amin;
+                ldl_remove(&w, jblock);
+                if (iter >= max_iter) {
+                    status = WBC_QP_ITERATION_LIMIT;
+                    goto fail_iterate;
+                }
+                ++iter;
+            }
+            if (!skipped) {
+                ldl_append(&w, k, side, dk, dk0, lamk);
+            }
+        }
+    }
+
+    /* Success: outputs, persist the working set. */
+    memcpy(x, w.xi, sizeof(double) * (size_t)n);
+    if (lambda != NULL) {
+        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
+        for (i = 0; i < w.hdr->nW; ++i) {
+            lambda[w.Widx[i]] = (double)w.Wside[i] * w.lam[i];
+        }
+    }
+    w.hdr->magic = WBC_QP_MAGIC;
+    res.status = WBC_QP_OPTIMAL;
+    res.iterations = iter;
+    res.n_active = w.hdr->nW;
+    if (result != NULL) {
+        double obj = 0.0;
+        for (i = 0; i < n; ++i) {
+            obj += x[i] * (0.5 * dot(problem->H + (size_t)i * (size_t)n, x, n) + problem->g[i]);
+        }
+        res.objective = obj;
+        *result = res;
+    }
+    return WBC_QP_OPTIMAL;
+
+fail_iterate:
+    /* Last iterate if finite, else zeros. */
+    if (all_finite(w.xi, (size_t)n)) {
+        memcpy(x, w.xi, sizeof(double) * (size_t)n);
+    } else {
+        memset(x, 0, sizeof(double) * (size_t)n);
+    }
+    if (lambda != NULL) {
+        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
+    }
+    res.iterations = iter;
+    wbc_qp_reset(work, work_size);
+    goto fail_out;
+fail_reset:
+    wbc_qp_reset(work, work_size);
+fail_zero:
+    memset(x, 0, sizeof(double) * (size_t)n);
+    if (lambda != NULL) {
+        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
+    }
+fail_early:
+fail_out:
+    res.status = status;
+    if (result != NULL) {
+        *result = res;
+    }
+    return status;
+}
+
+int wbc_qp_solve_dense(int n, int m, const double *H, const double *g, const double *A,
+                       const double *lbA, const double *ubA, const double *lb,
+                       const double *ub, double *x, void *work, size_t work_size)
+{
+    wbc_qp_problem p;
+    p.n = n;
+    p.m = m;
+    p.H = H;
+    p.g = g;
+    p.A = A;
+    p.lbA = lbA;
+    p.ubA = ubA;
+    p.lb = lb;
+    p.ub = ub;
+    return wbc_qp_solve(&p, NULL, x, NULL, work, work_size, NULL);
+}
