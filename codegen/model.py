@@ -13,8 +13,9 @@ Conventions (DESIGN.md §3): ``q = [p_b (3), quat (x, y, z, w), one value per 1-
 ``v = [v_b (3, base frame), ω_b (3, base frame), joint rates]`` so nq = nv + 1. A continuous joint takes
 one angle in ``q`` (Pinocchio stores cos/sin; the cross-checks map it).
 
-Constants are cleaned before any expression is built: entries within 1e-11 of 0 or ±1 are snapped,
-which lets CasADi fold them (DESIGN.md §8: −15 % time on HyQ).
+Placements are cleaned before any expression is built: rotation and translation entries within 1e-11
+of 0 or ±1 (round-off such as cos of a 12-digit π/2) are snapped, which lets CasADi fold them
+(DESIGN.md §8: −15 % time on HyQ). Inertias keep their exact values.
 """
 from __future__ import annotations
 
@@ -68,19 +69,20 @@ class Inertia:
     def transformed(self, X: Placement) -> "Inertia":
         """The same inertia expressed in the frame where ``X`` places this one (2.8)."""
         R = np.array(X.R)
-        return Inertia(self.mass, _vec3(R @ np.array(self.com) + np.array(X.p)),
-                       _mat3(R @ np.array(self.I_com) @ R.T))
+        return Inertia(self.mass, tuple(float(x) for x in R @ np.array(self.com) + np.array(X.p)),
+                       tuple(tuple(float(x) for x in row) for row in R @ np.array(self.I_com) @ R.T))
 
     def __add__(self, other: "Inertia") -> "Inertia":
         m = self.mass + other.mass
         if m <= 0.0:
-            return Inertia(0.0, (0.0, 0.0, 0.0), _mat3(np.array(self.I_com) + np.array(other.I_com)))
+            I0 = np.array(self.I_com) + np.array(other.I_com)
+            return Inertia(0.0, (0.0, 0.0, 0.0), tuple(tuple(float(x) for x in row) for row in I0))
         c = (self.mass * np.array(self.com) + other.mass * np.array(other.com)) / m
         I = np.zeros((3, 3))
         for part in (self, other):
             d = np.array(part.com) - c
             I += np.array(part.I_com) + part.mass * (d @ d * np.eye(3) - np.outer(d, d))
-        return Inertia(m, _vec3(c), _mat3(I))
+        return Inertia(m, tuple(float(x) for x in c), tuple(tuple(float(x) for x in row) for row in I))
 
 
 @dataclass(frozen=True)
@@ -336,13 +338,15 @@ def _link_inertia(path: str, link) -> Inertia:
     if eig[0] < -1e-12 * scale:
         raise WbcgenError(path, f"link '{link.name}' <inertia>",
                           f"not positive definite (eigenvalues {', '.join(f'{e:.4g}' for e in eig)})")
-    X = _origin(inertial.origin)
-    R = np.array(X.R)
-    return Inertia(m, X.p, _mat3(R @ I @ R.T))
+    T = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
+    R = T[:3, :3]
+    return Inertia(m, tuple(float(x) for x in T[:3, 3]), tuple(tuple(float(x) for x in row) for row in R @ I @ R.T))
 
 
 def _clean_inertia(I: Inertia) -> Inertia:
-    return Inertia(I.mass, _vec3(np.array(I.com)), _mat3(np.array(I.I_com)))
+    """Inertias keep their exact values (a tiny product of inertia is data, not round-off)."""
+    return Inertia(float(I.mass), tuple(float(x) for x in I.com),
+                   tuple(tuple(float(x) for x in row) for row in np.asarray(I.I_com)))
 
 
 def _snap(x: float) -> float:
