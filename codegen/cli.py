@@ -59,6 +59,25 @@ def cmd_check(args) -> int:
     return 1 if bad else 0
 
 
+def cmd_demo(args) -> int:
+    """The main job as far as it exists today: regenerate TowrISIR, build it, cross-check it against
+    Pinocchio and time it against Pinocchio's C++ (closed-loop simulation comes with the controllers)."""
+    from .check import TOLERANCE, check
+    from .spec import load_spec
+    out = os.path.abspath(args.out)
+    spec = load_spec(os.path.join(REPO, "robots", args.robot, "robot.toml"))
+    target = os.path.join(out, args.robot)
+    os.makedirs(target, exist_ok=True)
+    worst = check(spec.urdf, spec=spec, out_dir=target, samples=20)
+    bad = [fn for fn, err in worst.items() if not err <= TOLERANCE]
+    print(f"[demo] {len(worst)} generated functions of {args.robot} vs Pinocchio: worst relative error "
+          f"{max(worst.values()):.1e} ({len(bad)} above {TOLERANCE:g})")
+    from sim_harness.bench import dynamics
+    rc = dynamics.main([target, "--json", os.path.join(out, f"{args.robot}_bench.json")])
+    print(f"[demo] outputs: {target} (C library in build/), {out}/{args.robot}_bench.json")
+    return 1 if bad else rc
+
+
 def cmd_bench(args) -> int:
     if args.what == "dynamics":
         from sim_harness.bench import dynamics
@@ -93,6 +112,10 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--samples", type=int, default=20)
     c.add_argument("--out", help="keep the generated folder here")
     c.set_defaults(func=cmd_check)
+    d = sub.add_parser("demo", help="generate, build, cross-check and benchmark a thesis robot")
+    d.add_argument("--robot", default="towr_isir", choices=["towr_isir", "towr_isir_arm", "quad_isir"])
+    d.add_argument("--out", default=os.path.join(REPO, "out"))
+    d.set_defaults(func=cmd_demo)
     be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp")
     be.add_argument("what", choices=["dynamics", "qp"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
