@@ -1,0 +1,459 @@
+"""``wbcgen bench dynamics NAME_OR_DIR``: generated kernels vs Pinocchio, timed in the same run.
+
+Two small drivers, both at -O2, evaluate the same random valid state:
+
+* ``dynamics_bench.c`` is compiled against the generated folder (its ``libNAME.a`` and a table of the
+  functions written here) and times every function of the manifest;
+* ``pinocchio_bench.cpp`` is compiled once against pin's shipped ``libpinocchio_default.so`` /
+  ``libpinocchio_parsers.so`` and cached in ``~/.cache/wbcgen/`` (key: source, flags, compiler and
+  Pinocchio version). It loads ``DIR/robot.urdf`` with a free-flyer root at run time, so one binary
+  serves every robot, and times Pinocchio's cheapest route to each quantity.
+
+Each driver does ``repeats`` timed loops of N calls per function (N calibrated so that one loop lasts
+``--target-us``), repeats being the outer loop; the two drivers are run alternately ``--rounds``
+times so that both see the same machine noise (on a shared 2-core machine a whole process can run
+~1.6x slow, so many short rounds beat few long ones), and the reported figure is the median over all
+loops of all rounds (7 x 3 = 21 by default).
+Both drivers also write their values at the state; they are compared and a mismatch (M off by more
+than 1e-9, any other quantity off by more than 1e-9 relative to max(|ref|, 1)) is a warning.
+
+Environment: ``WBCGEN_BENCH_NO_PINOCCHIO=1`` skips the C++ side (as ``--no-pinocchio``);
+``WBCGEN_CACHE`` overrides ``~/.cache/wbcgen``; ``CC`` / ``CXX`` choose the compilers.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import glob
+import hashlib
+import json
+import os
+import re
+import shlex
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO_ROOT = os.path.dirname(os.path.dirname(HERE))  # parent of the sim_harness package
+C_SOURCE = os.path.join(HERE, "dynamics_bench.c")
+CXX_SOURCE = os.path.join(HERE, "pinocchio_bench.cpp")
+
+C_FLAGS = ["-O2", "-std=c99", "-Wall", "-Wextra"]
+# Never -march=native here: the shipped libpinocchio_default.so is built without it (Eigen alignment).
+CXX_FLAGS = ["-std=c++17", "-O2", "-DNDEBUG",
+             "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DPINOCCHIO_WITH_URDFDOM",
+             "-DPINOCCHIO_URDFDOM_HEADERS_MAJOR_VERSION=3", "-DPINOCCHIO_URDFDOM_HEADERS_MINOR_VERSION=0",
+             "-DPINOCCHIO_URDFDOM_HEADERS_PATCH_VERSION=0",
+             "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+             "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
+EIGEN_DIRS = ["/usr/include/eigen3", "/usr/local/include/eigen3"]
+PAIR_LABEL = "M + nonlinear effects"
+M_TOLERANCE = 1e-9
+VALUE_TOLERANCE = 1e-9
+
+# What the Pinocchio column times, per function suffix (frame functions: per frame ident).
+PIN_ROUTES = {
+    "mass_matrix": "crba",
+    "nonlinear_effects": "nonLinearEffects",
+    "gravity": "computeGeneralizedGravity",
+    "inverse_dynamics": "rnea",
+    "com": "centerOfMass(q, computeSubtreeComs=false)",
+    "centroidal_map": "computeCentroidalMap",
+    "centroidal_bias": "computeCentroidalMomentumTimeVariation(q, v, 0)",
+    "centroidal_bias[dAg]": "computeCentroidalMapTimeVariation + dAg v",
+    "centroidal_inertia": "ccrba",
+    "centroidal_jacobian": "ccrba + Ig^-1 Ag",
+    "position": "forwardKinematics + updateFramePlacement",
+    "rotation": "forwardKinematics + updateFramePlacement",
+    "jacobian": "computeFrameJacobian(LOCAL_WORLD_ALIGNED)",
+    "jdot_v": "forwardKinematics(q, v, 0) + getFrameClassicalAcceleration",
+    PAIR_LABEL: "crba + nonLinearEffects",
+}
+
+
+class BenchError(RuntimeError):
+    pass
+
+
+def _log(msg: str) -> None:
+    print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# locating things
+
+
+def resolve_dir(name_or_dir: str) -> str:
+    """A generated folder, or a robot name meaning ``generated_c/<name>/`` of the repository."""
+    if os.path.isfile(os.path.join(name_or_dir, "manifest.json")):
+        return os.path.abspath(name_or_dir)
+    candidate = os.path.join(REPO_ROOT, "generated_c", name_or_dir)
+    if os.path.isfile(os.path.join(candidate, "manifest.json")):
+        return candidate
+    raise BenchError(f"{name_or_dir}: neither a generated folder (no manifest.json) nor a robot in "
+                     f"{os.path.join(REPO_ROOT, 'generated_c')}/ — run 'wbcgen generate' first")
+
+
+def pinocchio_prefix() -> str | None:
+    """The cmeel prefix holding pin's headers and shared libraries."""
+    env = os.environ.get("WBCGEN_PINOCCHIO_PREFIX")
+    candidates = [env] if env else []
+    candidates += [os.path.join(p, "cmeel.prefix") for p in sys.path if p]
+    for c in candidates:
+        if c and os.path.isfile(os.path.join(c, "lib", "libpinocchio_default.so")) and \
+                os.path.isfile(os.path.join(c, "include", "pinocchio", "config.hpp")):
+            return os.path.abspath(c)
+    return None
+
+
+def pinocchio_version(prefix: str) -> str:
+    with open(os.path.join(prefix, "include", "pinocchio", "config.hpp")) as fh:
+        m = re.search(r'#\s*define\s+PINOCCHIO_VERSION\s+"([^"]+)"', fh.read())
+    return m.group(1) if m else "unknown"
+
+
+def cache_dir() -> str:
+    d = os.environ.get("WBCGEN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "wbcgen")
+    os.makedirs(d, exist_ok=True)
+    return d
+
+
+def _compiler_id(cc: str) -> str:
+    try:
+        return subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    except (OSError, IndexError):
+        raise BenchError(f"compiler {cc!r} not found") from None
+
+
+# ---------------------------------------------------------------------------------------------
+# building
+
+
+def ensure_library(out_dir: str, manifest: dict) -> str:
+    """Build the generated folder if its static library is missing or older than a source."""
+    from codegen.build import build
+
+    lib = os.path.join(out_dir, "build", f"lib{manifest['name']}.a")
+    sources = glob.glob(os.path.join(out_dir, "src", "*.[ch]")) + [os.path.join(out_dir, f"{manifest['name']}.h")]
+    if not os.path.isfile(lib) or any(os.path.getmtime(s) > os.path.getmtime(lib) for s in sources
+                                      if os.path.exists(s)):
+        build(out_dir)
+    return lib
+
+
+def benchable_functions(manifest: dict) -> list[str]:
+    """Functions whose inputs are all among q (nq), v (nv), a (nv): the C driver binds them by name."""
+    sizes = {"q": manifest["nq"], "v": manifest["nv"], "a": manifest["nv"]}
+    out = []
+    for fn in manifest["functions"]:
+        sig = manifest.get("signatures", {}).get(fn)
+        if sig is None or all(name in sizes and rows * cols == sizes[name] for name, rows, cols in sig["inputs"]):
+            out.append(fn)
+        else:
+            _log(f"skipping {fn}: inputs {[i[0] for i in sig['inputs']]} are not (q, v, a)")
+    return out
+
+
+def build_c_driver(out_dir: str, manifest: dict, functions: list[str], work: str) -> str:
+    lib = ensure_library(out_dir, manifest)
+    with open(os.path.join(work, "bench_table.h"), "w") as fh:
+        fh.write(f"/* generated by sim_harness/bench/dynamics.py for {manifest['name']} */\n")
+        fh.write(f'#include "{manifest["name"]}.h"\n#define BENCH_FUNCTIONS \\\n')
+        fh.write("".join(f"    X({fn}) \\\n" for fn in functions) + "\n")
+    exe = os.path.join(work, "dynamics_bench")
+    cc = os.environ.get("CC", "cc")
+    cmd = [cc, *C_FLAGS, "-I", out_dir, "-I", work, C_SOURCE, lib, "-lm", "-o", exe]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BenchError(f"compiling the C driver failed:\n{shlex.join(cmd)}\n{proc.stderr}")
+    return exe
+
+
+_URDFDOM_SHIM = {
+    # pin's parser headers include urdfdom_headers, which cmeel does not ship; they only use these
+    # two types by pointer / reference in declarations, so forward declarations suffice.
+    "model.h": "#pragma once\nnamespace urdf { class ModelInterface; }\n",
+    "pose.h": "#pragma once\nnamespace urdf { class Pose; }\n",
+}
+
+
+def cxx_driver_key(prefix: str, cxx: str) -> tuple[str, list[str]]:
+    with open(CXX_SOURCE, "rb") as fh:
+        src = fh.read()
+    flags = list(CXX_FLAGS)
+    h = hashlib.sha256()
+    for part in (src, " ".join(flags).encode(), _compiler_id(cxx).encode(), pinocchio_version(prefix).encode(),
+                 prefix.encode(), json.dumps(_URDFDOM_SHIM, sort_keys=True).encode()):
+        h.update(part)
+        h.update(b"\0")
+    return h.hexdigest()[:16], flags
+
+
+def build_cxx_driver(prefix: str) -> str:
+    """The cached Pinocchio driver, compiled on first use (~1 min, ~2.6 GB of RAM)."""
+    cxx = os.environ.get("CXX", "g++")
+    key, flags = cxx_driver_key(prefix, cxx)
+    exe = os.path.join(cache_dir(), f"pinocchio_bench-{key}")
+    if os.access(exe, os.X_OK):
+        return exe
+    eigen = next((d for d in EIGEN_DIRS if os.path.isfile(os.path.join(d, "Eigen", "Core"))), None)
+    if eigen is None:
+        raise BenchError("Eigen headers not found (install Debian package libeigen3-dev)")
+    lock_path = exe + ".lock"
+    with open(lock_path, "w") as lock:
+        with contextlib.suppress(ImportError):
+            import fcntl
+            fcntl.flock(lock, fcntl.LOCK_EX)  # another process may be building the same key
+        if os.access(exe, os.X_OK):
+            return exe
+        with tempfile.TemporaryDirectory(prefix="wbcgen-pinbench-", dir=cache_dir()) as tmp:
+            inc = [prefix + "/include"]
+            if not os.path.isfile(os.path.join(prefix, "include", "urdf_model", "model.h")):
+                os.makedirs(os.path.join(tmp, "urdf_model"))
+                for name, text in _URDFDOM_SHIM.items():
+                    with open(os.path.join(tmp, "urdf_model", name), "w") as fh:
+                        fh.write(text)
+                inc.append(tmp)
+            lib = os.path.join(prefix, "lib")
+            cmd = [cxx, *flags, *[f"-I{d}" for d in inc], "-isystem", eigen, CXX_SOURCE,
+                   "-o", os.path.join(tmp, "pinocchio_bench"), f"-L{lib}", f"-Wl,-rpath,{lib}",
+                   "-lpinocchio_parsers", "-lpinocchio_default"]
+            _log(f"compiling the Pinocchio driver once (~1 min, cached in {cache_dir()})")
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise BenchError(f"compiling the Pinocchio driver failed:\n{shlex.join(cmd)}\n{proc.stderr[-4000:]}")
+            os.replace(os.path.join(tmp, "pinocchio_bench"), exe)
+    with contextlib.suppress(OSError):
+        os.remove(lock_path)
+    return exe
+
+
+# ---------------------------------------------------------------------------------------------
+# state, running, parsing
+
+
+def write_state(out_dir: str, manifest: dict, path: str, seed: int) -> dict:
+    """A random valid state (joints within limits, unit quaternion), as ours and as Pinocchio's q."""
+    from codegen.check import pinocchio_q, random_state
+    from codegen.model import load_urdf
+
+    model = load_urdf(os.path.join(out_dir, manifest["urdf"]))
+    q, v, a = random_state(model, np.random.default_rng(seed))
+    qp = pinocchio_q(model, q)
+    with open(path, "w") as fh:
+        for key, x in (("q", q), ("qp", qp), ("v", v), ("a", a)):
+            fh.write(f"{key} {len(x)} " + " ".join(f"{t:.17g}" for t in x) + "\n")
+    frames = []
+    for urdf_name, ident in manifest.get("frames", {}).items():
+        kind = model.frame(urdf_name).kind
+        frames.append(f"{urdf_name}={ident}={'BODY' if kind == 'link' else 'JOINT'}")
+    return {"q": q, "qp": qp, "v": v, "a": a, "frames": frames}
+
+
+def parse_timings(text: str) -> dict[str, tuple[int, list[float]]]:
+    out = {}
+    for line in text.splitlines():
+        parts = line.split("\t")
+        if len(parts) == 3:
+            out[parts[0]] = (int(parts[1]), [float(x) for x in parts[2].split()])
+    return out
+
+
+def parse_values(path: str) -> dict[str, np.ndarray]:
+    out = {}
+    with open(path) as fh:
+        for line in fh:
+            parts = line.split()
+            if len(parts) >= 2:
+                out[parts[0]] = np.array([float(x) for x in parts[2:2 + int(parts[1])]])
+    return out
+
+
+def _run(cmd: list[str]) -> str:
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BenchError(f"{shlex.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
+    return proc.stdout
+
+
+def compare_values(gen: dict[str, np.ndarray], ref: dict[str, np.ndarray], name: str) -> tuple[dict, list[str]]:
+    errors, warnings = {}, []
+    for fn, g in gen.items():
+        r = ref.get(fn)
+        if r is None or r.shape != g.shape:
+            continue
+        if fn == f"{name}_mass_matrix":
+            err = float(np.max(np.abs(g - r))) if g.size else 0.0
+            if not err <= M_TOLERANCE:
+                warnings.append(f"generated M and Pinocchio's M differ by {err:.3g} (> {M_TOLERANCE:g}) at the bench state")
+        else:
+            err = float(np.max(np.abs(g - r)) / max(float(np.max(np.abs(r))), 1.0)) if g.size else 0.0
+            if not err <= VALUE_TOLERANCE:
+                warnings.append(f"{fn}: generated and Pinocchio differ by {err:.3g} (relative, > {VALUE_TOLERANCE:g})")
+        errors[fn] = err
+    return errors, warnings
+
+
+def _route(fn: str, name: str, frames: dict) -> str:
+    if fn == PAIR_LABEL:
+        return PIN_ROUTES[PAIR_LABEL]
+    short = fn[len(name) + 1:] if fn.startswith(name + "_") else fn
+    if short in PIN_ROUTES:
+        return PIN_ROUTES[short]
+    for ident in frames.values():
+        if short.startswith(ident + "_") and short[len(ident) + 1:] in PIN_ROUTES:
+            return PIN_ROUTES[short[len(ident) + 1:]]
+    return ""
+
+
+# ---------------------------------------------------------------------------------------------
+# main
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="wbcgen bench dynamics",
+                                description="time the generated kernels against Pinocchio on the same state")
+    p.add_argument("target", metavar="NAME_OR_DIR", help="generated folder, or robot name (generated_c/<name>/)")
+    p.add_argument("--rounds", type=int, default=7, help="alternating runs of each driver (default 7)")
+    p.add_argument("--repeats", type=int, default=3, help="timed loops per function per round (default 3)")
+    p.add_argument("--target-us", type=float, default=2000.0, help="duration of one timed loop, µs (default 2000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random state (default 0)")
+    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    p.add_argument("--no-pinocchio", action="store_true",
+                   help="time the generated code only (also: WBCGEN_BENCH_NO_PINOCCHIO=1)")
+    return p
+
+
+def run(args) -> dict:
+    out_dir = resolve_dir(args.target)
+    from codegen.build import read_manifest
+
+    manifest = read_manifest(out_dir)
+    name = manifest["name"]
+    functions = benchable_functions(manifest)
+    use_pin = not (args.no_pinocchio or os.environ.get("WBCGEN_BENCH_NO_PINOCCHIO", "") not in ("", "0"))
+    warnings: list[str] = []
+    prefix = pinocchio_prefix() if use_pin else None
+    if use_pin and prefix is None:
+        warnings.append("pin's cmeel prefix (libpinocchio_default.so) not found: Pinocchio column skipped")
+        use_pin = False
+
+    with tempfile.TemporaryDirectory(prefix="wbcgen-bench-") as work:
+        c_exe = build_c_driver(out_dir, manifest, functions, work)
+        cxx_exe = build_cxx_driver(prefix) if use_pin else None
+        state_path = os.path.join(work, "state.txt")
+        state = write_state(out_dir, manifest, state_path, args.seed)
+        has_pair = f"{name}_mass_matrix" in functions and f"{name}_nonlinear_effects" in functions
+        c_cmd = [c_exe, state_path, os.path.join(work, "gen_values.txt"), str(args.repeats), str(args.target_us)]
+        if has_pair:
+            c_cmd += [f"{name}_mass_matrix", f"{name}_nonlinear_effects"]
+        cxx_cmd = None
+        if cxx_exe:
+            cxx_cmd = [cxx_exe, os.path.join(out_dir, manifest["urdf"]), state_path,
+                       os.path.join(work, "pin_values.txt"), str(args.repeats), str(args.target_us), name,
+                       *state["frames"]]
+
+        gen_samples: dict[str, list[float]] = {}
+        pin_samples: dict[str, list[float]] = {}
+        gen_calls: dict[str, int] = {}
+        pin_calls: dict[str, int] = {}
+        for rnd in range(max(args.rounds, 1)):
+            # alternate which driver goes first, so that neither always runs on a cold/hot machine
+            order = [("gen", c_cmd), ("pin", cxx_cmd)]
+            if rnd % 2:
+                order.reverse()
+            for which, cmd in order:
+                if cmd is None:
+                    continue
+                samples, calls = (gen_samples, gen_calls) if which == "gen" else (pin_samples, pin_calls)
+                for label, (n, us) in parse_timings(_run(cmd)).items():
+                    samples.setdefault(label, []).extend(us)
+                    calls[label] = n
+
+        value_errors = {}
+        if cxx_exe:
+            value_errors, w = compare_values(parse_values(os.path.join(work, "gen_values.txt")),
+                                             parse_values(os.path.join(work, "pin_values.txt")), name)
+            warnings += w
+
+    rows = []
+    labels = []
+    for fn in functions:  # Pinocchio-only variants "fn[route]" go right under fn, against fn's time
+        labels.append(fn)
+        labels += [lab for lab in pin_samples if lab.startswith(fn + "[")]
+    labels += [PAIR_LABEL] if has_pair else []
+    labels += [lab for lab in pin_samples if lab not in labels]
+    for label in labels:
+        base = label.split("[")[0] if label.endswith("]") else label
+        g = statistics.median(gen_samples[base]) if base in gen_samples else None
+        p = statistics.median(pin_samples[label]) if label in pin_samples else None
+        rows.append({
+            "function": label,
+            "generated_us": g,
+            "pinocchio_us": p,
+            "ratio": (p / g) if (g and p) else None,
+            "pinocchio_route": _route(label, name, manifest.get("frames", {})) if p is not None else "",
+            "generated_calls_per_loop": gen_calls.get(base),
+            "pinocchio_calls_per_loop": pin_calls.get(label),
+            "generated_min_us": min(gen_samples[base]) if base in gen_samples else None,
+            "pinocchio_min_us": min(pin_samples[label]) if label in pin_samples else None,
+            "generated_samples": len(gen_samples.get(base, [])),
+            "pinocchio_samples": len(pin_samples.get(label, [])),
+            "generated_samples_us": gen_samples.get(base, []),
+            "pinocchio_samples_us": pin_samples.get(label, []),
+        })
+    return {
+        "robot": name, "dir": out_dir, "nq": manifest["nq"], "nv": manifest["nv"],
+        "seed": args.seed, "rounds": args.rounds, "repeats_per_round": args.repeats, "target_us": args.target_us,
+        "c_flags": " ".join(C_FLAGS), "cxx_flags": " ".join(CXX_FLAGS) if use_pin else None,
+        "pinocchio_version": pinocchio_version(prefix) if prefix else None,
+        "pinocchio": bool(use_pin),
+        "rows": rows, "value_errors": value_errors, "warnings": warnings,
+    }
+
+
+def format_table(res: dict) -> str:
+    def num(x, fmt):
+        return fmt.format(x) if x is not None else "—"
+
+    lines = [f"{res['robot']}: nq={res['nq']} nv={res['nv']}, median of {res['rounds'] * res['repeats_per_round']} "
+             f"loops of ~{res['target_us']:g} µs, -O2" + (f", Pinocchio {res['pinocchio_version']}"
+                                                         if res["pinocchio"] else ", Pinocchio skipped")]
+    width = max(len(r["function"]) for r in res["rows"]) if res["rows"] else 10
+    lines.append(f"{'function':<{width}}  {'generated µs':>12}  {'Pinocchio µs':>12}  {'ratio':>7}  Pinocchio route")
+    lines.append("-" * (width + 2 + 12 + 2 + 12 + 2 + 7 + 2 + 16))
+    for r in res["rows"]:
+        if r["function"] == PAIR_LABEL:
+            lines.append("-" * (width + 2 + 12 + 2 + 12 + 2 + 7 + 2 + 16))
+        ratio = num(r["ratio"], "{:.2f}x")
+        lines.append(f"{r['function']:<{width}}  {num(r['generated_us'], '{:12.3f}'):>12}  "
+                     f"{num(r['pinocchio_us'], '{:12.3f}'):>12}  {ratio:>7}  {r['pinocchio_route']}")
+    for w in res["warnings"]:
+        lines.append(f"WARNING: {w}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    from codegen.errors import WbcgenError
+
+    try:
+        res = run(args)
+    except (BenchError, WbcgenError) as exc:
+        print(f"wbcgen bench dynamics: {exc}", file=sys.stderr)
+        return 1
+    print(format_table(res), flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=2)
+            fh.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
