@@ -263,8 +263,18 @@ def make_infeasible(rng: np.random.Generator, qp: QP) -> QP:
 # ---------------------------------------------------------------------------------------------
 # Clarabel oracle
 
-def clarabel_solve(qp: QP, tol: float = 1e-11):
-    """Returns (status_string, x) from Clarabel with tight tolerances."""
+def clarabel_solve(qp: QP, tols=(1e-13, 1e-12, 1e-11, 1e-10)):
+    """Returns (status_string, x) from Clarabel at the tightest tolerance it reaches ("Solved")."""
+    if isinstance(tols, float):
+        tols = (tols,)
+    for tol in tols:
+        status, x = _clarabel_once(qp, tol)
+        if status in ("Solved", "PrimalInfeasible"):
+            break
+    return status, x
+
+
+def _clarabel_once(qp: QP, tol: float):
     import clarabel
     from scipy import sparse  # clarabel depends on scipy
 

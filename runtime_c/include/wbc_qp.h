@@ -69,7 +69,7 @@ typedef struct {
     int warm_start;    /* 1: start from the working set stored in work, 0: cold */
     double primal_tol; /* row violation allowed, relative to 1 + |bound| (default 1e-9) */
     double dual_tol;   /* negative multiplier allowed before dropping a row (default 1e-12) */
-    double zero_tol;   /* relative pivot below which a row is dependent (default 1e-11) */
+    double zero_tol;   /* relative pivot below which a row is dependent (default 1e-9) */
 } wbc_qp_settings;
 
 /* Solve summary. */

@@ -178,7 +178,7 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
     s->warm_start = 1;
     s->primal_tol = 1e-9;
     s->dual_tol = 1e-12;
-    s->zero_tol = 1e-11;
+    s->zero_tol = 1e-9;
 }
 
 /* ---- small dense kernels ------------------------------------------------------------- */
@@ -229,6 +229,13 @@ static double btilde(const wbc_qp_problem *p, int c, int s)
     double lo, hi;
     row_bounds(p, c, &lo, &hi);
     return s > 0 ? hi : -lo;
+}
+
+static int is_equality(const wbc_qp_problem *p, int c)
+{
+    double lo, hi;
+    row_bounds(p, c, &lo, &hi);
+    return lo == hi;
 }
 
 /* out = L^-1 (s a_c). */
@@ -407,6 +414,52 @@ static void lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
     }
 }
 
+/*
+ * Polish x against the true residuals of W (x = -L^-T(v + M_W'lam) cancels when lam is large):
+ * r = btilde_W - Atilde_W x, y = G^-1 r, x += L^-T M_W' y, lam -= y.
+ * Returns 1 if x was changed (residual above 1e-2 primal_tol). Scratch: w->tmp, w->u.
+ */
+static int polish(qp_ws *w, const wbc_qp_problem *p, double ptol)
+{
+    const int n = w->n, m = w->m, nW = w->hdr->nW;
+    double *r = w->tmp, *u = w->u, *x = w->xi, worst = 0.0;
+    int i, k;
+    for (k = 0; k < nW; ++k) {
+        const int c = w->Widx[k];
+        const double s = (double)w->Wside[k];
+        const double bt = btilde(p, c, w->Wside[k]);
+        const double ax = c < m ? dot(p->A + (size_t)c * (size_t)n, x, n) : x[c - m];
+        r[k] = bt - s * ax;
+        if (fabs(r[k]) > worst * (1.0 + fabs(bt))) {
+            worst = fabs(r[k]) / (1.0 + fabs(bt));
+        }
+    }
+    if (!(worst > 1e-2 * ptol)) {
+        return 0;
+    }
+    ldl_solve(w, r, r);
+    memset(u, 0, sizeof(double) * (size_t)n);
+    for (k = 0; k < nW; ++k) {
+        const double *mr = w->MW + (size_t)k * (size_t)n;
+        w->lam[k] -= r[k];
+        if (w->lam[k] < 0.0 && !is_equality(p, w->Widx[k])) {
+            w->lam[k] = 0.0;
+        }
+        for (i = 0; i < n; ++i) {
+            u[i] += r[k] * mr[i];
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        const double *Li = w->Lh + (size_t)i * (size_t)n;
+        const double dx = u[i] * w->dinv[i];
+        x[i] += dx;
+        for (k = 0; k < i; ++k) {
+            u[k] -= Li[k] * dx;
+        }
+    }
+    return 1;
+}
+
 /* Remove W entry j: rank-one update of the trailing LDL' block, then compact all arrays. */
 static void ldl_remove(qp_ws *w, int j)
 {
@@ -582,12 +635,6 @@ static double form_d(const qp_ws *w, const wbc_qp_problem *p, int c, int s)
     return (s > 0 ? hi : -lo) + dot(w->mk, w->v, w->n);
 }
 
-static int is_equality(const wbc_qp_problem *p, int c)
-{
-    double lo, hi;
-    row_bounds(p, c, &lo, &hi);
-    return lo == hi;
-}
 
 /* Rebuild the stored working set against the current data; drops entries that no longer fit. */
 static int warm_rebuild(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st)
@@ -628,7 +675,7 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
     wbc_qp_settings st;
     wbc_qp_result res;
     qp_ws w;
-    int status, n, m, i, max_iter, iter = 0;
+    int status, n, m, i, max_iter, iter = 0, npolish = 0;
 
     res.status = WBC_QP_OPTIMAL;
     res.iterations = 0;
@@ -741,6 +788,10 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
             goto fail_reset;
         }
         k = most_violated(&w, problem, st.primal_tol, &side);
+        if (k < 0 && npolish < 2 && polish(&w, problem, st.primal_tol)) {
+            ++npolish;
+            k = most_violated(&w, problem, st.primal_tol, &side);
+        }
         if (k < 0) {
             break; /* optimal */
         }

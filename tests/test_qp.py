@@ -1,0 +1,313 @@
+"""runtime_c QP solver (runtime_c/src/wbc_qp.c) cross-checked against Clarabel, plus its C-side checks.
+
+Random QPs: strictly convex, n 1-60, m 0-200, cond(H) up to 1e7, equality / duplicated / one-sided /
+free rows, active and inactive bounds, fixed variables, and Farkas-built infeasible problems.
+Set WBC_QP_SEED to draw problems never seen before (default: fixed seed, reproducible).
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import qp_helpers as h
+
+N_CHUNKS = 12
+PER_CHUNK = 90  # 1080 random problems in total
+
+
+@pytest.fixture(scope="module")
+def lib():
+    subprocess.run(["make", "-s", "-C", str(h.RUNTIME)], check=True, capture_output=True)
+    assert (h.RUNTIME / "build" / "libwbcrt.so").exists()
+    assert (h.RUNTIME / "build" / "libwbcrt.a").exists()
+    return h.load()
+
+
+def _scale(x):
+    return max(1.0, float(np.max(np.abs(x), initial=0.0)))
+
+
+def _draw(rng):
+    n = int(rng.integers(1, 61))
+    m = int(rng.integers(0, 201))
+    cond = 10.0 ** rng.uniform(0.0, 7.0)
+    infeasible = rng.random() < 0.15
+    return h.random_qp(rng, n, m, cond, infeasible=infeasible)
+
+
+@pytest.mark.parametrize("chunk", range(N_CHUNKS))
+def test_random_vs_clarabel(lib, chunk):
+    rng = np.random.default_rng([h.seed_base(), chunk])
+    failures, n_feas, n_inf = [], 0, 0
+    for t in range(PER_CHUNK):
+        qp = _draw(rng)
+        solver = h.Solver(lib, qp.n, qp.m)
+        st, x, lam, res = solver.solve(qp)
+        cstat, xc = h.clarabel_solve(qp)
+        label = f"chunk {chunk} #{t} {qp.tag}"
+        assert np.all(np.isfinite(x)), f"{label}: x has NaN/inf (status {st})"
+        if not qp.feasible:
+            n_inf += 1
+            assert cstat == "PrimalInfeasible", f"{label}: generator bug, Clarabel says {cstat}"
+            if st != h.INFEASIBLE:
+                failures.append(f"{label}: infeasible QP returned {st}")
+            continue
+        n_feas += 1
+        assert cstat == "Solved", f"{label}: Clarabel {cstat}"
+        if st != h.OPTIMAL:
+            failures.append(f"{label}: status {st} ({lib.wbc_qp_status_message(st).decode()})")
+            continue
+        err = float(np.max(np.abs(x - xc), initial=0.0)) / _scale(xc)
+        stat, viol, sign, comp = h.kkt_residuals(qp, x, lam)
+        if err > 1e-6:
+            failures.append(f"{label}: |x - x_clarabel| / scale = {err:.2e}")
+        if stat > 1e-9 or viol > 1e-8 or sign > 0 or comp > 1e-8:
+            failures.append(f"{label}: KKT stat {stat:.1e} viol {viol:.1e} sign {sign:.1e} comp {comp:.1e}")
+        # the flat ABI (warm from the same buffer) gives the same point
+        st2, x2 = solver.solve_dense(qp)
+        if st2 != h.OPTIMAL or np.max(np.abs(x2 - x), initial=0.0) > 1e-8 * _scale(x):
+            failures.append(f"{label}: flat ABI warm re-solve status {st2}")
+    assert n_feas > 0 and n_inf > 0
+    assert not failures, "\n".join(failures[:20])
+
+
+def _tick_sequence(rng, n=22, m=92, steps=300, drift=1e-2):
+    """Slowly varying QPs (H, g, A, bounds all move) kept feasible around a moving x0."""
+    H0 = h.random_spd(rng, n, 1e3)
+    dH = h.random_spd(rng, n, 10.0)
+    A0 = rng.standard_normal((m, n))
+    dA = rng.standard_normal((m, n))
+    g0 = 20.0 * rng.standard_normal(n)
+    dg = rng.standard_normal(n)
+    x0 = rng.uniform(-1.0, 1.0, n)
+    slack_lo = rng.exponential(1.0, m)
+    slack_hi = rng.exponential(1.0, m)
+    for k in range(steps):
+        s = np.sin(drift * k)
+        H = H0 + s * 0.1 * dH
+        A = A0 + s * 0.05 * dA
+        g = g0 + 5.0 * s * dg
+        ax = A @ (x0 + 0.1 * s)
+        lbA, ubA = ax - slack_lo, ax + slack_hi
+        lbA[:8] = ubA[:8] = ax[:8]  # 8 equality rows (contacts)
+        lbA[8:20] = -np.inf         # one-sided rows
+        lb, ub = -np.full(n, 2.0) + 0.1 * s, np.full(n, 2.0)
+        yield h.QP(H, g, A, lbA, ubA, lb, ub, feasible=True, tag=f"tick {k}")
+
+
+def test_warm_start_sequence(lib):
+    rng = np.random.default_rng([h.seed_base(), 1000])
+    warm = h.Solver(lib, 22, 92)
+    cold = h.Solver(lib, 22, 92)
+    cold_settings = h.Settings()
+    lib.wbc_qp_default_settings(ctypes.byref(cold_settings))
+    cold_settings.warm_start = 0
+    it_warm = it_cold = n_warm = 0
+    for qp in _tick_sequence(rng):
+        st, x, lam, res = warm.solve(qp)
+        stc, xc, _, resc = cold.solve(qp, cold_settings)
+        assert st == h.OPTIMAL and stc == h.OPTIMAL, qp.tag
+        assert np.max(np.abs(x - xc)) <= 1e-8 * _scale(xc), qp.tag
+        it_warm += res.iterations
+        it_cold += resc.iterations
+        n_warm += res.warm_started
+        assert resc.warm_started == 0
+    _, xcl = h.clarabel_solve(qp)
+    assert np.max(np.abs(x - xcl)) <= 1e-6 * _scale(xcl)
+    assert n_warm >= 299
+    assert it_warm < 0.3 * it_cold, (it_warm, it_cold)
+
+
+def test_warm_start_reset(lib):
+    rng = np.random.default_rng([h.seed_base(), 1001])
+    qp = next(_tick_sequence(rng))
+    s = h.Solver(lib, qp.n, qp.m)
+    assert s.solve(qp)[3].warm_started == 0
+    st, x1, _, res = s.solve(qp)
+    assert st == h.OPTIMAL and res.warm_started == 1 and res.iterations == 0
+    s.reset()
+    assert s.solve(qp)[3].warm_started == 0
+    ctypes.memset(s.work, 0, ctypes.sizeof(s.work))  # zeroing is a reset too
+    st, x2, _, res = s.solve(qp)
+    assert res.warm_started == 0 and np.allclose(x1, x2, atol=1e-10)
+    # a failed solve resets the warm start
+    bad = h.QP(qp.H, qp.g * np.nan, qp.A, qp.lbA, qp.ubA, qp.lb, qp.ub)
+    assert s.solve(bad)[0] == h.NONFINITE_INPUT
+    assert s.solve(qp)[3].warm_started == 0
+    # garbage in the buffer is not trusted
+    rnd = np.random.default_rng(5).integers(0, 256, ctypes.sizeof(s.work), dtype=np.uint8)
+    ctypes.memmove(s.work, rnd.tobytes(), ctypes.sizeof(s.work))
+    st, x3, _, _ = s.solve(qp)
+    assert st == h.OPTIMAL and np.allclose(x1, x3, atol=1e-10)
+
+
+def test_small_cases(lib):
+    # unconstrained, no bound arrays
+    H = np.array([[4.0, 1.0], [1.0, 3.0]])
+    g = np.array([1.0, 2.0])
+    st, x, _, _ = h.Solver(lib, 2, 0).solve(h.QP(H, g))
+    assert st == h.OPTIMAL and np.allclose(x, -np.linalg.solve(H, g), atol=1e-14)
+    # n = 1 with a fixed variable
+    st, x, lam, _ = h.Solver(lib, 1, 0).solve(h.QP(np.eye(1), np.ones(1), lb=np.array([0.5]), ub=np.array([0.5])))
+    assert st == h.OPTIMAL and x[0] == pytest.approx(0.5) and lam[0] == pytest.approx(-1.5)
+    # equality row, one-sided row, free row
+    A = np.array([[1.0, 1.0], [1.0, -1.0], [3.0, 7.0]])
+    qp = h.QP(np.eye(2), np.zeros(2), A, np.array([1.0, -np.inf, -np.inf]), np.array([1.0, -0.5, np.inf]))
+    st, x, lam, _ = h.Solver(lib, 2, 3).solve(qp)
+    assert st == h.OPTIMAL and np.allclose(x, [0.25, 0.75], atol=1e-14)
+    # two contradicting bounds through rows -> infeasible, x finite
+    A = np.array([[1.0, 0.0], [1.0, 0.0]])
+    qp = h.QP(np.eye(2), np.zeros(2), A, np.array([1.0, -np.inf]), np.array([np.inf, 0.0]))
+    st, x, _, _ = h.Solver(lib, 2, 2).solve(qp)
+    assert st == h.INFEASIBLE and np.all(np.isfinite(x))
+    # contradicting duplicated equalities
+    A = np.array([[1.0, 2.0], [1.0, 2.0]])
+    qp = h.QP(np.eye(2), np.zeros(2), A, np.array([1.0, 1.5]), np.array([1.0, 1.5]))
+    assert h.Solver(lib, 2, 2).solve(qp)[0] == h.INFEASIBLE
+    # consistent duplicated equalities
+    qp = h.QP(np.eye(2), np.zeros(2), A, np.array([1.0, 1.0]), np.array([1.0, 1.0]))
+    st, x, _, _ = h.Solver(lib, 2, 2).solve(qp)
+    assert st == h.OPTIMAL and np.allclose(x, [0.2, 0.4], atol=1e-14)
+
+
+def _base_qp(rng):
+    qp = h.random_qp(rng, 6, 8, 10.0)
+    qp.lb = -np.ones(6) * 3
+    qp.ub = np.ones(6) * 3
+    return qp
+
+
+BAD_CASES = {
+    "nan_H": (lambda q: q.H.__setitem__((1, 2), np.nan), h.NONFINITE_INPUT),
+    "inf_H": (lambda q: q.H.__setitem__((0, 0), np.inf), h.NONFINITE_INPUT),
+    "nan_g": (lambda q: q.g.__setitem__(3, np.nan), h.NONFINITE_INPUT),
+    "inf_g": (lambda q: q.g.__setitem__(0, -np.inf), h.NONFINITE_INPUT),
+    "nan_A": (lambda q: q.A.__setitem__((2, 1), np.nan), h.NONFINITE_INPUT),
+    "inf_A": (lambda q: q.A.__setitem__((7, 5), np.inf), h.NONFINITE_INPUT),
+    "nan_lbA": (lambda q: q.lbA.__setitem__(0, np.nan), h.NONFINITE_INPUT),
+    "nan_ubA": (lambda q: q.ubA.__setitem__(4, np.nan), h.NONFINITE_INPUT),
+    "nan_lb": (lambda q: q.lb.__setitem__(2, np.nan), h.NONFINITE_INPUT),
+    "nan_ub": (lambda q: q.ub.__setitem__(5, np.nan), h.NONFINITE_INPUT),
+    "lbA_gt_ubA": (lambda q: (q.lbA.__setitem__(1, 2.0), q.ubA.__setitem__(1, 1.0)), h.INCONSISTENT_BOUNDS),
+    "lb_gt_ub": (lambda q: (q.lb.__setitem__(1, 2.0), q.ub.__setitem__(1, 1.0)), h.INCONSISTENT_BOUNDS),
+    "lb_plus_inf": (lambda q: (q.lb.__setitem__(0, np.inf), q.ub.__setitem__(0, np.inf)), h.INCONSISTENT_BOUNDS),
+    "ubA_minus_inf": (lambda q: (q.lbA.__setitem__(3, -np.inf), q.ubA.__setitem__(3, -np.inf)), h.INCONSISTENT_BOUNDS),
+    "asymmetric_H": (lambda q: q.H.__setitem__((0, 1), q.H[0, 1] + 1e-3 * abs(q.H[0, 0])), h.NOT_SYMMETRIC),
+    "indefinite_H": (lambda q: q.H.__setitem__((2, 2), -1.0), h.NOT_POSITIVE_DEFINITE),
+    "singular_H": (lambda q: setattr(q, "H", np.outer(q.H[0], q.H[0])), h.NOT_POSITIVE_DEFINITE),
+    "zero_H": (lambda q: q.H.__setitem__(slice(None), 0.0), h.NOT_POSITIVE_DEFINITE),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CASES))
+def test_bad_input_refused(lib, case):
+    rng = np.random.default_rng(7)
+    qp = _base_qp(rng)
+    qp.H, qp.g, qp.A = qp.H.copy(), qp.g.copy(), qp.A.copy()
+    mutate, expected = BAD_CASES[case]
+    mutate(qp)
+    s = h.Solver(lib, qp.n, qp.m)
+    st, x, lam, res = s.solve(qp)
+    assert st == expected, lib.wbc_qp_status_message(st).decode()
+    assert res.status == st
+    assert np.all(np.isfinite(x)) and np.all(np.isfinite(lam))
+    st2, x2 = s.solve_dense(qp)
+    assert st2 == expected and np.all(np.isfinite(x2))
+
+
+def test_sizes_pointers_work(lib):
+    dp = ctypes.POINTER(ctypes.c_double)
+    H = np.eye(3)
+    g = np.ones(3)
+    x = np.full(3, np.nan)
+    ws = lib.wbc_qp_work_size(3, 2)
+    work = ctypes.create_string_buffer(ws)
+    P = lambda a: a.ctypes.data_as(dp)  # noqa: E731
+    for n, m in [(0, 0), (-1, 0), (3, -1)]:
+        assert lib.wbc_qp_solve_dense(n, m, P(H), P(g), None, None, None, None, None, P(x), work, ws) == h.INVALID_SIZE
+        assert lib.wbc_qp_work_size(n, m) == 0
+    assert lib.wbc_qp_solve_dense(3, 2, P(H), P(g), None, None, None, None, None, P(x), work, ws) == h.NULL_INPUT
+    assert lib.wbc_qp_solve_dense(3, 0, None, P(g), None, None, None, None, None, P(x), work, ws) == h.NULL_INPUT
+    assert lib.wbc_qp_solve_dense(3, 0, P(H), P(g), None, None, None, None, None, None, work, ws) == h.NULL_INPUT
+    assert lib.wbc_qp_solve_dense(3, 0, P(H), P(g), None, None, None, None, None, P(x), None, ws) == h.NULL_INPUT
+    small = lib.wbc_qp_work_size(3, 0) - 1
+    assert lib.wbc_qp_solve_dense(3, 0, P(H), P(g), None, None, None, None, None, P(x), work, small) == h.WORK_TOO_SMALL
+    assert np.all(np.isfinite(x))
+    assert lib.wbc_qp_solve_dense(3, 0, P(H), P(g), None, None, None, None, None, P(x), work, ws) == h.OPTIMAL
+    assert np.allclose(x, -1.0)
+
+
+def test_settings_and_iteration_limit(lib):
+    rng = np.random.default_rng(11)
+    qp = h.random_qp(rng, 30, 120, 1e3)
+    qp.g = qp.g * 50
+    s = h.Solver(lib, qp.n, qp.m)
+    st = h.Settings()
+    lib.wbc_qp_default_settings(ctypes.byref(st))
+    st.max_iter = 2
+    status, x, _, res = s.solve(qp, st)
+    assert status == h.ITERATION_LIMIT and res.iterations == 2 and np.all(np.isfinite(x))
+    for field, value in [("primal_tol", 0.0), ("dual_tol", -1.0), ("zero_tol", 2.0), ("max_iter", -5)]:
+        bad = h.Settings()
+        lib.wbc_qp_default_settings(ctypes.byref(bad))
+        setattr(bad, field, value)
+        assert s.solve(qp, bad)[0] == h.INVALID_SETTINGS, field
+
+
+def test_status_messages(lib):
+    msgs = {c: lib.wbc_qp_status_message(c).decode() for c in range(-11, 1)}
+    assert len(set(msgs.values())) == len(msgs)
+    assert msgs[0] == "optimal" and "infeasible" in msgs[-1]
+    assert lib.wbc_qp_status_message(-1234).decode() == "unknown status"
+
+
+# ---- C-side checks: strict compilers, cross-compilers, C driver, sanitizers, valgrind, fuzz ----
+
+def _make(target, timeout=300, **env):
+    import os
+    e = dict(os.environ, **{k: str(v) for k, v in env.items()})
+    p = subprocess.run(["make", "-C", str(h.RUNTIME), target], capture_output=True, text=True, timeout=timeout, env=e)
+    assert p.returncode == 0, f"make {target} failed:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}"
+    return p.stdout + p.stderr
+
+
+def _need(tool):
+    if shutil.which(tool) is None:
+        pytest.skip(f"{tool} not installed (root Makefile installs it)")
+
+
+def test_clang_strict(lib):
+    _need("clang")
+    _make("clang")
+
+
+def test_cross_cortex_m7(lib):
+    _need("arm-none-eabi-gcc")
+    _make("cross")
+
+
+def test_c_driver(lib):
+    out = _make("ctest")
+    assert "0 failures" in out
+
+
+def test_c_driver_asan_ubsan(lib):
+    _need("clang")
+    out = _make("asan")
+    assert "0 failures" in out
+
+
+def test_c_driver_valgrind(lib):
+    _need("valgrind")
+    out = _make("valgrind", timeout=600)
+    assert "0 failures" in out
+
+
+def test_fuzz(lib):
+    _need("clang")
+    out = _make("fuzz", timeout=300, FUZZ_SECONDS=20)
+    assert "Done" in out and "ERROR" not in out
