@@ -59,6 +59,7 @@ VALUE_TOLERANCE = 1e-9
 # What the Pinocchio column times, per function suffix (frame functions: per frame ident).
 PIN_ROUTES = {
     "mass_matrix": "crba",
+    "mass_matrix[WORLD]": "crba(Convention::WORLD)",
     "nonlinear_effects": "nonLinearEffects",
     "gravity": "computeGeneralizedGravity",
     "inverse_dynamics": "rnea",

@@ -168,6 +168,8 @@ int main(int argc, char ** argv)
   // ---- timed entries: the cheapest Pinocchio route to the same quantity ----
   std::vector<Entry> entries;
   entries.push_back({name + "_mass_matrix", [&] { g_sink = pin::crba(model, data, qp)(0, 0); }});
+  entries.push_back({name + "_mass_matrix[WORLD]", [&] {
+    g_sink = pin::crba(model, data, qp, pin::Convention::WORLD)(0, 0); }});
   entries.push_back({name + "_nonlinear_effects", [&] { g_sink = pin::nonLinearEffects(model, data, qp, v)[0]; }});
   entries.push_back({name + "_gravity", [&] { g_sink = pin::computeGeneralizedGravity(model, data, qp)[0]; }});
   entries.push_back({name + "_inverse_dynamics", [&] { g_sink = pin::rnea(model, data, qp, v, a)[0]; }});
