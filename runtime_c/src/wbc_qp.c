@@ -627,6 +627,25 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
     return kbest;
 }
 
+/* 1 if every row skipped as degenerate holds at x to tol (relative to 1 + |bound|). */
+static int skipped_hold(const qp_ws *w, const wbc_qp_problem *p, double tol)
+{
+    const int n = w->n, m = w->m;
+    int c;
+    for (c = 0; c < m + n; ++c) {
+        double lo, hi, val;
+        if (w->inW[c] != 2u) {
+            continue;
+        }
+        row_bounds(p, c, &lo, &hi);
+        val = c < m ? dot(p->A + (size_t)c * (size_t)n, w->xi, n) : w->xi[c - m];
+        if (!(val - hi <= tol * (1.0 + fabs(hi))) || !(lo - val <= tol * (1.0 + fabs(lo)))) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 /* d_c = s b_c + m_c'v for the row whose m_c is in w->mk. */
 static double form_d(const qp_ws *w, const wbc_qp_problem *p, int c, int s)
 {
@@ -793,6 +812,10 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
             k = most_violated(&w, problem, st.primal_tol, &side);
         }
         if (k < 0) {
+            if (w.nskip > 0 && !skipped_hold(&w, problem, 1e3 * st.primal_tol)) {
+                status = WBC_QP_NUMERICAL_ERROR; /* a degenerate skip did not hold up */
+                goto fail_iterate;
+            }
             break; /* optimal */
         }
         if (iter >= max_iter) {
@@ -842,6 +865,10 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
                         gap += t;
                         scale += fabs(t);
                     }
+                    if (!(fabs(gap) < INFINITY) || !(scale < INFINITY)) {
+                        status = WBC_QP_NUMERICAL_ERROR;
+                        goto fail_iterate;
+                    }
                     if (gap > st.primal_tol * (1.0 + scale)) {
                         status = WBC_QP_INFEASIBLE;
                         goto fail_iterate;
@@ -871,6 +898,10 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
     }
 
     /* Success: outputs, persist the working set. */
+    if (!all_finite(w.xi, (size_t)n) || !all_finite(w.lam, (size_t)w.hdr->nW)) {
+        status = WBC_QP_NUMERICAL_ERROR;
+        goto fail_reset;
+    }
     memcpy(x, w.xi, sizeof(double) * (size_t)n);
     if (lambda != NULL) {
         memset(lambda, 0, sizeof(double) * (size_t)(m + n));
