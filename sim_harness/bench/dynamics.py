@@ -175,21 +175,13 @@ def build_c_driver(out_dir: str, manifest: dict, functions: list[str], work: str
     return exe
 
 
-_URDFDOM_SHIM = {
-    # pin's parser headers include urdfdom_headers, which cmeel does not ship; they only use these
-    # two types by pointer / reference in declarations, so forward declarations suffice.
-    "model.h": "#pragma once\nnamespace urdf { class ModelInterface; }\n",
-    "pose.h": "#pragma once\nnamespace urdf { class Pose; }\n",
-}
-
-
 def cxx_driver_key(prefix: str, cxx: str) -> tuple[str, list[str]]:
     with open(CXX_SOURCE, "rb") as fh:
         src = fh.read()
     flags = list(CXX_FLAGS)
     h = hashlib.sha256()
     for part in (src, " ".join(flags).encode(), _compiler_id(cxx).encode(), pinocchio_version(prefix).encode(),
-                 prefix.encode(), json.dumps(_URDFDOM_SHIM, sort_keys=True).encode()):
+                 prefix.encode()):
         h.update(part)
         h.update(b"\0")
     return h.hexdigest()[:16], flags
@@ -214,12 +206,10 @@ def build_cxx_driver(prefix: str) -> str:
             return exe
         with tempfile.TemporaryDirectory(prefix="wbcgen-pinbench-", dir=cache_dir()) as tmp:
             inc = [prefix + "/include"]
-            if not os.path.isfile(os.path.join(prefix, "include", "urdf_model", "model.h")):
-                os.makedirs(os.path.join(tmp, "urdf_model"))
-                for name, text in _URDFDOM_SHIM.items():
-                    with open(os.path.join(tmp, "urdf_model", name), "w") as fh:
-                        fh.write(text)
-                inc.append(tmp)
+            headers = os.path.join(prefix, "include", "urdfdom_headers")  # pip package cmeel-urdfdom-headers
+            if not os.path.isfile(os.path.join(headers, "urdf_model", "model.h")):
+                raise BenchError("urdfdom headers not found: pip install cmeel-urdfdom-headers")
+            inc.append(headers)
             lib = os.path.join(prefix, "lib")
             cmd = [cxx, *flags, *[f"-I{d}" for d in inc], "-isystem", eigen, CXX_SOURCE,
                    "-o", os.path.join(tmp, "pinocchio_bench"), f"-L{lib}", f"-Wl,-rpath,{lib}",
