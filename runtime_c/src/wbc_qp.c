@@ -183,7 +183,7 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
 
 /* ---- small dense kernels ------------------------------------------------------------- */
 
-static double dot(const double *a, const double *b, int n)
+static inline double dot(const double *a, const double *b, int n)
 {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
     int i = 0;
@@ -263,18 +263,29 @@ static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, double
     }
 }
 
-/* x = -L^-T (v + M_W' lam); returns 0 if x is not finite. */
-static int form_x(qp_ws *w)
+/*
+ * x = -L^-T (v + M_W' lam); returns 0 if x is not finite. If have_u, w->u already holds
+ * M_W' lams (from lam_refine) and only the entries where lam differs from lams are added.
+ */
+static int form_x(qp_ws *w, int have_u)
 {
     const int n = w->n, nW = w->hdr->nW;
     double *u = w->u, *x = w->xi;
     int i, k;
-    memcpy(u, w->v, sizeof(double) * (size_t)n);
+    if (have_u) {
+        for (i = 0; i < n; ++i) {
+            u[i] += w->v[i];
+        }
+    } else {
+        memcpy(u, w->v, sizeof(double) * (size_t)n);
+    }
     for (k = 0; k < nW; ++k) {
         const double *mr = w->MW + (size_t)k * (size_t)n;
-        const double lk = w->lam[k];
-        for (i = 0; i < n; ++i) {
-            u[i] += lk * mr[i];
+        const double lk = have_u ? w->lam[k] - w->lams[k] : w->lam[k];
+        if (lk != 0.0) {
+            for (i = 0; i < n; ++i) {
+                u[i] += lk * mr[i];
+            }
         }
     }
     for (i = n - 1; i >= 0; --i) {
@@ -379,9 +390,10 @@ static void ray_refine(qp_ws *w, double *c)
 
 /*
  * Iterative refinement of lam* against the stored rows: mu_W = d_W + M_W (M_W' lam*) must be
- * 0; while it is not (to 1e-3 primal_tol), lam* -= G^-1 mu_W. Scratch: w->u, w->tmp.
+ * 0; while it is not (to 1e-3 primal_tol), lam* -= G^-1 mu_W. Scratch: w->tmp. Returns 1 when
+ * w->u holds M_W' lam* on exit.
  */
-static void lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
+static int lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
 {
     const int n = w->n, nW = w->hdr->nW;
     double *u = w->u, *mu = w->tmp;
@@ -405,13 +417,14 @@ static void lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
             }
         }
         if (!(worst > 1e-3 * ptol)) {
-            return;
+            return 1; /* u = M_W' lams */
         }
         ldl_solve(w, mu, mu);
         for (k = 0; k < nW; ++k) {
             w->lams[k] -= mu[k];
         }
     }
+    return 0;
 }
 
 /*
@@ -588,40 +601,72 @@ static int cholesky(qp_ws *w, const double *H)
 
 /* ---- the solver ---------------------------------------------------------------------- */
 
+/* Keep row c (value val, bounds lo/hi) as the most violated so far if it beats *best. */
+static void consider(double val, double lo, double hi, double ptol, int c, double *best,
+                     int *kbest, int *side)
+{
+    const double vu = val - hi, vl = lo - val;
+    if (vu > *best && vu > ptol * (1.0 + fabs(hi))) {
+        *best = vu;
+        *kbest = c;
+        *side = 1;
+    }
+    if (vl > *best && vl > ptol * (1.0 + fabs(lo))) {
+        *best = vl;
+        *kbest = c;
+        *side = -1;
+    }
+}
+
 /* Most violated row not in W; returns its index (or -1) and its side in *side. */
 static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, int *side)
 {
     const int n = w->n, m = w->m;
+    const size_t nn = (size_t)n;
     const double *x = w->xi;
+    const unsigned char *inW = w->inW;
     double best = 0.0;
-    int c, kbest = -1;
-    for (c = 0; c < m + n; ++c) {
-        double lo, hi, val, viol;
-        if (w->inW[c]) {
+    int c = 0, j, kbest = -1;
+    /* rows of A, four at a time */
+    for (; c + 4 <= m; c += 4) {
+        const double *a0 = p->A + (size_t)c * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        if (inW[c] && inW[c + 1] && inW[c + 2] && inW[c + 3]) {
             continue;
         }
-        if (c < m) {
-            lo = p->lbA[c];
-            hi = p->ubA[c];
-            if (lo == -INFINITY && hi == INFINITY) {
-                continue;
+        for (j = 0; j < n; ++j) {
+            const double xj = x[j];
+            s0 += a0[j] * xj;
+            s1 += a1[j] * xj;
+            s2 += a2[j] * xj;
+            s3 += a3[j] * xj;
+        }
+        if (!inW[c]) {
+            consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
+        }
+        if (!inW[c + 1]) {
+            consider(s1, p->lbA[c + 1], p->ubA[c + 1], ptol, c + 1, &best, &kbest, side);
+        }
+        if (!inW[c + 2]) {
+            consider(s2, p->lbA[c + 2], p->ubA[c + 2], ptol, c + 2, &best, &kbest, side);
+        }
+        if (!inW[c + 3]) {
+            consider(s3, p->lbA[c + 3], p->ubA[c + 3], ptol, c + 3, &best, &kbest, side);
+        }
+    }
+    for (; c < m; ++c) {
+        if (!inW[c]) {
+            consider(dot(p->A + (size_t)c * nn, x, n), p->lbA[c], p->ubA[c], ptol, c, &best,
+                     &kbest, side);
+        }
+    }
+    /* simple bounds */
+    if (p->lb != NULL || p->ub != NULL) {
+        for (j = 0; j < n; ++j) {
+            if (!inW[m + j]) {
+                consider(x[j], p->lb != NULL ? p->lb[j] : -INFINITY,
+                         p->ub != NULL ? p->ub[j] : INFINITY, ptol, m + j, &best, &kbest, side);
             }
-            val = dot(p->A + (size_t)c * (size_t)n, x, n);
-        } else {
-            row_bounds(p, c, &lo, &hi);
-            val = x[c - m];
-        }
-        viol = val - hi;
-        if (viol > ptol * (1.0 + fabs(hi)) && viol > best) {
-            best = viol;
-            kbest = c;
-            *side = 1;
-        }
-        viol = lo - val;
-        if (viol > ptol * (1.0 + fabs(lo)) && viol > best) {
-            best = viol;
-            kbest = c;
-            *side = -1;
         }
     }
     return kbest;
@@ -767,13 +812,13 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
     for (;;) {
         const int nW = w.hdr->nW;
         double amin = INFINITY;
-        int jblock = -1, k, side = 0;
+        int jblock = -1, k, side = 0, have_u;
 
         for (i = 0; i < nW; ++i) {
             w.lams[i] = -w.dW[i];
         }
         ldl_solve(&w, w.lams, w.lams);
-        lam_refine(&w, problem, st.primal_tol);
+        have_u = lam_refine(&w, problem, st.primal_tol);
         for (i = 0; i < nW; ++i) {
             if (w.lams[i] < -st.dual_tol && !is_equality(problem, w.Widx[i])) {
                 const double a = w.lam[i] / (w.lam[i] - w.lams[i]);
@@ -802,7 +847,7 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
             const double li = w.lams[i];
             w.lam[i] = (li < 0.0 && !is_equality(problem, w.Widx[i])) ? 0.0 : li;
         }
-        if (!form_x(&w)) {
+        if (!form_x(&w, have_u)) {
             status = WBC_QP_NUMERICAL_ERROR;
             goto fail_reset;
         }
