@@ -42,7 +42,7 @@ def _draw(rng):
 @pytest.mark.parametrize("chunk", range(N_CHUNKS))
 def test_random_vs_clarabel(lib, chunk):
     rng = np.random.default_rng([h.seed_base(), chunk])
-    failures, n_feas, n_inf = [], 0, 0
+    failures, n_feas, n_inf, n_oracle_fail = [], 0, 0, 0
     for t in range(PER_CHUNK):
         qp = _draw(rng)
         solver = h.Solver(lib, qp.n, qp.m)
@@ -57,11 +57,13 @@ def test_random_vs_clarabel(lib, chunk):
                 failures.append(f"{label}: infeasible QP returned {st}")
             continue
         n_feas += 1
-        assert cstat == "Solved", f"{label}: Clarabel {cstat}"
         if st != h.OPTIMAL:
             failures.append(f"{label}: status {st} ({lib.wbc_qp_status_message(st).decode()})")
             continue
-        err = float(np.max(np.abs(x - xc), initial=0.0)) / _scale(xc)
+        # Feasible by construction. Clarabel is the oracle when it reaches "Solved"; when it does
+        # not (it can stall at cond(H) ~ 1e7), the KKT conditions below remain the oracle.
+        err = float(np.max(np.abs(x - xc), initial=0.0)) / _scale(xc) if cstat == "Solved" else 0.0
+        n_oracle_fail += cstat != "Solved"
         stat, viol, sign, comp = h.kkt_residuals(qp, x, lam)
         if err > 1e-6:
             failures.append(f"{label}: |x - x_clarabel| / scale = {err:.2e}")
@@ -72,6 +74,7 @@ def test_random_vs_clarabel(lib, chunk):
         if st2 != h.OPTIMAL or np.max(np.abs(x2 - x), initial=0.0) > 1e-8 * _scale(x):
             failures.append(f"{label}: flat ABI warm re-solve status {st2}")
     assert n_feas > 0 and n_inf > 0
+    assert n_oracle_fail <= 3, f"Clarabel failed on {n_oracle_fail} feasible QPs"
     assert not failures, "\n".join(failures[:20])
 
 

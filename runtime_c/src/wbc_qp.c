@@ -874,8 +874,10 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
         {
             const double dk0 = form_d(&w, problem, k, side);
             double lamk = 0.0, dk;
-            int skipped = 0;
-            while (!((dk = ldl_probe(&w, st.zero_tol)) > 0.0)) {
+            int skipped = 0, dropped = 0;
+            /* After a drop along the ray, m_k is independent of W in exact arithmetic: accept
+             * any pivot above rounding (1e-14) rather than zero_tol. */
+            while (!((dk = ldl_probe(&w, dropped ? 1e-14 : st.zero_tol)) > 0.0)) {
                 const int nWc = w.hdr->nW;
                 double *pdir = w.tmp;
                 int r;
@@ -890,20 +892,11 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
                     }
                 }
                 ray_refine(&w, pdir);
-                amin = INFINITY;
-                jblock = -1;
-                for (i = 0; i < nWc; ++i) {
-                    const double pi = -pdir[i];
-                    if (pi < 0.0 && !is_equality(problem, w.Widx[i])) {
-                        const double a = w.lam[i] / (-pi);
-                        if (a < amin) {
-                            amin = a;
-                            jblock = i;
-                        }
-                    }
-                }
-                if (jblock < 0) {
-                    /* Farkas: every x meeting W has s a_k'x >= sum c_i btilde_i = bk + gap. */
+                {
+                    /* m_k = M_W'c: every x with W active has s a_k'x = sum c_i btilde_i =
+                     * btilde_k + gap, so the violation of row k there is gap (Farkas when no
+                     * multiplier blocks). gap at rounding level: row k is degenerate (satisfied
+                     * whenever W is active); skip it until W loses a row. */
                     double gap = -btilde(problem, k, side), scale = fabs(gap);
                     for (i = 0; i < nWc; ++i) {
                         const double t = pdir[i] * btilde(problem, w.Widx[i], w.Wside[i]);
@@ -914,15 +907,33 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
                         status = WBC_QP_NUMERICAL_ERROR;
                         goto fail_iterate;
                     }
-                    if (gap > st.primal_tol * (1.0 + scale)) {
+                    /* coefficients below zero_tol max|c| are rounding noise: they cannot block */
+                    double cmax = 0.0;
+                    for (i = 0; i < nWc; ++i) {
+                        cmax = fabs(pdir[i]) > cmax ? fabs(pdir[i]) : cmax;
+                    }
+                    cmax *= st.zero_tol;
+                    amin = INFINITY;
+                    jblock = -1;
+                    for (i = 0; i < nWc; ++i) {
+                        if (pdir[i] > cmax && !is_equality(problem, w.Widx[i])) {
+                            const double a = w.lam[i] / pdir[i];
+                            if (a < amin) {
+                                amin = a;
+                                jblock = i;
+                            }
+                        }
+                    }
+                    if (jblock < 0 && gap > st.primal_tol * (1.0 + scale)) {
                         status = WBC_QP_INFEASIBLE;
                         goto fail_iterate;
                     }
-                    /* Degenerate: row k is implied by W up to rounding; skip it this solve. */
-                    w.inW[k] = 2u;
-                    ++w.nskip;
-                    skipped = 1;
-                    break;
+                    if (jblock < 0 || (!dropped && fabs(gap) <= st.primal_tol * (1.0 + scale))) {
+                        w.inW[k] = 2u;
+                        ++w.nskip;
+                        skipped = 1;
+                        break;
+                    }
                 }
                 for (i = 0; i < nWc; ++i) {
                     w.lam[i] -= amin * pdir[i];
@@ -930,6 +941,7 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
                 w.lam[jblock] = 0.0;
                 lamk += amin;
                 ldl_remove(&w, jblock);
+                dropped = 1;
                 if (iter >= max_iter) {
                     status = WBC_QP_ITERATION_LIMIT;
                     goto fail_iterate;
