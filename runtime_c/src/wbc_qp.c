@@ -427,6 +427,30 @@ static int lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
     return 0;
 }
 
+/* Max residual of the W rows at x, relative to 1 + |bound|; r (nW) receives btilde - s a'x. */
+static double w_residual(const qp_ws *w, const wbc_qp_problem *p, double *r)
+{
+    const int n = w->n, m = w->m, nW = w->hdr->nW;
+    double worst = 0.0;
+    int k;
+    for (k = 0; k < nW; ++k) {
+        const int c = w->Widx[k];
+        const double bt = btilde(p, c, w->Wside[k]);
+        const double ax = c < m ? dot(p->A + (size_t)c * (size_t)n, w->xi, n) : w->xi[c - m];
+        const double rk = bt - (double)w->Wside[k] * ax;
+        if (r != NULL) {
+            r[k] = rk;
+        }
+        if (!(fabs(rk) <= worst * (1.0 + fabs(bt)))) {
+            worst = fabs(rk) / (1.0 + fabs(bt)); /* NaN propagates as "worse" */
+            if (worst != worst) {
+                return INFINITY;
+            }
+        }
+    }
+    return worst;
+}
+
 /*
  * Polish x against the true residuals of W (x = -L^-T(v + M_W'lam) cancels when lam is large):
  * r = btilde_W - Atilde_W x, y = G^-1 r, x += L^-T M_W' y, lam -= y.
@@ -434,30 +458,18 @@ static int lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
  */
 static int polish(qp_ws *w, const wbc_qp_problem *p, double ptol)
 {
-    const int n = w->n, m = w->m, nW = w->hdr->nW;
-    double *r = w->tmp, *u = w->u, *x = w->xi, worst = 0.0;
+    const int n = w->n, nW = w->hdr->nW;
+    double *r = w->tmp, *u = w->u, *x = w->xi, *save = w->mk;
+    double worst = w_residual(w, p, r), after;
     int i, k;
-    for (k = 0; k < nW; ++k) {
-        const int c = w->Widx[k];
-        const double s = (double)w->Wside[k];
-        const double bt = btilde(p, c, w->Wside[k]);
-        const double ax = c < m ? dot(p->A + (size_t)c * (size_t)n, x, n) : x[c - m];
-        r[k] = bt - s * ax;
-        if (fabs(r[k]) > worst * (1.0 + fabs(bt))) {
-            worst = fabs(r[k]) / (1.0 + fabs(bt));
-        }
-    }
-    if (!(worst > 1e-2 * ptol)) {
+    if (!(worst > 1e-2 * ptol) || worst == INFINITY) {
         return 0;
     }
+    memcpy(save, x, sizeof(double) * (size_t)n);
     ldl_solve(w, r, r);
     memset(u, 0, sizeof(double) * (size_t)n);
     for (k = 0; k < nW; ++k) {
         const double *mr = w->MW + (size_t)k * (size_t)n;
-        w->lam[k] -= r[k];
-        if (w->lam[k] < 0.0 && !is_equality(p, w->Widx[k])) {
-            w->lam[k] = 0.0;
-        }
         for (i = 0; i < n; ++i) {
             u[i] += r[k] * mr[i];
         }
@@ -468,6 +480,17 @@ static int polish(qp_ws *w, const wbc_qp_problem *p, double ptol)
         x[i] += dx;
         for (k = 0; k < i; ++k) {
             u[k] -= Li[k] * dx;
+        }
+    }
+    after = w_residual(w, p, NULL);
+    if (!(after < worst)) {
+        memcpy(x, save, sizeof(double) * (size_t)n); /* no improvement: keep x, lam */
+        return 0;
+    }
+    for (k = 0; k < nW; ++k) {
+        w->lam[k] -= r[k];
+        if (w->lam[k] < 0.0 && !is_equality(p, w->Widx[k])) {
+            w->lam[k] = 0.0;
         }
     }
     return 1;
@@ -857,8 +880,9 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
             k = most_violated(&w, problem, st.primal_tol, &side);
         }
         if (k < 0) {
-            if (w.nskip > 0 && !skipped_hold(&w, problem, 1e3 * st.primal_tol)) {
-                status = WBC_QP_NUMERICAL_ERROR; /* a degenerate skip did not hold up */
+            if ((w.nskip > 0 && !skipped_hold(&w, problem, 1e3 * st.primal_tol)) ||
+                !(w_residual(&w, problem, NULL) <= 1e3 * st.primal_tol)) {
+                status = WBC_QP_NUMERICAL_ERROR; /* a skipped or an active row does not hold */
                 goto fail_iterate;
             }
             break; /* optimal */
