@@ -13,6 +13,7 @@ from codegen.build import build
 from codegen.emit import generate
 from codegen.spec import load_spec
 from conftest import REPO
+from test_robots import full_mass_matrix
 
 ROBOTS = ["towr_isir", "towr_isir_arm", "quad_isir"]
 
@@ -56,8 +57,7 @@ def test_mujoco_mass_matrix_equals_generated(robot, tmp_path):
         q[7:] = np.where(limited, rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi)), rng.uniform(-np.pi, np.pi, mj.nv - 6))
         data.qpos[:] = q
         mujoco.mj_forward(mj, data)
-        M_mj = np.zeros((mj.nv, mj.nv))
-        mujoco.mj_fullM(mj, M_mj, data.qM) if hasattr(data, "qM") else mujoco.mj_fullM(mj, data, M_mj)
+        M_mj = full_mass_matrix(mj, data)
         # MuJoCo's free joint: qvel = [world linear, body angular]; ours: [body linear, body angular]
         R = np.zeros(9)
         mujoco.mju_quat2Mat(R, quat)
