@@ -1,0 +1,194 @@
+/*
+ * wbc_linalg.h - small dense linear algebra for the whole-body controller tick.
+ *
+ * All matrices are dense, row-major, contiguous double arrays; "A (m x n)" means m rows of n
+ * entries, A_ij at A[i*n + j]. Sizes are meant for n up to ~64 (naive loops, no blocking).
+ * The caller owns all memory; the only function needing scratch is wbc_pinv, whose size in
+ * doubles is wbc_linalg_pinv_work(m, n). No malloc, no stdio, no global mutable state.
+ *
+ * Every function that can fail returns an int status (wbc_linalg_status): 0 ok, < 0 failure.
+ * Sizes may be 0 (an empty operation, returns 0); negative sizes or sizes above
+ * WBC_LINALG_MAX_DIM return WBC_LINALG_INVALID_SIZE. A NULL pointer for a non-empty array
+ * returns WBC_LINALG_NULL_INPUT. Output arrays are never touched when a size / pointer /
+ * argument check fails.
+ *
+ * Non-finite inputs: the factorizations (Cholesky, QR, pinv, damped inverse) check their
+ * input and return WBC_LINALG_NONFINITE_INPUT; the products and triangular solves are plain
+ * arithmetic (a NaN in gives a NaN out) - check inputs once with wbc_all_finite().
+ *
+ * Aliasing: outputs must not overlap inputs unless a function says "in place" / "may equal".
+ * Exact pointer equality of an output with an input of a product is detected
+ * (WBC_LINALG_ALIASED); partial overlaps are not and are undefined.
+ */
+#ifndef WBC_LINALG_H
+#define WBC_LINALG_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Largest accepted dimension (keeps every index product inside 32-bit size_t). */
+#define WBC_LINALG_MAX_DIM 4096
+
+/* Transpose flags of wbc_gemm / wbc_gemv. */
+#define WBC_NOTRANS 0
+#define WBC_TRANS 1
+
+/* Triangle selectors of wbc_symmetrize. */
+#define WBC_LOWER 0   /* the lower triangle is the source: A_ij = A_ji for j > i */
+#define WBC_UPPER 1   /* the upper triangle is the source: A_ij = A_ji for j < i */
+#define WBC_AVERAGE 2 /* A = (A + A') / 2 */
+
+/* Status codes: 0 ok, < 0 failure. */
+typedef enum {
+    WBC_LINALG_OK = 0,
+    WBC_LINALG_INVALID_SIZE = -1,            /* negative size, size > MAX_DIM, or n < k in QR */
+    WBC_LINALG_NULL_INPUT = -2,              /* required pointer is NULL */
+    WBC_LINALG_NOT_POSITIVE_DEFINITE = -3,   /* Cholesky pivot <= 4 (n+1) eps a_jj (or <= 0) */
+    WBC_LINALG_SINGULAR = -4,                /* triangular factor with a zero / non-finite diagonal */
+    WBC_LINALG_NONFINITE_INPUT = -5,         /* NaN/inf in the input of a factorization */
+    WBC_LINALG_WORK_TOO_SMALL = -6,          /* work_size below the required doubles */
+    WBC_LINALG_ALIASED = -7,                 /* output pointer equals an input pointer */
+    WBC_LINALG_INVALID_ARGUMENT = -8         /* bad flag (trans, uplo) */
+} wbc_linalg_status;
+
+/* Human-readable message for a status code (never NULL). */
+const char *wbc_linalg_status_message(int status);
+
+/* 1 if all n entries of x are finite (no NaN, no inf), else 0. n <= 0 gives 1; NULL with
+ * n > 0 gives 0. */
+int wbc_all_finite(const double *x, int n);
+
+/* ---- products ------------------------------------------------------------------------ */
+
+/*
+ * C = alpha op(A) op(B) + beta C, op(X) = X or X' by transA / transB (WBC_NOTRANS, WBC_TRANS).
+ * op(A) is (m x k): A is (m x k), or (k x m) if transposed. op(B) is (k x n): B is (k x n),
+ * or (n x k) if transposed. C (m x n). beta == 0 never reads C (C may hold NaN);
+ * beta == 1 is the accumulate form C += alpha op(A) op(B). C must not equal A or B.
+ */
+int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
+             const double *B, double beta, double *C);
+
+/* C (m x n) = A (m x k) B (k x n). */
+int wbc_matmul(int m, int k, int n, const double *A, const double *B, double *C);
+
+/* C (m x n) = A' B with A (k x m), B (k x n). */
+int wbc_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C);
+
+/* C (m x n) = A B' with A (m x k), B (n x k). */
+int wbc_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C);
+
+/* C (m x n) += alpha op(A) op(B)  (wbc_gemm with beta = 1). */
+int wbc_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
+                   const double *A, const double *B, double *C);
+
+/*
+ * y = alpha op(A) x + beta y with A (m x n). trans == WBC_NOTRANS: x (n), y (m);
+ * trans == WBC_TRANS: x (m), y (n). beta == 0 never reads y. y must not equal x or A.
+ */
+int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
+             double beta, double *y);
+
+/* y (m) = A x, A (m x n), x (n). */
+int wbc_matvec(int m, int n, const double *A, const double *x, double *y);
+
+/* y (n) = A' x, A (m x n), x (m). */
+int wbc_matvec_t(int m, int n, const double *A, const double *x, double *y);
+
+/* y (m) += A x, A (m x n), x (n). */
+int wbc_matvec_acc(int m, int n, const double *A, const double *x, double *y);
+
+/* y (n) += A' x, A (m x n), x (m). */
+int wbc_matvec_t_acc(int m, int n, const double *A, const double *x, double *y);
+
+/* In place on A (n x n): copy one triangle onto the other (uplo = WBC_LOWER / WBC_UPPER is
+ * the source), or average A and A' (WBC_AVERAGE). */
+int wbc_symmetrize(int n, double *A, int uplo);
+
+/* ---- Cholesky ------------------------------------------------------------------------ */
+
+/*
+ * A = L L' in place: A (n x n) symmetric positive definite, only its lower triangle is read.
+ * On success A holds L (lower, positive diagonal) with the strict upper triangle set to 0.
+ * Fails with WBC_LINALG_NOT_POSITIVE_DEFINITE when a pivot d_j (= L_jj^2) is not above
+ * 4 (n+1) DBL_EPSILON a_jj (a rounding-level pivot: numerically singular), or a_jj <= 0;
+ * then A holds a partial factor. NaN/inf in the lower triangle: WBC_LINALG_NONFINITE_INPUT
+ * (A untouched).
+ */
+int wbc_chol(int n, double *A);
+
+/* Solve L L' X = B in place: L (n x n) from wbc_chol (lower triangle read), B (n x k)
+ * overwritten by X. WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or
+ * not finite. */
+int wbc_chol_solve(int n, int k, const double *L, double *B);
+
+/* Ainv (n x n) = (L L')^-1, full symmetric, from the factor L (n x n, lower triangle read).
+ * Ainv may equal L (in place: the factor is replaced by the inverse). */
+int wbc_chol_inverse(int n, const double *L, double *Ainv);
+
+/* Triangular solves with L (n x n) lower (only the lower triangle is read), in place on B.
+ * WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or not finite. */
+int wbc_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n x k) */
+int wbc_trsm_lt(int n, int k, const double *L, double *B); /* L' X = B, B (n x k) */
+int wbc_trsm_rn(int n, int k, const double *L, double *B); /* X L  = B, B (k x n) */
+int wbc_trsm_rt(int n, int k, const double *L, double *B); /* X L' = B, B (k x n) */
+
+/* ---- Householder QR (thesis (2.64): J_c' = Q [R; 0]) -------------------------------- */
+
+/*
+ * A (n x k), n >= k: A = Q [R; 0] with Q = H_0 H_1 ... H_{k-1} (n x n) orthogonal,
+ * H_j = I - tau_j v_j v_j', v_j = [0 (j); 1; A[j+1..n-1, j]], and R (k x k) upper triangular
+ * with diag(R) >= 0 (the reflector maps x to +|x| e_1, Parlett's stable formula).
+ * In place (compact form): on return the upper triangle of A's first k rows is R, the
+ * entries below the diagonal are the v_j tails; tau (k) receives the tau_j.
+ * NaN/inf in A: WBC_LINALG_NONFINITE_INPUT (A untouched). n < k: WBC_LINALG_INVALID_SIZE.
+ */
+int wbc_qr(int n, int k, double *A, double *tau);
+
+/* R (k x k) = the upper triangle of the compact QR (n x k), zeros below the diagonal. */
+int wbc_qr_r(int n, int k, const double *QR, double *R);
+
+/* Q (n x n) explicit orthogonal factor from the compact QR (n x k) and tau (k). */
+int wbc_qr_q(int n, int k, const double *QR, const double *tau, double *Q);
+
+/* B (n x m) = Q' B in place, from the compact QR (n x k) and tau (k). */
+int wbc_qr_apply_qt(int n, int k, const double *QR, const double *tau, int m, double *B);
+
+/* B (n x m) = Q B in place, from the compact QR (n x k) and tau (k). */
+int wbc_qr_apply_q(int n, int k, const double *QR, const double *tau, int m, double *B);
+
+/* B (m x n) = B Q in place, from the compact QR (n x k) and tau (k). */
+int wbc_qr_apply_q_right(int n, int k, const double *QR, const double *tau, int m,
+                         double *B);
+
+/* ---- pseudo-inverses ----------------------------------------------------------------- */
+
+/* Doubles of work needed by wbc_pinv for A (m x n): m*m (0 for invalid sizes). */
+size_t wbc_linalg_pinv_work(int m, int n);
+
+/*
+ * Damped right pseudo-inverse  Apinv (n x m) = A' (A A' + lambda^2 I)^-1, A (m x n), via a
+ * Cholesky factor of A A' + lambda^2 I (m x m, in work). lambda = 0: the exact right inverse
+ * (A Apinv = I) for full row rank; WBC_LINALG_NOT_POSITIVE_DEFINITE if A A' + lambda^2 I is
+ * numerically singular (rank-deficient A with lambda = 0). work: >= wbc_linalg_pinv_work(m, n)
+ * doubles. NaN/inf in A or lambda: WBC_LINALG_NONFINITE_INPUT. Apinv must not equal A.
+ */
+int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
+             size_t work_size);
+
+/*
+ * Damped inverse Xinv (r x r) = (X + lambda^2 I)^-1 of a symmetric positive semi-definite
+ * X (r x r, lower triangle read), by Cholesky. Xinv is full symmetric and may equal X
+ * (in place). WBC_LINALG_NOT_POSITIVE_DEFINITE if X + lambda^2 I is numerically singular
+ * (then Xinv holds garbage). NaN/inf in X or lambda: WBC_LINALG_NONFINITE_INPUT.
+ */
+int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* WBC_LINALG_H */

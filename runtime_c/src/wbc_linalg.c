@@ -1,0 +1,625 @@
+/*
+ * wbc_linalg.c - small dense row-major linear algebra (see include/wbc_linalg.h).
+ *
+ * Products: naive i-p-j loops (row-major friendly), sizes ~64.
+ * Cholesky: A = L L', row-oriented (Cholesky-Crout), pivot d_j = a_jj - sum_p L_jp^2
+ *   accepted when d_j > 4 (n+1) eps a_jj (the rounding level of d_j, see Higham, ASNA 10.1).
+ * Inverse from the factor: L^-1 in place (column by column, bottom-up), then
+ *   A^-1 = L^-T L^-1 in place (lower triangle, row by row), mirrored to the upper triangle.
+ * QR: Householder, H x = |x| e_1 with v = x - |x| e_1 computed stably as
+ *   v_1 = -sigma / (x_1 + |x|) when x_1 > 0 (Golub & Van Loan, Alg. 5.1.1), v scaled to
+ *   v_1 = 1, so diag(R) >= 0 without a sign flip afterwards.
+ * Pinv: A^+ = A' G^-1, G = A A' + lambda^2 I = L L', formed as Y = A' then Y L' = ... solved
+ *   by two right-side triangular solves on the rows of Y (no transposed copy needed).
+ */
+#include "wbc_linalg.h"
+
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+/* ---- helpers ------------------------------------------------------------------------- */
+
+/* Flat index of (i, j) in a row-major array with ld columns. */
+static size_t ix(int i, int j, int ld) { return (size_t)i * (size_t)ld + (size_t)j; }
+
+/* 0 if a size is valid, else WBC_LINALG_INVALID_SIZE. */
+static int bad_size(int s) { return (s < 0 || s > WBC_LINALG_MAX_DIM) ? 1 : 0; }
+
+/* 1 if an array of 'count' entries is needed but p is NULL. */
+static int missing(const void *p, size_t count) { return (count > 0 && p == NULL) ? 1 : 0; }
+
+/* 1 if the diagonal of the lower factor L (n x n) has a zero or non-finite entry. */
+static int bad_diag(int n, const double *L)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        double d = L[ix(i, i, n)];
+        if (d == 0.0 || !isfinite(d)) return 1;
+    }
+    return 0;
+}
+
+/* 1 if the lower triangle of A (n x n) is all finite. */
+static int lower_finite(int n, const double *A)
+{
+    int i, j;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j <= i; ++j)
+            if (!isfinite(A[ix(i, j, n)])) return 0;
+    return 1;
+}
+
+const char *wbc_linalg_status_message(int status)
+{
+    switch (status) {
+    case WBC_LINALG_OK: return "ok";
+    case WBC_LINALG_INVALID_SIZE: return "invalid size";
+    case WBC_LINALG_NULL_INPUT: return "required pointer is NULL";
+    case WBC_LINALG_NOT_POSITIVE_DEFINITE: return "matrix not (numerically) positive definite";
+    case WBC_LINALG_SINGULAR: return "triangular factor is singular";
+    case WBC_LINALG_NONFINITE_INPUT: return "NaN or inf in the input";
+    case WBC_LINALG_WORK_TOO_SMALL: return "work buffer too small";
+    case WBC_LINALG_ALIASED: return "output aliases an input";
+    case WBC_LINALG_INVALID_ARGUMENT: return "invalid flag argument";
+    default: return "unknown status";
+    }
+}
+
+int wbc_all_finite(const double *x, int n)
+{
+    int i;
+    if (n <= 0) return 1;
+    if (x == NULL) return 0;
+    for (i = 0; i < n; ++i)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+/* ---- products ------------------------------------------------------------------------ */
+
+int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
+             const double *B, double beta, double *C)
+{
+    int i, j, p;
+    size_t mn;
+    if ((transA != WBC_NOTRANS && transA != WBC_TRANS) ||
+        (transB != WBC_NOTRANS && transB != WBC_TRANS))
+        return WBC_LINALG_INVALID_ARGUMENT;
+    if (bad_size(m) || bad_size(k) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    mn = (size_t)m * (size_t)n;
+    if (mn == 0) return WBC_LINALG_OK;
+    if (missing(C, mn) || missing(A, (size_t)m * (size_t)k) || missing(B, (size_t)k * (size_t)n))
+        return WBC_LINALG_NULL_INPUT;
+    if (k > 0 && (C == A || C == B)) return WBC_LINALG_ALIASED;
+
+    /* C = beta C (never reads C when beta == 0) */
+    if (beta == 0.0) {
+        for (i = 0; i < m * n; ++i) C[i] = 0.0;
+    } else if (beta != 1.0) {
+        for (i = 0; i < m * n; ++i) C[i] *= beta;
+    }
+    if (k == 0 || alpha == 0.0) return WBC_LINALG_OK;
+
+    if (transB == WBC_NOTRANS) {
+        /* C_i: += (alpha op(A)_ip) B_p: */
+        for (i = 0; i < m; ++i) {
+            double *ci = C + ix(i, 0, n);
+            for (p = 0; p < k; ++p) {
+                double a = alpha * (transA == WBC_NOTRANS ? A[ix(i, p, k)] : A[ix(p, i, m)]);
+                const double *bp = B + ix(p, 0, n);
+                if (a == 0.0) continue;
+                for (j = 0; j < n; ++j) ci[j] += a * bp[j];
+            }
+        }
+    } else {
+        /* C_ij += alpha sum_p op(A)_ip B_jp */
+        for (i = 0; i < m; ++i) {
+            for (j = 0; j < n; ++j) {
+                const double *bj = B + ix(j, 0, k);
+                double s = 0.0;
+                if (transA == WBC_NOTRANS) {
+                    const double *ai = A + ix(i, 0, k);
+                    for (p = 0; p < k; ++p) s += ai[p] * bj[p];
+                } else {
+                    for (p = 0; p < k; ++p) s += A[ix(p, i, m)] * bj[p];
+                }
+                C[ix(i, j, n)] += alpha * s;
+            }
+        }
+    }
+    return WBC_LINALG_OK;
+}
+
+int wbc_matmul(int m, int k, int n, const double *A, const double *B, double *C)
+{
+    return wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
+}
+
+int wbc_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C)
+{
+    return wbc_gemm(WBC_TRANS, WBC_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
+}
+
+int wbc_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C)
+{
+    return wbc_gemm(WBC_NOTRANS, WBC_TRANS, m, k, n, 1.0, A, B, 0.0, C);
+}
+
+int wbc_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
+                   const double *A, const double *B, double *C)
+{
+    return wbc_gemm(transA, transB, m, k, n, alpha, A, B, 1.0, C);
+}
+
+int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
+             double beta, double *y)
+{
+    int i, j, ny, nx;
+    if (trans != WBC_NOTRANS && trans != WBC_TRANS) return WBC_LINALG_INVALID_ARGUMENT;
+    if (bad_size(m) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    ny = trans == WBC_NOTRANS ? m : n;
+    nx = trans == WBC_NOTRANS ? n : m;
+    if (ny == 0) return WBC_LINALG_OK;
+    if (missing(y, (size_t)ny) || missing(x, (size_t)nx) || missing(A, (size_t)m * (size_t)n))
+        return WBC_LINALG_NULL_INPUT;
+    if (nx > 0 && ((const double *)y == x || (const double *)y == A)) return WBC_LINALG_ALIASED;
+
+    if (beta == 0.0) {
+        for (i = 0; i < ny; ++i) y[i] = 0.0;
+    } else if (beta != 1.0) {
+        for (i = 0; i < ny; ++i) y[i] *= beta;
+    }
+    if (nx == 0 || alpha == 0.0) return WBC_LINALG_OK;
+
+    if (trans == WBC_NOTRANS) {
+        /* y_i += alpha A_i: x */
+        for (i = 0; i < m; ++i) {
+            const double *ai = A + ix(i, 0, n);
+            double s = 0.0;
+            for (j = 0; j < n; ++j) s += ai[j] * x[j];
+            y[i] += alpha * s;
+        }
+    } else {
+        /* y += (alpha x_i) A_i: */
+        for (i = 0; i < m; ++i) {
+            const double *ai = A + ix(i, 0, n);
+            double a = alpha * x[i];
+            if (a == 0.0) continue;
+            for (j = 0; j < n; ++j) y[j] += a * ai[j];
+        }
+    }
+    return WBC_LINALG_OK;
+}
+
+int wbc_matvec(int m, int n, const double *A, const double *x, double *y)
+{
+    return wbc_gemv(WBC_NOTRANS, m, n, 1.0, A, x, 0.0, y);
+}
+
+int wbc_matvec_t(int m, int n, const double *A, const double *x, double *y)
+{
+    return wbc_gemv(WBC_TRANS, m, n, 1.0, A, x, 0.0, y);
+}
+
+int wbc_matvec_acc(int m, int n, const double *A, const double *x, double *y)
+{
+    return wbc_gemv(WBC_NOTRANS, m, n, 1.0, A, x, 1.0, y);
+}
+
+int wbc_matvec_t_acc(int m, int n, const double *A, const double *x, double *y)
+{
+    return wbc_gemv(WBC_TRANS, m, n, 1.0, A, x, 1.0, y);
+}
+
+int wbc_symmetrize(int n, double *A, int uplo)
+{
+    int i, j;
+    if (uplo != WBC_LOWER && uplo != WBC_UPPER && uplo != WBC_AVERAGE)
+        return WBC_LINALG_INVALID_ARGUMENT;
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (A == NULL) return WBC_LINALG_NULL_INPUT;
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < i; ++j) {
+            double *lo = A + ix(i, j, n), *up = A + ix(j, i, n);
+            if (uplo == WBC_LOWER) {
+                *up = *lo;
+            } else if (uplo == WBC_UPPER) {
+                *lo = *up;
+            } else {
+                double s = 0.5 * (*lo + *up);
+                *lo = s;
+                *up = s;
+            }
+        }
+    }
+    return WBC_LINALG_OK;
+}
+
+/* ---- Cholesky ------------------------------------------------------------------------ */
+
+int wbc_chol(int n, double *A)
+{
+    int i, j, p;
+    double tol;
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (A == NULL) return WBC_LINALG_NULL_INPUT;
+    if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
+    tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
+
+    /* row j of L: L_ji = (a_ji - sum_{p<i} L_jp L_ip) / L_ii for i < j, then the pivot */
+    for (j = 0; j < n; ++j) {
+        double *lj = A + ix(j, 0, n);
+        double ajj = lj[j], d;
+        for (i = 0; i < j; ++i) {
+            const double *li = A + ix(i, 0, n);
+            double s = lj[i];
+            for (p = 0; p < i; ++p) s -= lj[p] * li[p];
+            lj[i] = s / li[i];
+        }
+        d = ajj;
+        for (p = 0; p < j; ++p) d -= lj[p] * lj[p];
+        if (!(ajj > 0.0) || !(d > tol * ajj) || !isfinite(d)) return WBC_LINALG_NOT_POSITIVE_DEFINITE;
+        lj[j] = sqrt(d);
+        for (p = j + 1; p < n; ++p) lj[p] = 0.0;
+    }
+    return WBC_LINALG_OK;
+}
+
+/* Checks shared by the triangular solves: L (n x n), B with n*k entries. */
+static int trsm_check(int n, int k, const double *L, const double *B)
+{
+    if (bad_size(n) || bad_size(k)) return WBC_LINALG_INVALID_SIZE;
+    if ((size_t)n * (size_t)k == 0) return 1; /* empty: nothing to do */
+    if (L == NULL || B == NULL) return WBC_LINALG_NULL_INPUT;
+    if (bad_diag(n, L)) return WBC_LINALG_SINGULAR;
+    return WBC_LINALG_OK;
+}
+
+/* L X = B, B (n x k): forward substitution on rows of B. */
+static void trsm_ln_raw(int n, int k, const double *L, double *B)
+{
+    int i, p, c;
+    for (i = 0; i < n; ++i) {
+        double *bi = B + ix(i, 0, k);
+        double inv;
+        for (p = 0; p < i; ++p) {
+            double l = L[ix(i, p, n)];
+            const double *bp = B + ix(p, 0, k);
+            if (l == 0.0) continue;
+            for (c = 0; c < k; ++c) bi[c] -= l * bp[c];
+        }
+        inv = 1.0 / L[ix(i, i, n)];
+        for (c = 0; c < k; ++c) bi[c] *= inv;
+    }
+}
+
+/* L' X = B, B (n x k): backward substitution, (L')_ip = L_pi. */
+static void trsm_lt_raw(int n, int k, const double *L, double *B)
+{
+    int i, p, c;
+    for (i = n - 1; i >= 0; --i) {
+        double *bi = B + ix(i, 0, k);
+        double inv;
+        for (p = i + 1; p < n; ++p) {
+            double l = L[ix(p, i, n)];
+            const double *bp = B + ix(p, 0, k);
+            if (l == 0.0) continue;
+            for (c = 0; c < k; ++c) bi[c] -= l * bp[c];
+        }
+        inv = 1.0 / L[ix(i, i, n)];
+        for (c = 0; c < k; ++c) bi[c] *= inv;
+    }
+}
+
+/* X L = B, B (k x n): per row x, L' x' = b' (backward). */
+static void trsm_rn_raw(int n, int k, const double *L, double *B)
+{
+    int r, j, p;
+    for (r = 0; r < k; ++r) {
+        double *x = B + ix(r, 0, n);
+        for (j = n - 1; j >= 0; --j) {
+            double s = x[j];
+            for (p = j + 1; p < n; ++p) s -= x[p] * L[ix(p, j, n)];
+            x[j] = s / L[ix(j, j, n)];
+        }
+    }
+}
+
+/* X L' = B, B (k x n): per row x, L x' = b' (forward). */
+static void trsm_rt_raw(int n, int k, const double *L, double *B)
+{
+    int r, j, p;
+    for (r = 0; r < k; ++r) {
+        double *x = B + ix(r, 0, n);
+        for (j = 0; j < n; ++j) {
+            const double *lj = L + ix(j, 0, n);
+            double s = x[j];
+            for (p = 0; p < j; ++p) s -= lj[p] * x[p];
+            x[j] = s / lj[j];
+        }
+    }
+}
+
+int wbc_trsm_ln(int n, int k, const double *L, double *B)
+{
+    int st = trsm_check(n, k, L, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    trsm_ln_raw(n, k, L, B);
+    return WBC_LINALG_OK;
+}
+
+int wbc_trsm_lt(int n, int k, const double *L, double *B)
+{
+    int st = trsm_check(n, k, L, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    trsm_lt_raw(n, k, L, B);
+    return WBC_LINALG_OK;
+}
+
+int wbc_trsm_rn(int n, int k, const double *L, double *B)
+{
+    int st = trsm_check(n, k, L, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    trsm_rn_raw(n, k, L, B);
+    return WBC_LINALG_OK;
+}
+
+int wbc_trsm_rt(int n, int k, const double *L, double *B)
+{
+    int st = trsm_check(n, k, L, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    trsm_rt_raw(n, k, L, B);
+    return WBC_LINALG_OK;
+}
+
+int wbc_chol_solve(int n, int k, const double *L, double *B)
+{
+    int st = trsm_check(n, k, L, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    trsm_ln_raw(n, k, L, B);
+    trsm_lt_raw(n, k, L, B);
+    return WBC_LINALG_OK;
+}
+
+int wbc_chol_inverse(int n, const double *L, double *Ainv)
+{
+    int i, j, p;
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (L == NULL || Ainv == NULL) return WBC_LINALG_NULL_INPUT;
+    if (bad_diag(n, L)) return WBC_LINALG_SINGULAR;
+    if (Ainv != L) {
+        for (i = 0; i < n; ++i)
+            for (j = 0; j <= i; ++j) Ainv[ix(i, j, n)] = L[ix(i, j, n)];
+    }
+    /* X = L^-1 in place (lower). X L = I: for i > j, X_ij = -(sum_{p=j+1..i} X_ip L_pj) / L_jj.
+     * Columns j right to left (uses finished columns p > j), rows i bottom-up (row i only
+     * reads L_pj for p <= i, not yet overwritten), X_jj = 1 / L_jj last. */
+    for (j = n - 1; j >= 0; --j) {
+        double ljj = Ainv[ix(j, j, n)];
+        for (i = n - 1; i > j; --i) {
+            double s = 0.0;
+            for (p = j + 1; p <= i; ++p) s += Ainv[ix(i, p, n)] * Ainv[ix(p, j, n)];
+            Ainv[ix(i, j, n)] = -s / ljj;
+        }
+        Ainv[ix(j, j, n)] = 1.0 / ljj;
+    }
+    /* A^-1 = X' X in place: (X'X)_ij = sum_{p>=i} X_pi X_pj for j <= i. Row i reads rows
+     * p >= i only; within row i, j ascending so X_ij is overwritten after its last use
+     * (X_ii is used by every j, written last). */
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j <= i; ++j) {
+            double s = 0.0;
+            for (p = i; p < n; ++p) s += Ainv[ix(p, i, n)] * Ainv[ix(p, j, n)];
+            Ainv[ix(i, j, n)] = s;
+        }
+    }
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < i; ++j) Ainv[ix(j, i, n)] = Ainv[ix(i, j, n)];
+    return WBC_LINALG_OK;
+}
+
+/* ---- Householder QR ------------------------------------------------------------------ */
+
+/* Apply H_j = I - tau v v' (v = [0 (j); 1; QR[j+1.., j]]) from the left to columns c0..m-1
+ * of B (n x m). */
+static void house_left(int n, int k, const double *QR, int j, double tau, int m, int c0,
+                       double *B)
+{
+    int i, c;
+    if (tau == 0.0) return;
+    for (c = c0; c < m; ++c) {
+        double w = B[ix(j, c, m)];
+        for (i = j + 1; i < n; ++i) w += QR[ix(i, j, k)] * B[ix(i, c, m)];
+        w *= tau;
+        if (w == 0.0) continue;
+        B[ix(j, c, m)] -= w;
+        for (i = j + 1; i < n; ++i) B[ix(i, c, m)] -= w * QR[ix(i, j, k)];
+    }
+}
+
+int wbc_qr(int n, int k, double *A, double *tau)
+{
+    int i, j;
+    if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
+    if (k == 0) return WBC_LINALG_OK;
+    if (A == NULL || tau == NULL) return WBC_LINALG_NULL_INPUT;
+    if (!wbc_all_finite(A, n * k)) return WBC_LINALG_NONFINITE_INPUT;
+
+    for (j = 0; j < k; ++j) {
+        /* reflector for x = A[j.., j]: H x = |x| e_1 */
+        double scale = 0.0, x1, sigma = 0.0, mu, v1, beta;
+        for (i = j; i < n; ++i) {
+            double a = fabs(A[ix(i, j, k)]);
+            if (a > scale) scale = a;
+        }
+        if (scale == 0.0) { /* zero column: H = I, R_jj = 0 */
+            tau[j] = 0.0;
+            continue;
+        }
+        x1 = A[ix(j, j, k)] / scale;
+        for (i = j + 1; i < n; ++i) {
+            double a = A[ix(i, j, k)] / scale;
+            sigma += a * a;
+        }
+        if (sigma == 0.0) {
+            /* x = x1 e_1: H = I if x1 >= 0, else H = I - 2 e_1 e_1' (sign flip) */
+            for (i = j + 1; i < n; ++i) A[ix(i, j, k)] = 0.0;
+            beta = x1 >= 0.0 ? 0.0 : 2.0;
+            tau[j] = beta;
+            if (beta != 0.0) {
+                house_left(n, k, A, j, beta, k, j + 1, A);
+                A[ix(j, j, k)] = -A[ix(j, j, k)];
+            }
+            continue;
+        }
+        mu = sqrt(x1 * x1 + sigma);
+        v1 = x1 <= 0.0 ? x1 - mu : -sigma / (x1 + mu);
+        beta = 2.0 * v1 * v1 / (sigma + v1 * v1);
+        for (i = j + 1; i < n; ++i) A[ix(i, j, k)] = (A[ix(i, j, k)] / scale) / v1;
+        tau[j] = beta;
+        house_left(n, k, A, j, beta, k, j + 1, A);
+        A[ix(j, j, k)] = mu * scale;
+    }
+    return WBC_LINALG_OK;
+}
+
+int wbc_qr_r(int n, int k, const double *QR, double *R)
+{
+    int i, j;
+    if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
+    if (k == 0) return WBC_LINALG_OK;
+    if (QR == NULL || R == NULL) return WBC_LINALG_NULL_INPUT;
+    if (QR == (const double *)R && n > 1) return WBC_LINALG_ALIASED;
+    for (i = 0; i < k; ++i)
+        for (j = 0; j < k; ++j) R[ix(i, j, k)] = j >= i ? QR[ix(i, j, k)] : 0.0;
+    return WBC_LINALG_OK;
+}
+
+/* Checks shared by the Q routines. Returns 1 for an empty no-op. */
+static int qr_check(int n, int k, const double *QR, const double *tau, int m, const double *B)
+{
+    if (bad_size(n) || bad_size(k) || bad_size(m) || n < k) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0 || m == 0) return 1;
+    if (B == NULL || (k > 0 && (QR == NULL || tau == NULL))) return WBC_LINALG_NULL_INPUT;
+    if (k > 0 && (B == QR || B == tau)) return WBC_LINALG_ALIASED;
+    return WBC_LINALG_OK;
+}
+
+int wbc_qr_q(int n, int k, const double *QR, const double *tau, double *Q)
+{
+    int i, j;
+    int st = qr_check(n, k, QR, tau, n, Q);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) Q[ix(i, j, n)] = i == j ? 1.0 : 0.0;
+    /* Q = H_0 (H_1 (... H_{k-1} I)); before H_j, columns < j are still unit columns with
+     * zeros in rows >= j, so only columns >= j change */
+    for (j = k - 1; j >= 0; --j) house_left(n, k, QR, j, tau[j], n, j, Q);
+    return WBC_LINALG_OK;
+}
+
+int wbc_qr_apply_qt(int n, int k, const double *QR, const double *tau, int m, double *B)
+{
+    int j;
+    int st = qr_check(n, k, QR, tau, m, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    for (j = 0; j < k; ++j) house_left(n, k, QR, j, tau[j], m, 0, B);
+    return WBC_LINALG_OK;
+}
+
+int wbc_qr_apply_q(int n, int k, const double *QR, const double *tau, int m, double *B)
+{
+    int j;
+    int st = qr_check(n, k, QR, tau, m, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    for (j = k - 1; j >= 0; --j) house_left(n, k, QR, j, tau[j], m, 0, B);
+    return WBC_LINALG_OK;
+}
+
+int wbc_qr_apply_q_right(int n, int k, const double *QR, const double *tau, int m, double *B)
+{
+    int r, j, i;
+    int st = qr_check(n, k, QR, tau, m, B);
+    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
+    /* B Q = B H_0 H_1 ... H_{k-1}; row b: b H = b - tau (b v) v' */
+    for (r = 0; r < m; ++r) {
+        double *b = B + ix(r, 0, n);
+        for (j = 0; j < k; ++j) {
+            double w;
+            if (tau[j] == 0.0) continue;
+            w = b[j];
+            for (i = j + 1; i < n; ++i) w += b[i] * QR[ix(i, j, k)];
+            w *= tau[j];
+            b[j] -= w;
+            for (i = j + 1; i < n; ++i) b[i] -= w * QR[ix(i, j, k)];
+        }
+    }
+    return WBC_LINALG_OK;
+}
+
+/* ---- pseudo-inverses ----------------------------------------------------------------- */
+
+size_t wbc_linalg_pinv_work(int m, int n)
+{
+    if (bad_size(m) || bad_size(n)) return 0;
+    return (size_t)m * (size_t)m;
+}
+
+int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
+             size_t work_size)
+{
+    int i, j, p;
+    double l2;
+    int st;
+    if (bad_size(m) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if ((size_t)m * (size_t)n == 0) return WBC_LINALG_OK;
+    if (A == NULL || Apinv == NULL || work == NULL) return WBC_LINALG_NULL_INPUT;
+    if (work_size < wbc_linalg_pinv_work(m, n)) return WBC_LINALG_WORK_TOO_SMALL;
+    if (A == (const double *)Apinv || work == Apinv || (const double *)work == A)
+        return WBC_LINALG_ALIASED;
+    if (!isfinite(lambda) || !wbc_all_finite(A, m * n)) return WBC_LINALG_NONFINITE_INPUT;
+    l2 = lambda * lambda;
+
+    /* G = A A' + lambda^2 I, lower triangle */
+    for (i = 0; i < m; ++i) {
+        const double *ai = A + ix(i, 0, n);
+        for (j = 0; j <= i; ++j) {
+            const double *aj = A + ix(j, 0, n);
+            double s = 0.0;
+            for (p = 0; p < n; ++p) s += ai[p] * aj[p];
+            work[ix(i, j, m)] = i == j ? s + l2 : s;
+        }
+    }
+    st = wbc_chol(m, work);
+    if (st != WBC_LINALG_OK) return st;
+    /* Y = A' (n x m); Y G = A' -> (Y L) L' = A': solve Z L' = A', then Y L = Z */
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < m; ++j) Apinv[ix(i, j, m)] = A[ix(j, i, n)];
+    trsm_rt_raw(m, n, work, Apinv);
+    trsm_rn_raw(m, n, work, Apinv);
+    return WBC_LINALG_OK;
+}
+
+int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
+{
+    int i, j, st;
+    double l2;
+    if (bad_size(r)) return WBC_LINALG_INVALID_SIZE;
+    if (r == 0) return WBC_LINALG_OK;
+    if (X == NULL || Xinv == NULL) return WBC_LINALG_NULL_INPUT;
+    if (!isfinite(lambda) || !lower_finite(r, X)) return WBC_LINALG_NONFINITE_INPUT;
+    l2 = lambda * lambda;
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j <= i; ++j) {
+            double v = X[ix(i, j, r)];
+            Xinv[ix(i, j, r)] = i == j ? v + l2 : v;
+        }
+    }
+    st = wbc_chol(r, Xinv);
+    if (st != WBC_LINALG_OK) return st;
+    return wbc_chol_inverse(r, Xinv, Xinv);
+}
