@@ -1,0 +1,78 @@
+"""Metrics of a logged run (the dict of arrays that run.py saves as log.npz).
+
+Log arrays (K ticks): t (K), q (K, nq), v (K, nv), tau (K, na) applied (clipped), tau_cmd (K, na),
+com, com_ref (K, 3), wheel, wheel_ref (K, nw), fn (K, nc) normal forces, qp_fail (K) bool,
+tick_us (K), rpy (K, 3), contact_z (K, nc), ground_z (K), clipped (K) entries clipped per tick.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+METRIC_KEYS = [
+    "fell", "fell_time_s", "ticks", "sim_seconds", "com_rms_err_m", "com_max_err_m",
+    "min_normal_force_N", "qp_failures", "tick_us_median", "tick_us_max", "realtime_factor",
+    "torque_clip_fraction", "wheel_contact_fraction", "com_rel_height_rms_err_m", "base_tilt_max_rad",
+    "wheel_rms_err_rad", "max_abs_torque_Nm",
+]
+
+
+def fell_now(q: np.ndarray, rpy: np.ndarray, nominal_base_height: float, ground_z: float = 0.0) -> bool:
+    """Fall criterion: base height < 50 % nominal, |roll| or |pitch| > 0.8 rad, or any NaN."""
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(rpy))):
+        return True
+    if q[2] - ground_z < 0.5 * nominal_base_height:
+        return True
+    return bool(abs(rpy[0]) > 0.8 or abs(rpy[1]) > 0.8)
+
+
+def tilt(q: np.ndarray) -> np.ndarray:
+    """Angle between base z and world z for each row of q (K, nq): acos(R_zz)."""
+    x, y = q[:, 3], q[:, 4]
+    n2 = np.sum(q[:, 3:7] ** 2, axis=1)
+    rzz = 1.0 - 2.0 * (x * x + y * y) / n2
+    return np.arccos(np.clip(rzz, -1.0, 1.0))
+
+
+def _f(x) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float) -> dict:
+    K = int(log["t"].size)
+    sim_seconds = float(log["t"][-1] - log["t"][0] + log.get("period", 0.0)) if K else 0.0
+    err = log["com"] - log["com_ref"]
+    fn = log["fn"]
+    rel = log["com"][:, 2] - np.mean(log["contact_z"], axis=1) if fn.shape[1] else log["com"][:, 2]
+    rel_ref = log["com_ref"][:, 2] - log["ground_z"]
+    werr = log["wheel"] - log["wheel_ref"]
+    n_tau = log["tau"].size
+    return {
+        "fell": bool(fell),
+        "fell_time_s": fell_time,
+        "ticks": K,
+        "sim_seconds": sim_seconds,
+        "com_rms_err_m": [_f(x) for x in np.sqrt(np.mean(err ** 2, axis=0))] if K else [None] * 3,
+        "com_max_err_m": _f(np.max(np.linalg.norm(err, axis=1))) if K else None,
+        "min_normal_force_N": [_f(x) for x in np.min(fn, axis=0)] if K else [],
+        "qp_failures": int(np.sum(log["qp_fail"])),
+        "tick_us_median": _f(np.median(log["tick_us"])) if K else None,
+        "tick_us_max": _f(np.max(log["tick_us"])) if K else None,
+        "realtime_factor": _f(sim_seconds / wall_seconds) if wall_seconds > 0 else None,
+        "torque_clip_fraction": float(np.sum(log["clipped"]) / n_tau) if n_tau else 0.0,
+        "wheel_contact_fraction": float(np.mean(np.all(fn > 0.0, axis=1))) if K else 0.0,
+        "com_rel_height_rms_err_m": _f(np.sqrt(np.mean((rel - rel_ref) ** 2))) if K else None,
+        "base_tilt_max_rad": _f(np.max(tilt(log["q"]))) if K else None,
+        "wheel_rms_err_rad": [_f(x) for x in np.sqrt(np.mean(werr ** 2, axis=0))] if K else [],
+        "max_abs_torque_Nm": _f(np.max(np.abs(log["tau"]))) if n_tau else None,
+    }
+
+
+def summary_lines(m: dict) -> list[str]:
+    def fmt(x):
+        if isinstance(x, list):
+            return "[" + ", ".join(fmt(e) for e in x) + "]"
+        if isinstance(x, float):
+            return f"{x:.4g}"
+        return str(x)
+    return [f"  {k:28s} {fmt(m[k])}" for k in m]

@@ -1,0 +1,289 @@
+"""MuJoCo model of a wbcgen robot, seen through the public conventions (DESIGN.md §3).
+
+State in OUR (Pinocchio) convention, sizes for n joints (nq = 7 + n, nv = 6 + n):
+
+    q = [p_b (3, world), quat (x, y, z, w), one angle per joint in manifest order]
+    v = [v_b (3, base frame), w_b (3, base frame), joint rates in manifest order]
+
+MuJoCo's free joint stores qpos quat as (w, x, y, z), qvel[0:3] = world-frame linear velocity of
+the body origin, qvel[3:6] = body-frame angular velocity; hence v_b = R^T qvel[0:3].
+
+Contacts come from robot.toml [[contacts]]: each contact's `frame` (URDF link, or a massless link
+that the MJCF turned into a site) names an MJCF body; the collision geoms of that body (contype or
+conaffinity != 0) are the contact's wheel cylinder / foot sphere.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tomllib
+
+import mujoco
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROBOTS_DIR = os.path.join(ROOT, "robots")
+GENERATED_DIR = os.path.join(ROOT, "generated_c")
+
+
+def load_spec(robot_name: str) -> dict:
+    with open(os.path.join(ROBOTS_DIR, robot_name, "robot.toml"), "rb") as fh:
+        return tomllib.load(fh)
+
+
+def manifest_joints(robot_name: str) -> list[str]:
+    """Joint names in our q/v order (generated_c/<name>/manifest.json "joints")."""
+    path = os.path.join(GENERATED_DIR, robot_name, "manifest.json")
+    with open(path) as fh:
+        return list(json.load(fh)["joints"])
+
+
+def quat_xyzw_to_R(qx: np.ndarray) -> np.ndarray:
+    x, y, z, w = qx / np.linalg.norm(qx)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def rpy_from_R(R: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw with R = Rz(yaw) Ry(pitch) Rx(roll) (the thesis' (3.36) Euler angles)."""
+    pitch = np.arcsin(np.clip(-R[2, 0], -1.0, 1.0))
+    roll = np.arctan2(R[2, 1], R[2, 2])
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+class MujocoRobot:
+    """One MuJoCo model + data of robots/<name>/, read and driven in manifest joint order."""
+
+    def __init__(self, robot_name: str):
+        self.name = robot_name
+        self.spec = load_spec(robot_name)
+        self.robot_dir = os.path.join(ROBOTS_DIR, robot_name)
+        self.model = mujoco.MjModel.from_xml_path(os.path.join(self.robot_dir, self.spec["robot"]["mjcf"]))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.joint_names = manifest_joints(robot_name)
+        self.n_joints = len(self.joint_names)
+        self.nq, self.nv = 7 + self.n_joints, 6 + self.n_joints
+        if m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"{robot_name}: MJCF joint 0 is not the free joint")
+        self.base_body = int(m.jnt_bodyid[0])
+        jids = [m.joint(n).id for n in self.joint_names]
+        self.qadr = np.array([m.jnt_qposadr[j] for j in jids], dtype=int)
+        self.dadr = np.array([m.jnt_dofadr[j] for j in jids], dtype=int)
+        # motors: joint name -> actuator id
+        self.actuator_of: dict[str, int] = {}
+        for a in range(m.nu):
+            if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+                self.actuator_of[m.joint(int(m.actuator_trnid[a, 0])).name] = a
+        self.actuated_joints = [n for n in self.joint_names if n in self.actuator_of]
+        self.ctrl_lo = m.actuator_ctrlrange[:, 0].copy()
+        self.ctrl_hi = m.actuator_ctrlrange[:, 1].copy()
+        # contacts in robot.toml order
+        self.contacts = list(self.spec.get("contacts", []))
+        self.contact_names = [c["name"] for c in self.contacts]
+        self.contact_body = []
+        self.contact_geoms: list[set[int]] = []
+        for c in self.contacts:
+            b = self._body_of_frame(c["frame"])
+            geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == b
+                     and (m.geom_contype[g] != 0 or m.geom_conaffinity[g] != 0)}
+            if not geoms:
+                raise ValueError(f"{robot_name}: contact {c['name']}: no collision geom on body {m.body(b).name}")
+            self.contact_body.append(b)
+            self.contact_geoms.append(geoms)
+        self.geom_to_contact = {g: i for i, gs in enumerate(self.contact_geoms) for g in gs}
+        self.total_mass = float(np.sum(m.body_mass))
+        self.weight = self.total_mass * float(-m.opt.gravity[2])
+        self.nominal_base_height = float(self.spec["nominal"]["base_height"])
+        self.dt = float(m.opt.timestep)
+        self._pushes: list[tuple[float, float, int, np.ndarray]] = []
+        self.clip_entries = 0
+        self.apply_entries = 0
+        self.reset()
+
+    # -------------------------------------------------------------------- set-up
+    def _body_of_frame(self, frame: str) -> int:
+        m = self.model
+        bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, frame)
+        if bid >= 0:
+            return int(bid)
+        sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, frame)
+        if sid >= 0:
+            return int(m.site_bodyid[sid])
+        raise ValueError(f"{self.name}: contact frame {frame!r} is neither an MJCF body nor a site")
+
+    def reset(self, keyframe: str | None = "stand") -> None:
+        """Reset to a keyframe (None: the model's qpos0), clear pushes and the clip counters."""
+        if keyframe is None:
+            mujoco.mj_resetData(self.model, self.data)
+        else:
+            mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(keyframe).id)
+        self._pushes.clear()
+        self.clip_entries = 0
+        self.apply_entries = 0
+        mujoco.mj_forward(self.model, self.data)
+
+    # -------------------------------------------------------------------- state
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q (nq), v (nv)) in our convention (see module docstring)."""
+        d = self.data
+        q = np.empty(self.nq)
+        q[0:3] = d.qpos[0:3]
+        q[3:6] = d.qpos[4:7]
+        q[6] = d.qpos[3]
+        q[7:] = d.qpos[self.qadr]
+        R = quat_xyzw_to_R(q[3:7])
+        v = np.empty(self.nv)
+        v[0:3] = R.T @ d.qvel[0:3]
+        v[3:6] = d.qvel[3:6]
+        v[6:] = d.qvel[self.dadr]
+        return q, v
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Inverse of state() (then mj_forward)."""
+        d = self.data
+        d.qpos[0:3] = q[0:3]
+        d.qpos[3] = q[6]
+        d.qpos[4:7] = q[3:6]
+        d.qpos[self.qadr] = q[7:]
+        R = quat_xyzw_to_R(np.asarray(q[3:7], float))
+        d.qvel[0:3] = R @ v[0:3]
+        d.qvel[3:6] = v[3:6]
+        d.qvel[self.dadr] = v[6:]
+        mujoco.mj_forward(self.model, self.data)
+
+    def base_rotation(self) -> np.ndarray:
+        return self.data.xmat[self.base_body].reshape(3, 3).copy()
+
+    def base_rpy(self) -> np.ndarray:
+        return rpy_from_R(self.base_rotation())
+
+    def com(self) -> np.ndarray:
+        """Whole-body CoM (3), world."""
+        return self.data.subtree_com[self.base_body].copy()
+
+    def com_vel(self) -> np.ndarray:
+        """Whole-body CoM velocity (3), world (total linear momentum / mass)."""
+        # cvel of each body is [angular; linear] at subtree_com[0]; the linear momentum is
+        # sum m_i (v_lin_i + w_i x (x_ci - c0)), which mj_subtreeVel gives as subtree_linvel.
+        mujoco.mj_subtreeVel(self.model, self.data)
+        return self.data.subtree_linvel[self.base_body].copy()
+
+    def body_velocity_world(self, body: str) -> np.ndarray:
+        """[linear (3); angular (3)] of a body origin, world-aligned axes (mj_objectVelocity)."""
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY,
+                                 self.model.body(body).id, res, 0)
+        return np.concatenate([res[3:6], res[0:3]])
+
+    def body_position(self, body: str) -> np.ndarray:
+        return self.data.xpos[self.model.body(body).id].copy()
+
+    def contact_frame_positions(self) -> np.ndarray:
+        """(n_contacts, 3) world positions of the contacts' frames (wheel centre / foot site)."""
+        out = np.zeros((len(self.contacts), 3))
+        for i, c in enumerate(self.contacts):
+            sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, c["frame"])
+            out[i] = self.data.site_xpos[sid] if sid >= 0 else self.data.xpos[self.contact_body[i]]
+        return out
+
+    def contact_points_z(self) -> np.ndarray:
+        """Height of each contact's lowest point: wheel centre - r (wheel), sphere centre - r (foot)."""
+        p = self.contact_frame_positions()
+        r = np.array([float(c.get("radius", self._sphere_radius(i))) for i, c in enumerate(self.contacts)])
+        return p[:, 2] - r
+
+    def _sphere_radius(self, i: int) -> float:
+        for g in self.contact_geoms[i]:
+            if self.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+                return float(self.model.geom_size[g, 0])
+        return 0.0
+
+    def contact_normal_forces(self) -> np.ndarray:
+        """(n_contacts,) total normal force [N] between each contact's geoms and anything else."""
+        m, d = self.model, self.data
+        out = np.zeros(len(self.contacts))
+        f6 = np.zeros(6)
+        for k in range(d.ncon):
+            con = d.contact[k]
+            i = self.geom_to_contact.get(int(con.geom1), self.geom_to_contact.get(int(con.geom2)))
+            if i is None:
+                continue
+            mujoco.mj_contactForce(m, d, k, f6)
+            out[i] += f6[0]
+        return out
+
+    def other_contact_force(self) -> float:
+        """Total normal force on collision geoms that are NOT a declared contact (torso on floor)."""
+        m, d = self.model, self.data
+        tot = 0.0
+        f6 = np.zeros(6)
+        for k in range(d.ncon):
+            con = d.contact[k]
+            if int(con.geom1) in self.geom_to_contact or int(con.geom2) in self.geom_to_contact:
+                continue
+            mujoco.mj_contactForce(m, d, k, f6)
+            tot += f6[0]
+        return tot
+
+    def wheel_angles(self) -> np.ndarray:
+        """Angle of each wheel contact's wheel joint (contact order, wheel contacts only)."""
+        return np.array([self.data.qpos[self.model.jnt_qposadr[self.model.joint(c["wheel_joint"]).id]]
+                         for c in self.contacts if c.get("type") == "wheel"])
+
+    # -------------------------------------------------------------------- actuation
+    def apply(self, tau: np.ndarray, joint_names: list[str]) -> np.ndarray:
+        """Write joint torques to the motors of `joint_names` (clipped to ctrlrange); returns the
+        applied (clipped) torques. Joints without a motor raise. Non-finite torques become 0."""
+        tau = np.asarray(tau, dtype=float).reshape(-1)
+        if tau.size != len(joint_names):
+            raise ValueError(f"apply: {tau.size} torques for {len(joint_names)} joints")
+        out = np.empty_like(tau)
+        for k, (jn, t) in enumerate(zip(joint_names, tau)):
+            a = self.actuator_of.get(jn)
+            if a is None:
+                raise ValueError(f"apply: joint {jn!r} has no motor")
+            if not np.isfinite(t):
+                t = 0.0
+                self.clip_entries += 1
+            c = min(max(t, self.ctrl_lo[a]), self.ctrl_hi[a])
+            if c != t:
+                self.clip_entries += 1
+            self.data.ctrl[a] = c
+            out[k] = c
+        self.apply_entries += tau.size
+        self.last_clipped = int(np.sum(out != tau))
+        return out
+
+    def push(self, force_world, duration: float = 0.2, body: str = "base_link",
+             start: float | None = None, torque_world=None) -> None:
+        """Apply a world-frame force (and optional torque) at the body's CoM via xfrc_applied from
+        `start` (default: now) for `duration` seconds."""
+        t0 = self.time if start is None else float(start)
+        w = np.zeros(6)
+        w[0:3] = force_world
+        if torque_world is not None:
+            w[3:6] = torque_world
+        self._pushes.append((t0, t0 + float(duration), self.model.body(body).id, w))
+
+    def _apply_pushes(self) -> None:
+        self.data.xfrc_applied[:] = 0.0
+        t = self.time
+        for t0, t1, b, w in self._pushes:
+            if t0 - 1e-12 <= t < t1 - 1e-12:
+                self.data.xfrc_applied[b] += w
+
+    def step(self, n: int = 1) -> None:
+        """n physics steps (ctrl held), then mj_forward so every reading matches the new state."""
+        for _ in range(n):
+            self._apply_pushes()
+            mujoco.mj_step(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)

@@ -1,0 +1,186 @@
+"""Closed-loop MuJoCo run of a controller on a scenario: `wbcgen sim SCENARIO --out DIR`.
+
+Controller interface (narrow on purpose):
+
+    controller.actuated_joints            list of joint names, the order of tau
+    controller.step(q, v, ref, t) -> (tau, info)
+        q (7 + n), v (6 + n) in our convention (sim_harness/mujoco_robot.py), ref = Scenario.reference
+        info: optional "qp_status" (list of ints, 0 ok, < 0 failure), "contact_forces" (3 nc),
+              "tick_us" (float, the controller's own timing of its C tick)
+
+Each control tick (period 2 ms = 2 MuJoCo steps of 1 ms): read the state, build the reference,
+call the controller, apply tau (clipped to the motor ranges), step. Outputs in DIR: log.npz (every
+tick), metrics.json (metrics.py) and the Fig. 4.5-style PNGs (plots.py).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from . import metrics as metrics_mod
+from . import scenarios
+from .mujoco_robot import MujocoRobot
+
+CONTROLLERS = ["pinv", "pwqp", "phqp", "phwqp", "pd"]
+
+
+class ControllerUnavailable(RuntimeError):
+    pass
+
+
+def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD):
+    """Controller by name for a robot (name or MujocoRobot). 'pd' is the harness' stand-in; the
+    others come from sim_harness.controllers.make(name, robot_name, period)."""
+    robot_name = robot if isinstance(robot, str) else robot.name
+    if name == "pd":
+        from .pd_controller import PDController
+        return PDController(robot_name)
+    try:
+        from . import controllers  # noqa: F401  (written alongside: the generated-C controllers)
+    except ModuleNotFoundError as e:
+        if e.name in ("sim_harness.controllers",):
+            raise ControllerUnavailable(f"controller {name!r} needs sim_harness.controllers, which is not "
+                                        f"available yet (use --controller pd)") from e
+        raise ControllerUnavailable(f"controller {name!r}: sim_harness.controllers failed to import: {e}") from e
+    except ImportError as e:
+        raise ControllerUnavailable(f"controller {name!r}: sim_harness.controllers failed to import: {e}") from e
+    return controllers.make(name, robot_name, period)
+
+
+def _as_array(x, n=None):
+    a = np.asarray(x, dtype=float).reshape(-1)
+    if n is not None and a.size != n:
+        raise ValueError(f"expected {n} values, got {a.size}")
+    return a
+
+
+def run(scenario, controller, seconds: float | None = None, out_dir: str | None = None,
+        plots: bool = True, robot: MujocoRobot | None = None) -> dict:
+    """Run `controller` on `scenario` (a Scenario or its name) for `seconds` (default the
+    scenario's). Writes log.npz, metrics.json and PNGs to out_dir when given. Returns the metrics."""
+    scn = scenarios.get(scenario) if isinstance(scenario, str) else scenario
+    seconds = scn.seconds if seconds is None else float(seconds)
+    if robot is None:
+        robot = MujocoRobot(scn.robot)
+    robot.reset("stand")
+    scn.start(robot)
+    substeps = max(1, int(round(scn.period / robot.dt)))
+    period = substeps * robot.dt
+    n_ticks = int(round(seconds / period))
+    joints = list(controller.actuated_joints)
+    na, nc, nw = len(joints), len(robot.contacts), robot.wheel_angles().size
+    L = {
+        "t": np.zeros(n_ticks), "q": np.zeros((n_ticks, robot.nq)), "v": np.zeros((n_ticks, robot.nv)),
+        "tau": np.zeros((n_ticks, na)), "tau_cmd": np.zeros((n_ticks, na)),
+        "com": np.zeros((n_ticks, 3)), "com_ref": np.zeros((n_ticks, 3)),
+        "com_vel": np.zeros((n_ticks, 3)), "com_vel_ref": np.zeros((n_ticks, 3)),
+        "wheel": np.zeros((n_ticks, nw)), "wheel_ref": np.zeros((n_ticks, nw)),
+        "fn": np.zeros((n_ticks, nc)), "fc_cmd": np.full((n_ticks, 3 * nc), np.nan),
+        "contact_z": np.zeros((n_ticks, nc)), "ground_z": np.zeros(n_ticks), "rpy": np.zeros((n_ticks, 3)),
+        "qp_fail": np.zeros(n_ticks, bool), "qp_status_min": np.zeros(n_ticks, int),
+        "tick_us": np.zeros(n_ticks), "step_wall_us": np.zeros(n_ticks), "clipped": np.zeros(n_ticks, int),
+        "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
+    }
+    fell, fell_time, k_end = False, None, n_ticks
+    wall0 = time.perf_counter()
+    for k in range(n_ticks):
+        t = robot.time
+        q, v = robot.state()
+        com, com_vel = robot.com(), robot.com_vel()
+        scn.events(robot, t)
+        ref = scn.reference(t, {"q": q, "v": v, "com": com, "com_vel": com_vel})
+        c0 = time.perf_counter()
+        tau, info = controller.step(q.copy(), v.copy(), ref, t)
+        c1 = time.perf_counter()
+        info = info or {}
+        tau = _as_array(tau, na)
+        applied = robot.apply(tau, joints)
+        # log the state this tick acted on
+        L["t"][k], L["q"][k], L["v"][k] = t, q, v
+        L["tau"][k], L["tau_cmd"][k] = applied, tau
+        L["com"][k], L["com_ref"][k] = com, ref["com_pos"]
+        L["com_vel"][k], L["com_vel_ref"][k] = com_vel, ref["com_vel"]
+        L["wheel"][k], L["wheel_ref"][k] = robot.wheel_angles(), ref["wheel_pos"]
+        L["fn"][k], L["contact_z"][k] = robot.contact_normal_forces(), robot.contact_points_z()
+        L["other_fn"][k] = robot.other_contact_force()
+        L["ground_z"][k] = float(np.asarray(ref.get("ground_z", 0.0)).reshape(-1)[0])
+        L["rpy"][k] = robot.base_rpy()
+        st = info.get("qp_status")
+        if st is not None and len(st):
+            L["qp_status_min"][k] = int(np.min(st))
+            L["qp_fail"][k] = bool(np.min(st) < 0)
+        if info.get("contact_forces") is not None:
+            fc = _as_array(info["contact_forces"])
+            L["fc_cmd"][k, :min(fc.size, 3 * nc)] = fc[:3 * nc]
+        L["step_wall_us"][k] = (c1 - c0) * 1e6
+        L["tick_us"][k] = float(info["tick_us"]) if info.get("tick_us") is not None else (c1 - c0) * 1e6
+        L["clipped"][k] = robot.last_clipped
+        robot.step(substeps)
+        L["wall"][k] = time.perf_counter() - wall0
+        qn, _ = robot.state()
+        if metrics_mod.fell_now(qn, robot.base_rpy(), robot.nominal_base_height, L["ground_z"][k]):
+            fell, fell_time, k_end = True, robot.time, k + 1
+            break
+    wall = time.perf_counter() - wall0
+    L = {key: val[:k_end] for key, val in L.items()}
+    L["period"] = period
+    m = metrics_mod.compute(L, fell, fell_time, wall)
+    m.update({"scenario": scn.name, "robot": scn.robot, "controller": getattr(controller, "name", type(controller).__name__),
+              "period_s": period, "requested_seconds": seconds, "wall_seconds": wall,
+              "contacts": robot.contact_names})
+    if out_dir is not None:
+        os.makedirs(out_dir, exist_ok=True)
+        meta = {"tau_joints": np.array(joints), "contact_names": np.array(robot.contact_names),
+                "joint_names": np.array(robot.joint_names), "period": np.array(period)}
+        np.savez_compressed(os.path.join(out_dir, "log.npz"), **{**L, **meta})
+        with open(os.path.join(out_dir, "metrics.json"), "w") as fh:
+            json.dump(m, fh, indent=1)
+        if plots:
+            from . import plots as plots_mod
+            L.update(meta)
+            m["plots"] = [os.path.basename(p) for p in plots_mod.make_all(
+                L, out_dir, f"{scn.name} / {m['controller']}")]
+            with open(os.path.join(out_dir, "metrics.json"), "w") as fh:
+                json.dump(m, fh, indent=1)
+    return m
+
+
+def main(argv: list[str] | None = None) -> int:
+    """wbcgen sim SCENARIO --out DIR [--controller NAME] [--seconds T]"""
+    ap = argparse.ArgumentParser(prog="wbcgen sim", description="closed-loop MuJoCo run of a scenario")
+    ap.add_argument("scenario", choices=scenarios.names())
+    ap.add_argument("--out", required=True, help="output folder (log.npz, metrics.json, PNGs)")
+    ap.add_argument("--controller", choices=CONTROLLERS, default=None,
+                    help="default: the scenario's (pd = harness stand-in, not the thesis controller)")
+    ap.add_argument("--seconds", type=float, default=None)
+    ap.add_argument("--no-plots", action="store_true")
+    a = ap.parse_args(argv)
+    scn = scenarios.get(a.scenario)
+    name = a.controller or scn.controller
+    try:
+        ctrl = make_controller(name, scn.robot, scn.period)
+    except ControllerUnavailable as e:
+        print(f"wbcgen: sim: {e}", file=sys.stderr)
+        return 2
+    if not hasattr(ctrl, "name"):
+        try:
+            ctrl.name = name
+        except AttributeError:
+            pass
+    m = run(scn, ctrl, a.seconds, a.out, plots=not a.no_plots)
+    print(f"{scn.name} ({scn.robot}) with controller {name}: {m['sim_seconds']:.3f} s simulated"
+          + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
+    for line in metrics_mod.summary_lines({k: m[k] for k in metrics_mod.METRIC_KEYS}):
+        print(line)
+    print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, "
+          f"{', '.join(m.get('plots', []))})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
