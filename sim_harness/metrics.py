@@ -38,8 +38,14 @@ def _f(x) -> float | None:
     return x if np.isfinite(x) else None
 
 
+SETTLE_S = 0.1  # min_normal_force_N ignores the first 0.1 s (touch-down from the keyframe)
+
+
 def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float) -> dict:
     K = int(log["t"].size)
+    settled = log["t"] >= log["t"][0] + SETTLE_S if K else np.zeros(0, bool)
+    if K and not np.any(settled):
+        settled[:] = True
     sim_seconds = float(log["t"][-1] - log["t"][0] + log.get("period", 0.0)) if K else 0.0
     err = log["com"] - log["com_ref"]
     fn = log["fn"]
@@ -54,7 +60,7 @@ def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float)
         "sim_seconds": sim_seconds,
         "com_rms_err_m": [_f(x) for x in np.sqrt(np.mean(err ** 2, axis=0))] if K else [None] * 3,
         "com_max_err_m": _f(np.max(np.linalg.norm(err, axis=1))) if K else None,
-        "min_normal_force_N": [_f(x) for x in np.min(fn, axis=0)] if K else [],
+        "min_normal_force_N": [_f(x) for x in np.min(fn[settled], axis=0)] if K else [],
         "qp_failures": int(np.sum(log["qp_fail"])),
         "tick_us_median": _f(np.median(log["tick_us"])) if K else None,
         "tick_us_max": _f(np.max(log["tick_us"])) if K else None,

@@ -103,6 +103,7 @@ class MujocoRobot:
         self._pushes: list[tuple[float, float, int, np.ndarray]] = []
         self.clip_entries = 0
         self.apply_entries = 0
+        self.last_clipped = 0
         self.reset()
 
     # -------------------------------------------------------------------- set-up
@@ -180,7 +181,8 @@ class MujocoRobot:
     def body_velocity_world(self, body: str) -> np.ndarray:
         """[linear (3); angular (3)] of a body origin, world-aligned axes (mj_objectVelocity)."""
         res = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY,
+        # mjOBJ_XBODY: the body frame (mjOBJ_BODY would give the velocity at the body's CoM)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_XBODY,
                                  self.model.body(body).id, res, 0)
         return np.concatenate([res[3:6], res[0:3]])
 
