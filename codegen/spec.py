@@ -11,6 +11,8 @@ Every error is one line naming the file, the field and the problem.
 from __future__ import annotations
 
 import os
+
+import numpy as np
 import tomllib
 from dataclasses import dataclass, field
 
@@ -132,3 +134,109 @@ def _get(path, table, dotted, types):
     if not isinstance(val, types) or isinstance(val, bool):
         raise WbcgenError(path, dotted, f"has the wrong type ({type(val).__name__})")
     return val
+
+
+# ---- control section (issue 4): tasks, gains, limits, period -----------------------------------
+
+TASK_TYPES = ("centroidal", "wheels", "frame")
+GAIN_SIZES = {"com_kp": 3, "com_kd": 3, "angmom_kd": 3, "wheel_kp": 1, "wheel_kd": 1, "base_rot_kp": 3,
+              "base_rot_kd": 3, "base_pos_kp": 3, "base_pos_kd": 3, "leg_kp": 3, "leg_kd": 3,
+              "arm_kp": 6, "arm_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1}
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    name: str
+    type: str            # "centroidal" | "wheels" | "frame"
+    level: int           # 1 = highest priority
+    weight: float = 1.0
+    frame: str = ""      # "frame" tasks
+    exclude: tuple[str, ...] = ()   # "centroidal": joints whose subtrees are not counted (3.3)
+
+
+@dataclass(frozen=True)
+class ControlSpec:
+    period: float
+    regularization: float
+    damping: float
+    controller: str
+    friction: float
+    tasks: tuple[TaskSpec, ...]
+    gains: dict
+    base_pos_min: tuple[float, ...]
+    base_pos_max: tuple[float, ...]
+    base_rpy_min: tuple[float, ...]
+    base_rpy_max: tuple[float, ...]
+
+    def levels(self) -> list[list[TaskSpec]]:
+        """Tasks grouped by level, levels in priority order, tasks in file order inside a level."""
+        return [[t for t in self.tasks if t.level == lv] for lv in sorted({t.level for t in self.tasks})]
+
+
+def _vector(path, table, key, size, default=None):
+    val = table.get(key, default)
+    if val is None:
+        raise WbcgenError(path, key, "missing")
+    vals = val if isinstance(val, list) else [val]
+    if len(vals) != size or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
+        raise WbcgenError(path, key, f"must be {size} number{'s' if size > 1 else ''}")
+    out = tuple(float(x) for x in vals)
+    if not all(abs(x) < float("inf") for x in out):
+        raise WbcgenError(path, key, "must be finite")
+    return out
+
+
+def load_control(spec: RobotSpec) -> ControlSpec:
+    """The [control], [[tasks]], [gains] and [limits] sections; one-line errors."""
+    path, raw = spec.path, spec.raw
+    control = raw.get("control", {})
+    if not isinstance(control, dict):
+        raise WbcgenError(path, "control", "must be a table [control]")
+    period = _vector(path, control, "period", 1, 0.002)[0]
+    if not period > 0:
+        raise WbcgenError(path, "control.period", "must be > 0")
+    tasks = []
+    for k, t in enumerate(_array(path, raw, "tasks")):
+        where = f"tasks[{k}]"
+        ttype = _get(path, t, f"{where}.type", str)
+        if ttype not in TASK_TYPES:
+            raise WbcgenError(path, f"{where}.type", f"'{ttype}' is not one of {', '.join(TASK_TYPES)}")
+        level = _get(path, t, f"{where}.level", int)
+        if level < 1:
+            raise WbcgenError(path, f"{where}.level", "must be >= 1")
+        weight = float(t.get("weight", 1.0))
+        if not weight > 0:
+            raise WbcgenError(path, f"{where}.weight", "must be > 0")
+        frame = t.get("frame", "")
+        if ttype == "frame" and not (isinstance(frame, str) and frame):
+            raise WbcgenError(path, f"{where}.frame", "a frame task names its frame")
+        exclude = t.get("exclude", [])
+        if not isinstance(exclude, list) or not all(isinstance(x, str) for x in exclude):
+            raise WbcgenError(path, f"{where}.exclude", "must be a list of joint names")
+        tasks.append(TaskSpec(_get(path, t, f"{where}.name", str), ttype, level, weight, frame, tuple(exclude)))
+    if not tasks:
+        raise WbcgenError(path, "tasks", "no [[tasks]]: the controller needs at least one")
+    gains_raw = raw.get("gains", {})
+    gains = {}
+    for key, size in GAIN_SIZES.items():
+        default = None if key.startswith(("com_", "wheel_")) else [0.0] * size
+        g = _vector(path, gains_raw, key, size, default if size > 1 else (default[0] if default else None))
+        if any(x < 0 for x in g):
+            raise WbcgenError(path, f"gains.{key}", "gains must be >= 0")
+        gains[key] = np.array(g)
+    for key in gains_raw:
+        if key not in GAIN_SIZES:
+            raise WbcgenError(path, f"gains.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
+    limits = raw.get("limits", {})
+    inf = 1.0e30
+    friction = _vector(path, limits, "friction", 1, 0.7)[0]
+    if not friction > 0:
+        raise WbcgenError(path, "limits.friction", "must be > 0")
+    return ControlSpec(
+        period=period, regularization=_vector(path, control, "regularization", 1, 1e-6)[0],
+        damping=_vector(path, control, "damping", 1, 1e-8)[0], controller=str(control.get("controller", "phqp")),
+        friction=friction, tasks=tuple(tasks), gains=gains,
+        base_pos_min=_vector(path, limits, "base_pos_min", 3, [-inf] * 3),
+        base_pos_max=_vector(path, limits, "base_pos_max", 3, [inf] * 3),
+        base_rpy_min=_vector(path, limits, "base_rpy_min", 3, [-inf] * 3),
+        base_rpy_max=_vector(path, limits, "base_rpy_max", 3, [inf] * 3))

@@ -1,0 +1,613 @@
+"""Reference implementation of the thesis' torque controllers: NumPy + Pinocchio + Clarabel.
+
+Straightforward and readable on purpose — this is the independent oracle the C tick is tested against,
+and what a user would otherwise write. Nothing here comes from the generated code.
+
+Sizes: n = nv, na actuated joints, k = 3·n_c contact rows, m_t rows of task t.
+Rows of spatial quantities are [linear; angular] (DESIGN.md §3).
+
+- (2.13)–(2.18) wheel contact point, J_c, J̇_c q̇                         :func:`contact_kinematics`
+- (2.49), (2.57)–(2.58) Λ_c, J̄_c, N_c; (2.64)–(2.67) QR projector        :func:`contact_dynamics`
+- (2.68)–(2.69) prioritized Jacobians J_{t|pre}, Λ_{t|pre}, J̄_{t|pre}, h_{t|pre}, N_pre  :func:`prioritize`
+- (3.4)–(3.9) impedance torques; (3.10) prioritized sum Γ                 :func:`impedance_torques`, :func:`gamma`
+- (3.13) pseudo-inverse dynamics with the QR / direct / OSC projector      :func:`pinv_torque`
+- (3.14)–(3.20) P-WQP; (3.22)–(3.40) P-HQP; Algorithm 1 (3.41)–(3.45) P-HWQP  :class:`ReferenceController`
+
+Choices the thesis leaves open (written down here, mirrored by the C tick):
+- the centroidal task is J_G of (2.44) over the quadruped bodies (3.2)–(3.3) with bias
+  [Ȧ_lin v / m ; Ī_G⁻¹ Ȧ_ang v] (the İ_G term of d/dt(Ī_G⁻¹ k_G) is neglected);
+- Λ_{t|pre} = (J_{t|pre} M⁻¹ J_{t|pre}ᵀ + δ 1)⁻¹ with δ = ``control.damping`` (singular tasks give no NaN);
+- Γ (3.10) read with Fig. 3.1: each task's own impedance (3.4)–(3.6) acts through its own level, the
+  indirect ones (3.7)–(3.9) through every level: Γ = Σ_t J_{t|pre}ᵀ J̄_{t|pre}ᵀ (τ_im,t + τ_im,indirect);
+- base orientation errors are rotation vectors (log map), not Euler-angle differences;
+- sub-tasks inside one level are prioritized in file order (the P_j recursion of Algorithm 1).
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from codegen.spec import ControlSpec, load_control, load_spec
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+INF = np.inf
+RELAX = 1e-6   # absolute relaxation of every inequality row (N, N m, rad, rad/s, m)
+
+
+# ---- model ------------------------------------------------------------------------------------------
+
+@dataclass
+class ControlModel:
+    """Everything the controllers need that does not change from tick to tick."""
+    name: str
+    pmodel: object             # Pinocchio model (free-flyer)
+    pquad: object              # the same with the excluded (arm) bodies massless, for (3.3)
+    control: ControlSpec
+    joints: list               # joint names in v order
+    actuated: list             # actuated joint names
+    S: np.ndarray              # (na × n) selection
+    contacts: list             # spec contacts
+    contact_frames: list       # Pinocchio frame ids of each contact frame
+    wheel_v: list              # v index of each wheel joint (wheel contacts)
+    nq_pin: int
+    q_lower: np.ndarray        # (na) position limits (±inf for continuous)
+    q_upper: np.ndarray
+    v_max: np.ndarray          # (na)
+    tau_max: np.ndarray        # (na)
+    q_stand: np.ndarray        # (n-6) nominal joint positions
+    wheel_rel_nominal: list = None   # wheel centres in the base frame at q_stand (3.8)
+
+    @property
+    def n(self):
+        return self.pmodel.nv
+
+    @property
+    def na(self):
+        return self.S.shape[0]
+
+
+def load_control_model(robot: str) -> ControlModel:
+    spec = load_spec(os.path.join(REPO, "robots", robot, "robot.toml"))
+    control = load_control(spec)
+    pm = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
+    joints = list(pm.names)[2:]
+    coupled = {c.joint for c in spec.couplings}
+    actuated = [j for j in joints if j not in coupled]
+    S = np.zeros((len(actuated), pm.nv))
+    lower, upper, vmax, tmax = [], [], [], []
+    for r, name in enumerate(actuated):
+        jid = pm.getJointId(name)
+        jm = pm.joints[jid]
+        S[r, jm.idx_v] = 1.0
+        if jm.nq == 2:  # continuous
+            lower.append(-INF)
+            upper.append(INF)
+        else:
+            lower.append(pm.lowerPositionLimit[jm.idx_q])
+            upper.append(pm.upperPositionLimit[jm.idx_q])
+        vmax.append(pm.velocityLimit[jm.idx_v])
+        tmax.append(pm.effortLimit[jm.idx_v])
+    pquad = pm.copy()
+    for t in control.tasks:
+        for j in t.exclude:
+            root = pm.getJointId(j)
+            for jid in range(root, pm.njoints):
+                if _is_in_subtree(pm, jid, root):
+                    pquad.inertias[jid] = pin.Inertia.Zero()
+    q_stand_tbl = spec.raw.get("nominal", {}).get("q_stand", {})
+    q_stand = np.array([float(q_stand_tbl.get(j, 0.0)) for j in joints])
+    data = pm.createData()
+    cm_q = np.r_[np.zeros(6), 1.0, q_stand]
+    cm = ControlModel(
+        name=spec.name, pmodel=pm, pquad=pquad, control=control, joints=joints, actuated=actuated, S=S,
+        contacts=list(spec.contacts), contact_frames=[pm.getFrameId(c.frame) for c in spec.contacts],
+        wheel_v=[pm.joints[pm.getJointId(c.wheel_joint)].idx_v for c in spec.contacts if c.type == "wheel"],
+        nq_pin=pm.nq, q_lower=np.array(lower), q_upper=np.array(upper), v_max=np.array(vmax),
+        tau_max=np.array(tmax), q_stand=q_stand)
+    pin.framesForwardKinematics(pm, data, pinocchio_q(cm, cm_q))
+    cm.wheel_rel_nominal = [data.oMf[f].translation.copy() for f in cm.contact_frames]
+    return cm
+
+
+def _is_in_subtree(pm, jid, root):
+    while jid > 0:
+        if jid == root:
+            return True
+        jid = pm.parents[jid]
+    return False
+
+
+def pinocchio_q(cm: ControlModel, q: np.ndarray) -> np.ndarray:
+    """Our q (one angle per continuous joint) → Pinocchio's ((cos, sin) per continuous joint)."""
+    out = list(q[:7])
+    for k, name in enumerate(cm.joints):
+        jm = cm.pmodel.joints[cm.pmodel.getJointId(name)]
+        out += [math.cos(q[7 + k]), math.sin(q[7 + k])] if jm.nq == 2 else [q[7 + k]]
+    return np.array(out)
+
+
+# ---- kinematics and dynamics of one tick -------------------------------------------------------------
+
+@dataclass
+class Measurements:
+    M: np.ndarray          # n × n
+    h: np.ndarray          # n, C + G
+    Minv: np.ndarray
+    Jc: np.ndarray         # k × n
+    Jc_dot_v: np.ndarray   # k
+    Rc: list               # contact frames [t, b, u] columns (2.16a)
+    pc: np.ndarray         # n_c × 3 contact points
+    R_b: np.ndarray
+    p_b: np.ndarray
+    J_G: np.ndarray        # 6 × n  (quadruped bodies)
+    JG_dot_v: np.ndarray   # 6
+    com: np.ndarray        # 3
+    com_vel: np.ndarray
+    k_G: np.ndarray        # centroidal angular momentum
+    frames: dict           # task frame name -> (p, R, J, Jdot_v)
+    wheel_rel: list        # per wheel contact: (p_rel (3, base frame), J_rel (3 × n))
+
+
+def contact_kinematics(cm: ControlModel, data, q_pin, v):
+    """Contact points, frames, J_c and J̇_c q̇ (2.13)–(2.18). Needs forwardKinematics(q, v, 0),
+    computeJointJacobians and updateFramePlacements done on ``data``.
+
+    Wheel: z_w is the wheel axis in the world, z_c = unit(e_z − (e_z·z_w) z_w) (= (2.14)),
+    p_c = p_w − r z_c (2.15), R_c = [x_c, y_c = z_w, z_c] (2.16a). J_c is the velocity of the wheel's
+    material point at p_c; J̇_c q̇ = a_w + α_w × r + ω_w × ṙ with r = p_c − p_w (q̈ = 0)."""
+    pm = cm.pmodel
+    rows, bias, frames, points = [], [], [], []
+    for c, fid in zip(cm.contacts, cm.contact_frames):
+        oMf = data.oMf[fid]
+        J6 = pin.getFrameJacobian(pm, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        acc = pin.getFrameClassicalAcceleration(pm, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        vel = pin.getFrameVelocity(pm, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        if c.type == "wheel":
+            z_w = oMf.rotation @ np.array(c.axis) / np.linalg.norm(c.axis)
+            ez = np.array([0.0, 0.0, 1.0])
+            u = ez - (ez @ z_w) * z_w
+            nu = np.linalg.norm(u)
+            z_c = u / nu
+            r = -c.radius * z_c
+            omega = vel.angular
+            zw_dot = np.cross(omega, z_w)
+            u_dot = -(ez @ zw_dot) * z_w - (ez @ z_w) * zw_dot
+            zc_dot = (u_dot - z_c * (z_c @ u_dot)) / nu
+            r_dot = -c.radius * zc_dot
+            J = J6[0:3] - pin.skew(r) @ J6[3:6]
+            a = acc.linear + np.cross(acc.angular, r) + np.cross(omega, r_dot)
+            x_c = np.cross(z_w, z_c)
+            R_c = np.column_stack([x_c, z_w, z_c])
+            p = oMf.translation + r
+        else:
+            J, a = J6[0:3], acc.linear
+            R_c = np.eye(3)
+            p = oMf.translation.copy()
+        rows.append(J)
+        bias.append(a)
+        frames.append(R_c)
+        points.append(p)
+    return np.vstack(rows), np.concatenate(bias), frames, np.array(points)
+
+
+def measure(cm: ControlModel, q: np.ndarray, v: np.ndarray) -> Measurements:
+    pm = cm.pmodel
+    data = pm.createData()
+    qp = pinocchio_q(cm, q)
+    M = pin.crba(pm, data, qp)
+    M = np.triu(M) + np.triu(M, 1).T
+    h = pin.nonLinearEffects(pm, data, qp, v).copy()
+    pin.forwardKinematics(pm, data, qp, v, np.zeros(pm.nv))
+    pin.computeJointJacobians(pm, data, qp)
+    pin.updateFramePlacements(pm, data)
+    Jc, Jc_dot_v, Rc, pc = contact_kinematics(cm, data, qp, v)
+    # quadruped-body centroidal quantities (3.2)-(3.3)
+    dq = cm.pquad.createData()
+    A = pin.computeCentroidalMap(cm.pquad, dq, qp).copy()
+    pin.computeCentroidalMomentumTimeVariation(cm.pquad, dq, qp, v, np.zeros(pm.nv))
+    dA_v = dq.dhg.vector.copy()
+    pin.ccrba(cm.pquad, dq, qp, v)
+    Ig = dq.Ig.matrix()
+    mass = Ig[0, 0]
+    I_inv = np.linalg.inv(Ig[3:6, 3:6])
+    J_G = np.vstack([A[0:3] / mass, I_inv @ A[3:6]])
+    JG_dot_v = np.concatenate([dA_v[0:3] / mass, I_inv @ dA_v[3:6]])
+    com = dq.com[0].copy()
+    frames = {}
+    for t in cm.control.tasks:
+        if t.type == "frame":
+            fid = pm.getFrameId(t.frame)
+            frames[t.frame] = (data.oMf[fid].translation.copy(), data.oMf[fid].rotation.copy(),
+                               pin.getFrameJacobian(pm, data, fid, pin.LOCAL_WORLD_ALIGNED).copy(),
+                               pin.getFrameClassicalAcceleration(pm, data, fid, pin.LOCAL_WORLD_ALIGNED).vector.copy())
+    R_b = data.oMi[1].rotation.copy()
+    p_b = data.oMi[1].translation.copy()
+    wheel_rel = []
+    for c, fid in zip(cm.contacts, cm.contact_frames):
+        J = pin.getFrameJacobian(pm, data, fid, pin.LOCAL_WORLD_ALIGNED)[0:3].copy()
+        J[:, 0:6] = 0.0
+        wheel_rel.append((R_b.T @ (data.oMf[fid].translation - p_b), R_b.T @ J))
+    return Measurements(M=M, h=h, Minv=np.linalg.inv(M), Jc=Jc, Jc_dot_v=Jc_dot_v, Rc=Rc, pc=pc, R_b=R_b,
+                        p_b=p_b, J_G=J_G, JG_dot_v=JG_dot_v, com=com, com_vel=A[0:3] @ v / mass,
+                        k_G=A[3:6] @ v, frames=frames, wheel_rel=wheel_rel)
+
+
+# ---- tasks and impedances -----------------------------------------------------------------------------
+
+@dataclass
+class Task:
+    name: str
+    level: int
+    weight: float
+    J: np.ndarray          # m × n
+    Jdot_v: np.ndarray     # m
+    xdd_ref: np.ndarray    # m: the feed-forward task acceleration x̃*
+    tau_im: np.ndarray     # n: the task's own impedance torque (3.4)–(3.6)
+
+
+def rotation_error(R_des, R):
+    """Rotation vector e with exp(S(e)) R = R_des (world axes)."""
+    return pin.log3(R_des @ R.T)
+
+
+def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
+    g, n = cm.control.gains, cm.n
+    tasks = []
+    for t in cm.control.tasks:
+        if t.type == "centroidal":
+            e = np.concatenate([g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel),
+                                g["angmom_kd"] * (np.zeros(3) - meas.k_G)])
+            tasks.append(Task(t.name, t.level, t.weight, meas.J_G, meas.JG_dot_v,
+                              np.concatenate([ref["com_acc"], np.zeros(3)]), meas.J_G.T @ e))
+        elif t.type == "wheels":
+            J = np.zeros((len(cm.wheel_v), n))
+            for r, iv in enumerate(cm.wheel_v):
+                J[r, iv] = 1.0
+            qw, vw = q[[iv + 1 for iv in cm.wheel_v]], v[cm.wheel_v]
+            e = g["wheel_kp"][0] * (ref["wheel_pos"] - qw) + g["wheel_kd"][0] * (ref["wheel_vel"] - vw)
+            tasks.append(Task(t.name, t.level, t.weight, J, np.zeros(len(cm.wheel_v)), np.array(ref["wheel_acc"]),
+                              J.T @ e))
+        else:
+            p, R, J, Jdv = meas.frames[t.frame]
+            p_d = ref.get(f"{t.name}_pos", p)
+            R_d = ref.get(f"{t.name}_rot", R)
+            vel = J @ v
+            e = g["arm_kp"] * np.concatenate([p_d - p, rotation_error(R_d, R)]) + g["arm_kd"] * (
+                ref.get(f"{t.name}_vel", np.zeros(6)) - vel)
+            tasks.append(Task(t.name, t.level, t.weight, J, Jdv, np.array(ref.get(f"{t.name}_acc", np.zeros(6))),
+                              J.T @ e))
+    tasks.sort(key=lambda t: t.level)  # stable: file order inside a level
+    return tasks
+
+
+def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.ndarray:
+    """Σ of the impedances that act on the whole body through every level: base orientation (3.7a),
+    base position (3.7b), wheel centres relative to the base (3.8), joint-limit potential (3.9)."""
+    g, n = cm.control.gains, cm.n
+    tau = np.zeros(n)
+    R_b = meas.R_b
+    J_bw = np.zeros((3, n))
+    J_bw[:, 3:6] = R_b                      # world angular velocity of the base
+    R_d = ref.get("base_rot", rpy_matrix(ref.get("base_rpy", np.zeros(3))))
+    e_b = R_b.T @ rotation_error(R_d, R_b)           # gains act per base axis (yaw gain 0: free yaw)
+    de_b = ref.get("base_omega", np.zeros(3)) - v[3:6]
+    tau += J_bw.T @ (R_b @ (g["base_rot_kp"] * e_b + g["base_rot_kd"] * de_b))
+    J_bv = np.zeros((3, n))
+    J_bv[:, 0:3] = R_b
+    if "base_pos" in ref:
+        tau += J_bv.T @ (g["base_pos_kp"] * (ref["base_pos"] - meas.p_b)
+                         + g["base_pos_kd"] * (ref.get("base_vel", np.zeros(3)) - R_b @ v[0:3]))
+    for k, (p_rel, J_rel) in enumerate(meas.wheel_rel):
+        p_des = ref["wheel_rel"][k] if "wheel_rel" in ref else cm.wheel_rel_nominal[k]
+        tau += J_rel.T @ (g["leg_kp"] * (p_des - p_rel) - g["leg_kd"] * (J_rel @ v))
+    tau += limit_potential(cm, q, v)
+    return tau
+
+
+def limit_potential(cm: ControlModel, q, v) -> np.ndarray:
+    """(3.9): τ = −Sᵀ(∂V/∂q + D q̇) for V = ½ k Σ (depth into the margin)², active inside the margin."""
+    g = cm.control.gains
+    k, d, margin = g["limit_kp"][0], g["limit_kd"][0], g["limit_margin"][0]
+    tau_a = np.zeros(cm.na)
+    if k == 0.0:
+        return cm.S.T @ tau_a
+    qa = cm.S @ np.r_[np.zeros(6), q[7:]]
+    va = cm.S @ v
+    for i in range(cm.na):
+        lo, hi = cm.q_lower[i] + margin, cm.q_upper[i] - margin
+        if qa[i] < lo:
+            tau_a[i] = k * (lo - qa[i]) - d * va[i]
+        elif qa[i] > hi:
+            tau_a[i] = k * (hi - qa[i]) - d * va[i]
+    return cm.S.T @ tau_a
+
+
+def rpy_matrix(rpy):
+    """R = Rz(γ) Ry(β) Rx(α) for θ_b = [α, β, γ] (the convention of Θ in (3.36))."""
+    a, b, c = rpy
+    return pin.rpy.rpyToMatrix(a, b, c)
+
+
+# ---- projections (2.49)–(2.69) ------------------------------------------------------------------------
+
+@dataclass
+class ContactDynamics:
+    Lambda_c: np.ndarray
+    Jbar_c: np.ndarray     # n × k, M⁻¹ J_cᵀ Λ_c
+    N_c: np.ndarray        # n × n
+    h_c: np.ndarray        # k: μ_c + ρ_c of (2.51)
+
+
+def contact_dynamics(meas: Measurements) -> ContactDynamics:
+    Jc, Minv = meas.Jc, meas.Minv
+    Lc = np.linalg.inv(Jc @ Minv @ Jc.T)
+    Jbar = Minv @ Jc.T @ Lc
+    Nc = np.eye(Minv.shape[0]) - Jbar @ Jc
+    h_c = Jbar.T @ meas.h - Lc @ meas.Jc_dot_v
+    return ContactDynamics(Lc, Jbar, Nc, h_c)
+
+
+@dataclass
+class Prioritized:
+    J_pre: np.ndarray      # J_t N_pre(t)
+    Lambda: np.ndarray     # Λ_{t|pre}
+    JbarT: np.ndarray      # J̄_{t|pre}ᵀ = Λ J_pre M⁻¹   (m × n)
+    h_pre: np.ndarray      # μ_{t|pre} + ρ_{t|pre} (2.69e,f)
+    N_pre: np.ndarray      # N_pre(t), the null space this task lives in
+
+
+def prioritize(cm: ControlModel, meas: Measurements, cd: ContactDynamics, tasks, v) -> list[Prioritized]:
+    """(2.69): each task projected into the null space of the contacts and of every task before it."""
+    Minv, n, delta = meas.Minv, cm.n, cm.control.damping
+    N = cd.N_c.copy()
+    out = []
+    for t in tasks:
+        Jp = t.J @ N
+        Lam = np.linalg.inv(Jp @ Minv @ Jp.T + delta * np.eye(t.J.shape[0]))
+        JbarT = Lam @ Jp @ Minv
+        h_pre = Lam @ (t.J @ Minv @ cd.N_c.T @ meas.h + t.J @ cd.Jbar_c @ meas.Jc_dot_v - t.Jdot_v)
+        out.append(Prioritized(Jp, Lam, JbarT, h_pre, N.copy()))
+        N = N - JbarT.T @ Jp
+    return out
+
+
+def gamma(tasks, pri, tau_indirect) -> np.ndarray:
+    """Prioritized impedance controller Γ (3.10), see the module docstring."""
+    return sum(p.J_pre.T @ (p.JbarT @ (t.tau_im + tau_indirect)) for t, p in zip(tasks, pri))
+
+
+# ---- projectors and W = (P Sᵀ)⁺ P (2.56)–(2.67), (3.13) -------------------------------------------------
+
+def projector(kind: str, meas: Measurements, cd: ContactDynamics, S: np.ndarray) -> np.ndarray:
+    if kind == "direct":
+        return cd.N_c.T                                     # (2.57), (2.60)
+    if kind == "osc":
+        return S @ cd.N_c @ meas.Minv                       # (2.63)
+    if kind == "qr":
+        Q, _ = np.linalg.qr(meas.Jc.T, mode="complete")     # (2.64): J_cᵀ = Q [R; 0]
+        return Q[:, meas.Jc.shape[0]:].T                    # (2.67): S_u Qᵀ
+    raise ValueError(kind)
+
+
+def w_matrix(P, S) -> np.ndarray:
+    return np.linalg.pinv(P @ S.T, rcond=1e-12) @ P
+
+
+def pinv_torque(cm, meas, cd, tasks, pri, Gamma, kind="qr"):
+    """(3.13) with F_{t|pre} of (2.68): τ = W [Γ + Σ_t J_{t|pre}ᵀ F_{t|pre}]."""
+    Minv = meas.Minv
+    H = np.zeros(cm.n)
+    for t, p in zip(tasks, pri):
+        F = p.Lambda @ t.xdd_ref + p.h_pre - p.Lambda @ t.J @ Minv @ H
+        H = H + p.J_pre.T @ F
+    return w_matrix(projector(kind, meas, cd, cm.S), cm.S) @ (Gamma + H)
+
+
+# ---- inequality constraints (3.19) / (3.39) ----------------------------------------------------------
+
+def euler_rates(rpy, omega_b):
+    """Θ of (3.36) (ω_b = Θ θ̇, base frame), θ̇ = Θ⁻¹ ω_b (3.37a) and Θ̇ θ̇."""
+    a, b, _ = rpy
+    Th = np.array([[1, 0, -math.sin(b)], [0, math.cos(a), math.cos(b) * math.sin(a)],
+                   [0, -math.sin(a), math.cos(a) * math.cos(b)]])
+    th_dot = np.linalg.solve(Th, omega_b)
+    ad, bd, _ = th_dot
+    Th_dot = np.array([[0, 0, -math.cos(b) * bd],
+                       [0, -math.sin(a) * ad, -math.sin(b) * math.sin(a) * bd + math.cos(b) * math.cos(a) * ad],
+                       [0, -math.cos(a) * ad, -math.sin(a) * math.cos(b) * ad - math.cos(a) * math.sin(b) * bd]])
+    return Th, th_dot, Th_dot @ th_dot
+
+
+def constraint_rows(cm, meas, q, v, D, e, Gamma, cd):
+    """(3.39) for a decision vector x with τ = D x + e: returns (A, lb, ub) — rows: torques (na),
+    base position (3), base Euler angles (3), joint positions (na), joint velocities (na),
+    unilateral (n_c), friction pyramid (4 n_c)."""
+    S, Minv, Jc, dt, mu = cm.S, meas.Minv, meas.Jc, cm.control.period, cm.control.friction
+    # (3.20a)/(3.33): F_c = A_c x + B_c ; (3.20b)/(3.35): q̈ = A_q x + B_q
+    A_c = -cd.Jbar_c.T @ S.T @ D
+    B_c = cd.h_c + cd.Jbar_c.T @ Gamma - cd.Jbar_c.T @ S.T @ e
+    A_q = Minv @ (Jc.T @ A_c + S.T @ D)
+    B_q = Minv @ (Jc.T @ B_c + S.T @ e - meas.h - Gamma)
+    rows, lo, hi = [D], [-cm.tau_max - e], [cm.tau_max - e]
+    # base position (3.39b), (3.38)
+    R_b, v_b, w_b = meas.R_b, v[0:3], v[3:6]
+    pdot = R_b @ v_b
+    rows.append(0.5 * dt ** 2 * R_b @ A_q[0:3])
+    c = meas.p_b + pdot * dt + 0.5 * dt ** 2 * R_b @ (B_q[0:3] + np.cross(w_b, v_b))
+    lo.append(np.array(cm.control.base_pos_min) - c)
+    hi.append(np.array(cm.control.base_pos_max) - c)
+    # base orientation (3.39c), (3.36)-(3.37)
+    rpy = pin.rpy.matrixToRpy(R_b)
+    Th, th_dot, Thd_thd = euler_rates(rpy, w_b)
+    Th_inv = np.linalg.inv(Th)
+    rows.append(0.5 * dt ** 2 * Th_inv @ A_q[3:6])
+    c = rpy + th_dot * dt + 0.5 * dt ** 2 * Th_inv @ (B_q[3:6] - Thd_thd)
+    lo.append(np.array(cm.control.base_rpy_min) - c)
+    hi.append(np.array(cm.control.base_rpy_max) - c)
+    # joint positions and velocities one step ahead (3.39d,e)
+    qa = S @ np.r_[np.zeros(6), q[7:]]
+    va = S @ v
+    rows.append(0.5 * dt ** 2 * S @ A_q)
+    c = qa + va * dt + 0.5 * dt ** 2 * S @ B_q
+    lo.append(cm.q_lower - c)
+    hi.append(cm.q_upper - c)
+    rows.append(dt * S @ A_q)
+    c = va + dt * S @ B_q
+    lo.append(-cm.v_max - c)
+    hi.append(cm.v_max - c)
+    # contacts (3.39f-j): u·F ≥ 0, |t·F|, |b·F| ≤ μ/√2 u·F
+    k = mu / math.sqrt(2.0)
+    for i, R_c in enumerate(meas.Rc):
+        t_c, b_c, u_c = R_c[:, 0], R_c[:, 1], R_c[:, 2]
+        Ai, Bi = A_c[3 * i:3 * i + 3], B_c[3 * i:3 * i + 3]
+        rows.append((u_c @ Ai)[None])
+        lo.append(np.array([-(u_c @ Bi)]))
+        hi.append(np.array([INF]))
+        for d in (t_c, -t_c, b_c, -b_c):
+            rows.append(((k * u_c - d) @ Ai)[None])
+            lo.append(np.array([-((k * u_c - d) @ Bi)]))
+            hi.append(np.array([INF]))
+    # rows saturated by a higher level must stay feasible at rounding level: relax every row by RELAX
+    return (np.vstack(rows), np.concatenate(lo) - RELAX, np.concatenate(hi) + RELAX, (A_c, B_c, A_q, B_q))
+
+
+# ---- QP with Clarabel -----------------------------------------------------------------------------
+
+def solve_qp(H, g, A, lb, ub):
+    """min ½xᵀHx + gᵀx s.t. lb ≤ A x ≤ ub with Clarabel; returns (x, status) with status 0 = solved."""
+    import clarabel
+    from scipy import sparse
+    scale = 1.0 / max(float(np.max(np.abs(np.diag(H)))), 1e-300)   # same minimizer, better conditioned
+    H, g = H * scale, g * scale
+    rows, rhs = [], []
+    for i in range(A.shape[0]):
+        if np.isfinite(ub[i]) and ub[i] < 1e29:
+            rows.append(A[i])
+            rhs.append(ub[i])
+        if np.isfinite(lb[i]) and lb[i] > -1e29:
+            rows.append(-A[i])
+            rhs.append(-lb[i])
+    Aq = np.array(rows) if rows else np.zeros((0, H.shape[0]))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-11
+    solver = clarabel.DefaultSolver(sparse.csc_matrix(np.triu(H)), g, sparse.csc_matrix(Aq), np.array(rhs),
+                                    [clarabel.NonnegativeConeT(len(rhs))], settings)
+    sol = solver.solve()
+    ok = str(sol.status) in ("Solved", "AlmostSolved")
+    return np.array(sol.x), 0 if ok else -1
+
+
+# ---- the controllers --------------------------------------------------------------------------------
+
+CONTROLLERS = ("pinv", "pwqp", "phqp", "phwqp")
+
+
+class ReferenceController:
+    """``step(q, v, ref, t) -> (tau (na), info)`` for one of :data:`CONTROLLERS`."""
+
+    def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr"):
+        if kind not in CONTROLLERS:
+            raise ValueError(f"unknown controller {kind!r}")
+        self.cm = load_control_model(robot)
+        self.kind, self.projector = kind, projector
+        self.actuated_joints = self.cm.actuated
+
+    def compute(self, q, v, ref):
+        """All intermediate quantities of one tick (for the tests) and the torque."""
+        cm = self.cm
+        meas = measure(cm, q, v)
+        tasks = build_tasks(cm, meas, q, v, ref)
+        cd = contact_dynamics(meas)
+        pri = prioritize(cm, meas, cd, tasks, v)
+        tau_ind = indirect_impedance(cm, meas, q, v, ref)
+        G = gamma(tasks, pri, tau_ind)
+        out = dict(meas=meas, tasks=tasks, cd=cd, pri=pri, Gamma=G, tau_indirect=tau_ind)
+        P = projector(self.projector, meas, cd, cm.S)
+        W = w_matrix(P, cm.S)
+        if self.kind == "pinv":
+            tau = pinv_torque(cm, meas, cd, tasks, pri, G, self.projector)
+            status = []
+        elif self.kind == "pwqp":
+            tau, status = self._pwqp(meas, cd, tasks, pri, G, q, v)
+        else:
+            groups = _levels(tasks, pri) if self.kind == "phwqp" else [[(t, p)] for t, p in zip(tasks, pri)]
+            tau, status = self._hierarchical(meas, cd, groups, G, W, q, v)
+        # contact force and q̈ implied by τ under the dynamics of (3.12)
+        Fc = -cd.Jbar_c.T @ cm.S.T @ tau + cd.h_c + cd.Jbar_c.T @ G
+        qdd = meas.Minv @ (meas.Jc.T @ Fc + cm.S.T @ tau - meas.h - G)
+        out.update(tau=tau, qp_status=status, Fc=Fc, qdd=qdd, W=W)
+        return out
+
+    def step(self, q, v, ref, t=0.0):
+        t0 = time.perf_counter()
+        out = self.compute(q, v, ref)
+        info = dict(qp_status=out["qp_status"], contact_forces=out["Fc"],
+                    tick_us=(time.perf_counter() - t0) * 1e6)
+        return out["tau"], info
+
+    # P-WQP (3.14)-(3.20): one QP over τ, every task weighted, tasks still null-space prioritized
+    def _pwqp(self, meas, cd, tasks, pri, G, q, v):
+        cm, Minv, S = self.cm, meas.Minv, self.cm.S
+        A_rows, B_rows, w_rows = [], [], []
+        P = np.zeros((cm.n, cm.n))                         # Σ_{t<i} J_{t|pre}ᵀ J̄_{t|pre}ᵀ
+        for t, p in zip(tasks, pri):
+            A_t = p.J_pre @ Minv @ S.T + t.J @ Minv @ P @ S.T                              # (3.17a)
+            B_t = -p.J_pre @ Minv @ G - t.J @ Minv @ P @ G - np.linalg.solve(p.Lambda, p.h_pre)  # (3.17b)
+            A_rows.append(A_t)
+            B_rows.append(B_t)
+            w_rows.append(np.full(t.J.shape[0], t.weight))
+            P = P + p.J_pre.T @ p.JbarT
+        A, B, w = np.vstack(A_rows), np.concatenate(B_rows), np.concatenate(w_rows)
+        xdd = np.concatenate([t.xdd_ref for t in tasks])
+        eps = cm.control.regularization
+        H = A.T @ (w[:, None] * A) + eps * np.eye(cm.na)
+        g = -A.T @ (w * (xdd - B))
+        Ac, lb, ub, _ = constraint_rows(cm, meas, q, v, np.eye(cm.na), np.zeros(cm.na), G, cd)
+        tau, st = solve_qp(H, g, Ac, lb, ub)
+        return tau, [st]
+
+    # P-HQP (3.22)-(3.40) and P-HWQP (Algorithm 1): one QP per level over τ_i
+    def _hierarchical(self, meas, cd, groups, G, W, q, v):
+        cm, Minv, S, eps = self.cm, meas.Minv, self.cm.S, self.cm.control.regularization
+        L = np.zeros(cm.na)          # Σ τ_t of the levels done (actuated space)
+        Hsum = np.zeros(cm.n)        # Σ J_{t|pre}ᵀ F_{t|pre} of the levels done
+        tau = np.zeros(cm.na)
+        e = np.zeros(cm.na)          # W Σ_{t<i} N_pre(t)ᵀ Sᵀ τ_t
+        status = []
+        for group in groups:
+            N_pre = group[0][1].N_pre
+            D = W @ N_pre.T @ S.T                            # (3.31)
+            A_rows, B_rows, w_rows = [], [], []
+            P = np.zeros((cm.n, cm.n))                       # P_j of Algorithm 1
+            for t, p in group:
+                U = p.Lambda @ t.J @ Minv @ P @ S.T
+                V = p.Lambda @ t.J @ Minv @ (Hsum + P @ (S.T @ L - G))
+                A_rows.append(p.J_pre @ Minv @ S.T + np.linalg.solve(p.Lambda, U))
+                B_rows.append(p.J_pre @ Minv @ (S.T @ L - G) + np.linalg.solve(p.Lambda, V - p.h_pre))
+                w_rows.append(np.full(t.J.shape[0], t.weight))
+                P = P + p.J_pre.T @ p.JbarT
+            A, B, w = np.vstack(A_rows), np.concatenate(B_rows), np.concatenate(w_rows)
+            xdd = np.concatenate([t.xdd_ref for t, _ in group])
+            H = A.T @ (w[:, None] * A) + eps * np.eye(cm.na)
+            g = -A.T @ (w * (xdd - B))
+            Ac, lb, ub, _ = constraint_rows(cm, meas, q, v, D, e, G, cd)
+            tau_i, st = solve_qp(H, g, Ac, lb, ub)
+            status.append(st)
+            L = L + tau_i
+            Hsum = Hsum + P @ (S.T @ L - G)
+            tau = tau + D @ tau_i
+            e = tau.copy()
+        return tau, status
+
+
+def _levels(tasks, pri):
+    out = {}
+    for t, p in zip(tasks, pri):
+        out.setdefault(t.level, []).append((t, p))
+    return [out[k] for k in sorted(out)]
