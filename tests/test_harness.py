@@ -193,3 +193,15 @@ def test_main_pd_cli(tmp_path, capsys):
     assert run.main(["towr_stand", "--out", str(tmp_path), "--controller", "pd", "--seconds", "0.2",
                      "--no-plots"]) == 0
     assert (tmp_path / "metrics.json").exists() and "outputs:" in capsys.readouterr().out
+
+
+def test_quad_point_feet_run():
+    """The harness also drives a robot without wheels (QuadISIR: foot spheres, coupled ankles)."""
+    scn = scenarios.Scenario("quad_stand_test", "quad_isir", 0.5)
+    c = PDController("quad_isir")
+    assert "fl_ankle" not in c.actuated_joints and len(c.actuated_joints) == 12
+    r = MujocoRobot("quad_isir")
+    m = run.run(scn, c, robot=r)
+    assert not m["fell"] and m["com_max_err_m"] < 0.01
+    fn = r.contact_normal_forces()
+    assert np.all(fn > 0) and abs(fn.sum() - r.weight) < 0.05 * r.weight
