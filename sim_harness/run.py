@@ -15,6 +15,7 @@ tick), metrics.json (metrics.py) and the Fig. 4.5-style PNGs (plots.py).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -41,7 +42,7 @@ def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD):
         from .pd_controller import PDController
         return PDController(robot_name)
     try:
-        from . import controllers  # noqa: F401  (written alongside: the generated-C controllers)
+        controllers = importlib.import_module("sim_harness.controllers")  # the generated-C controllers
     except ModuleNotFoundError as e:
         if e.name in ("sim_harness.controllers",):
             raise ControllerUnavailable(f"controller {name!r} needs sim_harness.controllers, which is not "
