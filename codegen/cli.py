@@ -78,6 +78,11 @@ def cmd_demo(args) -> int:
     return 1 if bad else rc
 
 
+def cmd_sim(args) -> int:
+    from sim_harness import run
+    return run.main(args.rest)
+
+
 def cmd_bench(args) -> int:
     if args.what == "dynamics":
         from sim_harness.bench import dynamics
@@ -116,6 +121,9 @@ def parser() -> argparse.ArgumentParser:
     d.add_argument("--robot", default="towr_isir", choices=["towr_isir", "towr_isir_arm", "quad_isir"])
     d.add_argument("--out", default=os.path.join(REPO, "out"))
     d.set_defaults(func=cmd_demo)
+    si = sub.add_parser("sim", help="run a MuJoCo scenario: SCENARIO --out DIR [--controller C] [--seconds T]")
+    si.add_argument("rest", nargs=argparse.REMAINDER)
+    si.set_defaults(func=cmd_sim)
     be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp")
     be.add_argument("what", choices=["dynamics", "qp"])
     be.add_argument("rest", nargs=argparse.REMAINDER)

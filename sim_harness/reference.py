@@ -16,7 +16,8 @@ Rows of spatial quantities are [linear; angular] (DESIGN.md §3).
 Choices the thesis leaves open (written down here, mirrored by the C tick):
 - the centroidal task is J_G of (2.44) over the quadruped bodies (3.2)–(3.3) with bias
   [Ȧ_lin v / m ; Ī_G⁻¹ Ȧ_ang v] (the İ_G term of d/dt(Ī_G⁻¹ k_G) is neglected);
-- Λ_{t|pre} = (J_{t|pre} M⁻¹ J_{t|pre}ᵀ + δ 1)⁻¹ with δ = ``control.damping`` (singular tasks give no NaN);
+- Λ_{t|pre} = (X + δ·max diag(X) 1)⁻¹, X = J_{t|pre} M⁻¹ J_{t|pre}ᵀ, δ = ``control.damping`` (relative;
+  singular tasks give no NaN);
 - Γ (3.10) read with Fig. 3.1: each task's own impedance (3.4)–(3.6) acts through its own level, the
   indirect ones (3.7)–(3.9) through every level: Γ = Σ_t J_{t|pre}ᵀ J̄_{t|pre}ᵀ (τ_im,t + τ_im,indirect);
 - base orientation errors are rotation vectors (log map), not Euler-angle differences;
@@ -368,7 +369,8 @@ def prioritize(cm: ControlModel, meas: Measurements, cd: ContactDynamics, tasks,
     out = []
     for t in tasks:
         Jp = t.J @ N
-        Lam = np.linalg.inv(Jp @ Minv @ Jp.T + delta * np.eye(t.J.shape[0]))
+        X = Jp @ Minv @ Jp.T
+        Lam = np.linalg.inv(X + delta * max(float(np.max(np.diag(X))), 1e-300) * np.eye(t.J.shape[0]))
         JbarT = Lam @ Jp @ Minv
         h_pre = Lam @ (t.J @ Minv @ cd.N_c.T @ meas.h + t.J @ cd.Jbar_c @ meas.Jc_dot_v - t.Jdot_v)
         out.append(Prioritized(Jp, Lam, JbarT, h_pre, N.copy()))
