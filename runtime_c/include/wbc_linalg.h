@@ -117,6 +117,11 @@ int wbc_symmetrize(int n, double *A, int uplo);
  * 4 (n+1) DBL_EPSILON a_jj (a rounding-level pivot: numerically singular), or a_jj <= 0;
  * then A holds a partial factor. NaN/inf in the lower triangle: WBC_LINALG_NONFINITE_INPUT
  * (A untouched).
+ * Limit (no pivoting): an exact rank deficiency is caught when it shows in a pivot, e.g. a
+ * zero / duplicated row, or a row that is an O(1) combination of earlier rows; a singular
+ * matrix whose null vector has a tiny last component can pass as PD (the factor is then
+ * exact for a matrix within rounding of A, and its inverse is huge). Damp (wbc_damped_inv,
+ * wbc_pinv with lambda > 0) when near-singularity is possible.
  */
 int wbc_chol(int n, double *A);
 
