@@ -261,7 +261,24 @@ def test_chol_vs_numpy(lib):
         ref = np.linalg.cholesky(a)
         # backward error is the meaningful check for cond up to 1e10; forward vs numpy loosely
         assert np.max(np.abs(f @ f.T - a)) <= 1e-13 * np.max(np.abs(a)), (n, cond)
-        assert rel(f, ref) < 1e-13 * max(1.0, cond ** 0.5) / np.sqrt(np.max(np.abs(a)) + 1e-300) + 1e-12
+        assert np.max(np.abs(f - ref)) < 1e-14 * n * np.sqrt(cond) * np.max(np.abs(ref)), (n, cond)
+
+
+def test_chol_diagonal_scaling(lib):
+    """D A D with D spanning 1e-100..1e100 is as PD as A: the pivot test is per-column relative."""
+    rng = np.random.default_rng(14)
+    for n in (2, 10, 40):
+        a = spd(rng, n, 1e3)
+        d = 10.0 ** rng.uniform(-100, 100, n)
+        b = arr(d[:, None] * a * d[None, :])
+        f = b.copy()
+        assert lib.wbc_chol(n, P(f)) == OK
+        lref = np.linalg.cholesky(a)
+        assert np.max(np.abs(f / d[:, None] - lref)) < 1e-12
+        x = arr(rng.standard_normal((n, 1)) * d[:, None])
+        y = x.copy()
+        assert lib.wbc_chol_solve(n, 1, P(f), P(y)) == OK
+        assert rel(d[:, None] * y, np.linalg.solve(a, x / d[:, None])) < 1e-10
 
 
 def test_chol_not_pd(lib):
@@ -349,7 +366,7 @@ def test_trsm(lib):
         ):
             x = rhs.copy()
             assert fn(n, k, P(Lg), P(x)) == OK
-            assert rel(x, ref) < 1e-9, fn.__name__
+            assert rel(x, ref) < 1e-15 * n * np.linalg.cond(L), fn.__name__
             res = {"wbc_trsm_ln": lambda: L @ x, "wbc_trsm_lt": lambda: L.T @ x,
                    "wbc_trsm_rn": lambda: x @ L, "wbc_trsm_rt": lambda: x @ L.T}[fn.__name__]()
             assert rel(res, rhs) < 1e-12 * max(1.0, np.max(np.abs(x)))
