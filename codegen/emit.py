@@ -73,6 +73,10 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
     progress(f"[wbcgen] {name}: nq={model.nq} nv={model.nv}, {len(model.joints)} joints, "
              f"{len(frame_ids)} frames")
     kernels = build_kernels(model, name, frame_ids)
+    if spec is not None and spec.raw.get("tasks"):
+        from .spec import load_control
+        from .tick_kernels import build_tick_kernel
+        kernels.append(build_tick_kernel(model, name, spec, load_control(spec)))
 
     src = os.path.join(out_dir, "src")
     if os.path.isdir(src):

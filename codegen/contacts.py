@@ -1,0 +1,57 @@
+"""Contact kinematics (thesis §2.1.2–2.1.3), symbolic.
+
+Sizes: per contact p_c (3), R_c (3×3, columns [t_c, b_c, u_c]), J_c (3×nv), J̇_c v (3).
+
+- Wheel (2.13)–(2.16): z_w is the wheel axis in the world; the contact is the lowest point of the wheel
+  in its median plane, z_c = unit(e_z − (e_z·z_w) z_w) (the same vector as (2.14)), p_c = p_w − r z_c;
+  R_c = [x_c = z_w × z_c, y_c = z_w, z_c] (2.16a).
+- J_c is the velocity of the wheel's material point at p_c (2.17a)–(2.20): J_c = J_w,lin − S(p_c − p_w) J_w,ang.
+- J̇_c v = d/dt (J_c(q) v) at q̈ = 0 (2.17b): taken as a directional derivative of J_c(q) v along the
+  configuration rate q̇(q, v) — exact, including the motion of the contact point over the wheel.
+- Point contacts: the frame origin, its translational Jacobian and classical J̇v.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from . import dynamics as dyn
+from . import spatial as sp
+
+
+def configuration_rate(q, v):
+    """q̇ (nq) from v: ṗ = R v_lin, quaternion rate ½ q ⊗ (ω, 0) (x, y, z, w order), joint rates."""
+    R = sp.quaternion_rotation(q[3], q[4], q[5], q[6])
+    xyz = sp.vec(q[3], q[4], q[5])
+    w = sp.vec(v[3], v[4], v[5])
+    qv = (sp.scale(w, q[6]) + sp.cross(xyz, w)) * 0.5
+    qs = -0.5 * (xyz @ w)
+    out = list(R @ sp.vec(v[0], v[1], v[2])) + list(qv) + [qs] + list(v[6:])
+    return out
+
+
+def contact_point(model, qs, contact):
+    """(p_c, R_c, J_c) of one spec contact at configuration ``qs`` (list of SX scalars)."""
+    frame = model.frame(contact.frame)
+    oMi = dyn.world_placements(model, qs)
+    R_w, p_w = dyn.frame_placement_world(model, oMi, frame)
+    J6 = dyn.frame_jacobian(model, qs, frame)
+    if contact.type != "wheel":
+        return p_w, sp.const(np.eye(3)), J6[0:3, :]
+    axis = np.asarray(contact.axis, dtype=float)
+    z_w = R_w @ sp.const(axis / np.linalg.norm(axis))
+    u = sp.vec(0.0, 0.0, 1.0) - sp.scale(z_w, z_w[2])
+    norm = ca.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    z_c = sp.scale(u, 1.0 / norm)
+    r = sp.scale(z_c, -contact.radius)
+    J = J6[0:3, :] - sp.skew(r) @ J6[3:6, :]
+    R_c = np.column_stack([sp.cross(z_w, z_c), z_w, z_c])
+    return p_w + r, R_c, J
+
+
+def contact_jdot_v(q_sym, v_sym, J_times_v):
+    """J̇ v = ∂(J(q) v)/∂q · q̇(q, v), with J(q) v an SX column of q_sym and v_sym."""
+    qs = [q_sym[i] for i in range(q_sym.numel())]
+    vs = [v_sym[i] for i in range(v_sym.numel())]
+    qdot = ca.vertcat(*configuration_rate(qs, vs))
+    return ca.jtimes(J_times_v, q_sym, qdot)

@@ -1,0 +1,124 @@
+"""The one kernel the control tick calls: ``NAME_wbc_kernels(q, v)`` — every state-dependent quantity
+of the controllers of thesis ch. 3, in one CasADi function so they share their kinematics
+(DESIGN.md §8: one combined function per use is 10–14 % faster than separate calls).
+
+Outputs (dense, column-major), n = nv, n_c contacts, n_f frame tasks:
+
+| # | name | size | thesis |
+|---|------|------|--------|
+| 0 | M | n×n | (2.29a) |
+| 1 | h | n, C + G | (2.29b,c) |
+| 2 | Jc | 3n_c×n | (2.17)–(2.20) |
+| 3 | Jc_dot_v | 3n_c | (2.17b) |
+| 4 | Rc | 3×3n_c, contact frames [t, b, u] | (2.16a) |
+| 5 | J_G | 6×n, [A_lin/m ; Ī_G⁻¹ A_ang] of the quadruped bodies | (2.44), (3.2)–(3.3) |
+| 6 | JG_dot_v | 6, [Ȧ_lin v/m ; Ī_G⁻¹ Ȧ_ang v] | (2.41) |
+| 7 | com | 3, CoM of the quadruped bodies | (2.37) |
+| 8 | com_vel_k | 6, [CoM velocity ; centroidal angular momentum] | (2.30) |
+| 9 | R_b | 3×3 base rotation | |
+| 10 | p_b | 3 | |
+| 11 | wheel_rel | 3×n_c, contact frames' origins in the base frame | (3.8) |
+| 12 | J_rel | 3n_c×n, their Jacobians (base columns zero) | (3.8) |
+| 13 | frame_p | 3×n_f | (3.6) |
+| 14 | frame_R | 3×3n_f | |
+| 15 | frame_J | 6n_f×n, LOCAL_WORLD_ALIGNED | |
+| 16 | frame_Jdot_v | 6n_f | |
+
+The Python reference (sim_harness/reference.py) computes the same quantities with Pinocchio.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+
+from . import centroidal as cen
+from . import dynamics as dyn
+from . import spatial as sp
+from .contacts import contact_jdot_v, contact_point
+from .kernels import Kernel, to_sx
+from .model import Inertia, RobotModel
+
+OUTPUTS = ("M", "h", "Jc", "Jc_dot_v", "Rc", "J_G", "JG_dot_v", "com", "com_vel_k", "R_b", "p_b",
+           "wheel_rel", "J_rel", "frame_p", "frame_R", "frame_J", "frame_Jdot_v")
+
+
+def without_subtrees(model: RobotModel, joints) -> RobotModel:
+    """The model with the bodies of the given joints' subtrees massless (M_quad of (3.3))."""
+    drop = set()
+    for name in joints:
+        k = next(i for i, b in enumerate(model.bodies) if b.name == name)
+        drop.update(model.subtree_of(k))
+    bodies = tuple(dataclasses.replace(b, inertia=Inertia.zero()) if i in drop else b
+                   for i, b in enumerate(model.bodies))
+    return dataclasses.replace(model, bodies=bodies)
+
+
+def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
+    q = ca.SX.sym("q", model.nq)
+    v = ca.SX.sym("v", model.nv)
+    qs = [q[i] for i in range(model.nq)]
+    vs = [v[i] for i in range(model.nv)]
+    n, zero = model.nv, np.zeros(model.nv)
+    vcol = ca.vertcat(*vs)
+
+    M, _ = dyn.crba(model, qs)
+    h = dyn.rnea(model, qs, vs, zero)
+
+    Jc_rows, Jdv, Rc, rel, J_rel = [], [], [], [], []
+    local = dyn.placements(model, qs)
+    R_b, p_b = local[0]
+    for c in spec.contacts:
+        p_c, R_c, J = contact_point(model, qs, c)
+        Jsx = to_sx(J)
+        Jc_rows.append(Jsx)
+        Jdv.append(contact_jdot_v(q, v, ca.mtimes(Jsx, vcol)))
+        Rc.append(to_sx(R_c))
+        frame = model.frame(c.frame)
+        oMf = dyn.frame_placement_world(model, dyn.world_placements(model, qs), frame)
+        rel.append(to_sx(R_b.T @ (oMf[1] - p_b)))
+        Jw = dyn.frame_jacobian(model, qs, frame)[0:3, :].copy()
+        Jw[:, 0:6] = 0.0
+        J_rel.append(to_sx(R_b.T @ Jw))
+
+    exclude = [j for t in control.tasks if t.type == "centroidal" for j in t.exclude]
+    quad = without_subtrees(model, exclude) if exclude else model
+    lq = dyn.placements(quad, qs)
+    Mq, Icq = dyn.crba(quad, qs, lq)
+    A = cen.to_centroid(lq[0], Icq[0], Mq[0:6, :])
+    Cq = dyn.rnea(quad, qs, vs, zero, gravity=None, local=lq)
+    dA_v = cen.to_centroid(lq[0], Icq[0], Cq[0:6].reshape(6, 1))[:, 0]
+    I_G = cen.centroidal_inertia(quad, qs, lq[0], Icq[0])
+    mass = float(Icq[0][0])
+    I_inv = sp.inverse3(I_G[3:6, 3:6])
+    J_G = np.vstack([A[0:3, :] * (1.0 / mass), I_inv @ A[3:6, :]])
+    JG_dot_v = np.concatenate([dA_v[0:3] * (1.0 / mass), I_inv @ dA_v[3:6]])
+    com = cen.com(quad, qs)
+    com_vel_k = np.concatenate([(A[0:3, :] @ np.array(vs, dtype=object)) * (1.0 / mass),
+                                A[3:6, :] @ np.array(vs, dtype=object)])
+
+    fp, fR, fJ, fJdv = [], [], [], []
+    for t in control.tasks:
+        if t.type == "frame":
+            frame = model.frame(t.frame)
+            oMf = dyn.frame_placement_world(model, dyn.world_placements(model, qs), frame)
+            fp.append(to_sx(oMf[1]))
+            fR.append(to_sx(oMf[0]))
+            fJ.append(to_sx(dyn.frame_jacobian(model, qs, frame)))
+            fJdv.append(to_sx(dyn.frame_jdot_v(model, qs, vs, frame)))
+
+    def cat(parts, horizontal, rows, cols):
+        if not parts:
+            return ca.SX(rows, cols)
+        return ca.horzcat(*parts) if horizontal else ca.vertcat(*parts)
+
+    nc, nf = len(spec.contacts), len(fp)
+    exprs = [to_sx(M), to_sx(h), cat(Jc_rows, False, 0, n), cat(Jdv, False, 0, 1), cat(Rc, True, 3, 0),
+             to_sx(J_G), to_sx(JG_dot_v), to_sx(com), to_sx(com_vel_k), to_sx(R_b), to_sx(p_b),
+             cat(rel, True, 3, 0), cat(J_rel, False, 0, n), cat(fp, True, 3, 0), cat(fR, True, 3, 0),
+             cat(fJ, False, 0, n), cat(fJdv, False, 0, 1)]
+    exprs = [ca.densify(ca.cse(e)) for e in exprs]
+    f = ca.Function(f"{name}_wbc_kernels", [q, v], exprs, ["q", "v"], list(OUTPUTS))
+    assert nc * 3 == exprs[2].size1() and nf * 6 == exprs[15].size1()
+    return Kernel(f, "every state-dependent quantity of the control tick (see codegen/tick_kernels.py)")
