@@ -60,8 +60,8 @@ def cmd_check(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """The main job as far as it exists today: regenerate TowrISIR, build it, cross-check it against
-    Pinocchio and time it against Pinocchio's C++ (closed-loop simulation comes with the controllers)."""
+    """The main job: regenerate a thesis robot, build it, cross-check it against Pinocchio, time it
+    against Pinocchio's C++, then run the closed-loop scenario in MuJoCo and plot it."""
     from .check import TOLERANCE, check
     from .spec import load_spec
     out = os.path.abspath(args.out)
@@ -74,8 +74,12 @@ def cmd_demo(args) -> int:
           f"{max(worst.values()):.1e} ({len(bad)} above {TOLERANCE:g})")
     from sim_harness.bench import dynamics
     rc = dynamics.main([target, "--json", os.path.join(out, f"{args.robot}_bench.json")])
-    print(f"[demo] outputs: {target} (C library in build/), {out}/{args.robot}_bench.json")
-    return 1 if bad else rc
+    from sim_harness import run
+    sim_dir = os.path.join(out, args.scenario)
+    rc_sim = run.main([args.scenario, "--out", sim_dir])
+    print(f"[demo] outputs: {target} (generated C, library in build/), {out}/{args.robot}_bench.json, "
+          f"{sim_dir} (log.npz, metrics.json, plots)")
+    return 1 if bad else (rc or rc_sim)
 
 
 def cmd_sim(args) -> int:
@@ -119,6 +123,7 @@ def parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
     d = sub.add_parser("demo", help="generate, build, cross-check and benchmark a thesis robot")
     d.add_argument("--robot", default="towr_isir", choices=["towr_isir", "towr_isir_arm", "quad_isir"])
+    d.add_argument("--scenario", default="towr_roll_flat")
     d.add_argument("--out", default=os.path.join(REPO, "out"))
     d.set_defaults(func=cmd_demo)
     si = sub.add_parser("sim", help="run a MuJoCo scenario: SCENARIO --out DIR [--controller C] [--seconds T]")

@@ -84,7 +84,7 @@ class Scenario:
     name: str
     robot: str
     seconds: float
-    controller: str = "pinv"
+    controller: str = "phqp"   # issue 4: P-HQP, centroidal level above the wheel level
     period: float = CONTROL_PERIOD
     description: str = ""
     trip: SmoothTrip | None = None
