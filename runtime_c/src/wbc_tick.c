@@ -1,0 +1,1296 @@
+/*
+ * wbc_tick.c - the controller tick after the kinematics kernel (port of sim_harness/reference.py).
+ *
+ * Equations (thesis numbers, as in the reference):
+ *   contact dynamics (2.49), (2.57)-(2.58)      contact_dynamics
+ *   prioritized tasks (2.68)-(2.69)              prioritize
+ *   impedances (3.4)-(3.9), Gamma (3.10)         build_tasks, indirect_impedance, gamma
+ *   projectors (2.57), (2.63), (2.64)-(2.67)     w_matrix
+ *   pseudo-inverse dynamics (3.13)               pinv_torque
+ *   inequality rows (3.19) / (3.39)              constraint_rows
+ *   P-WQP (3.14)-(3.20), P-HQP (3.22)-(3.40), P-HWQP Algorithm 1
+ * All matrices row-major; the kernel outputs (column-major) are copied in first.
+ */
+#include "wbc_tick.h"
+
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#include "wbc_linalg.h"
+#include "wbc_qp.h"
+
+#define PI_D 3.14159265358979323846
+
+static const char *const status_messages[] = {
+    "ok",
+    "a required pointer is NULL",
+    "invalid config (sizes, indices or task level order)",
+    "work buffer too small (see wbc_tick_work_size)",
+    "NaN or inf in q, v, the reference or a kernel output",
+    "mass matrix or contact inertia J_c M^-1 J_c' not positive definite",
+    "a QP failed (see info.qp_status)",
+    "the torque came out non-finite",
+    "invalid settings (controller or projector)",
+    "the generated kernel failed",
+};
+
+const char *wbc_tick_status_message(int status)
+{
+    if (status <= 0 && status >= WBC_TICK_KERNEL_FAILED) {
+        return status_messages[-status];
+    }
+    return "unknown status";
+}
+
+void wbc_tick_default_settings(wbc_tick_settings *s)
+{
+    if (s != NULL) {
+        s->controller = WBC_CTRL_PHQP;
+        s->projector = WBC_PROJ_QR;
+        s->qp_max_iter = 0;
+        s->warm_start = 1;
+    }
+}
+
+/* ---- config and work layout ------------------------------------------------------------ */
+
+static int task_rows(const wbc_config *c, int t)
+{
+    return c->task_type[t] == WBC_TASK_WHEELS ? c->nw : 6;
+}
+
+int wbc_config_check(const wbc_config *c)
+{
+    int i;
+    if (c == NULL) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    if (c->nv < 7 || c->nv > WBC_MAX_NV || c->na < 1 || c->na > WBC_MAX_NA || c->na > c->nv - 6 ||
+        c->nc < 1 || c->nc > WBC_MAX_CONTACTS || 3 * c->nc >= c->nv || c->nw < 0 || c->nw > c->nv ||
+        c->nf < 0 || c->nf > WBC_MAX_FRAMES || c->ntask < 1 || c->ntask > WBC_MAX_TASKS) {
+        return WBC_TICK_INVALID_CONFIG;
+    }
+    if (c->act_v == NULL || c->task_type == NULL || c->task_level == NULL || c->task_weight == NULL ||
+        c->q_lower == NULL || c->q_upper == NULL || c->v_max == NULL || c->tau_max == NULL ||
+        c->wheel_rel_nominal == NULL || (c->nw > 0 && c->wheel_v == NULL)) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    for (i = 0; i < c->na; ++i) {
+        if (c->act_v[i] < 6 || c->act_v[i] >= c->nv) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+    }
+    for (i = 0; i < c->nw; ++i) {
+        if (c->wheel_v[i] < 6 || c->wheel_v[i] >= c->nv) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+    }
+    for (i = 0; i < c->ntask; ++i) {
+        int ty = c->task_type[i];
+        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_FRAME || !(c->task_weight[i] > 0.0) ||
+            (i > 0 && c->task_level[i] < c->task_level[i - 1]) ||
+            (ty == WBC_TASK_WHEELS && c->nw < 1)) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+        if (ty == WBC_TASK_FRAME &&
+            (c->task_frame == NULL || c->task_frame[i] < 0 || c->task_frame[i] >= c->nf)) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+    }
+    if (!(c->period > 0.0) || !(c->regularization > 0.0) || !(c->damping >= 0.0) ||
+        !(c->friction > 0.0)) {
+        return WBC_TICK_INVALID_CONFIG;
+    }
+    return WBC_TICK_OK;
+}
+
+/* Every array of the work buffer. */
+typedef struct {
+    unsigned char *qpw;  /* ntask QP work buffers of qp_bytes */
+    size_t qp_bytes;
+    double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
+    double *Lc, *Jbar, *Nc, *hc;
+    double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
+    double *tauind, *Gamma, *W;
+    double *P, *PS, *PSp, *U, *V, *QRc, *tauqr, *Q;
+    double *T1, *T2, *T3, *v1, *v2, *v3, *v4;
+    double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *SD, *Ac, *Bc, *Aq, *Bq, *x, *L,
+        *Hs, *tau;
+    int row0[WBC_MAX_TASKS + 1];
+    int lam0[WBC_MAX_TASKS];
+    int mtot, lamtot, mcon;
+    size_t total;
+} layout;
+
+static double *carve(unsigned char *base, size_t *off, int count)
+{
+    double *p = base != NULL ? (double *)(void *)(base + *off) : NULL;
+    *off += sizeof(double) * (size_t)(count > 0 ? count : 1);
+    return p;
+}
+
+/* Fill lay (pointers NULL when base is NULL); config must be valid. */
+static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc, T = c->ntask, nf = c->nf;
+    int t, mt, lt, nn;
+    size_t off;
+    memset(lay, 0, sizeof(*lay));
+    mt = 0;
+    lt = 0;
+    for (t = 0; t < T; ++t) {
+        int m = task_rows(c, t);
+        lay->row0[t] = mt;
+        lay->lam0[t] = lt;
+        mt += m;
+        lt += m * m;
+    }
+    lay->row0[T] = mt;
+    lay->mtot = mt;
+    lay->lamtot = lt;
+    lay->mcon = 3 * na + 6 + 5 * c->nc;
+    nn = n * n;
+    lay->qp_bytes = (wbc_qp_work_size(na, lay->mcon) + 7u) & ~(size_t)7u;
+    off = 0;
+    lay->qpw = base;
+    off += lay->qp_bytes * (size_t)T;
+    lay->M = carve(base, &off, nn);
+    lay->Minv = carve(base, &off, nn);
+    lay->Jc = carve(base, &off, k * n);
+    lay->Jcdv = carve(base, &off, k);
+    lay->h = carve(base, &off, n);
+    lay->Rb = carve(base, &off, 9);
+    lay->JG = carve(base, &off, 6 * n);
+    lay->Jrel = carve(base, &off, k * n);
+    lay->fJ = carve(base, &off, 6 * nf * n);
+    lay->Lc = carve(base, &off, k * k);
+    lay->Jbar = carve(base, &off, n * k);
+    lay->Nc = carve(base, &off, nn);
+    lay->hc = carve(base, &off, k);
+    lay->J = carve(base, &off, mt * n);
+    lay->Jdv = carve(base, &off, mt);
+    lay->xdd = carve(base, &off, mt);
+    lay->tauim = carve(base, &off, T * n);
+    lay->Jp = carve(base, &off, mt * n);
+    lay->Lam = carve(base, &off, lt);
+    lay->JbarT = carve(base, &off, mt * n);
+    lay->hpre = carve(base, &off, mt);
+    lay->hb = carve(base, &off, mt);
+    lay->Npre = carve(base, &off, T * nn);
+    lay->tauind = carve(base, &off, n);
+    lay->Gamma = carve(base, &off, n);
+    lay->W = carve(base, &off, na * n);
+    lay->P = carve(base, &off, nn);
+    lay->PS = carve(base, &off, n * na);
+    lay->PSp = carve(base, &off, na * n);
+    lay->U = carve(base, &off, n * na);
+    lay->V = carve(base, &off, na * na);
+    lay->QRc = carve(base, &off, n * k);
+    lay->tauqr = carve(base, &off, k);
+    lay->Q = carve(base, &off, nn);
+    lay->T1 = carve(base, &off, nn);
+    lay->T2 = carve(base, &off, nn);
+    lay->T3 = carve(base, &off, nn);
+    lay->v1 = carve(base, &off, n);
+    lay->v2 = carve(base, &off, n);
+    lay->v3 = carve(base, &off, n);
+    lay->v4 = carve(base, &off, n);
+    lay->At = carve(base, &off, mt * na);
+    lay->WA = carve(base, &off, mt * na);
+    lay->Bt = carve(base, &off, mt);
+    lay->wt = carve(base, &off, mt);
+    lay->xt = carve(base, &off, mt);
+    lay->H = carve(base, &off, na * na);
+    lay->g = carve(base, &off, na);
+    lay->Acon = carve(base, &off, lay->mcon * na);
+    lay->lb = carve(base, &off, lay->mcon);
+    lay->ub = carve(base, &off, lay->mcon);
+    lay->D = carve(base, &off, na * na);
+    lay->e = carve(base, &off, na);
+    lay->SD = carve(base, &off, n * na);
+    lay->Ac = carve(base, &off, k * na);
+    lay->Bc = carve(base, &off, k);
+    lay->Aq = carve(base, &off, n * na);
+    lay->Bq = carve(base, &off, n);
+    lay->x = carve(base, &off, na);
+    lay->L = carve(base, &off, na);
+    lay->Hs = carve(base, &off, n);
+    lay->tau = carve(base, &off, na);
+    lay->total = off;
+}
+
+size_t wbc_tick_work_size(const wbc_config *c)
+{
+    layout lay;
+    if (wbc_config_check(c) != WBC_TICK_OK) {
+        return 0;
+    }
+    make_layout(c, NULL, &lay);
+    return lay.total;
+}
+
+int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_tick_views *vw)
+{
+    layout lay;
+    int st = wbc_config_check(c), t;
+    if (st != WBC_TICK_OK) {
+        return st;
+    }
+    if (work == NULL || vw == NULL) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    make_layout(c, (unsigned char *)work, &lay);
+    if (work_size < lay.total) {
+        return WBC_TICK_WORK_TOO_SMALL;
+    }
+    memset(vw, 0, sizeof(*vw));
+    vw->Minv = lay.Minv;
+    vw->Lc = lay.Lc;
+    vw->Jbar_c = lay.Jbar;
+    vw->N_c = lay.Nc;
+    vw->h_c = lay.hc;
+    vw->mtot = lay.mtot;
+    for (t = 0; t <= c->ntask; ++t) {
+        vw->row0[t] = lay.row0[t];
+    }
+    for (t = 0; t < c->ntask; ++t) {
+        vw->lam0[t] = lay.lam0[t];
+    }
+    vw->J = lay.J;
+    vw->xdd = lay.xdd;
+    vw->tau_im = lay.tauim;
+    vw->J_pre = lay.Jp;
+    vw->Lam = lay.Lam;
+    vw->JbarT = lay.JbarT;
+    vw->h_pre = lay.hpre;
+    vw->N_pre = lay.Npre;
+    vw->tau_ind = lay.tauind;
+    vw->Gamma = lay.Gamma;
+    vw->W = lay.W;
+    return WBC_TICK_OK;
+}
+
+/* ---- small helpers ----------------------------------------------------------------------- */
+
+/* dst (r x c, row-major) from src (r x c, column-major). */
+static void from_colmajor(int r, int c, const double *src, double *dst)
+{
+    int i, j;
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j < c; ++j) {
+            dst[i * c + j] = src[j * r + i];
+        }
+    }
+}
+
+static void mat3_mul_nt(const double *A, const double *B, double *C) /* C = A B' */
+{
+    int i, j;
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            C[3 * i + j] = A[3 * i] * B[3 * j] + A[3 * i + 1] * B[3 * j + 1] + A[3 * i + 2] * B[3 * j + 2];
+        }
+    }
+}
+
+static void mat3_vec(const double *A, const double *x, double *y)
+{
+    int i;
+    for (i = 0; i < 3; ++i) {
+        y[i] = A[3 * i] * x[0] + A[3 * i + 1] * x[1] + A[3 * i + 2] * x[2];
+    }
+}
+
+static void mat3_tvec(const double *A, const double *x, double *y)
+{
+    int i;
+    for (i = 0; i < 3; ++i) {
+        y[i] = A[i] * x[0] + A[3 + i] * x[1] + A[6 + i] * x[2];
+    }
+}
+
+/* Rotation vector w with exp(S(w)) = R (Pinocchio log3). */
+static void log3(const double *R, double *w)
+{
+    const double tr = R[0] + R[4] + R[8];
+    double c = 0.5 * (tr - 1.0), theta, f;
+    double ax[3];
+    ax[0] = R[7] - R[5];
+    ax[1] = R[2] - R[6];
+    ax[2] = R[3] - R[1];
+    if (c > 1.0) {
+        c = 1.0;
+    } else if (c < -1.0) {
+        c = -1.0;
+    }
+    theta = acos(c);
+    if (theta < 1e-4) {
+        f = 0.5 + theta * theta / 12.0 + 7.0 * theta * theta * theta * theta / 720.0;
+        w[0] = f * ax[0];
+        w[1] = f * ax[1];
+        w[2] = f * ax[2];
+    } else if (PI_D - theta > 1e-3) {
+        f = theta / (2.0 * sin(theta));
+        w[0] = f * ax[0];
+        w[1] = f * ax[1];
+        w[2] = f * ax[2];
+    } else {
+        /* near pi: axis from the symmetric part */
+        double a[3], d = 1.0 - c;
+        int i, imax = 0;
+        for (i = 0; i < 3; ++i) {
+            double s = (R[4 * i] - c) / d;
+            a[i] = s > 0.0 ? sqrt(s) : 0.0;
+            if (a[i] > a[imax]) {
+                imax = i;
+            }
+        }
+        for (i = 0; i < 3; ++i) {
+            if (i != imax) {
+                a[i] = (R[3 * imax + i] + R[3 * i + imax]) / (2.0 * d * a[imax]);
+            }
+        }
+        if (a[0] * ax[0] + a[1] * ax[1] + a[2] * ax[2] < 0.0) {
+            a[0] = -a[0];
+            a[1] = -a[1];
+            a[2] = -a[2];
+        }
+        w[0] = theta * a[0];
+        w[1] = theta * a[1];
+        w[2] = theta * a[2];
+    }
+}
+
+/* Pinocchio matrixToRpy: R = Rz(y) Ry(p) Rx(r). */
+static void matrix_to_rpy(const double *R, double *rpy)
+{
+    const double m = sqrt(R[7] * R[7] + R[8] * R[8]);
+    const double p = atan2(-R[6], m);
+    if (fabs(fabs(p) - 0.5 * PI_D) < 0.001) {
+        rpy[0] = 0.0;
+        rpy[2] = atan2(-R[1], R[4]);
+    } else {
+        rpy[0] = atan2(R[7], R[8]);
+        rpy[2] = atan2(R[3], R[0]);
+    }
+    rpy[1] = p;
+}
+
+/* 3x3 inverse by the adjugate (row-major); returns 0 if singular. */
+static int inv3(const double *A, double *B)
+{
+    double det;
+    B[0] = A[4] * A[8] - A[5] * A[7];
+    B[1] = A[2] * A[7] - A[1] * A[8];
+    B[2] = A[1] * A[5] - A[2] * A[4];
+    B[3] = A[5] * A[6] - A[3] * A[8];
+    B[4] = A[0] * A[8] - A[2] * A[6];
+    B[5] = A[2] * A[3] - A[0] * A[5];
+    B[6] = A[3] * A[7] - A[4] * A[6];
+    B[7] = A[1] * A[6] - A[0] * A[7];
+    B[8] = A[0] * A[4] - A[1] * A[3];
+    det = A[0] * B[0] + A[1] * B[3] + A[2] * B[6];
+    if (det == 0.0 || !(fabs(det) < INFINITY)) {
+        return 0;
+    }
+    {
+        int i;
+        for (i = 0; i < 9; ++i) {
+            B[i] /= det;
+        }
+    }
+    return 1;
+}
+
+/*
+ * Ap (c x r) = pseudo-inverse of A (r x c) with singular values below rcond * sigma_max dropped
+ * (numpy.linalg.pinv), by one-sided Jacobi SVD: U (r x c) and V (c x c) scratch.
+ */
+static void pinv_svd(int r, int c, const double *A, double rcond, double *U, double *V, double *Ap)
+{
+    int i, j, p, q, sweep;
+    double smax = 0.0;
+    memcpy(U, A, sizeof(double) * (size_t)(r * c));
+    for (i = 0; i < c * c; ++i) {
+        V[i] = 0.0;
+    }
+    for (i = 0; i < c; ++i) {
+        V[i * c + i] = 1.0;
+    }
+    for (sweep = 0; sweep < 80; ++sweep) {
+        int rotated = 0;
+        for (p = 0; p < c - 1; ++p) {
+            for (q = p + 1; q < c; ++q) {
+                double al = 0.0, be = 0.0, ga = 0.0, zeta, t, cs, sn;
+                for (i = 0; i < r; ++i) {
+                    al += U[i * c + p] * U[i * c + p];
+                    be += U[i * c + q] * U[i * c + q];
+                    ga += U[i * c + p] * U[i * c + q];
+                }
+                if (ga == 0.0 || fabs(ga) <= DBL_EPSILON * sqrt(al * be)) {
+                    continue;
+                }
+                rotated = 1;
+                zeta = (be - al) / (2.0 * ga);
+                t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+                cs = 1.0 / sqrt(1.0 + t * t);
+                sn = cs * t;
+                for (i = 0; i < r; ++i) {
+                    const double up = U[i * c + p], uq = U[i * c + q];
+                    U[i * c + p] = cs * up - sn * uq;
+                    U[i * c + q] = sn * up + cs * uq;
+                }
+                for (i = 0; i < c; ++i) {
+                    const double vp = V[i * c + p], vq = V[i * c + q];
+                    V[i * c + p] = cs * vp - sn * vq;
+                    V[i * c + q] = sn * vp + cs * vq;
+                }
+            }
+        }
+        if (!rotated) {
+            break;
+        }
+    }
+    for (i = 0; i < c * r; ++i) {
+        Ap[i] = 0.0;
+    }
+    for (j = 0; j < c; ++j) {
+        double s2 = 0.0;
+        for (i = 0; i < r; ++i) {
+            s2 += U[i * c + j] * U[i * c + j];
+        }
+        if (sqrt(s2) > smax) {
+            smax = sqrt(s2);
+        }
+    }
+    for (j = 0; j < c; ++j) {
+        double s2 = 0.0;
+        for (i = 0; i < r; ++i) {
+            s2 += U[i * c + j] * U[i * c + j];
+        }
+        if (sqrt(s2) > rcond * smax && s2 > 0.0) {
+            /* Ap += V_:j U_:j' / s2 */
+            for (p = 0; p < c; ++p) {
+                const double vp = V[p * c + j] / s2;
+                for (q = 0; q < r; ++q) {
+                    Ap[p * r + q] += vp * U[q * c + j];
+                }
+            }
+        }
+    }
+}
+
+/* ---- the pieces of the tick --------------------------------------------------------------- */
+
+/* (2.49), (2.57)-(2.58): Lc, Jbar_c, N_c, h_c. */
+static int contact_dynamics(const wbc_config *c, layout *w)
+{
+    const int n = c->nv, k = 3 * c->nc;
+    int i;
+    /* T1 (k x n) = Jc Minv; Lc = (T1 Jc')^-1 */
+    wbc_matmul(k, n, n, w->Jc, w->Minv, w->T1);
+    wbc_matmul_nt(k, n, k, w->T1, w->Jc, w->Lc);
+    if (wbc_chol(k, w->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, w->Lc, w->Lc) != WBC_LINALG_OK) {
+        return WBC_TICK_SINGULAR;
+    }
+    wbc_matmul_tn(n, k, k, w->T1, w->Lc, w->Jbar);
+    wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, n, k, n, -1.0, w->Jbar, w->Jc, 0.0, w->Nc);
+    for (i = 0; i < n; ++i) {
+        w->Nc[i * n + i] += 1.0;
+    }
+    wbc_matvec_t(n, k, w->Jbar, w->h, w->hc);
+    wbc_gemv(WBC_NOTRANS, k, k, -1.0, w->Lc, w->Jcdv, 1.0, w->hc);
+    return WBC_TICK_OK;
+}
+
+/* reference.build_tasks: J, Jdot_v, xdd_ref and the own impedance tau_im of each task. */
+static void build_tasks(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                        const double *v, const wbc_reference *ref, layout *w)
+{
+    const int n = c->nv;
+    int t, i, j;
+    for (t = 0; t < c->ntask; ++t) {
+        const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+        double *J = w->J + r0 * n, *Jdv = w->Jdv + r0, *xdd = w->xdd + r0, *ti = w->tauim + t * n;
+        double e[6];
+        if (c->task_type[t] == WBC_TASK_CENTROIDAL) {
+            memcpy(J, w->JG, sizeof(double) * (size_t)(6 * n));
+            for (i = 0; i < 6; ++i) {
+                Jdv[i] = K->JG_dot_v[i];
+            }
+            for (i = 0; i < 3; ++i) {
+                e[i] = c->com_kp[i] * (ref->com_pos[i] - K->com[i]) +
+                       c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
+                e[3 + i] = c->angmom_kd[i] * (0.0 - K->com_vel_k[3 + i]);
+                xdd[i] = ref->com_acc[i];
+                xdd[3 + i] = 0.0;
+            }
+            wbc_matvec_t(6, n, J, e, ti);
+        } else if (c->task_type[t] == WBC_TASK_WHEELS) {
+            for (i = 0; i < m * n; ++i) {
+                J[i] = 0.0;
+            }
+            for (i = 0; i < n; ++i) {
+                ti[i] = 0.0;
+            }
+            for (i = 0; i < m; ++i) {
+                const int iv = c->wheel_v[i];
+                J[i * n + iv] = 1.0;
+                Jdv[i] = 0.0;
+                xdd[i] = ref->wheel_acc[i];
+                ti[iv] += c->wheel_kp * (ref->wheel_pos[i] - q[iv + 1]) +
+                          c->wheel_kd * (ref->wheel_vel[i] - v[iv]);
+            }
+        } else {
+            const int f = c->task_frame[t];
+            double p[3], R[9], Rd[9], Re[9], er[3], vel[6];
+            const double *pd = p, *Rdp = R;
+            for (i = 0; i < 3; ++i) {
+                p[i] = K->frame_p[3 * f + i];
+                for (j = 0; j < 3; ++j) {
+                    R[3 * i + j] = K->frame_R[(3 * f + j) * 3 + i];
+                }
+            }
+            for (i = 0; i < 6; ++i) {
+                for (j = 0; j < n; ++j) {
+                    J[i * n + j] = w->fJ[(6 * f + i) * n + j];
+                }
+                Jdv[i] = K->frame_Jdot_v[6 * f + i];
+                xdd[i] = ref->frame_acc != NULL ? ref->frame_acc[6 * f + i] : 0.0;
+            }
+            if (ref->frame_has_pos != NULL && ref->frame_has_pos[f]) {
+                pd = ref->frame_pos + 3 * f;
+            }
+            if (ref->frame_has_rot != NULL && ref->frame_has_rot[f]) {
+                Rdp = ref->frame_rot + 9 * f;
+            }
+            memcpy(Rd, Rdp, sizeof(Rd));
+            mat3_mul_nt(Rd, R, Re);
+            log3(Re, er);
+            wbc_matvec(6, n, J, v, vel);
+            for (i = 0; i < 3; ++i) {
+                e[i] = pd[i] - p[i];
+                e[3 + i] = er[i];
+            }
+            for (i = 0; i < 6; ++i) {
+                const double vr = ref->frame_vel != NULL ? ref->frame_vel[6 * f + i] : 0.0;
+                e[i] = c->arm_kp[i] * e[i] + c->arm_kd[i] * (vr - vel[i]);
+            }
+            wbc_matvec_t(6, n, J, e, ti);
+        }
+    }
+}
+
+/* (3.7)-(3.9): the impedances acting through every level. */
+static void indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                               const double *v, const wbc_reference *ref, layout *w)
+{
+    const int n = c->nv;
+    double *tau = w->tauind;
+    const double *Rb = w->Rb;
+    double Re[9], er[3], eb[3], a[3], b[3];
+    int i, kk;
+    for (i = 0; i < n; ++i) {
+        tau[i] = 0.0;
+    }
+    /* (3.7a) base orientation, gains per base axis */
+    mat3_mul_nt(ref->base_rot, Rb, Re);
+    log3(Re, er);
+    mat3_tvec(Rb, er, eb);
+    for (i = 0; i < 3; ++i) {
+        a[i] = c->base_rot_kp[i] * eb[i] + c->base_rot_kd[i] * (ref->base_omega[i] - v[3 + i]);
+    }
+    mat3_vec(Rb, a, b);
+    mat3_tvec(Rb, b, a);
+    for (i = 0; i < 3; ++i) {
+        tau[3 + i] += a[i];
+    }
+    /* (3.7b) base position */
+    if (ref->has_base_pos) {
+        double vw[3];
+        mat3_vec(Rb, v, vw);
+        for (i = 0; i < 3; ++i) {
+            a[i] = c->base_pos_kp[i] * (ref->base_pos[i] - K->p_b[i]) +
+                   c->base_pos_kd[i] * (ref->base_vel[i] - vw[i]);
+        }
+        mat3_tvec(Rb, a, b);
+        for (i = 0; i < 3; ++i) {
+            tau[i] += b[i];
+        }
+    }
+    /* (3.8) wheel centres relative to the base */
+    for (kk = 0; kk < c->nc; ++kk) {
+        const double *pdes = ref->wheel_rel != NULL ? ref->wheel_rel + 3 * kk : c->wheel_rel_nominal + 3 * kk;
+        const double *Jr = w->Jrel + 3 * kk * n;
+        double jv[3];
+        wbc_matvec(3, n, Jr, v, jv);
+        for (i = 0; i < 3; ++i) {
+            a[i] = c->leg_kp[i] * (pdes[i] - K->wheel_rel[3 * kk + i]) - c->leg_kd[i] * jv[i];
+        }
+        wbc_matvec_t_acc(3, n, Jr, a, tau);
+    }
+    /* (3.9) joint-limit potential */
+    if (c->limit_kp != 0.0) {
+        for (i = 0; i < c->na; ++i) {
+            const int iv = c->act_v[i];
+            const double qa = q[iv + 1], va = v[iv];
+            const double lo = c->q_lower[i] + c->limit_margin, hi = c->q_upper[i] - c->limit_margin;
+            if (qa < lo) {
+                tau[iv] += c->limit_kp * (lo - qa) - c->limit_kd * va;
+            } else if (qa > hi) {
+                tau[iv] += c->limit_kp * (hi - qa) - c->limit_kd * va;
+            }
+        }
+    }
+}
+
+/* (2.69): J_pre, Lambda, Jbar', h_pre, N_pre of every task; then Gamma (3.10). */
+static int prioritize(const wbc_config *c, layout *w)
+{
+    const int n = c->nv, k = 3 * c->nc;
+    double *N = w->T2, *a1 = w->v1, *u = w->v2;
+    int t, i;
+    memcpy(N, w->Nc, sizeof(double) * (size_t)(n * n));
+    /* a1 = Minv Nc' h + Jbar_c Jc_dot_v */
+    wbc_matvec_t(n, n, w->Nc, w->h, u);
+    wbc_matvec(n, n, w->Minv, u, a1);
+    wbc_matvec_acc(n, k, w->Jbar, w->Jcdv, a1);
+    for (t = 0; t < c->ntask; ++t) {
+        const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+        const double *J = w->J + r0 * n;
+        double *Jp = w->Jp + r0 * n, *Lam = w->Lam + w->lam0[t], *JbT = w->JbarT + r0 * n;
+        double *hb = w->hb + r0, dmax = 0.0;
+        wbc_matmul(m, n, n, J, N, Jp);
+        wbc_matmul(m, n, n, Jp, w->Minv, w->T1);
+        wbc_matmul_nt(m, n, m, w->T1, Jp, Lam);
+        for (i = 0; i < m; ++i) {
+            if (Lam[i * m + i] > dmax) {
+                dmax = Lam[i * m + i];
+            }
+        }
+        if (dmax < 1e-300) {
+            dmax = 1e-300;
+        }
+        if (wbc_damped_inv(m, Lam, sqrt(c->damping * dmax), Lam) != WBC_LINALG_OK) {
+            return WBC_TICK_SINGULAR;
+        }
+        wbc_matmul(m, m, n, Lam, w->T1, JbT);
+        wbc_matvec(m, n, J, a1, hb);
+        for (i = 0; i < m; ++i) {
+            hb[i] -= w->Jdv[r0 + i];
+        }
+        wbc_matvec(m, m, Lam, hb, w->hpre + r0);
+        memcpy(w->Npre + t * n * n, N, sizeof(double) * (size_t)(n * n));
+        wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, JbT, Jp, N);
+    }
+    /* Gamma = sum_t J_pre' Jbar' (tau_im,t + tau_ind) */
+    for (i = 0; i < n; ++i) {
+        w->Gamma[i] = 0.0;
+    }
+    for (t = 0; t < c->ntask; ++t) {
+        const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+        double y[WBC_MAX_NV];
+        for (i = 0; i < n; ++i) {
+            u[i] = w->tauim[t * n + i] + w->tauind[i];
+        }
+        wbc_matvec(m, n, w->JbarT + r0 * n, u, y);
+        wbc_matvec_t_acc(m, n, w->Jp + r0 * n, y, w->Gamma);
+    }
+    return WBC_TICK_OK;
+}
+
+/* W = (P S')^+ P for the projector (2.57), (2.63), (2.64)-(2.67). */
+static int w_matrix(const wbc_config *c, int proj, layout *w)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc;
+    int r, i, j;
+    if (proj == WBC_PROJ_DIRECT) {
+        r = n;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < n; ++j) {
+                w->P[i * n + j] = w->Nc[j * n + i];
+            }
+        }
+    } else if (proj == WBC_PROJ_OSC) {
+        r = na;
+        wbc_matmul(n, n, n, w->Nc, w->Minv, w->T1);
+        for (i = 0; i < na; ++i) {
+            memcpy(w->P + i * n, w->T1 + c->act_v[i] * n, sizeof(double) * (size_t)n);
+        }
+    } else {
+        r = n - k;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < k; ++j) {
+                w->QRc[i * k + j] = w->Jc[j * n + i];
+            }
+        }
+        if (wbc_qr(n, k, w->QRc, w->tauqr) != WBC_LINALG_OK ||
+            wbc_qr_q(n, k, w->QRc, w->tauqr, w->Q) != WBC_LINALG_OK) {
+            return WBC_TICK_SINGULAR;
+        }
+        for (i = 0; i < r; ++i) {
+            for (j = 0; j < n; ++j) {
+                w->P[i * n + j] = w->Q[j * n + k + i];
+            }
+        }
+    }
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j < na; ++j) {
+            w->PS[i * na + j] = w->P[i * n + c->act_v[j]];
+        }
+    }
+    pinv_svd(r, na, w->PS, 1e-12, w->U, w->V, w->PSp);
+    wbc_matmul(na, r, n, w->PSp, w->P, w->W);
+    return WBC_TICK_OK;
+}
+
+/* (3.13): tau = W [Gamma + sum_t J_pre' F_t]. */
+static void pinv_torque(const wbc_config *c, layout *w, double *tau)
+{
+    const int n = c->nv;
+    double *Hv = w->v1, *y = w->v2, *s = w->v3;
+    int t, i;
+    for (i = 0; i < n; ++i) {
+        Hv[i] = 0.0;
+    }
+    for (t = 0; t < c->ntask; ++t) {
+        const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+        double z[WBC_MAX_NV], F[WBC_MAX_NV];
+        wbc_matvec(n, n, w->Minv, Hv, y);
+        wbc_matvec(m, n, w->J + r0 * n, y, z);
+        for (i = 0; i < m; ++i) {
+            z[i] = w->xdd[r0 + i] - z[i];
+        }
+        wbc_matvec(m, m, w->Lam + w->lam0[t], z, F);
+        for (i = 0; i < m; ++i) {
+            F[i] += w->hpre[r0 + i];
+        }
+        wbc_matvec_t_acc(m, n, w->Jp + r0 * n, F, Hv);
+    }
+    for (i = 0; i < n; ++i) {
+        s[i] = w->Gamma[i] + Hv[i];
+    }
+    wbc_matvec(c->na, n, w->W, s, tau);
+}
+
+/* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). */
+static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                           const double *v, layout *w)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc;
+    const double dt = c->period, h2 = 0.5 * dt * dt, kf = c->friction / sqrt(2.0);
+    double *A = w->Acon, *lo = w->lb, *hi = w->ub, *s = w->v1, *s2 = w->v2;
+    const double *Rb = w->Rb;
+    int i, j, row = 0;
+    /* SD = S' D (n x na) */
+    for (i = 0; i < n * na; ++i) {
+        w->SD[i] = 0.0;
+    }
+    for (i = 0; i < na; ++i) {
+        memcpy(w->SD + c->act_v[i] * na, w->D + i * na, sizeof(double) * (size_t)na);
+    }
+    /* A_c = -Jbar' S' D ; B_c = h_c + Jbar' (Gamma - S' e) */
+    wbc_gemm(WBC_TRANS, WBC_NOTRANS, k, n, na, -1.0, w->Jbar, w->SD, 0.0, w->Ac);
+    for (i = 0; i < n; ++i) {
+        s[i] = w->Gamma[i];
+    }
+    for (i = 0; i < na; ++i) {
+        s[c->act_v[i]] -= w->e[i];
+    }
+    memcpy(w->Bc, w->hc, sizeof(double) * (size_t)k);
+    wbc_matvec_t_acc(n, k, w->Jbar, s, w->Bc);
+    /* A_q = Minv (Jc' A_c + S' D) ; B_q = Minv (Jc' B_c + S' e - h - Gamma) */
+    memcpy(w->T1, w->SD, sizeof(double) * (size_t)(n * na));
+    wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->Jc, w->Ac, w->T1);
+    wbc_matmul(n, n, na, w->Minv, w->T1, w->Aq);
+    for (i = 0; i < n; ++i) {
+        s2[i] = -w->h[i] - w->Gamma[i];
+    }
+    for (i = 0; i < na; ++i) {
+        s2[c->act_v[i]] += w->e[i];
+    }
+    wbc_matvec_t_acc(k, n, w->Jc, w->Bc, s2);
+    wbc_matvec(n, n, w->Minv, s2, w->Bq);
+    /* torques */
+    for (i = 0; i < na; ++i, ++row) {
+        memcpy(A + row * na, w->D + i * na, sizeof(double) * (size_t)na);
+        lo[row] = -c->tau_max[i] - w->e[i];
+        hi[row] = c->tau_max[i] - w->e[i];
+    }
+    /* base position (3.39b), (3.38) */
+    {
+        double pdot[3], wxv[3], bq[3], cc[3];
+        mat3_vec(Rb, v, pdot);
+        wxv[0] = v[4] * v[2] - v[5] * v[1];
+        wxv[1] = v[5] * v[0] - v[3] * v[2];
+        wxv[2] = v[3] * v[1] - v[4] * v[0];
+        for (i = 0; i < 3; ++i) {
+            bq[i] = w->Bq[i] + wxv[i];
+        }
+        mat3_vec(Rb, bq, cc);
+        for (i = 0; i < 3; ++i, ++row) {
+            for (j = 0; j < na; ++j) {
+                A[row * na + j] = h2 * (Rb[3 * i] * w->Aq[j] + Rb[3 * i + 1] * w->Aq[na + j] +
+                                        Rb[3 * i + 2] * w->Aq[2 * na + j]);
+            }
+            cc[i] = K->p_b[i] + pdot[i] * dt + h2 * cc[i];
+            lo[row] = c->base_pos_min[i] - cc[i];
+            hi[row] = c->base_pos_max[i] - cc[i];
+        }
+    }
+    /* base orientation (3.39c), (3.36)-(3.37) */
+    {
+        double rpy[3], Th[9], Ti[9], thd[3], Thd[9], tt[3], bq[3], cc[3];
+        double sa, ca, sb, cb;
+        matrix_to_rpy(Rb, rpy);
+        sa = sin(rpy[0]);
+        ca = cos(rpy[0]);
+        sb = sin(rpy[1]);
+        cb = cos(rpy[1]);
+        Th[0] = 1.0; Th[1] = 0.0; Th[2] = -sb;
+        Th[3] = 0.0; Th[4] = ca; Th[5] = cb * sa;
+        Th[6] = 0.0; Th[7] = -sa; Th[8] = ca * cb;
+        if (!inv3(Th, Ti)) {
+            return WBC_TICK_SINGULAR;
+        }
+        mat3_vec(Ti, v + 3, thd);
+        Thd[0] = 0.0; Thd[1] = 0.0; Thd[2] = -cb * thd[1];
+        Thd[3] = 0.0; Thd[4] = -sa * thd[0]; Thd[5] = -sb * sa * thd[1] + cb * ca * thd[0];
+        Thd[6] = 0.0; Thd[7] = -ca * thd[0]; Thd[8] = -sa * cb * thd[0] - ca * sb * thd[1];
+        mat3_vec(Thd, thd, tt);
+        for (i = 0; i < 3; ++i) {
+            bq[i] = w->Bq[3 + i] - tt[i];
+        }
+        mat3_vec(Ti, bq, cc);
+        for (i = 0; i < 3; ++i, ++row) {
+            for (j = 0; j < na; ++j) {
+                A[row * na + j] = h2 * (Ti[3 * i] * w->Aq[3 * na + j] + Ti[3 * i + 1] * w->Aq[4 * na + j] +
+                                        Ti[3 * i + 2] * w->Aq[5 * na + j]);
+            }
+            cc[i] = rpy[i] + thd[i] * dt + h2 * cc[i];
+            lo[row] = c->base_rpy_min[i] - cc[i];
+            hi[row] = c->base_rpy_max[i] - cc[i];
+        }
+    }
+    /* joint positions (3.39d) */
+    for (i = 0; i < na; ++i, ++row) {
+        const int iv = c->act_v[i];
+        const double cc = q[iv + 1] + v[iv] * dt + h2 * w->Bq[iv];
+        for (j = 0; j < na; ++j) {
+            A[row * na + j] = h2 * w->Aq[iv * na + j];
+        }
+        lo[row] = c->q_lower[i] - cc;
+        hi[row] = c->q_upper[i] - cc;
+    }
+    /* joint velocities (3.39e) */
+    for (i = 0; i < na; ++i, ++row) {
+        const int iv = c->act_v[i];
+        const double cc = v[iv] + dt * w->Bq[iv];
+        for (j = 0; j < na; ++j) {
+            A[row * na + j] = dt * w->Aq[iv * na + j];
+        }
+        lo[row] = -c->v_max[i] - cc;
+        hi[row] = c->v_max[i] - cc;
+    }
+    /* contacts (3.39f-j): u.F >= 0, |t.F|, |b.F| <= mu/sqrt2 u.F */
+    for (i = 0; i < c->nc; ++i) {
+        const double *tc = K->Rc + 9 * i, *bc = K->Rc + 9 * i + 3, *uc = K->Rc + 9 * i + 6;
+        const double *Ai = w->Ac + 3 * i * na, *Bi = w->Bc + 3 * i;
+        int d;
+        for (d = 0; d < 5; ++d, ++row) {
+            double dir[3], sb = 0.0;
+            int l;
+            for (l = 0; l < 3; ++l) {
+                const double sg = (d == 1 || d == 3) ? -1.0 : 1.0;
+                const double dd = d == 0 ? 0.0 : sg * (d <= 2 ? tc[l] : bc[l]);
+                dir[l] = d == 0 ? uc[l] : kf * uc[l] - dd;
+                sb += dir[l] * Bi[l];
+            }
+            for (j = 0; j < na; ++j) {
+                A[row * na + j] = dir[0] * Ai[j] + dir[1] * Ai[na + j] + dir[2] * Ai[2 * na + j];
+            }
+            lo[row] = -sb;
+            hi[row] = INFINITY;
+        }
+    }
+    for (i = 0; i < row; ++i) {
+        lo[i] -= WBC_TICK_RELAX;
+        hi[i] += WBC_TICK_RELAX;
+    }
+    return WBC_TICK_OK;
+}
+
+/* One QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt), rows Acon. */
+static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
+                       const wbc_tick_settings *st, wbc_tick_info *info)
+{
+    const int na = c->na;
+    double *WA = w->WA, scale, dmax = 0.0;
+    int i, j;
+    wbc_qp_problem pb;
+    wbc_qp_settings qs;
+    wbc_qp_result res;
+    int rc;
+    for (i = 0; i < mrows; ++i) {
+        for (j = 0; j < na; ++j) {
+            WA[i * na + j] = w->wt[i] * w->At[i * na + j];
+        }
+        w->v4[i] = w->wt[i] * (w->xt[i] - w->Bt[i]);
+    }
+    wbc_matmul_tn(na, mrows, na, w->At, WA, w->H);
+    wbc_symmetrize(na, w->H, WBC_AVERAGE);
+    wbc_matvec_t(mrows, na, w->At, w->v4, w->g);
+    for (i = 0; i < na; ++i) {
+        w->H[i * na + i] += c->regularization;
+        w->g[i] = -w->g[i];
+        if (fabs(w->H[i * na + i]) > dmax) {
+            dmax = fabs(w->H[i * na + i]);
+        }
+    }
+    scale = 1.0 / (dmax > 1e-300 ? dmax : 1e-300);
+    for (i = 0; i < na * na; ++i) {
+        w->H[i] *= scale;
+    }
+    for (i = 0; i < na; ++i) {
+        w->g[i] *= scale;
+    }
+    pb.n = na;
+    pb.m = w->mcon;
+    pb.H = w->H;
+    pb.g = w->g;
+    pb.A = w->Acon;
+    pb.lbA = w->lb;
+    pb.ubA = w->ub;
+    pb.lb = NULL;
+    pb.ub = NULL;
+    wbc_qp_default_settings(&qs);
+    qs.warm_start = st->warm_start;
+    if (st->qp_max_iter > 0) {
+        qs.max_iter = st->qp_max_iter;
+    }
+    rc = wbc_qp_solve(&pb, &qs, w->x, NULL, w->qpw + w->qp_bytes * (size_t)qp_index, w->qp_bytes, &res);
+    if (info != NULL && qp_index < WBC_MAX_TASKS) {
+        info->qp_status[qp_index] = rc;
+        info->qp_iterations[qp_index] = res.iterations;
+        info->n_qp = qp_index + 1;
+    }
+    return rc;
+}
+
+/* Z (m x n) = J_pre Minv + J Minv P of task t; JM = J Minv (m x n). */
+static void task_z(const wbc_config *c, layout *w, int t, const double *P, double *JM, double *Z)
+{
+    const int n = c->nv, r0 = w->row0[t], m = w->row0[t + 1] - r0;
+    wbc_matmul(m, n, n, w->J + r0 * n, w->Minv, JM);
+    wbc_matmul(m, n, n, w->Jp + r0 * n, w->Minv, Z);
+    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, n, n, 1.0, JM, P, Z);
+}
+
+/* P-WQP (3.14)-(3.20). */
+static int pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+                layout *w, const wbc_tick_settings *st, wbc_tick_info *info, double *tau)
+{
+    const int n = c->nv, na = c->na;
+    double *P = w->Q, *JM = w->T1, *Z = w->T2;
+    int t, i, j, rc, qrc;
+    for (i = 0; i < n * n; ++i) {
+        P[i] = 0.0;
+    }
+    for (t = 0; t < c->ntask; ++t) {
+        const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+        task_z(c, w, t, P, JM, Z);
+        for (i = 0; i < m; ++i) {
+            double zg = 0.0;
+            for (j = 0; j < na; ++j) {
+                w->At[(r0 + i) * na + j] = Z[i * n + c->act_v[j]];
+            }
+            for (j = 0; j < n; ++j) {
+                zg += Z[i * n + j] * w->Gamma[j];
+            }
+            w->Bt[r0 + i] = -zg - w->hb[r0 + i];
+            w->wt[r0 + i] = c->task_weight[t];
+            w->xt[r0 + i] = w->xdd[r0 + i];
+        }
+        wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, 1.0, w->Jp + r0 * n, w->JbarT + r0 * n, P);
+    }
+    for (i = 0; i < na * na; ++i) {
+        w->D[i] = 0.0;
+    }
+    for (i = 0; i < na; ++i) {
+        w->D[i * na + i] = 1.0;
+        w->e[i] = 0.0;
+    }
+    rc = constraint_rows(c, K, q, v, w);
+    if (rc != WBC_TICK_OK) {
+        return rc;
+    }
+    qrc = solve_level(c, w, w->mtot, 0, st, info);
+    memcpy(tau, w->x, sizeof(double) * (size_t)na);
+    return qrc == WBC_QP_OPTIMAL ? WBC_TICK_OK : WBC_TICK_QP_FAILED;
+}
+
+/* P-HQP (3.22)-(3.40) (one task per level) and P-HWQP (Algorithm 1: tasks of a level together). */
+static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                        const double *v, layout *w, int weighted, const wbc_tick_settings *st,
+                        wbc_tick_info *info, double *tau)
+{
+    const int n = c->nv, na = c->na;
+    double *P = w->Q, *JM = w->T1, *Z = w->T2, *s = w->v3;
+    int t0 = 0, t1, level = 0, i, j, t, rc, failed = 0;
+    for (i = 0; i < na; ++i) {
+        w->L[i] = 0.0;
+        tau[i] = 0.0;
+        w->e[i] = 0.0;
+    }
+    for (i = 0; i < n; ++i) {
+        w->Hs[i] = 0.0;
+    }
+    while (t0 < c->ntask) {
+        int rows = 0;
+        t1 = t0 + 1;
+        if (weighted) {
+            while (t1 < c->ntask && c->task_level[t1] == c->task_level[t0]) {
+                ++t1;
+            }
+        }
+        /* D = W N_pre' S' (3.31) */
+        wbc_matmul_nt(na, n, n, w->W, w->Npre + t0 * n * n, w->T1);
+        for (i = 0; i < na; ++i) {
+            for (j = 0; j < na; ++j) {
+                w->D[i * na + j] = w->T1[i * n + c->act_v[j]];
+            }
+        }
+        /* s = S' L - Gamma */
+        for (i = 0; i < n; ++i) {
+            s[i] = -w->Gamma[i];
+        }
+        for (i = 0; i < na; ++i) {
+            s[c->act_v[i]] += w->L[i];
+        }
+        for (i = 0; i < n * n; ++i) {
+            P[i] = 0.0;
+        }
+        for (t = t0; t < t1; ++t) {
+            const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+            task_z(c, w, t, P, JM, Z);
+            for (i = 0; i < m; ++i) {
+                double b = 0.0;
+                for (j = 0; j < na; ++j) {
+                    w->At[(rows + i) * na + j] = Z[i * n + c->act_v[j]];
+                }
+                for (j = 0; j < n; ++j) {
+                    b += Z[i * n + j] * s[j] + JM[i * n + j] * w->Hs[j];
+                }
+                w->Bt[rows + i] = b - w->hb[r0 + i];
+                w->wt[rows + i] = c->task_weight[t];
+                w->xt[rows + i] = w->xdd[r0 + i];
+            }
+            rows += m;
+            wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, 1.0, w->Jp + r0 * n, w->JbarT + r0 * n, P);
+        }
+        rc = constraint_rows(c, K, q, v, w);
+        if (rc != WBC_TICK_OK) {
+            return rc;
+        }
+        if (solve_level(c, w, rows, level, st, info) != WBC_QP_OPTIMAL) {
+            failed = 1;
+        }
+        /* L += tau_i ; Hsum += P (S' L - Gamma) ; tau += D tau_i ; e = tau */
+        for (i = 0; i < na; ++i) {
+            w->L[i] += w->x[i];
+        }
+        for (i = 0; i < n; ++i) {
+            s[i] = -w->Gamma[i];
+        }
+        for (i = 0; i < na; ++i) {
+            s[c->act_v[i]] += w->L[i];
+        }
+        wbc_matvec_acc(n, n, P, s, w->Hs);
+        wbc_matvec_acc(na, na, w->D, w->x, tau);
+        memcpy(w->e, tau, sizeof(double) * (size_t)na);
+        t0 = t1;
+        ++level;
+    }
+    return failed ? WBC_TICK_QP_FAILED : WBC_TICK_OK;
+}
+
+/* ---- the tick ------------------------------------------------------------------------------- */
+
+static int kernels_finite(const wbc_config *c, const wbc_kernel_outputs *K)
+{
+    const int n = c->nv, k = 3 * c->nc, nf = c->nf;
+    if (K->M == NULL || K->h == NULL || K->Jc == NULL || K->Jc_dot_v == NULL || K->Rc == NULL ||
+        K->J_G == NULL || K->JG_dot_v == NULL || K->com == NULL || K->com_vel_k == NULL ||
+        K->R_b == NULL || K->p_b == NULL || K->wheel_rel == NULL || K->J_rel == NULL ||
+        (nf > 0 && (K->frame_p == NULL || K->frame_R == NULL || K->frame_J == NULL ||
+                    K->frame_Jdot_v == NULL))) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    if (!wbc_all_finite(K->M, n * n) || !wbc_all_finite(K->h, n) || !wbc_all_finite(K->Jc, k * n) ||
+        !wbc_all_finite(K->Jc_dot_v, k) || !wbc_all_finite(K->Rc, 3 * k) ||
+        !wbc_all_finite(K->J_G, 6 * n) || !wbc_all_finite(K->JG_dot_v, 6) ||
+        !wbc_all_finite(K->com, 3) || !wbc_all_finite(K->com_vel_k, 6) ||
+        !wbc_all_finite(K->R_b, 9) || !wbc_all_finite(K->p_b, 3) ||
+        !wbc_all_finite(K->wheel_rel, k) || !wbc_all_finite(K->J_rel, k * n) ||
+        (nf > 0 && (!wbc_all_finite(K->frame_p, 3 * nf) || !wbc_all_finite(K->frame_R, 9 * nf) ||
+                    !wbc_all_finite(K->frame_J, 6 * nf * n) ||
+                    !wbc_all_finite(K->frame_Jdot_v, 6 * nf)))) {
+        return WBC_TICK_NONFINITE_INPUT;
+    }
+    return WBC_TICK_OK;
+}
+
+static int reference_finite(const wbc_config *c, const wbc_reference *r)
+{
+    const int nw = c->nw, nf = c->nf;
+    int i;
+    if (nw > 0 && (r->wheel_pos == NULL || r->wheel_vel == NULL || r->wheel_acc == NULL)) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    if (!wbc_all_finite(r->com_pos, 3) || !wbc_all_finite(r->com_vel, 3) ||
+        !wbc_all_finite(r->com_acc, 3) || !wbc_all_finite(r->base_rot, 9) ||
+        !wbc_all_finite(r->base_omega, 3) ||
+        (nw > 0 && (!wbc_all_finite(r->wheel_pos, nw) || !wbc_all_finite(r->wheel_vel, nw) ||
+                    !wbc_all_finite(r->wheel_acc, nw))) ||
+        (r->has_base_pos && (!wbc_all_finite(r->base_pos, 3) || !wbc_all_finite(r->base_vel, 3))) ||
+        (r->wheel_rel != NULL && !wbc_all_finite(r->wheel_rel, 3 * c->nc)) ||
+        (r->frame_vel != NULL && !wbc_all_finite(r->frame_vel, 6 * nf)) ||
+        (r->frame_acc != NULL && !wbc_all_finite(r->frame_acc, 6 * nf))) {
+        return WBC_TICK_NONFINITE_INPUT;
+    }
+    for (i = 0; i < nf; ++i) {
+        if (r->frame_has_pos != NULL && r->frame_has_pos[i] &&
+            (r->frame_pos == NULL || !wbc_all_finite(r->frame_pos + 3 * i, 3))) {
+            return WBC_TICK_NONFINITE_INPUT;
+        }
+        if (r->frame_has_rot != NULL && r->frame_has_rot[i] &&
+            (r->frame_rot == NULL || !wbc_all_finite(r->frame_rot + 9 * i, 9))) {
+            return WBC_TICK_NONFINITE_INPUT;
+        }
+    }
+    return WBC_TICK_OK;
+}
+
+static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+                const wbc_reference *ref, const wbc_tick_settings *st, layout *w, double *tau,
+                wbc_tick_info *info)
+{
+    const int n = c->nv, k = 3 * c->nc, nf = c->nf;
+    int rc, i;
+    /* kernel outputs to row-major */
+    from_colmajor(n, n, K->M, w->M);
+    from_colmajor(k, n, K->Jc, w->Jc);
+    memcpy(w->Jcdv, K->Jc_dot_v, sizeof(double) * (size_t)k);
+    memcpy(w->h, K->h, sizeof(double) * (size_t)n);
+    from_colmajor(3, 3, K->R_b, w->Rb);
+    from_colmajor(6, n, K->J_G, w->JG);
+    from_colmajor(k, n, K->J_rel, w->Jrel);
+    if (nf > 0) {
+        from_colmajor(6 * nf, n, K->frame_J, w->fJ);
+    }
+    /* M^-1 */
+    memcpy(w->Minv, w->M, sizeof(double) * (size_t)(n * n));
+    if (wbc_chol(n, w->Minv) != WBC_LINALG_OK || wbc_chol_inverse(n, w->Minv, w->Minv) != WBC_LINALG_OK) {
+        return WBC_TICK_SINGULAR;
+    }
+    rc = contact_dynamics(c, w);
+    if (rc != WBC_TICK_OK) {
+        return rc;
+    }
+    build_tasks(c, K, q, v, ref, w);
+    indirect_impedance(c, K, q, v, ref, w);
+    rc = prioritize(c, w);
+    if (rc != WBC_TICK_OK) {
+        return rc;
+    }
+    rc = w_matrix(c, st->projector, w);
+    if (rc != WBC_TICK_OK) {
+        return rc;
+    }
+    if (st->controller == WBC_CTRL_PINV) {
+        pinv_torque(c, w, tau);
+    } else if (st->controller == WBC_CTRL_PWQP) {
+        rc = pwqp(c, K, q, v, w, st, info, tau);
+    } else {
+        rc = hierarchical(c, K, q, v, w, st->controller == WBC_CTRL_PHWQP, st, info, tau);
+    }
+    if (rc != WBC_TICK_OK && rc != WBC_TICK_QP_FAILED) {
+        return rc;
+    }
+    /* F_c = -Jbar' S' tau + h_c + Jbar' Gamma */
+    if (info != NULL) {
+        double *s = w->v1;
+        for (i = 0; i < n; ++i) {
+            s[i] = w->Gamma[i];
+        }
+        for (i = 0; i < c->na; ++i) {
+            s[c->act_v[i]] -= tau[i];
+        }
+        memcpy(info->contact_forces, w->hc, sizeof(double) * (size_t)k);
+        wbc_matvec_t_acc(n, k, w->Jbar, s, info->contact_forces);
+    }
+    return rc;
+}
+
+int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                          const double *v, const wbc_reference *ref, const wbc_tick_settings *settings,
+                          void *work, size_t work_size, double *tau_out, wbc_tick_info *info)
+{
+    wbc_tick_settings defaults;
+    layout lay;
+    int rc, i;
+    if (info != NULL) {
+        memset(info, 0, sizeof(*info));
+    }
+    rc = wbc_config_check(c);
+    if (rc == WBC_TICK_OK && (K == NULL || q == NULL || v == NULL || ref == NULL || work == NULL ||
+                              tau_out == NULL)) {
+        rc = WBC_TICK_NULL_INPUT;
+    }
+    if (rc == WBC_TICK_OK) {
+        for (i = 0; i < c->na; ++i) {
+            tau_out[i] = 0.0;
+        }
+        if (settings == NULL) {
+            wbc_tick_default_settings(&defaults);
+            settings = &defaults;
+        }
+        if (settings->controller < WBC_CTRL_PINV || settings->controller > WBC_CTRL_PHWQP ||
+            settings->projector < WBC_PROJ_QR || settings->projector > WBC_PROJ_OSC) {
+            rc = WBC_TICK_INVALID_SETTINGS;
+        }
+    }
+    if (rc == WBC_TICK_OK) {
+        make_layout(c, (unsigned char *)work, &lay);
+        if (work_size < lay.total) {
+            rc = WBC_TICK_WORK_TOO_SMALL;
+        }
+    }
+    if (rc == WBC_TICK_OK) {
+        rc = kernels_finite(c, K);
+    }
+    if (rc == WBC_TICK_OK) {
+        rc = reference_finite(c, ref);
+    }
+    if (rc == WBC_TICK_OK && (!wbc_all_finite(q, c->nv + 1) || !wbc_all_finite(v, c->nv))) {
+        rc = WBC_TICK_NONFINITE_INPUT;
+    }
+    if (rc == WBC_TICK_OK) {
+        rc = tick(c, K, q, v, ref, settings, &lay, lay.tau, info);
+        if (rc == WBC_TICK_OK || rc == WBC_TICK_QP_FAILED) {
+            if (!wbc_all_finite(lay.tau, c->na)) {
+                rc = WBC_TICK_NONFINITE_OUTPUT;
+            } else {
+                memcpy(tau_out, lay.tau, sizeof(double) * (size_t)c->na);
+            }
+        }
+    }
+    if (info != NULL) {
+        info->status = rc;
+        if (rc != WBC_TICK_OK && rc != WBC_TICK_QP_FAILED) {
+            memset(info->contact_forces, 0, sizeof(info->contact_forces));
+        }
+    }
+    return rc;
+}

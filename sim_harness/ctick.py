@@ -1,0 +1,261 @@
+"""ctypes wrapper of the C tick (runtime_c/src/wbc_tick.c).
+
+:func:`make_config` builds the ``wbc_config`` from :func:`sim_harness.reference.load_control_model`;
+:func:`kernel_outputs_from_measurements` fills the 17 kernel outputs (column-major) from the
+reference's :class:`~sim_harness.reference.Measurements`, so the C can be checked before the generated
+kernel exists; :class:`CTick` runs ``wbc_tick_from_kernels``.
+"""
+from __future__ import annotations
+
+import ctypes as ct
+import os
+import subprocess
+
+import numpy as np
+
+from sim_harness import reference as R
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+LIB = os.path.join(REPO, "runtime_c", "build", "libwbcrt.so")
+
+MAX_TASKS, MAX_CONTACTS, MAX_NV = 16, 16, 64
+CONTROLLERS = {"pinv": 0, "pwqp": 1, "phqp": 2, "phwqp": 3}
+PROJECTORS = {"qr": 0, "direct": 1, "osc": 2}
+TASK_TYPES = {"centroidal": 0, "wheels": 1, "frame": 2}
+
+D = ct.c_double
+PD = ct.POINTER(ct.c_double)
+PI = ct.POINTER(ct.c_int)
+
+
+class Config(ct.Structure):
+    _fields_ = [(k, ct.c_int) for k in ("nv", "na", "nc", "nw", "nf", "ntask")] + [
+        ("act_v", PI), ("wheel_v", PI), ("task_type", PI), ("task_level", PI), ("task_weight", PD),
+        ("task_frame", PI), ("q_lower", PD), ("q_upper", PD), ("v_max", PD), ("tau_max", PD),
+        ("wheel_rel_nominal", PD), ("period", D), ("regularization", D), ("damping", D), ("friction", D),
+        ("base_pos_min", D * 3), ("base_pos_max", D * 3), ("base_rpy_min", D * 3), ("base_rpy_max", D * 3),
+        ("com_kp", D * 3), ("com_kd", D * 3), ("angmom_kd", D * 3), ("wheel_kp", D), ("wheel_kd", D),
+        ("base_rot_kp", D * 3), ("base_rot_kd", D * 3), ("base_pos_kp", D * 3), ("base_pos_kd", D * 3),
+        ("leg_kp", D * 3), ("leg_kd", D * 3), ("arm_kp", D * 6), ("arm_kd", D * 6),
+        ("limit_kp", D), ("limit_kd", D), ("limit_margin", D)]
+
+
+KERNEL_NAMES = ("M", "h", "Jc", "Jc_dot_v", "Rc", "J_G", "JG_dot_v", "com", "com_vel_k", "R_b", "p_b",
+                "wheel_rel", "J_rel", "frame_p", "frame_R", "frame_J", "frame_Jdot_v")
+
+
+class Kernels(ct.Structure):
+    _fields_ = [(k, PD) for k in KERNEL_NAMES]
+
+
+class Reference(ct.Structure):
+    _fields_ = [("com_pos", D * 3), ("com_vel", D * 3), ("com_acc", D * 3), ("wheel_pos", PD),
+                ("wheel_vel", PD), ("wheel_acc", PD), ("base_rot", D * 9), ("base_omega", D * 3),
+                ("has_base_pos", ct.c_int), ("base_pos", D * 3), ("base_vel", D * 3), ("wheel_rel", PD),
+                ("frame_has_pos", PI), ("frame_has_rot", PI), ("frame_pos", PD), ("frame_rot", PD),
+                ("frame_vel", PD), ("frame_acc", PD)]
+
+
+class Settings(ct.Structure):
+    _fields_ = [("controller", ct.c_int), ("projector", ct.c_int), ("qp_max_iter", ct.c_int),
+                ("warm_start", ct.c_int)]
+
+
+class Info(ct.Structure):
+    _fields_ = [("status", ct.c_int), ("n_qp", ct.c_int), ("qp_status", ct.c_int * MAX_TASKS),
+                ("qp_iterations", ct.c_int * MAX_TASKS), ("contact_forces", D * (3 * MAX_CONTACTS))]
+
+
+class Views(ct.Structure):
+    _fields_ = [("Minv", PD), ("Lc", PD), ("Jbar_c", PD), ("N_c", PD), ("h_c", PD), ("mtot", ct.c_int),
+                ("row0", ct.c_int * (MAX_TASKS + 1)), ("J", PD), ("xdd", PD), ("tau_im", PD), ("J_pre", PD),
+                ("Lam", PD), ("lam0", ct.c_int * MAX_TASKS), ("JbarT", PD), ("h_pre", PD), ("N_pre", PD),
+                ("tau_ind", PD), ("Gamma", PD), ("W", PD)]
+
+
+def load_library(build: bool = True):
+    if build:
+        subprocess.run(["make", "-s", "-C", os.path.join(REPO, "runtime_c")], check=True, capture_output=True)
+    lib = ct.CDLL(LIB)
+    lib.wbc_tick_work_size.restype = ct.c_size_t
+    lib.wbc_tick_work_size.argtypes = [ct.POINTER(Config)]
+    lib.wbc_tick_from_kernels.restype = ct.c_int
+    lib.wbc_tick_from_kernels.argtypes = [ct.POINTER(Config), ct.POINTER(Kernels), PD, PD, ct.POINTER(Reference),
+                                          ct.POINTER(Settings), ct.c_void_p, ct.c_size_t, PD, ct.POINTER(Info)]
+    lib.wbc_tick_views_get.restype = ct.c_int
+    lib.wbc_tick_views_get.argtypes = [ct.POINTER(Config), ct.c_void_p, ct.c_size_t, ct.POINTER(Views)]
+    lib.wbc_tick_status_message.restype = ct.c_char_p
+    lib.wbc_tick_status_message.argtypes = [ct.c_int]
+    return lib
+
+
+def _d(a):
+    a = np.ascontiguousarray(np.asarray(a, dtype=float).ravel())
+    return a, a.ctypes.data_as(PD)
+
+
+def _i(a):
+    a = np.ascontiguousarray(np.asarray(a, dtype=np.int32).ravel())
+    return a, a.ctypes.data_as(PI)
+
+
+def sorted_tasks(cm):
+    """The spec tasks sorted by level (stable), as reference.build_tasks orders them."""
+    return sorted(cm.control.tasks, key=lambda t: t.level)
+
+
+def frame_tasks(cm):
+    """Frame task specs in file order = kernel frame index."""
+    return [t for t in cm.control.tasks if t.type == "frame"]
+
+
+def make_config(cm):
+    """(Config, keep-alive list) from a reference ControlModel."""
+    keep = []
+
+    def d(a):
+        arr, p = _d(a)
+        keep.append(arr)
+        return p
+
+    def i(a):
+        arr, p = _i(a)
+        keep.append(arr)
+        return p
+
+    g, c = cm.control.gains, cm.control
+    ft = [t.name for t in frame_tasks(cm)]
+    tasks = sorted_tasks(cm)
+    cfg = Config()
+    cfg.nv, cfg.na, cfg.nc, cfg.nw, cfg.nf, cfg.ntask = cm.n, cm.na, len(cm.contacts), len(cm.wheel_v), len(ft), len(tasks)
+    cfg.act_v = i([int(np.argmax(row)) for row in cm.S])
+    cfg.wheel_v = i(cm.wheel_v if cm.wheel_v else [0])
+    cfg.task_type = i([TASK_TYPES[t.type] for t in tasks])
+    cfg.task_level = i([t.level for t in tasks])
+    cfg.task_weight = d([t.weight for t in tasks])
+    cfg.task_frame = i([ft.index(t.name) if t.type == "frame" else -1 for t in tasks])
+    cfg.q_lower, cfg.q_upper = d(cm.q_lower), d(cm.q_upper)
+    cfg.v_max, cfg.tau_max = d(cm.v_max), d(cm.tau_max)
+    cfg.wheel_rel_nominal = d(np.concatenate(cm.wheel_rel_nominal))
+    cfg.period, cfg.regularization, cfg.damping, cfg.friction = c.period, c.regularization, c.damping, c.friction
+    for name in ("base_pos_min", "base_pos_max", "base_rpy_min", "base_rpy_max"):
+        setattr(cfg, name, (D * 3)(*getattr(c, name)))
+    for name, val in g.items():
+        val = np.asarray(val, dtype=float)
+        if val.size == 1:
+            setattr(cfg, name, float(val.ravel()[0]))
+        else:
+            setattr(cfg, name, (D * val.size)(*val))
+    return cfg, keep
+
+
+def kernel_outputs_from_measurements(cm, meas):
+    """The 17 kernel outputs as column-major arrays, from reference.measure."""
+    ft = frame_tasks(cm)
+    fr = [meas.frames[t.frame] for t in ft]
+    outs = dict(
+        M=meas.M, h=meas.h, Jc=meas.Jc, Jc_dot_v=meas.Jc_dot_v, Rc=np.hstack(meas.Rc), J_G=meas.J_G,
+        JG_dot_v=meas.JG_dot_v, com=meas.com, com_vel_k=np.r_[meas.com_vel, meas.k_G], R_b=meas.R_b,
+        p_b=meas.p_b, wheel_rel=np.column_stack([p for p, _ in meas.wheel_rel]),
+        J_rel=np.vstack([J for _, J in meas.wheel_rel]),
+        frame_p=np.column_stack([f[0] for f in fr]) if fr else np.zeros(1),
+        frame_R=np.hstack([f[1] for f in fr]) if fr else np.zeros(1),
+        frame_J=np.vstack([f[2] for f in fr]) if fr else np.zeros(1),
+        frame_Jdot_v=np.concatenate([f[3] for f in fr]) if fr else np.zeros(1))
+    return {k: np.asarray(v, dtype=float).flatten(order="F") for k, v in outs.items()}
+
+
+class CTick:
+    """The C tick for one robot; ``compute_from_measurements(meas, q, v, ref)``."""
+
+    def __init__(self, robot_or_cm, kind="phqp", projector="qr", lib=None):
+        self.cm = R.load_control_model(robot_or_cm) if isinstance(robot_or_cm, str) else robot_or_cm
+        self.lib = lib or load_library()
+        self.kind, self.projector = kind, projector
+        self.cfg, self._keep = make_config(self.cm)
+        self.work_size = self.lib.wbc_tick_work_size(ct.byref(self.cfg))
+        if self.work_size == 0:
+            raise ValueError("wbc_config_check failed")
+        self.work = np.zeros(self.work_size // 8 + 1)
+        self.settings = Settings(CONTROLLERS[kind], PROJECTORS[projector], 0, 1)
+
+    def _reference(self, ref, keep):
+        cm = self.cm
+
+        def d(a):
+            arr, p = _d(a)
+            keep.append(arr)
+            return p
+
+        r = Reference()
+        r.com_pos, r.com_vel, r.com_acc = [(D * 3)(*ref[k]) for k in ("com_pos", "com_vel", "com_acc")]
+        r.wheel_pos, r.wheel_vel, r.wheel_acc = [d(ref[k]) for k in ("wheel_pos", "wheel_vel", "wheel_acc")]
+        Rd = ref.get("base_rot", R.rpy_matrix(ref.get("base_rpy", np.zeros(3))))
+        r.base_rot = (D * 9)(*np.asarray(Rd, dtype=float).ravel())
+        r.base_omega = (D * 3)(*ref.get("base_omega", np.zeros(3)))
+        if "base_pos" in ref:
+            r.has_base_pos = 1
+            r.base_pos = (D * 3)(*ref["base_pos"])
+            r.base_vel = (D * 3)(*ref.get("base_vel", np.zeros(3)))
+        if "wheel_rel" in ref:
+            r.wheel_rel = d(np.concatenate([np.asarray(x, dtype=float) for x in ref["wheel_rel"]]))
+        ft = frame_tasks(cm)
+        if ft:
+            hp = np.array([f"{t.name}_pos" in ref for t in ft], dtype=np.int32)
+            hr = np.array([f"{t.name}_rot" in ref for t in ft], dtype=np.int32)
+            keep += [hp, hr]
+            r.frame_has_pos, r.frame_has_rot = hp.ctypes.data_as(PI), hr.ctypes.data_as(PI)
+            r.frame_pos = d(np.concatenate([ref.get(f"{t.name}_pos", np.zeros(3)) for t in ft]))
+            r.frame_rot = d(np.concatenate([np.asarray(ref.get(f"{t.name}_rot", np.eye(3))).ravel() for t in ft]))
+            r.frame_vel = d(np.concatenate([ref.get(f"{t.name}_vel", np.zeros(6)) for t in ft]))
+            r.frame_acc = d(np.concatenate([ref.get(f"{t.name}_acc", np.zeros(6)) for t in ft]))
+        return r
+
+    def compute_from_measurements(self, meas, q, v, ref):
+        """dict(tau, status, info, views) for one tick fed with the reference's measurements."""
+        keep = []
+        kern = kernel_outputs_from_measurements(self.cm, meas)
+        K = Kernels()
+        for name in KERNEL_NAMES:
+            arr, p = _d(kern[name])
+            keep.append(arr)
+            setattr(K, name, p)
+        qa, qp = _d(q)
+        va, vp = _d(v)
+        keep += [qa, va]
+        r = self._reference(ref, keep)
+        tau = np.zeros(self.cm.na)
+        info = Info()
+        st = self.lib.wbc_tick_from_kernels(ct.byref(self.cfg), ct.byref(K), qp, vp, ct.byref(r),
+                                            ct.byref(self.settings), self.work.ctypes.data, self.work.nbytes,
+                                            tau.ctypes.data_as(PD), ct.byref(info))
+        return dict(tau=tau, status=st, info=info, Fc=np.array(info.contact_forces[:3 * self.cfg.nc]),
+                    qp_status=list(info.qp_status[:info.n_qp]), qp_iterations=list(info.qp_iterations[:info.n_qp]),
+                    message=self.lib.wbc_tick_status_message(st).decode())
+
+    def views(self):
+        """Copies of the intermediates of the last tick (numpy, row-major)."""
+        vw = Views()
+        st = self.lib.wbc_tick_views_get(ct.byref(self.cfg), self.work.ctypes.data, self.work.nbytes, ct.byref(vw))
+        if st != 0:
+            raise RuntimeError(st)
+        n, na, k, T = self.cfg.nv, self.cfg.na, 3 * self.cfg.nc, self.cfg.ntask
+
+        def arr(p, *shape):
+            return np.ctypeslib.as_array(p, shape=(int(np.prod(shape)),)).reshape(shape).copy()
+
+        row0, lam0 = list(vw.row0[:T + 1]), list(vw.lam0[:T])
+        mt = vw.mtot
+        J, Jp, JbT = arr(vw.J, mt, n), arr(vw.J_pre, mt, n), arr(vw.JbarT, mt, n)
+        hpre, xdd = arr(vw.h_pre, mt), arr(vw.xdd, mt)
+        lam_all = arr(vw.Lam, sum((row0[t + 1] - row0[t]) ** 2 for t in range(T)))
+        Npre = arr(vw.N_pre, T, n, n)
+        tasks = []
+        for t in range(T):
+            a, b = row0[t], row0[t + 1]
+            m = b - a
+            tasks.append(dict(J=J[a:b], J_pre=Jp[a:b], JbarT=JbT[a:b], h_pre=hpre[a:b], xdd=xdd[a:b],
+                              Lambda=lam_all[lam0[t]:lam0[t] + m * m].reshape(m, m), N_pre=Npre[t]))
+        return dict(Minv=arr(vw.Minv, n, n), Lc=arr(vw.Lc, k, k), Jbar_c=arr(vw.Jbar_c, n, k), N_c=arr(vw.N_c, n, n),
+                    h_c=arr(vw.h_c, k), tau_im=arr(vw.tau_im, T, n), tau_ind=arr(vw.tau_ind, n),
+                    Gamma=arr(vw.Gamma, n), W=arr(vw.W, na, n), tasks=tasks)

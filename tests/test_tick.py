@@ -1,0 +1,178 @@
+"""The C tick (runtime_c/src/wbc_tick.c) against the Python reference (sim_harness/reference.py),
+fed with the reference's own measurements (the generated kernel's outputs, computed by Pinocchio)."""
+import numpy as np
+import pytest
+
+from sim_harness import reference as R
+from sim_harness.ctick import CTick, load_library
+from test_reference import reference, state
+
+ROBOTS = ("towr_isir", "towr_isir_arm")
+
+
+def rel(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300))
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return load_library()
+
+
+_CMS = {}
+
+
+def control_model(robot):
+    if robot not in _CMS:
+        _CMS[robot] = R.load_control_model(robot)
+    return _CMS[robot]
+
+
+def controller(robot, kind, projector="qr"):
+    rc = R.ReferenceController.__new__(R.ReferenceController)
+    rc.cm, rc.kind, rc.projector, rc.actuated_joints = control_model(robot), kind, projector, control_model(robot).actuated
+    return rc
+
+
+def tick_input(cm, seed):
+    q, v = state(cm, seed)
+    meas = R.measure(cm, q, v)
+    ref = reference(meas, seed)
+    if "arm_ee" in meas.frames:   # move the arm target off the current pose
+        rng = np.random.default_rng(200 + seed)
+        ref["arm_pos"] = meas.frames["arm_ee"][0] + 0.02 * rng.normal(size=3)
+        ref["arm_vel"] = 0.05 * rng.normal(size=6)
+    return q, v, meas, ref
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("projector", ("qr", "direct", "osc"))
+def test_pinv_tick_and_intermediates_match_reference(lib, robot, projector):
+    rc = controller(robot, "pinv", projector)
+    c = CTick(rc.cm, "pinv", projector, lib=lib)
+    for seed in range(3):
+        q, v, meas, ref = tick_input(rc.cm, seed)
+        out = rc.compute(q, v, ref)
+        co = c.compute_from_measurements(meas, q, v, ref)
+        assert co["status"] == 0, co["message"]
+        vw = c.views()
+        cd = out["cd"]
+        # contact dynamics (2.49), (2.57)-(2.58)
+        assert rel(vw["Minv"], meas.Minv) < 1e-8
+        assert rel(vw["Lc"], cd.Lambda_c) < 1e-8
+        assert rel(vw["Jbar_c"], cd.Jbar_c) < 1e-8
+        assert rel(vw["N_c"], cd.N_c) < 1e-8
+        assert rel(vw["h_c"], cd.h_c) < 1e-8
+        # prioritization (2.69) and impedances (3.4)-(3.10)
+        for k, (t, p) in enumerate(zip(out["tasks"], out["pri"])):
+            ct_ = vw["tasks"][k]
+            assert rel(ct_["J"], t.J) < 1e-12
+            assert rel(ct_["xdd"], t.xdd_ref) < 1e-12
+            assert rel(vw["tau_im"][k], t.tau_im) < 1e-8, t.name
+            assert rel(ct_["J_pre"], p.J_pre) < 1e-8, t.name
+            assert rel(ct_["Lambda"], p.Lambda) < 1e-8, t.name
+            assert rel(ct_["JbarT"], p.JbarT) < 1e-8, t.name
+            assert rel(ct_["h_pre"], p.h_pre) < 1e-8, t.name
+            assert rel(ct_["N_pre"], p.N_pre) < 1e-8, t.name
+        assert rel(vw["tau_ind"], out["tau_indirect"]) < 1e-8
+        assert rel(vw["Gamma"], out["Gamma"]) < 1e-8
+        assert rel(vw["W"], out["W"]) < 1e-8
+        # (3.13) and the implied contact force
+        assert rel(co["tau"], out["tau"]) < 1e-8
+        assert rel(co["Fc"], out["Fc"]) < 1e-8
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("kind", ("phqp", "phwqp"))
+def test_hierarchical_qp_tick_matches_reference(lib, robot, kind):
+    """P-HQP / P-HWQP: tau to 1e-6 relative wherever Clarabel solved every level."""
+    rc = controller(robot, kind)
+    c = CTick(rc.cm, kind, lib=lib)
+    compared = 0
+    for seed in range(5):
+        q, v, meas, ref = tick_input(rc.cm, seed)
+        out = rc.compute(q, v, ref)
+        co = c.compute_from_measurements(meas, q, v, ref)
+        assert co["status"] == 0, co["message"]
+        assert all(s == 0 for s in co["qp_status"])
+        n_levels = len({t.level for t in rc.cm.control.tasks}) if kind == "phwqp" else len(rc.cm.control.tasks)
+        assert len(co["qp_status"]) == n_levels
+        if any(s != 0 for s in out["qp_status"]):
+            continue   # Clarabel failed on a level: nothing to compare with
+        compared += 1
+        assert rel(co["tau"], out["tau"]) < 1e-6, seed
+        assert rel(co["Fc"], out["Fc"]) < 1e-6, seed
+    assert compared >= 2
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_pwqp_tick_solves_the_reference_qp(lib, robot, monkeypatch):
+    """P-WQP: the C's tau, checked on the reference's own QP (H, g, rows). The P-WQP Hessian is
+    rank-deficient up to the 1e-6 regularization (cond ~5e9), where Clarabel stops short of the
+    optimum (tau off by O(1) N m); so the test is: feasible, objective no worse than Clarabel's, and
+    equal to the unconstrained minimizer when that one is feasible."""
+    cap = []
+    orig = R.solve_qp
+
+    def spy(H, g, A, lb, ub):
+        x, st = orig(H, g, A, lb, ub)
+        cap.append((H, g, A, lb, ub, x, st))
+        return x, st
+
+    monkeypatch.setattr(R, "solve_qp", spy)
+    rc = controller(robot, "pwqp")
+    c = CTick(rc.cm, "pwqp", lib=lib)
+    for seed in range(4):
+        q, v, meas, ref = tick_input(rc.cm, seed)
+        cap.clear()
+        out = rc.compute(q, v, ref)
+        co = c.compute_from_measurements(meas, q, v, ref)
+        assert co["status"] == 0, co["message"]
+        H, g, A, lb, ub, x_ref, st = cap[0]
+        x = co["tau"]
+
+        def f(y):
+            return 0.5 * y @ H @ y + g @ y
+
+        viol = max(float(np.max(A @ x - ub)), float(np.max(lb - A @ x)))
+        assert viol < 1e-9 * (1 + np.max(np.abs(A @ x)))
+        assert f(x) <= f(x_ref) + 1e-10 * abs(f(x_ref))
+        x_free = np.linalg.solve(H, -g)
+        if max(float(np.max(A @ x_free - ub)), float(np.max(lb - A @ x_free))) <= 0:
+            assert rel(x, x_free) < 1e-6
+        # the implied contact force is that of tau
+        Fc = -out["cd"].Jbar_c.T @ rc.cm.S.T @ x + out["cd"].h_c + out["cd"].Jbar_c.T @ out["Gamma"]
+        assert rel(co["Fc"], Fc) < 1e-8
+
+
+def test_nonfinite_input_is_a_status_and_zero_torque(lib):
+    rc = controller("towr_isir", "phqp")
+    c = CTick(rc.cm, "phqp", lib=lib)
+    q, v, meas, ref = tick_input(rc.cm, 0)
+    v = v.copy()
+    v[3] = np.nan
+    co = c.compute_from_measurements(meas, q, v, ref)
+    assert co["status"] == -4 and np.all(co["tau"] == 0.0)
+    q, v, meas, ref = tick_input(rc.cm, 0)
+    meas.M[2, 2] = np.inf
+    co = c.compute_from_measurements(meas, q, v, ref)
+    assert co["status"] == -4 and np.all(co["tau"] == 0.0)
+    q, v, meas, ref = tick_input(rc.cm, 0)
+    ref["com_acc"] = np.array([0.0, np.nan, 0.0])
+    co = c.compute_from_measurements(meas, q, v, ref)
+    assert co["status"] == -4 and np.all(co["tau"] == 0.0)
+    assert "NaN" in co["message"]
+
+
+def test_work_too_small_is_a_status(lib):
+    import ctypes as ct
+
+    from sim_harness import ctick
+    rc = controller("towr_isir", "pinv")
+    c = CTick(rc.cm, "pinv", lib=lib)
+    q, v, meas, ref = tick_input(rc.cm, 0)
+    c.work = np.zeros(c.work_size // 16)
+    co = c.compute_from_measurements(meas, q, v, ref)
+    assert co["status"] == -3 and np.all(co["tau"] == 0.0)
+    assert lib.wbc_tick_work_size(ct.byref(ctick.Config())) == 0
