@@ -36,7 +36,8 @@ extern "C" {
 /* RELAX of the reference: absolute relaxation of every inequality row. */
 #define WBC_TICK_RELAX 1e-6
 
-/* Status codes: 0 ok, < 0 failure (tau_out is then all zeros, never NaN). */
+/* Status codes: 0 ok, < 0 failure: tau_out all zeros, except WBC_TICK_QP_FAILED where it holds the
+ * (finite) torque built from the failed level's last QP iterate. Never NaN. */
 typedef enum {
     WBC_TICK_OK = 0,
     WBC_TICK_NULL_INPUT = -1,          /* a required pointer is NULL */
