@@ -14,7 +14,7 @@ def read_manifest(out_dir: str) -> dict:
     try:
         with open(path) as fh:
             return json.load(fh)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         raise WbcgenError(path, "file", "no manifest.json: run 'wbcgen generate' first") from None
     except json.JSONDecodeError as exc:
         raise WbcgenError(path, "json", f"not valid JSON ({exc})") from None
@@ -24,6 +24,8 @@ def build(out_dir: str, cc: str | None = None, cflags: str | None = None, jobs: 
     """Run make in ``out_dir``; return the path of the shared library."""
     manifest = read_manifest(out_dir)
     cmd = ["make", "-C", out_dir, f"-j{jobs or os.cpu_count() or 1}", "--no-print-directory"]
+    runtime = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "runtime_c")
+    cmd.append(f"RUNTIME={runtime}")
     if cc:
         cmd.append(f"CC={cc}")
     if cflags:

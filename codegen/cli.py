@@ -34,6 +34,8 @@ def _urdf_and_spec(args):
 def cmd_generate(args) -> int:
     from .emit import generate
     urdf, spec = _urdf_and_spec(args)
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise WbcgenError(args.out, "--out", "exists and is not a folder")
     os.makedirs(args.out, exist_ok=True)
     generate(urdf, args.out, name=args.name, frames=_frames(args.frames), spec=spec)
     return 0

@@ -73,10 +73,14 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
     progress(f"[wbcgen] {name}: nq={model.nq} nv={model.nv}, {len(model.joints)} joints, "
              f"{len(frame_ids)} frames")
     kernels = build_kernels(model, name, frame_ids)
+    tick_ctx = None
     if spec is not None and spec.raw.get("tasks"):
         from .spec import load_control
+        from .tick_config import config_context
         from .tick_kernels import build_tick_kernel
-        kernels.append(build_tick_kernel(model, name, spec, load_control(spec)))
+        control = load_control(spec)
+        kernels.append(build_tick_kernel(model, name, spec, control))
+        tick_ctx = config_context(model, spec, control)
 
     src = os.path.join(out_dir, "src")
     if os.path.isdir(src):
@@ -136,9 +140,13 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
                functions=[dict(name=k.function.name(), doc=k.doc,
                                inputs=[f"{n}[{r}]" for n, r, _ in signatures[k.function.name()]["inputs"]],
                                outputs=[f"{n}[{r}x{c}]" for n, r, c in signatures[k.function.name()]["outputs"]])
-                          for k in kernels])
-    for template, target in (("header.h.j2", f"{name}.h"), ("Makefile.j2", "Makefile"),
-                             ("CMakeLists.txt.j2", "CMakeLists.txt")):
+                          for k in kernels], has_tick=tick_ctx is not None, ctx=tick_ctx)
+    templates = [("header.h.j2", f"{name}.h"), ("Makefile.j2", "Makefile"), ("CMakeLists.txt.j2", "CMakeLists.txt")]
+    if tick_ctx is not None:
+        f = kernels[-1].function
+        ctx["out_sizes"] = [str(f.numel_out(i)) for i in range(f.n_out())]
+        templates += [("wbc_step.c.j2", f"{name}_wbc_step.c"), ("wbc.h.j2", f"{name}_wbc.h")]
+    for template, target in templates:
         with open(os.path.join(out_dir, target), "w") as fh:
             fh.write(env.get_template(template).render(**ctx))
     progress(f"[wbcgen] wrote {len(kernels)} functions to {out_dir}")

@@ -28,6 +28,7 @@ build/libquad_isir.a: $(OBJS)
 	@echo "  AR  $@"
 	@rm -f $@ && $(AR) rcs $@ $^
 
+
 clean:
 	rm -rf build
 

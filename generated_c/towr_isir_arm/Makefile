@@ -10,7 +10,7 @@ SRCS    := $(sort $(wildcard src/*.c))
 OBJS    := $(patsubst src/%.c,build/obj/%.o,$(SRCS))
 N       := $(words $(SRCS))
 
-all: build/libtowr_isir_arm.so build/libtowr_isir_arm.a
+all: build/libtowr_isir_arm.so build/libtowr_isir_arm.a wbc
 static: build/libtowr_isir_arm.a
 
 build/obj:
@@ -27,6 +27,32 @@ build/libtowr_isir_arm.so: $(OBJS)
 build/libtowr_isir_arm.a: $(OBJS)
 	@echo "  AR  $@"
 	@rm -f $@ && $(AR) rcs $@ $^
+
+
+# The control tick: these kernels + towr_isir_arm_wbc_step.c + the hand-written runtime (QP, linear algebra,
+# controllers) -> build/libtowr_isir_arm_wbc.{so,a}. RUNTIME is the runtime_c folder of wbcgen.
+RUNTIME ?= ../../runtime_c
+RT_SRCS := $(sort $(wildcard $(RUNTIME)/src/*.c))
+RT_OBJS := $(patsubst $(RUNTIME)/src/%.c,build/obj/rt_%.o,$(RT_SRCS))
+wbc: build/libtowr_isir_arm_wbc.so build/libtowr_isir_arm_wbc.a
+
+build/obj/rt_%.o: $(RUNTIME)/src/%.c | build/obj
+	@echo "  CC  $<"
+	@$(CC) $(CFLAGS) $(EXTRA_CFLAGS) -fPIC -I$(RUNTIME)/include -c $< -o $@
+
+build/obj/towr_isir_arm_wbc_step.o: towr_isir_arm_wbc_step.c towr_isir_arm_wbc.h | build/obj
+	@echo "  CC  $<"
+	@$(CC) $(CFLAGS) $(EXTRA_CFLAGS) -fPIC -I. -I$(RUNTIME)/include -c $< -o $@
+
+build/libtowr_isir_arm_wbc.so: $(OBJS) $(RT_OBJS) build/obj/towr_isir_arm_wbc_step.o
+	@echo "  LD  $@"
+	@$(CC) -shared -o $@ $^ -lm
+
+build/libtowr_isir_arm_wbc.a: $(OBJS) $(RT_OBJS) build/obj/towr_isir_arm_wbc_step.o
+	@echo "  AR  $@"
+	@rm -f $@ && $(AR) rcs $@ $^
+
+.PHONY: wbc
 
 clean:
 	rm -rf build
