@@ -181,8 +181,8 @@ def _vector(path, table, key, size, default=None):
     if len(vals) != size or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
         raise WbcgenError(path, key, f"must be {size} number{'s' if size > 1 else ''}")
     out = tuple(float(x) for x in vals)
-    if not all(abs(x) < float("inf") for x in out):
-        raise WbcgenError(path, key, "must be finite")
+    if any(x != x for x in out):
+        raise WbcgenError(path, key, "must be a number, not NaN")
     return out
 
 
@@ -228,7 +228,7 @@ def load_control(spec: RobotSpec) -> ControlSpec:
         if key not in GAIN_SIZES:
             raise WbcgenError(path, f"gains.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
     limits = raw.get("limits", {})
-    inf = 1.0e30
+    inf = float("inf")
     friction = _vector(path, limits, "friction", 1, 0.7)[0]
     if not friction > 0:
         raise WbcgenError(path, "limits.friction", "must be > 0")

@@ -21,7 +21,10 @@ Choices the thesis leaves open (written down here, mirrored by the C tick):
 - Γ (3.10) read with Fig. 3.1: each task's own impedance (3.4)–(3.6) acts through its own level, the
   indirect ones (3.7)–(3.9) through every level: Γ = Σ_t J_{t|pre}ᵀ J̄_{t|pre}ᵀ (τ_im,t + τ_im,indirect);
 - base orientation errors are rotation vectors (log map), not Euler-angle differences;
-- sub-tasks inside one level are prioritized in file order (the P_j recursion of Algorithm 1).
+- sub-tasks inside one level are prioritized in file order (the P_j recursion of Algorithm 1);
+- in each QP cost (3.14)/(3.22) every task's rows are weighted by weight / max diag(A_tᵀA_t) (the
+  task normalized by its own scale), then ε·1 is added;
+- a level whose QP fails contributes τ_i = 0 (the levels above stand) and is reported.
 """
 from __future__ import annotations
 
@@ -488,10 +491,10 @@ def solve_qp(H, g, A, lb, ub):
     H, g = H * scale, g * scale
     rows, rhs = [], []
     for i in range(A.shape[0]):
-        if np.isfinite(ub[i]) and ub[i] < 1e29:
+        if np.isfinite(ub[i]):
             rows.append(A[i])
             rhs.append(ub[i])
-        if np.isfinite(lb[i]) and lb[i] > -1e29:
+        if np.isfinite(lb[i]):
             rows.append(-A[i])
             rhs.append(-lb[i])
     Aq = np.array(rows) if rows else np.zeros((0, H.shape[0]))
@@ -502,7 +505,49 @@ def solve_qp(H, g, A, lb, ub):
                                     [clarabel.NonnegativeConeT(len(rhs))], settings)
     sol = solver.solve()
     ok = str(sol.status) in ("Solved", "AlmostSolved")
-    return np.array(sol.x), 0 if ok else -1
+    x = np.array(sol.x)
+    if ok and rows:
+        x = _polish(H, g, Aq, np.array(rhs), x, np.array(sol.z))
+    return x, 0 if ok else -1
+
+
+def _polish(H, g, A, b, x, z):
+    """Finish Clarabel's answer exactly: an interior point stops ~1e-9 short in objective, which in the
+    flat (ε-regularized) directions of these Hessians is far from the optimum. Starting from the rows
+    Clarabel found active, a few primal active-set steps on the KKT system (add the most violated row,
+    drop the most negative multiplier) reach the point that is primal- and dual-feasible to rounding."""
+    n = H.shape[0]
+    tol = 1e-9 * np.maximum(1.0, np.abs(b))
+    scale = max(1.0, float(np.max(np.abs(z))))
+    work = [int(i) for i in np.where((z > 1e-6 * scale) | (b - A @ x < tol))[0]]
+    for _ in range(4 * (len(b) + n)):
+        if work:
+            Aa = A[work]
+            K = np.block([[H, Aa.T], [Aa, np.zeros((len(work), len(work)))]])
+            sol = np.linalg.lstsq(K, np.r_[-g, b[work]], rcond=None)[0]
+            xp, lam = sol[:n], sol[n:]
+        else:
+            xp, lam = np.linalg.solve(H, -g), np.zeros(0)
+        if lam.size and lam.min() < -1e-10 * max(1.0, float(np.max(np.abs(lam)))):
+            work.pop(int(np.argmin(lam)))
+            continue
+        viol = A @ xp - b - tol
+        if viol.max() > 0:
+            i = int(np.argmax(viol))
+            if i in work:
+                return x
+            work.append(i)
+            continue
+        return xp
+    return x
+
+
+def task_weights(A_t, weight):
+    """Row weights of one task in a QP cost: weight / max diag(A_tᵀA_t). Each task enters normalized by
+    its own scale (a CoM row moves ~1e-2 m/s² per N m, a wheel row ~1e2 rad/s²), so one weight and one
+    ε mean the same for every task and every level: cond(H) ≲ max weight / ε."""
+    s = float(np.max(np.sum(A_t * A_t, axis=0)))
+    return np.full(A_t.shape[0], weight / (s if s > 1e-300 else 1.0))
 
 
 # ---- the controllers --------------------------------------------------------------------------------
@@ -563,7 +608,7 @@ class ReferenceController:
             B_t = -p.J_pre @ Minv @ G - t.J @ Minv @ P @ G - np.linalg.solve(p.Lambda, p.h_pre)  # (3.17b)
             A_rows.append(A_t)
             B_rows.append(B_t)
-            w_rows.append(np.full(t.J.shape[0], t.weight))
+            w_rows.append(task_weights(A_t, t.weight))
             P = P + p.J_pre.T @ p.JbarT
         A, B, w = np.vstack(A_rows), np.concatenate(B_rows), np.concatenate(w_rows)
         xdd = np.concatenate([t.xdd_ref for t in tasks])
@@ -592,7 +637,7 @@ class ReferenceController:
                 V = p.Lambda @ t.J @ Minv @ (Hsum + P @ (S.T @ L - G))
                 A_rows.append(p.J_pre @ Minv @ S.T + np.linalg.solve(p.Lambda, U))
                 B_rows.append(p.J_pre @ Minv @ (S.T @ L - G) + np.linalg.solve(p.Lambda, V - p.h_pre))
-                w_rows.append(np.full(t.J.shape[0], t.weight))
+                w_rows.append(task_weights(A_rows[-1], t.weight))
                 P = P + p.J_pre.T @ p.JbarT
             A, B, w = np.vstack(A_rows), np.concatenate(B_rows), np.concatenate(w_rows)
             xdd = np.concatenate([t.xdd_ref for t, _ in group])
@@ -601,6 +646,8 @@ class ReferenceController:
             Ac, lb, ub, _ = constraint_rows(cm, meas, q, v, D, e, G, cd)
             tau_i, st = solve_qp(H, g, Ac, lb, ub)
             status.append(st)
+            if st != 0:
+                tau_i = np.zeros(cm.na)   # a failed level contributes nothing; the levels above stand
             L = L + tau_i
             Hsum = Hsum + P @ (S.T @ L - G)
             tau = tau + D @ tau_i

@@ -35,10 +35,16 @@ def controller(robot, kind, projector="qr"):
     return rc
 
 
-def tick_input(cm, seed):
-    q, v = state(cm, seed)
+def tick_input(cm, seed, calm=False):
+    """A random state and references; ``calm``: near standing, small references — where each level's
+    QP is well posed (a state that saturates the higher levels pins the lower ones with multipliers
+    of 1e6 and more, and no two QP solvers then agree beyond their tolerances)."""
+    q, v = state(cm, seed, speed=0.02, noise=0.01) if calm else state(cm, seed)
     meas = R.measure(cm, q, v)
     ref = reference(meas, seed)
+    if calm:
+        ref = {k: 0.1 * x if k.endswith(("_vel", "_acc")) else x for k, x in ref.items()}
+        ref["com_pos"] = meas.com + 0.1 * (ref["com_pos"] - meas.com)
     if "arm_ee" in meas.frames:   # move the arm target off the current pose
         rng = np.random.default_rng(200 + seed)
         ref["arm_pos"] = meas.frames["arm_ee"][0] + 0.02 * rng.normal(size=3)
@@ -85,40 +91,33 @@ def test_pinv_tick_and_intermediates_match_reference(lib, robot, projector):
 
 # wbc_qp returns NUMERICAL_ERROR on level 2 (wheels, H cond ~5e9) of towr_isir_arm at this state,
 # also when given the reference's own QP (Clarabel: solved); the tick then reports WBC_TICK_QP_FAILED.
-WBC_QP_FAILS = {("towr_isir_arm", 3)}
-
-
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("kind", ("phqp", "phwqp"))
 def test_hierarchical_qp_tick_matches_reference(lib, robot, kind):
-    """P-HQP / P-HWQP: tau to 1e-6 relative wherever Clarabel solved every level."""
+    """P-HQP / P-HWQP: tau and F_c to 1e-8 relative, on calm and on random states (the reference's
+    QPs are Clarabel's answers finished by an exact active-set polish)."""
     rc = controller(robot, kind)
     c = CTick(rc.cm, kind, lib=lib)
     compared = 0
     for seed in range(5):
-        q, v, meas, ref = tick_input(rc.cm, seed)
+        q, v, meas, ref = tick_input(rc.cm, seed, calm=seed % 2 == 0)
         out = rc.compute(q, v, ref)
         co = c.compute_from_measurements(meas, q, v, ref)
         n_levels = len({t.level for t in rc.cm.control.tasks}) if kind == "phwqp" else len(rc.cm.control.tasks)
         assert len(co["qp_status"]) == n_levels
-        if (robot, seed) in WBC_QP_FAILS:   # see test_known_wbc_qp_failure
-            assert co["status"] == -6 and np.all(np.isfinite(co["tau"]))
-            continue
         assert co["status"] == 0, (seed, co["message"], co["qp_status"])
-        if any(s != 0 for s in out["qp_status"]):
-            continue   # Clarabel failed on a level: nothing to compare with
+        assert all(s == 0 for s in out["qp_status"])
         compared += 1
-        assert rel(co["tau"], out["tau"]) < 1e-6, seed
-        assert rel(co["Fc"], out["Fc"]) < 1e-6, seed
-    assert compared >= 2
+        assert rel(co["tau"], out["tau"]) < 1e-8, seed
+        assert rel(co["Fc"], out["Fc"]) < 1e-8, seed
+    assert compared == 5
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_pwqp_tick_solves_the_reference_qp(lib, robot, monkeypatch):
-    """P-WQP: the C's tau, checked on the reference's own QP (H, g, rows). The P-WQP Hessian is
-    rank-deficient up to the 1e-6 regularization (cond ~5e9), where Clarabel stops short of the
-    optimum (tau off by O(1) N m); so the test is: feasible, objective no worse than Clarabel's, and
-    equal to the unconstrained minimizer when that one is feasible."""
+    """P-WQP: the C's tau equals the reference's to 1e-8, and is checked on the reference's own QP
+    (H, g, rows): feasible, objective no worse than the reference's, and equal to the unconstrained
+    minimizer when that one is feasible."""
     cap = []
     orig = R.solve_qp
 
@@ -147,7 +146,8 @@ def test_pwqp_tick_solves_the_reference_qp(lib, robot, monkeypatch):
         assert f(x) <= f(x_ref) + 1e-10 * abs(f(x_ref))
         x_free = np.linalg.solve(H, -g)
         if max(float(np.max(A @ x_free - ub)), float(np.max(lb - A @ x_free))) <= 0:
-            assert rel(x, x_free) < 1e-6
+            assert rel(x, x_free) < 1e-8
+        assert rel(x, out["tau"]) < 1e-8, seed
         # the implied contact force is that of tau
         Fc = -out["cd"].Jbar_c.T @ rc.cm.S.T @ x + out["cd"].h_c + out["cd"].Jbar_c.T @ out["Gamma"]
         assert rel(co["Fc"], Fc) < 1e-8

@@ -941,6 +941,7 @@ static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
     wbc_matmul_tn(na, mrows, na, w->At, WA, w->H);
     wbc_symmetrize(na, w->H, WBC_AVERAGE);
     wbc_matvec_t(mrows, na, w->At, w->v4, w->g);
+    /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative */
     for (i = 0; i < na; ++i) {
         w->H[i * na + i] += c->regularization;
         w->g[i] = -w->g[i];
@@ -978,6 +979,27 @@ static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
     return rc;
 }
 
+/* Weights of one task's rows: weight / max diag(A_t' A_t) — each task enters the cost normalized by
+ * its own scale (tasks of a level differ by orders of magnitude in units), see reference.py. */
+static void task_weight_rows(int na, int m, const double *At, double weight, double *wt)
+{
+    double s = 0.0;
+    int i, j;
+    for (j = 0; j < na; ++j) {
+        double d = 0.0;
+        for (i = 0; i < m; ++i) {
+            d += At[i * na + j] * At[i * na + j];
+        }
+        if (d > s) {
+            s = d;
+        }
+    }
+    s = weight / (s > 1e-300 ? s : 1.0);
+    for (i = 0; i < m; ++i) {
+        wt[i] = s;
+    }
+}
+
 /* Z (m x n) = J_pre Minv + J Minv P of task t; JM = J Minv (m x n). */
 static void task_z(const wbc_config *c, layout *w, int t, const double *P, double *JM, double *Z)
 {
@@ -1009,9 +1031,9 @@ static int pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *
                 zg += Z[i * n + j] * w->Gamma[j];
             }
             w->Bt[r0 + i] = -zg - w->hb[r0 + i];
-            w->wt[r0 + i] = c->task_weight[t];
             w->xt[r0 + i] = w->xdd[r0 + i];
         }
+        task_weight_rows(na, m, w->At + r0 * na, c->task_weight[t], w->wt + r0);
         wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, 1.0, w->Jp + r0 * n, w->JbarT + r0 * n, P);
     }
     for (i = 0; i < na * na; ++i) {
@@ -1083,9 +1105,9 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
                     b += Z[i * n + j] * s[j] + JM[i * n + j] * w->Hs[j];
                 }
                 w->Bt[rows + i] = b - w->hb[r0 + i];
-                w->wt[rows + i] = c->task_weight[t];
                 w->xt[rows + i] = w->xdd[r0 + i];
             }
+            task_weight_rows(na, m, w->At + rows * na, c->task_weight[t], w->wt + rows);
             rows += m;
             wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, 1.0, w->Jp + r0 * n, w->JbarT + r0 * n, P);
         }
@@ -1094,7 +1116,8 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
             return rc;
         }
         if (solve_level(c, w, rows, level, st, info) != WBC_QP_OPTIMAL) {
-            failed = 1;
+            failed = 1;            /* a failed level contributes nothing; the levels above stand */
+            memset(w->x, 0, sizeof(double) * (size_t)na);
         }
         /* L += tau_i ; Hsum += P (S' L - Gamma) ; tau += D tau_i ; e = tau */
         for (i = 0; i < na; ++i) {
