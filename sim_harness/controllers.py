@@ -1,14 +1,17 @@
-"""Controller factory for the harness: ``make(name, robot, period)``.
+"""Controller factory for the harness: ``make(name, robot, period, impl)``.
 
-Today every thesis controller runs as the Python reference (sim_harness/reference.py); the generated-C
-tick (issue 4, runtime_c) will be returned here once it exists, with the reference kept as the oracle.
+``impl="c"`` (default): the generated C tick (sim_harness/wbc_library.py); ``impl="python"``: the
+reference implementation (sim_harness/reference.py), the oracle of the tests.
 """
 from __future__ import annotations
 
 from .reference import CONTROLLERS, ReferenceController
 
 
-def make(name: str, robot: str, period: float | None = None):
+def make(name: str, robot: str, period: float | None = None, impl: str = "c"):
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
-    return ReferenceController(robot, name)
+    if impl == "python":
+        return ReferenceController(robot, name)
+    from .wbc_library import GeneratedTick
+    return GeneratedTick(robot, name)

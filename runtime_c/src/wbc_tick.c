@@ -740,7 +740,12 @@ static int w_matrix(const wbc_config *c, int proj, layout *w)
             w->PS[i * na + j] = w->P[i * n + c->act_v[j]];
         }
     }
-    pinv_svd(r, na, w->PS, 1e-12, w->U, w->V, w->PSp);
+    /* P S' has full row rank for the QR projector (r = n - 3nc <= na): its right inverse by Cholesky;
+     * the direct and OSC projectors are rank-deficient: SVD with numpy's cut-off */
+    if (proj != WBC_PROJ_QR || r > na ||
+        wbc_pinv(r, na, w->PS, 0.0, w->PSp, w->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
+        pinv_svd(r, na, w->PS, 1e-12, w->U, w->V, w->PSp);
+    }
     wbc_matmul(na, r, n, w->PSp, w->P, w->W);
     return WBC_TICK_OK;
 }
