@@ -1,5 +1,5 @@
-"""Shortened closed-loop runs of the issue-4 scenarios in MuJoCo with every thesis controller, against
-the issue's thresholds (the full-length runs are `wbcgen sim towr_stand|towr_roll_flat`)."""
+"""The issue-4 scenarios in MuJoCo, full length, with every thesis controller running as the generated
+C tick, against the issue's thresholds (also: `wbcgen sim towr_stand|towr_roll_flat --controller C`)."""
 import numpy as np
 import pytest
 
@@ -17,17 +17,18 @@ def assert_thresholds(m):
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_towr_stand_short(controller, tmp_path):
+def test_towr_stand(controller, tmp_path):
     scn = scenarios.get("towr_stand")
-    m = run.run(scn, run.make_controller(controller, scn.robot, scn.period), seconds=1.0, out_dir=str(tmp_path))
+    m = run.run(scn, run.make_controller(controller, scn.robot, scn.period), out_dir=str(tmp_path), plots=False)
     assert_thresholds(m)
+    assert m["sim_seconds"] >= 5.0
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_towr_roll_flat_short(controller, tmp_path):
-    """Stand 1 s, accelerate to 1 m/s, cruise: 2.5 s; the CoM must follow the moving reference."""
+def test_towr_roll_flat(controller, tmp_path):
+    """Stand 1 s, roll 5 m at 1 m/s, stop: the CoM follows the moving reference."""
     scn = scenarios.get("towr_roll_flat")
-    m = run.run(scn, run.make_controller(controller, scn.robot, scn.period), seconds=2.5, out_dir=str(tmp_path))
+    m = run.run(scn, run.make_controller(controller, scn.robot, scn.period), out_dir=str(tmp_path), plots=False)
     assert_thresholds(m)
     log = np.load(tmp_path / "log.npz")
-    assert log["com"][-1, 0] - log["com"][0, 0] > 0.8          # it did roll forward
+    assert abs(log["com"][-1, 0] - log["com"][0, 0] - 5.0) < 0.02    # it rolled the 5 m
