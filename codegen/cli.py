@@ -96,7 +96,10 @@ def cmd_bench(args) -> int:
     if args.what == "qp":
         from sim_harness.bench import qp
         return qp.main(args.rest)
-    raise WbcgenError("wbcgen bench", args.what, "unknown benchmark (dynamics, qp)")
+    if args.what == "tick":
+        from sim_harness.bench import tick
+        return tick.main(args.rest)
+    raise WbcgenError("wbcgen bench", args.what, "unknown benchmark (dynamics, qp, tick)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -131,8 +134,8 @@ def parser() -> argparse.ArgumentParser:
     si = sub.add_parser("sim", help="run a MuJoCo scenario: SCENARIO --out DIR [--controller C] [--seconds T]")
     si.add_argument("rest", nargs=argparse.REMAINDER)
     si.set_defaults(func=cmd_sim)
-    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp")
-    be.add_argument("what", choices=["dynamics", "qp"])
+    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT")
+    be.add_argument("what", choices=["dynamics", "qp", "tick"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
     be.set_defaults(func=cmd_bench)
     return p

@@ -32,3 +32,11 @@ def test_towr_roll_flat(controller, tmp_path):
     assert_thresholds(m)
     log = np.load(tmp_path / "log.npz")
     assert abs(log["com"][-1, 0] - log["com"][0, 0] - 5.0) < 0.02    # it rolled the 5 m
+
+
+def test_bench_tick_smoke(capsys):
+    """`wbcgen bench tick` runs the C driver and the Python reference in one run and prints the ratio."""
+    from sim_harness.bench import tick
+    assert tick.main(["towr_isir", "--ticks", "50", "--python-ticks", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "C tick total" in out and "Python reference" in out and "speed-up" in out
