@@ -58,7 +58,7 @@ int main(int argc, char **argv)
     work_pinv = calloc(ws, 1);
     KERNEL_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
     kw = malloc(sizeof(double) * (size_t)(sz_w + 1));
-    kout = malloc(sizeof(double) * 200000);
+    kout = malloc(sizeof(double) * 32 * 20000);
     {
         long off = 0;
         int i;
