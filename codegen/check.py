@@ -88,8 +88,9 @@ def compare_library(out_dir: str, manifest: dict, samples: int = 20, seed: int =
     pmodel = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
     pdata = pmodel.createData()
     lib = os.path.join(out_dir, "build", f"lib{manifest['name']}.so")
-    # the control tick's combined kernel has its own Pinocchio cross-check (tests/test_tick_kernels.py)
-    funcs = {fn: ca.external(fn, lib) for fn in manifest["functions"] if not fn.endswith("_wbc_kernels")}
+    # the contact and control-tick kernels have their own Pinocchio cross-check (tests/test_tick_kernels.py)
+    funcs = {fn: ca.external(fn, lib) for fn in manifest["functions"]
+             if not fn.endswith(("_wbc_kernels", "_contacts"))}
     rng = np.random.default_rng(seed)
     worst = {fn: 0.0 for fn in funcs}
     for _ in range(samples):

@@ -55,3 +55,31 @@ def contact_jdot_v(q_sym, v_sym, J_times_v):
     vs = [v_sym[i] for i in range(v_sym.numel())]
     qdot = ca.vertcat(*configuration_rate(qs, vs))
     return ca.jtimes(J_times_v, q_sym, qdot)
+
+
+def build_contact_kernel(model, name, spec):
+    """``NAME_contacts(q, v)`` -> p_c (3×n_c), J_c (3n_c×nv), J̇_c v (3n_c), and the decomposition of
+    (2.21)–(2.22): L (3n_c × (nv − n_w)), the columns of J_c of the base and the leg joints, and
+    L_w (3n_c × n_w), those of the wheel joints (block-diagonal for wheels on separate legs)."""
+    from .kernels import Kernel, to_sx
+    q = ca.SX.sym("q", model.nq)
+    v = ca.SX.sym("v", model.nv)
+    qs = [q[i] for i in range(model.nq)]
+    vs = ca.vertcat(*[v[i] for i in range(model.nv)])
+    pts, rows, bias = [], [], []
+    for c in spec.contacts:
+        p_c, _, J = contact_point(model, qs, c)
+        Jsx = to_sx(J)
+        pts.append(to_sx(p_c))
+        rows.append(Jsx)
+        bias.append(contact_jdot_v(q, v, ca.mtimes(Jsx, vs)))
+    Jc = ca.vertcat(*rows)
+    by_name = {b.name: b for b in model.joints}
+    wheels = [by_name[c.wheel_joint].idx_v for c in spec.contacts if c.type == "wheel"]
+    others = [k for k in range(model.nv) if k not in wheels]
+    L = Jc[:, others]
+    L_w = Jc[:, wheels] if wheels else ca.SX(Jc.size1(), 0)
+    outs = [ca.horzcat(*pts), Jc, ca.vertcat(*bias), L, L_w]
+    f = ca.Function(f"{name}_contacts", [q, v], [ca.densify(ca.cse(e)) for e in outs], ["q", "v"],
+                    ["p_c", "Jc", "Jc_dot_v", "L", "L_w"])
+    return Kernel(f, "contact points, J_c, J̇_c v and the decomposition L, L_w (2.13)-(2.24)")

@@ -73,6 +73,9 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
     progress(f"[wbcgen] {name}: nq={model.nq} nv={model.nv}, {len(model.joints)} joints, "
              f"{len(frame_ids)} frames")
     kernels = build_kernels(model, name, frame_ids)
+    if spec is not None and spec.contacts:
+        from .contacts import build_contact_kernel
+        kernels.append(build_contact_kernel(model, name, spec))
     tick_ctx = None
     if spec is not None and spec.raw.get("tasks"):
         from .spec import load_control

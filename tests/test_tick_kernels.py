@@ -60,3 +60,28 @@ def test_contact_jdot_v_by_finite_differences(kernel):
     Jp = evaluate(f, integrate(model, q, v, hstep), v)["Jc"]
     Jm = evaluate(f, integrate(model, q, v, -hstep), v)["Jc"]
     assert np.allclose(evaluate(f, q, v)["Jc_dot_v"].ravel(), (Jp - Jm) @ v / (2 * hstep), atol=1e-5)
+
+
+@pytest.mark.parametrize("robot", ["towr_isir", "quad_isir"])
+def test_contact_kernel_and_decomposition(robot):
+    """NAME_contacts: J_c and J̇_c v as the reference's; (2.21) J_c v = L [v_b; q̇_r] + L_w q̇_w."""
+    from codegen.contacts import build_contact_kernel
+    spec = load_spec(f"{REPO}/robots/{robot}/robot.toml")
+    model = load_urdf(spec.urdf)
+    f = build_contact_kernel(model, robot, spec).function
+    rng = np.random.default_rng(5)
+    q = np.r_[rng.normal(size=3), rng.normal(size=4), rng.uniform(-0.5, 0.5, model.nv - 6)]
+    q[3:7] /= np.linalg.norm(q[3:7])
+    v = rng.normal(size=model.nv)
+    p_c, Jc, Jdv, L, Lw = [np.array(x) for x in f(q, v)]
+    wheels = [b.idx_v for b in model.joints if b.name in {c.wheel_joint for c in spec.contacts}]
+    others = [k for k in range(model.nv) if k not in wheels]
+    assert np.allclose(Jc @ v, L @ v[others] + (Lw @ v[wheels] if wheels else 0.0), atol=1e-12)
+    assert Lw.shape == (3 * len(spec.contacts), len(wheels))
+    if robot == "towr_isir":
+        cm = load_control_model(robot)
+        m = measure(cm, q, v)
+        assert np.allclose(Jc, m.Jc, atol=1e-10) and np.allclose(Jdv.ravel(), m.Jc_dot_v, atol=1e-9)
+        assert np.allclose(p_c.T, m.pc, atol=1e-12)
+        for i in range(4):      # L_w block-diagonal: wheel i moves contact i only
+            assert np.count_nonzero(np.abs(Lw[:, i]) > 1e-14) <= 3

@@ -235,4 +235,8 @@
  * frame hr_foot: classical acceleration at zero joint acceleration, LOCAL_WORLD_ALIGNED */
 #include "src/quad_isir_hr_foot_jdot_v.h"
 
+/* quad_isir_contacts(q[23], v[22]) -> p_c[3x4], Jc[12x22], Jc_dot_v[12x1], L[12x22], L_w[12x0]
+ * contact points, J_c, J̇_c v and the decomposition L, L_w (2.13)-(2.24) */
+#include "src/quad_isir_contacts.h"
+
 #endif /* WBCGEN_QUAD_ISIR_H */
