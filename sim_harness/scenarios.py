@@ -84,7 +84,7 @@ class Scenario:
     name: str
     robot: str
     seconds: float
-    controller: str = "phqp"   # issue 4: P-HQP, centroidal level above the wheel level
+    controller: str = "phqp"
     period: float = CONTROL_PERIOD
     description: str = ""
     trip: SmoothTrip | None = None
@@ -141,14 +141,14 @@ class Scenario:
 
 
 def _towr_stand() -> Scenario:
-    return Scenario("towr_stand", "towr_isir", 5.0, "pinv",
+    return Scenario("towr_stand", "towr_isir", 5.0, "phqp",
                     description="TowrISIR stands still: hold the CoM at its initial position")
 
 
 def _towr_roll_flat() -> Scenario:
     # stand 1 s; quintic speed ramp 0 -> 1 m/s in 1 s (0.5 m), 4 m at 1 m/s, ramp down (0.5 m):
     # stop at 5 m at t = 7 s; 1 s more to settle
-    return Scenario("towr_roll_flat", "towr_isir", 8.0, "pinv",
+    return Scenario("towr_roll_flat", "towr_isir", 8.0, "phqp",   # issue 4: P-HQP, centroidal level above the wheels
                     description="TowrISIR stands 1 s, rolls 5 m straight at 1 m/s on flat ground, stops",
                     trip=SmoothTrip(t0=1.0, distance=5.0, speed=1.0, ta=1.0))
 
