@@ -57,23 +57,29 @@ def contact_jdot_v(q_sym, v_sym, J_times_v):
     return ca.jtimes(J_times_v, q_sym, qdot)
 
 
+def contact_stack(model, q, v, contacts):
+    """Per contact, as SX: (p_c, R_c, J_c, J̇_c v) for SX symbols q (nq) and v (nv)."""
+    from .kernels import to_sx
+    qs = [q[i] for i in range(q.numel())]
+    vs = ca.vertcat(*[v[i] for i in range(v.numel())])
+    out = []
+    for c in contacts:
+        p_c, R_c, J = contact_point(model, qs, c)
+        Jsx = to_sx(J)
+        out.append((to_sx(p_c), to_sx(R_c), Jsx, contact_jdot_v(q, v, ca.mtimes(Jsx, vs))))
+    return out
+
+
 def build_contact_kernel(model, name, spec):
     """``NAME_contacts(q, v)`` -> p_c (3×n_c), J_c (3n_c×nv), J̇_c v (3n_c), and the decomposition of
     (2.21)–(2.22): L (3n_c × (nv − n_w)), the columns of J_c of the base and the leg joints, and
     L_w (3n_c × n_w), those of the wheel joints (block-diagonal for wheels on separate legs)."""
-    from .kernels import Kernel, to_sx
+    from .kernels import Kernel
     q = ca.SX.sym("q", model.nq)
     v = ca.SX.sym("v", model.nv)
-    qs = [q[i] for i in range(model.nq)]
-    vs = ca.vertcat(*[v[i] for i in range(model.nv)])
-    pts, rows, bias = [], [], []
-    for c in spec.contacts:
-        p_c, _, J = contact_point(model, qs, c)
-        Jsx = to_sx(J)
-        pts.append(to_sx(p_c))
-        rows.append(Jsx)
-        bias.append(contact_jdot_v(q, v, ca.mtimes(Jsx, vs)))
-    Jc = ca.vertcat(*rows)
+    stack = contact_stack(model, q, v, spec.contacts)
+    pts, bias = [s[0] for s in stack], [s[3] for s in stack]
+    Jc = ca.vertcat(*[s[2] for s in stack])
     by_name = {b.name: b for b in model.joints}
     wheels = [by_name[c.wheel_joint].idx_v for c in spec.contacts if c.type == "wheel"]
     others = [k for k in range(model.nv) if k not in wheels]

@@ -36,7 +36,7 @@ import numpy as np
 from . import centroidal as cen
 from . import dynamics as dyn
 from . import spatial as sp
-from .contacts import contact_jdot_v, contact_point
+from .contacts import contact_stack
 from .kernels import Kernel, to_sx
 from .model import Inertia, RobotModel
 
@@ -61,20 +61,16 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
     qs = [q[i] for i in range(model.nq)]
     vs = [v[i] for i in range(model.nv)]
     n, zero = model.nv, np.zeros(model.nv)
-    vcol = ca.vertcat(*vs)
 
     M, _ = dyn.crba(model, qs)
     h = dyn.rnea(model, qs, vs, zero)
 
-    Jc_rows, Jdv, Rc, rel, J_rel = [], [], [], [], []
+    stack = contact_stack(model, q, v, spec.contacts)
+    Jc_rows, Jdv, Rc = [s[2] for s in stack], [s[3] for s in stack], [s[1] for s in stack]
+    rel, J_rel = [], []
     local = dyn.placements(model, qs)
     R_b, p_b = local[0]
     for c in spec.contacts:
-        p_c, R_c, J = contact_point(model, qs, c)
-        Jsx = to_sx(J)
-        Jc_rows.append(Jsx)
-        Jdv.append(contact_jdot_v(q, v, ca.mtimes(Jsx, vcol)))
-        Rc.append(to_sx(R_c))
         frame = model.frame(c.frame)
         oMf = dyn.frame_placement_world(model, dyn.world_placements(model, qs), frame)
         rel.append(to_sx(R_b.T @ (oMf[1] - p_b)))
