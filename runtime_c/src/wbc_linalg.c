@@ -1,7 +1,8 @@
 /*
  * wbc_linalg.c - small dense row-major linear algebra (see include/wbc_linalg.h).
  *
- * Products: naive i-p-j loops (row-major friendly), sizes ~64.
+ * Products: i-p-j loops (row-major friendly), four rows of B per pass over a row of C (the
+ *   nonzero op(A)_ip only); the transposed-B form as four dot products sharing op(A)_i:.
  * Cholesky: A = L L', row-oriented (Cholesky-Crout), pivot d_j = a_jj - sum_p L_jp^2
  *   accepted when d_j > 4 (n+1) eps a_jj (the rounding level of d_j, see Higham, ASNA 10.1).
  * Inverse from the factor: L^-1 in place (column by column, bottom-up), then
@@ -77,6 +78,52 @@ int wbc_all_finite(const double *x, int n)
 
 /* ---- products ------------------------------------------------------------------------ */
 
+/* c += a b (n entries). */
+static void axpy1(int n, double a, const double *restrict b, double *restrict c)
+{
+    int j;
+    for (j = 0; j < n; ++j) c[j] += a * b[j];
+}
+
+/* c += a0 b0 + a1 b1 + a2 b2 + a3 b3 (n entries): one pass over c for four rows. */
+static void axpy4(int n, const double *a, const double *const *b, double *restrict c)
+{
+    const double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3];
+    const double *restrict b0 = b[0], *restrict b1 = b[1], *restrict b2 = b[2], *restrict b3 = b[3];
+    int j;
+    for (j = 0; j < n; ++j) c[j] += a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j];
+}
+
+/* x . y (k entries). */
+static double dot1(int k, const double *restrict x, const double *restrict y)
+{
+    double s = 0.0;
+    int p;
+    for (p = 0; p < k; ++p) s += x[p] * y[p];
+    return s;
+}
+
+/* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each). */
+static void dot4(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
+                 double *restrict c)
+{
+    const double *restrict y0 = y, *restrict y1 = y + ld, *restrict y2 = y + 2 * ld,
+                 *restrict y3 = y + 3 * ld;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int p;
+    for (p = 0; p < k; ++p) {
+        const double xp = x[p];
+        s0 += xp * y0[p];
+        s1 += xp * y1[p];
+        s2 += xp * y2[p];
+        s3 += xp * y3[p];
+    }
+    c[0] += alpha * s0;
+    c[1] += alpha * s1;
+    c[2] += alpha * s2;
+    c[3] += alpha * s3;
+}
+
 int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
              const double *B, double beta, double *C)
 {
@@ -101,29 +148,39 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
     if (k == 0 || alpha == 0.0) return WBC_LINALG_OK;
 
     if (transB == WBC_NOTRANS) {
-        /* C_i: += (alpha op(A)_ip) B_p: */
+        /* C_i: += (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time */
         for (i = 0; i < m; ++i) {
             double *ci = C + ix(i, 0, n);
+            double av[4];
+            const double *bv[4];
+            int cnt = 0;
             for (p = 0; p < k; ++p) {
                 double a = alpha * (transA == WBC_NOTRANS ? A[ix(i, p, k)] : A[ix(p, i, m)]);
-                const double *bp = B + ix(p, 0, n);
                 if (a == 0.0) continue;
-                for (j = 0; j < n; ++j) ci[j] += a * bp[j];
+                av[cnt] = a;
+                bv[cnt] = B + ix(p, 0, n);
+                if (++cnt == 4) {
+                    axpy4(n, av, bv, ci);
+                    cnt = 0;
+                }
             }
+            for (p = 0; p < cnt; ++p) axpy1(n, av[p], bv[p], ci);
         }
     } else {
-        /* C_ij += alpha sum_p op(A)_ip B_jp */
+        /* C_ij += alpha sum_p op(A)_ip B_jp, four j at a time */
         for (i = 0; i < m; ++i) {
-            for (j = 0; j < n; ++j) {
-                const double *bj = B + ix(j, 0, k);
-                double s = 0.0;
-                if (transA == WBC_NOTRANS) {
-                    const double *ai = A + ix(i, 0, k);
-                    for (p = 0; p < k; ++p) s += ai[p] * bj[p];
-                } else {
+            double *ci = C + ix(i, 0, n);
+            if (transA == WBC_NOTRANS) {
+                const double *ai = A + ix(i, 0, k);
+                for (j = 0; j + 4 <= n; j += 4) dot4(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
+                for (; j < n; ++j) ci[j] += alpha * dot1(k, ai, B + ix(j, 0, k));
+            } else {
+                for (j = 0; j < n; ++j) {
+                    const double *bj = B + ix(j, 0, k);
+                    double s = 0.0;
                     for (p = 0; p < k; ++p) s += A[ix(p, i, m)] * bj[p];
+                    ci[j] += alpha * s;
                 }
-                C[ix(i, j, n)] += alpha * s;
             }
         }
     }
