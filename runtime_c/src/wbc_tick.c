@@ -112,10 +112,10 @@ typedef struct {
     double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
     double *Lc, *Jbar, *Nc, *hc;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
-    double *tauind, *Gamma, *W;
+    double *tauind, *Gamma, *W, *JpM, *NcS, *X, *Y;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr, *Q;
     double *T1, *T2, *T3, *v1, *v2, *v3, *v4;
-    double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *SD, *Ac, *Bc, *Aq, *Bq, *x, *L,
+    double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *Ac, *Bc, *Aq, *Bq, *x, *L,
         *Hs, *tau;
     int row0[WBC_MAX_TASKS + 1];
     int lam0[WBC_MAX_TASKS];
@@ -181,6 +181,10 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->tauind = carve(base, &off, n);
     lay->Gamma = carve(base, &off, n);
     lay->W = carve(base, &off, na * n);
+    lay->JpM = carve(base, &off, mt * n);
+    lay->NcS = carve(base, &off, na * n);
+    lay->X = carve(base, &off, n * na);
+    lay->Y = carve(base, &off, k * na);
     lay->P = carve(base, &off, nn);
     lay->PS = carve(base, &off, n * na);
     lay->PSp = carve(base, &off, na * n);
@@ -208,7 +212,6 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->ub = carve(base, &off, lay->mcon);
     lay->D = carve(base, &off, na * na);
     lay->e = carve(base, &off, na);
-    lay->SD = carve(base, &off, n * na);
     lay->Ac = carve(base, &off, k * na);
     lay->Bc = carve(base, &off, k);
     lay->Aq = carve(base, &off, n * na);
@@ -662,8 +665,8 @@ static int prioritize(const wbc_config *c, layout *w)
         double *Jp = w->Jp + r0 * n, *Lam = w->Lam + w->lam0[t], *JbT = w->JbarT + r0 * n;
         double *hb = w->hb + r0, dmax = 0.0;
         wbc_matmul(m, n, n, J, N, Jp);
-        wbc_matmul(m, n, n, Jp, w->Minv, w->T1);
-        wbc_matmul_nt(m, n, m, w->T1, Jp, Lam);
+        wbc_matmul(m, n, n, Jp, w->Minv, w->JpM + r0 * n);
+        wbc_matmul_nt(m, n, m, w->JpM + r0 * n, Jp, Lam);
         for (i = 0; i < m; ++i) {
             if (Lam[i * m + i] > dmax) {
                 dmax = Lam[i * m + i];
@@ -675,7 +678,7 @@ static int prioritize(const wbc_config *c, layout *w)
         if (wbc_damped_inv(m, Lam, sqrt(c->damping * dmax), Lam) != WBC_LINALG_OK) {
             return WBC_TICK_SINGULAR;
         }
-        wbc_matmul(m, m, n, Lam, w->T1, JbT);
+        wbc_matmul(m, m, n, Lam, w->JpM + r0 * n, JbT);
         wbc_matvec(m, n, J, a1, hb);
         for (i = 0; i < m; ++i) {
             hb[i] -= w->Jdv[r0 + i];
@@ -779,6 +782,23 @@ static void pinv_torque(const wbc_config *c, layout *w, double *tau)
     wbc_matvec(c->na, n, w->W, s, tau);
 }
 
+/* The maps of constraint_rows: NcS = S Nc (na x n), X = Minv Nc' S' = Minv NcS' (n x na),
+ * Y = -Jbar' S' (k x na) (N_c' = 1 - Jc' Jbar'). */
+static void constraint_maps(const wbc_config *c, layout *w)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc;
+    int i, j;
+    for (i = 0; i < na; ++i) {
+        memcpy(w->NcS + i * n, w->Nc + c->act_v[i] * n, sizeof(double) * (size_t)n);
+    }
+    wbc_matmul_nt(n, n, na, w->Minv, w->NcS, w->X);
+    for (i = 0; i < k; ++i) {
+        for (j = 0; j < na; ++j) {
+            w->Y[i * na + j] = -w->Jbar[c->act_v[j] * k + i];
+        }
+    }
+}
+
 /* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). */
 static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
                            const double *v, layout *w)
@@ -788,15 +808,8 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     double *A = w->Acon, *lo = w->lb, *hi = w->ub, *s = w->v1, *s2 = w->v2;
     const double *Rb = w->Rb;
     int i, j, row = 0;
-    /* SD = S' D (n x na) */
-    for (i = 0; i < n * na; ++i) {
-        w->SD[i] = 0.0;
-    }
-    for (i = 0; i < na; ++i) {
-        memcpy(w->SD + c->act_v[i] * na, w->D + i * na, sizeof(double) * (size_t)na);
-    }
-    /* A_c = -Jbar' S' D ; B_c = h_c + Jbar' (Gamma - S' e) */
-    wbc_gemm(WBC_TRANS, WBC_NOTRANS, k, n, na, -1.0, w->Jbar, w->SD, 0.0, w->Ac);
+    /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) */
+    wbc_matmul(k, na, na, w->Y, w->D, w->Ac);
     for (i = 0; i < n; ++i) {
         s[i] = w->Gamma[i];
     }
@@ -805,10 +818,8 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     }
     memcpy(w->Bc, w->hc, sizeof(double) * (size_t)k);
     wbc_matvec_t_acc(n, k, w->Jbar, s, w->Bc);
-    /* A_q = Minv (Jc' A_c + S' D) ; B_q = Minv (Jc' B_c + S' e - h - Gamma) */
-    memcpy(w->T1, w->SD, sizeof(double) * (size_t)(n * na));
-    wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->Jc, w->Ac, w->T1);
-    wbc_matmul(n, n, na, w->Minv, w->T1, w->Aq);
+    /* A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma) */
+    wbc_matmul(n, na, na, w->X, w->D, w->Aq);
     for (i = 0; i < n; ++i) {
         s2[i] = -w->h[i] - w->Gamma[i];
     }
@@ -1005,13 +1016,23 @@ static void task_weight_rows(int na, int m, const double *At, double weight, dou
     }
 }
 
-/* Z (m x n) = J_pre Minv + J Minv P of task t; JM = J Minv (m x n). */
-static void task_z(const wbc_config *c, layout *w, int t, const double *P, double *JM, double *Z)
+/* Z (m x n) = J_pre Minv + J Minv P of task t, P = sum_{s = t0..t-1} J_pre,s' Jbar'_s (the tasks
+ * before t in its QP), with J Minv J_pre,s' = J (J_pre,s Minv)'. Returns J_pre Minv itself when P = 0,
+ * else Z. */
+static const double *task_z(const wbc_config *c, layout *w, int t, int t0, double *Z)
 {
     const int n = c->nv, r0 = w->row0[t], m = w->row0[t + 1] - r0;
-    wbc_matmul(m, n, n, w->J + r0 * n, w->Minv, JM);
-    wbc_matmul(m, n, n, w->Jp + r0 * n, w->Minv, Z);
-    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, n, n, 1.0, JM, P, Z);
+    int s;
+    if (t == t0) {
+        return w->JpM + r0 * n;
+    }
+    memcpy(Z, w->JpM + r0 * n, sizeof(double) * (size_t)(m * n));
+    for (s = t0; s < t; ++s) {
+        const int q0 = w->row0[s], ms = w->row0[s + 1] - q0;
+        wbc_matmul_nt(m, n, ms, w->J + r0 * n, w->JpM + q0 * n, w->T3);
+        wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, ms, n, 1.0, w->T3, w->JbarT + q0 * n, Z);
+    }
+    return Z;
 }
 
 /* P-WQP (3.14)-(3.20). */
@@ -1019,27 +1040,23 @@ static int pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *
                 layout *w, const wbc_tick_settings *st, wbc_tick_info *info, double *tau)
 {
     const int n = c->nv, na = c->na;
-    double *P = w->Q, *JM = w->T1, *Z = w->T2;
+    double *Z = w->T2;
     int t, i, j, rc, qrc;
-    for (i = 0; i < n * n; ++i) {
-        P[i] = 0.0;
-    }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
-        task_z(c, w, t, P, JM, Z);
+        const double *Zt = task_z(c, w, t, 0, Z);
         for (i = 0; i < m; ++i) {
             double zg = 0.0;
             for (j = 0; j < na; ++j) {
-                w->At[(r0 + i) * na + j] = Z[i * n + c->act_v[j]];
+                w->At[(r0 + i) * na + j] = Zt[i * n + c->act_v[j]];
             }
             for (j = 0; j < n; ++j) {
-                zg += Z[i * n + j] * w->Gamma[j];
+                zg += Zt[i * n + j] * w->Gamma[j];
             }
             w->Bt[r0 + i] = -zg - w->hb[r0 + i];
             w->xt[r0 + i] = w->xdd[r0 + i];
         }
         task_weight_rows(na, m, w->At + r0 * na, c->task_weight[t], w->wt + r0);
-        wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, 1.0, w->Jp + r0 * n, w->JbarT + r0 * n, P);
     }
     for (i = 0; i < na * na; ++i) {
         w->D[i] = 0.0;
@@ -1048,6 +1065,7 @@ static int pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         w->D[i * na + i] = 1.0;
         w->e[i] = 0.0;
     }
+    constraint_maps(c, w);
     rc = constraint_rows(c, K, q, v, w);
     if (rc != WBC_TICK_OK) {
         return rc;
@@ -1063,7 +1081,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
                         wbc_tick_info *info, double *tau)
 {
     const int n = c->nv, na = c->na;
-    double *P = w->Q, *JM = w->T1, *Z = w->T2, *s = w->v3;
+    double *Z = w->T2, *s = w->v3, *u = w->v2;
     int t0 = 0, t1, level = 0, i, j, t, rc, failed = 0;
     for (i = 0; i < na; ++i) {
         w->L[i] = 0.0;
@@ -1073,6 +1091,9 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
     for (i = 0; i < n; ++i) {
         w->Hs[i] = 0.0;
     }
+    constraint_maps(c, w);
+    /* D = W N_pre' S' (3.31) of the first level (N_pre = N_c): W NcS' */
+    wbc_matmul_nt(na, n, na, w->W, w->NcS, w->D);
     while (t0 < c->ntask) {
         int rows = 0;
         t1 = t0 + 1;
@@ -1081,40 +1102,31 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
                 ++t1;
             }
         }
-        /* D = W N_pre' S' (3.31) */
-        wbc_matmul_nt(na, n, n, w->W, w->Npre + t0 * n * n, w->T1);
-        for (i = 0; i < na; ++i) {
-            for (j = 0; j < na; ++j) {
-                w->D[i * na + j] = w->T1[i * n + c->act_v[j]];
-            }
-        }
-        /* s = S' L - Gamma */
+        /* s = S' L - Gamma ; u = Minv Hsum */
         for (i = 0; i < n; ++i) {
             s[i] = -w->Gamma[i];
         }
         for (i = 0; i < na; ++i) {
             s[c->act_v[i]] += w->L[i];
         }
-        for (i = 0; i < n * n; ++i) {
-            P[i] = 0.0;
-        }
+        wbc_matvec(n, n, w->Minv, w->Hs, u);
         for (t = t0; t < t1; ++t) {
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
-            task_z(c, w, t, P, JM, Z);
+            const double *Zt = task_z(c, w, t, t0, Z), *J = w->J + r0 * n;
             for (i = 0; i < m; ++i) {
                 double b = 0.0;
                 for (j = 0; j < na; ++j) {
-                    w->At[(rows + i) * na + j] = Z[i * n + c->act_v[j]];
+                    w->At[(rows + i) * na + j] = Zt[i * n + c->act_v[j]];
                 }
+                /* B_t: Z s + J Minv Hsum */
                 for (j = 0; j < n; ++j) {
-                    b += Z[i * n + j] * s[j] + JM[i * n + j] * w->Hs[j];
+                    b += Zt[i * n + j] * s[j] + J[i * n + j] * u[j];
                 }
                 w->Bt[rows + i] = b - w->hb[r0 + i];
                 w->xt[rows + i] = w->xdd[r0 + i];
             }
             task_weight_rows(na, m, w->At + rows * na, c->task_weight[t], w->wt + rows);
             rows += m;
-            wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, 1.0, w->Jp + r0 * n, w->JbarT + r0 * n, P);
         }
         rc = constraint_rows(c, K, q, v, w);
         if (rc != WBC_TICK_OK) {
@@ -1124,7 +1136,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
             failed = 1;            /* a failed level contributes nothing; the levels above stand */
             memset(w->x, 0, sizeof(double) * (size_t)na);
         }
-        /* L += tau_i ; Hsum += P (S' L - Gamma) ; tau += D tau_i ; e = tau */
+        /* L += tau_i ; Hsum += P (S' L - Gamma), P = sum_t J_pre' Jbar' ; tau += D tau_i ; e = tau */
         for (i = 0; i < na; ++i) {
             w->L[i] += w->x[i];
         }
@@ -1134,9 +1146,25 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         for (i = 0; i < na; ++i) {
             s[c->act_v[i]] += w->L[i];
         }
-        wbc_matvec_acc(n, n, P, s, w->Hs);
+        for (t = t0; t < t1; ++t) {
+            const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+            double y[WBC_MAX_NV];
+            wbc_matvec(m, n, w->JbarT + r0 * n, s, y);
+            wbc_matvec_t_acc(m, n, w->Jp + r0 * n, y, w->Hs);
+        }
         wbc_matvec_acc(na, na, w->D, w->x, tau);
         memcpy(w->e, tau, sizeof(double) * (size_t)na);
+        /* D of the next level: N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t, so D -= (W J_pre,t') (Jbar'_t S') */
+        for (t = t0; t < t1 && t1 < c->ntask; ++t) {
+            const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
+            wbc_matmul_nt(na, n, m, w->W, w->Jp + r0 * n, w->T1);
+            for (i = 0; i < m; ++i) {
+                for (j = 0; j < na; ++j) {
+                    w->T3[i * na + j] = w->JbarT[(r0 + i) * n + c->act_v[j]];
+                }
+            }
+            wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, na, m, na, -1.0, w->T1, w->T3, 1.0, w->D);
+        }
         t0 = t1;
         ++level;
     }
