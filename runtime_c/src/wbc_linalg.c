@@ -82,7 +82,11 @@ int wbc_all_finite(const double *x, int n)
 static void axpy1(int n, double a, const double *restrict b, double *restrict c)
 {
     int j;
-    for (j = 0; j < n; ++j) c[j] += a * b[j];
+    for (j = 0; j + 2 <= n; j += 2) {
+        c[j] += a * b[j];
+        c[j + 1] += a * b[j + 1];
+    }
+    if (j < n) c[j] += a * b[j];
 }
 
 /* c += a0 b0 + a1 b1 + a2 b2 + a3 b3 (n entries): one pass over c for four rows. */
@@ -91,7 +95,11 @@ static void axpy4(int n, const double *a, const double *const *b, double *restri
     const double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3];
     const double *restrict b0 = b[0], *restrict b1 = b[1], *restrict b2 = b[2], *restrict b3 = b[3];
     int j;
-    for (j = 0; j < n; ++j) c[j] += a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j];
+    for (j = 0; j + 2 <= n; j += 2) { /* two at a time: SLP-vectorizable at -O2 */
+        c[j] += a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j];
+        c[j + 1] += a0 * b0[j + 1] + a1 * b1[j + 1] + a2 * b2[j + 1] + a3 * b3[j + 1];
+    }
+    if (j < n) c[j] += a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j];
 }
 
 /* x . y (k entries). */

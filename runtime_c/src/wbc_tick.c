@@ -112,8 +112,8 @@ typedef struct {
     double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
     double *Lc, *Jbar, *Nc, *hc;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
-    double *tauind, *Gamma, *W, *JpM, *NcS, *X, *Y;
-    double *P, *PS, *PSp, *U, *V, *QRc, *tauqr, *Q;
+    double *tauind, *Gamma, *W, *JpM, *JcM, *X, *Y;
+    double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
     double *T1, *T2, *T3, *v1, *v2, *v3, *v4;
     double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *Ac, *Bc, *Aq, *Bq, *x, *L,
         *Hs, *tau;
@@ -182,7 +182,7 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->Gamma = carve(base, &off, n);
     lay->W = carve(base, &off, na * n);
     lay->JpM = carve(base, &off, mt * n);
-    lay->NcS = carve(base, &off, na * n);
+    lay->JcM = carve(base, &off, k * n);
     lay->X = carve(base, &off, n * na);
     lay->Y = carve(base, &off, k * na);
     lay->P = carve(base, &off, nn);
@@ -192,7 +192,6 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->V = carve(base, &off, na * na);
     lay->QRc = carve(base, &off, n * k);
     lay->tauqr = carve(base, &off, k);
-    lay->Q = carve(base, &off, nn);
     lay->T1 = carve(base, &off, nn);
     lay->T2 = carve(base, &off, nn);
     lay->T3 = carve(base, &off, nn);
@@ -491,13 +490,13 @@ static int contact_dynamics(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
     int i;
-    /* T1 (k x n) = Jc Minv; Lc = (T1 Jc')^-1 */
-    wbc_matmul(k, n, n, w->Jc, w->Minv, w->T1);
-    wbc_matmul_nt(k, n, k, w->T1, w->Jc, w->Lc);
+    /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
+    wbc_matmul(k, n, n, w->Jc, w->Minv, w->JcM);
+    wbc_matmul_nt(k, n, k, w->JcM, w->Jc, w->Lc);
     if (wbc_chol(k, w->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, w->Lc, w->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
-    wbc_matmul_tn(n, k, k, w->T1, w->Lc, w->Jbar);
+    wbc_matmul_tn(n, k, k, w->JcM, w->Lc, w->Jbar);
     wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, n, k, n, -1.0, w->Jbar, w->Jc, 0.0, w->Nc);
     for (i = 0; i < n; ++i) {
         w->Nc[i * n + i] += 1.0;
@@ -703,6 +702,80 @@ static int prioritize(const wbc_config *c, layout *w)
     return WBC_TICK_OK;
 }
 
+/* b (n) = H b for H = 1 - tau v v', v = [0 (j); 1; v_(j+1..n-1)] (wbc_linalg's house_left on a row). */
+static void reflect_row(int n, int j, const double *v, double tau, double *b)
+{
+    double s;
+    int i;
+    if (tau == 0.0) {
+        return;
+    }
+    s = b[j];
+    for (i = j + 1; i < n; ++i) {
+        s += v[i] * b[i];
+    }
+    s *= tau;
+    if (s == 0.0) {
+        return;
+    }
+    b[j] -= s;
+    for (i = j + 1; i < n; ++i) {
+        b[i] -= s * v[i];
+    }
+}
+
+/* Householder LQ of A (k x n, k <= n) in place: wbc_qr of A' with the same operations, rows for
+ * columns: reflector j is v = [1; A_j,(j+1..)] on entries j.., tau_j; A_jj = R_jj. */
+static void lq_rows(int k, int n, double *A, double *tau)
+{
+    int i, j, rr;
+    for (j = 0; j < k; ++j) {
+        double *aj = A + j * n;
+        double scale = 0.0, x1, sigma = 0.0, mu, v1, beta;
+        for (i = j; i < n; ++i) {
+            const double a = fabs(aj[i]);
+            if (a > scale) {
+                scale = a;
+            }
+        }
+        if (scale == 0.0) { /* zero row: H = I, R_jj = 0 */
+            tau[j] = 0.0;
+            continue;
+        }
+        x1 = aj[j] / scale;
+        for (i = j + 1; i < n; ++i) {
+            const double a = aj[i] / scale;
+            sigma += a * a;
+        }
+        if (sigma == 0.0) {
+            /* x = x1 e_1: H = I if x1 >= 0, else the sign flip */
+            for (i = j + 1; i < n; ++i) {
+                aj[i] = 0.0;
+            }
+            beta = x1 >= 0.0 ? 0.0 : 2.0;
+            tau[j] = beta;
+            if (beta != 0.0) {
+                for (rr = j + 1; rr < k; ++rr) {
+                    reflect_row(n, j, aj, beta, A + rr * n);
+                }
+                aj[j] = -aj[j];
+            }
+            continue;
+        }
+        mu = sqrt(x1 * x1 + sigma);
+        v1 = x1 <= 0.0 ? x1 - mu : -sigma / (x1 + mu);
+        beta = 2.0 * v1 * v1 / (sigma + v1 * v1);
+        for (i = j + 1; i < n; ++i) {
+            aj[i] = (aj[i] / scale) / v1;
+        }
+        tau[j] = beta;
+        for (rr = j + 1; rr < k; ++rr) {
+            reflect_row(n, j, aj, beta, A + rr * n);
+        }
+        aj[j] = mu * scale;
+    }
+}
+
 /* W = (P S')^+ P for the projector (2.57), (2.63), (2.64)-(2.67). */
 static int w_matrix(const wbc_config *c, int proj, layout *w)
 {
@@ -722,19 +795,19 @@ static int w_matrix(const wbc_config *c, int proj, layout *w)
             memcpy(w->P + i * n, w->T1 + c->act_v[i] * n, sizeof(double) * (size_t)n);
         }
     } else {
+        /* P = the last n - k columns of Q of Jc' = Q R, transposed: row i of P is Q e_(k+i) =
+         * H_0 ... H_(k-1) e_(k+i), reflectors from the LQ of Jc */
         r = n - k;
-        for (i = 0; i < n; ++i) {
-            for (j = 0; j < k; ++j) {
-                w->QRc[i * k + j] = w->Jc[j * n + i];
-            }
-        }
-        if (wbc_qr(n, k, w->QRc, w->tauqr) != WBC_LINALG_OK ||
-            wbc_qr_q(n, k, w->QRc, w->tauqr, w->Q) != WBC_LINALG_OK) {
-            return WBC_TICK_SINGULAR;
-        }
+        memcpy(w->QRc, w->Jc, sizeof(double) * (size_t)(k * n));
+        lq_rows(k, n, w->QRc, w->tauqr);
         for (i = 0; i < r; ++i) {
+            double *b = w->P + i * n;
             for (j = 0; j < n; ++j) {
-                w->P[i * n + j] = w->Q[j * n + k + i];
+                b[j] = 0.0;
+            }
+            b[k + i] = 1.0;
+            for (j = k - 1; j >= 0; --j) {
+                reflect_row(n, j, w->QRc + j * n, w->tauqr[j], b);
             }
         }
     }
@@ -782,21 +855,23 @@ static void pinv_torque(const wbc_config *c, layout *w, double *tau)
     wbc_matvec(c->na, n, w->W, s, tau);
 }
 
-/* The maps of constraint_rows: NcS = S Nc (na x n), X = Minv Nc' S' = Minv NcS' (n x na),
- * Y = -Jbar' S' (k x na) (N_c' = 1 - Jc' Jbar'). */
+/* The maps of constraint_rows: Y = -Jbar' S' (k x na), X = Minv Nc' S' (n x na) =
+ * Minv S' + (Jc Minv)' Y (N_c' = 1 - Jc' Jbar'). */
 static void constraint_maps(const wbc_config *c, layout *w)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
     int i, j;
-    for (i = 0; i < na; ++i) {
-        memcpy(w->NcS + i * n, w->Nc + c->act_v[i] * n, sizeof(double) * (size_t)n);
-    }
-    wbc_matmul_nt(n, n, na, w->Minv, w->NcS, w->X);
     for (i = 0; i < k; ++i) {
         for (j = 0; j < na; ++j) {
             w->Y[i * na + j] = -w->Jbar[c->act_v[j] * k + i];
         }
     }
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < na; ++j) {
+            w->X[i * na + j] = w->Minv[i * n + c->act_v[j]];
+        }
+    }
+    wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->JcM, w->Y, w->X);
 }
 
 /* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). */
@@ -1092,8 +1167,13 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         w->Hs[i] = 0.0;
     }
     constraint_maps(c, w);
-    /* D = W N_pre' S' (3.31) of the first level (N_pre = N_c): W NcS' */
-    wbc_matmul_nt(na, n, na, w->W, w->NcS, w->D);
+    /* D = W N_pre' S' (3.31) of the first level: N_pre = N_c, and W N_c' = W - (W Jc') Jbar' = W since
+     * every projector has P Jc' = 0 (Q_2' Jc' = 0, N_c' Jc' = 0, N_c Minv Jc' = 0): D = W S' */
+    for (i = 0; i < na; ++i) {
+        for (j = 0; j < na; ++j) {
+            w->D[i * na + j] = w->W[i * n + c->act_v[j]];
+        }
+    }
     while (t0 < c->ntask) {
         int rows = 0;
         t1 = t0 + 1;
