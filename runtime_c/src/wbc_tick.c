@@ -112,7 +112,7 @@ typedef struct {
     double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
     double *Lc, *Jbar, *Nc, *hc;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
-    double *tauind, *Gamma, *W, *JpM, *JcM, *X, *Y;
+    double *tauind, *Gamma, *W, *JpM, *JcM, *X, *Y, *XW, *YW;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
     double *T1, *T2, *T3, *v1, *v2, *v3, *v4;
     double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *Ac, *Bc, *Aq, *Bq, *x, *L,
@@ -185,6 +185,8 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->JcM = carve(base, &off, k * n);
     lay->X = carve(base, &off, n * na);
     lay->Y = carve(base, &off, k * na);
+    lay->XW = carve(base, &off, nn);
+    lay->YW = carve(base, &off, k * n);
     lay->P = carve(base, &off, nn);
     lay->PS = carve(base, &off, n * na);
     lay->PSp = carve(base, &off, na * n);
@@ -874,9 +876,10 @@ static void constraint_maps(const wbc_config *c, layout *w)
     wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->JcM, w->Y, w->X);
 }
 
-/* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). */
+/* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). A_c and A_q
+ * are formed from D when fresh, else they are current already (hierarchical updates them with D). */
 static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
-                           const double *v, layout *w)
+                           const double *v, layout *w, int fresh)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
     const double dt = c->period, h2 = 0.5 * dt * dt, kf = c->friction / sqrt(2.0);
@@ -884,7 +887,10 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     const double *Rb = w->Rb;
     int i, j, row = 0;
     /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) */
-    wbc_matmul(k, na, na, w->Y, w->D, w->Ac);
+    if (fresh) {
+        wbc_matmul(k, na, na, w->Y, w->D, w->Ac);
+        wbc_matmul(n, na, na, w->X, w->D, w->Aq);
+    }
     for (i = 0; i < n; ++i) {
         s[i] = w->Gamma[i];
     }
@@ -894,7 +900,6 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     memcpy(w->Bc, w->hc, sizeof(double) * (size_t)k);
     wbc_matvec_t_acc(n, k, w->Jbar, s, w->Bc);
     /* A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma) */
-    wbc_matmul(n, na, na, w->X, w->D, w->Aq);
     for (i = 0; i < n; ++i) {
         s2[i] = -w->h[i] - w->Gamma[i];
     }
@@ -1141,7 +1146,7 @@ static int pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         w->e[i] = 0.0;
     }
     constraint_maps(c, w);
-    rc = constraint_rows(c, K, q, v, w);
+    rc = constraint_rows(c, K, q, v, w, 1);
     if (rc != WBC_TICK_OK) {
         return rc;
     }
@@ -1155,7 +1160,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
                         const double *v, layout *w, int weighted, const wbc_tick_settings *st,
                         wbc_tick_info *info, double *tau)
 {
-    const int n = c->nv, na = c->na;
+    const int n = c->nv, na = c->na, k = 3 * c->nc;
     double *Z = w->T2, *s = w->v3, *u = w->v2;
     int t0 = 0, t1, level = 0, i, j, t, rc, failed = 0;
     for (i = 0; i < na; ++i) {
@@ -1208,7 +1213,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
             task_weight_rows(na, m, w->At + rows * na, c->task_weight[t], w->wt + rows);
             rows += m;
         }
-        rc = constraint_rows(c, K, q, v, w);
+        rc = constraint_rows(c, K, q, v, w, level == 0);
         if (rc != WBC_TICK_OK) {
             return rc;
         }
@@ -1234,7 +1239,8 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         }
         wbc_matvec_acc(na, na, w->D, w->x, tau);
         memcpy(w->e, tau, sizeof(double) * (size_t)na);
-        /* D of the next level: N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t, so D -= (W J_pre,t') (Jbar'_t S') */
+        /* D of the next level: N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t, so D -= (W J_pre,t') (Jbar'_t S'),
+         * and with it A_q = X D, A_c = Y D */
         for (t = t0; t < t1 && t1 < c->ntask; ++t) {
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
             wbc_matmul_nt(na, n, m, w->W, w->Jp + r0 * n, w->T1);
@@ -1244,6 +1250,10 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
                 }
             }
             wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, na, m, na, -1.0, w->T1, w->T3, 1.0, w->D);
+            wbc_matmul(n, na, m, w->X, w->T1, w->XW);
+            wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, n, m, na, -1.0, w->XW, w->T3, 1.0, w->Aq);
+            wbc_matmul(k, na, m, w->Y, w->T1, w->YW);
+            wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, k, m, na, -1.0, w->YW, w->T3, 1.0, w->Ac);
         }
         t0 = t1;
         ++level;
