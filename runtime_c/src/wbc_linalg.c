@@ -378,16 +378,19 @@ static void trsm_lt_raw(int n, int k, const double *L, double *B)
     }
 }
 
-/* X L = B, B (k x n): per row x, L' x' = b' (backward). */
+/* X L = B, B (k x n): per row x, L' x' = b' (backward), by rows of L: once x_j is final,
+ * x_i -= x_j L_ji for i < j (contiguous). */
 static void trsm_rn_raw(int n, int k, const double *L, double *B)
 {
-    int r, j, p;
+    int r, j, i;
     for (r = 0; r < k; ++r) {
         double *x = B + ix(r, 0, n);
         for (j = n - 1; j >= 0; --j) {
-            double s = x[j];
-            for (p = j + 1; p < n; ++p) s -= x[p] * L[ix(p, j, n)];
-            x[j] = s / L[ix(j, j, n)];
+            const double *lj = L + ix(j, 0, n);
+            const double xj = x[j] / lj[j];
+            x[j] = xj;
+            if (xj == 0.0) continue;
+            for (i = 0; i < j; ++i) x[i] -= xj * lj[i];
         }
     }
 }
