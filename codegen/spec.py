@@ -173,16 +173,17 @@ class ControlSpec:
         return [[t for t in self.tasks if t.level == lv] for lv in sorted({t.level for t in self.tasks})]
 
 
-def _vector(path, table, key, size, default=None):
+def _vector(path, table, key, size, default=None, section=""):
+    field = f"{section}.{key}" if section else key
     val = table.get(key, default)
     if val is None:
-        raise WbcgenError(path, key, "missing")
+        raise WbcgenError(path, field, "missing")
     vals = val if isinstance(val, list) else [val]
     if len(vals) != size or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
-        raise WbcgenError(path, key, f"must be {size} number{'s' if size > 1 else ''}")
+        raise WbcgenError(path, field, f"must be {size} number{'s' if size > 1 else ''}")
     out = tuple(float(x) for x in vals)
     if any(x != x for x in out):
-        raise WbcgenError(path, key, "must be a number, not NaN")
+        raise WbcgenError(path, field, "must be a number, not NaN")
     return out
 
 
@@ -192,7 +193,7 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     control = raw.get("control", {})
     if not isinstance(control, dict):
         raise WbcgenError(path, "control", "must be a table [control]")
-    period = _vector(path, control, "period", 1, 0.002)[0]
+    period = _vector(path, control, "period", 1, 0.002, "control")[0]
     if not period > 0:
         raise WbcgenError(path, "control.period", "must be > 0")
     tasks = []
@@ -220,7 +221,7 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     gains = {}
     for key, size in GAIN_SIZES.items():
         default = None if key.startswith(("com_", "wheel_")) else [0.0] * size
-        g = _vector(path, gains_raw, key, size, default if size > 1 else (default[0] if default else None))
+        g = _vector(path, gains_raw, key, size, default if size > 1 else (default[0] if default else None), "gains")
         if any(x < 0 for x in g):
             raise WbcgenError(path, f"gains.{key}", "gains must be >= 0")
         gains[key] = np.array(g)
@@ -229,14 +230,14 @@ def load_control(spec: RobotSpec) -> ControlSpec:
             raise WbcgenError(path, f"gains.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
     limits = raw.get("limits", {})
     inf = float("inf")
-    friction = _vector(path, limits, "friction", 1, 0.7)[0]
+    friction = _vector(path, limits, "friction", 1, 0.7, "limits")[0]
     if not friction > 0:
         raise WbcgenError(path, "limits.friction", "must be > 0")
     return ControlSpec(
-        period=period, regularization=_vector(path, control, "regularization", 1, 1e-6)[0],
-        damping=_vector(path, control, "damping", 1, 1e-8)[0], controller=str(control.get("controller", "phqp")),
+        period=period, regularization=_vector(path, control, "regularization", 1, 1e-6, "control")[0],
+        damping=_vector(path, control, "damping", 1, 1e-8, "control")[0], controller=str(control.get("controller", "phqp")),
         friction=friction, tasks=tuple(tasks), gains=gains,
-        base_pos_min=_vector(path, limits, "base_pos_min", 3, [-inf] * 3),
-        base_pos_max=_vector(path, limits, "base_pos_max", 3, [inf] * 3),
-        base_rpy_min=_vector(path, limits, "base_rpy_min", 3, [-inf] * 3),
-        base_rpy_max=_vector(path, limits, "base_rpy_max", 3, [inf] * 3))
+        base_pos_min=_vector(path, limits, "base_pos_min", 3, [-inf] * 3, "limits"),
+        base_pos_max=_vector(path, limits, "base_pos_max", 3, [inf] * 3, "limits"),
+        base_rpy_min=_vector(path, limits, "base_rpy_min", 3, [-inf] * 3, "limits"),
+        base_rpy_max=_vector(path, limits, "base_rpy_max", 3, [inf] * 3, "limits"))

@@ -20,7 +20,7 @@ def write(tmp_path, text):
     ("radius = 0.075", "radius = -0.075", "contacts[0].radius", "must be > 0"),
     ('type = "centroidal"', 'type = "dance"', "tasks[0].type", "is not one of"),
     ("level = 1", "level = 0", "tasks[0].level", ">= 1"),
-    ("com_kp = [9000.0, 9000.0, 9000.0]", "com_kp = [9000.0, 9000.0]", "com_kp", "must be 3 numbers"),
+    ("com_kp = [9000.0, 9000.0, 9000.0]", "com_kp = [9000.0, 9000.0]", "gains.com_kp", "must be 3 numbers"),
     ("wheel_kd = 1.0", "wheel_kd = -1.0", "gains.wheel_kd", ">= 0"),
     ("wheel_kd = 1.0", "wheel_kd = 1.0\nwheel_kx = 2.0", "gains.wheel_kx", "unknown gain"),
     ("period = 0.002", "period = 0.0", "control.period", "> 0"),
