@@ -778,11 +778,90 @@ static void lq_rows(int k, int n, double *A, double *tau)
     }
 }
 
+/*
+ * W = (P S')^+ P for the QR projector without the null-space basis. P = Q_2' has orthonormal rows,
+ * P'P = Pi = 1 - Jc' G^-1 Jc (G = Jc Jc'), and S'S = 1 - E E' with E (n x nu) the unactuated
+ * columns. With P S' of full row rank, (P S')^+ = S P' (1 - P E E' P')^-1, and by Woodbury
+ * (1 - Pu Pu')^-1 = 1 + Pu (1 - Pu' Pu)^-1 Pu' (Pu = P E; 1 - Pu' Pu = E' (1 - Pi) E = Ku' Ku,
+ * K = L^-1 Jc with G = L L', Ku = K E):
+ *   W = S Pi + S Pi E (Ku' Ku)^-1 E' Pi.
+ * Needs nu <= k and Jc E of full column rank (else returns 0 and the caller takes the basis path).
+ */
+static int w_matrix_woodbury(const wbc_config *c, layout *w)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc, nu = n - na;
+    double *L = w->T1, *K = w->QRc, *KU = w->T3, *Vt = w->XW, *SV = w->PS, *KS = w->U;
+    int u[WBC_MAX_NV], mark[WBC_MAX_NV];
+    int i, j, a;
+    if (nu > k) {
+        return 0;
+    }
+    for (i = 0; i < n; ++i) {
+        mark[i] = 0;
+    }
+    for (i = 0; i < na; ++i) {
+        if (mark[c->act_v[i]]) {
+            return 0;
+        }
+        mark[c->act_v[i]] = 1;
+    }
+    for (i = 0, a = 0; i < n; ++i) {
+        if (!mark[i]) {
+            u[a++] = i;
+        }
+    }
+    /* K = L^-1 Jc */
+    wbc_matmul_nt(k, n, k, w->Jc, w->Jc, L);
+    if (wbc_chol(k, L) != WBC_LINALG_OK) {
+        return 0;
+    }
+    memcpy(K, w->Jc, sizeof(double) * (size_t)(k * n));
+    if (wbc_trsm_ln(k, n, L, K) != WBC_LINALG_OK) {
+        return 0;
+    }
+    /* KU = K E, KS = K S'; C = KU' KU (in L) */
+    for (i = 0; i < k; ++i) {
+        for (a = 0; a < nu; ++a) {
+            KU[i * nu + a] = K[i * n + u[a]];
+        }
+        for (j = 0; j < na; ++j) {
+            KS[i * na + j] = K[i * n + c->act_v[j]];
+        }
+    }
+    wbc_matmul_tn(nu, k, nu, KU, KU, L);
+    if (wbc_chol(nu, L) != WBC_LINALG_OK) {
+        return 0;
+    }
+    /* Vt = E' Pi = E' - KU' K (nu x n); SV = S Pi E = (Vt S')' */
+    wbc_gemm(WBC_TRANS, WBC_NOTRANS, nu, k, n, -1.0, KU, K, 0.0, Vt);
+    for (a = 0; a < nu; ++a) {
+        Vt[a * n + u[a]] += 1.0;
+    }
+    for (i = 0; i < na; ++i) {
+        for (a = 0; a < nu; ++a) {
+            SV[i * nu + a] = Vt[a * n + c->act_v[i]];
+        }
+    }
+    if (wbc_chol_solve(nu, n, L, Vt) != WBC_LINALG_OK) {
+        return 0;
+    }
+    /* W = S - KS' K + SV C^-1 E' Pi */
+    wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, k, n, -1.0, KS, K, 0.0, w->W);
+    for (i = 0; i < na; ++i) {
+        w->W[i * n + c->act_v[i]] += 1.0;
+    }
+    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, na, nu, n, 1.0, SV, Vt, w->W);
+    return 1;
+}
+
 /* W = (P S')^+ P for the projector (2.57), (2.63), (2.64)-(2.67). */
 static int w_matrix(const wbc_config *c, int proj, layout *w)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
     int r, i, j;
+    if (proj == WBC_PROJ_QR && w_matrix_woodbury(c, w)) {
+        return WBC_TICK_OK;
+    }
     if (proj == WBC_PROJ_DIRECT) {
         r = n;
         for (i = 0; i < n; ++i) {
