@@ -462,27 +462,66 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
         for (i = 0; i < n; ++i)
             for (j = 0; j <= i; ++j) Ainv[ix(i, j, n)] = L[ix(i, j, n)];
     }
-    /* X = L^-1 in place (lower). X L = I: for i > j, X_ij = -(sum_{p=j+1..i} X_ip L_pj) / L_jj.
-     * Columns j right to left (uses finished columns p > j), rows i bottom-up (row i only
-     * reads L_pj for p <= i, not yet overwritten), X_jj = 1 / L_jj last. */
-    for (j = n - 1; j >= 0; --j) {
-        double ljj = Ainv[ix(j, j, n)];
-        for (i = n - 1; i > j; --i) {
-            double s = 0.0;
-            for (p = j + 1; p <= i; ++p) s += Ainv[ix(i, p, n)] * Ainv[ix(p, j, n)];
-            Ainv[ix(i, j, n)] = -s / ljj;
+    /* U = L^-T (upper, rows i bottom-up) over the strict upper triangle and the diagonal:
+     * L' U = I gives U_i = (e_i - sum_{p>i} L_pi U_p) / L_ii, a sum of contiguous rows U_p (p > i,
+     * already final). Row i reads column i of L (strict lower, intact) and replaces L_ii last. */
+    for (i = n - 1; i >= 0; --i) {
+        double *ui = Ainv + ix(i, 0, n);
+        const double d = 1.0 / ui[i];
+        for (j = i + 1; j < n; ++j) ui[j] = 0.0;
+        for (p = i + 1; p + 1 < n; p += 2) { /* two rows per pass, same order of sums */
+            const double c = Ainv[ix(p, i, n)], c2 = Ainv[ix(p + 1, i, n)];
+            const double *up = Ainv + ix(p, 0, n), *up2 = Ainv + ix(p + 1, 0, n);
+            ui[p] += c * up[p];
+            for (j = p + 1; j < n; ++j) {
+                const double t = ui[j] + c * up[j];
+                ui[j] = t + c2 * up2[j];
+            }
         }
-        Ainv[ix(j, j, n)] = 1.0 / ljj;
+        if (p < n) {
+            ui[p] += Ainv[ix(p, i, n)] * Ainv[ix(p, p, n)];
+        }
+        for (j = i + 1; j < n; ++j) ui[j] *= -d;
+        ui[i] = d;
     }
-    /* A^-1 = X' X in place: (X'X)_ij = sum_{p>=i} X_pi X_pj for j <= i. Row i reads rows
-     * p >= i only; within row i, j ascending so X_ij is overwritten after its last use
-     * (X_ii is used by every j, written last). */
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j <= i; ++j) {
-            double s = 0.0;
-            for (p = i; p < n; ++p) s += Ainv[ix(p, i, n)] * Ainv[ix(p, j, n)];
-            Ainv[ix(i, j, n)] = s;
+    /* A^-1 = U U': (U U')_ji = sum_{p>=j} U_ip U_jp for j >= i, contiguous dot products of rows, into
+     * the strict lower triangle (L is no longer needed); row i of U is last read at step i, so the
+     * diagonal entry replaces U_ii after it. */
+    for (i = 0; i < n; i += 2) { /* rows i, i+1 of U against rows j, j+1: 2 x 2 dot products */
+        const double *ui = Ainv + ix(i, 0, n), *vi = ui + n;
+        double d0 = 0.0, d1 = 0.0, s10 = 0.0;
+        if (i + 1 == n) {
+            Ainv[ix(i, i, n)] = ui[i] * ui[i];
+            break;
         }
+        d0 = ui[i] * ui[i];
+        for (p = i + 1; p < n; ++p) {
+            d0 += ui[p] * ui[p];
+            d1 += vi[p] * vi[p];
+            s10 += ui[p] * vi[p];
+        }
+        for (j = i + 2; j + 1 < n; j += 2) {
+            const double *uj = Ainv + ix(j, 0, n), *uk = uj + n;
+            double a0 = ui[j] * uj[j], a1 = vi[j] * uj[j], b0 = 0.0, b1 = 0.0;
+            for (p = j + 1; p < n; ++p) {
+                a0 += ui[p] * uj[p];
+                a1 += vi[p] * uj[p];
+                b0 += ui[p] * uk[p];
+                b1 += vi[p] * uk[p];
+            }
+            Ainv[ix(j, i, n)] = a0;
+            Ainv[ix(j, i + 1, n)] = a1;
+            Ainv[ix(j + 1, i, n)] = b0;
+            Ainv[ix(j + 1, i + 1, n)] = b1;
+        }
+        if (j < n) {
+            const double *uj = Ainv + ix(j, 0, n);
+            Ainv[ix(j, i, n)] = ui[j] * uj[j];
+            Ainv[ix(j, i + 1, n)] = vi[j] * uj[j];
+        }
+        Ainv[ix(i + 1, i, n)] = s10;
+        Ainv[ix(i, i, n)] = d0;
+        Ainv[ix(i + 1, i + 1, n)] = d1;
     }
     for (i = 0; i < n; ++i)
         for (j = 0; j < i; ++j) Ainv[ix(j, i, n)] = Ainv[ix(i, j, n)];
