@@ -686,7 +686,9 @@ static int prioritize(const wbc_config *c, layout *w)
         }
         wbc_matvec(m, m, Lam, hb, w->hpre + r0);
         memcpy(w->Npre + t * n * n, N, sizeof(double) * (size_t)(n * n));
-        wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, JbT, Jp, N);
+        if (t + 1 < c->ntask) { /* N_pre of the next task (none after the last) */
+            wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, JbT, Jp, N);
+        }
     }
     /* Gamma = sum_t J_pre' Jbar' (tau_im,t + tau_ind) */
     for (i = 0; i < n; ++i) {
