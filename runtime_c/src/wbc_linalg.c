@@ -78,29 +78,44 @@ int wbc_all_finite(const double *x, int n)
 
 /* ---- products ------------------------------------------------------------------------ */
 
-/* c += a b (n entries). */
-static void axpy1(int n, double a, const double *restrict b, double *restrict c)
+/*
+ * c (n entries) = or += a0 b0 + ... (cnt = 1..4 rows b_r, one pass over c; set: c = the sum, else
+ * c += it). Two entries at a time: SLP-vectorizable at -O2.
+ */
+#define AXPY_LOOP(OP, EXPR0, EXPR1)                                                            \
+    for (j = 0; j + 2 <= n; j += 2) {                                                          \
+        c[j] OP EXPR0;                                                                         \
+        c[j + 1] OP EXPR1;                                                                     \
+    }                                                                                          \
+    if (j < n) c[j] OP EXPR0;
+static void axpyn(int n, int cnt, const double *a, const double *const *b, double *restrict c,
+                  int set)
 {
+    const double a0 = a[0], a1 = cnt > 1 ? a[1] : 0.0, a2 = cnt > 2 ? a[2] : 0.0,
+                 a3 = cnt > 3 ? a[3] : 0.0;
+    const double *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
+                 *restrict b2 = b[cnt > 2 ? 2 : 0], *restrict b3 = b[cnt > 3 ? 3 : 0];
     int j;
-    for (j = 0; j + 2 <= n; j += 2) {
-        c[j] += a * b[j];
-        c[j + 1] += a * b[j + 1];
+#define E4(j) a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j]
+#define E3(j) a0 * b0[j] + a1 * b1[j] + a2 * b2[j]
+#define E2(j) a0 * b0[j] + a1 * b1[j]
+#define E1(j) a0 * b0[j]
+    switch (cnt * 2 + (set ? 1 : 0)) {
+    case 9: AXPY_LOOP(=, E4(j), E4(j + 1)) break;
+    case 8: AXPY_LOOP(+=, E4(j), E4(j + 1)) break;
+    case 7: AXPY_LOOP(=, E3(j), E3(j + 1)) break;
+    case 6: AXPY_LOOP(+=, E3(j), E3(j + 1)) break;
+    case 5: AXPY_LOOP(=, E2(j), E2(j + 1)) break;
+    case 4: AXPY_LOOP(+=, E2(j), E2(j + 1)) break;
+    case 3: AXPY_LOOP(=, E1(j), E1(j + 1)) break;
+    default: AXPY_LOOP(+=, E1(j), E1(j + 1)) break;
     }
-    if (j < n) c[j] += a * b[j];
+#undef E4
+#undef E3
+#undef E2
+#undef E1
 }
-
-/* c += a0 b0 + a1 b1 + a2 b2 + a3 b3 (n entries): one pass over c for four rows. */
-static void axpy4(int n, const double *a, const double *const *b, double *restrict c)
-{
-    const double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3];
-    const double *restrict b0 = b[0], *restrict b1 = b[1], *restrict b2 = b[2], *restrict b3 = b[3];
-    int j;
-    for (j = 0; j + 2 <= n; j += 2) { /* two at a time: SLP-vectorizable at -O2 */
-        c[j] += a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j];
-        c[j + 1] += a0 * b0[j + 1] + a1 * b1[j + 1] + a2 * b2[j + 1] + a3 * b3[j + 1];
-    }
-    if (j < n) c[j] += a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j];
-}
+#undef AXPY_LOOP
 
 /* x . y (k entries). */
 static double dot1(int k, const double *restrict x, const double *restrict y)
@@ -147,6 +162,36 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
         return WBC_LINALG_NULL_INPUT;
     if (k > 0 && (C == A || C == B)) return WBC_LINALG_ALIASED;
 
+    if (transB == WBC_NOTRANS && beta == 0.0 && k > 0 && alpha != 0.0) {
+        /* C_i: = (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time, the first group
+         * stores (C is never read), a row without one is zeroed */
+        const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
+        for (i = 0; i < m; ++i) {
+            double *ci = C + ix(i, 0, n);
+            const double *ap = A + (size_t)i * (size_t)la;
+            double av[4];
+            const double *bv[4];
+            int cnt = 0, set = 1;
+            for (p = 0; p < k; ++p) {
+                const double a = alpha * ap[(size_t)p * (size_t)sa];
+                if (a == 0.0) continue;
+                av[cnt] = a;
+                bv[cnt] = B + ix(p, 0, n);
+                if (++cnt == 4) {
+                    axpyn(n, 4, av, bv, ci, set);
+                    cnt = 0;
+                    set = 0;
+                }
+            }
+            if (cnt > 0) {
+                axpyn(n, cnt, av, bv, ci, set);
+            } else if (set) {
+                for (j = 0; j < n; ++j) ci[j] = 0.0;
+            }
+        }
+        return WBC_LINALG_OK;
+    }
+
     /* C = beta C (never reads C when beta == 0) */
     if (beta == 0.0) {
         for (i = 0; i < m * n; ++i) C[i] = 0.0;
@@ -157,22 +202,24 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
 
     if (transB == WBC_NOTRANS) {
         /* C_i: += (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time */
+        const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
         for (i = 0; i < m; ++i) {
             double *ci = C + ix(i, 0, n);
+            const double *ap = A + (size_t)i * (size_t)la;
             double av[4];
             const double *bv[4];
             int cnt = 0;
             for (p = 0; p < k; ++p) {
-                double a = alpha * (transA == WBC_NOTRANS ? A[ix(i, p, k)] : A[ix(p, i, m)]);
+                const double a = alpha * ap[(size_t)p * (size_t)sa];
                 if (a == 0.0) continue;
                 av[cnt] = a;
                 bv[cnt] = B + ix(p, 0, n);
                 if (++cnt == 4) {
-                    axpy4(n, av, bv, ci);
+                    axpyn(n, 4, av, bv, ci, 0);
                     cnt = 0;
                 }
             }
-            for (p = 0; p < cnt; ++p) axpy1(n, av[p], bv[p], ci);
+            if (cnt > 0) axpyn(n, cnt, av, bv, ci, 0);
         }
     } else {
         /* C_ij += alpha sum_p op(A)_ip B_jp, four j at a time */
