@@ -284,21 +284,44 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     if (nx == 0 || alpha == 0.0) return WBC_LINALG_OK;
 
     if (trans == WBC_NOTRANS) {
-        /* y_i += alpha A_i: x */
-        for (i = 0; i < m; ++i) {
+        /* y_i += alpha A_i: x, two rows per pass over x (same order of sums) */
+        for (i = 0; i + 1 < m; i += 2) {
+            const double *ai = A + ix(i, 0, n), *ai1 = ai + n;
+            double s = 0.0, s1 = 0.0;
+            for (j = 0; j < n; ++j) {
+                s += ai[j] * x[j];
+                s1 += ai1[j] * x[j];
+            }
+            y[i] += alpha * s;
+            y[i + 1] += alpha * s1;
+        }
+        if (i < m) {
             const double *ai = A + ix(i, 0, n);
             double s = 0.0;
             for (j = 0; j < n; ++j) s += ai[j] * x[j];
             y[i] += alpha * s;
         }
     } else {
-        /* y += (alpha x_i) A_i: */
+        /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y (same order) */
+        const double *a0p = NULL;
+        double a0 = 0.0;
         for (i = 0; i < m; ++i) {
             const double *ai = A + ix(i, 0, n);
             double a = alpha * x[i];
             if (a == 0.0) continue;
-            for (j = 0; j < n; ++j) y[j] += a * ai[j];
+            if (a0p == NULL) {
+                a0 = a;
+                a0p = ai;
+                continue;
+            }
+            for (j = 0; j < n; ++j) {
+                const double t = y[j] + a0 * a0p[j];
+                y[j] = t + a * ai[j];
+            }
+            a0p = NULL;
         }
+        if (a0p != NULL)
+            for (j = 0; j < n; ++j) y[j] += a0 * a0p[j];
     }
     return WBC_LINALG_OK;
 }
@@ -364,7 +387,18 @@ int wbc_chol(int n, double *A)
     for (j = 0; j < n; ++j) {
         double *lj = A + ix(j, 0, n);
         double ajj = lj[j], d;
-        for (i = 0; i < j; ++i) {
+        for (i = 0; i + 1 < j; i += 2) { /* L_ji and L_j,i+1 in one pass (same order of sums) */
+            const double *li = A + ix(i, 0, n), *li1 = li + n;
+            double s = lj[i], s1 = lj[i + 1];
+            for (p = 0; p < i; ++p) {
+                s -= lj[p] * li[p];
+                s1 -= lj[p] * li1[p];
+            }
+            lj[i] = s / li[i];
+            s1 -= lj[i] * li1[i];
+            lj[i + 1] = s1 / li1[i + 1];
+        }
+        if (i < j) {
             const double *li = A + ix(i, 0, n);
             double s = lj[i];
             for (p = 0; p < i; ++p) s -= lj[p] * li[p];
