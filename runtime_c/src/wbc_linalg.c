@@ -69,11 +69,18 @@ const char *wbc_linalg_status_message(int status)
 int wbc_all_finite(const double *x, int n)
 {
     int i;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
     if (n <= 0) return 1;
     if (x == NULL) return 0;
-    for (i = 0; i < n; ++i)
-        if (!isfinite(x[i])) return 0;
-    return 1;
+    /* x_i * 0 is 0 for finite x_i, NaN otherwise: four independent chains, no branch per entry */
+    for (i = 0; i + 4 <= n; i += 4) {
+        s0 += x[i] * 0.0;
+        s1 += x[i + 1] * 0.0;
+        s2 += x[i + 2] * 0.0;
+        s3 += x[i + 3] * 0.0;
+    }
+    for (; i < n; ++i) s0 += x[i] * 0.0;
+    return (s0 + s1) + (s2 + s3) == 0.0 ? 1 : 0;
 }
 
 /* ---- products ------------------------------------------------------------------------ */

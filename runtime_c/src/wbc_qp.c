@@ -202,12 +202,18 @@ static inline double dot(const double *a, const double *b, int n)
 /* 0.0 if every entry is finite, NaN otherwise (inf * 0 = NaN). */
 static int all_finite(const double *a, size_t len)
 {
-    double s = 0.0;
-    size_t i;
-    for (i = 0; i < len; ++i) {
-        s += a[i] * 0.0;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    size_t i = 0;
+    for (; i + 4 <= len; i += 4) { /* four independent chains (one would be add-latency bound) */
+        s0 += a[i] * 0.0;
+        s1 += a[i + 1] * 0.0;
+        s2 += a[i + 2] * 0.0;
+        s3 += a[i + 3] * 0.0;
     }
-    return s == 0.0;
+    for (; i < len; ++i) {
+        s0 += a[i] * 0.0;
+    }
+    return (s0 + s1) + (s2 + s3) == 0.0;
 }
 
 /* Bounds of row c: rows of A first, then the simple bounds. */
