@@ -390,33 +390,46 @@ int wbc_chol(int n, double *A)
     if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
     tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
 
-    /* row j of L: L_ji = (a_ji - sum_{p<i} L_jp L_ip) / L_ii for i < j, then the pivot */
+    /* column j of L (left-looking): the pivot d_j = a_jj - sum_{p<j} L_jp^2, then
+     * L_ij = (a_ij - sum_{p<j} L_ip L_jp) / L_jj for i > j, independent contiguous dot products of
+     * rows i and j, four rows at a time */
     for (j = 0; j < n; ++j) {
         double *lj = A + ix(j, 0, n);
-        double ajj = lj[j], d;
-        for (i = 0; i + 1 < j; i += 2) { /* L_ji and L_j,i+1 in one pass (same order of sums) */
-            const double *li = A + ix(i, 0, n), *li1 = li + n;
-            double s = lj[i], s1 = lj[i + 1];
-            for (p = 0; p < i; ++p) {
-                s -= lj[p] * li[p];
-                s1 -= lj[p] * li1[p];
-            }
-            lj[i] = s / li[i];
-            s1 -= lj[i] * li1[i];
-            lj[i + 1] = s1 / li1[i + 1];
+        const double ajj = lj[j];
+        double d = ajj, d1 = 0.0, inv;
+        for (p = 0; p + 1 < j; p += 2) {
+            d -= lj[p] * lj[p];
+            d1 -= lj[p + 1] * lj[p + 1];
         }
-        if (i < j) {
-            const double *li = A + ix(i, 0, n);
-            double s = lj[i];
-            for (p = 0; p < i; ++p) s -= lj[p] * li[p];
-            lj[i] = s / li[i];
-        }
-        d = ajj;
-        for (p = 0; p < j; ++p) d -= lj[p] * lj[p];
+        if (p < j) d -= lj[p] * lj[p];
+        d += d1;
         if (!(ajj > 0.0) || !(d > tol * ajj) || !isfinite(d)) return WBC_LINALG_NOT_POSITIVE_DEFINITE;
         lj[j] = sqrt(d);
-        for (p = j + 1; p < n; ++p) lj[p] = 0.0;
+        inv = 1.0 / lj[j];
+        for (i = j + 1; i + 3 < n; i += 4) {
+            double *l0 = A + ix(i, 0, n), *l1 = l0 + n, *l2 = l1 + n, *l3 = l2 + n;
+            double s0 = l0[j], s1 = l1[j], s2 = l2[j], s3 = l3[j];
+            for (p = 0; p < j; ++p) {
+                const double x = lj[p];
+                s0 -= l0[p] * x;
+                s1 -= l1[p] * x;
+                s2 -= l2[p] * x;
+                s3 -= l3[p] * x;
+            }
+            l0[j] = s0 * inv;
+            l1[j] = s1 * inv;
+            l2[j] = s2 * inv;
+            l3[j] = s3 * inv;
+        }
+        for (; i < n; ++i) {
+            double *li = A + ix(i, 0, n);
+            double s = li[j];
+            for (p = 0; p < j; ++p) s -= li[p] * lj[p];
+            li[j] = s * inv;
+        }
     }
+    for (j = 0; j < n; ++j)
+        for (p = j + 1; p < n; ++p) A[ix(j, p, n)] = 0.0;
     return WBC_LINALG_OK;
 }
 
