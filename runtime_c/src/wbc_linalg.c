@@ -291,8 +291,23 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     if (nx == 0 || alpha == 0.0) return WBC_LINALG_OK;
 
     if (trans == WBC_NOTRANS) {
-        /* y_i += alpha A_i: x, two rows per pass over x (same order of sums) */
-        for (i = 0; i + 1 < m; i += 2) {
+        /* y_i += alpha A_i: x, four / two rows per pass over x (same order of sums) */
+        for (i = 0; i + 3 < m; i += 4) {
+            const double *ai = A + ix(i, 0, n), *ai1 = ai + n, *ai2 = ai1 + n, *ai3 = ai2 + n;
+            double s = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+            for (j = 0; j < n; ++j) {
+                const double xj = x[j];
+                s += ai[j] * xj;
+                s1 += ai1[j] * xj;
+                s2 += ai2[j] * xj;
+                s3 += ai3[j] * xj;
+            }
+            y[i] += alpha * s;
+            y[i + 1] += alpha * s1;
+            y[i + 2] += alpha * s2;
+            y[i + 3] += alpha * s3;
+        }
+        for (; i + 1 < m; i += 2) {
             const double *ai = A + ix(i, 0, n), *ai1 = ai + n;
             double s = 0.0, s1 = 0.0;
             for (j = 0; j < n; ++j) {
@@ -450,12 +465,25 @@ static void trsm_ln_raw(int n, int k, const double *L, double *B)
     for (i = 0; i < n; ++i) {
         double *bi = B + ix(i, 0, k);
         double inv;
-        for (p = 0; p < i; ++p) {
+        const double *lp = NULL;
+        double l0 = 0.0;
+        for (p = 0; p < i; ++p) { /* the nonzero L_ip two rows per pass (same order) */
             double l = L[ix(i, p, n)];
             const double *bp = B + ix(p, 0, k);
             if (l == 0.0) continue;
-            for (c = 0; c < k; ++c) bi[c] -= l * bp[c];
+            if (lp == NULL) {
+                l0 = l;
+                lp = bp;
+                continue;
+            }
+            for (c = 0; c < k; ++c) {
+                const double t = bi[c] - l0 * lp[c];
+                bi[c] = t - l * bp[c];
+            }
+            lp = NULL;
         }
+        if (lp != NULL)
+            for (c = 0; c < k; ++c) bi[c] -= l0 * lp[c];
         inv = 1.0 / L[ix(i, i, n)];
         for (c = 0; c < k; ++c) bi[c] *= inv;
     }
