@@ -1324,17 +1324,19 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
          * and with it A_q = X D, A_c = Y D */
         for (t = t0; t < t1 && t1 < c->ntask; ++t) {
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
-            wbc_matmul_nt(na, n, m, w->W, w->Jp + r0 * n, w->T1);
+            /* transposed factors (m rows): T1 = (W J_pre')' = J_pre W', XW = (X W J_pre')',
+             * YW = (Y W J_pre')' -- dot products of long contiguous rows */
+            wbc_matmul_nt(m, n, na, w->Jp + r0 * n, w->W, w->T1);
             for (i = 0; i < m; ++i) {
                 for (j = 0; j < na; ++j) {
                     w->T3[i * na + j] = w->JbarT[(r0 + i) * n + c->act_v[j]];
                 }
             }
-            wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, na, m, na, -1.0, w->T1, w->T3, 1.0, w->D);
-            wbc_matmul(n, na, m, w->X, w->T1, w->XW);
-            wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, n, m, na, -1.0, w->XW, w->T3, 1.0, w->Aq);
-            wbc_matmul(k, na, m, w->Y, w->T1, w->YW);
-            wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, k, m, na, -1.0, w->YW, w->T3, 1.0, w->Ac);
+            wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, m, na, -1.0, w->T1, w->T3, 1.0, w->D);
+            wbc_matmul_nt(m, na, n, w->T1, w->X, w->XW);
+            wbc_gemm(WBC_TRANS, WBC_NOTRANS, n, m, na, -1.0, w->XW, w->T3, 1.0, w->Aq);
+            wbc_matmul_nt(m, na, k, w->T1, w->Y, w->YW);
+            wbc_gemm(WBC_TRANS, WBC_NOTRANS, k, m, na, -1.0, w->YW, w->T3, 1.0, w->Ac);
         }
         t0 = t1;
         ++level;
