@@ -491,14 +491,20 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
 static int contact_dynamics(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
-    int i;
+    int i, j;
     /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
     wbc_matmul(k, n, n, w->Jc, w->Minv, w->JcM);
     wbc_matmul_nt(k, n, k, w->JcM, w->Jc, w->Lc);
     if (wbc_chol(k, w->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, w->Lc, w->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
-    wbc_matmul_tn(n, k, k, w->JcM, w->Lc, w->Jbar);
+    /* Jbar = JcM' Lc = (Lc JcM)' (Lc symmetric): the product on long rows, then transposed */
+    wbc_matmul(k, k, n, w->Lc, w->JcM, w->T1);
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < k; ++j) {
+            w->Jbar[i * k + j] = w->T1[j * n + i];
+        }
+    }
     wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, n, k, n, -1.0, w->Jbar, w->Jc, 0.0, w->Nc);
     for (i = 0; i < n; ++i) {
         w->Nc[i * n + i] += 1.0;
