@@ -87,3 +87,17 @@ def test_bench_dynamics_resolves_committed_robot_name():
     if not names:
         pytest.skip("no committed generated_c/<name>/")
     assert dynamics.resolve_dir(names[0]) == os.path.join(root, names[0])
+
+
+def test_bench_dynamics_on_a_spec_robot_times_every_function(tmp_path, capsys):
+    """A folder generated from a robot.toml also holds multi-output kernels (NAME_contacts,
+    NAME_wbc_kernels): the C driver times them too."""
+    import shutil
+    src = os.path.join(dynamics.REPO_ROOT, "generated_c", "towr_isir")
+    dst = str(tmp_path / "towr_isir")
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("build"))
+    rc = dynamics.main([dst, "--rounds", "1", "--repeats", "1", "--target-us", "50", "--no-pinocchio"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    for fn in ("towr_isir_contacts", "towr_isir_wbc_kernels", "towr_isir_mass_matrix"):
+        assert re.search(rf"^{fn}\s+\d+\.\d+", out, re.M), out

@@ -43,7 +43,7 @@ typedef struct {
 static const bench_function FUNCTIONS[] = {BENCH_FUNCTIONS};
 #undef X
 #define N_FUNCTIONS ((int)(sizeof FUNCTIONS / sizeof FUNCTIONS[0]))
-#define MAX_IO 8
+#define MAX_IO 32
 
 /* One ready-to-call function: argument/result pointers and work arrays bound once. */
 typedef struct {
