@@ -85,7 +85,7 @@ build/fuzz_qp: tests/fuzz_qp.c $(SRC) $(HDR)
 fuzz: build/fuzz_qp
 	@mkdir -p build/fuzz_corpus
 	./build/fuzz_qp -max_total_time=$(FUZZ_SECONDS) -max_len=4096 -timeout=5 -rss_limit_mb=1024 \
-	  -print_final_stats=1 build/fuzz_corpus
+	  -print_final_stats=1 build/fuzz_corpus tests/fuzz_regressions
 
 clean:
 	rm -rf build

@@ -762,8 +762,8 @@ static int warm_rebuild(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings
     return w->hdr->nW > 0;
 }
 
-int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings, double *x,
-                 double *lambda, void *work, size_t work_size, wbc_qp_result *result)
+static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *settings, double *x,
+                      double *lambda, void *work, size_t work_size, wbc_qp_result *result)
 {
     wbc_qp_settings st;
     wbc_qp_result res;
@@ -1033,6 +1033,25 @@ fail_zero:
 fail_early:
 fail_out:
     res.status = status;
+    if (result != NULL) {
+        *result = res;
+    }
+    return status;
+}
+
+/* A warm start may only make a solve faster, never change its verdict: a warm-started solve that
+ * fails (infeasible, iteration limit, numerical trouble) is redone cold from a reset buffer. */
+int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings, double *x,
+                 double *lambda, void *work, size_t work_size, wbc_qp_result *result)
+{
+    wbc_qp_result res;
+    int status = solve_once(problem, settings, x, lambda, work, work_size, &res);
+    if (status < 0 && res.warm_started) {
+        const int warm_iterations = res.iterations;
+        wbc_qp_reset(work, work_size);
+        status = solve_once(problem, settings, x, lambda, work, work_size, &res);
+        res.iterations += warm_iterations;
+    }
     if (result != NULL) {
         *result = res;
     }
