@@ -83,7 +83,13 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
         from .tick_kernels import build_tick_kernel
         control = load_control(spec)
         kernels.append(build_tick_kernel(model, name, spec, control))
+        tick_kernel = kernels[-1]
         tick_ctx = config_context(model, spec, control)
+        tick_ctx["motion"] = None
+        if any(c.type == "wheel" for c in spec.contacts):
+            from .motion import build_motion_kernel, row_counts
+            kernels.append(build_motion_kernel(model, name, spec, control))
+            tick_ctx["motion"] = row_counts(model, spec)
 
     src = os.path.join(out_dir, "src")
     if os.path.isdir(src):
@@ -146,7 +152,7 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
                           for k in kernels], has_tick=tick_ctx is not None, ctx=tick_ctx)
     templates = [("header.h.j2", f"{name}.h"), ("Makefile.j2", "Makefile"), ("CMakeLists.txt.j2", "CMakeLists.txt")]
     if tick_ctx is not None:
-        f = kernels[-1].function
+        f = tick_kernel.function
         ctx["out_sizes"] = [str(f.numel_out(i)) for i in range(f.n_out())]
         templates += [("wbc_step.c.j2", f"{name}_wbc_step.c"), ("wbc.h.j2", f"{name}_wbc.h")]
     for template, target in templates:

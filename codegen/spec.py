@@ -141,7 +141,8 @@ def _get(path, table, dotted, types):
 TASK_TYPES = ("centroidal", "wheels", "frame")
 GAIN_SIZES = {"com_kp": 3, "com_kd": 3, "angmom_kd": 3, "wheel_kp": 1, "wheel_kd": 1, "base_rot_kp": 3,
               "base_rot_kd": 3, "base_pos_kp": 3, "base_pos_kd": 3, "leg_kp": 3, "leg_kd": 3,
-              "arm_kp": 6, "arm_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1}
+              "arm_kp": 6, "arm_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1,
+              "rel_height_kp": 1, "rel_height_kd": 1, "level_z_kp": 1, "level_z_kd": 1}
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,8 @@ class Config(ct.Structure):
         ("com_kp", D * 3), ("com_kd", D * 3), ("angmom_kd", D * 3), ("wheel_kp", D), ("wheel_kd", D),
         ("base_rot_kp", D * 3), ("base_rot_kd", D * 3), ("base_pos_kp", D * 3), ("base_pos_kd", D * 3),
         ("leg_kp", D * 3), ("leg_kd", D * 3), ("arm_kp", D * 6), ("arm_kd", D * 6),
-        ("limit_kp", D), ("limit_kd", D), ("limit_margin", D)]
+        ("limit_kp", D), ("limit_kd", D), ("limit_margin", D),
+        ("rel_height_kp", D), ("rel_height_kd", D), ("level_z_kp", D), ("level_z_kd", D)]
 
 
 KERNEL_NAMES = ("M", "h", "Jc", "Jc_dot_v", "Rc", "J_G", "JG_dot_v", "com", "com_vel_k", "R_b", "p_b",
@@ -53,7 +54,8 @@ class Reference(ct.Structure):
                 ("wheel_vel", PD), ("wheel_acc", PD), ("base_rot", D * 9), ("base_omega", D * 3),
                 ("has_base_pos", ct.c_int), ("base_pos", D * 3), ("base_vel", D * 3), ("wheel_rel", PD),
                 ("frame_has_pos", PI), ("frame_has_rot", PI), ("frame_pos", PD), ("frame_rot", PD),
-                ("frame_vel", PD), ("frame_acc", PD)]
+                ("frame_vel", PD), ("frame_acc", PD), ("com_ang_acc", D * 3), ("has_height", ct.c_int),
+                ("height", D), ("height_vel", D)]
 
 
 class Settings(ct.Structure):
@@ -209,6 +211,11 @@ class CTick:
             r.frame_rot = d(np.concatenate([np.asarray(ref.get(f"{t.name}_rot", np.eye(3))).ravel() for t in ft]))
             r.frame_vel = d(np.concatenate([ref.get(f"{t.name}_vel", np.zeros(6)) for t in ft]))
             r.frame_acc = d(np.concatenate([ref.get(f"{t.name}_acc", np.zeros(6)) for t in ft]))
+        r.com_ang_acc = (D * 3)(*ref.get("com_ang_acc", np.zeros(3)))
+        if "height" in ref:
+            r.has_height = 1
+            r.height = float(np.asarray(ref["height"]).reshape(-1)[0])
+            r.height_vel = float(np.asarray(ref.get("height_vel", 0.0)).reshape(-1)[0])
         return r
 
     def compute_from_measurements(self, meas, q, v, ref):
@@ -259,3 +266,21 @@ class CTick:
         return dict(Minv=arr(vw.Minv, n, n), Lc=arr(vw.Lc, k, k), Jbar_c=arr(vw.Jbar_c, n, k), N_c=arr(vw.N_c, n, n),
                     h_c=arr(vw.h_c, k), tau_im=arr(vw.tau_im, T, n), tau_ind=arr(vw.tau_ind, n),
                     Gamma=arr(vw.Gamma, n), W=arr(vw.W, na, n), tasks=tasks)
+
+
+MOTION_MAX_N = MAX_NV + 6
+GENERATORS = {"wholebody": 0, "wheel": 1}
+
+
+class MotionReference(ct.Structure):
+    """wbc_motion_reference (runtime_c/include/wbc_motion.h)."""
+    _fields_ = [("com_vel", D * 2), ("com_acc", D * 2), ("height_vel", D), ("height_acc", D),
+                ("base_omega", D * 3), ("base_omega_dot", D * 3), ("joint_vel", PD), ("joint_acc", PD)]
+
+
+class MotionOutput(ct.Structure):
+    """wbc_motion_output."""
+    _fields_ = [("status", ct.c_int), ("generator", ct.c_int), ("upsilon", D * MOTION_MAX_N),
+                ("upsilon_dot", D * MOTION_MAX_N), ("wheel_vel", D * MAX_CONTACTS), ("wheel_acc", D * MAX_CONTACTS),
+                ("wheel_pos_next", D * MAX_CONTACTS), ("com_rel", D * 3), ("com_rel_vel", D * 3),
+                ("residual_vel", D), ("residual_acc", D)]

@@ -266,8 +266,11 @@ def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
         if t.type == "centroidal":
             e = np.concatenate([g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel),
                                 g["angmom_kd"] * (np.zeros(3) - meas.k_G)])
+            tau_im = meas.J_G.T @ e
+            if "height" in ref:
+                tau_im = tau_im + height_impedance(cm, meas, v, ref)
             tasks.append(Task(t.name, t.level, t.weight, meas.J_G, meas.JG_dot_v,
-                              np.concatenate([ref["com_acc"], np.zeros(3)]), meas.J_G.T @ e))
+                              np.concatenate([ref["com_acc"], ref.get("com_ang_acc", np.zeros(3))]), tau_im))
         elif t.type == "wheels":
             J = np.zeros((len(cm.wheel_v), n))
             for r, iv in enumerate(cm.wheel_v):
@@ -289,9 +292,29 @@ def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
     return tasks
 
 
+def height_jacobian(cm: ControlModel, meas: Measurements) -> tuple[float, np.ndarray]:
+    """(h, J_h): the CoM height above the base along z_b, h = e_zᵀ R_bᵀ(p_G − p_b), and its Jacobian
+    from (4.18a): ḣ = e_zᵀ(R_bᵀ ṗ_G − v_b + p̃_G × ω_b)."""
+    p_rel = meas.R_b.T @ (meas.com - meas.p_b)
+    J = (meas.R_b.T @ meas.J_G[0:3])[2].copy()
+    J[2] -= 1.0
+    J[3:6] += (pin.skew(p_rel))[2]
+    return float(p_rel[2]), J
+
+
+def height_impedance(cm: ControlModel, meas: Measurements, v, ref) -> np.ndarray:
+    """(4.31): τ = J_hᵀ [K (h^d − h) + D (ḣ^d − ḣ)], the centroidal task's own (altitude control)."""
+    g = cm.control.gains
+    h, J = height_jacobian(cm, meas)
+    hd = float(np.asarray(ref["height"]).reshape(-1)[0])
+    hd_v = float(np.asarray(ref.get("height_vel", 0.0)).reshape(-1)[0])
+    return J * (g["rel_height_kp"][0] * (hd - h) + g["rel_height_kd"][0] * (hd_v - J @ v))
+
+
 def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.ndarray:
     """Σ of the impedances that act on the whole body through every level: base orientation (3.7a),
-    base position (3.7b), wheel centres relative to the base (3.8), joint-limit potential (3.9)."""
+    base position (3.7b), wheel centres relative to the base (3.8) (with per-axis gains: (4.34a) is its x_b
+    row), wheel centres level along z_b (4.34b), joint-limit potential (3.9)."""
     g, n = cm.control.gains, cm.n
     tau = np.zeros(n)
     R_b = meas.R_b
@@ -309,6 +332,11 @@ def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.nd
     for k, (p_rel, J_rel) in enumerate(meas.wheel_rel):
         p_des = ref["wheel_rel"][k] if "wheel_rel" in ref else cm.wheel_rel_nominal[k]
         tau += J_rel.T @ (g["leg_kp"] * (p_des - p_rel) - g["leg_kd"] * (J_rel @ v))
+    if g["level_z_kp"][0] != 0.0 or g["level_z_kd"][0] != 0.0:     # (4.34b)
+        z0, J0 = meas.wheel_rel[0][0][2], meas.wheel_rel[0][1][2]
+        for p_rel, J_rel in meas.wheel_rel[1:]:
+            Jz = J0 - J_rel[2]
+            tau += Jz * (-g["level_z_kp"][0] * (z0 - p_rel[2]) - g["level_z_kd"][0] * (Jz @ v))
     tau += limit_potential(cm, q, v)
     return tau
 

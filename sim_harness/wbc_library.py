@@ -64,3 +64,58 @@ class GeneratedTick:
         out = self.compute(q, v, ref)
         status = out["qp_status"] if out["status"] in (0, -6) else [out["status"]]
         return out["tau"], dict(qp_status=status, contact_forces=out["Fc"], tick_us=out["tick_us"])
+
+
+class GeneratedMotion:
+    """``<robot>_wbc_motion`` of lib<robot>_wbc.so: the ch. 4 motion generators in C.
+
+    ``generate(q, v, ref, generator)`` with ref a sim_harness.motion_reference.MotionRef returns a dict:
+    upsilon, upsilon_dot (n + 6), wheel_vel, wheel_acc, wheel_pos_next (n_w), com_rel, com_rel_vel (3),
+    residual_vel, residual_acc, status, message."""
+
+    def __init__(self, robot: str):
+        from .ctick import MotionOutput, MotionReference
+        self.robot = robot
+        self.cm = R.load_control_model(robot)
+        self.lib = ct.CDLL(build_library(robot))
+        self.fn = getattr(self.lib, f"{robot}_wbc_motion")
+        self.fn.restype = ct.c_int
+        self.fn.argtypes = [PD, PD, ct.POINTER(MotionReference), ct.c_int, ct.c_void_p, ct.c_size_t,
+                            ct.POINTER(MotionOutput)]
+        size_fn = getattr(self.lib, f"{robot}_wbc_motion_work_size")
+        size_fn.restype = ct.c_size_t
+        self.work = np.zeros(size_fn() // 8 + 1)
+        self.lib.wbc_motion_status_message.restype = ct.c_char_p
+        self.lib.wbc_motion_status_message.argtypes = [ct.c_int]
+        self._Ref, self._Out = MotionReference, MotionOutput
+
+    def generate(self, q, v, ref, generator: str = "wholebody") -> dict:
+        from .ctick import GENERATORS
+        n, nw = self.cm.n, len(self.cm.wheel_v)
+        r = self._Ref()
+        r.com_vel = (ct.c_double * 2)(*np.asarray(ref.com_vel, float)[:2])
+        r.com_acc = (ct.c_double * 2)(*np.asarray(ref.com_acc, float)[:2])
+        r.height_vel, r.height_acc = float(ref.height_vel), float(ref.height_acc)
+        if ref.base_omega is not None:
+            r.base_omega = (ct.c_double * 3)(*ref.base_omega)
+        if ref.base_omega_dot is not None:
+            r.base_omega_dot = (ct.c_double * 3)(*ref.base_omega_dot)
+        keep = []
+        for name in ("joint_vel", "joint_acc"):
+            val = getattr(ref, name)
+            if val is not None:
+                a = np.ascontiguousarray(val, dtype=float)
+                keep.append(a)
+                setattr(r, name, a.ctypes.data_as(PD))
+        q = np.ascontiguousarray(q, dtype=float)
+        v = np.ascontiguousarray(v, dtype=float)
+        out = self._Out()
+        st = self.fn(q.ctypes.data_as(PD), v.ctypes.data_as(PD), ct.byref(r), GENERATORS[generator],
+                     self.work.ctypes.data, self.work.nbytes, ct.byref(out))
+        N = n + 6
+        return dict(status=st, message=self.lib.wbc_motion_status_message(st).decode(),
+                    upsilon=np.array(out.upsilon[:N]), upsilon_dot=np.array(out.upsilon_dot[:N]),
+                    wheel_vel=np.array(out.wheel_vel[:nw]), wheel_acc=np.array(out.wheel_acc[:nw]),
+                    wheel_pos_next=np.array(out.wheel_pos_next[:nw]), com_rel=np.array(out.com_rel),
+                    com_rel_vel=np.array(out.com_rel_vel), residual_vel=out.residual_vel,
+                    residual_acc=out.residual_acc)

@@ -307,4 +307,8 @@
  * every state-dependent quantity of the control tick (see codegen/tick_kernels.py) */
 #include "src/towr_isir_wbc_kernels.h"
 
+/* towr_isir_motion(q[23], v[22], r_vel[22], r_acc[22]) -> Omega[28x28], b_vel[28x1], b_acc[28x1], C_wheel[23x28], d_vel[23x1], d_acc[23x1], A_wheel[12x28], b_wheel_vel[12x1], b_wheel_acc[12x1], com_rel[3x1], com_rel_vel[3x1]
+ * the linear systems of the whole-body and wheel motion generators, thesis (4.1)-(4.29) (see codegen/motion.py) */
+#include "src/towr_isir_motion.h"
+
 #endif /* WBCGEN_TOWR_ISIR_H */

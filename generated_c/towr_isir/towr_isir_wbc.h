@@ -29,6 +29,24 @@ int towr_isir_wbc_step(const double *q, const double *v, const wbc_reference *re
                         const wbc_tick_settings *settings, void *work, size_t work_size,
                         double *tau_out, wbc_tick_info *info);
 
+
+#include "wbc_motion.h"
+
+/* Motion generators of thesis ch. 4 (codegen/motion.py): unknowns Y = [pdot_G, omega_G, v] (28). */
+#define TOWR_ISIR_MOTION_N 28
+#define TOWR_ISIR_MOTION_NO 28   /* rows of Omega (whole-body) */
+#define TOWR_ISIR_MOTION_MC 23   /* exact rows of the wheel generator */
+#define TOWR_ISIR_MOTION_MA 12   /* least-squares (contact) rows of the wheel generator */
+
+/* Bytes of work memory towr_isir_wbc_motion needs (8-byte aligned, owned by the caller). */
+size_t towr_isir_wbc_motion_work_size(void);
+
+/* The desired whole-body motion of one tick from the actual q, v and the references: generator
+ * WBC_MOTION_WHOLEBODY (4.23)-(4.29) or WBC_MOTION_WHEEL (4.1)-(4.14); wheel positions (4.15) one
+ * period ahead. Returns (and sets out->status) a wbc_motion_status; NaN/inf input is a status. */
+int towr_isir_wbc_motion(const double *q, const double *v, const wbc_motion_reference *ref, int generator,
+                          void *work, size_t work_size, wbc_motion_output *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -335,4 +335,8 @@
  * every state-dependent quantity of the control tick (see codegen/tick_kernels.py) */
 #include "src/towr_isir_arm_wbc_kernels.h"
 
+/* towr_isir_arm_motion(q[29], v[28], r_vel[28], r_acc[28]) -> Omega[34x34], b_vel[34x1], b_acc[34x1], C_wheel[29x34], d_vel[29x1], d_acc[29x1], A_wheel[12x34], b_wheel_vel[12x1], b_wheel_acc[12x1], com_rel[3x1], com_rel_vel[3x1]
+ * the linear systems of the whole-body and wheel motion generators, thesis (4.1)-(4.29) (see codegen/motion.py) */
+#include "src/towr_isir_arm_motion.h"
+
 #endif /* WBCGEN_TOWR_ISIR_ARM_H */

@@ -7,6 +7,9 @@
 
 #include "towr_isir_arm_wbc.h"
 #include "src/towr_isir_arm_wbc_kernels.h"
+#include "src/towr_isir_arm_motion.h"
+#include "wbc_linalg.h"
+#include "wbc_motion.h"
 
 /* Constant controller data (robot.toml + URDF limits); actuated joints in order:
  *   0: fl_haa
@@ -57,7 +60,9 @@ const wbc_config towr_isir_arm_wbc_config = {
     { 0.0, 0.0, 0.0 }, { 0.0, 0.0, 0.0 },
     { 600.0, 600.0, 600.0 }, { 60.0, 60.0, 60.0 },
     { 400.0, 400.0, 400.0, 40.0, 40.0, 40.0 }, { 40.0, 40.0, 40.0, 4.0, 4.0, 4.0 },
-    200.0, 5.0, 0.1
+    200.0, 5.0, 0.1,
+    0.0, 0.0,
+    0.0, 0.0
 };
 
 /* Work layout: [kernel outputs | kernel w | kernel iw | tick work], each block 8-byte aligned. */
@@ -120,3 +125,137 @@ int towr_isir_arm_wbc_step(const double *q, const double *v, const wbc_reference
     return wbc_tick_from_kernels(&towr_isir_arm_wbc_config, &K, q, v, ref, settings, base + head,
                                  work_size - head, tau_out, info);
 }
+
+
+/* ---- motion generators of thesis ch. 4: towr_isir_arm_motion(q, v, r_vel, r_acc), then wbc_motion_solve.
+ * Work layout: [kernel outputs | r_vel, r_acc | kernel w | kernel iw | solver work]. */
+#define TOWR_ISIR_ARM_MOTION_N_OUT 11
+static const size_t motion_out_size[TOWR_ISIR_ARM_MOTION_N_OUT] = {
+    1156, 34, 34,
+    986, 29, 29,
+    408, 12, 12, 3, 3 };
+
+static void motion_kernel_work(size_t *n_w, size_t *n_iw)
+{
+    casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
+    towr_isir_arm_motion_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    *n_w = (size_t)sz_w;
+    *n_iw = (size_t)sz_iw;
+}
+
+static size_t motion_solve_work(void)
+{
+    size_t a = wbc_motion_solve_work_size(TOWR_ISIR_ARM_MOTION_N, TOWR_ISIR_ARM_MOTION_NO, 0);
+    size_t b = wbc_motion_solve_work_size(TOWR_ISIR_ARM_MOTION_N, TOWR_ISIR_ARM_MOTION_MC, TOWR_ISIR_ARM_MOTION_MA);
+    return a > b ? a : b;
+}
+
+size_t towr_isir_arm_wbc_motion_work_size(void)
+{
+    size_t n_w, n_iw, total = 0;
+    int i;
+    motion_kernel_work(&n_w, &n_iw);
+    for (i = 0; i < TOWR_ISIR_ARM_MOTION_N_OUT; ++i) total += motion_out_size[i];
+    total += 2 * (size_t)TOWR_ISIR_ARM_NV;
+    return align8(total * sizeof(double)) + align8(n_w * sizeof(double)) +
+           align8(n_iw * sizeof(casadi_int)) + motion_solve_work();
+}
+
+static double max_residual(int m, int N, const double *C, const double *Y, const double *d)
+{
+    double r = 0.0;
+    int i, j;
+    for (i = 0; i < m; ++i) {
+        double s = -d[i];
+        for (j = 0; j < N; ++j) s += C[j * m + i] * Y[j];
+        r = fmax(r, fabs(s));
+    }
+    return r;
+}
+
+int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_reference *ref, int generator,
+                          void *work, size_t work_size, wbc_motion_output *out)
+{
+    const int N = TOWR_ISIR_ARM_MOTION_N, nv = TOWR_ISIR_ARM_NV, nw = towr_isir_arm_wbc_config.nw;
+    const double dt = towr_isir_arm_wbc_config.period;
+    const casadi_real *arg[4];
+    casadi_real *res[TOWR_ISIR_ARM_MOTION_N_OUT];
+    size_t n_w, n_iw, off = 0, head;
+    unsigned char *base = (unsigned char *)work;
+    double *outs, *r_vel, *r_acc;
+    int i, st, mC, mA;
+    const double *C, *d, *A = NULL, *b = NULL;
+    if (out == NULL) return WBC_MOTION_NULL_INPUT;
+    memset(out, 0, sizeof(*out));
+    out->generator = generator;
+    out->status = WBC_MOTION_NULL_INPUT;
+    if (q == NULL || v == NULL || ref == NULL || work == NULL) return out->status;
+    out->status = WBC_MOTION_WORK_TOO_SMALL;
+    if (work_size < towr_isir_arm_wbc_motion_work_size()) return out->status;
+    out->status = WBC_MOTION_BAD_GENERATOR;
+    if (generator != WBC_MOTION_WHOLEBODY && generator != WBC_MOTION_WHEEL) return out->status;
+    out->status = WBC_MOTION_NONFINITE_INPUT;
+    if (!wbc_all_finite(q, TOWR_ISIR_ARM_NQ) || !wbc_all_finite(v, nv) || !wbc_all_finite(ref->com_vel, 2) ||
+        !wbc_all_finite(ref->com_acc, 2) || !isfinite(ref->height_vel) || !isfinite(ref->height_acc) ||
+        !wbc_all_finite(ref->base_omega, 3) || !wbc_all_finite(ref->base_omega_dot, 3) ||
+        (ref->joint_vel != NULL && !wbc_all_finite(ref->joint_vel, nv - 6)) ||
+        (ref->joint_acc != NULL && !wbc_all_finite(ref->joint_acc, nv - 6))) {
+        return out->status;
+    }
+    motion_kernel_work(&n_w, &n_iw);
+    outs = (double *)work;
+    for (i = 0; i < TOWR_ISIR_ARM_MOTION_N_OUT; ++i) {
+        res[i] = outs + off;
+        off += motion_out_size[i];
+    }
+    r_vel = outs + off;
+    r_acc = r_vel + nv;
+    off += 2 * (size_t)nv;
+    head = align8(off * sizeof(double));
+    r_vel[0] = ref->com_vel[0]; r_vel[1] = ref->com_vel[1]; r_vel[2] = ref->height_vel;
+    r_acc[0] = ref->com_acc[0]; r_acc[1] = ref->com_acc[1]; r_acc[2] = ref->height_acc;
+    for (i = 0; i < 3; ++i) {
+        r_vel[3 + i] = ref->base_omega[i];
+        r_acc[3 + i] = ref->base_omega_dot[i];
+    }
+    for (i = 6; i < nv; ++i) {
+        r_vel[i] = ref->joint_vel != NULL ? ref->joint_vel[i - 6] : 0.0;
+        r_acc[i] = ref->joint_acc != NULL ? ref->joint_acc[i - 6] : 0.0;
+    }
+    arg[0] = q;
+    arg[1] = v;
+    arg[2] = r_vel;
+    arg[3] = r_acc;
+    out->status = WBC_MOTION_KERNEL_FAILED;
+    if (towr_isir_arm_motion(arg, res, (casadi_int *)(base + head + align8(n_w * sizeof(double))),
+                         (casadi_real *)(base + head), 0) != 0) {
+        return out->status;
+    }
+    head += align8(n_w * sizeof(double)) + align8(n_iw * sizeof(casadi_int));
+    if (generator == WBC_MOTION_WHOLEBODY) {
+        C = res[0]; d = res[1]; mC = TOWR_ISIR_ARM_MOTION_NO; mA = 0;
+    } else {
+        C = res[3]; d = res[4]; mC = TOWR_ISIR_ARM_MOTION_MC; A = res[6]; b = res[7]; mA = TOWR_ISIR_ARM_MOTION_MA;
+    }
+    /* Y: velocity level in out->upsilon, acceleration level right after it (solver's N x 2) */
+    {
+        double Y[2 * TOWR_ISIR_ARM_MOTION_N];
+        st = wbc_motion_solve(N, mC, C, d, mA, A, b, Y, base + head, work_size - head);
+        out->status = st;
+        if (st != WBC_MOTION_OK) return st;
+        memcpy(out->upsilon, Y, sizeof(double) * (size_t)N);
+        memcpy(out->upsilon_dot, Y + N, sizeof(double) * (size_t)N);
+    }
+    out->residual_vel = max_residual(mC, N, C, out->upsilon, d);
+    out->residual_acc = max_residual(mC, N, C, out->upsilon_dot, d + mC);
+    for (i = 0; i < nw; ++i) {
+        const int iv = towr_isir_arm_wbc_config.wheel_v[i];
+        out->wheel_vel[i] = out->upsilon[6 + iv];
+        out->wheel_acc[i] = out->upsilon_dot[6 + iv];
+        out->wheel_pos_next[i] = q[iv + 1] + dt * out->wheel_vel[i] + 0.5 * dt * dt * out->wheel_acc[i];
+    }
+    memcpy(out->com_rel, res[9], sizeof(double) * 3);
+    memcpy(out->com_rel_vel, res[10], sizeof(double) * 3);
+    return WBC_MOTION_OK;
+}
+

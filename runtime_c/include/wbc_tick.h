@@ -94,6 +94,10 @@ typedef struct {
     double leg_kp[3], leg_kd[3];
     double arm_kp[6], arm_kd[6];
     double limit_kp, limit_kd, limit_margin;
+    /* ch. 4 rolling on rough terrain */
+    double rel_height_kp, rel_height_kd; /* (4.31) CoM height above the base along z_b, own impedance
+                                            of the centroidal task */
+    double level_z_kp, level_z_kd;       /* (4.34b) wheel centres 2..nc level with the first along z_b */
 } wbc_config;
 
 /* The 17 outputs of NAME_wbc_kernels(q, v), dense COLUMN-MAJOR, borrowed. */
@@ -135,6 +139,10 @@ typedef struct {
     const double *frame_rot;    /* (9 nf) row-major per frame */
     const double *frame_vel;    /* (6 nf) or NULL (zero) */
     const double *frame_acc;    /* (6 nf) or NULL (zero) */
+    /* ch. 4 */
+    double com_ang_acc[3];      /* feed-forward of the centroidal task's angular rows (Ibar_G^-1 kdot_G) */
+    int has_height;             /* 1: impedance (4.31) on p~_G[z] = e_z' R_b'(p_G - p_b) */
+    double height, height_vel;  /* p~_G[z]^d and its rate */
 } wbc_reference;
 
 typedef struct {

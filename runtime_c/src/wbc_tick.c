@@ -109,7 +109,7 @@ int wbc_config_check(const wbc_config *c)
 typedef struct {
     unsigned char *qpw;  /* ntask QP work buffers of qp_bytes */
     size_t qp_bytes;
-    double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
+    double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ, *Jh;
     double *Lc, *Jbar, *Nc, *hc;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
     double *tauind, *Gamma, *W, *JpM, *JcM, *X, *Y, *XW, *YW;
@@ -163,6 +163,7 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->Rb = carve(base, &off, 9);
     lay->JG = carve(base, &off, 6 * n);
     lay->Jrel = carve(base, &off, k * n);
+    lay->Jh = carve(base, &off, n);
     lay->fJ = carve(base, &off, 6 * nf * n);
     lay->Lc = carve(base, &off, k * k);
     lay->Jbar = carve(base, &off, n * k);
@@ -514,6 +515,30 @@ static int contact_dynamics(const wbc_config *c, layout *w)
     return WBC_TICK_OK;
 }
 
+/* (4.31): ti += J_h' [k (h^d - h) + d (hdot^d - J_h v)], h = p~_G[z] = e_z' R_b'(p_G - p_b), its
+ * Jacobian J_h = e_z' (R_b' J_G,lin - E_vb + [p~_G]x E_wb) (4.18a). */
+static void height_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *v,
+                             const wbc_reference *ref, layout *w, double *ti)
+{
+    const int n = c->nv;
+    const double *Rb = w->Rb;
+    double d[3], prel[3], hv = 0.0, e;
+    int i, j;
+    for (i = 0; i < 3; ++i) d[i] = K->com[i] - K->p_b[i];
+    mat3_tvec(Rb, d, prel);
+    for (j = 0; j < n; ++j) {
+        double s = 0.0;
+        for (i = 0; i < 3; ++i) s += Rb[3 * i + 2] * w->JG[i * n + j];
+        if (j == 2) s -= 1.0;
+        if (j == 3) s += -prel[1];
+        if (j == 4) s += prel[0];
+        w->Jh[j] = s;
+        hv += s * v[j];
+    }
+    e = c->rel_height_kp * (ref->height - prel[2]) + c->rel_height_kd * (ref->height_vel - hv);
+    for (j = 0; j < n; ++j) ti[j] += w->Jh[j] * e;
+}
+
 /* reference.build_tasks: J, Jdot_v, xdd_ref and the own impedance tau_im of each task. */
 static void build_tasks(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
                         const double *v, const wbc_reference *ref, layout *w)
@@ -534,9 +559,10 @@ static void build_tasks(const wbc_config *c, const wbc_kernel_outputs *K, const 
                        c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
                 e[3 + i] = c->angmom_kd[i] * (0.0 - K->com_vel_k[3 + i]);
                 xdd[i] = ref->com_acc[i];
-                xdd[3 + i] = 0.0;
+                xdd[3 + i] = ref->com_ang_acc[i];
             }
             wbc_matvec_t(6, n, J, e, ti);
+            if (ref->has_height) height_impedance(c, K, v, ref, w, ti);
         } else if (c->task_type[t] == WBC_TASK_WHEELS) {
             for (i = 0; i < m * n; ++i) {
                 J[i] = 0.0;
@@ -639,6 +665,17 @@ static void indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K,
             a[i] = c->leg_kp[i] * (pdes[i] - K->wheel_rel[3 * kk + i]) - c->leg_kd[i] * jv[i];
         }
         wbc_matvec_t_acc(3, n, Jr, a, tau);
+    }
+    /* (4.34b) wheel centres level along z_b: contacts 2..nc against the first */
+    if (c->level_z_kp != 0.0 || c->level_z_kd != 0.0) {
+        const double *J0 = w->Jrel + 2 * n;
+        for (kk = 1; kk < c->nc; ++kk) {
+            const double *Jk = w->Jrel + (3 * kk + 2) * n;
+            double dz = K->wheel_rel[2] - K->wheel_rel[3 * kk + 2], dzv = 0.0, f;
+            for (i = 0; i < n; ++i) dzv += (J0[i] - Jk[i]) * v[i];
+            f = -c->level_z_kp * dz - c->level_z_kd * dzv;
+            for (i = 0; i < n; ++i) tau[i] += (J0[i] - Jk[i]) * f;
+        }
     }
     /* (3.9) joint-limit potential */
     if (c->limit_kp != 0.0) {
@@ -1385,7 +1422,8 @@ static int reference_finite(const wbc_config *c, const wbc_reference *r)
     }
     if (!wbc_all_finite(r->com_pos, 3) || !wbc_all_finite(r->com_vel, 3) ||
         !wbc_all_finite(r->com_acc, 3) || !wbc_all_finite(r->base_rot, 9) ||
-        !wbc_all_finite(r->base_omega, 3) ||
+        !wbc_all_finite(r->base_omega, 3) || !wbc_all_finite(r->com_ang_acc, 3) ||
+        (r->has_height && !(isfinite(r->height) && isfinite(r->height_vel))) ||
         (nw > 0 && (!wbc_all_finite(r->wheel_pos, nw) || !wbc_all_finite(r->wheel_vel, nw) ||
                     !wbc_all_finite(r->wheel_acc, nw))) ||
         (r->has_base_pos && (!wbc_all_finite(r->base_pos, 3) || !wbc_all_finite(r->base_vel, 3))) ||
