@@ -11,12 +11,17 @@ the body origin, qvel[3:6] = body-frame angular velocity; hence v_b = R^T qvel[0
 Contacts come from robot.toml [[contacts]]: each contact's `frame` (URDF link, or a massless link
 that the MJCF turned into a site) names an MJCF body; the collision geoms of that body (contype or
 conaffinity != 0) are the contact's wheel cylinder / foot sphere.
+
+`MujocoRobot(name, terrain=t)` (t a sim_harness.terrain.Terrain) loads the same MJCF with t's assets
+and worldbody geoms inserted (XML insertion; <include>s are inlined and the compiler's asset dirs made
+absolute, so the robot folder stays the base path of meshes/textures). terrain=None: the MJCF as is.
 """
 from __future__ import annotations
 
 import json
 import os
 import tomllib
+import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
@@ -55,14 +60,58 @@ def rpy_from_R(R: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
+def _inline_includes(elem: ET.Element, base_dir: str) -> None:
+    for i, child in enumerate(list(elem)):
+        if child.tag == "include":
+            path = os.path.join(base_dir, child.get("file"))
+            inc = ET.parse(path).getroot()
+            _inline_includes(inc, os.path.dirname(path))
+            elem.remove(child)
+            for k, sub in enumerate(list(inc) if inc.tag == "mujoco" else [inc]):
+                elem.insert(i + k, sub)
+        else:
+            _inline_includes(child, base_dir)
+
+
+def mjcf_with_terrain(mjcf_path: str, terrain) -> str:
+    """The MJCF text of `mjcf_path` with terrain.assets_xml appended to <asset> and
+    terrain.worldbody_xml to <worldbody>; relative asset paths keep resolving from the MJCF's folder."""
+    base = os.path.dirname(os.path.abspath(mjcf_path))
+    root = ET.parse(mjcf_path).getroot()
+    _inline_includes(root, base)
+    comps = root.findall("compiler")
+    if not comps:
+        comps = [ET.Element("compiler")]
+        root.insert(0, comps[0])
+    for comp in comps:
+        for attr in ("meshdir", "texturedir", "assetdir"):
+            if comp.get(attr) is not None:
+                comp.set(attr, os.path.join(base, comp.get(attr)))
+        if comp.get("assetdir") is None:
+            comp.set("assetdir", base)
+    extra = ET.fromstring(f"<mujoco><asset>{terrain.assets_xml}</asset>"
+                          f"<worldbody>{terrain.worldbody_xml}</worldbody></mujoco>")
+    for tag in ("asset", "worldbody"):
+        dst = root.find(tag)
+        if dst is None:
+            dst = ET.SubElement(root, tag)
+        dst.extend(list(extra.find(tag)))
+    return ET.tostring(root, encoding="unicode")
+
+
 class MujocoRobot:
     """One MuJoCo model + data of robots/<name>/, read and driven in manifest joint order."""
 
-    def __init__(self, robot_name: str):
+    def __init__(self, robot_name: str, terrain=None):
         self.name = robot_name
         self.spec = load_spec(robot_name)
         self.robot_dir = os.path.join(ROBOTS_DIR, robot_name)
-        self.model = mujoco.MjModel.from_xml_path(os.path.join(self.robot_dir, self.spec["robot"]["mjcf"]))
+        self.terrain = terrain
+        mjcf = os.path.join(self.robot_dir, self.spec["robot"]["mjcf"])
+        if terrain is None:
+            self.model = mujoco.MjModel.from_xml_path(mjcf)
+        else:
+            self.model = mujoco.MjModel.from_xml_string(mjcf_with_terrain(mjcf, terrain))
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.joint_names = manifest_joints(robot_name)

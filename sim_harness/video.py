@@ -1,0 +1,222 @@
+"""MP4 of a logged run: offscreen MuJoCo rendering, camera tracking the base from the side-rear.
+
+    render(robot_name, terrain, qpos_log, period, out_mp4, fps=30, width=640, height=360) -> str | None
+    wbcgen video RUN_DIR [--scenario S] [--seed N] [--terrain T] [--out FILE]   (RUN_DIR/log.npz -> run.mp4)
+
+qpos_log is K x nq in OUR convention (sim_harness/mujoco_robot.py: q = [p, quat xyzw, joints in manifest
+order]), one row every `period` seconds (log.npz keys q and period). Frames are the rows nearest to
+i / fps, piped as raw RGB to ffmpeg (H.264 = libx264 when ffmpeg has it, else MPEG-4 part 2).
+
+OpenGL: MUJOCO_GL must be set before mujoco is imported, so the rendering runs in a child process
+(python -m sim_harness.video --worker JOB): first with MUJOCO_GL=egl (Mesa's EGL, surfaceless), then
+with osmesa (software). Debian packages: libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 ffmpeg. When
+no GL or no encoder can be had, render() prints one line "video skipped: <why>" and returns None.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pickle
+import shutil
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+GL_BACKENDS = ("egl", "osmesa")
+RC_NO_GL, RC_ENCODER = 3, 4
+CAMERA = dict(distance=3.4, azimuth=35.0, elevation=-17.0)   # behind (-x) and right (-y) of the robot
+
+
+def _encoder_args(ffmpeg: str) -> list[str] | None:
+    try:
+        out = subprocess.run([ffmpeg, "-hide_banner", "-encoders"], capture_output=True, text=True,
+                             timeout=30).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if " libx264 " in out:
+        return ["-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt", "yuv420p"]
+    if " mpeg4 " in out:
+        return ["-c:v", "mpeg4", "-q:v", "4", "-pix_fmt", "yuv420p"]
+    return None
+
+
+def render(robot_name: str, terrain, qpos_log, period: float, out_mp4: str, fps: int = 30,
+           width: int = 640, height: int = 360, quiet: bool = False) -> str | None:
+    """Render the run to out_mp4; returns its path, or None (after one "video skipped: ..." line)."""
+    def skip(why: str) -> None:
+        print(f"video skipped: {why}")
+        return None
+
+    ffmpeg = shutil.which("ffmpeg")
+    if ffmpeg is None:
+        return skip("ffmpeg not found (Debian: apt-get install ffmpeg)")
+    enc = _encoder_args(ffmpeg)
+    if enc is None:
+        return skip("ffmpeg has neither the libx264 nor the mpeg4 encoder")
+    q = np.asarray(qpos_log, float)
+    if q.ndim != 2 or q.shape[0] == 0:
+        return skip(f"empty or malformed qpos log (shape {q.shape})")
+    width, height = int(width) // 2 * 2, int(height) // 2 * 2   # yuv420p wants even sizes
+    out_mp4 = os.path.abspath(out_mp4)
+    os.makedirs(os.path.dirname(out_mp4), exist_ok=True)
+    errors = []
+    with tempfile.TemporaryDirectory(prefix="wbcgen_video_") as tmp:
+        job = os.path.join(tmp, "job.pkl")
+        with open(job, "wb") as fh:
+            pickle.dump(dict(robot=robot_name, terrain=terrain, q=q, period=float(period), out=out_mp4,
+                             fps=int(fps), width=width, height=height, ffmpeg=ffmpeg, enc=enc), fh)
+        for gl in GL_BACKENDS:
+            env = dict(os.environ, MUJOCO_GL=gl, PYOPENGL_PLATFORM=gl)
+            root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+            env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+            try:
+                p = subprocess.run([sys.executable, "-m", "sim_harness.video", "--worker", job], env=env,
+                                   capture_output=True, text=True, timeout=3600)
+            except subprocess.TimeoutExpired:
+                return skip(f"rendering with {gl} timed out")
+            last = (p.stderr.strip().splitlines() or [""])[-1]
+            if p.returncode == 0 and os.path.isfile(out_mp4) and os.path.getsize(out_mp4) > 0:
+                if not quiet:
+                    print(f"video: {out_mp4} ({p.stdout.strip()}, MUJOCO_GL={gl})")
+                return out_mp4
+            if p.returncode == RC_ENCODER:
+                return skip(f"ffmpeg failed: {last}")
+            errors.append(f"{gl}: {last or f'exit code {p.returncode}'}")
+    return skip("no offscreen OpenGL (" + "; ".join(errors) + "); Debian: apt-get install libegl1 "
+                "libegl-mesa0 libgl1-mesa-dri libosmesa6")
+
+
+def _worker(job_path: str) -> int:
+    with open(job_path, "rb") as fh:
+        job = pickle.load(fh)
+    import mujoco   # MUJOCO_GL is already set by the parent
+
+    from .mujoco_robot import MujocoRobot
+    robot = MujocoRobot(job["robot"], job["terrain"])
+    m, d = robot.model, robot.data
+    W, H = job["width"], job["height"]
+    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), W)
+    m.vis.global_.offheight = max(int(m.vis.global_.offheight), H)
+    try:
+        renderer = mujoco.Renderer(m, H, W)
+    except Exception as e:  # noqa: BLE001 - any GL failure means: try the next backend
+        print(f"GL context failed: {type(e).__name__}: {e}", file=sys.stderr)
+        return RC_NO_GL
+    q, period, fps = job["q"], job["period"], job["fps"]
+    K = q.shape[0]
+    n_frames = int(np.floor((K - 1) * period * fps + 1e-9)) + 1
+    cmd = [job["ffmpeg"], "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+           "-s", f"{W}x{H}", "-r", str(fps), "-i", "-", *job["enc"], "-movflags", "+faststart", job["out"]]
+    enc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance, cam.azimuth, cam.elevation = CAMERA["distance"], CAMERA["azimuth"], CAMERA["elevation"]
+    opt = mujoco.MjvOption()
+    look = None
+    v0 = np.zeros(robot.nv)
+    try:
+        for i in range(n_frames):
+            k = min(K - 1, int(round(i / (fps * period))))
+            robot.set_state(q[k], v0)
+            p = q[k, 0:3]
+            target = np.array([p[0], p[1], p[2] - 0.15])
+            # follow x exactly, low-pass y and z (a push or a stair must not shake the view)
+            look = target if look is None else np.array([target[0], *(0.85 * look[1:] + 0.15 * target[1:])])
+            cam.lookat[:] = look
+            renderer.update_scene(d, camera=cam, scene_option=opt)
+            enc.stdin.write(renderer.render().tobytes())
+        enc.stdin.close()
+    except BrokenPipeError:
+        pass
+    rc = enc.wait()
+    renderer.close()
+    if rc != 0:
+        print(f"ffmpeg exit {rc}: {enc.stderr.read().decode(errors='replace').strip()[-300:]}", file=sys.stderr)
+        return RC_ENCODER
+    print(f"{n_frames} frames {W}x{H} @ {fps} fps, {job['enc'][1]}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ wbcgen video RUN_DIR
+def _scalar(log, key):
+    if key not in log.files:
+        return None
+    v = log[key]
+    v = v.item() if v.shape == () else (v.reshape(-1)[0] if v.size else None)
+    if isinstance(v, bytes):
+        v = v.decode()
+    if v is None or (isinstance(v, str) and v.strip().lower() in ("", "none")):
+        return None
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    return v
+
+
+def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = None,
+                terrain_name: str | None = None, robot: str | None = None):
+    """(robot_name, terrain or None, q, period) of RUN_DIR/log.npz (scenario / seed from the log's keys
+    `scenario`, `seed`, else metrics.json, unless given)."""
+    from . import terrain as terrain_mod
+    log = np.load(os.path.join(run_dir, "log.npz"), allow_pickle=False)
+    meta = {}
+    mpath = os.path.join(run_dir, "metrics.json")
+    if os.path.isfile(mpath):
+        with open(mpath) as fh:
+            meta = json.load(fh)
+    scenario = scenario or _scalar(log, "scenario") or meta.get("scenario")
+    if seed is None:
+        s = _scalar(log, "seed")
+        s = meta.get("seed") if s is None else s
+        seed = None if s is None or (isinstance(s, (int, np.integer)) and s < 0) else int(s)
+    scn = None
+    if scenario is not None:
+        from . import scenarios
+        try:
+            try:
+                scn = scenarios.get(str(scenario), seed=seed)
+            except TypeError:
+                scn = scenarios.get(str(scenario))
+        except (KeyError, ValueError):
+            scn = None
+    t = None
+    if terrain_name:
+        t = terrain_mod.build(terrain_name, seed)
+    elif scn is not None and getattr(scn, "terrain", None) is not None:
+        t = scn.terrain
+        if isinstance(t, str):
+            t = terrain_mod.build(t, seed)
+    elif scenario in terrain_mod.NAMES:
+        t = terrain_mod.build(str(scenario), seed)
+    robot = robot or (getattr(scn, "robot", None) if scn is not None else None) or meta.get("robot") or "towr_isir"
+    period = float(_scalar(log, "period") or meta.get("period_s") or 0.002)
+    return robot, t, np.asarray(log["q"], float), period
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="wbcgen video", description="render RUN_DIR/log.npz to an MP4")
+    ap.add_argument("run_dir")
+    ap.add_argument("--scenario", help="default: the log's `scenario` key, else metrics.json")
+    ap.add_argument("--seed", type=int, default=None, help="default: the log's `seed` key (none = canonical)")
+    ap.add_argument("--terrain", help="terrain name (overrides the scenario's)")
+    ap.add_argument("--robot", help="default: the scenario's robot")
+    ap.add_argument("--out", help="default: RUN_DIR/run.mp4")
+    ap.add_argument("--fps", type=int, default=30)
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=360)
+    a = ap.parse_args(argv)
+    if not os.path.isfile(os.path.join(a.run_dir, "log.npz")):
+        print(f"wbcgen: video: {a.run_dir}: no log.npz", file=sys.stderr)
+        return 2
+    robot, t, q, period = resolve_run(a.run_dir, a.scenario, a.seed, a.terrain, a.robot)
+    out = a.out or os.path.join(a.run_dir, "run.mp4")
+    path = render(robot, t, q, period, out, a.fps, a.width, a.height)
+    return 0 if path else 1
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "--worker":
+        sys.exit(_worker(sys.argv[2]))
+    sys.exit(main())
