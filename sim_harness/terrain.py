@@ -462,6 +462,10 @@ def _slopes3d(seed) -> Terrain:
     Z = np.clip(Z * taper[None, :], 0.0, None)
     Z[0, 0] = 0.0
     hf = HField("terrain_slopes", x0, x1, y0, y1, Z)
+    # guarantee the 12 deg bound (a seed may stack a bump on the steepest knot): scale to <= 11.5 deg
+    steep = math.tan(math.radians(hf.max_slope_deg()))
+    if steep > math.tan(math.radians(11.5)):
+        hf = HField("terrain_slopes", x0, x1, y0, y1, Z * math.tan(math.radians(11.5)) / steep)
     feats = [{"name": "3-D slopes", "x_start": x0, "x_end": x1}]
     params = dict(hfield_x=(x0, x1), hfield_y=(y0, y1), cell=(dx, dy), knots=knots, lateral_wavelength=lam)
     return _assemble("towr_slopes3d", seed, [], [hf], [], x1 + 1.0, feats, [], params)
