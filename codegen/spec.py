@@ -168,6 +168,17 @@ class ControlSpec:
     base_pos_max: tuple[float, ...]
     base_rpy_min: tuple[float, ...]
     base_rpy_max: tuple[float, ...]
+    profiles: tuple = ()   # ((name, gains), ...): [gain_profiles.NAME] tables, each [gains] overridden
+
+    def gains_of(self, profile: str | None) -> dict:
+        """The gains of a profile (None or "default": [gains])."""
+        if profile in (None, "default"):
+            return self.gains
+        for name, g in self.profiles:
+            if name == profile:
+                return g
+        known = ", ".join(["default"] + [n for n, _ in self.profiles])
+        raise KeyError(f"unknown gain profile {profile!r} (known: {known})")
 
     def levels(self) -> list[list[TaskSpec]]:
         """Tasks grouped by level, levels in priority order, tasks in file order inside a level."""
@@ -229,6 +240,25 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     for key in gains_raw:
         if key not in GAIN_SIZES:
             raise WbcgenError(path, f"gains.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
+    profiles = []
+    profiles_raw = raw.get("gain_profiles", {})
+    if not isinstance(profiles_raw, dict):
+        raise WbcgenError(path, "gain_profiles", "must be tables [gain_profiles.NAME]")
+    for pname, table in profiles_raw.items():
+        where = f"gain_profiles.{pname}"
+        if not isinstance(table, dict):
+            raise WbcgenError(path, where, "must be a table of gains")
+        if not (pname.isidentifier() and pname.isascii()) or pname == "default":
+            raise WbcgenError(path, where, "a profile name is an ASCII identifier other than 'default'")
+        g = dict(gains)
+        for key, val in table.items():
+            if key not in GAIN_SIZES:
+                raise WbcgenError(path, f"{where}.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
+            x = _vector(path, table, key, GAIN_SIZES[key], None, where)
+            if any(e < 0 for e in x):
+                raise WbcgenError(path, f"{where}.{key}", "gains must be >= 0")
+            g[key] = np.array(x)
+        profiles.append((pname, g))
     limits = raw.get("limits", {})
     inf = float("inf")
     friction = _vector(path, limits, "friction", 1, 0.7, "limits")[0]
@@ -237,7 +267,7 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     return ControlSpec(
         period=period, regularization=_vector(path, control, "regularization", 1, 1e-6, "control")[0],
         damping=_vector(path, control, "damping", 1, 1e-8, "control")[0], controller=str(control.get("controller", "phqp")),
-        friction=friction, tasks=tuple(tasks), gains=gains,
+        friction=friction, tasks=tuple(tasks), gains=gains, profiles=tuple(profiles),
         base_pos_min=_vector(path, limits, "base_pos_min", 3, [-inf] * 3, "limits"),
         base_pos_max=_vector(path, limits, "base_pos_max", 3, [inf] * 3, "limits"),
         base_rpy_min=_vector(path, limits, "base_rpy_min", 3, [-inf] * 3, "limits"),

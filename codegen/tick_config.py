@@ -56,4 +56,6 @@ def config_context(model: RobotModel, spec, control) -> dict:
         base_pos_min=vec(control.base_pos_min), base_pos_max=vec(control.base_pos_max),
         base_rpy_min=vec(control.base_rpy_min), base_rpy_max=vec(control.base_rpy_max),
         gains={k: vec(v) for k, v in g.items()}, scalar_gains={k: _c_double(v[0]) for k, v in g.items()},
+        profiles=[dict(name=p, gains={k: vec(v) for k, v in pg.items()},
+                       scalar_gains={k: _c_double(v[0]) for k, v in pg.items()}) for p, pg in control.profiles],
         actuated_names=[b.name for b in actuated])

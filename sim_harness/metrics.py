@@ -12,8 +12,41 @@ METRIC_KEYS = [
     "fell", "fell_time_s", "ticks", "sim_seconds", "com_rms_err_m", "com_max_err_m",
     "min_normal_force_N", "qp_failures", "tick_us_median", "tick_us_max", "realtime_factor",
     "torque_clip_fraction", "wheel_contact_fraction", "com_rel_height_rms_err_m", "base_tilt_max_rad",
-    "wheel_rms_err_rad", "max_abs_torque_Nm",
+    "wheel_rms_err_rad", "max_abs_torque_Nm", "com_fwd_rms_err_m", "com_fwd_rms_err_flat_m",
+    "base_roll_pitch_max_rad",
 ]
+
+# Pass thresholds (issue 4 for the ch. 3 scenarios, issue 5 for the ch. 4 terrains); a scenario names one.
+THRESHOLDS = {
+    "ch3": {"fell": False, "min_normal_force_N": 0.0, "com_rms_err_m": 0.02, "qp_failures": 0},
+    "ch4": {"fell": False, "wheel_contact_fraction": 0.99, "com_fwd_rms_err_flat_m": 0.03,
+            "com_fwd_rms_err_m": 0.08, "com_rel_height_rms_err_m": 0.02, "qp_failures": 0,
+            "base_roll_pitch_max_rad": 0.35},
+}
+
+
+def failed_checks(m: dict, thresholds: dict) -> list[str]:
+    """The thresholds a run misses, one readable string each (empty: passed)."""
+    out = []
+    for key, limit in thresholds.items():
+        val = m.get(key)
+        if key == "fell":
+            if val:
+                out.append(f"fell at {m.get('fell_time_s')} s")
+        elif key == "min_normal_force_N":
+            if not val or any(x is None or x <= limit for x in val):
+                out.append(f"min_normal_force_N {val} not all > {limit}")
+        elif key == "wheel_contact_fraction":
+            if val is None or val < limit:
+                out.append(f"wheel_contact_fraction {val} < {limit}")
+        elif key == "qp_failures":
+            if val is None or val > limit:
+                out.append(f"qp_failures {val} > {limit}")
+        else:
+            vals = val if isinstance(val, list) else [val]
+            if any(x is None or x > limit for x in vals):
+                out.append(f"{key} {val} > {limit}")
+    return out
 
 
 def fell_now(q: np.ndarray, rpy: np.ndarray, nominal_base_height: float, ground_z: float = 0.0) -> bool:
@@ -49,8 +82,18 @@ def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float)
     sim_seconds = float(log["t"][-1] - log["t"][0] + log.get("period", 0.0)) if K else 0.0
     err = log["com"] - log["com_ref"]
     fn = log["fn"]
-    rel = log["com"][:, 2] - np.mean(log["contact_z"], axis=1) if fn.shape[1] else log["com"][:, 2]
-    rel_ref = log["com_ref"][:, 2] - log["ground_z"]
+    if "com_rel_z_ref" in log and K and np.all(np.isfinite(log["com_rel_z_ref"])):
+        rel, rel_ref = log["com_rel_z"], log["com_rel_z_ref"]          # p~_G[z] (4.18), ch. 4 scenarios
+    else:   # CoM height above the contacts against the reference above the ground
+        rel = log["com"][:, 2] - np.mean(log["contact_z"], axis=1) if fn.shape[1] else log["com"][:, 2]
+        rel_ref = log["com_ref"][:, 2] - log["ground_z"]
+    heading = log.get("heading")
+    if heading is None or not K:
+        fwd = err[:, 0] if K else np.zeros(0)
+    else:
+        fwd = np.sum(err[:, 0:2] * heading[:, 0:2], axis=1)
+    flat = log.get("flat")
+    flat = np.ones(K, bool) if flat is None else np.asarray(flat, bool)
     werr = log["wheel"] - log["wheel_ref"]
     n_tau = log["tau"].size
     return {
@@ -71,6 +114,9 @@ def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float)
         "base_tilt_max_rad": _f(np.max(tilt(log["q"]))) if K else None,
         "wheel_rms_err_rad": [_f(x) for x in np.sqrt(np.mean(werr ** 2, axis=0))] if K else [],
         "max_abs_torque_Nm": _f(np.max(np.abs(log["tau"]))) if n_tau else None,
+        "com_fwd_rms_err_m": _f(np.sqrt(np.mean(fwd ** 2))) if K else None,
+        "com_fwd_rms_err_flat_m": _f(np.sqrt(np.mean(fwd[flat] ** 2))) if K and np.any(flat) else None,
+        "base_roll_pitch_max_rad": _f(np.max(np.abs(log["rpy"][:, 0:2]))) if K else None,
     }
 
 

@@ -28,6 +28,7 @@ Choices the thesis leaves open (written down here, mirrored by the C tick):
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -75,9 +76,11 @@ class ControlModel:
         return self.S.shape[0]
 
 
-def load_control_model(robot: str) -> ControlModel:
+def load_control_model(robot: str, profile: str | None = None) -> ControlModel:
+    """The robot's control model; ``profile`` selects a [gain_profiles.NAME] of robot.toml."""
     spec = load_spec(os.path.join(REPO, "robots", robot, "robot.toml"))
     control = load_control(spec)
+    control = dataclasses.replace(control, gains=control.gains_of(profile))
     pm = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
     joints = list(pm.names)[2:]
     coupled = {c.joint for c in spec.couplings}
@@ -586,10 +589,10 @@ CONTROLLERS = ("pinv", "pwqp", "phqp", "phwqp")
 class ReferenceController:
     """``step(q, v, ref, t) -> (tau (na), info)`` for one of :data:`CONTROLLERS`."""
 
-    def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr"):
+    def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None):
         if kind not in CONTROLLERS:
             raise ValueError(f"unknown controller {kind!r}")
-        self.cm = load_control_model(robot)
+        self.cm = load_control_model(robot, profile)
         self.kind, self.projector = kind, projector
         self.actuated_joints = self.cm.actuated
 

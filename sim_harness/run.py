@@ -34,10 +34,15 @@ class ControllerUnavailable(RuntimeError):
     pass
 
 
-def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD):
+def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD, generator: str | None = None):
     """Controller by name for a robot (name or MujocoRobot). 'pd' is the harness' stand-in; the
-    others come from sim_harness.controllers.make(name, robot_name, period)."""
+    others come from sim_harness.controllers.make(name, robot_name, period). With a motion
+    ``generator`` ("wholebody" | "wheel", the ch. 4 scenarios) the controller runs behind it
+    (sim_harness/rolling.py)."""
     robot_name = robot if isinstance(robot, str) else robot.name
+    if generator is not None and name != "pd":
+        from .rolling import RollingController
+        return RollingController(robot_name, name, generator)
     if name == "pd":
         from .pd_controller import PDController
         return PDController(robot_name)
@@ -67,7 +72,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     scn = scenarios.get(scenario) if isinstance(scenario, str) else scenario
     seconds = scn.seconds if seconds is None else float(seconds)
     if robot is None:
-        robot = MujocoRobot(scn.robot)
+        robot = MujocoRobot(scn.robot, terrain=scn.terrain) if scn.terrain is not None else MujocoRobot(scn.robot)
     robot.reset("stand")
     scn.start(robot)
     substeps = max(1, int(round(scn.period / robot.dt)))
@@ -86,6 +91,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "qp_fail": np.zeros(n_ticks, bool), "qp_status_min": np.zeros(n_ticks, int),
         "tick_us": np.zeros(n_ticks), "step_wall_us": np.zeros(n_ticks), "clipped": np.zeros(n_ticks, int),
         "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
+        "com_rel_z": np.zeros(n_ticks), "com_rel_z_ref": np.full(n_ticks, np.nan),
+        "heading": np.zeros((n_ticks, 3)), "flat": np.ones(n_ticks, bool),
     }
     fell, fell_time, k_end = False, None, n_ticks
     wall0 = time.perf_counter()
@@ -111,6 +118,12 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         L["other_fn"][k] = robot.other_contact_force()
         L["ground_z"][k] = float(np.asarray(ref.get("ground_z", 0.0)).reshape(-1)[0])
         L["rpy"][k] = robot.base_rpy()
+        L["com_rel_z"][k] = scenarios.com_rel(robot)[2]
+        if "height" in ref:
+            L["com_rel_z_ref"][k] = float(ref["height"])
+        L["heading"][k] = [np.cos(scn.yaw0), np.sin(scn.yaw0), 0.0]
+        if scn.terrain is not None:
+            L["flat"][k] = bool(scn.terrain.flat(float(ref["com_pos"][0])))
         st = info.get("qp_status")
         if st is not None and len(st):
             L["qp_status_min"][k] = int(np.min(st))
@@ -133,11 +146,17 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     m = metrics_mod.compute(L, fell, fell_time, wall)
     m.update({"scenario": scn.name, "robot": scn.robot, "controller": getattr(controller, "name", type(controller).__name__),
               "period_s": period, "requested_seconds": seconds, "wall_seconds": wall,
-              "contacts": robot.contact_names})
+              "contacts": robot.contact_names, "seed": scn.seed})
+    m["failed_checks"] = metrics_mod.failed_checks(m, metrics_mod.THRESHOLDS[scn.thresholds])
+    m["passed"] = not m["failed_checks"]
     if out_dir is not None:
         os.makedirs(out_dir, exist_ok=True)
         meta = {"tau_joints": np.array(joints), "contact_names": np.array(robot.contact_names),
-                "joint_names": np.array(robot.joint_names), "period": np.array(period)}
+                "joint_names": np.array(robot.joint_names), "period": np.array(period),
+                "scenario": np.array(scn.name), "seed": np.array(-1 if scn.seed is None else scn.seed),
+                "robot": np.array(scn.robot)}
+        if scn.terrain is not None:
+            meta["features"] = np.array(json.dumps(getattr(scn.terrain, "features", [])))
         np.savez_compressed(os.path.join(out_dir, "log.npz"), **{**L, **meta})
         with open(os.path.join(out_dir, "metrics.json"), "w") as fh:
             json.dump(m, fh, indent=1)
@@ -159,12 +178,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controller", choices=CONTROLLERS, default=None,
                     help="default: the scenario's (pd = harness stand-in, not the thesis controller)")
     ap.add_argument("--seconds", type=float, default=None)
+    ap.add_argument("--seed", type=int, default=None, help="terrain / push seed (default: the canonical layout)")
     ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--video", action="store_true", help="also render DIR/run.mp4 (offscreen MuJoCo)")
     a = ap.parse_args(argv)
-    scn = scenarios.get(a.scenario)
+    scn = scenarios.get(a.scenario, seed=a.seed)
     name = a.controller or scn.controller
     try:
-        ctrl = make_controller(name, scn.robot, scn.period)
+        ctrl = make_controller(name, scn.robot, scn.period, scn.generator)
     except ControllerUnavailable as e:
         print(f"wbcgen: sim: {e}", file=sys.stderr)
         return 2
@@ -178,6 +199,13 @@ def main(argv: list[str] | None = None) -> int:
           + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
     for line in metrics_mod.summary_lines({k: m[k] for k in metrics_mod.METRIC_KEYS}):
         print(line)
+    print("PASSED" if m["passed"] else "FAILED: " + "; ".join(m["failed_checks"]))
+    if a.video:
+        from . import video
+        log = np.load(os.path.join(a.out, "log.npz"))
+        path = video.render(scn.robot, scn.terrain, log["q"], float(log["period"]), os.path.join(a.out, "run.mp4"))
+        if path:
+            print(f"video: {os.path.abspath(path)}")
     print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, "
           f"{', '.join(m.get('plots', []))})")
     return 0

@@ -23,6 +23,57 @@ import numpy as np
 CONTROL_PERIOD = 0.002  # thesis: 2 ms control period (MuJoCo timestep 1 ms -> 2 substeps)
 
 
+def com_rel(robot) -> np.ndarray:
+    """p~_G = R_b^T (p_G - p_b) (3, base frame) of a MujocoRobot: the CoM relative to the base (4.16)."""
+    from .mujoco_robot import quat_xyzw_to_R
+    q, _ = robot.state()
+    return quat_xyzw_to_R(q[3:7]).T @ (robot.com() - q[0:3])
+
+
+_SQUAT_CACHE: dict = {}
+
+
+def squat_height_table(robot_name: str, depths=np.linspace(0.0, 0.2, 9)) -> tuple[np.ndarray, np.ndarray]:
+    """(depths s, dh): how much p~_G[z] (the CoM above the base along z_b) changes when the base is
+    lowered by s over its wheels. Kinematics only (Pinocchio): each wheel centre is moved up by s in
+    the base frame from the stand posture (legs' own joints, Gauss-Newton), then p~_G is measured. The
+    planner uses it to turn the known obstacle clearances into the altitude reference of (4.31)."""
+    if robot_name in _SQUAT_CACHE:
+        return _SQUAT_CACHE[robot_name]
+    import pinocchio as pin
+    from . import motion_reference as MR
+    from . import reference as R
+    cm = R.load_control_model(robot_name)
+    pm = cm.pmodel
+    data = pm.createData()
+    _, legs, _ = MR.joint_groups(cm)
+    q0 = np.r_[np.zeros(6), 1.0, cm.q_stand]
+    out = []
+    q = q0.copy()
+    for s in depths:          # continuation: each depth starts from the previous solution
+        for _ in range(100):
+            qp = R.pinocchio_q(cm, q)
+            pin.framesForwardKinematics(pm, data, qp)
+            pin.computeJointJacobians(pm, data, qp)
+            err, rows = [], []
+            for c, fid, p0 in zip(cm.contacts, cm.contact_frames, cm.wheel_rel_nominal):
+                err.append(p0 + np.array([0.0, 0.0, s]) - data.oMf[fid].translation)
+                rows.append(pin.getFrameJacobian(pm, data, fid, pin.LOCAL_WORLD_ALIGNED)[0:3][:, legs])
+            e = np.concatenate(err)
+            if np.max(np.abs(e)) < 1e-10:
+                break
+            Jl = np.vstack(rows)
+            dq = np.linalg.solve(Jl.T @ Jl + 1e-9 * np.eye(len(legs)), Jl.T @ e)
+            for k, iv in enumerate(legs):
+                q[iv + 1] += dq[k]
+        else:
+            raise RuntimeError(f"{robot_name}: squat {s} m: leg inverse kinematics did not converge")
+        out.append(pin.centerOfMass(cm.pquad, cm.pquad.createData(), R.pinocchio_q(cm, q))[2])
+    res = (np.asarray(depths, float), np.asarray(out) - out[0])
+    _SQUAT_CACHE[robot_name] = res
+    return res
+
+
 def quintic_ramp(tau: float) -> tuple[float, float, float]:
     """s, s', s'' of the quintic smoothstep 10 t^3 - 15 t^4 + 6 t^5 on [0, 1] (clamped outside)."""
     if tau <= 0.0:
@@ -89,6 +140,12 @@ class Scenario:
     description: str = ""
     trip: SmoothTrip | None = None
     pushes: list = field(default_factory=list)  # (t_start, duration, force_world (3))
+    # ch. 4: the CoM height above the base along z_b, p~_G[z] = height0 + height_profile(x_ref)
+    height_profile: object = None   # callable x -> (dh, dh/dx, d2h/dx2), or None (constant)
+    generator: str | None = None    # "wholebody" | "wheel": run through sim_harness.rolling
+    terrain: object = None          # sim_harness.terrain.Terrain, or None (flat floor)
+    seed: int | None = None
+    thresholds: str = "ch3"         # key of metrics.THRESHOLDS
 
     # filled by start()
     com0: np.ndarray | None = None
@@ -96,6 +153,7 @@ class Scenario:
     wheel_scale: np.ndarray | None = None  # s / r per wheel contact
     q_stand: np.ndarray | None = None
     yaw0: float = 0.0
+    height0: float = 0.0
 
     def start(self, robot) -> None:
         """Record the initial CoM, wheel angles and nominal posture on a MujocoRobot (after reset)."""
@@ -110,6 +168,7 @@ class Scenario:
         qs = robot.spec["nominal"].get("q_stand", {})
         self.q_stand = np.array([float(qs.get(n, 0.0)) for n in robot.joint_names])
         self.yaw0 = float(robot.base_rpy()[2])
+        self.height0 = float(com_rel(robot)[2])
         self._pushed = [False] * len(self.pushes)
 
     def events(self, robot, t: float) -> None:
@@ -136,16 +195,25 @@ class Scenario:
             "base_rpy": np.array([0.0, 0.0, self.yaw0]),
             "base_omega": np.zeros(3),
             "q_stand": self.q_stand.copy(),
-            "ground_z": np.zeros(1),
+            "ground_z": np.zeros(1) if self.terrain is None else np.array([self.terrain.height(
+                *(self.com0[0:2] + d * heading[0:2]))]),
+            **self.height_reference(d, dv, da),
         }
 
+    def height_reference(self, d: float, dv: float, da: float) -> dict:
+        """p~_G[z] reference and its rates along the trip (chain rule through x_ref(t))."""
+        if self.height_profile is None:
+            return {"height": self.height0, "height_vel": 0.0, "height_acc": 0.0}
+        h, dh, ddh = self.height_profile(d)
+        return {"height": self.height0 + h, "height_vel": dh * dv, "height_acc": ddh * dv * dv + dh * da}
 
-def _towr_stand() -> Scenario:
+
+def _towr_stand(seed: int | None = None) -> Scenario:
     return Scenario("towr_stand", "towr_isir", 5.0, "phqp",
                     description="TowrISIR stands still: hold the CoM at its initial position")
 
 
-def _towr_roll_flat() -> Scenario:
+def _towr_roll_flat(seed: int | None = None) -> Scenario:
     # stand 1 s; quintic speed ramp 0 -> 1 m/s in 1 s (0.5 m), 4 m at 1 m/s, ramp down (0.5 m):
     # stop at 5 m at t = 7 s; 1 s more to settle
     return Scenario("towr_roll_flat", "towr_isir", 8.0, "phqp",   # issue 4: P-HQP, centroidal level above the wheels
@@ -153,9 +221,105 @@ def _towr_roll_flat() -> Scenario:
                     trip=SmoothTrip(t0=1.0, distance=5.0, speed=1.0, ta=1.0))
 
 
+# ---- thesis ch. 4.5: rolling over rough terrain ---------------------------------------------------
+
+SQUAT_MARGIN = 0.015      # m of clearance kept between the base top and an obstacle's underside
+SQUAT_LEAD = 1.0          # m of CoM travel over which the squat is entered / left (quintic in x)
+BASE_HALF_LENGTH = 0.38   # the base box spans x +-0.38 around the base origin (robots/towr_isir)
+WHEEL_X = 0.455           # wheel centres at x_b +-0.455 at the stand posture
+
+
+def squat_profile(robot_name: str, terrain, base_top: float):
+    """x -> (dh, dh', dh'') of p~_G[z] for the obstacles the planner knows (terrain.squat_info: the
+    bar's / desk's x extent and underside height): over each zone, widened by the base half length,
+    the base is lowered by the depth that keeps its top SQUAT_MARGIN under the underside where the
+    wheels stand highest; the depth is entered and left over SQUAT_LEAD (C2 quintic in x). The depth is
+    mapped to p~_G[z] through :func:`squat_height_table`."""
+    depths, dh = squat_height_table(robot_name)
+    zones = []
+    for z in getattr(terrain, "squat_info", []):
+        x0, x1 = z["x_start"] - BASE_HALF_LENGTH, z["x_end"] + BASE_HALF_LENGTH
+        xs = np.linspace(x0, x1, 60)
+        ground = max(0.5 * (terrain.height(x - WHEEL_X, 0.0) + terrain.height(x + WHEEL_X, 0.0)) for x in xs)
+        depth = base_top + ground - z["underside_z"] + SQUAT_MARGIN
+        if depth > depths[-1]:
+            raise ValueError(f"{terrain.name}: obstacle {z['name']} needs a {depth:.3f} m squat, more than "
+                             f"the {depths[-1]:.3f} m the legs reach")
+        if depth > 0:
+            zones.append((x0, x1, float(np.interp(depth, depths, dh))))
+
+    def profile(x: float) -> tuple[float, float, float]:
+        h = dh1 = dh2 = 0.0
+        for x0, x1, amp in zones:
+            if x < x0 - SQUAT_LEAD or x > x1 + SQUAT_LEAD:
+                continue
+            if x < x0:
+                s, ds, dds = quintic_ramp((x - (x0 - SQUAT_LEAD)) / SQUAT_LEAD)
+                sgn = 1.0
+            elif x > x1:
+                s, ds, dds = quintic_ramp((x1 + SQUAT_LEAD - x) / SQUAT_LEAD)
+                sgn = -1.0
+            else:
+                s, ds, dds = 1.0, 0.0, 0.0
+                sgn = 1.0
+            h += amp * s
+            dh1 += amp * sgn * ds / SQUAT_LEAD
+            dh2 += amp * dds / SQUAT_LEAD ** 2
+        return h, dh1, dh2
+
+    return profile
+
+
+def _rough(name: str, seed, generator: str, controller: str, description: str, speed: float = 1.0,
+           pushes=()) -> Scenario:
+    from . import terrain as terrain_mod
+    from .mujoco_robot import load_spec
+    t = terrain_mod.build(name, seed)
+    spec = load_spec("towr_isir")
+    base_top = float(spec["nominal"]["base_height"]) + 0.1     # base box half height 0.1
+    trip = SmoothTrip(t0=1.0, distance=float(t.length), speed=speed, ta=1.0)
+    return Scenario(name, "towr_isir", trip.t3 + 1.0, controller, description=description, trip=trip,
+                    pushes=list(pushes), height_profile=squat_profile("towr_isir", t, base_top),
+                    generator=generator, terrain=t, seed=seed, thresholds="ch4")
+
+
+def _towr_artificial(seed: int | None = None) -> Scenario:
+    # thesis 4.5.1: pseudo-inverse PIC with the wheel motion generator of 4.2; lateral push 180 N for
+    # 0.2 s at t = 9 s (seeded: 160-200 N, either side, t 8.7-9.3 s)
+    rng = np.random.default_rng(seed) if seed is not None else None
+    f, t0 = 180.0, 9.0
+    if rng is not None:
+        f = float(rng.uniform(160.0, 200.0)) * float(rng.choice([-1.0, 1.0]))
+        t0 = float(rng.uniform(8.7, 9.3))
+    return _rough("towr_artificial", seed, "wheel", "pinv",
+                  "Fig. 4.4: platform with a bump under a bar (squat), stones, lateral push, hollow, two stairs",
+                  pushes=[(t0, 0.2, [0.0, f, 0.0])])
+
+
+def _towr_slopes3d(seed: int | None = None) -> Scenario:
+    # thesis 4.5.2: pseudo-inverse PIC with the wheel motion generator
+    return _rough("towr_slopes3d", seed, "wheel", "pinv", "Fig. 4.6: continuous 3-D terrain of slopes")
+
+
+def _towr_altitude(seed: int | None = None) -> Scenario:
+    # thesis 4.5.3: P-HQP with the whole-body motion generator of 4.3
+    return _rough("towr_altitude", seed, "wholebody", "phqp",
+                  "Fig. 4.8: 0.8 m of altitude: slope with stones, stair, desk with a bump (squat), down again")
+
+
+def _towr_asymmetric(seed: int | None = None) -> Scenario:
+    # thesis 4.5.4: P-HQP with the whole-body motion generator
+    return _rough("towr_asymmetric", seed, "wholebody", "phqp",
+                  "Fig. 4.10: slope rising forward and sideways, then a platform under the right wheels only")
+
+
 REGISTRY = {
     "towr_stand": _towr_stand,
     "towr_roll_flat": _towr_roll_flat,
+    "towr_artificial": _towr_artificial,
+    "towr_slopes3d": _towr_slopes3d,
+    "towr_altitude": _towr_altitude,
+    "towr_asymmetric": _towr_asymmetric,
 }
 
 
@@ -163,7 +327,11 @@ def names() -> list[str]:
     return sorted(REGISTRY)
 
 
-def get(name: str) -> Scenario:
+def get(name: str, seed: int | None = None) -> Scenario:
+    """A fresh scenario; ``seed`` randomizes the terrain and the pushes of the ch. 4 scenarios (None:
+    the canonical layout; the ch. 3 scenarios on flat ground ignore it)."""
     if name not in REGISTRY:
         raise KeyError(f"unknown scenario {name!r} (known: {', '.join(names())})")
-    return REGISTRY[name]()
+    scn = REGISTRY[name](seed)
+    scn.seed = seed
+    return scn

@@ -27,14 +27,19 @@ def build_library(robot: str) -> str:
 
 
 class GeneratedTick:
-    def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr"):
+    """``profile``: a robot.toml [gain_profiles.NAME], compiled as ``<robot>_wbc_config_NAME``."""
+
+    def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None):
+        from .ctick import Config
         self.robot = robot
-        self.cm = R.load_control_model(robot)
+        self.cm = R.load_control_model(robot, profile)
         self.lib = ct.CDLL(build_library(robot))
-        self.step_fn = getattr(self.lib, f"{robot}_wbc_step")
+        cname = f"{robot}_wbc_config" + ("" if profile in (None, "default") else f"_{profile}")
+        self.config = Config.in_dll(self.lib, cname)
+        self.step_fn = getattr(self.lib, f"{robot}_wbc_step_with")
         self.step_fn.restype = ct.c_int
-        self.step_fn.argtypes = [PD, PD, ct.POINTER(Reference), ct.POINTER(Settings), ct.c_void_p, ct.c_size_t,
-                                 PD, ct.POINTER(Info)]
+        self.step_fn.argtypes = [ct.POINTER(Config), PD, PD, ct.POINTER(Reference), ct.POINTER(Settings), ct.c_void_p,
+                                 ct.c_size_t, PD, ct.POINTER(Info)]
         size_fn = getattr(self.lib, f"{robot}_wbc_work_size")
         size_fn.restype = ct.c_size_t
         self.work = np.zeros(size_fn() // 8 + 1)
@@ -53,7 +58,8 @@ class GeneratedTick:
         v = np.ascontiguousarray(v, dtype=float)
         info = Info()
         t0 = time.perf_counter()
-        st = self.step_fn(q.ctypes.data_as(PD), v.ctypes.data_as(PD), ct.byref(r), ct.byref(self.settings),
+        st = self.step_fn(ct.byref(self.config), q.ctypes.data_as(PD), v.ctypes.data_as(PD), ct.byref(r),
+                          ct.byref(self.settings),
                           self.work.ctypes.data, self.work.nbytes, self.tau.ctypes.data_as(PD), ct.byref(info))
         dt = time.perf_counter() - t0
         return dict(tau=self.tau.copy(), status=st, message=self.lib.wbc_tick_status_message(st).decode(),

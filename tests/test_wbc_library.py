@@ -47,6 +47,7 @@ def test_sanitized_tick_runs_clean(tmp_path):
     robot = "towr_isir_arm"
     gen = f"{REPO}/generated_c/{robot}"
     sources = [f"{gen}/{robot}_wbc_step.c", *glob.glob(f"{gen}/src/{robot}_wbc_kernels.c"),
+               *glob.glob(f"{gen}/src/{robot}_motion.c"),
                *glob.glob(f"{REPO}/runtime_c/src/*.c")]
     exe = tmp_path / "tick_asan"
     subprocess.run(["clang", "-O1", "-g", "-std=c99", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",

@@ -17,6 +17,8 @@ extern "C" {
 
 /* The robot's constant controller data (robot.toml, URDF limits). */
 extern const wbc_config towr_isir_wbc_config;
+/* Gain profile 'rough_terrain' (robot.toml [gain_profiles.rough_terrain]): the same config, other gains. */
+extern const wbc_config towr_isir_wbc_config_rough_terrain;
 
 /* Bytes of work memory towr_isir_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
  * once before the first tick: it carries the QP warm starts). */
@@ -28,6 +30,12 @@ size_t towr_isir_wbc_work_size(void);
 int towr_isir_wbc_step(const double *q, const double *v, const wbc_reference *ref,
                         const wbc_tick_settings *settings, void *work, size_t work_size,
                         double *tau_out, wbc_tick_info *info);
+
+/* The same tick with another config: a gain profile above, or a caller's copy of towr_isir_wbc_config
+ * with other gains or limits (sizes must match: WBC_TICK_INVALID_CONFIG otherwise). */
+int towr_isir_wbc_step_with(const wbc_config *config, const double *q, const double *v,
+                             const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
+                             size_t work_size, double *tau_out, wbc_tick_info *info);
 
 
 #include "wbc_motion.h"

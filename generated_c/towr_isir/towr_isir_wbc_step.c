@@ -41,6 +41,7 @@ static const double v_max[16] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0
 static const double tau_max[16] = { 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0 };
 static const double wheel_rel_nominal[12] = { 0.454999999999953, 0.25, -0.3661927343097128, 0.454999999999953, -0.25, -0.3661927343097128, -0.454999999999953, 0.25, -0.3661927343097128, -0.454999999999953, -0.25, -0.3661927343097128 };
 
+
 const wbc_config towr_isir_wbc_config = {
     22, 16, 4, 4, 0, 2,
     act_v, wheel_v, task_type, task_level, task_weight, task_frame,
@@ -58,6 +59,26 @@ const wbc_config towr_isir_wbc_config = {
     0.0, 0.0,
     0.0, 0.0
 };
+
+/* gain profile 'rough_terrain' of robot.toml [gain_profiles.rough_terrain] */
+const wbc_config towr_isir_wbc_config_rough_terrain = {
+    22, 16, 4, 4, 0, 2,
+    act_v, wheel_v, task_type, task_level, task_weight, task_frame,
+    q_lower, q_upper, v_max, tau_max, wheel_rel_nominal,
+    0.002, 1e-06, 1e-10, 0.7,
+    { -1000.0, -1000.0, 0.25 }, { 1000.0, 1000.0, 0.6 },
+    { -0.5, -0.5, -3.1416 }, { 0.5, 0.5, 3.1416 },
+    { 9000.0, 9000.0, 0.0 }, { 1900.0, 1900.0, 0.0 }, { 20.0, 20.0, 20.0 },
+    10.0, 1.0,
+    { 1500.0, 0.0, 0.0 }, { 150.0, 0.0, 30.0 },
+    { 0.0, 0.0, 0.0 }, { 0.0, 0.0, 0.0 },
+    { 600.0, 0.0, 0.0 }, { 60.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }, { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    200.0, 5.0, 0.1,
+    9000.0, 1900.0,
+    600.0, 60.0
+};
+
 
 /* Work layout: [kernel outputs | kernel w | kernel iw | tick work], each block 8-byte aligned. */
 #define TOWR_ISIR_N_OUT 17
@@ -87,6 +108,13 @@ int towr_isir_wbc_step(const double *q, const double *v, const wbc_reference *re
                         const wbc_tick_settings *settings, void *work, size_t work_size,
                         double *tau_out, wbc_tick_info *info)
 {
+    return towr_isir_wbc_step_with(&towr_isir_wbc_config, q, v, ref, settings, work, work_size, tau_out, info);
+}
+
+int towr_isir_wbc_step_with(const wbc_config *config, const double *q, const double *v,
+                             const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
+                             size_t work_size, double *tau_out, wbc_tick_info *info)
+{
     const casadi_real *arg[2];
     casadi_real *res[TOWR_ISIR_N_OUT];
     size_t n_w, n_iw, off = 0, head;
@@ -94,7 +122,14 @@ int towr_isir_wbc_step(const double *q, const double *v, const wbc_reference *re
     double *outs;
     wbc_kernel_outputs K;
     int i;
-    if (q == NULL || v == NULL || work == NULL || tau_out == NULL || ref == NULL) return WBC_TICK_NULL_INPUT;
+    if (config == NULL || q == NULL || v == NULL || work == NULL || tau_out == NULL || ref == NULL) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    if (config->nv != towr_isir_wbc_config.nv || config->na != towr_isir_wbc_config.na ||
+        config->nc != towr_isir_wbc_config.nc || config->nw != towr_isir_wbc_config.nw ||
+        config->nf != towr_isir_wbc_config.nf || config->ntask != towr_isir_wbc_config.ntask) {
+        return WBC_TICK_INVALID_CONFIG;
+    }
     if (work_size < towr_isir_wbc_work_size()) return WBC_TICK_WORK_TOO_SMALL;
     kernel_work(&n_w, &n_iw);
     outs = (double *)work;
@@ -116,7 +151,7 @@ int towr_isir_wbc_step(const double *q, const double *v, const wbc_reference *re
     K.JG_dot_v = res[6]; K.com = res[7]; K.com_vel_k = res[8]; K.R_b = res[9]; K.p_b = res[10];
     K.wheel_rel = res[11]; K.J_rel = res[12]; K.frame_p = res[13]; K.frame_R = res[14];
     K.frame_J = res[15]; K.frame_Jdot_v = res[16];
-    return wbc_tick_from_kernels(&towr_isir_wbc_config, &K, q, v, ref, settings, base + head,
+    return wbc_tick_from_kernels(config, &K, q, v, ref, settings, base + head,
                                  work_size - head, tau_out, info);
 }
 

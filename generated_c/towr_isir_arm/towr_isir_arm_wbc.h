@@ -29,6 +29,12 @@ int towr_isir_arm_wbc_step(const double *q, const double *v, const wbc_reference
                         const wbc_tick_settings *settings, void *work, size_t work_size,
                         double *tau_out, wbc_tick_info *info);
 
+/* The same tick with another config: a gain profile above, or a caller's copy of towr_isir_arm_wbc_config
+ * with other gains or limits (sizes must match: WBC_TICK_INVALID_CONFIG otherwise). */
+int towr_isir_arm_wbc_step_with(const wbc_config *config, const double *q, const double *v,
+                             const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
+                             size_t work_size, double *tau_out, wbc_tick_info *info);
+
 
 #include "wbc_motion.h"
 
