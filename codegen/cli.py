@@ -4,6 +4,8 @@
     wbcgen build DIR
     wbcgen check URDF [--spec robot.toml] [--frames F1,F2] [--samples N]
     wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp
+    wbcgen sweep SCENARIO --seeds N [--jobs J] [--controller C] [--seconds T] [--out DIR]
+    wbcgen video RUN_DIR [--scenario S] [--seed N] [--out FILE]
 
 Bad input ends with one line on stderr naming the file, the element and the problem, and exit code 2.
 """
@@ -89,6 +91,16 @@ def cmd_sim(args) -> int:
     return run.main(args.rest)
 
 
+def cmd_sweep(args) -> int:
+    from sim_harness import sweep
+    return sweep.main(args.rest)
+
+
+def cmd_video(args) -> int:
+    from sim_harness import video
+    return video.main(args.rest)
+
+
 def cmd_bench(args) -> int:
     if args.what == "dynamics":
         from sim_harness.bench import dynamics
@@ -134,6 +146,13 @@ def parser() -> argparse.ArgumentParser:
     si = sub.add_parser("sim", help="run a MuJoCo scenario: SCENARIO --out DIR [--controller C] [--seconds T]")
     si.add_argument("rest", nargs=argparse.REMAINDER)
     si.set_defaults(func=cmd_sim)
+    sw = sub.add_parser("sweep", help="run a scenario over seeds in parallel: SCENARIO --seeds N [--jobs J] "
+                                      "[--controller C] [--seconds T] [--out DIR]")
+    sw.add_argument("rest", nargs=argparse.REMAINDER)
+    sw.set_defaults(func=cmd_sweep)
+    vi = sub.add_parser("video", help="render RUN_DIR/log.npz to RUN_DIR/run.mp4 [--scenario S] [--seed N]")
+    vi.add_argument("rest", nargs=argparse.REMAINDER)
+    vi.set_defaults(func=cmd_video)
     be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT")
     be.add_argument("what", choices=["dynamics", "qp", "tick"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
@@ -142,7 +161,11 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in ("sweep", "video"):   # their own argparse (so `wbcgen sweep --help` is theirs)
+        args = argparse.Namespace(rest=argv[1:], func=cmd_sweep if argv[0] == "sweep" else cmd_video)
+    else:
+        args = parser().parse_args(argv)
     try:
         return args.func(args)
     except WbcgenError as exc:

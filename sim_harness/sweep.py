@@ -1,0 +1,150 @@
+"""Seed sweep of a scenario: `wbcgen sweep SCENARIO --seeds N [--jobs J] [--controller C] [--seconds T]
+[--out DIR] [--first S]`.
+
+Runs the scenario for seeds S .. S+N-1 (default S = 0) in parallel local processes (ProcessPoolExecutor,
+spawn start method, default J = os.cpu_count()), each exactly as `wbcgen sim` would:
+
+    scn = scenarios.get(name, seed=s)
+    ctrl = run.make_controller(controller or scn.controller, scn.robot, scn.period)
+    m = run.run(scn, ctrl, seconds, DIR/seed_<s>, plots=False)
+
+A seed succeeds when m["passed"] (the scenario's thresholds, metrics.py). One line per seed as it
+finishes (passed / FAILED with the failed checks, fell, key metrics), then "k/N passed"; DIR/sweep.json
+keeps every seed's result. Exit code 0 when every seed passed, 1 otherwise, 2 on bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import sys
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# printed when present in the metrics (None / missing ones are skipped)
+KEY_METRICS = [
+    ("com_fwd_rms_err_flat_m", "fwd rms flat", "m"), ("com_fwd_rms_err_m", "fwd rms", "m"),
+    ("com_rms_err_m", "com rms", "m"), ("com_rel_height_rms_err_m", "rel-z rms", "m"),
+    ("wheel_contact_fraction", "contact", ""), ("base_roll_pitch_max_rad", "tilt max", "rad"),
+    ("qp_failures", "qp fail", ""), ("sim_seconds", "sim", "s"),
+]
+
+
+def run_seed(name: str, seed: int, controller: str | None, seconds: float | None, out_dir: str | None) -> dict:
+    """One seed, in the calling process; never raises (errors come back in "error")."""
+    t0 = time.perf_counter()
+    res = {"seed": seed, "passed": False, "failed_checks": [], "fell": None, "error": None, "out": out_dir,
+           "metrics": {}}
+    try:
+        from . import run, scenarios
+        scn = scenarios.get(name, seed=seed)
+        cname = controller or scn.controller
+        ctrl = run.make_controller(cname, scn.robot, scn.period)
+        if not hasattr(ctrl, "name"):
+            try:
+                ctrl.name = cname
+            except AttributeError:
+                pass
+        m = run.run(scn, ctrl, seconds, out_dir, plots=False)
+        if "passed" in m:
+            res["passed"] = bool(m["passed"])
+        else:   # metrics without the pass/fail verdict: count "did not fall" only, and say so
+            res["passed"] = not m.get("fell", True)
+            res["failed_checks"] = ["(metrics have no 'passed' key: judged on 'fell' only)"]
+        res["failed_checks"] = list(m.get("failed_checks", res["failed_checks"]))
+        res["fell"] = bool(m.get("fell"))
+        res["fell_time_s"] = m.get("fell_time_s")
+        res["controller"] = cname
+        res["metrics"] = {k: m.get(k) for k, _, _ in KEY_METRICS if m.get(k) is not None}
+    except Exception as e:  # noqa: BLE001 - a crashed seed is a failed seed, the sweep goes on
+        res["error"] = f"{type(e).__name__}: {e}"
+        res["traceback"] = traceback.format_exc()
+    res["wall_s"] = time.perf_counter() - t0
+    return res
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, list):
+        return "[" + ",".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def line(res: dict) -> str:
+    """One human line per seed."""
+    s = f"seed {res['seed']:>3}: "
+    if res.get("error"):
+        return s + f"ERROR {res['error']}"
+    s += "passed" if res["passed"] else "FAILED"
+    if res.get("fell"):
+        s += f", fell at {_fmt(res.get('fell_time_s'))} s"
+    mets = [f"{label} {_fmt(res['metrics'][k])}{unit}" for k, label, unit in KEY_METRICS if k in res["metrics"]]
+    if mets:
+        s += " | " + ", ".join(mets)
+    if not res["passed"] and res.get("failed_checks"):
+        s += " | failed: " + "; ".join(res["failed_checks"])
+    return s + f" ({res['wall_s']:.1f} s wall)"
+
+
+def sweep(name: str, seeds: list[int], controller: str | None = None, seconds: float | None = None,
+          out: str | None = None, jobs: int | None = None, echo=print) -> list[dict]:
+    """Run every seed (jobs processes; jobs 1 = in this process); returns the results sorted by seed."""
+    jobs = max(1, min(int(jobs or os.cpu_count() or 1), len(seeds)))
+    dirs = {s: (os.path.join(out, f"seed_{s}") if out else None) for s in seeds}
+    results = []
+    if jobs == 1:
+        for s in seeds:
+            r = run_seed(name, s, controller, seconds, dirs[s])
+            echo(line(r))
+            results.append(r)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as ex:
+            futs = {ex.submit(run_seed, name, s, controller, seconds, dirs[s]): s for s in seeds}
+            for f in as_completed(futs):
+                try:
+                    r = f.result()
+                except Exception as e:  # noqa: BLE001 - a worker died (segfault in C, OOM)
+                    r = {"seed": futs[f], "passed": False, "failed_checks": [], "fell": None, "metrics": {},
+                         "error": f"worker died: {type(e).__name__}: {e}", "wall_s": 0.0, "out": dirs[futs[f]]}
+                echo(line(r))
+                results.append(r)
+    results.sort(key=lambda r: r["seed"])
+    k = sum(bool(r["passed"]) for r in results)
+    echo(f"{name}: {k}/{len(results)} passed" + (f" (controller {controller})" if controller else ""))
+    if out:
+        os.makedirs(out, exist_ok=True)
+        with open(os.path.join(out, "sweep.json"), "w") as fh:
+            json.dump({"scenario": name, "controller": controller, "seconds": seconds, "passed": k,
+                       "total": len(results), "results": results}, fh, indent=1, default=str)
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    from . import run, scenarios
+    ap = argparse.ArgumentParser(prog="wbcgen sweep", description="run a scenario over seeds in parallel")
+    ap.add_argument("scenario", choices=scenarios.names())
+    ap.add_argument("--seeds", type=int, required=True, help="number of seeds N (seeds FIRST .. FIRST+N-1)")
+    ap.add_argument("--first", type=int, default=0, help="first seed (default 0)")
+    ap.add_argument("--jobs", type=int, default=None, help="parallel processes (default: os.cpu_count())")
+    ap.add_argument("--controller", choices=run.CONTROLLERS, default=None, help="default: the scenario's")
+    ap.add_argument("--seconds", type=float, default=None, help="default: the scenario's duration")
+    ap.add_argument("--out", default=None, help="default: out/sweep/SCENARIO (per seed: seed_<s>/)")
+    a = ap.parse_args(argv)
+    if a.seeds < 1:
+        print("wbcgen: sweep: --seeds must be >= 1", file=sys.stderr)
+        return 2
+    out = a.out or os.path.join(REPO, "out", "sweep", a.scenario + (f"_{a.controller}" if a.controller else ""))
+    seeds = list(range(a.first, a.first + a.seeds))
+    jobs = max(1, min(int(a.jobs or os.cpu_count() or 1), len(seeds)))
+    print(f"sweep {a.scenario}: seeds {seeds[0]}..{seeds[-1]}, {jobs} processes, outputs in {out}/")
+    results = sweep(a.scenario, seeds, a.controller, a.seconds, out, jobs)
+    return 0 if all(r["passed"] for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
