@@ -47,6 +47,17 @@ TRACK_HALF_WIDTH = 1.0        # platforms / heightfields span |y| <= 1.0: wheels
 POST_Y = 0.70                 # bar / desk supports: centre |y| = 0.70, half width 0.025 -> |y| in [0.675, 0.725]
 CANONICAL_SEED = 2020         # internal RNG seed of the canonical (seed None) stones / bumps
 BASE_TOP_NOMINAL = 0.541      # TowrISIR base box top above the ground at the stand posture (0.441 + 0.1)
+WHEEL_X = 0.455               # wheel centres at x_base +- 0.455 (stand posture)
+BASE_HALF_LENGTH = 0.38       # base box half length (x)
+# Obstacle undersides above the local ground. The brief asked for ~0.08-0.12 m squats, but TowrISIR's
+# legs (thigh up, shank down, knee above the hip) lower the base by at most ~0.075 m with the wheels
+# kept under the hips (leg IK of sim_harness.scenarios.squat_height_table fails at 0.08 m; its table,
+# and hence the planner, stops at 0.065 m, which includes a 0.015 m margin). So the bars and the desk
+# ask for a squat of 0.03-0.05 m (+ what the bump under them adds): still a collision without squatting.
+BAR_CLEARANCE_ART = 0.53      # towr_artificial bar over a 5 cm bump: squat ~0.036 m (0.011 + bump lift 0.025)
+BAR_CLEARANCE_ALT = 0.51      # towr_altitude bar on the floor: squat 0.031 m
+DESK_CLEARANCE = 0.51         # towr_altitude desk over a 3 cm bump: squat 0.046 m (0.031 + bump lift 0.015),
+                              # more than the bar, as in the thesis ("squats down more", stage 5)
 
 _SURF = f'contype="1" conaffinity="1" condim="3" friction="{FRICTION}" group="2"'
 
@@ -257,7 +268,15 @@ def _assemble(name, seed, boxes, hfields, squat_info, length, features, stones, 
         wb += '<body name="terrain_obstacles">' + "".join(obst) + "</body>"
     assets = _assets() + "".join(hf.asset_xml() for hf in hfields)
     zones = [(z["x_start"], z["x_end"], z["clearance_z_rel"]) for z in squat_info]
-    return Terrain(name, seed, assets, wb, zones, length, features, boxes, hfields, squat_info, stones, params)
+    t = Terrain(name, seed, assets, wb, zones, length, features, boxes, hfields, squat_info, stones, params)
+    for z in squat_info:
+        # how much the base top must drop: nominal top + the highest mean wheel height (both axles on the
+        # track centre line) while the base box overlaps the obstacle - the underside (no margin)
+        xs = np.linspace(z["x_start"] - BASE_HALF_LENGTH, z["x_end"] + BASE_HALF_LENGTH, 200)
+        lift = max(0.5 * (t.height(x - WHEEL_X, 0.0) + t.height(x + WHEEL_X, 0.0)) for x in xs) - z["ground_z"]
+        z["ground_lift"] = float(lift)
+        z["required_squat_m"] = float(BASE_TOP_NOMINAL + lift - z["clearance_z_rel"])
+    return t
 
 
 def _rng(seed):
@@ -343,7 +362,7 @@ def _bar(prefix, x, ground_z, clearance, posts_ground_z=None) -> tuple[list[Box]
                          (hb, hb, (under - gz) / 2), 0.0, "terrain_obstacle", "obstacle"))
     info = {"name": prefix, "x_start": x - hb, "x_end": x + hb, "clearance_z_rel": clearance,
             "underside_z": under, "ground_z": ground_z,
-            "required_squat_m": BASE_TOP_NOMINAL - clearance}
+            "required_squat_m": None}
     return boxes, info
 
 
@@ -359,7 +378,7 @@ def _desk(prefix, x0, x1, ground_z, clearance) -> tuple[list[Box], dict]:
                              (0.025, 0.025, (under - ground_z) / 2), 0.0, "terrain_obstacle", "obstacle"))
     info = {"name": prefix, "x_start": x0, "x_end": x1, "clearance_z_rel": clearance,
             "underside_z": under, "ground_z": ground_z,
-            "required_squat_m": BASE_TOP_NOMINAL - clearance}
+            "required_squat_m": None}
     return boxes, info
 
 
@@ -382,9 +401,10 @@ def _artificial(seed) -> Terrain:
     # stage 2: cosine bump 5 cm x 1.0 m (max slope 9 deg), the bar above its crest
     bump_x0, bump_L, bump_h = 3.0 + j(0.1), 1.0, 0.05 + j(0.01)
     bar_x = bump_x0 + bump_L / 2
-    # bar underside 0.48 m above the platform: the base top (0.541 nominal) must drop >= 6 cm, plus the
-    # lift the bump gives the base while the wheels roll on it (~3 cm): a ~0.1 m squat (thesis stage 2)
-    bar_clear = 0.48 + j(0.01)
+    # bar underside BAR_CLEARANCE_ART above the platform: the base top (0.541 nominal) must drop by
+    # 0.541 - 0.53 plus the lift the bump gives the base while one axle is on it (~0.025) (thesis stage 2);
+    # a seed only raises it (<= 1 cm) so the squat stays within the legs' reach
+    bar_clear = BAR_CLEARANCE_ART + abs(j(0.01))
     # stage 3: stones over 6.5..9.5 (the CoM is at ~7.5 m at t = 9 s, the push); rise 2..20 mm above
     # the platform, so stones differ by <= 2 cm from each other and from the platform (thesis: 0.02 max)
     st_x0, st_x1 = 6.5 + j(0.1), 9.5 + j(0.1)
@@ -483,17 +503,18 @@ def _altitude(seed) -> Terrain:
     z_land = top - st_n * st_h      # 0.68: the slopes' rise
     sl = math.radians(10.0 + j(1.5))  # slope angle (<= 12 deg)
     sl_len = z_land / math.tan(sl)  # ~3.86 m
-    bar_x = 2.0 + j(0.1)            # stage 2 bar on the floor, underside 0.48 m (squat >= 6 cm)
-    bar_clear = 0.48 + j(0.01)
+    bar_x = 2.0 + j(0.1)            # stage 2 bar on the floor
+    bar_clear = BAR_CLEARANCE_ALT + abs(j(0.01))
     s1_x0 = 3.0 + j(0.1)            # slope up
     s1_x1 = s1_x0 + sl_len
     land = 0.75                     # landings between slopes and stairs: > the 0.455 half wheelbase
     up_x0 = s1_x1 + land
     top_x0 = up_x0 + (st_n - 1) * st_t  # last rise: the top level starts
     # stage 5: desk 1.2 m deep (> the 0.76 m base: the robot stays squatted under it) with a cosine bump
-    # of 3 cm x 0.8 m under it; underside 0.44 m above the top: a >= 0.1 m squat (+ the bump's lift)
+    # of 3 cm x 0.8 m under it (< the 0.91 m wheelbase: one axle on it at a time); underside
+    # DESK_CLEARANCE above the top: the deepest squat of the course (bump lift included)
     desk_x0 = top_x0 + 1.1 + j(0.1)
-    desk_L, desk_clear = 1.2, 0.44 + j(0.01)
+    desk_L, desk_clear = 1.2, DESK_CLEARANCE + abs(j(0.005))
     bump_x0, bump_L, bump_h = desk_x0 + 0.2, 0.8, 0.03 + j(0.005)
     top_x1 = desk_x0 + desk_L + 1.3
     s2_x0 = top_x1 + (st_n - 1) * st_t + land

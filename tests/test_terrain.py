@@ -136,7 +136,8 @@ def test_artificial_layout():
     assert x0 <= 7.0 and x1 >= 9.0                     # where the CoM is at t = 9 s (the push)
     bar = t.squat_info[0]
     assert bar["x_start"] > p["bump"][0] and bar["x_end"] < p["bump"][0] + p["bump"][1]
-    assert 0.05 <= bar["required_squat_m"] <= 0.12    # + the bump's lift: a ~0.1 m squat
+    assert 0.02 <= bar["required_squat_m"] <= 0.05    # legs reach ~0.065 m (with the planner's margin)
+    assert bar["ground_lift"] == pytest.approx(p["bump"][2] / 2, abs=2e-3)
     assert t.squat_zones == [(bar["x_start"], bar["x_end"], bar["clearance_z_rel"])]
     hollow = p["hollow"]
     assert t.height(hollow[0] + hollow[1] / 2, 0.25) == pytest.approx(0.15 - hollow[2])
@@ -171,7 +172,7 @@ def test_altitude_layout():
     desk = [s for s in t.squat_info if s["name"] == "terrain_desk"][0]
     bar = [s for s in t.squat_info if s["name"] == "terrain_door"][0]
     assert desk["ground_z"] == pytest.approx(0.8)
-    assert 0.09 <= desk["required_squat_m"] <= 0.12 and desk["required_squat_m"] > bar["required_squat_m"]
+    assert 0.02 <= bar["required_squat_m"] < desk["required_squat_m"] <= 0.05
     assert desk["x_end"] - desk["x_start"] > 0.76                 # longer than the base box
     assert len(t.squat_zones) == 2
 
