@@ -53,10 +53,11 @@ BASE_HALF_LENGTH = 0.38       # base box half length (x)
 # legs (thigh up, shank down, knee above the hip) lower the base by at most ~0.075 m with the wheels
 # kept under the hips (leg IK of sim_harness.scenarios.squat_height_table fails at 0.08 m; its table,
 # and hence the planner, stops at 0.065 m, which includes a 0.015 m margin). So the bars and the desk
-# ask for a squat of 0.03-0.05 m (+ what the bump under them adds): still a collision without squatting.
-BAR_CLEARANCE_ART = 0.53      # towr_artificial bar over a 5 cm bump: squat ~0.036 m (0.011 + bump lift 0.025)
+# ask for squats of 0.03-0.05 m, bump lift included (squat_info "required_squat_m", computed with the
+# base pitched like its axles; "base_lift_level" is the lift of a level base): a collision without it.
+BAR_CLEARANCE_ART = 0.54      # towr_artificial bar over a 4 cm bump: squat ~0.038 m (rigid lift 0.037)
 BAR_CLEARANCE_ALT = 0.51      # towr_altitude bar on the floor: squat 0.031 m
-DESK_CLEARANCE = 0.51         # towr_altitude desk over a 3 cm bump: squat 0.046 m (0.031 + bump lift 0.015),
+DESK_CLEARANCE = 0.52         # towr_altitude desk over a 3 cm bump: squat ~0.049 m (rigid lift 0.028),
                               # more than the bar, as in the thesis ("squats down more", stage 5)
 
 _SURF = f'contype="1" conaffinity="1" condim="3" friction="{FRICTION}" group="2"'
@@ -270,13 +271,30 @@ def _assemble(name, seed, boxes, hfields, squat_info, length, features, stones, 
     zones = [(z["x_start"], z["x_end"], z["clearance_z_rel"]) for z in squat_info]
     t = Terrain(name, seed, assets, wb, zones, length, features, boxes, hfields, squat_info, stones, params)
     for z in squat_info:
-        # how much the base top must drop: nominal top + the highest mean wheel height (both axles on the
-        # track centre line) while the base box overlaps the obstacle - the underside (no margin)
-        xs = np.linspace(z["x_start"] - BASE_HALF_LENGTH, z["x_end"] + BASE_HALF_LENGTH, 200)
-        lift = max(0.5 * (t.height(x - WHEEL_X, 0.0) + t.height(x + WHEEL_X, 0.0)) for x in xs) - z["ground_z"]
-        z["ground_lift"] = float(lift)
-        z["required_squat_m"] = float(BASE_TOP_NOMINAL + lift - z["clearance_z_rel"])
+        z.update(_squat_need(t, z))
     return t
+
+
+def _squat_need(t: Terrain, z: dict) -> dict:
+    """How far the base top must come down under obstacle z. The base rides on its wheels (both tracks,
+    y = +-0.25, averaged): base_lift_level = the highest mean wheel height (a level base) while the base
+    box overlaps the obstacle, base_lift_rigid = the highest point of the base top under the obstacle
+    with the base pitched like its axles (rigid legs: the front wheels on a bump lift the nose);
+    required_squat_m = 0.541 (nominal top) + base_lift_rigid - clearance (no margin)."""
+    def wheels(xw):
+        return 0.5 * (t.height(xw, 0.25) + t.height(xw, -0.25))
+    rigid = level = -math.inf
+    for xb in np.linspace(z["x_start"] - BASE_HALF_LENGTH, z["x_end"] + BASE_HALF_LENGTH, 240):
+        hf, hr = wheels(xb + WHEEL_X), wheels(xb - WHEEL_X)
+        lo, hi = max(z["x_start"], xb - BASE_HALF_LENGTH), min(z["x_end"], xb + BASE_HALF_LENGTH)
+        if lo > hi:
+            continue
+        level = max(level, 0.5 * (hf + hr))
+        for x in (lo, hi):
+            rigid = max(rigid, 0.5 * (hf + hr) + (x - xb) * (hf - hr) / (2 * WHEEL_X))
+    return {"base_lift_level": float(level - z["ground_z"]), "base_lift_rigid": float(rigid - z["ground_z"]),
+            "ground_lift": float(level - z["ground_z"]),
+            "required_squat_m": float(BASE_TOP_NOMINAL + rigid - z["ground_z"] - z["clearance_z_rel"])}
 
 
 def _rng(seed):
@@ -398,11 +416,11 @@ def _artificial(seed) -> Terrain:
     ramp = 1.0                      # 0.15 over 1.0 m = 8.5 deg (<= 12 deg, rollable at 1 m/s)
     x_top0 = x_up + ramp            # 1.9: platform top starts
     x_top1 = x_top0 + 15.2          # 17.1: the thesis' 15.2 m platform (top length)
-    # stage 2: cosine bump 5 cm x 1.0 m (max slope 9 deg), the bar above its crest
-    bump_x0, bump_L, bump_h = 3.0 + j(0.1), 1.0, 0.05 + j(0.01)
+    # stage 2: cosine bump 4 cm x 1.0 m (max slope 7 deg), the bar above its crest
+    bump_x0, bump_L, bump_h = 3.0 + j(0.1), 1.0, 0.04 + j(0.005)
     bar_x = bump_x0 + bump_L / 2
     # bar underside BAR_CLEARANCE_ART above the platform: the base top (0.541 nominal) must drop by
-    # 0.541 - 0.53 plus the lift the bump gives the base while one axle is on it (~0.025) (thesis stage 2);
+    # 0.541 - 0.54 plus the lift the bump gives the base while the front axle is on it (thesis stage 2);
     # a seed only raises it (<= 1 cm) so the squat stays within the legs' reach
     bar_clear = BAR_CLEARANCE_ART + abs(j(0.01))
     # stage 3: stones over 6.5..9.5 (the CoM is at ~7.5 m at t = 9 s, the push); rise 2..20 mm above

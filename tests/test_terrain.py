@@ -137,7 +137,8 @@ def test_artificial_layout():
     bar = t.squat_info[0]
     assert bar["x_start"] > p["bump"][0] and bar["x_end"] < p["bump"][0] + p["bump"][1]
     assert 0.02 <= bar["required_squat_m"] <= 0.05    # legs reach ~0.065 m (with the planner's margin)
-    assert bar["ground_lift"] == pytest.approx(p["bump"][2] / 2, abs=2e-3)
+    assert bar["base_lift_level"] == pytest.approx(p["bump"][2] / 2, abs=2e-3)
+    assert p["bump"][2] / 2 < bar["base_lift_rigid"] < p["bump"][2]
     assert t.squat_zones == [(bar["x_start"], bar["x_end"], bar["clearance_z_rel"])]
     hollow = p["hollow"]
     assert t.height(hollow[0] + hollow[1] / 2, 0.25) == pytest.approx(0.15 - hollow[2])
@@ -216,3 +217,30 @@ def test_no_terrain_is_the_plain_model():
     r2 = MujocoRobot(ROBOT, terrain.build("flat"))
     assert r2.model.ngeom == r.model.ngeom
     np.testing.assert_array_equal(r.model.qpos0, r2.model.qpos0)
+
+
+def test_plots_with_terrain_keys(tmp_path):
+    """plots.make_all: the ch. 4 panels appear with com_rel_z / features (as run.py stores them: JSON)."""
+    import json
+
+    from sim_harness import plots
+    t = terrain.build("towr_artificial")
+    K = 400
+    tt = np.arange(K) * 0.05
+    x = np.clip(tt - 1.0, 0.0, None)
+    g = np.array([t.height(a, 0.0) for a in x])
+    com = np.stack([x, 0.01 * np.sin(tt), 0.47 + g], 1)
+    log = dict(t=tt, com=com, com_ref=com + 1e-3, wheel=np.zeros((K, 4)), wheel_ref=np.zeros((K, 4)),
+               contact_names=np.array(["fl", "fr", "hl", "hr"]), tau=np.zeros((K, 4)),
+               tau_joints=np.array(["fl_haa", "fl_hfe", "fl_kfe", "fl_wfb"]), fn=np.full((K, 4), 245.0),
+               tick_us=np.ones(K), qp_fail=np.zeros(K, bool), com_rel_z=np.full(K, 0.03),
+               com_rel_z_ref=np.full(K, 0.031), ground_z=g, features=np.array(json.dumps(t.features)))
+    assert [s[0] for s in plots.feature_spans(log)] == [f["name"] for f in t.features]
+    names = {p.rsplit("/", 1)[-1] for p in plots.make_all(log, str(tmp_path), "t")}
+    assert {"com_rel_height.png", "com_lateral_position.png", "course_profile.png", "overview.png"} <= names
+    for k in ("features", "com_rel_z", "com_rel_z_ref"):
+        del log[k]
+    log["ground_z"] = np.zeros(K)
+    names = {f for f, _, _ in plots._panels(log)}
+    assert names == {"com_forward.png", "com_lateral_height.png", "wheel_angle.png", "leg_torques.png",
+                     "normal_forces.png"}
