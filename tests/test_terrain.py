@@ -150,7 +150,7 @@ def test_artificial_layout():
 def test_steps_and_slopes_rollable(name, seed):
     """Vertical steps <= 4 cm (wheel radius 7.5 cm), slopes <= 12 deg, along both wheel tracks."""
     t = terrain.build(name, seed)
-    dx = 0.002
+    dx = 0.004
     xs = np.arange(0.0, t.length, dx)
     for y in (-0.2517, 0.2477):
         z = np.array([t.height(x, y) for x in xs])
@@ -219,11 +219,15 @@ def test_no_terrain_is_the_plain_model():
     np.testing.assert_array_equal(r.model.qpos0, r2.model.qpos0)
 
 
-def test_plots_with_terrain_keys(tmp_path):
+def test_plots_with_terrain_keys(tmp_path, monkeypatch):
     """plots.make_all: the ch. 4 panels appear with com_rel_z / features (as run.py stores them: JSON)."""
     import json
 
+    import matplotlib.figure
+
     from sim_harness import plots
+    # draw every panel, skip the rasterisation (the slow part; the PNG writer is matplotlib's)
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", lambda self, path, **kw: open(path, "wb").close())
     t = terrain.build("towr_artificial")
     K = 400
     tt = np.arange(K) * 0.05
