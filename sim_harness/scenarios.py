@@ -33,7 +33,7 @@ def com_rel(robot) -> np.ndarray:
 _SQUAT_CACHE: dict = {}
 
 
-def squat_height_table(robot_name: str, depths=np.linspace(0.0, 0.2, 9)) -> tuple[np.ndarray, np.ndarray]:
+def squat_height_table(robot_name: str, depths=np.linspace(0.0, 0.065, 14)) -> tuple[np.ndarray, np.ndarray]:
     """(depths s, dh): how much p~_G[z] (the CoM above the base along z_b) changes when the base is
     lowered by s over its wheels. Kinematics only (Pinocchio): each wheel centre is moved up by s in
     the base frame from the stand posture (legs' own joints, Gauss-Newton), then p~_G is measured. The
