@@ -248,3 +248,19 @@ def test_plots_with_terrain_keys(tmp_path, monkeypatch):
     names = {f for f, _, _ in plots._panels(log)}
     assert names == {"com_forward.png", "com_lateral_height.png", "wheel_angle.png", "leg_torques.png",
                      "normal_forces.png"}
+
+
+def test_mjcf_insertion_keeps_includes_and_asset_paths(tmp_path):
+    """mjcf_with_terrain: <include>s are inlined and relative asset dirs stay relative to the MJCF."""
+    from sim_harness.mujoco_robot import mjcf_with_terrain
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "part.xml").write_text('<mujoco><worldbody><body name="b" pos="0 0 1"><freejoint/>'
+                                       '<geom type="sphere" size="0.1"/></body></worldbody></mujoco>')
+    (tmp_path / "m.xml").write_text('<mujoco><compiler meshdir="meshes"/><include file="part.xml"/>'
+                                    '<worldbody><geom name="floor" type="plane" size="0 0 1"/></worldbody></mujoco>')
+    t = terrain.build("towr_asymmetric")
+    xml = mjcf_with_terrain(str(tmp_path / "m.xml"), t)
+    assert str(tmp_path / "meshes") in xml and "<include" not in xml
+    m = mujoco.MjModel.from_xml_string(xml)
+    assert m.body("b").id > 0 and m.nhfield == 1
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "terrain_asym_slope") >= 0
