@@ -100,6 +100,9 @@ def _worker(job_path: str) -> int:
     W, H = job["width"], job["height"]
     m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), W)
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), H)
+    # the directional light's shadow map spans shadowclip x the model extent (~20 m on a course): at the
+    # default 1.0 the far terrain gets black shadow-acne streaks; 0.3 keeps sharp shadows near the robot
+    m.vis.map.shadowclip = 0.3
     try:
         renderer = mujoco.Renderer(m, H, W)
     except Exception as e:  # noqa: BLE001 - any GL failure means: try the next backend
