@@ -53,11 +53,11 @@ BASE_HALF_LENGTH = 0.38       # base box half length (x)
 # legs (thigh up, shank down, knee above the hip) lower the base by at most ~0.075 m with the wheels
 # kept under the hips (leg IK of sim_harness.scenarios.squat_height_table fails at 0.08 m; its table,
 # and hence the planner, stops at 0.065 m, which includes a 0.015 m margin). So the bars and the desk
-# ask for squats of 0.03-0.05 m, bump lift included (squat_info "required_squat_m", computed with the
+# ask for squats of 0.03-0.04 m, bump lift included (squat_info "required_squat_m", computed with the
 # base pitched like its axles; "base_lift_level" is the lift of a level base): a collision without it.
 BAR_CLEARANCE_ART = 0.54      # towr_artificial bar over a 4 cm bump: squat ~0.038 m (rigid lift 0.037)
 BAR_CLEARANCE_ALT = 0.51      # towr_altitude bar on the floor: squat 0.031 m
-DESK_CLEARANCE = 0.52         # towr_altitude desk over a 3 cm bump: squat ~0.049 m (rigid lift 0.028),
+DESK_CLEARANCE = 0.53         # towr_altitude desk over a 3 cm bump: squat ~0.039 m (rigid lift 0.028),
                               # more than the bar, as in the thesis ("squats down more", stage 5)
 
 _SURF = f'contype="1" conaffinity="1" condim="3" friction="{FRICTION}" group="2"'
