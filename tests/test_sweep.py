@@ -25,12 +25,12 @@ def test_sweep_two_seeds_in_two_processes(tmp_path):
         assert r["error"] is None, r.get("traceback")
         with open(os.path.join(tmp_path, f"seed_{r['seed']}", "metrics.json")) as fh:
             m = json.load(fh)
-        assert r["passed"] == bool(m["passed"]) and r["failed_checks"] == m.get("failed_checks", [])
-        assert m["seed"] == r["seed"]
+        assert r["passed"] == bool(m["passed"]) and r["failed_checks"] == m.get("failed_checks", []), (r, m)
+        assert m["seed"] == r["seed"], (r, m)
         assert os.path.isfile(os.path.join(tmp_path, f"seed_{r['seed']}", "log.npz"))
     k = sum(r["passed"] for r in res)
-    assert sum(line.startswith("seed ") for line in lines) == 2
-    assert lines[-1] == f"{SCENARIO}: {k}/2 passed"
+    assert sum(line.startswith("seed ") for line in lines) == 2, lines
+    assert lines[-1] == f"{SCENARIO}: {k}/2 passed", lines
     with open(tmp_path / "sweep.json") as fh:
         summary = json.load(fh)
     assert summary["passed"] == k and summary["total"] == 2
