@@ -130,6 +130,65 @@ class SmoothTrip:
         return self.distance, 0.0, 0.0
 
 
+class SpeedTrip:
+    """1-D forward motion with speed changes: still until t0, ramps to v_fast over ta, and for each
+    (x_a, x_b) of ``slow_zones`` (distance along the course) slows to v_slow so as to be slow from x_a to
+    x_b, then speeds up again; stops at ``distance``. Every change is a quintic smoothstep of the speed
+    over ta (C1 acceleration), so position, speed and acceleration are consistent."""
+
+    def __init__(self, t0: float, distance: float, v_fast: float, ta: float = 1.0, slow_zones=(),
+                 v_slow: float = 0.6, ta_change: float | None = None):
+        self.distance = float(distance)
+        segs = []                                   # (t_start, x_start, v_from, v_to, T)
+        t, x, v = float(t0), 0.0, 0.0
+
+        def ramp(v_to, x_at=None, T=ta):
+            """Append a speed ramp to v_to over T; if x_at is given, the ramp ends at x_at."""
+            nonlocal t, x, v
+            dist = 0.5 * (v + v_to) * T
+            if x_at is not None:
+                gap = x_at - dist - x
+                if gap < -1e-9 or v <= 0:
+                    raise ValueError("SpeedTrip: speed changes too close together")
+                t, x = t + gap / v, x_at - dist
+            segs.append((t, x, v, v_to, T))
+            t, x, v = t + T, x + dist, v_to
+
+        tc = ta if ta_change is None else ta_change
+        ramp(v_fast)
+        for x_a, x_b in sorted(slow_zones):
+            if x_b <= x or x_a >= distance:
+                continue
+            if x_a - 0.5 * (v + v_slow) * tc > x:
+                ramp(v_slow, x_at=x_a, T=tc)
+            x_b = min(x_b, distance)
+            t, x = t + (x_b - x) / v, x_b
+            if distance - x > 0.5 * (v + v_fast) * tc + 0.5 * v_fast * ta + 0.5:
+                ramp(v_fast, T=tc)     # else: stay slow to the stop
+        ramp(0.0, x_at=distance)
+        self.segments = segs
+        self.t_end = t
+
+    @property
+    def t3(self) -> float:
+        return self.t_end
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        d, v = 0.0, 0.0
+        t_prev, x_prev = None, 0.0
+        for ts, xs, va, vb, T in self.segments:
+            if t < ts:
+                if t_prev is None:
+                    return 0.0, 0.0, 0.0
+                return x_prev + v * (t - t_prev), v, 0.0
+            if t < ts + T:
+                tau = (t - ts) / T
+                s, ds, _ = quintic_ramp(tau)
+                return xs + va * (t - ts) + (vb - va) * T * _ramp_integral(tau), va + (vb - va) * s, (vb - va) * ds / T
+            t_prev, x_prev, v = ts + T, xs + 0.5 * (va + vb) * T, vb
+        return self.distance, 0.0, 0.0
+
+
 @dataclass
 class Scenario:
     name: str
@@ -138,7 +197,7 @@ class Scenario:
     controller: str = "phqp"
     period: float = CONTROL_PERIOD
     description: str = ""
-    trip: SmoothTrip | None = None
+    trip: SmoothTrip | SpeedTrip | None = None
     pushes: list = field(default_factory=list)  # (t_start, duration, force_world (3))
     # ch. 4: the CoM height above the base along z_b, p~_G[z] = height0 + height_profile(x_ref)
     height_profile: object = None   # callable x -> (dh, dh/dx, d2h/dx2), or None (constant)
@@ -154,6 +213,7 @@ class Scenario:
     q_stand: np.ndarray | None = None
     yaw0: float = 0.0
     height0: float = 0.0
+    wheel_rel0: list | None = None   # wheel centres in the base frame at the stand posture
 
     def start(self, robot) -> None:
         """Record the initial CoM, wheel angles and nominal posture on a MujocoRobot (after reset)."""
@@ -169,6 +229,9 @@ class Scenario:
         self.q_stand = np.array([float(qs.get(n, 0.0)) for n in robot.joint_names])
         self.yaw0 = float(robot.base_rpy()[2])
         self.height0 = float(com_rel(robot)[2])
+        if self.height_profile is not None:
+            from . import reference as R
+            self.wheel_rel0 = [np.asarray(p, float) for p in R.load_control_model(self.robot).wheel_rel_nominal]
         self._pushed = [False] * len(self.pushes)
 
     def events(self, robot, t: float) -> None:
@@ -201,11 +264,18 @@ class Scenario:
         }
 
     def height_reference(self, d: float, dv: float, da: float) -> dict:
-        """p~_G[z] reference and its rates along the trip (chain rule through x_ref(t))."""
+        """p~_G[z] reference and its rates along the trip (chain rule through x_ref(t)); with a squat
+        profile also the wheel centres' reference in the base frame (3.8)/(4.34): the stand posture's,
+        raised by the squat depth."""
         if self.height_profile is None:
             return {"height": self.height0, "height_vel": 0.0, "height_acc": 0.0}
-        h, dh, ddh = self.height_profile(d)
-        return {"height": self.height0 + h, "height_vel": dh * dv, "height_acc": ddh * dv * dv + dh * da}
+        x = float(self.com0[0]) + d * np.cos(self.yaw0)     # the planner's CoM x along the course
+        h, dh, ddh = self.height_profile(x)
+        out = {"height": self.height0 + h, "height_vel": dh * dv, "height_acc": ddh * dv * dv + dh * da}
+        if self.wheel_rel0 is not None:
+            s = self.height_profile(x, squat=True)[0]
+            out["wheel_rel"] = [p + np.array([0.0, 0.0, s]) for p in self.wheel_rel0]
+        return out
 
 
 def _towr_stand(seed: int | None = None) -> Scenario:
@@ -246,11 +316,13 @@ def squat_profile(robot_name: str, terrain, base_top: float):
             raise ValueError(f"{terrain.name}: obstacle {z['name']} needs a {depth:.3f} m squat, more than "
                              f"the {depths[-1]:.3f} m the legs reach")
         if depth > 0:
-            zones.append((x0, x1, float(np.interp(depth, depths, dh))))
+            zones.append((x0, x1, float(np.interp(depth, depths, dh)), float(depth)))
 
-    def profile(x: float) -> tuple[float, float, float]:
+    def profile(x: float, squat: bool = False) -> tuple[float, float, float]:
+        """(dh, dh', dh'') at CoM position x; squat=True: the same for the squat depth itself."""
         h = dh1 = dh2 = 0.0
-        for x0, x1, amp in zones:
+        for x0, x1, amp_h, amp_s in zones:
+            amp = amp_s if squat else amp_h
             if x < x0 - SQUAT_LEAD or x > x1 + SQUAT_LEAD:
                 continue
             if x < x0:
@@ -270,6 +342,32 @@ def squat_profile(robot_name: str, terrain, base_top: float):
     return profile
 
 
+SLOW_SPEED = 0.5     # m/s down stairs and slopes and under the desk: below sqrt(g r) = 0.86 m/s a wheel
+                     # rolls around a step's edge instead of flying off it (v^2 / r < g), and the long
+                     # squat has time to follow. Steps UP are taken at full speed: at 0.5-0.6 m/s the
+                     # wheels stalled against a 2 cm step; the momentum at 1 m/s carries them over
+SPEED_CHANGE_S = 0.5  # s of each speed change (quintic): 0.375 m of course from 1 to 0.5 m/s
+SLOW_MARGIN = 0.1    # m of CoM travel slow before the front wheels reach the feature / after the rear
+                     # wheels leave it
+
+
+def slow_zones(terrain) -> list[tuple[float, float]]:
+    """Course stretches (in CoM x) run at SLOW_SPEED: from the front wheels reaching a feature going
+    down (or the desk) to the rear wheels leaving it. The wheels are +-WHEEL_X from the CoM."""
+    out = []
+    for f in getattr(terrain, "features", []):
+        if "down" in f["name"] or "desk" in f["name"]:
+            out.append((f["x_start"] - WHEEL_X - SLOW_MARGIN, f["x_end"] + WHEEL_X + SLOW_MARGIN))
+    out.sort()
+    merged = []
+    for a, b in out:
+        if merged and a <= merged[-1][1] + 1.0:
+            merged[-1] = (merged[-1][0], max(b, merged[-1][1]))
+        else:
+            merged.append((a, b))
+    return merged
+
+
 def _rough(name: str, seed, generator: str, controller: str, description: str, speed: float = 1.0,
            pushes=()) -> Scenario:
     from . import terrain as terrain_mod
@@ -277,7 +375,8 @@ def _rough(name: str, seed, generator: str, controller: str, description: str, s
     t = terrain_mod.build(name, seed)
     spec = load_spec("towr_isir")
     base_top = float(spec["nominal"]["base_height"]) + 0.1     # base box half height 0.1
-    trip = SmoothTrip(t0=1.0, distance=float(t.length), speed=speed, ta=1.0)
+    trip = SpeedTrip(t0=1.0, distance=float(t.length), v_fast=speed, ta=1.0, slow_zones=slow_zones(t),
+                     v_slow=SLOW_SPEED, ta_change=SPEED_CHANGE_S)
     return Scenario(name, "towr_isir", trip.t3 + 1.0, controller, description=description, trip=trip,
                     pushes=list(pushes), height_profile=squat_profile("towr_isir", t, base_top),
                     generator=generator, terrain=t, seed=seed, thresholds="ch4")

@@ -342,25 +342,34 @@ def _stone_rows(rng, seed) -> list[tuple[float, float]]:
     return list(zip(edges[:-1], edges[1:]))
 
 
+STONE_SEGMENTS = 8    # a stone is a cosine bump (8 boxes): flat rounded stones. Stones with vertical
+                      # 2 cm edges, or with 1:3 / 1:6 straight chamfers, launched the wheels at 1 m/s at
+                      # every kink (3-11 ticks off the ground, 150-340 ticks over the field): the torque
+                      # controller models no terrain, so only a smooth profile keeps the tyres down
+
+
 def _stone_field(prefix, rng, seed, x0, x1, z0, slope, rise_lo, rise_hi) -> tuple[list[Box], list[dict]]:
-    """Contiguous stones over x in [x0, x1] on the base surface z = z0 + slope (x - x0): boxes 0.15-0.35 m
-    long per row, each rising `rise` in [rise_lo, rise_hi] above the base (vertical offset)."""
+    """Stones over x in [x0, x1] on the base surface z = z0 + slope (x - x0): 0.3-0.6 m long per row,
+    each a cosine bump rising `rise` in [rise_lo, rise_hi] above the base (vertical offset), one after
+    the other (max slope pi rise / L <= 12 deg)."""
     boxes, info = [], []
+    base = lambda x: z0 + slope * (x - x0)   # noqa: E731
     for j, (ya, yb) in enumerate(_stone_rows(rng, seed)):
         xa = x0
         k = 0
         while xa < x1 - 1e-9:
-            L = float(rng.uniform(0.15, 0.35))
+            L = float(rng.uniform(0.3, 0.6))
             xb = min(xa + L, x1)
-            if x1 - xb < 0.08:     # no sliver at the end of a row
+            if x1 - xb < 0.15:     # no sliver at the end of a row
                 xb = x1
             rise = float(rng.uniform(rise_lo, rise_hi))
-            za, zb = z0 + slope * (xa - x0) + rise, z0 + slope * (xb - x0) + rise
             nm = f"{prefix}_{j}_{k}"
-            # thickness: reaches 2 cm into the base surface (no gap under the stone)
-            b = segment(nm, xa, za, xb, zb, ya, yb, thickness=rise + 0.02,
-                        material="terrain_stone" if (j + k) % 2 else "terrain_stone2", kind="stone")
-            boxes.append(b)
+            mat = "terrain_stone" if (j + k) % 2 else "terrain_stone2"
+            pts = [(x, z + base(x)) for x, z in _cosine(xa, xb - xa, 0.0, rise, STONE_SEGMENTS)]
+            for p, ((pa, za), (pb, zb)) in enumerate(zip(pts, pts[1:])):
+                # thickness: reaches 2 cm into the base surface (no gap under the stone)
+                boxes.append(segment(f"{nm}_{p}", pa, za, pb, zb, ya, yb, thickness=rise + 0.02,
+                                     material=mat, kind="stone"))
             info.append({"name": nm, "x0": xa, "x1": xb, "y0": ya, "y1": yb, "rise": rise,
                          "base_z0": z0, "base_slope": slope, "field_x0": x0, "limit": rise_hi})
             xa = xb
@@ -405,6 +414,9 @@ def _flat(seed) -> Terrain:
     return _assemble("flat", seed, [], [], [], 6.0, [], [], {})
 
 
+LANDING = 1.4   # m between the last rise and the first drop of a stair (artificial course)
+
+
 def _artificial(seed) -> Terrain:
     """Fig. 4.4: a 15.2 m platform, 0.15 m high, with ramps up to it and down from it, carrying
     (stage 2) a bump under a door-like bar, (3) a stone field, (4) a continuous hollow, (5, 6) two kinds
@@ -423,15 +435,17 @@ def _artificial(seed) -> Terrain:
     # 0.541 - 0.54 plus the lift the bump gives the base while the front axle is on it (thesis stage 2);
     # a seed only raises it (<= 1 cm) so the squat stays within the legs' reach
     bar_clear = BAR_CLEARANCE_ART + abs(j(0.01))
-    # stage 3: stones over 6.5..9.5 (the CoM is at ~7.5 m at t = 9 s, the push); rise 2..20 mm above
+    # stage 3: stones over 5.5..8.0 (the CoM is at ~7.5 m at t = 9 s, the push); rise 2..20 mm above
     # the platform, so stones differ by <= 2 cm from each other and from the platform (thesis: 0.02 max)
-    st_x0, st_x1 = 6.5 + j(0.1), 9.5 + j(0.1)
+    st_x0, st_x1 = 5.5 + j(0.1), 8.0 + j(0.1)
     # stage 4: cosine hollow 6.5 cm deep over 1.5 m (max slope 7.8 deg)
-    ho_x0, ho_L, ho_d = 10.5 + j(0.1), 1.5, 0.065 + j(0.015)
-    # stage 5: short stairs: 3 steps of 3 cm (<< r = 7.5 cm) every 0.3 m up, a 0.6 m landing, 3 down
-    sa_x0, sa_h, sa_t = 12.6 + j(0.05), 0.03 + j(0.005), 0.3
-    # stage 6: long stairs: 2 steps of 4 cm every 0.6 m up, a 0.6 m landing, 2 down
-    sb_x0, sb_h, sb_t = 15.0 + j(0.05), 0.04 - abs(j(0.005)), 0.6
+    ho_x0, ho_L, ho_d = 8.4 + j(0.1), 1.5, 0.065 + j(0.015)
+    # stage 5: short stairs: 3 steps of 1.5 cm (r / 5) every 0.3 m up, a LANDING, 3 down. Vertical
+    # edges (the thesis' discontinuous stairs); low enough that a wheel the controller knows nothing of
+    # climbs them at the 0.6 m/s the scenario slows to (scenarios.SLOW_SPEED)
+    sa_x0, sa_h, sa_t = 10.4 + j(0.05), 0.015 + j(0.002), 0.3
+    # stage 6: long stairs: 2 steps of 2 cm every 0.5 m up, a LANDING, 2 down
+    sb_x0, sb_h, sb_t = 14.5 + j(0.05), 0.02 - abs(j(0.002)), 0.5
     x_end = x_top1 + ramp            # 18.1: back on the floor
     length = x_end + 1.4             # 19.5: stop on the floor, CoM >= FLAT_MARGIN past the ramp foot
 
@@ -439,13 +453,15 @@ def _artificial(seed) -> Terrain:
     pts += _cosine(bump_x0, bump_L, P, bump_h, 12)[1:]
     pts += [(ho_x0, P)] + _cosine(ho_x0, ho_L, P, -ho_d, 16)[1:]
     pts.append((sa_x0, P))
-    x = _steps(pts, sa_x0, sa_h, sa_t, 3)              # rises at 12.6, 12.9, 13.2
-    pts.append((x + 0.6, P + 3 * sa_h))                # 0.6 m landing
-    sa_x1 = _steps(pts, x + 0.6, -sa_h, sa_t, 3)       # drops at 13.8, 14.1, 14.4
+    sa_up = _steps(pts, sa_x0, sa_h, sa_t, 3)          # rises at 10.4, 10.7, 11.0
+    # landings of 1.4 m: both axles (0.91 m apart) are on it, and the robot has slowed for the drops
+    # (scenarios.SLOW_SPEED), before the first drop
+    pts.append((sa_up + LANDING, P + 3 * sa_h))
+    sa_x1 = _steps(pts, sa_up + LANDING, -sa_h, sa_t, 3)   # drops at 12.4, 12.7, 13.0
     pts.append((sb_x0, P))
-    x = _steps(pts, sb_x0, sb_h, sb_t, 2)              # rises at 15.0, 15.6
-    pts.append((x + 0.6, P + 2 * sb_h))
-    sb_x1 = _steps(pts, x + 0.6, -sb_h, sb_t, 2)       # drops at 16.2, 16.8
+    sb_up = _steps(pts, sb_x0, sb_h, sb_t, 2)          # rises at 14.5, 15.0
+    pts.append((sb_up + LANDING, P + 2 * sb_h))
+    sb_x1 = _steps(pts, sb_up + LANDING, -sb_h, sb_t, 2)   # drops at 16.4, 16.9
     pts += [(x_top1, P), (x_end, 0.0)]
     boxes = _profile("terrain_art", pts)
     st_boxes, stones = _stone_field("terrain_stone", rng, seed, st_x0, st_x1, P, 0.0, 0.002, 0.02)
@@ -455,8 +471,10 @@ def _artificial(seed) -> Terrain:
         {"name": "bump + bar", "x_start": bump_x0, "x_end": bump_x0 + bump_L},
         {"name": "stones", "x_start": st_x0, "x_end": st_x1},
         {"name": "hollow", "x_start": ho_x0, "x_end": ho_x0 + ho_L},
-        {"name": "short stairs", "x_start": sa_x0, "x_end": sa_x1},
-        {"name": "long stairs", "x_start": sb_x0, "x_end": sb_x1},
+        {"name": "short stairs up", "x_start": sa_x0, "x_end": sa_up},
+        {"name": "short stairs down", "x_start": sa_up + LANDING, "x_end": sa_x1},
+        {"name": "long stairs up", "x_start": sb_x0, "x_end": sb_up},
+        {"name": "long stairs down", "x_start": sb_up + LANDING, "x_end": sb_x1},
         {"name": "ramp down", "x_start": x_top1, "x_end": x_end},
     ]
     params = dict(platform_height=P, platform_x=(x_top0, x_top1), ramp_len=ramp, bump=(bump_x0, bump_L, bump_h),
@@ -511,13 +529,13 @@ def _slopes3d(seed) -> Terrain:
 
 def _altitude(seed) -> Terrain:
     """Fig. 4.8: 0.8 m altitude difference, read as: the floor (start) -> up 0.8 m -> back down to the
-    floor (stop). The 0.8 m climb = a 10 deg slope with stones (0.68 m) + a stair of 3 x 4 cm; at the top
+    floor (stop). The 0.8 m climb = a 10 deg slope with stones (0.74 m) + a stair of 3 x 2 cm; at the top
     a desk with a bump under it; then the mirror: a stair down and a slope down with stones. A door-like
     bar on the floor before the slope (thesis stage 2)."""
     rng = _rng(seed)
     j = lambda a: _jit(rng, seed, a)   # noqa: E731
     top = 0.80                      # thesis: max altitude difference 0.8 m
-    st_h, st_n, st_t = 0.04, 3, 0.4 # stairs: 3 steps of 4 cm (<= r / 2) with 0.4 m treads
+    st_h, st_n, st_t = 0.02, 3, 0.4  # stairs: 3 steps of 2 cm (r / 4) with 0.4 m treads
     z_land = top - st_n * st_h      # 0.68: the slopes' rise
     sl = math.radians(10.0 + j(1.5))  # slope angle (<= 12 deg)
     sl_len = z_land / math.tan(sl)  # ~3.86 m
