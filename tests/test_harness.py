@@ -85,24 +85,27 @@ def test_state_mapping_vs_pinocchio(robot):
 @pytest.mark.parametrize("name", scenarios.names())
 def test_references_smooth_and_consistent(name):
     scn = scenarios.get(name)
-    r = MujocoRobot(scn.robot)
+    r = MujocoRobot(scn.robot, terrain=scn.terrain) if scn.terrain is not None else MujocoRobot(scn.robot)
     scn.start(r)
     h = 1e-5
     ts = np.concatenate([np.linspace(0.0, scn.seconds, 2001)[1:-1],
                          [t + e for t in (1.0, 2.0, 6.0, 7.0) for e in (-1e-3, 1e-3)]])
-    prev = None
+    prev, t_prev = None, None
     for t in ts:
         a, m, b = scn.reference(t - h), scn.reference(t), scn.reference(t + h)
-        for p, dp, ddp in (("com_pos", "com_vel", "com_acc"), ("wheel_pos", "wheel_vel", "wheel_acc")):
-            assert np.allclose((b[p] - a[p]) / (2 * h), m[dp], atol=1e-6), (name, t, p)
-            assert np.allclose((b[dp] - a[dp]) / (2 * h), m[ddp], atol=1e-4), (name, t, dp)
+        pairs = [("com_pos", "com_vel", "com_acc"), ("wheel_pos", "wheel_vel", "wheel_acc")]
+        if "height" in m:
+            pairs.append(("height", "height_vel", "height_acc"))
+        for p, dp, ddp in pairs:
+            assert np.allclose((np.asarray(b[p]) - a[p]) / (2 * h), m[dp], atol=1e-6), (name, t, p)
+            assert np.allclose((np.asarray(b[dp]) - a[dp]) / (2 * h), m[ddp], atol=1e-4), (name, t, dp)
         for k in ("com_pos", "com_vel", "com_acc", "wheel_pos", "wheel_vel", "wheel_acc",
                   "base_rpy", "base_omega", "q_stand"):
             assert np.all(np.isfinite(m[k]))
         assert m["wheel_pos"].shape == (4,) and m["q_stand"].shape == (len(r.joint_names),)
-        if prev is not None:  # continuous acceleration (no jumps between close samples)
-            assert np.all(np.abs(m["com_acc"] - prev["com_acc"]) < 0.05)
-        prev = m
+        if prev is not None:  # continuous acceleration: bounded jerk (< 15 m/s^3) between samples
+            assert np.all(np.abs(m["com_acc"] - prev["com_acc"]) < 15.0 * abs(t - t_prev) + 1e-9), (name, t)
+        prev, t_prev = m, t
     ref0 = scn.reference(0.0)
     assert np.allclose(ref0["com_pos"], r.com())
     if name == "towr_roll_flat":
