@@ -1,5 +1,7 @@
-"""The issue-4 scenarios in MuJoCo, full length, with every thesis controller running as the generated
-C tick, against the issue's thresholds (also: `wbcgen sim towr_stand|towr_roll_flat --controller C`)."""
+"""The scenarios in MuJoCo with the generated C controllers, against the issues' thresholds: the ch. 3
+ones (towr_stand, towr_roll_flat) full length with every controller; the ch. 4 rough terrains shortened
+to their first features, with the thesis' controller and with P-HQP (the full runs are
+`wbcgen sim SCENARIO`, `wbcgen sweep SCENARIO --seeds N`)."""
 import numpy as np
 import pytest
 
@@ -32,6 +34,31 @@ def test_towr_roll_flat(controller, tmp_path):
     assert_thresholds(m)
     log = np.load(tmp_path / "log.npz")
     assert abs(log["com"][-1, 0] - log["com"][0, 0] - 5.0) < 0.02    # it rolled the 5 m
+
+
+# seconds of each rough-terrain scenario run in CI: past its first features
+ROUGH_SHORT = {"towr_artificial": 6.0,    # ramp up, bump under the bar (squat)
+               "towr_slopes3d": 6.0,      # the first slope, 0.3 m up
+               "towr_altitude": 8.0,      # bar (squat), the 10 deg slope with stones
+               "towr_asymmetric": 8.0}    # twisted entry, the sideways-tilted slope
+
+
+@pytest.mark.parametrize("controller", ["default", "phqp"])
+@pytest.mark.parametrize("name", sorted(ROUGH_SHORT))
+def test_rough_terrain_short(name, controller, tmp_path):
+    """Issue 5 thresholds (metrics.THRESHOLDS["ch4"]) on the first seconds of each ch. 4 scenario:
+    motion generator + torque controller, both generated C, on terrain the controller is not told."""
+    scn = scenarios.get(name)
+    kind = scn.controller if controller == "default" else controller
+    ctrl = run.make_controller(kind, scn.robot, scn.period, scn.generator)
+    m = run.run(scn, ctrl, ROUGH_SHORT[name], out_dir=str(tmp_path), plots=False)
+    assert m["passed"], m["failed_checks"]
+    assert m["sim_seconds"] >= ROUGH_SHORT[name] - 0.01
+    log = np.load(tmp_path / "log.npz")
+    x0 = log["com"][0, 0]
+    assert log["com"][-1, 0] - x0 > 0.8 * scn.trip(ROUGH_SHORT[name])[0]   # it went forward
+    if name in ("towr_artificial", "towr_altitude"):                    # it squatted under the bar
+        assert np.max(log["com_rel_z_ref"]) > log["com_rel_z_ref"][0] + 0.003
 
 
 def test_bench_tick_smoke(capsys):
