@@ -88,9 +88,10 @@ def compare_library(out_dir: str, manifest: dict, samples: int = 20, seed: int =
     pmodel = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
     pdata = pmodel.createData()
     lib = os.path.join(out_dir, "build", f"lib{manifest['name']}.so")
-    # the contact and control-tick kernels have their own Pinocchio cross-check (tests/test_tick_kernels.py)
+    # the contact, control-tick and motion-generator kernels have their own Pinocchio cross-checks
+    # (tests/test_tick_kernels.py, tests/test_motion.py)
     funcs = {fn: ca.external(fn, lib) for fn in manifest["functions"]
-             if not fn.endswith(("_wbc_kernels", "_contacts"))}
+             if not fn.endswith(("_wbc_kernels", "_contacts", "_motion"))}
     rng = np.random.default_rng(seed)
     worst = {fn: 0.0 for fn in funcs}
     for _ in range(samples):

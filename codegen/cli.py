@@ -65,7 +65,8 @@ def cmd_check(args) -> int:
 
 def cmd_demo(args) -> int:
     """The main job: regenerate a thesis robot, build it, cross-check it against Pinocchio, time it
-    against Pinocchio's C++, then run the closed-loop scenario in MuJoCo and plot it."""
+    against Pinocchio's C++, then run the closed-loop scenario in MuJoCo (default: towr_artificial,
+    thesis Fig. 4.4), plot it and render its video."""
     from .check import TOLERANCE, check
     from .spec import load_spec
     out = os.path.abspath(args.out)
@@ -76,14 +77,42 @@ def cmd_demo(args) -> int:
     bad = [fn for fn, err in worst.items() if not err <= TOLERANCE]
     print(f"[demo] {len(worst)} generated functions of {args.robot} vs Pinocchio: worst relative error "
           f"{max(worst.values()):.1e} ({len(bad)} above {TOLERANCE:g})")
+    _sync_generated(target, os.path.join(REPO, "generated_c", args.robot))
     from sim_harness.bench import dynamics
     rc = dynamics.main([target, "--json", os.path.join(out, f"{args.robot}_bench.json")])
     from sim_harness import run
     sim_dir = os.path.join(out, args.scenario)
-    rc_sim = run.main([args.scenario, "--out", sim_dir])
+    rc_sim = run.main([args.scenario, "--out", sim_dir] + ([] if args.no_video else ["--video"]))
     print(f"[demo] outputs: {target} (generated C, library in build/), {out}/{args.robot}_bench.json, "
-          f"{sim_dir} (log.npz, metrics.json, plots)")
+          f"{sim_dir} (log.npz, metrics.json, plots, run.mp4)")
     return 1 if bad else (rc or rc_sim)
+
+
+def _sync_generated(fresh: str, committed: str) -> None:
+    """The simulation links generated_c/ROBOT: bring it up to date with the freshly generated folder
+    (regeneration is byte-identical, so an up-to-date folder is left untouched)."""
+    import filecmp
+    import shutil
+
+    def files(root):
+        out = set()
+        for d, dirs, names in os.walk(root):
+            dirs[:] = [x for x in dirs if x != "build"]
+            out.update(os.path.relpath(os.path.join(d, n), root) for n in names)
+        return out
+
+    new, old = files(fresh), files(committed) if os.path.isdir(committed) else set()
+    stale = new != old or any(not filecmp.cmp(os.path.join(fresh, f), os.path.join(committed, f), shallow=False)
+                              for f in new)
+    if not stale:
+        print(f"[demo] {committed} is up to date")
+        return
+    for f in old - new:
+        os.remove(os.path.join(committed, f))
+    for f in new:
+        os.makedirs(os.path.dirname(os.path.join(committed, f)), exist_ok=True)
+        shutil.copy2(os.path.join(fresh, f), os.path.join(committed, f))
+    print(f"[demo] regenerated {committed} from robots/ (it was out of date)")
 
 
 def cmd_sim(args) -> int:
@@ -140,7 +169,8 @@ def parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
     d = sub.add_parser("demo", help="generate, build, cross-check and benchmark a thesis robot")
     d.add_argument("--robot", default="towr_isir", choices=["towr_isir", "towr_isir_arm", "quad_isir"])
-    d.add_argument("--scenario", default="towr_roll_flat")
+    d.add_argument("--scenario", default="towr_artificial")
+    d.add_argument("--no-video", action="store_true", help="skip the MP4")
     d.add_argument("--out", default=os.path.join(REPO, "out"))
     d.set_defaults(func=cmd_demo)
     si = sub.add_parser("sim", help="run a MuJoCo scenario: SCENARIO --out DIR [--controller C] [--seconds T]")

@@ -5,7 +5,7 @@ Runs the scenario for seeds S .. S+N-1 (default S = 0) in parallel local process
 spawn start method, default J = os.cpu_count()), each exactly as `wbcgen sim` would:
 
     scn = scenarios.get(name, seed=s)
-    ctrl = run.make_controller(controller or scn.controller, scn.robot, scn.period)
+    ctrl = run.make_controller(controller or scn.controller, scn.robot, scn.period, scn.generator)
     m = run.run(scn, ctrl, seconds, DIR/seed_<s>, plots=False)
 
 A seed succeeds when m["passed"] (the scenario's thresholds, metrics.py). One line per seed as it
@@ -43,19 +43,15 @@ def run_seed(name: str, seed: int, controller: str | None, seconds: float | None
         from . import run, scenarios
         scn = scenarios.get(name, seed=seed)
         cname = controller or scn.controller
-        ctrl = run.make_controller(cname, scn.robot, scn.period)
+        ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator)
         if not hasattr(ctrl, "name"):
             try:
                 ctrl.name = cname
             except AttributeError:
                 pass
         m = run.run(scn, ctrl, seconds, out_dir, plots=False)
-        if "passed" in m:
-            res["passed"] = bool(m["passed"])
-        else:   # metrics without the pass/fail verdict: count "did not fall" only, and say so
-            res["passed"] = not m.get("fell", True)
-            res["failed_checks"] = ["(metrics have no 'passed' key: judged on 'fell' only)"]
-        res["failed_checks"] = list(m.get("failed_checks", res["failed_checks"]))
+        res["passed"] = bool(m["passed"])
+        res["failed_checks"] = list(m["failed_checks"])
         res["fell"] = bool(m.get("fell"))
         res["fell_time_s"] = m.get("fell_time_s")
         res["controller"] = cname

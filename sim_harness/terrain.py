@@ -351,7 +351,7 @@ STONE_SEGMENTS = 8    # a stone is a cosine bump (8 boxes): flat rounded stones.
 def _stone_field(prefix, rng, seed, x0, x1, z0, slope, rise_lo, rise_hi) -> tuple[list[Box], list[dict]]:
     """Stones over x in [x0, x1] on the base surface z = z0 + slope (x - x0): 0.3-0.6 m long per row,
     each a cosine bump rising `rise` in [rise_lo, rise_hi] above the base (vertical offset), one after
-    the other (max slope pi rise / L <= 12 deg)."""
+    the other; its own slope pi rise / L is kept <= 10 deg."""
     boxes, info = [], []
     base = lambda x: z0 + slope * (x - x0)   # noqa: E731
     for j, (ya, yb) in enumerate(_stone_rows(rng, seed)):
@@ -362,7 +362,8 @@ def _stone_field(prefix, rng, seed, x0, x1, z0, slope, rise_lo, rise_hi) -> tupl
             xb = min(xa + L, x1)
             if x1 - xb < 0.15:     # no sliver at the end of a row
                 xb = x1
-            rise = float(rng.uniform(rise_lo, rise_hi))
+            # at most 10 deg of the stone's own slope (pi rise / L), also for the shorter last stone
+            rise = min(float(rng.uniform(rise_lo, rise_hi)), (xb - xa) * math.tan(math.radians(10.0)) / math.pi)
             nm = f"{prefix}_{j}_{k}"
             mat = "terrain_stone" if (j + k) % 2 else "terrain_stone2"
             pts = [(x, z + base(x)) for x, z in _cosine(xa, xb - xa, 0.0, rise, STONE_SEGMENTS)]

@@ -133,7 +133,9 @@ def test_artificial_layout():
     assert p["platform_height"] == 0.15
     assert p["platform_x"][1] - p["platform_x"][0] == pytest.approx(15.2)
     x0, x1 = p["stones_x"]
-    assert x0 <= 7.0 and x1 >= 9.0                     # where the CoM is at t = 9 s (the push)
+    from sim_harness import scenarios
+    x_push = scenarios.get("towr_artificial").trip(9.0)[0]
+    assert x0 + 0.5 <= x_push <= x1 - 0.5              # the CoM is on the stones at t = 9 s (the push)
     bar = t.squat_info[0]
     assert bar["x_start"] > p["bump"][0] and bar["x_end"] < p["bump"][0] + p["bump"][1]
     assert 0.02 <= bar["required_squat_m"] <= 0.05    # legs reach ~0.065 m (with the planner's margin)
@@ -157,8 +159,12 @@ def test_steps_and_slopes_rollable(name, seed):
         dz = np.abs(np.diff(z))
         steps = dz[dz > math.tan(math.radians(12.5)) * dx]
         assert np.all(steps <= 0.04 + 1e-9), (name, y, steps.max())
+    stone_base = {st["name"]: math.degrees(math.atan(st["base_slope"])) for st in t.stones}
     for b in t.boxes:
-        if b.kind != "obstacle":
+        if b.kind == "stone":   # a stone's faces: <= 12 deg against the surface it lies on
+            base = stone_base[b.name.rsplit("_", 1)[0]]
+            assert abs(math.degrees(b.pitch) - base) <= 12.0 + 1e-9, b.name
+        elif b.kind != "obstacle":
             assert abs(math.degrees(b.pitch)) <= 12.0 + 1e-9, b.name
     for hf in t.hfields:
         assert hf.max_slope_deg(-0.6, 0.6) <= 12.0
