@@ -69,18 +69,22 @@ const char *wbc_linalg_status_message(int status)
 int wbc_all_finite(const double *x, int n)
 {
     int i;
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
     if (n <= 0) return 1;
     if (x == NULL) return 0;
-    /* x_i * 0 is 0 for finite x_i, NaN otherwise: four independent chains, no branch per entry */
-    for (i = 0; i + 4 <= n; i += 4) {
+    /* x_i * 0 is 0 for finite x_i, NaN otherwise: eight independent chains in pairs (SLP) */
+    for (i = 0; i + 8 <= n; i += 8) {
         s0 += x[i] * 0.0;
         s1 += x[i + 1] * 0.0;
         s2 += x[i + 2] * 0.0;
         s3 += x[i + 3] * 0.0;
+        s4 += x[i + 4] * 0.0;
+        s5 += x[i + 5] * 0.0;
+        s6 += x[i + 6] * 0.0;
+        s7 += x[i + 7] * 0.0;
     }
     for (; i < n; ++i) s0 += x[i] * 0.0;
-    return (s0 + s1) + (s2 + s3) == 0.0 ? 1 : 0;
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == 0.0 ? 1 : 0;
 }
 
 /* ---- products ------------------------------------------------------------------------ */

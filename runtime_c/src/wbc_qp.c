@@ -199,21 +199,26 @@ static inline double dot(const double *a, const double *b, int n)
     return (s0 + s1) + (s2 + s3);
 }
 
-/* 0.0 if every entry is finite, NaN otherwise (inf * 0 = NaN). */
+/* 1 if every entry is finite (x * 0 is 0, or NaN for inf / NaN). Eight independent chains, in
+ * pairs that -O2 SLP-vectorizes (four chains were add-latency bound). */
 static int all_finite(const double *a, size_t len)
 {
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
     size_t i = 0;
-    for (; i + 4 <= len; i += 4) { /* four independent chains (one would be add-latency bound) */
+    for (; i + 8 <= len; i += 8) {
         s0 += a[i] * 0.0;
         s1 += a[i + 1] * 0.0;
         s2 += a[i + 2] * 0.0;
         s3 += a[i + 3] * 0.0;
+        s4 += a[i + 4] * 0.0;
+        s5 += a[i + 5] * 0.0;
+        s6 += a[i + 6] * 0.0;
+        s7 += a[i + 7] * 0.0;
     }
     for (; i < len; ++i) {
         s0 += a[i] * 0.0;
     }
-    return (s0 + s1) + (s2 + s3) == 0.0;
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == 0.0;
 }
 
 /* Bounds of row c: rows of A first, then the simple bounds. */
@@ -574,14 +579,22 @@ static int check_problem(const wbc_qp_problem *p)
         (m > 0 && !all_finite(p->A, (size_t)m * nn))) {
         return WBC_QP_NONFINITE_INPUT;
     }
-    for (i = 0; i < m + n; ++i) {
-        double lo, hi;
-        row_bounds(p, i, &lo, &hi);
-        if (lo != lo || hi != hi) {
-            return WBC_QP_NONFINITE_INPUT;
+    {
+        /* the rows of A without a branch per row; the exact verdict (first bad row) only on failure */
+        int bad = 0;
+        for (i = 0; i < m; ++i) {
+            const double lo = p->lbA[i], hi = p->ubA[i];
+            bad |= (lo != lo) | (hi != hi) | (lo > hi) | (lo == INFINITY) | (hi == -INFINITY);
         }
-        if (lo > hi || lo == INFINITY || hi == -INFINITY) {
-            return WBC_QP_INCONSISTENT_BOUNDS;
+        for (i = bad ? 0 : m; i < m + n; ++i) {
+            double lo, hi;
+            row_bounds(p, i, &lo, &hi);
+            if (lo != lo || hi != hi) {
+                return WBC_QP_NONFINITE_INPUT;
+            }
+            if (lo > hi || lo == INFINITY || hi == -INFINITY) {
+                return WBC_QP_INCONSISTENT_BOUNDS;
+            }
         }
     }
     for (i = 0; i < n; ++i) {
@@ -602,27 +615,55 @@ static int check_problem(const wbc_qp_problem *p)
     return WBC_QP_OPTIMAL;
 }
 
-/* H = L L' from the lower triangle of H. */
+/* H = L L' from the lower triangle of H: left-looking by columns, so that the entries of column j
+ * are independent dot products of rows of L (four rows per pass, each row summed in two halves);
+ * the row-by-row form chains every entry on its left neighbour (latency bound). */
 static int cholesky(qp_ws *w, const double *H)
 {
     const int n = w->n;
     const size_t nn = (size_t)n;
     double *L = w->Lh;
-    int i, j;
-    for (i = 0; i < n; ++i) {
-        double *Li = L + (size_t)i * nn;
-        const double *Hi = H + (size_t)i * nn;
-        for (j = 0; j < i; ++j) {
-            const double *Lj = L + (size_t)j * nn;
-            Li[j] = (Hi[j] - dot(Li, Lj, j)) * w->dinv[j];
+    int i, j, p;
+    for (j = 0; j < n; ++j) {
+        double *Lj = L + (size_t)j * nn;
+        const double hjj = H[(size_t)j * nn + (size_t)j];
+        const double piv = hjj - dot(Lj, Lj, j);
+        double dj;
+        if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > 0.0) || !(piv < INFINITY)) {
+            return WBC_QP_NOT_POSITIVE_DEFINITE;
         }
-        {
-            const double piv = Hi[i] - dot(Li, Li, i);
-            if (!(piv > WBC_QP_PD_TOL * Hi[i]) || !(Hi[i] > 0.0) || !(piv < INFINITY)) {
-                return WBC_QP_NOT_POSITIVE_DEFINITE;
+        Lj[j] = sqrt(piv);
+        dj = 1.0 / Lj[j];
+        w->dinv[j] = dj;
+        for (i = j + 1; i + 4 <= n; i += 4) {
+            double *L0 = L + (size_t)i * nn, *L1 = L0 + nn, *L2 = L1 + nn, *L3 = L2 + nn;
+            double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0, b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
+            for (p = 0; p + 2 <= j; p += 2) {
+                const double x = Lj[p], y = Lj[p + 1];
+                a0 += L0[p] * x;
+                b0 += L0[p + 1] * y;
+                a1 += L1[p] * x;
+                b1 += L1[p + 1] * y;
+                a2 += L2[p] * x;
+                b2 += L2[p + 1] * y;
+                a3 += L3[p] * x;
+                b3 += L3[p + 1] * y;
             }
-            Li[i] = sqrt(piv);
-            w->dinv[i] = 1.0 / Li[i];
+            if (p < j) {
+                const double x = Lj[p];
+                a0 += L0[p] * x;
+                a1 += L1[p] * x;
+                a2 += L2[p] * x;
+                a3 += L3[p] * x;
+            }
+            L0[j] = (H[(size_t)i * nn + (size_t)j] - (a0 + b0)) * dj;
+            L1[j] = (H[(size_t)(i + 1) * nn + (size_t)j] - (a1 + b1)) * dj;
+            L2[j] = (H[(size_t)(i + 2) * nn + (size_t)j] - (a2 + b2)) * dj;
+            L3[j] = (H[(size_t)(i + 3) * nn + (size_t)j] - (a3 + b3)) * dj;
+        }
+        for (; i < n; ++i) {
+            double *Li = L + (size_t)i * nn;
+            Li[j] = (H[(size_t)i * nn + (size_t)j] - dot(Li, Lj, j)) * dj;
         }
     }
     return WBC_QP_OPTIMAL;
