@@ -269,6 +269,18 @@ int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_ti
     vw->JbarT = lay.JbarT;
     vw->h_pre = lay.hpre;
     vw->N_pre = lay.Npre;
+    /* N_pre (not needed by the tick itself): N_pre,0 = N_c, N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t */
+    {
+        const int n = c->nv;
+        const size_t nn = (size_t)n * (size_t)n;
+        memcpy(lay.Npre, lay.Nc, sizeof(double) * nn);
+        for (t = 0; t + 1 < c->ntask; ++t) {
+            const int r0 = lay.row0[t], m = lay.row0[t + 1] - r0;
+            memcpy(lay.Npre + (size_t)(t + 1) * nn, lay.Npre + (size_t)t * nn, sizeof(double) * nn);
+            wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, lay.JbarT + r0 * n, lay.Jp + r0 * n,
+                           lay.Npre + (size_t)(t + 1) * nn);
+        }
+    }
     vw->tau_ind = lay.tauind;
     vw->Gamma = lay.Gamma;
     vw->W = lay.W;
@@ -655,13 +667,15 @@ static void indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K,
     }
 }
 
-/* (2.69): J_pre, Lambda, Jbar', h_pre, N_pre of every task; then Gamma (3.10). */
+/* (2.69): J_pre, Lambda, Jbar', h_pre of every task; then Gamma (3.10). N_pre of task t is
+ * N_c - sum_{s<t} Jbar'_s' J_pre,s (the recursion N_pre,s+1 = N_pre,s - Jbar'_s' J_pre,s), so
+ * J_pre,t = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s: m-wide products instead of an n x n N_pre per task.
+ * N_pre itself is only a view, formed on request (wbc_tick_views_get). */
 static int prioritize(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
-    double *N = w->T2, *a1 = w->v1, *u = w->v2;
-    int t, i;
-    memcpy(N, w->Nc, sizeof(double) * (size_t)(n * n));
+    double *a1 = w->v1, *u = w->v2, *C = w->T3;
+    int t, s, i;
     /* a1 = Minv Nc' h + Jbar_c Jc_dot_v */
     wbc_matvec_t(n, n, w->Nc, w->h, u);
     wbc_matvec(n, n, w->Minv, u, a1);
@@ -671,7 +685,12 @@ static int prioritize(const wbc_config *c, layout *w)
         const double *J = w->J + r0 * n;
         double *Jp = w->Jp + r0 * n, *Lam = w->Lam + w->lam0[t], *JbT = w->JbarT + r0 * n;
         double *hb = w->hb + r0, dmax = 0.0;
-        wbc_matmul(m, n, n, J, N, Jp);
+        wbc_matmul(m, n, n, J, w->Nc, Jp);
+        for (s = 0; s < t; ++s) {
+            const int q0 = w->row0[s], ms = w->row0[s + 1] - q0;
+            wbc_matmul_nt(m, n, ms, J, w->JbarT + q0 * n, C);
+            wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, ms, n, -1.0, C, w->Jp + q0 * n, Jp);
+        }
         wbc_matmul(m, n, n, Jp, w->Minv, w->JpM + r0 * n);
         wbc_matmul_nt(m, n, m, w->JpM + r0 * n, Jp, Lam);
         for (i = 0; i < m; ++i) {
@@ -691,10 +710,6 @@ static int prioritize(const wbc_config *c, layout *w)
             hb[i] -= w->Jdv[r0 + i];
         }
         wbc_matvec(m, m, Lam, hb, w->hpre + r0);
-        memcpy(w->Npre + t * n * n, N, sizeof(double) * (size_t)(n * n));
-        if (t + 1 < c->ntask) { /* N_pre of the next task (none after the last) */
-            wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, JbT, Jp, N);
-        }
     }
     /* Gamma = sum_t J_pre' Jbar' (tau_im,t + tau_ind) */
     for (i = 0; i < n; ++i) {
