@@ -137,25 +137,96 @@ static double dot1(int k, const double *restrict x, const double *restrict y)
     return s;
 }
 
-/* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each). */
+/* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each); every row summed in two
+ * halves (even / odd p), eight independent chains in pairs that -O2 SLP-vectorizes. */
 static void dot4(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
                  double *restrict c)
 {
     const double *restrict y0 = y, *restrict y1 = y + ld, *restrict y2 = y + 2 * ld,
                  *restrict y3 = y + 3 * ld;
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
     int p;
-    for (p = 0; p < k; ++p) {
+    for (p = 0; p + 2 <= k; p += 2) {
+        const double xp = x[p], xq = x[p + 1];
+        s0 += xp * y0[p];
+        t0 += xq * y0[p + 1];
+        s1 += xp * y1[p];
+        t1 += xq * y1[p + 1];
+        s2 += xp * y2[p];
+        t2 += xq * y2[p + 1];
+        s3 += xp * y3[p];
+        t3 += xq * y3[p + 1];
+    }
+    if (p < k) {
         const double xp = x[p];
         s0 += xp * y0[p];
         s1 += xp * y1[p];
         s2 += xp * y2[p];
         s3 += xp * y3[p];
     }
-    c[0] += alpha * s0;
-    c[1] += alpha * s1;
-    c[2] += alpha * s2;
-    c[3] += alpha * s3;
+    c[0] += alpha * (s0 + t0);
+    c[1] += alpha * (s1 + t1);
+    c[2] += alpha * (s2 + t2);
+    c[3] += alpha * (s3 + t3);
+}
+
+/* s[r] = x . y_r for the four rows y_r = y + r ld (len entries), eight chains in SLP pairs. */
+static void dots4(int len, const double *restrict x, const double *restrict y, int ld,
+                  double *restrict s)
+{
+    s[0] = s[1] = s[2] = s[3] = 0.0;
+    dot4(len, 1.0, x, y, ld, s);
+}
+
+/* s = [u.x, v.x, u.y, v.y] (len entries), eight chains in SLP pairs. */
+static void dots22(int len, const double *restrict u, const double *restrict v,
+                   const double *restrict x, const double *restrict y, double *restrict s)
+{
+    double a0 = 0.0, a1 = 0.0, b0 = 0.0, b1 = 0.0, c0 = 0.0, c1 = 0.0, d0 = 0.0, d1 = 0.0;
+    int p;
+    for (p = 0; p + 2 <= len; p += 2) {
+        a0 += u[p] * x[p];
+        a1 += u[p + 1] * x[p + 1];
+        b0 += v[p] * x[p];
+        b1 += v[p + 1] * x[p + 1];
+        c0 += u[p] * y[p];
+        c1 += u[p + 1] * y[p + 1];
+        d0 += v[p] * y[p];
+        d1 += v[p + 1] * y[p + 1];
+    }
+    if (p < len) {
+        a0 += u[p] * x[p];
+        b0 += v[p] * x[p];
+        c0 += u[p] * y[p];
+        d0 += v[p] * y[p];
+    }
+    s[0] = a0 + a1;
+    s[1] = b0 + b1;
+    s[2] = c0 + c1;
+    s[3] = d0 + d1;
+}
+
+/* y += a x (len entries), two at a time (SLP). */
+static void axpy1(int len, double a, const double *restrict x, double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= len; j += 2) {
+        y[j] += a * x[j];
+        y[j + 1] += a * x[j + 1];
+    }
+    if (j < len) y[j] += a * x[j];
+}
+
+/* y += a x + b z (len entries), two at a time (SLP). */
+static void axpy2(int len, double a, const double *restrict x, double b, const double *restrict z,
+                  double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= len; j += 2) {
+        y[j] += a * x[j] + b * z[j];
+        y[j + 1] += a * x[j + 1] + b * z[j + 1];
+    }
+    if (j < len) y[j] += a * x[j] + b * z[j];
 }
 
 int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
@@ -427,18 +498,12 @@ int wbc_chol(int n, double *A)
         inv = 1.0 / lj[j];
         for (i = j + 1; i + 3 < n; i += 4) {
             double *l0 = A + ix(i, 0, n), *l1 = l0 + n, *l2 = l1 + n, *l3 = l2 + n;
-            double s0 = l0[j], s1 = l1[j], s2 = l2[j], s3 = l3[j];
-            for (p = 0; p < j; ++p) {
-                const double x = lj[p];
-                s0 -= l0[p] * x;
-                s1 -= l1[p] * x;
-                s2 -= l2[p] * x;
-                s3 -= l3[p] * x;
-            }
-            l0[j] = s0 * inv;
-            l1[j] = s1 * inv;
-            l2[j] = s2 * inv;
-            l3[j] = s3 * inv;
+            double sv[4];
+            dots4(j, lj, l0, n, sv);
+            l0[j] = (l0[j] - sv[0]) * inv;
+            l1[j] = (l1[j] - sv[1]) * inv;
+            l2[j] = (l2[j] - sv[2]) * inv;
+            l3[j] = (l3[j] - sv[3]) * inv;
         }
         for (; i < n; ++i) {
             double *li = A + ix(i, 0, n);
@@ -480,14 +545,10 @@ static void trsm_ln_raw(int n, int k, const double *L, double *B)
                 lp = bp;
                 continue;
             }
-            for (c = 0; c < k; ++c) {
-                const double t = bi[c] - l0 * lp[c];
-                bi[c] = t - l * bp[c];
-            }
+            axpy2(k, -l0, lp, -l, bp, bi);
             lp = NULL;
         }
-        if (lp != NULL)
-            for (c = 0; c < k; ++c) bi[c] -= l0 * lp[c];
+        if (lp != NULL) axpy1(k, -l0, lp, bi);
         inv = 1.0 / L[ix(i, i, n)];
         for (c = 0; c < k; ++c) bi[c] *= inv;
     }
@@ -504,7 +565,7 @@ static void trsm_lt_raw(int n, int k, const double *L, double *B)
             double l = L[ix(p, i, n)];
             const double *bp = B + ix(p, 0, k);
             if (l == 0.0) continue;
-            for (c = 0; c < k; ++c) bi[c] -= l * bp[c];
+            axpy1(k, -l, bp, bi);
         }
         inv = 1.0 / L[ix(i, i, n)];
         for (c = 0; c < k; ++c) bi[c] *= inv;
@@ -602,14 +663,11 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
         double *ui = Ainv + ix(i, 0, n);
         const double d = 1.0 / ui[i];
         for (j = i + 1; j < n; ++j) ui[j] = 0.0;
-        for (p = i + 1; p + 1 < n; p += 2) { /* two rows per pass, same order of sums */
+        for (p = i + 1; p + 1 < n; p += 2) { /* two rows per pass */
             const double c = Ainv[ix(p, i, n)], c2 = Ainv[ix(p + 1, i, n)];
             const double *up = Ainv + ix(p, 0, n), *up2 = Ainv + ix(p + 1, 0, n);
             ui[p] += c * up[p];
-            for (j = p + 1; j < n; ++j) {
-                const double t = ui[j] + c * up[j];
-                ui[j] = t + c2 * up2[j];
-            }
+            axpy2(n - p - 1, c, up + p + 1, c2, up2 + p + 1, ui + p + 1);
         }
         if (p < n) {
             ui[p] += Ainv[ix(p, i, n)] * Ainv[ix(p, p, n)];
@@ -627,25 +685,21 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
             Ainv[ix(i, i, n)] = ui[i] * ui[i];
             break;
         }
-        d0 = ui[i] * ui[i];
-        for (p = i + 1; p < n; ++p) {
-            d0 += ui[p] * ui[p];
-            d1 += vi[p] * vi[p];
-            s10 += ui[p] * vi[p];
+        {
+            double sv[4];
+            dots22(n - i - 1, ui + i + 1, vi + i + 1, ui + i + 1, vi + i + 1, sv);
+            d0 = ui[i] * ui[i] + sv[0];
+            s10 = sv[1];
+            d1 = sv[3];
         }
         for (j = i + 2; j + 1 < n; j += 2) {
             const double *uj = Ainv + ix(j, 0, n), *uk = uj + n;
-            double a0 = ui[j] * uj[j], a1 = vi[j] * uj[j], b0 = 0.0, b1 = 0.0;
-            for (p = j + 1; p < n; ++p) {
-                a0 += ui[p] * uj[p];
-                a1 += vi[p] * uj[p];
-                b0 += ui[p] * uk[p];
-                b1 += vi[p] * uk[p];
-            }
-            Ainv[ix(j, i, n)] = a0;
-            Ainv[ix(j, i + 1, n)] = a1;
-            Ainv[ix(j + 1, i, n)] = b0;
-            Ainv[ix(j + 1, i + 1, n)] = b1;
+            double sv[4];
+            dots22(n - j - 1, ui + j + 1, vi + j + 1, uj + j + 1, uk + j + 1, sv);
+            Ainv[ix(j, i, n)] = ui[j] * uj[j] + sv[0];
+            Ainv[ix(j, i + 1, n)] = vi[j] * uj[j] + sv[1];
+            Ainv[ix(j + 1, i, n)] = sv[2];
+            Ainv[ix(j + 1, i + 1, n)] = sv[3];
         }
         if (j < n) {
             const double *uj = Ainv + ix(j, 0, n);

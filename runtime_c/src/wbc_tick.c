@@ -1119,6 +1119,43 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     return WBC_TICK_OK;
 }
 
+/* H (n x n) = A' B for A, B (m x n), from its lower triangle (row r: sum_i A_ir B_i,0..r, four i per
+ * pass, two entries at a time), mirrored to the upper one (H symmetric when B = diag(w) A). */
+static void gram_lower(int n, int m, const double *A, const double *B, double *H)
+{
+    int r, i, j;
+    for (r = 0; r < n; ++r) {
+        double *h = H + r * n;
+        const int len = r + 1;
+        for (j = 0; j < len; ++j) {
+            h[j] = 0.0;
+        }
+        for (i = 0; i + 4 <= m; i += 4) {
+            const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r], a2 = A[(i + 2) * n + r],
+                         a3 = A[(i + 3) * n + r];
+            const double *b0 = B + i * n, *b1 = b0 + n, *b2 = b1 + n, *b3 = b2 + n;
+            for (j = 0; j + 2 <= len; j += 2) {
+                h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
+                h[j + 1] += (a0 * b0[j + 1] + a1 * b1[j + 1]) + (a2 * b2[j + 1] + a3 * b3[j + 1]);
+            }
+            if (j < len) {
+                h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
+            }
+        }
+        for (; i < m; ++i) {
+            const double a0 = A[i * n + r], *b0 = B + i * n;
+            for (j = 0; j < len; ++j) {
+                h[j] += a0 * b0[j];
+            }
+        }
+    }
+    for (r = 0; r < n; ++r) {
+        for (j = r + 1; j < n; ++j) {
+            H[r * n + j] = H[j * n + r];
+        }
+    }
+}
+
 /* One QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt), rows Acon. */
 static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
                        const wbc_tick_settings *st, wbc_tick_info *info)
@@ -1130,30 +1167,31 @@ static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
     wbc_qp_settings qs;
     wbc_qp_result res;
     int rc;
-    for (i = 0; i < mrows; ++i) {
-        for (j = 0; j < na; ++j) {
-            WA[i * na + j] = w->wt[i] * w->At[i * na + j];
+    /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative.
+     * H is scaled by 1 / max diag: the diagonal first, then the scale folded into the row weights */
+    for (j = 0; j < na; ++j) {
+        double d = 0.0;
+        for (i = 0; i < mrows; ++i) {
+            d += w->wt[i] * w->At[i * na + j] * w->At[i * na + j];
         }
-        w->v4[i] = w->wt[i] * (w->xt[i] - w->Bt[i]);
-    }
-    wbc_matmul_tn(na, mrows, na, w->At, WA, w->H);
-    wbc_symmetrize(na, w->H, WBC_AVERAGE);
-    wbc_matvec_t(mrows, na, w->At, w->v4, w->g);
-    /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative */
-    for (i = 0; i < na; ++i) {
-        w->H[i * na + i] += c->regularization;
-        w->g[i] = -w->g[i];
-        if (fabs(w->H[i * na + i]) > dmax) {
-            dmax = fabs(w->H[i * na + i]);
+        d = fabs(d + c->regularization);
+        if (d > dmax) {
+            dmax = d;
         }
     }
     scale = 1.0 / (dmax > 1e-300 ? dmax : 1e-300);
-    for (i = 0; i < na * na; ++i) {
-        w->H[i] *= scale;
+    for (i = 0; i < mrows; ++i) {
+        const double ws = scale * w->wt[i];
+        for (j = 0; j < na; ++j) {
+            WA[i * na + j] = ws * w->At[i * na + j];
+        }
+        w->v4[i] = -ws * (w->xt[i] - w->Bt[i]);
     }
+    gram_lower(na, mrows, w->At, WA, w->H);
     for (i = 0; i < na; ++i) {
-        w->g[i] *= scale;
+        w->H[i * na + i] += scale * c->regularization;
     }
+    wbc_matvec_t(mrows, na, w->At, w->v4, w->g);
     pb.n = na;
     pb.m = w->mcon;
     pb.H = w->H;
