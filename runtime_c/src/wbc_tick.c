@@ -110,7 +110,7 @@ typedef struct {
     unsigned char *qpw;  /* ntask QP work buffers of qp_bytes */
     size_t qp_bytes;
     double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
-    double *Lc, *Jbar, *Nc, *hc;
+    double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
     double *tauind, *Gamma, *W, *JpM, *JcM, *X, *Y, *XW, *YW;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
@@ -157,7 +157,12 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     off += lay->qp_bytes * (size_t)T;
     lay->M = carve(base, &off, nn);
     lay->Minv = carve(base, &off, nn);
-    lay->Jc = carve(base, &off, k * n);
+    /* [Jc; J_pre] and [Jbar_c'; Jbar'] stacked: J_pre,t = J - (J [Jbar_c'; Jbar'_<t]') [Jc; J_pre,<t] */
+    lay->Jc = carve(base, &off, (k + mt) * n);
+    lay->Jp = lay->Jc != NULL ? lay->Jc + k * n : NULL;
+    lay->JbcT = carve(base, &off, (k + mt) * n);
+    lay->JbarT = lay->JbcT != NULL ? lay->JbcT + k * n : NULL;
+    lay->Cp = carve(base, &off, (mt > 6 ? mt : 6) * (k + mt));
     lay->Jcdv = carve(base, &off, k);
     lay->h = carve(base, &off, n);
     lay->Rb = carve(base, &off, 9);
@@ -172,9 +177,7 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->Jdv = carve(base, &off, mt);
     lay->xdd = carve(base, &off, mt);
     lay->tauim = carve(base, &off, T * n);
-    lay->Jp = carve(base, &off, mt * n);
     lay->Lam = carve(base, &off, lt);
-    lay->JbarT = carve(base, &off, mt * n);
     lay->hpre = carve(base, &off, mt);
     lay->hb = carve(base, &off, mt);
     lay->Npre = carve(base, &off, T * nn);
@@ -234,6 +237,17 @@ size_t wbc_tick_work_size(const wbc_config *c)
     return lay.total;
 }
 
+/* N_c = 1 - Jbar_c Jc (n x n) from Jbar_c' (the direct / OSC projectors and the views need it). */
+static void form_nc(const wbc_config *c, layout *w)
+{
+    const int n = c->nv, k = 3 * c->nc;
+    int i;
+    wbc_gemm(WBC_TRANS, WBC_NOTRANS, n, k, n, -1.0, w->JbcT, w->Jc, 0.0, w->Nc);
+    for (i = 0; i < n; ++i) {
+        w->Nc[i * n + i] += 1.0;
+    }
+}
+
 int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_tick_views *vw)
 {
     layout lay;
@@ -269,10 +283,18 @@ int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_ti
     vw->JbarT = lay.JbarT;
     vw->h_pre = lay.hpre;
     vw->N_pre = lay.Npre;
-    /* N_pre (not needed by the tick itself): N_pre,0 = N_c, N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t */
+    /* Jbar_c, N_c and N_pre are not needed by the tick itself (it keeps Jbar_c'): formed here */
     {
-        const int n = c->nv;
+        const int n = c->nv, k = 3 * c->nc;
         const size_t nn = (size_t)n * (size_t)n;
+        int i, j;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < k; ++j) {
+                lay.Jbar[i * k + j] = lay.JbcT[j * n + i];
+            }
+        }
+        form_nc(c, &lay);
+        /* N_pre,0 = N_c, N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t */
         memcpy(lay.Npre, lay.Nc, sizeof(double) * nn);
         for (t = 0; t + 1 < c->ntask; ++t) {
             const int r0 = lay.row0[t], m = lay.row0[t + 1] - r0;
@@ -499,29 +521,20 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
 
 /* ---- the pieces of the tick --------------------------------------------------------------- */
 
-/* (2.49), (2.57)-(2.58): Lc, Jbar_c, N_c, h_c. */
+/* (2.49), (2.57)-(2.58): Lc, Jbar_c' (not Jbar_c, not N_c: see form_nc), h_c. */
 static int contact_dynamics(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
-    int i, j;
     /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
     wbc_matmul(k, n, n, w->Jc, w->Minv, w->JcM);
     wbc_matmul_nt(k, n, k, w->JcM, w->Jc, w->Lc);
     if (wbc_chol(k, w->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, w->Lc, w->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
-    /* Jbar = JcM' Lc = (Lc JcM)' (Lc symmetric): the product on long rows, then transposed */
-    wbc_matmul(k, k, n, w->Lc, w->JcM, w->T1);
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < k; ++j) {
-            w->Jbar[i * k + j] = w->T1[j * n + i];
-        }
-    }
-    wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, n, k, n, -1.0, w->Jbar, w->Jc, 0.0, w->Nc);
-    for (i = 0; i < n; ++i) {
-        w->Nc[i * n + i] += 1.0;
-    }
-    wbc_matvec_t(n, k, w->Jbar, w->h, w->hc);
+    /* Jbar_c' = (JcM' Lc)' = Lc JcM (Lc symmetric), kept transposed (long rows); Jbar_c itself and
+     * N_c = 1 - Jbar_c Jc are formed only on request (form_nc, wbc_tick_views_get) */
+    wbc_matmul(k, k, n, w->Lc, w->JcM, w->JbcT);
+    wbc_matvec(k, n, w->JbcT, w->h, w->hc);
     wbc_gemv(WBC_NOTRANS, k, k, -1.0, w->Lc, w->Jcdv, 1.0, w->hc);
     return WBC_TICK_OK;
 }
@@ -674,23 +687,26 @@ static void indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K,
 static int prioritize(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
-    double *a1 = w->v1, *u = w->v2, *C = w->T3;
-    int t, s, i;
-    /* a1 = Minv Nc' h + Jbar_c Jc_dot_v */
-    wbc_matvec_t(n, n, w->Nc, w->h, u);
-    wbc_matvec(n, n, w->Minv, u, a1);
-    wbc_matvec_acc(n, k, w->Jbar, w->Jcdv, a1);
+    double *a1 = w->v1, *u = w->v2, *C = w->Cp;
+    int t, i;
+    /* a1 = Minv Nc' h + Jbar_c Jc_dot_v, Nc' h = h - Jc' (Jbar_c' h) */
+    {
+        double y[3 * WBC_MAX_CONTACTS];
+        wbc_matvec(k, n, w->JbcT, w->h, y);
+        memcpy(u, w->h, sizeof(double) * (size_t)n);
+        wbc_gemv(WBC_TRANS, k, n, -1.0, w->Jc, y, 1.0, u);
+        wbc_matvec(n, n, w->Minv, u, a1);
+        wbc_matvec_t_acc(k, n, w->JbcT, w->Jcdv, a1);
+    }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
         const double *J = w->J + r0 * n;
         double *Jp = w->Jp + r0 * n, *Lam = w->Lam + w->lam0[t], *JbT = w->JbarT + r0 * n;
         double *hb = w->hb + r0, dmax = 0.0;
-        wbc_matmul(m, n, n, J, w->Nc, Jp);
-        for (s = 0; s < t; ++s) {
-            const int q0 = w->row0[s], ms = w->row0[s + 1] - q0;
-            wbc_matmul_nt(m, n, ms, J, w->JbarT + q0 * n, C);
-            wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, ms, n, -1.0, C, w->Jp + q0 * n, Jp);
-        }
+        /* J_pre = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s = J - C [Jc; J_pre,<t], C = J [Jbar_c'; Jbar'_<t]' */
+        wbc_matmul_nt(m, n, k + r0, J, w->JbcT, C);
+        memcpy(Jp, J, sizeof(double) * (size_t)(m * n));
+        wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, k + r0, n, -1.0, C, w->Jc, Jp);
         wbc_matmul(m, n, n, Jp, w->Minv, w->JpM + r0 * n);
         wbc_matmul_nt(m, n, m, w->JpM + r0 * n, Jp, Lam);
         for (i = 0; i < m; ++i) {
@@ -885,6 +901,9 @@ static int w_matrix(const wbc_config *c, int proj, layout *w)
     if (proj == WBC_PROJ_QR && w_matrix_woodbury(c, w)) {
         return WBC_TICK_OK;
     }
+    if (proj != WBC_PROJ_QR) {
+        form_nc(c, w);
+    }
     if (proj == WBC_PROJ_DIRECT) {
         r = n;
         for (i = 0; i < n; ++i) {
@@ -967,7 +986,7 @@ static void constraint_maps(const wbc_config *c, layout *w)
     int i, j;
     for (i = 0; i < k; ++i) {
         for (j = 0; j < na; ++j) {
-            w->Y[i * na + j] = -w->Jbar[c->act_v[j] * k + i];
+            w->Y[i * na + j] = -w->JbcT[i * n + c->act_v[j]];
         }
     }
     for (i = 0; i < n; ++i) {
@@ -1000,7 +1019,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
         s[c->act_v[i]] -= w->e[i];
     }
     memcpy(w->Bc, w->hc, sizeof(double) * (size_t)k);
-    wbc_matvec_t_acc(n, k, w->Jbar, s, w->Bc);
+    wbc_matvec_acc(k, n, w->JbcT, s, w->Bc);
     /* A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma) */
     for (i = 0; i < n; ++i) {
         s2[i] = -w->h[i] - w->Gamma[i];
@@ -1516,7 +1535,7 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
             s[c->act_v[i]] -= tau[i];
         }
         memcpy(info->contact_forces, w->hc, sizeof(double) * (size_t)k);
-        wbc_matvec_t_acc(n, k, w->Jbar, s, info->contact_forces);
+        wbc_matvec_acc(k, n, w->JbcT, s, info->contact_forces);
     }
     return rc;
 }
