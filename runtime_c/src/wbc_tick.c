@@ -997,6 +997,33 @@ static void constraint_maps(const wbc_config *c, layout *w)
     wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->JcM, w->Y, w->X);
 }
 
+/* y (n) = a x, two entries at a time (SLP). */
+static void scale_row(int n, double a, const double *restrict x, double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= n; j += 2) {
+        y[j] = a * x[j];
+        y[j + 1] = a * x[j + 1];
+    }
+    if (j < n) {
+        y[j] = a * x[j];
+    }
+}
+
+/* y (n) = a x + b z + c u, two entries at a time (SLP). */
+static void comb3(int n, double a, const double *restrict x, double b, const double *restrict z,
+                  double c, const double *restrict u, double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= n; j += 2) {
+        y[j] = a * x[j] + b * z[j] + c * u[j];
+        y[j + 1] = a * x[j + 1] + b * z[j + 1] + c * u[j + 1];
+    }
+    if (j < n) {
+        y[j] = a * x[j] + b * z[j] + c * u[j];
+    }
+}
+
 /* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). A_c and A_q
  * are formed from D when fresh, else they are current already (hierarchical updates them with D). */
 static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
@@ -1006,7 +1033,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     const double dt = c->period, h2 = 0.5 * dt * dt, kf = c->friction / sqrt(2.0);
     double *A = w->Acon, *lo = w->lb, *hi = w->ub, *s = w->v1, *s2 = w->v2;
     const double *Rb = w->Rb;
-    int i, j, row = 0;
+    int i, row = 0;
     /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) */
     if (fresh) {
         wbc_matmul(k, na, na, w->Y, w->D, w->Ac);
@@ -1047,10 +1074,8 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
         }
         mat3_vec(Rb, bq, cc);
         for (i = 0; i < 3; ++i, ++row) {
-            for (j = 0; j < na; ++j) {
-                A[row * na + j] = h2 * (Rb[3 * i] * w->Aq[j] + Rb[3 * i + 1] * w->Aq[na + j] +
-                                        Rb[3 * i + 2] * w->Aq[2 * na + j]);
-            }
+            comb3(na, h2 * Rb[3 * i], w->Aq, h2 * Rb[3 * i + 1], w->Aq + na, h2 * Rb[3 * i + 2],
+                  w->Aq + 2 * na, A + row * na);
             cc[i] = K->p_b[i] + pdot[i] * dt + h2 * cc[i];
             lo[row] = c->base_pos_min[i] - cc[i];
             hi[row] = c->base_pos_max[i] - cc[i];
@@ -1081,10 +1106,8 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
         }
         mat3_vec(Ti, bq, cc);
         for (i = 0; i < 3; ++i, ++row) {
-            for (j = 0; j < na; ++j) {
-                A[row * na + j] = h2 * (Ti[3 * i] * w->Aq[3 * na + j] + Ti[3 * i + 1] * w->Aq[4 * na + j] +
-                                        Ti[3 * i + 2] * w->Aq[5 * na + j]);
-            }
+            comb3(na, h2 * Ti[3 * i], w->Aq + 3 * na, h2 * Ti[3 * i + 1], w->Aq + 4 * na,
+                  h2 * Ti[3 * i + 2], w->Aq + 5 * na, A + row * na);
             cc[i] = rpy[i] + thd[i] * dt + h2 * cc[i];
             lo[row] = c->base_rpy_min[i] - cc[i];
             hi[row] = c->base_rpy_max[i] - cc[i];
@@ -1094,9 +1117,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     for (i = 0; i < na; ++i, ++row) {
         const int iv = c->act_v[i];
         const double cc = q[iv + 1] + v[iv] * dt + h2 * w->Bq[iv];
-        for (j = 0; j < na; ++j) {
-            A[row * na + j] = h2 * w->Aq[iv * na + j];
-        }
+        scale_row(na, h2, w->Aq + iv * na, A + row * na);
         lo[row] = c->q_lower[i] - cc;
         hi[row] = c->q_upper[i] - cc;
     }
@@ -1104,9 +1125,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     for (i = 0; i < na; ++i, ++row) {
         const int iv = c->act_v[i];
         const double cc = v[iv] + dt * w->Bq[iv];
-        for (j = 0; j < na; ++j) {
-            A[row * na + j] = dt * w->Aq[iv * na + j];
-        }
+        scale_row(na, dt, w->Aq + iv * na, A + row * na);
         lo[row] = -c->v_max[i] - cc;
         hi[row] = c->v_max[i] - cc;
     }
@@ -1124,9 +1143,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
                 dir[l] = d == 0 ? uc[l] : kf * uc[l] - dd;
                 sb += dir[l] * Bi[l];
             }
-            for (j = 0; j < na; ++j) {
-                A[row * na + j] = dir[0] * Ai[j] + dir[1] * Ai[na + j] + dir[2] * Ai[2 * na + j];
-            }
+            comb3(na, dir[0], Ai, dir[1], Ai + na, dir[2], Ai + 2 * na, A + row * na);
             lo[row] = -sb;
             hi[row] = INFINITY;
         }
