@@ -229,6 +229,103 @@ static void axpy2(int len, double a, const double *restrict x, double b, const d
     if (j < len) y[j] += a * x[j] + b * z[j];
 }
 
+/*
+ * Rows i, i+1 of C together (each B row loaded once for both): c0 (=/+=) sum_r a0_r b_r,
+ * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP).
+ */
+static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const double *const *b,
+                      double *restrict c0, double *restrict c1, int set)
+{
+    const double *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
+                 *restrict b2 = b[cnt > 2 ? 2 : 0], *restrict b3 = b[cnt > 3 ? 3 : 0];
+    const double x0 = a0[0], x1 = cnt > 1 ? a0[1] : 0.0, x2 = cnt > 2 ? a0[2] : 0.0,
+                 x3 = cnt > 3 ? a0[3] : 0.0;
+    const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
+                 y3 = cnt > 3 ? a1[3] : 0.0;
+    int j;
+    if (set) {
+        for (j = 0; j + 2 <= n; j += 2) {
+            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c0[j + 1] = (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
+            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+            c1[j + 1] = (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
+        }
+        if (j < n) {
+            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+        }
+    } else {
+        for (j = 0; j + 2 <= n; j += 2) {
+            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c0[j + 1] += (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
+            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+            c1[j + 1] += (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
+        }
+        if (j < n) {
+            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+        }
+    }
+}
+
+/*
+ * C (m x n) (= or +=) alpha op(A) B, B not transposed: rows of C two at a time, the p with a nonzero
+ * op(A)_ip in either row four at a time (a row of zeros in A costs nothing). set: C = the product
+ * (C never read), else C += it.
+ */
+static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, int la,
+                    const double *B, double *C, int set)
+{
+    int i, j, p;
+    for (i = 0; i + 2 <= m; i += 2) {
+        double *c0 = C + ix(i, 0, n), *c1 = c0 + n;
+        const double *ap = A + (size_t)i * (size_t)la, *aq = A + (size_t)(i + 1) * (size_t)la;
+        double av[4], aw[4];
+        const double *bv[4];
+        int cnt = 0, first = set;
+        for (p = 0; p < k; ++p) {
+            const double a = alpha * ap[(size_t)p * (size_t)sa], b = alpha * aq[(size_t)p * (size_t)sa];
+            if (a == 0.0 && b == 0.0) continue;
+            av[cnt] = a;
+            aw[cnt] = b;
+            bv[cnt] = B + ix(p, 0, n);
+            if (++cnt == 4) {
+                axpy2rows(n, 4, av, aw, bv, c0, c1, first);
+                cnt = 0;
+                first = 0;
+            }
+        }
+        if (cnt > 0) {
+            axpy2rows(n, cnt, av, aw, bv, c0, c1, first);
+        } else if (first) {
+            for (j = 0; j < n; ++j) c0[j] = c1[j] = 0.0;
+        }
+    }
+    if (i < m) {
+        double *ci = C + ix(i, 0, n);
+        const double *ap = A + (size_t)i * (size_t)la;
+        double av[4];
+        const double *bv[4];
+        int cnt = 0, first = set;
+        for (p = 0; p < k; ++p) {
+            const double a = alpha * ap[(size_t)p * (size_t)sa];
+            if (a == 0.0) continue;
+            av[cnt] = a;
+            bv[cnt] = B + ix(p, 0, n);
+            if (++cnt == 4) {
+                axpyn(n, 4, av, bv, ci, first);
+                cnt = 0;
+                first = 0;
+            }
+        }
+        if (cnt > 0) {
+            axpyn(n, cnt, av, bv, ci, first);
+        } else if (first) {
+            for (j = 0; j < n; ++j) ci[j] = 0.0;
+        }
+    }
+}
+
 int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
              const double *B, double beta, double *C)
 {
@@ -248,29 +345,7 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
         /* C_i: = (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time, the first group
          * stores (C is never read), a row without one is zeroed */
         const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
-        for (i = 0; i < m; ++i) {
-            double *ci = C + ix(i, 0, n);
-            const double *ap = A + (size_t)i * (size_t)la;
-            double av[4];
-            const double *bv[4];
-            int cnt = 0, set = 1;
-            for (p = 0; p < k; ++p) {
-                const double a = alpha * ap[(size_t)p * (size_t)sa];
-                if (a == 0.0) continue;
-                av[cnt] = a;
-                bv[cnt] = B + ix(p, 0, n);
-                if (++cnt == 4) {
-                    axpyn(n, 4, av, bv, ci, set);
-                    cnt = 0;
-                    set = 0;
-                }
-            }
-            if (cnt > 0) {
-                axpyn(n, cnt, av, bv, ci, set);
-            } else if (set) {
-                for (j = 0; j < n; ++j) ci[j] = 0.0;
-            }
-        }
+        gemm_nn(m, k, n, alpha, A, sa, la, B, C, 1);
         return WBC_LINALG_OK;
     }
 
@@ -285,24 +360,7 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
     if (transB == WBC_NOTRANS) {
         /* C_i: += (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time */
         const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
-        for (i = 0; i < m; ++i) {
-            double *ci = C + ix(i, 0, n);
-            const double *ap = A + (size_t)i * (size_t)la;
-            double av[4];
-            const double *bv[4];
-            int cnt = 0;
-            for (p = 0; p < k; ++p) {
-                const double a = alpha * ap[(size_t)p * (size_t)sa];
-                if (a == 0.0) continue;
-                av[cnt] = a;
-                bv[cnt] = B + ix(p, 0, n);
-                if (++cnt == 4) {
-                    axpyn(n, 4, av, bv, ci, 0);
-                    cnt = 0;
-                }
-            }
-            if (cnt > 0) axpyn(n, cnt, av, bv, ci, 0);
-        }
+        gemm_nn(m, k, n, alpha, A, sa, la, B, C, 0);
     } else {
         /* C_ij += alpha sum_p op(A)_ip B_jp, four j at a time */
         for (i = 0; i < m; ++i) {

@@ -1501,9 +1501,14 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
                 wbc_tick_info *info)
 {
     const int n = c->nv, k = 3 * c->nc, nf = c->nf;
-    int rc, i;
+    int rc, i, j;
     /* kernel outputs to row-major */
-    from_colmajor(n, n, K->M, w->M);
+    /* M: only its lower triangle, straight into Minv (wbc_chol reads no more) */
+    for (j = 0; j < n; ++j) {
+        for (i = j; i < n; ++i) {
+            w->Minv[i * n + j] = K->M[j * n + i];
+        }
+    }
     from_colmajor(k, n, K->Jc, w->Jc);
     memcpy(w->Jcdv, K->Jc_dot_v, sizeof(double) * (size_t)k);
     memcpy(w->h, K->h, sizeof(double) * (size_t)n);
@@ -1514,7 +1519,6 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         from_colmajor(6 * nf, n, K->frame_J, w->fJ);
     }
     /* M^-1 */
-    memcpy(w->Minv, w->M, sizeof(double) * (size_t)(n * n));
     if (wbc_chol(n, w->Minv) != WBC_LINALG_OK || wbc_chol_inverse(n, w->Minv, w->Minv) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
