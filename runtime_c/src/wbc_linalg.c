@@ -131,10 +131,14 @@ static void axpyn(int n, int cnt, const double *a, const double *const *b, doubl
 /* x . y (k entries). */
 static double dot1(int k, const double *restrict x, const double *restrict y)
 {
-    double s = 0.0;
+    double s0 = 0.0, s1 = 0.0;
     int p;
-    for (p = 0; p < k; ++p) s += x[p] * y[p];
-    return s;
+    for (p = 0; p + 2 <= k; p += 2) {
+        s0 += x[p] * y[p];
+        s1 += x[p + 1] * y[p + 1];
+    }
+    if (p < k) s0 += x[p] * y[p];
+    return s0 + s1;
 }
 
 /* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each); every row summed in two
@@ -406,7 +410,7 @@ int wbc_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
 int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
              double beta, double *y)
 {
-    int i, j, ny, nx;
+    int i, ny, nx;
     if (trans != WBC_NOTRANS && trans != WBC_TRANS) return WBC_LINALG_INVALID_ARGUMENT;
     if (bad_size(m) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     ny = trans == WBC_NOTRANS ? m : n;
@@ -424,40 +428,11 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     if (nx == 0 || alpha == 0.0) return WBC_LINALG_OK;
 
     if (trans == WBC_NOTRANS) {
-        /* y_i += alpha A_i: x, four / two rows per pass over x (same order of sums) */
-        for (i = 0; i + 3 < m; i += 4) {
-            const double *ai = A + ix(i, 0, n), *ai1 = ai + n, *ai2 = ai1 + n, *ai3 = ai2 + n;
-            double s = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-            for (j = 0; j < n; ++j) {
-                const double xj = x[j];
-                s += ai[j] * xj;
-                s1 += ai1[j] * xj;
-                s2 += ai2[j] * xj;
-                s3 += ai3[j] * xj;
-            }
-            y[i] += alpha * s;
-            y[i + 1] += alpha * s1;
-            y[i + 2] += alpha * s2;
-            y[i + 3] += alpha * s3;
-        }
-        for (; i + 1 < m; i += 2) {
-            const double *ai = A + ix(i, 0, n), *ai1 = ai + n;
-            double s = 0.0, s1 = 0.0;
-            for (j = 0; j < n; ++j) {
-                s += ai[j] * x[j];
-                s1 += ai1[j] * x[j];
-            }
-            y[i] += alpha * s;
-            y[i + 1] += alpha * s1;
-        }
-        if (i < m) {
-            const double *ai = A + ix(i, 0, n);
-            double s = 0.0;
-            for (j = 0; j < n; ++j) s += ai[j] * x[j];
-            y[i] += alpha * s;
-        }
+        /* y_i += alpha A_i: x, four rows per pass over x (dot4) */
+        for (i = 0; i + 4 <= m; i += 4) dot4(n, alpha, x, A + ix(i, 0, n), n, y + i);
+        for (; i < m; ++i) y[i] += alpha * dot1(n, A + ix(i, 0, n), x);
     } else {
-        /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y (same order) */
+        /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y */
         const double *a0p = NULL;
         double a0 = 0.0;
         for (i = 0; i < m; ++i) {
@@ -469,14 +444,10 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
                 a0p = ai;
                 continue;
             }
-            for (j = 0; j < n; ++j) {
-                const double t = y[j] + a0 * a0p[j];
-                y[j] = t + a * ai[j];
-            }
+            axpy2(n, a0, a0p, a, ai, y);
             a0p = NULL;
         }
-        if (a0p != NULL)
-            for (j = 0; j < n; ++j) y[j] += a0 * a0p[j];
+        if (a0p != NULL) axpy1(n, a0, a0p, y);
     }
     return WBC_LINALG_OK;
 }
