@@ -597,6 +597,18 @@ static int check_problem(const wbc_qp_problem *p)
             }
         }
     }
+    {
+        /* exactly symmetric (the usual case): one pass without a branch per entry */
+        int asym = 0;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < i; ++j) {
+                asym |= p->H[(size_t)i * nn + (size_t)j] != p->H[(size_t)j * nn + (size_t)i];
+            }
+        }
+        if (!asym) {
+            return WBC_QP_OPTIMAL;
+        }
+    }
     for (i = 0; i < n; ++i) {
         const double hii = fabs(p->H[(size_t)i * nn + (size_t)i]);
         for (j = 0; j < i; ++j) {
@@ -700,17 +712,32 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
     /* rows of A, four at a time */
     for (; c + 4 <= m; c += 4) {
         const double *a0 = p->A + (size_t)c * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
-        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
         if (inW[c] && inW[c + 1] && inW[c + 2] && inW[c + 3]) {
             continue;
         }
-        for (j = 0; j < n; ++j) {
+        for (j = 0; j + 2 <= n; j += 2) { /* each row in two halves: eight chains (SLP pairs) */
+            const double xj = x[j], xk = x[j + 1];
+            s0 += a0[j] * xj;
+            t0 += a0[j + 1] * xk;
+            s1 += a1[j] * xj;
+            t1 += a1[j + 1] * xk;
+            s2 += a2[j] * xj;
+            t2 += a2[j + 1] * xk;
+            s3 += a3[j] * xj;
+            t3 += a3[j + 1] * xk;
+        }
+        if (j < n) {
             const double xj = x[j];
             s0 += a0[j] * xj;
             s1 += a1[j] * xj;
             s2 += a2[j] * xj;
             s3 += a3[j] * xj;
         }
+        s0 += t0;
+        s1 += t1;
+        s2 += t2;
+        s3 += t3;
         if (!inW[c]) {
             consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
         }
