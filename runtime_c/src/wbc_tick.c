@@ -112,7 +112,7 @@ typedef struct {
     double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
     double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
-    double *tauind, *Gamma, *W, *JpM, *JcM, *X, *Y, *XW, *YW;
+    double *tauind, *Gamma, *W, *Wt, *JpM, *JcM, *X, *Y, *XYt, *XW, *YW;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
     double *T1, *T2, *T3, *v1, *v2, *v3, *v4;
     double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *Ac, *Bc, *Aq, *Bq, *x, *L,
@@ -134,7 +134,7 @@ static double *carve(unsigned char *base, size_t *off, int count)
 static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc, T = c->ntask, nf = c->nf;
-    int t, mt, lt, nn;
+    int t, mt, lt, nn, mmax = 1;
     size_t off;
     memset(lay, 0, sizeof(*lay));
     mt = 0;
@@ -143,6 +143,9 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
         int m = task_rows(c, t);
         lay->row0[t] = mt;
         lay->lam0[t] = lt;
+        if (m > mmax) {
+            mmax = m;
+        }
         mt += m;
         lt += m * m;
     }
@@ -186,10 +189,13 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->W = carve(base, &off, na * n);
     lay->JpM = carve(base, &off, mt * n);
     lay->JcM = carve(base, &off, k * n);
-    lay->X = carve(base, &off, n * na);
-    lay->Y = carve(base, &off, k * na);
+    /* [X; Y] and [A_q; A_c] stacked ((n + k) x na), [X; Y]' and W' for the products of the levels */
+    lay->X = carve(base, &off, (n + k) * na);
+    lay->Y = lay->X != NULL ? lay->X + n * na : NULL;
+    lay->XYt = carve(base, &off, na * (n + k));
+    lay->Wt = carve(base, &off, n * na);
     lay->XW = carve(base, &off, nn);
-    lay->YW = carve(base, &off, k * n);
+    lay->YW = carve(base, &off, mmax * (n + k)); /* (m x (n + k)) rows of ([X; Y] W J_pre')' */
     lay->P = carve(base, &off, nn);
     lay->PS = carve(base, &off, n * na);
     lay->PSp = carve(base, &off, na * n);
@@ -216,9 +222,9 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->ub = carve(base, &off, lay->mcon);
     lay->D = carve(base, &off, na * na);
     lay->e = carve(base, &off, na);
-    lay->Ac = carve(base, &off, k * na);
     lay->Bc = carve(base, &off, k);
-    lay->Aq = carve(base, &off, n * na);
+    lay->Aq = carve(base, &off, (n + k) * na);
+    lay->Ac = lay->Aq != NULL ? lay->Aq + n * na : NULL;
     lay->Bq = carve(base, &off, n);
     lay->x = carve(base, &off, na);
     lay->L = carve(base, &off, na);
@@ -995,6 +1001,11 @@ static void constraint_maps(const wbc_config *c, layout *w)
         }
     }
     wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->JcM, w->Y, w->X);
+    for (i = 0; i < n + k; ++i) {
+        for (j = 0; j < na; ++j) {
+            w->XYt[j * (n + k) + i] = w->X[i * na + j];
+        }
+    }
 }
 
 /* y (n) = a x, two entries at a time (SLP). */
@@ -1036,8 +1047,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     int i, row = 0;
     /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) */
     if (fresh) {
-        wbc_matmul(k, na, na, w->Y, w->D, w->Ac);
-        wbc_matmul(n, na, na, w->X, w->D, w->Aq);
+        wbc_matmul(n + k, na, na, w->X, w->D, w->Aq); /* [A_q; A_c] = [X; Y] D */
     }
     for (i = 0; i < n; ++i) {
         s[i] = w->Gamma[i];
@@ -1348,6 +1358,11 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         w->Hs[i] = 0.0;
     }
     constraint_maps(c, w);
+    for (i = 0; i < na; ++i) {
+        for (j = 0; j < n; ++j) {
+            w->Wt[j * na + i] = w->W[i * n + j];
+        }
+    }
     /* D = W N_pre' S' (3.31) of the first level: N_pre = N_c, and W N_c' = W - (W Jc') Jbar' = W since
      * every projector has P Jc' = 0 (Q_2' Jc' = 0, N_c' Jc' = 0, N_c Minv Jc' = 0): D = W S' */
     for (i = 0; i < na; ++i) {
@@ -1419,19 +1434,17 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
          * and with it A_q = X D, A_c = Y D */
         for (t = t0; t < t1 && t1 < c->ntask; ++t) {
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
-            /* transposed factors (m rows): T1 = (W J_pre')' = J_pre W', XW = (X W J_pre')',
-             * YW = (Y W J_pre')' -- dot products of long contiguous rows */
-            wbc_matmul_nt(m, n, na, w->Jp + r0 * n, w->W, w->T1);
+            /* transposed factors (m rows): T1 = (W J_pre')' = J_pre W', YW = ([X; Y] W J_pre')' = T1 [X; Y]'
+             * (products on the stored transposes W', [X; Y]') */
+            wbc_matmul(m, n, na, w->Jp + r0 * n, w->Wt, w->T1);
             for (i = 0; i < m; ++i) {
                 for (j = 0; j < na; ++j) {
                     w->T3[i * na + j] = w->JbarT[(r0 + i) * n + c->act_v[j]];
                 }
             }
             wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, m, na, -1.0, w->T1, w->T3, 1.0, w->D);
-            wbc_matmul_nt(m, na, n, w->T1, w->X, w->XW);
-            wbc_gemm(WBC_TRANS, WBC_NOTRANS, n, m, na, -1.0, w->XW, w->T3, 1.0, w->Aq);
-            wbc_matmul_nt(m, na, k, w->T1, w->Y, w->YW);
-            wbc_gemm(WBC_TRANS, WBC_NOTRANS, k, m, na, -1.0, w->YW, w->T3, 1.0, w->Ac);
+            wbc_matmul(m, na, n + k, w->T1, w->XYt, w->YW);
+            wbc_gemm(WBC_TRANS, WBC_NOTRANS, n + k, m, na, -1.0, w->YW, w->T3, 1.0, w->Aq);
         }
         t0 = t1;
         ++level;
