@@ -64,6 +64,7 @@ _SIGS = {
     "wbc_qr_apply_q_right": [_i, _i, _dp, _dp, _i, _dp],
     "wbc_pinv": [_i, _i, _dp, _d, _dp, _dp, _sz],
     "wbc_damped_inv": [_i, _dp, _d, _dp],
+    "wbc_spd_inverse_rev": [_i, _dp, _dp],
 }
 
 
@@ -347,6 +348,48 @@ def test_chol_solve_and_inverse(lib):
     assert lib.wbc_chol_solve(4, 2, P(L), P(b)) == SINGULAR and np.all(b == 1.0)
     out = arr(np.full((4, 4), 3.0))
     assert lib.wbc_chol_inverse(4, P(L), P(out)) == SINGULAR and np.all(out == 3.0)
+
+
+def tree_mass_like(rng, sizes=(6, 4, 4, 4, 4, 6)):
+    """SPD with a kinematic tree's zero pattern: a 6-dof root block, then chains hanging from it
+    (entry (i, j) nonzero iff i, j are in the root or on the same chain)."""
+    n = sum(sizes)
+    owner = np.concatenate([np.full(s, b) for b, s in enumerate(sizes)])
+    mask = (owner[:, None] == owner[None, :]) | (owner[:, None] == 0) | (owner[None, :] == 0)
+    b = rng.standard_normal((n, n))
+    a = b @ b.T * mask
+    a += np.eye(n) * (np.max(np.sum(np.abs(a), axis=1)) + 1.0)  # diagonally dominant: SPD
+    return arr(a)
+
+
+def test_spd_inverse_rev(lib):
+    rng = np.random.default_rng(11)
+    cases = [spd(rng, int(rng.integers(1, 41)), 10.0 ** rng.uniform(0, 8)) for _ in range(40)]
+    cases += [tree_mass_like(rng) for _ in range(10)]
+    cases += [tree_mass_like(rng, (6, 3)), tree_mass_like(rng, (1,)), arr(np.diag([4.0, 0.5, 2.0]))]
+    for a in cases:
+        n = a.shape[0]
+        cond = np.linalg.cond(a)
+        x = a.copy()
+        x[np.triu_indices(n, 1)] = np.nan  # only the lower triangle is read
+        work = arr(np.full(n * n, np.nan))
+        assert lib.wbc_spd_inverse_rev(n, P(x), P(work)) == OK
+        ref = np.linalg.inv(a)
+        assert np.array_equal(x, x.T)
+        assert rel(x, ref) < 1e-15 * cond * n + 1e-13, (n, cond)
+    # not positive definite, singular, NaN, sizes, aliasing
+    w = arr(np.zeros(16))
+    for bad in (np.array([[1.0, 2.0], [2.0, 1.0]]), np.zeros((2, 2)), np.array([[1.0, 1.0], [1.0, 1.0]])):
+        assert lib.wbc_spd_inverse_rev(2, P(arr(bad)), P(w)) == NOT_PD
+    nan = arr(np.eye(3))
+    nan[2, 0] = np.nan
+    keep = nan.copy()
+    assert lib.wbc_spd_inverse_rev(3, P(nan), P(w)) == NONFINITE
+    assert np.array_equal(np.isnan(nan), np.isnan(keep)) and np.array_equal(nan[~np.isnan(nan)], keep[~np.isnan(keep)])
+    assert lib.wbc_spd_inverse_rev(0, None, None) == OK
+    assert lib.wbc_spd_inverse_rev(-1, P(w), P(w)) == INVALID_SIZE
+    assert lib.wbc_spd_inverse_rev(2, None, P(w)) == NULL_INPUT
+    assert lib.wbc_spd_inverse_rev(2, P(w), P(w)) == ALIASED
 
 
 def test_trsm(lib):

@@ -134,6 +134,17 @@ int wbc_chol_solve(int n, int k, const double *L, double *B);
  * Ainv may equal L (in place: the factor is replaced by the inverse). */
 int wbc_chol_inverse(int n, const double *L, double *Ainv);
 
+/*
+ * In place A (n x n) = A^-1 of a symmetric positive definite A (only its lower triangle is read),
+ * full symmetric, by the reverse-order factor A = L' L (L lower, pivots from the last row up).
+ * Exact zeros of A are skipped: a kinematic-tree mass matrix (parents numbered before children)
+ * has no fill-in in this order, so the factor and L^-1 cost what the tree has, not n^3 / 3.
+ * work: n*n doubles (must not be A). Pivot test as wbc_chol (d_k > 4 (n+1) DBL_EPSILON a_kk):
+ * WBC_LINALG_NOT_POSITIVE_DEFINITE leaves A garbage. NaN/inf in the lower triangle:
+ * WBC_LINALG_NONFINITE_INPUT (A untouched).
+ */
+int wbc_spd_inverse_rev(int n, double *A, double *work);
+
 /* Triangular solves with L (n x n) lower (only the lower triangle is read), in place on B.
  * WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or not finite. */
 int wbc_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n x k) */

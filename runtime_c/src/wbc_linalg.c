@@ -945,3 +945,102 @@ int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
     if (st != WBC_LINALG_OK) return st;
     return wbc_chol_inverse(r, Xinv, Xinv);
 }
+
+/* ---- SPD inverse by the reverse-order factor ---------------------------------------- */
+
+int wbc_spd_inverse_rev(int n, double *A, double *work)
+{
+    int i, j, k, p, c;
+    double tol;
+    double *dorig;
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (A == NULL || work == NULL) return WBC_LINALG_NULL_INPUT;
+    if ((const double *)work == A) return WBC_LINALG_ALIASED;
+    if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
+    tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
+    dorig = work + ix(n - 1, 0, n); /* the last row of work: the original diagonal */
+    for (k = 0; k < n; ++k) dorig[k] = A[ix(k, k, n)];
+
+    /* A = L' L, L lower, from the last row up: row k of L is row k of the updated A over its
+     * pivot, then the leading block loses L_k:' L_k: on the nonzero positions of row k only (the
+     * list in work[0..c), as doubles) */
+    for (k = n - 1; k >= 0; --k) {
+        double *lk = A + ix(k, 0, n);
+        const double d = lk[k];
+        double inv;
+        if (!(dorig[k] > 0.0) || !(d > tol * dorig[k]) || !isfinite(d))
+            return WBC_LINALG_NOT_POSITIVE_DEFINITE;
+        lk[k] = sqrt(d);
+        inv = 1.0 / lk[k];
+        for (i = 0, c = 0; i < k; ++i) {
+            if (lk[i] != 0.0) {
+                lk[i] *= inv;
+                work[c++] = (double)i;
+            }
+        }
+        for (p = 0; p < c; ++p) {
+            const int ip = (int)work[p];
+            double *ai = A + ix(ip, 0, n);
+            const double f = lk[ip];
+            for (j = 0; j <= p; ++j) {
+                const int jq = (int)work[j];
+                ai[jq] -= f * lk[jq];
+            }
+        }
+    }
+    /* V = L^-1 (lower) into work, rows ascending: V_i = e_i / L_ii - sum_{p<i} (L_ip / L_ii) V_p, V_p
+     * nonzero on 0..p only (full rows kept zero beyond), the nonzero L_ip two at a time */
+    for (i = 0; i < n; ++i) {
+        const double *li = A + ix(i, 0, n);
+        double *vi = work + ix(i, 0, n);
+        const double inv = 1.0 / li[i];
+        const double *v0 = NULL;
+        double c0 = 0.0;
+        for (j = 0; j < n; ++j) vi[j] = 0.0;
+        vi[i] = inv;
+        for (p = 0; p < i; ++p) {
+            if (li[p] == 0.0) continue;
+            if (v0 == NULL) {
+                v0 = work + ix(p, 0, n);
+                c0 = -li[p] * inv;
+                continue;
+            }
+            axpy2(p + 1, c0, v0, -li[p] * inv, work + ix(p, 0, n), vi);
+            v0 = NULL;
+        }
+        if (v0 != NULL) axpy1(i, c0, v0, vi);
+    }
+    /* V' into the upper triangle of A (L is no longer needed): row p of A = column p of V */
+    for (i = 0; i < n; ++i) {
+        const double *vi = work + ix(i, 0, n);
+        for (p = 0; p <= i; ++p) A[ix(p, i, n)] = vi[p];
+    }
+    /* A^-1 = V V' into work: row j, entries i >= j, is sum_{p<=j} V_jp (V')_p,i = the rows of V'
+     * for the nonzero V_jp only (a tree: the ancestors of j); then mirrored, copied to A */
+    for (j = 0; j < n; ++j) {
+        double *mj = work + ix(j, 0, n);
+        const double *r0 = NULL;
+        double c0 = 0.0;
+        for (i = j; i < n; ++i) mj[i] = 0.0;
+        for (p = 0; p <= j; ++p) { /* the nonzero V_jp two at a time */
+            const double vjp = A[ix(p, j, n)];
+            if (vjp == 0.0) continue;
+            if (r0 == NULL) {
+                r0 = A + ix(p, j, n);
+                c0 = vjp;
+                continue;
+            }
+            axpy2(n - j, c0, r0, vjp, A + ix(p, j, n), mj + j);
+            r0 = NULL;
+        }
+        if (r0 != NULL) axpy1(n - j, c0, r0, mj + j);
+    }
+    for (i = 0; i < n; ++i) {
+        double *ai = A + ix(i, 0, n);
+        const double *mi = work + ix(i, 0, n);
+        for (j = 0; j < i; ++j) ai[j] = work[ix(j, i, n)];
+        for (j = i; j < n; ++j) ai[j] = mi[j];
+    }
+    return WBC_LINALG_OK;
+}

@@ -1532,7 +1532,8 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         from_colmajor(6 * nf, n, K->frame_J, w->fJ);
     }
     /* M^-1 */
-    if (wbc_chol(n, w->Minv) != WBC_LINALG_OK || wbc_chol_inverse(n, w->Minv, w->Minv) != WBC_LINALG_OK) {
+    /* reverse-order factor M = L' L: no fill-in for the kinematic tree's zeros */
+    if (wbc_spd_inverse_rev(n, w->Minv, w->T1) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
     rc = contact_dynamics(c, w);
