@@ -110,7 +110,7 @@ typedef struct {
     unsigned char *qpw;  /* ntask QP work buffers of qp_bytes */
     size_t qp_bytes;
     double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
-    double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp;
+    double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp, *Jct, *JcMt, *JbB;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
     double *tauind, *Gamma, *W, *Wt, *JpM, *JcM, *X, *Y, *XYt, *XW, *YW;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
@@ -166,6 +166,9 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->JbcT = carve(base, &off, (k + mt) * n);
     lay->JbarT = lay->JbcT != NULL ? lay->JbcT + k * n : NULL;
     lay->Cp = carve(base, &off, (mt > 6 ? mt : 6) * (k + mt));
+    lay->Jct = carve(base, &off, n * k);        /* Jc' (n x k) */
+    lay->JcMt = carve(base, &off, n * k);       /* (Jc Minv)' */
+    lay->JbB = carve(base, &off, n * (k + mt));  /* [Jbar_c, Jbar'_0', ...] (n x (k + r0 of a task)) */
     lay->Jcdv = carve(base, &off, k);
     lay->h = carve(base, &off, n);
     lay->Rb = carve(base, &off, 9);
@@ -533,7 +536,16 @@ static int contact_dynamics(const wbc_config *c, layout *w)
     const int n = c->nv, k = 3 * c->nc;
     /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
     wbc_matmul(k, n, n, w->Jc, w->Minv, w->JcM);
-    wbc_matmul_nt(k, n, k, w->JcM, w->Jc, w->Lc);
+    /* Lc^-1 = Jc (Jc Minv)': rows of Jc (their zeros skipped) against the rows of (Jc Minv)' */
+    {
+        int i, j;
+        for (i = 0; i < k; ++i) {
+            for (j = 0; j < n; ++j) {
+                w->JcMt[j * k + i] = w->JcM[i * n + j];
+            }
+        }
+    }
+    wbc_matmul(k, n, k, w->Jc, w->JcMt, w->Lc);
     if (wbc_chol(k, w->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, w->Lc, w->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
@@ -694,7 +706,7 @@ static int prioritize(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
     double *a1 = w->v1, *u = w->v2, *C = w->Cp;
-    int t, i;
+    int t, i, j;
     /* a1 = Minv Nc' h + Jbar_c Jc_dot_v, Nc' h = h - Jc' (Jbar_c' h) */
     {
         double y[3 * WBC_MAX_CONTACTS];
@@ -709,8 +721,26 @@ static int prioritize(const wbc_config *c, layout *w)
         const double *J = w->J + r0 * n;
         double *Jp = w->Jp + r0 * n, *Lam = w->Lam + w->lam0[t], *JbT = w->JbarT + r0 * n;
         double *hb = w->hb + r0, dmax = 0.0;
-        /* J_pre = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s = J - C [Jc; J_pre,<t], C = J [Jbar_c'; Jbar'_<t]' */
-        wbc_matmul_nt(m, n, k + r0, J, w->JbcT, C);
+        /* J_pre = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s = J - C [Jc; J_pre,<t], C = J [Jbar_c'; Jbar'_<t]'
+         * = J JbB (the zeros of J skipped); JbB gains the columns Jbar'_(t-1)' */
+        if (t == 0) {
+            for (i = 0; i < k; ++i) {
+                for (j = 0; j < n; ++j) {
+                    w->JbB[j * k + i] = w->JbcT[i * n + j];
+                }
+            }
+        } else {
+            const int q0 = w->row0[t - 1], ld0 = k + q0, ld = k + r0;
+            for (j = n - 1; j >= 0; --j) { /* widen the rows in place, the last one first */
+                memmove(w->JbB + j * ld, w->JbB + j * ld0, sizeof(double) * (size_t)ld0);
+            }
+            for (i = q0; i < r0; ++i) {
+                for (j = 0; j < n; ++j) {
+                    w->JbB[j * ld + k + i] = w->JbarT[i * n + j];
+                }
+            }
+        }
+        wbc_matmul(m, n, k + r0, J, w->JbB, C);
         memcpy(Jp, J, sizeof(double) * (size_t)(m * n));
         wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, k + r0, n, -1.0, C, w->Jc, Jp);
         wbc_matmul(m, n, n, Jp, w->Minv, w->JpM + r0 * n);
@@ -856,7 +886,7 @@ static int w_matrix_woodbury(const wbc_config *c, layout *w)
         }
     }
     /* K = L^-1 Jc */
-    wbc_matmul_nt(k, n, k, w->Jc, w->Jc, L);
+    wbc_matmul(k, n, k, w->Jc, w->Jct, L); /* Jc Jc', the zeros of Jc skipped */
     if (wbc_chol(k, L) != WBC_LINALG_OK) {
         return 0;
     }
@@ -1523,6 +1553,7 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         }
     }
     from_colmajor(k, n, K->Jc, w->Jc);
+    memcpy(w->Jct, K->Jc, sizeof(double) * (size_t)(k * n)); /* column-major Jc = row-major Jc' */
     memcpy(w->Jcdv, K->Jc_dot_v, sizeof(double) * (size_t)k);
     memcpy(w->h, K->h, sizeof(double) * (size_t)n);
     from_colmajor(3, 3, K->R_b, w->Rb);
