@@ -575,8 +575,9 @@ static int check_problem(const wbc_qp_problem *p)
     if (p->H == NULL || p->g == NULL || (m > 0 && (p->A == NULL || p->lbA == NULL || p->ubA == NULL))) {
         return WBC_QP_NULL_INPUT;
     }
-    if (!all_finite(p->H, nn * nn) || !all_finite(p->g, nn) ||
-        (m > 0 && !all_finite(p->A, (size_t)m * nn))) {
+    /* NaN / inf in A is found by the first most_violated pass (every row not in the working set is
+     * evaluated there, at a finite x; a non-finite row never enters the working set) */
+    if (!all_finite(p->H, nn * nn) || !all_finite(p->g, nn)) {
         return WBC_QP_NONFINITE_INPUT;
     }
     {
@@ -700,14 +701,16 @@ static void consider(double val, double lo, double hi, double ptol, int c, doubl
     }
 }
 
-/* Most violated row not in W; returns its index (or -1) and its side in *side. */
+/* Most violated row not in W; returns its index (or -1) and its side in *side; -2 if a row of A
+ * came out non-finite at the (finite) x: NaN / inf in A. A row in W never is one: its m_c would be
+ * non-finite, and warm_rebuild / ldl_probe reject those. */
 static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, int *side)
 {
     const int n = w->n, m = w->m;
     const size_t nn = (size_t)n;
     const double *x = w->xi;
     const unsigned char *inW = w->inW;
-    double best = 0.0;
+    double best = 0.0, fin = 0.0;
     int c = 0, j, kbest = -1;
     /* rows of A, four at a time */
     for (; c + 4 <= m; c += 4) {
@@ -738,6 +741,7 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
         s1 += t1;
         s2 += t2;
         s3 += t3;
+        fin += ((s0 * 0.0 + s1 * 0.0) + (s2 * 0.0 + s3 * 0.0));
         if (!inW[c]) {
             consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
         }
@@ -753,9 +757,13 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
     }
     for (; c < m; ++c) {
         if (!inW[c]) {
-            consider(dot(p->A + (size_t)c * nn, x, n), p->lbA[c], p->ubA[c], ptol, c, &best,
-                     &kbest, side);
+            const double s0 = dot(p->A + (size_t)c * nn, x, n);
+            fin += s0 * 0.0;
+            consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
         }
+    }
+    if (fin != 0.0) {
+        return -2; /* a row of A is not finite (x is): see check_problem */
     }
     /* simple bounds */
     if (p->lb != NULL || p->ub != NULL) {
@@ -949,9 +957,13 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
             goto fail_reset;
         }
         k = most_violated(&w, problem, st.primal_tol, &side);
-        if (k < 0 && npolish < 2 && polish(&w, problem, st.primal_tol)) {
+        if (k == -1 && npolish < 2 && polish(&w, problem, st.primal_tol)) {
             ++npolish;
             k = most_violated(&w, problem, st.primal_tol, &side);
+        }
+        if (k == -2) {
+            status = WBC_QP_NONFINITE_INPUT;
+            goto fail_reset;
         }
         if (k < 0) {
             if ((w.nskip > 0 && !skipped_hold(&w, problem, 1e3 * st.primal_tol)) ||
