@@ -225,10 +225,10 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->ub = carve(base, &off, lay->mcon);
     lay->D = carve(base, &off, na * na);
     lay->e = carve(base, &off, na);
-    lay->Bc = carve(base, &off, k);
     lay->Aq = carve(base, &off, (n + k) * na);
     lay->Ac = lay->Aq != NULL ? lay->Aq + n * na : NULL;
-    lay->Bq = carve(base, &off, n);
+    lay->Bq = carve(base, &off, 2 * (n + k)); /* [B_q; B_c], then the same at e = 0 */
+    lay->Bc = lay->Bq != NULL ? lay->Bq + n : NULL;
     lay->x = carve(base, &off, na);
     lay->L = carve(base, &off, na);
     lay->Hs = carve(base, &off, n);
@@ -1072,30 +1072,25 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
     const double dt = c->period, h2 = 0.5 * dt * dt, kf = c->friction / sqrt(2.0);
-    double *A = w->Acon, *lo = w->lb, *hi = w->ub, *s = w->v1, *s2 = w->v2;
+    double *A = w->Acon, *lo = w->lb, *hi = w->ub, *s2 = w->v2;
     const double *Rb = w->Rb;
     int i, row = 0;
-    /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) */
+    /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) = B_c,0 + Y e
+     * A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma)
+     * = B_q,0 + X e, with B_c,0, B_q,0 the values at e = 0 (formed when fresh) */
     if (fresh) {
+        double *B0 = w->Bq + n + k, *Bc0 = B0 + n;
         wbc_matmul(n + k, na, na, w->X, w->D, w->Aq); /* [A_q; A_c] = [X; Y] D */
+        memcpy(Bc0, w->hc, sizeof(double) * (size_t)k);
+        wbc_matvec_acc(k, n, w->JbcT, w->Gamma, Bc0);
+        for (i = 0; i < n; ++i) {
+            s2[i] = -w->h[i] - w->Gamma[i];
+        }
+        wbc_matvec_t_acc(k, n, w->Jc, Bc0, s2);
+        wbc_matvec(n, n, w->Minv, s2, B0);
     }
-    for (i = 0; i < n; ++i) {
-        s[i] = w->Gamma[i];
-    }
-    for (i = 0; i < na; ++i) {
-        s[c->act_v[i]] -= w->e[i];
-    }
-    memcpy(w->Bc, w->hc, sizeof(double) * (size_t)k);
-    wbc_matvec_acc(k, n, w->JbcT, s, w->Bc);
-    /* A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma) */
-    for (i = 0; i < n; ++i) {
-        s2[i] = -w->h[i] - w->Gamma[i];
-    }
-    for (i = 0; i < na; ++i) {
-        s2[c->act_v[i]] += w->e[i];
-    }
-    wbc_matvec_t_acc(k, n, w->Jc, w->Bc, s2);
-    wbc_matvec(n, n, w->Minv, s2, w->Bq);
+    memcpy(w->Bq, w->Bq + n + k, sizeof(double) * (size_t)(n + k));
+    wbc_matvec_acc(n + k, na, w->X, w->e, w->Bq);
     /* torques */
     for (i = 0; i < na; ++i, ++row) {
         memcpy(A + row * na, w->D + i * na, sizeof(double) * (size_t)na);
