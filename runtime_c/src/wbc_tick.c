@@ -1213,9 +1213,25 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
                 h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
             }
         }
-        for (; i < m; ++i) {
+        if (i + 2 <= m) {
+            const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r];
+            const double *b0 = B + i * n, *b1 = b0 + n;
+            for (j = 0; j + 2 <= len; j += 2) {
+                h[j] += a0 * b0[j] + a1 * b1[j];
+                h[j + 1] += a0 * b0[j + 1] + a1 * b1[j + 1];
+            }
+            if (j < len) {
+                h[j] += a0 * b0[j] + a1 * b1[j];
+            }
+            i += 2;
+        }
+        if (i < m) {
             const double a0 = A[i * n + r], *b0 = B + i * n;
-            for (j = 0; j < len; ++j) {
+            for (j = 0; j + 2 <= len; j += 2) {
+                h[j] += a0 * b0[j];
+                h[j + 1] += a0 * b0[j + 1];
+            }
+            if (j < len) {
                 h[j] += a0 * b0[j];
             }
         }
@@ -1419,9 +1435,17 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
                 for (j = 0; j < na; ++j) {
                     w->At[(rows + i) * na + j] = Zt[i * n + c->act_v[j]];
                 }
-                /* B_t: Z s + J Minv Hsum */
-                for (j = 0; j < n; ++j) {
-                    b += Zt[i * n + j] * s[j] + J[i * n + j] * u[j];
+                /* B_t: Z s + J Minv Hsum (two chains) */
+                {
+                    double b1 = 0.0;
+                    for (j = 0; j + 2 <= n; j += 2) {
+                        b += Zt[i * n + j] * s[j] + J[i * n + j] * u[j];
+                        b1 += Zt[i * n + j + 1] * s[j + 1] + J[i * n + j + 1] * u[j + 1];
+                    }
+                    if (j < n) {
+                        b += Zt[i * n + j] * s[j] + J[i * n + j] * u[j];
+                    }
+                    b += b1;
                 }
                 w->Bt[rows + i] = b - w->hb[r0 + i];
                 w->xt[rows + i] = w->xdd[r0 + i];
