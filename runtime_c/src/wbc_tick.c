@@ -1426,7 +1426,11 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         for (i = 0; i < na; ++i) {
             s[c->act_v[i]] += w->L[i];
         }
-        wbc_matvec(n, n, w->Minv, w->Hs, u);
+        if (level == 0) { /* Hsum = 0 */
+            memset(u, 0, sizeof(double) * (size_t)n);
+        } else {
+            wbc_matvec(n, n, w->Minv, w->Hs, u);
+        }
         for (t = t0; t < t1; ++t) {
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
             const double *Zt = task_z(c, w, t, t0, Z), *J = w->J + r0 * n;
@@ -1471,7 +1475,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         for (i = 0; i < na; ++i) {
             s[c->act_v[i]] += w->L[i];
         }
-        for (t = t0; t < t1; ++t) {
+        for (t = t0; t < t1 && t1 < c->ntask; ++t) { /* (Hsum is not needed after the last level) */
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
             double y[WBC_MAX_NV];
             wbc_matvec(m, n, w->JbarT + r0 * n, s, y);
