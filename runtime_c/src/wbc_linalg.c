@@ -499,15 +499,11 @@ int wbc_symmetrize(int n, double *A, int uplo)
 
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
-int wbc_chol(int n, double *A)
+/* wbc_chol without the argument checks (n > 0, A valid and finite). */
+static int chol_raw(int n, double *A)
 {
     int i, j, p;
-    double tol;
-    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
-    if (n == 0) return WBC_LINALG_OK;
-    if (A == NULL) return WBC_LINALG_NULL_INPUT;
-    if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
-    tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
+    const double tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
 
     /* column j of L (left-looking): the pivot d_j = a_jj - sum_{p<j} L_jp^2, then
      * L_ij = (a_ij - sum_{p<j} L_ip L_jp) / L_jj for i > j, independent contiguous dot products of
@@ -544,6 +540,15 @@ int wbc_chol(int n, double *A)
     for (j = 0; j < n; ++j)
         for (p = j + 1; p < n; ++p) A[ix(j, p, n)] = 0.0;
     return WBC_LINALG_OK;
+}
+
+int wbc_chol(int n, double *A)
+{
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (A == NULL) return WBC_LINALG_NULL_INPUT;
+    if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
+    return chol_raw(n, A);
 }
 
 /* Checks shared by the triangular solves: L (n x n), B with n*k entries. */
@@ -674,13 +679,10 @@ int wbc_chol_solve(int n, int k, const double *L, double *B)
     return WBC_LINALG_OK;
 }
 
-int wbc_chol_inverse(int n, const double *L, double *Ainv)
+/* wbc_chol_inverse without the argument checks (n > 0, positive finite diagonal). */
+static void chol_inverse_raw(int n, const double *L, double *Ainv)
 {
     int i, j, p;
-    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
-    if (n == 0) return WBC_LINALG_OK;
-    if (L == NULL || Ainv == NULL) return WBC_LINALG_NULL_INPUT;
-    if (bad_diag(n, L)) return WBC_LINALG_SINGULAR;
     if (Ainv != L) {
         for (i = 0; i < n; ++i)
             for (j = 0; j <= i; ++j) Ainv[ix(i, j, n)] = L[ix(i, j, n)];
@@ -741,6 +743,15 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
     }
     for (i = 0; i < n; ++i)
         for (j = 0; j < i; ++j) Ainv[ix(j, i, n)] = Ainv[ix(i, j, n)];
+}
+
+int wbc_chol_inverse(int n, const double *L, double *Ainv)
+{
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (L == NULL || Ainv == NULL) return WBC_LINALG_NULL_INPUT;
+    if (bad_diag(n, L)) return WBC_LINALG_SINGULAR;
+    chol_inverse_raw(n, L, Ainv);
     return WBC_LINALG_OK;
 }
 
@@ -941,9 +952,12 @@ int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
             Xinv[ix(i, j, r)] = i == j ? v + l2 : v;
         }
     }
-    st = wbc_chol(r, Xinv);
+    for (i = 0; i < r; ++i)
+        if (!isfinite(Xinv[ix(i, i, r)])) return WBC_LINALG_NONFINITE_INPUT; /* X_ii + lambda^2 overflow */
+    st = chol_raw(r, Xinv); /* X + lambda^2 I is finite */
     if (st != WBC_LINALG_OK) return st;
-    return wbc_chol_inverse(r, Xinv, Xinv);
+    chol_inverse_raw(r, Xinv, Xinv); /* the factor's diagonal is positive and finite */
+    return WBC_LINALG_OK;
 }
 
 /* ---- SPD inverse by the reverse-order factor ---------------------------------------- */

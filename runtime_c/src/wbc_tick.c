@@ -109,7 +109,7 @@ int wbc_config_check(const wbc_config *c)
 typedef struct {
     unsigned char *qpw;  /* ntask QP work buffers of qp_bytes */
     size_t qp_bytes;
-    double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
+    double *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
     double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp, *Jct, *JcMt, *JbB;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
     double *tauind, *Gamma, *W, *Wt, *JpM, *JcM, *X, *Y, *XYt, *XW, *YW;
@@ -158,7 +158,6 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     off = 0;
     lay->qpw = base;
     off += lay->qp_bytes * (size_t)T;
-    lay->M = carve(base, &off, nn);
     lay->Minv = carve(base, &off, nn);
     /* [Jc; J_pre] and [Jbar_c'; Jbar'] stacked: J_pre,t = J - (J [Jbar_c'; Jbar'_<t]') [Jc; J_pre,<t] */
     lay->Jc = carve(base, &off, (k + mt) * n);
