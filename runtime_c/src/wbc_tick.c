@@ -1079,7 +1079,17 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
      * = B_q,0 + X e, with B_c,0, B_q,0 the values at e = 0 (formed when fresh) */
     if (fresh) {
         double *B0 = w->Bq + n + k, *Bc0 = B0 + n;
-        wbc_matmul(n + k, na, na, w->X, w->D, w->Aq); /* [A_q; A_c] = [X; Y] D */
+        /* [A_q; A_c] = [X; Y] D, formed transposed as D' [X; Y]' (in Acon, not yet filled): the rows
+         * of D' are its columns, and a joint without a contact path (an arm) has a unit column in D
+         * (W S'), whose zeros are skipped; then transposed back */
+        double *AqT = w->Acon;
+        int j;
+        wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, na, n + k, 1.0, w->D, w->XYt, 0.0, AqT);
+        for (i = 0; i < n + k; ++i) {
+            for (j = 0; j < na; ++j) {
+                w->Aq[i * na + j] = AqT[j * (n + k) + i];
+            }
+        }
         memcpy(Bc0, w->hc, sizeof(double) * (size_t)k);
         wbc_matvec_acc(k, n, w->JbcT, w->Gamma, Bc0);
         for (i = 0; i < n; ++i) {
