@@ -112,7 +112,7 @@ typedef struct {
     double *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ;
     double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp, *Jct, *JcMt, *JbB;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
-    double *tauind, *Gamma, *W, *Wt, *JpM, *JcM, *X, *Y, *XYt, *XW, *YW;
+    double *tauind, *Gamma, *W, *Wt, *JpM, *JcM, *X, *XYt, *XW, *YW;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
     double *T1, *T2, *T3, *v1, *v2, *v3, *v4;
     double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *Ac, *Bc, *Aq, *Bq, *x, *L,
@@ -191,9 +191,8 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->W = carve(base, &off, na * n);
     lay->JpM = carve(base, &off, mt * n);
     lay->JcM = carve(base, &off, k * n);
-    /* [X; Y] and [A_q; A_c] stacked ((n + k) x na), [X; Y]' and W' for the products of the levels */
+    /* [X; Y]' (and X', Y' apart in X) and [A_q; A_c] stacked ((n + k) x na), W' for the levels */
     lay->X = carve(base, &off, (n + k) * na);
-    lay->Y = lay->X != NULL ? lay->X + n * na : NULL;
     lay->XYt = carve(base, &off, na * (n + k));
     lay->Wt = carve(base, &off, n * na);
     lay->XW = carve(base, &off, nn);
@@ -1013,27 +1012,24 @@ static void pinv_torque(const wbc_config *c, layout *w, double *tau)
     wbc_matvec(c->na, n, w->W, s, tau);
 }
 
-/* The maps of constraint_rows: Y = -Jbar' S' (k x na), X = Minv Nc' S' (n x na) =
- * Minv S' + (Jc Minv)' Y (N_c' = 1 - Jc' Jbar'). */
+/* The maps of constraint_rows, kept transposed: [X; Y]' (na x (n + k)) with Y = -Jbar' S' (k x na),
+ * X = Minv Nc' S' (n x na) = Minv S' + (Jc Minv)' Y (N_c' = 1 - Jc' Jbar'), i.e. row j of X' is row
+ * act_j of Minv + Y'_j (Jc Minv). Formed as X' (na x n) and Y' (na x k) in w->X, then interleaved. */
 static void constraint_maps(const wbc_config *c, layout *w)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
+    double *Xt = w->X, *Yt = w->X + na * n;
     int i, j;
-    for (i = 0; i < k; ++i) {
-        for (j = 0; j < na; ++j) {
-            w->Y[i * na + j] = -w->JbcT[i * n + c->act_v[j]];
+    for (j = 0; j < na; ++j) {
+        memcpy(Xt + j * n, w->Minv + c->act_v[j] * n, sizeof(double) * (size_t)n);
+        for (i = 0; i < k; ++i) {
+            Yt[j * k + i] = -w->JbcT[i * n + c->act_v[j]];
         }
     }
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < na; ++j) {
-            w->X[i * na + j] = w->Minv[i * n + c->act_v[j]];
-        }
-    }
-    wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->JcM, w->Y, w->X);
-    for (i = 0; i < n + k; ++i) {
-        for (j = 0; j < na; ++j) {
-            w->XYt[j * (n + k) + i] = w->X[i * na + j];
-        }
+    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, na, k, n, 1.0, Yt, w->JcM, Xt);
+    for (j = 0; j < na; ++j) {
+        memcpy(w->XYt + j * (n + k), Xt + j * n, sizeof(double) * (size_t)n);
+        memcpy(w->XYt + j * (n + k) + n, Yt + j * k, sizeof(double) * (size_t)k);
     }
 }
 
@@ -1099,7 +1095,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
         wbc_matvec(n, n, w->Minv, s2, B0);
     }
     memcpy(w->Bq, w->Bq + n + k, sizeof(double) * (size_t)(n + k));
-    wbc_matvec_acc(n + k, na, w->X, w->e, w->Bq);
+    wbc_gemv(WBC_TRANS, na, n + k, 1.0, w->XYt, w->e, 1.0, w->Bq); /* += [X; Y] e */
     /* torques */
     for (i = 0; i < na; ++i, ++row) {
         memcpy(A + row * na, w->D + i * na, sizeof(double) * (size_t)na);
