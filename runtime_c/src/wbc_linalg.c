@@ -1030,9 +1030,10 @@ int wbc_spd_inverse_rev(int n, double *A, double *work)
         const double *vi = work + ix(i, 0, n);
         for (p = 0; p <= i; ++p) A[ix(p, i, n)] = vi[p];
     }
-    /* A^-1 = V V' into work: row j, entries i >= j, is sum_{p<=j} V_jp (V')_p,i = the rows of V'
-     * for the nonzero V_jp only (a tree: the ancestors of j); then mirrored, copied to A */
-    for (j = 0; j < n; ++j) {
+    /* A^-1 = V V': row j, entries i >= j, is sum_{p<=j} V_jp (V')_p,i = the rows of V' for the
+     * nonzero V_jp only (a tree: the ancestors of j), summed in work row j and stored to row and
+     * column j of A; j descending, so the rows p <= j of V' are still intact when read */
+    for (j = n - 1; j >= 0; --j) {
         double *mj = work + ix(j, 0, n);
         const double *r0 = NULL;
         double c0 = 0.0;
@@ -1049,12 +1050,8 @@ int wbc_spd_inverse_rev(int n, double *A, double *work)
             r0 = NULL;
         }
         if (r0 != NULL) axpy1(n - j, c0, r0, mj + j);
-    }
-    for (i = 0; i < n; ++i) {
-        double *ai = A + ix(i, 0, n);
-        const double *mi = work + ix(i, 0, n);
-        for (j = 0; j < i; ++j) ai[j] = work[ix(j, i, n)];
-        for (j = i; j < n; ++j) ai[j] = mi[j];
+        for (i = j; i < n; ++i) A[ix(j, i, n)] = mj[i];
+        for (i = j + 1; i < n; ++i) A[ix(i, j, n)] = mj[i];
     }
     return WBC_LINALG_OK;
 }

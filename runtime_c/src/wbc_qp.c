@@ -585,7 +585,7 @@ static int check_problem(const wbc_qp_problem *p)
         int bad = 0;
         for (i = 0; i < m; ++i) {
             const double lo = p->lbA[i], hi = p->ubA[i];
-            bad |= (lo != lo) | (hi != hi) | (lo > hi) | (lo == INFINITY) | (hi == -INFINITY);
+            bad |= !(lo <= hi) | (lo == INFINITY) | (hi == -INFINITY); /* NaN, lo > hi, +-inf */
         }
         for (i = bad ? 0 : m; i < m + n; ++i) {
             double lo, hi;
