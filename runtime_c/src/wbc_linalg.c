@@ -69,18 +69,22 @@ const char *wbc_linalg_status_message(int status)
 int wbc_all_finite(const double *x, int n)
 {
     int i;
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
     if (n <= 0) return 1;
     if (x == NULL) return 0;
-    /* x_i * 0 is 0 for finite x_i, NaN otherwise: four independent chains, no branch per entry */
-    for (i = 0; i + 4 <= n; i += 4) {
+    /* x_i * 0 is 0 for finite x_i, NaN otherwise: eight independent chains in pairs (SLP) */
+    for (i = 0; i + 8 <= n; i += 8) {
         s0 += x[i] * 0.0;
         s1 += x[i + 1] * 0.0;
         s2 += x[i + 2] * 0.0;
         s3 += x[i + 3] * 0.0;
+        s4 += x[i + 4] * 0.0;
+        s5 += x[i + 5] * 0.0;
+        s6 += x[i + 6] * 0.0;
+        s7 += x[i + 7] * 0.0;
     }
     for (; i < n; ++i) s0 += x[i] * 0.0;
-    return (s0 + s1) + (s2 + s3) == 0.0 ? 1 : 0;
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == 0.0 ? 1 : 0;
 }
 
 /* ---- products ------------------------------------------------------------------------ */
@@ -127,31 +131,203 @@ static void axpyn(int n, int cnt, const double *a, const double *const *b, doubl
 /* x . y (k entries). */
 static double dot1(int k, const double *restrict x, const double *restrict y)
 {
-    double s = 0.0;
+    double s0 = 0.0, s1 = 0.0;
     int p;
-    for (p = 0; p < k; ++p) s += x[p] * y[p];
-    return s;
+    for (p = 0; p + 2 <= k; p += 2) {
+        s0 += x[p] * y[p];
+        s1 += x[p + 1] * y[p + 1];
+    }
+    if (p < k) s0 += x[p] * y[p];
+    return s0 + s1;
 }
 
-/* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each). */
+/* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each); every row summed in two
+ * halves (even / odd p), eight independent chains in pairs that -O2 SLP-vectorizes. */
 static void dot4(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
                  double *restrict c)
 {
     const double *restrict y0 = y, *restrict y1 = y + ld, *restrict y2 = y + 2 * ld,
                  *restrict y3 = y + 3 * ld;
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
     int p;
-    for (p = 0; p < k; ++p) {
+    for (p = 0; p + 2 <= k; p += 2) {
+        const double xp = x[p], xq = x[p + 1];
+        s0 += xp * y0[p];
+        t0 += xq * y0[p + 1];
+        s1 += xp * y1[p];
+        t1 += xq * y1[p + 1];
+        s2 += xp * y2[p];
+        t2 += xq * y2[p + 1];
+        s3 += xp * y3[p];
+        t3 += xq * y3[p + 1];
+    }
+    if (p < k) {
         const double xp = x[p];
         s0 += xp * y0[p];
         s1 += xp * y1[p];
         s2 += xp * y2[p];
         s3 += xp * y3[p];
     }
-    c[0] += alpha * s0;
-    c[1] += alpha * s1;
-    c[2] += alpha * s2;
-    c[3] += alpha * s3;
+    c[0] += alpha * (s0 + t0);
+    c[1] += alpha * (s1 + t1);
+    c[2] += alpha * (s2 + t2);
+    c[3] += alpha * (s3 + t3);
+}
+
+/* s[r] = x . y_r for the four rows y_r = y + r ld (len entries), eight chains in SLP pairs. */
+static void dots4(int len, const double *restrict x, const double *restrict y, int ld,
+                  double *restrict s)
+{
+    s[0] = s[1] = s[2] = s[3] = 0.0;
+    dot4(len, 1.0, x, y, ld, s);
+}
+
+/* s = [u.x, v.x, u.y, v.y] (len entries), eight chains in SLP pairs. */
+static void dots22(int len, const double *restrict u, const double *restrict v,
+                   const double *restrict x, const double *restrict y, double *restrict s)
+{
+    double a0 = 0.0, a1 = 0.0, b0 = 0.0, b1 = 0.0, c0 = 0.0, c1 = 0.0, d0 = 0.0, d1 = 0.0;
+    int p;
+    for (p = 0; p + 2 <= len; p += 2) {
+        a0 += u[p] * x[p];
+        a1 += u[p + 1] * x[p + 1];
+        b0 += v[p] * x[p];
+        b1 += v[p + 1] * x[p + 1];
+        c0 += u[p] * y[p];
+        c1 += u[p + 1] * y[p + 1];
+        d0 += v[p] * y[p];
+        d1 += v[p + 1] * y[p + 1];
+    }
+    if (p < len) {
+        a0 += u[p] * x[p];
+        b0 += v[p] * x[p];
+        c0 += u[p] * y[p];
+        d0 += v[p] * y[p];
+    }
+    s[0] = a0 + a1;
+    s[1] = b0 + b1;
+    s[2] = c0 + c1;
+    s[3] = d0 + d1;
+}
+
+/* y += a x (len entries), two at a time (SLP). */
+static void axpy1(int len, double a, const double *restrict x, double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= len; j += 2) {
+        y[j] += a * x[j];
+        y[j + 1] += a * x[j + 1];
+    }
+    if (j < len) y[j] += a * x[j];
+}
+
+/* y += a x + b z (len entries), two at a time (SLP). */
+static void axpy2(int len, double a, const double *restrict x, double b, const double *restrict z,
+                  double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= len; j += 2) {
+        y[j] += a * x[j] + b * z[j];
+        y[j + 1] += a * x[j + 1] + b * z[j + 1];
+    }
+    if (j < len) y[j] += a * x[j] + b * z[j];
+}
+
+/*
+ * Rows i, i+1 of C together (each B row loaded once for both): c0 (=/+=) sum_r a0_r b_r,
+ * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP).
+ */
+static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const double *const *b,
+                      double *restrict c0, double *restrict c1, int set)
+{
+    const double *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
+                 *restrict b2 = b[cnt > 2 ? 2 : 0], *restrict b3 = b[cnt > 3 ? 3 : 0];
+    const double x0 = a0[0], x1 = cnt > 1 ? a0[1] : 0.0, x2 = cnt > 2 ? a0[2] : 0.0,
+                 x3 = cnt > 3 ? a0[3] : 0.0;
+    const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
+                 y3 = cnt > 3 ? a1[3] : 0.0;
+    int j;
+    if (set) {
+        for (j = 0; j + 2 <= n; j += 2) {
+            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c0[j + 1] = (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
+            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+            c1[j + 1] = (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
+        }
+        if (j < n) {
+            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+        }
+    } else {
+        for (j = 0; j + 2 <= n; j += 2) {
+            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c0[j + 1] += (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
+            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+            c1[j + 1] += (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
+        }
+        if (j < n) {
+            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+        }
+    }
+}
+
+/*
+ * C (m x n) (= or +=) alpha op(A) B, B not transposed: rows of C two at a time, the p with a nonzero
+ * op(A)_ip in either row four at a time (a row of zeros in A costs nothing). set: C = the product
+ * (C never read), else C += it.
+ */
+static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, int la,
+                    const double *B, double *C, int set)
+{
+    int i, j, p;
+    for (i = 0; i + 2 <= m; i += 2) {
+        double *c0 = C + ix(i, 0, n), *c1 = c0 + n;
+        const double *ap = A + (size_t)i * (size_t)la, *aq = A + (size_t)(i + 1) * (size_t)la;
+        double av[4], aw[4];
+        const double *bv[4];
+        int cnt = 0, first = set;
+        for (p = 0; p < k; ++p) {
+            const double a = alpha * ap[(size_t)p * (size_t)sa], b = alpha * aq[(size_t)p * (size_t)sa];
+            if (a == 0.0 && b == 0.0) continue;
+            av[cnt] = a;
+            aw[cnt] = b;
+            bv[cnt] = B + ix(p, 0, n);
+            if (++cnt == 4) {
+                axpy2rows(n, 4, av, aw, bv, c0, c1, first);
+                cnt = 0;
+                first = 0;
+            }
+        }
+        if (cnt > 0) {
+            axpy2rows(n, cnt, av, aw, bv, c0, c1, first);
+        } else if (first) {
+            for (j = 0; j < n; ++j) c0[j] = c1[j] = 0.0;
+        }
+    }
+    if (i < m) {
+        double *ci = C + ix(i, 0, n);
+        const double *ap = A + (size_t)i * (size_t)la;
+        double av[4];
+        const double *bv[4];
+        int cnt = 0, first = set;
+        for (p = 0; p < k; ++p) {
+            const double a = alpha * ap[(size_t)p * (size_t)sa];
+            if (a == 0.0) continue;
+            av[cnt] = a;
+            bv[cnt] = B + ix(p, 0, n);
+            if (++cnt == 4) {
+                axpyn(n, 4, av, bv, ci, first);
+                cnt = 0;
+                first = 0;
+            }
+        }
+        if (cnt > 0) {
+            axpyn(n, cnt, av, bv, ci, first);
+        } else if (first) {
+            for (j = 0; j < n; ++j) ci[j] = 0.0;
+        }
+    }
 }
 
 int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
@@ -173,29 +349,7 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
         /* C_i: = (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time, the first group
          * stores (C is never read), a row without one is zeroed */
         const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
-        for (i = 0; i < m; ++i) {
-            double *ci = C + ix(i, 0, n);
-            const double *ap = A + (size_t)i * (size_t)la;
-            double av[4];
-            const double *bv[4];
-            int cnt = 0, set = 1;
-            for (p = 0; p < k; ++p) {
-                const double a = alpha * ap[(size_t)p * (size_t)sa];
-                if (a == 0.0) continue;
-                av[cnt] = a;
-                bv[cnt] = B + ix(p, 0, n);
-                if (++cnt == 4) {
-                    axpyn(n, 4, av, bv, ci, set);
-                    cnt = 0;
-                    set = 0;
-                }
-            }
-            if (cnt > 0) {
-                axpyn(n, cnt, av, bv, ci, set);
-            } else if (set) {
-                for (j = 0; j < n; ++j) ci[j] = 0.0;
-            }
-        }
+        gemm_nn(m, k, n, alpha, A, sa, la, B, C, 1);
         return WBC_LINALG_OK;
     }
 
@@ -210,24 +364,7 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
     if (transB == WBC_NOTRANS) {
         /* C_i: += (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time */
         const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
-        for (i = 0; i < m; ++i) {
-            double *ci = C + ix(i, 0, n);
-            const double *ap = A + (size_t)i * (size_t)la;
-            double av[4];
-            const double *bv[4];
-            int cnt = 0;
-            for (p = 0; p < k; ++p) {
-                const double a = alpha * ap[(size_t)p * (size_t)sa];
-                if (a == 0.0) continue;
-                av[cnt] = a;
-                bv[cnt] = B + ix(p, 0, n);
-                if (++cnt == 4) {
-                    axpyn(n, 4, av, bv, ci, 0);
-                    cnt = 0;
-                }
-            }
-            if (cnt > 0) axpyn(n, cnt, av, bv, ci, 0);
-        }
+        gemm_nn(m, k, n, alpha, A, sa, la, B, C, 0);
     } else {
         /* C_ij += alpha sum_p op(A)_ip B_jp, four j at a time */
         for (i = 0; i < m; ++i) {
@@ -273,7 +410,7 @@ int wbc_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
 int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
              double beta, double *y)
 {
-    int i, j, ny, nx;
+    int i, ny, nx;
     if (trans != WBC_NOTRANS && trans != WBC_TRANS) return WBC_LINALG_INVALID_ARGUMENT;
     if (bad_size(m) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     ny = trans == WBC_NOTRANS ? m : n;
@@ -291,40 +428,11 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     if (nx == 0 || alpha == 0.0) return WBC_LINALG_OK;
 
     if (trans == WBC_NOTRANS) {
-        /* y_i += alpha A_i: x, four / two rows per pass over x (same order of sums) */
-        for (i = 0; i + 3 < m; i += 4) {
-            const double *ai = A + ix(i, 0, n), *ai1 = ai + n, *ai2 = ai1 + n, *ai3 = ai2 + n;
-            double s = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-            for (j = 0; j < n; ++j) {
-                const double xj = x[j];
-                s += ai[j] * xj;
-                s1 += ai1[j] * xj;
-                s2 += ai2[j] * xj;
-                s3 += ai3[j] * xj;
-            }
-            y[i] += alpha * s;
-            y[i + 1] += alpha * s1;
-            y[i + 2] += alpha * s2;
-            y[i + 3] += alpha * s3;
-        }
-        for (; i + 1 < m; i += 2) {
-            const double *ai = A + ix(i, 0, n), *ai1 = ai + n;
-            double s = 0.0, s1 = 0.0;
-            for (j = 0; j < n; ++j) {
-                s += ai[j] * x[j];
-                s1 += ai1[j] * x[j];
-            }
-            y[i] += alpha * s;
-            y[i + 1] += alpha * s1;
-        }
-        if (i < m) {
-            const double *ai = A + ix(i, 0, n);
-            double s = 0.0;
-            for (j = 0; j < n; ++j) s += ai[j] * x[j];
-            y[i] += alpha * s;
-        }
+        /* y_i += alpha A_i: x, four rows per pass over x (dot4) */
+        for (i = 0; i + 4 <= m; i += 4) dot4(n, alpha, x, A + ix(i, 0, n), n, y + i);
+        for (; i < m; ++i) y[i] += alpha * dot1(n, A + ix(i, 0, n), x);
     } else {
-        /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y (same order) */
+        /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y */
         const double *a0p = NULL;
         double a0 = 0.0;
         for (i = 0; i < m; ++i) {
@@ -336,14 +444,10 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
                 a0p = ai;
                 continue;
             }
-            for (j = 0; j < n; ++j) {
-                const double t = y[j] + a0 * a0p[j];
-                y[j] = t + a * ai[j];
-            }
+            axpy2(n, a0, a0p, a, ai, y);
             a0p = NULL;
         }
-        if (a0p != NULL)
-            for (j = 0; j < n; ++j) y[j] += a0 * a0p[j];
+        if (a0p != NULL) axpy1(n, a0, a0p, y);
     }
     return WBC_LINALG_OK;
 }
@@ -395,15 +499,11 @@ int wbc_symmetrize(int n, double *A, int uplo)
 
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
-int wbc_chol(int n, double *A)
+/* wbc_chol without the argument checks (n > 0, A valid and finite). */
+static int chol_raw(int n, double *A)
 {
     int i, j, p;
-    double tol;
-    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
-    if (n == 0) return WBC_LINALG_OK;
-    if (A == NULL) return WBC_LINALG_NULL_INPUT;
-    if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
-    tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
+    const double tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
 
     /* column j of L (left-looking): the pivot d_j = a_jj - sum_{p<j} L_jp^2, then
      * L_ij = (a_ij - sum_{p<j} L_ip L_jp) / L_jj for i > j, independent contiguous dot products of
@@ -423,18 +523,12 @@ int wbc_chol(int n, double *A)
         inv = 1.0 / lj[j];
         for (i = j + 1; i + 3 < n; i += 4) {
             double *l0 = A + ix(i, 0, n), *l1 = l0 + n, *l2 = l1 + n, *l3 = l2 + n;
-            double s0 = l0[j], s1 = l1[j], s2 = l2[j], s3 = l3[j];
-            for (p = 0; p < j; ++p) {
-                const double x = lj[p];
-                s0 -= l0[p] * x;
-                s1 -= l1[p] * x;
-                s2 -= l2[p] * x;
-                s3 -= l3[p] * x;
-            }
-            l0[j] = s0 * inv;
-            l1[j] = s1 * inv;
-            l2[j] = s2 * inv;
-            l3[j] = s3 * inv;
+            double sv[4];
+            dots4(j, lj, l0, n, sv);
+            l0[j] = (l0[j] - sv[0]) * inv;
+            l1[j] = (l1[j] - sv[1]) * inv;
+            l2[j] = (l2[j] - sv[2]) * inv;
+            l3[j] = (l3[j] - sv[3]) * inv;
         }
         for (; i < n; ++i) {
             double *li = A + ix(i, 0, n);
@@ -446,6 +540,15 @@ int wbc_chol(int n, double *A)
     for (j = 0; j < n; ++j)
         for (p = j + 1; p < n; ++p) A[ix(j, p, n)] = 0.0;
     return WBC_LINALG_OK;
+}
+
+int wbc_chol(int n, double *A)
+{
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (A == NULL) return WBC_LINALG_NULL_INPUT;
+    if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
+    return chol_raw(n, A);
 }
 
 /* Checks shared by the triangular solves: L (n x n), B with n*k entries. */
@@ -476,14 +579,10 @@ static void trsm_ln_raw(int n, int k, const double *L, double *B)
                 lp = bp;
                 continue;
             }
-            for (c = 0; c < k; ++c) {
-                const double t = bi[c] - l0 * lp[c];
-                bi[c] = t - l * bp[c];
-            }
+            axpy2(k, -l0, lp, -l, bp, bi);
             lp = NULL;
         }
-        if (lp != NULL)
-            for (c = 0; c < k; ++c) bi[c] -= l0 * lp[c];
+        if (lp != NULL) axpy1(k, -l0, lp, bi);
         inv = 1.0 / L[ix(i, i, n)];
         for (c = 0; c < k; ++c) bi[c] *= inv;
     }
@@ -500,7 +599,7 @@ static void trsm_lt_raw(int n, int k, const double *L, double *B)
             double l = L[ix(p, i, n)];
             const double *bp = B + ix(p, 0, k);
             if (l == 0.0) continue;
-            for (c = 0; c < k; ++c) bi[c] -= l * bp[c];
+            axpy1(k, -l, bp, bi);
         }
         inv = 1.0 / L[ix(i, i, n)];
         for (c = 0; c < k; ++c) bi[c] *= inv;
@@ -580,13 +679,10 @@ int wbc_chol_solve(int n, int k, const double *L, double *B)
     return WBC_LINALG_OK;
 }
 
-int wbc_chol_inverse(int n, const double *L, double *Ainv)
+/* wbc_chol_inverse without the argument checks (n > 0, positive finite diagonal). */
+static void chol_inverse_raw(int n, const double *L, double *Ainv)
 {
     int i, j, p;
-    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
-    if (n == 0) return WBC_LINALG_OK;
-    if (L == NULL || Ainv == NULL) return WBC_LINALG_NULL_INPUT;
-    if (bad_diag(n, L)) return WBC_LINALG_SINGULAR;
     if (Ainv != L) {
         for (i = 0; i < n; ++i)
             for (j = 0; j <= i; ++j) Ainv[ix(i, j, n)] = L[ix(i, j, n)];
@@ -598,14 +694,11 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
         double *ui = Ainv + ix(i, 0, n);
         const double d = 1.0 / ui[i];
         for (j = i + 1; j < n; ++j) ui[j] = 0.0;
-        for (p = i + 1; p + 1 < n; p += 2) { /* two rows per pass, same order of sums */
+        for (p = i + 1; p + 1 < n; p += 2) { /* two rows per pass */
             const double c = Ainv[ix(p, i, n)], c2 = Ainv[ix(p + 1, i, n)];
             const double *up = Ainv + ix(p, 0, n), *up2 = Ainv + ix(p + 1, 0, n);
             ui[p] += c * up[p];
-            for (j = p + 1; j < n; ++j) {
-                const double t = ui[j] + c * up[j];
-                ui[j] = t + c2 * up2[j];
-            }
+            axpy2(n - p - 1, c, up + p + 1, c2, up2 + p + 1, ui + p + 1);
         }
         if (p < n) {
             ui[p] += Ainv[ix(p, i, n)] * Ainv[ix(p, p, n)];
@@ -623,25 +716,21 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
             Ainv[ix(i, i, n)] = ui[i] * ui[i];
             break;
         }
-        d0 = ui[i] * ui[i];
-        for (p = i + 1; p < n; ++p) {
-            d0 += ui[p] * ui[p];
-            d1 += vi[p] * vi[p];
-            s10 += ui[p] * vi[p];
+        {
+            double sv[4];
+            dots22(n - i - 1, ui + i + 1, vi + i + 1, ui + i + 1, vi + i + 1, sv);
+            d0 = ui[i] * ui[i] + sv[0];
+            s10 = sv[1];
+            d1 = sv[3];
         }
         for (j = i + 2; j + 1 < n; j += 2) {
             const double *uj = Ainv + ix(j, 0, n), *uk = uj + n;
-            double a0 = ui[j] * uj[j], a1 = vi[j] * uj[j], b0 = 0.0, b1 = 0.0;
-            for (p = j + 1; p < n; ++p) {
-                a0 += ui[p] * uj[p];
-                a1 += vi[p] * uj[p];
-                b0 += ui[p] * uk[p];
-                b1 += vi[p] * uk[p];
-            }
-            Ainv[ix(j, i, n)] = a0;
-            Ainv[ix(j, i + 1, n)] = a1;
-            Ainv[ix(j + 1, i, n)] = b0;
-            Ainv[ix(j + 1, i + 1, n)] = b1;
+            double sv[4];
+            dots22(n - j - 1, ui + j + 1, vi + j + 1, uj + j + 1, uk + j + 1, sv);
+            Ainv[ix(j, i, n)] = ui[j] * uj[j] + sv[0];
+            Ainv[ix(j, i + 1, n)] = vi[j] * uj[j] + sv[1];
+            Ainv[ix(j + 1, i, n)] = sv[2];
+            Ainv[ix(j + 1, i + 1, n)] = sv[3];
         }
         if (j < n) {
             const double *uj = Ainv + ix(j, 0, n);
@@ -654,6 +743,15 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
     }
     for (i = 0; i < n; ++i)
         for (j = 0; j < i; ++j) Ainv[ix(j, i, n)] = Ainv[ix(i, j, n)];
+}
+
+int wbc_chol_inverse(int n, const double *L, double *Ainv)
+{
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (L == NULL || Ainv == NULL) return WBC_LINALG_NULL_INPUT;
+    if (bad_diag(n, L)) return WBC_LINALG_SINGULAR;
+    chol_inverse_raw(n, L, Ainv);
     return WBC_LINALG_OK;
 }
 
@@ -854,7 +952,106 @@ int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
             Xinv[ix(i, j, r)] = i == j ? v + l2 : v;
         }
     }
-    st = wbc_chol(r, Xinv);
+    for (i = 0; i < r; ++i)
+        if (!isfinite(Xinv[ix(i, i, r)])) return WBC_LINALG_NONFINITE_INPUT; /* X_ii + lambda^2 overflow */
+    st = chol_raw(r, Xinv); /* X + lambda^2 I is finite */
     if (st != WBC_LINALG_OK) return st;
-    return wbc_chol_inverse(r, Xinv, Xinv);
+    chol_inverse_raw(r, Xinv, Xinv); /* the factor's diagonal is positive and finite */
+    return WBC_LINALG_OK;
+}
+
+/* ---- SPD inverse by the reverse-order factor ---------------------------------------- */
+
+int wbc_spd_inverse_rev(int n, double *A, double *work)
+{
+    int i, j, k, p, c;
+    double tol;
+    double *dorig;
+    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
+    if (n == 0) return WBC_LINALG_OK;
+    if (A == NULL || work == NULL) return WBC_LINALG_NULL_INPUT;
+    if ((const double *)work == A) return WBC_LINALG_ALIASED;
+    if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
+    tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
+    dorig = work + ix(n - 1, 0, n); /* the last row of work: the original diagonal */
+    for (k = 0; k < n; ++k) dorig[k] = A[ix(k, k, n)];
+
+    /* A = L' L, L lower, from the last row up: row k of L is row k of the updated A over its
+     * pivot, then the leading block loses L_k:' L_k: on the nonzero positions of row k only (the
+     * list in work[0..c), as doubles) */
+    for (k = n - 1; k >= 0; --k) {
+        double *lk = A + ix(k, 0, n);
+        const double d = lk[k];
+        double inv;
+        if (!(dorig[k] > 0.0) || !(d > tol * dorig[k]) || !isfinite(d))
+            return WBC_LINALG_NOT_POSITIVE_DEFINITE;
+        lk[k] = sqrt(d);
+        inv = 1.0 / lk[k];
+        for (i = 0, c = 0; i < k; ++i) {
+            if (lk[i] != 0.0) {
+                lk[i] *= inv;
+                work[c++] = (double)i;
+            }
+        }
+        for (p = 0; p < c; ++p) {
+            const int ip = (int)work[p];
+            double *ai = A + ix(ip, 0, n);
+            const double f = lk[ip];
+            for (j = 0; j <= p; ++j) {
+                const int jq = (int)work[j];
+                ai[jq] -= f * lk[jq];
+            }
+        }
+    }
+    /* V = L^-1 (lower) into work, rows ascending: V_i = e_i / L_ii - sum_{p<i} (L_ip / L_ii) V_p, V_p
+     * nonzero on 0..p only (full rows kept zero beyond), the nonzero L_ip two at a time */
+    for (i = 0; i < n; ++i) {
+        const double *li = A + ix(i, 0, n);
+        double *vi = work + ix(i, 0, n);
+        const double inv = 1.0 / li[i];
+        const double *v0 = NULL;
+        double c0 = 0.0;
+        for (j = 0; j < n; ++j) vi[j] = 0.0;
+        vi[i] = inv;
+        for (p = 0; p < i; ++p) {
+            if (li[p] == 0.0) continue;
+            if (v0 == NULL) {
+                v0 = work + ix(p, 0, n);
+                c0 = -li[p] * inv;
+                continue;
+            }
+            axpy2(p + 1, c0, v0, -li[p] * inv, work + ix(p, 0, n), vi);
+            v0 = NULL;
+        }
+        if (v0 != NULL) axpy1(i, c0, v0, vi);
+    }
+    /* V' into the upper triangle of A (L is no longer needed): row p of A = column p of V */
+    for (i = 0; i < n; ++i) {
+        const double *vi = work + ix(i, 0, n);
+        for (p = 0; p <= i; ++p) A[ix(p, i, n)] = vi[p];
+    }
+    /* A^-1 = V V': row j, entries i >= j, is sum_{p<=j} V_jp (V')_p,i = the rows of V' for the
+     * nonzero V_jp only (a tree: the ancestors of j), summed in work row j and stored to row and
+     * column j of A; j descending, so the rows p <= j of V' are still intact when read */
+    for (j = n - 1; j >= 0; --j) {
+        double *mj = work + ix(j, 0, n);
+        const double *r0 = NULL;
+        double c0 = 0.0;
+        for (i = j; i < n; ++i) mj[i] = 0.0;
+        for (p = 0; p <= j; ++p) { /* the nonzero V_jp two at a time */
+            const double vjp = A[ix(p, j, n)];
+            if (vjp == 0.0) continue;
+            if (r0 == NULL) {
+                r0 = A + ix(p, j, n);
+                c0 = vjp;
+                continue;
+            }
+            axpy2(n - j, c0, r0, vjp, A + ix(p, j, n), mj + j);
+            r0 = NULL;
+        }
+        if (r0 != NULL) axpy1(n - j, c0, r0, mj + j);
+        for (i = j; i < n; ++i) A[ix(j, i, n)] = mj[i];
+        for (i = j + 1; i < n; ++i) A[ix(i, j, n)] = mj[i];
+    }
+    return WBC_LINALG_OK;
 }

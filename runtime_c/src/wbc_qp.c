@@ -199,21 +199,26 @@ static inline double dot(const double *a, const double *b, int n)
     return (s0 + s1) + (s2 + s3);
 }
 
-/* 0.0 if every entry is finite, NaN otherwise (inf * 0 = NaN). */
+/* 1 if every entry is finite (x * 0 is 0, or NaN for inf / NaN). Eight independent chains, in
+ * pairs that -O2 SLP-vectorizes (four chains were add-latency bound). */
 static int all_finite(const double *a, size_t len)
 {
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
     size_t i = 0;
-    for (; i + 4 <= len; i += 4) { /* four independent chains (one would be add-latency bound) */
+    for (; i + 8 <= len; i += 8) {
         s0 += a[i] * 0.0;
         s1 += a[i + 1] * 0.0;
         s2 += a[i + 2] * 0.0;
         s3 += a[i + 3] * 0.0;
+        s4 += a[i + 4] * 0.0;
+        s5 += a[i + 5] * 0.0;
+        s6 += a[i + 6] * 0.0;
+        s7 += a[i + 7] * 0.0;
     }
     for (; i < len; ++i) {
         s0 += a[i] * 0.0;
     }
-    return (s0 + s1) + (s2 + s3) == 0.0;
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == 0.0;
 }
 
 /* Bounds of row c: rows of A first, then the simple bounds. */
@@ -570,18 +575,39 @@ static int check_problem(const wbc_qp_problem *p)
     if (p->H == NULL || p->g == NULL || (m > 0 && (p->A == NULL || p->lbA == NULL || p->ubA == NULL))) {
         return WBC_QP_NULL_INPUT;
     }
-    if (!all_finite(p->H, nn * nn) || !all_finite(p->g, nn) ||
-        (m > 0 && !all_finite(p->A, (size_t)m * nn))) {
+    /* NaN / inf in A is found by the first most_violated pass (every row not in the working set is
+     * evaluated there, at a finite x; a non-finite row never enters the working set) */
+    if (!all_finite(p->H, nn * nn) || !all_finite(p->g, nn)) {
         return WBC_QP_NONFINITE_INPUT;
     }
-    for (i = 0; i < m + n; ++i) {
-        double lo, hi;
-        row_bounds(p, i, &lo, &hi);
-        if (lo != lo || hi != hi) {
-            return WBC_QP_NONFINITE_INPUT;
+    {
+        /* the rows of A without a branch per row; the exact verdict (first bad row) only on failure */
+        int bad = 0;
+        for (i = 0; i < m; ++i) {
+            const double lo = p->lbA[i], hi = p->ubA[i];
+            bad |= !(lo <= hi) | (lo == INFINITY) | (hi == -INFINITY); /* NaN, lo > hi, +-inf */
         }
-        if (lo > hi || lo == INFINITY || hi == -INFINITY) {
-            return WBC_QP_INCONSISTENT_BOUNDS;
+        for (i = bad ? 0 : m; i < m + n; ++i) {
+            double lo, hi;
+            row_bounds(p, i, &lo, &hi);
+            if (lo != lo || hi != hi) {
+                return WBC_QP_NONFINITE_INPUT;
+            }
+            if (lo > hi || lo == INFINITY || hi == -INFINITY) {
+                return WBC_QP_INCONSISTENT_BOUNDS;
+            }
+        }
+    }
+    {
+        /* exactly symmetric (the usual case): one pass without a branch per entry */
+        int asym = 0;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < i; ++j) {
+                asym |= p->H[(size_t)i * nn + (size_t)j] != p->H[(size_t)j * nn + (size_t)i];
+            }
+        }
+        if (!asym) {
+            return WBC_QP_OPTIMAL;
         }
     }
     for (i = 0; i < n; ++i) {
@@ -602,27 +628,55 @@ static int check_problem(const wbc_qp_problem *p)
     return WBC_QP_OPTIMAL;
 }
 
-/* H = L L' from the lower triangle of H. */
+/* H = L L' from the lower triangle of H: left-looking by columns, so that the entries of column j
+ * are independent dot products of rows of L (four rows per pass, each row summed in two halves);
+ * the row-by-row form chains every entry on its left neighbour (latency bound). */
 static int cholesky(qp_ws *w, const double *H)
 {
     const int n = w->n;
     const size_t nn = (size_t)n;
     double *L = w->Lh;
-    int i, j;
-    for (i = 0; i < n; ++i) {
-        double *Li = L + (size_t)i * nn;
-        const double *Hi = H + (size_t)i * nn;
-        for (j = 0; j < i; ++j) {
-            const double *Lj = L + (size_t)j * nn;
-            Li[j] = (Hi[j] - dot(Li, Lj, j)) * w->dinv[j];
+    int i, j, p;
+    for (j = 0; j < n; ++j) {
+        double *Lj = L + (size_t)j * nn;
+        const double hjj = H[(size_t)j * nn + (size_t)j];
+        const double piv = hjj - dot(Lj, Lj, j);
+        double dj;
+        if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > 0.0) || !(piv < INFINITY)) {
+            return WBC_QP_NOT_POSITIVE_DEFINITE;
         }
-        {
-            const double piv = Hi[i] - dot(Li, Li, i);
-            if (!(piv > WBC_QP_PD_TOL * Hi[i]) || !(Hi[i] > 0.0) || !(piv < INFINITY)) {
-                return WBC_QP_NOT_POSITIVE_DEFINITE;
+        Lj[j] = sqrt(piv);
+        dj = 1.0 / Lj[j];
+        w->dinv[j] = dj;
+        for (i = j + 1; i + 4 <= n; i += 4) {
+            double *L0 = L + (size_t)i * nn, *L1 = L0 + nn, *L2 = L1 + nn, *L3 = L2 + nn;
+            double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0, b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
+            for (p = 0; p + 2 <= j; p += 2) {
+                const double x = Lj[p], y = Lj[p + 1];
+                a0 += L0[p] * x;
+                b0 += L0[p + 1] * y;
+                a1 += L1[p] * x;
+                b1 += L1[p + 1] * y;
+                a2 += L2[p] * x;
+                b2 += L2[p + 1] * y;
+                a3 += L3[p] * x;
+                b3 += L3[p + 1] * y;
             }
-            Li[i] = sqrt(piv);
-            w->dinv[i] = 1.0 / Li[i];
+            if (p < j) {
+                const double x = Lj[p];
+                a0 += L0[p] * x;
+                a1 += L1[p] * x;
+                a2 += L2[p] * x;
+                a3 += L3[p] * x;
+            }
+            L0[j] = (H[(size_t)i * nn + (size_t)j] - (a0 + b0)) * dj;
+            L1[j] = (H[(size_t)(i + 1) * nn + (size_t)j] - (a1 + b1)) * dj;
+            L2[j] = (H[(size_t)(i + 2) * nn + (size_t)j] - (a2 + b2)) * dj;
+            L3[j] = (H[(size_t)(i + 3) * nn + (size_t)j] - (a3 + b3)) * dj;
+        }
+        for (; i < n; ++i) {
+            double *Li = L + (size_t)i * nn;
+            Li[j] = (H[(size_t)i * nn + (size_t)j] - dot(Li, Lj, j)) * dj;
         }
     }
     return WBC_QP_OPTIMAL;
@@ -647,29 +701,47 @@ static void consider(double val, double lo, double hi, double ptol, int c, doubl
     }
 }
 
-/* Most violated row not in W; returns its index (or -1) and its side in *side. */
+/* Most violated row not in W; returns its index (or -1) and its side in *side; -2 if a row of A
+ * came out non-finite at the (finite) x: NaN / inf in A. A row in W never is one: its m_c would be
+ * non-finite, and warm_rebuild / ldl_probe reject those. */
 static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, int *side)
 {
     const int n = w->n, m = w->m;
     const size_t nn = (size_t)n;
     const double *x = w->xi;
     const unsigned char *inW = w->inW;
-    double best = 0.0;
+    double best = 0.0, fin = 0.0;
     int c = 0, j, kbest = -1;
     /* rows of A, four at a time */
     for (; c + 4 <= m; c += 4) {
         const double *a0 = p->A + (size_t)c * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
-        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
         if (inW[c] && inW[c + 1] && inW[c + 2] && inW[c + 3]) {
             continue;
         }
-        for (j = 0; j < n; ++j) {
+        for (j = 0; j + 2 <= n; j += 2) { /* each row in two halves: eight chains (SLP pairs) */
+            const double xj = x[j], xk = x[j + 1];
+            s0 += a0[j] * xj;
+            t0 += a0[j + 1] * xk;
+            s1 += a1[j] * xj;
+            t1 += a1[j + 1] * xk;
+            s2 += a2[j] * xj;
+            t2 += a2[j + 1] * xk;
+            s3 += a3[j] * xj;
+            t3 += a3[j + 1] * xk;
+        }
+        if (j < n) {
             const double xj = x[j];
             s0 += a0[j] * xj;
             s1 += a1[j] * xj;
             s2 += a2[j] * xj;
             s3 += a3[j] * xj;
         }
+        s0 += t0;
+        s1 += t1;
+        s2 += t2;
+        s3 += t3;
+        fin += ((s0 * 0.0 + s1 * 0.0) + (s2 * 0.0 + s3 * 0.0));
         if (!inW[c]) {
             consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
         }
@@ -685,9 +757,13 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
     }
     for (; c < m; ++c) {
         if (!inW[c]) {
-            consider(dot(p->A + (size_t)c * nn, x, n), p->lbA[c], p->ubA[c], ptol, c, &best,
-                     &kbest, side);
+            const double s0 = dot(p->A + (size_t)c * nn, x, n);
+            fin += s0 * 0.0;
+            consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
         }
+    }
+    if (fin != 0.0) {
+        return -2; /* a row of A is not finite (x is): see check_problem */
     }
     /* simple bounds */
     if (p->lb != NULL || p->ub != NULL) {
@@ -881,9 +957,13 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
             goto fail_reset;
         }
         k = most_violated(&w, problem, st.primal_tol, &side);
-        if (k < 0 && npolish < 2 && polish(&w, problem, st.primal_tol)) {
+        if (k == -1 && npolish < 2 && polish(&w, problem, st.primal_tol)) {
             ++npolish;
             k = most_violated(&w, problem, st.primal_tol, &side);
+        }
+        if (k == -2) {
+            status = WBC_QP_NONFINITE_INPUT;
+            goto fail_reset;
         }
         if (k < 0) {
             if ((w.nskip > 0 && !skipped_hold(&w, problem, 1e3 * st.primal_tol)) ||

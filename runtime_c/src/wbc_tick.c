@@ -109,10 +109,10 @@ int wbc_config_check(const wbc_config *c)
 typedef struct {
     unsigned char *qpw;  /* ntask QP work buffers of qp_bytes */
     size_t qp_bytes;
-    double *M, *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ, *Jh;
-    double *Lc, *Jbar, *Nc, *hc;
+    double *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ, *Jh;
+    double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp, *Jct, *JcMt, *JbB;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
-    double *tauind, *Gamma, *W, *JpM, *JcM, *X, *Y, *XW, *YW;
+    double *tauind, *Gamma, *W, *Wt, *JpM, *JcM, *X, *XYt, *XW, *YW;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
     double *T1, *T2, *T3, *v1, *v2, *v3, *v4;
     double *At, *WA, *Bt, *wt, *xt, *H, *g, *Acon, *lb, *ub, *D, *e, *Ac, *Bc, *Aq, *Bq, *x, *L,
@@ -134,7 +134,7 @@ static double *carve(unsigned char *base, size_t *off, int count)
 static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc, T = c->ntask, nf = c->nf;
-    int t, mt, lt, nn;
+    int t, mt, lt, nn, mmax = 1;
     size_t off;
     memset(lay, 0, sizeof(*lay));
     mt = 0;
@@ -143,6 +143,9 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
         int m = task_rows(c, t);
         lay->row0[t] = mt;
         lay->lam0[t] = lt;
+        if (m > mmax) {
+            mmax = m;
+        }
         mt += m;
         lt += m * m;
     }
@@ -155,9 +158,16 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     off = 0;
     lay->qpw = base;
     off += lay->qp_bytes * (size_t)T;
-    lay->M = carve(base, &off, nn);
     lay->Minv = carve(base, &off, nn);
-    lay->Jc = carve(base, &off, k * n);
+    /* [Jc; J_pre] and [Jbar_c'; Jbar'] stacked: J_pre,t = J - (J [Jbar_c'; Jbar'_<t]') [Jc; J_pre,<t] */
+    lay->Jc = carve(base, &off, (k + mt) * n);
+    lay->Jp = lay->Jc != NULL ? lay->Jc + k * n : NULL;
+    lay->JbcT = carve(base, &off, (k + mt) * n);
+    lay->JbarT = lay->JbcT != NULL ? lay->JbcT + k * n : NULL;
+    lay->Cp = carve(base, &off, (mt > 6 ? mt : 6) * (k + mt));
+    lay->Jct = carve(base, &off, n * k);        /* Jc' (n x k) */
+    lay->JcMt = carve(base, &off, n * k);       /* (Jc Minv)' */
+    lay->JbB = carve(base, &off, n * (k + mt));  /* [Jbar_c, Jbar'_0', ...] (n x (k + r0 of a task)) */
     lay->Jcdv = carve(base, &off, k);
     lay->h = carve(base, &off, n);
     lay->Rb = carve(base, &off, 9);
@@ -173,9 +183,7 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->Jdv = carve(base, &off, mt);
     lay->xdd = carve(base, &off, mt);
     lay->tauim = carve(base, &off, T * n);
-    lay->Jp = carve(base, &off, mt * n);
     lay->Lam = carve(base, &off, lt);
-    lay->JbarT = carve(base, &off, mt * n);
     lay->hpre = carve(base, &off, mt);
     lay->hb = carve(base, &off, mt);
     lay->Npre = carve(base, &off, T * nn);
@@ -184,10 +192,12 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->W = carve(base, &off, na * n);
     lay->JpM = carve(base, &off, mt * n);
     lay->JcM = carve(base, &off, k * n);
-    lay->X = carve(base, &off, n * na);
-    lay->Y = carve(base, &off, k * na);
+    /* [X; Y]' (and X', Y' apart in X) and [A_q; A_c] stacked ((n + k) x na), W' for the levels */
+    lay->X = carve(base, &off, (n + k) * na);
+    lay->XYt = carve(base, &off, na * (n + k));
+    lay->Wt = carve(base, &off, n * na);
     lay->XW = carve(base, &off, nn);
-    lay->YW = carve(base, &off, k * n);
+    lay->YW = carve(base, &off, mmax * (n + k)); /* (m x (n + k)) rows of ([X; Y] W J_pre')' */
     lay->P = carve(base, &off, nn);
     lay->PS = carve(base, &off, n * na);
     lay->PSp = carve(base, &off, na * n);
@@ -214,10 +224,10 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->ub = carve(base, &off, lay->mcon);
     lay->D = carve(base, &off, na * na);
     lay->e = carve(base, &off, na);
-    lay->Ac = carve(base, &off, k * na);
-    lay->Bc = carve(base, &off, k);
-    lay->Aq = carve(base, &off, n * na);
-    lay->Bq = carve(base, &off, n);
+    lay->Aq = carve(base, &off, (n + k) * na);
+    lay->Ac = lay->Aq != NULL ? lay->Aq + n * na : NULL;
+    lay->Bq = carve(base, &off, 2 * (n + k)); /* [B_q; B_c], then the same at e = 0 */
+    lay->Bc = lay->Bq != NULL ? lay->Bq + n : NULL;
     lay->x = carve(base, &off, na);
     lay->L = carve(base, &off, na);
     lay->Hs = carve(base, &off, n);
@@ -233,6 +243,17 @@ size_t wbc_tick_work_size(const wbc_config *c)
     }
     make_layout(c, NULL, &lay);
     return lay.total;
+}
+
+/* N_c = 1 - Jbar_c Jc (n x n) from Jbar_c' (the direct / OSC projectors and the views need it). */
+static void form_nc(const wbc_config *c, layout *w)
+{
+    const int n = c->nv, k = 3 * c->nc;
+    int i;
+    wbc_gemm(WBC_TRANS, WBC_NOTRANS, n, k, n, -1.0, w->JbcT, w->Jc, 0.0, w->Nc);
+    for (i = 0; i < n; ++i) {
+        w->Nc[i * n + i] += 1.0;
+    }
 }
 
 int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_tick_views *vw)
@@ -270,6 +291,26 @@ int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_ti
     vw->JbarT = lay.JbarT;
     vw->h_pre = lay.hpre;
     vw->N_pre = lay.Npre;
+    /* Jbar_c, N_c and N_pre are not needed by the tick itself (it keeps Jbar_c'): formed here */
+    {
+        const int n = c->nv, k = 3 * c->nc;
+        const size_t nn = (size_t)n * (size_t)n;
+        int i, j;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < k; ++j) {
+                lay.Jbar[i * k + j] = lay.JbcT[j * n + i];
+            }
+        }
+        form_nc(c, &lay);
+        /* N_pre,0 = N_c, N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t */
+        memcpy(lay.Npre, lay.Nc, sizeof(double) * nn);
+        for (t = 0; t + 1 < c->ntask; ++t) {
+            const int r0 = lay.row0[t], m = lay.row0[t + 1] - r0;
+            memcpy(lay.Npre + (size_t)(t + 1) * nn, lay.Npre + (size_t)t * nn, sizeof(double) * nn);
+            wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, lay.JbarT + r0 * n, lay.Jp + r0 * n,
+                           lay.Npre + (size_t)(t + 1) * nn);
+        }
+    }
     vw->tau_ind = lay.tauind;
     vw->Gamma = lay.Gamma;
     vw->W = lay.W;
@@ -488,29 +529,29 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
 
 /* ---- the pieces of the tick --------------------------------------------------------------- */
 
-/* (2.49), (2.57)-(2.58): Lc, Jbar_c, N_c, h_c. */
+/* (2.49), (2.57)-(2.58): Lc, Jbar_c' (not Jbar_c, not N_c: see form_nc), h_c. */
 static int contact_dynamics(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
-    int i, j;
     /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
     wbc_matmul(k, n, n, w->Jc, w->Minv, w->JcM);
-    wbc_matmul_nt(k, n, k, w->JcM, w->Jc, w->Lc);
+    /* Lc^-1 = Jc (Jc Minv)': rows of Jc (their zeros skipped) against the rows of (Jc Minv)' */
+    {
+        int i, j;
+        for (i = 0; i < k; ++i) {
+            for (j = 0; j < n; ++j) {
+                w->JcMt[j * k + i] = w->JcM[i * n + j];
+            }
+        }
+    }
+    wbc_matmul(k, n, k, w->Jc, w->JcMt, w->Lc);
     if (wbc_chol(k, w->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, w->Lc, w->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
-    /* Jbar = JcM' Lc = (Lc JcM)' (Lc symmetric): the product on long rows, then transposed */
-    wbc_matmul(k, k, n, w->Lc, w->JcM, w->T1);
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < k; ++j) {
-            w->Jbar[i * k + j] = w->T1[j * n + i];
-        }
-    }
-    wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, n, k, n, -1.0, w->Jbar, w->Jc, 0.0, w->Nc);
-    for (i = 0; i < n; ++i) {
-        w->Nc[i * n + i] += 1.0;
-    }
-    wbc_matvec_t(n, k, w->Jbar, w->h, w->hc);
+    /* Jbar_c' = (JcM' Lc)' = Lc JcM (Lc symmetric), kept transposed (long rows); Jbar_c itself and
+     * N_c = 1 - Jbar_c Jc are formed only on request (form_nc, wbc_tick_views_get) */
+    wbc_matmul(k, k, n, w->Lc, w->JcM, w->JbcT);
+    wbc_matvec(k, n, w->JbcT, w->h, w->hc);
     wbc_gemv(WBC_NOTRANS, k, k, -1.0, w->Lc, w->Jcdv, 1.0, w->hc);
     return WBC_TICK_OK;
 }
@@ -692,23 +733,51 @@ static void indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K,
     }
 }
 
-/* (2.69): J_pre, Lambda, Jbar', h_pre, N_pre of every task; then Gamma (3.10). */
+/* (2.69): J_pre, Lambda, Jbar', h_pre of every task; then Gamma (3.10). N_pre of task t is
+ * N_c - sum_{s<t} Jbar'_s' J_pre,s (the recursion N_pre,s+1 = N_pre,s - Jbar'_s' J_pre,s), so
+ * J_pre,t = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s: m-wide products instead of an n x n N_pre per task.
+ * N_pre itself is only a view, formed on request (wbc_tick_views_get). */
 static int prioritize(const wbc_config *c, layout *w)
 {
     const int n = c->nv, k = 3 * c->nc;
-    double *N = w->T2, *a1 = w->v1, *u = w->v2;
-    int t, i;
-    memcpy(N, w->Nc, sizeof(double) * (size_t)(n * n));
-    /* a1 = Minv Nc' h + Jbar_c Jc_dot_v */
-    wbc_matvec_t(n, n, w->Nc, w->h, u);
-    wbc_matvec(n, n, w->Minv, u, a1);
-    wbc_matvec_acc(n, k, w->Jbar, w->Jcdv, a1);
+    double *a1 = w->v1, *u = w->v2, *C = w->Cp;
+    int t, i, j;
+    /* a1 = Minv Nc' h + Jbar_c Jc_dot_v, Nc' h = h - Jc' (Jbar_c' h) */
+    {
+        double y[3 * WBC_MAX_CONTACTS];
+        wbc_matvec(k, n, w->JbcT, w->h, y);
+        memcpy(u, w->h, sizeof(double) * (size_t)n);
+        wbc_gemv(WBC_TRANS, k, n, -1.0, w->Jc, y, 1.0, u);
+        wbc_matvec(n, n, w->Minv, u, a1);
+        wbc_matvec_t_acc(k, n, w->JbcT, w->Jcdv, a1);
+    }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
         const double *J = w->J + r0 * n;
         double *Jp = w->Jp + r0 * n, *Lam = w->Lam + w->lam0[t], *JbT = w->JbarT + r0 * n;
         double *hb = w->hb + r0, dmax = 0.0;
-        wbc_matmul(m, n, n, J, N, Jp);
+        /* J_pre = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s = J - C [Jc; J_pre,<t], C = J [Jbar_c'; Jbar'_<t]'
+         * = J JbB (the zeros of J skipped); JbB gains the columns Jbar'_(t-1)' */
+        if (t == 0) {
+            for (i = 0; i < k; ++i) {
+                for (j = 0; j < n; ++j) {
+                    w->JbB[j * k + i] = w->JbcT[i * n + j];
+                }
+            }
+        } else {
+            const int q0 = w->row0[t - 1], ld0 = k + q0, ld = k + r0;
+            for (j = n - 1; j >= 0; --j) { /* widen the rows in place, the last one first */
+                memmove(w->JbB + j * ld, w->JbB + j * ld0, sizeof(double) * (size_t)ld0);
+            }
+            for (i = q0; i < r0; ++i) {
+                for (j = 0; j < n; ++j) {
+                    w->JbB[j * ld + k + i] = w->JbarT[i * n + j];
+                }
+            }
+        }
+        wbc_matmul(m, n, k + r0, J, w->JbB, C);
+        memcpy(Jp, J, sizeof(double) * (size_t)(m * n));
+        wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, k + r0, n, -1.0, C, w->Jc, Jp);
         wbc_matmul(m, n, n, Jp, w->Minv, w->JpM + r0 * n);
         wbc_matmul_nt(m, n, m, w->JpM + r0 * n, Jp, Lam);
         for (i = 0; i < m; ++i) {
@@ -728,10 +797,6 @@ static int prioritize(const wbc_config *c, layout *w)
             hb[i] -= w->Jdv[r0 + i];
         }
         wbc_matvec(m, m, Lam, hb, w->hpre + r0);
-        memcpy(w->Npre + t * n * n, N, sizeof(double) * (size_t)(n * n));
-        if (t + 1 < c->ntask) { /* N_pre of the next task (none after the last) */
-            wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, JbT, Jp, N);
-        }
     }
     /* Gamma = sum_t J_pre' Jbar' (tau_im,t + tau_ind) */
     for (i = 0; i < n; ++i) {
@@ -856,7 +921,7 @@ static int w_matrix_woodbury(const wbc_config *c, layout *w)
         }
     }
     /* K = L^-1 Jc */
-    wbc_matmul_nt(k, n, k, w->Jc, w->Jc, L);
+    wbc_matmul(k, n, k, w->Jc, w->Jct, L); /* Jc Jc', the zeros of Jc skipped */
     if (wbc_chol(k, L) != WBC_LINALG_OK) {
         return 0;
     }
@@ -906,6 +971,9 @@ static int w_matrix(const wbc_config *c, int proj, layout *w)
     int r, i, j;
     if (proj == WBC_PROJ_QR && w_matrix_woodbury(c, w)) {
         return WBC_TICK_OK;
+    }
+    if (proj != WBC_PROJ_QR) {
+        form_nc(c, w);
     }
     if (proj == WBC_PROJ_DIRECT) {
         r = n;
@@ -981,23 +1049,52 @@ static void pinv_torque(const wbc_config *c, layout *w, double *tau)
     wbc_matvec(c->na, n, w->W, s, tau);
 }
 
-/* The maps of constraint_rows: Y = -Jbar' S' (k x na), X = Minv Nc' S' (n x na) =
- * Minv S' + (Jc Minv)' Y (N_c' = 1 - Jc' Jbar'). */
+/* The maps of constraint_rows, kept transposed: [X; Y]' (na x (n + k)) with Y = -Jbar' S' (k x na),
+ * X = Minv Nc' S' (n x na) = Minv S' + (Jc Minv)' Y (N_c' = 1 - Jc' Jbar'), i.e. row j of X' is row
+ * act_j of Minv + Y'_j (Jc Minv). Formed as X' (na x n) and Y' (na x k) in w->X, then interleaved. */
 static void constraint_maps(const wbc_config *c, layout *w)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
+    double *Xt = w->X, *Yt = w->X + na * n;
     int i, j;
-    for (i = 0; i < k; ++i) {
-        for (j = 0; j < na; ++j) {
-            w->Y[i * na + j] = -w->Jbar[c->act_v[j] * k + i];
+    for (j = 0; j < na; ++j) {
+        memcpy(Xt + j * n, w->Minv + c->act_v[j] * n, sizeof(double) * (size_t)n);
+        for (i = 0; i < k; ++i) {
+            Yt[j * k + i] = -w->JbcT[i * n + c->act_v[j]];
         }
     }
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < na; ++j) {
-            w->X[i * na + j] = w->Minv[i * n + c->act_v[j]];
-        }
+    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, na, k, n, 1.0, Yt, w->JcM, Xt);
+    for (j = 0; j < na; ++j) {
+        memcpy(w->XYt + j * (n + k), Xt + j * n, sizeof(double) * (size_t)n);
+        memcpy(w->XYt + j * (n + k) + n, Yt + j * k, sizeof(double) * (size_t)k);
     }
-    wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, k, na, 1.0, w->JcM, w->Y, w->X);
+}
+
+/* y (n) = a x, two entries at a time (SLP). */
+static void scale_row(int n, double a, const double *restrict x, double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= n; j += 2) {
+        y[j] = a * x[j];
+        y[j + 1] = a * x[j + 1];
+    }
+    if (j < n) {
+        y[j] = a * x[j];
+    }
+}
+
+/* y (n) = a x + b z + c u, two entries at a time (SLP). */
+static void comb3(int n, double a, const double *restrict x, double b, const double *restrict z,
+                  double c, const double *restrict u, double *restrict y)
+{
+    int j;
+    for (j = 0; j + 2 <= n; j += 2) {
+        y[j] = a * x[j] + b * z[j] + c * u[j];
+        y[j + 1] = a * x[j + 1] + b * z[j + 1] + c * u[j + 1];
+    }
+    if (j < n) {
+        y[j] = a * x[j] + b * z[j] + c * u[j];
+    }
 }
 
 /* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). A_c and A_q
@@ -1007,31 +1104,35 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
     const double dt = c->period, h2 = 0.5 * dt * dt, kf = c->friction / sqrt(2.0);
-    double *A = w->Acon, *lo = w->lb, *hi = w->ub, *s = w->v1, *s2 = w->v2;
+    double *A = w->Acon, *lo = w->lb, *hi = w->ub, *s2 = w->v2;
     const double *Rb = w->Rb;
-    int i, j, row = 0;
-    /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) */
+    int i, row = 0;
+    /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) = B_c,0 + Y e
+     * A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma)
+     * = B_q,0 + X e, with B_c,0, B_q,0 the values at e = 0 (formed when fresh) */
     if (fresh) {
-        wbc_matmul(k, na, na, w->Y, w->D, w->Ac);
-        wbc_matmul(n, na, na, w->X, w->D, w->Aq);
+        double *B0 = w->Bq + n + k, *Bc0 = B0 + n;
+        /* [A_q; A_c] = [X; Y] D, formed transposed as D' [X; Y]' (in Acon, not yet filled): the rows
+         * of D' are its columns, and a joint without a contact path (an arm) has a unit column in D
+         * (W S'), whose zeros are skipped; then transposed back */
+        double *AqT = w->Acon;
+        int j;
+        wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, na, n + k, 1.0, w->D, w->XYt, 0.0, AqT);
+        for (i = 0; i < n + k; ++i) {
+            for (j = 0; j < na; ++j) {
+                w->Aq[i * na + j] = AqT[j * (n + k) + i];
+            }
+        }
+        memcpy(Bc0, w->hc, sizeof(double) * (size_t)k);
+        wbc_matvec_acc(k, n, w->JbcT, w->Gamma, Bc0);
+        for (i = 0; i < n; ++i) {
+            s2[i] = -w->h[i] - w->Gamma[i];
+        }
+        wbc_matvec_t_acc(k, n, w->Jc, Bc0, s2);
+        wbc_matvec(n, n, w->Minv, s2, B0);
     }
-    for (i = 0; i < n; ++i) {
-        s[i] = w->Gamma[i];
-    }
-    for (i = 0; i < na; ++i) {
-        s[c->act_v[i]] -= w->e[i];
-    }
-    memcpy(w->Bc, w->hc, sizeof(double) * (size_t)k);
-    wbc_matvec_t_acc(n, k, w->Jbar, s, w->Bc);
-    /* A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma) */
-    for (i = 0; i < n; ++i) {
-        s2[i] = -w->h[i] - w->Gamma[i];
-    }
-    for (i = 0; i < na; ++i) {
-        s2[c->act_v[i]] += w->e[i];
-    }
-    wbc_matvec_t_acc(k, n, w->Jc, w->Bc, s2);
-    wbc_matvec(n, n, w->Minv, s2, w->Bq);
+    memcpy(w->Bq, w->Bq + n + k, sizeof(double) * (size_t)(n + k));
+    wbc_gemv(WBC_TRANS, na, n + k, 1.0, w->XYt, w->e, 1.0, w->Bq); /* += [X; Y] e */
     /* torques */
     for (i = 0; i < na; ++i, ++row) {
         memcpy(A + row * na, w->D + i * na, sizeof(double) * (size_t)na);
@@ -1050,10 +1151,8 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
         }
         mat3_vec(Rb, bq, cc);
         for (i = 0; i < 3; ++i, ++row) {
-            for (j = 0; j < na; ++j) {
-                A[row * na + j] = h2 * (Rb[3 * i] * w->Aq[j] + Rb[3 * i + 1] * w->Aq[na + j] +
-                                        Rb[3 * i + 2] * w->Aq[2 * na + j]);
-            }
+            comb3(na, h2 * Rb[3 * i], w->Aq, h2 * Rb[3 * i + 1], w->Aq + na, h2 * Rb[3 * i + 2],
+                  w->Aq + 2 * na, A + row * na);
             cc[i] = K->p_b[i] + pdot[i] * dt + h2 * cc[i];
             lo[row] = c->base_pos_min[i] - cc[i];
             hi[row] = c->base_pos_max[i] - cc[i];
@@ -1084,10 +1183,8 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
         }
         mat3_vec(Ti, bq, cc);
         for (i = 0; i < 3; ++i, ++row) {
-            for (j = 0; j < na; ++j) {
-                A[row * na + j] = h2 * (Ti[3 * i] * w->Aq[3 * na + j] + Ti[3 * i + 1] * w->Aq[4 * na + j] +
-                                        Ti[3 * i + 2] * w->Aq[5 * na + j]);
-            }
+            comb3(na, h2 * Ti[3 * i], w->Aq + 3 * na, h2 * Ti[3 * i + 1], w->Aq + 4 * na,
+                  h2 * Ti[3 * i + 2], w->Aq + 5 * na, A + row * na);
             cc[i] = rpy[i] + thd[i] * dt + h2 * cc[i];
             lo[row] = c->base_rpy_min[i] - cc[i];
             hi[row] = c->base_rpy_max[i] - cc[i];
@@ -1097,9 +1194,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     for (i = 0; i < na; ++i, ++row) {
         const int iv = c->act_v[i];
         const double cc = q[iv + 1] + v[iv] * dt + h2 * w->Bq[iv];
-        for (j = 0; j < na; ++j) {
-            A[row * na + j] = h2 * w->Aq[iv * na + j];
-        }
+        scale_row(na, h2, w->Aq + iv * na, A + row * na);
         lo[row] = c->q_lower[i] - cc;
         hi[row] = c->q_upper[i] - cc;
     }
@@ -1107,9 +1202,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     for (i = 0; i < na; ++i, ++row) {
         const int iv = c->act_v[i];
         const double cc = v[iv] + dt * w->Bq[iv];
-        for (j = 0; j < na; ++j) {
-            A[row * na + j] = dt * w->Aq[iv * na + j];
-        }
+        scale_row(na, dt, w->Aq + iv * na, A + row * na);
         lo[row] = -c->v_max[i] - cc;
         hi[row] = c->v_max[i] - cc;
     }
@@ -1127,9 +1220,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
                 dir[l] = d == 0 ? uc[l] : kf * uc[l] - dd;
                 sb += dir[l] * Bi[l];
             }
-            for (j = 0; j < na; ++j) {
-                A[row * na + j] = dir[0] * Ai[j] + dir[1] * Ai[na + j] + dir[2] * Ai[2 * na + j];
-            }
+            comb3(na, dir[0], Ai, dir[1], Ai + na, dir[2], Ai + 2 * na, A + row * na);
             lo[row] = -sb;
             hi[row] = INFINITY;
         }
@@ -1139,6 +1230,59 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
         hi[i] += WBC_TICK_RELAX;
     }
     return WBC_TICK_OK;
+}
+
+/* H (n x n) = A' B for A, B (m x n), from its lower triangle (row r: sum_i A_ir B_i,0..r, four i per
+ * pass, two entries at a time), mirrored to the upper one (H symmetric when B = diag(w) A). */
+static void gram_lower(int n, int m, const double *A, const double *B, double *H)
+{
+    int r, i, j;
+    for (r = 0; r < n; ++r) {
+        double *h = H + r * n;
+        const int len = r + 1;
+        for (j = 0; j < len; ++j) {
+            h[j] = 0.0;
+        }
+        for (i = 0; i + 4 <= m; i += 4) {
+            const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r], a2 = A[(i + 2) * n + r],
+                         a3 = A[(i + 3) * n + r];
+            const double *b0 = B + i * n, *b1 = b0 + n, *b2 = b1 + n, *b3 = b2 + n;
+            for (j = 0; j + 2 <= len; j += 2) {
+                h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
+                h[j + 1] += (a0 * b0[j + 1] + a1 * b1[j + 1]) + (a2 * b2[j + 1] + a3 * b3[j + 1]);
+            }
+            if (j < len) {
+                h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
+            }
+        }
+        if (i + 2 <= m) {
+            const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r];
+            const double *b0 = B + i * n, *b1 = b0 + n;
+            for (j = 0; j + 2 <= len; j += 2) {
+                h[j] += a0 * b0[j] + a1 * b1[j];
+                h[j + 1] += a0 * b0[j + 1] + a1 * b1[j + 1];
+            }
+            if (j < len) {
+                h[j] += a0 * b0[j] + a1 * b1[j];
+            }
+            i += 2;
+        }
+        if (i < m) {
+            const double a0 = A[i * n + r], *b0 = B + i * n;
+            for (j = 0; j + 2 <= len; j += 2) {
+                h[j] += a0 * b0[j];
+                h[j + 1] += a0 * b0[j + 1];
+            }
+            if (j < len) {
+                h[j] += a0 * b0[j];
+            }
+        }
+    }
+    for (r = 0; r < n; ++r) {
+        for (j = r + 1; j < n; ++j) {
+            H[r * n + j] = H[j * n + r];
+        }
+    }
 }
 
 /* One QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt), rows Acon. */
@@ -1152,30 +1296,31 @@ static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
     wbc_qp_settings qs;
     wbc_qp_result res;
     int rc;
-    for (i = 0; i < mrows; ++i) {
-        for (j = 0; j < na; ++j) {
-            WA[i * na + j] = w->wt[i] * w->At[i * na + j];
+    /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative.
+     * H is scaled by 1 / max diag: the diagonal first, then the scale folded into the row weights */
+    for (j = 0; j < na; ++j) {
+        double d = 0.0;
+        for (i = 0; i < mrows; ++i) {
+            d += w->wt[i] * w->At[i * na + j] * w->At[i * na + j];
         }
-        w->v4[i] = w->wt[i] * (w->xt[i] - w->Bt[i]);
-    }
-    wbc_matmul_tn(na, mrows, na, w->At, WA, w->H);
-    wbc_symmetrize(na, w->H, WBC_AVERAGE);
-    wbc_matvec_t(mrows, na, w->At, w->v4, w->g);
-    /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative */
-    for (i = 0; i < na; ++i) {
-        w->H[i * na + i] += c->regularization;
-        w->g[i] = -w->g[i];
-        if (fabs(w->H[i * na + i]) > dmax) {
-            dmax = fabs(w->H[i * na + i]);
+        d = fabs(d + c->regularization);
+        if (d > dmax) {
+            dmax = d;
         }
     }
     scale = 1.0 / (dmax > 1e-300 ? dmax : 1e-300);
-    for (i = 0; i < na * na; ++i) {
-        w->H[i] *= scale;
+    for (i = 0; i < mrows; ++i) {
+        const double ws = scale * w->wt[i];
+        for (j = 0; j < na; ++j) {
+            WA[i * na + j] = ws * w->At[i * na + j];
+        }
+        w->v4[i] = -ws * (w->xt[i] - w->Bt[i]);
     }
+    gram_lower(na, mrows, w->At, WA, w->H);
     for (i = 0; i < na; ++i) {
-        w->g[i] *= scale;
+        w->H[i * na + i] += scale * c->regularization;
     }
+    wbc_matvec_t(mrows, na, w->At, w->v4, w->g);
     pb.n = na;
     pb.m = w->mcon;
     pb.H = w->H;
@@ -1296,6 +1441,11 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         w->Hs[i] = 0.0;
     }
     constraint_maps(c, w);
+    for (i = 0; i < na; ++i) {
+        for (j = 0; j < n; ++j) {
+            w->Wt[j * na + i] = w->W[i * n + j];
+        }
+    }
     /* D = W N_pre' S' (3.31) of the first level: N_pre = N_c, and W N_c' = W - (W Jc') Jbar' = W since
      * every projector has P Jc' = 0 (Q_2' Jc' = 0, N_c' Jc' = 0, N_c Minv Jc' = 0): D = W S' */
     for (i = 0; i < na; ++i) {
@@ -1318,7 +1468,11 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         for (i = 0; i < na; ++i) {
             s[c->act_v[i]] += w->L[i];
         }
-        wbc_matvec(n, n, w->Minv, w->Hs, u);
+        if (level == 0) { /* Hsum = 0 */
+            memset(u, 0, sizeof(double) * (size_t)n);
+        } else {
+            wbc_matvec(n, n, w->Minv, w->Hs, u);
+        }
         for (t = t0; t < t1; ++t) {
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
             const double *Zt = task_z(c, w, t, t0, Z), *J = w->J + r0 * n;
@@ -1327,9 +1481,17 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
                 for (j = 0; j < na; ++j) {
                     w->At[(rows + i) * na + j] = Zt[i * n + c->act_v[j]];
                 }
-                /* B_t: Z s + J Minv Hsum */
-                for (j = 0; j < n; ++j) {
-                    b += Zt[i * n + j] * s[j] + J[i * n + j] * u[j];
+                /* B_t: Z s + J Minv Hsum (two chains) */
+                {
+                    double b1 = 0.0;
+                    for (j = 0; j + 2 <= n; j += 2) {
+                        b += Zt[i * n + j] * s[j] + J[i * n + j] * u[j];
+                        b1 += Zt[i * n + j + 1] * s[j + 1] + J[i * n + j + 1] * u[j + 1];
+                    }
+                    if (j < n) {
+                        b += Zt[i * n + j] * s[j] + J[i * n + j] * u[j];
+                    }
+                    b += b1;
                 }
                 w->Bt[rows + i] = b - w->hb[r0 + i];
                 w->xt[rows + i] = w->xdd[r0 + i];
@@ -1355,7 +1517,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         for (i = 0; i < na; ++i) {
             s[c->act_v[i]] += w->L[i];
         }
-        for (t = t0; t < t1; ++t) {
+        for (t = t0; t < t1 && t1 < c->ntask; ++t) { /* (Hsum is not needed after the last level) */
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
             double y[WBC_MAX_NV];
             wbc_matvec(m, n, w->JbarT + r0 * n, s, y);
@@ -1367,19 +1529,17 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
          * and with it A_q = X D, A_c = Y D */
         for (t = t0; t < t1 && t1 < c->ntask; ++t) {
             const int r0 = w->row0[t], m = w->row0[t + 1] - r0;
-            /* transposed factors (m rows): T1 = (W J_pre')' = J_pre W', XW = (X W J_pre')',
-             * YW = (Y W J_pre')' -- dot products of long contiguous rows */
-            wbc_matmul_nt(m, n, na, w->Jp + r0 * n, w->W, w->T1);
+            /* transposed factors (m rows): T1 = (W J_pre')' = J_pre W', YW = ([X; Y] W J_pre')' = T1 [X; Y]'
+             * (products on the stored transposes W', [X; Y]') */
+            wbc_matmul(m, n, na, w->Jp + r0 * n, w->Wt, w->T1);
             for (i = 0; i < m; ++i) {
                 for (j = 0; j < na; ++j) {
                     w->T3[i * na + j] = w->JbarT[(r0 + i) * n + c->act_v[j]];
                 }
             }
             wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, m, na, -1.0, w->T1, w->T3, 1.0, w->D);
-            wbc_matmul_nt(m, na, n, w->T1, w->X, w->XW);
-            wbc_gemm(WBC_TRANS, WBC_NOTRANS, n, m, na, -1.0, w->XW, w->T3, 1.0, w->Aq);
-            wbc_matmul_nt(m, na, k, w->T1, w->Y, w->YW);
-            wbc_gemm(WBC_TRANS, WBC_NOTRANS, k, m, na, -1.0, w->YW, w->T3, 1.0, w->Ac);
+            wbc_matmul(m, na, n + k, w->T1, w->XYt, w->YW);
+            wbc_gemm(WBC_TRANS, WBC_NOTRANS, n + k, m, na, -1.0, w->YW, w->T3, 1.0, w->Aq);
         }
         t0 = t1;
         ++level;
@@ -1450,10 +1610,16 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
                 wbc_tick_info *info)
 {
     const int n = c->nv, k = 3 * c->nc, nf = c->nf;
-    int rc, i;
+    int rc, i, j;
     /* kernel outputs to row-major */
-    from_colmajor(n, n, K->M, w->M);
+    /* M: only its lower triangle, straight into Minv (wbc_chol reads no more) */
+    for (j = 0; j < n; ++j) {
+        for (i = j; i < n; ++i) {
+            w->Minv[i * n + j] = K->M[j * n + i];
+        }
+    }
     from_colmajor(k, n, K->Jc, w->Jc);
+    memcpy(w->Jct, K->Jc, sizeof(double) * (size_t)(k * n)); /* column-major Jc = row-major Jc' */
     memcpy(w->Jcdv, K->Jc_dot_v, sizeof(double) * (size_t)k);
     memcpy(w->h, K->h, sizeof(double) * (size_t)n);
     from_colmajor(3, 3, K->R_b, w->Rb);
@@ -1463,8 +1629,8 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         from_colmajor(6 * nf, n, K->frame_J, w->fJ);
     }
     /* M^-1 */
-    memcpy(w->Minv, w->M, sizeof(double) * (size_t)(n * n));
-    if (wbc_chol(n, w->Minv) != WBC_LINALG_OK || wbc_chol_inverse(n, w->Minv, w->Minv) != WBC_LINALG_OK) {
+    /* reverse-order factor M = L' L: no fill-in for the kinematic tree's zeros */
+    if (wbc_spd_inverse_rev(n, w->Minv, w->T1) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
     rc = contact_dynamics(c, w);
@@ -1501,7 +1667,7 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
             s[c->act_v[i]] -= tau[i];
         }
         memcpy(info->contact_forces, w->hc, sizeof(double) * (size_t)k);
-        wbc_matvec_t_acc(n, k, w->Jbar, s, info->contact_forces);
+        wbc_matvec_acc(k, n, w->JbcT, s, info->contact_forces);
     }
     return rc;
 }
