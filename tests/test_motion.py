@@ -217,3 +217,16 @@ def test_bad_input_is_a_status(gen):
     st = gen.fn(q.ctypes.data_as(ct.POINTER(ct.c_double)), v.ctypes.data_as(ct.POINTER(ct.c_double)), ct.byref(r), 0,
                 gen.work.ctypes.data, 16, ct.byref(o))
     assert st == -3
+
+
+def test_altitude_jacobian_4_18a():
+    """J_h of the altitude impedance (4.31) (reference.height_jacobian, mirrored by the C tick) is the
+    Jacobian of p~_G[z] = e_z' R_b'(p_G - p_b): checked by differentiating Pinocchio's CoM numerically."""
+    cm = R.load_control_model("towr_isir")
+    rng = np.random.default_rng(11)
+    for _ in range(4):
+        q, v = random_state(cm, rng)
+        h, J = R.height_jacobian(cm, R.measure(cm, q, v))
+        along = Along(cm, q, v, np.zeros(cm.n))
+        assert abs(h - com_rel(cm, along.pq)[2]) < 1e-12
+        assert abs(J @ v - along.d1(lambda qp, _: com_rel(cm, qp))[2]) < 1e-7 * (1 + np.linalg.norm(v))

@@ -183,3 +183,34 @@ def test_work_too_small_is_a_status(lib):
     co = c.compute_from_measurements(meas, q, v, ref)
     assert co["status"] == -3 and np.all(co["tau"] == 0.0)
     assert lib.wbc_tick_work_size(ct.byref(ctick.Config())) == 0
+
+
+@pytest.mark.parametrize("kind", ("pinv", "phqp"))
+def test_rough_terrain_profile_matches_reference(lib, kind):
+    """The ch. 4 impedances of [gain_profiles.rough_terrain]: (4.31) altitude on p~_G[z] (the
+    centroidal task's own), (4.34b) wheel centres level along z_b, and the centroidal angular
+    feed-forward — C tick = Python reference to 1e-8 (own impedances, indirect sum, Gamma, tau)."""
+    cm = R.load_control_model("towr_isir", "rough_terrain")
+    assert cm.control.gains["rel_height_kp"][0] > 0 and cm.control.gains["level_z_kp"][0] > 0
+    rc = R.ReferenceController.__new__(R.ReferenceController)
+    rc.cm, rc.kind, rc.projector, rc.actuated_joints = cm, kind, "qr", cm.actuated
+    c = CTick(cm, kind, lib=lib)
+    for seed in range(4):
+        q, v, meas, ref = tick_input(cm, seed, calm=True)
+        rng = np.random.default_rng(300 + seed)
+        h, _ = R.height_jacobian(cm, meas)
+        ref.update(height=h + 0.01 * rng.normal(), height_vel=0.05 * rng.normal(), com_ang_acc=0.1 * rng.normal(size=3),
+                   wheel_rel=[p + 0.01 * rng.normal(size=3) for p in cm.wheel_rel_nominal])
+        out = rc.compute(q, v, ref)
+        co = c.compute_from_measurements(meas, q, v, ref)
+        assert co["status"] == 0, co["message"]
+        vw = c.views()
+        for k, t in enumerate(out["tasks"]):
+            assert rel(vw["tau_im"][k], t.tau_im) < 1e-8, t.name
+            assert rel(vw["tasks"][k]["xdd"], t.xdd_ref) < 1e-12, t.name
+        assert rel(vw["tau_ind"], out["tau_indirect"]) < 1e-8
+        assert rel(vw["Gamma"], out["Gamma"]) < 1e-8
+        assert rel(co["tau"], out["tau"]) < 1e-8
+    # the altitude impedance is there: without the height reference the centroidal torque differs
+    ref.pop("height")
+    assert rel(rc.compute(q, v, ref)["tasks"][0].tau_im, out["tasks"][0].tau_im) > 1e-3
