@@ -1,6 +1,7 @@
 # wbcgen — two entry points for a fresh clone:
 #   make demo   set up, generate, build, simulate, plot
 #   make test   set up, then run the whole test suite
+#   make rough  (extra) the four ch. 4 rough-terrain scenarios with plots and videos in out/
 # Both do every set-up step themselves (apt packages when run as root, a venv, pip install).
 
 PYTHON ?= python3
@@ -9,7 +10,7 @@ BIN    := $(VENV)/bin
 APT_PACKAGES := gcc-arm-none-eabi gcc-aarch64-linux-gnu clang libclang-rt-14-dev libeigen3-dev valgrind \
                 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 ffmpeg
 
-.PHONY: setup apt venv test demo clean
+.PHONY: setup apt venv test demo rough clean
 
 setup: apt venv
 
@@ -37,6 +38,11 @@ test: setup
 
 demo: setup
 	$(BIN)/wbcgen demo
+
+# The four rough-terrain scenarios of thesis ch. 4.5, full length, each with plots and video in out/
+ROUGH := towr_artificial towr_slopes3d towr_altitude towr_asymmetric
+rough: setup
+	@for s in $(ROUGH); do $(BIN)/wbcgen sim $$s --out out/$$s --video || exit 1; done
 
 clean:
 	rm -rf runtime_c/build build .pytest_cache
