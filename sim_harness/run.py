@@ -171,7 +171,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
 
 
 def main(argv: list[str] | None = None) -> int:
-    """wbcgen sim SCENARIO --out DIR [--controller NAME] [--seconds T]"""
+    """wbcgen sim SCENARIO --out DIR [--controller NAME] [--seconds T] [--seed N] [--video]; exit code 0
+    when the run passes the scenario's thresholds, 1 when it misses one, 2 on a usage error."""
     ap = argparse.ArgumentParser(prog="wbcgen sim", description="closed-loop MuJoCo run of a scenario")
     ap.add_argument("scenario", choices=scenarios.names())
     ap.add_argument("--out", required=True, help="output folder (log.npz, metrics.json, PNGs)")
@@ -208,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"video: {os.path.abspath(path)}")
     print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, "
           f"{', '.join(m.get('plots', []))})")
-    return 0
+    return 0 if m["passed"] else 1
 
 
 if __name__ == "__main__":
