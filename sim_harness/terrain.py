@@ -550,7 +550,7 @@ def _altitude(seed) -> Terrain:
     # stage 5: desk 1.2 m deep (> the 0.76 m base: the robot stays squatted under it) with a cosine bump
     # of 3 cm x 0.8 m under it (< the 0.91 m wheelbase: one axle on it at a time); underside
     # DESK_CLEARANCE above the top: the deepest squat of the course (bump lift included)
-    desk_x0 = top_x0 + 1.1 + j(0.1)
+    desk_x0 = top_x0 + 1.8 + j(0.1)   # the squat (entered over 1 m) starts after the rear wheels leave the stair
     desk_L, desk_clear = 1.2, DESK_CLEARANCE + abs(j(0.005))
     bump_x0, bump_L, bump_h = desk_x0 + 0.2, 0.8, 0.03 + j(0.005)
     top_x1 = desk_x0 + desk_L + 1.3
