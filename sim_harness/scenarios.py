@@ -20,6 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import course_planner as planner
+from .smooth import quintic_ramp, ramp_integral
+
 CONTROL_PERIOD = 0.002  # thesis: 2 ms control period (MuJoCo timestep 1 ms -> 2 substeps)
 
 
@@ -28,68 +31,6 @@ def com_rel(robot) -> np.ndarray:
     from .mujoco_robot import quat_xyzw_to_R
     q, _ = robot.state()
     return quat_xyzw_to_R(q[3:7]).T @ (robot.com() - q[0:3])
-
-
-_SQUAT_CACHE: dict = {}
-
-
-def squat_height_table(robot_name: str, depths=np.linspace(0.0, 0.065, 14)) -> tuple[np.ndarray, np.ndarray]:
-    """(depths s, dh): how much p~_G[z] (the CoM above the base along z_b) changes when the base is
-    lowered by s over its wheels. Kinematics only (Pinocchio): each wheel centre is moved up by s in
-    the base frame from the stand posture (legs' own joints, Gauss-Newton), then p~_G is measured. The
-    planner uses it to turn the known obstacle clearances into the altitude reference of (4.31)."""
-    if robot_name in _SQUAT_CACHE:
-        return _SQUAT_CACHE[robot_name]
-    import pinocchio as pin
-    from . import motion_reference as MR
-    from . import reference as R
-    cm = R.load_control_model(robot_name)
-    pm = cm.pmodel
-    data = pm.createData()
-    _, legs, _ = MR.joint_groups(cm)
-    q0 = np.r_[np.zeros(6), 1.0, cm.q_stand]
-    out = []
-    q = q0.copy()
-    for s in depths:          # continuation: each depth starts from the previous solution
-        for _ in range(100):
-            qp = R.pinocchio_q(cm, q)
-            pin.framesForwardKinematics(pm, data, qp)
-            pin.computeJointJacobians(pm, data, qp)
-            err, rows = [], []
-            for c, fid, p0 in zip(cm.contacts, cm.contact_frames, cm.wheel_rel_nominal):
-                err.append(p0 + np.array([0.0, 0.0, s]) - data.oMf[fid].translation)
-                rows.append(pin.getFrameJacobian(pm, data, fid, pin.LOCAL_WORLD_ALIGNED)[0:3][:, legs])
-            e = np.concatenate(err)
-            if np.max(np.abs(e)) < 1e-10:
-                break
-            Jl = np.vstack(rows)
-            dq = np.linalg.solve(Jl.T @ Jl + 1e-9 * np.eye(len(legs)), Jl.T @ e)
-            for k, iv in enumerate(legs):
-                q[iv + 1] += dq[k]
-        else:
-            raise RuntimeError(f"{robot_name}: squat {s} m: leg inverse kinematics did not converge")
-        out.append(pin.centerOfMass(cm.pquad, cm.pquad.createData(), R.pinocchio_q(cm, q))[2])
-    res = (np.asarray(depths, float), np.asarray(out) - out[0])
-    _SQUAT_CACHE[robot_name] = res
-    return res
-
-
-def quintic_ramp(tau: float) -> tuple[float, float, float]:
-    """s, s', s'' of the quintic smoothstep 10 t^3 - 15 t^4 + 6 t^5 on [0, 1] (clamped outside)."""
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    if tau >= 1.0:
-        return 1.0, 0.0, 0.0
-    t2, t3 = tau * tau, tau * tau * tau
-    return (10 * t3 - 15 * t3 * tau + 6 * t3 * t2,
-            30 * t2 - 60 * t3 + 30 * t2 * t2,
-            60 * tau - 180 * t2 + 120 * t3)
-
-
-def _ramp_integral(tau: float) -> float:
-    """int_0^tau s(u) du for the quintic smoothstep = 2.5 t^4 - 3 t^5 + t^6."""
-    tau = min(max(tau, 0.0), 1.0)
-    return 2.5 * tau ** 4 - 3 * tau ** 5 + tau ** 6
 
 
 @dataclass
@@ -118,7 +59,7 @@ class SmoothTrip:
         if t < self.t1:
             tau = (t - self.t0) / T
             s, ds, dds = quintic_ramp(tau)
-            return V * T * _ramp_integral(tau), V * s, V * ds / T
+            return V * T * ramp_integral(tau), V * s, V * ds / T
         d1 = V * T / 2.0
         if t < self.t2:
             return d1 + V * (t - self.t1), V, 0.0
@@ -126,7 +67,7 @@ class SmoothTrip:
         if t < self.t3:
             tau = (t - self.t2) / T
             s, ds, dds = quintic_ramp(tau)
-            return d2 + V * T * (tau - _ramp_integral(tau)), V * (1 - s), -V * ds / T
+            return d2 + V * T * (tau - ramp_integral(tau)), V * (1 - s), -V * ds / T
         return self.distance, 0.0, 0.0
 
 
@@ -184,7 +125,7 @@ class SpeedTrip:
             if t < ts + T:
                 tau = (t - ts) / T
                 s, ds, _ = quintic_ramp(tau)
-                return xs + va * (t - ts) + (vb - va) * T * _ramp_integral(tau), va + (vb - va) * s, (vb - va) * ds / T
+                return xs + va * (t - ts) + (vb - va) * T * ramp_integral(tau), va + (vb - va) * s, (vb - va) * ds / T
             t_prev, x_prev, v = ts + T, xs + 0.5 * (va + vb) * T, vb
         return self.distance, 0.0, 0.0
 
@@ -293,81 +234,6 @@ def _towr_roll_flat(seed: int | None = None) -> Scenario:
 
 # ---- thesis ch. 4.5: rolling over rough terrain ---------------------------------------------------
 
-SQUAT_MARGIN = 0.015      # m of clearance kept between the base top and an obstacle's underside
-SQUAT_LEAD = 1.0          # m of CoM travel over which the squat is entered / left (quintic in x)
-BASE_HALF_LENGTH = 0.38   # the base box spans x +-0.38 around the base origin (robots/towr_isir)
-WHEEL_X = 0.455           # wheel centres at x_b +-0.455 at the stand posture
-
-
-def squat_profile(robot_name: str, terrain, base_top: float):
-    """x -> (dh, dh', dh'') of p~_G[z] for the obstacles the planner knows (terrain.squat_info: the
-    bar's / desk's x extent and underside height): over each zone, widened by the base half length,
-    the base is lowered by the depth that keeps its top SQUAT_MARGIN under the underside where the
-    wheels stand highest; the depth is entered and left over SQUAT_LEAD (C2 quintic in x). The depth is
-    mapped to p~_G[z] through :func:`squat_height_table`."""
-    depths, dh = squat_height_table(robot_name)
-    zones = []
-    for z in getattr(terrain, "squat_info", []):
-        x0, x1 = z["x_start"] - BASE_HALF_LENGTH, z["x_end"] + BASE_HALF_LENGTH
-        xs = np.linspace(x0, x1, 60)
-        ground = max(0.5 * (terrain.height(x - WHEEL_X, 0.0) + terrain.height(x + WHEEL_X, 0.0)) for x in xs)
-        depth = base_top + ground - z["underside_z"] + SQUAT_MARGIN
-        if depth > depths[-1]:
-            raise ValueError(f"{terrain.name}: obstacle {z['name']} needs a {depth:.3f} m squat, more than "
-                             f"the {depths[-1]:.3f} m the legs reach")
-        if depth > 0:
-            zones.append((x0, x1, float(np.interp(depth, depths, dh)), float(depth)))
-
-    def profile(x: float, squat: bool = False) -> tuple[float, float, float]:
-        """(dh, dh', dh'') at CoM position x; squat=True: the same for the squat depth itself."""
-        h = dh1 = dh2 = 0.0
-        for x0, x1, amp_h, amp_s in zones:
-            amp = amp_s if squat else amp_h
-            if x < x0 - SQUAT_LEAD or x > x1 + SQUAT_LEAD:
-                continue
-            if x < x0:
-                s, ds, dds = quintic_ramp((x - (x0 - SQUAT_LEAD)) / SQUAT_LEAD)
-                sgn = 1.0
-            elif x > x1:
-                s, ds, dds = quintic_ramp((x1 + SQUAT_LEAD - x) / SQUAT_LEAD)
-                sgn = -1.0
-            else:
-                s, ds, dds = 1.0, 0.0, 0.0
-                sgn = 1.0
-            h += amp * s
-            dh1 += amp * sgn * ds / SQUAT_LEAD
-            dh2 += amp * dds / SQUAT_LEAD ** 2
-        return h, dh1, dh2
-
-    return profile
-
-
-SLOW_SPEED = 0.5     # m/s down stairs and slopes and under the desk: below sqrt(g r) = 0.86 m/s a wheel
-                     # rolls around a step's edge instead of flying off it (v^2 / r < g), and the long
-                     # squat has time to follow. Steps UP are taken at full speed: at 0.5-0.6 m/s the
-                     # wheels stalled against a 2 cm step; the momentum at 1 m/s carries them over
-SPEED_CHANGE_S = 0.5  # s of each speed change (quintic): 0.375 m of course from 1 to 0.5 m/s
-SLOW_MARGIN = 0.1    # m of CoM travel slow before the front wheels reach the feature / after the rear
-                     # wheels leave it
-
-
-def slow_zones(terrain) -> list[tuple[float, float]]:
-    """Course stretches (in CoM x) run at SLOW_SPEED: from the front wheels reaching a feature going
-    down (or the desk) to the rear wheels leaving it. The wheels are +-WHEEL_X from the CoM."""
-    out = []
-    for f in getattr(terrain, "features", []):
-        if "down" in f["name"] or "desk" in f["name"]:
-            out.append((f["x_start"] - WHEEL_X - SLOW_MARGIN, f["x_end"] + WHEEL_X + SLOW_MARGIN))
-    out.sort()
-    merged = []
-    for a, b in out:
-        if merged and a <= merged[-1][1] + 1.0:
-            merged[-1] = (merged[-1][0], max(b, merged[-1][1]))
-        else:
-            merged.append((a, b))
-    return merged
-
-
 def _rough(name: str, seed, generator: str, controller: str, description: str, speed: float = 1.0,
            pushes=()) -> Scenario:
     from . import terrain as terrain_mod
@@ -375,10 +241,10 @@ def _rough(name: str, seed, generator: str, controller: str, description: str, s
     t = terrain_mod.build(name, seed)
     spec = load_spec("towr_isir")
     base_top = float(spec["nominal"]["base_height"]) + 0.1     # base box half height 0.1
-    trip = SpeedTrip(t0=1.0, distance=float(t.length), v_fast=speed, ta=1.0, slow_zones=slow_zones(t),
-                     v_slow=SLOW_SPEED, ta_change=SPEED_CHANGE_S)
+    trip = SpeedTrip(t0=1.0, distance=float(t.length), v_fast=speed, ta=1.0, slow_zones=planner.slow_zones(t),
+                     v_slow=planner.SLOW_SPEED, ta_change=planner.SPEED_CHANGE_S)
     return Scenario(name, "towr_isir", trip.t3 + 1.0, controller, description=description, trip=trip,
-                    pushes=list(pushes), height_profile=squat_profile("towr_isir", t, base_top),
+                    pushes=list(pushes), height_profile=planner.squat_profile("towr_isir", t, base_top),
                     generator=generator, terrain=t, seed=seed, thresholds="ch4")
 
 

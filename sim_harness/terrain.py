@@ -51,7 +51,7 @@ WHEEL_X = 0.455               # wheel centres at x_base +- 0.455 (stand posture)
 BASE_HALF_LENGTH = 0.38       # base box half length (x)
 # Obstacle undersides above the local ground. The brief asked for ~0.08-0.12 m squats, but TowrISIR's
 # legs (thigh up, shank down, knee above the hip) lower the base by at most ~0.075 m with the wheels
-# kept under the hips (leg IK of sim_harness.scenarios.squat_height_table fails at 0.08 m; its table,
+# kept under the hips (leg IK of sim_harness.course_planner.squat_height_table fails at 0.08 m; its table,
 # and hence the planner, stops at 0.065 m, which includes a 0.015 m margin). So the bars and the desk
 # ask for squats of 0.03-0.04 m, bump lift included (squat_info "required_squat_m", computed with the
 # base pitched like its axles; "base_lift_level" is the lift of a level base): a collision without it.
@@ -443,7 +443,7 @@ def _artificial(seed) -> Terrain:
     ho_x0, ho_L, ho_d = 8.4 + j(0.1), 1.5, 0.065 + j(0.015)
     # stage 5: short stairs: 3 steps of 1.5 cm (r / 5) every 0.3 m up, a LANDING, 3 down. Vertical
     # edges (the thesis' discontinuous stairs); low enough that a wheel the controller knows nothing of
-    # climbs them at the 0.6 m/s the scenario slows to (scenarios.SLOW_SPEED)
+    # climbs them at the 1 m/s the scenario climbs at (course_planner.SLOW_SPEED is for the drops)
     sa_x0, sa_h, sa_t = 10.4 + j(0.05), 0.015 + j(0.002), 0.3
     # stage 6: long stairs: 2 steps of 2 cm every 0.5 m up, a LANDING, 2 down
     sb_x0, sb_h, sb_t = 14.5 + j(0.05), 0.02 - abs(j(0.002)), 0.5
@@ -456,7 +456,7 @@ def _artificial(seed) -> Terrain:
     pts.append((sa_x0, P))
     sa_up = _steps(pts, sa_x0, sa_h, sa_t, 3)          # rises at 10.4, 10.7, 11.0
     # landings of 1.4 m: both axles (0.91 m apart) are on it, and the robot has slowed for the drops
-    # (scenarios.SLOW_SPEED), before the first drop
+    # (course_planner.SLOW_SPEED), before the first drop
     pts.append((sa_up + LANDING, P + 3 * sa_h))
     sa_x1 = _steps(pts, sa_up + LANDING, -sa_h, sa_t, 3)   # drops at 12.4, 12.7, 13.0
     pts.append((sb_x0, P))
