@@ -1,5 +1,9 @@
 """Metrics of a logged run (the dict of arrays that run.py saves as log.npz).
 
+On the ch. 4 terrains the CoM height is held relative to the base (p~_G[z], `com_rel_height_rms_err_m`);
+their world-frame `com_ref` keeps the start height, so `com_rms_err_m[2]` there is the climb, not an
+error — the forward error is `com_fwd_rms_err_m` (overall) and `com_fwd_rms_err_flat_m`.
+
 Log arrays (K ticks): t (K), q (K, nq), v (K, nv), tau (K, na) applied (clipped), tau_cmd (K, na),
 com, com_ref (K, 3), wheel, wheel_ref (K, nw), fn (K, nc) normal forces, qp_fail (K) bool,
 tick_us (K), rpy (K, 3), contact_z (K, nc), ground_z (K), clipped (K) entries clipped per tick.
