@@ -82,3 +82,47 @@ def centroidal_jacobian(model: RobotModel, q):
     out[0:3, :] = A[0:3, :] * (1.0 / m)
     out[3:6, :] = sp.inverse3(I_G[3:6, 3:6]) @ A[3:6, :]
     return out
+
+
+def _momenta_to_base(model: RobotModel, local, per_body):
+    """Σ_j ʲX_bᵀ f_j: spatial forces/momenta of every body (local coordinates) summed in the base frame."""
+    acc = list(per_body)
+    for i in range(len(model.bodies) - 1, 0, -1):
+        p = model.bodies[i].parent
+        acc[p] = sp.add(acc[p], sp.act_force(local[i], acc[i]))
+    return acc[0]
+
+
+def leg_momentum(model: RobotModel, q, rates, keep):
+    """Table 4.1(a): Q_r q̇_r of (4.3) — the centroidal momentum [l; k] (world axes, about the CoM) of the
+    joint rates ``rates`` (nv) restricted to the v indices in ``keep`` (the legs; the base and the wheels
+    at rest): v_j = ʲX_p v_p + Φ_j q̇_j, E = Σ ʲX_bᵀ I_j v_j, Q_r q̇_r = ᵇX_Gᵀ E. Equals A_G[:, keep] q̇."""
+    local = dyn.placements(model, q)
+    masked = [rates[k] if k in keep else 0.0 for k in range(model.nv)]
+    vel, _ = dyn.forward_pass(model, q, masked, [0.0] * model.nv, None, local)
+    E = _momenta_to_base(model, local, [sp.inertia_times_motion(dyn.body_inertia(b), vel[i])
+                                        for i, b in enumerate(model.bodies)])
+    Ib = dyn.composite_inertias(model, local)[0]
+    return to_centroid(local[0], Ib, np.array([list(E[0]) + list(E[1])], dtype=object).T)[:, 0]
+
+
+def leg_momentum_rate(model: RobotModel, q, v, accels, keep, local=None):
+    """Table 4.1(b): (Q_r q̈_r, ¹X_Gᵀ B) of (4.10). e_j = ʲX_p e_p + Φ_j q̈_j with the base and the
+    wheels not accelerating (``accels`` restricted to ``keep``), E = Σ ʲX_bᵀ I_j e_j; b_j = ʲX_p b_p +
+    v_j × Φ_j q̇_j, B = v_1 ×* I_1 v_1 + Σ ʲX_bᵀ (I_j b_j + v_j ×* I_j v_j) with the full v. Both carried
+    to the CoM by ᵇX_Gᵀ: Q_r q̈_r = A_G[:, keep] q̈, ¹X_Gᵀ B = Ȧ_G v (the thesis' Q_bias is
+    v_G × I_G v_G − ¹X_Gᵀ B in its spatial-velocity convention)."""
+    local = dyn.placements(model, q) if local is None else local
+    masked = [accels[k] if k in keep else 0.0 for k in range(model.nv)]
+    zero = [0.0] * model.nv
+    _, e = dyn.forward_pass(model, q, zero, masked, None, local)
+    vel, b = dyn.forward_pass(model, q, v, zero, None, local)
+    inert = [dyn.body_inertia(body) for body in model.bodies]
+    E = _momenta_to_base(model, local, [sp.inertia_times_motion(I, e[i]) for i, I in enumerate(inert)])
+    B = _momenta_to_base(model, local, [sp.add(sp.inertia_times_motion(I, b[i]),
+                                                sp.cross_force(vel[i], sp.inertia_times_motion(I, vel[i])))
+                                         for i, I in enumerate(inert)])
+    Ib = dyn.composite_inertias(model, local)[0]
+    cols = np.array([list(E[0]) + list(E[1]), list(B[0]) + list(B[1])], dtype=object).T
+    out = to_centroid(local[0], Ib, cols)
+    return out[:, 0], out[:, 1]

@@ -17,6 +17,8 @@ derivative higher.
 Whole-body generator (§4.3), Ω Υ = b, rows (4.24)–(4.28):
   momentum model (4.3)/(4.10), premultiplied by I_G⁻¹:  [ṗ_G; ω_G] − J_G v = 0          (6)
                                                      [p̈_G; ω̇_G] − J_G v̇ = J̇_G v
+      (the columns of J_G are the Q_b, Q_r, Q_w of (4.4), (4.23); the bias Ȧ_G v is ¹X_Gᵀ B of the
+      recursion of Table 4.1(b), centroidal.leg_momentum_rate)
   wheel-centre model (4.20)–(4.22), one row per wheel: S_x J̃_w v = 0 ; S_x J̃_w v̇ = −S_x J̃̇_w v  (n_w)
   contact constraint (2.23b)/(2.24c):                 J_c v = 0 ; J_c v̇ = −J̇_c v          (3 n_c)
   CoM forward / lateral reference (4.2a), (4.29c):    S_xy ṗ_G = ṗ_G^ref[xy]               (2)
@@ -97,8 +99,7 @@ def build_motion_kernel(model, name, spec, control) -> Kernel:
     lq = dyn.placements(quad, qs)
     Mq, Icq = dyn.crba(quad, qs, lq)
     A = cen.to_centroid(lq[0], Icq[0], Mq[0:6, :])
-    Cq = dyn.rnea(quad, qs, vs, zero, gravity=None, local=lq)
-    dA_v = cen.to_centroid(lq[0], Icq[0], Cq[0:6].reshape(6, 1))[:, 0]
+    _, dA_v = cen.leg_momentum_rate(quad, qs, vs, list(zero), set(), local=lq)   # Table 4.1(b): ¹X_Gᵀ B = Ȧ_G v
     I_G = cen.centroidal_inertia(quad, qs, lq[0], Icq[0])
     mass = float(Icq[0][0])
     I_inv = sp.inverse3(I_G[3:6, 3:6])

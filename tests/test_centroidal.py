@@ -1,4 +1,6 @@
 """codegen.centroidal on floats: Pinocchio's Ag, dAg·v, Ig, CoM, and the thesis' identities."""
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -8,6 +10,8 @@ from codegen import dynamics as dyn
 from codegen.check import pinocchio_q, random_state
 from codegen.model import load_urdf
 from urdf_factory import random_urdf
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def f(a):
@@ -53,3 +57,27 @@ def test_centroidal_identities(write_urdf, seed):
     # (2.34) with M from CRBA equals the sum over bodies of the momenta (2.30), via RNEA's base rows
     M = f(dyn.crba(model, q)[0])
     assert np.allclose(M[0:6] @ v, f(dyn.rnea(model, q, np.zeros(model.nv), v, gravity=None))[0:6], atol=1e-11)
+
+
+def test_table_4_1_recursions_match_pinocchio():
+    """Table 4.1(a)/(b): Q_r q̇_r, Q_r q̈_r (the legs' share of the centroidal momentum and its rate)
+    and ¹X_Gᵀ B (the velocity-product part, Ȧ_G v) against Pinocchio's Ag and dhg."""
+    from sim_harness import motion_reference as MR
+    from sim_harness import reference as R
+    cm = R.load_control_model("towr_isir")
+    model = load_urdf(os.path.join(REPO, "robots", "towr_isir", "towr_isir.urdf"))
+    _, legs, _ = MR.joint_groups(cm)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        quat = rng.normal(size=4)
+        q = np.r_[rng.normal(size=3), quat / np.linalg.norm(quat), cm.q_stand + 0.3 * rng.normal(size=cm.n - 6)]
+        v, qd = rng.normal(size=cm.n), rng.normal(size=cm.n)
+        qp = R.pinocchio_q(cm, q)
+        d = cm.pmodel.createData()
+        A = pin.computeCentroidalMap(cm.pmodel, d, qp)
+        pin.computeCentroidalMomentumTimeVariation(cm.pmodel, d, qp, v, np.zeros(cm.n))
+        a = np.array(cen.leg_momentum(model, list(q), list(qd), set(legs)), float)
+        Qr, B = cen.leg_momentum_rate(model, list(q), list(v), list(qd), set(legs))
+        assert np.allclose(a, A[:, legs] @ qd[legs], atol=1e-12)
+        assert np.allclose(np.array(Qr, float), A[:, legs] @ qd[legs], atol=1e-12)
+        assert np.allclose(np.array(B, float), d.dhg.vector, atol=1e-11)
