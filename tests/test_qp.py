@@ -314,3 +314,19 @@ def test_fuzz(lib):
     _need("clang")
     out = _make("fuzz", timeout=300, FUZZ_SECONDS=20)
     assert "Done" in out and "ERROR" not in out
+
+
+def test_nearly_dependent_rows_are_not_skipped(lib):
+    """Regression (towr_artificial, P-HQP, level 2 on the bump): the four forward friction rows are
+    nearly dependent (singular values 14, 9.5, 7.5, 6e-5: level 1 fixed their sum). With the old pivot
+    threshold the fourth was skipped as dependent, then violated by 4e-3 at the end: numerical error.
+    It must enter the working set: optimal, Clarabel's point, KKT."""
+    import os
+    d = np.load(os.path.join(os.path.dirname(__file__), "data", "qp_nearly_dependent_friction.npz"))
+    qp = h.QP(d["H"], d["g"], d["A"], d["lb"], d["ub"])
+    st, x, lam, res = h.Solver(lib, qp.n, qp.m).solve(qp)
+    assert st == h.OPTIMAL
+    cstat, xc = h.clarabel_solve(qp)
+    assert cstat == "Solved" and np.max(np.abs(x - xc)) / _scale(xc) < 1e-6
+    stat, viol, sign, comp = h.kkt_residuals(qp, x, lam)
+    assert stat < 1e-9 and viol < 1e-8 and sign <= 0 and comp < 1e-8

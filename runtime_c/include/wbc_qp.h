@@ -69,7 +69,10 @@ typedef struct {
     int warm_start;    /* 1: start from the working set stored in work, 0: cold */
     double primal_tol; /* row violation allowed, relative to 1 + |bound| (default 1e-9) */
     double dual_tol;   /* negative multiplier allowed before dropping a row (default 1e-12) */
-    double zero_tol;   /* relative pivot below which a row is dependent (default 1e-9) */
+    double zero_tol;   /* relative squared distance of a new row from the working set's span below
+                          which it is dependent (default 1e-11, between the 1e-13 rounding noise of exact
+                          duplicates at cond(H) 1e5 and the 4e-10 of the nearly dependent friction
+                          rows of a saturated level, which 1e-9 skipped and then violated) */
 } wbc_qp_settings;
 
 /* Solve summary. */

@@ -25,6 +25,9 @@
  */
 #include "wbc_qp.h"
 
+/* Relative size below which a coefficient of a dual ray is rounding noise (cannot block a step). */
+#define RAY_NOISE 1e-9
+
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -178,7 +181,7 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
     s->warm_start = 1;
     s->primal_tol = 1e-9;
     s->dual_tol = 1e-12;
-    s->zero_tol = 1e-9;
+    s->zero_tol = 1e-11;
 }
 
 /* ---- small dense kernels ------------------------------------------------------------- */
@@ -1017,12 +1020,12 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
                         status = WBC_QP_NUMERICAL_ERROR;
                         goto fail_iterate;
                     }
-                    /* coefficients below zero_tol max|c| are rounding noise: they cannot block */
+                    /* coefficients below RAY_NOISE max|c| are rounding noise: they cannot block */
                     double cmax = 0.0;
                     for (i = 0; i < nWc; ++i) {
                         cmax = fabs(pdir[i]) > cmax ? fabs(pdir[i]) : cmax;
                     }
-                    cmax *= st.zero_tol;
+                    cmax *= RAY_NOISE;
                     amin = INFINITY;
                     jblock = -1;
                     for (i = 0; i < nWc; ++i) {
