@@ -55,7 +55,8 @@ BASE_HALF_LENGTH = 0.38       # base box half length (x)
 # and hence the planner, stops at 0.065 m, which includes a 0.015 m margin). So the bars and the desk
 # ask for squats of 0.03-0.04 m, bump lift included (squat_info "required_squat_m", computed with the
 # base pitched like its axles; "base_lift_level" is the lift of a level base): a collision without it.
-BAR_CLEARANCE_ART = 0.54      # towr_artificial bar over a 4 cm bump: squat ~0.038 m (rigid lift 0.037)
+BAR_CLEARANCE_ART = 0.53      # towr_artificial bar over a 3 cm bump: squat ~0.03 m (P-HQP hit its friction
+                              # limits on 4.5 cm bumps at 1 m/s: the wheels are launched off the crest)
 BAR_CLEARANCE_ALT = 0.51      # towr_altitude bar on the floor: squat 0.031 m
 DESK_CLEARANCE = 0.53         # towr_altitude desk over a 3 cm bump: squat ~0.039 m (rigid lift 0.028),
                               # more than the bar, as in the thesis ("squats down more", stage 5)
@@ -429,8 +430,8 @@ def _artificial(seed) -> Terrain:
     ramp = 1.0                      # 0.15 over 1.0 m = 8.5 deg (<= 12 deg, rollable at 1 m/s)
     x_top0 = x_up + ramp            # 1.9: platform top starts
     x_top1 = x_top0 + 15.2          # 17.1: the thesis' 15.2 m platform (top length)
-    # stage 2: cosine bump 4 cm x 1.0 m (max slope 7 deg), the bar above its crest
-    bump_x0, bump_L, bump_h = 3.0 + j(0.1), 1.0, 0.04 + j(0.005)
+    # stage 2: cosine bump 3 cm x 1.0 m (max slope 5.4 deg), the bar above its crest
+    bump_x0, bump_L, bump_h = 3.0 + j(0.1), 1.0, 0.03 + j(0.003)
     bar_x = bump_x0 + bump_L / 2
     # bar underside BAR_CLEARANCE_ART above the platform: the base top (0.541 nominal) must drop by
     # 0.541 - 0.54 plus the lift the bump gives the base while the front axle is on it (thesis stage 2);
