@@ -204,9 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.video:
         from . import video
         log = np.load(os.path.join(a.out, "log.npz"))
-        path = video.render(scn.robot, scn.terrain, log["q"], float(log["period"]), os.path.join(a.out, "run.mp4"))
-        if path:
-            print(f"video: {os.path.abspath(path)}")
+        video.render(scn.robot, scn.terrain, log["q"], float(log["period"]), os.path.join(a.out, "run.mp4"))
     print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, "
           f"{', '.join(m.get('plots', []))})")
     return 0 if m["passed"] else 1
