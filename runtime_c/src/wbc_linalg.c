@@ -13,6 +13,11 @@
  * Pinv: A^+ = A' G^-1, G = A A' + lambda^2 I = L L', formed as Y = A' then Y L' = ... solved
  *   by two right-side triangular solves on the rows of Y (no transposed copy needed).
  */
+/* Loop unrolling for the short fixed-trip-count loops of this file (GCC; -O2 leaves them rolled);
+ * no effect on the floating-point results (no reassociation). */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#pragma GCC optimize("unroll-loops")
+#endif
 #include "wbc_linalg.h"
 
 #include <float.h>

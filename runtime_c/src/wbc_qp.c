@@ -23,6 +23,11 @@
  *
  * Sizes: n variables, m general rows; |W| <= n always.
  */
+/* Loop unrolling for the short fixed-trip-count loops of this file (GCC; -O2 leaves them rolled);
+ * no effect on the floating-point results (no reassociation). */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#pragma GCC optimize("unroll-loops")
+#endif
 #include "wbc_qp.h"
 
 #include <math.h>

@@ -11,6 +11,11 @@
  *   P-WQP (3.14)-(3.20), P-HQP (3.22)-(3.40), P-HWQP Algorithm 1
  * All matrices row-major; the kernel outputs (column-major) are copied in first.
  */
+/* Loop unrolling for the short fixed-trip-count loops of this file (GCC; -O2 leaves them rolled);
+ * no effect on the floating-point results (no reassociation). */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#pragma GCC optimize("unroll-loops")
+#endif
 #include "wbc_tick.h"
 
 #include <float.h>
