@@ -240,8 +240,20 @@ static void axpy2(int len, double a, const double *restrict x, double b, const d
 
 /*
  * Rows i, i+1 of C together (each B row loaded once for both): c0 (=/+=) sum_r a0_r b_r,
- * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP).
+ * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP). A group of fewer
+ * than four rows has its own loop (no zero-coefficient terms).
  */
+#define ROWS2_LOOP(OP, EX, EY)                                                                 \
+    for (j = 0; j + 2 <= n; j += 2) {                                                          \
+        c0[j] OP EX(x, j);                                                                     \
+        c0[j + 1] OP EX(x, j + 1);                                                             \
+        c1[j] OP EY(y, j);                                                                     \
+        c1[j + 1] OP EY(y, j + 1);                                                             \
+    }                                                                                          \
+    if (j < n) {                                                                               \
+        c0[j] OP EX(x, j);                                                                     \
+        c1[j] OP EY(y, j);                                                                     \
+    }
 static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const double *const *b,
                       double *restrict c0, double *restrict c1, int set)
 {
@@ -252,30 +264,26 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
                  y3 = cnt > 3 ? a1[3] : 0.0;
     int j;
-    if (set) {
-        for (j = 0; j + 2 <= n; j += 2) {
-            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c0[j + 1] = (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
-            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-            c1[j + 1] = (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
-        }
-        if (j < n) {
-            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-        }
-    } else {
-        for (j = 0; j + 2 <= n; j += 2) {
-            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c0[j + 1] += (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
-            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-            c1[j + 1] += (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
-        }
-        if (j < n) {
-            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-        }
+#define T4(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + (v##2 * b2[j] + v##3 * b3[j]))
+#define T3(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + v##2 * b2[j])
+#define T2(v, j) (v##0 * b0[j] + v##1 * b1[j])
+#define T1(v, j) (v##0 * b0[j])
+    switch (cnt * 2 + (set ? 1 : 0)) {
+    case 9: ROWS2_LOOP(=, T4, T4) break;
+    case 8: ROWS2_LOOP(+=, T4, T4) break;
+    case 7: ROWS2_LOOP(=, T3, T3) break;
+    case 6: ROWS2_LOOP(+=, T3, T3) break;
+    case 5: ROWS2_LOOP(=, T2, T2) break;
+    case 4: ROWS2_LOOP(+=, T2, T2) break;
+    case 3: ROWS2_LOOP(=, T1, T1) break;
+    default: ROWS2_LOOP(+=, T1, T1) break;
     }
+#undef T4
+#undef T3
+#undef T2
+#undef T1
 }
+#undef ROWS2_LOOP
 
 /*
  * C (m x n) (= or +=) alpha op(A) B, B not transposed: rows of C two at a time, the p with a nonzero
