@@ -22,6 +22,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <string.h>
 
 /* ---- helpers ------------------------------------------------------------------------- */
 
@@ -146,8 +147,27 @@ static double dot1(int k, const double *restrict x, const double *restrict y)
     return s0 + s1;
 }
 
+/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
+ * lane 0 / lane 1 are the even / odd chains of the scalar code, so the sums are the same. */
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+#define WBC_V2D 1
+typedef double wbc_v2d __attribute__((vector_size(16)));
+static wbc_v2d v2_load(const double *p)
+{
+    wbc_v2d v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+static double v2_lane(wbc_v2d v, int l)
+{
+    double d[2];
+    memcpy(d, &v, sizeof d);
+    return d[l];
+}
+#endif
+
 /* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each); every row summed in two
- * halves (even / odd p), eight independent chains in pairs that -O2 SLP-vectorizes. */
+ * halves (even / odd p), eight independent chains (two-lane vectors where available). */
 static void dot4(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
                  double *restrict c)
 {
@@ -155,6 +175,26 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
                  *restrict y3 = y + 3 * ld;
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
     int p;
+#ifdef WBC_V2D
+    {
+        wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0}, v2 = {0.0, 0.0}, v3 = {0.0, 0.0};
+        for (p = 0; p + 2 <= k; p += 2) {
+            const wbc_v2d xv = v2_load(x + p);
+            v0 += xv * v2_load(y0 + p);
+            v1 += xv * v2_load(y1 + p);
+            v2 += xv * v2_load(y2 + p);
+            v3 += xv * v2_load(y3 + p);
+        }
+        s0 = v2_lane(v0, 0);
+        t0 = v2_lane(v0, 1);
+        s1 = v2_lane(v1, 0);
+        t1 = v2_lane(v1, 1);
+        s2 = v2_lane(v2, 0);
+        t2 = v2_lane(v2, 1);
+        s3 = v2_lane(v3, 0);
+        t3 = v2_lane(v3, 1);
+    }
+#else
     for (p = 0; p + 2 <= k; p += 2) {
         const double xp = x[p], xq = x[p + 1];
         s0 += xp * y0[p];
@@ -166,6 +206,7 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
         s3 += xp * y3[p];
         t3 += xq * y3[p + 1];
     }
+#endif
     if (p < k) {
         const double xp = x[p];
         s0 += xp * y0[p];

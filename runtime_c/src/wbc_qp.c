@@ -188,16 +188,50 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
 
 /* ---- small dense kernels ------------------------------------------------------------- */
 
+/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
+ * lane 0 / lane 1 are the even / odd chains of the scalar code, so the sums are the same. */
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+#define WBC_V2D 1
+typedef double wbc_v2d __attribute__((vector_size(16)));
+static wbc_v2d v2_load(const double *p)
+{
+    wbc_v2d v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+static double v2_lane(wbc_v2d v, int l)
+{
+    double d[2];
+    memcpy(d, &v, sizeof d);
+    return d[l];
+}
+#endif
+
+
 static inline double dot(const double *a, const double *b, int n)
 {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
     int i = 0;
+#ifdef WBC_V2D
+    {
+        wbc_v2d u = {0.0, 0.0}, w = {0.0, 0.0}; /* (s0, s1), (s2, s3) */
+        for (; i + 4 <= n; i += 4) {
+            u += v2_load(a + i) * v2_load(b + i);
+            w += v2_load(a + i + 2) * v2_load(b + i + 2);
+        }
+        s0 = v2_lane(u, 0);
+        s1 = v2_lane(u, 1);
+        s2 = v2_lane(w, 0);
+        s3 = v2_lane(w, 1);
+    }
+#else
     for (; i + 4 <= n; i += 4) {
         s0 += a[i] * b[i];
         s1 += a[i + 1] * b[i + 1];
         s2 += a[i + 2] * b[i + 2];
         s3 += a[i + 3] * b[i + 3];
     }
+#endif
     for (; i < n; ++i) {
         s0 += a[i] * b[i];
     }
@@ -724,6 +758,26 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
         if (inW[c] && inW[c + 1] && inW[c + 2] && inW[c + 3]) {
             continue;
         }
+#ifdef WBC_V2D
+        {
+            wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0}, v2 = {0.0, 0.0}, v3 = {0.0, 0.0}; /* (s_r, t_r) */
+            for (j = 0; j + 2 <= n; j += 2) {
+                const wbc_v2d xv = v2_load(x + j);
+                v0 += v2_load(a0 + j) * xv;
+                v1 += v2_load(a1 + j) * xv;
+                v2 += v2_load(a2 + j) * xv;
+                v3 += v2_load(a3 + j) * xv;
+            }
+            s0 = v2_lane(v0, 0);
+            t0 = v2_lane(v0, 1);
+            s1 = v2_lane(v1, 0);
+            t1 = v2_lane(v1, 1);
+            s2 = v2_lane(v2, 0);
+            t2 = v2_lane(v2, 1);
+            s3 = v2_lane(v3, 0);
+            t3 = v2_lane(v3, 1);
+        }
+#else
         for (j = 0; j + 2 <= n; j += 2) { /* each row in two halves: eight chains (SLP pairs) */
             const double xj = x[j], xk = x[j + 1];
             s0 += a0[j] * xj;
@@ -735,6 +789,7 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
             s3 += a3[j] * xj;
             t3 += a3[j + 1] * xk;
         }
+#endif
         if (j < n) {
             const double xj = x[j];
             s0 += a0[j] * xj;
