@@ -158,6 +158,7 @@ static wbc_v2d v2_load(const double *p)
     memcpy(&v, p, sizeof v);
     return v;
 }
+static void v2_store(double *p, wbc_v2d v) { memcpy(p, &v, sizeof v); }
 static double v2_lane(wbc_v2d v, int l)
 {
     double d[2];
@@ -305,6 +306,39 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
                  y3 = cnt > 3 ? a1[3] : 0.0;
     int j;
+#ifdef WBC_V2D
+    if (cnt == 4) { /* the same sums on two-lane vectors: each B pair loaded once for both rows */
+        const wbc_v2d X0 = {x0, x0}, X1 = {x1, x1}, X2 = {x2, x2}, X3 = {x3, x3};
+        const wbc_v2d Y0 = {y0, y0}, Y1 = {y1, y1}, Y2 = {y2, y2}, Y3 = {y3, y3};
+#define V2ROWS(STORE0, STORE1)                                                                 \
+        for (j = 0; j + 2 <= n; j += 2) {                                                      \
+            const wbc_v2d p0 = v2_load(b0 + j), p1 = v2_load(b1 + j), p2 = v2_load(b2 + j),   \
+                          p3 = v2_load(b3 + j);                                                \
+            const wbc_v2d r = (X0 * p0 + X1 * p1) + (X2 * p2 + X3 * p3);                       \
+            const wbc_v2d q = (Y0 * p0 + Y1 * p1) + (Y2 * p2 + Y3 * p3);                       \
+            v2_store(c0 + j, STORE0);                                                          \
+            v2_store(c1 + j, STORE1);                                                          \
+        }
+        if (set) {
+            V2ROWS(r, q)
+        } else {
+            V2ROWS(v2_load(c0 + j) + r, v2_load(c1 + j) + q)
+        }
+#undef V2ROWS
+        if (j < n) {
+            const double r = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            const double q = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+            if (set) {
+                c0[j] = r;
+                c1[j] = q;
+            } else {
+                c0[j] += r;
+                c1[j] += q;
+            }
+        }
+        return;
+    }
+#endif
 #define T4(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + (v##2 * b2[j] + v##3 * b3[j]))
 #define T3(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + v##2 * b2[j])
 #define T2(v, j) (v##0 * b0[j] + v##1 * b1[j])
