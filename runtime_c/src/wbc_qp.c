@@ -690,6 +690,26 @@ static int cholesky(qp_ws *w, const double *H)
         for (i = j + 1; i + 4 <= n; i += 4) {
             double *L0 = L + (size_t)i * nn, *L1 = L0 + nn, *L2 = L1 + nn, *L3 = L2 + nn;
             double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0, b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
+#ifdef WBC_V2D
+            {
+                wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0}, v2 = {0.0, 0.0}, v3 = {0.0, 0.0}; /* (a_r, b_r) */
+                for (p = 0; p + 2 <= j; p += 2) {
+                    const wbc_v2d xy = v2_load(Lj + p);
+                    v0 += v2_load(L0 + p) * xy;
+                    v1 += v2_load(L1 + p) * xy;
+                    v2 += v2_load(L2 + p) * xy;
+                    v3 += v2_load(L3 + p) * xy;
+                }
+                a0 = v2_lane(v0, 0);
+                b0 = v2_lane(v0, 1);
+                a1 = v2_lane(v1, 0);
+                b1 = v2_lane(v1, 1);
+                a2 = v2_lane(v2, 0);
+                b2 = v2_lane(v2, 1);
+                a3 = v2_lane(v3, 0);
+                b3 = v2_lane(v3, 1);
+            }
+#else
             for (p = 0; p + 2 <= j; p += 2) {
                 const double x = Lj[p], y = Lj[p + 1];
                 a0 += L0[p] * x;
@@ -701,6 +721,7 @@ static int cholesky(qp_ws *w, const double *H)
                 a3 += L3[p] * x;
                 b3 += L3[p + 1] * y;
             }
+#endif
             if (p < j) {
                 const double x = Lj[p];
                 a0 += L0[p] * x;
