@@ -377,11 +377,12 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
         int cnt = 0, first = set;
         for (p = 0; p < k; ++p) {
             const double a = alpha * ap[(size_t)p * (size_t)sa], b = alpha * aq[(size_t)p * (size_t)sa];
-            if (a == 0.0 && b == 0.0) continue;
+            /* branch-free compaction: the slot is kept only when a or b is nonzero */
             av[cnt] = a;
             aw[cnt] = b;
             bv[cnt] = B + ix(p, 0, n);
-            if (++cnt == 4) {
+            cnt += (a != 0.0) | (b != 0.0);
+            if (cnt == 4) {
                 axpy2rows(n, 4, av, aw, bv, c0, c1, first);
                 cnt = 0;
                 first = 0;
@@ -401,10 +402,10 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
         int cnt = 0, first = set;
         for (p = 0; p < k; ++p) {
             const double a = alpha * ap[(size_t)p * (size_t)sa];
-            if (a == 0.0) continue;
             av[cnt] = a;
             bv[cnt] = B + ix(p, 0, n);
-            if (++cnt == 4) {
+            cnt += a != 0.0;
+            if (cnt == 4) {
                 axpyn(n, 4, av, bv, ci, first);
                 cnt = 0;
                 first = 0;
