@@ -1303,14 +1303,24 @@ static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
     int rc;
     /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative.
      * H is scaled by 1 / max diag: the diagonal first, then the scale folded into the row weights */
-    for (j = 0; j < na; ++j) {
-        double d = 0.0;
-        for (i = 0; i < mrows; ++i) {
-            d += w->wt[i] * w->At[i * na + j] * w->At[i * na + j];
+    {
+        /* d_j = sum_i wt_i At_ij^2, i ascending for every j (the row order of the sums), rows of At
+         * streamed (contiguous j) */
+        double *d = w->v4;
+        for (j = 0; j < na; ++j) {
+            d[j] = 0.0;
         }
-        d = fabs(d + c->regularization);
-        if (d > dmax) {
-            dmax = d;
+        for (i = 0; i < mrows; ++i) {
+            const double wi = w->wt[i], *ai = w->At + i * na;
+            for (j = 0; j < na; ++j) {
+                d[j] += wi * ai[j] * ai[j];
+            }
+        }
+        for (j = 0; j < na; ++j) {
+            const double dj = fabs(d[j] + c->regularization);
+            if (dj > dmax) {
+                dmax = dj;
+            }
         }
     }
     scale = 1.0 / (dmax > 1e-300 ? dmax : 1e-300);
@@ -1355,13 +1365,18 @@ static void task_weight_rows(int na, int m, const double *At, double weight, dou
 {
     double s = 0.0;
     int i, j;
+    double d[WBC_MAX_NA];
     for (j = 0; j < na; ++j) {
-        double d = 0.0;
-        for (i = 0; i < m; ++i) {
-            d += At[i * na + j] * At[i * na + j];
+        d[j] = 0.0;
+    }
+    for (i = 0; i < m; ++i) { /* i ascending for every j, rows streamed */
+        for (j = 0; j < na; ++j) {
+            d[j] += At[i * na + j] * At[i * na + j];
         }
-        if (d > s) {
-            s = d;
+    }
+    for (j = 0; j < na; ++j) {
+        if (d[j] > s) {
+            s = d[j];
         }
     }
     s = weight / (s > 1e-300 ? s : 1.0);
