@@ -1237,6 +1237,20 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     return WBC_TICK_OK;
 }
 
+/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
+ * each lane is one entry of the scalar code, so the results are the same. */
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+#define WBC_V2D 1
+typedef double wbc_v2d __attribute__((vector_size(16)));
+static wbc_v2d v2_load(const double *p)
+{
+    wbc_v2d v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+static void v2_store(double *p, wbc_v2d v) { memcpy(p, &v, sizeof v); }
+#endif
+
 /* H (n x n) = A' B for A, B (m x n), from its lower triangle (row r: sum_i A_ir B_i,0..r, four i per
  * pass, two entries at a time), mirrored to the upper one (H symmetric when B = diag(w) A). */
 static void gram_lower(int n, int m, const double *A, const double *B, double *H)
@@ -1252,10 +1266,21 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
             const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r], a2 = A[(i + 2) * n + r],
                          a3 = A[(i + 3) * n + r];
             const double *b0 = B + i * n, *b1 = b0 + n, *b2 = b1 + n, *b3 = b2 + n;
+#ifdef WBC_V2D
+            {
+                const wbc_v2d A0 = {a0, a0}, A1 = {a1, a1}, A2 = {a2, a2}, A3 = {a3, a3};
+                for (j = 0; j + 2 <= len; j += 2) {
+                    const wbc_v2d t = (A0 * v2_load(b0 + j) + A1 * v2_load(b1 + j)) +
+                                      (A2 * v2_load(b2 + j) + A3 * v2_load(b3 + j));
+                    v2_store(h + j, v2_load(h + j) + t);
+                }
+            }
+#else
             for (j = 0; j + 2 <= len; j += 2) {
                 h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
                 h[j + 1] += (a0 * b0[j + 1] + a1 * b1[j + 1]) + (a2 * b2[j + 1] + a3 * b3[j + 1]);
             }
+#endif
             if (j < len) {
                 h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
             }
