@@ -13,10 +13,16 @@
  * Pinv: A^+ = A' G^-1, G = A A' + lambda^2 I = L L', formed as Y = A' then Y L' = ... solved
  *   by two right-side triangular solves on the rows of Y (no transposed copy needed).
  */
+/* Loop unrolling for the short fixed-trip-count loops of this file (GCC; -O2 leaves them rolled);
+ * no effect on the floating-point results (no reassociation). */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#pragma GCC optimize("unroll-loops")
+#endif
 #include "wbc_linalg.h"
 
 #include <float.h>
 #include <math.h>
+#include <string.h>
 
 /* ---- helpers ------------------------------------------------------------------------- */
 
@@ -141,8 +147,28 @@ static double dot1(int k, const double *restrict x, const double *restrict y)
     return s0 + s1;
 }
 
+/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
+ * lane 0 / lane 1 are the even / odd chains of the scalar code, so the sums are the same. */
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+#define WBC_V2D 1
+typedef double wbc_v2d __attribute__((vector_size(16)));
+static wbc_v2d v2_load(const double *p)
+{
+    wbc_v2d v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+static void v2_store(double *p, wbc_v2d v) { memcpy(p, &v, sizeof v); }
+static double v2_lane(wbc_v2d v, int l)
+{
+    double d[2];
+    memcpy(d, &v, sizeof d);
+    return d[l];
+}
+#endif
+
 /* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each); every row summed in two
- * halves (even / odd p), eight independent chains in pairs that -O2 SLP-vectorizes. */
+ * halves (even / odd p), eight independent chains (two-lane vectors where available). */
 static void dot4(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
                  double *restrict c)
 {
@@ -150,6 +176,26 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
                  *restrict y3 = y + 3 * ld;
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
     int p;
+#ifdef WBC_V2D
+    {
+        wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0}, v2 = {0.0, 0.0}, v3 = {0.0, 0.0};
+        for (p = 0; p + 2 <= k; p += 2) {
+            const wbc_v2d xv = v2_load(x + p);
+            v0 += xv * v2_load(y0 + p);
+            v1 += xv * v2_load(y1 + p);
+            v2 += xv * v2_load(y2 + p);
+            v3 += xv * v2_load(y3 + p);
+        }
+        s0 = v2_lane(v0, 0);
+        t0 = v2_lane(v0, 1);
+        s1 = v2_lane(v1, 0);
+        t1 = v2_lane(v1, 1);
+        s2 = v2_lane(v2, 0);
+        t2 = v2_lane(v2, 1);
+        s3 = v2_lane(v3, 0);
+        t3 = v2_lane(v3, 1);
+    }
+#else
     for (p = 0; p + 2 <= k; p += 2) {
         const double xp = x[p], xq = x[p + 1];
         s0 += xp * y0[p];
@@ -161,6 +207,7 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
         s3 += xp * y3[p];
         t3 += xq * y3[p + 1];
     }
+#endif
     if (p < k) {
         const double xp = x[p];
         s0 += xp * y0[p];
@@ -235,8 +282,20 @@ static void axpy2(int len, double a, const double *restrict x, double b, const d
 
 /*
  * Rows i, i+1 of C together (each B row loaded once for both): c0 (=/+=) sum_r a0_r b_r,
- * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP).
+ * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP). A group of fewer
+ * than four rows has its own loop (no zero-coefficient terms).
  */
+#define ROWS2_LOOP(OP, EX, EY)                                                                 \
+    for (j = 0; j + 2 <= n; j += 2) {                                                          \
+        c0[j] OP EX(x, j);                                                                     \
+        c0[j + 1] OP EX(x, j + 1);                                                             \
+        c1[j] OP EY(y, j);                                                                     \
+        c1[j + 1] OP EY(y, j + 1);                                                             \
+    }                                                                                          \
+    if (j < n) {                                                                               \
+        c0[j] OP EX(x, j);                                                                     \
+        c1[j] OP EY(y, j);                                                                     \
+    }
 static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const double *const *b,
                       double *restrict c0, double *restrict c1, int set)
 {
@@ -247,30 +306,59 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
                  y3 = cnt > 3 ? a1[3] : 0.0;
     int j;
-    if (set) {
-        for (j = 0; j + 2 <= n; j += 2) {
-            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c0[j + 1] = (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
-            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-            c1[j + 1] = (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
+#ifdef WBC_V2D
+    if (cnt == 4) { /* the same sums on two-lane vectors: each B pair loaded once for both rows */
+        const wbc_v2d X0 = {x0, x0}, X1 = {x1, x1}, X2 = {x2, x2}, X3 = {x3, x3};
+        const wbc_v2d Y0 = {y0, y0}, Y1 = {y1, y1}, Y2 = {y2, y2}, Y3 = {y3, y3};
+#define V2ROWS(STORE0, STORE1)                                                                 \
+        for (j = 0; j + 2 <= n; j += 2) {                                                      \
+            const wbc_v2d p0 = v2_load(b0 + j), p1 = v2_load(b1 + j), p2 = v2_load(b2 + j),   \
+                          p3 = v2_load(b3 + j);                                                \
+            const wbc_v2d r = (X0 * p0 + X1 * p1) + (X2 * p2 + X3 * p3);                       \
+            const wbc_v2d q = (Y0 * p0 + Y1 * p1) + (Y2 * p2 + Y3 * p3);                       \
+            v2_store(c0 + j, STORE0);                                                          \
+            v2_store(c1 + j, STORE1);                                                          \
         }
+        if (set) {
+            V2ROWS(r, q)
+        } else {
+            V2ROWS(v2_load(c0 + j) + r, v2_load(c1 + j) + q)
+        }
+#undef V2ROWS
         if (j < n) {
-            c0[j] = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c1[j] = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+            const double r = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
+            const double q = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
+            if (set) {
+                c0[j] = r;
+                c1[j] = q;
+            } else {
+                c0[j] += r;
+                c1[j] += q;
+            }
         }
-    } else {
-        for (j = 0; j + 2 <= n; j += 2) {
-            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c0[j + 1] += (x0 * b0[j + 1] + x1 * b1[j + 1]) + (x2 * b2[j + 1] + x3 * b3[j + 1]);
-            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-            c1[j + 1] += (y0 * b0[j + 1] + y1 * b1[j + 1]) + (y2 * b2[j + 1] + y3 * b3[j + 1]);
-        }
-        if (j < n) {
-            c0[j] += (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            c1[j] += (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-        }
+        return;
     }
+#endif
+#define T4(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + (v##2 * b2[j] + v##3 * b3[j]))
+#define T3(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + v##2 * b2[j])
+#define T2(v, j) (v##0 * b0[j] + v##1 * b1[j])
+#define T1(v, j) (v##0 * b0[j])
+    switch (cnt * 2 + (set ? 1 : 0)) {
+    case 9: ROWS2_LOOP(=, T4, T4) break;
+    case 8: ROWS2_LOOP(+=, T4, T4) break;
+    case 7: ROWS2_LOOP(=, T3, T3) break;
+    case 6: ROWS2_LOOP(+=, T3, T3) break;
+    case 5: ROWS2_LOOP(=, T2, T2) break;
+    case 4: ROWS2_LOOP(+=, T2, T2) break;
+    case 3: ROWS2_LOOP(=, T1, T1) break;
+    default: ROWS2_LOOP(+=, T1, T1) break;
+    }
+#undef T4
+#undef T3
+#undef T2
+#undef T1
 }
+#undef ROWS2_LOOP
 
 /*
  * C (m x n) (= or +=) alpha op(A) B, B not transposed: rows of C two at a time, the p with a nonzero
@@ -289,11 +377,12 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
         int cnt = 0, first = set;
         for (p = 0; p < k; ++p) {
             const double a = alpha * ap[(size_t)p * (size_t)sa], b = alpha * aq[(size_t)p * (size_t)sa];
-            if (a == 0.0 && b == 0.0) continue;
+            /* branch-free compaction: the slot is kept only when a or b is nonzero */
             av[cnt] = a;
             aw[cnt] = b;
             bv[cnt] = B + ix(p, 0, n);
-            if (++cnt == 4) {
+            cnt += (a != 0.0) | (b != 0.0);
+            if (cnt == 4) {
                 axpy2rows(n, 4, av, aw, bv, c0, c1, first);
                 cnt = 0;
                 first = 0;
@@ -313,10 +402,10 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
         int cnt = 0, first = set;
         for (p = 0; p < k; ++p) {
             const double a = alpha * ap[(size_t)p * (size_t)sa];
-            if (a == 0.0) continue;
             av[cnt] = a;
             bv[cnt] = B + ix(p, 0, n);
-            if (++cnt == 4) {
+            cnt += a != 0.0;
+            if (cnt == 4) {
                 axpyn(n, 4, av, bv, ci, first);
                 cnt = 0;
                 first = 0;

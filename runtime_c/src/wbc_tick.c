@@ -11,6 +11,11 @@
  *   P-WQP (3.14)-(3.20), P-HQP (3.22)-(3.40), P-HWQP Algorithm 1
  * All matrices row-major; the kernel outputs (column-major) are copied in first.
  */
+/* Loop unrolling for the short fixed-trip-count loops of this file (GCC; -O2 leaves them rolled);
+ * no effect on the floating-point results (no reassociation). */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#pragma GCC optimize("unroll-loops")
+#endif
 #include "wbc_tick.h"
 
 #include <float.h>
@@ -1232,6 +1237,20 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     return WBC_TICK_OK;
 }
 
+/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
+ * each lane is one entry of the scalar code, so the results are the same. */
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+#define WBC_V2D 1
+typedef double wbc_v2d __attribute__((vector_size(16)));
+static wbc_v2d v2_load(const double *p)
+{
+    wbc_v2d v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+static void v2_store(double *p, wbc_v2d v) { memcpy(p, &v, sizeof v); }
+#endif
+
 /* H (n x n) = A' B for A, B (m x n), from its lower triangle (row r: sum_i A_ir B_i,0..r, four i per
  * pass, two entries at a time), mirrored to the upper one (H symmetric when B = diag(w) A). */
 static void gram_lower(int n, int m, const double *A, const double *B, double *H)
@@ -1247,10 +1266,21 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
             const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r], a2 = A[(i + 2) * n + r],
                          a3 = A[(i + 3) * n + r];
             const double *b0 = B + i * n, *b1 = b0 + n, *b2 = b1 + n, *b3 = b2 + n;
+#ifdef WBC_V2D
+            {
+                const wbc_v2d A0 = {a0, a0}, A1 = {a1, a1}, A2 = {a2, a2}, A3 = {a3, a3};
+                for (j = 0; j + 2 <= len; j += 2) {
+                    const wbc_v2d t = (A0 * v2_load(b0 + j) + A1 * v2_load(b1 + j)) +
+                                      (A2 * v2_load(b2 + j) + A3 * v2_load(b3 + j));
+                    v2_store(h + j, v2_load(h + j) + t);
+                }
+            }
+#else
             for (j = 0; j + 2 <= len; j += 2) {
                 h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
                 h[j + 1] += (a0 * b0[j + 1] + a1 * b1[j + 1]) + (a2 * b2[j + 1] + a3 * b3[j + 1]);
             }
+#endif
             if (j < len) {
                 h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
             }
@@ -1298,14 +1328,24 @@ static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
     int rc;
     /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative.
      * H is scaled by 1 / max diag: the diagonal first, then the scale folded into the row weights */
-    for (j = 0; j < na; ++j) {
-        double d = 0.0;
-        for (i = 0; i < mrows; ++i) {
-            d += w->wt[i] * w->At[i * na + j] * w->At[i * na + j];
+    {
+        /* d_j = sum_i wt_i At_ij^2, i ascending for every j (the row order of the sums), rows of At
+         * streamed (contiguous j) */
+        double *d = w->v4;
+        for (j = 0; j < na; ++j) {
+            d[j] = 0.0;
         }
-        d = fabs(d + c->regularization);
-        if (d > dmax) {
-            dmax = d;
+        for (i = 0; i < mrows; ++i) {
+            const double wi = w->wt[i], *ai = w->At + i * na;
+            for (j = 0; j < na; ++j) {
+                d[j] += wi * ai[j] * ai[j];
+            }
+        }
+        for (j = 0; j < na; ++j) {
+            const double dj = fabs(d[j] + c->regularization);
+            if (dj > dmax) {
+                dmax = dj;
+            }
         }
     }
     scale = 1.0 / (dmax > 1e-300 ? dmax : 1e-300);
@@ -1350,13 +1390,18 @@ static void task_weight_rows(int na, int m, const double *At, double weight, dou
 {
     double s = 0.0;
     int i, j;
+    double d[WBC_MAX_NA];
     for (j = 0; j < na; ++j) {
-        double d = 0.0;
-        for (i = 0; i < m; ++i) {
-            d += At[i * na + j] * At[i * na + j];
+        d[j] = 0.0;
+    }
+    for (i = 0; i < m; ++i) { /* i ascending for every j, rows streamed */
+        for (j = 0; j < na; ++j) {
+            d[j] += At[i * na + j] * At[i * na + j];
         }
-        if (d > s) {
-            s = d;
+    }
+    for (j = 0; j < na; ++j) {
+        if (d[j] > s) {
+            s = d[j];
         }
     }
     s = weight / (s > 1e-300 ? s : 1.0);
