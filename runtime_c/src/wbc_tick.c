@@ -157,7 +157,7 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->row0[T] = mt;
     lay->mtot = mt;
     lay->lamtot = lt;
-    lay->mcon = 3 * na + 6 + 5 * c->nc;
+    lay->mcon = 2 * na + 6 + 5 * c->nc;   /* (3.39): the joint position and velocity rows share a row */
     nn = n * n;
     lay->qp_bytes = (wbc_qp_work_size(na, lay->mcon) + 7u) & ~(size_t)7u;
     off = 0;
@@ -1195,21 +1195,18 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
             hi[row] = c->base_rpy_max[i] - cc[i];
         }
     }
-    /* joint positions (3.39d) */
+    /* joint positions (3.39d) and velocities (3.39e), one QP row per joint: both bound S A_q x (the
+     * position row is h2 S A_q, the velocity row dt S A_q), so the velocity bounds, relaxed like every
+     * row and scaled by h2 / dt, intersect the position bounds: the same feasible set as the two rows */
     for (i = 0; i < na; ++i, ++row) {
         const int iv = c->act_v[i];
-        const double cc = q[iv + 1] + v[iv] * dt + h2 * w->Bq[iv];
+        const double cp = q[iv + 1] + v[iv] * dt + h2 * w->Bq[iv];
+        const double cv = v[iv] + dt * w->Bq[iv];
+        const double r = h2 / dt;
+        const double vlo = (-c->v_max[i] - cv - WBC_TICK_RELAX) * r, vhi = (c->v_max[i] - cv + WBC_TICK_RELAX) * r;
         scale_row(na, h2, w->Aq + iv * na, A + row * na);
-        lo[row] = c->q_lower[i] - cc;
-        hi[row] = c->q_upper[i] - cc;
-    }
-    /* joint velocities (3.39e) */
-    for (i = 0; i < na; ++i, ++row) {
-        const int iv = c->act_v[i];
-        const double cc = v[iv] + dt * w->Bq[iv];
-        scale_row(na, dt, w->Aq + iv * na, A + row * na);
-        lo[row] = -c->v_max[i] - cc;
-        hi[row] = c->v_max[i] - cc;
+        lo[row] = fmax(c->q_lower[i] - cp - WBC_TICK_RELAX, vlo) + WBC_TICK_RELAX;   /* relaxed below */
+        hi[row] = fmin(c->q_upper[i] - cp + WBC_TICK_RELAX, vhi) - WBC_TICK_RELAX;
     }
     /* contacts (3.39f-j): u.F >= 0, |t.F|, |b.F| <= mu/sqrt2 u.F */
     for (i = 0; i < c->nc; ++i) {
