@@ -58,12 +58,11 @@ class RollingController:
                 raise RuntimeError(f"motion generator failed: {out['message']}")
             return out
         Y, Yd = MR.generate(self.cm, q, v, mref, self.generator)
-        wv = list(self.cm.wheel_v)
-        qw = np.array([q[i + 1] for i in wv])
+        wv = np.array(self.cm.wheel_v)
         dt = self.cm.control.period
-        return dict(status=0, upsilon=Y, upsilon_dot=Yd, wheel_vel=Y[6 + np.array(wv)],
-                    wheel_acc=Yd[6 + np.array(wv)],
-                    wheel_pos_next=qw + dt * Y[6 + np.array(wv)] + 0.5 * dt * dt * Yd[6 + np.array(wv)])
+        vel, acc = Y[6 + wv], Yd[6 + wv]
+        return dict(status=0, upsilon=Y, upsilon_dot=Yd, wheel_vel=vel, wheel_acc=acc,
+                    wheel_pos_next=q[wv + 1] + dt * vel + 0.5 * dt * dt * acc)      # (4.15)
 
     def tick_reference(self, ref: dict, gen: dict) -> dict:
         Y, Yd = gen["upsilon"], gen["upsilon_dot"]

@@ -33,46 +33,8 @@ def com_rel(robot) -> np.ndarray:
     return quat_xyzw_to_R(q[3:7]).T @ (robot.com() - q[0:3])
 
 
-@dataclass
-class SmoothTrip:
-    """1-D forward motion: still until t0, speed ramps 0 -> V over ta (quintic smoothstep, so the
-    acceleration is C1 and the position C3), cruise, ramps V -> 0 over ta, stops at `distance`."""
-
-    t0: float
-    distance: float
-    speed: float
-    ta: float
-
-    def __post_init__(self):
-        d_ramp = self.speed * self.ta / 2.0
-        if self.distance < 2 * d_ramp:
-            raise ValueError("SmoothTrip: distance shorter than the two ramps")
-        self.t_cruise = (self.distance - 2 * d_ramp) / self.speed
-        self.t1 = self.t0 + self.ta                  # end of acceleration
-        self.t2 = self.t1 + self.t_cruise            # start of deceleration
-        self.t3 = self.t2 + self.ta                  # stop
-
-    def __call__(self, t: float) -> tuple[float, float, float]:
-        V, T = self.speed, self.ta
-        if t <= self.t0:
-            return 0.0, 0.0, 0.0
-        if t < self.t1:
-            tau = (t - self.t0) / T
-            s, ds, dds = quintic_ramp(tau)
-            return V * T * ramp_integral(tau), V * s, V * ds / T
-        d1 = V * T / 2.0
-        if t < self.t2:
-            return d1 + V * (t - self.t1), V, 0.0
-        d2 = d1 + V * self.t_cruise
-        if t < self.t3:
-            tau = (t - self.t2) / T
-            s, ds, dds = quintic_ramp(tau)
-            return d2 + V * T * (tau - ramp_integral(tau)), V * (1 - s), -V * ds / T
-        return self.distance, 0.0, 0.0
-
-
 class SpeedTrip:
-    """1-D forward motion with speed changes: still until t0, ramps to v_fast over ta, and for each
+    """1-D forward motion: still until t0, ramps to v_fast over ta, cruises, and for each
     (x_a, x_b) of ``slow_zones`` (distance along the course) slows to v_slow so as to be slow from x_a to
     x_b, then speeds up again; stops at ``distance``. Every change is a quintic smoothstep of the speed
     over ta (C1 acceleration), so position, speed and acceleration are consistent."""
@@ -115,7 +77,7 @@ class SpeedTrip:
         return self.t_end
 
     def __call__(self, t: float) -> tuple[float, float, float]:
-        d, v = 0.0, 0.0
+        v = 0.0
         t_prev, x_prev = None, 0.0
         for ts, xs, va, vb, T in self.segments:
             if t < ts:
@@ -138,7 +100,7 @@ class Scenario:
     controller: str = "phqp"
     period: float = CONTROL_PERIOD
     description: str = ""
-    trip: SmoothTrip | SpeedTrip | None = None
+    trip: SpeedTrip | None = None
     pushes: list = field(default_factory=list)  # (t_start, duration, force_world (3))
     # ch. 4: the CoM height above the base along z_b, p~_G[z] = height0 + height_profile(x_ref)
     height_profile: object = None   # callable x -> (dh, dh/dx, d2h/dx2), or None (constant)
@@ -229,7 +191,7 @@ def _towr_roll_flat(seed: int | None = None) -> Scenario:
     # stop at 5 m at t = 7 s; 1 s more to settle
     return Scenario("towr_roll_flat", "towr_isir", 8.0, "phqp",   # issue 4: P-HQP, centroidal level above the wheels
                     description="TowrISIR stands 1 s, rolls 5 m straight at 1 m/s on flat ground, stops",
-                    trip=SmoothTrip(t0=1.0, distance=5.0, speed=1.0, ta=1.0))
+                    trip=SpeedTrip(t0=1.0, distance=5.0, v_fast=1.0, ta=1.0))
 
 
 # ---- thesis ch. 4.5: rolling over rough terrain ---------------------------------------------------
