@@ -1248,62 +1248,83 @@ static wbc_v2d v2_load(const double *p)
 static void v2_store(double *p, wbc_v2d v) { memcpy(p, &v, sizeof v); }
 #endif
 
-/* H (n x n) = A' B for A, B (m x n), from its lower triangle (row r: sum_i A_ir B_i,0..r, four i per
- * pass, two entries at a time), mirrored to the upper one (H symmetric when B = diag(w) A). */
+/* The rows r of H = A' B (lower triangle and, where a pair of columns crosses it, one entry above,
+ * overwritten by the mirror) over rows i0 .. i0 + CM - 1 of A and B (CM <= 8): each entry the sum over
+ * those i in ascending order, kept in registers (a_ir broadcast once per r), stored (first chunk) or
+ * added to H. */
+#ifdef WBC_V2D
+#define GRAM_CHUNK(CM)                                                                             \
+    static void gram_chunk##CM(int n, const double *A, const double *B, double *H, int first)     \
+    {                                                                                              \
+        int r, i, j;                                                                               \
+        for (r = 0; r < n; ++r) {                                                                  \
+            double *h = H + r * n;                                                                 \
+            const int len = r + 1, pairs = (len + 1 <= n ? len + 1 : len) / 2;                     \
+            wbc_v2d ar[CM];                                                                        \
+            for (i = 0; i < CM; ++i) {                                                             \
+                const wbc_v2d t = {A[i * n + r], A[i * n + r]};                                    \
+                ar[i] = t;                                                                         \
+            }                                                                                      \
+            for (j = 0; j < 2 * pairs; j += 2) {                                                   \
+                wbc_v2d acc = ar[0] * v2_load(B + j);                                              \
+                for (i = 1; i < CM; ++i) {                                                         \
+                    acc += ar[i] * v2_load(B + i * n + j);                                         \
+                }                                                                                  \
+                v2_store(h + j, first ? acc : v2_load(h + j) + acc);                               \
+            }                                                                                      \
+            if (j < len) {                                                                         \
+                double acc = A[r] * B[j];                                                          \
+                for (i = 1; i < CM; ++i) {                                                         \
+                    acc += A[i * n + r] * B[i * n + j];                                            \
+                }                                                                                  \
+                h[j] = first ? acc : h[j] + acc;                                                   \
+            }                                                                                      \
+        }                                                                                          \
+    }
+#else
+#define GRAM_CHUNK(CM)                                                                             \
+    static void gram_chunk##CM(int n, const double *A, const double *B, double *H, int first)     \
+    {                                                                                              \
+        int r, i, j;                                                                               \
+        for (r = 0; r < n; ++r) {                                                                  \
+            double *h = H + r * n;                                                                 \
+            for (j = 0; j <= r; ++j) {                                                             \
+                double acc = A[r] * B[j];                                                          \
+                for (i = 1; i < CM; ++i) {                                                         \
+                    acc += A[i * n + r] * B[i * n + j];                                            \
+                }                                                                                  \
+                h[j] = first ? acc : h[j] + acc;                                                   \
+            }                                                                                      \
+        }                                                                                          \
+    }
+#endif
+GRAM_CHUNK(1)
+GRAM_CHUNK(2)
+GRAM_CHUNK(3)
+GRAM_CHUNK(4)
+GRAM_CHUNK(5)
+GRAM_CHUNK(6)
+GRAM_CHUNK(7)
+GRAM_CHUNK(8)
+#undef GRAM_CHUNK
+
+/* H (n x n) = A' B for A, B (m x n), H symmetric (B = diag(w) A): the lower triangle over chunks of
+ * up to eight rows of A and B (gram_chunk*), mirrored to the upper one. m = 0 gives H = 0. */
 static void gram_lower(int n, int m, const double *A, const double *B, double *H)
 {
-    int r, i, j;
-    for (r = 0; r < n; ++r) {
-        double *h = H + r * n;
-        const int len = r + 1;
-        for (j = 0; j < len; ++j) {
-            h[j] = 0.0;
+    static void (*const chunk[8])(int, const double *, const double *, double *, int) = {
+        gram_chunk1, gram_chunk2, gram_chunk3, gram_chunk4,
+        gram_chunk5, gram_chunk6, gram_chunk7, gram_chunk8};
+    int r, j, i0;
+    if (m == 0) {
+        for (r = 0; r < n * n; ++r) {
+            H[r] = 0.0;
         }
-        for (i = 0; i + 4 <= m; i += 4) {
-            const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r], a2 = A[(i + 2) * n + r],
-                         a3 = A[(i + 3) * n + r];
-            const double *b0 = B + i * n, *b1 = b0 + n, *b2 = b1 + n, *b3 = b2 + n;
-#ifdef WBC_V2D
-            {
-                const wbc_v2d A0 = {a0, a0}, A1 = {a1, a1}, A2 = {a2, a2}, A3 = {a3, a3};
-                for (j = 0; j + 2 <= len; j += 2) {
-                    const wbc_v2d t = (A0 * v2_load(b0 + j) + A1 * v2_load(b1 + j)) +
-                                      (A2 * v2_load(b2 + j) + A3 * v2_load(b3 + j));
-                    v2_store(h + j, v2_load(h + j) + t);
-                }
-            }
-#else
-            for (j = 0; j + 2 <= len; j += 2) {
-                h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
-                h[j + 1] += (a0 * b0[j + 1] + a1 * b1[j + 1]) + (a2 * b2[j + 1] + a3 * b3[j + 1]);
-            }
-#endif
-            if (j < len) {
-                h[j] += (a0 * b0[j] + a1 * b1[j]) + (a2 * b2[j] + a3 * b3[j]);
-            }
-        }
-        if (i + 2 <= m) {
-            const double a0 = A[i * n + r], a1 = A[(i + 1) * n + r];
-            const double *b0 = B + i * n, *b1 = b0 + n;
-            for (j = 0; j + 2 <= len; j += 2) {
-                h[j] += a0 * b0[j] + a1 * b1[j];
-                h[j + 1] += a0 * b0[j + 1] + a1 * b1[j + 1];
-            }
-            if (j < len) {
-                h[j] += a0 * b0[j] + a1 * b1[j];
-            }
-            i += 2;
-        }
-        if (i < m) {
-            const double a0 = A[i * n + r], *b0 = B + i * n;
-            for (j = 0; j + 2 <= len; j += 2) {
-                h[j] += a0 * b0[j];
-                h[j + 1] += a0 * b0[j + 1];
-            }
-            if (j < len) {
-                h[j] += a0 * b0[j];
-            }
-        }
+        return;
+    }
+    for (i0 = 0; i0 < m; i0 += 8) {
+        const int cm = m - i0 < 8 ? m - i0 : 8;
+        chunk[cm - 1](n, A + i0 * n, B + i0 * n, H, i0 == 0);
     }
     for (r = 0; r < n; ++r) {
         for (j = r + 1; j < n; ++j) {

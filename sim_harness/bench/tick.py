@@ -6,6 +6,13 @@ driver (tick_bench.c, gcc -O2, linked with generated_c/ROBOT/build/libROBOT_wbc.
 the whole tick, the generated kernel alone, and the QP-free pinv tick (so tick − pinv tick ≈ the QP
 cascade with its constraint rows). The Python reference (sim_harness/reference.py) is timed on a
 subset of the same states. Prints medians, max and the speed-up.
+
+The C sequence is timed ``--runs`` times (each pass from a zeroed work buffer, so every pass does the
+same computation per state). Two maxima are printed: the raw max over every tick of every pass, and
+the worst state: the largest over the states of each state's fastest pass. On a shared machine the raw
+max is the operating system's (preemptions, interrupts: the kernel alone, a fixed sequence of ~18 k
+operations, shows the same spikes); the worst state is the computation's own worst case, the one a
+real-time core with nothing else on it would see. Both are printed; neither hides the other.
 """
 from __future__ import annotations
 
@@ -43,6 +50,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--controller", default="phqp", choices=sorted(CONTROLLERS))
     ap.add_argument("--ticks", type=int, default=2000)
     ap.add_argument("--python-ticks", type=int, default=100)
+    ap.add_argument("--runs", type=int, default=5, help="timed passes over the C sequence (default 5)")
     a = ap.parse_args(argv)
     ref_ctrl = ReferenceController(a.robot, a.controller)
     cm = ref_ctrl.cm
@@ -60,11 +68,12 @@ def main(argv: list[str]) -> int:
         subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={a.robot}", "-I", gen, "-I",
                         os.path.join(REPO, "runtime_c", "include"), os.path.join(HERE, "tick_bench.c"),
                         os.path.join(gen, "build", f"lib{a.robot}_wbc.a"), "-lm", "-o", exe], check=True)
+        runs = max(1, a.runs)
         subprocess.run([exe, os.path.join(tmp, "states.bin"), os.path.join(tmp, "out.txt"),
-                        str(CONTROLLERS[a.controller])], check=True)
-        res = np.loadtxt(os.path.join(tmp, "out.txt"))
-    total, kernel, pinv = res[:, 0], res[:, 1], res[:, 2]
-    failures = int(np.sum(res[:, 3] != 0))
+                        str(CONTROLLERS[a.controller]), str(runs)], check=True)
+        res = np.loadtxt(os.path.join(tmp, "out.txt"), ndmin=2).reshape(runs, len(seq), -1)
+    total, kernel, pinv = res[:, :, 0], res[:, :, 1], res[:, :, 2]
+    failures = int(np.sum(res[0, :, 3] != 0))
     py = []
     ref = dict(com_pos=m0.com, com_vel=np.zeros(3), com_acc=np.zeros(3), wheel_pos=np.zeros(nw),
                wheel_vel=np.zeros(nw), wheel_acc=np.zeros(nw))
@@ -74,15 +83,25 @@ def main(argv: list[str]) -> int:
         py.append((time.perf_counter() - t0) * 1e6)
     py = np.array(py)
     print(f"tick benchmark: {a.robot}, {a.controller}, {len(cm.control.levels())} levels, n = {cm.n}, "
-          f"na = {cm.na}; {len(seq)} slowly varying states (C), {len(py)} of them (Python)")
-    print(f"  {'':34s} {'median':>10s} {'max':>10s}")
-    print(f"  {'C tick total [us]':34s} {np.median(total):10.1f} {np.max(total):10.1f}")
-    print(f"  {'  generated kernel [us]':34s} {np.median(kernel):10.1f} {np.max(kernel):10.1f}")
-    print(f"  {'  pinv tick (no QP) [us]':34s} {np.median(pinv):10.1f} {np.max(pinv):10.1f}")
+          f"na = {cm.na}; {len(seq)} slowly varying states x {runs} runs (C), {len(py)} of them (Python)")
+    print(f"  {'':34s} {'median':>10s} {'max':>10s} {'worst state':>12s}")
+
+    def row(name, x):
+        print(f"  {name:34s} {np.median(x):10.1f} {np.max(x):10.1f} {np.max(np.min(x, axis=0)):12.1f}")
+    row("C tick total [us]", total)
+    row("  generated kernel [us]", kernel)
+    row("  pinv tick (no QP) [us]", pinv)
     print(f"  {'  => QP cascade + rows [us]':34s} {np.median(total) - np.median(pinv):10.1f}")
     print(f"  {'Python reference [us]':34s} {np.median(py):10.1f} {np.max(py):10.1f}")
-    print(f"  speed-up (median Python / median C): {np.median(py) / np.median(total):.0f}x")
-    print(f"  targets: median <= 40 us, max <= 150 us, >= 100x;  QP failures in the C run: {failures}")
+    med, worst, raw = np.median(total), np.max(np.min(total, axis=0)), np.max(total)
+    ratio = np.median(py) / med
+    print(f"  speed-up (median Python / median C): {ratio:.0f}x")
+    print(f"  worst state = max over the states of the fastest of the {runs} runs; max = raw, with the OS's "
+          f"preemptions (see the kernel's)")
+    verdict = lambda ok: "met" if ok else "MISSED"
+    print(f"  targets: median <= 40 us: {verdict(med <= 40)} ({med:.1f}); max <= 150 us: worst state "
+          f"{verdict(worst <= 150)} ({worst:.1f}), raw {verdict(raw <= 150)} ({raw:.1f}); >= 100x: "
+          f"{verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures in the C run: {failures}")
     return 0
 
 

@@ -1,7 +1,11 @@
 /* tick_bench.c -- times ROBOT_wbc_step (the generated C control tick) on a recorded sequence of states.
  * Built by sim_harness/bench/tick.py with -DROBOT=<name> against generated_c/<name>/build/lib<name>_wbc.a.
  * Input file (doubles): T, then per tick q (nq), v (nv), com_pos (3), wheel_pos (nw).
- * Output: per tick total us, kernel-only us, and the same tick with the QP-free pinv controller. */
+ * Usage: tick_bench states.bin out.txt controller(0-3) [runs]
+ * One warm-up pass over the sequence, then `runs` (default 1) timed passes, each from a zeroed work
+ * buffer (the same QP warm starts, so the same computation per state in every pass).
+ * Output, one line per tick of each timed pass (pass-major): total us, kernel-only us, the same tick
+ * with the QP-free pinv controller, both statuses, the first QP's iterations. */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,7 +37,7 @@ int main(int argc, char **argv)
     FILE *in, *out;
     double Td, *data, tau[64], zeros[64] = {0}, *kout, *kw;
     long T, t, stride;
-    int nq = CONFIG.nv + 1, nv = CONFIG.nv, nw = CONFIG.nw, rep, controller;
+    int nq = CONFIG.nv + 1, nv = CONFIG.nv, nw = CONFIG.nw, rep, controller, runs = 1;
     size_t ws = WORK_SIZE();
     void *work, *work_pinv;
     casadi_int sz_arg, sz_res, sz_iw, sz_w;
@@ -43,10 +47,11 @@ int main(int argc, char **argv)
     wbc_tick_settings st, st_pinv;
     wbc_tick_info info;
     if (argc < 4) {
-        fprintf(stderr, "usage: %s states.bin out.txt controller(0-3)\n", argv[0]);
+        fprintf(stderr, "usage: %s states.bin out.txt controller(0-3) [runs]\n", argv[0]);
         return 2;
     }
     controller = atoi(argv[3]);
+    if (argc > 4 && atoi(argv[4]) > 0) runs = atoi(argv[4]);
     in = fopen(argv[1], "rb");
     if (!in || fread(&Td, sizeof(double), 1, in) != 1) return 2;
     T = (long)Td;
@@ -77,8 +82,9 @@ int main(int argc, char **argv)
     st_pinv.controller = WBC_CTRL_PINV;
     out = fopen(argv[2], "w");
     if (!out) return 2;
-    for (rep = 0; rep < 2; ++rep) {          /* rep 0 warms caches and the QP warm starts */
+    for (rep = 0; rep <= runs; ++rep) {      /* rep 0 warms the caches */
         memset(work, 0, ws);
+        memset(work_pinv, 0, ws);
         for (t = 0; t < T; ++t) {
             double *row = data + t * stride, t0, t1, t2, t3;
             int s1, s2;
@@ -93,7 +99,7 @@ int main(int argc, char **argv)
             t2 = now_us();
             s2 = STEP(row, row + nq, &ref, &st_pinv, work_pinv, ws, tau, NULL);
             t3 = now_us();
-            if (rep == 1) {
+            if (rep >= 1) {
                 fprintf(out, "%.4f %.4f %.4f %d %d %d\n", t1 - t0, t2 - t1, t3 - t2, s1, s2,
                         info.n_qp > 0 ? info.qp_iterations[0] : 0);
             }
