@@ -65,8 +65,8 @@ def cmd_check(args) -> int:
 
 def cmd_demo(args) -> int:
     """The main job: regenerate a thesis robot, build it, cross-check it against Pinocchio, time it
-    against Pinocchio's C++, then run the closed-loop scenario in MuJoCo (default: towr_artificial,
-    thesis Fig. 4.4), plot it and render its video."""
+    against Pinocchio's C++, then run the closed-loop scenarios in MuJoCo (default: towr_roll_flat, the
+    ch. 3 P-HQP roll, then towr_artificial, thesis Fig. 4.4), plot them and render their videos."""
     from .check import TOLERANCE, check
     from .spec import load_spec
     out = os.path.abspath(args.out)
@@ -80,11 +80,15 @@ def cmd_demo(args) -> int:
     _sync_generated(target, os.path.join(REPO, "generated_c", args.robot))
     from sim_harness.bench import dynamics
     rc = dynamics.main([target, "--json", os.path.join(out, f"{args.robot}_bench.json")])
+    from sim_harness.bench import tick
+    rc = tick.main([args.robot]) or rc        # the C control tick (P-HQP) vs the Python reference
     from sim_harness import run
-    sim_dir = os.path.join(out, args.scenario)
-    rc_sim = run.main([args.scenario, "--out", sim_dir] + ([] if args.no_video else ["--video"]))
+    sim_dirs, rc_sim = [], 0
+    for scenario in args.scenario or ["towr_roll_flat", "towr_artificial"]:
+        sim_dirs.append(os.path.join(out, scenario))
+        rc_sim = run.main([scenario, "--out", sim_dirs[-1]] + ([] if args.no_video else ["--video"])) or rc_sim
     print(f"[demo] outputs: {target} (generated C, library in build/), {out}/{args.robot}_bench.json, "
-          f"{sim_dir} (log.npz, metrics.json, plots, run.mp4)")
+          f"{', '.join(sim_dirs)} (log.npz, metrics.json, plots, run.mp4)")
     return 1 if bad else (rc or rc_sim)
 
 
@@ -169,7 +173,8 @@ def parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
     d = sub.add_parser("demo", help="generate, build, cross-check and benchmark a thesis robot")
     d.add_argument("--robot", default="towr_isir", choices=["towr_isir", "towr_isir_arm", "quad_isir"])
-    d.add_argument("--scenario", default="towr_artificial")
+    d.add_argument("--scenario", action="append",
+                   help="scenario to run (repeatable; default: towr_roll_flat then towr_artificial)")
     d.add_argument("--no-video", action="store_true", help="skip the MP4")
     d.add_argument("--out", default=os.path.join(REPO, "out"))
     d.set_defaults(func=cmd_demo)
