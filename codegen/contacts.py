@@ -86,6 +86,6 @@ def build_contact_kernel(model, name, spec):
     L = Jc[:, others]
     L_w = Jc[:, wheels] if wheels else ca.SX(Jc.size1(), 0)
     outs = [ca.horzcat(*pts), Jc, ca.vertcat(*bias), L, L_w]
-    f = ca.Function(f"{name}_contacts", [q, v], [ca.densify(ca.cse(e)) for e in outs], ["q", "v"],
+    f = ca.Function(f"{name}_contacts", [q, v], [ca.densify(e) for e in ca.cse(outs)], ["q", "v"],
                     ["p_c", "Jc", "Jc_dot_v", "L", "L_w"])
     return Kernel(f, "contact points, J_c, J̇_c v and the decomposition L, L_w (2.13)-(2.24)")

@@ -53,7 +53,7 @@ def build_kernels(model: RobotModel, name: str, frames: dict[str, str]) -> list[
     def fn(suffix, inputs, outputs, doc):
         names_in = [{id(q): "q", id(v): "v", id(a): "a"}[id(x)] for x in inputs]
         names_out = [o for o, _ in outputs]
-        exprs = [ca.densify(ca.cse(to_sx(e))) for _, e in outputs]  # merge repeated sub-expressions (−10 % ops)
+        exprs = [ca.densify(e) for e in ca.cse([to_sx(e) for _, e in outputs])]  # merge repeated sub-expressions
         f = ca.Function(f"{name}_{suffix}", list(inputs), exprs, names_in, names_out)
         return Kernel(f, doc)
 

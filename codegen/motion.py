@@ -158,7 +158,7 @@ def build_motion_kernel(model, name, spec, control) -> Kernel:
     counts = row_counts(model, spec)
     assert Omega.size1() == counts["n_omega"] and C_w.size1() == counts["m_C"]
     outs = [Omega, b_vel, b_acc, C_w, d_vel, d_acc, A_w, ca.SX(Jc.size1(), 1), -Jc_dot_v, p_rel, p_rel_dot]
-    outs = [ca.densify(ca.cse(e)) for e in outs]
+    outs = [ca.densify(e) for e in ca.cse(outs)]   # one CSE over all outputs
     f = ca.Function(f"{name}_motion", [q, v, r_vel, r_acc], outs, ["q", "v", "r_vel", "r_acc"], list(OUTPUTS))
     return Kernel(f, "the linear systems of the whole-body and wheel motion generators, thesis (4.1)-(4.29) "
                      "(see codegen/motion.py)")

@@ -114,7 +114,7 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
              to_sx(J_G), to_sx(JG_dot_v), to_sx(com), to_sx(com_vel_k), to_sx(R_b), to_sx(p_b),
              cat(rel, True, 3, 0), cat(J_rel, False, 0, n), cat(fp, True, 3, 0), cat(fR, True, 3, 0),
              cat(fJ, False, 0, n), cat(fJdv, False, 0, 1)]
-    exprs = [ca.densify(ca.cse(e)) for e in exprs]
+    exprs = [ca.densify(e) for e in ca.cse(exprs)]   # one CSE over all outputs: shared sin/cos, frames
     f = ca.Function(f"{name}_wbc_kernels", [q, v], exprs, ["q", "v"], list(OUTPUTS))
     assert nc * 3 == exprs[2].size1() and nf * 6 == exprs[15].size1()
     return Kernel(f, "every state-dependent quantity of the control tick (see codegen/tick_kernels.py)")
