@@ -10,7 +10,7 @@ subset of the same states. Prints medians, max and the speed-up.
 The C sequence is timed ``--runs`` times (each pass from a zeroed work buffer, so every pass does the
 same computation per state). Two maxima are printed: the raw max over every tick of every pass, and
 the worst state: the largest over the states of each state's fastest pass. On a shared machine the raw
-max is the operating system's (preemptions, interrupts: the kernel alone, a fixed sequence of ~18 k
+max is the operating system's (preemptions, interrupts: the kernel alone, a fixed sequence of ~12 k
 operations, shows the same spikes); the worst state is the computation's own worst case, the one a
 real-time core with nothing else on it would see. Both are printed; neither hides the other.
 """
