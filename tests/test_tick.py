@@ -214,3 +214,26 @@ def test_rough_terrain_profile_matches_reference(lib, kind):
     # the altitude impedance is there: without the height reference the centroidal torque differs
     ref.pop("height")
     assert rel(rc.compute(q, v, ref)["tasks"][0].tau_im, out["tasks"][0].tau_im) > 1e-3
+
+
+@pytest.mark.parametrize("kind", ("pinv", "phqp"))
+def test_actuated_joint_order_is_a_relabelling(lib, kind):
+    """The actuated joints in reverse order (S' no longer a block of the identity: the tick's general
+    selection path): C = reference to 1e-8, and the torques are the same torques, relabelled."""
+    import dataclasses
+    base = control_model("towr_isir_arm")
+    perm = np.arange(base.na)[::-1]
+    cm = dataclasses.replace(base, actuated=[base.actuated[i] for i in perm], S=base.S[perm],
+                             q_lower=base.q_lower[perm], q_upper=base.q_upper[perm],
+                             v_max=base.v_max[perm], tau_max=base.tau_max[perm])
+    rc0 = controller("towr_isir_arm", kind)
+    rc = controller("towr_isir_arm", kind)
+    rc.cm, rc.actuated_joints = cm, cm.actuated
+    c = CTick(cm, kind, lib=lib)
+    for seed in range(3):
+        q, v, meas, ref = tick_input(cm, seed, calm=True)
+        out, out0 = rc.compute(q, v, ref), rc0.compute(q, v, ref)
+        co = c.compute_from_measurements(meas, q, v, ref)
+        assert co["status"] == 0, co["message"]
+        assert rel(co["tau"], out["tau"]) < 1e-8, seed
+        assert rel(co["tau"], out0["tau"][perm]) < 1e-8, seed

@@ -125,6 +125,8 @@ typedef struct {
     int row0[WBC_MAX_TASKS + 1];
     int lam0[WBC_MAX_TASKS];
     int mtot, lamtot, mcon;
+    int act0;            /* act_v[0] when the actuated joints are v indices act_v[0], act_v[0] + 1, ...
+                            (every joint actuated, in order: S' a block of the identity), else -1 */
     size_t total;
 } layout;
 
@@ -238,6 +240,25 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->Hs = carve(base, &off, n);
     lay->tau = carve(base, &off, na);
     lay->total = off;
+    lay->act0 = na > 0 ? c->act_v[0] : -1;
+    for (t = 0; t < na; ++t) {
+        if (c->act_v[t] != c->act_v[0] + t) {
+            lay->act0 = -1;
+        }
+    }
+}
+
+/* dst (na) = S x: the actuated entries of x (n), one copy when they are contiguous. */
+static void select_act(const wbc_config *c, const layout *w, const double *x, double *dst)
+{
+    int j;
+    if (w->act0 >= 0) {
+        memcpy(dst, x + w->act0, sizeof(double) * (size_t)c->na);
+        return;
+    }
+    for (j = 0; j < c->na; ++j) {
+        dst[j] = x[c->act_v[j]];
+    }
 }
 
 size_t wbc_tick_work_size(const wbc_config *c)
@@ -907,7 +928,7 @@ static int w_matrix_woodbury(const wbc_config *c, layout *w)
     const int n = c->nv, na = c->na, k = 3 * c->nc, nu = n - na;
     double *L = w->T1, *K = w->QRc, *KU = w->T3, *Vt = w->XW, *SV = w->PS, *KS = w->U;
     int u[WBC_MAX_NV], mark[WBC_MAX_NV];
-    int i, j, a;
+    int i, a;
     if (nu > k) {
         return 0;
     }
@@ -939,9 +960,7 @@ static int w_matrix_woodbury(const wbc_config *c, layout *w)
         for (a = 0; a < nu; ++a) {
             KU[i * nu + a] = K[i * n + u[a]];
         }
-        for (j = 0; j < na; ++j) {
-            KS[i * na + j] = K[i * n + c->act_v[j]];
-        }
+        select_act(c, w, K + i * n, KS + i * na);
     }
     wbc_matmul_tn(nu, k, nu, KU, KU, L);
     if (wbc_chol(nu, L) != WBC_LINALG_OK) {
@@ -1459,9 +1478,7 @@ static int pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         const double *Zt = task_z(c, w, t, 0, Z);
         for (i = 0; i < m; ++i) {
             double zg = 0.0;
-            for (j = 0; j < na; ++j) {
-                w->At[(r0 + i) * na + j] = Zt[i * n + c->act_v[j]];
-            }
+            select_act(c, w, Zt + i * n, w->At + (r0 + i) * na);
             for (j = 0; j < n; ++j) {
                 zg += Zt[i * n + j] * w->Gamma[j];
             }
@@ -1512,9 +1529,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
     /* D = W N_pre' S' (3.31) of the first level: N_pre = N_c, and W N_c' = W - (W Jc') Jbar' = W since
      * every projector has P Jc' = 0 (Q_2' Jc' = 0, N_c' Jc' = 0, N_c Minv Jc' = 0): D = W S' */
     for (i = 0; i < na; ++i) {
-        for (j = 0; j < na; ++j) {
-            w->D[i * na + j] = w->W[i * n + c->act_v[j]];
-        }
+        select_act(c, w, w->W + i * n, w->D + i * na);
     }
     while (t0 < c->ntask) {
         int rows = 0;
@@ -1541,9 +1556,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
             const double *Zt = task_z(c, w, t, t0, Z), *J = w->J + r0 * n;
             for (i = 0; i < m; ++i) {
                 double b = 0.0;
-                for (j = 0; j < na; ++j) {
-                    w->At[(rows + i) * na + j] = Zt[i * n + c->act_v[j]];
-                }
+                select_act(c, w, Zt + i * n, w->At + (rows + i) * na);
                 /* B_t: Z s + J Minv Hsum (two chains) */
                 {
                     double b1 = 0.0;
@@ -1596,9 +1609,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
              * (products on the stored transposes W', [X; Y]') */
             wbc_matmul(m, n, na, w->Jp + r0 * n, w->Wt, w->T1);
             for (i = 0; i < m; ++i) {
-                for (j = 0; j < na; ++j) {
-                    w->T3[i * na + j] = w->JbarT[(r0 + i) * n + c->act_v[j]];
-                }
+                select_act(c, w, w->JbarT + (r0 + i) * n, w->T3 + i * na);
             }
             wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, m, na, -1.0, w->T1, w->T3, 1.0, w->D);
             wbc_matmul(m, na, n + k, w->T1, w->XYt, w->YW);
