@@ -64,6 +64,7 @@ def test_rough_terrain_short(name, controller, tmp_path):
 def test_bench_tick_smoke(capsys):
     """`wbcgen bench tick` runs the C driver and the Python reference in one run and prints the ratio."""
     from sim_harness.bench import tick
-    assert tick.main(["towr_isir", "--ticks", "50", "--python-ticks", "3"]) == 0
+    assert tick.main(["towr_isir", "--ticks", "50", "--python-ticks", "3", "--runs", "2"]) == 0
     out = capsys.readouterr().out
     assert "C tick total" in out and "Python reference" in out and "speed-up" in out
+    assert "worst state" in out and "targets: median <= 40 us:" in out and "QP failures in the C run: 0" in out
