@@ -609,27 +609,106 @@ static void ldl_remove(qp_ws *w, int j)
 
 /* ---- input validation ---------------------------------------------------------------- */
 
+/* 1 if H is finite and exactly symmetric, in one pass over the lower triangle: the sum of
+ * (H_ij - H_ji)^2 over i > j plus H_ii * 0 is 0 exactly then (a NaN or an inf on either side gives a
+ * NaN or an inf term, a finite difference a term >= 0). A difference whose square underflows to 0
+ * is accepted, as the relative symmetry test of check_problem accepts it. */
+static int h_finite_symmetric(const double *H, int n)
+{
+    const size_t nn = (size_t)n;
+    double s = 0.0;
+    int i, j;
+#ifdef WBC_V2D
+    wbc_v2d acc0 = {0.0, 0.0}, acc1 = {0.0, 0.0};
+#endif
+    /* rows i, i + 1 against columns i, i + 1, in 2 x 2 blocks */
+    for (i = 0; i + 2 <= n; i += 2) {
+        const double *H0 = H + (size_t)i * nn, *H1 = H0 + nn;
+        const double *C = H + (size_t)i; /* C[j nn] = H_{j,i}, C[j nn + 1] = H_{j,i+1} */
+        double d, e;
+        for (j = 0; j + 2 <= i; j += 2) {
+            const double *U0 = C + (size_t)j * nn, *U1 = U0 + nn;
+#ifdef WBC_V2D
+            const wbc_v2d u0 = {U0[0], U1[0]}, u1 = {U0[1], U1[1]};
+            const wbc_v2d d0 = v2_load(H0 + j) - u0, d1 = v2_load(H1 + j) - u1;
+            acc0 += d0 * d0;
+            acc1 += d1 * d1;
+#else
+            const double d00 = H0[j] - U0[0], d01 = H0[j + 1] - U1[0];
+            const double d10 = H1[j] - U0[1], d11 = H1[j + 1] - U1[1];
+            s += (d00 * d00 + d01 * d01) + (d10 * d10 + d11 * d11);
+#endif
+        }
+        if (j < i) {
+            d = H0[j] - C[(size_t)j * nn];
+            e = H1[j] - C[(size_t)j * nn + 1u];
+            s += d * d + e * e;
+        }
+        d = H1[i] - H0[i + 1];
+        s += d * d + (H0[i] * 0.0 + H1[i + 1] * 0.0);
+    }
+    if (i < n) {
+        const double *Hi = H + (size_t)i * nn;
+        for (j = 0; j < i; ++j) {
+            const double d = Hi[j] - H[(size_t)j * nn + (size_t)i];
+            s += d * d;
+        }
+        s += Hi[i] * 0.0;
+    }
+#ifdef WBC_V2D
+    {
+        const wbc_v2d acc = acc0 + acc1;
+        s += v2_lane(acc, 0) + v2_lane(acc, 1);
+    }
+#endif
+    return s == 0.0;
+}
+
+/* 1 if every lo_i <= hi_i with lo_i < inf and hi_i > -inf (and no NaN): exactly hi_i - lo_i >= 0
+ * (inf - inf and NaN give NaN, lo = +inf or hi = -inf with the other side finite give -inf). */
+static int bounds_consistent(const double *lo, const double *hi, int len)
+{
+    int bad = 0, i = 0;
+#ifdef WBC_V2D
+    {
+        typedef long long wbc_v2i __attribute__((vector_size(16)));
+        const wbc_v2d zero = {0.0, 0.0};
+        wbc_v2i ok = {-1, -1};
+        for (; i + 2 <= len; i += 2) {
+            ok &= (v2_load(hi + i) - v2_load(lo + i)) >= zero;
+        }
+        bad = !(ok[0] & ok[1]);
+    }
+#endif
+    for (; i < len; ++i) {
+        bad |= !(hi[i] - lo[i] >= 0.0);
+    }
+    return !bad;
+}
+
 static int check_problem(const wbc_qp_problem *p)
 {
     const int n = p->n, m = p->m;
     size_t nn = (size_t)n;
-    int i, j;
+    int i, j, fast;
     if (p->H == NULL || p->g == NULL || (m > 0 && (p->A == NULL || p->lbA == NULL || p->ubA == NULL))) {
         return WBC_QP_NULL_INPUT;
     }
     /* NaN / inf in A is found by the first most_violated pass (every row not in the working set is
-     * evaluated there, at a finite x; a non-finite row never enters the working set) */
-    if (!all_finite(p->H, nn * nn) || !all_finite(p->g, nn)) {
+     * evaluated there, at a finite x; a non-finite row never enters the working set).
+     * The usual case (H finite and exactly symmetric, consistent bounds) takes the fast tests; any
+     * doubt is settled by the exact tests below, in the documented order of the verdicts. */
+    fast = h_finite_symmetric(p->H, n);
+    if (!all_finite(p->g, nn) || (!fast && !all_finite(p->H, nn * nn))) {
         return WBC_QP_NONFINITE_INPUT;
     }
     {
         /* the rows of A without a branch per row; the exact verdict (first bad row) only on failure */
-        int bad = 0;
-        for (i = 0; i < m; ++i) {
-            const double lo = p->lbA[i], hi = p->ubA[i];
-            bad |= !(lo <= hi) | (lo == INFINITY) | (hi == -INFINITY); /* NaN, lo > hi, +-inf */
+        int bad = m > 0 && !bounds_consistent(p->lbA, p->ubA, m);
+        if (!bad && (p->lb != NULL || p->ub != NULL)) {
+            bad = p->lb == NULL || p->ub == NULL || !bounds_consistent(p->lb, p->ub, n);
         }
-        for (i = bad ? 0 : m; i < m + n; ++i) {
+        for (i = bad ? 0 : m + n; i < m + n; ++i) {
             double lo, hi;
             row_bounds(p, i, &lo, &hi);
             if (lo != lo || hi != hi) {
@@ -640,8 +719,11 @@ static int check_problem(const wbc_qp_problem *p)
             }
         }
     }
+    if (fast) {
+        return WBC_QP_OPTIMAL;
+    }
     {
-        /* exactly symmetric (the usual case): one pass without a branch per entry */
+        /* exactly symmetric: one pass without a branch per entry */
         int asym = 0;
         for (i = 0; i < n; ++i) {
             for (j = 0; j < i; ++j) {
