@@ -235,10 +235,104 @@ static inline double dot(const double *a, const double *b, int n)
         s3 += a[i + 3] * b[i + 3];
     }
 #endif
-    for (; i < n; ++i) {
+    if (i < n) { /* the 1-3 trailing terms, in order, without a loop */
         s0 += a[i] * b[i];
+        if (i + 1 < n) {
+            s0 += a[i + 1] * b[i + 1];
+            if (i + 2 < n) {
+                s0 += a[i + 2] * b[i + 2];
+            }
+        }
     }
     return (s0 + s1) + (s2 + s3);
+}
+
+/* y += s a (elementwise: the same roundings as the scalar loop). */
+static inline void axpy(double *y, const double *a, double s, int n)
+{
+    int i = 0;
+#ifdef WBC_V2D
+    const wbc_v2d sv = {s, s};
+    for (; i + 2 <= n; i += 2) {
+        const wbc_v2d r = v2_load(y + i) + v2_load(a + i) * sv;
+        memcpy(y + i, &r, sizeof r);
+    }
+#endif
+    for (; i < n; ++i) {
+        y[i] += a[i] * s;
+    }
+}
+
+/* 1/2 x'Hx + g'x as sum_i x_i (1/2 dot(H_i, x) + g_i), four rows of H per pass; each row sum in the
+ * four chains of dot() (same sums). */
+static double objective(const double *H, const double *g, const double *x, int n)
+{
+    const size_t nn = (size_t)n;
+    double obj = 0.0, h[4];
+    int i = 0, r, j;
+    for (; i + 4 <= n; i += 4) {
+        const double *a0 = H + (size_t)i * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
+        double s[4][4];
+        j = 0;
+#ifdef WBC_V2D
+        {
+            wbc_v2d u0 = {0.0, 0.0}, w0 = {0.0, 0.0}, u1 = {0.0, 0.0}, w1 = {0.0, 0.0};
+            wbc_v2d u2 = {0.0, 0.0}, w2 = {0.0, 0.0}, u3 = {0.0, 0.0}, w3 = {0.0, 0.0};
+            for (; j + 4 <= n; j += 4) {
+                const wbc_v2d xa = v2_load(x + j), xb = v2_load(x + j + 2);
+                u0 += v2_load(a0 + j) * xa;
+                w0 += v2_load(a0 + j + 2) * xb;
+                u1 += v2_load(a1 + j) * xa;
+                w1 += v2_load(a1 + j + 2) * xb;
+                u2 += v2_load(a2 + j) * xa;
+                w2 += v2_load(a2 + j + 2) * xb;
+                u3 += v2_load(a3 + j) * xa;
+                w3 += v2_load(a3 + j + 2) * xb;
+            }
+            memcpy(s[0], &u0, sizeof u0);
+            memcpy(s[0] + 2, &w0, sizeof w0);
+            memcpy(s[1], &u1, sizeof u1);
+            memcpy(s[1] + 2, &w1, sizeof w1);
+            memcpy(s[2], &u2, sizeof u2);
+            memcpy(s[2] + 2, &w2, sizeof w2);
+            memcpy(s[3], &u3, sizeof u3);
+            memcpy(s[3] + 2, &w3, sizeof w3);
+        }
+#else
+        for (r = 0; r < 4; ++r) {
+            s[r][0] = s[r][1] = s[r][2] = s[r][3] = 0.0;
+        }
+        for (; j + 4 <= n; j += 4) {
+            const double *rows[4];
+            rows[0] = a0;
+            rows[1] = a1;
+            rows[2] = a2;
+            rows[3] = a3;
+            for (r = 0; r < 4; ++r) {
+                s[r][0] += rows[r][j] * x[j];
+                s[r][1] += rows[r][j + 1] * x[j + 1];
+                s[r][2] += rows[r][j + 2] * x[j + 2];
+                s[r][3] += rows[r][j + 3] * x[j + 3];
+            }
+        }
+#endif
+        for (; j < n; ++j) {
+            s[0][0] += a0[j] * x[j];
+            s[1][0] += a1[j] * x[j];
+            s[2][0] += a2[j] * x[j];
+            s[3][0] += a3[j] * x[j];
+        }
+        for (r = 0; r < 4; ++r) {
+            h[r] = (s[r][0] + s[r][1]) + (s[r][2] + s[r][3]);
+        }
+        for (r = 0; r < 4; ++r) {
+            obj += x[i + r] * (0.5 * h[r] + g[i + r]);
+        }
+    }
+    for (; i < n; ++i) {
+        obj += x[i] * (0.5 * dot(H + (size_t)i * nn, x, n) + g[i]);
+    }
+    return obj;
 }
 
 /* 1 if every entry is finite (x * 0 is 0, or NaN for inf / NaN). Eight independent chains, in
@@ -336,18 +430,14 @@ static int form_x(qp_ws *w, int have_u)
         const double *mr = w->MW + (size_t)k * (size_t)n;
         const double lk = have_u ? w->lam[k] - w->lams[k] : w->lam[k];
         if (lk != 0.0) {
-            for (i = 0; i < n; ++i) {
-                u[i] += lk * mr[i];
-            }
+            axpy(u, mr, lk, n);
         }
     }
     for (i = n - 1; i >= 0; --i) {
         const double *Li = w->Lh + (size_t)i * (size_t)n;
         const double xv = -u[i] * w->dinv[i];
         x[i] = xv;
-        for (k = 0; k < i; ++k) {
-            u[k] += Li[k] * xv;
-        }
+        axpy(u, Li, xv, i);
     }
     return all_finite(x, (size_t)n);
 }
@@ -450,16 +540,13 @@ static int lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
 {
     const int n = w->n, nW = w->hdr->nW;
     double *u = w->u, *mu = w->tmp;
-    int pass, i, k;
+    int pass, k;
     for (pass = 0; pass < 2; ++pass) {
         double worst = 0.0;
         memset(u, 0, sizeof(double) * (size_t)n);
         for (k = 0; k < nW; ++k) {
             const double *mr = w->MW + (size_t)k * (size_t)n;
-            const double lk = w->lams[k];
-            for (i = 0; i < n; ++i) {
-                u[i] += lk * mr[i];
-            }
+            axpy(u, mr, w->lams[k], n);
         }
         for (k = 0; k < nW; ++k) {
             const double r = w->dW[k] + dot(w->MW + (size_t)k * (size_t)n, u, n);
@@ -523,17 +610,13 @@ static int polish(qp_ws *w, const wbc_qp_problem *p, double ptol)
     memset(u, 0, sizeof(double) * (size_t)n);
     for (k = 0; k < nW; ++k) {
         const double *mr = w->MW + (size_t)k * (size_t)n;
-        for (i = 0; i < n; ++i) {
-            u[i] += r[k] * mr[i];
-        }
+        axpy(u, mr, r[k], n);
     }
     for (i = n - 1; i >= 0; --i) {
         const double *Li = w->Lh + (size_t)i * (size_t)n;
         const double dx = u[i] * w->dinv[i];
         x[i] += dx;
-        for (k = 0; k < i; ++k) {
-            u[k] -= Li[k] * dx;
-        }
+        axpy(u, Li, -dx, i);
     }
     after = w_residual(w, p, NULL);
     if (!(after < worst)) {
@@ -1247,11 +1330,7 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
     res.iterations = iter;
     res.n_active = w.hdr->nW;
     if (result != NULL) {
-        double obj = 0.0;
-        for (i = 0; i < n; ++i) {
-            obj += x[i] * (0.5 * dot(problem->H + (size_t)i * (size_t)n, x, n) + problem->g[i]);
-        }
-        res.objective = obj;
+        res.objective = objective(problem->H, problem->g, x, n);
         *result = res;
     }
     return WBC_QP_OPTIMAL;
