@@ -22,6 +22,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 /* ---- helpers ------------------------------------------------------------------------- */
@@ -306,43 +307,54 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
                  y3 = cnt > 3 ? a1[3] : 0.0;
     int j;
-#ifdef WBC_V2D
-    if (cnt == 4) { /* the same sums on two-lane vectors: each B pair loaded once for both rows */
-        const wbc_v2d X0 = {x0, x0}, X1 = {x1, x1}, X2 = {x2, x2}, X3 = {x3, x3};
-        const wbc_v2d Y0 = {y0, y0}, Y1 = {y1, y1}, Y2 = {y2, y2}, Y3 = {y3, y3};
-#define V2ROWS(STORE0, STORE1)                                                                 \
-        for (j = 0; j + 2 <= n; j += 2) {                                                      \
-            const wbc_v2d p0 = v2_load(b0 + j), p1 = v2_load(b1 + j), p2 = v2_load(b2 + j),   \
-                          p3 = v2_load(b3 + j);                                                \
-            const wbc_v2d r = (X0 * p0 + X1 * p1) + (X2 * p2 + X3 * p3);                       \
-            const wbc_v2d q = (Y0 * p0 + Y1 * p1) + (Y2 * p2 + Y3 * p3);                       \
-            v2_store(c0 + j, STORE0);                                                          \
-            v2_store(c1 + j, STORE1);                                                          \
-        }
-        if (set) {
-            V2ROWS(r, q)
-        } else {
-            V2ROWS(v2_load(c0 + j) + r, v2_load(c1 + j) + q)
-        }
-#undef V2ROWS
-        if (j < n) {
-            const double r = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            const double q = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-            if (set) {
-                c0[j] = r;
-                c1[j] = q;
-            } else {
-                c0[j] += r;
-                c1[j] += q;
-            }
-        }
-        return;
-    }
-#endif
 #define T4(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + (v##2 * b2[j] + v##3 * b3[j]))
 #define T3(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + v##2 * b2[j])
 #define T2(v, j) (v##0 * b0[j] + v##1 * b1[j])
 #define T1(v, j) (v##0 * b0[j])
+#ifdef WBC_V2D
+    { /* the same sums on two-lane vectors: each B pair loaded once for both rows */
+        const wbc_v2d X0 = {x0, x0}, X1 = {x1, x1}, X2 = {x2, x2}, X3 = {x3, x3};
+        const wbc_v2d Y0 = {y0, y0}, Y1 = {y1, y1}, Y2 = {y2, y2}, Y3 = {y3, y3};
+#define V4(V) ((V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j)) +                              \
+               (V##2 * v2_load(b2 + j) + V##3 * v2_load(b3 + j)))
+#define V3(V) ((V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j)) + V##2 * v2_load(b2 + j))
+#define V2(V) (V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j))
+#define V1(V) (V##0 * v2_load(b0 + j))
+#define V2ROWS(VE, TE)                                                                         \
+        if (set) {                                                                             \
+            for (j = 0; j + 2 <= n; j += 2) {                                                  \
+                const wbc_v2d r = VE(X), q = VE(Y);                                            \
+                v2_store(c0 + j, r);                                                           \
+                v2_store(c1 + j, q);                                                           \
+            }                                                                                  \
+            if (j < n) {                                                                       \
+                c0[j] = TE(x, j);                                                              \
+                c1[j] = TE(y, j);                                                              \
+            }                                                                                  \
+        } else {                                                                               \
+            for (j = 0; j + 2 <= n; j += 2) {                                                  \
+                const wbc_v2d r = VE(X), q = VE(Y);                                            \
+                v2_store(c0 + j, v2_load(c0 + j) + r);                                         \
+                v2_store(c1 + j, v2_load(c1 + j) + q);                                         \
+            }                                                                                  \
+            if (j < n) {                                                                       \
+                c0[j] += TE(x, j);                                                             \
+                c1[j] += TE(y, j);                                                             \
+            }                                                                                  \
+        }
+        switch (cnt) {
+        case 4: V2ROWS(V4, T4) break;
+        case 3: V2ROWS(V3, T3) break;
+        case 2: V2ROWS(V2, T2) break;
+        default: V2ROWS(V1, T1) break;
+        }
+#undef V2ROWS
+#undef V4
+#undef V3
+#undef V2
+#undef V1
+    }
+#else
     switch (cnt * 2 + (set ? 1 : 0)) {
     case 9: ROWS2_LOOP(=, T4, T4) break;
     case 8: ROWS2_LOOP(+=, T4, T4) break;
@@ -353,6 +365,7 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     case 3: ROWS2_LOOP(=, T1, T1) break;
     default: ROWS2_LOOP(+=, T1, T1) break;
     }
+#endif
 #undef T4
 #undef T3
 #undef T2
@@ -365,32 +378,46 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
  * op(A)_ip in either row four at a time (a row of zeros in A costs nothing). set: C = the product
  * (C never read), else C += it.
  */
+#define GEMM_CHUNK 32 /* p compacted per pass of gemm_nn (bounded stack) */
 static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, int la,
                     const double *B, double *C, int set)
 {
     int i, j, p;
+    const size_t st = (size_t)sa;
     for (i = 0; i + 2 <= m; i += 2) {
         double *c0 = C + ix(i, 0, n), *c1 = c0 + n;
         const double *ap = A + (size_t)i * (size_t)la, *aq = A + (size_t)(i + 1) * (size_t)la;
-        double av[4], aw[4];
-        const double *bv[4];
-        int cnt = 0, first = set;
-        for (p = 0; p < k; ++p) {
-            const double a = alpha * ap[(size_t)p * (size_t)sa], b = alpha * aq[(size_t)p * (size_t)sa];
-            /* branch-free compaction: the slot is kept only when a or b is nonzero */
-            av[cnt] = a;
-            aw[cnt] = b;
-            bv[cnt] = B + ix(p, 0, n);
-            cnt += (a != 0.0) | (b != 0.0);
-            if (cnt == 4) {
-                axpy2rows(n, 4, av, aw, bv, c0, c1, first);
-                cnt = 0;
-                first = 0;
+        double av[GEMM_CHUNK + 4], aw[GEMM_CHUNK + 4];
+        const double *bv[GEMM_CHUNK + 4];
+        int cnt = 0, first = set, g, q, ng = 0;
+        for (p = 0; p < k;) {
+            /* compact a chunk of p, branch-free: the slot is kept only when alpha a or alpha b is
+             * nonzero (tested on the bits: +-0 have none but the sign); then its groups of four, and
+             * at the end the last partial group */
+            const int pe = k - p > GEMM_CHUNK ? p + GEMM_CHUNK : k;
+            for (; p < pe; ++p) {
+                const double a = alpha * ap[(size_t)p * st], b = alpha * aq[(size_t)p * st];
+                uint64_t ua, ub;
+                memcpy(&ua, &a, sizeof ua);
+                memcpy(&ub, &b, sizeof ub);
+                av[cnt] = a;
+                aw[cnt] = b;
+                bv[cnt] = B + ix(p, 0, n);
+                cnt += ((ua | ub) << 1) != 0;
             }
+            for (g = 0; cnt - g >= 4 || (p == k && g < cnt); g += 4) {
+                axpy2rows(n, cnt - g < 4 ? cnt - g : 4, av + g, aw + g, bv + g, c0, c1, first);
+                first = 0;
+                ++ng;
+            }
+            for (q = 0; g + q < cnt; ++q) { /* the partial group moves to the front */
+                av[q] = av[g + q];
+                aw[q] = aw[g + q];
+                bv[q] = bv[g + q];
+            }
+            cnt = cnt > g ? cnt - g : 0;
         }
-        if (cnt > 0) {
-            axpy2rows(n, cnt, av, aw, bv, c0, c1, first);
-        } else if (first) {
+        if (ng == 0 && first) {
             for (j = 0; j < n; ++j) c0[j] = c1[j] = 0.0;
         }
     }
