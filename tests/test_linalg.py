@@ -392,6 +392,22 @@ def test_spd_inverse_rev(lib):
     assert lib.wbc_spd_inverse_rev(2, P(w), P(w)) == ALIASED
 
 
+
+def test_spd_inverse_rev_long_rows(lib):
+    """Rows past the stack list of the factor (k > 64: the list kept in work) give the same inverse."""
+    rng = np.random.default_rng(12)
+    cases = [spd(rng, n, 1e4) for n in (64, 65, 66, 90)]
+    cases += [tree_mass_like(rng, (6, 70, 3)), tree_mass_like(rng, (6, 30, 40))]
+    for a in cases:
+        n = a.shape[0]
+        cond = np.linalg.cond(a)
+        x = a.copy()
+        x[np.triu_indices(n, 1)] = np.nan
+        work = arr(np.full(n * n, np.nan))
+        assert lib.wbc_spd_inverse_rev(n, P(x), P(work)) == OK
+        assert np.array_equal(x, x.T)
+        assert rel(x, np.linalg.inv(a)) < 1e-15 * cond * n + 1e-13, (n, cond)
+
 def test_trsm(lib):
     rng = np.random.default_rng(8)
     for t in range(60):

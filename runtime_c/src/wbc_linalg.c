@@ -1078,6 +1078,8 @@ int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
 
 /* ---- SPD inverse by the reverse-order factor ---------------------------------------- */
 
+#define SPD_LIST 64 /* factor rows k <= SPD_LIST keep their nonzero list on the stack */
+
 int wbc_spd_inverse_rev(int n, double *A, double *work)
 {
     int i, j, k, p, c;
@@ -1093,8 +1095,9 @@ int wbc_spd_inverse_rev(int n, double *A, double *work)
     for (k = 0; k < n; ++k) dorig[k] = A[ix(k, k, n)];
 
     /* A = L' L, L lower, from the last row up: row k of L is row k of the updated A over its
-     * pivot, then the leading block loses L_k:' L_k: on the nonzero positions of row k only (the
-     * list in work[0..c), as doubles) */
+     * pivot, then the leading block loses L_k:' L_k: on the nonzero positions of row k only: their
+     * list and values compacted on the stack (k <= SPD_LIST), else the list in work[0..c) as
+     * doubles; the same updates in the same order either way */
     for (k = n - 1; k >= 0; --k) {
         double *lk = A + ix(k, 0, n);
         const double d = lk[k];
@@ -1103,6 +1106,23 @@ int wbc_spd_inverse_rev(int n, double *A, double *work)
             return WBC_LINALG_NOT_POSITIVE_DEFINITE;
         lk[k] = sqrt(d);
         inv = 1.0 / lk[k];
+        if (k <= SPD_LIST) {
+            int idx[SPD_LIST];
+            double lv[SPD_LIST];
+            for (i = 0, c = 0; i < k; ++i) {
+                if (lk[i] != 0.0) {
+                    lk[i] *= inv;
+                    lv[c] = lk[i];
+                    idx[c++] = i;
+                }
+            }
+            for (p = 0; p < c; ++p) {
+                double *ai = A + ix(idx[p], 0, n);
+                const double f = lv[p];
+                for (j = 0; j <= p; ++j) ai[idx[j]] -= f * lv[j];
+            }
+            continue;
+        }
         for (i = 0, c = 0; i < k; ++i) {
             if (lk[i] != 0.0) {
                 lk[i] *= inv;
