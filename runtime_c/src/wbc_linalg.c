@@ -222,6 +222,44 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
     c[3] += alpha * (s3 + t3);
 }
 
+/* c_r += alpha x . y_r for the two rows y_r = y + r ld (k entries each): dot1's two chains per row
+ * (the same sums as two dot1 calls), x loaded once for both. */
+static void dot2(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
+                 double *restrict c)
+{
+    const double *restrict y0 = y, *restrict y1 = y + ld;
+    double s0 = 0.0, s1 = 0.0, t0 = 0.0, t1 = 0.0;
+    int p;
+#ifdef WBC_V2D
+    {
+        wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0};
+        for (p = 0; p + 2 <= k; p += 2) {
+            const wbc_v2d xv = v2_load(x + p);
+            v0 += xv * v2_load(y0 + p);
+            v1 += xv * v2_load(y1 + p);
+        }
+        s0 = v2_lane(v0, 0);
+        t0 = v2_lane(v0, 1);
+        s1 = v2_lane(v1, 0);
+        t1 = v2_lane(v1, 1);
+    }
+#else
+    for (p = 0; p + 2 <= k; p += 2) {
+        const double xp = x[p], xq = x[p + 1];
+        s0 += xp * y0[p];
+        t0 += xq * y0[p + 1];
+        s1 += xp * y1[p];
+        t1 += xq * y1[p + 1];
+    }
+#endif
+    if (p < k) {
+        s0 += x[p] * y0[p];
+        s1 += x[p] * y1[p];
+    }
+    c[0] += alpha * (s0 + t0);
+    c[1] += alpha * (s1 + t1);
+}
+
 /* s[r] = x . y_r for the four rows y_r = y + r ld (len entries), eight chains in SLP pairs. */
 static void dots4(int len, const double *restrict x, const double *restrict y, int ld,
                   double *restrict s)
@@ -488,7 +526,11 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
             if (transA == WBC_NOTRANS) {
                 const double *ai = A + ix(i, 0, k);
                 for (j = 0; j + 4 <= n; j += 4) dot4(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
-                for (; j < n; ++j) ci[j] += alpha * dot1(k, ai, B + ix(j, 0, k));
+                if (j + 2 <= n) {
+                    dot2(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
+                    j += 2;
+                }
+                if (j < n) ci[j] += alpha * dot1(k, ai, B + ix(j, 0, k));
             } else {
                 for (j = 0; j < n; ++j) {
                     const double *bj = B + ix(j, 0, k);
@@ -546,7 +588,11 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     if (trans == WBC_NOTRANS) {
         /* y_i += alpha A_i: x, four rows per pass over x (dot4) */
         for (i = 0; i + 4 <= m; i += 4) dot4(n, alpha, x, A + ix(i, 0, n), n, y + i);
-        for (; i < m; ++i) y[i] += alpha * dot1(n, A + ix(i, 0, n), x);
+        if (i + 2 <= m) {
+            dot2(n, alpha, x, A + ix(i, 0, n), n, y + i);
+            i += 2;
+        }
+        if (i < m) y[i] += alpha * dot1(n, A + ix(i, 0, n), x);
     } else {
         /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y */
         const double *a0p = NULL;
