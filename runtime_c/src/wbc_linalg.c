@@ -22,6 +22,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 /* ---- helpers ------------------------------------------------------------------------- */
@@ -221,6 +222,44 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
     c[3] += alpha * (s3 + t3);
 }
 
+/* c_r += alpha x . y_r for the two rows y_r = y + r ld (k entries each): dot1's two chains per row
+ * (the same sums as two dot1 calls), x loaded once for both. */
+static void dot2(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
+                 double *restrict c)
+{
+    const double *restrict y0 = y, *restrict y1 = y + ld;
+    double s0 = 0.0, s1 = 0.0, t0 = 0.0, t1 = 0.0;
+    int p;
+#ifdef WBC_V2D
+    {
+        wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0};
+        for (p = 0; p + 2 <= k; p += 2) {
+            const wbc_v2d xv = v2_load(x + p);
+            v0 += xv * v2_load(y0 + p);
+            v1 += xv * v2_load(y1 + p);
+        }
+        s0 = v2_lane(v0, 0);
+        t0 = v2_lane(v0, 1);
+        s1 = v2_lane(v1, 0);
+        t1 = v2_lane(v1, 1);
+    }
+#else
+    for (p = 0; p + 2 <= k; p += 2) {
+        const double xp = x[p], xq = x[p + 1];
+        s0 += xp * y0[p];
+        t0 += xq * y0[p + 1];
+        s1 += xp * y1[p];
+        t1 += xq * y1[p + 1];
+    }
+#endif
+    if (p < k) {
+        s0 += x[p] * y0[p];
+        s1 += x[p] * y1[p];
+    }
+    c[0] += alpha * (s0 + t0);
+    c[1] += alpha * (s1 + t1);
+}
+
 /* s[r] = x . y_r for the four rows y_r = y + r ld (len entries), eight chains in SLP pairs. */
 static void dots4(int len, const double *restrict x, const double *restrict y, int ld,
                   double *restrict s)
@@ -306,43 +345,54 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
                  y3 = cnt > 3 ? a1[3] : 0.0;
     int j;
-#ifdef WBC_V2D
-    if (cnt == 4) { /* the same sums on two-lane vectors: each B pair loaded once for both rows */
-        const wbc_v2d X0 = {x0, x0}, X1 = {x1, x1}, X2 = {x2, x2}, X3 = {x3, x3};
-        const wbc_v2d Y0 = {y0, y0}, Y1 = {y1, y1}, Y2 = {y2, y2}, Y3 = {y3, y3};
-#define V2ROWS(STORE0, STORE1)                                                                 \
-        for (j = 0; j + 2 <= n; j += 2) {                                                      \
-            const wbc_v2d p0 = v2_load(b0 + j), p1 = v2_load(b1 + j), p2 = v2_load(b2 + j),   \
-                          p3 = v2_load(b3 + j);                                                \
-            const wbc_v2d r = (X0 * p0 + X1 * p1) + (X2 * p2 + X3 * p3);                       \
-            const wbc_v2d q = (Y0 * p0 + Y1 * p1) + (Y2 * p2 + Y3 * p3);                       \
-            v2_store(c0 + j, STORE0);                                                          \
-            v2_store(c1 + j, STORE1);                                                          \
-        }
-        if (set) {
-            V2ROWS(r, q)
-        } else {
-            V2ROWS(v2_load(c0 + j) + r, v2_load(c1 + j) + q)
-        }
-#undef V2ROWS
-        if (j < n) {
-            const double r = (x0 * b0[j] + x1 * b1[j]) + (x2 * b2[j] + x3 * b3[j]);
-            const double q = (y0 * b0[j] + y1 * b1[j]) + (y2 * b2[j] + y3 * b3[j]);
-            if (set) {
-                c0[j] = r;
-                c1[j] = q;
-            } else {
-                c0[j] += r;
-                c1[j] += q;
-            }
-        }
-        return;
-    }
-#endif
 #define T4(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + (v##2 * b2[j] + v##3 * b3[j]))
 #define T3(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + v##2 * b2[j])
 #define T2(v, j) (v##0 * b0[j] + v##1 * b1[j])
 #define T1(v, j) (v##0 * b0[j])
+#ifdef WBC_V2D
+    { /* the same sums on two-lane vectors: each B pair loaded once for both rows */
+        const wbc_v2d X0 = {x0, x0}, X1 = {x1, x1}, X2 = {x2, x2}, X3 = {x3, x3};
+        const wbc_v2d Y0 = {y0, y0}, Y1 = {y1, y1}, Y2 = {y2, y2}, Y3 = {y3, y3};
+#define V4(V) ((V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j)) +                              \
+               (V##2 * v2_load(b2 + j) + V##3 * v2_load(b3 + j)))
+#define V3(V) ((V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j)) + V##2 * v2_load(b2 + j))
+#define V2(V) (V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j))
+#define V1(V) (V##0 * v2_load(b0 + j))
+#define V2ROWS(VE, TE)                                                                         \
+        if (set) {                                                                             \
+            for (j = 0; j + 2 <= n; j += 2) {                                                  \
+                const wbc_v2d r = VE(X), q = VE(Y);                                            \
+                v2_store(c0 + j, r);                                                           \
+                v2_store(c1 + j, q);                                                           \
+            }                                                                                  \
+            if (j < n) {                                                                       \
+                c0[j] = TE(x, j);                                                              \
+                c1[j] = TE(y, j);                                                              \
+            }                                                                                  \
+        } else {                                                                               \
+            for (j = 0; j + 2 <= n; j += 2) {                                                  \
+                const wbc_v2d r = VE(X), q = VE(Y);                                            \
+                v2_store(c0 + j, v2_load(c0 + j) + r);                                         \
+                v2_store(c1 + j, v2_load(c1 + j) + q);                                         \
+            }                                                                                  \
+            if (j < n) {                                                                       \
+                c0[j] += TE(x, j);                                                             \
+                c1[j] += TE(y, j);                                                             \
+            }                                                                                  \
+        }
+        switch (cnt) {
+        case 4: V2ROWS(V4, T4) break;
+        case 3: V2ROWS(V3, T3) break;
+        case 2: V2ROWS(V2, T2) break;
+        default: V2ROWS(V1, T1) break;
+        }
+#undef V2ROWS
+#undef V4
+#undef V3
+#undef V2
+#undef V1
+    }
+#else
     switch (cnt * 2 + (set ? 1 : 0)) {
     case 9: ROWS2_LOOP(=, T4, T4) break;
     case 8: ROWS2_LOOP(+=, T4, T4) break;
@@ -353,6 +403,7 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     case 3: ROWS2_LOOP(=, T1, T1) break;
     default: ROWS2_LOOP(+=, T1, T1) break;
     }
+#endif
 #undef T4
 #undef T3
 #undef T2
@@ -365,32 +416,46 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
  * op(A)_ip in either row four at a time (a row of zeros in A costs nothing). set: C = the product
  * (C never read), else C += it.
  */
+#define GEMM_CHUNK 32 /* p compacted per pass of gemm_nn (bounded stack) */
 static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, int la,
                     const double *B, double *C, int set)
 {
     int i, j, p;
+    const size_t st = (size_t)sa;
     for (i = 0; i + 2 <= m; i += 2) {
         double *c0 = C + ix(i, 0, n), *c1 = c0 + n;
         const double *ap = A + (size_t)i * (size_t)la, *aq = A + (size_t)(i + 1) * (size_t)la;
-        double av[4], aw[4];
-        const double *bv[4];
-        int cnt = 0, first = set;
-        for (p = 0; p < k; ++p) {
-            const double a = alpha * ap[(size_t)p * (size_t)sa], b = alpha * aq[(size_t)p * (size_t)sa];
-            /* branch-free compaction: the slot is kept only when a or b is nonzero */
-            av[cnt] = a;
-            aw[cnt] = b;
-            bv[cnt] = B + ix(p, 0, n);
-            cnt += (a != 0.0) | (b != 0.0);
-            if (cnt == 4) {
-                axpy2rows(n, 4, av, aw, bv, c0, c1, first);
-                cnt = 0;
-                first = 0;
+        double av[GEMM_CHUNK + 4], aw[GEMM_CHUNK + 4];
+        const double *bv[GEMM_CHUNK + 4];
+        int cnt = 0, first = set, g, q, ng = 0;
+        for (p = 0; p < k;) {
+            /* compact a chunk of p, branch-free: the slot is kept only when alpha a or alpha b is
+             * nonzero (tested on the bits: +-0 have none but the sign); then its groups of four, and
+             * at the end the last partial group */
+            const int pe = k - p > GEMM_CHUNK ? p + GEMM_CHUNK : k;
+            for (; p < pe; ++p) {
+                const double a = alpha * ap[(size_t)p * st], b = alpha * aq[(size_t)p * st];
+                uint64_t ua, ub;
+                memcpy(&ua, &a, sizeof ua);
+                memcpy(&ub, &b, sizeof ub);
+                av[cnt] = a;
+                aw[cnt] = b;
+                bv[cnt] = B + ix(p, 0, n);
+                cnt += ((ua | ub) << 1) != 0;
             }
+            for (g = 0; cnt - g >= 4 || (p == k && g < cnt); g += 4) {
+                axpy2rows(n, cnt - g < 4 ? cnt - g : 4, av + g, aw + g, bv + g, c0, c1, first);
+                first = 0;
+                ++ng;
+            }
+            for (q = 0; g + q < cnt; ++q) { /* the partial group moves to the front */
+                av[q] = av[g + q];
+                aw[q] = aw[g + q];
+                bv[q] = bv[g + q];
+            }
+            cnt = cnt > g ? cnt - g : 0;
         }
-        if (cnt > 0) {
-            axpy2rows(n, cnt, av, aw, bv, c0, c1, first);
-        } else if (first) {
+        if (ng == 0 && first) {
             for (j = 0; j < n; ++j) c0[j] = c1[j] = 0.0;
         }
     }
@@ -461,7 +526,11 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
             if (transA == WBC_NOTRANS) {
                 const double *ai = A + ix(i, 0, k);
                 for (j = 0; j + 4 <= n; j += 4) dot4(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
-                for (; j < n; ++j) ci[j] += alpha * dot1(k, ai, B + ix(j, 0, k));
+                if (j + 2 <= n) {
+                    dot2(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
+                    j += 2;
+                }
+                if (j < n) ci[j] += alpha * dot1(k, ai, B + ix(j, 0, k));
             } else {
                 for (j = 0; j < n; ++j) {
                     const double *bj = B + ix(j, 0, k);
@@ -519,7 +588,11 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     if (trans == WBC_NOTRANS) {
         /* y_i += alpha A_i: x, four rows per pass over x (dot4) */
         for (i = 0; i + 4 <= m; i += 4) dot4(n, alpha, x, A + ix(i, 0, n), n, y + i);
-        for (; i < m; ++i) y[i] += alpha * dot1(n, A + ix(i, 0, n), x);
+        if (i + 2 <= m) {
+            dot2(n, alpha, x, A + ix(i, 0, n), n, y + i);
+            i += 2;
+        }
+        if (i < m) y[i] += alpha * dot1(n, A + ix(i, 0, n), x);
     } else {
         /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y */
         const double *a0p = NULL;
@@ -1051,6 +1124,8 @@ int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
 
 /* ---- SPD inverse by the reverse-order factor ---------------------------------------- */
 
+#define SPD_LIST 64 /* factor rows k <= SPD_LIST keep their nonzero list on the stack */
+
 int wbc_spd_inverse_rev(int n, double *A, double *work)
 {
     int i, j, k, p, c;
@@ -1066,8 +1141,9 @@ int wbc_spd_inverse_rev(int n, double *A, double *work)
     for (k = 0; k < n; ++k) dorig[k] = A[ix(k, k, n)];
 
     /* A = L' L, L lower, from the last row up: row k of L is row k of the updated A over its
-     * pivot, then the leading block loses L_k:' L_k: on the nonzero positions of row k only (the
-     * list in work[0..c), as doubles) */
+     * pivot, then the leading block loses L_k:' L_k: on the nonzero positions of row k only: their
+     * list and values compacted on the stack (k <= SPD_LIST), else the list in work[0..c) as
+     * doubles; the same updates in the same order either way */
     for (k = n - 1; k >= 0; --k) {
         double *lk = A + ix(k, 0, n);
         const double d = lk[k];
@@ -1076,6 +1152,23 @@ int wbc_spd_inverse_rev(int n, double *A, double *work)
             return WBC_LINALG_NOT_POSITIVE_DEFINITE;
         lk[k] = sqrt(d);
         inv = 1.0 / lk[k];
+        if (k <= SPD_LIST) {
+            int idx[SPD_LIST];
+            double lv[SPD_LIST];
+            for (i = 0, c = 0; i < k; ++i) {
+                if (lk[i] != 0.0) {
+                    lk[i] *= inv;
+                    lv[c] = lk[i];
+                    idx[c++] = i;
+                }
+            }
+            for (p = 0; p < c; ++p) {
+                double *ai = A + ix(idx[p], 0, n);
+                const double f = lv[p];
+                for (j = 0; j <= p; ++j) ai[idx[j]] -= f * lv[j];
+            }
+            continue;
+        }
         for (i = 0, c = 0; i < k; ++i) {
             if (lk[i] != 0.0) {
                 lk[i] *= inv;
