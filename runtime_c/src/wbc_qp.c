@@ -60,7 +60,7 @@ typedef struct {
 typedef struct {
     int n, m;
     qp_header *hdr;
-    double *Lh;      /* (n x n) Cholesky factor of H, lower, row-major */
+    double *Lh;      /* (n x n) Cholesky factor L of H by columns: Lh[p n + r] = L_rp, r >= p */
     double *dinv;    /* (n) 1 / Lh_ii */
     double *v;       /* (n) L^-1 g */
     double *MW;      /* (n x n) rows m_c of the working set, in W order */
@@ -385,29 +385,67 @@ static int is_equality(const wbc_qp_problem *p, int c)
     return lo == hi;
 }
 
+/* y := L^-1 y for y zero above entry j0: forward substitution by columns (contiguous axpys). */
+static void fwd_subst(const qp_ws *w, double *y, int j0)
+{
+    const int n = w->n;
+    const size_t nn = (size_t)n;
+    const double *d = w->dinv;
+    int j = j0;
+    /* four columns per pass: their 4 x 4 triangle, then the rows below take the four axpys in
+     * column order in registers (the same roundings as one column at a time) */
+    for (; j + 4 <= n; j += 4) {
+        const double *c0 = w->Lh + (size_t)j * nn, *c1 = c0 + nn, *c2 = c1 + nn, *c3 = c2 + nn;
+        const double y0 = y[j] * d[j];
+        const double y1 = (y[j + 1] - c0[j + 1] * y0) * d[j + 1];
+        const double y2 = ((y[j + 2] - c0[j + 2] * y0) - c1[j + 2] * y1) * d[j + 2];
+        const double y3 = (((y[j + 3] - c0[j + 3] * y0) - c1[j + 3] * y1) - c2[j + 3] * y2) * d[j + 3];
+        int r = j + 4;
+        y[j] = y0;
+        y[j + 1] = y1;
+        y[j + 2] = y2;
+        y[j + 3] = y3;
+#ifdef WBC_V2D
+        {
+            const wbc_v2d s0 = {y0, y0}, s1 = {y1, y1}, s2 = {y2, y2}, s3 = {y3, y3};
+            for (; r + 2 <= n; r += 2) {
+                const wbc_v2d t = (((v2_load(y + r) - v2_load(c0 + r) * s0) - v2_load(c1 + r) * s1) -
+                                   v2_load(c2 + r) * s2) - v2_load(c3 + r) * s3;
+                memcpy(y + r, &t, sizeof t);
+            }
+        }
+#endif
+        for (; r < n; ++r) {
+            y[r] = (((y[r] - c0[r] * y0) - c1[r] * y1) - c2[r] * y2) - c3[r] * y3;
+        }
+    }
+    for (; j < n; ++j) {
+        const double yj = y[j] * w->dinv[j];
+        y[j] = yj;
+        axpy(y + j + 1, w->Lh + (size_t)j * nn + (size_t)(j + 1), -yj, n - j - 1);
+    }
+}
+
 /* out = L^-1 (s a_c). */
 static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, double *out)
 {
     const int n = w->n;
-    const double *Lh = w->Lh;
     int i, j0;
     if (c < p->m) {
         const double *a = p->A + (size_t)c * (size_t)n;
-        double sg = (double)s;
+        const double sg = (double)s;
         for (i = 0; i < n; ++i) {
-            out[i] = (sg * a[i] - dot(Lh + (size_t)i * (size_t)n, out, i)) * w->dinv[i];
+            out[i] = sg * a[i];
         }
+        fwd_subst(w, out, 0);
         return;
     }
     j0 = c - p->m;
-    for (i = 0; i < j0; ++i) {
+    for (i = 0; i < n; ++i) {
         out[i] = 0.0;
     }
-    out[j0] = (double)s * w->dinv[j0];
-    for (i = j0 + 1; i < n; ++i) {
-        const double *Li = Lh + (size_t)i * (size_t)n;
-        out[i] = -dot(Li + j0, out + j0, i - j0) * w->dinv[i];
-    }
+    out[j0] = (double)s;
+    fwd_subst(w, out, j0);
 }
 
 /*
@@ -433,11 +471,9 @@ static int form_x(qp_ws *w, int have_u)
             axpy(u, mr, lk, n);
         }
     }
-    for (i = n - 1; i >= 0; --i) {
-        const double *Li = w->Lh + (size_t)i * (size_t)n;
-        const double xv = -u[i] * w->dinv[i];
-        x[i] = xv;
-        axpy(u, Li, xv, i);
+    for (i = n - 1; i >= 0; --i) { /* L'x = -u by rows of L' (columns of L): contiguous dots */
+        const double *Ui = w->Lh + (size_t)i * (size_t)n + (size_t)(i + 1);
+        x[i] = -(u[i] + dot(Ui, x + i + 1, n - 1 - i)) * w->dinv[i];
     }
     return all_finite(x, (size_t)n);
 }
@@ -612,11 +648,10 @@ static int polish(qp_ws *w, const wbc_qp_problem *p, double ptol)
         const double *mr = w->MW + (size_t)k * (size_t)n;
         axpy(u, mr, r[k], n);
     }
-    for (i = n - 1; i >= 0; --i) {
-        const double *Li = w->Lh + (size_t)i * (size_t)n;
-        const double dx = u[i] * w->dinv[i];
-        x[i] += dx;
-        axpy(u, Li, -dx, i);
+    for (i = n - 1; i >= 0; --i) { /* u := L^-T u in place, x += u */
+        const double *Ui = w->Lh + (size_t)i * (size_t)n + (size_t)(i + 1);
+        u[i] = (u[i] - dot(Ui, u + i + 1, n - 1 - i)) * w->dinv[i];
+        x[i] += u[i];
     }
     after = w_residual(w, p, NULL);
     if (!(after < worst)) {
@@ -835,76 +870,125 @@ static int check_problem(const wbc_qp_problem *p)
     return WBC_QP_OPTIMAL;
 }
 
-/* H = L L' from the lower triangle of H: left-looking by columns, so that the entries of column j
- * are independent dot products of rows of L (four rows per pass, each row summed in two halves);
- * the row-by-row form chains every entry on its left neighbour (latency bound). */
-static int cholesky(qp_ws *w, const double *H)
+#ifdef WBC_V2D
+/* Rows r .. r + 2 nv - 1 of column j of the factor: Uj[i] = (H_ij - sum_{p<j} L_ip L_jp) dj, the sum
+ * in p order in registers (nv two-row lanes; nv and diag are constants after inlining). With diag,
+ * row j is in the first lane pair: its value is the pivot, checked, and gives dj (*dj out). */
+static inline int chol_rows(double *Uj, const double *U, const double *H, size_t nn, int j, int r,
+                            int nv, int diag, double *dj, double *dinv)
 {
-    const int n = w->n;
-    const size_t nn = (size_t)n;
-    double *L = w->Lh;
-    int i, j, p;
-    for (j = 0; j < n; ++j) {
-        double *Lj = L + (size_t)j * nn;
+    wbc_v2d a[4] = {{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}};
+    const double *c = U + (size_t)r;
+    const double *h = H + (size_t)r * nn + (size_t)j;
+    double sq = 0.0;
+    wbc_v2d d;
+    int p, q;
+    for (p = 0; p < j; ++p, c += nn) {
+        const wbc_v2d b = {c[j - r], c[j - r]};
+        for (q = 0; q < nv; ++q) {
+            a[q] += v2_load(c + 2 * q) * b;
+        }
+    }
+    for (q = 0; q < nv; ++q) {
+        const wbc_v2d hq = {h[(size_t)(2 * q) * nn], h[(size_t)(2 * q + 1) * nn]};
+        a[q] = hq - a[q];
+    }
+    if (diag) {
         const double hjj = H[(size_t)j * nn + (size_t)j];
-        const double piv = hjj - dot(Lj, Lj, j);
-        double dj;
+        const double piv = v2_lane(a[0], j - r);
         if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > 0.0) || !(piv < INFINITY)) {
             return WBC_QP_NOT_POSITIVE_DEFINITE;
         }
-        Lj[j] = sqrt(piv);
-        dj = 1.0 / Lj[j];
-        w->dinv[j] = dj;
-        for (i = j + 1; i + 4 <= n; i += 4) {
-            double *L0 = L + (size_t)i * nn, *L1 = L0 + nn, *L2 = L1 + nn, *L3 = L2 + nn;
-            double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0, b0 = 0.0, b1 = 0.0, b2 = 0.0, b3 = 0.0;
-#ifdef WBC_V2D
-            {
-                wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0}, v2 = {0.0, 0.0}, v3 = {0.0, 0.0}; /* (a_r, b_r) */
-                for (p = 0; p + 2 <= j; p += 2) {
-                    const wbc_v2d xy = v2_load(Lj + p);
-                    v0 += v2_load(L0 + p) * xy;
-                    v1 += v2_load(L1 + p) * xy;
-                    v2 += v2_load(L2 + p) * xy;
-                    v3 += v2_load(L3 + p) * xy;
-                }
-                a0 = v2_lane(v0, 0);
-                b0 = v2_lane(v0, 1);
-                a1 = v2_lane(v1, 0);
-                b1 = v2_lane(v1, 1);
-                a2 = v2_lane(v2, 0);
-                b2 = v2_lane(v2, 1);
-                a3 = v2_lane(v3, 0);
-                b3 = v2_lane(v3, 1);
-            }
-#else
-            for (p = 0; p + 2 <= j; p += 2) {
-                const double x = Lj[p], y = Lj[p + 1];
-                a0 += L0[p] * x;
-                b0 += L0[p + 1] * y;
-                a1 += L1[p] * x;
-                b1 += L1[p + 1] * y;
-                a2 += L2[p] * x;
-                b2 += L2[p + 1] * y;
-                a3 += L3[p] * x;
-                b3 += L3[p + 1] * y;
-            }
+        sq = sqrt(piv);
+        *dj = 1.0 / sq;
+        dinv[j] = *dj;
+    }
+    d[0] = *dj;
+    d[1] = *dj;
+    for (q = 0; q < nv; ++q) {
+        const wbc_v2d y = a[q] * d;
+        memcpy(Uj + r + 2 * q, &y, sizeof y);
+    }
+    if (diag) {
+        Uj[j] = sq;
+    }
+    return WBC_QP_OPTIMAL;
+}
 #endif
-            if (p < j) {
-                const double x = Lj[p];
-                a0 += L0[p] * x;
-                a1 += L1[p] * x;
-                a2 += L2[p] * x;
-                a3 += L3[p] * x;
-            }
-            L0[j] = (H[(size_t)i * nn + (size_t)j] - (a0 + b0)) * dj;
-            L1[j] = (H[(size_t)(i + 1) * nn + (size_t)j] - (a1 + b1)) * dj;
-            L2[j] = (H[(size_t)(i + 2) * nn + (size_t)j] - (a2 + b2)) * dj;
-            L3[j] = (H[(size_t)(i + 3) * nn + (size_t)j] - (a3 + b3)) * dj;
+
+/* Column j of the factor (below) one row at a time: the portable path, and column 0 of the other. */
+static int chol_col(qp_ws *w, const double *H, int j)
+{
+    const size_t nn = (size_t)w->n;
+    double *U = w->Lh, *Uj = U + (size_t)j * nn;
+    const double hjj = H[(size_t)j * nn + (size_t)j];
+    double piv, dj;
+    int r, p;
+    for (r = j; r < w->n; ++r) {
+        double a = 0.0;
+        for (p = 0; p < j; ++p) {
+            a += U[(size_t)p * nn + (size_t)r] * U[(size_t)p * nn + (size_t)j];
         }
-        for (; i < n; ++i) {
-            double *Li = L + (size_t)i * nn;
-            Li[j] = (H[(size_t)i * nn + (size_t)j] - dot(Li, Lj, j)) * dj;
+        Uj[r] = H[(size_t)r * nn + (size_t)j] - a;
+    }
+    piv = Uj[j];
+    if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > 0.0) || !(piv < INFINITY)) {
+        return WBC_QP_NOT_POSITIVE_DEFINITE;
+    }
+    Uj[j] = sqrt(piv);
+    dj = 1.0 / Uj[j];
+    w->dinv[j] = dj;
+    for (r = j + 1; r < w->n; ++r) {
+        Uj[r] *= dj;
+    }
+    return WBC_QP_OPTIMAL;
+}
+
+/* H = L L' from the lower triangle of H, L stored by columns (Lh[p n + r] = L_rp, r >= p): column j
+ * is (H_rj - sum_{p<j} L_rp L_jp) / L_jj for the rows r >= j, a gemv over the contiguous columns
+ * p < j, each entry summed in p order. The two-lane path takes up to eight rows per pass in
+ * registers (two per lane pair, no horizontal sums); when n - j is odd its passes start one row
+ * above the diagonal (an unused slot of the upper triangle), so that the rows go in pairs. The
+ * first pass holds the diagonal and checks the pivot before it stores. */
+static int cholesky(qp_ws *w, const double *H)
+{
+    const int n = w->n;
+    int j = 0, st;
+#ifdef WBC_V2D
+    if (n >= 2) {
+        const size_t nn = (size_t)n;
+        double *U = w->Lh;
+        st = chol_col(w, H, 0);
+        if (st != WBC_QP_OPTIMAL) {
+            return st;
+        }
+        for (j = 1; j < n; ++j) {
+            double *Uj = U + (size_t)j * nn;
+            const unsigned rows = (unsigned)(n - j) + ((unsigned)(n - j) & 1u); /* even, from r0 */
+            const int r0 = n - (int)rows;
+            const unsigned first = rows - 8u * ((rows - 1u) / 8u); /* 2, 4, 6 or 8 rows */
+            double dj = 1.0;
+            int r;
+            switch (first) {
+            case 2: st = chol_rows(Uj, U, H, nn, j, r0, 1, 1, &dj, w->dinv); break;
+            case 4: st = chol_rows(Uj, U, H, nn, j, r0, 2, 1, &dj, w->dinv); break;
+            case 6: st = chol_rows(Uj, U, H, nn, j, r0, 3, 1, &dj, w->dinv); break;
+            default: st = chol_rows(Uj, U, H, nn, j, r0, 4, 1, &dj, w->dinv); break;
+            }
+            if (st != WBC_QP_OPTIMAL) {
+                return st;
+            }
+            for (r = r0 + (int)first; r < n; r += 8) {
+                (void)chol_rows(Uj, U, H, nn, j, r, 4, 0, &dj, w->dinv);
+            }
+        }
+        return WBC_QP_OPTIMAL;
+    }
+#endif
+    for (; j < n; ++j) {
+        st = chol_col(w, H, j);
+        if (st != WBC_QP_OPTIMAL) {
+            return st;
         }
     }
     return WBC_QP_OPTIMAL;
@@ -1142,9 +1226,8 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
     if (status != WBC_QP_OPTIMAL) {
         goto fail_reset;
     }
-    for (i = 0; i < n; ++i) {
-        w.v[i] = (problem->g[i] - dot(w.Lh + (size_t)i * (size_t)n, w.v, i)) * w.dinv[i];
-    }
+    memcpy(w.v, problem->g, sizeof(double) * (size_t)n);
+    fwd_subst(&w, w.v, 0);
     if (!all_finite(w.v, (size_t)n)) {
         status = WBC_QP_NUMERICAL_ERROR;
         goto fail_reset;
