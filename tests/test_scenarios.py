@@ -67,4 +67,4 @@ def test_bench_tick_smoke(capsys):
     assert tick.main(["towr_isir", "--ticks", "50", "--python-ticks", "3", "--runs", "2"]) == 0
     out = capsys.readouterr().out
     assert "C tick total" in out and "Python reference" in out and "speed-up" in out
-    assert "worst state" in out and "targets: median <= 40 us:" in out and "QP failures in the C run: 0" in out
+    assert "worst state" in out and "median <= 40 us:" in out and "QP failures in the C run: 0" in out

@@ -99,7 +99,7 @@ def main(argv: list[str]) -> int:
     print(f"  worst state = max over the states of the fastest of the {runs} runs; max = raw, with the OS's "
           f"preemptions (see the kernel's)")
     verdict = lambda ok: "met" if ok else "MISSED"
-    print(f"  targets: median <= 40 us: {verdict(med <= 40)} ({med:.1f}); max <= 150 us: worst state "
+    print(f"  targets (set for towr_isir_arm under 3-level P-HQP): median <= 40 us: {verdict(med <= 40)} ({med:.1f}); max <= 150 us: worst state "
           f"{verdict(worst <= 150)} ({worst:.1f}), raw {verdict(raw <= 150)} ({raw:.1f}); >= 100x: "
           f"{verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures in the C run: {failures}")
     return 0
