@@ -160,7 +160,8 @@ typedef struct {
     double contact_forces[3 * WBC_MAX_CONTACTS]; /* (3nc) F_c implied by tau */
 } wbc_tick_info;
 
-/* Pointers into the work buffer of the intermediate results of the last tick (for tests). */
+/* Pointers into the work buffer of the intermediate results of the last tick (for tests).
+ * wbc_tick_views_get also forms Jbar_c, N_c and N_pre there (the tick itself keeps Jbar_c' only). */
 typedef struct {
     double *Minv;     /* (n x n) row-major */
     double *Lc;       /* (k x k) */

@@ -840,18 +840,7 @@ static int check_problem(const wbc_qp_problem *p)
     if (fast) {
         return WBC_QP_OPTIMAL;
     }
-    {
-        /* exactly symmetric: one pass without a branch per entry */
-        int asym = 0;
-        for (i = 0; i < n; ++i) {
-            for (j = 0; j < i; ++j) {
-                asym |= p->H[(size_t)i * nn + (size_t)j] != p->H[(size_t)j * nn + (size_t)i];
-            }
-        }
-        if (!asym) {
-            return WBC_QP_OPTIMAL;
-        }
-    }
+    /* the fast test failed on a finite H: some H_ij != H_ji; within tolerance? */
     for (i = 0; i < n; ++i) {
         const double hii = fabs(p->H[(size_t)i * nn + (size_t)i]);
         for (j = 0; j < i; ++j) {

@@ -115,7 +115,7 @@ typedef struct {
     unsigned char *qpw;  /* ntask QP work buffers of qp_bytes */
     size_t qp_bytes;
     double *Minv, *Jc, *Jcdv, *h, *Rb, *JG, *Jrel, *fJ, *Jh;
-    double *Lc, *Jbar, *JbcT, *Nc, *hc, *Cp, *Jct, *JcMt, *JbB;
+    double *Lc, *Jbar, *JbcT, *Nc, *hc, *Jbh, *Cp, *Jct, *JcMt, *JbB;
     double *J, *Jdv, *xdd, *tauim, *Jp, *Lam, *JbarT, *hpre, *hb, *Npre;
     double *tauind, *Gamma, *W, *Wt, *JpM, *JcM, *X, *XYt, *XW, *YW;
     double *P, *PS, *PSp, *U, *V, *QRc, *tauqr;
@@ -186,6 +186,7 @@ static void make_layout(const wbc_config *c, unsigned char *base, layout *lay)
     lay->Jbar = carve(base, &off, n * k);
     lay->Nc = carve(base, &off, nn);
     lay->hc = carve(base, &off, k);
+    lay->Jbh = carve(base, &off, k);
     lay->J = carve(base, &off, mt * n);
     lay->Jdv = carve(base, &off, mt);
     lay->xdd = carve(base, &off, mt);
@@ -282,6 +283,17 @@ static void form_nc(const wbc_config *c, layout *w)
     }
 }
 
+/* dst (r x c, row-major) from src (r x c, column-major). */
+static void from_colmajor(int r, int c, const double *src, double *dst)
+{
+    int i, j;
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j < c; ++j) {
+            dst[i * c + j] = src[j * r + i];
+        }
+    }
+}
+
 int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_tick_views *vw)
 {
     layout lay;
@@ -321,12 +333,7 @@ int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_ti
     {
         const int n = c->nv, k = 3 * c->nc;
         const size_t nn = (size_t)n * (size_t)n;
-        int i, j;
-        for (i = 0; i < n; ++i) {
-            for (j = 0; j < k; ++j) {
-                lay.Jbar[i * k + j] = lay.JbcT[j * n + i];
-            }
-        }
+        from_colmajor(n, k, lay.JbcT, lay.Jbar);
         form_nc(c, &lay);
         /* N_pre,0 = N_c, N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t */
         memcpy(lay.Npre, lay.Nc, sizeof(double) * nn);
@@ -344,17 +351,6 @@ int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_ti
 }
 
 /* ---- small helpers ----------------------------------------------------------------------- */
-
-/* dst (r x c, row-major) from src (r x c, column-major). */
-static void from_colmajor(int r, int c, const double *src, double *dst)
-{
-    int i, j;
-    for (i = 0; i < r; ++i) {
-        for (j = 0; j < c; ++j) {
-            dst[i * c + j] = src[j * r + i];
-        }
-    }
-}
 
 static void mat3_mul_nt(const double *A, const double *B, double *C) /* C = A B' */
 {
@@ -562,14 +558,7 @@ static int contact_dynamics(const wbc_config *c, layout *w)
     /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
     wbc_matmul(k, n, n, w->Jc, w->Minv, w->JcM);
     /* Lc^-1 = Jc (Jc Minv)': rows of Jc (their zeros skipped) against the rows of (Jc Minv)' */
-    {
-        int i, j;
-        for (i = 0; i < k; ++i) {
-            for (j = 0; j < n; ++j) {
-                w->JcMt[j * k + i] = w->JcM[i * n + j];
-            }
-        }
-    }
+    from_colmajor(n, k, w->JcM, w->JcMt);
     wbc_matmul(k, n, k, w->Jc, w->JcMt, w->Lc);
     if (wbc_chol(k, w->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, w->Lc, w->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
@@ -577,7 +566,8 @@ static int contact_dynamics(const wbc_config *c, layout *w)
     /* Jbar_c' = (JcM' Lc)' = Lc JcM (Lc symmetric), kept transposed (long rows); Jbar_c itself and
      * N_c = 1 - Jbar_c Jc are formed only on request (form_nc, wbc_tick_views_get) */
     wbc_matmul(k, k, n, w->Lc, w->JcM, w->JbcT);
-    wbc_matvec(k, n, w->JbcT, w->h, w->hc);
+    wbc_matvec(k, n, w->JbcT, w->h, w->Jbh); /* Jbar_c' h, kept for prioritize */
+    memcpy(w->hc, w->Jbh, sizeof(double) * (size_t)k);
     wbc_gemv(WBC_NOTRANS, k, k, -1.0, w->Lc, w->Jcdv, 1.0, w->hc);
     return WBC_TICK_OK;
 }
@@ -770,10 +760,8 @@ static int prioritize(const wbc_config *c, layout *w)
     int t, i, j;
     /* a1 = Minv Nc' h + Jbar_c Jc_dot_v, Nc' h = h - Jc' (Jbar_c' h) */
     {
-        double y[3 * WBC_MAX_CONTACTS];
-        wbc_matvec(k, n, w->JbcT, w->h, y);
         memcpy(u, w->h, sizeof(double) * (size_t)n);
-        wbc_gemv(WBC_TRANS, k, n, -1.0, w->Jc, y, 1.0, u);
+        wbc_gemv(WBC_TRANS, k, n, -1.0, w->Jc, w->Jbh, 1.0, u);
         wbc_matvec(n, n, w->Minv, u, a1);
         wbc_matvec_t_acc(k, n, w->JbcT, w->Jcdv, a1);
     }
@@ -785,11 +773,7 @@ static int prioritize(const wbc_config *c, layout *w)
         /* J_pre = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s = J - C [Jc; J_pre,<t], C = J [Jbar_c'; Jbar'_<t]'
          * = J JbB (the zeros of J skipped); JbB gains the columns Jbar'_(t-1)' */
         if (t == 0) {
-            for (i = 0; i < k; ++i) {
-                for (j = 0; j < n; ++j) {
-                    w->JbB[j * k + i] = w->JbcT[i * n + j];
-                }
-            }
+            from_colmajor(n, k, w->JbcT, w->JbB);
         } else {
             const int q0 = w->row0[t - 1], ld0 = k + q0, ld = k + r0;
             for (j = n - 1; j >= 0; --j) { /* widen the rows in place, the last one first */
@@ -1140,13 +1124,8 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
          * of D' are its columns, and a joint without a contact path (an arm) has a unit column in D
          * (W S'), whose zeros are skipped; then transposed back */
         double *AqT = w->Acon;
-        int j;
         wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, na, n + k, 1.0, w->D, w->XYt, 0.0, AqT);
-        for (i = 0; i < n + k; ++i) {
-            for (j = 0; j < na; ++j) {
-                w->Aq[i * na + j] = AqT[j * (n + k) + i];
-            }
-        }
+        from_colmajor(n + k, na, AqT, w->Aq);
         memcpy(Bc0, w->hc, sizeof(double) * (size_t)k);
         wbc_matvec_acc(k, n, w->JbcT, w->Gamma, Bc0);
         for (i = 0; i < n; ++i) {
@@ -1521,11 +1500,7 @@ static int hierarchical(const wbc_config *c, const wbc_kernel_outputs *K, const 
         w->Hs[i] = 0.0;
     }
     constraint_maps(c, w);
-    for (i = 0; i < na; ++i) {
-        for (j = 0; j < n; ++j) {
-            w->Wt[j * na + i] = w->W[i * n + j];
-        }
-    }
+    from_colmajor(n, na, w->W, w->Wt);
     /* D = W N_pre' S' (3.31) of the first level: N_pre = N_c, and W N_c' = W - (W Jc') Jbar' = W since
      * every projector has P Jc' = 0 (Q_2' Jc' = 0, N_c' Jc' = 0, N_c Minv Jc' = 0): D = W S' */
     for (i = 0; i < na; ++i) {
