@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .smooth import quintic_ramp
+from .terrain import BASE_HALF_LENGTH, WHEEL_X   # the robot's base box and wheel base
 
 _SQUAT_CACHE: dict = {}
 
@@ -56,8 +57,6 @@ def squat_height_table(robot_name: str, depths=np.linspace(0.0, 0.065, 14)) -> t
 
 SQUAT_MARGIN = 0.015      # m of clearance kept between the base top and an obstacle's underside
 SQUAT_LEAD = 1.0          # m of CoM travel over which the squat is entered / left (quintic in x)
-BASE_HALF_LENGTH = 0.38   # the base box spans x +-0.38 around the base origin (robots/towr_isir)
-WHEEL_X = 0.455           # wheel centres at x_b +-0.455 at the stand posture
 
 
 def squat_profile(robot_name: str, terrain, base_top: float):

@@ -43,9 +43,6 @@ def failed_checks(m: dict, thresholds: dict) -> list[str]:
         elif key == "wheel_contact_fraction":
             if val is None or val < limit:
                 out.append(f"wheel_contact_fraction {val} < {limit}")
-        elif key == "qp_failures":
-            if val is None or val > limit:
-                out.append(f"qp_failures {val} > {limit}")
         else:
             vals = val if isinstance(val, list) else [val]
             if any(x is None or x > limit for x in vals):

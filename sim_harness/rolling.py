@@ -35,7 +35,7 @@ class RollingController:
         if impl == "c":
             from .wbc_library import GeneratedMotion, GeneratedTick
             self.tick = GeneratedTick(robot, kind, profile=profile)
-            self.motion = GeneratedMotion(robot)
+            self.motion = GeneratedMotion(robot, lib=self.tick.lib, cm=self.tick.cm)
             self.cm = self.tick.cm
         else:
             from .reference import ReferenceController
@@ -43,7 +43,6 @@ class RollingController:
             self.cm = self.tick.cm
             self.motion = None
         self.actuated_joints = list(self.cm.actuated)
-        self.last_motion: dict | None = None
 
     def motion_reference(self, ref: dict) -> MR.MotionRef:
         return MR.MotionRef(com_vel=np.asarray(ref["com_vel"])[:2], com_acc=np.asarray(ref["com_acc"])[:2],
@@ -69,10 +68,8 @@ class RollingController:
         out = dict(ref)
         out.update(com_vel=np.array(Y[0:3]), com_acc=np.array(Yd[0:3]), com_ang_acc=np.array(Yd[3:6]),
                    wheel_pos=np.array(gen["wheel_pos_next"]), wheel_vel=np.array(gen["wheel_vel"]),
-                   wheel_acc=np.array(gen["wheel_acc"]), height=float(ref["height"]),
-                   height_vel=float(ref["height_vel"]), base_omega=np.zeros(3))
-        # (4.30) holds x, y only (the profile's z gains are 0); the scenario's x, y position is the target
-        out["com_pos"] = np.asarray(ref["com_pos"], float)
+                   wheel_acc=np.array(gen["wheel_acc"]), base_omega=np.zeros(3))
+        # com_pos, height, height_vel: the scenario's (4.30 holds x, y only: the profile's z gains are 0)
         return out
 
     def step(self, q, v, ref, t=0.0):
@@ -82,7 +79,6 @@ class RollingController:
         tref = self.tick_reference(ref, gen)
         tau, info = self.tick.step(q, v, tref, t)
         info = dict(info or {})
-        self.last_motion = gen
         info["motion_us"] = (t1 - t0) * 1e6
         if info.get("tick_us") is not None:
             info["tick_us"] = float(info["tick_us"]) + info["motion_us"]

@@ -72,7 +72,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     scn = scenarios.get(scenario) if isinstance(scenario, str) else scenario
     seconds = scn.seconds if seconds is None else float(seconds)
     if robot is None:
-        robot = MujocoRobot(scn.robot, terrain=scn.terrain) if scn.terrain is not None else MujocoRobot(scn.robot)
+        robot = MujocoRobot(scn.robot, terrain=scn.terrain)
     robot.reset("stand")
     scn.start(robot)
     substeps = max(1, int(round(scn.period / robot.dt)))
@@ -92,7 +92,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "tick_us": np.zeros(n_ticks), "step_wall_us": np.zeros(n_ticks), "clipped": np.zeros(n_ticks, int),
         "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
         "com_rel_z": np.zeros(n_ticks), "com_rel_z_ref": np.full(n_ticks, np.nan),
-        "heading": np.zeros((n_ticks, 3)), "flat": np.ones(n_ticks, bool),
+        "heading": np.tile([np.cos(scn.yaw0), np.sin(scn.yaw0), 0.0], (n_ticks, 1)),
+        "flat": np.ones(n_ticks, bool),
     }
     fell, fell_time, k_end = False, None, n_ticks
     wall0 = time.perf_counter()
@@ -121,7 +122,6 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         L["com_rel_z"][k] = scenarios.com_rel(robot)[2]
         if "height" in ref:
             L["com_rel_z_ref"][k] = float(ref["height"])
-        L["heading"][k] = [np.cos(scn.yaw0), np.sin(scn.yaw0), 0.0]
         if scn.terrain is not None:
             L["flat"][k] = bool(scn.terrain.flat(float(ref["com_pos"][0])))
         st = info.get("qp_status")

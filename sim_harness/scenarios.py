@@ -72,10 +72,6 @@ class SpeedTrip:
         self.segments = segs
         self.t_end = t
 
-    @property
-    def t3(self) -> float:
-        return self.t_end
-
     def __call__(self, t: float) -> tuple[float, float, float]:
         v = 0.0
         t_prev, x_prev = None, 0.0
@@ -205,7 +201,7 @@ def _rough(name: str, seed, generator: str, controller: str, description: str, s
     base_top = float(spec["nominal"]["base_height"]) + 0.1     # base box half height 0.1
     trip = SpeedTrip(t0=1.0, distance=float(t.length), v_fast=speed, ta=1.0, slow_zones=planner.slow_zones(t),
                      v_slow=planner.SLOW_SPEED, ta_change=planner.SPEED_CHANGE_S)
-    return Scenario(name, "towr_isir", trip.t3 + 1.0, controller, description=description, trip=trip,
+    return Scenario(name, "towr_isir", trip.t_end + 1.0, controller, description=description, trip=trip,
                     pushes=list(pushes), height_profile=planner.squat_profile("towr_isir", t, base_top),
                     generator=generator, terrain=t, seed=seed, thresholds="ch4")
 

@@ -235,11 +235,6 @@ class Terrain:
             z = max(z, hf.top(x, y))
         return z
 
-    def heights(self, x, y) -> np.ndarray:
-        """height() over arrays (broadcast)."""
-        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
-        return np.vectorize(self.height)(x, y) if x.size else np.zeros(x.shape)
-
     def flat(self, x: float) -> bool:
         """The CoM forward position x is on a flat, level stretch at least flat_margin from any feature."""
         m = self.flat_margin
@@ -294,7 +289,6 @@ def _squat_need(t: Terrain, z: dict) -> dict:
         for x in (lo, hi):
             rigid = max(rigid, 0.5 * (hf + hr) + (x - xb) * (hf - hr) / (2 * WHEEL_X))
     return {"base_lift_level": float(level - z["ground_z"]), "base_lift_rigid": float(rigid - z["ground_z"]),
-            "ground_lift": float(level - z["ground_z"]),
             "required_squat_m": float(BASE_TOP_NOMINAL + rigid - z["ground_z"] - z["clearance_z_rel"])}
 
 
@@ -379,16 +373,15 @@ def _stone_field(prefix, rng, seed, x0, x1, z0, slope, rise_lo, rise_hi) -> tupl
     return boxes, info
 
 
-def _bar(prefix, x, ground_z, clearance, posts_ground_z=None) -> tuple[list[Box], dict]:
+def _bar(prefix, x, ground_z, clearance) -> tuple[list[Box], dict]:
     """Door-like horizontal bar: 5 cm x 5 cm section along y over |y| <= 0.725, underside `clearance`
     above ground_z, on two posts at |y| = POST_Y (outside the track)."""
-    gz = ground_z if posts_ground_z is None else posts_ground_z
     under = ground_z + clearance
     hb = 0.025
     boxes = [Box(f"{prefix}_bar", (x, 0.0, under + hb), (hb, POST_Y + hb, hb), 0.0, "terrain_obstacle", "obstacle")]
     for s, side in ((1, "l"), (-1, "r")):
-        boxes.append(Box(f"{prefix}_post_{side}", (x, s * POST_Y, (gz + under) / 2),
-                         (hb, hb, (under - gz) / 2), 0.0, "terrain_obstacle", "obstacle"))
+        boxes.append(Box(f"{prefix}_post_{side}", (x, s * POST_Y, (ground_z + under) / 2),
+                         (hb, hb, (under - ground_z) / 2), 0.0, "terrain_obstacle", "obstacle"))
     info = {"name": prefix, "x_start": x - hb, "x_end": x + hb, "clearance_z_rel": clearance,
             "underside_z": under, "ground_z": ground_z,
             "required_squat_m": None}

@@ -178,19 +178,14 @@ def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = No
     if scenario is not None:
         from . import scenarios
         try:
-            try:
-                scn = scenarios.get(str(scenario), seed=seed)
-            except TypeError:
-                scn = scenarios.get(str(scenario))
+            scn = scenarios.get(str(scenario), seed=seed)
         except (KeyError, ValueError):
             scn = None
     t = None
     if terrain_name:
         t = terrain_mod.build(terrain_name, seed)
-    elif scn is not None and getattr(scn, "terrain", None) is not None:
+    elif scn is not None and scn.terrain is not None:
         t = scn.terrain
-        if isinstance(t, str):
-            t = terrain_mod.build(t, seed)
     elif scenario in terrain_mod.NAMES:
         t = terrain_mod.build(str(scenario), seed)
     robot = robot or (getattr(scn, "robot", None) if scn is not None else None) or meta.get("robot") or "towr_isir"

@@ -14,7 +14,8 @@ import time
 import numpy as np
 
 from . import reference as R
-from .ctick import CONTROLLERS, PD, PROJECTORS, Info, Reference, Settings, CTick
+from .ctick import (CONTROLLERS, GENERATORS, PD, PROJECTORS, Config, CTick, Info, MotionOutput,
+                    MotionReference, Reference, Settings)
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -30,7 +31,6 @@ class GeneratedTick:
     """``profile``: a robot.toml [gain_profiles.NAME], compiled as ``<robot>_wbc_config_NAME``."""
 
     def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None):
-        from .ctick import Config
         self.robot = robot
         self.cm = R.load_control_model(robot, profile)
         self.lib = ct.CDLL(build_library(robot))
@@ -77,13 +77,13 @@ class GeneratedMotion:
 
     ``generate(q, v, ref, generator)`` with ref a sim_harness.motion_reference.MotionRef returns a dict:
     upsilon, upsilon_dot (n + 6), wheel_vel, wheel_acc, wheel_pos_next (n_w), com_rel, com_rel_vel (3),
-    residual_vel, residual_acc, status, message."""
+    residual_vel, residual_acc, status, message. ``lib``, ``cm``: an already loaded library and control
+    model of the robot (a GeneratedTick's), else loaded here."""
 
-    def __init__(self, robot: str):
-        from .ctick import MotionOutput, MotionReference
+    def __init__(self, robot: str, lib: ct.CDLL | None = None, cm: R.ControlModel | None = None):
         self.robot = robot
-        self.cm = R.load_control_model(robot)
-        self.lib = ct.CDLL(build_library(robot))
+        self.cm = cm if cm is not None else R.load_control_model(robot)
+        self.lib = lib if lib is not None else ct.CDLL(build_library(robot))
         self.fn = getattr(self.lib, f"{robot}_wbc_motion")
         self.fn.restype = ct.c_int
         self.fn.argtypes = [PD, PD, ct.POINTER(MotionReference), ct.c_int, ct.c_void_p, ct.c_size_t,
@@ -96,7 +96,6 @@ class GeneratedMotion:
         self._Ref, self._Out = MotionReference, MotionOutput
 
     def generate(self, q, v, ref, generator: str = "wholebody") -> dict:
-        from .ctick import GENERATORS
         n, nw = self.cm.n, len(self.cm.wheel_v)
         r = self._Ref()
         r.com_vel = (ct.c_double * 2)(*np.asarray(ref.com_vel, float)[:2])

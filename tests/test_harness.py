@@ -85,7 +85,7 @@ def test_state_mapping_vs_pinocchio(robot):
 @pytest.mark.parametrize("name", scenarios.names())
 def test_references_smooth_and_consistent(name):
     scn = scenarios.get(name)
-    r = MujocoRobot(scn.robot, terrain=scn.terrain) if scn.terrain is not None else MujocoRobot(scn.robot)
+    r = MujocoRobot(scn.robot, terrain=scn.terrain)
     scn.start(r)
     h = 1e-5
     ts = np.concatenate([np.linspace(0.0, scn.seconds, 2001)[1:-1],

@@ -362,21 +362,25 @@ def tree_mass_like(rng, sizes=(6, 4, 4, 4, 4, 6)):
     return arr(a)
 
 
+def check_spd_inverse_rev(lib, a):
+    """wbc_spd_inverse_rev(a) = numpy's inverse (only the lower triangle read), symmetric."""
+    n = a.shape[0]
+    cond = np.linalg.cond(a)
+    x = a.copy()
+    x[np.triu_indices(n, 1)] = np.nan  # only the lower triangle is read
+    work = arr(np.full(n * n, np.nan))
+    assert lib.wbc_spd_inverse_rev(n, P(x), P(work)) == OK
+    assert np.array_equal(x, x.T)
+    assert rel(x, np.linalg.inv(a)) < 1e-15 * cond * n + 1e-13, (n, cond)
+
+
 def test_spd_inverse_rev(lib):
     rng = np.random.default_rng(11)
     cases = [spd(rng, int(rng.integers(1, 41)), 10.0 ** rng.uniform(0, 8)) for _ in range(40)]
     cases += [tree_mass_like(rng) for _ in range(10)]
     cases += [tree_mass_like(rng, (6, 3)), tree_mass_like(rng, (1,)), arr(np.diag([4.0, 0.5, 2.0]))]
     for a in cases:
-        n = a.shape[0]
-        cond = np.linalg.cond(a)
-        x = a.copy()
-        x[np.triu_indices(n, 1)] = np.nan  # only the lower triangle is read
-        work = arr(np.full(n * n, np.nan))
-        assert lib.wbc_spd_inverse_rev(n, P(x), P(work)) == OK
-        ref = np.linalg.inv(a)
-        assert np.array_equal(x, x.T)
-        assert rel(x, ref) < 1e-15 * cond * n + 1e-13, (n, cond)
+        check_spd_inverse_rev(lib, a)
     # not positive definite, singular, NaN, sizes, aliasing
     w = arr(np.zeros(16))
     for bad in (np.array([[1.0, 2.0], [2.0, 1.0]]), np.zeros((2, 2)), np.array([[1.0, 1.0], [1.0, 1.0]])):
@@ -392,21 +396,14 @@ def test_spd_inverse_rev(lib):
     assert lib.wbc_spd_inverse_rev(2, P(w), P(w)) == ALIASED
 
 
-
 def test_spd_inverse_rev_long_rows(lib):
     """Rows past the stack list of the factor (k > 64: the list kept in work) give the same inverse."""
     rng = np.random.default_rng(12)
     cases = [spd(rng, n, 1e4) for n in (64, 65, 66, 90)]
     cases += [tree_mass_like(rng, (6, 70, 3)), tree_mass_like(rng, (6, 30, 40))]
     for a in cases:
-        n = a.shape[0]
-        cond = np.linalg.cond(a)
-        x = a.copy()
-        x[np.triu_indices(n, 1)] = np.nan
-        work = arr(np.full(n * n, np.nan))
-        assert lib.wbc_spd_inverse_rev(n, P(x), P(work)) == OK
-        assert np.array_equal(x, x.T)
-        assert rel(x, np.linalg.inv(a)) < 1e-15 * cond * n + 1e-13, (n, cond)
+        check_spd_inverse_rev(lib, a)
+
 
 def test_trsm(lib):
     rng = np.random.default_rng(8)

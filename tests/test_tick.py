@@ -29,9 +29,11 @@ def control_model(robot):
     return _CMS[robot]
 
 
-def controller(robot, kind, projector="qr"):
+def controller(robot, kind, projector="qr", cm=None):
+    """The reference controller on ``cm`` (default: the robot's cached control model)."""
+    cm = control_model(robot) if cm is None else cm
     rc = R.ReferenceController.__new__(R.ReferenceController)
-    rc.cm, rc.kind, rc.projector, rc.actuated_joints = control_model(robot), kind, projector, control_model(robot).actuated
+    rc.cm, rc.kind, rc.projector, rc.actuated_joints = cm, kind, projector, cm.actuated
     return rc
 
 
@@ -192,8 +194,7 @@ def test_rough_terrain_profile_matches_reference(lib, kind):
     feed-forward — C tick = Python reference to 1e-8 (own impedances, indirect sum, Gamma, tau)."""
     cm = R.load_control_model("towr_isir", "rough_terrain")
     assert cm.control.gains["rel_height_kp"][0] > 0 and cm.control.gains["level_z_kp"][0] > 0
-    rc = R.ReferenceController.__new__(R.ReferenceController)
-    rc.cm, rc.kind, rc.projector, rc.actuated_joints = cm, kind, "qr", cm.actuated
+    rc = controller("towr_isir", kind, cm=cm)
     c = CTick(cm, kind, lib=lib)
     for seed in range(4):
         q, v, meas, ref = tick_input(cm, seed, calm=True)
@@ -227,8 +228,7 @@ def test_actuated_joint_order_is_a_relabelling(lib, kind):
                              q_lower=base.q_lower[perm], q_upper=base.q_upper[perm],
                              v_max=base.v_max[perm], tau_max=base.tau_max[perm])
     rc0 = controller("towr_isir_arm", kind)
-    rc = controller("towr_isir_arm", kind)
-    rc.cm, rc.actuated_joints = cm, cm.actuated
+    rc = controller("towr_isir_arm", kind, cm=cm)
     c = CTick(cm, kind, lib=lib)
     for seed in range(3):
         q, v, meas, ref = tick_input(cm, seed, calm=True)
