@@ -22,7 +22,7 @@ SANFLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-san
 FUZZ_SECONDS ?= 20
 
 SRC   := $(wildcard src/*.c)
-HDR   := $(wildcard include/*.h)
+HDR   := $(wildcard include/*.h src/*.h)
 OBJ   := $(patsubst src/%.c,build/obj/%.o,$(SRC))
 TESTS := tests/test_qp_c.c
 

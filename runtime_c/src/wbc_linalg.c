@@ -19,6 +19,7 @@
 #pragma GCC optimize("unroll-loops")
 #endif
 #include "wbc_linalg.h"
+#include "wbc_v2d.h"
 
 #include <float.h>
 #include <math.h>
@@ -148,25 +149,7 @@ static double dot1(int k, const double *restrict x, const double *restrict y)
     return s0 + s1;
 }
 
-/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
- * lane 0 / lane 1 are the even / odd chains of the scalar code, so the sums are the same. */
-#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
-#define WBC_V2D 1
-typedef double wbc_v2d __attribute__((vector_size(16)));
-static wbc_v2d v2_load(const double *p)
-{
-    wbc_v2d v;
-    memcpy(&v, p, sizeof v);
-    return v;
-}
-static void v2_store(double *p, wbc_v2d v) { memcpy(p, &v, sizeof v); }
-static double v2_lane(wbc_v2d v, int l)
-{
-    double d[2];
-    memcpy(d, &v, sizeof d);
-    return d[l];
-}
-#endif
+/* Two-lane double vectors: wbc_v2d.h (WBC_V2D, v2_load, v2_store, v2_lane). */
 
 /* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each); every row summed in two
  * halves (even / odd p), eight independent chains (two-lane vectors where available). */

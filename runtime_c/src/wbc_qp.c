@@ -29,6 +29,7 @@
 #pragma GCC optimize("unroll-loops")
 #endif
 #include "wbc_qp.h"
+#include "wbc_v2d.h"
 
 /* Relative size below which a coefficient of a dual ray is rounding noise (cannot block a step). */
 #define RAY_NOISE 1e-9
@@ -191,24 +192,7 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
 
 /* ---- small dense kernels ------------------------------------------------------------- */
 
-/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
- * lane 0 / lane 1 are the even / odd chains of the scalar code, so the sums are the same. */
-#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
-#define WBC_V2D 1
-typedef double wbc_v2d __attribute__((vector_size(16)));
-static wbc_v2d v2_load(const double *p)
-{
-    wbc_v2d v;
-    memcpy(&v, p, sizeof v);
-    return v;
-}
-static double v2_lane(wbc_v2d v, int l)
-{
-    double d[2];
-    memcpy(d, &v, sizeof d);
-    return d[l];
-}
-#endif
+/* Two-lane double vectors: wbc_v2d.h (WBC_V2D, v2_load, v2_store, v2_lane). */
 
 
 static inline double dot(const double *a, const double *b, int n)

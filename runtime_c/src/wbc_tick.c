@@ -17,6 +17,7 @@
 #pragma GCC optimize("unroll-loops")
 #endif
 #include "wbc_tick.h"
+#include "wbc_v2d.h"
 
 #include <float.h>
 #include <math.h>
@@ -1232,19 +1233,7 @@ static int constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, con
     return WBC_TICK_OK;
 }
 
-/* Two-lane double vectors (GCC / clang vector extension) where the target has them (SSE2, AArch64):
- * each lane is one entry of the scalar code, so the results are the same. */
-#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
-#define WBC_V2D 1
-typedef double wbc_v2d __attribute__((vector_size(16)));
-static wbc_v2d v2_load(const double *p)
-{
-    wbc_v2d v;
-    memcpy(&v, p, sizeof v);
-    return v;
-}
-static void v2_store(double *p, wbc_v2d v) { memcpy(p, &v, sizeof v); }
-#endif
+/* Two-lane double vectors: wbc_v2d.h (WBC_V2D, v2_load, v2_store, v2_lane). */
 
 /* The rows r of H = A' B (lower triangle and, where a pair of columns crosses it, one entry above,
  * overwritten by the mirror) over rows i0 .. i0 + CM - 1 of A and B (CM <= 8): each entry the sum over
