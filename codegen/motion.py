@@ -45,10 +45,9 @@ import numpy as np
 
 from . import centroidal as cen
 from . import dynamics as dyn
-from . import spatial as sp
 from .contacts import contact_jdot_v, contact_stack
 from .kernels import Kernel, to_sx
-from .tick_kernels import without_subtrees
+from .tick_kernels import quadruped_centroidal, wheel_rel_jacobian
 
 OUTPUTS = ("Omega", "b_vel", "b_acc", "C_wheel", "d_vel", "d_acc", "A_wheel", "b_wheel_vel", "b_wheel_acc",
            "com_rel", "com_rel_vel")
@@ -94,17 +93,11 @@ def build_motion_kernel(model, name, spec, control) -> Kernel:
     zero = np.zeros(n)
 
     # centroidal map of the quadruped bodies (the tick's J_G, (2.44), (3.2)-(3.3))
-    exclude = [j for t in control.tasks if t.type == "centroidal" for j in t.exclude]
-    quad = without_subtrees(model, exclude) if exclude else model
-    lq = dyn.placements(quad, qs)
-    Mq, Icq = dyn.crba(quad, qs, lq)
-    A = cen.to_centroid(lq[0], Icq[0], Mq[0:6, :])
-    _, dA_v = cen.leg_momentum_rate(quad, qs, vs, list(zero), set(), local=lq)   # Table 4.1(b): ¹X_Gᵀ B = Ȧ_G v
-    I_G = cen.centroidal_inertia(quad, qs, lq[0], Icq[0])
-    mass = float(Icq[0][0])
-    I_inv = sp.inverse3(I_G[3:6, 3:6])
-    J_G = to_sx(np.vstack([A[0:3, :] * (1.0 / mass), I_inv @ A[3:6, :]]))
-    JG_dot_v = to_sx(np.concatenate([dA_v[0:3] * (1.0 / mass), I_inv @ dA_v[3:6]]))
+    qc = quadruped_centroidal(model, control, qs)
+    quad = qc.model
+    _, dA_v = cen.leg_momentum_rate(quad, qs, vs, list(zero), set(), local=qc.local)   # Table 4.1(b): ¹X_Gᵀ B = Ȧ_G v
+    J_G = to_sx(qc.J_G())
+    JG_dot_v = to_sx(qc.rate(dA_v))
     p_G = to_sx(cen.com(quad, qs))
     pG_dot = ca.mtimes(J_G[0:3, :], vcol)
 
@@ -118,9 +111,7 @@ def build_motion_kernel(model, name, spec, control) -> Kernel:
     for c in spec.contacts:
         if c.type != "wheel":
             continue
-        Jw = dyn.frame_jacobian(model, qs, model.frame(c.frame))[0:3, :].copy()
-        Jw[:, 0:6] = 0.0
-        row = to_sx(R_np.T @ Jw)[0, :]                    # S_x J̃_w (base frame x)
+        row = to_sx(wheel_rel_jacobian(model, qs, R_np, model.frame(c.frame)))[0, :]   # S_x J̃_w (base frame x)
         Jx.append(row)
         Jx_dot_v.append(contact_jdot_v(q, v, ca.mtimes(row, vcol)))
 

@@ -55,6 +55,46 @@ def without_subtrees(model: RobotModel, joints) -> RobotModel:
     return dataclasses.replace(model, bodies=bodies)
 
 
+@dataclasses.dataclass
+class QuadrupedCentroidal:
+    """The centroidal quantities of the quadruped bodies (M_quad of (3.3): the centroidal task's
+    excluded subtrees massless): model, link placements, the root's composite inertia, A_G rows (2.44),
+    I_G, mass, Ī_G⁻¹."""
+    model: RobotModel
+    local: list
+    Ic0: object
+    A: np.ndarray
+    I_G: np.ndarray
+    mass: float
+    I_inv: np.ndarray
+
+    def J_G(self) -> np.ndarray:
+        """(3.2): [A_G,lin / m ; Ī_G⁻¹ A_G,ang]."""
+        return np.vstack([self.A[0:3, :] * (1.0 / self.mass), self.I_inv @ self.A[3:6, :]])
+
+    def rate(self, dA_v) -> np.ndarray:
+        """The same scaling of a momentum-rate bias Ȧ_G v."""
+        return np.concatenate([dA_v[0:3] * (1.0 / self.mass), self.I_inv @ dA_v[3:6]])
+
+
+def quadruped_centroidal(model: RobotModel, control, qs) -> QuadrupedCentroidal:
+    exclude = [j for t in control.tasks if t.type == "centroidal" for j in t.exclude]
+    quad = without_subtrees(model, exclude) if exclude else model
+    lq = dyn.placements(quad, qs)
+    Mq, Icq = dyn.crba(quad, qs, lq)
+    A = cen.to_centroid(lq[0], Icq[0], Mq[0:6, :])
+    I_G = cen.centroidal_inertia(quad, qs, lq[0], Icq[0])
+    return QuadrupedCentroidal(quad, lq, Icq[0], A, I_G, float(Icq[0][0]), sp.inverse3(I_G[3:6, 3:6]))
+
+
+def wheel_rel_jacobian(model: RobotModel, qs, R_b, frame) -> np.ndarray:
+    """J̃_w = R_bᵀ (J_w,lin with the base columns zeroed): the wheel-centre velocity relative to the
+    base, in the base frame ((3.8), (4.20))."""
+    Jw = dyn.frame_jacobian(model, qs, frame)[0:3, :].copy()
+    Jw[:, 0:6] = 0.0
+    return R_b.T @ Jw
+
+
 def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
     q = ca.SX.sym("q", model.nq)
     v = ca.SX.sym("v", model.nv)
@@ -74,22 +114,14 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
         frame = model.frame(c.frame)
         oMf = dyn.frame_placement_world(model, dyn.world_placements(model, qs), frame)
         rel.append(to_sx(R_b.T @ (oMf[1] - p_b)))
-        Jw = dyn.frame_jacobian(model, qs, frame)[0:3, :].copy()
-        Jw[:, 0:6] = 0.0
-        J_rel.append(to_sx(R_b.T @ Jw))
+        J_rel.append(to_sx(wheel_rel_jacobian(model, qs, R_b, frame)))
 
-    exclude = [j for t in control.tasks if t.type == "centroidal" for j in t.exclude]
-    quad = without_subtrees(model, exclude) if exclude else model
-    lq = dyn.placements(quad, qs)
-    Mq, Icq = dyn.crba(quad, qs, lq)
-    A = cen.to_centroid(lq[0], Icq[0], Mq[0:6, :])
+    qc = quadruped_centroidal(model, control, qs)
+    quad, lq, A, mass = qc.model, qc.local, qc.A, qc.mass
     Cq = dyn.rnea(quad, qs, vs, zero, gravity=None, local=lq)
-    dA_v = cen.to_centroid(lq[0], Icq[0], Cq[0:6].reshape(6, 1))[:, 0]
-    I_G = cen.centroidal_inertia(quad, qs, lq[0], Icq[0])
-    mass = float(Icq[0][0])
-    I_inv = sp.inverse3(I_G[3:6, 3:6])
-    J_G = np.vstack([A[0:3, :] * (1.0 / mass), I_inv @ A[3:6, :]])
-    JG_dot_v = np.concatenate([dA_v[0:3] * (1.0 / mass), I_inv @ dA_v[3:6]])
+    dA_v = cen.to_centroid(lq[0], qc.Ic0, Cq[0:6].reshape(6, 1))[:, 0]
+    J_G = qc.J_G()
+    JG_dot_v = qc.rate(dA_v)
     com = cen.com(quad, qs)
     com_vel_k = np.concatenate([(A[0:3, :] @ np.array(vs, dtype=object)) * (1.0 / mass),
                                 A[3:6, :] @ np.array(vs, dtype=object)])
