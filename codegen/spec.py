@@ -229,17 +229,22 @@ def load_control(spec: RobotSpec) -> ControlSpec:
         tasks.append(TaskSpec(_get(path, t, f"{where}.name", str), ttype, level, weight, frame, tuple(exclude)))
     if not tasks:
         raise WbcgenError(path, "tasks", "no [[tasks]]: the controller needs at least one")
+    def gain(table, key, default, where):
+        """One gain of a [gains]-like table: known, of its size, >= 0."""
+        if key not in GAIN_SIZES:
+            raise WbcgenError(path, f"{where}.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
+        x = _vector(path, table, key, GAIN_SIZES[key], default, where)
+        if any(e < 0 for e in x):
+            raise WbcgenError(path, f"{where}.{key}", "gains must be >= 0")
+        return np.array(x)
+
     gains_raw = raw.get("gains", {})
     gains = {}
     for key, size in GAIN_SIZES.items():
         default = None if key.startswith(("com_", "wheel_")) else [0.0] * size
-        g = _vector(path, gains_raw, key, size, default if size > 1 else (default[0] if default else None), "gains")
-        if any(x < 0 for x in g):
-            raise WbcgenError(path, f"gains.{key}", "gains must be >= 0")
-        gains[key] = np.array(g)
+        gains[key] = gain(gains_raw, key, default if size > 1 else (default[0] if default else None), "gains")
     for key in gains_raw:
-        if key not in GAIN_SIZES:
-            raise WbcgenError(path, f"gains.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
+        gain(gains_raw, key, None, "gains")         # an unknown key is an error
     profiles = []
     profiles_raw = raw.get("gain_profiles", {})
     if not isinstance(profiles_raw, dict):
@@ -251,13 +256,8 @@ def load_control(spec: RobotSpec) -> ControlSpec:
         if not (pname.isidentifier() and pname.isascii()) or pname == "default":
             raise WbcgenError(path, where, "a profile name is an ASCII identifier other than 'default'")
         g = dict(gains)
-        for key, val in table.items():
-            if key not in GAIN_SIZES:
-                raise WbcgenError(path, f"{where}.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
-            x = _vector(path, table, key, GAIN_SIZES[key], None, where)
-            if any(e < 0 for e in x):
-                raise WbcgenError(path, f"{where}.{key}", "gains must be >= 0")
-            g[key] = np.array(x)
+        for key in table:
+            g[key] = gain(table, key, None, where)
         profiles.append((pname, g))
     limits = raw.get("limits", {})
     inf = float("inf")
