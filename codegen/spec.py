@@ -1,22 +1,64 @@
-"""robot.toml: what a URDF cannot say (frames to export, contacts, joint couplings, limits, nominal pose).
+"""robot.toml: what a URDF cannot say (frames to export, contacts, joint couplings, limits, nominal pose,
+the controller). The schema is strict: every table and key is listed below, and anything else — an
+unknown key, a wrong type, a number out of range, a name the URDF does not have, a structure the
+generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``WbcgenError``)::
 
-Schema (sections later issues extend are kept as raw tables in ``RobotSpec.raw``)::
+    [robot]          name (C identifier), urdf, mjcf, frames = [link or joint names]
+    [[contacts]]     name, type = "wheel" | "point", frame; wheel: radius, wheel_joint, axis; point: radius
+    [[couplings]]    joint, master, ratio      # q[joint] = ratio * q[master] (QuadISIR's parallelogram)
+    [limits]         friction, base_pos_min/max, base_rpy_min/max
+    [nominal]        base_height, com_height, whole_body_com_height, step_period; [nominal.q_stand] joint = angle
+    [manipulator]    joints, ee_frame, mount_link                    (documentation; names are checked)
+    [leg_design]     lambda, K, foot_sphere_radius                   (documentation)
+    [control]        period, regularization, damping, controller
+    [[tasks]]        name, type = "centroidal" | "wheels" | "frame", level, weight; frame (frame); exclude (centroidal)
+    [gains], [gain_profiles.NAME]   the keys of GAIN_SIZES
 
-    [robot]   name = "towr_isir"; urdf = "towr_isir.urdf"; mjcf = "towr_isir.xml"; frames = [...]
-    [[contacts]]  name, type = "wheel" | "point", frame, radius (wheel), wheel_joint (wheel), axis (wheel)
-    [[couplings]] joint, master, ratio      # q[joint] = ratio * q[master] (QuadISIR's parallelogram)
-
-Every error is one line naming the file, the field and the problem.
+``load_spec`` checks everything that needs no URDF (the control sections too, when [[tasks]] is there);
+``check_against_model`` checks the rest against the loaded URDF, before any kernel is generated.
 """
 from __future__ import annotations
 
+import math
 import os
-
-import numpy as np
+import re
 import tomllib
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .errors import WbcgenError
+from .names import c_identifier
+
+# The fixed sizes of the C runtime (runtime_c/include/wbc_tick.h); a larger robot cannot run there.
+WBC_MAX_NV, WBC_MAX_NA, WBC_MAX_CONTACTS, WBC_MAX_TASKS, WBC_MAX_FRAMES = 64, 64, 16, 16, 8
+MAX_BYTES = 1 << 20          # a robot.toml is a few kB; anything near this is not one
+NAME = re.compile(r"[A-Za-z0-9_.\-]{1,64}")   # contact and task names: short, printable, no spaces
+
+TOP_KEYS = ("robot", "contacts", "couplings", "limits", "nominal", "manipulator", "leg_design", "control",
+            "tasks", "gains", "gain_profiles")
+ROBOT_KEYS = ("name", "urdf", "mjcf", "frames")
+CONTACT_KEYS = {"wheel": ("name", "type", "frame", "radius", "wheel_joint", "axis"),
+                "point": ("name", "type", "frame", "radius")}   # a point's radius: the harness' foot sphere
+COUPLING_KEYS = ("joint", "master", "ratio")
+LIMITS_KEYS = ("friction", "base_pos_min", "base_pos_max", "base_rpy_min", "base_rpy_max")
+NOMINAL_KEYS = ("base_height", "com_height", "whole_body_com_height", "step_period", "q_stand")
+MANIPULATOR_KEYS = ("joints", "ee_frame", "mount_link")
+LEG_DESIGN_KEYS = ("lambda", "K", "foot_sphere_radius")
+CONTROL_KEYS = ("period", "regularization", "damping", "controller")
+CONTROLLERS = ("pinv", "pwqp", "phqp", "phwqp")          # wbc_controller of wbc_tick.h
+TASK_TYPES = ("centroidal", "wheels", "frame")
+TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
+             "wheels": ("name", "type", "level", "weight"),
+             "frame": ("name", "type", "level", "weight", "frame")}
+GAIN_SIZES = {"com_kp": 3, "com_kd": 3, "angmom_kd": 3, "wheel_kp": 1, "wheel_kd": 1, "base_rot_kp": 3,
+              "base_rot_kd": 3, "base_pos_kp": 3, "base_pos_kd": 3, "leg_kp": 3, "leg_kd": 3,
+              "arm_kp": 6, "arm_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1,
+              "rel_height_kp": 1, "rel_height_kd": 1, "level_z_kp": 1, "level_z_kd": 1}
+MAX_GAIN = 1e9               # far above any torque-controlled robot; larger products overflow the tick
+WEIGHT_RANGE = (1e-6, 1e6)   # weights are relative inside a level; further apart the lighter task is
+                             # below the (relative) regularization
+PERIOD_RANGE = (1e-6, 1.0)   # s; a shorter period underflows dt^2/2 in the constraint rows
 
 
 @dataclass(frozen=True)
@@ -46,76 +88,46 @@ class RobotSpec:
     contacts: tuple[Contact, ...]
     couplings: tuple[Coupling, ...]
     raw: dict = field(default_factory=dict, compare=False)
+    q_stand: dict = field(default_factory=dict, compare=False)   # [nominal.q_stand], joint -> angle
 
 
-def load_spec(path: str | os.PathLike) -> RobotSpec:
-    path = os.fspath(path)
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except FileNotFoundError:
-        raise WbcgenError(path, "file", "no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise WbcgenError(path, "toml", f"not valid TOML ({exc})") from None
-    here = os.path.dirname(os.path.abspath(path))
-    robot = _table(path, raw, "robot")
-    name = _get(path, robot, "robot.name", str)
-    urdf = os.path.join(here, _get(path, robot, "robot.urdf", str))
-    mjcf = robot.get("mjcf", "")
-    if not isinstance(mjcf, str):
-        raise WbcgenError(path, "robot.mjcf", "must be a string")
-    frames = robot.get("frames", [])
-    if not isinstance(frames, list) or not all(isinstance(f, str) for f in frames):
-        raise WbcgenError(path, "robot.frames", "must be a list of frame names")
-    contacts = []
-    for k, c in enumerate(_array(path, raw, "contacts")):
-        where = f"contacts[{k}]"
-        ctype = _get(path, c, f"{where}.type", str)
-        if ctype not in ("wheel", "point"):
-            raise WbcgenError(path, f"{where}.type", f"'{ctype}' is not 'wheel' or 'point'")
-        kw = dict(name=_get(path, c, f"{where}.name", str), type=ctype, frame=_get(path, c, f"{where}.frame", str))
-        if ctype == "wheel":
-            kw["radius"] = float(_get(path, c, f"{where}.radius", (int, float)))
-            if not kw["radius"] > 0:
-                raise WbcgenError(path, f"{where}.radius", "must be > 0")
-            kw["wheel_joint"] = _get(path, c, f"{where}.wheel_joint", str)
-            axis = c.get("axis", [0.0, 1.0, 0.0])
-            if (not isinstance(axis, list) or len(axis) != 3
-                    or not all(isinstance(x, (int, float)) for x in axis)):
-                raise WbcgenError(path, f"{where}.axis", "must be a list of 3 numbers")
-            kw["axis"] = tuple(float(x) for x in axis)
-        contacts.append(Contact(**kw))
-    couplings = []
-    for k, c in enumerate(_array(path, raw, "couplings")):
-        where = f"couplings[{k}]"
-        couplings.append(Coupling(_get(path, c, f"{where}.joint", str), _get(path, c, f"{where}.master", str),
-                                  float(_get(path, c, f"{where}.ratio", (int, float)))))
-    return RobotSpec(path=path, name=name, urdf=urdf, mjcf=os.path.join(here, mjcf) if mjcf else "",
-                     frames=tuple(frames), contacts=tuple(contacts), couplings=tuple(couplings), raw=raw)
+# ---- small checkers: each raises the one-line error -------------------------------------------
+
+def _show(x, limit: int = 40) -> str:
+    """A name as it may appear in a message: plain when harmless, else a short repr."""
+    s = str(x)
+    if NAME.fullmatch(s) and len(s) <= limit:
+        return s
+    r = repr(s)
+    return r if len(r) <= limit else r[:limit - 3] + "..."
 
 
-def check_against_model(spec: RobotSpec, model) -> None:
-    """Every frame and joint the spec names exists in the URDF."""
-    frame_names = {f.name for f in model.frames}
-    joint_names = {b.name for b in model.joints}
-    for f in spec.frames:
-        if f not in frame_names:
-            raise WbcgenError(spec.path, "robot.frames", f"no frame '{f}' in {os.path.basename(spec.urdf)}")
-    for k, c in enumerate(spec.contacts):
-        if c.frame not in frame_names:
-            raise WbcgenError(spec.path, f"contacts[{k}].frame", f"no frame '{c.frame}' in the URDF")
-        if c.type == "wheel" and c.wheel_joint not in joint_names:
-            raise WbcgenError(spec.path, f"contacts[{k}].wheel_joint", f"no moving joint '{c.wheel_joint}'")
-    for k, c in enumerate(spec.couplings):
-        for key in ("joint", "master"):
-            if getattr(c, key) not in joint_names:
-                raise WbcgenError(spec.path, f"couplings[{k}].{key}", f"no moving joint '{getattr(c, key)}'")
+def _q(x) -> str:
+    s = _show(x)
+    return s if s.startswith(("'", '"')) else f"'{s}'"
 
 
-def _table(path, raw, key) -> dict:
-    t = raw.get(key)
+def _type_name(val) -> str:
+    return {bool: "boolean", int: "integer", float: "number", str: "string", list: "list",
+            dict: "table"}.get(type(val), type(val).__name__)
+
+
+def _keys(path, table: dict, where: str, allowed) -> None:
+    """No key but the allowed ones (a typo is an error, not a silently ignored setting)."""
+    for k in table:
+        if k not in allowed:
+            raise WbcgenError(path, f"{where}.{_show(k)}" if where else _show(k),
+                              f"unknown key (known: {', '.join(allowed)})")
+
+
+def _table(path, raw, key, required=False) -> dict:
+    if key not in raw:
+        if required:
+            raise WbcgenError(path, key, f"missing table [{key}]")
+        return {}
+    t = raw[key]
     if not isinstance(t, dict):
-        raise WbcgenError(path, key, "missing table [" + key + "]")
+        raise WbcgenError(path, key, f"must be a table [{key}], not a {_type_name(t)}")
     return t
 
 
@@ -126,24 +138,323 @@ def _array(path, raw, key) -> list:
     return t
 
 
-def _get(path, table, dotted, types):
+def _get(path, table, dotted, types, default=None):
     key = dotted.rsplit(".", 1)[-1]
     if key not in table:
+        if default is not None:
+            return default
         raise WbcgenError(path, dotted, "missing")
     val = table[key]
     if not isinstance(val, types) or isinstance(val, bool):
-        raise WbcgenError(path, dotted, f"has the wrong type ({type(val).__name__})")
+        raise WbcgenError(path, dotted, f"has the wrong type ({_type_name(val)})")
     return val
 
 
-# ---- control section (issue 4): tasks, gains, limits, period -----------------------------------
+def _name(path, table, dotted) -> str:
+    """A non-empty string; what it names is checked against the URDF later."""
+    s = _get(path, table, dotted, str)
+    if not s:
+        raise WbcgenError(path, dotted, "must not be empty")
+    return s
 
-TASK_TYPES = ("centroidal", "wheels", "frame")
-GAIN_SIZES = {"com_kp": 3, "com_kd": 3, "angmom_kd": 3, "wheel_kp": 1, "wheel_kd": 1, "base_rot_kp": 3,
-              "base_rot_kd": 3, "base_pos_kp": 3, "base_pos_kd": 3, "leg_kp": 3, "leg_kd": 3,
-              "arm_kp": 6, "arm_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1,
-              "rel_height_kp": 1, "rel_height_kd": 1, "level_z_kp": 1, "level_z_kd": 1}
 
+def _names(path, table, dotted) -> tuple[str, ...]:
+    key = dotted.rsplit(".", 1)[-1]
+    val = table.get(key, [])
+    if not isinstance(val, list) or not all(isinstance(x, str) and x for x in val):
+        raise WbcgenError(path, dotted, "must be a list of names (non-empty strings)")
+    for k, x in enumerate(val):
+        if x in val[:k]:
+            raise WbcgenError(path, dotted, f"{_q(x)} is listed twice")
+    return tuple(val)
+
+
+def _number(path, dotted, x, gt=None, ge=None, le=None, what="") -> float:
+    """A finite number (not a boolean) within the given bounds."""
+    if not isinstance(x, (int, float)) or isinstance(x, bool):
+        raise WbcgenError(path, dotted, f"has the wrong type ({_type_name(x)}): must be a number")
+    x = float(x)
+    if not math.isfinite(x):
+        raise WbcgenError(path, dotted, f"must be a finite number{what}, not {x}")
+    if gt is not None and not x > gt:
+        raise WbcgenError(path, dotted, f"must be > {gt:g}{what}")
+    if ge is not None and not x >= ge:
+        raise WbcgenError(path, dotted, f"must be >= {ge:g}{what}")
+    if le is not None and not x <= le:
+        raise WbcgenError(path, dotted, f"must be <= {le:g}{what}")
+    return x
+
+
+def _vector(path, table, key, size, default=None, section="", finite=True):
+    """``size`` numbers (a bare number when size is 1); NaN never, infinities only if not ``finite``."""
+    where = f"{section}.{key}" if section else key
+    val = table.get(key, default)
+    if val is None:
+        raise WbcgenError(path, where, "missing")
+    vals = val if isinstance(val, list) else [val]
+    if len(vals) != size or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
+        raise WbcgenError(path, where, f"must be {size} number{'s' if size > 1 else ''}")
+    out = tuple(float(x) for x in vals)
+    if any(x != x for x in out):
+        raise WbcgenError(path, where, "must be a number, not NaN")
+    if finite and not all(math.isfinite(x) for x in out):
+        raise WbcgenError(path, where, "must be finite, not inf")
+    return out
+
+
+def _read(path: str) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_BYTES + 1)
+    except FileNotFoundError:
+        raise WbcgenError(path, "file", "no such file") from None
+    except IsADirectoryError:
+        raise WbcgenError(path, "file", "is a folder, not a robot.toml") from None
+    except (OSError, ValueError) as exc:
+        raise WbcgenError(path, "file", f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    if len(data) > MAX_BYTES:
+        raise WbcgenError(path, "file", f"larger than {MAX_BYTES} bytes: not a robot.toml")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise WbcgenError(path, "file", f"not UTF-8 text (byte {exc.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise WbcgenError(path, "toml", f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise WbcgenError(path, "toml", "nested too deeply") from None
+
+
+def _file(path, here, robot, key) -> str:
+    rel = _name(path, robot, f"robot.{key}")
+    full = os.path.join(here, rel)
+    if not os.path.isfile(full):
+        problem = "is a folder, not a file" if os.path.isdir(full) else "no such file"
+        raise WbcgenError(path, f"robot.{key}", f"{_q(rel)} {problem}")
+    return full
+
+
+# ---- load_spec -------------------------------------------------------------------------------
+
+def load_spec(path: str | os.PathLike) -> RobotSpec:
+    path = os.fspath(path)
+    raw = _read(path)
+    _keys(path, raw, "", TOP_KEYS)
+    here = os.path.dirname(os.path.abspath(path))
+    robot = _table(path, raw, "robot", required=True)
+    _keys(path, robot, "robot", ROBOT_KEYS)
+    name = _get(path, robot, "robot.name", str)
+    if c_identifier(name, "") != name:
+        raise WbcgenError(path, "robot.name", f"{_q(name)} is not a C identifier (letters, digits, single "
+                          f"underscores, a letter first, at most 48 characters), e.g. "
+                          f"'{c_identifier(name, 'robot')}'")
+    urdf = _file(path, here, robot, "urdf")
+    mjcf = _get(path, robot, "robot.mjcf", str, default="")    # the harness' model; codegen never opens it
+    mjcf = os.path.join(here, mjcf) if mjcf else ""
+    frames = _names(path, robot, "robot.frames")
+
+    contacts = []
+    for k, c in enumerate(_array(path, raw, "contacts")):
+        where = f"contacts[{k}]"
+        ctype = _get(path, c, f"{where}.type", str)
+        if ctype not in CONTACT_KEYS:
+            raise WbcgenError(path, f"{where}.type", f"{_q(ctype)} is not 'wheel' or 'point'")
+        _keys(path, c, where, CONTACT_KEYS[ctype])
+        kw = dict(name=_get(path, c, f"{where}.name", str), type=ctype, frame=_name(path, c, f"{where}.frame"))
+        if not NAME.fullmatch(kw["name"]):
+            raise WbcgenError(path, f"{where}.name", "a name is 1-64 letters, digits, '_', '.' or '-'")
+        for j, other in enumerate(contacts):
+            if other.name == kw["name"]:
+                raise WbcgenError(path, f"{where}.name", f"{_q(kw['name'])} is also the name of contacts[{j}]")
+            if other.frame == kw["frame"]:
+                raise WbcgenError(path, f"{where}.frame", f"{_q(kw['frame'])} is also the frame of contacts[{j}] "
+                                  "(two contacts at one point make J_c M^-1 J_c' singular)")
+        if ctype == "wheel":
+            kw["radius"] = _number(path, f"{where}.radius", _get(path, c, f"{where}.radius", (int, float)),
+                                   gt=0, le=10.0, what=" m")
+            kw["wheel_joint"] = _name(path, c, f"{where}.wheel_joint")
+            for j, other in enumerate(contacts):
+                if other.wheel_joint == kw["wheel_joint"]:
+                    raise WbcgenError(path, f"{where}.wheel_joint",
+                                      f"{_q(kw['wheel_joint'])} is also the wheel joint of contacts[{j}]")
+            axis = _vector(path, c, "axis", 3, [0.0, 1.0, 0.0], where)
+            norm = float(np.linalg.norm(axis)) if max(abs(x) for x in axis) <= 1e6 else math.inf
+            if not 1e-6 <= norm <= 1e6:
+                raise WbcgenError(path, f"{where}.axis", f"must be a direction: its length {norm:g} is not "
+                                  "between 1e-06 and 1e+06")
+            kw["axis"] = axis
+        elif "radius" in c:
+            _number(path, f"{where}.radius", c["radius"], ge=0, le=10.0, what=" m")
+        contacts.append(Contact(**kw))
+
+    couplings = []
+    for k, c in enumerate(_array(path, raw, "couplings")):
+        where = f"couplings[{k}]"
+        _keys(path, c, where, COUPLING_KEYS)
+        joint, master = _name(path, c, f"{where}.joint"), _name(path, c, f"{where}.master")
+        ratio = _number(path, f"{where}.ratio", _get(path, c, f"{where}.ratio", (int, float)), le=1e3)
+        if not 1e-3 <= abs(ratio):
+            raise WbcgenError(path, f"{where}.ratio", "must not be (close to) 0: |ratio| >= 0.001")
+        if joint == master:
+            raise WbcgenError(path, f"{where}.master", f"{_q(joint)} cannot be its own master")
+        couplings.append(Coupling(joint, master, ratio))
+    for k, c in enumerate(couplings):
+        for j, other in enumerate(couplings):
+            if j < k and other.joint == c.joint:
+                raise WbcgenError(path, f"couplings[{k}].joint", f"{_q(c.joint)} is coupled twice "
+                                  f"(also by couplings[{j}])")
+            if other.joint == c.master:
+                raise WbcgenError(path, f"couplings[{k}].master", f"{_q(c.master)} is itself coupled by "
+                                  f"couplings[{j}]: chained couplings are not supported, name its master")
+    coupled = {c.joint for c in couplings}
+    for k, c in enumerate(contacts):
+        if c.type == "wheel" and c.wheel_joint in coupled:
+            raise WbcgenError(path, f"contacts[{k}].wheel_joint", f"{_q(c.wheel_joint)} is coupled (not "
+                              "actuated): a wheel joint is driven")
+
+    limits = _table(path, raw, "limits")
+    _keys(path, limits, "limits", LIMITS_KEYS)
+    q_stand = _nominal(path, raw)
+    manipulator = _table(path, raw, "manipulator")
+    _keys(path, manipulator, "manipulator", MANIPULATOR_KEYS)
+    _names(path, manipulator, "manipulator.joints")
+    for key in ("ee_frame", "mount_link"):
+        if key in manipulator:
+            _name(path, manipulator, f"manipulator.{key}")
+    leg = _table(path, raw, "leg_design")
+    _keys(path, leg, "leg_design", LEG_DESIGN_KEYS)
+    if "lambda" in leg:
+        _vector(path, leg, "lambda", 3, section="leg_design")
+    if "K" in leg:
+        _number(path, "leg_design.K", leg["K"])
+    if "foot_sphere_radius" in leg:
+        _number(path, "leg_design.foot_sphere_radius", leg["foot_sphere_radius"], ge=0, le=10.0, what=" m")
+
+    spec = RobotSpec(path=path, name=name, urdf=urdf, mjcf=mjcf, frames=frames, contacts=tuple(contacts),
+                     couplings=tuple(couplings), raw=raw, q_stand=q_stand)
+    if "tasks" in raw:
+        load_control(spec)
+    else:
+        for key in ("control", "gains", "gain_profiles"):
+            if key in raw:
+                raise WbcgenError(path, "tasks", f"missing: [{key}] is given but no [[tasks]], so no "
+                                  "controller would be generated")
+    return spec
+
+
+def _nominal(path, raw) -> dict:
+    nominal = _table(path, raw, "nominal")
+    _keys(path, nominal, "nominal", NOMINAL_KEYS)
+    for key in ("base_height", "com_height", "whole_body_com_height", "step_period"):
+        if key in nominal:
+            _number(path, f"nominal.{key}", nominal[key], gt=0, le=100.0)
+    q_stand = nominal.get("q_stand", {})
+    if not isinstance(q_stand, dict):
+        raise WbcgenError(path, "nominal.q_stand", f"must be a table of joint = angle, not a {_type_name(q_stand)}")
+    return {j: _number(path, f"nominal.q_stand.{_show(j)}", x, ge=-1e3, le=1e3) for j, x in q_stand.items()}
+
+
+# ---- checks against the URDF -----------------------------------------------------------------
+
+def check_against_model(spec: RobotSpec, model) -> None:
+    """Every name the spec gives exists in the URDF, and the structure fits the model and the C runtime
+    (called before any kernel is generated)."""
+    path = spec.path
+    urdf = os.path.basename(spec.urdf)
+    frame_names = {f.name for f in model.frames}
+    bodies = {b.name: (k, b) for k, b in enumerate(model.bodies) if k > 0}
+
+    def frame(where, f):
+        if f not in frame_names:
+            raise WbcgenError(path, where, f"no frame {_q(f)} in {urdf}")
+        return model.frame(f)
+
+    def joint(where, j):
+        if j not in bodies:
+            raise WbcgenError(path, where, f"no moving joint {_q(j)} in {urdf}")
+        return bodies[j]
+
+    for f in spec.frames:
+        frame("robot.frames", f)
+    for k, c in enumerate(spec.contacts):
+        fr = frame(f"contacts[{k}].frame", c.frame)
+        if c.type == "wheel":
+            _check_wheel(spec, model, k, c, fr, joint(f"contacts[{k}].wheel_joint", c.wheel_joint))
+    for k, c in enumerate(spec.couplings):
+        for key in ("joint", "master"):
+            joint(f"couplings[{k}].{key}", getattr(c, key))
+    manipulator = spec.raw.get("manipulator", {})
+    for j in manipulator.get("joints", []):
+        joint("manipulator.joints", j)
+    for key in ("ee_frame", "mount_link"):
+        if key in manipulator:
+            frame(f"manipulator.{key}", manipulator[key])
+
+    q = {}
+    for j, x in spec.q_stand.items():
+        _, b = joint(f"nominal.q_stand.{_show(j)}", j)
+        if b.jtype != "continuous" and not b.lower - 1e-9 <= x <= b.upper + 1e-9:
+            raise WbcgenError(path, f"nominal.q_stand.{_show(j)}",
+                              f"{x:g} is outside the joint's URDF limits [{b.lower:g}, {b.upper:g}]")
+        q[j] = x
+    for k, c in enumerate(spec.couplings):
+        qj, qm = q.get(c.joint, 0.0), q.get(c.master, 0.0)
+        if abs(qj - c.ratio * qm) > 1e-6 * max(1.0, abs(qj)):
+            raise WbcgenError(path, f"nominal.q_stand.{_show(c.joint)}",
+                              f"{qj:g} breaks couplings[{k}]: ratio * {_show(c.master)} = {c.ratio * qm:g}")
+
+    if "tasks" not in spec.raw:
+        return
+    control = load_control(spec)
+    na = len(model.joints) - len({c.joint for c in spec.couplings})
+    if model.nv > WBC_MAX_NV:
+        raise WbcgenError(path, "tasks", f"the URDF has nv = {model.nv} > WBC_MAX_NV = {WBC_MAX_NV}: the C "
+                          "control tick cannot run it")
+    if not 1 <= na <= WBC_MAX_NA:
+        raise WbcgenError(path, "couplings" if na < 1 else "tasks",
+                          f"{na} actuated joints: the C control tick needs 1..{WBC_MAX_NA}")
+    if not 3 * len(spec.contacts) < model.nv:
+        raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts give {3 * len(spec.contacts)} "
+                          f"constraint rows, not fewer than nv = {model.nv}: the robot could not move")
+    for k, t in enumerate(control.tasks):
+        if t.type == "frame":
+            frame(f"tasks[{k}].frame", t.frame)
+        for j in t.exclude:
+            joint(f"tasks[{k}].exclude", j)
+
+
+def _check_wheel(spec, model, k, c, fr, wheel) -> None:
+    """The wheel joint spins the wheel: it is revolute or continuous, it moves the contact frame directly
+    (the frame is on its body, nothing moves in between), its axis is the wheel axis and the frame (the
+    wheel centre) is on it."""
+    path, where = spec.path, f"contacts[{k}]"
+    idx, b = wheel
+    if b.jtype not in ("revolute", "continuous"):
+        raise WbcgenError(path, f"{where}.wheel_joint", f"{_q(b.name)} is {b.jtype}: a wheel joint is "
+                          "revolute or continuous")
+    if fr.body != idx:
+        chain, i = [], fr.body
+        while i > 0:
+            chain.append(model.bodies[i].name)
+            i = model.bodies[i].parent
+        problem = (f"{_q(b.name)} moves {_q(c.frame)} through {_q(chain[0])}: the wheel joint is the last joint "
+                   f"before the wheel frame" if b.name in chain else
+                   f"{_q(b.name)} does not move {_q(c.frame)} (not on its chain to the base)")
+        raise WbcgenError(path, f"{where}.wheel_joint", problem)
+    R, p = np.array(fr.placement.R), np.array(fr.placement.p)
+    a = np.array(b.axis) / np.linalg.norm(b.axis)           # joint axis in the body (= joint) frame
+    axis = R @ (np.array(c.axis) / np.linalg.norm(c.axis))  # the spec's wheel axis, same frame
+    if abs(float(a @ axis)) < 1.0 - 1e-6:
+        raise WbcgenError(path, f"{where}.axis", f"is not the axis of {_q(b.name)} (in {_q(c.frame)}: "
+                          f"{np.round(R.T @ a, 6).tolist()})")
+    off = p - (p @ a) * a
+    if np.linalg.norm(off) > 1e-6:
+        raise WbcgenError(path, f"{where}.frame", f"{_q(c.frame)} is {np.linalg.norm(off):.3g} m off the axis "
+                          f"of {_q(b.name)}: the wheel frame is the wheel centre")
+
+
+# ---- control section: tasks, gains, limits, period ---------------------------------------------
 
 @dataclass(frozen=True)
 class TaskSpec:
@@ -185,90 +496,117 @@ class ControlSpec:
         return [[t for t in self.tasks if t.level == lv] for lv in sorted({t.level for t in self.tasks})]
 
 
-def _vector(path, table, key, size, default=None, section=""):
-    field = f"{section}.{key}" if section else key
-    val = table.get(key, default)
-    if val is None:
-        raise WbcgenError(path, field, "missing")
-    vals = val if isinstance(val, list) else [val]
-    if len(vals) != size or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
-        raise WbcgenError(path, field, f"must be {size} number{'s' if size > 1 else ''}")
-    out = tuple(float(x) for x in vals)
-    if any(x != x for x in out):
-        raise WbcgenError(path, field, "must be a number, not NaN")
-    return out
+def _task(path, t, k, tasks) -> TaskSpec:
+    where = f"tasks[{k}]"
+    ttype = _get(path, t, f"{where}.type", str)
+    if ttype not in TASK_TYPES:
+        raise WbcgenError(path, f"{where}.type", f"{_q(ttype)} is not one of {', '.join(TASK_TYPES)}")
+    _keys(path, t, where, TASK_KEYS[ttype])
+    name = _get(path, t, f"{where}.name", str)
+    if not NAME.fullmatch(name):
+        raise WbcgenError(path, f"{where}.name", "a name is 1-64 letters, digits, '_', '.' or '-'")
+    for j, other in enumerate(tasks):
+        if other.name == name:
+            raise WbcgenError(path, f"{where}.name", f"{_q(name)} is also the name of tasks[{j}]")
+    level = _get(path, t, f"{where}.level", int)
+    if not 1 <= level <= WBC_MAX_TASKS:
+        raise WbcgenError(path, f"{where}.level", f"must be >= 1 and <= {WBC_MAX_TASKS} (WBC_MAX_TASKS: "
+                          "no more levels than tasks)")
+    weight = _number(path, f"{where}.weight", t.get("weight", 1.0), gt=0)
+    if not WEIGHT_RANGE[0] <= weight <= WEIGHT_RANGE[1]:
+        raise WbcgenError(path, f"{where}.weight", f"must be between {WEIGHT_RANGE[0]:g} and "
+                          f"{WEIGHT_RANGE[1]:g} (weights are relative inside a level)")
+    frame = _name(path, t, f"{where}.frame") if ttype == "frame" else ""
+    exclude = _names(path, t, f"{where}.exclude")
+    return TaskSpec(name, ttype, level, weight, frame, exclude)
 
 
 def load_control(spec: RobotSpec) -> ControlSpec:
-    """The [control], [[tasks]], [gains] and [limits] sections; one-line errors."""
+    """The [control], [[tasks]], [gains], [gain_profiles.*] and [limits] sections; one-line errors."""
     path, raw = spec.path, spec.raw
-    control = raw.get("control", {})
-    if not isinstance(control, dict):
-        raise WbcgenError(path, "control", "must be a table [control]")
-    period = _vector(path, control, "period", 1, 0.002, "control")[0]
-    if not period > 0:
-        raise WbcgenError(path, "control.period", "must be > 0")
-    tasks = []
+    control = _table(path, raw, "control")
+    _keys(path, control, "control", CONTROL_KEYS)
+    period = _number(path, "control.period", control.get("period", 0.002), gt=0, what=" s")
+    if not PERIOD_RANGE[0] <= period <= PERIOD_RANGE[1]:
+        raise WbcgenError(path, "control.period", f"must be between {PERIOD_RANGE[0]:g} and {PERIOD_RANGE[1]:g} s")
+    regularization = _number(path, "control.regularization", control.get("regularization", 1e-6), gt=0, le=1.0,
+                             what=" (relative to the normalized task Hessian)")
+    damping = _number(path, "control.damping", control.get("damping", 1e-8), ge=0, le=1.0,
+                      what=" (relative to the largest diagonal of J M^-1 J')")
+    controller = _get(path, control, "control.controller", str, default="phqp")
+    if controller not in CONTROLLERS:
+        raise WbcgenError(path, "control.controller", f"{_q(controller)} is not one of {', '.join(CONTROLLERS)}")
+
+    tasks: list[TaskSpec] = []
     for k, t in enumerate(_array(path, raw, "tasks")):
-        where = f"tasks[{k}]"
-        ttype = _get(path, t, f"{where}.type", str)
-        if ttype not in TASK_TYPES:
-            raise WbcgenError(path, f"{where}.type", f"'{ttype}' is not one of {', '.join(TASK_TYPES)}")
-        level = _get(path, t, f"{where}.level", int)
-        if level < 1:
-            raise WbcgenError(path, f"{where}.level", "must be >= 1")
-        weight = float(t.get("weight", 1.0))
-        if not weight > 0:
-            raise WbcgenError(path, f"{where}.weight", "must be > 0")
-        frame = t.get("frame", "")
-        if ttype == "frame" and not (isinstance(frame, str) and frame):
-            raise WbcgenError(path, f"{where}.frame", "a frame task names its frame")
-        exclude = t.get("exclude", [])
-        if not isinstance(exclude, list) or not all(isinstance(x, str) for x in exclude):
-            raise WbcgenError(path, f"{where}.exclude", "must be a list of joint names")
-        tasks.append(TaskSpec(_get(path, t, f"{where}.name", str), ttype, level, weight, frame, tuple(exclude)))
+        tasks.append(_task(path, t, k, tasks))
     if not tasks:
         raise WbcgenError(path, "tasks", "no [[tasks]]: the controller needs at least one")
+    if len(tasks) > WBC_MAX_TASKS:
+        raise WbcgenError(path, "tasks", f"{len(tasks)} tasks: the C runtime takes at most {WBC_MAX_TASKS} "
+                          "(WBC_MAX_TASKS)")
+    nf = sum(t.type == "frame" for t in tasks)
+    if nf > WBC_MAX_FRAMES:
+        raise WbcgenError(path, "tasks", f"{nf} frame tasks: the C runtime takes at most {WBC_MAX_FRAMES} "
+                          "(WBC_MAX_FRAMES)")
+    if not spec.contacts:
+        raise WbcgenError(path, "contacts", "no [[contacts]]: the control tick needs at least one")
+    if len(spec.contacts) > WBC_MAX_CONTACTS:
+        raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts: the C runtime takes at most "
+                          f"{WBC_MAX_CONTACTS} (WBC_MAX_CONTACTS)")
+    for k, t in enumerate(tasks):
+        if t.type == "wheels" and not any(c.type == "wheel" for c in spec.contacts):
+            raise WbcgenError(path, f"tasks[{k}].type", "a 'wheels' task needs a wheel contact")
+
     def gain(table, key, default, where):
-        """One gain of a [gains]-like table: known, of its size, >= 0."""
+        """One gain of a [gains]-like table: known, of its size, finite, in [0, MAX_GAIN]."""
         if key not in GAIN_SIZES:
-            raise WbcgenError(path, f"{where}.{key}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
+            raise WbcgenError(path, f"{where}.{_show(key)}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
         x = _vector(path, table, key, GAIN_SIZES[key], default, where)
         if any(e < 0 for e in x):
             raise WbcgenError(path, f"{where}.{key}", "gains must be >= 0")
+        if any(e > MAX_GAIN for e in x):
+            raise WbcgenError(path, f"{where}.{key}", f"gains must be <= {MAX_GAIN:g}")
         return np.array(x)
 
-    gains_raw = raw.get("gains", {})
+    gains_raw = _table(path, raw, "gains")
+    for key in gains_raw:
+        gain(gains_raw, key, None, "gains")         # an unknown key is an error
     gains = {}
     for key, size in GAIN_SIZES.items():
         default = None if key.startswith(("com_", "wheel_")) else [0.0] * size
         gains[key] = gain(gains_raw, key, default if size > 1 else (default[0] if default else None), "gains")
-    for key in gains_raw:
-        gain(gains_raw, key, None, "gains")         # an unknown key is an error
     profiles = []
     profiles_raw = raw.get("gain_profiles", {})
     if not isinstance(profiles_raw, dict):
         raise WbcgenError(path, "gain_profiles", "must be tables [gain_profiles.NAME]")
     for pname, table in profiles_raw.items():
-        where = f"gain_profiles.{pname}"
+        where = f"gain_profiles.{_show(pname)}"
         if not isinstance(table, dict):
             raise WbcgenError(path, where, "must be a table of gains")
-        if not (pname.isidentifier() and pname.isascii()) or pname == "default":
-            raise WbcgenError(path, where, "a profile name is an ASCII identifier other than 'default'")
+        if not (pname.isidentifier() and pname.isascii()) or pname == "default" or len(pname) > 32:
+            raise WbcgenError(path, where, "a profile name is an ASCII identifier of at most 32 characters "
+                              "other than 'default'")
         g = dict(gains)
         for key in table:
             g[key] = gain(table, key, None, where)
         profiles.append((pname, g))
-    limits = raw.get("limits", {})
+
+    limits = _table(path, raw, "limits")
+    _keys(path, limits, "limits", LIMITS_KEYS)
+    friction = _number(path, "limits.friction", limits.get("friction", 0.7), gt=0, le=1e6)
     inf = float("inf")
-    friction = _vector(path, limits, "friction", 1, 0.7, "limits")[0]
-    if not friction > 0:
-        raise WbcgenError(path, "limits.friction", "must be > 0")
+    bounds = {}
+    for part in ("pos", "rpy"):
+        lo = _vector(path, limits, f"base_{part}_min", 3, [-inf] * 3, "limits", finite=False)
+        hi = _vector(path, limits, f"base_{part}_max", 3, [inf] * 3, "limits", finite=False)
+        for i in range(3):
+            if not lo[i] < hi[i]:
+                raise WbcgenError(path, f"limits.base_{part}_min", f"component {i} ({lo[i]:g}) is not below "
+                                  f"limits.base_{part}_max's ({hi[i]:g})")
+        bounds[part] = (lo, hi)
     return ControlSpec(
-        period=period, regularization=_vector(path, control, "regularization", 1, 1e-6, "control")[0],
-        damping=_vector(path, control, "damping", 1, 1e-8, "control")[0], controller=str(control.get("controller", "phqp")),
+        period=period, regularization=regularization, damping=damping, controller=controller,
         friction=friction, tasks=tuple(tasks), gains=gains, profiles=tuple(profiles),
-        base_pos_min=_vector(path, limits, "base_pos_min", 3, [-inf] * 3, "limits"),
-        base_pos_max=_vector(path, limits, "base_pos_max", 3, [inf] * 3, "limits"),
-        base_rpy_min=_vector(path, limits, "base_rpy_min", 3, [-inf] * 3, "limits"),
-        base_rpy_max=_vector(path, limits, "base_rpy_max", 3, [inf] * 3, "limits"))
+        base_pos_min=bounds["pos"][0], base_pos_max=bounds["pos"][1],
+        base_rpy_min=bounds["rpy"][0], base_rpy_max=bounds["rpy"][1])
