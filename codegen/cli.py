@@ -2,12 +2,27 @@
 
     wbcgen generate URDF [--spec robot.toml] [--frames F1,F2] --out DIR [--name NAME]
     wbcgen build DIR
-    wbcgen check URDF [--spec robot.toml] [--frames F1,F2] [--samples N]
-    wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp
-    wbcgen sweep SCENARIO --seeds N [--jobs J] [--controller C] [--seconds T] [--out DIR]
-    wbcgen video RUN_DIR [--scenario S] [--seed N] [--out FILE]
+    wbcgen check URDF [--spec robot.toml] [--frames F1,F2] [--samples N] [--out DIR]
+    wbcgen demo [--robot R] [--scenario S ...] [--no-video] [--out DIR]
+    wbcgen sim SCENARIO --out DIR [--controller C] [--seconds T] [--seed N] [--no-plots] [--video]
+    wbcgen sweep SCENARIO --seeds N [--first S] [--jobs J] [--controller C] [--seconds T] [--out DIR]
+    wbcgen video RUN_DIR [--scenario S] [--seed N] [--terrain T] [--robot R] [--out FILE]
+    wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp | wbcgen bench tick ROBOT
 
-Bad input ends with one line on stderr naming the file, the element and the problem, and exit code 2.
+Every argument is checked before any work: numbers finite and in range, input files and folders
+present and readable, output folders creatable and writable. Output folders (generate, check, sim,
+sweep, demo's per-robot and per-scenario folders) are written next to their target and moved into
+place at the end (codegen/atomic.py), so an interrupted or failed run leaves the earlier folder as it
+was; an output file (video, bench --json) likewise. An existing output folder is replaced only when it
+holds nothing but what that command writes. A generated folder's build/ (made by ``wbcgen build`` or
+the harness, not by ``generate``) is carried over into the regenerated folder: make rebuilds it from
+the new sources, which are newer than its objects.
+
+exit codes:
+  0    done; the scenario passed / every check passed
+  1    a scenario missed a threshold, a seed of a sweep failed, a check or benchmark target failed
+  2    bad input: one line "wbcgen: <file or argument>: <element>: <problem>" on stderr
+  130  interrupted (Ctrl-C); outputs of the interrupted run are not left behind
 """
 from __future__ import annotations
 
@@ -15,9 +30,16 @@ import argparse
 import os
 import sys
 
+from . import cli_args as A
+from .atomic import atomic_dir
 from .errors import WbcgenError
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXIT_CODES = __doc__[__doc__.index("exit codes:"):]
+ROBOTS = ["towr_isir", "towr_isir_arm", "quad_isir"]
+
+# what `generate` (and `check`, which also builds) writes into its folder
+GENERATED_OUTPUTS = ("src", "build", "manifest.json", "robot.urdf", "Makefile", "CMakeLists.txt", "*.h", "*.c")
 
 
 def _frames(text: str | None) -> list[str]:
@@ -36,10 +58,8 @@ def _urdf_and_spec(args):
 def cmd_generate(args) -> int:
     from .emit import generate
     urdf, spec = _urdf_and_spec(args)
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise WbcgenError(args.out, "--out", "exists and is not a folder")
-    os.makedirs(args.out, exist_ok=True)
-    generate(urdf, args.out, name=args.name, frames=_frames(args.frames), spec=spec)
+    with atomic_dir(args.out, keep=("build",)) as tmp:
+        generate(urdf, tmp, name=args.name, frames=_frames(args.frames), spec=spec)
     return 0
 
 
@@ -49,11 +69,18 @@ def cmd_build(args) -> int:
     return 0
 
 
+def _check(urdf, spec, out, **kw):
+    from .check import check
+    if out is None:
+        return check(urdf, spec=spec, **kw)
+    with atomic_dir(out) as tmp:
+        return check(urdf, spec=spec, out_dir=tmp, **kw)
+
+
 def cmd_check(args) -> int:
-    from .check import TOLERANCE, check
+    from .check import TOLERANCE
     urdf, spec = _urdf_and_spec(args)
-    worst = check(urdf, frames=_frames(args.frames), name=args.name, spec=spec, samples=args.samples,
-                  out_dir=args.out)
+    worst = _check(urdf, spec, args.out, frames=_frames(args.frames), name=args.name, samples=args.samples)
     width = max(len(k) for k in worst)
     print(f"{'function':<{width}}  worst relative error vs Pinocchio ({args.samples} random states)")
     for fn, err in worst.items():
@@ -67,13 +94,23 @@ def cmd_demo(args) -> int:
     """The main job: regenerate a thesis robot, build it, cross-check it against Pinocchio, time it
     against Pinocchio's C++, then run the closed-loop scenarios in MuJoCo (default: towr_roll_flat, the
     ch. 3 P-HQP roll, then towr_artificial, thesis Fig. 4.4), plot them and render their videos."""
-    from .check import TOLERANCE, check
+    from sim_harness import run, scenarios
+
+    from .check import TOLERANCE
     from .spec import load_spec
     out = os.path.abspath(args.out)
-    spec = load_spec(os.path.join(REPO, "robots", args.robot, "robot.toml"))
+    scenario_names = args.scenario or ["towr_roll_flat", "towr_artificial"]
+    for s in scenario_names:              # every output checked before the first one is made
+        if s not in scenarios.names():
+            raise WbcgenError("demo", "--scenario", f"unknown scenario {s!r}; one of: {', '.join(scenarios.names())}")
     target = os.path.join(out, args.robot)
-    os.makedirs(target, exist_ok=True)
-    worst = check(spec.urdf, spec=spec, out_dir=target, samples=20)
+    for folder, owned in [(target, GENERATED_OUTPUTS)] + [(os.path.join(out, s), run.OUTPUTS) for s in scenario_names]:
+        try:
+            A.check_out_dir(folder, owned, "wbcgen demo")
+        except argparse.ArgumentTypeError as e:
+            raise WbcgenError("demo", "--out", str(e)) from None
+    spec = load_spec(os.path.join(REPO, "robots", args.robot, "robot.toml"))
+    worst = _check(spec.urdf, spec, target, samples=20)
     bad = [fn for fn, err in worst.items() if not err <= TOLERANCE]
     print(f"[demo] {len(worst)} generated functions of {args.robot} vs Pinocchio: worst relative error "
           f"{max(worst.values()):.1e} ({len(bad)} above {TOLERANCE:g})")
@@ -82,9 +119,8 @@ def cmd_demo(args) -> int:
     rc = dynamics.main([target, "--json", os.path.join(out, f"{args.robot}_bench.json")])
     from sim_harness.bench import tick
     rc = tick.main([args.robot]) or rc        # the C control tick (P-HQP) vs the Python reference
-    from sim_harness import run
     sim_dirs, rc_sim = [], 0
-    for scenario in args.scenario or ["towr_roll_flat", "towr_artificial"]:
+    for scenario in scenario_names:
         sim_dirs.append(os.path.join(out, scenario))
         rc_sim = run.main([scenario, "--out", sim_dirs[-1]] + ([] if args.no_video else ["--video"])) or rc_sim
     print(f"[demo] outputs: {target} (generated C, library in build/), {out}/{args.robot}_bench.json, "
@@ -111,11 +147,10 @@ def _sync_generated(fresh: str, committed: str) -> None:
     if not stale:
         print(f"[demo] {committed} is up to date")
         return
-    for f in old - new:
-        os.remove(os.path.join(committed, f))
-    for f in new:
-        os.makedirs(os.path.dirname(os.path.join(committed, f)), exist_ok=True)
-        shutil.copy2(os.path.join(fresh, f), os.path.join(committed, f))
+    with atomic_dir(committed, keep=("build",)) as tmp:
+        for f in new:
+            os.makedirs(os.path.dirname(os.path.join(tmp, f)), exist_ok=True)
+            shutil.copy2(os.path.join(fresh, f), os.path.join(tmp, f))
     print(f"[demo] regenerated {committed} from robots/ (it was out of date)")
 
 
@@ -141,54 +176,51 @@ def cmd_bench(args) -> int:
     if args.what == "qp":
         from sim_harness.bench import qp
         return qp.main(args.rest)
-    if args.what == "tick":
-        from sim_harness.bench import tick
-        return tick.main(args.rest)
-    raise WbcgenError("wbcgen bench", args.what, "unknown benchmark (dynamics, qp, tick)")
+    from sim_harness.bench import tick
+    return tick.main(args.rest)
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="wbcgen", description="URDF -> whole-body controller in C")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = A.Parser(prog="wbcgen", description="URDF -> whole-body controller in C", epilog=EXIT_CODES,
+                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def model_args(sp, urdf_required=False):
-        sp.add_argument("urdf", nargs=None if urdf_required else "?", help="URDF file")
-        sp.add_argument("--spec", help="robot.toml (frames, contacts, couplings)")
-        sp.add_argument("--frames", help="comma-separated URDF link/joint names to export kinematics for")
-        sp.add_argument("--name", help="C prefix (default: the spec's or the URDF's robot name)")
+    def model_args(sp):
+        sp.add_argument("urdf", nargs="?", type=A.in_file, help="URDF file (default: the spec's)")
+        sp.add_argument("--spec", type=A.in_file, help="robot.toml (frames, contacts, couplings)")
+        sp.add_argument("--frames", type=A.text, help="comma-separated URDF link/joint names to export kinematics for")
+        sp.add_argument("--name", type=A.text, help="C prefix (default: the spec's or the URDF's robot name)")
 
     g = sub.add_parser("generate", help="write the C kernels of a URDF into DIR")
     model_args(g)
-    g.add_argument("--out", required=True, help="output folder")
+    g.add_argument("--out", required=True, type=A.out_dir(GENERATED_OUTPUTS, "wbcgen generate"),
+                   help="output folder (replaced as a whole; its build/ is kept)")
     g.set_defaults(func=cmd_generate)
     b = sub.add_parser("build", help="compile DIR into DIR/build/libNAME.{so,a}")
-    b.add_argument("dir")
-    b.add_argument("--cc", help="C compiler (default: cc)")
-    b.add_argument("--cflags", help="override CFLAGS")
+    b.add_argument("dir", type=A.generated_dir)
+    b.add_argument("--cc", type=A.text, help="C compiler (default: cc)")
+    b.add_argument("--cflags", type=A.text, help="override CFLAGS")
     b.set_defaults(func=cmd_build)
     c = sub.add_parser("check", help="generate, build and compare every function with Pinocchio")
     model_args(c)
-    c.add_argument("--samples", type=int, default=20)
-    c.add_argument("--out", help="keep the generated folder here")
+    c.add_argument("--samples", type=A.positive_int(100000), default=20, help="random states (1 .. 100000)")
+    c.add_argument("--out", type=A.out_dir(GENERATED_OUTPUTS, "wbcgen check"), help="keep the generated folder here")
     c.set_defaults(func=cmd_check)
     d = sub.add_parser("demo", help="generate, build, cross-check and benchmark a thesis robot")
-    d.add_argument("--robot", default="towr_isir", choices=["towr_isir", "towr_isir_arm", "quad_isir"])
-    d.add_argument("--scenario", action="append",
+    d.add_argument("--robot", default="towr_isir", choices=ROBOTS)
+    d.add_argument("--scenario", action="append", type=A.text,
                    help="scenario to run (repeatable; default: towr_roll_flat then towr_artificial)")
     d.add_argument("--no-video", action="store_true", help="skip the MP4")
-    d.add_argument("--out", default=os.path.join(REPO, "out"))
+    d.add_argument("--out", default=os.path.join(REPO, "out"), type=A.writable_dir)
     d.set_defaults(func=cmd_demo)
-    si = sub.add_parser("sim", help="run a MuJoCo scenario: SCENARIO --out DIR [--controller C] [--seconds T]")
-    si.add_argument("rest", nargs=argparse.REMAINDER)
-    si.set_defaults(func=cmd_sim)
-    sw = sub.add_parser("sweep", help="run a scenario over seeds in parallel: SCENARIO --seeds N [--jobs J] "
-                                      "[--controller C] [--seconds T] [--out DIR]")
-    sw.add_argument("rest", nargs=argparse.REMAINDER)
-    sw.set_defaults(func=cmd_sweep)
-    vi = sub.add_parser("video", help="render RUN_DIR/log.npz to RUN_DIR/run.mp4 [--scenario S] [--seed N]")
-    vi.add_argument("rest", nargs=argparse.REMAINDER)
-    vi.set_defaults(func=cmd_video)
-    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT")
+    for name, text in [("sim", "run a MuJoCo scenario: SCENARIO --out DIR [--controller C] [--seconds T]"),
+                       ("sweep", "run a scenario over seeds in parallel: SCENARIO --seeds N [--jobs J] "
+                                 "[--controller C] [--seconds T] [--out DIR]"),
+                       ("video", "render RUN_DIR/log.npz to RUN_DIR/run.mp4 [--scenario S] [--seed N]")]:
+        sp = sub.add_parser(name, help=text, add_help=False)
+        sp.add_argument("rest", nargs=argparse.REMAINDER)
+        sp.set_defaults(func={"sim": cmd_sim, "sweep": cmd_sweep, "video": cmd_video}[name])
+    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT", add_help=False)
     be.add_argument("what", choices=["dynamics", "qp", "tick"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
     be.set_defaults(func=cmd_bench)
@@ -197,11 +229,13 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] in ("sweep", "video"):   # their own argparse (so `wbcgen sweep --help` is theirs)
-        args = argparse.Namespace(rest=argv[1:], func=cmd_sweep if argv[0] == "sweep" else cmd_video)
-    else:
-        args = parser().parse_args(argv)
     try:
+        if argv and argv[0] in ("sim", "sweep", "video"):   # their own parser (`wbcgen sim --help` is theirs)
+            args = argparse.Namespace(rest=argv[1:], func={"sim": cmd_sim, "sweep": cmd_sweep, "video": cmd_video}[argv[0]])
+        elif len(argv) >= 2 and argv[0] == "bench" and argv[1] in ("dynamics", "qp", "tick"):
+            args = argparse.Namespace(what=argv[1], rest=argv[2:], func=cmd_bench)
+        else:
+            args = parser().parse_args(argv)
         return args.func(args)
     except WbcgenError as exc:
         print(f"wbcgen: {exc}", file=sys.stderr)

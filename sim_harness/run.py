@@ -23,6 +23,10 @@ import time
 
 import numpy as np
 
+from codegen import cli_args as A
+from codegen.atomic import atomic_dir
+from codegen.errors import WbcgenError
+
 from . import metrics as metrics_mod
 from . import scenarios
 from .mujoco_robot import MujocoRobot
@@ -170,45 +174,66 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     return m
 
 
-def main(argv: list[str] | None = None) -> int:
-    """wbcgen sim SCENARIO --out DIR [--controller NAME] [--seconds T] [--seed N] [--video]; exit code 0
-    when the run passes the scenario's thresholds, 1 when it misses one, 2 on a usage error."""
-    ap = argparse.ArgumentParser(prog="wbcgen sim", description="closed-loop MuJoCo run of a scenario")
+OUTPUTS = ("log.npz", "metrics.json", "*.png", "run.mp4")     # what `wbcgen sim` writes into --out
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = A.Parser(prog="wbcgen sim", description="closed-loop MuJoCo run of a scenario")
     ap.add_argument("scenario", choices=scenarios.names())
-    ap.add_argument("--out", required=True, help="output folder (log.npz, metrics.json, PNGs)")
+    ap.add_argument("--out", required=True, type=A.out_dir(OUTPUTS, "wbcgen sim"),
+                    help="output folder (log.npz, metrics.json, PNGs), replaced as a whole at the end")
     ap.add_argument("--controller", choices=CONTROLLERS, default=None,
                     help="default: the scenario's (pd = harness stand-in, not the thesis controller)")
-    ap.add_argument("--seconds", type=float, default=None)
-    ap.add_argument("--seed", type=int, default=None, help="terrain / push seed (default: the canonical layout)")
+    ap.add_argument("--seconds", type=A.positive_float(A.MAX_SIM_SECONDS), default=None,
+                    help=f"default: the scenario's (at least one control period, at most {A.MAX_SIM_SECONDS:g})")
+    ap.add_argument("--seed", type=A.nonneg_int(), default=None,
+                    help="terrain / push seed (default: the canonical layout)")
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--video", action="store_true", help="also render DIR/run.mp4 (offscreen MuJoCo)")
-    a = ap.parse_args(argv)
+    return ap
+
+
+def check_seconds(seconds: float | None, scn, command: str = "sim") -> None:
+    """A run shorter than one control tick would log nothing."""
+    if seconds is not None and int(round(seconds / scn.period)) < 1:
+        raise WbcgenError(command, "--seconds", f"{seconds:g} is shorter than one control period "
+                                                f"({scn.period:g} s)")
+
+
+@A.reports_errors
+def main(argv: list[str] | None = None) -> int:
+    """wbcgen sim SCENARIO --out DIR [--controller NAME] [--seconds T] [--seed N] [--video]; exit code 0
+    when the run passes the scenario's thresholds, 1 when it misses one, 2 on bad input, and the earlier
+    content of DIR stays as it was unless the run completes."""
+    a = parser().parse_args(argv)
     scn = scenarios.get(a.scenario, seed=a.seed)
+    check_seconds(a.seconds, scn)
     name = a.controller or scn.controller
-    try:
-        ctrl = make_controller(name, scn.robot, scn.period, scn.generator)
-    except ControllerUnavailable as e:
-        print(f"wbcgen: sim: {e}", file=sys.stderr)
-        return 2
-    if not hasattr(ctrl, "name"):
+    with atomic_dir(a.out) as tmp:
         try:
-            ctrl.name = name
-        except AttributeError:
-            pass
-    m = run(scn, ctrl, a.seconds, a.out, plots=not a.no_plots)
-    print(f"{scn.name} ({scn.robot}) with controller {name}: {m['sim_seconds']:.3f} s simulated"
-          + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
-    for line in metrics_mod.summary_lines({k: m[k] for k in metrics_mod.METRIC_KEYS}):
-        print(line)
-    print("PASSED" if m["passed"] else "FAILED: " + "; ".join(m["failed_checks"]))
-    if a.video:
-        from . import video
-        log = np.load(os.path.join(a.out, "log.npz"))
-        video.render(scn.robot, scn.terrain, log["q"], float(log["period"]), os.path.join(a.out, "run.mp4"))
+            ctrl = make_controller(name, scn.robot, scn.period, scn.generator)
+        except ControllerUnavailable as e:
+            raise WbcgenError("sim", "--controller", str(e)) from None
+        if not hasattr(ctrl, "name"):
+            try:
+                ctrl.name = name
+            except AttributeError:
+                pass
+        m = run(scn, ctrl, a.seconds, tmp, plots=not a.no_plots)
+        print(f"{scn.name} ({scn.robot}) with controller {name}: {m['sim_seconds']:.3f} s simulated"
+              + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
+        for line in metrics_mod.summary_lines({k: m[k] for k in metrics_mod.METRIC_KEYS}):
+            print(line)
+        print("PASSED" if m["passed"] else "FAILED: " + "; ".join(m["failed_checks"]))
+        if a.video:
+            from . import video
+            log = np.load(os.path.join(tmp, "log.npz"))
+            video.render(scn.robot, scn.terrain, log["q"], float(log["period"]), os.path.join(tmp, "run.mp4"),
+                         shown_as=os.path.join(os.path.abspath(a.out), "run.mp4"))
     print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, "
           f"{', '.join(m.get('plots', []))})")
     return 0 if m["passed"] else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(A.run_main(main))

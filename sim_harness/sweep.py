@@ -10,7 +10,8 @@ spawn start method, default J = os.cpu_count()), each exactly as `wbcgen sim` wo
 
 A seed succeeds when m["passed"] (the scenario's thresholds, metrics.py). One line per seed as it
 finishes (passed / FAILED with the failed checks, fell, key metrics), then "k/N passed"; DIR/sweep.json
-keeps every seed's result. Exit code 0 when every seed passed, 1 otherwise, 2 on bad arguments.
+keeps every seed's result. Exit code 0 when every seed passed, 1 otherwise, 2 on bad arguments, 130
+on Ctrl-C (the workers are stopped; DIR keeps its earlier content).
 """
 from __future__ import annotations
 
@@ -18,10 +19,15 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from codegen import cli_args as A
+from codegen.atomic import atomic_dir
+from codegen.errors import WbcgenError
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -87,54 +93,99 @@ def line(res: dict) -> str:
     return s + f" ({res['wall_s']:.1f} s wall)"
 
 
+OUTPUTS = ("sweep.json", "seed_*")      # what `wbcgen sweep` writes into --out
+MAX_SEEDS = 10000
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (no traceback per worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def sweep(name: str, seeds: list[int], controller: str | None = None, seconds: float | None = None,
           out: str | None = None, jobs: int | None = None, echo=print) -> list[dict]:
-    """Run every seed (jobs processes; jobs 1 = in this process); returns the results sorted by seed."""
+    """Run every seed (jobs processes; jobs 1 = in this process); returns the results sorted by seed.
+    With ``out``, the seeds' folders and sweep.json appear in ``out`` together at the end (codegen.atomic)."""
+    if not out:
+        return _sweep(name, seeds, controller, seconds, None, None, jobs, echo)
+    with atomic_dir(out) as tmp:
+        return _sweep(name, seeds, controller, seconds, tmp, out, jobs, echo)
+
+
+def _sweep(name, seeds, controller, seconds, work, out, jobs, echo) -> list[dict]:
     jobs = max(1, min(int(jobs or os.cpu_count() or 1), len(seeds)))
-    dirs = {s: (os.path.join(out, f"seed_{s}") if out else None) for s in seeds}
+    dirs = {s: (os.path.join(work, f"seed_{s}") if work else None) for s in seeds}
+    shown = {s: (os.path.join(os.path.abspath(out), f"seed_{s}") if out else None) for s in seeds}
     results = []
+
+    def done(r):
+        r["out"] = shown[r["seed"]]
+        echo(line(r))
+        results.append(r)
+
     if jobs == 1:
         for s in seeds:
-            r = run_seed(name, s, controller, seconds, dirs[s])
-            echo(line(r))
-            results.append(r)
+            done(run_seed(name, s, controller, seconds, dirs[s]))
     else:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as ex:
+        ex = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init)
+        try:
             futs = {ex.submit(run_seed, name, s, controller, seconds, dirs[s]): s for s in seeds}
             for f in as_completed(futs):
                 try:
                     r = f.result()
                 except Exception as e:  # noqa: BLE001 - a worker died (segfault in C, OOM)
                     r = {"seed": futs[f], "passed": False, "failed_checks": [], "fell": None, "metrics": {},
-                         "error": f"worker died: {type(e).__name__}: {e}", "wall_s": 0.0, "out": dirs[futs[f]]}
-                echo(line(r))
-                results.append(r)
+                         "error": f"worker died: {type(e).__name__}: {e}", "wall_s": 0.0}
+                done(r)
+        except BaseException:
+            procs = list((getattr(ex, "_processes", None) or {}).values())
+            ex.shutdown(wait=False, cancel_futures=True)
+            for p in procs:           # the pool's own workers, by handle
+                p.terminate()
+            for p in procs:
+                p.join(5)
+            raise
+        ex.shutdown(wait=True)
     results.sort(key=lambda r: r["seed"])
     k = sum(bool(r["passed"]) for r in results)
     echo(f"{name}: {k}/{len(results)} passed" + (f" (controller {controller})" if controller else ""))
-    if out:
-        os.makedirs(out, exist_ok=True)
-        with open(os.path.join(out, "sweep.json"), "w") as fh:
+    if work:
+        with open(os.path.join(work, "sweep.json"), "w") as fh:
             json.dump({"scenario": name, "controller": controller, "seconds": seconds, "passed": k,
                        "total": len(results), "results": results}, fh, indent=1, default=str)
     return results
 
 
+def parser() -> argparse.ArgumentParser:
+    from . import run, scenarios
+    ap = A.Parser(prog="wbcgen sweep", description="run a scenario over seeds in parallel")
+    ap.add_argument("scenario", choices=scenarios.names())
+    ap.add_argument("--seeds", type=A.positive_int(MAX_SEEDS), required=True,
+                    help=f"number of seeds N (seeds FIRST .. FIRST+N-1; 1 .. {MAX_SEEDS})")
+    ap.add_argument("--first", type=A.nonneg_int(), default=0, help="first seed (default 0)")
+    ap.add_argument("--jobs", type=A.int_in(1, 256), default=None, help="parallel processes (default: os.cpu_count())")
+    ap.add_argument("--controller", choices=run.CONTROLLERS, default=None, help="default: the scenario's")
+    ap.add_argument("--seconds", type=A.positive_float(A.MAX_SIM_SECONDS), default=None,
+                    help="default: the scenario's duration")
+    ap.add_argument("--out", type=A.out_dir(OUTPUTS, "wbcgen sweep"), default=None,
+                    help="default: out/sweep/SCENARIO (per seed: seed_<s>/); replaced as a whole at the end")
+    return ap
+
+
+@A.reports_errors
 def main(argv: list[str] | None = None) -> int:
     from . import run, scenarios
-    ap = argparse.ArgumentParser(prog="wbcgen sweep", description="run a scenario over seeds in parallel")
-    ap.add_argument("scenario", choices=scenarios.names())
-    ap.add_argument("--seeds", type=int, required=True, help="number of seeds N (seeds FIRST .. FIRST+N-1)")
-    ap.add_argument("--first", type=int, default=0, help="first seed (default 0)")
-    ap.add_argument("--jobs", type=int, default=None, help="parallel processes (default: os.cpu_count())")
-    ap.add_argument("--controller", choices=run.CONTROLLERS, default=None, help="default: the scenario's")
-    ap.add_argument("--seconds", type=float, default=None, help="default: the scenario's duration")
-    ap.add_argument("--out", default=None, help="default: out/sweep/SCENARIO (per seed: seed_<s>/)")
-    a = ap.parse_args(argv)
-    if a.seeds < 1:
-        print("wbcgen: sweep: --seeds must be >= 1", file=sys.stderr)
-        return 2
-    out = a.out or os.path.join(REPO, "out", "sweep", a.scenario + (f"_{a.controller}" if a.controller else ""))
+    a = parser().parse_args(argv)
+    if a.first + a.seeds - 1 > A.SEED_MAX:
+        raise WbcgenError("sweep", "--first", f"seeds {a.first} .. {a.first + a.seeds - 1} go past {A.SEED_MAX}")
+    run.check_seconds(a.seconds, scenarios.get(a.scenario), "sweep")
+    out = a.out
+    if out is None:
+        out = os.path.join(REPO, "out", "sweep", a.scenario + (f"_{a.controller}" if a.controller else ""))
+        try:
+            A.check_out_dir(out, OUTPUTS, "wbcgen sweep")
+        except argparse.ArgumentTypeError as e:
+            raise WbcgenError("sweep", "--out", str(e)) from None
     seeds = list(range(a.first, a.first + a.seeds))
     jobs = max(1, min(int(a.jobs or os.cpu_count() or 1), len(seeds)))
     print(f"sweep {a.scenario}: seeds {seeds[0]}..{seeds[-1]}, {jobs} processes, outputs in {out}/")
@@ -143,4 +194,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(A.run_main(main))

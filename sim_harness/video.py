@@ -25,6 +25,12 @@ import tempfile
 
 import numpy as np
 
+from codegen import cli_args as A
+from codegen.atomic import atomic_file
+from codegen.errors import WbcgenError
+
+ROBOTS = ("towr_isir", "towr_isir_arm", "quad_isir")
+
 GL_BACKENDS = ("egl", "osmesa")
 RC_NO_GL, RC_ENCODER = 3, 4
 CAMERA = dict(distance=3.4, azimuth=35.0, elevation=-17.0)   # behind (-x) and right (-y) of the robot
@@ -44,8 +50,9 @@ def _encoder_args(ffmpeg: str) -> list[str] | None:
 
 
 def render(robot_name: str, terrain, qpos_log, period: float, out_mp4: str, fps: int = 30,
-           width: int = 640, height: int = 360, quiet: bool = False) -> str | None:
-    """Render the run to out_mp4; returns its path, or None (after one "video skipped: ..." line)."""
+           width: int = 640, height: int = 360, quiet: bool = False, shown_as: str | None = None) -> str | None:
+    """Render the run to out_mp4; returns its path, or None (after one "video skipped: ..." line).
+    ``shown_as``: the path printed (when out_mp4 is a temporary name of it)."""
     def skip(why: str) -> None:
         print(f"video skipped: {why}")
         return None
@@ -80,7 +87,7 @@ def render(robot_name: str, terrain, qpos_log, period: float, out_mp4: str, fps:
             last = (p.stderr.strip().splitlines() or [""])[-1]
             if p.returncode == 0 and os.path.isfile(out_mp4) and os.path.getsize(out_mp4) > 0:
                 if not quiet:
-                    print(f"video: {out_mp4} ({p.stdout.strip()}, MUJOCO_GL={gl})")
+                    print(f"video: {shown_as or out_mp4} ({p.stdout.strip()}, MUJOCO_GL={gl})")
                 return out_mp4
             if p.returncode == RC_ENCODER:
                 return skip(f"ffmpeg failed: {last}")
@@ -145,12 +152,14 @@ def _worker(job_path: str) -> int:
 
 # ------------------------------------------------------------------------------ wbcgen video RUN_DIR
 def _scalar(log, key):
-    if key not in log.files:
+    if key not in log:
         return None
-    v = log[key]
-    v = v.item() if v.shape == () else (v.reshape(-1)[0] if v.size else None)
+    v = np.asarray(log[key])
+    if v.dtype == object:
+        return None
+    v = v.item() if v.shape == () else (v.reshape(-1)[0].item() if v.size else None)
     if isinstance(v, bytes):
-        v = v.decode()
+        v = v.decode(errors="replace")
     if v is None or (isinstance(v, str) and v.strip().lower() in ("", "none")):
         return None
     if isinstance(v, float) and not np.isfinite(v):
@@ -158,22 +167,57 @@ def _scalar(log, key):
     return v
 
 
+def load_log(run_dir: str) -> tuple[dict, dict]:
+    """(arrays of RUN_DIR/log.npz, RUN_DIR/metrics.json or {}); a missing, truncated or corrupt log, or
+    one without a usable q, is bad input (WbcgenError)."""
+    import zipfile
+    import zlib
+    path = os.path.join(run_dir, "log.npz")
+    if not os.path.isfile(path):
+        raise WbcgenError(run_dir, "log.npz", "no such file (give the --out folder of a `wbcgen sim` run)")
+    log = {}
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            for key in ("q", "period", "scenario", "seed", "robot"):
+                if key in npz.files:
+                    log[key] = npz[key]
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as e:
+        raise WbcgenError(path, "file", f"not a readable .npz ({type(e).__name__}: {e})") from None
+    if "q" not in log:
+        raise WbcgenError(path, "q", "missing (the logged joint positions)")
+    q = log["q"]
+    if q.ndim != 2 or q.shape[0] < 1 or q.shape[1] < 8 or not np.issubdtype(q.dtype, np.number):
+        raise WbcgenError(path, "q", f"expected a K x nq array of numbers, got {q.dtype} of shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise WbcgenError(path, "q", "holds non-finite values")
+    if "period" in log:
+        per = log["period"]
+        if per.size != 1 or not np.issubdtype(per.dtype, np.number) or not (0 < float(per.reshape(-1)[0]) < 1):
+            raise WbcgenError(path, "period", f"expected a positive number of seconds below 1, got {per!r}")
+    meta = {}
+    mpath = os.path.join(run_dir, "metrics.json")
+    if os.path.isfile(mpath):
+        try:
+            with open(mpath) as fh:
+                meta = json.load(fh)
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            raise WbcgenError(mpath, "file", f"not readable JSON ({e})") from None
+        if not isinstance(meta, dict):
+            raise WbcgenError(mpath, "file", "expected a JSON object")
+    return log, meta
+
+
 def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = None,
                 terrain_name: str | None = None, robot: str | None = None):
     """(robot_name, terrain or None, q, period) of RUN_DIR/log.npz (scenario / seed from the log's keys
     `scenario`, `seed`, else metrics.json, unless given)."""
     from . import terrain as terrain_mod
-    log = np.load(os.path.join(run_dir, "log.npz"), allow_pickle=False)
-    meta = {}
-    mpath = os.path.join(run_dir, "metrics.json")
-    if os.path.isfile(mpath):
-        with open(mpath) as fh:
-            meta = json.load(fh)
+    log, meta = load_log(run_dir)
     scenario = scenario or _scalar(log, "scenario") or meta.get("scenario")
     if seed is None:
         s = _scalar(log, "seed")
         s = meta.get("seed") if s is None else s
-        seed = None if s is None or (isinstance(s, (int, np.integer)) and s < 0) else int(s)
+        seed = None if not isinstance(s, (int, np.integer)) or isinstance(s, bool) or s < 0 else int(s)
     scn = None
     if scenario is not None:
         from . import scenarios
@@ -189,32 +233,60 @@ def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = No
     elif scenario in terrain_mod.NAMES:
         t = terrain_mod.build(str(scenario), seed)
     robot = robot or (getattr(scn, "robot", None) if scn is not None else None) or meta.get("robot") or "towr_isir"
-    period = float(_scalar(log, "period") or meta.get("period_s") or 0.002)
-    return robot, t, np.asarray(log["q"], float), period
+    period = _scalar(log, "period") or meta.get("period_s") or 0.002
+    if not isinstance(period, (int, float)) or isinstance(period, bool) or not 0 < period < 1:
+        raise WbcgenError(os.path.join(run_dir, "metrics.json"), "period_s", f"expected seconds, got {period!r}")
+    return robot, t, np.asarray(log["q"], float), float(period)
 
 
+def _robot_nq(robot: str) -> int:
+    from .mujoco_robot import MujocoRobot
+    return MujocoRobot(robot).nq
+
+
+def parser() -> argparse.ArgumentParser:
+    from . import scenarios, terrain as terrain_mod
+    ap = A.Parser(prog="wbcgen video", description="render RUN_DIR/log.npz to an MP4")
+    ap.add_argument("run_dir", type=A.in_dir)
+    ap.add_argument("--scenario", choices=scenarios.names(), help="default: the log's `scenario` key, else metrics.json")
+    ap.add_argument("--seed", type=A.nonneg_int(), default=None, help="default: the log's `seed` key (none = canonical)")
+    ap.add_argument("--terrain", choices=terrain_mod.NAMES, help="terrain name (overrides the scenario's)")
+    ap.add_argument("--robot", choices=ROBOTS, help="default: the scenario's robot")
+    ap.add_argument("--out", type=A.out_file, help="default: RUN_DIR/run.mp4")
+    ap.add_argument("--fps", type=A.int_in(1, 240), default=30, help="frames per second (1 .. 240)")
+    ap.add_argument("--width", type=A.int_in(16, 4096), default=640, help="pixels (16 .. 4096)")
+    ap.add_argument("--height", type=A.int_in(16, 4096), default=360, help="pixels (16 .. 4096)")
+    return ap
+
+
+@A.reports_errors
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="wbcgen video", description="render RUN_DIR/log.npz to an MP4")
-    ap.add_argument("run_dir")
-    ap.add_argument("--scenario", help="default: the log's `scenario` key, else metrics.json")
-    ap.add_argument("--seed", type=int, default=None, help="default: the log's `seed` key (none = canonical)")
-    ap.add_argument("--terrain", help="terrain name (overrides the scenario's)")
-    ap.add_argument("--robot", help="default: the scenario's robot")
-    ap.add_argument("--out", help="default: RUN_DIR/run.mp4")
-    ap.add_argument("--fps", type=int, default=30)
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=360)
-    a = ap.parse_args(argv)
-    if not os.path.isfile(os.path.join(a.run_dir, "log.npz")):
-        print(f"wbcgen: video: {a.run_dir}: no log.npz", file=sys.stderr)
-        return 2
+    """Exit 0 with the MP4 written, 1 when it was skipped (no GL, no encoder), 2 on bad input."""
+    a = parser().parse_args(argv)
     robot, t, q, period = resolve_run(a.run_dir, a.scenario, a.seed, a.terrain, a.robot)
+    if robot not in ROBOTS:
+        raise WbcgenError(a.run_dir, "robot", f"unknown robot {robot!r} in the log's metadata; give --robot")
+    nq = _robot_nq(robot)
+    if q.shape[1] != nq:
+        raise WbcgenError(os.path.join(a.run_dir, "log.npz"), "q",
+                          f"{q.shape[1]} columns, but {robot} has nq = {nq} (give --robot?)")
     out = a.out or os.path.join(a.run_dir, "run.mp4")
-    path = render(robot, t, q, period, out, a.fps, a.width, a.height)
-    return 0 if path else 1
+    if os.path.isdir(out):
+        raise WbcgenError(out, "--out", "is a folder, expected a file name")
+    try:
+        with atomic_file(out) as tmp:
+            if render(robot, t, q, period, tmp, a.fps, a.width, a.height, shown_as=os.path.abspath(out)) is None:
+                raise _Skipped
+    except _Skipped:
+        return 1
+    return 0
+
+
+class _Skipped(Exception):
+    """render() printed why it made no video: nothing replaces --out."""
 
 
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--worker":
         sys.exit(_worker(sys.argv[2]))
-    sys.exit(main())
+    sys.exit(A.run_main(main))

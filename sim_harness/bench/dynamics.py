@@ -306,15 +306,31 @@ def _route(fn: str, name: str, frames: dict) -> str:
 # main
 
 
+def _target(text: str) -> str:
+    """type= of NAME_OR_DIR: a generated folder, given as a path or as a robot of generated_c/."""
+    from codegen import cli_args as A
+    A.text(text)
+    robot = os.path.join(REPO_ROOT, "generated_c", text)
+    if not os.path.exists(text) and os.sep not in text and os.path.isdir(robot):
+        return A.generated_dir(robot)
+    if not os.path.exists(text) and os.sep not in text:
+        robots = sorted(d for d in os.listdir(os.path.join(REPO_ROOT, "generated_c")) if not d.startswith("."))
+        raise argparse.ArgumentTypeError(f"{text}: neither a folder nor a robot of generated_c/ ({', '.join(robots)})")
+    return os.path.abspath(A.generated_dir(text))
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="wbcgen bench dynamics",
-                                description="time the generated kernels against Pinocchio on the same state")
-    p.add_argument("target", metavar="NAME_OR_DIR", help="generated folder, or robot name (generated_c/<name>/)")
-    p.add_argument("--rounds", type=int, default=7, help="alternating runs of each driver (default 7)")
-    p.add_argument("--repeats", type=int, default=3, help="timed loops per function per round (default 3)")
-    p.add_argument("--target-us", type=float, default=2000.0, help="duration of one timed loop, µs (default 2000)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random state (default 0)")
-    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    from codegen import cli_args as A
+    p = A.Parser(prog="wbcgen bench dynamics",
+                 description="time the generated kernels against Pinocchio on the same state")
+    p.add_argument("target", metavar="NAME_OR_DIR", type=_target,
+                   help="generated folder, or robot name (generated_c/<name>/)")
+    p.add_argument("--rounds", type=A.int_in(1, 1000), default=7, help="alternating runs of each driver (default 7)")
+    p.add_argument("--repeats", type=A.int_in(1, 1000), default=3, help="timed loops per function per round (default 3)")
+    p.add_argument("--target-us", type=A.float_in(1.0, 1e7), default=2000.0,
+                   help="duration of one timed loop, µs (default 2000; 1 .. 1e7)")
+    p.add_argument("--seed", type=A.nonneg_int(), default=0, help="seed of the random state (default 0)")
+    p.add_argument("--json", metavar="PATH", type=A.out_file, help="write the results as JSON")
     p.add_argument("--no-pinocchio", action="store_true",
                    help="time the generated code only (also: WBCGEN_BENCH_NO_PINOCCHIO=1)")
     return p
@@ -430,21 +446,27 @@ def format_table(res: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
-    from codegen.errors import WbcgenError
+    """Exit 0 with the table printed, 1 when a driver failed to build or run, 2 on bad input."""
+    from codegen import cli_args as A
+    from codegen.atomic import atomic_file
 
-    try:
-        res = run(args)
-    except (BenchError, WbcgenError) as exc:
-        print(f"wbcgen bench dynamics: {exc}", file=sys.stderr)
-        return 1
-    print(format_table(res), flush=True)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=2)
-            fh.write("\n")
-    return 0
+    @A.reports_errors
+    def checked(argv):
+        args = parser().parse_args(argv)
+        try:
+            res = run(args)
+        except BenchError as exc:
+            print(f"wbcgen bench dynamics: {exc}", file=sys.stderr)
+            return 1
+        print(format_table(res), flush=True)
+        if args.json:
+            with atomic_file(args.json) as tmp, open(tmp, "w") as fh:
+                json.dump(res, fh, indent=2)
+                fh.write("\n")
+        return 0
+    return checked(argv)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from codegen.cli_args import run_main
+    sys.exit(run_main(main))

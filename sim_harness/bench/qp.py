@@ -10,7 +10,6 @@ its previous tick. Prints medians in microseconds and the ratios ours / DAQP.
 """
 from __future__ import annotations
 
-import argparse
 import glob
 import os
 import pathlib
@@ -19,6 +18,9 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+
+from codegen import cli_args as A
+from codegen.errors import WbcgenError
 
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -59,16 +61,20 @@ def _parse(out: str) -> dict:
     return res
 
 
+@A.reports_errors
 def main(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(prog="wbcgen bench qp", description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=22, help="variables (default 22)")
-    ap.add_argument("--m", type=int, default=92, help="two-sided rows (default 92)")
-    ap.add_argument("--cold", type=int, default=1000, help="cold random QPs (default 1000)")
-    ap.add_argument("--ticks", type=int, default=1000, help="warm sequence length (default 1000)")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--cc", default=os.environ.get("CC", "gcc"))
+    """Exit 0 with the table printed (targets met or not), 2 on bad input."""
+    ap = A.Parser(prog="wbcgen bench qp", description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=A.int_in(1, 500), default=22, help="variables (default 22; 1 .. 500)")
+    ap.add_argument("--m", type=A.int_in(1, 2000), default=92, help="two-sided rows (default 92; 1 .. 2000)")
+    ap.add_argument("--cold", type=A.int_in(1, 10**6), default=1000, help="cold random QPs (default 1000)")
+    ap.add_argument("--ticks", type=A.int_in(1, 10**6), default=1000, help="warm sequence length (default 1000)")
+    ap.add_argument("--seed", type=A.nonneg_int(), default=1)
+    ap.add_argument("--cc", type=A.text, default=os.environ.get("CC", "gcc"))
     ap.add_argument("--keep", action="store_true", help="keep the temporary build directory")
     args = ap.parse_args(argv)
+    if shutil.which(args.cc) is None:
+        raise WbcgenError("bench qp", "--cc", f"compiler {args.cc!r} not found")
 
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="wbc_qp_bench_"))
     try:
@@ -99,4 +105,4 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))
+    raise SystemExit(A.run_main(main, sys.argv[1:]))

@@ -16,7 +16,6 @@ real-time core with nothing else on it would see. Both are printed; neither hide
 """
 from __future__ import annotations
 
-import argparse
 import os
 import subprocess
 import sys
@@ -24,6 +23,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from codegen import cli_args as A
 
 from ..reference import ReferenceController, measure
 from ..wbc_library import REPO, build_library
@@ -44,13 +45,18 @@ def states(cm, T, seed=0):
     return out
 
 
+ROBOTS = ("towr_isir", "towr_isir_arm")     # the robots with a generated control tick
+
+
+@A.reports_errors
 def main(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(prog="wbcgen bench tick", description=__doc__.splitlines()[0])
-    ap.add_argument("robot", nargs="?", default="towr_isir_arm")
+    """Exit 0 with the table printed (targets met or not), 2 on bad input."""
+    ap = A.Parser(prog="wbcgen bench tick", description=__doc__.splitlines()[0])
+    ap.add_argument("robot", nargs="?", default="towr_isir_arm", choices=ROBOTS)
     ap.add_argument("--controller", default="phqp", choices=sorted(CONTROLLERS))
-    ap.add_argument("--ticks", type=int, default=2000)
-    ap.add_argument("--python-ticks", type=int, default=100)
-    ap.add_argument("--runs", type=int, default=5, help="timed passes over the C sequence (default 5)")
+    ap.add_argument("--ticks", type=A.int_in(1, 10**6), default=2000, help="C states (default 2000)")
+    ap.add_argument("--python-ticks", type=A.int_in(1, 10**5), default=100, help="Python states (default 100)")
+    ap.add_argument("--runs", type=A.int_in(1, 1000), default=5, help="timed passes over the C sequence (default 5)")
     a = ap.parse_args(argv)
     ref_ctrl = ReferenceController(a.robot, a.controller)
     cm = ref_ctrl.cm
@@ -106,4 +112,4 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(A.run_main(main, sys.argv[1:]))
