@@ -112,6 +112,11 @@ def _type_name(val) -> str:
             dict: "table"}.get(type(val), type(val).__name__)
 
 
+def _a(val) -> str:
+    t = _type_name(val)
+    return ("an " if t[0] in "aeiou" else "a ") + t
+
+
 def _keys(path, table: dict, where: str, allowed) -> None:
     """No key but the allowed ones (a typo is an error, not a silently ignored setting)."""
     for k in table:
@@ -127,7 +132,7 @@ def _table(path, raw, key, required=False) -> dict:
         return {}
     t = raw[key]
     if not isinstance(t, dict):
-        raise WbcgenError(path, key, f"must be a table [{key}], not a {_type_name(t)}")
+        raise WbcgenError(path, key, f"must be a table [{key}], not {_a(t)}")
     return t
 
 
@@ -173,9 +178,9 @@ def _number(path, dotted, x, gt=None, ge=None, le=None, what="") -> float:
     """A finite number (not a boolean) within the given bounds."""
     if not isinstance(x, (int, float)) or isinstance(x, bool):
         raise WbcgenError(path, dotted, f"has the wrong type ({_type_name(x)}): must be a number")
-    x = float(x)
+    x = _float(path, dotted, x)
     if not math.isfinite(x):
-        raise WbcgenError(path, dotted, f"must be a finite number{what}, not {x}")
+        raise WbcgenError(path, dotted, f"must be a finite number, not {x}")
     if gt is not None and not x > gt:
         raise WbcgenError(path, dotted, f"must be > {gt:g}{what}")
     if ge is not None and not x >= ge:
@@ -183,6 +188,13 @@ def _number(path, dotted, x, gt=None, ge=None, le=None, what="") -> float:
     if le is not None and not x <= le:
         raise WbcgenError(path, dotted, f"must be <= {le:g}{what}")
     return x
+
+
+def _float(path, dotted, x) -> float:
+    try:
+        return float(x)
+    except OverflowError:       # TOML integers have no size limit here
+        raise WbcgenError(path, dotted, "is out of range: an integer too large for a number") from None
 
 
 def _vector(path, table, key, size, default=None, section="", finite=True):
@@ -194,7 +206,7 @@ def _vector(path, table, key, size, default=None, section="", finite=True):
     vals = val if isinstance(val, list) else [val]
     if len(vals) != size or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
         raise WbcgenError(path, where, f"must be {size} number{'s' if size > 1 else ''}")
-    out = tuple(float(x) for x in vals)
+    out = tuple(_float(path, where, x) for x in vals)
     if any(x != x for x in out):
         raise WbcgenError(path, where, "must be a number, not NaN")
     if finite and not all(math.isfinite(x) for x in out):
@@ -230,7 +242,8 @@ def _file(path, here, robot, key) -> str:
     rel = _name(path, robot, f"robot.{key}")
     full = os.path.join(here, rel)
     if not os.path.isfile(full):
-        problem = "is a folder, not a file" if os.path.isdir(full) else "no such file"
+        problem = ("is a folder, not a file" if os.path.isdir(full) else "is not a regular file"
+                   if os.path.exists(full) else "does not exist (relative to the robot.toml's folder)")
         raise WbcgenError(path, f"robot.{key}", f"{_q(rel)} {problem}")
     return full
 
@@ -245,7 +258,7 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
     robot = _table(path, raw, "robot", required=True)
     _keys(path, robot, "robot", ROBOT_KEYS)
     name = _get(path, robot, "robot.name", str)
-    if c_identifier(name, "") != name:
+    if c_identifier(name) != name:
         raise WbcgenError(path, "robot.name", f"{_q(name)} is not a C identifier (letters, digits, single "
                           f"underscores, a letter first, at most 48 characters), e.g. "
                           f"'{c_identifier(name, 'robot')}'")
@@ -351,7 +364,7 @@ def _nominal(path, raw) -> dict:
             _number(path, f"nominal.{key}", nominal[key], gt=0, le=100.0)
     q_stand = nominal.get("q_stand", {})
     if not isinstance(q_stand, dict):
-        raise WbcgenError(path, "nominal.q_stand", f"must be a table of joint = angle, not a {_type_name(q_stand)}")
+        raise WbcgenError(path, "nominal.q_stand", f"must be a table of joint = angle, not {_a(q_stand)}")
     return {j: _number(path, f"nominal.q_stand.{_show(j)}", x, ge=-1e3, le=1e3) for j, x in q_stand.items()}
 
 
@@ -446,8 +459,8 @@ def _check_wheel(spec, model, k, c, fr, wheel) -> None:
     a = np.array(b.axis) / np.linalg.norm(b.axis)           # joint axis in the body (= joint) frame
     axis = R @ (np.array(c.axis) / np.linalg.norm(c.axis))  # the spec's wheel axis, same frame
     if abs(float(a @ axis)) < 1.0 - 1e-6:
-        raise WbcgenError(path, f"{where}.axis", f"is not the axis of {_q(b.name)} (in {_q(c.frame)}: "
-                          f"{np.round(R.T @ a, 6).tolist()})")
+        raise WbcgenError(path, f"{where}.axis", f"is not the axis of {_q(b.name)}, which is "
+                          f"{np.round(R.T @ a, 6).tolist()} in {_q(c.frame)}")
     off = p - (p @ a) * a
     if np.linalg.norm(off) > 1e-6:
         raise WbcgenError(path, f"{where}.frame", f"{_q(c.frame)} is {np.linalg.norm(off):.3g} m off the axis "

@@ -1,0 +1,103 @@
+"""Hostile and careless robot.toml files: each is rejected before any kernel is generated, with one line
+``<file>: <table.key>: <problem>`` (and, from the command line, exit code 2 and nothing else).
+
+Each tests/data/hostile/spec/<case>.toml is a committed robot (``base``) patched by ``[[patch]]`` old -> new
+(the first occurrence), or replaced by ``text``, grown by ``append_hex`` bytes or ``pad_bytes`` of comment,
+or a folder (``spec_is_folder``); ``element`` and ``problem`` are substrings the error must carry.
+"""
+import functools
+import glob
+import os
+import re
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+from codegen import spec as spec_mod
+from codegen.errors import WbcgenError
+from codegen.model import load_urdf
+from codegen.spec import check_against_model, load_control, load_spec
+from conftest import REPO
+
+CASES = sorted(glob.glob(os.path.join(REPO, "tests", "data", "hostile", "spec", "*.toml")))
+ROBOTS = ("towr_isir", "towr_isir_arm", "quad_isir")
+
+
+@functools.lru_cache(maxsize=None)
+def base_model(robot):
+    return load_urdf(os.path.join(REPO, "robots", robot, f"{robot}.urdf"))
+
+
+def write_case(case_path, tmp_path) -> tuple[str, dict]:
+    with open(case_path, "rb") as fh:
+        case = tomllib.load(fh)
+    robot = case["base"]
+    text = open(os.path.join(REPO, "robots", robot, "robot.toml"), encoding="utf-8").read()
+    text = case.get("text", text)
+    for p in case.get("patch", []):
+        assert p["old"] in text, f"{os.path.basename(case_path)}: {p['old']!r} is not in {robot}/robot.toml"
+        text = text.replace(p["old"], p["new"], 1)
+    text = text.replace(f'urdf = "{robot}.urdf"', f'urdf = "{REPO}/robots/{robot}/{robot}.urdf"')
+    data = text.encode("utf-8") + bytes.fromhex(case.get("append_hex", ""))
+    pad = case.get("pad_bytes", 0)
+    if pad:
+        data += b"\n" + (b"#" * 1023 + b"\n") * (pad // 1024)
+    path = tmp_path / "robot.toml"
+    if case.get("spec_is_folder"):
+        path.mkdir()
+    else:
+        path.write_bytes(data)
+    return str(path), case
+
+
+def run_checks(path, robot):
+    """What ``wbcgen generate --spec`` does before it generates anything."""
+    spec = load_spec(path)
+    if "tasks" in spec.raw:
+        load_control(spec)
+    check_against_model(spec, base_model(robot))
+
+
+@pytest.mark.parametrize("case_path", CASES, ids=[os.path.basename(c)[:-5] for c in CASES])
+def test_hostile_spec_is_one_line(case_path, tmp_path):
+    path, case = write_case(case_path, tmp_path)
+    with pytest.raises(WbcgenError) as exc:
+        run_checks(path, case["base"])
+    msg = str(exc.value)
+    assert "\n" not in msg and "\r" not in msg and len(msg) < len(path) + 400, msg
+    assert msg.startswith(f"{path}: "), msg
+    element, problem = msg[len(path) + 2:].split(": ", 1)
+    assert case["element"] in element, msg
+    assert case["problem"] in problem, msg
+
+
+def test_corpus_is_large_and_every_base_robot_passes(tmp_path):
+    """The corpus' bases pass unpatched: each case fails only because of its patch."""
+    assert len(CASES) >= 100
+    for robot in ROBOTS:
+        text = open(os.path.join(REPO, "robots", robot, "robot.toml"), encoding="utf-8").read()
+        p = tmp_path / f"{robot}.toml"
+        p.write_text(text.replace(f'urdf = "{robot}.urdf"', f'urdf = "{REPO}/robots/{robot}/{robot}.urdf"'))
+        run_checks(str(p), robot)
+
+
+def test_limits_are_the_c_runtime_limits():
+    header = open(os.path.join(REPO, "runtime_c", "include", "wbc_tick.h")).read()
+    for name in ("WBC_MAX_NV", "WBC_MAX_NA", "WBC_MAX_CONTACTS", "WBC_MAX_TASKS", "WBC_MAX_FRAMES"):
+        m = re.search(rf"#define {name} (\d+)", header)
+        assert m and int(m.group(1)) == getattr(spec_mod, name), name
+
+
+@pytest.mark.parametrize("case", ["weight_heavy", "wheel_joint_is_knee", "not_utf8"])
+def test_cli_rejects_with_one_line_and_exit_2(case, tmp_path):
+    path, _ = write_case(os.path.join(REPO, "tests", "data", "hostile", "spec", f"{case}.toml"), tmp_path)
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "codegen.cli", "generate", "--spec", path, "--out", str(out)],
+                       cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"wbcgen: {path}: "), r.stderr
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    assert not os.path.exists(out / "src")     # nothing generated
