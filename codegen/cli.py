@@ -51,7 +51,7 @@ def _urdf_and_spec(args):
     spec = load_spec(args.spec) if args.spec else None
     urdf = args.urdf or (spec.urdf if spec else None)
     if not urdf:
-        raise WbcgenError("wbcgen", "URDF", "give a URDF file or --spec robot.toml")
+        raise WbcgenError(args.command, "URDF", "give a URDF file or --spec robot.toml")
     return urdf, spec
 
 

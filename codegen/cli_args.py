@@ -124,21 +124,22 @@ def _plain_path(text: str) -> str:
     return text
 
 
-def _writable_parent(path: str) -> None:
-    parent = os.path.dirname(os.path.abspath(path))
+def _writable_parent(path: str, real: str | None = None) -> None:
+    """Create the parent folder of ``real`` (default ``path``) and write a probe file there; errors
+    name ``path`` as the user gave it."""
+    parent = os.path.dirname(os.path.abspath(real or path))
     try:
         os.makedirs(parent, exist_ok=True)
     except OSError as e:
-        raise argparse.ArgumentTypeError(f"{path}: cannot create its parent folder {parent}: "
-                                         f"{e.strerror or e}") from None
+        raise argparse.ArgumentTypeError(f"{path}: cannot create its parent folder: {e.strerror or e}") from None
     if not os.path.isdir(parent):
-        raise argparse.ArgumentTypeError(f"{path}: {parent} is not a folder")
+        raise argparse.ArgumentTypeError(f"{path}: its parent is not a folder")
     try:
         fd, probe = tempfile.mkstemp(prefix=".wbcgen-probe-", dir=parent)
         os.close(fd)
         os.unlink(probe)
     except OSError as e:
-        raise argparse.ArgumentTypeError(f"{path}: cannot write into {parent}: {e.strerror or e}") from None
+        raise argparse.ArgumentTypeError(f"{path}: cannot write into its folder: {e.strerror or e}") from None
 
 
 def foreign_entries(folder: str, owned: tuple[str, ...]) -> list[str]:
@@ -155,7 +156,7 @@ def check_out_dir(path: str, owned: tuple[str, ...], command: str) -> str:
     cwd = os.path.realpath(os.getcwd())
     if os.path.commonpath([cwd, real]) == real:
         raise argparse.ArgumentTypeError(f"{path}: is the current folder or holds it; give a folder below it")
-    _writable_parent(real)
+    _writable_parent(path, real)
     if os.path.isdir(real):
         try:
             foreign = foreign_entries(real, owned)

@@ -97,6 +97,11 @@ OUTPUTS = ("sweep.json", "seed_*")      # what `wbcgen sweep` writes into --out
 MAX_SEEDS = 10000
 
 
+def _main_thread() -> bool:
+    import threading
+    return threading.current_thread() is threading.main_thread()
+
+
 def _worker_init() -> None:
     """Workers leave Ctrl-C to the parent, which stops them (no traceback per worker)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -129,7 +134,13 @@ def _sweep(name, seeds, controller, seconds, work, out, jobs, echo) -> list[dict
     else:
         ex = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init)
         try:
-            futs = {ex.submit(run_seed, name, s, controller, seconds, dirs[s]): s for s in seeds}
+            # the workers are spawned by submit(): ignored at exec, Ctrl-C never reaches their start-up
+            old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+            try:
+                futs = {ex.submit(run_seed, name, s, controller, seconds, dirs[s]): s for s in seeds}
+            finally:
+                if old is not None:
+                    signal.signal(signal.SIGINT, old)
             for f in as_completed(futs):
                 try:
                     r = f.result()
