@@ -216,6 +216,10 @@ def _vector(path, table, key, size, default=None, section="", finite=True):
 
 def _read(path: str) -> dict:
     try:
+        if os.path.isdir(path):
+            raise IsADirectoryError
+        if os.path.exists(path) and not os.path.isfile(path):   # a FIFO or a device: never block on it
+            raise WbcgenError(path, "file", "is not a regular file")
         with open(path, "rb") as fh:
             data = fh.read(MAX_BYTES + 1)
     except FileNotFoundError:
@@ -424,9 +428,8 @@ def check_against_model(spec: RobotSpec, model) -> None:
     if model.nv > WBC_MAX_NV:
         raise WbcgenError(path, "tasks", f"the URDF has nv = {model.nv} > WBC_MAX_NV = {WBC_MAX_NV}: the C "
                           "control tick cannot run it")
-    if not 1 <= na <= WBC_MAX_NA:
-        raise WbcgenError(path, "couplings" if na < 1 else "tasks",
-                          f"{na} actuated joints: the C control tick needs 1..{WBC_MAX_NA}")
+    if not 1 <= na <= WBC_MAX_NA:      # na < 1: no moving joint (a master is never coupled itself)
+        raise WbcgenError(path, "tasks", f"{na} actuated joints: the C control tick needs 1..{WBC_MAX_NA}")
     if not 3 * len(spec.contacts) < model.nv:
         raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts give {3 * len(spec.contacts)} "
                           f"constraint rows, not fewer than nv = {model.nv}: the robot could not move")

@@ -101,3 +101,61 @@ def test_cli_rejects_with_one_line_and_exit_2(case, tmp_path):
     assert len(lines) == 1 and lines[0].startswith(f"wbcgen: {path}: "), r.stderr
     assert "Traceback" not in r.stderr and r.stdout == ""
     assert not os.path.exists(out / "src")     # nothing generated
+
+
+# ---- structures the committed URDFs cannot show: a small cart ----------------------------------------
+
+INERTIAL = '<inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>'
+
+
+def cart_urdf(n_arm: int = 0, wheel: bool = True) -> str:
+    """base; a continuous 'spin' (axis y) carrying 'wheel', and 'rim' 0.1 m off the axis on it; a prismatic
+    'slide' carrying 'slider'; a fixed 'foot'; a chain of ``n_arm`` revolute joints."""
+    links = ["base", "foot"] + (["wheel", "rim", "slider"] if wheel else []) + [f"a{i}" for i in range(n_arm)]
+    parts = ['<robot name="cart">'] + [f'<link name="{n}">{INERTIAL}</link>' for n in links]
+    parts.append('<joint name="foot_joint" type="fixed"><parent link="base"/><child link="foot"/>'
+                 '<origin xyz="0 0 -0.3"/></joint>')
+    if wheel:
+        parts += ['<joint name="spin" type="continuous"><parent link="base"/><child link="wheel"/>'
+                  '<origin xyz="0.3 0.2 0"/><axis xyz="0 1 0"/><limit effort="10" velocity="10"/></joint>',
+                  '<joint name="rim_joint" type="fixed"><parent link="wheel"/><child link="rim"/>'
+                  '<origin xyz="0 0 0.1"/></joint>',
+                  '<joint name="slide" type="prismatic"><parent link="base"/><child link="slider"/>'
+                  '<axis xyz="0 0 1"/><limit effort="10" velocity="1" lower="-0.1" upper="0.1"/></joint>']
+    for i in range(n_arm):
+        parts.append(f'<joint name="j{i}" type="revolute"><parent link="{"base" if i == 0 else f"a{i - 1}"}"/>'
+                     f'<child link="a{i}"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
+                     '<limit effort="10" velocity="10" lower="-1" upper="1"/></joint>')
+    return "\n".join(parts + ["</robot>"])
+
+
+def cart_spec(tmp_path, urdf_path, contact: str) -> str:
+    p = tmp_path / "robot.toml"
+    p.write_text(f'[robot]\nname = "cart"\nurdf = "{urdf_path}"\n\n[[contacts]]\nname = "c"\n{contact}\n\n'
+                 '[[tasks]]\nname = "c"\ntype = "centroidal"\nlevel = 1\n\n'
+                 '[gains]\ncom_kp = [1.0, 1.0, 1.0]\ncom_kd = [1.0, 1.0, 1.0]\nwheel_kp = 1.0\nwheel_kd = 1.0\n')
+    return str(p)
+
+
+WHEEL = 'type = "wheel"\nframe = "{}"\nradius = 0.1\nwheel_joint = "{}"'
+
+
+@pytest.mark.parametrize("urdf,contact,element,problem", [
+    (dict(), WHEEL.format("wheel", "spin"), None, None),
+    (dict(), WHEEL.format("spin", "spin"), None, None),                  # the joint frame is the centre too
+    (dict(), WHEEL.format("rim", "spin"), "contacts[0].frame", "0.1 m off the axis of 'spin'"),
+    (dict(), WHEEL.format("slider", "slide"), "contacts[0].wheel_joint", "'slide' is prismatic"),
+    (dict(n_arm=57), 'type = "point"\nframe = "foot"', "tasks", "nv = 65 > WBC_MAX_NV = 64"),
+    (dict(n_arm=56), 'type = "point"\nframe = "foot"', None, None),     # nv = 64 still runs
+    (dict(wheel=False), 'type = "point"\nframe = "foot"', "tasks", "0 actuated joints"),
+])
+def test_cart_structure(write_urdf, tmp_path, urdf, contact, element, problem):
+    path = cart_spec(tmp_path, write_urdf(cart_urdf(**urdf)), contact)
+    spec = load_spec(path)
+    model = load_urdf(spec.urdf)
+    if element is None:
+        check_against_model(spec, model)
+        return
+    with pytest.raises(WbcgenError) as exc:
+        check_against_model(spec, model)
+    assert str(exc.value).startswith(f"{path}: {element}: ") and problem in str(exc.value), str(exc.value)
