@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from .build import build
+from .errors import WbcgenError
 from .emit import generate
 from .model import load_urdf
 
@@ -67,6 +68,10 @@ def pinocchio_reference(pmodel, pdata, model, manifest, q, v, a):
     pin.updateFramePlacements(pmodel, pdata)
     pin.computeJointJacobians(pmodel, pdata, qp)
     for urdf_name, ident in manifest["frames"].items():
+        for qty in ("position", "rotation", "jacobian", "jdot_v"):
+            if f"{name}_{ident}_{qty}" in ref:   # a frame function may never stand in for another one
+                raise WbcgenError(manifest["urdf"], f"frame '{urdf_name}'",
+                                  f"its function {name}_{ident}_{qty} has the name of another function")
         frame = model.frame(urdf_name)
         ftype = pin.BODY if frame.kind == "link" else (pin.JOINT if pmodel.existJointName(urdf_name)
                                                        else pin.FIXED_JOINT)
@@ -90,6 +95,8 @@ def compare_library(out_dir: str, manifest: dict, samples: int = 20, seed: int =
     lib = os.path.join(out_dir, "build", f"lib{manifest['name']}.so")
     # the contact, control-tick and motion-generator kernels have their own Pinocchio cross-checks
     # (tests/test_tick_kernels.py, tests/test_motion.py)
+    if len(set(manifest["functions"])) != len(manifest["functions"]):
+        raise WbcgenError(os.path.join(out_dir, "manifest.json"), "functions", "a function name appears twice")
     funcs = {fn: ca.external(fn, lib) for fn in manifest["functions"]
              if not fn.endswith(("_wbc_kernels", "_contacts", "_motion"))}
     rng = np.random.default_rng(seed)

@@ -24,9 +24,9 @@ import jinja2
 
 from . import __version__
 from .errors import WbcgenError
-from .kernels import build_kernels
+from .kernels import BUILTIN_FUNCTIONS, FRAME_QUANTITIES, build_kernels
 from .model import RobotModel, load_urdf
-from .names import c_identifier, unique_identifiers
+from .names import c_identifier, frame_identifiers, unique_identifiers
 from .spec import RobotSpec, check_against_model
 
 TEMPLATES = os.path.join(os.path.dirname(__file__), "templates")
@@ -47,7 +47,25 @@ def resolve_frames(model: RobotModel, requested: list[str], spec: RobotSpec | No
     for f in names:
         if f not in known:
             raise WbcgenError(source, "--frames", f"no link or joint named {f!r} in the URDF")
-    return unique_identifiers(names)
+    return frame_identifiers(names, set(BUILTIN_FUNCTIONS), FRAME_QUANTITIES)
+
+
+_EXPORTED = re.compile(r"^(?:CASADI_SYMBOL_EXPORT|extern)?\s*[\w \*]*?\b(\w+)\(", re.M)
+
+
+def check_unique_symbols(src_dir: str, prefix: str, source: str) -> None:
+    """No C function is declared by two generated headers (a name clash would silently link one of them)."""
+    owner: dict[str, str] = {}
+    for fname in sorted(os.listdir(src_dir)):
+        if not fname.endswith(".h"):
+            continue
+        with open(os.path.join(src_dir, fname)) as fh:
+            symbols = {m.group(1) for m in _EXPORTED.finditer(fh.read()) if m.group(1).startswith(prefix + "_")}
+        for sym in sorted(symbols):
+            if sym in owner:
+                raise WbcgenError(source, "names", f"the C function {sym} would be defined by both "
+                                  f"src/{owner[sym]} and src/{fname}: rename the frame or the robot")
+            owner[sym] = fname
 
 
 def silence_unused_parameters(code: str) -> str:
@@ -91,6 +109,10 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
             kernels.append(build_motion_kernel(model, name, spec, control))
             tick_ctx["motion"] = row_counts(model, spec)
 
+    fn_names = [k.function.name() for k in kernels]
+    twice = sorted({f for f in fn_names if fn_names.count(f) > 1})
+    if twice:
+        raise WbcgenError(urdf, "names", f"the C function {twice[0]} would be generated twice: rename the frame")
     src = os.path.join(out_dir, "src")
     if os.path.isdir(src):
         shutil.rmtree(src)
@@ -114,6 +136,8 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
             "outputs": [[f.name_out(i), f.size1_out(i), f.size2_out(i)] for i in range(f.n_out())],
             "operations": int(f.n_instructions()),
         }
+
+    check_unique_symbols(src, name, urdf)
 
     with open(urdf, "rb") as fh:
         urdf_bytes = fh.read()

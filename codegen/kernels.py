@@ -29,6 +29,12 @@ from . import dynamics as dyn
 from .model import RobotModel
 
 
+BUILTIN_FUNCTIONS = ("mass_matrix", "nonlinear_effects", "gravity", "inverse_dynamics", "com", "centroidal_map",
+                     "centroidal_bias", "centroidal_inertia", "centroidal_jacobian",
+                     "contacts", "wbc_kernels", "motion")   # the last three: contacts.py, tick_kernels.py, motion.py
+FRAME_QUANTITIES = ("position", "rotation", "jacobian", "jdot_v")
+
+
 @dataclass(frozen=True)
 class Kernel:
     function: ca.Function

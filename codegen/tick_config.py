@@ -13,6 +13,7 @@ import numpy as np
 
 from . import dynamics as dyn
 from .model import RobotModel
+from .names import unique_identifiers
 
 
 def _c_double(x: float) -> str:
@@ -41,6 +42,7 @@ def config_context(model: RobotModel, spec, control) -> dict:
     lower = [b.lower if b.jtype != "continuous" else -math.inf for b in actuated]
     upper = [b.upper if b.jtype != "continuous" else math.inf for b in actuated]
     g = control.gains
+    joint_ids = unique_identifiers([b.name for b in joints])  # the header's identifiers, never raw names
     vec = lambda xs: ", ".join(_c_double(x) for x in xs)  # noqa: E731
     return dict(
         nv=model.nv, na=len(actuated), nc=len(spec.contacts), nw=len(wheel_v), nf=len(frame_tasks),
@@ -58,4 +60,4 @@ def config_context(model: RobotModel, spec, control) -> dict:
         gains={k: vec(v) for k, v in g.items()}, scalar_gains={k: _c_double(v[0]) for k, v in g.items()},
         profiles=[dict(name=p, gains={k: vec(v) for k, v in pg.items()},
                        scalar_gains={k: _c_double(v[0]) for k, v in pg.items()}) for p, pg in control.profiles],
-        actuated_names=[b.name for b in actuated])
+        actuated_ids=[joint_ids[b.name] for b in actuated])

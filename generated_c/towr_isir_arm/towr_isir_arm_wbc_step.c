@@ -98,26 +98,49 @@ int towr_isir_arm_wbc_step(const double *q, const double *v, const wbc_reference
     return towr_isir_arm_wbc_step_with(&towr_isir_arm_wbc_config, q, v, ref, settings, work, work_size, tau_out, info);
 }
 
+/* A failure before the tick proper (tau_out and info are zeroed already): the status, also in info. */
+static int step_failed(int status, wbc_tick_info *info)
+{
+    if (info != NULL) {
+        info->status = status;
+    }
+    return status;
+}
+
 int towr_isir_arm_wbc_step_with(const wbc_config *config, const double *q, const double *v,
                              const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
                              size_t work_size, double *tau_out, wbc_tick_info *info)
 {
     const casadi_real *arg[2];
     casadi_real *res[TOWR_ISIR_ARM_N_OUT];
+    double qn[TOWR_ISIR_ARM_NQ];
     size_t n_w, n_iw, off = 0, head;
     unsigned char *base = (unsigned char *)work;
     double *outs;
     wbc_kernel_outputs K;
-    int i;
+    int i, st;
+    /* zero torque and a clean info before any return: a caller's buffer never keeps a stale torque */
+    if (tau_out != NULL) {
+        memset(tau_out, 0, sizeof(double) * TOWR_ISIR_ARM_NA);
+    }
+    if (info != NULL) {
+        memset(info, 0, sizeof(*info));
+    }
     if (config == NULL || q == NULL || v == NULL || work == NULL || tau_out == NULL || ref == NULL) {
-        return WBC_TICK_NULL_INPUT;
+        return step_failed(WBC_TICK_NULL_INPUT, info);
     }
     if (config->nv != towr_isir_arm_wbc_config.nv || config->na != towr_isir_arm_wbc_config.na ||
         config->nc != towr_isir_arm_wbc_config.nc || config->nw != towr_isir_arm_wbc_config.nw ||
         config->nf != towr_isir_arm_wbc_config.nf || config->ntask != towr_isir_arm_wbc_config.ntask) {
-        return WBC_TICK_INVALID_CONFIG;
+        return step_failed(WBC_TICK_INVALID_CONFIG, info);
     }
-    if (work_size < towr_isir_arm_wbc_work_size()) return WBC_TICK_WORK_TOO_SMALL;
+    if (work_size < towr_isir_arm_wbc_work_size() || ((size_t)work & (sizeof(double) - 1u)) != 0u) {
+        return step_failed(WBC_TICK_WORK_TOO_SMALL, info);
+    }
+    st = wbc_tick_check_state(TOWR_ISIR_ARM_NV, q, v, qn);
+    if (st != WBC_TICK_OK) {
+        return step_failed(st, info);
+    }
     kernel_work(&n_w, &n_iw);
     outs = (double *)work;
     for (i = 0; i < TOWR_ISIR_ARM_N_OUT; ++i) {
@@ -125,20 +148,18 @@ int towr_isir_arm_wbc_step_with(const wbc_config *config, const double *q, const
         off += out_size[i];
     }
     head = align8(off * sizeof(double));
-    arg[0] = q;
+    arg[0] = qn;
     arg[1] = v;
-    for (i = 0; i < TOWR_ISIR_ARM_NQ; ++i) if (!isfinite(q[i])) return WBC_TICK_NONFINITE_INPUT;
-    for (i = 0; i < TOWR_ISIR_ARM_NV; ++i) if (!isfinite(v[i])) return WBC_TICK_NONFINITE_INPUT;
     if (towr_isir_arm_wbc_kernels(arg, res, (casadi_int *)(base + head + align8(n_w * sizeof(double))),
                                (casadi_real *)(base + head), 0) != 0) {
-        return WBC_TICK_KERNEL_FAILED;
+        return step_failed(WBC_TICK_KERNEL_FAILED, info);
     }
     head += align8(n_w * sizeof(double)) + align8(n_iw * sizeof(casadi_int));
     K.M = res[0]; K.h = res[1]; K.Jc = res[2]; K.Jc_dot_v = res[3]; K.Rc = res[4]; K.J_G = res[5];
     K.JG_dot_v = res[6]; K.com = res[7]; K.com_vel_k = res[8]; K.R_b = res[9]; K.p_b = res[10];
     K.wheel_rel = res[11]; K.J_rel = res[12]; K.frame_p = res[13]; K.frame_R = res[14];
     K.frame_J = res[15]; K.frame_Jdot_v = res[16];
-    return wbc_tick_from_kernels(config, &K, q, v, ref, settings, base + head,
+    return wbc_tick_from_kernels(config, &K, qn, v, ref, settings, base + head,
                                  work_size - head, tau_out, info);
 }
 
@@ -189,6 +210,16 @@ static double max_residual(int m, int N, const double *C, const double *Y, const
     return r;
 }
 
+/* Every number of a motion output the caller uses (overflow of a finite but extreme input). */
+static int motion_output_finite(const wbc_motion_output *out, int N, int nw)
+{
+    return wbc_all_finite(out->upsilon, N) && wbc_all_finite(out->upsilon_dot, N) &&
+           wbc_all_finite(out->wheel_vel, nw) && wbc_all_finite(out->wheel_acc, nw) &&
+           wbc_all_finite(out->wheel_pos_next, nw) && wbc_all_finite(out->com_rel, 3) &&
+           wbc_all_finite(out->com_rel_vel, 3) && isfinite(out->residual_vel) &&
+           isfinite(out->residual_acc);
+}
+
 int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_reference *ref, int generator,
                           void *work, size_t work_size, wbc_motion_output *out)
 {
@@ -198,7 +229,7 @@ int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_
     casadi_real *res[TOWR_ISIR_ARM_MOTION_N_OUT];
     size_t n_w, n_iw, off = 0, head;
     unsigned char *base = (unsigned char *)work;
-    double *outs, *r_vel, *r_acc;
+    double *outs, *r_vel, *r_acc, qn[TOWR_ISIR_ARM_NQ];
     int i, st, mC, mA;
     const double *C, *d, *A = NULL, *b = NULL;
     if (out == NULL) return WBC_MOTION_NULL_INPUT;
@@ -207,11 +238,19 @@ int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_
     out->status = WBC_MOTION_NULL_INPUT;
     if (q == NULL || v == NULL || ref == NULL || work == NULL) return out->status;
     out->status = WBC_MOTION_WORK_TOO_SMALL;
-    if (work_size < towr_isir_arm_wbc_motion_work_size()) return out->status;
+    if (work_size < towr_isir_arm_wbc_motion_work_size() || ((size_t)work & (sizeof(double) - 1u)) != 0u) {
+        return out->status;
+    }
     out->status = WBC_MOTION_BAD_GENERATOR;
     if (generator != WBC_MOTION_WHOLEBODY && generator != WBC_MOTION_WHEEL) return out->status;
+    st = wbc_tick_check_state(nv, q, v, qn);
+    if (st != WBC_TICK_OK) {
+        out->status = st == WBC_TICK_BAD_QUATERNION ? WBC_MOTION_BAD_QUATERNION
+                    : st == WBC_TICK_OUT_OF_RANGE ? WBC_MOTION_OUT_OF_RANGE : WBC_MOTION_NONFINITE_INPUT;
+        return out->status;
+    }
     out->status = WBC_MOTION_NONFINITE_INPUT;
-    if (!wbc_all_finite(q, TOWR_ISIR_ARM_NQ) || !wbc_all_finite(v, nv) || !wbc_all_finite(ref->com_vel, 2) ||
+    if (!wbc_all_finite(ref->com_vel, 2) ||
         !wbc_all_finite(ref->com_acc, 2) || !isfinite(ref->height_vel) || !isfinite(ref->height_acc) ||
         !wbc_all_finite(ref->base_omega, 3) || !wbc_all_finite(ref->base_omega_dot, 3) ||
         (ref->joint_vel != NULL && !wbc_all_finite(ref->joint_vel, nv - 6)) ||
@@ -238,7 +277,7 @@ int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_
         r_vel[i] = ref->joint_vel != NULL ? ref->joint_vel[i - 6] : 0.0;
         r_acc[i] = ref->joint_acc != NULL ? ref->joint_acc[i - 6] : 0.0;
     }
-    arg[0] = q;
+    arg[0] = qn;
     arg[1] = v;
     arg[2] = r_vel;
     arg[3] = r_acc;
@@ -272,6 +311,12 @@ int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_
     }
     memcpy(out->com_rel, res[9], sizeof(double) * 3);
     memcpy(out->com_rel_vel, res[10], sizeof(double) * 3);
+    if (!motion_output_finite(out, N, nw)) {
+        memset(out, 0, sizeof(*out));
+        out->generator = generator;
+        out->status = WBC_MOTION_NONFINITE_OUTPUT;
+        return out->status;
+    }
     return WBC_MOTION_OK;
 }
 

@@ -36,7 +36,10 @@ typedef enum {
     WBC_MOTION_NONFINITE_INPUT = -4,   /* NaN/inf in the state, the references or the system */
     WBC_MOTION_SINGULAR = -5,          /* the system has no unique solution (pivot below 1e-12 scale) */
     WBC_MOTION_KERNEL_FAILED = -6,
-    WBC_MOTION_BAD_GENERATOR = -7
+    WBC_MOTION_BAD_GENERATOR = -7,
+    WBC_MOTION_BAD_QUATERNION = -8,    /* base quaternion norm beyond WBC_QUAT_NORM_TOL of 1 (wbc_tick.h) */
+    WBC_MOTION_OUT_OF_RANGE = -9,      /* |v| or |base position| beyond the wbc_tick.h maxima */
+    WBC_MOTION_NONFINITE_OUTPUT = -10  /* a result overflowed: out is zeroed */
 } wbc_motion_status;
 
 /* Which generator. */

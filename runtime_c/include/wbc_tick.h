@@ -36,19 +36,44 @@ extern "C" {
 /* RELAX of the reference: absolute relaxation of every inequality row. */
 #define WBC_TICK_RELAX 1e-6
 
-/* Status codes: 0 ok, < 0 failure: tau_out all zeros, except WBC_TICK_QP_FAILED where it holds the
- * (finite) torque built from the failed level's last QP iterate. Never NaN. */
+/* Largest state magnitudes accepted (a finite but absurd state is a sensor fault, not a state). */
+#define WBC_MAX_ABS_POSITION 1e6   /* |base position| [m] */
+#define WBC_MAX_ABS_VELOCITY 1e4   /* |v_i| [m/s, rad/s] */
+
+/* The base quaternion q[3..6] (x, y, z, w): a norm within WBC_QUAT_NORM_TOL of 1 is normalized before
+ * use (an estimator's round-off), a norm farther from 1 is WBC_TICK_BAD_QUATERNION. */
+#define WBC_QUAT_NORM_TOL 1e-2
+
+/* Torque bound of joint i: |tau_i| <= tau_max_i + WBC_TICK_TAU_SLACK(tau_max_i) (the QP's relaxation
+ * and tolerance); a torque beyond it is WBC_TICK_OUT_OF_RANGE. */
+#define WBC_TICK_TAU_SLACK(tau_max) (1e-6 * (tau_max) + 2.0 * WBC_TICK_RELAX)
+
+/* Status codes: 0 ok, < 0 failure. On every failure tau_out is all zeros (whenever tau_out is not NULL
+ * and the size of tau_out is known: config->na for wbc_tick_from_kernels, NAME_NA for the generated
+ * step), and info (when not NULL) is filled: status set, contact_forces zero. The one exception is
+ * WBC_TICK_QP_FAILED of P-HQP / P-HWQP: tau_out holds the sum of the torques of the levels that were
+ * solved (a failed level contributes nothing, the levels above it stand). Every level carries every
+ * inequality row (3.39) on the accumulated torque, the torque limits included, so that sum is within
+ * the actuator limits; it is checked against them like every other torque (WBC_TICK_OUT_OF_RANGE and
+ * zero torque otherwise). P-WQP has one level: its failure gives zero torque. Never NaN, never the
+ * previous tick's torque. */
 typedef enum {
     WBC_TICK_OK = 0,
     WBC_TICK_NULL_INPUT = -1,          /* a required pointer is NULL */
-    WBC_TICK_INVALID_CONFIG = -2,      /* sizes out of range, bad index, levels not sorted... */
-    WBC_TICK_WORK_TOO_SMALL = -3,      /* work_size < wbc_tick_work_size(config) */
+    WBC_TICK_INVALID_CONFIG = -2,      /* sizes out of range, bad index, levels not sorted, a gain or
+                                          limit not finite or negative, min > max... */
+    WBC_TICK_WORK_TOO_SMALL = -3,      /* work_size < wbc_tick_work_size(config), or work not 8-byte
+                                          aligned */
     WBC_TICK_NONFINITE_INPUT = -4,     /* NaN/inf in q, v, the reference or a kernel output */
     WBC_TICK_SINGULAR = -5,            /* M or J_c M^-1 J_c' not positive definite */
     WBC_TICK_QP_FAILED = -6,           /* a level's QP failed (see info.qp_status) */
     WBC_TICK_NONFINITE_OUTPUT = -7,    /* the torque came out non-finite (overflow) */
     WBC_TICK_INVALID_SETTINGS = -8,    /* unknown controller / projector */
-    WBC_TICK_KERNEL_FAILED = -9        /* the generated kernel returned non-zero */
+    WBC_TICK_KERNEL_FAILED = -9,       /* the generated kernel returned non-zero */
+    WBC_TICK_OUT_OF_RANGE = -10,       /* |v_i| > WBC_MAX_ABS_VELOCITY, |base position| >
+                                          WBC_MAX_ABS_POSITION, or a torque beyond the actuator limit
+                                          (the pseudo-inverse controller has no torque constraint) */
+    WBC_TICK_BAD_QUATERNION = -11      /* | |quat| - 1 | > WBC_QUAT_NORM_TOL */
 } wbc_tick_status;
 
 /* Task types (reference.build_tasks). */
@@ -190,7 +215,8 @@ const char *wbc_tick_status_message(int status);
 /* Default settings: P-HQP, QR projector, warm start on. */
 void wbc_tick_default_settings(wbc_tick_settings *settings);
 
-/* Check a config (sizes, indices, level order). Returns WBC_TICK_OK or WBC_TICK_INVALID_CONFIG. */
+/* Check a config (sizes, indices, level order, finite non-negative gains and limits, min <= max).
+ * Returns WBC_TICK_OK, WBC_TICK_NULL_INPUT or WBC_TICK_INVALID_CONFIG. */
 int wbc_config_check(const wbc_config *config);
 
 /* Bytes of work for config (0 if the config is invalid). */
@@ -204,6 +230,12 @@ int wbc_tick_from_kernels(const wbc_config *config, const wbc_kernel_outputs *ke
                           const double *q, const double *v, const wbc_reference *ref,
                           const wbc_tick_settings *settings, void *work, size_t work_size,
                           double *tau_out, wbc_tick_info *info);
+
+/* The state check of a control tick: q (nq = nv + 1) and v (nv) finite, within WBC_MAX_ABS_POSITION /
+ * WBC_MAX_ABS_VELOCITY, the base quaternion within WBC_QUAT_NORM_TOL of unit norm. q_out (nq) receives
+ * q with the quaternion normalized (a bit-exact copy when its norm is exactly 1). Returns WBC_TICK_OK,
+ * WBC_TICK_NULL_INPUT, WBC_TICK_NONFINITE_INPUT, WBC_TICK_OUT_OF_RANGE or WBC_TICK_BAD_QUATERNION. */
+int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out);
 
 /* Pointers to the intermediates of the last tick inside work (WBC_TICK_OK or an error). */
 int wbc_tick_views_get(const wbc_config *config, void *work, size_t work_size,

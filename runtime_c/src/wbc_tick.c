@@ -39,11 +39,14 @@ static const char *const status_messages[] = {
     "the torque came out non-finite",
     "invalid settings (controller or projector)",
     "the generated kernel failed",
+    "state or torque out of range (|v| > WBC_MAX_ABS_VELOCITY, |base position| > WBC_MAX_ABS_POSITION, "
+    "or |tau| beyond the actuator limit)",
+    "base quaternion norm farther than WBC_QUAT_NORM_TOL from 1",
 };
 
 const char *wbc_tick_status_message(int status)
 {
-    if (status <= 0 && status >= WBC_TICK_KERNEL_FAILED) {
+    if (status <= 0 && status >= WBC_TICK_BAD_QUATERNION) {
         return status_messages[-status];
     }
     return "unknown status";
@@ -64,6 +67,52 @@ void wbc_tick_default_settings(wbc_tick_settings *s)
 static int task_rows(const wbc_config *c, int t)
 {
     return c->task_type[t] == WBC_TASK_WHEELS ? c->nw : 6;
+}
+
+/* Every number of a config a tick relies on: finite where the controller does arithmetic with it,
+ * non-negative where it is a gain or a bound magnitude, min <= max (NaN fails every test here). */
+static int all_nonneg_finite(const double *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(x[i] >= 0.0) || !isfinite(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int config_numbers_check(const wbc_config *c)
+{
+    int i;
+    const double scalar_gains[] = {c->wheel_kp, c->wheel_kd, c->limit_kp, c->limit_kd, c->limit_margin,
+                                   c->rel_height_kp, c->rel_height_kd, c->level_z_kp, c->level_z_kd};
+    if (!all_nonneg_finite(c->com_kp, 3) || !all_nonneg_finite(c->com_kd, 3) ||
+        !all_nonneg_finite(c->angmom_kd, 3) || !all_nonneg_finite(c->base_rot_kp, 3) ||
+        !all_nonneg_finite(c->base_rot_kd, 3) || !all_nonneg_finite(c->base_pos_kp, 3) ||
+        !all_nonneg_finite(c->base_pos_kd, 3) || !all_nonneg_finite(c->leg_kp, 3) ||
+        !all_nonneg_finite(c->leg_kd, 3) || !all_nonneg_finite(c->arm_kp, 6) ||
+        !all_nonneg_finite(c->arm_kd, 6) ||
+        !all_nonneg_finite(scalar_gains, (int)(sizeof scalar_gains / sizeof scalar_gains[0])) ||
+        !wbc_all_finite(c->wheel_rel_nominal, 3 * c->nc)) {
+        return WBC_TICK_INVALID_CONFIG;
+    }
+    for (i = 0; i < c->ntask; ++i) {
+        if (!isfinite(c->task_weight[i])) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+    }
+    for (i = 0; i < c->na; ++i) {  /* limits may be infinite, never NaN or inverted */
+        if (!(c->q_lower[i] <= c->q_upper[i]) || !(c->v_max[i] >= 0.0) || !(c->tau_max[i] >= 0.0)) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+    }
+    for (i = 0; i < 3; ++i) {
+        if (!(c->base_pos_min[i] <= c->base_pos_max[i]) || !(c->base_rpy_min[i] <= c->base_rpy_max[i])) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+    }
+    return WBC_TICK_OK;
 }
 
 int wbc_config_check(const wbc_config *c)
@@ -105,10 +154,11 @@ int wbc_config_check(const wbc_config *c)
         }
     }
     if (!(c->period > 0.0) || !(c->regularization > 0.0) || !(c->damping >= 0.0) ||
-        !(c->friction > 0.0)) {
+        !(c->friction > 0.0) || !isfinite(c->period) || !isfinite(c->regularization) ||
+        !isfinite(c->damping) || !isfinite(c->friction)) {
         return WBC_TICK_INVALID_CONFIG;
     }
-    return WBC_TICK_OK;
+    return config_numbers_check(c);
 }
 
 /* Every array of the work buffer. */
@@ -1468,8 +1518,12 @@ static int pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *
         return rc;
     }
     qrc = solve_level(c, w, w->mtot, 0, st, info);
+    if (qrc != WBC_QP_OPTIMAL) {   /* the one level failed: no torque of its iterate is trusted */
+        memset(tau, 0, sizeof(double) * (size_t)na);
+        return WBC_TICK_QP_FAILED;
+    }
     memcpy(tau, w->x, sizeof(double) * (size_t)na);
-    return qrc == WBC_QP_OPTIMAL ? WBC_TICK_OK : WBC_TICK_QP_FAILED;
+    return WBC_TICK_OK;
 }
 
 /* P-HQP (3.22)-(3.40) (one task per level) and P-HWQP (Algorithm 1: tasks of a level together). */
@@ -1710,54 +1764,130 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
     return rc;
 }
 
+int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out)
+{
+    double n2 = 0.0, norm;
+    int i;
+    if (q == NULL || v == NULL || q_out == NULL || nv < 6) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    if (!wbc_all_finite(q, nv + 1) || !wbc_all_finite(v, nv)) {
+        return WBC_TICK_NONFINITE_INPUT;
+    }
+    for (i = 0; i < nv; ++i) {
+        if (fabs(v[i]) > WBC_MAX_ABS_VELOCITY) {
+            return WBC_TICK_OUT_OF_RANGE;
+        }
+    }
+    for (i = 0; i < 3; ++i) {
+        if (fabs(q[i]) > WBC_MAX_ABS_POSITION) {
+            return WBC_TICK_OUT_OF_RANGE;
+        }
+    }
+    for (i = 3; i < 7; ++i) {
+        n2 += q[i] * q[i];          /* |q_i| <= 1.02 here or it fails below: no overflow, no underflow */
+        if (fabs(q[i]) > 1.0 + WBC_QUAT_NORM_TOL) {
+            return WBC_TICK_BAD_QUATERNION;
+        }
+    }
+    norm = sqrt(n2);
+    if (!(fabs(norm - 1.0) <= WBC_QUAT_NORM_TOL)) {
+        return WBC_TICK_BAD_QUATERNION;
+    }
+    if (q_out != q) {
+        memcpy(q_out, q, sizeof(double) * (size_t)(nv + 1));
+    }
+    if (n2 != 1.0) {
+        for (i = 3; i < 7; ++i) {
+            q_out[i] = q[i] / norm;
+        }
+    }
+    return WBC_TICK_OK;
+}
+
+/* The torque a tick may hand out: finite and within the actuator limits (WBC_TICK_TAU_SLACK). */
+static int torque_check(const wbc_config *c, const double *tau)
+{
+    int i;
+    if (!wbc_all_finite(tau, c->na)) {
+        return WBC_TICK_NONFINITE_OUTPUT;
+    }
+    for (i = 0; i < c->na; ++i) {
+        if (fabs(tau[i]) > c->tau_max[i] + WBC_TICK_TAU_SLACK(c->tau_max[i])) {
+            return WBC_TICK_OUT_OF_RANGE;
+        }
+    }
+    return WBC_TICK_OK;
+}
+
+/* Checks before any arithmetic, in order: config, pointers, settings, work, kernel outputs,
+ * references, state. */
+static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                             const double *v, const wbc_reference *ref,
+                             const wbc_tick_settings *settings, void *work, size_t work_size,
+                             const double *tau_out, layout *lay)
+{
+    int rc = wbc_config_check(c), i;
+    if (rc != WBC_TICK_OK) {
+        return rc;
+    }
+    if (K == NULL || q == NULL || v == NULL || ref == NULL || work == NULL || tau_out == NULL ||
+        settings == NULL) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    if (settings->controller < WBC_CTRL_PINV || settings->controller > WBC_CTRL_PHWQP ||
+        settings->projector < WBC_PROJ_QR || settings->projector > WBC_PROJ_OSC) {
+        return WBC_TICK_INVALID_SETTINGS;
+    }
+    if (((size_t)work & (sizeof(double) - 1u)) != 0u) {
+        return WBC_TICK_WORK_TOO_SMALL;   /* misaligned: the doubles of the work cannot start there */
+    }
+    make_layout(c, (unsigned char *)work, lay);
+    if (work_size < lay->total) {
+        return WBC_TICK_WORK_TOO_SMALL;
+    }
+    rc = kernels_finite(c, K);
+    if (rc == WBC_TICK_OK) {
+        rc = reference_finite(c, ref);
+    }
+    if (rc == WBC_TICK_OK) {
+        if (!wbc_all_finite(q, c->nv + 1) || !wbc_all_finite(v, c->nv)) {
+            return WBC_TICK_NONFINITE_INPUT;
+        }
+        for (i = 0; i < c->nv; ++i) {
+            if (fabs(v[i]) > WBC_MAX_ABS_VELOCITY) {
+                return WBC_TICK_OUT_OF_RANGE;
+            }
+        }
+    }
+    return rc;
+}
+
 int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
                           const double *v, const wbc_reference *ref, const wbc_tick_settings *settings,
                           void *work, size_t work_size, double *tau_out, wbc_tick_info *info)
 {
     wbc_tick_settings defaults;
     layout lay;
-    int rc, i;
+    int rc;
+    /* zero torque and a clean info first, so that no return path leaves a stale value behind */
     if (info != NULL) {
         memset(info, 0, sizeof(*info));
     }
-    rc = wbc_config_check(c);
-    if (rc == WBC_TICK_OK && (K == NULL || q == NULL || v == NULL || ref == NULL || work == NULL ||
-                              tau_out == NULL)) {
-        rc = WBC_TICK_NULL_INPUT;
+    if (c != NULL && tau_out != NULL && c->na >= 1 && c->na <= WBC_MAX_NA) {
+        memset(tau_out, 0, sizeof(double) * (size_t)c->na);
     }
-    if (rc == WBC_TICK_OK) {
-        for (i = 0; i < c->na; ++i) {
-            tau_out[i] = 0.0;
-        }
-        if (settings == NULL) {
-            wbc_tick_default_settings(&defaults);
-            settings = &defaults;
-        }
-        if (settings->controller < WBC_CTRL_PINV || settings->controller > WBC_CTRL_PHWQP ||
-            settings->projector < WBC_PROJ_QR || settings->projector > WBC_PROJ_OSC) {
-            rc = WBC_TICK_INVALID_SETTINGS;
-        }
+    if (settings == NULL) {
+        wbc_tick_default_settings(&defaults);
+        settings = &defaults;
     }
-    if (rc == WBC_TICK_OK) {
-        make_layout(c, (unsigned char *)work, &lay);
-        if (work_size < lay.total) {
-            rc = WBC_TICK_WORK_TOO_SMALL;
-        }
-    }
-    if (rc == WBC_TICK_OK) {
-        rc = kernels_finite(c, K);
-    }
-    if (rc == WBC_TICK_OK) {
-        rc = reference_finite(c, ref);
-    }
-    if (rc == WBC_TICK_OK && (!wbc_all_finite(q, c->nv + 1) || !wbc_all_finite(v, c->nv))) {
-        rc = WBC_TICK_NONFINITE_INPUT;
-    }
+    rc = tick_inputs_check(c, K, q, v, ref, settings, work, work_size, tau_out, &lay);
     if (rc == WBC_TICK_OK) {
         rc = tick(c, K, q, v, ref, settings, &lay, lay.tau, info);
         if (rc == WBC_TICK_OK || rc == WBC_TICK_QP_FAILED) {
-            if (!wbc_all_finite(lay.tau, c->na)) {
-                rc = WBC_TICK_NONFINITE_OUTPUT;
+            const int out = torque_check(c, lay.tau);
+            if (out != WBC_TICK_OK) {
+                rc = out;
             } else {
                 memcpy(tau_out, lay.tau, sizeof(double) * (size_t)c->na);
             }
