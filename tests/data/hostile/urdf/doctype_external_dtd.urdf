@@ -1,0 +1,5 @@
+<?xml version="1.0"?>
+<!DOCTYPE robot SYSTEM "http://example.invalid/urdf.dtd">
+<robot name="r">
+  <link name="a"><inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+</robot>
