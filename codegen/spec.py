@@ -330,8 +330,7 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
             raise WbcgenError(path, f"contacts[{k}].wheel_joint", f"{_q(c.wheel_joint)} is coupled (not "
                               "actuated): a wheel joint is driven")
 
-    limits = _table(path, raw, "limits")
-    _keys(path, limits, "limits", LIMITS_KEYS)
+    _limits(path, raw)
     q_stand = _nominal(path, raw)
     manipulator = _table(path, raw, "manipulator")
     _keys(path, manipulator, "manipulator", MANIPULATOR_KEYS)
@@ -358,6 +357,25 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
                 raise WbcgenError(path, "tasks", f"missing: [{key}] is given but no [[tasks]], so no "
                                   "controller would be generated")
     return spec
+
+
+def _limits(path, raw):
+    """[limits]: friction and the base pose box {"pos": (min, max), "rpy": (min, max)}; infinite bounds
+    are allowed (they are the defaults), an empty box is not."""
+    limits = _table(path, raw, "limits")
+    _keys(path, limits, "limits", LIMITS_KEYS)
+    friction = _number(path, "limits.friction", limits.get("friction", 0.7), gt=0, le=1e6)
+    inf = float("inf")
+    bounds = {}
+    for part in ("pos", "rpy"):
+        lo = _vector(path, limits, f"base_{part}_min", 3, [-inf] * 3, "limits", finite=False)
+        hi = _vector(path, limits, f"base_{part}_max", 3, [inf] * 3, "limits", finite=False)
+        for i in range(3):
+            if not lo[i] < hi[i]:
+                raise WbcgenError(path, f"limits.base_{part}_min", f"component {i} ({lo[i]:g}) is not below "
+                                  f"limits.base_{part}_max's ({hi[i]:g})")
+        bounds[part] = (lo, hi)
+    return friction, bounds
 
 
 def _nominal(path, raw) -> dict:
@@ -608,19 +626,7 @@ def load_control(spec: RobotSpec) -> ControlSpec:
             g[key] = gain(table, key, None, where)
         profiles.append((pname, g))
 
-    limits = _table(path, raw, "limits")
-    _keys(path, limits, "limits", LIMITS_KEYS)
-    friction = _number(path, "limits.friction", limits.get("friction", 0.7), gt=0, le=1e6)
-    inf = float("inf")
-    bounds = {}
-    for part in ("pos", "rpy"):
-        lo = _vector(path, limits, f"base_{part}_min", 3, [-inf] * 3, "limits", finite=False)
-        hi = _vector(path, limits, f"base_{part}_max", 3, [inf] * 3, "limits", finite=False)
-        for i in range(3):
-            if not lo[i] < hi[i]:
-                raise WbcgenError(path, f"limits.base_{part}_min", f"component {i} ({lo[i]:g}) is not below "
-                                  f"limits.base_{part}_max's ({hi[i]:g})")
-        bounds[part] = (lo, hi)
+    friction, bounds = _limits(path, raw)
     return ControlSpec(
         period=period, regularization=regularization, damping=damping, controller=controller,
         friction=friction, tasks=tuple(tasks), gains=gains, profiles=tuple(profiles),
