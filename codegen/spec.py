@@ -451,11 +451,17 @@ def check_against_model(spec: RobotSpec, model) -> None:
     if not 3 * len(spec.contacts) < model.nv:
         raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts give {3 * len(spec.contacts)} "
                           f"constraint rows, not fewer than nv = {model.nv}: the robot could not move")
+    dropped = set()
     for k, t in enumerate(control.tasks):
         if t.type == "frame":
             frame(f"tasks[{k}].frame", t.frame)
         for j in t.exclude:
-            joint(f"tasks[{k}].exclude", j)
+            dropped.update(model.subtree_of(joint(f"tasks[{k}].exclude", j)[0]))
+    kept = sum(b.inertia.mass for i, b in enumerate(model.bodies) if i not in dropped)
+    if not kept > 0:     # J_G divides by the mass of the bodies the centroidal task counts
+        k = next((k for k, t in enumerate(control.tasks) if t.exclude), None)
+        raise WbcgenError(path, f"tasks[{k}].exclude" if k is not None else "tasks",
+                          "no mass is left for the centroidal quantities (the bodies counted are massless)")
 
 
 def _check_wheel(spec, model, k, c, fr, wheel) -> None:

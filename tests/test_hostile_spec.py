@@ -108,11 +108,12 @@ def test_cli_rejects_with_one_line_and_exit_2(case, tmp_path):
 INERTIAL = '<inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>'
 
 
-def cart_urdf(n_arm: int = 0, wheel: bool = True) -> str:
+def cart_urdf(n_arm: int = 0, wheel: bool = True, base_mass: bool = True) -> str:
     """base; a continuous 'spin' (axis y) carrying 'wheel', and 'rim' 0.1 m off the axis on it; a prismatic
     'slide' carrying 'slider'; a fixed 'foot'; a chain of ``n_arm`` revolute joints."""
     links = ["base", "foot"] + (["wheel", "rim", "slider"] if wheel else []) + [f"a{i}" for i in range(n_arm)]
-    parts = ['<robot name="cart">'] + [f'<link name="{n}">{INERTIAL}</link>' for n in links]
+    parts = ['<robot name="cart">'] + [f'<link name="{n}">{INERTIAL if base_mass or n not in ("base", "foot") else ""}'
+                                       '</link>' for n in links]
     parts.append('<joint name="foot_joint" type="fixed"><parent link="base"/><child link="foot"/>'
                  '<origin xyz="0 0 -0.3"/></joint>')
     if wheel:
@@ -129,10 +130,10 @@ def cart_urdf(n_arm: int = 0, wheel: bool = True) -> str:
     return "\n".join(parts + ["</robot>"])
 
 
-def cart_spec(tmp_path, urdf_path, contact: str) -> str:
+def cart_spec(tmp_path, urdf_path, contact: str, exclude: str = "") -> str:
     p = tmp_path / "robot.toml"
     p.write_text(f'[robot]\nname = "cart"\nurdf = "{urdf_path}"\n\n[[contacts]]\nname = "c"\n{contact}\n\n'
-                 '[[tasks]]\nname = "c"\ntype = "centroidal"\nlevel = 1\n\n'
+                 f'[[tasks]]\nname = "c"\ntype = "centroidal"\nlevel = 1\n{exclude}\n'
                  '[gains]\ncom_kp = [1.0, 1.0, 1.0]\ncom_kd = [1.0, 1.0, 1.0]\nwheel_kp = 1.0\nwheel_kd = 1.0\n')
     return str(p)
 
@@ -140,17 +141,23 @@ def cart_spec(tmp_path, urdf_path, contact: str) -> str:
 WHEEL = 'type = "wheel"\nframe = "{}"\nradius = 0.1\nwheel_joint = "{}"'
 
 
-@pytest.mark.parametrize("urdf,contact,element,problem", [
-    (dict(), WHEEL.format("wheel", "spin"), None, None),
-    (dict(), WHEEL.format("spin", "spin"), None, None),                  # the joint frame is the centre too
-    (dict(), WHEEL.format("rim", "spin"), "contacts[0].frame", "0.1 m off the axis of 'spin'"),
-    (dict(), WHEEL.format("slider", "slide"), "contacts[0].wheel_joint", "'slide' is prismatic"),
-    (dict(n_arm=57), 'type = "point"\nframe = "foot"', "tasks", "nv = 65 > WBC_MAX_NV = 64"),
-    (dict(n_arm=56), 'type = "point"\nframe = "foot"', None, None),     # nv = 64 still runs
-    (dict(wheel=False), 'type = "point"\nframe = "foot"', "tasks", "0 actuated joints"),
+POINT = 'type = "point"\nframe = "foot"'
+EXCLUDE_ALL = 'exclude = ["spin", "slide"]'
+
+
+@pytest.mark.parametrize("urdf,contact,exclude,element,problem", [
+    (dict(), WHEEL.format("wheel", "spin"), "", None, None),
+    (dict(), WHEEL.format("spin", "spin"), "", None, None),              # the joint frame is the centre too
+    (dict(), WHEEL.format("rim", "spin"), "", "contacts[0].frame", "0.1 m off the axis of 'spin'"),
+    (dict(), WHEEL.format("slider", "slide"), "", "contacts[0].wheel_joint", "'slide' is prismatic"),
+    (dict(n_arm=57), POINT, "", "tasks", "nv = 65 > WBC_MAX_NV = 64"),
+    (dict(n_arm=56), POINT, "", None, None),                              # nv = 64 still runs
+    (dict(wheel=False), POINT, "", "tasks", "0 actuated joints"),
+    (dict(), POINT, EXCLUDE_ALL, None, None),                             # the base still has mass
+    (dict(base_mass=False), POINT, EXCLUDE_ALL, "tasks[0].exclude", "no mass is left"),
 ])
-def test_cart_structure(write_urdf, tmp_path, urdf, contact, element, problem):
-    path = cart_spec(tmp_path, write_urdf(cart_urdf(**urdf)), contact)
+def test_cart_structure(write_urdf, tmp_path, urdf, contact, exclude, element, problem):
+    path = cart_spec(tmp_path, write_urdf(cart_urdf(**urdf)), contact, exclude)
     spec = load_spec(path)
     model = load_urdf(spec.urdf)
     if element is None:
