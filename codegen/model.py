@@ -305,6 +305,8 @@ def _check_name(path: str, tag: str, name: str | None) -> None:
 
 def _check_elements(path: str, root: ET.Element, couplings=()) -> None:
     """Checks yourdfpy lets through silently: names, joint types, numbers, required and repeated elements."""
+    if root.find("link") is None:
+        raise WbcgenError(path, "robot", "no <link>")
     for tag in ("link", "joint"):
         seen = set()
         for el in root.findall(tag):
@@ -580,9 +582,12 @@ def _limits(path: str, j, lim) -> dict:
 
 def _unit_axis(path: str, j) -> Vec3:
     axis = np.array([1.0, 0.0, 0.0] if j.axis is None else j.axis, dtype=float)
-    norm = float(np.linalg.norm(axis))
+    with np.errstate(over="ignore"):
+        norm = float(np.linalg.norm(axis))
     if not norm > 1e-12:
         raise WbcgenError(path, f"joint '{j.name}' <axis>", "zero axis")
+    if not math.isfinite(norm):   # its square overflows: dividing by it would give a zero axis
+        raise WbcgenError(path, f"joint '{j.name}' <axis>", "components too large to normalise: give a unit vector")
     return _vec3(axis / norm)
 
 

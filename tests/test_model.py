@@ -119,3 +119,58 @@ def test_cli_exit_code_2_and_one_line(write_urdf, tmp_path, case):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and path in lines[0] and "Traceback" not in proc.stderr
+
+
+def _model_data(model):
+    return [(b.name, b.parent, b.placement, b.axis, b.inertia) for b in model.bodies], model.frames
+
+
+def test_utf8_bom_and_a_bare_doctype_load_like_the_plain_file(tmp_path):
+    text = robot(link("base"), link("arm"), joint("j", "base", "arm"))
+    plain = tmp_path / "plain.urdf"
+    plain.write_text(text, encoding="utf-8")
+    bom = tmp_path / "bom.urdf"
+    bom.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    doctype = tmp_path / "doctype.urdf"
+    doctype.write_text('<?xml version="1.0" encoding="UTF-8"?>\n<!DOCTYPE robot>\n' + text, encoding="utf-8")
+    for other in (bom, doctype):
+        assert _model_data(load_urdf(other)) == _model_data(load_urdf(plain))
+        assert pin.buildModelFromUrdf(str(other), pin.JointModelFreeFlyer()).nv == 7
+
+
+def test_xacro_output_keeps_its_namespace_declaration_and_loads(write_urdf):
+    # xacro writes xmlns:xacro on <robot> even after expanding everything; comments may keep ${...}
+    text = ('<robot name="r" xmlns:xacro="http://www.ros.org/wiki/xacro"><!-- ${prefix} was base -->'
+            + link("base") + "</robot>")
+    assert load_urdf(write_urdf(text)).nv == 6
+
+
+def test_a_long_chain_loads_without_recursion(write_urdf):
+    n = 1500     # beyond Python's default recursion limit of 1000
+    parts = [link(f"l{k}") for k in range(n)]
+    parts += [joint(f"j{k}", f"l{k - 1}", f"l{k}", "fixed" if k % 3 == 0 else "revolute") for k in range(1, n)]
+    model = load_urdf(write_urdf(robot(*parts)))
+    moving = [k for k in range(1, n) if k % 3]
+    assert [b.name for b in model.joints] == [f"j{k}" for k in moving]
+    assert all(b.parent == i for i, b in enumerate(model.bodies[1:]))
+    assert model.total_mass == pytest.approx(n)
+
+
+def test_placeholder_and_rounded_inertias_pass_the_triangle_check(write_urdf):
+    # 1e-6 in every entry (principal moments 0, 0, 3e-6) on a sensor link, as HyQ, ANYmal and Go1 ship;
+    # a flat plate rounded to 3 digits (0.0833 + 0.0833 < 0.1667)
+    dummy = ('<inertial><mass value="1e-6"/><inertia ixx="1e-6" ixy="1e-6" ixz="1e-6" iyy="1e-6" iyz="1e-6" '
+             'izz="1e-6"/></inertial>')
+    plate = ('<inertial><mass value="1"/><inertia ixx="0.0833" iyy="0.0833" izz="0.1667" ixy="0" ixz="0" '
+             'iyz="0"/></inertial>')
+    model = load_urdf(write_urdf(robot(link("base", plate), link("imu", dummy),
+                                       joint("mount", "base", "imu", "fixed", ""))))
+    assert model.total_mass == pytest.approx(1.0 + 1e-6)
+    with pytest.raises(WbcgenError, match="triangle inequality"):   # the same placeholder alone is a body
+        load_urdf(write_urdf(robot(link("imu", dummy)), "alone.urdf"))
+
+
+def test_a_link_and_a_joint_may_share_a_name(write_urdf):
+    # public robots do it (ANYmal C's LF_HAA, Z1's gripperStator); the link frame wins, as in Pinocchio's BODY frame
+    model = load_urdf(write_urdf(robot(link("base"), link("arm"), joint("arm", "base", "arm"))))
+    assert model.frame("arm").kind == "link" and model.nv == 7
