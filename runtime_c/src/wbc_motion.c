@@ -9,11 +9,14 @@
 
 static const char *const MESSAGES[] = {
     "ok", "NULL input", "bad size", "work buffer too small", "NaN or inf in the input",
-    "the motion system is singular", "the generated motion kernel failed", "unknown generator"};
+    "the motion system is singular", "the generated motion kernel failed", "unknown generator",
+    "base quaternion norm farther than WBC_QUAT_NORM_TOL from 1",
+    "|v| or |base position| beyond WBC_MAX_ABS_VELOCITY / WBC_MAX_ABS_POSITION",
+    "a motion output came out non-finite"};
 
 const char *wbc_motion_status_message(int status)
 {
-    if (status > 0 || status < WBC_MOTION_BAD_GENERATOR) return "unknown status";
+    if (status > 0 || status < WBC_MOTION_NONFINITE_OUTPUT) return "unknown status";
     return MESSAGES[-status];
 }
 
