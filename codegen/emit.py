@@ -50,22 +50,45 @@ def resolve_frames(model: RobotModel, requested: list[str], spec: RobotSpec | No
     return frame_identifiers(names, set(BUILTIN_FUNCTIONS), FRAME_QUANTITIES)
 
 
-_EXPORTED = re.compile(r"^(?:CASADI_SYMBOL_EXPORT|extern)?\s*[\w \*]*?\b(\w+)\(", re.M)
+_DECLARED = re.compile(r"^(?:CASADI_SYMBOL_EXPORT |extern )?[\w \*]*?\b(\w+)\([^;{]*\)\s*;", re.M)
+_MACRO = re.compile(r"^#define (\w+)(.*)$", re.M)
+RUNTIME_INCLUDE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "runtime_c", "include")
 
 
-def check_unique_symbols(src_dir: str, prefix: str, source: str) -> None:
-    """No C function is declared by two generated headers (a name clash would silently link one of them)."""
+def _declarations(path: str) -> tuple[set[str], dict[str, str]]:
+    with open(path) as fh:
+        text = fh.read()
+    return ({m.group(1) for m in _DECLARED.finditer(text)},
+            {m.group(1): m.group(2).strip() for m in _MACRO.finditer(text)})
+
+
+def check_unique_symbols(out_dir: str, source: str) -> None:
+    """Every C function of the generated headers is declared by one header only and is not one of the
+    runtime's, and a macro defined twice has the same value twice: a name clash (a frame named like a
+    built-in function, a joint named like a macro) would otherwise link or expand the wrong thing."""
     owner: dict[str, str] = {}
-    for fname in sorted(os.listdir(src_dir)):
-        if not fname.endswith(".h"):
-            continue
-        with open(os.path.join(src_dir, fname)) as fh:
-            symbols = {m.group(1) for m in _EXPORTED.finditer(fh.read()) if m.group(1).startswith(prefix + "_")}
-        for sym in sorted(symbols):
-            if sym in owner:
-                raise WbcgenError(source, "names", f"the C function {sym} would be defined by both "
-                                  f"src/{owner[sym]} and src/{fname}: rename the frame or the robot")
-            owner[sym] = fname
+    runtime: set[str] = set()
+    if os.path.isdir(RUNTIME_INCLUDE):
+        for fname in sorted(os.listdir(RUNTIME_INCLUDE)):
+            runtime |= {f for f in _declarations(os.path.join(RUNTIME_INCLUDE, fname))[0] if f.startswith("wbc_")}
+    macros: dict[str, tuple[str, str]] = {}
+    headers = [f for f in sorted(os.listdir(out_dir)) if f.endswith(".h")]
+    headers += [os.path.join("src", f) for f in sorted(os.listdir(os.path.join(out_dir, "src"))) if f.endswith(".h")]
+    for rel in headers:
+        functions, defined = _declarations(os.path.join(out_dir, rel))
+        for sym in sorted(functions):
+            if sym in runtime:
+                raise WbcgenError(source, "names", f"the C function {sym} of {rel} is also a function of "
+                                  "runtime_c: rename the robot")
+            if sym in owner and owner[sym] != rel:
+                raise WbcgenError(source, "names", f"the C function {sym} would be declared by both "
+                                  f"{owner[sym]} and {rel}: rename the frame or the robot")
+            owner[sym] = rel
+        for mac, value in defined.items():
+            if mac in macros and macros[mac][1] != value:
+                raise WbcgenError(source, "names", f"the macro {mac} would be defined by both "
+                                  f"{macros[mac][0]} and {rel}: rename the joint, frame or robot")
+            macros.setdefault(mac, (rel, value))
 
 
 def silence_unused_parameters(code: str) -> str:
@@ -137,8 +160,6 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
             "operations": int(f.n_instructions()),
         }
 
-    check_unique_symbols(src, name, urdf)
-
     with open(urdf, "rb") as fh:
         urdf_bytes = fh.read()
     with open(os.path.join(out_dir, "robot.urdf"), "wb") as fh:
@@ -182,6 +203,7 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
     for template, target in templates:
         with open(os.path.join(out_dir, target), "w") as fh:
             fh.write(env.get_template(template).render(**ctx))
+    check_unique_symbols(out_dir, urdf)
     progress(f"[wbcgen] wrote {len(kernels)} functions to {out_dir}")
     return manifest
 

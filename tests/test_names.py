@@ -86,3 +86,28 @@ def test_frame_named_like_a_builtin_is_checked_as_itself(tmp_path, write_urdf):
     worst = check(urdf, frames=["centroidal"], samples=3, out_dir=str(tmp_path / "gen"))
     assert f"randbot_centroidal_jacobian" in worst and "randbot_centroidal_frame_jacobian" in worst
     assert all(err <= TOLERANCE for err in worst.values()), worst
+
+
+def _folder(tmp_path, files):
+    (tmp_path / "src").mkdir()
+    for rel, text in files.items():
+        (tmp_path / rel).write_text(text)
+    return str(tmp_path)
+
+
+@pytest.mark.parametrize("files,problem", [
+    ({"src/a.h": "int r_x_position(const double *q);\n", "src/b.h": "int r_x_position(const double *q);\n"},
+     "declared by both"),
+    ({"r.h": "#define R_Q_a 7\n", "src/f.h": "#define R_Q_a 1\n"}, "macro R_Q_a"),
+    ({"src/a.h": "int wbc_qp_solve(const double *q);\n"}, "also a function of runtime_c"),
+])
+def test_symbol_clash_is_an_error(tmp_path, files, problem):
+    from codegen.emit import check_unique_symbols
+    from codegen.errors import WbcgenError
+    with pytest.raises(WbcgenError, match=problem):
+        check_unique_symbols(_folder(tmp_path, files), "robot.urdf")
+
+
+def test_same_macro_twice_with_one_value_is_fine(tmp_path):
+    from codegen.emit import check_unique_symbols
+    check_unique_symbols(_folder(tmp_path, {"r.h": "#define R_NQ 23\n", "r_wbc.h": "#define R_NQ 23\n"}), "u")
