@@ -164,6 +164,7 @@ class RobotModel:
 
 MAX_FILE_BYTES = 16 * 2**20   # a URDF with inline meshes stays far below; a bigger file is not a robot
 MAX_DEPTH = 100               # element nesting (URDF needs 5; gazebo/ros2_control blocks a few more)
+MAX_LINKS = 10_000            # the largest public robots have a few hundred; the kernels grow as links²
 MAX_MASS = 1e6                # kg per link
 MAX_LENGTH = 1e4              # m per joint or CoM offset coordinate
 MAX_INERTIA = MAX_MASS * MAX_LENGTH ** 2   # kg m² per entry
@@ -190,12 +191,17 @@ def load_urdf(path: str | os.PathLike, couplings=()) -> RobotModel:
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
-        raise WbcgenError(path, "file", "no such file")
-    size = os.path.getsize(path)
-    if size > MAX_FILE_BYTES:
-        raise WbcgenError(path, "file", f"{size} bytes: larger than {MAX_FILE_BYTES >> 20} MiB, not a robot description")
-    with open(path, "rb") as f:
-        data = f.read(MAX_FILE_BYTES + 1)
+        raise WbcgenError(path, "file", "not a regular file" if os.path.exists(path) else "no such file")
+    too_big = f"larger than {MAX_FILE_BYTES >> 20} MiB: not a robot description"
+    try:
+        if os.path.getsize(path) > MAX_FILE_BYTES:
+            raise WbcgenError(path, "file", too_big)
+        with open(path, "rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)   # a size of 0 can hide more (/proc, FUSE)
+    except OSError as exc:
+        raise WbcgenError(path, "file", f"cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise WbcgenError(path, "file", too_big)
     _check_encoding(path, data)
     _prescan(path, data)
     try:
@@ -305,8 +311,11 @@ def _check_name(path: str, tag: str, name: str | None) -> None:
 
 def _check_elements(path: str, root: ET.Element, couplings=()) -> None:
     """Checks yourdfpy lets through silently: names, joint types, numbers, required and repeated elements."""
-    if root.find("link") is None:
+    n_links = len(root.findall("link"))
+    if not n_links:
         raise WbcgenError(path, "robot", "no <link>")
+    if n_links > MAX_LINKS:
+        raise WbcgenError(path, "robot", f"{n_links} links: more than {MAX_LINKS}, not a robot the kernels can serve")
     for tag in ("link", "joint"):
         seen = set()
         for el in root.findall(tag):
@@ -429,6 +438,8 @@ def _check_mimic(path: str, joint: ET.Element, mimic: ET.Element, moving: set, c
     same, otherwise name the [[couplings]] entry to write."""
     name, master = joint.get("name"), mimic.get("joint")
     where = f"joint '{name}' <mimic>"
+    if joint.get("type") == "fixed":
+        raise WbcgenError(path, where, "a fixed joint does not move: remove the <mimic>")
     if not master:
         raise WbcgenError(path, where, "missing attribute 'joint'")
     if master not in moving:

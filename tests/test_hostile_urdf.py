@@ -84,3 +84,18 @@ def test_mimic_with_its_coupling_declared_is_accepted(write_urdf):
     for wrong in (Coupling("j2", "j1", 2.0), Coupling("j1", "j2", -2.0)):
         with pytest.raises(WbcgenError, match="ratio = -2.0"):
             load_urdf(path, couplings=[wrong])
+
+
+def test_unreadable_and_irregular_files(tmp_path):
+    for path, problem in (("/proc/self/mem", "cannot be read"), ("/dev/null", "not a regular file"),
+                          (str(tmp_path), "not a regular file"), (str(tmp_path / "none.urdf"), "no such file")):
+        with pytest.raises(WbcgenError) as exc:
+            load_urdf(path)
+        assert exc.value.element == "file" and problem in exc.value.problem
+
+
+def test_too_many_links_is_refused_before_the_tree_is_built(write_urdf):
+    from codegen.model import MAX_LINKS
+    text = '<robot name="r">' + "".join(f'<link name="l{k}"/>' for k in range(MAX_LINKS + 1)) + "</robot>"
+    with pytest.raises(WbcgenError, match=f"{MAX_LINKS + 1} links: more than {MAX_LINKS}"):
+        load_urdf(write_urdf(text))
