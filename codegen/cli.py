@@ -60,6 +60,7 @@ def cmd_generate(args) -> int:
     urdf, spec = _urdf_and_spec(args)
     with atomic_dir(args.out, keep=("build",)) as tmp:
         generate(urdf, tmp, name=args.name, frames=_frames(args.frames), spec=spec)
+    print(f"[wbcgen] moved into place: {args.out}", file=sys.stderr)
     return 0
 
 
