@@ -157,10 +157,10 @@ class RobotModel:
 # ----------------------------------------------------------------------------------------------------
 # Loading
 #
-# Bounds on the numbers of a robot description. Each is far beyond any robot (the heaviest machines that
-# walk or roll under a controller weigh a few hundred tonnes, the longest arms reach tens of metres), yet
-# small enough that no sum of a tree's masses, lever arms and inertias can overflow a double: a 10^4-link
-# chain of 10^6 kg bodies 10^4 m apart still gives mass × distance² below 10^31.
+# Bounds on a robot description. Each is far beyond any robot (the heaviest machines that walk or roll
+# under a controller weigh a few hundred tonnes, the longest arms reach tens of metres), yet small enough
+# that no sum over the tree can overflow a double: MAX_LINKS links of MAX_MASS kg, each MAX_LENGTH
+# further out, sum mass × distance² to at most 10^4 · 10^6 kg · (10^8 m)² = 10^26 kg m².
 
 MAX_FILE_BYTES = 16 * 2**20   # a URDF with inline meshes stays far below; a bigger file is not a robot
 MAX_DEPTH = 100               # element nesting (URDF needs 5; gazebo/ros2_control blocks a few more)
@@ -168,7 +168,8 @@ MAX_LINKS = 10_000            # the largest public robots have a few hundred; th
 MAX_MASS = 1e6                # kg per link
 MAX_LENGTH = 1e4              # m per joint or CoM offset coordinate
 MAX_INERTIA = MAX_MASS * MAX_LENGTH ** 2   # kg m² per entry
-MAX_ANGLE = 1e3               # rad per rpy angle: beyond, libm implementations disagree at the 1e-11 snap
+MAX_ANGLE = 1e3               # rad per rpy angle; the angle's own rounding (1e-13 here) stays below the
+                              # 1e-11 placement snap, so every sin/cos implementation gives the same R
 TRIANGLE_RTOL = 1e-3          # principal moments rounded to 3-4 significant digits still pass
 TRIANGLE_NEGLIGIBLE = 1e-4    # a violation this small next to the robot's largest moment is a placeholder
 RESERVED_NAMES = ("root_joint", "universe")   # the free-flyer joint and Pinocchio's world frame
@@ -256,12 +257,10 @@ def _prescan(path: str, data: bytes) -> None:
         return f"line {parser.CurrentLineNumber}"
 
     def doctype(name, system_id, public_id, has_internal_subset):
+        # reported before any declaration of the internal subset is parsed, so no entity is ever defined
         if system_id or public_id or has_internal_subset:
             raise WbcgenError(path, f"<!DOCTYPE {name}> ({where()})",
                               "DTDs and entities are not read: remove the DOCTYPE")
-
-    def entity(name, *_):
-        raise WbcgenError(path, f"<!ENTITY {name}> ({where()})", "entities are not read: remove the DOCTYPE")
 
     def start(tag, attrs):
         nonlocal depth
@@ -285,7 +284,6 @@ def _prescan(path: str, data: bytes) -> None:
             raise WbcgenError(path, f"text ({where()})", f"{XACRO_HINT} (found {chars.strip()[:60]!r})")
 
     parser.StartDoctypeDeclHandler = doctype
-    parser.EntityDeclHandler = entity
     parser.StartElementHandler = start
     parser.EndElementHandler = end
     parser.CharacterDataHandler = text
@@ -444,10 +442,7 @@ def _check_mimic(path: str, joint: ET.Element, mimic: ET.Element, moving: set, c
         raise WbcgenError(path, where, "missing attribute 'joint'")
     if master not in moving:
         raise WbcgenError(path, where, f"mimics '{master}', which is not a revolute, continuous or prismatic joint")
-    try:
-        ratio, offset = float(mimic.get("multiplier", "1")), float(mimic.get("offset", "0"))
-    except ValueError:
-        return   # reported as "not a finite number" with the other numbers
+    ratio, offset = float(mimic.get("multiplier", "1")), float(mimic.get("offset", "0"))   # numbers checked
     if offset != 0.0:
         raise WbcgenError(path, where, f"offset {mimic.get('offset')} is not supported (a coupling is "
                           f"q[{name}] = ratio * q[{master}]): remove the offset and the <mimic>, and declare "
