@@ -58,6 +58,7 @@ GAIN_SIZES = {"com_kp": 3, "com_kd": 3, "angmom_kd": 3, "wheel_kp": 1, "wheel_kd
 MAX_GAIN = 1e9               # far above any torque-controlled robot; larger products overflow the tick
 WEIGHT_RANGE = (1e-6, 1e6)   # weights are relative inside a level; further apart the lighter task is
                              # below the (relative) regularization
+MAX_PROFILES = 64            # [gain_profiles.*]: one const wbc_config each in NAME_wbc_step.c
 PERIOD_RANGE = (1e-6, 1.0)   # s; a shorter period underflows dt^2/2 in the constraint rows
 
 
@@ -168,9 +169,10 @@ def _names(path, table, dotted) -> tuple[str, ...]:
     val = table.get(key, [])
     if not isinstance(val, list) or not all(isinstance(x, str) and x for x in val):
         raise WbcgenError(path, dotted, "must be a list of names (non-empty strings)")
-    for k, x in enumerate(val):
-        if x in val[:k]:
-            raise WbcgenError(path, dotted, f"{_q(x)} is listed twice")
+    if len(set(val)) != len(val):
+        seen = set()
+        twice = next(x for x in val if x in seen or seen.add(x))
+        raise WbcgenError(path, dotted, f"{_q(twice)} is listed twice")
     return tuple(val)
 
 
@@ -272,6 +274,7 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
     frames = _names(path, robot, "robot.frames")
 
     contacts = []
+    seen: dict[str, dict[str, int]] = {"name": {}, "frame": {}, "wheel_joint": {}}   # first index of each
     for k, c in enumerate(_array(path, raw, "contacts")):
         where = f"contacts[{k}]"
         ctype = _get(path, c, f"{where}.type", str)
@@ -281,20 +284,22 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
         kw = dict(name=_get(path, c, f"{where}.name", str), type=ctype, frame=_name(path, c, f"{where}.frame"))
         if not NAME.fullmatch(kw["name"]):
             raise WbcgenError(path, f"{where}.name", "a name is 1-64 letters, digits, '_', '.' or '-'")
-        for j, other in enumerate(contacts):
-            if other.name == kw["name"]:
-                raise WbcgenError(path, f"{where}.name", f"{_q(kw['name'])} is also the name of contacts[{j}]")
-            if other.frame == kw["frame"]:
-                raise WbcgenError(path, f"{where}.frame", f"{_q(kw['frame'])} is also the frame of contacts[{j}] "
-                                  "(two contacts at one point make J_c M^-1 J_c' singular)")
+        if kw["name"] in seen["name"]:
+            raise WbcgenError(path, f"{where}.name",
+                              f"{_q(kw['name'])} is also the name of contacts[{seen['name'][kw['name']]}]")
+        if kw["frame"] in seen["frame"]:
+            raise WbcgenError(path, f"{where}.frame", f"{_q(kw['frame'])} is also the frame of "
+                              f"contacts[{seen['frame'][kw['frame']]}] (two contacts at one point make "
+                              "J_c M^-1 J_c' singular)")
+        seen["name"][kw["name"]], seen["frame"][kw["frame"]] = k, k
         if ctype == "wheel":
             kw["radius"] = _number(path, f"{where}.radius", _get(path, c, f"{where}.radius", (int, float)),
                                    gt=0, le=10.0, what=" m")
             kw["wheel_joint"] = _name(path, c, f"{where}.wheel_joint")
-            for j, other in enumerate(contacts):
-                if other.wheel_joint == kw["wheel_joint"]:
-                    raise WbcgenError(path, f"{where}.wheel_joint",
-                                      f"{_q(kw['wheel_joint'])} is also the wheel joint of contacts[{j}]")
+            if kw["wheel_joint"] in seen["wheel_joint"]:
+                raise WbcgenError(path, f"{where}.wheel_joint", f"{_q(kw['wheel_joint'])} is also the wheel "
+                                  f"joint of contacts[{seen['wheel_joint'][kw['wheel_joint']]}]")
+            seen["wheel_joint"][kw["wheel_joint"]] = k
             axis = _vector(path, c, "axis", 3, [0.0, 1.0, 0.0], where)
             norm = float(np.linalg.norm(axis)) if max(abs(x) for x in axis) <= 1e6 else math.inf
             if not 1e-6 <= norm <= 1e6:
@@ -316,14 +321,16 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
         if joint == master:
             raise WbcgenError(path, f"{where}.master", f"{_q(joint)} cannot be its own master")
         couplings.append(Coupling(joint, master, ratio))
+    by_joint: dict[str, int] = {}
     for k, c in enumerate(couplings):
-        for j, other in enumerate(couplings):
-            if j < k and other.joint == c.joint:
-                raise WbcgenError(path, f"couplings[{k}].joint", f"{_q(c.joint)} is coupled twice "
-                                  f"(also by couplings[{j}])")
-            if other.joint == c.master:
-                raise WbcgenError(path, f"couplings[{k}].master", f"{_q(c.master)} is itself coupled by "
-                                  f"couplings[{j}]: chained couplings are not supported, name its master")
+        if c.joint in by_joint:
+            raise WbcgenError(path, f"couplings[{k}].joint", f"{_q(c.joint)} is coupled twice "
+                              f"(also by couplings[{by_joint[c.joint]}])")
+        by_joint[c.joint] = k
+    for k, c in enumerate(couplings):
+        if c.master in by_joint:
+            raise WbcgenError(path, f"couplings[{k}].master", f"{_q(c.master)} is itself coupled by "
+                              f"couplings[{by_joint[c.master]}]: chained couplings are not supported, name its master")
     coupled = {c.joint for c in couplings}
     for k, c in enumerate(contacts):
         if c.type == "wheel" and c.wheel_joint in coupled:
@@ -536,7 +543,7 @@ class ControlSpec:
         return [[t for t in self.tasks if t.level == lv] for lv in sorted({t.level for t in self.tasks})]
 
 
-def _task(path, t, k, tasks) -> TaskSpec:
+def _task(path, t, k, names: dict) -> TaskSpec:
     where = f"tasks[{k}]"
     ttype = _get(path, t, f"{where}.type", str)
     if ttype not in TASK_TYPES:
@@ -545,9 +552,9 @@ def _task(path, t, k, tasks) -> TaskSpec:
     name = _get(path, t, f"{where}.name", str)
     if not NAME.fullmatch(name):
         raise WbcgenError(path, f"{where}.name", "a name is 1-64 letters, digits, '_', '.' or '-'")
-    for j, other in enumerate(tasks):
-        if other.name == name:
-            raise WbcgenError(path, f"{where}.name", f"{_q(name)} is also the name of tasks[{j}]")
+    if name in names:
+        raise WbcgenError(path, f"{where}.name", f"{_q(name)} is also the name of tasks[{names[name]}]")
+    names[name] = k
     level = _get(path, t, f"{where}.level", int)
     if not 1 <= level <= WBC_MAX_TASKS:
         raise WbcgenError(path, f"{where}.level", f"must be >= 1 and <= {WBC_MAX_TASKS} (WBC_MAX_TASKS: "
@@ -578,8 +585,9 @@ def load_control(spec: RobotSpec) -> ControlSpec:
         raise WbcgenError(path, "control.controller", f"{_q(controller)} is not one of {', '.join(CONTROLLERS)}")
 
     tasks: list[TaskSpec] = []
+    names: dict[str, int] = {}
     for k, t in enumerate(_array(path, raw, "tasks")):
-        tasks.append(_task(path, t, k, tasks))
+        tasks.append(_task(path, t, k, names))
     if not tasks:
         raise WbcgenError(path, "tasks", "no [[tasks]]: the controller needs at least one")
     if len(tasks) > WBC_MAX_TASKS:
@@ -620,6 +628,9 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     profiles_raw = raw.get("gain_profiles", {})
     if not isinstance(profiles_raw, dict):
         raise WbcgenError(path, "gain_profiles", "must be tables [gain_profiles.NAME]")
+    if len(profiles_raw) > MAX_PROFILES:
+        raise WbcgenError(path, "gain_profiles", f"{len(profiles_raw)} profiles: at most {MAX_PROFILES} (each is "
+                          "a wbc_config compiled into the library)")
     for pname, table in profiles_raw.items():
         where = f"gain_profiles.{_show(pname)}"
         if not isinstance(table, dict):
