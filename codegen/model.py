@@ -181,6 +181,10 @@ SINGLE_CHILDREN = {
     "joint": ("origin", "parent", "child", "axis", "limit", "mimic", "dynamics", "calibration",
               "safety_controller"),
 }
+# Numbers as C++ reads them (urdfdom, Pinocchio): Python's float() would also take "1_000", "１" or
+# "1\u00a00 0" split on a no-break space, which the other tools refuse or read differently.
+DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+XML_SPACE = re.compile(r"[ \t\n\r]+")
 XACRO_HINT = "unexpanded xacro: run xacro first (xacro robot.urdf.xacro > robot.urdf)"
 
 
@@ -325,11 +329,9 @@ def _check_elements(path: str, root: ET.Element, couplings=()) -> None:
     for el in root.iter():
         for key, text in el.attrib.items():
             if key in ("xyz", "rpy") or key in SCALAR_KEYS:
-                try:
-                    vals = [float(t) for t in text.split()]
-                except ValueError:
-                    vals = None
-                if vals is None or not vals or not all(math.isfinite(x) for x in vals):
+                tokens = XML_SPACE.split(text.strip(" \t\n\r"))
+                vals = [float(t) for t in tokens] if all(DECIMAL.fullmatch(t) for t in tokens) else None
+                if vals is None or not all(math.isfinite(x) for x in vals):
                     owner = _owner(root, el)
                     raise WbcgenError(path, f"{owner}<{el.tag} {key}>", f"not a finite number: {text!r}")
                 want = 3 if key in ("xyz", "rpy") else 1
@@ -358,7 +360,7 @@ def _check_elements(path: str, root: ET.Element, couplings=()) -> None:
                               f"'{el.find('child').get('link')}'")
         _check_limit(path, el)
         mimic = el.find("mimic")
-        if mimic is not None:
+        if mimic is not None and jtype != "fixed":   # a fixed joint has nothing to couple
             _check_mimic(path, el, mimic, moving, couplings)
     for parent, owner in [(j, f"joint '{j.get('name')}' ") for j in root.findall("joint")] + \
                          [(i, f"link '{l.get('name')}' ") for l in root.findall("link") for i in l.findall("inertial")]:
@@ -436,17 +438,14 @@ def _check_mimic(path: str, joint: ET.Element, mimic: ET.Element, moving: set, c
     same, otherwise name the [[couplings]] entry to write."""
     name, master = joint.get("name"), mimic.get("joint")
     where = f"joint '{name}' <mimic>"
-    if joint.get("type") == "fixed":
-        raise WbcgenError(path, where, "a fixed joint does not move: remove the <mimic>")
     if not master:
         raise WbcgenError(path, where, "missing attribute 'joint'")
     if master not in moving:
         raise WbcgenError(path, where, f"mimics '{master}', which is not a revolute, continuous or prismatic joint")
     ratio, offset = float(mimic.get("multiplier", "1")), float(mimic.get("offset", "0"))   # numbers checked
     if offset != 0.0:
-        raise WbcgenError(path, where, f"offset {mimic.get('offset')} is not supported (a coupling is "
-                          f"q[{name}] = ratio * q[{master}]): remove the offset and the <mimic>, and declare "
-                          f"[[couplings]] in robot.toml")
+        raise WbcgenError(path, where, f"offset {mimic.get('offset')} is not supported: a [[couplings]] entry of "
+                          f"robot.toml is q[{name}] = ratio * q[{master}], without offset")
     for c in couplings:
         if (_coupling_field(c, "joint") == name and _coupling_field(c, "master") == master
                 and math.isclose(float(_coupling_field(c, "ratio")), ratio, rel_tol=1e-12, abs_tol=0.0)):
