@@ -89,7 +89,7 @@ def compare_library(out_dir: str, manifest: dict, samples: int = 20, seed: int =
     import pinocchio as pin
 
     urdf = os.path.join(out_dir, manifest["urdf"])
-    model = load_urdf(urdf)
+    model = load_urdf(urdf, couplings=(manifest.get("spec") or {}).get("couplings") or ())
     pmodel = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
     pdata = pmodel.createData()
     lib = os.path.join(out_dir, "build", f"lib{manifest['name']}.so")

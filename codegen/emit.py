@@ -106,7 +106,7 @@ def silence_unused_parameters(code: str) -> str:
 
 def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str] | None = None,
              spec: RobotSpec | None = None) -> dict:
-    model = load_urdf(urdf)
+    model = load_urdf(urdf, couplings=spec.couplings if spec is not None else ())
     if spec is not None:
         check_against_model(spec, model)
     name = c_identifier(name or (spec.name if spec else model.name), "robot")

@@ -32,10 +32,27 @@ def test_thesis_robots(robot):
     assert_all_within(check(spec.urdf, spec=spec, samples=8))
 
 
+def mimic_spec(tmp_path, urdf, name, frames):
+    """robot.toml declaring every <mimic> of a moving joint as a [[couplings]] entry (read with
+    ElementTree, independently of codegen.model), as wbcgen asks for a URDF with mimic joints."""
+    import xml.etree.ElementTree as ET
+    lines = [f'[robot]\nname = "{name}"\nurdf = "{urdf}"\nframes = {frames!r}\n'.replace("'", '"')]
+    for j in ET.parse(urdf).getroot().findall("joint"):
+        m = j.find("mimic")
+        if m is not None and j.get("type") != "fixed":
+            lines.append(f'[[couplings]]\njoint = "{j.get("name")}"\nmaster = "{m.get("joint")}"\n'
+                         f'ratio = {float(m.get("multiplier", 1.0))!r}\n')
+    path = tmp_path / "robot.toml"
+    path.write_text("\n".join(lines))
+    return load_spec(str(path)), len(lines) - 1
+
+
 @pytest.mark.parametrize("robot", sorted(PUBLIC))
-def test_public_robots(robot):
+def test_public_robots(robot, tmp_path):
     rel, frames = PUBLIC[robot]
-    assert_all_within(check(example_robot(rel), frames=frames, name=robot, samples=6))
+    spec, n_mimic = mimic_spec(tmp_path, example_robot(rel), robot, frames)
+    assert n_mimic > 0 or robot != "panda"       # panda_finger_joint2 mimics panda_finger_joint1
+    assert_all_within(check(spec.urdf, spec=spec, samples=6))
 
 
 @pytest.mark.parametrize("seed", [11, 12])
