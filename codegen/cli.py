@@ -16,7 +16,8 @@ place at the end (codegen/atomic.py), so an interrupted or failed run leaves the
 was; an output file (video, bench --json) likewise. An existing output folder is replaced only when it
 holds nothing but what that command writes. A generated folder's build/ (made by ``wbcgen build`` or
 the harness, not by ``generate``) is carried over into the regenerated folder: make rebuilds it from
-the new sources, which are newer than its objects.
+the new sources, which are newer than its objects. A run killed outright (SIGKILL, power loss) can leave
+a hidden ``.NAME.wbcgen-tmp-*`` folder or file next to its target, never a half-written target.
 
 exit codes:
   0    done; the scenario passed / every check passed
