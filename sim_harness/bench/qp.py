@@ -78,30 +78,39 @@ def main(argv: list[str]) -> int:
 
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="wbc_qp_bench_"))
     try:
-        csrc = _fetch_daqp(tmp)
-        exe = _build(tmp, csrc, args.cc)
-        out = subprocess.run([str(exe), str(args.n), str(args.m), str(args.cold), str(args.ticks),
-                              str(args.seed)], check=True, capture_output=True, text=True).stdout
-        r = _parse(out)
-        print(f"QP benchmark: n={args.n}, m={args.m} two-sided rows, {args.cc} {' '.join(FLAGS)} for both")
-        print(f"  DAQP sources: {csrc.parent.name} (pip sdist, temporary)")
-        print(f"  {'case':<6}{'wbc_qp [us]':>14}{'DAQP [us]':>12}{'ratio':>9}{'target':>9}")
-        ok = True
-        for case, target in (("cold", 1.5), ("warm", 1.0)):
-            o, d = r[(case, "ours")], r[(case, "daqp")]
-            ratio = o / d
-            ok &= ratio <= target
-            print(f"  {case:<6}{o:>14.2f}{d:>12.2f}{ratio:>9.2f}{'<= ' + str(target):>9}")
-        for line in out.splitlines():
-            if line.startswith("check") or "iter_per_tick" in line:
-                print("  " + line)
-        print("  targets met" if ok else "  targets NOT met")
-        return 0
+        return _bench(args, tmp)
+    except (subprocess.CalledProcessError, RuntimeError) as e:
+        what = f"{os.path.basename(str(e.cmd[0]))} failed (exit {e.returncode})" \
+            if isinstance(e, subprocess.CalledProcessError) else str(e)
+        print(f"wbcgen bench qp: {what}", file=sys.stderr)
+        return 1
     finally:
         if args.keep:
             print(f"  build kept in {tmp}")
         else:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _bench(args, tmp: pathlib.Path) -> int:
+    csrc = _fetch_daqp(tmp)
+    exe = _build(tmp, csrc, args.cc)
+    out = subprocess.run([str(exe), str(args.n), str(args.m), str(args.cold), str(args.ticks),
+                          str(args.seed)], check=True, capture_output=True, text=True).stdout
+    r = _parse(out)
+    print(f"QP benchmark: n={args.n}, m={args.m} two-sided rows, {args.cc} {' '.join(FLAGS)} for both")
+    print(f"  DAQP sources: {csrc.parent.name} (pip sdist, temporary)")
+    print(f"  {'case':<6}{'wbc_qp [us]':>14}{'DAQP [us]':>12}{'ratio':>9}{'target':>9}")
+    ok = True
+    for case, target in (("cold", 1.5), ("warm", 1.0)):
+        o, d = r[(case, "ours")], r[(case, "daqp")]
+        ratio = o / d
+        ok &= ratio <= target
+        print(f"  {case:<6}{o:>14.2f}{d:>12.2f}{ratio:>9.2f}{'<= ' + str(target):>9}")
+    for line in out.splitlines():
+        if line.startswith("check") or "iter_per_tick" in line:
+            print("  " + line)
+    print("  targets met" if ok else "  targets NOT met")
+    return 0
 
 
 if __name__ == "__main__":

@@ -58,6 +58,17 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--python-ticks", type=A.int_in(1, 10**5), default=100, help="Python states (default 100)")
     ap.add_argument("--runs", type=A.int_in(1, 1000), default=5, help="timed passes over the C sequence (default 5)")
     a = ap.parse_args(argv)
+    try:
+        return _bench(a)
+    except subprocess.CalledProcessError as e:
+        err = e.stderr.decode(errors="replace") if isinstance(e.stderr, bytes) else (e.stderr or "")
+        last = err.strip().splitlines()[-1:] or [""]
+        print(f"wbcgen bench tick: {os.path.basename(str(e.cmd[0]))} failed (exit {e.returncode}) {last[0]}",
+              file=sys.stderr)
+        return 1
+
+
+def _bench(a) -> int:
     ref_ctrl = ReferenceController(a.robot, a.controller)
     cm = ref_ctrl.cm
     build_library(a.robot)
