@@ -16,6 +16,7 @@ on Ctrl-C (the workers are stopped; DIR keeps its earlier content).
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 import multiprocessing as mp
 import os
@@ -102,6 +103,28 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+def _kill_tree(pid: int) -> None:
+    """Stop ``pid`` (so it starts nothing more), kill its descendants, then it: a child a worker was
+    talking to (e.g. a library probe on a pipe) must not outlive it and print a BrokenPipe traceback."""
+    try:
+        os.kill(pid, signal.SIGSTOP)
+    except (ProcessLookupError, PermissionError):
+        return
+    children = []
+    for f in glob.glob(f"/proc/{pid}/task/*/children"):
+        try:
+            with open(f) as fh:
+                children += [int(c) for c in fh.read().split()]
+        except OSError:
+            pass
+    for c in children:
+        _kill_tree(c)
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
 def _worker_init() -> None:
     """Workers leave Ctrl-C to the parent, which stops them (no traceback per worker)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -151,8 +174,8 @@ def _sweep(name, seeds, controller, seconds, work, out, jobs, echo) -> list[dict
         except BaseException:
             procs = list((getattr(ex, "_processes", None) or {}).values())
             ex.shutdown(wait=False, cancel_futures=True)
-            for p in procs:           # the pool's own workers, by handle
-                p.terminate()
+            for p in procs:           # the pool's own workers, by handle, with what they started
+                _kill_tree(p.pid)
             for p in procs:
                 p.join(5)
             raise
