@@ -76,7 +76,7 @@ def test_bench_dynamics_smoke(hyq_dir, tmp_path, capsys):
 
 
 def test_bench_dynamics_unknown_target(capsys):
-    assert dynamics.main(["no_such_robot_xyz"]) == 1
+    assert dynamics.main(["no_such_robot_xyz"]) == 2      # bad input
     assert "no_such_robot_xyz" in capsys.readouterr().err
 
 
