@@ -364,3 +364,74 @@ def kkt_residuals(qp: QP, x: np.ndarray, lam: np.ndarray):
 def seed_base() -> int:
     """Fixed by default (reproducible); set WBC_QP_SEED to draw QPs never seen before."""
     return int(os.environ.get("WBC_QP_SEED", "20240611"))
+
+
+# ---------------------------------------------------------------------------------------------
+# The OPTIMAL guarantee of wbc_qp.h (mirror of WBC_QP_DEPENDENT_TOL_FACTOR) and degenerate problems
+
+DEPENDENT_TOL_FACTOR = 1e3
+PRIMAL_TOL = 1e-9  # wbc_qp_default_settings
+
+
+def row_violations(qp: QP, x: np.ndarray) -> np.ndarray:
+    """Violation of every row (m general, then n simple bounds) relative to 1 + |bound|, less the
+    rounding by which numpy's a_i'x may differ from the solver's (n eps sum_j |a_ij x_j|)."""
+    n, m = qp.n, qp.m
+    A = qp.A if m else np.zeros((0, n))
+    lo = np.concatenate([qp.lbA if m else np.zeros(0), np.full(n, -np.inf) if qp.lb is None else qp.lb])
+    hi = np.concatenate([qp.ubA if m else np.zeros(0), np.full(n, np.inf) if qp.ub is None else qp.ub])
+    val = np.concatenate([A @ x, x])
+    slack = n * np.finfo(float).eps * np.concatenate([np.abs(A) @ np.abs(x), np.abs(x)])
+    with np.errstate(invalid="ignore"):
+        up = np.where(np.isfinite(hi), (val - hi - slack) / (1.0 + np.abs(hi)), -np.inf)
+        down = np.where(np.isfinite(lo), (lo - val - slack) / (1.0 + np.abs(lo)), -np.inf)
+    return np.maximum(np.maximum(up, down), 0.0)
+
+
+DEPENDENT_EPS = (0.0, 1e-13, 1e-11)      # dependent to rounding: skipped rows
+NEARLY_DEPENDENT_EPS = (1e-9, 1e-7, 1e-5)  # independent, barely
+
+
+def nearly_dependent_qp(rng: np.random.Generator, eps_choices=DEPENDENT_EPS + NEARLY_DEPENDENT_EPS) -> QP:
+    """Rows that are positive combinations of a few base rows plus eps noise (eps drawn from
+    eps_choices), scaled by 1e-3..1e3, with bounds that make them (nearly) active where the base rows
+    are, and a cost pulling x against them: the rows the working set meets as dependent (skipped) or
+    nearly so. Feasible at x0 by construction."""
+    n = int(rng.integers(2, 31))
+    m0 = int(rng.integers(1, n + 1))
+    H = random_spd(rng, n, 10.0 ** rng.uniform(0.0, 6.0))
+    A0 = rng.standard_normal((m0, n))
+    x0 = rng.standard_normal(n)
+    eq0 = rng.random(m0) < (0.3 if rng.random() < 0.3 else 0.0)
+    rows, lo, hi = list(A0), list(np.where(eq0, A0 @ x0, -np.inf)), list(A0 @ x0)
+    for _ in range(int(rng.integers(1, 2 * n + 2))):
+        k = int(rng.integers(1, min(m0, 4) + 1))
+        idx = rng.choice(m0, size=k, replace=False)
+        c = rng.uniform(0.1, 3.0, k)
+        eps = eps_choices[int(rng.integers(len(eps_choices)))]
+        a = c @ A0[idx] + eps * rng.standard_normal(n)
+        s = 10.0 ** rng.uniform(-3.0, 3.0)
+        loose = s * eps * abs(rng.standard_normal()) if rng.random() < 0.5 else 0.0
+        rows.append(s * a)
+        hi.append(s * (a @ x0) + loose)
+        lo.append(-np.inf if rng.random() < 0.8 else s * (a @ x0) - 1.0)
+    A, lo, hi = np.array(rows), np.array(lo), np.array(hi)
+    perm = rng.permutation(len(A))
+    lb = ub = None
+    if rng.random() < 0.3:
+        lb = x0 - rng.exponential(1.0, n)
+        ub = x0 + rng.exponential(1.0, n)
+    g = -H @ (x0 + 10.0 ** rng.uniform(-1.0, 2.0) * rng.standard_normal(n))
+    return QP(H, g, A[perm], lo[perm], hi[perm], lb, ub, feasible=True,
+              tag=f"nearly dependent n={n} m={len(A)} eps {min(eps_choices):.0e}..{max(eps_choices):.0e}")
+
+
+def friction_variant(rng: np.random.Generator, d) -> QP:
+    """tests/data/qp_nearly_dependent_friction.npz with its cost and bounds moved a little (the same
+    nearly dependent friction rows, other active sets)."""
+    H, g, A, lo, hi = d["H"], d["g"], d["A"], d["lb"], d["ub"]
+    g = g * (1.0 + 0.2 * rng.standard_normal(g.shape)) + 0.05 * np.max(np.abs(g)) * rng.standard_normal(g.shape)
+    shift = 1e-3 * rng.standard_normal(len(lo)) * (1.0 + np.abs(np.where(np.isfinite(lo), lo, 0.0)))
+    lo = np.where(np.isfinite(lo), lo - np.abs(shift), lo)
+    hi = np.where(np.isfinite(hi), hi + np.abs(shift), hi)
+    return QP(H, g, A, lo, hi, feasible=True, tag="friction variant")

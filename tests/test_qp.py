@@ -330,3 +330,107 @@ def test_nearly_dependent_rows_are_not_skipped(lib):
     assert cstat == "Solved" and np.max(np.abs(x - xc)) / _scale(xc) < 1e-6
     stat, viol, sign, comp = h.kkt_residuals(qp, x, lam)
     assert stat < 1e-9 and viol < 1e-8 and sign <= 0 and comp < 1e-8
+
+
+# ---- the OPTIMAL guarantee of wbc_qp.h: every row within WBC_QP_DEPENDENT_TOL_FACTOR primal_tol ----
+
+def test_dependent_tol_factor_matches_header():
+    import re
+    text = (h.RUNTIME / "include" / "wbc_qp.h").read_text()
+    m = re.search(r"#define WBC_QP_DEPENDENT_TOL_FACTOR\s+(\S+)", text)
+    assert m and float(m.group(1)) == h.DEPENDENT_TOL_FACTOR
+
+
+def _guarantee(qp, x, label):
+    """Max row violation in units of primal_tol (1 + |bound|); fails beyond the documented factor."""
+    r = h.row_violations(qp, x) / h.PRIMAL_TOL
+    worst = float(np.max(r, initial=0.0))
+    assert worst <= h.DEPENDENT_TOL_FACTOR, \
+        f"{label}: OPTIMAL with row {int(np.argmax(r))} off by {worst:.4g} primal_tol (1 + |bound|)"
+    return worst
+
+
+def _no_worse_than_clarabel(qp, x, lam, label):
+    """Where Clarabel solves it, the C objective is not above Clarabel's by more than what moving the
+    active bounds by the documented tolerance (and by Clarabel's own violation) is worth to first
+    order: sum_i |lambda_i| (F primal_tol + viol_clarabel_i) (1 + |b_i|)."""
+    cstat, xc = h.clarabel_solve(qp)
+    if cstat != "Solved":
+        return False
+    f = lambda z: 0.5 * z @ qp.H @ z + qp.g @ z
+    n, m = qp.n, qp.m
+    lo = np.concatenate([qp.lbA if m else np.zeros(0), np.full(n, -np.inf) if qp.lb is None else qp.lb])
+    hi = np.concatenate([qp.ubA if m else np.zeros(0), np.full(n, np.inf) if qp.ub is None else qp.ub])
+    b = np.abs(np.where(lam > 0, hi, np.where(lam < 0, lo, 0.0)))
+    b = np.where(np.isfinite(b), b, 0.0)
+    shift = (h.DEPENDENT_TOL_FACTOR * h.PRIMAL_TOL + h.row_violations(qp, xc)) * (1.0 + b)
+    fc = f(xc)
+    allowed = 1e-9 * (1.0 + abs(fc)) + float(np.sum(np.abs(lam) * shift))
+    assert f(x) <= fc + allowed, f"{label}: objective {f(x)!r} above Clarabel's {fc!r} by more than {allowed:.3g}"
+    return True
+
+
+def test_optimal_guarantee_nearly_dependent_friction(lib):
+    """The recorded friction QP and 120 variants (cost and bounds moved): every answer OPTIMAL within the
+    documented bound, a KKT point, and no worse than Clarabel where Clarabel solves it (it often does
+    not: cond(H) 1e6 with rows at singular value 6e-5)."""
+    import os
+    d = np.load(os.path.join(os.path.dirname(__file__), "data", "qp_nearly_dependent_friction.npz"))
+    rng = np.random.default_rng([h.seed_base(), 77])
+    qps = [h.QP(d["H"], d["g"], d["A"], d["lb"], d["ub"])] + [h.friction_variant(rng, d) for _ in range(120)]
+    worst, n_ref = 0.0, 0
+    for t, qp in enumerate(qps):
+        st, x, lam, res = h.Solver(lib, qp.n, qp.m).solve(qp)
+        assert st == h.OPTIMAL, f"variant {t}: status {st}"
+        worst = max(worst, _guarantee(qp, x, f"variant {t}"))
+        stat, viol, sign, comp = h.kkt_residuals(qp, x, lam)
+        assert stat < 1e-8 and sign <= 0 and comp < 1e-8, f"variant {t}: KKT {stat, sign, comp}"
+        n_ref += _no_worse_than_clarabel(qp, x, lam, f"variant {t}")
+    assert n_ref >= 20
+    print(f"friction variants: worst row {worst:.3g} primal_tol (1 + |bound|), {n_ref} checked against Clarabel")
+
+
+@pytest.mark.parametrize("kind", ["dependent", "nearly_dependent"])
+def test_optimal_guarantee_random_degenerate(lib, kind):
+    """Random QPs with rows dependent on a few base rows (to rounding: eps <= 1e-11, skipped by the
+    solver) or nearly so (eps 1e-9..1e-5): every OPTIMAL answer has every row within the documented
+    WBC_QP_DEPENDENT_TOL_FACTOR primal_tol (1 + |bound|) and an objective no worse than Clarabel's.
+    Dependent rows are always solved (OPTIMAL); nearly dependent ones are not always (a few percent
+    come back INFEASIBLE, ITERATION_LIMIT or NUMERICAL_ERROR: a known limitation), never with a
+    non-finite x. A warm re-solve of each OPTIMAL one keeps the guarantee."""
+    eps = h.DEPENDENT_EPS if kind == "dependent" else h.NEARLY_DEPENDENT_EPS
+    rng = np.random.default_rng([h.seed_base(), 300 + len(kind)])
+    worst, beyond, n_opt, statuses = 0.0, 0, 0, {}
+    for t in range(500):
+        qp = h.nearly_dependent_qp(rng, eps)
+        solver = h.Solver(lib, qp.n, qp.m)
+        st, x, lam, res = solver.solve(qp)
+        assert np.all(np.isfinite(x)), f"#{t} {qp.tag}: x not finite (status {st})"
+        statuses[st] = statuses.get(st, 0) + 1
+        if st != h.OPTIMAL:
+            assert kind != "dependent", f"#{t} {qp.tag}: status {st} on a feasible problem"
+            continue
+        n_opt += 1
+        w = _guarantee(qp, x, f"#{t} {qp.tag}")
+        worst, beyond = max(worst, w), beyond + (w > 1.0)
+        st2, x2, _, res2 = solver.solve(qp)
+        if st2 == h.OPTIMAL:
+            _guarantee(qp, x2, f"#{t} {qp.tag} warm")
+        if t % 10 == 0:
+            _no_worse_than_clarabel(qp, x, lam, f"#{t} {qp.tag}")
+    assert n_opt >= 450
+    print(f"{kind}: statuses {statuses}, worst row {worst:.3g} primal_tol (1 + |bound|), "
+          f"{beyond} of {n_opt} beyond 1")
+
+
+def test_optimal_guarantee_regular_random(lib):
+    """The random QPs of test_random_vs_clarabel (another seed): the documented bound holds on every
+    OPTIMAL answer there too."""
+    rng = np.random.default_rng([h.seed_base(), 999])
+    worst = 0.0
+    for t in range(300):
+        qp = _draw(rng)
+        st, x, lam, res = h.Solver(lib, qp.n, qp.m).solve(qp)
+        if st == h.OPTIMAL:
+            worst = max(worst, _guarantee(qp, x, f"#{t} {qp.tag}"))
+    print(f"regular: worst row {worst:.3g} primal_tol (1 + |bound|)")

@@ -34,9 +34,30 @@
 extern "C" {
 #endif
 
+/*
+ * What WBC_QP_OPTIMAL guarantees about the returned x, with tol = settings.primal_tol and row i
+ * either a general row (a_i'x, bounds lbA_i, ubA_i) or a simple bound (x_j, lb_j, ub_j), a_i'x as
+ * the solver evaluates it in double precision:
+ *   - every row holds to WBC_QP_DEPENDENT_TOL_FACTOR tol (1 + |bound|):
+ *         lo_i - F tol (1 + |lo_i|) <= a_i'x <= hi_i + F tol (1 + |hi_i|),  F = 1e3;
+ *   - a row that is neither in the final working set nor skipped as dependent on it holds to
+ *     tol (1 + |bound|) (it would have entered the working set otherwise).
+ * The looser bound covers the rows of the working set, which x solves to the rounding of the
+ * factorizations (polished against their true residuals), and the rows skipped as linearly
+ * dependent on it (see zero_tol): such a row k, a_k = sum_i c_i a_i over the working set, holds
+ * wherever the working set does, up to its gap b_k - sum_i c_i b_i, which is accepted up to
+ * tol (1 + |b_k| + sum_i |c_i b_i|); when the combined rows' bounds are large next to b_k, or the
+ * dependence is only near (singular values at zero_tol), that is beyond tol (1 + |b_k|).
+ * Measured on random (nearly) dependent QPs (tests/test_qp.py): 1-12 % of the OPTIMAL answers have
+ * such a row beyond tol (1 + |bound|), up to ~900 tol (1 + |bound|). A solve whose active or
+ * dependent rows do not hold to the looser bound returns WBC_QP_NUMERICAL_ERROR instead.
+ * Another evaluation order of a_i'x differs from the solver's by rounding, ~n eps sum_j |a_ij x_j|.
+ */
+#define WBC_QP_DEPENDENT_TOL_FACTOR 1e3
+
 /* Status codes: 0 optimal, > 0 success with a remark (none defined yet), < 0 failure. */
 typedef enum {
-    WBC_QP_OPTIMAL = 0,                /* solved to tolerance */
+    WBC_QP_OPTIMAL = 0,                /* solved to tolerance (the guarantee above) */
     WBC_QP_INFEASIBLE = -1,            /* constraints contradict (dual unbounded ray found) */
     WBC_QP_ITERATION_LIMIT = -2,       /* max_iter reached before optimality */
     WBC_QP_INVALID_SIZE = -3,          /* n <= 0, m < 0, or sizes too large */
@@ -46,7 +67,8 @@ typedef enum {
     WBC_QP_NOT_SYMMETRIC = -7,         /* H differs from H' beyond 1e-10 relative */
     WBC_QP_NOT_POSITIVE_DEFINITE = -8, /* Cholesky of H failed (or pivot below 1e-14 max|H_ii|) */
     WBC_QP_WORK_TOO_SMALL = -9,        /* work_size < wbc_qp_work_size(n, m) */
-    WBC_QP_NUMERICAL_ERROR = -10,      /* overflow or non-finite iterate */
+    WBC_QP_NUMERICAL_ERROR = -10,      /* overflow, non-finite iterate, or active / dependent rows
+                                          beyond WBC_QP_DEPENDENT_TOL_FACTOR primal_tol */
     WBC_QP_INVALID_SETTINGS = -11      /* settings out of range */
 } wbc_qp_status;
 
@@ -67,7 +89,9 @@ typedef struct {
 typedef struct {
     int max_iter;      /* working-set changes allowed; 0 = default 4 (n + m) + 50 */
     int warm_start;    /* 1: start from the working set stored in work, 0: cold */
-    double primal_tol; /* row violation allowed, relative to 1 + |bound| (default 1e-9) */
+    double primal_tol; /* row violation allowed, relative to 1 + |bound| (default 1e-9); rows of the
+                          final working set and rows dependent on it: WBC_QP_DEPENDENT_TOL_FACTOR times
+                          that (the guarantee above) */
     double dual_tol;   /* negative multiplier allowed before dropping a row (default 1e-12) */
     double zero_tol;   /* relative squared distance of a new row from the working set's span below
                           which it is dependent (default 1e-11, between the 1e-13 rounding noise of exact

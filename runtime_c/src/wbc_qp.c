@@ -1271,8 +1271,10 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
             goto fail_reset;
         }
         if (k < 0) {
-            if ((w.nskip > 0 && !skipped_hold(&w, problem, 1e3 * st.primal_tol)) ||
-                !(w_residual(&w, problem, NULL) <= 1e3 * st.primal_tol)) {
+            /* the guarantee of wbc_qp.h for active and dependent rows */
+            const double dep_tol = WBC_QP_DEPENDENT_TOL_FACTOR * st.primal_tol;
+            if ((w.nskip > 0 && !skipped_hold(&w, problem, dep_tol)) ||
+                !(w_residual(&w, problem, NULL) <= dep_tol)) {
                 status = WBC_QP_NUMERICAL_ERROR; /* a skipped or an active row does not hold */
                 goto fail_iterate;
             }
