@@ -1,0 +1,119 @@
+"""Per-file optimization level, chosen at generation time from each function's size.
+
+CasADi emits each function as one straight-line C function. gcc's register allocator and scheduler
+cost grows faster than linearly with the length of such a function: on a 150-link chain, ``-O2`` on
+a 47 k-operation file takes minutes and on the 500 k-operation mass matrix it does not finish in
+twenty, while ``-O0`` compiles either in well under two minutes. Files above ``LARGE_OPERATIONS``
+CasADi operations are therefore compiled with ``LARGE_OPT`` instead of ``DEFAULT_OPT``; the choice is
+recorded in manifest.json (key ``optimization``) and in the generated Makefile / CMakeLists.txt,
+where the user can override it (``make OPT_LARGE=-O2``, ``cmake -DWBCGEN_OPT_LARGE=-O2``).
+"""
+from __future__ import annotations
+
+import os
+import re
+
+DEFAULT_OPT = "-O2"
+LARGE_OPT = "-O0"
+# The largest function of the three committed robots has ~12 k operations (compiles at -O2 in seconds);
+# gcc -O2 needs ~15 s of CPU for 17 k operations and minutes for 47 k.
+LARGE_OPERATIONS = 20000
+# statements per part when a large function is split (split_body)
+PART_STATEMENTS = 5000
+
+
+def optimization(signatures: dict, threshold: int | None = None) -> dict:
+    """The ``optimization`` entry of manifest.json: which functions get the cheaper level and why.
+    The threshold is ``LARGE_OPERATIONS`` unless the environment sets ``WBCGEN_LARGE_OPERATIONS``."""
+    if threshold is None:
+        threshold = int(os.environ.get("WBCGEN_LARGE_OPERATIONS", LARGE_OPERATIONS))
+    large = sorted(fn for fn, sig in signatures.items() if int(sig["operations"]) > threshold)
+    return {"default": DEFAULT_OPT, "large": LARGE_OPT, "large_above_operations": int(threshold),
+            "large_functions": large}
+
+
+_F0 = re.compile(r"^static int casadi_f0\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, "
+                 r"casadi_real\* w, int mem\) \{$")
+_DECL = re.compile(r"^  casadi_real (a\d+(?:, a\d+)*);$")
+_STMT = re.compile(r"^  (?:a\d+=[^;{}]*;|if \(res\[\d+\]!=0\) res\[\d+\]\[\d+\]=[^;{}]*;)$")
+_LOCAL = re.compile(r"\ba(\d+)\b")
+
+
+def split_body(code: str, part_statements: int | None = None) -> str:
+    """CasADi's straight-line ``casadi_f0`` → a sequence of static functions of at most
+    ``part_statements`` statements each, called in order.
+
+    gcc optimizes each part on its own, so compile time and memory grow with the part size instead
+    of with the whole function (7 GB and 9 min at -O0 for one 500 k-statement function). Inside a
+    part CasADi's locals stay locals (registers); only the values live across a part boundary pass
+    through one array ``a[]`` on the caller's stack. Code whose shape is not the plain one CasADi
+    emits for an SX function is returned unchanged."""
+    part_statements = part_statements or PART_STATEMENTS
+    lines = code.split("\n")
+    starts = [i for i, l in enumerate(lines) if _F0.match(l)]
+    if len(starts) != 1:
+        return code
+    i = starts[0] + 1
+    head = []
+    while i < len(lines) and lines[i].startswith("  (void)"):
+        head.append(lines[i])
+        i += 1
+    while i < len(lines) and _DECL.match(lines[i]):
+        i += 1
+    body_start = i
+    while i < len(lines) and _STMT.match(lines[i]):
+        i += 1
+    body = lines[body_start:i]
+    if lines[i:i + 2] != ["  return 0;", "}"] or len(body) <= part_statements:
+        return code
+    chunks = [body[k:k + part_statements] for k in range(0, len(body), part_statements)]
+    info = []                                   # per part: (upward-exposed reads, writes, all names)
+    for chunk in chunks:
+        reads, writes, names = set(), set(), set()
+        for stmt in chunk:
+            lhs, _, rhs = stmt.partition("=") if stmt.startswith("  a") else ("", "", stmt)
+            used = {int(n) for n in _LOCAL.findall(rhs)}
+            reads |= used - writes
+            names |= used
+            if lhs:
+                writes.add(int(lhs.strip()[1:]))
+        info.append((reads, writes, names | writes))
+    live_in, live = [None] * len(chunks), set()
+    for p in range(len(chunks) - 1, -1, -1):   # backward liveness over the parts
+        reads, writes, _ = info[p]
+        live_in[p] = reads | (live - writes)
+        live = live_in[p]
+    if live_in[0]:
+        return code                             # reads a local before any write: not CasADi's shape
+    shared = sorted(set().union(*live_in[1:]))
+    slot = {n: k for k, n in enumerate(shared)}
+    parts, calls = [], []
+    for p, chunk in enumerate(chunks):
+        fname = f"CASADI_PREFIX(f0_part{p})"
+        names = sorted(info[p][2])
+        live_out = live_in[p + 1] if p + 1 < len(chunks) else set()
+        parts.append(f"static void {fname}(const casadi_real** arg, casadi_real** res, casadi_real* a) {{")
+        parts.append("  (void)arg; (void)res; (void)a;")
+        parts += [f"  casadi_real {', '.join(f'a{n}' for n in names[k:k + 12])};" for k in range(0, len(names), 12)]
+        parts += [f"  a{n}=a[{slot[n]}];" for n in sorted(info[p][0])]
+        parts += [_LOCAL.sub(lambda m: f"a{int(m.group(1))}", s) for s in chunk]
+        parts += [f"  a[{slot[n]}]=a{n};" for n in sorted(live_out & info[p][1])]
+        parts += ["}", ""]
+        calls.append(f"  {fname}(arg, res, a);")
+    main = [lines[starts[0]]] + head + [f"  casadi_real a[{max(len(shared), 1)}];"] + calls + ["  return 0;", "}"]
+    return "\n".join(lines[:starts[0]] + parts + main + lines[i + 2:])
+
+
+def large_functions(signatures: dict, src_dir: str) -> dict:
+    """emit.py's hook, called once the C files are written: split the body of every function above
+    the threshold (``split_body``) in ``src_dir`` and return the manifest's ``optimization`` entry."""
+    entry = optimization(signatures)
+    for fn in entry["large_functions"]:
+        path = os.path.join(src_dir, f"{fn}.c")
+        with open(path) as fh:
+            code = fh.read()
+        split = split_body(code)
+        if split != code:
+            with open(path, "w") as fh:
+                fh.write(split)
+    return entry
