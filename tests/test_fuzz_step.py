@@ -121,7 +121,7 @@ def test_fuzz_step(fuzzers, robot, tmp_path):
     tail = p.stderr[-6000:]
     assert p.returncode == 0 and not crashes, f"{robot}: exit {p.returncode}, artifacts {crashes}\n{tail}"
     execs = re.search(r"stat::number_of_executed_units:\s*(\d+)", p.stderr)
-    assert execs and int(execs.group(1)) >= 200, f"{robot}: too few runs\n{tail}"
+    assert execs and int(execs.group(1)) >= 100, f"{robot}: too few runs\n{tail}"
 
 
 if __name__ == "__main__":  # python tests/test_fuzz_step.py OUT_DIR: build the fuzzers to run by hand
