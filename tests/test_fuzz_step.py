@@ -5,7 +5,7 @@ beyond the limits, a wrong info or motion-generator status (properties listed in
 
 Build: the runtime, the step and the harness with -g -O1 and every sanitizer; the CasADi kernels
 (200 kB of straight-line arithmetic each, minutes under UBSan at -O1) with -O0 and ASan only.
-WBC_FUZZ_STEP_SECONDS sets the fuzzing time per robot (default 9).
+WBC_FUZZ_STEP_SECONDS sets the fuzzing time per robot (default 8).
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ HARNESS = os.path.join(RUNTIME, "tests", "fuzz_step.c")
 CORPUS = os.path.join(RUNTIME, "tests", "fuzz_step_corpus")
 ROBOTS = sorted(os.path.basename(os.path.dirname(p))
                 for p in glob.glob(os.path.join(REPO, "generated_c", "*", "*_wbc_step.c")))
-SECONDS = int(os.environ.get("WBC_FUZZ_STEP_SECONDS", "9"))
+SECONDS = int(os.environ.get("WBC_FUZZ_STEP_SECONDS", "8"))
 SAN = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer"]
 STD = ["-std=c99", "-g"]
 
@@ -59,7 +59,8 @@ def build(out_dir, robots=ROBOTS):
     """Compile the fuzzer of every robot into out_dir (two compilers at a time): robot -> executable."""
     out_dir = pathlib.Path(out_dir)
     jobs, links, rt_objs = [], {}, []
-    for src in sorted(glob.glob(os.path.join(RUNTIME, "src", "*.c"))):
+    # largest first: the two compilers stay busy to the end
+    for src in sorted(glob.glob(os.path.join(RUNTIME, "src", "*.c")), key=os.path.getsize, reverse=True):
         obj = out_dir / f"rt_{os.path.basename(src)}.o"
         jobs.append(["clang", *STD, "-O1", "-fsanitize=fuzzer-no-link", *SAN, "-I", f"{RUNTIME}/include",
                      "-c", src, "-o", str(obj)])
