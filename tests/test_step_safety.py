@@ -150,3 +150,18 @@ def test_motion_generator_checks_the_quaternion():
     vv = v.copy()
     vv[7] = 1e150
     assert m.generate(q, vv, ref)["status"] == -9
+
+
+def test_whole_wheel_turns_change_nothing():
+    """A continuous wheel 20 000 turns further (its reference too) gives the same torque: large angles
+    below WBC_MAX_ABS_JOINT are states, not faults (to the precision of an angle of 1.3e5 rad)."""
+    g = tick("towr_isir", "phqp")
+    q, v, ref = state({}, g.cm)
+    st0, tau0, _ = call(g, q, v, ref, {})
+    turns = 2 * np.pi * 20000
+    q2 = q.copy()
+    q2[np.array(g.cm.wheel_v) + 1] += turns
+    ref2 = dict(ref, wheel_pos=np.asarray(ref["wheel_pos"]) + turns)
+    st2, tau2, _ = call(g, q2, v, ref2, {})
+    assert st0 == st2 == 0
+    assert np.max(np.abs(tau2 - tau0)) <= 1e-6 * np.max(np.abs(tau0))

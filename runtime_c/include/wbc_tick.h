@@ -38,6 +38,8 @@ extern "C" {
 
 /* Largest state magnitudes accepted (a finite but absurd state is a sensor fault, not a state). */
 #define WBC_MAX_ABS_POSITION 1e6   /* |base position| [m] */
+#define WBC_MAX_ABS_JOINT 1e9      /* |joint coordinate| [rad, m]: a continuous joint's angle may grow
+                                      (a wheel: 1e9 rad is 75 000 km at r = 0.075 m); wrap it beyond */
 #define WBC_MAX_ABS_VELOCITY 1e4   /* |v_i| [m/s, rad/s] */
 
 /* The base quaternion q[3..6] (x, y, z, w): a norm within WBC_QUAT_NORM_TOL of 1 is normalized before
@@ -67,12 +69,13 @@ typedef enum {
     WBC_TICK_NONFINITE_INPUT = -4,     /* NaN/inf in q, v, the reference or a kernel output */
     WBC_TICK_SINGULAR = -5,            /* M or J_c M^-1 J_c' not positive definite */
     WBC_TICK_QP_FAILED = -6,           /* a level's QP failed (see info.qp_status) */
-    WBC_TICK_NONFINITE_OUTPUT = -7,    /* the torque came out non-finite (overflow) */
+    WBC_TICK_NONFINITE_OUTPUT = -7,    /* the torque or the implied contact force came out non-finite */
     WBC_TICK_INVALID_SETTINGS = -8,    /* unknown controller / projector */
     WBC_TICK_KERNEL_FAILED = -9,       /* the generated kernel returned non-zero */
     WBC_TICK_OUT_OF_RANGE = -10,       /* |v_i| > WBC_MAX_ABS_VELOCITY, |base position| >
-                                          WBC_MAX_ABS_POSITION, or a torque beyond the actuator limit
-                                          (the pseudo-inverse controller has no torque constraint) */
+                                          WBC_MAX_ABS_POSITION, |joint| > WBC_MAX_ABS_JOINT, or a torque
+                                          beyond the actuator limit (the pseudo-inverse controller has
+                                          no torque constraint) */
     WBC_TICK_BAD_QUATERNION = -11      /* | |quat| - 1 | > WBC_QUAT_NORM_TOL */
 } wbc_tick_status;
 

@@ -1784,6 +1784,11 @@ int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out
             return WBC_TICK_OUT_OF_RANGE;
         }
     }
+    for (i = 7; i < nv + 1; ++i) {
+        if (fabs(q[i]) > WBC_MAX_ABS_JOINT) {
+            return WBC_TICK_OUT_OF_RANGE;
+        }
+    }
     for (i = 3; i < 7; ++i) {
         n2 += q[i] * q[i];          /* |q_i| <= 1.02 here or it fails below: no overflow, no underflow */
         if (fabs(q[i]) > 1.0 + WBC_QUAT_NORM_TOL) {
@@ -1859,6 +1864,16 @@ static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, c
                 return WBC_TICK_OUT_OF_RANGE;
             }
         }
+        for (i = 0; i < 3; ++i) {
+            if (fabs(q[i]) > WBC_MAX_ABS_POSITION) {
+                return WBC_TICK_OUT_OF_RANGE;
+            }
+        }
+        for (i = 7; i < c->nv + 1; ++i) {
+            if (fabs(q[i]) > WBC_MAX_ABS_JOINT) {
+                return WBC_TICK_OUT_OF_RANGE;
+            }
+        }
     }
     return rc;
 }
@@ -1885,7 +1900,10 @@ int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, cons
     if (rc == WBC_TICK_OK) {
         rc = tick(c, K, q, v, ref, settings, &lay, lay.tau, info);
         if (rc == WBC_TICK_OK || rc == WBC_TICK_QP_FAILED) {
-            const int out = torque_check(c, lay.tau);
+            int out = torque_check(c, lay.tau);
+            if (out == WBC_TICK_OK && info != NULL && !wbc_all_finite(info->contact_forces, 3 * c->nc)) {
+                out = WBC_TICK_NONFINITE_OUTPUT;   /* a finite torque from a non-finite intermediate */
+            }
             if (out != WBC_TICK_OK) {
                 rc = out;
             } else {
