@@ -69,9 +69,12 @@ def build(out_dir, robots=ROBOTS):
         gen = os.path.join(REPO, "generated_c", robot)
         inc = ["-I", gen, "-I", f"{RUNTIME}/include"]
         objs = []
-        for name in (f"{robot}_wbc_kernels", f"{robot}_motion"):
-            obj = out_dir / f"{robot}_{name}.o"
-            jobs.append(["clang", *STD, "-O0", "-fsanitize=address", "-w", "-c", f"{gen}/src/{name}.c", "-o", str(obj)])
+        # the tick and motion kernels (and their parts, if the generator split them)
+        kernels = sorted(glob.glob(f"{gen}/src/{robot}_wbc_kernels*.c") + glob.glob(f"{gen}/src/{robot}_motion*.c"))
+        assert kernels, f"{robot}: no kernel sources"
+        for src in kernels:
+            obj = out_dir / f"{robot}_{os.path.basename(src)}.o"
+            jobs.append(["clang", *STD, "-O0", "-fsanitize=address", "-w", "-c", src, "-o", str(obj)])
             objs.append(str(obj))
         stand = ",".join(repr(x) for x in q_stand(robot))
         for src, extra in ((f"{gen}/{robot}_wbc_step.c", []),
