@@ -1,21 +1,29 @@
-"""Per-file optimization level, chosen at generation time from each function's size.
+"""Large functions: split into parts and compiled at a cheaper level, chosen at generation time.
 
-CasADi emits each function as one straight-line C function. gcc's register allocator and scheduler
-cost grows faster than linearly with the length of such a function: on a 150-link chain, ``-O2`` on
-a 47 k-operation file takes minutes and on the 500 k-operation mass matrix it does not finish in
-twenty, while ``-O0`` compiles either in well under two minutes. Files above ``LARGE_OPERATIONS``
-CasADi operations are therefore compiled with ``LARGE_OPT`` instead of ``DEFAULT_OPT``; the choice is
-recorded in manifest.json (key ``optimization``) and in the generated Makefile / CMakeLists.txt,
-where the user can override it (``make OPT_LARGE=-O2``, ``cmake -DWBCGEN_OPT_LARGE=-O2``).
+CasADi emits each function as one straight-line C function, and gcc's cost on it grows faster than
+linearly with its length. On a 150-link chain (AMD EPYC, gcc 12) the 520 k-operation mass matrix
+takes 108 s of CPU and 7.2 GB at -O0 and does not finish in twenty minutes at -O2; a 47 k-operation
+file takes minutes at -O2. So a function above ``LARGE_OPERATIONS`` CasADi operations is
+
+- split (``split_body``) into static parts of ``PART_STATEMENTS`` statements, which gcc compiles one
+  at a time in bounded memory (the mass matrix above: ~400 MB at -O0);
+- compiled with ``LARGE_OPT`` instead of ``DEFAULT_OPT``.
+
+The choice is recorded in manifest.json (key ``optimization``) and in the generated Makefile and
+CMakeLists.txt, where it can be overridden (``make OPT_LARGE=-O2``, ``make LARGE=``,
+``cmake -DWBCGEN_OPT_LARGE=-O2``). ``WBCGEN_LARGE_OPERATIONS`` in the environment of
+``wbcgen generate`` sets another threshold.
 """
 from __future__ import annotations
 
 import os
 import re
 
+from .errors import WbcgenError
+
 DEFAULT_OPT = "-O2"
 LARGE_OPT = "-O0"
-# The largest function of the three committed robots has ~12 k operations (compiles at -O2 in seconds);
+# The largest function of the three committed robots has ~12 k operations (seconds at -O2);
 # gcc -O2 needs ~15 s of CPU for 17 k operations and minutes for 47 k.
 LARGE_OPERATIONS = 20000
 # statements per part when a large function is split (split_body)
@@ -26,7 +34,10 @@ def optimization(signatures: dict, threshold: int | None = None) -> dict:
     """The ``optimization`` entry of manifest.json: which functions get the cheaper level and why.
     The threshold is ``LARGE_OPERATIONS`` unless the environment sets ``WBCGEN_LARGE_OPERATIONS``."""
     if threshold is None:
-        threshold = int(os.environ.get("WBCGEN_LARGE_OPERATIONS", LARGE_OPERATIONS))
+        text = os.environ.get("WBCGEN_LARGE_OPERATIONS", str(LARGE_OPERATIONS))
+        if not text.strip().isdigit():
+            raise WbcgenError("environment", "WBCGEN_LARGE_OPERATIONS", f"{text!r} is not a whole number")
+        threshold = int(text)
     large = sorted(fn for fn, sig in signatures.items() if int(sig["operations"]) > threshold)
     return {"default": DEFAULT_OPT, "large": LARGE_OPT, "large_above_operations": int(threshold),
             "large_functions": large}
