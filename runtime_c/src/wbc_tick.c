@@ -39,8 +39,7 @@ static const char *const status_messages[] = {
     "the torque came out non-finite",
     "invalid settings (controller or projector)",
     "the generated kernel failed",
-    "state or torque out of range (|v| > WBC_MAX_ABS_VELOCITY, |base position| > WBC_MAX_ABS_POSITION, "
-    "or |tau| beyond the actuator limit)",
+    "state or torque out of range (see WBC_MAX_ABS_* and the actuator limits)",
     "base quaternion norm farther than WBC_QUAT_NORM_TOL from 1",
 };
 
