@@ -1763,13 +1763,10 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
     return rc;
 }
 
-int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out)
+/* q (nv + 1) and v (nv) finite and within the WBC_MAX_ABS_* magnitudes (the quaternion aside). */
+static int state_in_range(int nv, const double *q, const double *v)
 {
-    double n2 = 0.0, norm;
     int i;
-    if (q == NULL || v == NULL || q_out == NULL || nv < 6) {
-        return WBC_TICK_NULL_INPUT;
-    }
     if (!wbc_all_finite(q, nv + 1) || !wbc_all_finite(v, nv)) {
         return WBC_TICK_NONFINITE_INPUT;
     }
@@ -1787,6 +1784,20 @@ int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out
         if (fabs(q[i]) > WBC_MAX_ABS_JOINT) {
             return WBC_TICK_OUT_OF_RANGE;
         }
+    }
+    return WBC_TICK_OK;
+}
+
+int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out)
+{
+    double n2 = 0.0, norm;
+    int i, rc;
+    if (q == NULL || v == NULL || q_out == NULL || nv < 6) {
+        return WBC_TICK_NULL_INPUT;
+    }
+    rc = state_in_range(nv, q, v);
+    if (rc != WBC_TICK_OK) {
+        return rc;
     }
     for (i = 3; i < 7; ++i) {
         n2 += q[i] * q[i];          /* |q_i| <= 1.02 here or it fails below: no overflow, no underflow */
@@ -1831,7 +1842,7 @@ static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, c
                              const wbc_tick_settings *settings, void *work, size_t work_size,
                              const double *tau_out, layout *lay)
 {
-    int rc = wbc_config_check(c), i;
+    int rc = wbc_config_check(c);
     if (rc != WBC_TICK_OK) {
         return rc;
     }
@@ -1855,24 +1866,7 @@ static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, c
         rc = reference_finite(c, ref);
     }
     if (rc == WBC_TICK_OK) {
-        if (!wbc_all_finite(q, c->nv + 1) || !wbc_all_finite(v, c->nv)) {
-            return WBC_TICK_NONFINITE_INPUT;
-        }
-        for (i = 0; i < c->nv; ++i) {
-            if (fabs(v[i]) > WBC_MAX_ABS_VELOCITY) {
-                return WBC_TICK_OUT_OF_RANGE;
-            }
-        }
-        for (i = 0; i < 3; ++i) {
-            if (fabs(q[i]) > WBC_MAX_ABS_POSITION) {
-                return WBC_TICK_OUT_OF_RANGE;
-            }
-        }
-        for (i = 7; i < c->nv + 1; ++i) {
-            if (fabs(q[i]) > WBC_MAX_ABS_JOINT) {
-                return WBC_TICK_OUT_OF_RANGE;
-            }
-        }
+        rc = state_in_range(c->nv, q, v);
     }
     return rc;
 }
