@@ -38,7 +38,8 @@ def optimization(signatures: dict, threshold: int | None = None) -> dict:
         if not text.strip().isdigit():
             raise WbcgenError("environment", "WBCGEN_LARGE_OPERATIONS", f"{text!r} is not a whole number")
         threshold = int(text)
-    large = sorted(fn for fn, sig in signatures.items() if int(sig["operations"]) > threshold)
+    ops = {fn: int(sig["operations"]) for fn, sig in signatures.items()}
+    large = sorted((fn for fn in ops if ops[fn] > threshold), key=lambda fn: (-ops[fn], fn))  # make starts them first
     return {"default": DEFAULT_OPT, "large": LARGE_OPT, "large_above_operations": int(threshold),
             "large_functions": large}
 

@@ -68,7 +68,9 @@ def test_threshold_of_one_operation_splits_every_file_and_still_matches(write_ur
     manifest = generate(write_urdf(text), out, frames=links[1:2])
     opt = manifest["optimization"]
     assert opt["large_above_operations"] == 1
-    assert opt["large_functions"] == sorted(manifest["functions"])
+    assert sorted(opt["large_functions"]) == sorted(manifest["functions"])
+    ops = [manifest["signatures"][fn]["operations"] for fn in opt["large_functions"]]
+    assert ops == sorted(ops, reverse=True)
     with open(os.path.join(out, "manifest.json")) as fh:
         assert json.load(fh)["optimization"] == opt
     flags = compile_flags(out)
