@@ -25,6 +25,7 @@ import jinja2
 from . import __version__
 from .errors import WbcgenError
 from .kernels import BUILTIN_FUNCTIONS, FRAME_QUANTITIES, build_kernels
+from .large_model import large_functions
 from .model import RobotModel, load_urdf
 from .names import c_identifier, frame_identifiers, unique_identifiers
 from .spec import RobotSpec, check_against_model
@@ -181,6 +182,7 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
         "total_mass": model.total_mass,
         "generator": {"wbcgen": __version__, "casadi": ca.__version__},
         "spec": _spec_summary(spec),
+        "optimization": large_functions(signatures, src),
     }
     with open(os.path.join(out_dir, "manifest.json"), "w") as fh:
         json.dump(manifest, fh, indent=1, sort_keys=True)
@@ -194,7 +196,8 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
                functions=[dict(name=k.function.name(), doc=k.doc,
                                inputs=[f"{n}[{r}]" for n, r, _ in signatures[k.function.name()]["inputs"]],
                                outputs=[f"{n}[{r}x{c}]" for n, r, c in signatures[k.function.name()]["outputs"]])
-                          for k in kernels], has_tick=tick_ctx is not None, ctx=tick_ctx)
+                          for k in kernels], has_tick=tick_ctx is not None, ctx=tick_ctx,
+               optimization=manifest["optimization"])
     templates = [("header.h.j2", f"{name}.h"), ("Makefile.j2", "Makefile"), ("CMakeLists.txt.j2", "CMakeLists.txt")]
     if tick_ctx is not None:
         f = tick_kernel.function

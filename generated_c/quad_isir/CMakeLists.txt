@@ -5,6 +5,7 @@ set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 file(GLOB QUAD_ISIR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c)
 add_library(quad_isir_objects OBJECT ${QUAD_ISIR_SOURCES})
+
 set_target_properties(quad_isir_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(quad_isir_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(quad_isir SHARED $<TARGET_OBJECTS:quad_isir_objects>)

@@ -5,6 +5,7 @@ set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 file(GLOB TOWR_ISIR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c)
 add_library(towr_isir_objects OBJECT ${TOWR_ISIR_SOURCES})
+
 set_target_properties(towr_isir_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(towr_isir_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(towr_isir SHARED $<TARGET_OBJECTS:towr_isir_objects>)
