@@ -251,6 +251,11 @@ def _wait_for(pred, timeout, proc):
         time.sleep(0.05)
 
 
+def _sigint_as_at_a_terminal():
+    """A child of a background job (CI, nohup) inherits SIGINT ignored; a user's Ctrl-C is not."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupted_sim_leaves_the_earlier_run_untouched(tmp_path):
     d = tmp_path / "D"
     first = wbcgen(["sim", "towr_stand", "--seconds", "0.05", "--no-plots", "--controller", "pd", "--out", "D"],
@@ -261,7 +266,8 @@ def test_interrupted_sim_leaves_the_earlier_run_untouched(tmp_path):
     stamps = {f: os.stat(d / f).st_mtime_ns for f in before}
     proc = subprocess.Popen([sys.executable, "-m", "codegen.cli", "sim", "towr_stand", "--seconds", "60",
                              "--no-plots", "--controller", "pd", "--out", "D"], cwd=tmp_path, env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_sigint_as_at_a_terminal)
     try:
         _wait_for(lambda: glob.glob(str(tmp_path / f".D{TMP_MARK}*")), 60, proc)
         time.sleep(0.5)
@@ -293,7 +299,8 @@ def test_interrupted_sweep_stops_its_workers(tmp_path):
     """Ctrl-C at a terminal reaches the whole process group: the parent and every worker."""
     proc = subprocess.Popen([sys.executable, "-m", "codegen.cli", "sweep", "towr_stand", "--seeds", "2", "--jobs",
                              "2", "--seconds", "60", "--controller", "pd", "--out", "S"], cwd=tmp_path, env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_sigint_as_at_a_terminal)
     try:
         _wait_for(lambda: glob.glob(str(tmp_path / f".S{TMP_MARK}*")) and len(_group(proc.pid)) >= 3, 120, proc)
         time.sleep(2.0)                              # the two workers are starting their seeds
