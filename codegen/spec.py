@@ -52,9 +52,12 @@ TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
              "wheels": ("name", "type", "level", "weight"),
              "frame": ("name", "type", "level", "weight", "frame")}
 GAIN_SIZES = {"com_kp": 3, "com_kd": 3, "angmom_kd": 3, "wheel_kp": 1, "wheel_kd": 1, "base_rot_kp": 3,
-              "base_rot_kd": 3, "base_pos_kp": 3, "base_pos_kd": 3, "leg_kp": 3, "leg_kd": 3,
-              "arm_kp": 6, "arm_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1,
+              "base_rot_kd": 3, "base_pos_kp": 3, "base_pos_kd": 3, "wheel_rel_kp": 3, "wheel_rel_kd": 3,
+              "frame_kp": 6, "frame_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1,
               "rel_height_kp": 1, "rel_height_kd": 1, "level_z_kp": 1, "level_z_kd": 1}
+REQUIRED_GAINS = ("com_kp", "com_kd", "wheel_kp", "wheel_kd")   # the others default to zero
+# gains named for what they act on: the frame tasks (3.6) and the wheel centres relative to the base (3.8)
+RENAMED_GAINS = {"arm_kp": "frame_kp", "arm_kd": "frame_kd", "leg_kp": "wheel_rel_kp", "leg_kd": "wheel_rel_kd"}
 MAX_GAIN = 1e9               # far above any torque-controlled robot; larger products overflow the tick
 WEIGHT_RANGE = (1e-6, 1e6)   # weights are relative inside a level; further apart the lighter task is
                              # below the (relative) regularization
@@ -608,6 +611,8 @@ def load_control(spec: RobotSpec) -> ControlSpec:
 
     def gain(table, key, default, where):
         """One gain of a [gains]-like table: known, of its size, finite, in [0, MAX_GAIN]."""
+        if key in RENAMED_GAINS:
+            raise WbcgenError(path, f"{where}.{_show(key)}", f"renamed: write {RENAMED_GAINS[key]}")
         if key not in GAIN_SIZES:
             raise WbcgenError(path, f"{where}.{_show(key)}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
         x = _vector(path, table, key, GAIN_SIZES[key], default, where)
@@ -622,7 +627,7 @@ def load_control(spec: RobotSpec) -> ControlSpec:
         gain(gains_raw, key, None, "gains")         # an unknown key is an error
     gains = {}
     for key, size in GAIN_SIZES.items():
-        default = None if key.startswith(("com_", "wheel_")) else [0.0] * size
+        default = None if key in REQUIRED_GAINS else [0.0] * size
         gains[key] = gain(gains_raw, key, default if size > 1 else (default[0] if default else None), "gains")
     profiles = []
     profiles_raw = raw.get("gain_profiles", {})

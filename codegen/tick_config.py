@@ -23,7 +23,7 @@ def _c_double(x: float) -> str:
 
 
 def config_context(model: RobotModel, spec, control) -> dict:
-    """Numbers of the wbc_config, in the order of the reference (sim_harness/reference.py)."""
+    """Numbers of the wbc_config, in the order of the reference (sim_harness/oracle.py)."""
     joints = [b for b in model.joints]
     coupled = {c.joint for c in spec.couplings}
     actuated = [b for b in joints if b.name not in coupled]

@@ -24,7 +24,7 @@ Outputs (dense, column-major), n = nv, n_c contacts, n_f frame tasks:
 | 15 | frame_J | 6n_f×n, LOCAL_WORLD_ALIGNED | |
 | 16 | frame_Jdot_v | 6n_f | |
 
-The Python reference (sim_harness/reference.py) computes the same quantities with Pinocchio.
+The Python reference (sim_harness/oracle.py) computes the same quantities with Pinocchio.
 """
 from __future__ import annotations
 

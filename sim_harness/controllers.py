@@ -1,17 +1,17 @@
 """Controller factory for the harness: ``make(name, robot, period, impl)``.
 
 ``impl="c"`` (default): the generated C tick (sim_harness/wbc_library.py); ``impl="python"``: the
-reference implementation (sim_harness/reference.py), the oracle of the tests.
+reference implementation (sim_harness/oracle.py), the oracle of the tests.
 """
 from __future__ import annotations
 
-from .reference import CONTROLLERS, ReferenceController
+from .oracle import CONTROLLERS, OracleController
 
 
 def make(name: str, robot: str, period: float | None = None, impl: str = "c"):
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
     if impl == "python":
-        return ReferenceController(robot, name)
+        return OracleController(robot, name)
     from .wbc_library import GeneratedTick
     return GeneratedTick(robot, name)

@@ -22,8 +22,8 @@ def squat_height_table(robot_name: str, depths=np.linspace(0.0, 0.065, 14)) -> t
     if robot_name in _SQUAT_CACHE:
         return _SQUAT_CACHE[robot_name]
     import pinocchio as pin
-    from . import motion_reference as MR
-    from . import reference as R
+    from . import motion_oracle as MR
+    from . import oracle as R
     cm = R.load_control_model(robot_name)
     pm = cm.pmodel
     data = pm.createData()

@@ -1,8 +1,8 @@
 """ctypes wrapper of the C tick (runtime_c/src/wbc_tick.c).
 
-:func:`make_config` builds the ``wbc_config`` from :func:`sim_harness.reference.load_control_model`;
+:func:`make_config` builds the ``wbc_config`` from :func:`sim_harness.oracle.load_control_model`;
 :func:`kernel_outputs_from_measurements` fills the 17 kernel outputs (column-major) from the
-reference's :class:`~sim_harness.reference.Measurements`, so the C can be checked before the generated
+reference's :class:`~sim_harness.oracle.Measurements`, so the C can be checked before the generated
 kernel exists; :class:`CTick` runs ``wbc_tick_from_kernels``.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ import subprocess
 
 import numpy as np
 
-from sim_harness import reference as R
+from sim_harness import oracle as R
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LIB = os.path.join(REPO, "runtime_c", "build", "libwbcrt.so")
@@ -36,7 +36,7 @@ class Config(ct.Structure):
         ("base_pos_min", D * 3), ("base_pos_max", D * 3), ("base_rpy_min", D * 3), ("base_rpy_max", D * 3),
         ("com_kp", D * 3), ("com_kd", D * 3), ("angmom_kd", D * 3), ("wheel_kp", D), ("wheel_kd", D),
         ("base_rot_kp", D * 3), ("base_rot_kd", D * 3), ("base_pos_kp", D * 3), ("base_pos_kd", D * 3),
-        ("leg_kp", D * 3), ("leg_kd", D * 3), ("arm_kp", D * 6), ("arm_kd", D * 6),
+        ("wheel_rel_kp", D * 3), ("wheel_rel_kd", D * 3), ("frame_kp", D * 6), ("frame_kd", D * 6),
         ("limit_kp", D), ("limit_kd", D), ("limit_margin", D),
         ("rel_height_kp", D), ("rel_height_kd", D), ("level_z_kp", D), ("level_z_kd", D)]
 

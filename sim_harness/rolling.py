@@ -12,7 +12,7 @@ output is the reference of the torque controller (P-HQP, pseudo-inverse PIC, ...
 - indirect impedances: base roll (4.33), wheel centres along x_b (4.34a), level along z_b (4.34b).
 
 ``impl="c"``: both halves are the generated C (``<robot>_wbc_motion`` then ``<robot>_wbc_step_with``);
-``impl="python"``: the Pinocchio references (motion_reference.py, reference.py).
+``impl="python"``: the Pinocchio references (motion_oracle.py, oracle.py).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from . import motion_reference as MR
+from . import motion_oracle as MR
 
 PROFILE = "rough_terrain"
 
@@ -38,8 +38,8 @@ class RollingController:
             self.motion = GeneratedMotion(robot, lib=self.tick.lib, cm=self.tick.cm)
             self.cm = self.tick.cm
         else:
-            from .reference import ReferenceController
-            self.tick = ReferenceController(robot, kind, profile=profile)
+            from .oracle import OracleController
+            self.tick = OracleController(robot, kind, profile=profile)
             self.cm = self.tick.cm
             self.motion = None
         self.actuated_joints = list(self.cm.actuated)

@@ -129,7 +129,7 @@ class Scenario:
         self.yaw0 = float(robot.base_rpy()[2])
         self.height0 = float(com_rel(robot)[2])
         if self.height_profile is not None:
-            from . import reference as R
+            from . import oracle as R
             self.wheel_rel0 = [np.asarray(p, float) for p in R.load_control_model(self.robot).wheel_rel_nominal]
         self._pushed = [False] * len(self.pushes)
 

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from . import reference as R
+from . import oracle as R
 from .ctick import (CONTROLLERS, GENERATORS, PD, PROJECTORS, Config, CTick, Info, MotionOutput,
                     MotionReference, Reference, Settings)
 
@@ -75,7 +75,7 @@ class GeneratedTick:
 class GeneratedMotion:
     """``<robot>_wbc_motion`` of lib<robot>_wbc.so: the ch. 4 motion generators in C.
 
-    ``generate(q, v, ref, generator)`` with ref a sim_harness.motion_reference.MotionRef returns a dict:
+    ``generate(q, v, ref, generator)`` with ref a sim_harness.motion_oracle.MotionRef returns a dict:
     upsilon, upsilon_dot (n + 6), wheel_vel, wheel_acc, wheel_pos_next (n_w), com_rel, com_rel_vel (3),
     residual_vel, residual_acc, status, message. ``lib``, ``cm``: an already loaded library and control
     model of the robot (a GeneratedTick's), else loaded here."""

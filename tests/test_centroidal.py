@@ -62,8 +62,8 @@ def test_centroidal_identities(write_urdf, seed):
 def test_table_4_1_recursions_match_pinocchio():
     """Table 4.1(a)/(b): Q_r q̇_r, Q_r q̈_r (the legs' share of the centroidal momentum and its rate)
     and ¹X_Gᵀ B (the velocity-product part, Ȧ_G v) against Pinocchio's Ag and dhg."""
-    from sim_harness import motion_reference as MR
-    from sim_harness import reference as R
+    from sim_harness import motion_oracle as MR
+    from sim_harness import oracle as R
     cm = R.load_control_model("towr_isir")
     model = load_urdf(os.path.join(REPO, "robots", "towr_isir", "towr_isir.urdf"))
     _, legs, _ = MR.joint_groups(cm)

@@ -3,7 +3,7 @@ import numpy as np
 import pinocchio as pin
 
 from sim_harness import course_planner as P
-from sim_harness import reference as R
+from sim_harness import oracle as R
 from sim_harness import terrain
 
 

@@ -51,7 +51,7 @@ def _need_libfuzzer(tmp):
 
 
 def q_stand(robot):
-    from sim_harness.reference import load_control_model
+    from sim_harness.oracle import load_control_model
     return [float(x) for x in load_control_model(robot).q_stand]
 
 

@@ -1,6 +1,6 @@
 """The ch. 4 motion generators (codegen/motion.py, runtime_c/src/wbc_motion.c, NAME_wbc_motion).
 
-Oracles: the Pinocchio reference of the same systems (sim_harness/motion_reference.py) for the
+Oracles: the Pinocchio reference of the same systems (sim_harness/motion_oracle.py) for the
 generated C, and — independent of both — Pinocchio kinematics differentiated numerically along the
 generated motion for each block row of the Ω system (momentum model, wheel-centre constraint, contact
 constraint, references), at the velocity and at the acceleration level.
@@ -9,8 +9,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim_harness import motion_reference as MR
-from sim_harness import reference as R
+from sim_harness import motion_oracle as MR
+from sim_harness import oracle as R
 from sim_harness.wbc_library import GeneratedMotion
 
 ROBOTS = ["towr_isir", "towr_isir_arm"]

@@ -134,7 +134,7 @@ def test_quaternion_tolerance_is_the_documented_one():
 
 
 def test_motion_generator_checks_the_quaternion():
-    from sim_harness.motion_reference import MotionRef
+    from sim_harness.motion_oracle import MotionRef
     from sim_harness.wbc_library import GeneratedMotion
     g = tick("towr_isir", "phqp")
     m = GeneratedMotion("towr_isir", lib=g.lib, cm=g.cm)

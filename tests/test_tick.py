@@ -1,11 +1,11 @@
-"""The C tick (runtime_c/src/wbc_tick.c) against the Python reference (sim_harness/reference.py),
+"""The C tick (runtime_c/src/wbc_tick.c) against the Python reference (sim_harness/oracle.py),
 fed with the reference's own measurements (the generated kernel's outputs, computed by Pinocchio)."""
 import numpy as np
 import pytest
 
-from sim_harness import reference as R
+from sim_harness import oracle as R
 from sim_harness.ctick import CTick, load_library
-from test_reference import reference, state
+from test_oracle import reference, state
 
 ROBOTS = ("towr_isir", "towr_isir_arm")
 
@@ -32,7 +32,7 @@ def control_model(robot):
 def controller(robot, kind, projector="qr", cm=None):
     """The reference controller on ``cm`` (default: the robot's cached control model)."""
     cm = control_model(robot) if cm is None else cm
-    rc = R.ReferenceController.__new__(R.ReferenceController)
+    rc = R.OracleController.__new__(R.OracleController)
     rc.cm, rc.kind, rc.projector, rc.actuated_joints = cm, kind, projector, cm.actuated
     return rc
 

@@ -7,7 +7,7 @@ from codegen.model import load_urdf
 from codegen.spec import load_control, load_spec
 from codegen.tick_kernels import OUTPUTS, build_tick_kernel
 from conftest import REPO
-from sim_harness.reference import load_control_model, measure
+from sim_harness.oracle import load_control_model, measure
 
 
 def random_state(cm, rng):

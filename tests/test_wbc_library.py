@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from sim_harness.reference import measure
+from sim_harness.oracle import measure
 from sim_harness.wbc_library import GeneratedTick
 from test_tick import controller, rel, tick_input
 

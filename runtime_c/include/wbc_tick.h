@@ -1,7 +1,7 @@
 /*
  * wbc_tick.h - one tick of the thesis' whole-body torque controllers, after the kinematics kernel.
  *
- * Port of sim_harness/reference.py (the spec; read its docstring for the choices the thesis leaves
+ * Port of sim_harness/oracle.py (the spec; read its docstring for the choices the thesis leaves
  * open). Controllers: pseudo-inverse PIC (3.13) with the QR (2.64)-(2.67), direct (2.57) or OSC
  * (2.63) projector; P-WQP (3.14)-(3.20); P-HQP (3.22)-(3.40); P-HWQP (Algorithm 1).
  *
@@ -119,8 +119,8 @@ typedef struct {
     double com_kp[3], com_kd[3], angmom_kd[3];
     double wheel_kp, wheel_kd;
     double base_rot_kp[3], base_rot_kd[3], base_pos_kp[3], base_pos_kd[3];
-    double leg_kp[3], leg_kd[3];
-    double arm_kp[6], arm_kd[6];
+    double wheel_rel_kp[3], wheel_rel_kd[3];
+    double frame_kp[6], frame_kd[6];
     double limit_kp, limit_kd, limit_margin;
     /* ch. 4 rolling on rough terrain */
     double rel_height_kp, rel_height_kd; /* (4.31) CoM height above the base along z_b, own impedance

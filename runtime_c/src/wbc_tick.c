@@ -1,5 +1,5 @@
 /*
- * wbc_tick.c - the controller tick after the kinematics kernel (port of sim_harness/reference.py).
+ * wbc_tick.c - the controller tick after the kinematics kernel (port of sim_harness/oracle.py).
  *
  * Equations (thesis numbers, as in the reference):
  *   contact dynamics (2.49), (2.57)-(2.58)      contact_dynamics
@@ -89,9 +89,9 @@ static int config_numbers_check(const wbc_config *c)
     if (!all_nonneg_finite(c->com_kp, 3) || !all_nonneg_finite(c->com_kd, 3) ||
         !all_nonneg_finite(c->angmom_kd, 3) || !all_nonneg_finite(c->base_rot_kp, 3) ||
         !all_nonneg_finite(c->base_rot_kd, 3) || !all_nonneg_finite(c->base_pos_kp, 3) ||
-        !all_nonneg_finite(c->base_pos_kd, 3) || !all_nonneg_finite(c->leg_kp, 3) ||
-        !all_nonneg_finite(c->leg_kd, 3) || !all_nonneg_finite(c->arm_kp, 6) ||
-        !all_nonneg_finite(c->arm_kd, 6) ||
+        !all_nonneg_finite(c->base_pos_kd, 3) || !all_nonneg_finite(c->wheel_rel_kp, 3) ||
+        !all_nonneg_finite(c->wheel_rel_kd, 3) || !all_nonneg_finite(c->frame_kp, 6) ||
+        !all_nonneg_finite(c->frame_kd, 6) ||
         !all_nonneg_finite(scalar_gains, (int)(sizeof scalar_gains / sizeof scalar_gains[0])) ||
         !wbc_all_finite(c->wheel_rel_nominal, 3 * c->nc)) {
         return WBC_TICK_INVALID_CONFIG;
@@ -718,7 +718,7 @@ static void build_tasks(const wbc_config *c, const wbc_kernel_outputs *K, const 
             }
             for (i = 0; i < 6; ++i) {
                 const double vr = ref->frame_vel != NULL ? ref->frame_vel[6 * f + i] : 0.0;
-                e[i] = c->arm_kp[i] * e[i] + c->arm_kd[i] * (vr - vel[i]);
+                e[i] = c->frame_kp[i] * e[i] + c->frame_kd[i] * (vr - vel[i]);
             }
             wbc_matvec_t(6, n, J, e, ti);
         }
@@ -769,7 +769,7 @@ static void indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K,
         double jv[3];
         wbc_matvec(3, n, Jr, v, jv);
         for (i = 0; i < 3; ++i) {
-            a[i] = c->leg_kp[i] * (pdes[i] - K->wheel_rel[3 * kk + i]) - c->leg_kd[i] * jv[i];
+            a[i] = c->wheel_rel_kp[i] * (pdes[i] - K->wheel_rel[3 * kk + i]) - c->wheel_rel_kd[i] * jv[i];
         }
         wbc_matvec_t_acc(3, n, Jr, a, tau);
     }
@@ -1439,7 +1439,7 @@ static int solve_level(const wbc_config *c, layout *w, int mrows, int qp_index,
 }
 
 /* Weights of one task's rows: weight / max diag(A_t' A_t) — each task enters the cost normalized by
- * its own scale (tasks of a level differ by orders of magnitude in units), see reference.py. */
+ * its own scale (tasks of a level differ by orders of magnitude in units), see sim_harness/oracle.py. */
 static void task_weight_rows(int na, int m, const double *At, double weight, double *wt)
 {
     double s = 0.0;

@@ -4,7 +4,7 @@ States: a slowly varying sequence around the robot's standing posture (what a co
 joint angles drifting by ~0.05 rad, small velocities), the same for both implementations. The C
 driver (tick_bench.c, gcc -O2, linked with generated_c/ROBOT/build/libROBOT_wbc.a) reports per tick:
 the whole tick, the generated kernel alone, and the QP-free pinv tick (so tick − pinv tick ≈ the QP
-cascade with its constraint rows). The Python reference (sim_harness/reference.py) is timed on a
+cascade with its constraint rows). The Python reference (sim_harness/oracle.py) is timed on a
 subset of the same states. Prints medians, max and the speed-up.
 
 The C sequence is timed ``--runs`` times (each pass from a zeroed work buffer, so every pass does the
@@ -26,7 +26,7 @@ import numpy as np
 
 from codegen import cli_args as A
 
-from ..reference import ReferenceController, measure
+from ..oracle import OracleController, measure
 from ..wbc_library import REPO, build_library
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -69,7 +69,7 @@ def main(argv: list[str]) -> int:
 
 
 def _bench(a) -> int:
-    ref_ctrl = ReferenceController(a.robot, a.controller)
+    ref_ctrl = OracleController(a.robot, a.controller)
     cm = ref_ctrl.cm
     build_library(a.robot)
     seq = states(cm, a.ticks)

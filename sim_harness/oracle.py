@@ -11,7 +11,7 @@ Rows of spatial quantities are [linear; angular] (DESIGN.md §3).
 - (2.68)–(2.69) prioritized Jacobians J_{t|pre}, Λ_{t|pre}, J̄_{t|pre}, h_{t|pre}, N_pre  :func:`prioritize`
 - (3.4)–(3.9) impedance torques; (3.10) prioritized sum Γ                 :func:`impedance_torques`, :func:`gamma`
 - (3.13) pseudo-inverse dynamics with the QR / direct / OSC projector      :func:`pinv_torque`
-- (3.14)–(3.20) P-WQP; (3.22)–(3.40) P-HQP; Algorithm 1 (3.41)–(3.45) P-HWQP  :class:`ReferenceController`
+- (3.14)–(3.20) P-WQP; (3.22)–(3.40) P-HQP; Algorithm 1 (3.41)–(3.45) P-HWQP  :class:`OracleController`
 
 Choices the thesis leaves open (written down here, mirrored by the C tick):
 - the centroidal task is J_G of (2.44) over the quadruped bodies (3.2)–(3.3) with bias
@@ -287,7 +287,7 @@ def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
             p_d = ref.get(f"{t.name}_pos", p)
             R_d = ref.get(f"{t.name}_rot", R)
             vel = J @ v
-            e = g["arm_kp"] * np.concatenate([p_d - p, rotation_error(R_d, R)]) + g["arm_kd"] * (
+            e = g["frame_kp"] * np.concatenate([p_d - p, rotation_error(R_d, R)]) + g["frame_kd"] * (
                 ref.get(f"{t.name}_vel", np.zeros(6)) - vel)
             tasks.append(Task(t.name, t.level, t.weight, J, Jdv, np.array(ref.get(f"{t.name}_acc", np.zeros(6))),
                               J.T @ e))
@@ -334,7 +334,7 @@ def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.nd
                          + g["base_pos_kd"] * (ref.get("base_vel", np.zeros(3)) - R_b @ v[0:3]))
     for k, (p_rel, J_rel) in enumerate(meas.wheel_rel):
         p_des = ref["wheel_rel"][k] if "wheel_rel" in ref else cm.wheel_rel_nominal[k]
-        tau += J_rel.T @ (g["leg_kp"] * (p_des - p_rel) - g["leg_kd"] * (J_rel @ v))
+        tau += J_rel.T @ (g["wheel_rel_kp"] * (p_des - p_rel) - g["wheel_rel_kd"] * (J_rel @ v))
     if g["level_z_kp"][0] != 0.0 or g["level_z_kd"][0] != 0.0:     # (4.34b)
         z0, J0 = meas.wheel_rel[0][0][2], meas.wheel_rel[0][1][2]
         for p_rel, J_rel in meas.wheel_rel[1:]:
@@ -586,7 +586,7 @@ def task_weights(A_t, weight):
 CONTROLLERS = ("pinv", "pwqp", "phqp", "phwqp")
 
 
-class ReferenceController:
+class OracleController:
     """``step(q, v, ref, t) -> (tau (na), info)`` for one of :data:`CONTROLLERS`."""
 
     def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None):

@@ -1,4 +1,4 @@
-"""The thesis' own claims, checked on the Python reference controllers (sim_harness/reference.py)
+"""The thesis' own claims, checked on the Python reference controllers (sim_harness/oracle.py)
 at random states of TowrISIR (and of TowrISIR with its arm)."""
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ import pytest
 from codegen import centroidal as cen
 from codegen import dynamics as dyn
 from codegen.model import load_urdf
-from sim_harness.reference import ReferenceController, measure
+from sim_harness.oracle import OracleController, measure
 
 
 def state(cm, seed, speed=0.2, noise=0.05):
@@ -28,7 +28,7 @@ def reference(meas, seed=0):
 
 @pytest.fixture(scope="module")
 def towr():
-    return ReferenceController("towr_isir", "pinv")
+    return OracleController("towr_isir", "pinv")
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -61,7 +61,7 @@ def test_pic_decoupling(towr, seed):
 @pytest.mark.parametrize("kind", ["pinv", "pwqp", "phqp", "phwqp"])
 def test_torque_satisfies_contact_constraint(kind):
     """(3.20b): the q̈ implied by τ keeps the contacts: J_c q̈ + J̇_c q̇ = 0."""
-    c = ReferenceController("towr_isir", kind)
+    c = OracleController("towr_isir", kind)
     q, v = state(c.cm, 5)
     out = c.compute(q, v, reference(measure(c.cm, q, v), 5))
     assert all(s == 0 for s in out["qp_status"])
@@ -84,7 +84,7 @@ def real_task_acceleration(out, task_index, M, h, Jc, Jc_dot_v, S):
 def test_lower_level_changes_do_not_move_the_higher_level(kind):
     """Fig. 3.9: changing the wheel level's gains or references leaves the centroidal level's task
     acceleration unchanged (no inequality active: a standing state, small references)."""
-    c = ReferenceController("towr_isir", kind)
+    c = OracleController("towr_isir", kind)
     q, v = state(c.cm, 7, speed=0.02, noise=0.01)
     m = measure(c.cm, q, v)
     ref = dict(com_pos=m.com, com_vel=np.zeros(3), com_acc=np.zeros(3), wheel_pos=np.zeros(4),
@@ -112,7 +112,7 @@ def test_pwqp_one_level_equals_phqp_one_level():
     """With one task, the weighted and the hierarchical QP are the same problem."""
     out = {}
     for kind in ("pwqp", "phqp"):
-        c = ReferenceController("towr_isir", kind)
+        c = OracleController("towr_isir", kind)
         c.cm.control = type(c.cm.control)(**{**c.cm.control.__dict__, "tasks": c.cm.control.tasks[:1]})
         q, v = state(c.cm, 9, speed=0.02, noise=0.01)
         m = measure(c.cm, q, v)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from . import reference as R
+from . import oracle as R
 
 
 @dataclass
