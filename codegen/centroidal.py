@@ -1,7 +1,7 @@
 """Centroidal quantities from the joint-space dynamics (thesis §2.1.5).
 
 Sizes: p_G (3); A_G (6×nv); Ȧ_G v (6); I_G (6×6); J_G (6×nv). Rows [linear; angular] about the CoM
-with world-aligned axes — Pinocchio's ``Ag``, ``dAg·v`` and ``Ig`` (DESIGN.md §3).
+with world-aligned axes — Pinocchio's ``Ag``, ``dAg·v`` and ``Ig`` (docs/design.md §3).
 
 - (2.36)–(2.37): the CoM from the base composite inertia I_b^C = U M Uᵀ, p_G = p_b + R_b h_b/m_G;
 - (2.34): A_G = ¹X_Gᵀ U M — the base rows of M carried to the CoM;

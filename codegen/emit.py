@@ -1,4 +1,4 @@
-"""Kernels → a self-contained C folder (DESIGN.md §2; acados-style generate step).
+"""Kernels → a self-contained C folder (docs/design.md §2; acados-style generate step).
 
 ``generate(urdf, out_dir, name, frames, spec)`` writes::
 

@@ -9,13 +9,13 @@ A floating-base tree in topological order, the way Pinocchio loads the same URDF
   link and joint become frames of the parent body;
 - every link and every joint is a named frame (body index + constant placement in the body frame).
 
-Conventions (DESIGN.md §3): ``q = [p_b (3), quat (x, y, z, w), one value per 1-DOF joint]``,
+Conventions (docs/design.md §3): ``q = [p_b (3), quat (x, y, z, w), one value per 1-DOF joint]``,
 ``v = [v_b (3, base frame), ω_b (3, base frame), joint rates]`` so nq = nv + 1. A continuous joint takes
 one angle in ``q`` (Pinocchio stores cos/sin; the cross-checks map it).
 
 Placements are cleaned before any expression is built: rotation and translation entries within 1e-11
 of 0 or ±1 (round-off such as cos of a 12-digit π/2) are snapped, which lets CasADi fold them
-(DESIGN.md §8: −15 % time on HyQ). Inertias keep their exact values.
+(docs/design.md §8: −15 % time on HyQ). Inertias keep their exact values.
 """
 from __future__ import annotations
 

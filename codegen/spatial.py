@@ -5,7 +5,7 @@ so the same code evaluates numerically and builds symbolic expressions. Constant
 until they meet a symbol, and products with a literal 0 or ±1 are never formed: this is what keeps the
 generated C small.
 
-Ordering: spatial vectors are ``[linear; angular]`` (Pinocchio's, the public convention of DESIGN.md
+Ordering: spatial vectors are ``[linear; angular]`` (Pinocchio's, the public convention of docs/design.md
 §3). The thesis writes them ``[angular; linear]`` (Featherstone); :data:`FEATHERSTONE_FROM_PINOCCHIO`
 is the one permutation between the two, so the thesis' entries of (2.37), (3,5),(1,6),(2,4), become
 here the lower-left block of the composite inertia.

@@ -1,6 +1,6 @@
 """The one kernel the control tick calls: ``NAME_wbc_kernels(q, v)`` — every state-dependent quantity
 of the controllers of thesis ch. 3, in one CasADi function so they share their kinematics
-(DESIGN.md §8: one combined function per use is 10–14 % faster than separate calls).
+(docs/design.md §8: one combined function per use is 10–14 % faster than separate calls).
 
 Outputs (dense, column-major), n = nv, n_c contacts, n_f frame tasks:
 
@@ -33,6 +33,7 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
+from . import abi
 from . import centroidal as cen
 from . import dynamics as dyn
 from . import spatial as sp
@@ -40,8 +41,7 @@ from .contacts import contact_stack
 from .kernels import Kernel, to_sx
 from .model import Inertia, RobotModel
 
-OUTPUTS = ("M", "h", "Jc", "Jc_dot_v", "Rc", "J_G", "JG_dot_v", "com", "com_vel_k", "R_b", "p_b",
-           "wheel_rel", "J_rel", "frame_p", "frame_R", "frame_J", "frame_Jdot_v")
+OUTPUTS = abi.KERNEL_OUTPUT_NAMES     # their order is the ABI (codegen/abi.py)
 
 
 def without_subtrees(model: RobotModel, joints) -> RobotModel:

@@ -16,7 +16,7 @@ the comment next to it and, for the numbers a controller needs, again in robots/
 Conventions of the generated files
   * every link frame is parallel to the base frame at q = 0 (joint origins have rpy = 0), axes are
     +x (HAA), +y (HFE, KFE, ankle, wheel); arm axes z/y/y/z/y/z.  Clean constants help codegen
-    constant folding (DESIGN.md 8).
+    constant folding (docs/design.md §8).
   * children of a link are written in the order of their joint names: that is the order Pinocchio
     (urdfdom) gives when it loads the URDF, so MJCF and Pinocchio joint orders coincide.
   * plain numpy/stdlib only; output is deterministic (byte-identical on re-run).

@@ -1,4 +1,4 @@
-"""MuJoCo model of a wbcgen robot, seen through the public conventions (DESIGN.md §3).
+"""MuJoCo model of a wbcgen robot, seen through the public conventions (docs/design.md §3).
 
 State in OUR (Pinocchio) convention, sizes for n joints (nq = 7 + n, nv = 6 + n):
 

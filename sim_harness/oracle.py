@@ -4,7 +4,7 @@ Straightforward and readable on purpose — this is the independent oracle the C
 and what a user would otherwise write. Nothing here comes from the generated code.
 
 Sizes: n = nv, na actuated joints, k = 3·n_c contact rows, m_t rows of task t.
-Rows of spatial quantities are [linear; angular] (DESIGN.md §3).
+Rows of spatial quantities are [linear; angular] (docs/design.md §3).
 
 - (2.13)–(2.18) wheel contact point, J_c, J̇_c q̇                         :func:`contact_kinematics`
 - (2.49), (2.57)–(2.58) Λ_c, J̄_c, N_c; (2.64)–(2.67) QR projector        :func:`contact_dynamics`

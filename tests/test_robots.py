@@ -1,7 +1,7 @@
 """The three thesis robots: URDF (Pinocchio) and MJCF (MuJoCo) describe the same multibody system,
 robot.toml is consistent with them, and the numbers match the thesis (W. Du 2020).
 
-Mapping Pinocchio <-> MuJoCo (DESIGN.md 3):
+Mapping Pinocchio <-> MuJoCo (docs/design.md §3):
   Pinocchio q = [p (3, world), quat (x, y, z, w), joints],  continuous joint -> (cos, sin)
             v = [v_b (3, base frame), w_b (3, base frame), joint rates]
   MuJoCo qpos = [p (3, world), quat (w, x, y, z), hinge angles]
