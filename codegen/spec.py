@@ -27,11 +27,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import abi
 from .errors import WbcgenError
 from .names import c_identifier
 
-# The fixed sizes of the C runtime (runtime_c/include/wbc_tick.h); a larger robot cannot run there.
-WBC_MAX_NV, WBC_MAX_NA, WBC_MAX_CONTACTS, WBC_MAX_TASKS, WBC_MAX_FRAMES = 64, 64, 16, 16, 8
+# The fixed sizes of the C runtime (codegen/abi.py); a larger robot cannot run there.
+_LIMITS = abi.constant_values()
+WBC_MAX_NV, WBC_MAX_NA, WBC_MAX_CONTACTS, WBC_MAX_TASKS, WBC_MAX_FRAMES = (
+    _LIMITS[k] for k in ("WBC_MAX_NV", "WBC_MAX_NA", "WBC_MAX_CONTACTS", "WBC_MAX_TASKS", "WBC_MAX_FRAMES"))
 MAX_BYTES = 1 << 20          # a robot.toml is a few kB; anything near this is not one
 NAME = re.compile(r"[A-Za-z0-9_.\-]{1,64}")   # contact and task names: short, printable, no spaces
 
@@ -46,15 +49,12 @@ NOMINAL_KEYS = ("base_height", "com_height", "whole_body_com_height", "step_peri
 MANIPULATOR_KEYS = ("joints", "ee_frame", "mount_link")
 LEG_DESIGN_KEYS = ("lambda", "K", "foot_sphere_radius")
 CONTROL_KEYS = ("period", "regularization", "damping", "controller")
-CONTROLLERS = ("pinv", "pwqp", "phqp", "phwqp")          # wbc_controller of wbc_tick.h
-TASK_TYPES = ("centroidal", "wheels", "frame")
+CONTROLLERS = abi.controllers()                          # wbc_controller
+TASK_TYPES = abi.task_types()
 TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
              "wheels": ("name", "type", "level", "weight"),
              "frame": ("name", "type", "level", "weight", "frame")}
-GAIN_SIZES = {"com_kp": 3, "com_kd": 3, "angmom_kd": 3, "wheel_kp": 1, "wheel_kd": 1, "base_rot_kp": 3,
-              "base_rot_kd": 3, "base_pos_kp": 3, "base_pos_kd": 3, "wheel_rel_kp": 3, "wheel_rel_kd": 3,
-              "frame_kp": 6, "frame_kd": 6, "limit_kp": 1, "limit_kd": 1, "limit_margin": 1,
-              "rel_height_kp": 1, "rel_height_kd": 1, "level_z_kp": 1, "level_z_kd": 1}
+GAIN_SIZES = abi.gain_sizes()     # the gains of wbc_config (codegen/abi.py), in config order
 REQUIRED_GAINS = ("com_kp", "com_kd", "wheel_kp", "wheel_kd")   # the others default to zero
 # gains named for what they act on: the frame tasks (3.6) and the wheel centres relative to the base (3.8)
 RENAMED_GAINS = {"arm_kp": "frame_kp", "arm_kd": "frame_kd", "leg_kp": "wheel_rel_kp", "leg_kd": "wheel_rel_kd"}

@@ -13,66 +13,30 @@ import subprocess
 
 import numpy as np
 
+from codegen import abi
 from sim_harness import oracle as R
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LIB = os.path.join(REPO, "runtime_c", "build", "libwbcrt.so")
 
-MAX_TASKS, MAX_CONTACTS, MAX_NV = 16, 16, 64
-CONTROLLERS = {"pinv": 0, "pwqp": 1, "phqp": 2, "phwqp": 3}
-PROJECTORS = {"qr": 0, "direct": 1, "osc": 2}
-TASK_TYPES = {"centroidal": 0, "wheels": 1, "frame": 2}
+_LIMITS = abi.constant_values()
+MAX_TASKS, MAX_CONTACTS, MAX_NV = _LIMITS["WBC_MAX_TASKS"], _LIMITS["WBC_MAX_CONTACTS"], _LIMITS["WBC_MAX_NV"]
+CONTROLLERS = abi.CONTROLLER.keys()
+PROJECTORS = abi.PROJECTOR.keys()
+TASK_TYPES = abi.TASK_TYPE.keys()
 
 D = ct.c_double
 PD = ct.POINTER(ct.c_double)
 PI = ct.POINTER(ct.c_int)
 
-
-class Config(ct.Structure):
-    _fields_ = [(k, ct.c_int) for k in ("nv", "na", "nc", "nw", "nf", "ntask")] + [
-        ("act_v", PI), ("wheel_v", PI), ("task_type", PI), ("task_level", PI), ("task_weight", PD),
-        ("task_frame", PI), ("q_lower", PD), ("q_upper", PD), ("v_max", PD), ("tau_max", PD),
-        ("wheel_rel_nominal", PD), ("period", D), ("regularization", D), ("damping", D), ("friction", D),
-        ("base_pos_min", D * 3), ("base_pos_max", D * 3), ("base_rpy_min", D * 3), ("base_rpy_max", D * 3),
-        ("com_kp", D * 3), ("com_kd", D * 3), ("angmom_kd", D * 3), ("wheel_kp", D), ("wheel_kd", D),
-        ("base_rot_kp", D * 3), ("base_rot_kd", D * 3), ("base_pos_kp", D * 3), ("base_pos_kd", D * 3),
-        ("wheel_rel_kp", D * 3), ("wheel_rel_kd", D * 3), ("frame_kp", D * 6), ("frame_kd", D * 6),
-        ("limit_kp", D), ("limit_kd", D), ("limit_margin", D),
-        ("rel_height_kp", D), ("rel_height_kd", D), ("level_z_kp", D), ("level_z_kd", D)]
-
-
-KERNEL_NAMES = ("M", "h", "Jc", "Jc_dot_v", "Rc", "J_G", "JG_dot_v", "com", "com_vel_k", "R_b", "p_b",
-                "wheel_rel", "J_rel", "frame_p", "frame_R", "frame_J", "frame_Jdot_v")
-
-
-class Kernels(ct.Structure):
-    _fields_ = [(k, PD) for k in KERNEL_NAMES]
-
-
-class Reference(ct.Structure):
-    _fields_ = [("com_pos", D * 3), ("com_vel", D * 3), ("com_acc", D * 3), ("wheel_pos", PD),
-                ("wheel_vel", PD), ("wheel_acc", PD), ("base_rot", D * 9), ("base_omega", D * 3),
-                ("has_base_pos", ct.c_int), ("base_pos", D * 3), ("base_vel", D * 3), ("wheel_rel", PD),
-                ("frame_has_pos", PI), ("frame_has_rot", PI), ("frame_pos", PD), ("frame_rot", PD),
-                ("frame_vel", PD), ("frame_acc", PD), ("com_ang_acc", D * 3), ("has_height", ct.c_int),
-                ("height", D), ("height_vel", D)]
-
-
-class Settings(ct.Structure):
-    _fields_ = [("controller", ct.c_int), ("projector", ct.c_int), ("qp_max_iter", ct.c_int),
-                ("warm_start", ct.c_int)]
-
-
-class Info(ct.Structure):
-    _fields_ = [("status", ct.c_int), ("n_qp", ct.c_int), ("qp_status", ct.c_int * MAX_TASKS),
-                ("qp_iterations", ct.c_int * MAX_TASKS), ("contact_forces", D * (3 * MAX_CONTACTS))]
-
-
-class Views(ct.Structure):
-    _fields_ = [("Minv", PD), ("Lc", PD), ("Jbar_c", PD), ("N_c", PD), ("h_c", PD), ("mtot", ct.c_int),
-                ("row0", ct.c_int * (MAX_TASKS + 1)), ("J", PD), ("xdd", PD), ("tau_im", PD), ("J_pre", PD),
-                ("Lam", PD), ("lam0", ct.c_int * MAX_TASKS), ("JbarT", PD), ("h_pre", PD), ("N_pre", PD),
-                ("tau_ind", PD), ("Gamma", PD), ("W", PD)]
+# ctypes mirrors of the structs of runtime_c/include/wbc_abi.h, from the same description
+Config = abi.ctypes_struct("wbc_config")
+KERNEL_NAMES = abi.KERNEL_OUTPUT_NAMES
+Kernels = abi.ctypes_struct("wbc_kernel_outputs")
+Reference = abi.ctypes_struct("wbc_reference")
+Settings = abi.ctypes_struct("wbc_tick_settings")
+Info = abi.ctypes_struct("wbc_tick_info")
+Views = abi.ctypes_struct("wbc_tick_views")
 
 
 def load_library(build: bool = True):
@@ -268,19 +232,7 @@ class CTick:
                     Gamma=arr(vw.Gamma, n), W=arr(vw.W, na, n), tasks=tasks)
 
 
-MOTION_MAX_N = MAX_NV + 6
-GENERATORS = {"wholebody": 0, "wheel": 1}
-
-
-class MotionReference(ct.Structure):
-    """wbc_motion_reference (runtime_c/include/wbc_motion.h)."""
-    _fields_ = [("com_vel", D * 2), ("com_acc", D * 2), ("height_vel", D), ("height_acc", D),
-                ("base_omega", D * 3), ("base_omega_dot", D * 3), ("joint_vel", PD), ("joint_acc", PD)]
-
-
-class MotionOutput(ct.Structure):
-    """wbc_motion_output."""
-    _fields_ = [("status", ct.c_int), ("generator", ct.c_int), ("upsilon", D * MOTION_MAX_N),
-                ("upsilon_dot", D * MOTION_MAX_N), ("wheel_vel", D * MAX_CONTACTS), ("wheel_acc", D * MAX_CONTACTS),
-                ("wheel_pos_next", D * MAX_CONTACTS), ("com_rel", D * 3), ("com_rel_vel", D * 3),
-                ("residual_vel", D), ("residual_acc", D)]
+MOTION_MAX_N = _LIMITS["WBC_MOTION_MAX_N"]
+GENERATORS = abi.MOTION_GENERATOR.keys()
+MotionReference = abi.ctypes_struct("wbc_motion_reference")
+MotionOutput = abi.ctypes_struct("wbc_motion_output")

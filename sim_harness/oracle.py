@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from codegen import abi
 from codegen.spec import ControlSpec, load_control, load_spec
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -583,7 +584,7 @@ def task_weights(A_t, weight):
 
 # ---- the controllers --------------------------------------------------------------------------------
 
-CONTROLLERS = ("pinv", "pwqp", "phqp", "phwqp")
+CONTROLLERS = abi.controllers()
 
 
 class OracleController:

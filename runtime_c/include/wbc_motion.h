@@ -26,46 +26,8 @@
 extern "C" {
 #endif
 
-#define WBC_MOTION_MAX_N (WBC_MAX_NV + 6)
-
-typedef enum {
-    WBC_MOTION_OK = 0,
-    WBC_MOTION_NULL_INPUT = -1,
-    WBC_MOTION_BAD_SIZE = -2,
-    WBC_MOTION_WORK_TOO_SMALL = -3,
-    WBC_MOTION_NONFINITE_INPUT = -4,   /* NaN/inf in the state, the references or the system */
-    WBC_MOTION_SINGULAR = -5,          /* the system has no unique solution (pivot below 1e-12 scale) */
-    WBC_MOTION_KERNEL_FAILED = -6,
-    WBC_MOTION_BAD_GENERATOR = -7,
-    WBC_MOTION_BAD_QUATERNION = -8,    /* base quaternion norm beyond WBC_QUAT_NORM_TOL of 1 (wbc_tick.h) */
-    WBC_MOTION_OUT_OF_RANGE = -9,      /* |v| or |base position| beyond the wbc_tick.h maxima */
-    WBC_MOTION_NONFINITE_OUTPUT = -10  /* a result overflowed: out is zeroed */
-} wbc_motion_status;
-
-/* Which generator. */
-typedef enum { WBC_MOTION_WHOLEBODY = 0, WBC_MOTION_WHEEL = 1 } wbc_motion_generator;
-
-/* References of one tick (thesis Fig. 4.1 / 4.2). */
-typedef struct {
-    double com_vel[2], com_acc[2];          /* pdot_G^ref, pddot_G^ref along world x, y */
-    double height_vel, height_acc;          /* rate and acceleration of p~_G[z] (CoM above the base, z_b) */
-    double base_omega[3], base_omega_dot[3];/* omega_b^ref and its rate (base frame) */
-    const double *joint_vel;                /* (n - 6) joint rate references, NULL: zero (the thesis) */
-    const double *joint_acc;                /* (n - 6) or NULL: zero */
-} wbc_motion_reference;
-
-/* The desired whole-body motion. */
-typedef struct {
-    int status;                             /* wbc_motion_status */
-    int generator;
-    double upsilon[WBC_MOTION_MAX_N];       /* Y = [pdot_G, omega_G, v^d] (n + 6) */
-    double upsilon_dot[WBC_MOTION_MAX_N];   /* [pddot_G, omegadot_G, vdot^d] */
-    double wheel_vel[WBC_MAX_CONTACTS];     /* (nw) qdot_w^d, config.wheel_v order */
-    double wheel_acc[WBC_MAX_CONTACTS];     /* (nw) qddot_w^d */
-    double wheel_pos_next[WBC_MAX_CONTACTS];/* (nw) (4.15): q_w + dt qdot_w^d + dt^2/2 qddot_w^d */
-    double com_rel[3], com_rel_vel[3];      /* actual p~_G = R_b'(p_G - p_b) and its rate (base frame) */
-    double residual_vel, residual_acc;      /* max |row Y - rhs| over the exactly-imposed rows */
-} wbc_motion_output;
+/* wbc_motion_status, wbc_motion_generator, WBC_MOTION_MAX_N, wbc_motion_reference and wbc_motion_output
+ * are declared in wbc_abi.h (codegen/abi.py). */
 
 /* Human-readable message for a status (never NULL). */
 const char *wbc_motion_status_message(int status);

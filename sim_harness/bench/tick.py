@@ -24,13 +24,14 @@ import time
 
 import numpy as np
 
+from codegen import abi
 from codegen import cli_args as A
 
 from ..oracle import OracleController, measure
 from ..wbc_library import REPO, build_library
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-CONTROLLERS = {"pinv": 0, "pwqp": 1, "phqp": 2, "phwqp": 3}
+CONTROLLERS = abi.CONTROLLER.keys()
 
 
 def states(cm, T, seed=0):

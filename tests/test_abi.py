@@ -1,0 +1,109 @@
+"""The one ABI description (codegen/abi.py) against what the C compiler makes of wbc_abi.h: every
+struct's sizeof and every field's offset and size equal the ctypes mirrors', every constant and enum
+value equal the description's; the files generated from it are current; and the comparison catches a
+field added on one side only."""
+from __future__ import annotations
+
+import ctypes as ct
+import dataclasses
+import os
+import shutil
+import subprocess
+
+import pytest
+
+from codegen import abi
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+INCLUDE = os.path.join(ROOT, "runtime_c", "include")
+
+
+def compiled_layout(tmp_path, include_dir=INCLUDE) -> dict:
+    """{(struct, field): (offset, size)}, {(struct, '-'): (0, sizeof)}, constants and enums, as the C
+    compiler lays them out (runtime_c/tests/abi_layout.c built against include_dir)."""
+    exe = os.path.join(tmp_path, "abi_layout")
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-I", include_dir,
+                    os.path.join(ROOT, abi.LAYOUT_PATH), "-o", exe], check=True, capture_output=True)
+    out = subprocess.run([exe], check=True, capture_output=True, text=True).stdout
+    layout = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if parts[0] in ("constant", "enum"):
+            layout[(parts[0], parts[1])] = int(parts[2])
+        else:
+            layout[(parts[0], parts[1])] = (int(parts[2]), int(parts[3]))
+    return layout
+
+
+def mirror_layout(structs=abi.STRUCTS) -> dict:
+    layout = {}
+    for s in structs:
+        cls = abi.ctypes_struct(s.name, structs)
+        for f in s.fields:
+            desc = getattr(cls, f.name)
+            layout[(s.name, f.name)] = (desc.offset, desc.size)
+        layout[(s.name, "-")] = (0, ct.sizeof(cls))
+    for name, value in abi.constant_values().items():
+        layout[("constant", name)] = value
+    for e in abi.ENUMS:
+        for m in e.members:
+            layout[("enum", m.name)] = m.value
+    return layout
+
+
+def differences(c_layout: dict, py_layout: dict) -> list[str]:
+    keys = sorted(set(c_layout) | set(py_layout))
+    return [f"{k}: C {c_layout.get(k)} ctypes {py_layout.get(k)}" for k in keys if c_layout.get(k) != py_layout.get(k)]
+
+
+def test_generated_files_are_current():
+    for rel, text in abi.rendered_files().items():
+        with open(os.path.join(ROOT, rel)) as fh:
+            assert fh.read() == text, f"{rel} is stale: run python -m codegen.abi --write"
+
+
+def test_c_layout_equals_ctypes_mirrors(tmp_path):
+    diff = differences(compiled_layout(str(tmp_path)), mirror_layout())
+    assert not diff, "\n".join(diff)
+    # every struct of the description is in the program (a struct left out would compare nothing)
+    assert {s.name for s in abi.STRUCTS} <= {k[0] for k in compiled_layout(str(tmp_path))}
+
+
+def test_a_field_added_to_the_description_only_is_caught(tmp_path):
+    extra = abi.Field("extra_kp", abi.CD, "test", "3", True)
+    config = dataclasses.replace(abi.CONFIG, fields=abi.CONFIG.fields[:30] + (extra,) + abi.CONFIG.fields[30:])
+    structs = tuple(config if s.name == "wbc_config" else s for s in abi.STRUCTS)
+    diff = differences(compiled_layout(str(tmp_path)), mirror_layout(structs))
+    assert any("wbc_config" in d and "'-'" in d for d in diff), diff     # sizeof differs
+    assert any("extra_kp" in d for d in diff), diff
+
+
+def test_a_field_added_to_the_c_header_only_is_caught(tmp_path):
+    inc = tmp_path / "include"
+    shutil.copytree(INCLUDE, inc)
+    header = inc / "wbc_abi.h"
+    text = header.read_text()
+    anchor = "    double period;"
+    assert anchor in text
+    header.write_text(text.replace(anchor, "    double extra_gain;\n" + anchor, 1))
+    diff = differences(compiled_layout(str(tmp_path), str(inc)), mirror_layout())
+    assert any("wbc_config" in d and "'-'" in d for d in diff), diff
+    assert any("'period'" in d for d in diff), diff                      # the fields after it moved
+
+
+def test_gains_of_the_spec_are_the_config_gains():
+    from codegen import spec
+    assert spec.GAIN_SIZES == {f.name: (abi.evaluate(f.count) if f.count else 1)
+                               for f in abi.CONFIG.fields if f.gain}
+    assert list(spec.GAIN_SIZES)[:3] == ["com_kp", "com_kd", "angmom_kd"]
+
+
+@pytest.mark.parametrize("expr, value", [("3", 3), ("3 * WBC_MAX_CONTACTS", 48), ("WBC_MAX_TASKS + 1", 17),
+                                         ("(WBC_MAX_NV + 6)", 70)])
+def test_evaluate(expr, value):
+    assert abi.evaluate(expr) == value
+
+
+def test_evaluate_refuses_other_text():
+    with pytest.raises(ValueError):
+        abi.evaluate("__import__('os')")
