@@ -1,0 +1,207 @@
+/*
+ * wbc_impedance.c - the tasks of a tick and their impedance torques: each task's own impedance
+ * (3.4)-(3.6) and (4.31), the impedances acting through every level (3.7)-(3.9), (4.34b), and the
+ * prioritized impedance Gamma (3.10).
+ */
+#include "wbc_tick_internal.h"
+
+#include "wbc_linalg.h"
+
+/* (4.31): ti += J_h' [k (h^d - h) + d (hdot^d - J_h v)], h = p~_G[z] = e_z' R_b'(p_G - p_b), its
+ * Jacobian J_h = e_z' (R_b' J_G,lin - E_vb + [p~_G]x E_wb) (4.18a). */
+static void height_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *v,
+                             const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk,
+                             double *ti)
+{
+    const int n = c->nv;
+    const double *Rb = md->Rb;
+    double d[3], prel[3], hv = 0.0, e;
+    int i, j;
+    for (i = 0; i < 3; ++i) d[i] = K->com[i] - K->p_b[i];
+    wbc_mat3_tvec(Rb, d, prel);
+    for (j = 0; j < n; ++j) {
+        double s = 0.0;
+        for (i = 0; i < 3; ++i) s += Rb[3 * i + 2] * md->JG[i * n + j];
+        if (j == 2) s -= 1.0;
+        if (j == 3) s += -prel[1];
+        if (j == 4) s += prel[0];
+        tk->Jh[j] = s;
+        hv += s * v[j];
+    }
+    e = c->rel_height_kp * (ref->height - prel[2]) + c->rel_height_kd * (ref->height_vel - hv);
+    for (j = 0; j < n; ++j) ti[j] += tk->Jh[j] * e;
+}
+
+/* reference.build_tasks: J, Jdot_v, xdd_ref and the own impedance tau_im of each task: (3.4) centroidal,
+ * (3.5) wheels, (3.6) frames. */
+void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+                    const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk)
+{
+    const int n = c->nv;
+    int t, i, j;
+    for (t = 0; t < c->ntask; ++t) {
+        const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
+        double *J = tk->J + r0 * n, *Jdv = tk->Jdv + r0, *xdd = tk->xdd + r0, *ti = tk->tauim + t * n;
+        double e[6];
+        if (c->task_type[t] == WBC_TASK_CENTROIDAL) {
+            memcpy(J, md->JG, sizeof(double) * (size_t)(6 * n));
+            for (i = 0; i < 6; ++i) {
+                Jdv[i] = K->JG_dot_v[i];
+            }
+            for (i = 0; i < 3; ++i) {
+                e[i] = c->com_kp[i] * (ref->com_pos[i] - K->com[i]) +
+                       c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
+                e[3 + i] = c->angmom_kd[i] * (0.0 - K->com_vel_k[3 + i]);
+                xdd[i] = ref->com_acc[i];
+                xdd[3 + i] = ref->com_ang_acc[i];
+            }
+            wbc_matvec_t(6, n, J, e, ti);
+            if (ref->has_height) height_impedance(c, K, v, ref, md, tk, ti);
+        } else if (c->task_type[t] == WBC_TASK_WHEELS) {
+            for (i = 0; i < m * n; ++i) {
+                J[i] = 0.0;
+            }
+            for (i = 0; i < n; ++i) {
+                ti[i] = 0.0;
+            }
+            for (i = 0; i < m; ++i) {
+                const int iv = c->wheel_v[i];
+                J[i * n + iv] = 1.0;
+                Jdv[i] = 0.0;
+                xdd[i] = ref->wheel_acc[i];
+                ti[iv] += c->wheel_kp * (ref->wheel_pos[i] - q[iv + 1]) +
+                          c->wheel_kd * (ref->wheel_vel[i] - v[iv]);
+            }
+        } else {
+            const int f = c->task_frame[t];
+            double p[3], R[9], Rd[9], Re[9], er[3], vel[6];
+            const double *pd = p, *Rdp = R;
+            for (i = 0; i < 3; ++i) {
+                p[i] = K->frame_p[3 * f + i];
+                for (j = 0; j < 3; ++j) {
+                    R[3 * i + j] = K->frame_R[(3 * f + j) * 3 + i];
+                }
+            }
+            for (i = 0; i < 6; ++i) {
+                for (j = 0; j < n; ++j) {
+                    J[i * n + j] = md->fJ[(6 * f + i) * n + j];
+                }
+                Jdv[i] = K->frame_Jdot_v[6 * f + i];
+                xdd[i] = ref->frame_acc != NULL ? ref->frame_acc[6 * f + i] : 0.0;
+            }
+            if (ref->frame_has_pos != NULL && ref->frame_has_pos[f]) {
+                pd = ref->frame_pos + 3 * f;
+            }
+            if (ref->frame_has_rot != NULL && ref->frame_has_rot[f]) {
+                Rdp = ref->frame_rot + 9 * f;
+            }
+            memcpy(Rd, Rdp, sizeof(Rd));
+            wbc_mat3_mul_nt(Rd, R, Re);
+            wbc_so3_log(Re, er);
+            wbc_matvec(6, n, J, v, vel);
+            for (i = 0; i < 3; ++i) {
+                e[i] = pd[i] - p[i];
+                e[3 + i] = er[i];
+            }
+            for (i = 0; i < 6; ++i) {
+                const double vr = ref->frame_vel != NULL ? ref->frame_vel[6 * f + i] : 0.0;
+                e[i] = c->frame_kp[i] * e[i] + c->frame_kd[i] * (vr - vel[i]);
+            }
+            wbc_matvec_t(6, n, J, e, ti);
+        }
+    }
+}
+
+/* (3.7)-(3.9): the impedances acting through every level. */
+void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                                 const double *v, const wbc_reference *ref, const wbc_tick_model *md,
+                                 wbc_task_ws *tk)
+{
+    const int n = c->nv;
+    double *tau = tk->tauind;
+    const double *Rb = md->Rb;
+    double Re[9], er[3], eb[3], a[3], b[3];
+    int i, kk;
+    for (i = 0; i < n; ++i) {
+        tau[i] = 0.0;
+    }
+    /* (3.7a) base orientation, gains per base axis */
+    wbc_mat3_mul_nt(ref->base_rot, Rb, Re);
+    wbc_so3_log(Re, er);
+    wbc_mat3_tvec(Rb, er, eb);
+    for (i = 0; i < 3; ++i) {
+        a[i] = c->base_rot_kp[i] * eb[i] + c->base_rot_kd[i] * (ref->base_omega[i] - v[3 + i]);
+    }
+    wbc_mat3_vec(Rb, a, b);
+    wbc_mat3_tvec(Rb, b, a);
+    for (i = 0; i < 3; ++i) {
+        tau[3 + i] += a[i];
+    }
+    /* (3.7b) base position */
+    if (ref->has_base_pos) {
+        double vw[3];
+        wbc_mat3_vec(Rb, v, vw);
+        for (i = 0; i < 3; ++i) {
+            a[i] = c->base_pos_kp[i] * (ref->base_pos[i] - K->p_b[i]) +
+                   c->base_pos_kd[i] * (ref->base_vel[i] - vw[i]);
+        }
+        wbc_mat3_tvec(Rb, a, b);
+        for (i = 0; i < 3; ++i) {
+            tau[i] += b[i];
+        }
+    }
+    /* (3.8) wheel centres relative to the base */
+    for (kk = 0; kk < c->nc; ++kk) {
+        const double *pdes = ref->wheel_rel != NULL ? ref->wheel_rel + 3 * kk : c->wheel_rel_nominal + 3 * kk;
+        const double *Jr = md->Jrel + 3 * kk * n;
+        double jv[3];
+        wbc_matvec(3, n, Jr, v, jv);
+        for (i = 0; i < 3; ++i) {
+            a[i] = c->wheel_rel_kp[i] * (pdes[i] - K->wheel_rel[3 * kk + i]) - c->wheel_rel_kd[i] * jv[i];
+        }
+        wbc_matvec_t_acc(3, n, Jr, a, tau);
+    }
+    /* (4.34b) wheel centres level along z_b: contacts 2..nc against the first */
+    if (c->level_z_kp != 0.0 || c->level_z_kd != 0.0) {
+        const double *J0 = md->Jrel + 2 * n;
+        for (kk = 1; kk < c->nc; ++kk) {
+            const double *Jk = md->Jrel + (3 * kk + 2) * n;
+            double dz = K->wheel_rel[2] - K->wheel_rel[3 * kk + 2], dzv = 0.0, f;
+            for (i = 0; i < n; ++i) dzv += (J0[i] - Jk[i]) * v[i];
+            f = -c->level_z_kp * dz - c->level_z_kd * dzv;
+            for (i = 0; i < n; ++i) tau[i] += (J0[i] - Jk[i]) * f;
+        }
+    }
+    /* (3.9) joint-limit potential */
+    if (c->limit_kp != 0.0) {
+        for (i = 0; i < c->na; ++i) {
+            const int iv = c->act_v[i];
+            const double qa = q[iv + 1], va = v[iv];
+            const double lo = c->q_lower[i] + c->limit_margin, hi = c->q_upper[i] - c->limit_margin;
+            if (qa < lo) {
+                tau[iv] += c->limit_kp * (lo - qa) - c->limit_kd * va;
+            } else if (qa > hi) {
+                tau[iv] += c->limit_kp * (hi - qa) - c->limit_kd * va;
+            }
+        }
+    }
+}
+
+/* (3.10): Gamma = sum_t J_pre' Jbar' (tau_im,t + tau_ind); u (n) scratch. */
+void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws *tk, double *u)
+{
+    const int n = c->nv;
+    int t, i;
+    for (i = 0; i < n; ++i) {
+        tk->Gamma[i] = 0.0;
+    }
+    for (t = 0; t < c->ntask; ++t) {
+        const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
+        double y[WBC_MAX_NV];
+        for (i = 0; i < n; ++i) {
+            u[i] = tk->tauim[t * n + i] + tk->tauind[i];
+        }
+        wbc_matvec(m, n, pr->JbarT + r0 * n, u, y);
+        wbc_matvec_t_acc(m, n, pr->Jp + r0 * n, y, tk->Gamma);
+    }
+}

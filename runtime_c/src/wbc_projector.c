@@ -1,0 +1,295 @@
+/*
+ * wbc_projector.c - W = (P S')^+ P of the projected inverse dynamics for the three projectors: direct
+ * P = N_c' (2.57), operational space P = S N_c M^-1 (2.63), QR P = Q_2' of J_c' = Q [R; 0]
+ * (2.64)-(2.67).
+ */
+#include "wbc_tick_internal.h"
+
+#include <float.h>
+#include <math.h>
+
+#include "wbc_linalg.h"
+
+/*
+ * Ap (c x r) = pseudo-inverse of A (r x c) with singular values below rcond * sigma_max dropped
+ * (numpy.linalg.pinv), by one-sided Jacobi SVD: U (r x c) and V (c x c) scratch.
+ */
+static void pinv_svd(int r, int c, const double *A, double rcond, double *U, double *V, double *Ap)
+{
+    int i, j, p, q, sweep;
+    double smax = 0.0;
+    memcpy(U, A, sizeof(double) * (size_t)(r * c));
+    for (i = 0; i < c * c; ++i) {
+        V[i] = 0.0;
+    }
+    for (i = 0; i < c; ++i) {
+        V[i * c + i] = 1.0;
+    }
+    for (sweep = 0; sweep < 80; ++sweep) {
+        int rotated = 0;
+        for (p = 0; p < c - 1; ++p) {
+            for (q = p + 1; q < c; ++q) {
+                double al = 0.0, be = 0.0, ga = 0.0, zeta, t, cs, sn;
+                for (i = 0; i < r; ++i) {
+                    al += U[i * c + p] * U[i * c + p];
+                    be += U[i * c + q] * U[i * c + q];
+                    ga += U[i * c + p] * U[i * c + q];
+                }
+                if (ga == 0.0 || fabs(ga) <= DBL_EPSILON * sqrt(al * be)) {
+                    continue;
+                }
+                rotated = 1;
+                zeta = (be - al) / (2.0 * ga);
+                t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+                cs = 1.0 / sqrt(1.0 + t * t);
+                sn = cs * t;
+                for (i = 0; i < r; ++i) {
+                    const double up = U[i * c + p], uq = U[i * c + q];
+                    U[i * c + p] = cs * up - sn * uq;
+                    U[i * c + q] = sn * up + cs * uq;
+                }
+                for (i = 0; i < c; ++i) {
+                    const double vp = V[i * c + p], vq = V[i * c + q];
+                    V[i * c + p] = cs * vp - sn * vq;
+                    V[i * c + q] = sn * vp + cs * vq;
+                }
+            }
+        }
+        if (!rotated) {
+            break;
+        }
+    }
+    for (i = 0; i < c * r; ++i) {
+        Ap[i] = 0.0;
+    }
+    for (j = 0; j < c; ++j) {
+        double s2 = 0.0;
+        for (i = 0; i < r; ++i) {
+            s2 += U[i * c + j] * U[i * c + j];
+        }
+        if (sqrt(s2) > smax) {
+            smax = sqrt(s2);
+        }
+    }
+    for (j = 0; j < c; ++j) {
+        double s2 = 0.0;
+        for (i = 0; i < r; ++i) {
+            s2 += U[i * c + j] * U[i * c + j];
+        }
+        if (sqrt(s2) > rcond * smax && s2 > 0.0) {
+            /* Ap += V_:j U_:j' / s2 */
+            for (p = 0; p < c; ++p) {
+                const double vp = V[p * c + j] / s2;
+                for (q = 0; q < r; ++q) {
+                    Ap[p * r + q] += vp * U[q * c + j];
+                }
+            }
+        }
+    }
+}
+
+/* b (n) = H b for H = 1 - tau v v', v = [0 (j); 1; v_(j+1..n-1)] (wbc_linalg's house_left on a row). */
+static void reflect_row(int n, int j, const double *v, double tau, double *b)
+{
+    double s;
+    int i;
+    if (tau == 0.0) {
+        return;
+    }
+    s = b[j];
+    for (i = j + 1; i < n; ++i) {
+        s += v[i] * b[i];
+    }
+    s *= tau;
+    if (s == 0.0) {
+        return;
+    }
+    b[j] -= s;
+    for (i = j + 1; i < n; ++i) {
+        b[i] -= s * v[i];
+    }
+}
+
+/* Householder LQ of A (k x n, k <= n) in place: wbc_qr of A' with the same operations, rows for
+ * columns: reflector j is v = [1; A_j,(j+1..)] on entries j.., tau_j; A_jj = R_jj. */
+static void lq_rows(int k, int n, double *A, double *tau)
+{
+    int i, j, rr;
+    for (j = 0; j < k; ++j) {
+        double *aj = A + j * n;
+        double scale = 0.0, x1, sigma = 0.0, mu, v1, beta;
+        for (i = j; i < n; ++i) {
+            const double a = fabs(aj[i]);
+            if (a > scale) {
+                scale = a;
+            }
+        }
+        if (scale == 0.0) { /* zero row: H = I, R_jj = 0 */
+            tau[j] = 0.0;
+            continue;
+        }
+        x1 = aj[j] / scale;
+        for (i = j + 1; i < n; ++i) {
+            const double a = aj[i] / scale;
+            sigma += a * a;
+        }
+        if (sigma == 0.0) {
+            /* x = x1 e_1: H = I if x1 >= 0, else the sign flip */
+            for (i = j + 1; i < n; ++i) {
+                aj[i] = 0.0;
+            }
+            beta = x1 >= 0.0 ? 0.0 : 2.0;
+            tau[j] = beta;
+            if (beta != 0.0) {
+                for (rr = j + 1; rr < k; ++rr) {
+                    reflect_row(n, j, aj, beta, A + rr * n);
+                }
+                aj[j] = -aj[j];
+            }
+            continue;
+        }
+        mu = sqrt(x1 * x1 + sigma);
+        v1 = x1 <= 0.0 ? x1 - mu : -sigma / (x1 + mu);
+        beta = 2.0 * v1 * v1 / (sigma + v1 * v1);
+        for (i = j + 1; i < n; ++i) {
+            aj[i] = (aj[i] / scale) / v1;
+        }
+        tau[j] = beta;
+        for (rr = j + 1; rr < k; ++rr) {
+            reflect_row(n, j, aj, beta, A + rr * n);
+        }
+        aj[j] = mu * scale;
+    }
+}
+
+/*
+ * W = (P S')^+ P for the QR projector without the null-space basis. P = Q_2' has orthonormal rows,
+ * P'P = Pi = 1 - Jc' G^-1 Jc (G = Jc Jc'), and S'S = 1 - E E' with E (n x nu) the unactuated
+ * columns. With P S' of full row rank, (P S')^+ = S P' (1 - P E E' P')^-1, and by Woodbury
+ * (1 - Pu Pu')^-1 = 1 + Pu (1 - Pu' Pu)^-1 Pu' (Pu = P E; 1 - Pu' Pu = E' (1 - Pi) E = Ku' Ku,
+ * K = L^-1 Jc with G = L L', Ku = K E):
+ *   W = S Pi + S Pi E (Ku' Ku)^-1 E' Pi.
+ * (2.64)-(2.67) without Q. Needs nu <= k and Jc E of full column rank (else returns 0 and the caller takes the basis path).
+ */
+static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_projector_ws *pj,
+                             const wbc_tick_scratch *sc)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc, nu = n - na;
+    double *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
+    int u[WBC_MAX_NV], mark[WBC_MAX_NV];
+    int i, a;
+    if (nu > k) {
+        return 0;
+    }
+    for (i = 0; i < n; ++i) {
+        mark[i] = 0;
+    }
+    for (i = 0; i < na; ++i) {
+        if (mark[c->act_v[i]]) {
+            return 0;
+        }
+        mark[c->act_v[i]] = 1;
+    }
+    for (i = 0, a = 0; i < n; ++i) {
+        if (!mark[i]) {
+            u[a++] = i;
+        }
+    }
+    /* K = L^-1 Jc */
+    wbc_matmul(k, n, k, md->Jc, md->Jct, L); /* Jc Jc', the zeros of Jc skipped */
+    if (wbc_chol(k, L) != WBC_LINALG_OK) {
+        return 0;
+    }
+    memcpy(K, md->Jc, sizeof(double) * (size_t)(k * n));
+    if (wbc_trsm_ln(k, n, L, K) != WBC_LINALG_OK) {
+        return 0;
+    }
+    /* KU = K E, KS = K S'; C = KU' KU (in L) */
+    for (i = 0; i < k; ++i) {
+        for (a = 0; a < nu; ++a) {
+            KU[i * nu + a] = K[i * n + u[a]];
+        }
+        wbc_tick_select_act(c, md->act0, K + i * n, KS + i * na);
+    }
+    wbc_matmul_tn(nu, k, nu, KU, KU, L);
+    if (wbc_chol(nu, L) != WBC_LINALG_OK) {
+        return 0;
+    }
+    /* Vt = E' Pi = E' - KU' K (nu x n); SV = S Pi E = (Vt S')' */
+    wbc_gemm(WBC_TRANS, WBC_NOTRANS, nu, k, n, -1.0, KU, K, 0.0, Vt);
+    for (a = 0; a < nu; ++a) {
+        Vt[a * n + u[a]] += 1.0;
+    }
+    for (i = 0; i < na; ++i) {
+        for (a = 0; a < nu; ++a) {
+            SV[i * nu + a] = Vt[a * n + c->act_v[i]];
+        }
+    }
+    if (wbc_chol_solve(nu, n, L, Vt) != WBC_LINALG_OK) {
+        return 0;
+    }
+    /* W = S - KS' K + SV C^-1 E' Pi */
+    wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, k, n, -1.0, KS, K, 0.0, pj->W);
+    for (i = 0; i < na; ++i) {
+        pj->W[i * n + c->act_v[i]] += 1.0;
+    }
+    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, na, nu, n, 1.0, SV, Vt, pj->W);
+    return 1;
+}
+
+/* W = (P S')^+ P for the projector (2.57), (2.63), (2.64)-(2.67). */
+int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc_contact_ws *cd,
+                    wbc_projector_ws *pj, const wbc_tick_scratch *sc)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc;
+    int r, i, j;
+    if (proj == WBC_PROJ_QR && w_matrix_woodbury(c, md, pj, sc)) {
+        return WBC_TICK_OK;
+    }
+    if (proj != WBC_PROJ_QR) {
+        wbc_contact_nullspace(c, md, cd);
+    }
+    if (proj == WBC_PROJ_DIRECT) {
+        r = n;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < n; ++j) {
+                pj->P[i * n + j] = cd->Nc[j * n + i];
+            }
+        }
+    } else if (proj == WBC_PROJ_OSC) {
+        r = na;
+        wbc_matmul(n, n, n, cd->Nc, md->Minv, sc->T1);
+        for (i = 0; i < na; ++i) {
+            memcpy(pj->P + i * n, sc->T1 + c->act_v[i] * n, sizeof(double) * (size_t)n);
+        }
+    } else {
+        /* P = the last n - k columns of Q of Jc' = Q R, transposed: row i of P is Q e_(k+i) =
+         * H_0 ... H_(k-1) e_(k+i), reflectors from the LQ of Jc */
+        r = n - k;
+        memcpy(pj->QRc, md->Jc, sizeof(double) * (size_t)(k * n));
+        lq_rows(k, n, pj->QRc, pj->tauqr);
+        for (i = 0; i < r; ++i) {
+            double *b = pj->P + i * n;
+            for (j = 0; j < n; ++j) {
+                b[j] = 0.0;
+            }
+            b[k + i] = 1.0;
+            for (j = k - 1; j >= 0; --j) {
+                reflect_row(n, j, pj->QRc + j * n, pj->tauqr[j], b);
+            }
+        }
+    }
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j < na; ++j) {
+            pj->PS[i * na + j] = pj->P[i * n + c->act_v[j]];
+        }
+    }
+    /* P S' has full row rank for the QR projector (r = n - 3nc <= na): its right inverse by Cholesky;
+     * the direct and OSC projectors are rank-deficient: SVD with numpy's cut-off */
+    if (proj != WBC_PROJ_QR || r > na ||
+        wbc_pinv(r, na, pj->PS, 0.0, pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
+        pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
+    }
+    wbc_matmul(na, r, n, pj->PSp, pj->P, pj->W);
+    return WBC_TICK_OK;
+}

@@ -1,0 +1,225 @@
+/*
+ * wbc_tick_internal.h - private to runtime_c/src: the workspaces of the tick's steps and the functions
+ * the tick driver (wbc_tick.c) calls. One workspace struct per step file; every pointer points into the
+ * caller's work buffer (carved by wbc_tick.c: tick_layout) with the size in its comment.
+ * Sizes: n = nv, na actuated joints, k = 3 nc contact rows, nf frame tasks, T tasks, m_t rows of task t,
+ * mtot = sum m_t, lamtot = sum m_t^2, mcon QP inequality rows, mmax = max(1, max m_t). Row-major.
+ */
+#ifndef WBC_TICK_INTERNAL_H
+#define WBC_TICK_INTERNAL_H
+
+/* Loop unrolling for the short fixed-trip-count loops of the tick (GCC; -O2 leaves them rolled); no
+ * effect on the floating-point results (no reassociation). */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#pragma GCC optimize("unroll-loops")
+#endif
+
+#include <stddef.h>
+#include <string.h>
+
+#include "wbc_tick.h"
+
+/* The kernel outputs in row-major and M^-1 (wbc_tick.c: load_kernels). */
+typedef struct {
+    double *Minv;  /* (n x n) M^-1, full symmetric */
+    double *Jc;    /* (k x n) contact Jacobian: the first k rows of the ((k + mtot) x n) stack [Jc; J_pre] */
+    double *Jct;   /* (n x k) Jc' */
+    double *Jcdv;  /* (k) Jdot_c v */
+    double *h;     /* (n) C + G */
+    double *Rb;    /* (3 x 3) base rotation */
+    double *JG;    /* (6 x n) centroidal momentum matrix */
+    double *Jrel;  /* (k x n) Jacobian of the wheel centres relative to the base */
+    double *fJ;    /* (6 nf x n) frame Jacobians */
+    int act0;      /* act_v[0] when the actuated joints are v indices act_v[0], act_v[0] + 1, ... (S' a
+                      block of the identity), else -1 */
+} wbc_tick_model;
+
+/* Scratch lent to one step at a time: nothing in it lives from one step to the next. */
+typedef struct {
+    double *T1, *T2, *T3; /* (n x n) each */
+    double *v1, *v2, *v3, *v4; /* (n) each */
+} wbc_tick_scratch;
+
+/* wbc_contact.c: contact dynamics (2.49), (2.58). */
+typedef struct {
+    double *JcM;   /* (k x n) Jc M^-1 */
+    double *JcMt;  /* (n x k) (Jc M^-1)' */
+    double *Lc;    /* (k x k) Lambda_c = (Jc M^-1 Jc')^-1 */
+    double *JbcT;  /* (k x n) Jbar_c': the first k rows of the ((k + mtot) x n) stack [Jbar_c'; Jbar'] */
+    double *Jbar;  /* (n x k) Jbar_c (views only) */
+    double *Nc;    /* (n x n) N_c = 1 - Jbar_c Jc (projectors and views only) */
+    double *Jbh;   /* (k) Jbar_c' h */
+    double *hc;    /* (k) h_c = Jbar_c' h - Lambda_c Jdot_c v */
+} wbc_contact_ws;
+
+/* wbc_impedance.c: the tasks and their impedances (3.4)-(3.10). */
+typedef struct {
+    int row0[WBC_MAX_TASKS + 1]; /* first row of task t in the stacked task arrays; row0[T] = mtot */
+    int mtot;      /* sum of the task rows */
+    double *J;     /* (mtot x n) task Jacobians */
+    double *Jdv;   /* (mtot) Jdot v */
+    double *xdd;   /* (mtot) reference accelerations */
+    double *tauim; /* (T x n) own impedance torque of each task (3.4)-(3.6) */
+    double *tauind;/* (n) impedances acting through every level (3.7)-(3.9) */
+    double *Gamma; /* (n) prioritized impedance (3.10) */
+    double *Jh;    /* (n) Jacobian of the CoM height above the base (4.31) */
+} wbc_task_ws;
+
+/* wbc_priority.c: the prioritized task projections (2.68)-(2.69). */
+typedef struct {
+    int lam0[WBC_MAX_TASKS]; /* offset of Lambda_t in Lam */
+    double *Jp;    /* (mtot x n) J_pre: rows k.. of the stack [Jc; J_pre] */
+    double *JbarT; /* (mtot x n) Jbar': rows k.. of the stack [Jbar_c'; Jbar'] */
+    double *JpM;   /* (mtot x n) J_pre M^-1 */
+    double *Lam;   /* (lamtot) Lambda_t (m_t x m_t) at lam0[t] */
+    double *hb;    /* (mtot) J a1 - Jdot v */
+    double *hpre;  /* (mtot) h_pre = Lambda hb */
+    double *Cp;    /* (max(mtot, 6) x (k + mtot)) J [Jbar_c'; Jbar'_<t]' */
+    double *JbB;   /* (n x (k + mtot)) [Jbar_c, Jbar'_0', ...], widened task by task */
+    double *Npre;  /* (T x n x n) N_pre of each task (views only) */
+} wbc_priority_ws;
+
+/* wbc_projector.c: W = (P S')^+ P (2.57), (2.63), (2.64)-(2.67). */
+typedef struct {
+    double *W;     /* (na x n) */
+    double *P;     /* (n x n) projector rows (r x n, r <= n) */
+    double *PS;    /* (n x na) P S' (r x na) */
+    double *PSp;   /* (na x n) (P S')^+ (na x r) */
+    double *U;     /* (n x na) SVD / pinv scratch */
+    double *V;     /* (na x na) SVD scratch */
+    double *QRc;   /* (k x n) compact LQ of Jc; L^-1 Jc for the Woodbury form */
+    double *tauqr; /* (k) LQ reflector scalars */
+    double *Vt;    /* (n x n) E' Pi (nu x n) of the Woodbury form */
+} wbc_projector_ws;
+
+/* wbc_constraints.c: the inequality rows (3.39) on tau = D x + e. */
+typedef struct {
+    int mcon;      /* QP rows: 2 na + 6 + 5 nc (a joint's position and velocity rows share one) */
+    double *X;     /* ((n + k) x na) X' (na x n) then Y' (na x k) */
+    double *XYt;   /* (na x (n + k)) [X; Y]' */
+    double *D;     /* (na x na) tau = D x + e */
+    double *e;     /* (na) */
+    double *Aq;    /* ((n + k) x na) [A_q; A_c] stacked */
+    double *Ac;    /* (k x na) A_c: rows n.. of Aq */
+    double *Bq;    /* (2 (n + k)) [B_q; B_c], then the same at e = 0 */
+    double *Bc;    /* (k) B_c: entries n.. of Bq */
+    double *Acon;  /* (mcon x na) QP rows */
+    double *lb;    /* (mcon) */
+    double *ub;    /* (mcon) */
+} wbc_constraint_ws;
+
+/* wbc_qp_level.c, wbc_pwqp.c, wbc_hqp.c: the QP of each level. */
+typedef struct {
+    unsigned char *qpw; /* (T x qp_bytes bytes) one wbc_qp warm-start buffer per level */
+    size_t qp_bytes;    /* wbc_qp_work_size(na, mcon) rounded up to 8 */
+    double *At;    /* (mtot x na) task rows A_t' of the level */
+    double *WA;    /* (mtot x na) scaled weights times At */
+    double *Bt;    /* (mtot) B_t */
+    double *wt;    /* (mtot) row weights */
+    double *xt;    /* (mtot) reference accelerations of the rows */
+    double *H;     /* (na x na) QP Hessian */
+    double *g;     /* (na) QP gradient */
+    double *x;     /* (na) QP solution */
+    double *L;     /* (na) sum of the level torques tau_i */
+    double *Hs;    /* (n) sum_t J_pre' Jbar' (S' L - Gamma) of the levels so far */
+    double *Wt;    /* (n x na) W' */
+    double *YW;    /* (mmax x (n + k)) rows of ([X; Y] W J_pre')' */
+} wbc_level_ws;
+
+/* The whole work buffer of a tick. */
+typedef struct {
+    wbc_tick_model md;
+    wbc_tick_scratch sc;
+    wbc_contact_ws cd;
+    wbc_task_ws tk;
+    wbc_priority_ws pr;
+    wbc_projector_ws pj;
+    wbc_constraint_ws cs;
+    wbc_level_ws lv;
+    double *tau;   /* (na) torque before the output checks */
+    size_t total;  /* bytes */
+} wbc_tick_ws;
+
+/* dst (r x c, row-major) from src (r x c, column-major). */
+static inline void wbc_tick_from_colmajor(int r, int c, const double *src, double *dst)
+{
+    int i, j;
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j < c; ++j) {
+            dst[i * c + j] = src[j * r + i];
+        }
+    }
+}
+
+/* dst (na) = S x: the actuated entries of x (n), one copy when they are contiguous (act0 >= 0). */
+static inline void wbc_tick_select_act(const wbc_config *c, int act0, const double *x, double *dst)
+{
+    int j;
+    if (act0 >= 0) {
+        memcpy(dst, x + act0, sizeof(double) * (size_t)c->na);
+        return;
+    }
+    for (j = 0; j < c->na; ++j) {
+        dst[j] = x[c->act_v[j]];
+    }
+}
+
+/* wbc_tick_check.c */
+int wbc_tick_kernels_finite(const wbc_config *c, const wbc_kernel_outputs *K);
+int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r);
+int wbc_tick_state_in_range(int nv, const double *q, const double *v);
+int wbc_tick_torque_check(const wbc_config *c, const double *tau);
+
+/* wbc_so3.c */
+void wbc_mat3_mul_nt(const double *A, const double *B, double *C);
+void wbc_mat3_vec(const double *A, const double *x, double *y);
+void wbc_mat3_tvec(const double *A, const double *x, double *y);
+int wbc_mat3_inv(const double *A, double *B);
+void wbc_so3_log(const double *R, double *w);
+void wbc_so3_to_rpy(const double *R, double *rpy);
+
+/* wbc_contact.c */
+int wbc_contact_dynamics(const wbc_config *c, const wbc_tick_model *md, wbc_contact_ws *cd);
+void wbc_contact_nullspace(const wbc_config *c, const wbc_tick_model *md, wbc_contact_ws *cd);
+
+/* wbc_impedance.c */
+void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+                    const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk);
+void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                                 const double *v, const wbc_reference *ref, const wbc_tick_model *md,
+                                 wbc_task_ws *tk);
+void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws *tk, double *u);
+
+/* wbc_priority.c */
+int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wbc_contact_ws *cd,
+                         const wbc_task_ws *tk, wbc_priority_ws *pr, const wbc_tick_scratch *sc);
+void wbc_priority_nullspaces(const wbc_config *c, const wbc_contact_ws *cd, const wbc_task_ws *tk,
+                             wbc_priority_ws *pr);
+
+/* wbc_projector.c */
+int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc_contact_ws *cd,
+                    wbc_projector_ws *pj, const wbc_tick_scratch *sc);
+
+/* wbc_pic.c */
+void wbc_pic_torque(const wbc_config *c, const wbc_tick_ws *w, double *tau);
+
+/* wbc_constraints.c */
+void wbc_constraint_maps(const wbc_config *c, const wbc_tick_model *md, const wbc_contact_ws *cd,
+                         wbc_constraint_ws *cs);
+int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
+                        const double *v, const wbc_tick_ws *w, int fresh);
+
+/* wbc_qp_level.c */
+int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, double *d,
+                    int mrows, int qp_index, const wbc_tick_settings *st, wbc_tick_info *info);
+void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt);
+const double *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, double *Z);
+
+/* wbc_pwqp.c, wbc_hqp.c */
+int wbc_pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+             wbc_tick_ws *w, const wbc_tick_settings *st, wbc_tick_info *info, double *tau);
+int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+            wbc_tick_ws *w, int weighted, const wbc_tick_settings *st, wbc_tick_info *info,
+            double *tau);
+
+#endif /* WBC_TICK_INTERNAL_H */
