@@ -47,6 +47,16 @@ def check_manifest(manifest, path: str) -> None:
         raise WbcgenError(path, "functions", "expected a non-empty list of function names")
 
 
+def runtime_dir() -> str:
+    """The C runtime (include/, src/, Makefile): codegen/runtime in an installed wheel, else the
+    repository's runtime_c/ next to this package (a checkout or an editable install)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    packaged = os.path.join(here, "runtime")
+    if os.path.isdir(os.path.join(packaged, "include")):
+        return packaged
+    return os.path.join(os.path.dirname(here), "runtime_c")
+
+
 def build(out_dir: str, cc: str | None = None, cflags: str | None = None, jobs: int | None = None,
           make_vars: dict[str, str] | None = None) -> str:
     """Run make in ``out_dir``; return the path of the shared library."""
@@ -54,8 +64,7 @@ def build(out_dir: str, cc: str | None = None, cflags: str | None = None, jobs: 
     if not os.path.isfile(os.path.join(out_dir, "Makefile")):
         raise WbcgenError(out_dir, "Makefile", "missing: regenerate with 'wbcgen generate'")
     cmd = ["make", "-C", out_dir, f"-j{jobs or os.cpu_count() or 1}", "--no-print-directory"]
-    runtime = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "runtime_c")
-    cmd.append(f"RUNTIME={runtime}")
+    cmd.append(f"RUNTIME={runtime_dir()}")
     if cc:
         cmd.append(f"CC={cc}")
     if cflags:

@@ -29,7 +29,7 @@ ENV = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get("PYTHONPATH
 
 
 def wbcgen(argv, cwd, **kw):
-    return subprocess.run([sys.executable, "-m", "codegen.cli", *argv], cwd=cwd, env=ENV, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "sim_harness.cli", *argv], cwd=cwd, env=ENV, capture_output=True,
                           text=True, timeout=120, **kw)
 
 
@@ -264,7 +264,7 @@ def test_interrupted_sim_leaves_the_earlier_run_untouched(tmp_path):
     before = _tree(d)
     assert {"log.npz", "metrics.json"} <= set(before)
     stamps = {f: os.stat(d / f).st_mtime_ns for f in before}
-    proc = subprocess.Popen([sys.executable, "-m", "codegen.cli", "sim", "towr_stand", "--seconds", "60",
+    proc = subprocess.Popen([sys.executable, "-m", "sim_harness.cli", "sim", "towr_stand", "--seconds", "60",
                              "--no-plots", "--controller", "pd", "--out", "D"], cwd=tmp_path, env=ENV,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=_sigint_as_at_a_terminal)
@@ -297,7 +297,7 @@ def _group(pgid: int) -> list[int]:
 
 def test_interrupted_sweep_stops_its_workers(tmp_path):
     """Ctrl-C at a terminal reaches the whole process group: the parent and every worker."""
-    proc = subprocess.Popen([sys.executable, "-m", "codegen.cli", "sweep", "towr_stand", "--seeds", "2", "--jobs",
+    proc = subprocess.Popen([sys.executable, "-m", "sim_harness.cli", "sweep", "towr_stand", "--seeds", "2", "--jobs",
                              "2", "--seconds", "60", "--controller", "pd", "--out", "S"], cwd=tmp_path, env=ENV,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                             preexec_fn=_sigint_as_at_a_terminal)
@@ -316,3 +316,69 @@ def test_interrupted_sweep_stops_its_workers(tmp_path):
         time.sleep(0.1)
     assert _group(proc.pid) == []                  # no worker left running
     assert os.listdir(tmp_path) == []
+
+
+# ------------------------------------------------------------------------- generator vs harness
+HARNESS_ONLY = ("mujoco", "matplotlib", "clarabel")
+# runs `wbcgen ARGV` with the harness's third-party modules unimportable (as without the sim extra)
+WITHOUT_SIM = ("import sys\n"
+               f"for m in {HARNESS_ONLY!r}: sys.modules[m] = None\n"
+               "from sim_harness.cli import main\n"
+               "sys.argv[0] = 'wbcgen'\n"
+               "sys.exit(main(sys.argv[1:]))\n")
+
+
+def test_codegen_never_imports_the_harness(tmp_path):
+    code = ("import importlib, pkgutil, sys, codegen\n"
+            "for m in pkgutil.walk_packages(codegen.__path__, 'codegen.'):\n"
+            "    importlib.import_module(m.name)\n"
+            "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('sim_harness', 'mujoco', 'matplotlib', 'clarabel'))))\n"
+            "print(len([m for m in sys.modules if m.startswith('codegen.')]))\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=ENV, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    harness, n = proc.stdout.splitlines()
+    assert harness == "" and int(n) >= 15, proc.stdout
+
+
+def test_generator_commands_need_no_mujoco_or_matplotlib(tmp_path):
+    from urdf_factory import random_urdf
+    text, _ = random_urdf(3, n_links=3)
+    (tmp_path / "r.urdf").write_text(text)
+
+    def run(*argv):
+        return subprocess.run([sys.executable, "-c", WITHOUT_SIM, *argv], cwd=tmp_path, env=ENV,
+                              capture_output=True, text=True, timeout=300)
+    gen = run("generate", "r.urdf", "--out", "g")
+    assert gen.returncode == 0 and "Traceback" not in gen.stderr, gen.stderr
+    built = run("build", "g")
+    assert built.returncode == 0, built.stderr
+    assert glob.glob(str(tmp_path / "g" / "build" / "lib*.so")), built.stderr
+    checked = run("check", "r.urdf", "--samples", "2")
+    assert checked.returncode == 0 and "0 failed" in checked.stdout, checked.stdout + checked.stderr
+    for argv in (["sim", "towr_stand", "--out", "d"], ["demo", "--out", "o"]):     # one line, not a traceback
+        proc = run(*argv)
+        assert proc.returncode == 2 and proc.stdout == "", proc.stderr
+        assert proc.stderr.splitlines() == [f"wbcgen: {argv[0]}: mujoco: not installed: pip install 'wbcgen[sim]'"]
+    assert run("--help").returncode == 0
+
+
+def test_generator_cli_alone_has_only_its_commands(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "codegen.cli", "sim", "towr_stand"], cwd=tmp_path, env=ENV,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == ("wbcgen: command line: COMMAND: unknown value 'sim'; one of: generate, build, "
+                                   "check (see wbcgen --help)")
+
+
+def test_help_lists_every_command_on_one_line(tmp_path):
+    from sim_harness import cli as wbcgen_cli
+    commands = wbcgen_cli.parser()._subparsers._group_actions[0].choices
+    assert list(commands) == ["generate", "build", "check", "demo", "sim", "sweep", "video", "bench"]
+    out = wbcgen(["--help"], cwd=tmp_path).stdout
+    listing = out[out.index("  COMMAND\n") + len("  COMMAND\n"):out.index("\noptions:")].splitlines()
+    assert [line.split()[0] for line in listing if line.strip()] == list(commands), out
+    assert all(line.startswith("    ") and len(line.split(None, 1)) == 2 for line in listing if line.strip()), out
+    bench = wbcgen(["bench", "--help"], cwd=tmp_path)
+    assert bench.returncode == 0 and "dynamics,qp,tick" in bench.stdout

@@ -38,7 +38,7 @@ def test_sweep_two_seeds_in_two_processes(tmp_path):
 
 def test_sweep_command(tmp_path, capsys):
     _need_seeded_scenarios()
-    from codegen.cli import main
+    from sim_harness.cli import main
     rc = main(["sweep", SCENARIO, "--seeds", "1", "--first", "5", "--jobs", "1", "--seconds", str(SECONDS),
                "--out", str(tmp_path), "--controller", "pd"])
     out = capsys.readouterr().out
@@ -54,5 +54,5 @@ def test_a_crashing_seed_is_a_failed_seed():
 
 
 def main_rc_bad_args():
-    from codegen.cli import main
+    from sim_harness.cli import main
     return main(["sweep", SCENARIO, "--seeds", "0"])

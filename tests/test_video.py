@@ -67,7 +67,7 @@ def test_video_command_on_a_run_dir(tmp_path, capsys):
                         seed=np.array(3))
     robot, tt, q, p = video.resolve_run(str(tmp_path), terrain_name="towr_asymmetric")
     assert robot == ROBOT and tt.worldbody_xml == t.worldbody_xml and p == period and q.shape == Q.shape
-    from codegen.cli import main
+    from sim_harness.cli import main
     rc = main(["video", str(tmp_path), "--terrain", "towr_asymmetric", "--fps", "10", "--width", "160",
                "--height", "90"])
     if rc != 0:
