@@ -40,9 +40,7 @@ def _run(cmd, **kw):
 def _need_libfuzzer(tmp):
     if shutil.which("clang") is None:
         pytest.skip("clang not installed (make setup installs clang and libclang-rt-14-dev)")
-    src = tmp / "probe.c"
-    src.write_text("#include <stdint.h>\n#include <stddef.h>\n"
-                   "int LLVMFuzzerTestOneInput(const uint8_t *d, size_t n) { (void)d; (void)n; return 0; }\n")
+    src = os.path.join(RUNTIME, "tests", "libfuzzer_probe.c")
     p = subprocess.run(["clang", "-fsanitize=fuzzer,address,undefined", str(src), "-o", str(tmp / "probe")],
                        capture_output=True, text=True)
     if p.returncode != 0:
