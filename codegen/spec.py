@@ -63,6 +63,7 @@ WEIGHT_RANGE = (1e-6, 1e6)   # weights are relative inside a level; further apar
                              # below the (relative) regularization
 MAX_PROFILES = 64            # [gain_profiles.*]: one const wbc_config each in NAME_wbc_step.c
 PERIOD_RANGE = (1e-6, 1.0)   # s; a shorter period underflows dt^2/2 in the constraint rows
+DEFAULT_PERIOD = 0.002       # s, [control] period when not given: the thesis' 2 ms
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,7 @@ class Contact:
     radius: float = 0.0
     wheel_joint: str = ""
     axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    sphere_radius: float | None = None   # point: the harness' foot sphere (m) when robot.toml gives one
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,47 @@ class RobotSpec:
     couplings: tuple[Coupling, ...]
     raw: dict = field(default_factory=dict, compare=False)
     q_stand: dict = field(default_factory=dict, compare=False)   # [nominal.q_stand], joint -> angle
+
+    # Typed views of sections load_spec has checked, so no caller reads ``raw``.
+    def _nominal(self, key: str) -> float | None:
+        x = self.raw.get("nominal", {}).get(key)
+        return None if x is None else float(x)
+
+    @property
+    def base_height(self) -> float | None:
+        """[nominal] base_height (m): the base origin above flat ground at q_stand; None if not given."""
+        return self._nominal("base_height")
+
+    @property
+    def com_height(self) -> float | None:
+        """[nominal] com_height (m): the controlled CoM above flat ground at q_stand; None if not given."""
+        return self._nominal("com_height")
+
+    @property
+    def whole_body_com_height(self) -> float | None:
+        """[nominal] whole_body_com_height (m), for a robot whose controlled CoM excludes a subtree."""
+        return self._nominal("whole_body_com_height")
+
+    @property
+    def step_period(self) -> float | None:
+        """[nominal] step_period (s) of a legged gait; None if not given."""
+        return self._nominal("step_period")
+
+    @property
+    def control_period(self) -> float:
+        """[control] period (s) as load_control reads it; the default for a robot without a controller."""
+        return load_control(self).period if "tasks" in self.raw else DEFAULT_PERIOD
+
+    @property
+    def friction(self) -> float:
+        """[limits] friction coefficient, with the controller's default when not given."""
+        return _limits(self.path, self.raw)[0]
+
+    @property
+    def foot_sphere_radius(self) -> float | None:
+        """[leg_design] foot_sphere_radius (m): the MJCF foot sphere; None if not given."""
+        x = self.raw.get("leg_design", {}).get("foot_sphere_radius")
+        return None if x is None else float(x)
 
 
 # ---- small checkers: each raises the one-line error -------------------------------------------
@@ -310,7 +353,7 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
                                   "between 1e-06 and 1e+06")
             kw["axis"] = axis
         elif "radius" in c:
-            _number(path, f"{where}.radius", c["radius"], ge=0, le=10.0, what=" m")
+            kw["sphere_radius"] = _number(path, f"{where}.radius", c["radius"], ge=0, le=10.0, what=" m")
         contacts.append(Contact(**kw))
 
     couplings = []
@@ -576,7 +619,7 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     path, raw = spec.path, spec.raw
     control = _table(path, raw, "control")
     _keys(path, control, "control", CONTROL_KEYS)
-    period = _number(path, "control.period", control.get("period", 0.002), gt=0, what=" s")
+    period = _number(path, "control.period", control.get("period", DEFAULT_PERIOD), gt=0, what=" s")
     if not PERIOD_RANGE[0] <= period <= PERIOD_RANGE[1]:
         raise WbcgenError(path, "control.period", f"must be between {PERIOD_RANGE[0]:g} and {PERIOD_RANGE[1]:g} s")
     regularization = _number(path, "control.regularization", control.get("regularization", 1e-6), gt=0, le=1.0,

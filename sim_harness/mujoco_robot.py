@@ -18,22 +18,63 @@ absolute, so the robot folder stays the base path of meshes/textures). terrain=N
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
-import tomllib
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+
+from codegen.spec import RobotSpec, load_spec
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROBOTS_DIR = os.path.join(ROOT, "robots")
 GENERATED_DIR = os.path.join(ROOT, "generated_c")
 
 
-def load_spec(robot_name: str) -> dict:
-    with open(os.path.join(ROBOTS_DIR, robot_name, "robot.toml"), "rb") as fh:
-        return tomllib.load(fh)
+@functools.cache
+def robot_spec(robot_name: str) -> RobotSpec:
+    """The validated robots/<name>/robot.toml: every robot number of the harness comes from here."""
+    return load_spec(os.path.join(ROBOTS_DIR, robot_name, "robot.toml"))
+
+
+def control_period(robot_name: str) -> float:
+    """The robot's control period (s): load_control's [control] period (its default without [[tasks]])."""
+    return robot_spec(robot_name).control_period
+
+
+@dataclass(frozen=True)
+class StandGeometry:
+    """A robot's footprint at its stand posture, what courses and the planner are sized by."""
+    base_height: float                       # base origin above flat ground (robot.toml [nominal])
+    base_half_size: tuple[float, float, float]   # half sizes of the base collision box (MJCF)
+    wheel_x: float                           # largest |x| of a contact frame in the base frame at q_stand
+
+
+@functools.cache
+def stand_geometry(robot_name: str) -> StandGeometry:
+    """The robot's StandGeometry from its robot.toml (q_stand, base height) and MJCF (base box)."""
+    spec = robot_spec(robot_name)
+    m = mujoco.MjModel.from_xml_path(spec.mjcf)
+    d = mujoco.MjData(m)
+    d.qpos[3] = 1.0                          # base at the origin, level: positions are in the base frame
+    for joint, angle in spec.q_stand.items():
+        d.qpos[m.jnt_qposadr[m.joint(joint).id]] = angle
+    mujoco.mj_kinematics(m, d)
+    base = int(m.jnt_bodyid[0])
+    boxes = [g for g in range(m.ngeom) if m.geom_bodyid[g] == base and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+             and (m.geom_contype[g] != 0 or m.geom_conaffinity[g] != 0)]
+    if len(boxes) != 1:
+        raise ValueError(f"{robot_name}: the base body has {len(boxes)} collision boxes, not one")
+    xs = []
+    for c in spec.contacts:
+        sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, c.frame)
+        xs.append(abs(float(d.site_xpos[sid][0] if sid >= 0 else d.xpos[m.body(c.frame).id][0])))
+    # to 1 nm, the precision of the robot description (forward kinematics adds ~1e-14 of round-off)
+    wheel_x = round(max(xs), 9)
+    return StandGeometry(spec.base_height, tuple(float(x) for x in m.geom_size[boxes[0]]), wheel_x)
 
 
 def manifest_joints(robot_name: str) -> list[str]:
@@ -104,10 +145,10 @@ class MujocoRobot:
 
     def __init__(self, robot_name: str, terrain=None):
         self.name = robot_name
-        self.spec = load_spec(robot_name)
+        self.spec = robot_spec(robot_name)
         self.robot_dir = os.path.join(ROBOTS_DIR, robot_name)
         self.terrain = terrain
-        mjcf = os.path.join(self.robot_dir, self.spec["robot"]["mjcf"])
+        mjcf = self.spec.mjcf
         if terrain is None:
             self.model = mujoco.MjModel.from_xml_path(mjcf)
         else:
@@ -132,22 +173,22 @@ class MujocoRobot:
         self.ctrl_lo = m.actuator_ctrlrange[:, 0].copy()
         self.ctrl_hi = m.actuator_ctrlrange[:, 1].copy()
         # contacts in robot.toml order
-        self.contacts = list(self.spec.get("contacts", []))
-        self.contact_names = [c["name"] for c in self.contacts]
+        self.contacts = list(self.spec.contacts)
+        self.contact_names = [c.name for c in self.contacts]
         self.contact_body = []
         self.contact_geoms: list[set[int]] = []
         for c in self.contacts:
-            b = self._body_of_frame(c["frame"])
+            b = self._body_of_frame(c.frame)
             geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == b
                      and (m.geom_contype[g] != 0 or m.geom_conaffinity[g] != 0)}
             if not geoms:
-                raise ValueError(f"{robot_name}: contact {c['name']}: no collision geom on body {m.body(b).name}")
+                raise ValueError(f"{robot_name}: contact {c.name}: no collision geom on body {m.body(b).name}")
             self.contact_body.append(b)
             self.contact_geoms.append(geoms)
         self.geom_to_contact = {g: i for i, gs in enumerate(self.contact_geoms) for g in gs}
         self.total_mass = float(np.sum(m.body_mass))
         self.weight = self.total_mass * float(-m.opt.gravity[2])
-        self.nominal_base_height = float(self.spec["nominal"]["base_height"])
+        self.nominal_base_height = self.spec.base_height
         self.dt = float(m.opt.timestep)
         self._pushes: list[tuple[float, float, int, np.ndarray]] = []
         self.clip_entries = 0
@@ -242,15 +283,22 @@ class MujocoRobot:
         """(n_contacts, 3) world positions of the contacts' frames (wheel centre / foot site)."""
         out = np.zeros((len(self.contacts), 3))
         for i, c in enumerate(self.contacts):
-            sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, c["frame"])
+            sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, c.frame)
             out[i] = self.data.site_xpos[sid] if sid >= 0 else self.data.xpos[self.contact_body[i]]
         return out
 
     def contact_points_z(self) -> np.ndarray:
         """Height of each contact's lowest point: wheel centre - r (wheel), sphere centre - r (foot)."""
         p = self.contact_frame_positions()
-        r = np.array([float(c.get("radius", self._sphere_radius(i))) for i, c in enumerate(self.contacts)])
+        r = np.array([self.contact_radius(i) for i in range(len(self.contacts))])
         return p[:, 2] - r
+
+    def contact_radius(self, i: int) -> float:
+        """Contact i's radius: the wheel's, a point's foot sphere from robot.toml, else the MJCF sphere's."""
+        c = self.contacts[i]
+        if c.type == "wheel":
+            return c.radius
+        return c.sphere_radius if c.sphere_radius is not None else self._sphere_radius(i)
 
     def _sphere_radius(self, i: int) -> float:
         for g in self.contact_geoms[i]:
@@ -287,8 +335,8 @@ class MujocoRobot:
 
     def wheel_angles(self) -> np.ndarray:
         """Angle of each wheel contact's wheel joint (contact order, wheel contacts only)."""
-        return np.array([self.data.qpos[self.model.jnt_qposadr[self.model.joint(c["wheel_joint"]).id]]
-                         for c in self.contacts if c.get("type") == "wheel"])
+        return np.array([self.data.qpos[self.model.jnt_qposadr[self.model.joint(c.wheel_joint).id]]
+                         for c in self.contacts if c.type == "wheel"])
 
     # -------------------------------------------------------------------- actuation
     def apply(self, tau: np.ndarray, joint_names: list[str]) -> np.ndarray:

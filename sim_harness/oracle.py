@@ -107,7 +107,7 @@ def load_control_model(robot: str, profile: str | None = None) -> ControlModel:
             for jid in range(root, pm.njoints):
                 if _is_in_subtree(pm, jid, root):
                     pquad.inertias[jid] = pin.Inertia.Zero()
-    q_stand_tbl = spec.raw.get("nominal", {}).get("q_stand", {})
+    q_stand_tbl = spec.q_stand
     q_stand = np.array([float(q_stand_tbl.get(j, 0.0)) for j in joints])
     data = pm.createData()
     cm_q = np.r_[np.zeros(6), 1.0, q_stand]

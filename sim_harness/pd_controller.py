@@ -13,18 +13,15 @@ Our q has one angle per continuous joint; Pinocchio stores (cos, sin): `to_pinoc
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pinocchio as pin
 
-from .mujoco_robot import ROBOTS_DIR, load_spec, manifest_joints
+from .mujoco_robot import manifest_joints, robot_spec
 
 
 def pinocchio_model(robot_name: str):
-    s = load_spec(robot_name)
-    path = os.path.join(ROBOTS_DIR, robot_name, s["robot"]["urdf"])
-    return pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+    return pin.buildModelFromUrdf(robot_spec(robot_name).urdf, pin.JointModelFreeFlyer())
 
 
 def to_pinocchio_q(model, q: np.ndarray) -> np.ndarray:
@@ -46,7 +43,7 @@ class PDController:
     def __init__(self, robot_name: str, kp: float = 1.0e4, kd: float = 200.0,
                  kp_wheel: float = 20.0, kd_wheel: float = 1.0, contact_gravity: bool = True):
         self.robot_name = robot_name
-        self.spec = load_spec(robot_name)
+        self.spec = robot_spec(robot_name)
         self.model = pinocchio_model(robot_name)
         self.data = self.model.createData()
         joints = manifest_joints(robot_name)
@@ -54,22 +51,21 @@ class PDController:
         if pin_names != joints:
             raise ValueError(f"{robot_name}: Pinocchio joint order {pin_names} != manifest {joints}")
         self.joints = joints
-        coupled = {c["joint"]: c for c in self.spec.get("couplings", [])}
-        self.couplings = [(joints.index(c["joint"]), joints.index(c["master"]), float(c["ratio"]))
-                          for c in coupled.values()]
+        coupled = {c.joint: c for c in self.spec.couplings}
+        self.couplings = [(joints.index(c.joint), joints.index(c.master), c.ratio) for c in coupled.values()]
         self.actuated_joints = [n for n in joints if n not in coupled]
         self.act_idx = np.array([joints.index(n) for n in self.actuated_joints], dtype=int)
-        self.contacts = list(self.spec.get("contacts", []))
-        self.contact_frames = [self.model.getFrameId(c["frame"]) for c in self.contacts]
-        wheel_joints = [c["wheel_joint"] for c in self.contacts if c.get("type") == "wheel"]
+        self.contacts = list(self.spec.contacts)
+        self.contact_frames = [self.model.getFrameId(c.frame) for c in self.contacts]
+        wheel_joints = [c.wheel_joint for c in self.contacts if c.type == "wheel"]
         self.wheel_idx = np.array([self.actuated_joints.index(w) for w in wheel_joints], dtype=int)
-        self.wheel_radius = np.array([float(c["radius"]) for c in self.contacts if c.get("type") == "wheel"])
+        self.wheel_radius = np.array([c.radius for c in self.contacts if c.type == "wheel"])
         self.leg_mask = np.ones(len(self.actuated_joints), bool)
         self.leg_mask[self.wheel_idx] = False
         # gains scaled by the joint-space inertia at the nominal posture (as tests/test_robots.py)
-        qs = self.spec["nominal"]["q_stand"]
+        qs = self.spec.q_stand
         q0 = np.zeros(7 + len(joints))
-        q0[2], q0[6] = self.spec["nominal"]["base_height"], 1.0
+        q0[2], q0[6] = self.spec.base_height, 1.0
         q0[7:] = [float(qs.get(n, 0.0)) for n in joints]
         M = pin.crba(self.model, self.data, to_pinocchio_q(self.model, q0))
         Mii = np.diag(M)[6 + self.act_idx]

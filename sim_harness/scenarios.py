@@ -21,9 +21,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import course_planner as planner
+from .mujoco_robot import control_period, stand_geometry
 from .smooth import quintic_ramp, ramp_integral
 
-CONTROL_PERIOD = 0.002  # thesis: 2 ms control period (MuJoCo timestep 1 ms -> 2 substeps)
+CONTROL_PERIOD = control_period("towr_isir")   # callers that name no robot: the scenarios' robot's period
 
 
 def com_rel(robot) -> np.ndarray:
@@ -94,7 +95,7 @@ class Scenario:
     robot: str
     seconds: float
     controller: str = "phqp"
-    period: float = CONTROL_PERIOD
+    period: float | None = None     # None: the robot's [control] period
     description: str = ""
     trip: SpeedTrip | None = None
     pushes: list = field(default_factory=list)  # (t_start, duration, force_world (3))
@@ -114,17 +115,21 @@ class Scenario:
     height0: float = 0.0
     wheel_rel0: list | None = None   # wheel centres in the base frame at the stand posture
 
+    def __post_init__(self) -> None:
+        if self.period is None:
+            self.period = control_period(self.robot)
+
     def start(self, robot) -> None:
         """Record the initial CoM, wheel angles and nominal posture on a MujocoRobot (after reset)."""
         self.com0 = robot.com()
         self.wheel0 = robot.wheel_angles()
         scale = []
         for c in robot.contacts:
-            if c.get("type") == "wheel":
-                a = np.asarray(c.get("axis", [0.0, 1.0, 0.0]), float)
-                scale.append((a[1] / np.linalg.norm(a)) / float(c["radius"]))
+            if c.type == "wheel":
+                a = np.asarray(c.axis, float)
+                scale.append((a[1] / np.linalg.norm(a)) / c.radius)
         self.wheel_scale = np.array(scale)
-        qs = robot.spec["nominal"].get("q_stand", {})
+        qs = robot.spec.q_stand
         self.q_stand = np.array([float(qs.get(n, 0.0)) for n in robot.joint_names])
         self.yaw0 = float(robot.base_rpy()[2])
         self.height0 = float(com_rel(robot)[2])
@@ -185,7 +190,7 @@ def _towr_stand(seed: int | None = None) -> Scenario:
 def _towr_roll_flat(seed: int | None = None) -> Scenario:
     # stand 1 s; quintic speed ramp 0 -> 1 m/s in 1 s (0.5 m), 4 m at 1 m/s, ramp down (0.5 m):
     # stop at 5 m at t = 7 s; 1 s more to settle
-    return Scenario("towr_roll_flat", "towr_isir", 8.0, "phqp",   # issue 4: P-HQP, centroidal level above the wheels
+    return Scenario("towr_roll_flat", "towr_isir", 8.0, "phqp",   # P-HQP: the centroidal level above the wheels
                     description="TowrISIR stands 1 s, rolls 5 m straight at 1 m/s on flat ground, stops",
                     trip=SpeedTrip(t0=1.0, distance=5.0, v_fast=1.0, ta=1.0))
 
@@ -195,10 +200,9 @@ def _towr_roll_flat(seed: int | None = None) -> Scenario:
 def _rough(name: str, seed, generator: str, controller: str, description: str, speed: float = 1.0,
            pushes=()) -> Scenario:
     from . import terrain as terrain_mod
-    from .mujoco_robot import load_spec
     t = terrain_mod.build(name, seed)
-    spec = load_spec("towr_isir")
-    base_top = float(spec["nominal"]["base_height"]) + 0.1     # base box half height 0.1
+    geometry = stand_geometry("towr_isir")
+    base_top = geometry.base_height + geometry.base_half_size[2]   # the base box top at the stand posture
     trip = SpeedTrip(t0=1.0, distance=float(t.length), v_fast=speed, ta=1.0, slow_zones=planner.slow_zones(t),
                      v_slow=planner.SLOW_SPEED, ta_change=planner.SPEED_CHANGE_S)
     return Scenario(name, "towr_isir", trip.t_end + 1.0, controller, description=description, trip=trip,

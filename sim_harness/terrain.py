@@ -13,8 +13,9 @@ planner, as in the thesis ("only the door-like horizontal bar position is known"
 
 Conventions. The robot starts at x = 0 facing +x on the floor plane (z = 0) of the robot MJCF; every
 course keeps x in [-2, 0.9] free, so the stand keyframe is unchanged. The track is centred on y = 0:
-TowrISIR's wheels (radius 0.075, width 0.05) are at x = +-0.455, y = +-0.25 at the stand posture, the
-base box (collision) spans x +-0.38, y +-0.15, z up to 0.541 above the ground. Left = +y, right = -y.
+the courses are sized for TowrISIR, whose wheel centres (x = +-WHEEL_X) and base collision box (half
+length BASE_HALF_LENGTH) come from its robot.toml and MJCF (mujoco_robot.stand_geometry). Left = +y,
+right = -y.
 
 Geometry primitives, chosen so that `height()` is exact (tests compare it with mj_ray):
   * boxes rotated about y only (a pitch): the cross-section in the x-z plane is a rotated rectangle, so
@@ -38,6 +39,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .mujoco_robot import stand_geometry
+
 NAMES = ["flat", "towr_artificial", "towr_slopes3d", "towr_altitude", "towr_asymmetric"]
 
 FRICTION = "1 0.005 0.0001"   # = the floor geom of robots/*/ *.xml
@@ -46,12 +49,15 @@ TRACK_HALF_WIDTH = 1.0        # platforms / heightfields span |y| <= 1.0: wheels
                               # 0.7 m each side for the lateral push (180 N x 0.2 s) and drift
 POST_Y = 0.70                 # bar / desk supports: centre |y| = 0.70, half width 0.025 -> |y| in [0.675, 0.725]
 CANONICAL_SEED = 2020         # internal RNG seed of the canonical (seed None) stones / bumps
-BASE_TOP_NOMINAL = 0.541      # TowrISIR base box top above the ground at the stand posture (0.441 + 0.1)
-WHEEL_X = 0.455               # wheel centres at x_base +- 0.455 (stand posture)
-BASE_HALF_LENGTH = 0.38       # base box half length (x)
-# Obstacle undersides above the local ground. The brief asked for ~0.08-0.12 m squats, but TowrISIR's
-# legs (thigh up, shank down, knee above the hip) lower the base by at most ~0.075 m with the wheels
-# kept under the hips (leg IK of sim_harness.course_planner.squat_height_table fails at 0.08 m; its table,
+# The base box top above the ground at the stand posture, rounded to the mm: squat_info's required
+# squats are quoted against it (the planner uses the exact top, stand_geometry base height + half height).
+BASE_TOP_NOMINAL = 0.541
+_TOWR = stand_geometry("towr_isir")
+WHEEL_X = _TOWR.wheel_x                  # wheel centres at x_base +- WHEEL_X (stand posture)
+BASE_HALF_LENGTH = _TOWR.base_half_size[0]
+# Obstacle undersides above the local ground. Deeper squats (0.08-0.12 m) would allow lower
+# obstacles, but TowrISIR's legs (thigh up, shank down, knee above the hip) lower the base by at most
+# ~0.075 m with the wheels kept under the hips (leg IK of sim_harness.course_planner.squat_height_table fails at 0.08 m; its table,
 # and hence the planner, stops at 0.065 m, which includes a 0.015 m margin). So the bars and the desk
 # ask for squats of 0.03-0.04 m, bump lift included (squat_info "required_squat_m", computed with the
 # base pitched like its axles; "base_lift_level" is the lift of a level base): a collision without it.

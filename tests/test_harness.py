@@ -70,7 +70,7 @@ def test_state_mapping_vs_pinocchio(robot):
             assert np.allclose(vf.linear, vm[:3], atol=1e-9), (body, vf.linear, vm[:3])
             assert np.allclose(vf.angular, vm[3:], atol=1e-9)
             # the contact frame itself (wheel centre / foot site)
-            fc = model.getFrameId(c["frame"])
+            fc = model.getFrameId(c.frame)
             assert np.allclose(data.oMf[fc].translation, r.contact_frame_positions()[i], atol=1e-10)
         # CoM
         assert np.allclose(pin.centerOfMass(model, data, qp, v), r.com(), atol=1e-10)

@@ -14,10 +14,11 @@ import math
 import os
 import subprocess
 import sys
-import tomllib
 
 import numpy as np
 import pytest
+
+from codegen.spec import load_spec
 
 pin = pytest.importorskip("pinocchio")
 mujoco = pytest.importorskip("mujoco")
@@ -28,15 +29,13 @@ NAMES = ["towr_isir", "towr_isir_arm", "quad_isir"]
 
 
 def spec(name):
-    with open(os.path.join(ROBOTS_DIR, name, "robot.toml"), "rb") as fh:
-        return tomllib.load(fh)
+    return load_spec(os.path.join(ROBOTS_DIR, name, "robot.toml"))
 
 
 def load(name):
     s = spec(name)
-    d = os.path.join(ROBOTS_DIR, name)
-    model = pin.buildModelFromUrdf(os.path.join(d, s["robot"]["urdf"]), pin.JointModelFreeFlyer())
-    mj = mujoco.MjModel.from_xml_path(os.path.join(d, s["robot"]["mjcf"]))
+    model = pin.buildModelFromUrdf(s.urdf, pin.JointModelFreeFlyer())
+    mj = mujoco.MjModel.from_xml_path(s.mjcf)
     return s, model, mj
 
 
@@ -136,7 +135,7 @@ def test_mass_matrix_equal_at_random_states(robot):
     name, s, model, mj = robot
     data, mjd = model.createData(), mujoco.MjData(mj)
     rng = np.random.default_rng(1234)
-    coupled = [(c["joint"], c["master"], c["ratio"]) for c in s.get("couplings", [])]
+    coupled = [(c.joint, c.master, c.ratio) for c in s.couplings]
     for k in range(8):
         q, v, qpos, qvel, T = random_state(model, mj, rng, coupled if k % 2 else ())
         M_pin = pin.crba(model, data, q)
@@ -216,42 +215,41 @@ def test_mjcf_settings(robot):
 # ------------------------------------------------------------------------------------------------
 def test_spec_references_exist(robot):
     name, s, model, mj = robot
-    assert s["robot"]["name"] == name and s["robot"]["name"].isidentifier()
+    assert s.name == name and s.name.isidentifier()
     frames = {model.frames[i].name for i in range(model.nframes)}
     joints = set(pin_joint_names(model))
-    for fr in s["robot"]["frames"]:
+    for fr in s.frames:
         assert fr in frames, fr
-    assert len(s["contacts"]) == 4
-    for c in s["contacts"]:
-        assert c["frame"] in frames
-        if c["type"] == "wheel":
-            assert c["wheel_joint"] in joints and abs(c["radius"] - 0.075) < 1e-12
-            jm = model.joints[model.getJointId(c["wheel_joint"])]
+    assert len(s.contacts) == 4
+    for c in s.contacts:
+        assert c.frame in frames
+        if c.type == "wheel":
+            assert c.wheel_joint in joints and abs(c.radius - 0.075) < 1e-12
+            jm = model.joints[model.getJointId(c.wheel_joint)]
             # the wheel link frame is the child of the wheel joint, axis given in that frame
-            assert model.frames[model.getFrameId(c["frame"])].parentJoint == model.getJointId(c["wheel_joint"])
-            assert np.allclose(mj.jnt_axis[mj.joint(c["wheel_joint"]).id], c["axis"])
+            assert model.frames[model.getFrameId(c.frame)].parentJoint == model.getJointId(c.wheel_joint)
+            assert np.allclose(mj.jnt_axis[mj.joint(c.wheel_joint).id], c.axis)
             assert jm.nq == 2  # continuous
         else:
-            assert c["type"] == "point"
-    for c in s.get("couplings", []):
-        assert c["joint"] in joints and c["master"] in joints
-    lim = s["limits"]
-    assert 0.1 < lim["friction"] < 2.0
+            assert c.type == "point"
+    for c in s.couplings:
+        assert c.joint in joints and c.master in joints
+    assert 0.1 < s.friction < 2.0
     # stand configuration covers every joint and lies inside the limits
-    qs = s["nominal"]["q_stand"]
+    qs = s.q_stand
     assert set(qs) == joints
     for jn, val in qs.items():
         jm = model.joints[model.getJointId(jn)]
         if jm.nq == 1:
             assert model.lowerPositionLimit[jm.idx_q] <= val <= model.upperPositionLimit[jm.idx_q], jn
-    for c in s.get("couplings", []):
-        assert abs(qs[c["joint"]] - c["ratio"] * qs[c["master"]]) < 1e-9
+    for c in s.couplings:
+        assert abs(qs[c.joint] - c.ratio * qs[c.master]) < 1e-9
 
 
 def stand_q(model, s):
-    qs = s["nominal"]["q_stand"]
+    qs = s.q_stand
     q = pin.neutral(model)
-    q[2] = s["nominal"]["base_height"]
+    q[2] = s.base_height
     for jn, val in qs.items():
         jm = model.joints[model.getJointId(jn)]
         if jm.nq == 2:
@@ -269,9 +267,9 @@ def test_stand_keyframe_touches_ground(robot):
     mujoco.mj_forward(mj, d)
     # keyframe == robot.toml nominal posture
     names = mj_joint_names(mj)
-    qs = s["nominal"]["q_stand"]
+    qs = s.q_stand
     assert np.allclose(d.qpos[7:], [qs[n] for n in names], atol=1e-9)
-    assert abs(d.qpos[2] - s["nominal"]["base_height"]) < 1e-9
+    assert abs(d.qpos[2] - s.base_height) < 1e-9
     # lowest point of each contact geom (wheel cylinder / foot sphere) within 2 mm of the plane
     lows = []
     floor = mj.geom("floor").id
@@ -297,7 +295,7 @@ def test_stand_keyframe_touches_ground(robot):
         m = sum(model.inertias[i].mass for i in quad)
         pin.forwardKinematics(model, data, q)
         com = sum(model.inertias[i].mass * data.oMi[i].act(model.inertias[i].lever) for i in quad) / m
-    assert abs(com[2] - s["nominal"]["com_height"]) < 1e-3
+    assert abs(com[2] - s.com_height) < 1e-3
 
 
 def test_zero_torque_sim_no_nan(robot):
@@ -331,10 +329,10 @@ def test_joint_pd_holds_stand_within_torque_limits(robot):
     assert np.all(np.isfinite(d.qpos))
     assert abs(d.qpos[2] - q0[2]) < 0.03, (d.qpos[2], q0[2])
     assert tau_max < 1.0  # never saturated
-    for c in s.get("couplings", []):
-        qa = d.qpos[mj.jnt_qposadr[mj.joint(c["joint"]).id]]
-        qm = d.qpos[mj.jnt_qposadr[mj.joint(c["master"]).id]]
-        assert abs(qa - c["ratio"] * qm) < 1e-3
+    for c in s.couplings:
+        qa = d.qpos[mj.jnt_qposadr[mj.joint(c.joint).id]]
+        qm = d.qpos[mj.jnt_qposadr[mj.joint(c.master).id]]
+        assert abs(qa - c.ratio * qm) < 1e-3
 
 
 # ------------------------------------------------------------------------------------------------
@@ -384,7 +382,7 @@ def test_towr_numbers(name):
         ys += [c[1] - 0.025, c[1] + 0.025]
     assert abs((max(xs) - min(xs)) - 1.06) < 0.03
     assert abs((max(ys) - min(ys)) - 0.55) < 0.03
-    assert abs(s["nominal"]["com_height"] - 0.4735) < 5e-3
+    assert abs(s.com_height - 0.4735) < 5e-3
     # M configuration: knees above the hips, height ~0.8 m at the knee housing (+-5 cm)
     pin.framesForwardKinematics(model, data, q)
     for p in ("fl", "fr", "hl", "hr"):
@@ -406,7 +404,7 @@ def test_quad_numbers():
     total = sum(model.inertias[i].mass for i in range(model.njoints))
     assert abs(total - 100.0) <= 5.0
     assert mj.neq == 4 and mj.nu == 12
-    assert abs(s["nominal"]["base_height"] - 0.53) < 1e-9
+    assert abs(s.base_height - 0.53) < 1e-9
     # lambda design (5.14)-(5.16): foot = lambda * leg CoM in the HAA frame, lambda ~ diag(1.164, 3.8, 3.8)
     # (thesis HAA-frame x = lateral; the other two are sagittal), for any posture obeying the coupling
     rng = np.random.default_rng(3)
