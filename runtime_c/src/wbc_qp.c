@@ -1144,14 +1144,327 @@ static int warm_rebuild(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings
     return w->hdr->nW > 0;
 }
 
+/* ---- the solve: check, factor, warm restore, iterate, finalize --------------------------- */
+
+/* How a failed solve leaves x, lambda and the work buffer (no NaN in x, wbc_qp.h). */
+typedef enum {
+    FAIL_EARLY = 0,  /* sizes or pointers unusable: nothing written */
+    FAIL_ZERO = 1,   /* x and lambda zero */
+    FAIL_RESET = 2,  /* x and lambda zero, warm start cleared */
+    FAIL_ITERATE = 3 /* x the last iterate when finite (else zero), lambda zero, warm start cleared */
+} qp_fail;
+
+/* Sizes, pointers, buffer and settings, before any data is read; *fail the class of a failure. */
+static int solve_check(const wbc_qp_problem *problem, const wbc_qp_settings *st, const double *x,
+                       const void *work, size_t work_size, qp_fail *fail)
+{
+    *fail = FAIL_EARLY;
+    if (problem == NULL || x == NULL) {
+        return WBC_QP_NULL_INPUT;
+    }
+    if (!sizes_ok(problem->n, problem->m)) {
+        return WBC_QP_INVALID_SIZE;
+    }
+    *fail = FAIL_ZERO;
+    if (work == NULL) {
+        return WBC_QP_NULL_INPUT;
+    }
+    if (work_size < wbc_qp_work_size(problem->n, problem->m)) {
+        return WBC_QP_WORK_TOO_SMALL;
+    }
+    *fail = FAIL_RESET;
+    if (!(st->max_iter >= 0) || !(st->primal_tol > 0.0 && st->primal_tol < 1.0) ||
+        !(st->dual_tol >= 0.0 && st->dual_tol < 1.0) || !(st->zero_tol > 0.0 && st->zero_tol < 1.0)) {
+        return WBC_QP_INVALID_SETTINGS;
+    }
+    return WBC_QP_OPTIMAL;
+}
+
+/* Data checks, H = L L' and v = L^-1 g. */
+static int solve_factor(qp_ws *w, const wbc_qp_problem *p)
+{
+    int status = check_problem(p);
+    if (status == WBC_QP_OPTIMAL) {
+        status = cholesky(w, p->H);
+    }
+    if (status != WBC_QP_OPTIMAL) {
+        return status;
+    }
+    memcpy(w->v, p->g, sizeof(double) * (size_t)w->n);
+    fwd_subst(w, w->v, 0);
+    return all_finite(w->v, (size_t)w->n) ? WBC_QP_OPTIMAL : WBC_QP_NUMERICAL_ERROR;
+}
+
+/* The working set: the last successful solve's (validated against this data) or empty; 1 if warm.
+ * The stored set stays invalid until this solve succeeds. */
+static int warm_restore(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st)
+{
+    int warm = 0;
+    memset(w->inW, 0, (size_t)(w->m + w->n));
+    w->nskip = 0;
+    if (st->warm_start && w->hdr->magic == WBC_QP_MAGIC && w->hdr->n == w->n && w->hdr->m == w->m) {
+        warm = warm_rebuild(w, p, st);
+    } else {
+        w->hdr->nW = 0;
+    }
+    w->hdr->magic = 0u;
+    w->hdr->n = w->n;
+    w->hdr->m = w->m;
+    return warm;
+}
+
+/* One iteration of the budget: WBC_QP_ITERATION_LIMIT once max_iter are spent. */
+static int count_iteration(int *iter, int max_iter)
+{
+    if (*iter >= max_iter) {
+        return WBC_QP_ITERATION_LIMIT;
+    }
+    ++*iter;
+    return WBC_QP_OPTIMAL;
+}
+
+/* lam* = the multipliers with W active (refined; *have_u as lam_refine). Returns the row blocking a
+ * step towards lam* (*amin the step) when lam* is not dual feasible, else -1. */
+static int dual_step(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, double *amin,
+                     int *have_u)
+{
+    const int nW = w->hdr->nW;
+    int i, jblock = -1;
+    *amin = INFINITY;
+    for (i = 0; i < nW; ++i) {
+        w->lams[i] = -w->dW[i];
+    }
+    ldl_solve(w, w->lams, w->lams);
+    *have_u = lam_refine(w, p, st->primal_tol);
+    for (i = 0; i < nW; ++i) {
+        if (w->lams[i] < -st->dual_tol && !is_equality(p, w->Widx[i])) {
+            const double a = w->lam[i] / (w->lam[i] - w->lams[i]);
+            if (a < *amin) {
+                *amin = a;
+                jblock = i;
+            }
+        }
+    }
+    return jblock;
+}
+
+/* pdir (nW) = c with m_k = M_W' c for a row k dependent on W: p_W = -L_G^-T l_k (lk holds
+ * D^-1 L^-1 M_W m_k), refined. */
+static void ray_direction(qp_ws *w, double *pdir)
+{
+    const int n = w->n, nWc = w->hdr->nW;
+    int i, r;
+    for (i = 0; i < nWc; ++i) {
+        pdir[i] = w->lk[i];
+    }
+    for (i = nWc - 1; i >= 0; --i) {
+        const double *Li = w->LG + (size_t)i * (size_t)n;
+        for (r = 0; r < i; ++r) {
+            pdir[r] -= Li[r] * pdir[i];
+        }
+    }
+    ray_refine(w, pdir);
+}
+
+/* Along the dual ray pdir of the dependent row k: *jblock the blocking row (*amin its step), or -1
+ * when k is degenerate and skipped; WBC_QP_INFEASIBLE with a Farkas certificate. */
+static int ray_block(const qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, int k,
+                     int side, int dropped, const double *pdir, double *amin, int *jblock)
+{
+    const int nWc = w->hdr->nW;
+    /* m_k = M_W'c: every x with W active has s a_k'x = sum c_i btilde_i = btilde_k + gap, so the
+     * violation of row k there is gap (Farkas when no multiplier blocks). gap at rounding level: row k
+     * is degenerate (satisfied whenever W is active); skip it until W loses a row. */
+    double gap = -btilde(p, k, side), scale = fabs(gap), cmax = 0.0;
+    int i;
+    for (i = 0; i < nWc; ++i) {
+        const double t = pdir[i] * btilde(p, w->Widx[i], w->Wside[i]);
+        gap += t;
+        scale += fabs(t);
+    }
+    if (!(fabs(gap) < INFINITY) || !(scale < INFINITY)) {
+        return WBC_QP_NUMERICAL_ERROR;
+    }
+    /* coefficients below RAY_NOISE max|c| are rounding noise: they cannot block */
+    for (i = 0; i < nWc; ++i) {
+        cmax = fabs(pdir[i]) > cmax ? fabs(pdir[i]) : cmax;
+    }
+    cmax *= RAY_NOISE;
+    *amin = INFINITY;
+    *jblock = -1;
+    for (i = 0; i < nWc; ++i) {
+        if (pdir[i] > cmax && !is_equality(p, w->Widx[i])) {
+            const double a = w->lam[i] / pdir[i];
+            if (a < *amin) {
+                *amin = a;
+                *jblock = i;
+            }
+        }
+    }
+    if (*jblock < 0 && gap > st->primal_tol * (1.0 + scale)) {
+        return WBC_QP_INFEASIBLE;
+    }
+    if (!dropped && fabs(gap) <= st->primal_tol * (1.0 + scale)) {
+        *jblock = -1;
+    }
+    return WBC_QP_OPTIMAL;
+}
+
+/* Add the violated row k (side) to W; while it is dependent on W, move along the dual ray and drop
+ * the blocking row, or skip k when it is degenerate. */
+static int add_row(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, int k, int side,
+                   int *iter, int max_iter)
+{
+    double lamk = 0.0, dk, dk0;
+    int dropped = 0, i, status;
+    form_m(w, p, k, side, w->mk);
+    dk0 = form_d(w, p, k, side);
+    /* After a drop along the ray, m_k is independent of W in exact arithmetic: accept any pivot above
+     * rounding (1e-14) rather than zero_tol. */
+    while (!((dk = ldl_probe(w, dropped ? 1e-14 : st->zero_tol)) > 0.0)) {
+        const int nWc = w->hdr->nW;
+        double *pdir = w->tmp, amin;
+        int jblock;
+        ray_direction(w, pdir);
+        status = ray_block(w, p, st, k, side, dropped, pdir, &amin, &jblock);
+        if (status != WBC_QP_OPTIMAL) {
+            return status;
+        }
+        if (jblock < 0) {
+            w->inW[k] = 2u;
+            ++w->nskip;
+            return WBC_QP_OPTIMAL;
+        }
+        for (i = 0; i < nWc; ++i) {
+            w->lam[i] -= amin * pdir[i];
+        }
+        w->lam[jblock] = 0.0;
+        lamk += amin;
+        ldl_remove(w, jblock);
+        dropped = 1;
+        status = count_iteration(iter, max_iter);
+        if (status != WBC_QP_OPTIMAL) {
+            return status;
+        }
+    }
+    ldl_append(w, k, side, dk, dk0, lamk);
+    return WBC_QP_OPTIMAL;
+}
+
+/* The guarantee of wbc_qp.h for active and dependent rows: skipped and active rows hold. */
+static int active_rows_hold(const qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st)
+{
+    const double dep_tol = WBC_QP_DEPENDENT_TOL_FACTOR * st->primal_tol;
+    return !((w->nskip > 0 && !skipped_hold(w, p, dep_tol)) || !(w_residual(w, p, NULL) <= dep_tol));
+}
+
+/* The main loop from the current W: each pass either drops one row (lam* infeasible) or adds one
+ * violated row. *fail the class of a failure. */
+static int iterate(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, int max_iter,
+                   int *iter, qp_fail *fail)
+{
+    int npolish = 0;
+    *fail = FAIL_ITERATE;
+    for (;;) {
+        const int nW = w->hdr->nW;
+        double amin;
+        int have_u, k, side = 0, i, status;
+        const int jblock = dual_step(w, p, st, &amin, &have_u);
+        if (jblock >= 0) { /* partial step towards lam*, drop the blocking row */
+            status = count_iteration(iter, max_iter);
+            if (status != WBC_QP_OPTIMAL) {
+                return status;
+            }
+            for (i = 0; i < nW; ++i) {
+                w->lam[i] += amin * (w->lams[i] - w->lam[i]);
+            }
+            ldl_remove(w, jblock);
+            continue;
+        }
+        /* lam* is dual feasible: take it and look for a violated row */
+        for (i = 0; i < nW; ++i) {
+            const double li = w->lams[i];
+            w->lam[i] = (li < 0.0 && !is_equality(p, w->Widx[i])) ? 0.0 : li;
+        }
+        if (!form_x(w, have_u)) {
+            *fail = FAIL_RESET;
+            return WBC_QP_NUMERICAL_ERROR;
+        }
+        k = most_violated(w, p, st->primal_tol, &side);
+        if (k == -1 && npolish < 2 && polish(w, p, st->primal_tol)) {
+            ++npolish;
+            k = most_violated(w, p, st->primal_tol, &side);
+        }
+        if (k == -2) {
+            *fail = FAIL_RESET;
+            return WBC_QP_NONFINITE_INPUT;
+        }
+        if (k < 0) { /* optimal, unless a skipped or an active row does not hold */
+            return active_rows_hold(w, p, st) ? WBC_QP_OPTIMAL : WBC_QP_NUMERICAL_ERROR;
+        }
+        status = count_iteration(iter, max_iter);
+        if (status == WBC_QP_OPTIMAL) {
+            status = add_row(w, p, st, k, side, iter, max_iter);
+        }
+        if (status != WBC_QP_OPTIMAL) {
+            return status;
+        }
+    }
+}
+
+/* Success: x, lambda, the result, and the working set persisted for the next warm start. */
+static int finalize(qp_ws *w, const wbc_qp_problem *p, double *x, double *lambda, int iter,
+                    wbc_qp_result *res, int want_objective)
+{
+    const int n = w->n, m = w->m;
+    int i;
+    if (!all_finite(w->xi, (size_t)n) || !all_finite(w->lam, (size_t)w->hdr->nW)) {
+        return WBC_QP_NUMERICAL_ERROR;
+    }
+    memcpy(x, w->xi, sizeof(double) * (size_t)n);
+    if (lambda != NULL) {
+        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
+        for (i = 0; i < w->hdr->nW; ++i) {
+            lambda[w->Widx[i]] = (double)w->Wside[i] * w->lam[i];
+        }
+    }
+    w->hdr->magic = WBC_QP_MAGIC;
+    res->iterations = iter;
+    res->n_active = w->hdr->nW;
+    if (want_objective) {
+        res->objective = objective(p->H, p->g, x, n);
+    }
+    return WBC_QP_OPTIMAL;
+}
+
+/* The outputs of a failed solve of class fail (w mapped for FAIL_ITERATE). */
+static void fail_outputs(qp_fail fail, const qp_ws *w, const wbc_qp_problem *p, double *x,
+                         double *lambda, void *work, size_t work_size)
+{
+    if (fail == FAIL_EARLY) {
+        return;
+    }
+    if (fail == FAIL_ITERATE && all_finite(w->xi, (size_t)p->n)) {
+        memcpy(x, w->xi, sizeof(double) * (size_t)p->n);
+    } else {
+        memset(x, 0, sizeof(double) * (size_t)p->n);
+    }
+    if (lambda != NULL) {
+        memset(lambda, 0, sizeof(double) * (size_t)(p->m + p->n));
+    }
+    if (fail != FAIL_ZERO) {
+        wbc_qp_reset(work, work_size);
+    }
+}
+
 static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *settings, double *x,
                       double *lambda, void *work, size_t work_size, wbc_qp_result *result)
 {
     wbc_qp_settings st;
     wbc_qp_result res;
     qp_ws w;
-    int status, n, m, i, max_iter, iter = 0, npolish = 0;
-
+    qp_fail fail;
+    int status, iter = 0;
     res.status = WBC_QP_OPTIMAL;
     res.iterations = 0;
     res.n_active = 0;
@@ -1162,259 +1475,25 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
     } else {
         wbc_qp_default_settings(&st);
     }
-
-    /* Sizes, pointers, buffer. */
-    if (problem == NULL || x == NULL) {
-        status = WBC_QP_NULL_INPUT;
-        goto fail_early;
+    status = solve_check(problem, &st, x, work, work_size, &fail);
+    if (status == WBC_QP_OPTIMAL) {
+        ws_map(&w, work, problem->n, problem->m);
+        status = solve_factor(&w, problem);
     }
-    n = problem->n;
-    m = problem->m;
-    if (!sizes_ok(n, m)) {
-        status = WBC_QP_INVALID_SIZE;
-        goto fail_early;
+    if (status == WBC_QP_OPTIMAL) {
+        const int max_iter = st.max_iter > 0 ? st.max_iter : 4 * (problem->n + problem->m) + 50;
+        res.warm_started = warm_restore(&w, problem, &st);
+        status = iterate(&w, problem, &st, max_iter, &iter, &fail);
+        if (status != WBC_QP_OPTIMAL) {
+            res.iterations = fail == FAIL_ITERATE ? iter : 0;
+        } else {
+            fail = FAIL_RESET;
+            status = finalize(&w, problem, x, lambda, iter, &res, result != NULL);
+        }
     }
-    if (work == NULL) {
-        status = WBC_QP_NULL_INPUT;
-        goto fail_zero;
-    }
-    if (work_size < wbc_qp_work_size(n, m)) {
-        status = WBC_QP_WORK_TOO_SMALL;
-        goto fail_zero;
-    }
-    if (!(st.max_iter >= 0) || !(st.primal_tol > 0.0 && st.primal_tol < 1.0) ||
-        !(st.dual_tol >= 0.0 && st.dual_tol < 1.0) || !(st.zero_tol > 0.0 && st.zero_tol < 1.0)) {
-        status = WBC_QP_INVALID_SETTINGS;
-        goto fail_reset;
-    }
-    max_iter = st.max_iter > 0 ? st.max_iter : 4 * (n + m) + 50;
-    ws_map(&w, work, n, m);
-
-    /* Data checks and factorization. */
-    status = check_problem(problem);
     if (status != WBC_QP_OPTIMAL) {
-        goto fail_reset;
+        fail_outputs(fail, &w, problem, x, lambda, work, work_size);
     }
-    status = cholesky(&w, problem->H);
-    if (status != WBC_QP_OPTIMAL) {
-        goto fail_reset;
-    }
-    memcpy(w.v, problem->g, sizeof(double) * (size_t)n);
-    fwd_subst(&w, w.v, 0);
-    if (!all_finite(w.v, (size_t)n)) {
-        status = WBC_QP_NUMERICAL_ERROR;
-        goto fail_reset;
-    }
-
-    /* Working set: warm (validated) or empty. */
-    memset(w.inW, 0, (size_t)(m + n));
-    w.nskip = 0;
-    if (st.warm_start && w.hdr->magic == WBC_QP_MAGIC && w.hdr->n == n && w.hdr->m == m) {
-        res.warm_started = warm_rebuild(&w, problem, &st);
-    } else {
-        w.hdr->nW = 0;
-    }
-    w.hdr->magic = 0u; /* invalid until this solve succeeds */
-    w.hdr->n = n;
-    w.hdr->m = m;
-
-    /* Main loop: each pass either drops one row (lam* infeasible) or adds one row. */
-    for (;;) {
-        const int nW = w.hdr->nW;
-        double amin = INFINITY;
-        int jblock = -1, k, side = 0, have_u;
-
-        for (i = 0; i < nW; ++i) {
-            w.lams[i] = -w.dW[i];
-        }
-        ldl_solve(&w, w.lams, w.lams);
-        have_u = lam_refine(&w, problem, st.primal_tol);
-        for (i = 0; i < nW; ++i) {
-            if (w.lams[i] < -st.dual_tol && !is_equality(problem, w.Widx[i])) {
-                const double a = w.lam[i] / (w.lam[i] - w.lams[i]);
-                if (a < amin) {
-                    amin = a;
-                    jblock = i;
-                }
-            }
-        }
-        if (jblock >= 0) {
-            /* Partial step towards lam*, drop the blocking row. */
-            if (iter >= max_iter) {
-                status = WBC_QP_ITERATION_LIMIT;
-                goto fail_iterate;
-            }
-            ++iter;
-            for (i = 0; i < nW; ++i) {
-                w.lam[i] += amin * (w.lams[i] - w.lam[i]);
-            }
-            ldl_remove(&w, jblock);
-            continue;
-        }
-
-        /* lam* is dual feasible: take it and look for a violated row. */
-        for (i = 0; i < nW; ++i) {
-            const double li = w.lams[i];
-            w.lam[i] = (li < 0.0 && !is_equality(problem, w.Widx[i])) ? 0.0 : li;
-        }
-        if (!form_x(&w, have_u)) {
-            status = WBC_QP_NUMERICAL_ERROR;
-            goto fail_reset;
-        }
-        k = most_violated(&w, problem, st.primal_tol, &side);
-        if (k == -1 && npolish < 2 && polish(&w, problem, st.primal_tol)) {
-            ++npolish;
-            k = most_violated(&w, problem, st.primal_tol, &side);
-        }
-        if (k == -2) {
-            status = WBC_QP_NONFINITE_INPUT;
-            goto fail_reset;
-        }
-        if (k < 0) {
-            /* the guarantee of wbc_qp.h for active and dependent rows */
-            const double dep_tol = WBC_QP_DEPENDENT_TOL_FACTOR * st.primal_tol;
-            if ((w.nskip > 0 && !skipped_hold(&w, problem, dep_tol)) ||
-                !(w_residual(&w, problem, NULL) <= dep_tol)) {
-                status = WBC_QP_NUMERICAL_ERROR; /* a skipped or an active row does not hold */
-                goto fail_iterate;
-            }
-            break; /* optimal */
-        }
-        if (iter >= max_iter) {
-            status = WBC_QP_ITERATION_LIMIT;
-            goto fail_iterate;
-        }
-        ++iter;
-
-        /* Add row k; while it is dependent on W, move along the dual ray and drop a row. */
-        form_m(&w, problem, k, side, w.mk);
-        {
-            const double dk0 = form_d(&w, problem, k, side);
-            double lamk = 0.0, dk;
-            int skipped = 0, dropped = 0;
-            /* After a drop along the ray, m_k is independent of W in exact arithmetic: accept
-             * any pivot above rounding (1e-14) rather than zero_tol. */
-            while (!((dk = ldl_probe(&w, dropped ? 1e-14 : st.zero_tol)) > 0.0)) {
-                const int nWc = w.hdr->nW;
-                double *pdir = w.tmp;
-                int r;
-                /* p_W = -L_G^-T l_k (lk holds D^-1 L^-1 M_W m_k) */
-                for (i = 0; i < nWc; ++i) {
-                    pdir[i] = w.lk[i];
-                }
-                for (i = nWc - 1; i >= 0; --i) {
-                    const double *Li = w.LG + (size_t)i * (size_t)n;
-                    for (r = 0; r < i; ++r) {
-                        pdir[r] -= Li[r] * pdir[i];
-                    }
-                }
-                ray_refine(&w, pdir);
-                {
-                    /* m_k = M_W'c: every x with W active has s a_k'x = sum c_i btilde_i =
-                     * btilde_k + gap, so the violation of row k there is gap (Farkas when no
-                     * multiplier blocks). gap at rounding level: row k is degenerate (satisfied
-                     * whenever W is active); skip it until W loses a row. */
-                    double gap = -btilde(problem, k, side), scale = fabs(gap);
-                    for (i = 0; i < nWc; ++i) {
-                        const double t = pdir[i] * btilde(problem, w.Widx[i], w.Wside[i]);
-                        gap += t;
-                        scale += fabs(t);
-                    }
-                    if (!(fabs(gap) < INFINITY) || !(scale < INFINITY)) {
-                        status = WBC_QP_NUMERICAL_ERROR;
-                        goto fail_iterate;
-                    }
-                    /* coefficients below RAY_NOISE max|c| are rounding noise: they cannot block */
-                    double cmax = 0.0;
-                    for (i = 0; i < nWc; ++i) {
-                        cmax = fabs(pdir[i]) > cmax ? fabs(pdir[i]) : cmax;
-                    }
-                    cmax *= RAY_NOISE;
-                    amin = INFINITY;
-                    jblock = -1;
-                    for (i = 0; i < nWc; ++i) {
-                        if (pdir[i] > cmax && !is_equality(problem, w.Widx[i])) {
-                            const double a = w.lam[i] / pdir[i];
-                            if (a < amin) {
-                                amin = a;
-                                jblock = i;
-                            }
-                        }
-                    }
-                    if (jblock < 0 && gap > st.primal_tol * (1.0 + scale)) {
-                        status = WBC_QP_INFEASIBLE;
-                        goto fail_iterate;
-                    }
-                    if (jblock < 0 || (!dropped && fabs(gap) <= st.primal_tol * (1.0 + scale))) {
-                        w.inW[k] = 2u;
-                        ++w.nskip;
-                        skipped = 1;
-                        break;
-                    }
-                }
-                for (i = 0; i < nWc; ++i) {
-                    w.lam[i] -= amin * pdir[i];
-                }
-                w.lam[jblock] = 0.0;
-                lamk += amin;
-                ldl_remove(&w, jblock);
-                dropped = 1;
-                if (iter >= max_iter) {
-                    status = WBC_QP_ITERATION_LIMIT;
-                    goto fail_iterate;
-                }
-                ++iter;
-            }
-            if (!skipped) {
-                ldl_append(&w, k, side, dk, dk0, lamk);
-            }
-        }
-    }
-
-    /* Success: outputs, persist the working set. */
-    if (!all_finite(w.xi, (size_t)n) || !all_finite(w.lam, (size_t)w.hdr->nW)) {
-        status = WBC_QP_NUMERICAL_ERROR;
-        goto fail_reset;
-    }
-    memcpy(x, w.xi, sizeof(double) * (size_t)n);
-    if (lambda != NULL) {
-        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
-        for (i = 0; i < w.hdr->nW; ++i) {
-            lambda[w.Widx[i]] = (double)w.Wside[i] * w.lam[i];
-        }
-    }
-    w.hdr->magic = WBC_QP_MAGIC;
-    res.status = WBC_QP_OPTIMAL;
-    res.iterations = iter;
-    res.n_active = w.hdr->nW;
-    if (result != NULL) {
-        res.objective = objective(problem->H, problem->g, x, n);
-        *result = res;
-    }
-    return WBC_QP_OPTIMAL;
-
-fail_iterate:
-    /* Last iterate if finite, else zeros. */
-    if (all_finite(w.xi, (size_t)n)) {
-        memcpy(x, w.xi, sizeof(double) * (size_t)n);
-    } else {
-        memset(x, 0, sizeof(double) * (size_t)n);
-    }
-    if (lambda != NULL) {
-        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
-    }
-    res.iterations = iter;
-    wbc_qp_reset(work, work_size);
-    goto fail_out;
-fail_reset:
-    wbc_qp_reset(work, work_size);
-fail_zero:
-    memset(x, 0, sizeof(double) * (size_t)n);
-    if (lambda != NULL) {
-        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
-    }
-fail_early:
-fail_out:
     res.status = status;
     if (result != NULL) {
         *result = res;
