@@ -403,6 +403,9 @@ def render_header() -> str:
     gains = [f"    X({f.name}, {f.count or 1})" for f in CONFIG.fields if f.gain]
     out += ["/* X-macro over the gains of wbc_config: X(name, number of values). */",
             "#define WBC_CONFIG_GAINS(X) \\"] + [g + " \\" for g in gains[:-1]] + [gains[-1], ""]
+    outs = [f"    X({k.name})" for k in KERNEL_OUTPUTS]
+    out += ["/* X-macro over the outputs of NAME_wbc_kernels in their order: X(name). */",
+            "#define WBC_KERNEL_OUTPUT_LIST(X) \\"] + [o + " \\" for o in outs[:-1]] + [outs[-1], ""]
     out += ["#ifdef __cplusplus", "}", "#endif", "", "#endif /* WBC_ABI_H */"]
     return "\n".join(out) + "\n"
 

@@ -20,17 +20,15 @@ import shutil
 import sys
 
 import casadi as ca
-import jinja2
-
 from . import __version__
 from .errors import WbcgenError
 from .kernels import BUILTIN_FUNCTIONS, FRAME_QUANTITIES, build_kernels
 from .large_model import large_functions
 from .model import RobotModel, load_urdf
 from .names import c_identifier, frame_identifiers, unique_identifiers
+from .render import render_folder
 from .spec import RobotSpec, check_against_model
 
-TEMPLATES = os.path.join(os.path.dirname(__file__), "templates")
 _FUNC_DEF = re.compile(r"^(?:static |CASADI_SYMBOL_EXPORT )[\w \*]*?\b\w+\(([^()]*)\) ?\{$")
 
 
@@ -118,20 +116,17 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
     if spec is not None and spec.contacts:
         from .contacts import build_contact_kernel
         kernels.append(build_contact_kernel(model, name, spec))
-    tick_ctx = None
+    tick_kernel, motion_rows, control = None, None, None
     if spec is not None and spec.raw.get("tasks"):
         from .spec import load_control
-        from .tick_config import config_context
         from .tick_kernels import build_tick_kernel
         control = load_control(spec)
-        kernels.append(build_tick_kernel(model, name, spec, control))
-        tick_kernel = kernels[-1]
-        tick_ctx = config_context(model, spec, control)
-        tick_ctx["motion"] = None
+        tick_kernel = build_tick_kernel(model, name, spec, control)
+        kernels.append(tick_kernel)
         if any(c.type == "wheel" for c in spec.contacts):
             from .motion import build_motion_kernel, row_counts
             kernels.append(build_motion_kernel(model, name, spec, control))
-            tick_ctx["motion"] = row_counts(model, spec)
+            motion_rows = row_counts(model, spec)
 
     fn_names = [k.function.name() for k in kernels]
     twice = sorted({f for f in fn_names if fn_names.count(f) > 1})
@@ -173,6 +168,8 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
         "joints": [b.name for b in model.joints],
         "joint_types": [b.jtype for b in model.joints],
         "joint_ids": [joint_ids[b.name] for b in model.joints],
+        "joint_idx_q": [b.idx_q for b in model.joints],
+        "joint_idx_v": [b.idx_v for b in model.joints],
         "frames": frame_ids,
         "functions": [k.function.name() for k in kernels],
         "signatures": signatures,
@@ -183,29 +180,16 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
         "generator": {"wbcgen": __version__, "casadi": ca.__version__},
         "spec": _spec_summary(spec),
         "optimization": large_functions(signatures, src),
+        "controller": None,
     }
+    if tick_kernel is not None:
+        from .tick_config import controller_manifest
+        manifest["controller"] = controller_manifest(model, spec, control, tick_kernel.function, motion_rows)
     with open(os.path.join(out_dir, "manifest.json"), "w") as fh:
         json.dump(manifest, fh, indent=1, sort_keys=True)
         fh.write("\n")
 
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
-                             keep_trailing_newline=True)
-    ctx = dict(name=name, NAME=name.upper(), guard=f"WBCGEN_{name.upper()}_H", nq=model.nq, nv=model.nv,
-               version=__version__, casadi_version=ca.__version__,
-               joints=[dict(ident=joint_ids[b.name], idx_q=b.idx_q, idx_v=b.idx_v) for b in model.joints],
-               functions=[dict(name=k.function.name(), doc=k.doc,
-                               inputs=[f"{n}[{r}]" for n, r, _ in signatures[k.function.name()]["inputs"]],
-                               outputs=[f"{n}[{r}x{c}]" for n, r, c in signatures[k.function.name()]["outputs"]])
-                          for k in kernels], has_tick=tick_ctx is not None, ctx=tick_ctx,
-               optimization=manifest["optimization"])
-    templates = [("header.h.j2", f"{name}.h"), ("Makefile.j2", "Makefile"), ("CMakeLists.txt.j2", "CMakeLists.txt")]
-    if tick_ctx is not None:
-        f = tick_kernel.function
-        ctx["out_sizes"] = [str(f.numel_out(i)) for i in range(f.n_out())]
-        templates += [("wbc_step.c.j2", f"{name}_wbc_step.c"), ("wbc.h.j2", f"{name}_wbc.h")]
-    for template, target in templates:
-        with open(os.path.join(out_dir, target), "w") as fh:
-            fh.write(env.get_template(template).render(**ctx))
+    render_folder(out_dir)
     check_unique_symbols(out_dir, urdf)
     progress(f"[wbcgen] wrote {len(kernels)} functions to {out_dir}")
     return manifest

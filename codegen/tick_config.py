@@ -1,9 +1,16 @@
-"""The per-robot control entry point: ``NAME_wbc_step.c`` / ``NAME_wbc.h`` (issue 4).
+"""The controller section of manifest.json: every number the generated control entry point
+(``NAME_wbc_step.c``) and the ctypes loader need, from the model and robot.toml.
 
-It holds the robot's constant controller data as a ``const wbc_config`` (runtime_c/include/wbc_tick.h)
-built from the model and robot.toml, and ``NAME_wbc_step()``: the generated kernel
-``NAME_wbc_kernels(q, v)`` followed by ``wbc_tick_from_kernels()``. All memory is the caller's:
-``NAME_wbc_work_size()`` bytes.
+``controller_manifest(model, spec, control, tick_function, motion_rows)`` returns plain JSON data:
+
+    config          one value per field of wbc_config (codegen/abi.py CONFIG), the default gains
+    profiles        [{name, gains}] of robot.toml [gain_profiles.*], one more wbc_config each
+    actuated_joints the joints of tau, in order (their C identifiers in actuated_ids)
+    wheel_joints, contacts, tasks (sorted by level, as the tick runs them), frame_tasks (kernel frame order)
+    kernel_outputs  [name, number of values] of NAME_wbc_kernels, in the ABI order
+    motion          the row counts of NAME_motion, or null
+
+Infinite limits (continuous joints) are the strings "inf" / "-inf" (JSON has no infinity).
 """
 from __future__ import annotations
 
@@ -11,53 +18,73 @@ import math
 
 import numpy as np
 
+from . import abi
 from . import dynamics as dyn
 from .model import RobotModel
 from .names import unique_identifiers
 
 
-def _c_double(x: float) -> str:
+def json_number(x: float):
+    """A float for JSON: "inf" / "-inf" for the infinities."""
+    x = float(x)
     if math.isinf(x):
-        return "INFINITY" if x > 0 else "-INFINITY"
-    return repr(float(x))
+        return "inf" if x > 0 else "-inf"
+    return x
 
 
-def config_context(model: RobotModel, spec, control) -> dict:
-    """Numbers of the wbc_config, in the order of the reference (sim_harness/oracle.py)."""
-    joints = [b for b in model.joints]
-    coupled = {c.joint for c in spec.couplings}
-    actuated = [b for b in joints if b.name not in coupled]
-    by_name = {b.name: b for b in joints}
-    wheel_v = [by_name[c.wheel_joint].idx_v for c in spec.contacts if c.type == "wheel"]
-    tasks = sorted(control.tasks, key=lambda t: t.level)
-    frame_tasks = [t for t in control.tasks if t.type == "frame"]
-    task_frame = [frame_tasks.index(t) if t.type == "frame" else -1 for t in tasks]
-    q_stand_tbl = spec.raw.get("nominal", {}).get("q_stand", {})
-    q = np.r_[np.zeros(6), 1.0, [float(q_stand_tbl.get(b.name, 0.0)) for b in joints]]
+def gain_values(gains: dict) -> dict:
+    """robot.toml gains (numpy arrays) → JSON: a number for a scalar gain, a list otherwise."""
+    sizes = abi.gain_sizes()
+    return {k: (float(np.asarray(gains[k]).ravel()[0]) if sizes[k] == 1 else [float(x) for x in gains[k]])
+            for k in sizes}
+
+
+def nominal_wheel_rel(model: RobotModel, spec) -> list[float]:
+    """(3 nc) the contact frames' origins at q_stand, world frame with the base at the origin (3.8)."""
+    q = np.r_[np.zeros(6), 1.0, [float(spec.q_stand.get(b.name, 0.0)) for b in model.joints]]
     oMi = dyn.world_placements(model, list(q))
     rel = []
     for c in spec.contacts:
-        p = dyn.frame_placement_world(model, oMi, model.frame(c.frame))[1]
-        rel += [float(x) for x in p]
-    lower = [b.lower if b.jtype != "continuous" else -math.inf for b in actuated]
-    upper = [b.upper if b.jtype != "continuous" else math.inf for b in actuated]
-    g = control.gains
-    joint_ids = unique_identifiers([b.name for b in joints])  # the header's identifiers, never raw names
-    vec = lambda xs: ", ".join(_c_double(x) for x in xs)  # noqa: E731
-    return dict(
-        nv=model.nv, na=len(actuated), nc=len(spec.contacts), nw=len(wheel_v), nf=len(frame_tasks),
+        rel += [float(x) for x in dyn.frame_placement_world(model, oMi, model.frame(c.frame))[1]]
+    return rel
+
+
+def controller_manifest(model: RobotModel, spec, control, tick_function, motion_rows) -> dict:
+    joints = list(model.joints)
+    coupled = {c.joint for c in spec.couplings}
+    actuated = [b for b in joints if b.name not in coupled]
+    by_name = {b.name: b for b in joints}
+    wheels = [c.wheel_joint for c in spec.contacts if c.type == "wheel"]
+    tasks = sorted(control.tasks, key=lambda t: t.level)
+    frame_tasks = [t for t in control.tasks if t.type == "frame"]
+    types = abi.TASK_TYPE.keys()
+    config = dict(
+        nv=model.nv, na=len(actuated), nc=len(spec.contacts), nw=len(wheels), nf=len(frame_tasks),
         ntask=len(tasks),
-        act_v=", ".join(str(b.idx_v) for b in actuated), wheel_v=", ".join(str(i) for i in wheel_v) or "0",
-        task_type=", ".join(str({"centroidal": 0, "wheels": 1, "frame": 2}[t.type]) for t in tasks),
-        task_level=", ".join(str(t.level) for t in tasks), task_weight=vec([t.weight for t in tasks]),
-        task_frame=", ".join(str(i) for i in task_frame),
-        q_lower=vec(lower), q_upper=vec(upper), v_max=vec([b.velocity for b in actuated]),
-        tau_max=vec([b.effort for b in actuated]), wheel_rel_nominal=vec(rel) or "0.0",
-        period=_c_double(control.period), regularization=_c_double(control.regularization),
-        damping=_c_double(control.damping), friction=_c_double(control.friction),
-        base_pos_min=vec(control.base_pos_min), base_pos_max=vec(control.base_pos_max),
-        base_rpy_min=vec(control.base_rpy_min), base_rpy_max=vec(control.base_rpy_max),
-        gains={k: vec(v) for k, v in g.items()}, scalar_gains={k: _c_double(v[0]) for k, v in g.items()},
-        profiles=[dict(name=p, gains={k: vec(v) for k, v in pg.items()},
-                       scalar_gains={k: _c_double(v[0]) for k, v in pg.items()}) for p, pg in control.profiles],
-        actuated_ids=[joint_ids[b.name] for b in actuated])
+        act_v=[b.idx_v for b in actuated], wheel_v=[by_name[w].idx_v for w in wheels],
+        task_type=[types[t.type] for t in tasks], task_level=[t.level for t in tasks],
+        task_weight=[float(t.weight) for t in tasks],
+        task_frame=[frame_tasks.index(t) if t.type == "frame" else -1 for t in tasks],
+        q_lower=[json_number(b.lower if b.jtype != "continuous" else -math.inf) for b in actuated],
+        q_upper=[json_number(b.upper if b.jtype != "continuous" else math.inf) for b in actuated],
+        v_max=[float(b.velocity) for b in actuated], tau_max=[float(b.effort) for b in actuated],
+        wheel_rel_nominal=nominal_wheel_rel(model, spec),
+        period=float(control.period), regularization=float(control.regularization),
+        damping=float(control.damping), friction=float(control.friction),
+        base_pos_min=[float(x) for x in control.base_pos_min], base_pos_max=[float(x) for x in control.base_pos_max],
+        base_rpy_min=[float(x) for x in control.base_rpy_min], base_rpy_max=[float(x) for x in control.base_rpy_max],
+        **gain_values(control.gains))
+    missing = [f.name for f in abi.CONFIG.fields if f.name not in config]
+    assert not missing, f"wbc_config fields without a value: {missing}"
+    joint_ids = unique_identifiers([b.name for b in joints])  # the header's identifiers, never raw names
+    f = tick_function
+    return dict(
+        config=config,
+        profiles=[dict(name=p, gains=gain_values(g)) for p, g in control.profiles],
+        actuated_joints=[b.name for b in actuated], actuated_ids=[joint_ids[b.name] for b in actuated],
+        wheel_joints=wheels, contacts=[c.name for c in spec.contacts],
+        tasks=[dict(name=t.name, type=t.type, level=t.level, weight=float(t.weight),
+                    frame=t.frame if t.type == "frame" else None) for t in tasks],
+        frame_tasks=[t.name for t in frame_tasks],
+        kernel_outputs=[[f.name_out(i), int(f.numel_out(i))] for i in range(f.n_out())],
+        motion=motion_rows)

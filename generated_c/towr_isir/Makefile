@@ -49,13 +49,14 @@ build/libtowr_isir.a: $(OBJS)
 RUNTIME ?= ../../runtime_c
 RT_SRCS := $(sort $(wildcard $(RUNTIME)/src/*.c))
 RT_OBJS := $(patsubst $(RUNTIME)/src/%.c,build/obj/rt_%.o,$(RT_SRCS))
+RT_HDRS := $(wildcard $(RUNTIME)/include/*.h $(RUNTIME)/src/*.h)
 wbc: build/libtowr_isir_wbc.so build/libtowr_isir_wbc.a
 
-build/obj/rt_%.o: $(RUNTIME)/src/%.c | build/obj
+build/obj/rt_%.o: $(RUNTIME)/src/%.c $(RT_HDRS) | build/obj
 	@echo "  CC  $<"
 	@$(CC) $(OPT) $(CFLAGS) $(EXTRA_CFLAGS) -fPIC -I$(RUNTIME)/include -c $< -o $@
 
-build/obj/towr_isir_wbc_step.o: towr_isir_wbc_step.c towr_isir_wbc.h | build/obj
+build/obj/towr_isir_wbc_step.o: towr_isir_wbc_step.c towr_isir_wbc.h $(RT_HDRS) | build/obj
 	@echo "  CC  $<"
 	@$(CC) $(OPT) $(CFLAGS) $(EXTRA_CFLAGS) -fPIC -I. -I$(RUNTIME)/include -c $< -o $@
 

@@ -261,6 +261,26 @@ typedef struct {
     X(level_z_kp, 1) \
     X(level_z_kd, 1)
 
+/* X-macro over the outputs of NAME_wbc_kernels in their order: X(name). */
+#define WBC_KERNEL_OUTPUT_LIST(X) \
+    X(M) \
+    X(h) \
+    X(Jc) \
+    X(Jc_dot_v) \
+    X(Rc) \
+    X(J_G) \
+    X(JG_dot_v) \
+    X(com) \
+    X(com_vel_k) \
+    X(R_b) \
+    X(p_b) \
+    X(wheel_rel) \
+    X(J_rel) \
+    X(frame_p) \
+    X(frame_R) \
+    X(frame_J) \
+    X(frame_Jdot_v)
+
 #ifdef __cplusplus
 }
 #endif
