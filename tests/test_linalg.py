@@ -2,8 +2,8 @@
 
 Every function is compared with numpy on random matrices (sizes 0..40, square and not), plus
 ill-conditioned SPD matrices, exactly singular / indefinite / NaN inputs (negative statuses,
-outputs untouched where documented), QR properties (Q orthogonal, Q [R; 0] = A, diag R >= 0,
-|diag R| = numpy's), pinv (A A+ = I for full row rank), and strict / cross compilation.
+outputs untouched where documented), LQ properties (the QR of A' by rows: Q orthogonal,
+Q [R; 0] = A', diag R >= 0, |diag R| = numpy's, the null-space rows Q_2'), pinv (A A+ = I for full row rank), and strict / cross compilation.
 """
 from __future__ import annotations
 
@@ -31,7 +31,6 @@ WORK_TOO_SMALL = -6
 ALIASED = -7
 INVALID_ARGUMENT = -8
 N, T = 0, 1
-LOWER, UPPER, AVERAGE = 0, 1, 2
 
 _dp = ctypes.POINTER(ctypes.c_double)
 _i, _d, _sz = ctypes.c_int, ctypes.c_double, ctypes.c_size_t
@@ -48,20 +47,12 @@ _SIGS = {
     "wbc_matvec_t": [_i, _i, _dp, _dp, _dp],
     "wbc_matvec_acc": [_i, _i, _dp, _dp, _dp],
     "wbc_matvec_t_acc": [_i, _i, _dp, _dp, _dp],
-    "wbc_symmetrize": [_i, _dp, _i],
     "wbc_chol": [_i, _dp],
     "wbc_chol_solve": [_i, _i, _dp, _dp],
     "wbc_chol_inverse": [_i, _dp, _dp],
     "wbc_trsm_ln": [_i, _i, _dp, _dp],
-    "wbc_trsm_lt": [_i, _i, _dp, _dp],
-    "wbc_trsm_rn": [_i, _i, _dp, _dp],
-    "wbc_trsm_rt": [_i, _i, _dp, _dp],
-    "wbc_qr": [_i, _i, _dp, _dp],
-    "wbc_qr_r": [_i, _i, _dp, _dp],
-    "wbc_qr_q": [_i, _i, _dp, _dp, _dp],
-    "wbc_qr_apply_qt": [_i, _i, _dp, _dp, _i, _dp],
-    "wbc_qr_apply_q": [_i, _i, _dp, _dp, _i, _dp],
-    "wbc_qr_apply_q_right": [_i, _i, _dp, _dp, _i, _dp],
+    "wbc_lq": [_i, _i, _dp, _dp],
+    "wbc_lq_null_rows": [_i, _i, _dp, _dp, _dp],
     "wbc_pinv": [_i, _i, _dp, _d, _dp, _dp, _sz],
     "wbc_damped_inv": [_i, _dp, _d, _dp],
     "wbc_spd_inverse_rev": [_i, _dp, _dp],
@@ -76,10 +67,6 @@ def lib():
         f = getattr(cdll, name)
         f.argtypes = args
         f.restype = ctypes.c_int
-    cdll.wbc_linalg_pinv_work.argtypes = [_i, _i]
-    cdll.wbc_linalg_pinv_work.restype = _sz
-    cdll.wbc_linalg_status_message.argtypes = [_i]
-    cdll.wbc_linalg_status_message.restype = ctypes.c_char_p
     return cdll
 
 
@@ -123,12 +110,6 @@ def rand_sizes(rng, count, lo=1, hi=40):
 
 
 # ---- basics --------------------------------------------------------------------------------
-
-def test_status_messages(lib):
-    for s in range(-8, 1):
-        assert lib.wbc_linalg_status_message(s).decode() not in ("", "unknown status")
-    assert lib.wbc_linalg_status_message(-99).decode() == "unknown status"
-
 
 def test_all_finite(lib):
     x = arr(np.arange(10.0))
@@ -228,23 +209,6 @@ def test_product_argument_checks(lib):
     assert lib.wbc_gemv(N, 3, 3, 1.0, P(a), P(x), 0.0, P(x)) == ALIASED
     assert lib.wbc_gemv(5, 3, 3, 1.0, P(a), P(x), 0.0, P(x)) == INVALID_ARGUMENT
     assert lib.wbc_matvec(3, 3, P(a), None, P(x)) == NULL_INPUT
-
-
-def test_symmetrize(lib):
-    rng = np.random.default_rng(4)
-    for n in (1, 2, 7, 40):
-        a0 = arr(rng.standard_normal((n, n)))
-        a = a0.copy()
-        assert lib.wbc_symmetrize(n, P(a), LOWER) == OK
-        lo = np.tril(a0)
-        assert np.array_equal(a, lo + np.tril(a0, -1).T)
-        a = a0.copy()
-        assert lib.wbc_symmetrize(n, P(a), UPPER) == OK
-        assert np.array_equal(a, np.triu(a0) + np.triu(a0, 1).T)
-        a = a0.copy()
-        assert lib.wbc_symmetrize(n, P(a), AVERAGE) == OK
-        assert np.allclose(a, 0.5 * (a0 + a0.T), rtol=0, atol=1e-15) and np.array_equal(a, a.T)
-    assert lib.wbc_symmetrize(3, P(a), 3) == INVALID_ARGUMENT
 
 
 # ---- Cholesky ------------------------------------------------------------------------------
@@ -413,72 +377,52 @@ def test_trsm(lib):
         Lg = arr(L + np.triu(np.full((n, n), np.nan), 1))  # upper triangle must not be read
         L = arr(L)
         b = arr(rng.standard_normal((n, k)))
-        br = arr(rng.standard_normal((k, n)))
-        for fn, rhs, ref in (
-            (lib.wbc_trsm_ln, b, np.linalg.solve(L, b)),
-            (lib.wbc_trsm_lt, b, np.linalg.solve(L.T, b)),
-            (lib.wbc_trsm_rn, br, np.linalg.solve(L.T, br.T).T),
-            (lib.wbc_trsm_rt, br, np.linalg.solve(L, br.T).T),
-        ):
-            x = rhs.copy()
-            assert fn(n, k, P(Lg), P(x)) == OK
-            assert rel(x, ref) < 1e-15 * n * np.linalg.cond(L), fn.__name__
-            res = {"wbc_trsm_ln": lambda: L @ x, "wbc_trsm_lt": lambda: L.T @ x,
-                   "wbc_trsm_rn": lambda: x @ L, "wbc_trsm_rt": lambda: x @ L.T}[fn.__name__]()
-            assert rel(res, rhs) < 1e-12 * max(1.0, np.max(np.abs(x)))
+        x = b.copy()
+        assert lib.wbc_trsm_ln(n, k, P(Lg), P(x)) == OK
+        assert rel(x, np.linalg.solve(L, b)) < 1e-15 * n * np.linalg.cond(L)
+        assert rel(L @ x, b) < 1e-12 * max(1.0, np.max(np.abs(x)))
     L = arr(np.eye(3))
     b = arr(np.ones((3, 3)))
     for bad in (0.0, np.nan, np.inf):
         L[1, 1] = bad
-        for fn in (lib.wbc_trsm_ln, lib.wbc_trsm_lt, lib.wbc_trsm_rn, lib.wbc_trsm_rt):
-            assert fn(3, 3, P(L), P(b)) == SINGULAR
+        assert lib.wbc_trsm_ln(3, 3, P(L), P(b)) == SINGULAR
+        assert lib.wbc_chol_solve(3, 3, P(L), P(b)) == SINGULAR
     assert np.all(b == 1.0)
     assert lib.wbc_trsm_ln(3, -2, P(L), P(b)) == INVALID_SIZE
     assert lib.wbc_trsm_ln(3, 0, P(L), None) == OK
 
 
-# ---- QR ------------------------------------------------------------------------------------
+# ---- LQ (the QR of A' by rows) ---------------------------------------------------------
 
 def _qr(lib, a):
+    """The QR of a (n x k) through wbc_lq of a' (k x n): compact form, tau, R = L', Q (n x n) built
+    from the documented reflectors, and the null-space rows Q_2' of wbc_lq_null_rows."""
     n, k = a.shape
-    f = arr(a)
+    f = arr(a.T)
     tau = np.full(k, np.nan)
-    assert lib.wbc_qr(n, k, P(f), P(tau)) == OK
-    r = np.full((k, k), np.nan)
-    assert lib.wbc_qr_r(n, k, P(f), P(r)) == OK
-    q = np.full((n, n), np.nan)
-    assert lib.wbc_qr_q(n, k, P(f), P(tau), P(q)) == OK
-    return f, tau, r, q
+    assert lib.wbc_lq(k, n, P(f), P(tau)) == OK
+    r = np.tril(f[:, :k]).T
+    q = np.eye(n)
+    for j in reversed(range(k)):  # Q = H_0 H_1 ... H_(k-1)
+        v = np.r_[np.zeros(j), 1.0, f[j, j + 1:]]
+        q = q - tau[j] * np.outer(v, v @ q)
+    p = np.full((n - k, n), np.nan)
+    assert lib.wbc_lq_null_rows(k, n, P(f), P(tau), P(p)) == OK
+    return f, tau, r, q, p
 
 
 def _check_qr(lib, a, rng, tag):
     n, k = a.shape
-    f, tau, r, q = _qr(lib, a)
+    f, tau, r, q, p = _qr(lib, a)
     scale = max(1.0, np.max(np.abs(a)))
-    assert np.all(np.tril(r, -1) == 0.0), tag
     assert np.all(np.diag(r) >= 0.0), tag
     assert np.max(np.abs(q.T @ q - np.eye(n))) < 1e-14 * (n + 4), tag
     rr = np.vstack([r, np.zeros((n - k, k))])
     assert np.max(np.abs(q @ rr - a)) < 1e-14 * (n + 4) * scale, tag
-    # apply Q', Q from the left and Q from the right match the explicit Q
-    m = int(rng.integers(1, 12))
-    b = arr(rng.standard_normal((n, m)))
-    x = b.copy()
-    assert lib.wbc_qr_apply_qt(n, k, P(f), P(tau), m, P(x)) == OK
-    assert rel(x, q.T @ b) < 1e-13, tag
-    x = b.copy()
-    assert lib.wbc_qr_apply_q(n, k, P(f), P(tau), m, P(x)) == OK
-    assert rel(x, q @ b) < 1e-13, tag
-    br = arr(rng.standard_normal((m, n)))
-    x = br.copy()
-    assert lib.wbc_qr_apply_q_right(n, k, P(f), P(tau), m, P(x)) == OK
-    assert rel(x, br @ q) < 1e-13, tag
-    # Q' A = [R; 0] through the compact form
-    x = arr(a)
-    assert lib.wbc_qr_apply_qt(n, k, P(f), P(tau), k, P(x)) == OK
-    assert np.max(np.abs(x - rr)) < 1e-14 * (n + 4) * scale, tag
+    # the null-space rows are Q_2' and annihilate a
+    assert np.max(np.abs(p - q[:, k:].T), initial=0.0) < 1e-14 * (n + 4), tag
+    assert np.max(np.abs(p @ a), initial=0.0) < 1e-14 * (n + 4) * scale, tag
     return r, q
-
 
 def test_qr_vs_numpy(lib):
     rng = np.random.default_rng(9)
@@ -527,26 +471,29 @@ def test_qr_special_columns(lib):
 
 
 def test_qr_argument_checks(lib):
-    a = arr(np.ones((3, 4)))
-    tau = np.zeros(4)
-    assert lib.wbc_qr(3, 4, P(a), P(tau)) == INVALID_SIZE  # n < k
-    assert lib.wbc_qr(4, 3, None, P(tau)) == NULL_INPUT
     a = arr(np.ones((4, 3)))
-    a[2, 1] = np.nan
+    tau = np.zeros(4)
+    assert lib.wbc_lq(4, 3, P(a), P(tau)) == INVALID_SIZE  # more rows than columns
+    assert lib.wbc_lq(3, 4, None, P(tau)) == NULL_INPUT
+    a = arr(np.ones((3, 4)))
+    a[1, 2] = np.nan
     keep = a.copy()
-    assert lib.wbc_qr(4, 3, P(a), P(tau)) == NONFINITE
+    assert lib.wbc_lq(3, 4, P(a), P(tau)) == NONFINITE
     assert np.array_equal(a, keep, equal_nan=True)
-    assert lib.wbc_qr(4, 0, None, None) == OK
+    assert lib.wbc_lq(0, 4, None, None) == OK
     q = np.zeros((4, 4))
-    assert lib.wbc_qr_q(4, 0, None, None, P(q)) == OK and np.array_equal(q, np.eye(4))
+    assert lib.wbc_lq_null_rows(0, 4, None, None, P(q)) == OK and np.array_equal(q, np.eye(4))
+    a = arr(np.ones((3, 4)))
+    assert lib.wbc_lq(3, 4, P(a), P(tau)) == OK
+    assert lib.wbc_lq_null_rows(3, 4, P(a), P(tau), P(a)) == ALIASED
+    assert lib.wbc_lq_null_rows(4, 3, P(a), P(tau), P(q)) == INVALID_SIZE
 
 
 # ---- pseudo-inverses -----------------------------------------------------------------------
 
 def _pinv(lib, a, lam, work=None):
     m, n = a.shape
-    w = lib.wbc_linalg_pinv_work(m, n)
-    assert w == m * m
+    w = m * m
     work = np.full(max(w, 1), np.nan) if work is None else work
     out = np.full((n, m), np.nan)
     st = lib.wbc_pinv(m, n, P(arr(a)), lam, P(out), P(work), work.size)
@@ -592,7 +539,6 @@ def test_pinv_rank_deficient_and_tall(lib):
     bad[1, 2] = np.inf
     assert _pinv(lib, bad, 0.1)[0] == NONFINITE
     assert _pinv(lib, a, float("nan"))[0] == NONFINITE
-    assert lib.wbc_linalg_pinv_work(-1, 3) == 0
 
 
 def test_damped_inv(lib):

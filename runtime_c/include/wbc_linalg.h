@@ -3,8 +3,8 @@
  *
  * All matrices are dense, row-major, contiguous double arrays; "A (m x n)" means m rows of n
  * entries, A_ij at A[i*n + j]. Sizes are meant for n up to ~64 (naive loops, no blocking).
- * The caller owns all memory; the only function needing scratch is wbc_pinv, whose size in
- * doubles is wbc_linalg_pinv_work(m, n). No malloc, no stdio, no global mutable state.
+ * The caller owns all memory; the only function needing scratch is wbc_pinv (m*m doubles for
+ * A (m x n)). No malloc, no stdio, no global mutable state.
  *
  * Every function that can fail returns an int status (wbc_linalg_status): 0 ok, < 0 failure.
  * Sizes may be 0 (an empty operation, returns 0); negative sizes or sizes above
@@ -12,7 +12,7 @@
  * returns WBC_LINALG_NULL_INPUT. Output arrays are never touched when a size / pointer /
  * argument check fails.
  *
- * Non-finite inputs: the factorizations (Cholesky, QR, pinv, damped inverse) check their
+ * Non-finite inputs: the factorizations (Cholesky, LQ, pinv, damped inverse) check their
  * input and return WBC_LINALG_NONFINITE_INPUT; the products and triangular solves are plain
  * arithmetic (a NaN in gives a NaN out) - check inputs once with wbc_all_finite().
  *
@@ -36,26 +36,18 @@ extern "C" {
 #define WBC_NOTRANS 0
 #define WBC_TRANS 1
 
-/* Triangle selectors of wbc_symmetrize. */
-#define WBC_LOWER 0   /* the lower triangle is the source: A_ij = A_ji for j > i */
-#define WBC_UPPER 1   /* the upper triangle is the source: A_ij = A_ji for j < i */
-#define WBC_AVERAGE 2 /* A = (A + A') / 2 */
-
 /* Status codes: 0 ok, < 0 failure. */
 typedef enum {
     WBC_LINALG_OK = 0,
-    WBC_LINALG_INVALID_SIZE = -1,            /* negative size, size > MAX_DIM, or n < k in QR */
+    WBC_LINALG_INVALID_SIZE = -1,            /* negative size, size > MAX_DIM, or n < k in LQ */
     WBC_LINALG_NULL_INPUT = -2,              /* required pointer is NULL */
     WBC_LINALG_NOT_POSITIVE_DEFINITE = -3,   /* Cholesky pivot <= 4 (n+1) eps a_jj (or <= 0) */
     WBC_LINALG_SINGULAR = -4,                /* triangular factor with a zero / non-finite diagonal */
     WBC_LINALG_NONFINITE_INPUT = -5,         /* NaN/inf in the input of a factorization */
     WBC_LINALG_WORK_TOO_SMALL = -6,          /* work_size below the required doubles */
     WBC_LINALG_ALIASED = -7,                 /* output pointer equals an input pointer */
-    WBC_LINALG_INVALID_ARGUMENT = -8         /* bad flag (trans, uplo) */
+    WBC_LINALG_INVALID_ARGUMENT = -8         /* bad transpose flag */
 } wbc_linalg_status;
-
-/* Human-readable message for a status code (never NULL). */
-const char *wbc_linalg_status_message(int status);
 
 /* 1 if all n entries of x are finite (no NaN, no inf), else 0. n <= 0 gives 1; NULL with
  * n > 0 gives 0. */
@@ -104,10 +96,6 @@ int wbc_matvec_acc(int m, int n, const double *A, const double *x, double *y);
 /* y (n) += A' x, A (m x n), x (m). */
 int wbc_matvec_t_acc(int m, int n, const double *A, const double *x, double *y);
 
-/* In place on A (n x n): copy one triangle onto the other (uplo = WBC_LOWER / WBC_UPPER is
- * the source), or average A and A' (WBC_AVERAGE). */
-int wbc_symmetrize(int n, double *A, int uplo);
-
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
 /*
@@ -145,52 +133,35 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv);
  */
 int wbc_spd_inverse_rev(int n, double *A, double *work);
 
-/* Triangular solves with L (n x n) lower (only the lower triangle is read), in place on B.
+/* Triangular solve with L (n x n) lower (only the lower triangle is read), in place on B.
  * WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or not finite. */
 int wbc_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n x k) */
-int wbc_trsm_lt(int n, int k, const double *L, double *B); /* L' X = B, B (n x k) */
-int wbc_trsm_rn(int n, int k, const double *L, double *B); /* X L  = B, B (k x n) */
-int wbc_trsm_rt(int n, int k, const double *L, double *B); /* X L' = B, B (k x n) */
 
-/* ---- Householder QR (thesis (2.64): J_c' = Q [R; 0]) -------------------------------- */
+/* ---- Householder LQ (thesis (2.64): J_c' = Q [R; 0], i.e. J_c = [R' 0] Q') -------------- */
 
 /*
- * A (n x k), n >= k: A = Q [R; 0] with Q = H_0 H_1 ... H_{k-1} (n x n) orthogonal,
- * H_j = I - tau_j v_j v_j', v_j = [0 (j); 1; A[j+1..n-1, j]], and R (k x k) upper triangular
- * with diag(R) >= 0 (the reflector maps x to +|x| e_1, Parlett's stable formula).
- * In place (compact form): on return the upper triangle of A's first k rows is R, the
- * entries below the diagonal are the v_j tails; tau (k) receives the tau_j.
+ * A (k x n), k <= n: A = [L 0] Q' with Q = H_0 H_1 ... H_{k-1} (n x n) orthogonal,
+ * H_j = I - tau_j v_j v_j', v_j = [0 (j); 1; A[j, j+1..n-1]], and L (k x k) lower triangular
+ * with diag(L) >= 0 (the reflector maps the row x to +|x| e_1, Parlett's stable formula): the QR
+ * of A' (A' = Q [L'; 0]) computed on the rows of A. In place (compact form): on return the lower
+ * triangle of A's first k columns is L, the entries right of the diagonal are the v_j tails;
+ * tau (k) receives the tau_j.
  * NaN/inf in A: WBC_LINALG_NONFINITE_INPUT (A untouched). n < k: WBC_LINALG_INVALID_SIZE.
  */
-int wbc_qr(int n, int k, double *A, double *tau);
+int wbc_lq(int k, int n, double *A, double *tau);
 
-/* R (k x k) = the upper triangle of the compact QR (n x k), zeros below the diagonal. */
-int wbc_qr_r(int n, int k, const double *QR, double *R);
-
-/* Q (n x n) explicit orthogonal factor from the compact QR (n x k) and tau (k). */
-int wbc_qr_q(int n, int k, const double *QR, const double *tau, double *Q);
-
-/* B (n x m) = Q' B in place, from the compact QR (n x k) and tau (k). */
-int wbc_qr_apply_qt(int n, int k, const double *QR, const double *tau, int m, double *B);
-
-/* B (n x m) = Q B in place, from the compact QR (n x k) and tau (k). */
-int wbc_qr_apply_q(int n, int k, const double *QR, const double *tau, int m, double *B);
-
-/* B (m x n) = B Q in place, from the compact QR (n x k) and tau (k). */
-int wbc_qr_apply_q_right(int n, int k, const double *QR, const double *tau, int m,
-                         double *B);
+/* P ((n - k) x n) = the last n - k columns of Q, transposed (orthonormal rows spanning the null
+ * space of A: P A' = 0), from the compact LQ (k x n) and tau (k). */
+int wbc_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P);
 
 /* ---- pseudo-inverses ----------------------------------------------------------------- */
-
-/* Doubles of work needed by wbc_pinv for A (m x n): m*m (0 for invalid sizes). */
-size_t wbc_linalg_pinv_work(int m, int n);
 
 /*
  * Damped right pseudo-inverse  Apinv (n x m) = A' (A A' + lambda^2 I)^-1, A (m x n), via a
  * Cholesky factor of A A' + lambda^2 I (m x m, in work). lambda = 0: the exact right inverse
  * (A Apinv = I) for full row rank; WBC_LINALG_NOT_POSITIVE_DEFINITE if A A' + lambda^2 I is
- * numerically singular (rank-deficient A with lambda = 0). work: >= wbc_linalg_pinv_work(m, n)
- * doubles. NaN/inf in A or lambda: WBC_LINALG_NONFINITE_INPUT. Apinv must not equal A.
+ * numerically singular (rank-deficient A with lambda = 0). work: >= m*m doubles
+ * (WBC_LINALG_WORK_TOO_SMALL otherwise). NaN/inf in A or lambda: WBC_LINALG_NONFINITE_INPUT. Apinv must not equal A.
  */
 int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
              size_t work_size);

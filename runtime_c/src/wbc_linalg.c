@@ -7,9 +7,9 @@
  *   accepted when d_j > 4 (n+1) eps a_jj (the rounding level of d_j, see Higham, ASNA 10.1).
  * Inverse from the factor: L^-1 in place (column by column, bottom-up), then
  *   A^-1 = L^-T L^-1 in place (lower triangle, row by row), mirrored to the upper triangle.
- * QR: Householder, H x = |x| e_1 with v = x - |x| e_1 computed stably as
- *   v_1 = -sigma / (x_1 + |x|) when x_1 > 0 (Golub & Van Loan, Alg. 5.1.1), v scaled to
- *   v_1 = 1, so diag(R) >= 0 without a sign flip afterwards.
+ * LQ (the QR of A' by rows): Householder, x H = |x| e_1 with v = x - |x| e_1 computed stably
+ *   as v_1 = -sigma / (x_1 + |x|) when x_1 > 0 (Golub & Van Loan, Alg. 5.1.1), v scaled to
+ *   v_1 = 1, so diag(L) >= 0 without a sign flip afterwards.
  * Pinv: A^+ = A' G^-1, G = A A' + lambda^2 I = L L', formed as Y = A' then Y L' = ... solved
  *   by two right-side triangular solves on the rows of Y (no transposed copy needed).
  */
@@ -56,22 +56,6 @@ static int lower_finite(int n, const double *A)
         for (j = 0; j <= i; ++j)
             if (!isfinite(A[ix(i, j, n)])) return 0;
     return 1;
-}
-
-const char *wbc_linalg_status_message(int status)
-{
-    switch (status) {
-    case WBC_LINALG_OK: return "ok";
-    case WBC_LINALG_INVALID_SIZE: return "invalid size";
-    case WBC_LINALG_NULL_INPUT: return "required pointer is NULL";
-    case WBC_LINALG_NOT_POSITIVE_DEFINITE: return "matrix not (numerically) positive definite";
-    case WBC_LINALG_SINGULAR: return "triangular factor is singular";
-    case WBC_LINALG_NONFINITE_INPUT: return "NaN or inf in the input";
-    case WBC_LINALG_WORK_TOO_SMALL: return "work buffer too small";
-    case WBC_LINALG_ALIASED: return "output aliases an input";
-    case WBC_LINALG_INVALID_ARGUMENT: return "invalid flag argument";
-    default: return "unknown status";
-    }
 }
 
 int wbc_all_finite(const double *x, int n)
@@ -617,31 +601,6 @@ int wbc_matvec_t_acc(int m, int n, const double *A, const double *x, double *y)
     return wbc_gemv(WBC_TRANS, m, n, 1.0, A, x, 1.0, y);
 }
 
-int wbc_symmetrize(int n, double *A, int uplo)
-{
-    int i, j;
-    if (uplo != WBC_LOWER && uplo != WBC_UPPER && uplo != WBC_AVERAGE)
-        return WBC_LINALG_INVALID_ARGUMENT;
-    if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
-    if (n == 0) return WBC_LINALG_OK;
-    if (A == NULL) return WBC_LINALG_NULL_INPUT;
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < i; ++j) {
-            double *lo = A + ix(i, j, n), *up = A + ix(j, i, n);
-            if (uplo == WBC_LOWER) {
-                *up = *lo;
-            } else if (uplo == WBC_UPPER) {
-                *lo = *up;
-            } else {
-                double s = 0.5 * (*lo + *up);
-                *lo = s;
-                *up = s;
-            }
-        }
-    }
-    return WBC_LINALG_OK;
-}
-
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
 /* wbc_chol without the argument checks (n > 0, A valid and finite). */
@@ -791,30 +750,6 @@ int wbc_trsm_ln(int n, int k, const double *L, double *B)
     return WBC_LINALG_OK;
 }
 
-int wbc_trsm_lt(int n, int k, const double *L, double *B)
-{
-    int st = trsm_check(n, k, L, B);
-    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
-    trsm_lt_raw(n, k, L, B);
-    return WBC_LINALG_OK;
-}
-
-int wbc_trsm_rn(int n, int k, const double *L, double *B)
-{
-    int st = trsm_check(n, k, L, B);
-    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
-    trsm_rn_raw(n, k, L, B);
-    return WBC_LINALG_OK;
-}
-
-int wbc_trsm_rt(int n, int k, const double *L, double *B)
-{
-    int st = trsm_check(n, k, L, B);
-    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
-    trsm_rt_raw(n, k, L, B);
-    return WBC_LINALG_OK;
-}
-
 int wbc_chol_solve(int n, int k, const double *L, double *B)
 {
     int st = trsm_check(n, k, L, B);
@@ -900,148 +835,97 @@ int wbc_chol_inverse(int n, const double *L, double *Ainv)
     return WBC_LINALG_OK;
 }
 
-/* ---- Householder QR ------------------------------------------------------------------ */
+/* ---- Householder LQ ------------------------------------------------------------------ */
 
-/* Apply H_j = I - tau v v' (v = [0 (j); 1; QR[j+1.., j]]) from the left to columns c0..m-1
- * of B (n x m). */
-static void house_left(int n, int k, const double *QR, int j, double tau, int m, int c0,
-                       double *B)
+/* b (n) = H_j b for H_j = 1 - tau v v', v = [0 (j); 1; v_(j+1..n-1)]: one reflector on a row. */
+static void reflect_row(int n, int j, const double *v, double tau, double *b)
 {
-    int i, c;
-    if (tau == 0.0) return;
-    for (c = c0; c < m; ++c) {
-        double w = B[ix(j, c, m)];
-        for (i = j + 1; i < n; ++i) w += QR[ix(i, j, k)] * B[ix(i, c, m)];
-        w *= tau;
-        if (w == 0.0) continue;
-        B[ix(j, c, m)] -= w;
-        for (i = j + 1; i < n; ++i) B[ix(i, c, m)] -= w * QR[ix(i, j, k)];
+    double s;
+    int i;
+    if (tau == 0.0) {
+        return;
+    }
+    s = b[j];
+    for (i = j + 1; i < n; ++i) {
+        s += v[i] * b[i];
+    }
+    s *= tau;
+    if (s == 0.0) {
+        return;
+    }
+    b[j] -= s;
+    for (i = j + 1; i < n; ++i) {
+        b[i] -= s * v[i];
     }
 }
 
-int wbc_qr(int n, int k, double *A, double *tau)
+int wbc_lq(int k, int n, double *A, double *tau)
 {
-    int i, j;
+    int i, j, rr;
     if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
     if (k == 0) return WBC_LINALG_OK;
     if (A == NULL || tau == NULL) return WBC_LINALG_NULL_INPUT;
-    if (!wbc_all_finite(A, n * k)) return WBC_LINALG_NONFINITE_INPUT;
-
+    if (!wbc_all_finite(A, k * n)) return WBC_LINALG_NONFINITE_INPUT;
     for (j = 0; j < k; ++j) {
-        /* reflector for x = A[j.., j]: H x = |x| e_1 */
+        /* reflector for x = A[j, j..]: x H = |x| e_1 */
+        double *aj = A + ix(j, 0, n);
         double scale = 0.0, x1, sigma = 0.0, mu, v1, beta;
         for (i = j; i < n; ++i) {
-            double a = fabs(A[ix(i, j, k)]);
+            const double a = fabs(aj[i]);
             if (a > scale) scale = a;
         }
-        if (scale == 0.0) { /* zero column: H = I, R_jj = 0 */
+        if (scale == 0.0) { /* zero row: H = I, L_jj = 0 */
             tau[j] = 0.0;
             continue;
         }
-        x1 = A[ix(j, j, k)] / scale;
+        x1 = aj[j] / scale;
         for (i = j + 1; i < n; ++i) {
-            double a = A[ix(i, j, k)] / scale;
+            const double a = aj[i] / scale;
             sigma += a * a;
         }
         if (sigma == 0.0) {
             /* x = x1 e_1: H = I if x1 >= 0, else H = I - 2 e_1 e_1' (sign flip) */
-            for (i = j + 1; i < n; ++i) A[ix(i, j, k)] = 0.0;
+            for (i = j + 1; i < n; ++i) aj[i] = 0.0;
             beta = x1 >= 0.0 ? 0.0 : 2.0;
             tau[j] = beta;
             if (beta != 0.0) {
-                house_left(n, k, A, j, beta, k, j + 1, A);
-                A[ix(j, j, k)] = -A[ix(j, j, k)];
+                for (rr = j + 1; rr < k; ++rr) reflect_row(n, j, aj, beta, A + ix(rr, 0, n));
+                aj[j] = -aj[j];
             }
             continue;
         }
         mu = sqrt(x1 * x1 + sigma);
         v1 = x1 <= 0.0 ? x1 - mu : -sigma / (x1 + mu);
         beta = 2.0 * v1 * v1 / (sigma + v1 * v1);
-        for (i = j + 1; i < n; ++i) A[ix(i, j, k)] = (A[ix(i, j, k)] / scale) / v1;
+        for (i = j + 1; i < n; ++i) aj[i] = (aj[i] / scale) / v1;
         tau[j] = beta;
-        house_left(n, k, A, j, beta, k, j + 1, A);
-        A[ix(j, j, k)] = mu * scale;
+        for (rr = j + 1; rr < k; ++rr) reflect_row(n, j, aj, beta, A + ix(rr, 0, n));
+        aj[j] = mu * scale;
     }
     return WBC_LINALG_OK;
 }
 
-int wbc_qr_r(int n, int k, const double *QR, double *R)
+int wbc_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P)
 {
     int i, j;
     if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
-    if (k == 0) return WBC_LINALG_OK;
-    if (QR == NULL || R == NULL) return WBC_LINALG_NULL_INPUT;
-    if (QR == (const double *)R && n > 1) return WBC_LINALG_ALIASED;
-    for (i = 0; i < k; ++i)
-        for (j = 0; j < k; ++j) R[ix(i, j, k)] = j >= i ? QR[ix(i, j, k)] : 0.0;
-    return WBC_LINALG_OK;
-}
-
-/* Checks shared by the Q routines. Returns 1 for an empty no-op. */
-static int qr_check(int n, int k, const double *QR, const double *tau, int m, const double *B)
-{
-    if (bad_size(n) || bad_size(k) || bad_size(m) || n < k) return WBC_LINALG_INVALID_SIZE;
-    if (n == 0 || m == 0) return 1;
-    if (B == NULL || (k > 0 && (QR == NULL || tau == NULL))) return WBC_LINALG_NULL_INPUT;
-    if (k > 0 && (B == QR || B == tau)) return WBC_LINALG_ALIASED;
-    return WBC_LINALG_OK;
-}
-
-int wbc_qr_q(int n, int k, const double *QR, const double *tau, double *Q)
-{
-    int i, j;
-    int st = qr_check(n, k, QR, tau, n, Q);
-    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
-    for (i = 0; i < n; ++i)
-        for (j = 0; j < n; ++j) Q[ix(i, j, n)] = i == j ? 1.0 : 0.0;
-    /* Q = H_0 (H_1 (... H_{k-1} I)); before H_j, columns < j are still unit columns with
-     * zeros in rows >= j, so only columns >= j change */
-    for (j = k - 1; j >= 0; --j) house_left(n, k, QR, j, tau[j], n, j, Q);
-    return WBC_LINALG_OK;
-}
-
-int wbc_qr_apply_qt(int n, int k, const double *QR, const double *tau, int m, double *B)
-{
-    int j;
-    int st = qr_check(n, k, QR, tau, m, B);
-    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
-    for (j = 0; j < k; ++j) house_left(n, k, QR, j, tau[j], m, 0, B);
-    return WBC_LINALG_OK;
-}
-
-int wbc_qr_apply_q(int n, int k, const double *QR, const double *tau, int m, double *B)
-{
-    int j;
-    int st = qr_check(n, k, QR, tau, m, B);
-    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
-    for (j = k - 1; j >= 0; --j) house_left(n, k, QR, j, tau[j], m, 0, B);
-    return WBC_LINALG_OK;
-}
-
-int wbc_qr_apply_q_right(int n, int k, const double *QR, const double *tau, int m, double *B)
-{
-    int r, j, i;
-    int st = qr_check(n, k, QR, tau, m, B);
-    if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
-    /* B Q = B H_0 H_1 ... H_{k-1}; row b: b H = b - tau (b v) v' */
-    for (r = 0; r < m; ++r) {
-        double *b = B + ix(r, 0, n);
-        for (j = 0; j < k; ++j) {
-            double w;
-            if (tau[j] == 0.0) continue;
-            w = b[j];
-            for (i = j + 1; i < n; ++i) w += b[i] * QR[ix(i, j, k)];
-            w *= tau[j];
-            b[j] -= w;
-            for (i = j + 1; i < n; ++i) b[i] -= w * QR[ix(i, j, k)];
-        }
+    if (n == k) return WBC_LINALG_OK;
+    if (P == NULL || (k > 0 && (LQ == NULL || tau == NULL))) return WBC_LINALG_NULL_INPUT;
+    if (k > 0 && (P == LQ || P == tau)) return WBC_LINALG_ALIASED;
+    /* row i of P is (Q e_(k+i))' = (H_0 ... H_(k-1) e_(k+i))' */
+    for (i = 0; i < n - k; ++i) {
+        double *b = P + ix(i, 0, n);
+        for (j = 0; j < n; ++j) b[j] = 0.0;
+        b[k + i] = 1.0;
+        for (j = k - 1; j >= 0; --j) reflect_row(n, j, LQ + ix(j, 0, n), tau[j], b);
     }
     return WBC_LINALG_OK;
 }
 
 /* ---- pseudo-inverses ----------------------------------------------------------------- */
 
-size_t wbc_linalg_pinv_work(int m, int n)
+/* Doubles of work of wbc_pinv for A (m x n): the factor of A A' + lambda^2 I. */
+static size_t pinv_work(int m, int n)
 {
     if (bad_size(m) || bad_size(n)) return 0;
     return (size_t)m * (size_t)m;
@@ -1056,7 +940,7 @@ int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double
     if (bad_size(m) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     if ((size_t)m * (size_t)n == 0) return WBC_LINALG_OK;
     if (A == NULL || Apinv == NULL || work == NULL) return WBC_LINALG_NULL_INPUT;
-    if (work_size < wbc_linalg_pinv_work(m, n)) return WBC_LINALG_WORK_TOO_SMALL;
+    if (work_size < pinv_work(m, n)) return WBC_LINALG_WORK_TOO_SMALL;
     if (A == (const double *)Apinv || work == Apinv || (const double *)work == A)
         return WBC_LINALG_ALIASED;
     if (!isfinite(lambda) || !wbc_all_finite(A, m * n)) return WBC_LINALG_NONFINITE_INPUT;

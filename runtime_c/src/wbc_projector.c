@@ -88,80 +88,6 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
     }
 }
 
-/* b (n) = H b for H = 1 - tau v v', v = [0 (j); 1; v_(j+1..n-1)] (wbc_linalg's house_left on a row). */
-static void reflect_row(int n, int j, const double *v, double tau, double *b)
-{
-    double s;
-    int i;
-    if (tau == 0.0) {
-        return;
-    }
-    s = b[j];
-    for (i = j + 1; i < n; ++i) {
-        s += v[i] * b[i];
-    }
-    s *= tau;
-    if (s == 0.0) {
-        return;
-    }
-    b[j] -= s;
-    for (i = j + 1; i < n; ++i) {
-        b[i] -= s * v[i];
-    }
-}
-
-/* Householder LQ of A (k x n, k <= n) in place: wbc_qr of A' with the same operations, rows for
- * columns: reflector j is v = [1; A_j,(j+1..)] on entries j.., tau_j; A_jj = R_jj. */
-static void lq_rows(int k, int n, double *A, double *tau)
-{
-    int i, j, rr;
-    for (j = 0; j < k; ++j) {
-        double *aj = A + j * n;
-        double scale = 0.0, x1, sigma = 0.0, mu, v1, beta;
-        for (i = j; i < n; ++i) {
-            const double a = fabs(aj[i]);
-            if (a > scale) {
-                scale = a;
-            }
-        }
-        if (scale == 0.0) { /* zero row: H = I, R_jj = 0 */
-            tau[j] = 0.0;
-            continue;
-        }
-        x1 = aj[j] / scale;
-        for (i = j + 1; i < n; ++i) {
-            const double a = aj[i] / scale;
-            sigma += a * a;
-        }
-        if (sigma == 0.0) {
-            /* x = x1 e_1: H = I if x1 >= 0, else the sign flip */
-            for (i = j + 1; i < n; ++i) {
-                aj[i] = 0.0;
-            }
-            beta = x1 >= 0.0 ? 0.0 : 2.0;
-            tau[j] = beta;
-            if (beta != 0.0) {
-                for (rr = j + 1; rr < k; ++rr) {
-                    reflect_row(n, j, aj, beta, A + rr * n);
-                }
-                aj[j] = -aj[j];
-            }
-            continue;
-        }
-        mu = sqrt(x1 * x1 + sigma);
-        v1 = x1 <= 0.0 ? x1 - mu : -sigma / (x1 + mu);
-        beta = 2.0 * v1 * v1 / (sigma + v1 * v1);
-        for (i = j + 1; i < n; ++i) {
-            aj[i] = (aj[i] / scale) / v1;
-        }
-        tau[j] = beta;
-        for (rr = j + 1; rr < k; ++rr) {
-            reflect_row(n, j, aj, beta, A + rr * n);
-        }
-        aj[j] = mu * scale;
-    }
-}
-
 /*
  * W = (P S')^+ P for the QR projector without the null-space basis. P = Q_2' has orthonormal rows,
  * P'P = Pi = 1 - Jc' G^-1 Jc (G = Jc Jc'), and S'S = 1 - E E' with E (n x nu) the unactuated
@@ -263,21 +189,12 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
             memcpy(pj->P + i * n, sc->T1 + c->act_v[i] * n, sizeof(double) * (size_t)n);
         }
     } else {
-        /* P = the last n - k columns of Q of Jc' = Q R, transposed: row i of P is Q e_(k+i) =
-         * H_0 ... H_(k-1) e_(k+i), reflectors from the LQ of Jc */
+        /* P = Q_2' of Jc' = Q [R; 0] (2.64)-(2.67): the last n - k columns of Q, from the LQ of Jc
+         * (Jc is finite and k < n: the LQ cannot fail) */
         r = n - k;
         memcpy(pj->QRc, md->Jc, sizeof(double) * (size_t)(k * n));
-        lq_rows(k, n, pj->QRc, pj->tauqr);
-        for (i = 0; i < r; ++i) {
-            double *b = pj->P + i * n;
-            for (j = 0; j < n; ++j) {
-                b[j] = 0.0;
-            }
-            b[k + i] = 1.0;
-            for (j = k - 1; j >= 0; --j) {
-                reflect_row(n, j, pj->QRc + j * n, pj->tauqr[j], b);
-            }
-        }
+        (void)wbc_lq(k, n, pj->QRc, pj->tauqr);
+        (void)wbc_lq_null_rows(k, n, pj->QRc, pj->tauqr, pj->P);
     }
     for (i = 0; i < r; ++i) {
         for (j = 0; j < na; ++j) {
