@@ -382,3 +382,18 @@ def test_help_lists_every_command_on_one_line(tmp_path):
     assert all(line.startswith("    ") and len(line.split(None, 1)) == 2 for line in listing if line.strip()), out
     bench = wbcgen(["bench", "--help"], cwd=tmp_path)
     assert bench.returncode == 0 and "dynamics,qp,tick" in bench.stdout
+
+
+def test_the_wheel_ships_every_runtime_file():
+    """A non-editable install builds from codegen/runtime (pyproject's package-data): every file of
+    runtime_c/include and runtime_c/src must match its globs."""
+    import fnmatch
+    from codegen.build import runtime_dir
+    with open(os.path.join(REPO, "pyproject.toml"), "rb") as fh:
+        setup = tomllib.load(fh)["tool"]["setuptools"]
+    assert setup["package-dir"]["codegen.runtime"] == "runtime_c"
+    assert os.path.samefile(runtime_dir(), os.path.join(REPO, "runtime_c"))
+    for sub in ("include", "src"):
+        globs = setup["package-data"][f"codegen.runtime.{sub}"]
+        files = os.listdir(os.path.join(REPO, "runtime_c", sub))
+        assert files and all(any(fnmatch.fnmatch(f, g) for g in globs) for f in files), (sub, files, globs)
