@@ -9,9 +9,10 @@
 
 #include "wbc_linalg.h"
 
-/* (3.39): the maps of wbc_constraint_rows, kept transposed: [X; Y]' (na x (n + k)) with Y = -Jbar' S' (k x na),
- * X = Minv Nc' S' (n x na) = Minv S' + (Jc Minv)' Y (N_c' = 1 - Jc' Jbar'), i.e. row j of X' is row
- * act_j of Minv + Y'_j (Jc Minv). Formed as X' (na x n) and Y' (na x k) in cs->X, then interleaved. */
+/* (3.39): the maps of wbc_constraint_rows, kept transposed: [X; Y]' (na x (n + k)) with
+ * Y = -Jbar' S' (k x na), X = Minv Nc' S' (n x na) = Minv S' + (Jc Minv)' Y (N_c' = 1 - Jc' Jbar'),
+ * i.e. row j of X' is row act_j of Minv + Y'_j (Jc Minv). Formed as X' (na x n) and Y' (na x k) in
+ * cs->X, then interleaved. */
 void wbc_constraint_maps(const wbc_config *c, const wbc_tick_model *md, const wbc_contact_ws *cd,
                          wbc_constraint_ws *cs)
 {

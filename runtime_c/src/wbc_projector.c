@@ -95,7 +95,8 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
  * (1 - Pu Pu')^-1 = 1 + Pu (1 - Pu' Pu)^-1 Pu' (Pu = P E; 1 - Pu' Pu = E' (1 - Pi) E = Ku' Ku,
  * K = L^-1 Jc with G = L L', Ku = K E):
  *   W = S Pi + S Pi E (Ku' Ku)^-1 E' Pi.
- * (2.64)-(2.67) without Q. Needs nu <= k and Jc E of full column rank (else returns 0 and the caller takes the basis path).
+ * (2.64)-(2.67) without Q. Needs nu <= k and Jc E of full column rank (else returns 0 and the caller
+ * takes the basis path).
  */
 static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_projector_ws *pj,
                              const wbc_tick_scratch *sc)

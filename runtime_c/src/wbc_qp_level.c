@@ -95,7 +95,8 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
     }
 }
 
-/* (3.14)/(3.22) one level's QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt), rows Acon; d (max(mrows, na)) scratch. */
+/* (3.14)/(3.22) one level's QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt),
+ * rows Acon; d (max(mrows, na) doubles) scratch. */
 int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, double *d,
                     int mrows, int qp_index, const wbc_tick_settings *st, wbc_tick_info *info)
 {
@@ -106,7 +107,7 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     wbc_qp_settings qs;
     wbc_qp_result res;
     int rc;
-    /* epsilon of (3.14)/(3.22); every task block is normalized (task_weight_rows), so eps is relative.
+    /* epsilon of (3.14)/(3.22); every task block is normalized (wbc_level_task_weights), so eps is relative.
      * H is scaled by 1 / max diag: the diagonal first, then the scale folded into the row weights */
     {
         /* d_j = sum_i wt_i At_ij^2, i ascending for every j (the row order of the sums), rows of At

@@ -60,7 +60,7 @@ static int task_rows(const wbc_config *c, int t)
     return c->task_type[t] == WBC_TASK_WHEELS ? c->nw : 6;
 }
 
-/* Bump allocator over the work buffer: count doubles (at least one) at *off; NULL when sizing only. */
+/* Bump allocator over the work buffer: count doubles (at least one) at off; NULL when sizing only. */
 typedef struct {
     unsigned char *base; /* work buffer, NULL to size it */
     size_t off;          /* bytes taken so far */
@@ -73,7 +73,7 @@ static double *carve(carver *cv, int count)
     return p;
 }
 
-/* The pointer rows rows into a stack, NULL when sizing only. */
+/* p + offset: a block inside a carved stack (NULL when sizing only). */
 static double *below(double *p, int offset)
 {
     return p != NULL ? p + offset : NULL;
