@@ -20,7 +20,7 @@ METRIC_KEYS = [
     "base_roll_pitch_max_rad",
 ]
 
-# Pass thresholds (issue 4 for the ch. 3 scenarios, issue 5 for the ch. 4 terrains); a scenario names one.
+# Pass thresholds of the ch. 3 scenarios (flat ground) and the ch. 4 terrains; a scenario names one.
 THRESHOLDS = {
     "ch3": {"fell": False, "min_normal_force_N": 0.0, "com_rms_err_m": 0.02, "qp_failures": 0},
     "ch4": {"fell": False, "wheel_contact_fraction": 0.99, "com_fwd_rms_err_flat_m": 0.03,

@@ -65,7 +65,7 @@ def stand_geometry(robot_name: str) -> StandGeometry:
     mujoco.mj_kinematics(m, d)
     base = int(m.jnt_bodyid[0])
     boxes = [g for g in range(m.ngeom) if m.geom_bodyid[g] == base and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
-             and (m.geom_contype[g] != 0 or m.geom_conaffinity[g] != 0)]
+             and (m.geom_contype[g] != 0 or m.geom_conaffinity[g] != 0)]   # the base's collision box
     if len(boxes) != 1:
         raise ValueError(f"{robot_name}: the base body has {len(boxes)} collision boxes, not one")
     xs = []

@@ -57,10 +57,11 @@ WHEEL_X = _TOWR.wheel_x                  # wheel centres at x_base +- WHEEL_X (s
 BASE_HALF_LENGTH = _TOWR.base_half_size[0]
 # Obstacle undersides above the local ground. Deeper squats (0.08-0.12 m) would allow lower
 # obstacles, but TowrISIR's legs (thigh up, shank down, knee above the hip) lower the base by at most
-# ~0.075 m with the wheels kept under the hips (leg IK of sim_harness.course_planner.squat_height_table fails at 0.08 m; its table,
-# and hence the planner, stops at 0.065 m, which includes a 0.015 m margin). So the bars and the desk
-# ask for squats of 0.03-0.04 m, bump lift included (squat_info "required_squat_m", computed with the
-# base pitched like its axles; "base_lift_level" is the lift of a level base): a collision without it.
+# ~0.075 m with the wheels kept under the hips (leg IK of sim_harness.course_planner.squat_height_table
+# fails at 0.08 m; its table, and hence the planner, stops at 0.065 m, which includes a 0.015 m
+# margin). So the bars and the desk ask for squats of 0.03-0.04 m, bump lift included (squat_info
+# "required_squat_m", computed with the base pitched like its axles; "base_lift_level" is the lift of a
+# level base): a collision without it.
 BAR_CLEARANCE_ART = 0.53      # towr_artificial bar over a 3 cm bump: squat ~0.03 m (P-HQP hit its friction
                               # limits on 4.5 cm bumps at 1 m/s: the wheels are launched off the crest)
 BAR_CLEARANCE_ALT = 0.51      # towr_altitude bar on the floor: squat 0.031 m

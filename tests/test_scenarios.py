@@ -1,7 +1,7 @@
-"""The scenarios in MuJoCo with the generated C controllers, against the issues' thresholds: the ch. 3
-ones (towr_stand, towr_roll_flat) full length with every controller; the ch. 4 rough terrains shortened
-to their first features, with the thesis' controller and with P-HQP (the full runs are
-`wbcgen sim SCENARIO`, `wbcgen sweep SCENARIO --seeds N`)."""
+"""The scenarios in MuJoCo with the generated C controllers, against their pass thresholds
+(metrics.THRESHOLDS): the ch. 3 ones (towr_stand, towr_roll_flat) full length with every controller;
+the ch. 4 rough terrains shortened to their first features, with the thesis' controller and with P-HQP
+(the full runs are `wbcgen sim SCENARIO`, `wbcgen sweep SCENARIO --seeds N`)."""
 import numpy as np
 import pytest
 
@@ -46,7 +46,7 @@ ROUGH_SHORT = {"towr_artificial": 6.0,    # ramp up, bump under the bar (squat)
 @pytest.mark.parametrize("controller", ["default", "phqp"])
 @pytest.mark.parametrize("name", sorted(ROUGH_SHORT))
 def test_rough_terrain_short(name, controller, tmp_path):
-    """Issue 5 thresholds (metrics.THRESHOLDS["ch4"]) on the first seconds of each ch. 4 scenario:
+    """The ch. 4 thresholds (metrics.THRESHOLDS["ch4"]) on the first seconds of each ch. 4 scenario:
     motion generator + torque controller, both generated C, on terrain the controller is not told."""
     scn = scenarios.get(name)
     kind = scn.controller if controller == "default" else controller
