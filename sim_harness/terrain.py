@@ -44,7 +44,7 @@ from .mujoco_robot import stand_geometry
 NAMES = ["flat", "towr_artificial", "towr_slopes3d", "towr_altitude", "towr_asymmetric"]
 
 FRICTION = "1 0.005 0.0001"   # = the floor geom of robots/*/ *.xml
-FLAT_MARGIN = 0.6             # flat(x): no feature within this distance of the CoM (robot half length 0.53)
+FLAT_MARGIN = 0.6             # flat(x): no feature within this distance of the CoM (> WHEEL_X + wheel radius)
 TRACK_HALF_WIDTH = 1.0        # platforms / heightfields span |y| <= 1.0: wheels at |y| <= 0.275 leave
                               # 0.7 m each side for the lateral push (180 N x 0.2 s) and drift
 POST_Y = 0.70                 # bar / desk supports: centre |y| = 0.70, half width 0.025 -> |y| in [0.675, 0.725]
@@ -426,7 +426,7 @@ def _artificial(seed) -> Terrain:
     rng = _rng(seed)
     j = lambda a: _jit(rng, seed, a)   # noqa: E731
     P = 0.15                        # thesis platform height
-    x_up = 0.9                      # ramp foot: front wheels (x = 0.455 + r) clear of it at the start
+    x_up = 0.9                      # ramp foot: front wheels (x = WHEEL_X + r) clear of it at the start
     ramp = 1.0                      # 0.15 over 1.0 m = 8.5 deg (<= 12 deg, rollable at 1 m/s)
     x_top0 = x_up + ramp            # 1.9: platform top starts
     x_top1 = x_top0 + 15.2          # 17.1: the thesis' 15.2 m platform (top length)
@@ -545,7 +545,7 @@ def _altitude(seed) -> Terrain:
     bar_clear = BAR_CLEARANCE_ALT + abs(j(0.01))
     s1_x0 = 3.0 + j(0.1)            # slope up
     s1_x1 = s1_x0 + sl_len
-    land = 0.75                     # landings between slopes and stairs: > the 0.455 half wheelbase
+    land = 0.75                     # landings between slopes and stairs: > the half wheelbase WHEEL_X
     up_x0 = s1_x1 + land
     top_x0 = up_x0 + (st_n - 1) * st_t  # last rise: the top level starts
     # stage 5: desk 1.2 m deep (> the 0.76 m base: the robot stays squatted under it) with a cosine bump
