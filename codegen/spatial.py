@@ -98,6 +98,32 @@ def axis_rotation(axis, c, s) -> np.ndarray:
     return R
 
 
+def _quaternion_product(a, b):
+    """Hamilton product of quaternions (w, x, y, z)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by + ay * bw + az * bx - ax * bz, aw * bz + az * bw + ax * by - ay * bx)
+
+
+def rpy_rotation(rpy) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) for θ = [roll, pitch, yaw] (the convention of Θ in (3.36)), numeric.
+    Composed as unit quaternions, then the quaternion's matrix (Pinocchio's rpyToMatrix does the same:
+    the same bits for a yaw-only rotation, within 1e-15 otherwise)."""
+    r, p, y = (0.5 * float(a) for a in rpy)
+    q = _quaternion_product(_quaternion_product((math.cos(y), 0.0, 0.0, math.sin(y)),
+                                                (math.cos(p), 0.0, math.sin(p), 0.0)),
+                            (math.cos(r), math.sin(r), 0.0, 0.0))
+    w, x, yq, z = q
+    tx, ty, tz = 2.0 * x, 2.0 * yq, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * yq, tz * yq, tz * z
+    return np.array([[1.0 - (tyy + tzz), txy - twz, txz + twy],
+                     [txy + twz, 1.0 - (txx + tzz), tyz - twx],
+                     [txz - twy, tyz + twx, 1.0 - (txx + tyy)]])
+
+
 def quaternion_rotation(x, y, z, w) -> np.ndarray:
     """Rotation matrix of the quaternion (x, y, z, w), the formula Eigen uses (exact for unit q)."""
     return np.array([

@@ -15,6 +15,7 @@ import numpy as np
 
 from codegen import abi
 from sim_harness import oracle as R
+from sim_harness.wbc_library import reference_struct
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LIB = os.path.join(REPO, "runtime_c", "build", "libwbcrt.so")
@@ -146,41 +147,7 @@ class CTick:
         self.settings = Settings(CONTROLLERS[kind], PROJECTORS[projector], 0, 1)
 
     def _reference(self, ref, keep):
-        cm = self.cm
-
-        def d(a):
-            arr, p = _d(a)
-            keep.append(arr)
-            return p
-
-        r = Reference()
-        r.com_pos, r.com_vel, r.com_acc = [(D * 3)(*ref[k]) for k in ("com_pos", "com_vel", "com_acc")]
-        r.wheel_pos, r.wheel_vel, r.wheel_acc = [d(ref[k]) for k in ("wheel_pos", "wheel_vel", "wheel_acc")]
-        Rd = ref.get("base_rot", R.rpy_matrix(ref.get("base_rpy", np.zeros(3))))
-        r.base_rot = (D * 9)(*np.asarray(Rd, dtype=float).ravel())
-        r.base_omega = (D * 3)(*ref.get("base_omega", np.zeros(3)))
-        if "base_pos" in ref:
-            r.has_base_pos = 1
-            r.base_pos = (D * 3)(*ref["base_pos"])
-            r.base_vel = (D * 3)(*ref.get("base_vel", np.zeros(3)))
-        if "wheel_rel" in ref:
-            r.wheel_rel = d(np.concatenate([np.asarray(x, dtype=float) for x in ref["wheel_rel"]]))
-        ft = frame_tasks(cm)
-        if ft:
-            hp = np.array([f"{t.name}_pos" in ref for t in ft], dtype=np.int32)
-            hr = np.array([f"{t.name}_rot" in ref for t in ft], dtype=np.int32)
-            keep += [hp, hr]
-            r.frame_has_pos, r.frame_has_rot = hp.ctypes.data_as(PI), hr.ctypes.data_as(PI)
-            r.frame_pos = d(np.concatenate([ref.get(f"{t.name}_pos", np.zeros(3)) for t in ft]))
-            r.frame_rot = d(np.concatenate([np.asarray(ref.get(f"{t.name}_rot", np.eye(3))).ravel() for t in ft]))
-            r.frame_vel = d(np.concatenate([ref.get(f"{t.name}_vel", np.zeros(6)) for t in ft]))
-            r.frame_acc = d(np.concatenate([ref.get(f"{t.name}_acc", np.zeros(6)) for t in ft]))
-        r.com_ang_acc = (D * 3)(*ref.get("com_ang_acc", np.zeros(3)))
-        if "height" in ref:
-            r.has_height = 1
-            r.height = float(np.asarray(ref["height"]).reshape(-1)[0])
-            r.height_vel = float(np.asarray(ref.get("height_vel", 0.0)).reshape(-1)[0])
-        return r
+        return reference_struct(ref, [t.name for t in frame_tasks(self.cm)], keep)
 
     def compute_from_measurements(self, meas, q, v, ref):
         """dict(tau, status, info, views) for one tick fed with the reference's measurements."""
@@ -230,9 +197,3 @@ class CTick:
         return dict(Minv=arr(vw.Minv, n, n), Lc=arr(vw.Lc, k, k), Jbar_c=arr(vw.Jbar_c, n, k), N_c=arr(vw.N_c, n, n),
                     h_c=arr(vw.h_c, k), tau_im=arr(vw.tau_im, T, n), tau_ind=arr(vw.tau_ind, n),
                     Gamma=arr(vw.Gamma, n), W=arr(vw.W, na, n), tasks=tasks)
-
-
-MOTION_MAX_N = _LIMITS["WBC_MOTION_MAX_N"]
-GENERATORS = abi.MOTION_GENERATOR.keys()
-MotionReference = abi.ctypes_struct("wbc_motion_reference")
-MotionOutput = abi.ctypes_struct("wbc_motion_output")

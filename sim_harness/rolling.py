@@ -35,14 +35,14 @@ class RollingController:
         if impl == "c":
             from .wbc_library import GeneratedMotion, GeneratedTick
             self.tick = GeneratedTick(robot, kind, profile=profile)
-            self.motion = GeneratedMotion(robot, lib=self.tick.lib, cm=self.tick.cm)
-            self.cm = self.tick.cm
+            self.motion = GeneratedMotion(robot, lib=self.tick.lib, manifest=self.tick.manifest)
+            self.cm = None
         else:
             from .oracle import OracleController
             self.tick = OracleController(robot, kind, profile=profile)
             self.cm = self.tick.cm
             self.motion = None
-        self.actuated_joints = list(self.cm.actuated)
+        self.actuated_joints = list(self.tick.actuated_joints)
 
     def motion_reference(self, ref: dict) -> MR.MotionRef:
         return MR.MotionRef(com_vel=np.asarray(ref["com_vel"])[:2], com_acc=np.asarray(ref["com_acc"])[:2],

@@ -3,28 +3,125 @@
 
 ``GeneratedTick(robot, kind).step(q, v, ref, t) -> (tau, info)`` — the controller interface of
 sim_harness/run.py. No Python runs inside the tick: q, v and the references go in, torques come out.
+Everything the loader needs (sizes, joints, frame tasks, profiles) comes from the folder's manifest.json
+and the struct layouts from codegen/abi.py: the C path runs without the Pinocchio oracle.
 """
 from __future__ import annotations
 
 import ctypes as ct
+import json
 import os
 import subprocess
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from . import oracle as R
-from .ctick import (CONTROLLERS, GENERATORS, PD, PROJECTORS, Config, CTick, Info, MotionOutput,
-                    MotionReference, Reference, Settings)
+from codegen import abi
+from codegen.build import runtime_dir
+from codegen.spatial import rpy_rotation
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
+D = ct.c_double
+PD = ct.POINTER(ct.c_double)
+PI = ct.POINTER(ct.c_int)
+Config = abi.ctypes_struct("wbc_config")
+Reference = abi.ctypes_struct("wbc_reference")
+Settings = abi.ctypes_struct("wbc_tick_settings")
+Info = abi.ctypes_struct("wbc_tick_info")
+MotionReference = abi.ctypes_struct("wbc_motion_reference")
+MotionOutput = abi.ctypes_struct("wbc_motion_output")
+CONTROLLERS = abi.CONTROLLER.keys()
+PROJECTORS = abi.PROJECTOR.keys()
+GENERATORS = abi.MOTION_GENERATOR.keys()
+
+
+@dataclass(frozen=True)
+class StepManifest:
+    """The controller section of a generated folder's manifest.json."""
+    name: str
+    nq: int
+    nv: int
+    actuated: tuple[str, ...]      # joints of tau, in order
+    wheel_v: tuple[int, ...]       # v index of each wheel joint
+    contacts: tuple[str, ...]
+    frame_tasks: tuple[str, ...]   # kernel frame order
+    profiles: tuple[str, ...]      # robot.toml [gain_profiles.*]
+    period: float
+    has_motion: bool
+
+    @property
+    def na(self) -> int:
+        return len(self.actuated)
+
+    @staticmethod
+    def load(folder: str) -> "StepManifest":
+        with open(os.path.join(folder, "manifest.json")) as fh:
+            m = json.load(fh)
+        c = m.get("controller")
+        if c is None:
+            raise ValueError(f"{folder}/manifest.json: no controller (robot.toml has no [[tasks]])")
+        return StepManifest(name=m["name"], nq=m["nq"], nv=m["nv"], actuated=tuple(c["actuated_joints"]),
+                            wheel_v=tuple(c["config"]["wheel_v"]), contacts=tuple(c["contacts"]),
+                            frame_tasks=tuple(c["frame_tasks"]), profiles=tuple(p["name"] for p in c["profiles"]),
+                            period=float(c["config"]["period"]), has_motion=c["motion"] is not None)
+
+
+def generated_folder(robot: str) -> str:
+    return os.path.join(REPO, "generated_c", robot)
+
 
 def build_library(robot: str) -> str:
-    folder = os.path.join(REPO, "generated_c", robot)
-    subprocess.run(["make", "-s", "-C", folder, f"RUNTIME={os.path.join(REPO, 'runtime_c')}", "wbc"],
-                   check=True, capture_output=True)
+    folder = generated_folder(robot)
+    subprocess.run(["make", "-s", "-C", folder, f"RUNTIME={runtime_dir()}", "wbc"], check=True, capture_output=True)
     return os.path.join(folder, "build", f"lib{robot}_wbc.so")
+
+
+def _d(a, keep):
+    a = np.ascontiguousarray(np.asarray(a, dtype=float).ravel())
+    keep.append(a)
+    return a.ctypes.data_as(PD)
+
+
+def reference_struct(ref: dict, frame_task_names, keep: list):
+    """The wbc_reference of a desired-signals dict (the oracle's keys; frame task NAME: NAME_pos, NAME_rot,
+    NAME_vel, NAME_acc). Arrays it points to are appended to keep (they must outlive the call)."""
+    r = Reference()
+    r.com_pos, r.com_vel, r.com_acc = [(D * 3)(*ref[k]) for k in ("com_pos", "com_vel", "com_acc")]
+    r.wheel_pos, r.wheel_vel, r.wheel_acc = [_d(ref[k], keep) for k in ("wheel_pos", "wheel_vel", "wheel_acc")]
+    Rd = ref["base_rot"] if "base_rot" in ref else rpy_rotation(ref.get("base_rpy", np.zeros(3)))
+    r.base_rot = (D * 9)(*np.asarray(Rd, dtype=float).ravel())
+    r.base_omega = (D * 3)(*ref.get("base_omega", np.zeros(3)))
+    if "base_pos" in ref:
+        r.has_base_pos = 1
+        r.base_pos = (D * 3)(*ref["base_pos"])
+        r.base_vel = (D * 3)(*ref.get("base_vel", np.zeros(3)))
+    if "wheel_rel" in ref:
+        r.wheel_rel = _d(np.concatenate([np.asarray(x, dtype=float) for x in ref["wheel_rel"]]), keep)
+    ft = list(frame_task_names)
+    if ft:
+        hp = np.array([f"{t}_pos" in ref for t in ft], dtype=np.int32)
+        hr = np.array([f"{t}_rot" in ref for t in ft], dtype=np.int32)
+        keep += [hp, hr]
+        r.frame_has_pos, r.frame_has_rot = hp.ctypes.data_as(PI), hr.ctypes.data_as(PI)
+        r.frame_pos = _d(np.concatenate([ref.get(f"{t}_pos", np.zeros(3)) for t in ft]), keep)
+        r.frame_rot = _d(np.concatenate([np.asarray(ref.get(f"{t}_rot", np.eye(3))).ravel() for t in ft]), keep)
+        r.frame_vel = _d(np.concatenate([ref.get(f"{t}_vel", np.zeros(6)) for t in ft]), keep)
+        r.frame_acc = _d(np.concatenate([ref.get(f"{t}_acc", np.zeros(6)) for t in ft]), keep)
+    r.com_ang_acc = (D * 3)(*ref.get("com_ang_acc", np.zeros(3)))
+    if "height" in ref:
+        r.has_height = 1
+        r.height = float(np.asarray(ref["height"]).reshape(-1)[0])
+        r.height_vel = float(np.asarray(ref.get("height_vel", 0.0)).reshape(-1)[0])
+    return r
+
+
+def _status_messages(lib):
+    lib.wbc_tick_status_message.restype = ct.c_char_p
+    lib.wbc_tick_status_message.argtypes = [ct.c_int]
+    lib.wbc_motion_status_message.restype = ct.c_char_p
+    lib.wbc_motion_status_message.argtypes = [ct.c_int]
 
 
 class GeneratedTick:
@@ -32,7 +129,9 @@ class GeneratedTick:
 
     def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None):
         self.robot = robot
-        self.cm = R.load_control_model(robot, profile)
+        self.manifest = StepManifest.load(generated_folder(robot))
+        if profile not in (None, "default") and profile not in self.manifest.profiles:
+            raise KeyError(f"unknown gain profile {profile!r} (known: {', '.join(self.manifest.profiles) or 'none'})")
         self.lib = ct.CDLL(build_library(robot))
         cname = f"{robot}_wbc_config" + ("" if profile in (None, "default") else f"_{profile}")
         self.config = Config.in_dll(self.lib, cname)
@@ -44,16 +143,13 @@ class GeneratedTick:
         size_fn.restype = ct.c_size_t
         self.work = np.zeros(size_fn() // 8 + 1)
         self.settings = Settings(CONTROLLERS[kind], PROJECTORS[projector], 0, 1)
-        self.actuated_joints = self.cm.actuated
-        self._refs = CTick.__new__(CTick)      # borrow its reference-struct builder
-        self._refs.cm = self.cm
-        self.tau = np.zeros(self.cm.na)
-        self.lib.wbc_tick_status_message.restype = ct.c_char_p
-        self.lib.wbc_tick_status_message.argtypes = [ct.c_int]
+        self.actuated_joints = list(self.manifest.actuated)
+        self.tau = np.zeros(self.manifest.na)
+        _status_messages(self.lib)
 
     def compute(self, q, v, ref):
         keep = []
-        r = self._refs._reference(ref, keep)
+        r = reference_struct(ref, self.manifest.frame_tasks, keep)
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
         info = Info()
@@ -64,7 +160,7 @@ class GeneratedTick:
         dt = time.perf_counter() - t0
         return dict(tau=self.tau.copy(), status=st, message=self.lib.wbc_tick_status_message(st).decode(),
                     qp_status=list(info.qp_status[:info.n_qp]), qp_iterations=list(info.qp_iterations[:info.n_qp]),
-                    Fc=np.array(info.contact_forces[:3 * len(self.cm.contacts)]), tick_us=dt * 1e6)
+                    Fc=np.array(info.contact_forces[:3 * len(self.manifest.contacts)]), tick_us=dt * 1e6)
 
     def step(self, q, v, ref, t=0.0):
         out = self.compute(q, v, ref)
@@ -77,12 +173,14 @@ class GeneratedMotion:
 
     ``generate(q, v, ref, generator)`` with ref a sim_harness.motion_oracle.MotionRef returns a dict:
     upsilon, upsilon_dot (n + 6), wheel_vel, wheel_acc, wheel_pos_next (n_w), com_rel, com_rel_vel (3),
-    residual_vel, residual_acc, status, message. ``lib``, ``cm``: an already loaded library and control
-    model of the robot (a GeneratedTick's), else loaded here."""
+    residual_vel, residual_acc, status, message. ``lib``, ``manifest``: an already loaded library and
+    manifest of the robot (a GeneratedTick's), else loaded here."""
 
-    def __init__(self, robot: str, lib: ct.CDLL | None = None, cm: R.ControlModel | None = None):
+    def __init__(self, robot: str, lib: ct.CDLL | None = None, manifest: StepManifest | None = None):
         self.robot = robot
-        self.cm = cm if cm is not None else R.load_control_model(robot)
+        self.manifest = manifest if manifest is not None else StepManifest.load(generated_folder(robot))
+        if not self.manifest.has_motion:
+            raise ValueError(f"{robot}: no motion generator (it has no wheel contact)")
         self.lib = lib if lib is not None else ct.CDLL(build_library(robot))
         self.fn = getattr(self.lib, f"{robot}_wbc_motion")
         self.fn.restype = ct.c_int
@@ -91,13 +189,11 @@ class GeneratedMotion:
         size_fn = getattr(self.lib, f"{robot}_wbc_motion_work_size")
         size_fn.restype = ct.c_size_t
         self.work = np.zeros(size_fn() // 8 + 1)
-        self.lib.wbc_motion_status_message.restype = ct.c_char_p
-        self.lib.wbc_motion_status_message.argtypes = [ct.c_int]
-        self._Ref, self._Out = MotionReference, MotionOutput
+        _status_messages(self.lib)
 
     def generate(self, q, v, ref, generator: str = "wholebody") -> dict:
-        n, nw = self.cm.n, len(self.cm.wheel_v)
-        r = self._Ref()
+        n, nw = self.manifest.nv, len(self.manifest.wheel_v)
+        r = MotionReference()
         r.com_vel = (ct.c_double * 2)(*np.asarray(ref.com_vel, float)[:2])
         r.com_acc = (ct.c_double * 2)(*np.asarray(ref.com_acc, float)[:2])
         r.height_vel, r.height_acc = float(ref.height_vel), float(ref.height_acc)
@@ -109,12 +205,10 @@ class GeneratedMotion:
         for name in ("joint_vel", "joint_acc"):
             val = getattr(ref, name)
             if val is not None:
-                a = np.ascontiguousarray(val, dtype=float)
-                keep.append(a)
-                setattr(r, name, a.ctypes.data_as(PD))
+                setattr(r, name, _d(val, keep))
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
-        out = self._Out()
+        out = MotionOutput()
         st = self.fn(q.ctypes.data_as(PD), v.ctypes.data_as(PD), ct.byref(r), GENERATORS[generator],
                      self.work.ctypes.data, self.work.nbytes, ct.byref(out))
         N = n + 6

@@ -107,3 +107,30 @@ def test_evaluate(expr, value):
 def test_evaluate_refuses_other_text():
     with pytest.raises(ValueError):
         abi.evaluate("__import__('os')")
+
+
+def test_rpy_rotation_is_pinocchios():
+    """The loader's rotation of a base_rpy reference (codegen.spatial.rpy_rotation) is Pinocchio's
+    rpyToMatrix, the oracle's, bit for bit on yaw-only rotations (the scenarios' references)."""
+    import numpy as np
+    import pinocchio as pin
+    from codegen.spatial import rpy_rotation
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        rpy = rng.uniform(-3.2, 3.2, 3)
+        assert np.max(np.abs(rpy_rotation(rpy) - pin.rpy.rpyToMatrix(*rpy))) <= 4e-16
+        yaw = np.r_[0.0, 0.0, rpy[2]]
+        assert np.array_equal(rpy_rotation(yaw), pin.rpy.rpyToMatrix(*yaw))
+
+
+def test_the_c_path_loads_without_the_oracle():
+    """sim_harness.wbc_library (the generated C through ctypes) imports neither Pinocchio nor the oracle."""
+    import subprocess
+    import sys
+    code = ("import sys; import sim_harness.wbc_library as w; "
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('pinocchio', 'mujoco') or m == 'sim_harness.oracle']; "
+            "m = w.StepManifest.load(w.generated_folder('towr_isir')); "
+            "print(bad, m.na, len(m.wheel_v), m.period)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    assert out.split("]")[0] == "[", out
+    assert out.split("]")[1].split() == ["16", "4", "0.002"], out

@@ -84,7 +84,7 @@ def test_corpus_is_large_and_every_base_robot_passes(tmp_path):
 
 
 def test_limits_are_the_c_runtime_limits():
-    header = open(os.path.join(REPO, "runtime_c", "include", "wbc_tick.h")).read()
+    header = open(os.path.join(REPO, "runtime_c", "include", "wbc_abi.h")).read()
     for name in ("WBC_MAX_NV", "WBC_MAX_NA", "WBC_MAX_CONTACTS", "WBC_MAX_TASKS", "WBC_MAX_FRAMES"):
         m = re.search(rf"#define {name} (\d+)", header)
         assert m and int(m.group(1)) == getattr(spec_mod, name), name

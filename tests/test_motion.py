@@ -16,9 +16,20 @@ from sim_harness.wbc_library import GeneratedMotion
 ROBOTS = ["towr_isir", "towr_isir_arm"]
 
 
+class OracleAndC:
+    """The generated C motion generators of a robot beside the oracle's control model of it."""
+
+    def __init__(self, robot):
+        self.c = GeneratedMotion(robot)
+        self.cm = R.load_control_model(robot)
+
+    def generate(self, q, v, ref, generator):
+        return self.c.generate(q, v, ref, generator)
+
+
 @pytest.fixture(scope="module", params=ROBOTS)
 def gen(request):
-    return GeneratedMotion(request.param)
+    return OracleAndC(request.param)
 
 
 def random_state(cm, rng):
@@ -115,7 +126,7 @@ def test_wholebody_solution_satisfies_every_block_row(robot):
     """(4.24)-(4.29): the velocity-level solution Y and the acceleration-level Ydot of the generated C
     satisfy the momentum model, the wheel-centre x_b constraint, the contact constraint and the
     references — each row checked on Pinocchio kinematics differentiated numerically."""
-    g = GeneratedMotion(robot)
+    g = OracleAndC(robot)
     cm = g.cm
     rng = np.random.default_rng(7)
     mass = sum(i.mass for i in cm.pquad.inertias)
@@ -208,14 +219,15 @@ def test_bad_input_is_a_status(gen):
         out = gen.generate(qq, vv, rr, "wholebody")
         assert out["status"] == -4 and np.all(out["upsilon"] == 0) and np.all(np.isfinite(out["upsilon_dot"]))
     import ctypes as ct
-    from sim_harness.ctick import MotionOutput
+    from sim_harness.wbc_library import MotionOutput, MotionReference
     o = MotionOutput()
-    r = gen._Ref()
-    st = gen.fn(q.ctypes.data_as(ct.POINTER(ct.c_double)), v.ctypes.data_as(ct.POINTER(ct.c_double)), ct.byref(r), 7,
-                gen.work.ctypes.data, gen.work.nbytes, ct.byref(o))
-    assert st == -7 and gen.lib.wbc_motion_status_message(st).decode() == "unknown generator"
-    st = gen.fn(q.ctypes.data_as(ct.POINTER(ct.c_double)), v.ctypes.data_as(ct.POINTER(ct.c_double)), ct.byref(r), 0,
-                gen.work.ctypes.data, 16, ct.byref(o))
+    r = MotionReference()
+    c = gen.c
+    st = c.fn(q.ctypes.data_as(ct.POINTER(ct.c_double)), v.ctypes.data_as(ct.POINTER(ct.c_double)), ct.byref(r), 7,
+              c.work.ctypes.data, c.work.nbytes, ct.byref(o))
+    assert st == -7 and c.lib.wbc_motion_status_message(st).decode() == "unknown generator"
+    st = c.fn(q.ctypes.data_as(ct.POINTER(ct.c_double)), v.ctypes.data_as(ct.POINTER(ct.c_double)), ct.byref(r), 0,
+              c.work.ctypes.data, 16, ct.byref(o))
     assert st == -3
 
 

@@ -11,16 +11,25 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from sim_harness.ctick import PD, Config, Info, Settings
-from sim_harness.wbc_library import GeneratedTick
+from codegen import abi
+from sim_harness.oracle import load_control_model
+from sim_harness.wbc_library import PD, Config, GeneratedTick, Info, Settings, reference_struct
 from test_tick import controller, tick_input
 
 CASES = tomllib.load(open(os.path.join(REPO, "tests", "data", "hostile", "tick", "cases.toml"), "rb"))
 HEADER = open(os.path.join(REPO, "runtime_c", "include", "wbc_tick.h")).read()
-STATUS = {m.group(1): int(m.group(2)) for m in re.finditer(r"\b(WBC_TICK_\w+) = (-?\d+)", HEADER)}
+STATUS = {m.name: m.value for m in abi.TICK_STATUS.members}
 RELAX = float(re.search(r"#define WBC_TICK_RELAX (\S+)", HEADER).group(1))
 SENTINEL = 12345.678
 _TICKS: dict = {}
+_MODELS: dict = {}
+
+
+def oracle_model(robot):
+    """The oracle's control model of the robot (limits, nominal posture, wheel indices)."""
+    if robot not in _MODELS:
+        _MODELS[robot] = load_control_model(robot)
+    return _MODELS[robot]
 
 
 def tick(robot, kind):
@@ -37,7 +46,7 @@ def tau_bound(cm):
 def call(g, q, v, ref, case):
     """One step as the case describes; returns (status, tau, info)."""
     keep = []
-    r = g._refs._reference(ref, keep)
+    r = reference_struct(ref, g.manifest.frame_tasks, keep)
     for key, val in case.get("ref", {}).items():
         setattr(r, key, (ct.c_double * len(val))(*val))
     config = Config.from_buffer_copy(g.config)
@@ -49,7 +58,7 @@ def call(g, q, v, ref, case):
     work = np.zeros(g.work.size + 2)
     size = g.work.nbytes - 8 + case.get("work_bytes", 0)
     ptr = work.ctypes.data + case.get("work_offset", 0)
-    tau = np.full(g.cm.na, SENTINEL)
+    tau = np.full(oracle_model(g.robot).na, SENTINEL)
     info = Info()
     ct.memset(ct.byref(info), 0x5A, ct.sizeof(info))
     q, v = np.ascontiguousarray(q, float), np.ascontiguousarray(v, float)
@@ -80,7 +89,7 @@ def test_hostile_step_input(name):
     case = CASES[name]
     robot, kind = case.get("robot", "towr_isir"), case.get("controller", "phqp")
     g = tick(robot, kind)
-    q, v, ref = state(case, g.cm)
+    q, v, ref = state(case, oracle_model(g.robot))
     st, tau, info = call(g, q, v, ref, case)
     assert st == STATUS[case["status"]], (name, st, g.lib.wbc_tick_status_message(st))
     assert info.status == st
@@ -90,7 +99,7 @@ def test_hostile_step_input(name):
         if st != STATUS["WBC_TICK_QP_FAILED"]:   # a QP failure reports the forces of the torque it gives
             assert all(f == 0.0 for f in info.contact_forces)
     elif case["tau"] == "limits":
-        assert np.all(np.abs(tau) <= tau_bound(g.cm)), tau
+        assert np.all(np.abs(tau) <= tau_bound(oracle_model(g.robot))), tau
     else:                                    # "unit": the same state with the quaternion normalized
         qn = q.copy()
         qn[3:7] /= np.linalg.norm(qn[3:7])
@@ -111,7 +120,7 @@ def test_every_status_is_exercised():
 def test_failure_after_a_good_tick_leaves_no_stale_torque():
     """A good tick, then a bad one into the same buffers: zero torque, not the previous one."""
     g = GeneratedTick("towr_isir", "phqp")
-    q, v, _, ref = tick_input(g.cm, 1, calm=True)
+    q, v, _, ref = tick_input(oracle_model(g.robot), 1, calm=True)
     good = g.compute(q, v, ref)
     assert good["status"] == 0 and np.max(np.abs(good["tau"])) > 1.0
     q[3:7] = 0.0
@@ -123,7 +132,7 @@ def test_quaternion_tolerance_is_the_documented_one():
     """Norms 1 +- 0.99 WBC_QUAT_NORM_TOL run (normalized), 1 +- 1.01 WBC_QUAT_NORM_TOL are rejected."""
     tol = float(re.search(r"#define WBC_QUAT_NORM_TOL (\S+)", HEADER).group(1))
     g = tick("towr_isir", "phqp")
-    q, v, ref = state({}, g.cm)
+    q, v, ref = state({}, oracle_model(g.robot))
     unit = q[3:7] / np.linalg.norm(q[3:7])
     for scale, ok in ((1 + 0.99 * tol, True), (1 - 0.99 * tol, True), (1 + 1.01 * tol, False),
                       (1 - 1.01 * tol, False)):
@@ -137,8 +146,8 @@ def test_motion_generator_checks_the_quaternion():
     from sim_harness.motion_oracle import MotionRef
     from sim_harness.wbc_library import GeneratedMotion
     g = tick("towr_isir", "phqp")
-    m = GeneratedMotion("towr_isir", lib=g.lib, cm=g.cm)
-    q, v, _ = state({}, g.cm)
+    m = GeneratedMotion("towr_isir", lib=g.lib, manifest=g.manifest)
+    q, v, _ = state({}, oracle_model(g.robot))
     ref = MotionRef(com_vel=np.zeros(2), com_acc=np.zeros(2))
     good = m.generate(q, v, ref)
     assert good["status"] == 0
@@ -156,11 +165,11 @@ def test_whole_wheel_turns_change_nothing():
     """A continuous wheel 20 000 turns further (its reference too) gives the same torque: large angles
     below WBC_MAX_ABS_JOINT are states, not faults (to the precision of an angle of 1.3e5 rad)."""
     g = tick("towr_isir", "phqp")
-    q, v, ref = state({}, g.cm)
+    q, v, ref = state({}, oracle_model(g.robot))
     st0, tau0, _ = call(g, q, v, ref, {})
     turns = 2 * np.pi * 20000
     q2 = q.copy()
-    q2[np.array(g.cm.wheel_v) + 1] += turns
+    q2[np.array(oracle_model(g.robot).wheel_v) + 1] += turns
     ref2 = dict(ref, wheel_pos=np.asarray(ref["wheel_pos"]) + turns)
     st2, tau2, _ = call(g, q2, v, ref2, {})
     assert st0 == st2 == 0
