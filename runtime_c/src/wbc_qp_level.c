@@ -96,12 +96,12 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
 }
 
 /* (3.14)/(3.22) one level's QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt),
- * rows Acon; d (max(mrows, na) doubles) scratch. */
-int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, double *d,
-                    int mrows, int qp_index, const wbc_tick_settings *st, wbc_tick_info *info)
+ * rows Acon. */
+int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, int mrows,
+                    int qp_index, const wbc_tick_settings *st, wbc_tick_info *info)
 {
     const int na = c->na;
-    double *WA = lv->WA, scale, dmax = 0.0;
+    double *WA = lv->WA, *d = lv->d, scale, dmax = 0.0;
     int i, j;
     wbc_qp_problem pb;
     wbc_qp_settings qs;

@@ -108,7 +108,6 @@ static void layout_model(const wbc_config *c, carver *cv, const wbc_task_ws *tk,
     w->sc.v1 = carve(cv, n);
     w->sc.v2 = carve(cv, n);
     w->sc.v3 = carve(cv, n);
-    w->sc.v4 = carve(cv, n);
 }
 
 static void layout_dynamics(const wbc_config *c, carver *cv, int lamtot, wbc_tick_ws *w)
@@ -172,6 +171,7 @@ static void layout_controllers(const wbc_config *c, carver *cv, int mmax, wbc_ti
     w->lv.Hs = carve(cv, n);
     w->lv.Wt = carve(cv, n * na);
     w->lv.YW = carve(cv, mmax * (n + k));
+    w->lv.d = carve(cv, mt > na ? mt : na);
     w->tau = carve(cv, na);
 }
 

@@ -37,7 +37,7 @@ typedef struct {
 /* Scratch lent to one step at a time: nothing in it lives from one step to the next. */
 typedef struct {
     double *T1, *T2, *T3; /* (n x n) each */
-    double *v1, *v2, *v3, *v4; /* (n) each */
+    double *v1, *v2, *v3; /* (n) each */
 } wbc_tick_scratch;
 
 /* wbc_contact.c: contact dynamics (2.49), (2.58). */
@@ -124,6 +124,7 @@ typedef struct {
     double *Hs;    /* (n) sum_t J_pre' Jbar' (S' L - Gamma) of the levels so far */
     double *Wt;    /* (n x na) W' */
     double *YW;    /* (mmax x (n + k)) rows of ([X; Y] W J_pre')' */
+    double *d;     /* (max(mtot, na)) diag(A_t' diag(w) A_t), then the gradient weights of the rows */
 } wbc_level_ws;
 
 /* The whole work buffer of a tick. */
@@ -210,8 +211,8 @@ int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const 
                         const double *v, const wbc_tick_ws *w, int fresh);
 
 /* wbc_qp_level.c */
-int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, double *d,
-                    int mrows, int qp_index, const wbc_tick_settings *st, wbc_tick_info *info);
+int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, int mrows,
+                    int qp_index, const wbc_tick_settings *st, wbc_tick_info *info);
 void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt);
 const double *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, double *Z);
 
