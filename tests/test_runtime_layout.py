@@ -71,3 +71,37 @@ def test_private_headers_are_included_from_src():
         for inc in re.findall(r'#include\s*[<"]([^>"]+)[>"]', path.read_text()):
             if inc in private:
                 assert f'#include "{inc}"' in path.read_text(), (path.name, inc)
+
+
+def test_a_level_with_more_task_rows_than_nv_fits_its_work():
+    """The per-level QP scratch holds every task row of a level: P-WQP on towr_isir_arm with four frame
+    tasks (34 task rows, nv = 28) solves, and agrees with P-HWQP with every task on one level."""
+    import numpy as np
+
+    from sim_harness import oracle as R
+    from sim_harness.ctick import PD, PI, CTick, load_library
+    from test_oracle import reference, state
+
+    lib = load_library()
+    cm = R.load_control_model("towr_isir_arm")
+    keep = []
+
+    def widen(c):
+        arrays = (np.array([0, 1, 2, 2, 2, 2], dtype=np.int32), np.array([1, 1, 1, 1, 1, 1], dtype=np.int32),
+                  np.array([1.0, 1.0, 1.0, 0.5, 0.25, 0.125]), np.array([-1, -1, 0, 0, 0, 0], dtype=np.int32))
+        keep.extend(arrays)
+        c.cfg.ntask = 6
+        c.cfg.task_type, c.cfg.task_level = arrays[0].ctypes.data_as(PI), arrays[1].ctypes.data_as(PI)
+        c.cfg.task_weight, c.cfg.task_frame = arrays[2].ctypes.data_as(PD), arrays[3].ctypes.data_as(PI)
+        c.work = np.zeros(lib.wbc_tick_work_size(c.cfg) // 8 + 1)
+        return c
+
+    pw, hw = widen(CTick(cm, "pwqp", lib=lib)), widen(CTick(cm, "phwqp", lib=lib))
+    assert 6 + 4 + 4 * 6 > cm.n
+    for seed in range(3):
+        q, v = state(cm, seed, speed=0.02, noise=0.01)
+        meas = R.measure(cm, q, v)
+        ref = reference(meas, seed)
+        a, b = pw.compute_from_measurements(meas, q, v, ref), hw.compute_from_measurements(meas, q, v, ref)
+        assert a["status"] == 0 and b["status"] == 0, (a["message"], b["message"])
+        assert np.max(np.abs(a["tau"] - b["tau"])) < 1e-8 * np.max(np.abs(b["tau"]))
