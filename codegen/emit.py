@@ -117,7 +117,7 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
         from .contacts import build_contact_kernel
         kernels.append(build_contact_kernel(model, name, spec))
     tick_kernel, motion_rows, control = None, None, None
-    if spec is not None and spec.raw.get("tasks"):
+    if spec is not None and spec.has_controller:
         from .spec import load_control
         from .tick_kernels import build_tick_kernel
         control = load_control(spec)

@@ -122,6 +122,11 @@ class RobotSpec:
         return self._nominal("step_period")
 
     @property
+    def has_controller(self) -> bool:
+        """robot.toml has [[tasks]]: the control tick (and its config) is generated."""
+        return bool(self.raw.get("tasks"))
+
+    @property
     def control_period(self) -> float:
         """[control] period (s) as load_control reads it; the default for a robot without a controller."""
         return load_control(self).period if "tasks" in self.raw else DEFAULT_PERIOD

@@ -125,14 +125,16 @@ def _status_messages(lib):
 
 
 class GeneratedTick:
-    """``profile``: a robot.toml [gain_profiles.NAME], compiled as ``<robot>_wbc_config_NAME``."""
+    """``profile``: a robot.toml [gain_profiles.NAME], compiled as ``<robot>_wbc_config_NAME``;
+    ``library``: a lib<robot>_wbc.so built elsewhere (CMake, other flags), else built here with make."""
 
-    def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None):
+    def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None,
+                 library: str | None = None):
         self.robot = robot
         self.manifest = StepManifest.load(generated_folder(robot))
         if profile not in (None, "default") and profile not in self.manifest.profiles:
             raise KeyError(f"unknown gain profile {profile!r} (known: {', '.join(self.manifest.profiles) or 'none'})")
-        self.lib = ct.CDLL(build_library(robot))
+        self.lib = ct.CDLL(library or build_library(robot))
         cname = f"{robot}_wbc_config" + ("" if profile in (None, "default") else f"_{profile}")
         self.config = Config.in_dll(self.lib, cname)
         self.step_fn = getattr(self.lib, f"{robot}_wbc_step_with")
