@@ -20,8 +20,8 @@ static void torque_minus_gamma(const wbc_config *c, const wbc_tick_ws *w, double
     }
 }
 
-/* (3.22)-(3.30): the task rows At, Bt, xt, wt of the tasks t0 .. t1 - 1 of one level; returns their
- * number. s = S' L - Gamma, u = Minv Hsum (n each, scratch). */
+/* (3.25)-(3.29): the task rows x_i = A_i' tau_i + B_i (3.26) of the tasks t0 .. t1 - 1 of one level
+ * (At, Bt, xt, wt); returns their number. s = S' L - Gamma, u = Minv Hsum (n each, scratch). */
 static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1, int level, double *s,
                       double *u)
 {
