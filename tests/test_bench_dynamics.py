@@ -89,6 +89,7 @@ def test_bench_dynamics_resolves_committed_robot_name():
     assert dynamics.resolve_dir(names[0]) == os.path.join(root, names[0])
 
 
+@pytest.mark.slow
 def test_bench_dynamics_on_a_spec_robot_times_every_function(tmp_path, capsys):
     """A folder generated from a robot.toml also holds multi-output kernels (NAME_contacts,
     NAME_wbc_kernels): the C driver times them too."""

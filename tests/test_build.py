@@ -52,6 +52,7 @@ class Recorder:
         pass
 
 
+@pytest.mark.slow
 def test_progress_is_streamed_with_elapsed_time_and_count(write_urdf, tmp_path, monkeypatch):
     text, _ = random_urdf(2, 4, name="streambot")
     out = str(tmp_path / "gen")

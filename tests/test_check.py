@@ -27,6 +27,7 @@ def assert_all_within(worst):
 
 
 @pytest.mark.parametrize("robot", ["towr_isir", "towr_isir_arm", "quad_isir"])
+@pytest.mark.slow
 def test_thesis_robots(robot):
     spec = load_spec(os.path.join(REPO, "robots", robot, "robot.toml"))
     assert_all_within(check(spec.urdf, spec=spec, samples=8))
@@ -48,6 +49,7 @@ def mimic_spec(tmp_path, urdf, name, frames):
 
 
 @pytest.mark.parametrize("robot", sorted(PUBLIC))
+@pytest.mark.slow
 def test_public_robots(robot, tmp_path):
     rel, frames = PUBLIC[robot]
     spec, n_mimic = mimic_spec(tmp_path, example_robot(rel), robot, frames)

@@ -47,6 +47,7 @@ def test_compiles_clean_strict(generated, tmp_path, cc):
     ("aarch64-linux-gnu-gcc", ""),
     ("gcc", "-Dcasadi_real=float"),
 ])
+@pytest.mark.slow
 def test_cross_and_float_builds(generated, tmp_path, cc, flags):
     _, out, _, _ = generated
     if shutil.which(cc) is None:

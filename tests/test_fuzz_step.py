@@ -107,6 +107,7 @@ def test_corpus_is_small_and_present():
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.slow
 def test_fuzz_step(fuzzers, robot, tmp_path):
     exe = fuzzers[robot]
     work_corpus = tmp_path / "corpus"

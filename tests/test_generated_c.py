@@ -29,6 +29,7 @@ def tree_differences(a, b):
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.slow
 def test_committed_code_equals_regenerated(robot, tmp_path):
     spec = load_spec(os.path.join(REPO, "robots", robot, "robot.toml"))
     generate(spec.urdf, str(tmp_path), spec=spec)
@@ -37,6 +38,7 @@ def test_committed_code_equals_regenerated(robot, tmp_path):
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.slow
 def test_mujoco_mass_matrix_equals_generated(robot, tmp_path):
     spec = load_spec(os.path.join(REPO, "robots", robot, "robot.toml"))
     src = os.path.join(REPO, "generated_c", robot)

@@ -152,6 +152,7 @@ def test_push_applies_for_its_duration():
     assert np.all(r.data.xfrc_applied == 0.0)
 
 
+@pytest.mark.slow
 def test_towr_stand_run_writes_outputs(tmp_path):
     out = tmp_path / "stand"
     m = run.run("towr_stand", PDController("towr_isir"), seconds=1.0, out_dir=str(out))

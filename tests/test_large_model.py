@@ -60,6 +60,7 @@ def test_small_model_gets_the_default_level(write_urdf, tmp_path):
     assert not any("f0_part" in open(os.path.join(out, "src", f"{fn}.c")).read() for fn in flags)
 
 
+@pytest.mark.slow
 def test_threshold_of_one_operation_splits_every_file_and_still_matches(write_urdf, tmp_path, monkeypatch):
     monkeypatch.setenv("WBCGEN_LARGE_OPERATIONS", "1")
     monkeypatch.setattr(large_model, "PART_STATEMENTS", 40)

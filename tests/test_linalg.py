@@ -589,6 +589,7 @@ def test_strict_host_compilers(cc, tmp_path):
     _compile(cc, ["-Wsign-conversion"], tmp_path)
 
 
+@pytest.mark.slow
 def test_cross_cortex_m7(tmp_path):
     obj = _compile("arm-none-eabi-gcc", ARM, tmp_path)
     nm = shutil.which("arm-none-eabi-nm")
@@ -605,6 +606,7 @@ def test_cross_cortex_m7(tmp_path):
                 assert int(parts[1]) == 0, line
 
 
+@pytest.mark.slow
 def test_cross_aarch64(tmp_path):
     _compile("aarch64-linux-gnu-gcc", [], tmp_path)
 
@@ -614,6 +616,7 @@ def test_cross_aarch64(tmp_path):
 _DRIVER = RUNTIME / "tests" / "linalg_asan_driver.c"
 
 
+@pytest.mark.slow
 def test_asan_ubsan_driver(tmp_path):
     if shutil.which("clang") is None:
         pytest.skip("clang not installed")

@@ -50,6 +50,7 @@ def _text_files(root):
                 yield os.path.join(d, f)
 
 
+@pytest.mark.slow
 def test_hostile_joint_name_cannot_inject_code(tmp_path):
     """A joint name that closes a comment and redefines INFINITY: the controller C holds only its
     sanitized identifier, compiles under -Werror, and keeps the wheels' infinite joint limits."""

@@ -40,6 +40,7 @@ def _draw(rng):
 
 
 @pytest.mark.parametrize("chunk", range(N_CHUNKS))
+@pytest.mark.slow
 def test_random_vs_clarabel(lib, chunk):
     rng = np.random.default_rng([h.seed_base(), chunk])
     failures, n_feas, n_inf, n_oracle_fail = [], 0, 0, 0
@@ -283,11 +284,13 @@ def _need(tool):
         pytest.skip(f"{tool} not installed (root Makefile installs it)")
 
 
+@pytest.mark.slow
 def test_clang_strict(lib):
     _need("clang")
     _make("clang")
 
 
+@pytest.mark.slow
 def test_cross_cortex_m7(lib):
     _need("arm-none-eabi-gcc")
     _make("cross")
@@ -304,12 +307,14 @@ def test_c_driver_asan_ubsan(lib):
     assert "0 failures" in out
 
 
+@pytest.mark.slow
 def test_c_driver_valgrind(lib):
     _need("valgrind")
     out = _make("valgrind", timeout=600)
     assert "0 failures" in out
 
 
+@pytest.mark.slow
 def test_fuzz(lib):
     _need("clang")
     out = _make("fuzz", timeout=300, FUZZ_SECONDS=20)

@@ -19,6 +19,7 @@ def assert_thresholds(m):
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.slow
 def test_towr_stand(controller, tmp_path):
     scn = scenarios.get("towr_stand")
     m = run.run(scn, run.make_controller(controller, scn.robot, scn.period), out_dir=str(tmp_path), plots=False)
@@ -27,6 +28,7 @@ def test_towr_stand(controller, tmp_path):
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.slow
 def test_towr_roll_flat(controller, tmp_path):
     """Stand 1 s, roll 5 m at 1 m/s, stop: the CoM follows the moving reference."""
     scn = scenarios.get("towr_roll_flat")
@@ -45,6 +47,7 @@ ROUGH_SHORT = {"towr_artificial": 6.0,    # ramp up, bump under the bar (squat)
 
 @pytest.mark.parametrize("controller", ["default", "phqp"])
 @pytest.mark.parametrize("name", sorted(ROUGH_SHORT))
+@pytest.mark.slow
 def test_rough_terrain_short(name, controller, tmp_path):
     """The ch. 4 thresholds (metrics.THRESHOLDS["ch4"]) on the first seconds of each ch. 4 scenario:
     motion generator + torque controller, both generated C, on terrain the controller is not told."""

@@ -40,6 +40,7 @@ def test_nan_state_is_a_status_not_a_nan_torque():
     assert co["status"] == -4 and np.all(np.isfinite(co["tau"]))
 
 
+@pytest.mark.slow
 def test_sanitized_tick_runs_clean(tmp_path):
     """ASan + UBSan build of the whole tick (kernel, QP, linear algebra, controllers) on a sequence of
     states for every controller."""
