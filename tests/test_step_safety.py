@@ -174,3 +174,17 @@ def test_whole_wheel_turns_change_nothing():
     st2, tau2, _ = call(g, q2, v, ref2, {})
     assert st0 == st2 == 0
     assert np.max(np.abs(tau2 - tau0)) <= 1e-6 * np.max(np.abs(tau0))
+
+
+@pytest.mark.parametrize("gain", list(abi.gain_sizes()))
+def test_every_gain_of_the_abi_is_checked(gain):
+    """A NaN or negative value in any gain of the ABI (codegen/abi.py) is WBC_TICK_INVALID_CONFIG with zero
+    torque: the runtime checks the gains through the generated WBC_CONFIG_GAINS list, so a gain added to
+    the ABI is checked without another edit."""
+    g = tick("towr_isir", "phqp")
+    q, v, ref = state({}, oracle_model(g.robot))
+    size = abi.gain_sizes()[gain]
+    for bad in (math.nan, -1.0):
+        value = [0.0] * (size - 1) + [bad] if size > 1 else bad
+        st, tau, info = call(g, q, v, ref, {"config": {gain: value}})
+        assert st == STATUS["WBC_TICK_INVALID_CONFIG"] and np.all(tau == 0.0), (gain, bad, st)

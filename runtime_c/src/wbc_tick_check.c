@@ -24,18 +24,12 @@ static int all_nonneg_finite(const double *x, int n)
 static int config_numbers_check(const wbc_config *c)
 {
     int i;
-    const double scalar_gains[] = {c->wheel_kp, c->wheel_kd, c->limit_kp, c->limit_kd, c->limit_margin,
-                                   c->rel_height_kp, c->rel_height_kd, c->level_z_kp, c->level_z_kd};
-    if (!all_nonneg_finite(c->com_kp, 3) || !all_nonneg_finite(c->com_kd, 3) ||
-        !all_nonneg_finite(c->angmom_kd, 3) || !all_nonneg_finite(c->base_rot_kp, 3) ||
-        !all_nonneg_finite(c->base_rot_kd, 3) || !all_nonneg_finite(c->base_pos_kp, 3) ||
-        !all_nonneg_finite(c->base_pos_kd, 3) || !all_nonneg_finite(c->wheel_rel_kp, 3) ||
-        !all_nonneg_finite(c->wheel_rel_kd, 3) || !all_nonneg_finite(c->frame_kp, 6) ||
-        !all_nonneg_finite(c->frame_kd, 6) ||
-        !all_nonneg_finite(scalar_gains, (int)(sizeof scalar_gains / sizeof scalar_gains[0])) ||
-        !wbc_all_finite(c->wheel_rel_nominal, 3 * c->nc)) {
+    /* every gain of the ABI (wbc_abi.h WBC_CONFIG_GAINS): a scalar gain is its own 1-element array */
+#define WBC_GAIN_OK(name, n) && all_nonneg_finite((const double *)&c->name, n)
+    if (!(1 WBC_CONFIG_GAINS(WBC_GAIN_OK)) || !wbc_all_finite(c->wheel_rel_nominal, 3 * c->nc)) {
         return WBC_TICK_INVALID_CONFIG;
     }
+#undef WBC_GAIN_OK
     for (i = 0; i < c->ntask; ++i) {
         if (!isfinite(c->task_weight[i])) {
             return WBC_TICK_INVALID_CONFIG;
