@@ -67,7 +67,8 @@ def cmd_build(args) -> int:
     return 0
 
 
-def _check(urdf, spec, out, **kw):
+def check_into(urdf, spec, out, **kw):
+    """check(); with ``out``, the generated folder is kept there (moved into place whole)."""
     from .check import check
     if out is None:
         return check(urdf, spec=spec, **kw)
@@ -78,7 +79,7 @@ def _check(urdf, spec, out, **kw):
 def cmd_check(args) -> int:
     from .check import TOLERANCE
     urdf, spec = _urdf_and_spec(args)
-    worst = _check(urdf, spec, args.out, frames=_frames(args.frames), name=args.name, samples=args.samples)
+    worst = check_into(urdf, spec, args.out, frames=_frames(args.frames), name=args.name, samples=args.samples)
     width = max(len(k) for k in worst)
     print(f"{'function':<{width}}  worst relative error vs Pinocchio ({args.samples} random states)")
     for fn, err in worst.items():

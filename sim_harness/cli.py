@@ -23,7 +23,7 @@ import sys
 from codegen import cli as gen_cli
 from codegen import cli_args as A
 from codegen.atomic import atomic_dir
-from codegen.cli import GENERATED_OUTPUTS, _check
+from codegen.cli import GENERATED_OUTPUTS, check_into
 from codegen.errors import WbcgenError
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -65,7 +65,7 @@ def cmd_demo(args) -> int:
         except argparse.ArgumentTypeError as e:
             raise WbcgenError("demo", "--out", str(e)) from None
     spec = load_spec(os.path.join(REPO, "robots", args.robot, "robot.toml"))
-    worst = _check(spec.urdf, spec, target, samples=20)
+    worst = check_into(spec.urdf, spec, target, samples=20)
     bad = [fn for fn, err in worst.items() if not err <= TOLERANCE]
     print(f"[demo] {len(worst)} generated functions of {args.robot} vs Pinocchio: worst relative error "
           f"{max(worst.values()):.1e} ({len(bad)} above {TOLERANCE:g})")
