@@ -7,6 +7,7 @@
 # versions pinned in constraints.txt).
 
 PYTHON ?= python3
+PYTEST_ARGS ?=          # extra pytest arguments, e.g. make test-fast PYTEST_ARGS=--durations=20
 VENV   := .venv
 BIN    := $(VENV)/bin
 APT_PACKAGES := gcc-arm-none-eabi gcc-aarch64-linux-gnu clang libclang-rt-14-dev libeigen3-dev valgrind \
@@ -38,11 +39,11 @@ $(BIN)/.installed-%: pyproject.toml constraints.txt
 
 test: setup
 	$(MAKE) -C runtime_c
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
 test-fast: setup
 	$(MAKE) -C runtime_c
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" $(PYTEST_ARGS)
 
 demo: apt $(BIN)/.installed-sim
 	$(BIN)/wbcgen demo
