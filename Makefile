@@ -7,7 +7,8 @@
 # versions pinned in constraints.txt).
 
 PYTHON ?= python3
-PYTEST_ARGS ?=          # extra pytest arguments, e.g. make test-fast PYTEST_ARGS=--durations=20
+# extra pytest arguments, e.g. make test-fast PYTEST_ARGS=--durations=20
+PYTEST_ARGS ?=
 VENV   := .venv
 BIN    := $(VENV)/bin
 APT_PACKAGES := gcc-arm-none-eabi gcc-aarch64-linux-gnu clang libclang-rt-14-dev libeigen3-dev valgrind \
