@@ -20,7 +20,9 @@ import shutil
 import sys
 
 import casadi as ca
+
 from . import __version__
+from .build import runtime_dir
 from .errors import WbcgenError
 from .kernels import BUILTIN_FUNCTIONS, FRAME_QUANTITIES, build_kernels
 from .large_model import large_functions
@@ -51,7 +53,6 @@ def resolve_frames(model: RobotModel, requested: list[str], spec: RobotSpec | No
 
 _DECLARED = re.compile(r"^(?:CASADI_SYMBOL_EXPORT |extern )?[\w \*]*?\b(\w+)\([^;{]*\)\s*;", re.M)
 _MACRO = re.compile(r"^#define (\w+)(.*)$", re.M)
-RUNTIME_INCLUDE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "runtime_c", "include")
 
 
 def _declarations(path: str) -> tuple[set[str], dict[str, str]]:
@@ -67,9 +68,9 @@ def check_unique_symbols(out_dir: str, source: str) -> None:
     built-in function, a joint named like a macro) would otherwise link or expand the wrong thing."""
     owner: dict[str, str] = {}
     runtime: set[str] = set()
-    if os.path.isdir(RUNTIME_INCLUDE):
-        for fname in sorted(os.listdir(RUNTIME_INCLUDE)):
-            runtime |= {f for f in _declarations(os.path.join(RUNTIME_INCLUDE, fname))[0] if f.startswith("wbc_")}
+    include = os.path.join(runtime_dir(), "include")
+    for fname in sorted(os.listdir(include)):
+        runtime |= {f for f in _declarations(os.path.join(include, fname))[0] if f.startswith("wbc_")}
     macros: dict[str, tuple[str, str]] = {}
     headers = [f for f in sorted(os.listdir(out_dir)) if f.endswith(".h")]
     headers += [os.path.join("src", f) for f in sorted(os.listdir(os.path.join(out_dir, "src"))) if f.endswith(".h")]

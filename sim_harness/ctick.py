@@ -14,11 +14,13 @@ import subprocess
 import numpy as np
 
 from codegen import abi
+from codegen.build import runtime_dir
 from sim_harness import oracle as R
 from sim_harness.wbc_library import reference_struct
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LIB = os.path.join(REPO, "runtime_c", "build", "libwbcrt.so")
+RUNTIME = runtime_dir()
+LIB = os.path.join(RUNTIME, "build", "libwbcrt.so")
 
 _LIMITS = abi.constant_values()
 MAX_TASKS, MAX_CONTACTS, MAX_NV = _LIMITS["WBC_MAX_TASKS"], _LIMITS["WBC_MAX_CONTACTS"], _LIMITS["WBC_MAX_NV"]
@@ -42,7 +44,7 @@ Views = abi.ctypes_struct("wbc_tick_views")
 
 def load_library(build: bool = True):
     if build:
-        subprocess.run(["make", "-s", "-C", os.path.join(REPO, "runtime_c")], check=True, capture_output=True)
+        subprocess.run(["make", "-s", "-C", RUNTIME], check=True, capture_output=True)
     lib = ct.CDLL(LIB)
     lib.wbc_tick_work_size.restype = ct.c_size_t
     lib.wbc_tick_work_size.argtypes = [ct.POINTER(Config)]

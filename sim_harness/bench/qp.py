@@ -20,11 +20,11 @@ import tarfile
 import tempfile
 
 from codegen import cli_args as A
+from codegen.build import runtime_dir
 from codegen.errors import WbcgenError
 
 HERE = pathlib.Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
-RUNTIME = ROOT / "runtime_c"
+RUNTIME = pathlib.Path(runtime_dir())
 FLAGS = ["-O2"]
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from codegen import abi
 from codegen import cli_args as A
+from codegen.build import runtime_dir
 
 from ..oracle import OracleController, measure
 from ..wbc_library import REPO, build_library
@@ -84,7 +85,7 @@ def _bench(a) -> int:
         gen = os.path.join(REPO, "generated_c", a.robot)
         exe = os.path.join(tmp, "tick_bench")
         subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={a.robot}", "-I", gen, "-I",
-                        os.path.join(REPO, "runtime_c", "include"), os.path.join(HERE, "tick_bench.c"),
+                        os.path.join(runtime_dir(), "include"), os.path.join(HERE, "tick_bench.c"),
                         os.path.join(gen, "build", f"lib{a.robot}_wbc.a"), "-lm", "-o", exe], check=True)
         runs = max(1, a.runs)
         subprocess.run([exe, os.path.join(tmp, "states.bin"), os.path.join(tmp, "out.txt"),
