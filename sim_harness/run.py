@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from codegen import abi
 from codegen import cli_args as A
 from codegen.atomic import atomic_dir
 from codegen.errors import WbcgenError
@@ -31,7 +32,7 @@ from . import metrics as metrics_mod
 from . import scenarios
 from .mujoco_robot import MujocoRobot
 
-CONTROLLERS = ["pinv", "pwqp", "phqp", "phwqp", "pd"]
+CONTROLLERS = [*abi.controllers(), "pd"]     # the C controllers and the harness PD stand-in
 
 
 class ControllerUnavailable(RuntimeError):

@@ -212,6 +212,7 @@ def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = No
     """(robot_name, terrain or None, q, period) of RUN_DIR/log.npz (scenario / seed from the log's keys
     `scenario`, `seed`, else metrics.json, unless given)."""
     from . import terrain as terrain_mod
+    from .mujoco_robot import control_period
     log, meta = load_log(run_dir)
     scenario = scenario or _scalar(log, "scenario") or meta.get("scenario")
     if seed is None:
@@ -233,7 +234,7 @@ def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = No
     elif scenario in terrain_mod.NAMES:
         t = terrain_mod.build(str(scenario), seed)
     robot = robot or (getattr(scn, "robot", None) if scn is not None else None) or meta.get("robot") or "towr_isir"
-    period = _scalar(log, "period") or meta.get("period_s") or 0.002
+    period = _scalar(log, "period") or meta.get("period_s") or control_period(robot)
     if not isinstance(period, (int, float)) or isinstance(period, bool) or not 0 < period < 1:
         raise WbcgenError(os.path.join(run_dir, "metrics.json"), "period_s", f"expected seconds, got {period!r}")
     return robot, t, np.asarray(log["q"], float), float(period)

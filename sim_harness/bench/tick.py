@@ -27,6 +27,7 @@ import numpy as np
 from codegen import abi
 from codegen import cli_args as A
 from codegen.build import runtime_dir
+from codegen.spec import load_spec
 
 from ..oracle import OracleController, measure
 from ..wbc_library import REPO, build_library
@@ -36,12 +37,14 @@ CONTROLLERS = abi.CONTROLLER.keys()
 
 
 def states(cm, T, seed=0):
+    """T slowly varying states about the robot's nominal posture and base height (robot.toml [nominal])."""
+    height = load_spec(os.path.join(REPO, "robots", cm.name, "robot.toml")).base_height
     rng = np.random.default_rng(seed)
     out = []
     phase = rng.uniform(0, 2 * np.pi, len(cm.q_stand))
     for k in range(T):
         s = np.sin(2 * np.pi * k / 500 + phase)
-        q = np.r_[0.0, 0.0, 0.44, 0.0, 0.0, 0.0, 1.0, cm.q_stand + 0.05 * s]
+        q = np.r_[0.0, 0.0, height, 0.0, 0.0, 0.0, 1.0, cm.q_stand + 0.05 * s]
         v = np.r_[0.01 * rng.normal(size=6), 0.05 * np.cos(2 * np.pi * k / 500 + phase)]
         out.append((q, v))
     return out
