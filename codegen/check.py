@@ -94,7 +94,7 @@ def compare_library(out_dir: str, manifest: dict, samples: int = 20, seed: int =
     pdata = pmodel.createData()
     lib = os.path.join(out_dir, "build", f"lib{manifest['name']}.so")
     # the contact, control-tick and motion-generator kernels have their own Pinocchio cross-checks
-    # (tests/test_tick_kernels.py, tests/test_motion.py)
+    # (tests/generator/test_tick_kernels.py, tests/runtime/test_motion.py)
     if len(set(manifest["functions"])) != len(manifest["functions"]):
         raise WbcgenError(os.path.join(out_dir, "manifest.json"), "functions", "a function name appears twice")
     funcs = {fn: ca.external(fn, lib) for fn in manifest["functions"]

@@ -576,7 +576,7 @@ def mj_geom(g: Geom, contact, friction=1.0):
 
 # Parallelogram equality: stiff (time constant 2 dt, impedance 0.99-0.999).  With MuJoCo's default
 # solref 0.02 the light ankle lets the coupling stretch by 0.17 rad under the standing load; with
-# these values the violation stays ~3e-4 rad (tests/test_robots.py, PD stand test).
+# these values the violation stays ~3e-4 rad (tests/harness/test_robots.py, PD stand test).
 EQ_SOL = 'solref="0.002 1" solimp="0.99 0.999 0.001"'
 
 # No-slip post-pass on the friction constraints: MuJoCo's soft contacts otherwise let a tyre creep

@@ -1,6 +1,6 @@
 # runtime_c — hand-written C99 runtime (QP solver, tick). Builds every src/*.c into
 #   build/libwbcrt.so and build/libwbcrt.a
-# Extra targets (used by tests/test_qp.py):
+# Extra targets (used by tests/runtime/test_qp.py):
 #   clang     compile the sources with clang, warnings as errors
 #   cross     compile the sources with arm-none-eabi-gcc (Cortex-M7, FPv5-D16) and aarch64 gcc
 #   ctest     build and run the C test driver

@@ -62,7 +62,7 @@ class PDController:
         self.wheel_radius = np.array([c.radius for c in self.contacts if c.type == "wheel"])
         self.leg_mask = np.ones(len(self.actuated_joints), bool)
         self.leg_mask[self.wheel_idx] = False
-        # gains scaled by the joint-space inertia at the nominal posture (as tests/test_robots.py)
+        # gains scaled by the joint-space inertia at the nominal posture (as tests/harness/test_robots.py)
         qs = self.spec.q_stand
         q0 = np.zeros(7 + len(joints))
         q0[2], q0[6] = self.spec.base_height, 1.0

@@ -5,7 +5,12 @@ import sys
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+TESTS = os.path.dirname(os.path.abspath(__file__))
+# the tests mirror the layers; a test module may use another layer's helpers (the oracle's states)
+LAYERS = ("generator", "runtime", "oracle", "harness")
+for _d in (TESTS,) + tuple(os.path.join(TESTS, layer) for layer in LAYERS):
+    if _d not in sys.path:
+        sys.path.insert(0, _d)
 
 
 def example_robot(relpath: str) -> str:

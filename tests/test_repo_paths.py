@@ -8,7 +8,7 @@ import subprocess
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SKIP_DIRS = ("generated_c/",)     # generated: its sources are checked by tests/test_generated_c.py
+SKIP_DIRS = ("generated_c/",)     # generated: its sources are checked by tests/generator/test_generated_c.py
 
 # Built from pieces so that this file does not match itself.
 OUTSIDE = re.compile("|".join([

@@ -48,7 +48,7 @@ extern "C" {
  * wherever the working set does, up to its gap b_k - sum_i c_i b_i, which is accepted up to
  * tol (1 + |b_k| + sum_i |c_i b_i|); when the combined rows' bounds are large next to b_k, or the
  * dependence is only near (singular values at zero_tol), that is beyond tol (1 + |b_k|).
- * Measured on random (nearly) dependent QPs (tests/test_qp.py): 1-12 % of the OPTIMAL answers have
+ * Measured on random (nearly) dependent QPs (tests/runtime/test_qp.py): 1-12 % of the OPTIMAL answers have
  * such a row beyond tol (1 + |bound|), up to ~900 tol (1 + |bound|). A solve whose active or
  * dependent rows do not hold to the looser bound returns WBC_QP_NUMERICAL_ERROR instead.
  * Another evaluation order of a_i'x differs from the solver's by rounding, ~n eps sum_j |a_ij x_j|.

@@ -3,7 +3,7 @@
  * references, settings, config, work buffer -> ROBOT_wbc_step / ROBOT_wbc_step_with and
  * ROBOT_wbc_motion.
  *
- * Build (tests/test_fuzz_step.py does this for every generated_c/<robot> with a step):
+ * Build (tests/runtime/test_fuzz_step.py does this for every generated_c/<robot> with a step):
  *   clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -DROBOT=towr_isir
  *     '-DFZ_Q_STAND=0.0,0.45,...' -I generated_c/towr_isir -I runtime_c/include
  *     runtime_c/tests/fuzz_step.c generated_c/towr_isir/towr_isir_wbc_step.c

@@ -1,4 +1,4 @@
-/* Memory-safety driver of wbc_linalg (tests/test_linalg.py, clang -fsanitize=address,undefined): every
+/* Memory-safety driver of wbc_linalg (tests/runtime/test_linalg.py, clang -fsanitize=address,undefined): every
    function on exact-size heap arrays, so ASan catches any access one element outside. */
 #include <stdlib.h>
 #include "wbc_linalg.h"

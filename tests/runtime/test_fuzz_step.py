@@ -19,7 +19,7 @@ import subprocess
 
 import pytest
 
-from conftest import REPO
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # also run as a script
 
 RUNTIME = os.path.join(REPO, "runtime_c")
 HARNESS = os.path.join(RUNTIME, "tests", "fuzz_step.c")
@@ -127,7 +127,7 @@ def test_fuzz_step(fuzzers, robot, tmp_path):
     assert execs and int(execs.group(1)) >= 100, f"{robot}: too few runs\n{tail}"
 
 
-if __name__ == "__main__":  # python tests/test_fuzz_step.py OUT_DIR: build the fuzzers to run by hand
+if __name__ == "__main__":  # python tests/runtime/test_fuzz_step.py OUT_DIR: build the fuzzers to run by hand
     import sys
     sys.path.insert(0, REPO)
     for robot, exe in build(sys.argv[1]).items():

@@ -15,7 +15,7 @@ import subprocess
 import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "runtime_c"
 LIB = RUNTIME / "build" / "libwbcrt.so"
 SRC = RUNTIME / "src" / "wbc_linalg.c"

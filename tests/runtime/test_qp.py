@@ -7,6 +7,7 @@ Set WBC_QP_SEED to draw problems never seen before (default: fixed seed, reprodu
 from __future__ import annotations
 
 import ctypes
+import os
 import shutil
 import subprocess
 
@@ -14,6 +15,7 @@ import numpy as np
 import pytest
 
 import qp_helpers as h
+from conftest import REPO
 
 N_CHUNKS = 12
 PER_CHUNK = 90  # 1080 random problems in total
@@ -327,7 +329,7 @@ def test_nearly_dependent_rows_are_not_skipped(lib):
     threshold the fourth was skipped as dependent, then violated by 4e-3 at the end: numerical error.
     It must enter the working set: optimal, Clarabel's point, KKT."""
     import os
-    d = np.load(os.path.join(os.path.dirname(__file__), "data", "qp_nearly_dependent_friction.npz"))
+    d = np.load(os.path.join(REPO, "tests", "data", "qp_nearly_dependent_friction.npz"))
     qp = h.QP(d["H"], d["g"], d["A"], d["lb"], d["ub"])
     st, x, lam, res = h.Solver(lib, qp.n, qp.m).solve(qp)
     assert st == h.OPTIMAL
@@ -380,7 +382,7 @@ def test_optimal_guarantee_nearly_dependent_friction(lib):
     documented bound, a KKT point, and no worse than Clarabel where Clarabel solves it (it often does
     not: cond(H) 1e6 with rows at singular value 6e-5)."""
     import os
-    d = np.load(os.path.join(os.path.dirname(__file__), "data", "qp_nearly_dependent_friction.npz"))
+    d = np.load(os.path.join(REPO, "tests", "data", "qp_nearly_dependent_friction.npz"))
     rng = np.random.default_rng([h.seed_base(), 77])
     qps = [h.QP(d["H"], d["g"], d["A"], d["lb"], d["ub"])] + [h.friction_variant(rng, d) for _ in range(120)]
     worst, n_ref = 0.0, 0

@@ -14,7 +14,7 @@ import pytest
 
 from codegen import abi
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from conftest import REPO as ROOT  # noqa: E402
 INCLUDE = os.path.join(ROOT, "runtime_c", "include")
 
 

@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-SRC = pathlib.Path(__file__).resolve().parents[1] / "runtime_c" / "src"
+SRC = pathlib.Path(__file__).resolve().parents[2] / "runtime_c" / "src"
 MAX_LINES = 120
 
 _HEAD = re.compile(r"^[A-Za-z_][^;{}]*\(")  # a definition starts at column 0 with a name and '('

@@ -23,7 +23,7 @@ from codegen.spec import load_spec
 pin = pytest.importorskip("pinocchio")
 mujoco = pytest.importorskip("mujoco")
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from conftest import REPO as ROOT  # noqa: E402
 ROBOTS_DIR = os.path.join(ROOT, "robots")
 NAMES = ["towr_isir", "towr_isir_arm", "quad_isir"]
 

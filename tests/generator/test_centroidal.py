@@ -11,7 +11,7 @@ from codegen.check import pinocchio_q, random_state
 from codegen.model import load_urdf
 from urdf_factory import random_urdf
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from conftest import REPO  # noqa: E402
 
 
 def f(a):

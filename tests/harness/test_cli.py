@@ -21,7 +21,7 @@ from codegen import cli, cli_args
 from codegen.atomic import TMP_MARK, atomic_dir, atomic_file
 from codegen.errors import WbcgenError
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from conftest import REPO  # noqa: E402
 CASES_FILE = os.path.join(REPO, "tests", "data", "hostile", "cli", "cases.toml")
 with open(CASES_FILE, "rb") as _fh:
     CASES = tomllib.load(_fh)["case"]
