@@ -1,9 +1,10 @@
 /*
  * wbc_linalg.h - small dense linear algebra for the whole-body controller tick.
+ * Layer prefix: wbc_la_ (functions), WBC_LA_ (flags), WBC_LINALG_ (status codes, limits).
  *
  * All matrices are dense, row-major, contiguous double arrays; "A (m x n)" means m rows of n
  * entries, A_ij at A[i*n + j]. Sizes are meant for n up to ~64 (naive loops, no blocking).
- * The caller owns all memory; the only function needing scratch is wbc_pinv (m*m doubles for
+ * The caller owns all memory; the only function needing scratch is wbc_la_pinv (m*m doubles for
  * A (m x n)). No malloc, no stdio, no global mutable state.
  *
  * Every function that can fail returns an int status (wbc_linalg_status): 0 ok, < 0 failure.
@@ -14,7 +15,7 @@
  *
  * Non-finite inputs: the factorizations (Cholesky, LQ, pinv, damped inverse) check their
  * input and return WBC_LINALG_NONFINITE_INPUT; the products and triangular solves are plain
- * arithmetic (a NaN in gives a NaN out) - check inputs once with wbc_all_finite().
+ * arithmetic (a NaN in gives a NaN out) - check inputs once with wbc_la_all_finite().
  *
  * Aliasing: outputs must not overlap inputs unless a function says "in place" / "may equal".
  * Exact pointer equality of an output with an input of a product is detected
@@ -32,9 +33,9 @@ extern "C" {
 /* Largest accepted dimension (keeps every index product inside 32-bit size_t). */
 #define WBC_LINALG_MAX_DIM 4096
 
-/* Transpose flags of wbc_gemm / wbc_gemv. */
-#define WBC_NOTRANS 0
-#define WBC_TRANS 1
+/* Transpose flags of wbc_la_gemm / wbc_la_gemv. */
+#define WBC_LA_NOTRANS 0
+#define WBC_LA_TRANS 1
 
 /* Status codes: 0 ok, < 0 failure. */
 typedef enum {
@@ -51,50 +52,50 @@ typedef enum {
 
 /* 1 if all n entries of x are finite (no NaN, no inf), else 0. n <= 0 gives 1; NULL with
  * n > 0 gives 0. */
-int wbc_all_finite(const double *x, int n);
+int wbc_la_all_finite(const double *x, int n);
 
 /* ---- products ------------------------------------------------------------------------ */
 
 /*
- * C = alpha op(A) op(B) + beta C, op(X) = X or X' by transA / transB (WBC_NOTRANS, WBC_TRANS).
+ * C = alpha op(A) op(B) + beta C, op(X) = X or X' by transA / transB (WBC_LA_NOTRANS, WBC_LA_TRANS).
  * op(A) is (m x k): A is (m x k), or (k x m) if transposed. op(B) is (k x n): B is (k x n),
  * or (n x k) if transposed. C (m x n). beta == 0 never reads C (C may hold NaN);
  * beta == 1 is the accumulate form C += alpha op(A) op(B). C must not equal A or B.
  */
-int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
-             const double *B, double beta, double *C);
+int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
+                const double *B, double beta, double *C);
 
 /* C (m x n) = A (m x k) B (k x n). */
-int wbc_matmul(int m, int k, int n, const double *A, const double *B, double *C);
+int wbc_la_matmul(int m, int k, int n, const double *A, const double *B, double *C);
 
 /* C (m x n) = A' B with A (k x m), B (k x n). */
-int wbc_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C);
+int wbc_la_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C);
 
 /* C (m x n) = A B' with A (m x k), B (n x k). */
-int wbc_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C);
+int wbc_la_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C);
 
-/* C (m x n) += alpha op(A) op(B)  (wbc_gemm with beta = 1). */
-int wbc_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
-                   const double *A, const double *B, double *C);
+/* C (m x n) += alpha op(A) op(B)  (wbc_la_gemm with beta = 1). */
+int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
+                      const double *A, const double *B, double *C);
 
 /*
- * y = alpha op(A) x + beta y with A (m x n). trans == WBC_NOTRANS: x (n), y (m);
- * trans == WBC_TRANS: x (m), y (n). beta == 0 never reads y. y must not equal x or A.
+ * y = alpha op(A) x + beta y with A (m x n). trans == WBC_LA_NOTRANS: x (n), y (m);
+ * trans == WBC_LA_TRANS: x (m), y (n). beta == 0 never reads y. y must not equal x or A.
  */
-int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
-             double beta, double *y);
+int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
+                double beta, double *y);
 
 /* y (m) = A x, A (m x n), x (n). */
-int wbc_matvec(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec(int m, int n, const double *A, const double *x, double *y);
 
 /* y (n) = A' x, A (m x n), x (m). */
-int wbc_matvec_t(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec_t(int m, int n, const double *A, const double *x, double *y);
 
 /* y (m) += A x, A (m x n), x (n). */
-int wbc_matvec_acc(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec_acc(int m, int n, const double *A, const double *x, double *y);
 
 /* y (n) += A' x, A (m x n), x (m). */
-int wbc_matvec_t_acc(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec_t_acc(int m, int n, const double *A, const double *x, double *y);
 
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
@@ -108,34 +109,34 @@ int wbc_matvec_t_acc(int m, int n, const double *A, const double *x, double *y);
  * Limit (no pivoting): an exact rank deficiency is caught when it shows in a pivot, e.g. a
  * zero / duplicated row, or a row that is an O(1) combination of earlier rows; a singular
  * matrix whose null vector has a tiny last component can pass as PD (the factor is then
- * exact for a matrix within rounding of A, and its inverse is huge). Damp (wbc_damped_inv,
- * wbc_pinv with lambda > 0) when near-singularity is possible.
+ * exact for a matrix within rounding of A, and its inverse is huge). Damp (wbc_la_damped_inv,
+ * wbc_la_pinv with lambda > 0) when near-singularity is possible.
  */
-int wbc_chol(int n, double *A);
+int wbc_la_chol(int n, double *A);
 
-/* Solve L L' X = B in place: L (n x n) from wbc_chol (lower triangle read), B (n x k)
+/* Solve L L' X = B in place: L (n x n) from wbc_la_chol (lower triangle read), B (n x k)
  * overwritten by X. WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or
  * not finite. */
-int wbc_chol_solve(int n, int k, const double *L, double *B);
+int wbc_la_chol_solve(int n, int k, const double *L, double *B);
 
 /* Ainv (n x n) = (L L')^-1, full symmetric, from the factor L (n x n, lower triangle read).
  * Ainv may equal L (in place: the factor is replaced by the inverse). */
-int wbc_chol_inverse(int n, const double *L, double *Ainv);
+int wbc_la_chol_inverse(int n, const double *L, double *Ainv);
 
 /*
  * In place A (n x n) = A^-1 of a symmetric positive definite A (only its lower triangle is read),
  * full symmetric, by the reverse-order factor A = L' L (L lower, pivots from the last row up).
  * Exact zeros of A are skipped: a kinematic-tree mass matrix (parents numbered before children)
  * has no fill-in in this order, so the factor and L^-1 cost what the tree has, not n^3 / 3.
- * work: n*n doubles (must not be A). Pivot test as wbc_chol (d_k > 4 (n+1) DBL_EPSILON a_kk):
+ * work: n*n doubles (must not be A). Pivot test as wbc_la_chol (d_k > 4 (n+1) DBL_EPSILON a_kk):
  * WBC_LINALG_NOT_POSITIVE_DEFINITE leaves A garbage. NaN/inf in the lower triangle:
  * WBC_LINALG_NONFINITE_INPUT (A untouched).
  */
-int wbc_spd_inverse_rev(int n, double *A, double *work);
+int wbc_la_spd_inverse_rev(int n, double *A, double *work);
 
 /* Triangular solve with L (n x n) lower (only the lower triangle is read), in place on B.
  * WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or not finite. */
-int wbc_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n x k) */
+int wbc_la_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n x k) */
 
 /* ---- Householder LQ (thesis (2.64): J_c' = Q [R; 0], i.e. J_c = [R' 0] Q') -------------- */
 
@@ -148,11 +149,11 @@ int wbc_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n x k
  * tau (k) receives the tau_j.
  * NaN/inf in A: WBC_LINALG_NONFINITE_INPUT (A untouched). n < k: WBC_LINALG_INVALID_SIZE.
  */
-int wbc_lq(int k, int n, double *A, double *tau);
+int wbc_la_lq(int k, int n, double *A, double *tau);
 
 /* P ((n - k) x n) = the last n - k columns of Q, transposed (orthonormal rows spanning the null
  * space of A: P A' = 0), from the compact LQ (k x n) and tau (k). */
-int wbc_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P);
+int wbc_la_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P);
 
 /* ---- pseudo-inverses ----------------------------------------------------------------- */
 
@@ -161,10 +162,11 @@ int wbc_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *
  * Cholesky factor of A A' + lambda^2 I (m x m, in work). lambda = 0: the exact right inverse
  * (A Apinv = I) for full row rank; WBC_LINALG_NOT_POSITIVE_DEFINITE if A A' + lambda^2 I is
  * numerically singular (rank-deficient A with lambda = 0). work: >= m*m doubles
- * (WBC_LINALG_WORK_TOO_SMALL otherwise). NaN/inf in A or lambda: WBC_LINALG_NONFINITE_INPUT. Apinv must not equal A.
+ * (WBC_LINALG_WORK_TOO_SMALL otherwise). NaN/inf in A or lambda: WBC_LINALG_NONFINITE_INPUT.
+ * Apinv must not equal A.
  */
-int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
-             size_t work_size);
+int wbc_la_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
+                size_t work_size);
 
 /*
  * Damped inverse Xinv (r x r) = (X + lambda^2 I)^-1 of a symmetric positive semi-definite
@@ -172,7 +174,7 @@ int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double
  * (in place). WBC_LINALG_NOT_POSITIVE_DEFINITE if X + lambda^2 I is numerically singular
  * (then Xinv holds garbage). NaN/inf in X or lambda: WBC_LINALG_NONFINITE_INPUT.
  */
-int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv);
+int wbc_la_damped_inv(int r, const double *X, double lambda, double *Xinv);
 
 #ifdef __cplusplus
 }

@@ -25,7 +25,7 @@ void wbc_constraint_maps(const wbc_config *c, const wbc_tick_model *md, const wb
             Yt[j * k + i] = -cd->JbcT[i * n + c->act_v[j]];
         }
     }
-    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, na, k, n, 1.0, Yt, cd->JcM, Xt);
+    wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, na, k, n, 1.0, Yt, cd->JcM, Xt);
     for (j = 0; j < na; ++j) {
         memcpy(cs->XYt + j * (n + k), Xt + j * n, sizeof(double) * (size_t)n);
         memcpy(cs->XYt + j * (n + k) + n, Yt + j * k, sizeof(double) * (size_t)k);
@@ -74,18 +74,18 @@ static void constraint_affine(const wbc_config *c, const wbc_tick_ws *w, int fre
          * of D' are its columns, and a joint without a contact path (an arm) has a unit column in D
          * (W S'), whose zeros are skipped; then transposed back */
         double *AqT = w->cs.Acon;
-        wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, na, n + k, 1.0, w->cs.D, w->cs.XYt, 0.0, AqT);
+        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, na, n + k, 1.0, w->cs.D, w->cs.XYt, 0.0, AqT);
         wbc_tick_from_colmajor(n + k, na, AqT, w->cs.Aq);
         memcpy(Bc0, w->cd.hc, sizeof(double) * (size_t)k);
-        wbc_matvec_acc(k, n, w->cd.JbcT, w->tk.Gamma, Bc0);
+        wbc_la_matvec_acc(k, n, w->cd.JbcT, w->tk.Gamma, Bc0);
         for (i = 0; i < n; ++i) {
             s2[i] = -w->md.h[i] - w->tk.Gamma[i];
         }
-        wbc_matvec_t_acc(k, n, w->md.Jc, Bc0, s2);
-        wbc_matvec(n, n, w->md.Minv, s2, B0);
+        wbc_la_matvec_t_acc(k, n, w->md.Jc, Bc0, s2);
+        wbc_la_matvec(n, n, w->md.Minv, s2, B0);
     }
     memcpy(w->cs.Bq, w->cs.Bq + n + k, sizeof(double) * (size_t)(n + k));
-    wbc_gemv(WBC_TRANS, na, n + k, 1.0, w->cs.XYt, w->cs.e, 1.0, w->cs.Bq); /* += [X; Y] e */
+    wbc_la_gemv(WBC_LA_TRANS, na, n + k, 1.0, w->cs.XYt, w->cs.e, 1.0, w->cs.Bq); /* += [X; Y] e */
 }
 
 /* (3.39b), (3.38): base position rows from row on; returns the next row. */

@@ -11,18 +11,18 @@ int wbc_contact_dynamics(const wbc_config *c, const wbc_tick_model *md, wbc_cont
 {
     const int n = c->nv, k = 3 * c->nc;
     /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
-    wbc_matmul(k, n, n, md->Jc, md->Minv, cd->JcM);
+    wbc_la_matmul(k, n, n, md->Jc, md->Minv, cd->JcM);
     /* Lc^-1 = Jc (Jc Minv)': rows of Jc (their zeros skipped) against the rows of (Jc Minv)' */
     wbc_tick_from_colmajor(n, k, cd->JcM, cd->JcMt);
-    wbc_matmul(k, n, k, md->Jc, cd->JcMt, cd->Lc);
-    if (wbc_chol(k, cd->Lc) != WBC_LINALG_OK || wbc_chol_inverse(k, cd->Lc, cd->Lc) != WBC_LINALG_OK) {
+    wbc_la_matmul(k, n, k, md->Jc, cd->JcMt, cd->Lc);
+    if (wbc_la_chol(k, cd->Lc) != WBC_LINALG_OK || wbc_la_chol_inverse(k, cd->Lc, cd->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
     /* Jbar_c' = (JcM' Lc)' = Lc JcM (Lc symmetric), kept transposed (long rows) */
-    wbc_matmul(k, k, n, cd->Lc, cd->JcM, cd->JbcT);
-    wbc_matvec(k, n, cd->JbcT, md->h, cd->Jbh); /* Jbar_c' h, kept for the task projections */
+    wbc_la_matmul(k, k, n, cd->Lc, cd->JcM, cd->JbcT);
+    wbc_la_matvec(k, n, cd->JbcT, md->h, cd->Jbh); /* Jbar_c' h, kept for the task projections */
     memcpy(cd->hc, cd->Jbh, sizeof(double) * (size_t)k);
-    wbc_gemv(WBC_NOTRANS, k, k, -1.0, cd->Lc, md->Jcdv, 1.0, cd->hc);
+    wbc_la_gemv(WBC_LA_NOTRANS, k, k, -1.0, cd->Lc, md->Jcdv, 1.0, cd->hc);
     return WBC_TICK_OK;
 }
 
@@ -31,7 +31,7 @@ void wbc_contact_nullspace(const wbc_config *c, const wbc_tick_model *md, wbc_co
 {
     const int n = c->nv, k = 3 * c->nc;
     int i;
-    wbc_gemm(WBC_TRANS, WBC_NOTRANS, n, k, n, -1.0, cd->JbcT, md->Jc, 0.0, cd->Nc);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, n, k, n, -1.0, cd->JbcT, md->Jc, 0.0, cd->Nc);
     for (i = 0; i < n; ++i) {
         cd->Nc[i * n + i] += 1.0;
     }

@@ -32,7 +32,7 @@ static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1,
     if (level == 0) { /* Hsum = 0 */
         memset(u, 0, sizeof(double) * (size_t)n);
     } else {
-        wbc_matvec(n, n, w->md.Minv, w->lv.Hs, u);
+        wbc_la_matvec(n, n, w->md.Minv, w->lv.Hs, u);
     }
     for (t = t0; t < t1; ++t) {
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
@@ -72,10 +72,10 @@ static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int
     for (t = t0; t < t1 && t1 < c->ntask; ++t) { /* (Hsum is not needed after the last level) */
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
         double y[WBC_MAX_NV];
-        wbc_matvec(m, n, w->pr.JbarT + r0 * n, s, y);
-        wbc_matvec_t_acc(m, n, w->pr.Jp + r0 * n, y, w->lv.Hs);
+        wbc_la_matvec(m, n, w->pr.JbarT + r0 * n, s, y);
+        wbc_la_matvec_t_acc(m, n, w->pr.Jp + r0 * n, y, w->lv.Hs);
     }
-    wbc_matvec_acc(na, na, w->cs.D, w->lv.x, tau);
+    wbc_la_matvec_acc(na, na, w->cs.D, w->lv.x, tau);
     memcpy(w->cs.e, tau, sizeof(double) * (size_t)na);
     /* D of the next level: N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t, so D -= (W J_pre,t') (Jbar'_t S'),
      * and with it A_q = X D, A_c = Y D */
@@ -83,13 +83,13 @@ static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
         /* transposed factors (m rows): T1 = (W J_pre')' = J_pre W', YW = ([X; Y] W J_pre')' = T1 [X; Y]'
          * (products on the stored transposes W', [X; Y]') */
-        wbc_matmul(m, n, na, w->pr.Jp + r0 * n, w->lv.Wt, w->sc.T1);
+        wbc_la_matmul(m, n, na, w->pr.Jp + r0 * n, w->lv.Wt, w->sc.T1);
         for (i = 0; i < m; ++i) {
             wbc_tick_select_act(c, w->md.act0, w->pr.JbarT + (r0 + i) * n, w->sc.T3 + i * na);
         }
-        wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, m, na, -1.0, w->sc.T1, w->sc.T3, 1.0, w->cs.D);
-        wbc_matmul(m, na, n + k, w->sc.T1, w->cs.XYt, w->lv.YW);
-        wbc_gemm(WBC_TRANS, WBC_NOTRANS, n + k, m, na, -1.0, w->lv.YW, w->sc.T3, 1.0, w->cs.Aq);
+        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, m, na, -1.0, w->sc.T1, w->sc.T3, 1.0, w->cs.D);
+        wbc_la_matmul(m, na, n + k, w->sc.T1, w->cs.XYt, w->lv.YW);
+        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, n + k, m, na, -1.0, w->lv.YW, w->sc.T3, 1.0, w->cs.Aq);
     }
 }
 

@@ -55,7 +55,7 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
                 xdd[i] = ref->com_acc[i];
                 xdd[3 + i] = ref->com_ang_acc[i];
             }
-            wbc_matvec_t(6, n, J, e, ti);
+            wbc_la_matvec_t(6, n, J, e, ti);
             if (ref->has_height) height_impedance(c, K, v, ref, md, tk, ti);
         } else if (c->task_type[t] == WBC_TASK_WHEELS) {
             for (i = 0; i < m * n; ++i) {
@@ -98,7 +98,7 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
             memcpy(Rd, Rdp, sizeof(Rd));
             wbc_mat3_mul_nt(Rd, R, Re);
             wbc_so3_log(Re, er);
-            wbc_matvec(6, n, J, v, vel);
+            wbc_la_matvec(6, n, J, v, vel);
             for (i = 0; i < 3; ++i) {
                 e[i] = pd[i] - p[i];
                 e[3 + i] = er[i];
@@ -107,7 +107,7 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
                 const double vr = ref->frame_vel != NULL ? ref->frame_vel[6 * f + i] : 0.0;
                 e[i] = c->frame_kp[i] * e[i] + c->frame_kd[i] * (vr - vel[i]);
             }
-            wbc_matvec_t(6, n, J, e, ti);
+            wbc_la_matvec_t(6, n, J, e, ti);
         }
     }
 }
@@ -155,11 +155,11 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
         const double *pdes = ref->wheel_rel != NULL ? ref->wheel_rel + 3 * kk : c->wheel_rel_nominal + 3 * kk;
         const double *Jr = md->Jrel + 3 * kk * n;
         double jv[3];
-        wbc_matvec(3, n, Jr, v, jv);
+        wbc_la_matvec(3, n, Jr, v, jv);
         for (i = 0; i < 3; ++i) {
             a[i] = c->wheel_rel_kp[i] * (pdes[i] - K->wheel_rel[3 * kk + i]) - c->wheel_rel_kd[i] * jv[i];
         }
-        wbc_matvec_t_acc(3, n, Jr, a, tau);
+        wbc_la_matvec_t_acc(3, n, Jr, a, tau);
     }
     /* (4.34b) wheel centres level along z_b: contacts 2..nc against the first */
     if (c->level_z_kp != 0.0 || c->level_z_kd != 0.0) {
@@ -201,7 +201,7 @@ void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws 
         for (i = 0; i < n; ++i) {
             u[i] = tk->tauim[t * n + i] + tk->tauind[i];
         }
-        wbc_matvec(m, n, pr->JbarT + r0 * n, u, y);
-        wbc_matvec_t_acc(m, n, pr->Jp + r0 * n, y, tk->Gamma);
+        wbc_la_matvec(m, n, pr->JbarT + r0 * n, u, y);
+        wbc_la_matvec_t_acc(m, n, pr->Jp + r0 * n, y, tk->Gamma);
     }
 }

@@ -58,7 +58,7 @@ static int lower_finite(int n, const double *A)
     return 1;
 }
 
-int wbc_all_finite(const double *x, int n)
+int wbc_la_all_finite(const double *x, int n)
 {
     int i;
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
@@ -451,13 +451,13 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
     }
 }
 
-int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
-             const double *B, double beta, double *C)
+int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
+                const double *B, double beta, double *C)
 {
     int i, j, p;
     size_t mn;
-    if ((transA != WBC_NOTRANS && transA != WBC_TRANS) ||
-        (transB != WBC_NOTRANS && transB != WBC_TRANS))
+    if ((transA != WBC_LA_NOTRANS && transA != WBC_LA_TRANS) ||
+        (transB != WBC_LA_NOTRANS && transB != WBC_LA_TRANS))
         return WBC_LINALG_INVALID_ARGUMENT;
     if (bad_size(m) || bad_size(k) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     mn = (size_t)m * (size_t)n;
@@ -466,10 +466,10 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
         return WBC_LINALG_NULL_INPUT;
     if (k > 0 && (C == A || C == B)) return WBC_LINALG_ALIASED;
 
-    if (transB == WBC_NOTRANS && beta == 0.0 && k > 0 && alpha != 0.0) {
+    if (transB == WBC_LA_NOTRANS && beta == 0.0 && k > 0 && alpha != 0.0) {
         /* C_i: = (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time, the first group
          * stores (C is never read), a row without one is zeroed */
-        const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
+        const int sa = transA == WBC_LA_NOTRANS ? 1 : m, la = transA == WBC_LA_NOTRANS ? k : 1;
         gemm_nn(m, k, n, alpha, A, sa, la, B, C, 1);
         return WBC_LINALG_OK;
     }
@@ -482,15 +482,15 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
     }
     if (k == 0 || alpha == 0.0) return WBC_LINALG_OK;
 
-    if (transB == WBC_NOTRANS) {
+    if (transB == WBC_LA_NOTRANS) {
         /* C_i: += (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time */
-        const int sa = transA == WBC_NOTRANS ? 1 : m, la = transA == WBC_NOTRANS ? k : 1;
+        const int sa = transA == WBC_LA_NOTRANS ? 1 : m, la = transA == WBC_LA_NOTRANS ? k : 1;
         gemm_nn(m, k, n, alpha, A, sa, la, B, C, 0);
     } else {
         /* C_ij += alpha sum_p op(A)_ip B_jp, four j at a time */
         for (i = 0; i < m; ++i) {
             double *ci = C + ix(i, 0, n);
-            if (transA == WBC_NOTRANS) {
+            if (transA == WBC_LA_NOTRANS) {
                 const double *ai = A + ix(i, 0, k);
                 for (j = 0; j + 4 <= n; j += 4) dot4(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
                 if (j + 2 <= n) {
@@ -511,35 +511,35 @@ int wbc_gemm(int transA, int transB, int m, int k, int n, double alpha, const do
     return WBC_LINALG_OK;
 }
 
-int wbc_matmul(int m, int k, int n, const double *A, const double *B, double *C)
+int wbc_la_matmul(int m, int k, int n, const double *A, const double *B, double *C)
 {
-    return wbc_gemm(WBC_NOTRANS, WBC_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
+    return wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
 }
 
-int wbc_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C)
+int wbc_la_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C)
 {
-    return wbc_gemm(WBC_TRANS, WBC_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
+    return wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
 }
 
-int wbc_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C)
+int wbc_la_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C)
 {
-    return wbc_gemm(WBC_NOTRANS, WBC_TRANS, m, k, n, 1.0, A, B, 0.0, C);
+    return wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_TRANS, m, k, n, 1.0, A, B, 0.0, C);
 }
 
-int wbc_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
-                   const double *A, const double *B, double *C)
+int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
+                      const double *A, const double *B, double *C)
 {
-    return wbc_gemm(transA, transB, m, k, n, alpha, A, B, 1.0, C);
+    return wbc_la_gemm(transA, transB, m, k, n, alpha, A, B, 1.0, C);
 }
 
-int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
-             double beta, double *y)
+int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
+                double beta, double *y)
 {
     int i, ny, nx;
-    if (trans != WBC_NOTRANS && trans != WBC_TRANS) return WBC_LINALG_INVALID_ARGUMENT;
+    if (trans != WBC_LA_NOTRANS && trans != WBC_LA_TRANS) return WBC_LINALG_INVALID_ARGUMENT;
     if (bad_size(m) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
-    ny = trans == WBC_NOTRANS ? m : n;
-    nx = trans == WBC_NOTRANS ? n : m;
+    ny = trans == WBC_LA_NOTRANS ? m : n;
+    nx = trans == WBC_LA_NOTRANS ? n : m;
     if (ny == 0) return WBC_LINALG_OK;
     if (missing(y, (size_t)ny) || missing(x, (size_t)nx) || missing(A, (size_t)m * (size_t)n))
         return WBC_LINALG_NULL_INPUT;
@@ -552,7 +552,7 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     }
     if (nx == 0 || alpha == 0.0) return WBC_LINALG_OK;
 
-    if (trans == WBC_NOTRANS) {
+    if (trans == WBC_LA_NOTRANS) {
         /* y_i += alpha A_i: x, four rows per pass over x (dot4) */
         for (i = 0; i + 4 <= m; i += 4) dot4(n, alpha, x, A + ix(i, 0, n), n, y + i);
         if (i + 2 <= m) {
@@ -581,29 +581,29 @@ int wbc_gemv(int trans, int m, int n, double alpha, const double *A, const doubl
     return WBC_LINALG_OK;
 }
 
-int wbc_matvec(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec(int m, int n, const double *A, const double *x, double *y)
 {
-    return wbc_gemv(WBC_NOTRANS, m, n, 1.0, A, x, 0.0, y);
+    return wbc_la_gemv(WBC_LA_NOTRANS, m, n, 1.0, A, x, 0.0, y);
 }
 
-int wbc_matvec_t(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec_t(int m, int n, const double *A, const double *x, double *y)
 {
-    return wbc_gemv(WBC_TRANS, m, n, 1.0, A, x, 0.0, y);
+    return wbc_la_gemv(WBC_LA_TRANS, m, n, 1.0, A, x, 0.0, y);
 }
 
-int wbc_matvec_acc(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec_acc(int m, int n, const double *A, const double *x, double *y)
 {
-    return wbc_gemv(WBC_NOTRANS, m, n, 1.0, A, x, 1.0, y);
+    return wbc_la_gemv(WBC_LA_NOTRANS, m, n, 1.0, A, x, 1.0, y);
 }
 
-int wbc_matvec_t_acc(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec_t_acc(int m, int n, const double *A, const double *x, double *y)
 {
-    return wbc_gemv(WBC_TRANS, m, n, 1.0, A, x, 1.0, y);
+    return wbc_la_gemv(WBC_LA_TRANS, m, n, 1.0, A, x, 1.0, y);
 }
 
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
-/* wbc_chol without the argument checks (n > 0, A valid and finite). */
+/* wbc_la_chol without the argument checks (n > 0, A valid and finite). */
 static int chol_raw(int n, double *A)
 {
     int i, j, p;
@@ -646,7 +646,7 @@ static int chol_raw(int n, double *A)
     return WBC_LINALG_OK;
 }
 
-int wbc_chol(int n, double *A)
+int wbc_la_chol(int n, double *A)
 {
     if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     if (n == 0) return WBC_LINALG_OK;
@@ -742,7 +742,7 @@ static void trsm_rt_raw(int n, int k, const double *L, double *B)
     }
 }
 
-int wbc_trsm_ln(int n, int k, const double *L, double *B)
+int wbc_la_trsm_ln(int n, int k, const double *L, double *B)
 {
     int st = trsm_check(n, k, L, B);
     if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
@@ -750,7 +750,7 @@ int wbc_trsm_ln(int n, int k, const double *L, double *B)
     return WBC_LINALG_OK;
 }
 
-int wbc_chol_solve(int n, int k, const double *L, double *B)
+int wbc_la_chol_solve(int n, int k, const double *L, double *B)
 {
     int st = trsm_check(n, k, L, B);
     if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
@@ -759,7 +759,7 @@ int wbc_chol_solve(int n, int k, const double *L, double *B)
     return WBC_LINALG_OK;
 }
 
-/* wbc_chol_inverse without the argument checks (n > 0, positive finite diagonal). */
+/* wbc_la_chol_inverse without the argument checks (n > 0, positive finite diagonal). */
 static void chol_inverse_raw(int n, const double *L, double *Ainv)
 {
     int i, j, p;
@@ -825,7 +825,7 @@ static void chol_inverse_raw(int n, const double *L, double *Ainv)
         for (j = 0; j < i; ++j) Ainv[ix(j, i, n)] = Ainv[ix(i, j, n)];
 }
 
-int wbc_chol_inverse(int n, const double *L, double *Ainv)
+int wbc_la_chol_inverse(int n, const double *L, double *Ainv)
 {
     if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     if (n == 0) return WBC_LINALG_OK;
@@ -859,13 +859,13 @@ static void reflect_row(int n, int j, const double *v, double tau, double *b)
     }
 }
 
-int wbc_lq(int k, int n, double *A, double *tau)
+int wbc_la_lq(int k, int n, double *A, double *tau)
 {
     int i, j, rr;
     if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
     if (k == 0) return WBC_LINALG_OK;
     if (A == NULL || tau == NULL) return WBC_LINALG_NULL_INPUT;
-    if (!wbc_all_finite(A, k * n)) return WBC_LINALG_NONFINITE_INPUT;
+    if (!wbc_la_all_finite(A, k * n)) return WBC_LINALG_NONFINITE_INPUT;
     for (j = 0; j < k; ++j) {
         /* reflector for x = A[j, j..]: x H = |x| e_1 */
         double *aj = A + ix(j, 0, n);
@@ -905,7 +905,7 @@ int wbc_lq(int k, int n, double *A, double *tau)
     return WBC_LINALG_OK;
 }
 
-int wbc_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P)
+int wbc_la_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P)
 {
     int i, j;
     if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
@@ -924,15 +924,15 @@ int wbc_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *
 
 /* ---- pseudo-inverses ----------------------------------------------------------------- */
 
-/* Doubles of work of wbc_pinv for A (m x n): the factor of A A' + lambda^2 I. */
+/* Doubles of work of wbc_la_pinv for A (m x n): the factor of A A' + lambda^2 I. */
 static size_t pinv_work(int m, int n)
 {
     if (bad_size(m) || bad_size(n)) return 0;
     return (size_t)m * (size_t)m;
 }
 
-int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
-             size_t work_size)
+int wbc_la_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
+                size_t work_size)
 {
     int i, j, p;
     double l2;
@@ -943,7 +943,7 @@ int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double
     if (work_size < pinv_work(m, n)) return WBC_LINALG_WORK_TOO_SMALL;
     if (A == (const double *)Apinv || work == Apinv || (const double *)work == A)
         return WBC_LINALG_ALIASED;
-    if (!isfinite(lambda) || !wbc_all_finite(A, m * n)) return WBC_LINALG_NONFINITE_INPUT;
+    if (!isfinite(lambda) || !wbc_la_all_finite(A, m * n)) return WBC_LINALG_NONFINITE_INPUT;
     l2 = lambda * lambda;
 
     /* G = A A' + lambda^2 I, lower triangle */
@@ -956,7 +956,7 @@ int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double
             work[ix(i, j, m)] = i == j ? s + l2 : s;
         }
     }
-    st = wbc_chol(m, work);
+    st = wbc_la_chol(m, work);
     if (st != WBC_LINALG_OK) return st;
     /* Y = A' (n x m); Y G = A' -> (Y L) L' = A': solve Z L' = A', then Y L = Z */
     for (i = 0; i < n; ++i)
@@ -966,7 +966,7 @@ int wbc_pinv(int m, int n, const double *A, double lambda, double *Apinv, double
     return WBC_LINALG_OK;
 }
 
-int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
+int wbc_la_damped_inv(int r, const double *X, double lambda, double *Xinv)
 {
     int i, j, st;
     double l2;
@@ -993,7 +993,7 @@ int wbc_damped_inv(int r, const double *X, double lambda, double *Xinv)
 
 #define SPD_LIST 64 /* factor rows k <= SPD_LIST keep their nonzero list on the stack */
 
-int wbc_spd_inverse_rev(int n, double *A, double *work)
+int wbc_la_spd_inverse_rev(int n, double *A, double *work)
 {
     int i, j, k, p, c;
     double tol;

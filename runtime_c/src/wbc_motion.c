@@ -121,8 +121,8 @@ int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, co
     if (need == 0) return WBC_MOTION_BAD_SIZE;
     memset(Y, 0, sizeof(double) * (size_t)(2 * N));
     if (work_size < need) return WBC_MOTION_WORK_TOO_SMALL;
-    if (!wbc_all_finite(C, mC * N) || !wbc_all_finite(d, 2 * mC) || !wbc_all_finite(A, mA * N) ||
-        !wbc_all_finite(b, 2 * mA)) {
+    if (!wbc_la_all_finite(C, mC * N) || !wbc_la_all_finite(d, 2 * mC) || !wbc_la_all_finite(A, mA * N) ||
+        !wbc_la_all_finite(b, 2 * mA)) {
         return WBC_MOTION_NONFINITE_INPUT;
     }
     D = system_size(N, mC, mA);
@@ -188,7 +188,7 @@ int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, co
         Y[i] = R[i * 2];
         Y[N + i] = R[i * 2 + 1];
     }
-    if (!wbc_all_finite(Y, 2 * N)) {
+    if (!wbc_la_all_finite(Y, 2 * N)) {
         memset(Y, 0, sizeof(double) * (size_t)(2 * N));
         return WBC_MOTION_SINGULAR;
     }

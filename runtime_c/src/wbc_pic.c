@@ -17,19 +17,19 @@ void wbc_pic_torque(const wbc_config *c, const wbc_tick_ws *w, double *tau)
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
         double z[WBC_MAX_NV], F[WBC_MAX_NV];
-        wbc_matvec(n, n, w->md.Minv, Hv, y);
-        wbc_matvec(m, n, w->tk.J + r0 * n, y, z);
+        wbc_la_matvec(n, n, w->md.Minv, Hv, y);
+        wbc_la_matvec(m, n, w->tk.J + r0 * n, y, z);
         for (i = 0; i < m; ++i) {
             z[i] = w->tk.xdd[r0 + i] - z[i];
         }
-        wbc_matvec(m, m, w->pr.Lam + w->pr.lam0[t], z, F);
+        wbc_la_matvec(m, m, w->pr.Lam + w->pr.lam0[t], z, F);
         for (i = 0; i < m; ++i) {
             F[i] += w->pr.hpre[r0 + i];
         }
-        wbc_matvec_t_acc(m, n, w->pr.Jp + r0 * n, F, Hv);
+        wbc_la_matvec_t_acc(m, n, w->pr.Jp + r0 * n, F, Hv);
     }
     for (i = 0; i < n; ++i) {
         s[i] = w->tk.Gamma[i] + Hv[i];
     }
-    wbc_matvec(c->na, n, w->pj.W, s, tau);
+    wbc_la_matvec(c->na, n, w->pj.W, s, tau);
 }

@@ -21,9 +21,9 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
     /* a1 = Minv Nc' h + Jbar_c Jc_dot_v, Nc' h = h - Jc' (Jbar_c' h) */
     {
         memcpy(u, md->h, sizeof(double) * (size_t)n);
-        wbc_gemv(WBC_TRANS, k, n, -1.0, md->Jc, cd->Jbh, 1.0, u);
-        wbc_matvec(n, n, md->Minv, u, a1);
-        wbc_matvec_t_acc(k, n, cd->JbcT, md->Jcdv, a1);
+        wbc_la_gemv(WBC_LA_TRANS, k, n, -1.0, md->Jc, cd->Jbh, 1.0, u);
+        wbc_la_matvec(n, n, md->Minv, u, a1);
+        wbc_la_matvec_t_acc(k, n, cd->JbcT, md->Jcdv, a1);
     }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
@@ -45,11 +45,11 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
                 }
             }
         }
-        wbc_matmul(m, n, k + r0, J, pr->JbB, C);
+        wbc_la_matmul(m, n, k + r0, J, pr->JbB, C);
         memcpy(Jp, J, sizeof(double) * (size_t)(m * n));
-        wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, k + r0, n, -1.0, C, md->Jc, Jp);
-        wbc_matmul(m, n, n, Jp, md->Minv, pr->JpM + r0 * n);
-        wbc_matmul_nt(m, n, m, pr->JpM + r0 * n, Jp, Lam);
+        wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, k + r0, n, -1.0, C, md->Jc, Jp);
+        wbc_la_matmul(m, n, n, Jp, md->Minv, pr->JpM + r0 * n);
+        wbc_la_matmul_nt(m, n, m, pr->JpM + r0 * n, Jp, Lam);
         for (i = 0; i < m; ++i) {
             if (Lam[i * m + i] > dmax) {
                 dmax = Lam[i * m + i];
@@ -58,15 +58,15 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
         if (dmax < 1e-300) {
             dmax = 1e-300;
         }
-        if (wbc_damped_inv(m, Lam, sqrt(c->damping * dmax), Lam) != WBC_LINALG_OK) {
+        if (wbc_la_damped_inv(m, Lam, sqrt(c->damping * dmax), Lam) != WBC_LINALG_OK) {
             return WBC_TICK_SINGULAR;
         }
-        wbc_matmul(m, m, n, Lam, pr->JpM + r0 * n, JbT);
-        wbc_matvec(m, n, J, a1, hb);
+        wbc_la_matmul(m, m, n, Lam, pr->JpM + r0 * n, JbT);
+        wbc_la_matvec(m, n, J, a1, hb);
         for (i = 0; i < m; ++i) {
             hb[i] -= tk->Jdv[r0 + i];
         }
-        wbc_matvec(m, m, Lam, hb, pr->hpre + r0);
+        wbc_la_matvec(m, m, Lam, hb, pr->hpre + r0);
     }
     return WBC_TICK_OK;
 }
@@ -82,7 +82,7 @@ void wbc_priority_nullspaces(const wbc_config *c, const wbc_contact_ws *cd, cons
     for (t = 0; t + 1 < c->ntask; ++t) {
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
         memcpy(pr->Npre + (size_t)(t + 1) * nn, pr->Npre + (size_t)t * nn, sizeof(double) * nn);
-        wbc_matmul_acc(WBC_TRANS, WBC_NOTRANS, n, m, n, -1.0, pr->JbarT + r0 * n, pr->Jp + r0 * n,
-                       pr->Npre + (size_t)(t + 1) * nn);
+        wbc_la_matmul_acc(WBC_LA_TRANS, WBC_LA_NOTRANS, n, m, n, -1.0, pr->JbarT + r0 * n, pr->Jp + r0 * n,
+                          pr->Npre + (size_t)(t + 1) * nn);
     }
 }

@@ -123,12 +123,12 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         }
     }
     /* K = L^-1 Jc */
-    wbc_matmul(k, n, k, md->Jc, md->Jct, L); /* Jc Jc', the zeros of Jc skipped */
-    if (wbc_chol(k, L) != WBC_LINALG_OK) {
+    wbc_la_matmul(k, n, k, md->Jc, md->Jct, L); /* Jc Jc', the zeros of Jc skipped */
+    if (wbc_la_chol(k, L) != WBC_LINALG_OK) {
         return 0;
     }
     memcpy(K, md->Jc, sizeof(double) * (size_t)(k * n));
-    if (wbc_trsm_ln(k, n, L, K) != WBC_LINALG_OK) {
+    if (wbc_la_trsm_ln(k, n, L, K) != WBC_LINALG_OK) {
         return 0;
     }
     /* KU = K E, KS = K S'; C = KU' KU (in L) */
@@ -138,12 +138,12 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         }
         wbc_tick_select_act(c, md->act0, K + i * n, KS + i * na);
     }
-    wbc_matmul_tn(nu, k, nu, KU, KU, L);
-    if (wbc_chol(nu, L) != WBC_LINALG_OK) {
+    wbc_la_matmul_tn(nu, k, nu, KU, KU, L);
+    if (wbc_la_chol(nu, L) != WBC_LINALG_OK) {
         return 0;
     }
     /* Vt = E' Pi = E' - KU' K (nu x n); SV = S Pi E = (Vt S')' */
-    wbc_gemm(WBC_TRANS, WBC_NOTRANS, nu, k, n, -1.0, KU, K, 0.0, Vt);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, nu, k, n, -1.0, KU, K, 0.0, Vt);
     for (a = 0; a < nu; ++a) {
         Vt[a * n + u[a]] += 1.0;
     }
@@ -152,15 +152,15 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
             SV[i * nu + a] = Vt[a * n + c->act_v[i]];
         }
     }
-    if (wbc_chol_solve(nu, n, L, Vt) != WBC_LINALG_OK) {
+    if (wbc_la_chol_solve(nu, n, L, Vt) != WBC_LINALG_OK) {
         return 0;
     }
     /* W = S - KS' K + SV C^-1 E' Pi */
-    wbc_gemm(WBC_TRANS, WBC_NOTRANS, na, k, n, -1.0, KS, K, 0.0, pj->W);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, n, -1.0, KS, K, 0.0, pj->W);
     for (i = 0; i < na; ++i) {
         pj->W[i * n + c->act_v[i]] += 1.0;
     }
-    wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, na, nu, n, 1.0, SV, Vt, pj->W);
+    wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, na, nu, n, 1.0, SV, Vt, pj->W);
     return 1;
 }
 
@@ -185,7 +185,7 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
         }
     } else if (proj == WBC_PROJ_OSC) {
         r = na;
-        wbc_matmul(n, n, n, cd->Nc, md->Minv, sc->T1);
+        wbc_la_matmul(n, n, n, cd->Nc, md->Minv, sc->T1);
         for (i = 0; i < na; ++i) {
             memcpy(pj->P + i * n, sc->T1 + c->act_v[i] * n, sizeof(double) * (size_t)n);
         }
@@ -194,8 +194,8 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
          * (Jc is finite and k < n: the LQ cannot fail) */
         r = n - k;
         memcpy(pj->QRc, md->Jc, sizeof(double) * (size_t)(k * n));
-        (void)wbc_lq(k, n, pj->QRc, pj->tauqr);
-        (void)wbc_lq_null_rows(k, n, pj->QRc, pj->tauqr, pj->P);
+        (void)wbc_la_lq(k, n, pj->QRc, pj->tauqr);
+        (void)wbc_la_lq_null_rows(k, n, pj->QRc, pj->tauqr, pj->P);
     }
     for (i = 0; i < r; ++i) {
         for (j = 0; j < na; ++j) {
@@ -205,9 +205,9 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
     /* P S' has full row rank for the QR projector (r = n - 3nc <= na): its right inverse by Cholesky;
      * the direct and OSC projectors are rank-deficient: SVD with numpy's cut-off */
     if (proj != WBC_PROJ_QR || r > na ||
-        wbc_pinv(r, na, pj->PS, 0.0, pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
+        wbc_la_pinv(r, na, pj->PS, 0.0, pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
         pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
     }
-    wbc_matmul(na, r, n, pj->PSp, pj->P, pj->W);
+    wbc_la_matmul(na, r, n, pj->PSp, pj->P, pj->W);
     return WBC_TICK_OK;
 }

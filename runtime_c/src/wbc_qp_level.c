@@ -140,7 +140,7 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     for (i = 0; i < na; ++i) {
         lv->H[i * na + i] += scale * c->regularization;
     }
-    wbc_matvec_t(mrows, na, lv->At, d, lv->g);
+    wbc_la_matvec_t(mrows, na, lv->At, d, lv->g);
     pb.n = na;
     pb.m = cs->mcon;
     pb.H = lv->H;
@@ -203,8 +203,8 @@ const double *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t,
     memcpy(Z, w->pr.JpM + r0 * n, sizeof(double) * (size_t)(m * n));
     for (s = t0; s < t; ++s) {
         const int q0 = w->tk.row0[s], ms = w->tk.row0[s + 1] - q0;
-        wbc_matmul_nt(m, n, ms, w->tk.J + r0 * n, w->pr.JpM + q0 * n, w->sc.T3);
-        wbc_matmul_acc(WBC_NOTRANS, WBC_NOTRANS, m, ms, n, 1.0, w->sc.T3, w->pr.JbarT + q0 * n, Z);
+        wbc_la_matmul_nt(m, n, ms, w->tk.J + r0 * n, w->pr.JpM + q0 * n, w->sc.T3);
+        wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, ms, n, 1.0, w->sc.T3, w->pr.JbarT + q0 * n, Z);
     }
     return Z;
 }

@@ -136,21 +136,21 @@ static double max_residual(int m, int N, const double *C, const double *Y, const
 /* Every number of a motion output the caller uses (overflow of a finite but extreme input). */
 static int motion_output_finite(const wbc_motion_output *out, int N, int nw)
 {
-    return wbc_all_finite(out->upsilon, N) && wbc_all_finite(out->upsilon_dot, N) &&
-           wbc_all_finite(out->wheel_vel, nw) && wbc_all_finite(out->wheel_acc, nw) &&
-           wbc_all_finite(out->wheel_pos_next, nw) && wbc_all_finite(out->com_rel, 3) &&
-           wbc_all_finite(out->com_rel_vel, 3) && isfinite(out->residual_vel) &&
+    return wbc_la_all_finite(out->upsilon, N) && wbc_la_all_finite(out->upsilon_dot, N) &&
+           wbc_la_all_finite(out->wheel_vel, nw) && wbc_la_all_finite(out->wheel_acc, nw) &&
+           wbc_la_all_finite(out->wheel_pos_next, nw) && wbc_la_all_finite(out->com_rel, 3) &&
+           wbc_la_all_finite(out->com_rel_vel, 3) && isfinite(out->residual_vel) &&
            isfinite(out->residual_acc);
 }
 
 /* The references of the motion inputs are finite (joint references optional). */
 static int motion_reference_finite(const wbc_motion_reference *ref, int nv)
 {
-    return wbc_all_finite(ref->com_vel, 2) && wbc_all_finite(ref->com_acc, 2) && isfinite(ref->height_vel) &&
-           isfinite(ref->height_acc) && wbc_all_finite(ref->base_omega, 3) &&
-           wbc_all_finite(ref->base_omega_dot, 3) &&
-           (ref->joint_vel == NULL || wbc_all_finite(ref->joint_vel, nv - 6)) &&
-           (ref->joint_acc == NULL || wbc_all_finite(ref->joint_acc, nv - 6));
+    return wbc_la_all_finite(ref->com_vel, 2) && wbc_la_all_finite(ref->com_acc, 2) && isfinite(ref->height_vel) &&
+           isfinite(ref->height_acc) && wbc_la_all_finite(ref->base_omega, 3) &&
+           wbc_la_all_finite(ref->base_omega_dot, 3) &&
+           (ref->joint_vel == NULL || wbc_la_all_finite(ref->joint_vel, nv - 6)) &&
+           (ref->joint_acc == NULL || wbc_la_all_finite(ref->joint_acc, nv - 6));
 }
 
 /* r_vel = [pdot_G^ref x, y; height rate; omega_b^ref; joint rates], r_acc likewise: the kernel inputs. */

@@ -263,7 +263,7 @@ int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_ti
 /* ---- the tick ------------------------------------------------------------------------------- */
 
 /* The kernel outputs in row-major (M: its lower triangle only, straight into Minv, which is all
- * wbc_spd_inverse_rev reads), then M^-1. */
+ * wbc_la_spd_inverse_rev reads), then M^-1. */
 static int load_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_tick_ws *w)
 {
     const int n = c->nv, k = 3 * c->nc, nf = c->nf;
@@ -284,7 +284,7 @@ static int load_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const 
         wbc_tick_from_colmajor(6 * nf, n, K->frame_J, w->md.fJ);
     }
     /* reverse-order factor M = L' L: no fill-in for the kinematic tree's zeros */
-    if (wbc_spd_inverse_rev(n, w->md.Minv, w->sc.T1) != WBC_LINALG_OK) {
+    if (wbc_la_spd_inverse_rev(n, w->md.Minv, w->sc.T1) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }
     return WBC_TICK_OK;
@@ -303,7 +303,7 @@ static void contact_forces(const wbc_config *c, const wbc_tick_ws *w, const doub
         s[c->act_v[i]] -= tau[i];
     }
     memcpy(Fc, w->cd.hc, sizeof(double) * (size_t)k);
-    wbc_matvec_acc(k, n, w->cd.JbcT, s, Fc);
+    wbc_la_matvec_acc(k, n, w->cd.JbcT, s, Fc);
 }
 
 static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
@@ -403,7 +403,7 @@ int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, cons
         rc = tick(c, K, q, v, ref, settings, &lay, lay.tau, info);
         if (rc == WBC_TICK_OK || rc == WBC_TICK_QP_FAILED) {
             int out = wbc_tick_torque_check(c, lay.tau);
-            if (out == WBC_TICK_OK && info != NULL && !wbc_all_finite(info->contact_forces, 3 * c->nc)) {
+            if (out == WBC_TICK_OK && info != NULL && !wbc_la_all_finite(info->contact_forces, 3 * c->nc)) {
                 out = WBC_TICK_NONFINITE_OUTPUT;   /* a finite torque from a non-finite intermediate */
             }
             if (out != WBC_TICK_OK) {

@@ -26,7 +26,7 @@ static int config_numbers_check(const wbc_config *c)
     int i;
     /* every gain of the ABI (wbc_abi.h WBC_CONFIG_GAINS): a scalar gain is its own 1-element array */
 #define WBC_GAIN_OK(name, n) && all_nonneg_finite((const double *)&c->name, n)
-    if (!(1 WBC_CONFIG_GAINS(WBC_GAIN_OK)) || !wbc_all_finite(c->wheel_rel_nominal, 3 * c->nc)) {
+    if (!(1 WBC_CONFIG_GAINS(WBC_GAIN_OK)) || !wbc_la_all_finite(c->wheel_rel_nominal, 3 * c->nc)) {
         return WBC_TICK_INVALID_CONFIG;
     }
 #undef WBC_GAIN_OK
@@ -105,15 +105,15 @@ int wbc_tick_kernels_finite(const wbc_config *c, const wbc_kernel_outputs *K)
                     K->frame_Jdot_v == NULL))) {
         return WBC_TICK_NULL_INPUT;
     }
-    if (!wbc_all_finite(K->M, n * n) || !wbc_all_finite(K->h, n) || !wbc_all_finite(K->Jc, k * n) ||
-        !wbc_all_finite(K->Jc_dot_v, k) || !wbc_all_finite(K->Rc, 3 * k) ||
-        !wbc_all_finite(K->J_G, 6 * n) || !wbc_all_finite(K->JG_dot_v, 6) ||
-        !wbc_all_finite(K->com, 3) || !wbc_all_finite(K->com_vel_k, 6) ||
-        !wbc_all_finite(K->R_b, 9) || !wbc_all_finite(K->p_b, 3) ||
-        !wbc_all_finite(K->wheel_rel, k) || !wbc_all_finite(K->J_rel, k * n) ||
-        (nf > 0 && (!wbc_all_finite(K->frame_p, 3 * nf) || !wbc_all_finite(K->frame_R, 9 * nf) ||
-                    !wbc_all_finite(K->frame_J, 6 * nf * n) ||
-                    !wbc_all_finite(K->frame_Jdot_v, 6 * nf)))) {
+    if (!wbc_la_all_finite(K->M, n * n) || !wbc_la_all_finite(K->h, n) || !wbc_la_all_finite(K->Jc, k * n) ||
+        !wbc_la_all_finite(K->Jc_dot_v, k) || !wbc_la_all_finite(K->Rc, 3 * k) ||
+        !wbc_la_all_finite(K->J_G, 6 * n) || !wbc_la_all_finite(K->JG_dot_v, 6) ||
+        !wbc_la_all_finite(K->com, 3) || !wbc_la_all_finite(K->com_vel_k, 6) ||
+        !wbc_la_all_finite(K->R_b, 9) || !wbc_la_all_finite(K->p_b, 3) ||
+        !wbc_la_all_finite(K->wheel_rel, k) || !wbc_la_all_finite(K->J_rel, k * n) ||
+        (nf > 0 && (!wbc_la_all_finite(K->frame_p, 3 * nf) || !wbc_la_all_finite(K->frame_R, 9 * nf) ||
+                    !wbc_la_all_finite(K->frame_J, 6 * nf * n) ||
+                    !wbc_la_all_finite(K->frame_Jdot_v, 6 * nf)))) {
         return WBC_TICK_NONFINITE_INPUT;
     }
     return WBC_TICK_OK;
@@ -127,25 +127,25 @@ int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r)
     if (nw > 0 && (r->wheel_pos == NULL || r->wheel_vel == NULL || r->wheel_acc == NULL)) {
         return WBC_TICK_NULL_INPUT;
     }
-    if (!wbc_all_finite(r->com_pos, 3) || !wbc_all_finite(r->com_vel, 3) ||
-        !wbc_all_finite(r->com_acc, 3) || !wbc_all_finite(r->base_rot, 9) ||
-        !wbc_all_finite(r->base_omega, 3) || !wbc_all_finite(r->com_ang_acc, 3) ||
+    if (!wbc_la_all_finite(r->com_pos, 3) || !wbc_la_all_finite(r->com_vel, 3) ||
+        !wbc_la_all_finite(r->com_acc, 3) || !wbc_la_all_finite(r->base_rot, 9) ||
+        !wbc_la_all_finite(r->base_omega, 3) || !wbc_la_all_finite(r->com_ang_acc, 3) ||
         (r->has_height && !(isfinite(r->height) && isfinite(r->height_vel))) ||
-        (nw > 0 && (!wbc_all_finite(r->wheel_pos, nw) || !wbc_all_finite(r->wheel_vel, nw) ||
-                    !wbc_all_finite(r->wheel_acc, nw))) ||
-        (r->has_base_pos && (!wbc_all_finite(r->base_pos, 3) || !wbc_all_finite(r->base_vel, 3))) ||
-        (r->wheel_rel != NULL && !wbc_all_finite(r->wheel_rel, 3 * c->nc)) ||
-        (r->frame_vel != NULL && !wbc_all_finite(r->frame_vel, 6 * nf)) ||
-        (r->frame_acc != NULL && !wbc_all_finite(r->frame_acc, 6 * nf))) {
+        (nw > 0 && (!wbc_la_all_finite(r->wheel_pos, nw) || !wbc_la_all_finite(r->wheel_vel, nw) ||
+                    !wbc_la_all_finite(r->wheel_acc, nw))) ||
+        (r->has_base_pos && (!wbc_la_all_finite(r->base_pos, 3) || !wbc_la_all_finite(r->base_vel, 3))) ||
+        (r->wheel_rel != NULL && !wbc_la_all_finite(r->wheel_rel, 3 * c->nc)) ||
+        (r->frame_vel != NULL && !wbc_la_all_finite(r->frame_vel, 6 * nf)) ||
+        (r->frame_acc != NULL && !wbc_la_all_finite(r->frame_acc, 6 * nf))) {
         return WBC_TICK_NONFINITE_INPUT;
     }
     for (i = 0; i < nf; ++i) {
         if (r->frame_has_pos != NULL && r->frame_has_pos[i] &&
-            (r->frame_pos == NULL || !wbc_all_finite(r->frame_pos + 3 * i, 3))) {
+            (r->frame_pos == NULL || !wbc_la_all_finite(r->frame_pos + 3 * i, 3))) {
             return WBC_TICK_NONFINITE_INPUT;
         }
         if (r->frame_has_rot != NULL && r->frame_has_rot[i] &&
-            (r->frame_rot == NULL || !wbc_all_finite(r->frame_rot + 9 * i, 9))) {
+            (r->frame_rot == NULL || !wbc_la_all_finite(r->frame_rot + 9 * i, 9))) {
             return WBC_TICK_NONFINITE_INPUT;
         }
     }
@@ -156,7 +156,7 @@ int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r)
 int wbc_tick_state_in_range(int nv, const double *q, const double *v)
 {
     int i;
-    if (!wbc_all_finite(q, nv + 1) || !wbc_all_finite(v, nv)) {
+    if (!wbc_la_all_finite(q, nv + 1) || !wbc_la_all_finite(v, nv)) {
         return WBC_TICK_NONFINITE_INPUT;
     }
     for (i = 0; i < nv; ++i) {
@@ -213,7 +213,7 @@ int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out
 int wbc_tick_torque_check(const wbc_config *c, const double *tau)
 {
     int i;
-    if (!wbc_all_finite(tau, c->na)) {
+    if (!wbc_la_all_finite(tau, c->na)) {
         return WBC_TICK_NONFINITE_OUTPUT;
     }
     for (i = 0; i < c->na; ++i) {

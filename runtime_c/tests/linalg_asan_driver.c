@@ -14,20 +14,20 @@ int main(void) {
         int m = sz[a], k = sz[b], n = sz[c];
         for (ta = 0; ta < 2; ++ta) for (tb = 0; tb < 2; ++tb) {
             double *A = fill(m * k), *B = fill(k * n), *C = fill(m * n);
-            bad |= wbc_gemm(ta, tb, m, k, n, 0.5, A, B, 0.3, C);
+            bad |= wbc_la_gemm(ta, tb, m, k, n, 0.5, A, B, 0.3, C);
             free(A); free(B); free(C);
         }
         { double *A = fill(m * n), *x = fill(n), *xt = fill(m), *y = fill(m), *yt = fill(n);
-          bad |= wbc_matvec_acc(m, n, A, x, y) | wbc_matvec_t_acc(m, n, A, xt, yt);
+          bad |= wbc_la_matvec_acc(m, n, A, x, y) | wbc_la_matvec_t_acc(m, n, A, xt, yt);
           free(A); free(x); free(xt); free(y); free(yt); }
         if (n >= k) {  /* LQ of k x n and its null-space rows ((n - k) x n) */
             double *Q = fill(k * n), *tau = fill(k), *P = fill((n - k) * n);
-            bad |= wbc_lq(k, n, Q, tau) | wbc_lq_null_rows(k, n, Q, tau, P);
+            bad |= wbc_la_lq(k, n, Q, tau) | wbc_la_lq_null_rows(k, n, Q, tau, P);
             free(Q); free(tau); free(P);
         }
         if (m <= n) {  /* pinv of m x n */
             double *A = fill(m * n), *P = fill(n * m), *W = fill(m * m);
-            bad |= wbc_pinv(m, n, A, 0.1, P, W, (size_t)(m * m));
+            bad |= wbc_la_pinv(m, n, A, 0.1, P, W, (size_t)(m * m));
             free(A); free(P); free(W);
         }
         {   /* SPD n x n: chol, solves with n x k and k x n, inverses */
@@ -38,10 +38,10 @@ int main(void) {
                 for (r = 0; r < n; ++r) t += G[p * n + r] * G[q * n + r];
                 L[p * n + q] = t + (p == q ? 1.0 : 0.0);
             }
-            bad |= wbc_damped_inv(n, L, 0.5, I);
-            bad |= wbc_chol(n, L) | wbc_chol_solve(n, k, L, Bn) | wbc_trsm_ln(n, k, L, Bn);
-            bad |= wbc_chol_inverse(n, L, I) | wbc_chol_inverse(n, L, L);
-            bad |= !wbc_all_finite(I, n * n);
+            bad |= wbc_la_damped_inv(n, L, 0.5, I);
+            bad |= wbc_la_chol(n, L) | wbc_la_chol_solve(n, k, L, Bn) | wbc_la_trsm_ln(n, k, L, Bn);
+            bad |= wbc_la_chol_inverse(n, L, I) | wbc_la_chol_inverse(n, L, L);
+            bad |= !wbc_la_all_finite(I, n * n);
             free(G); free(L); free(Bn); free(I);
         }
     }

@@ -36,26 +36,26 @@ _dp = ctypes.POINTER(ctypes.c_double)
 _i, _d, _sz = ctypes.c_int, ctypes.c_double, ctypes.c_size_t
 
 _SIGS = {
-    "wbc_all_finite": [_dp, _i],
-    "wbc_gemm": [_i, _i, _i, _i, _i, _d, _dp, _dp, _d, _dp],
-    "wbc_matmul": [_i, _i, _i, _dp, _dp, _dp],
-    "wbc_matmul_tn": [_i, _i, _i, _dp, _dp, _dp],
-    "wbc_matmul_nt": [_i, _i, _i, _dp, _dp, _dp],
-    "wbc_matmul_acc": [_i, _i, _i, _i, _i, _d, _dp, _dp, _dp],
-    "wbc_gemv": [_i, _i, _i, _d, _dp, _dp, _d, _dp],
-    "wbc_matvec": [_i, _i, _dp, _dp, _dp],
-    "wbc_matvec_t": [_i, _i, _dp, _dp, _dp],
-    "wbc_matvec_acc": [_i, _i, _dp, _dp, _dp],
-    "wbc_matvec_t_acc": [_i, _i, _dp, _dp, _dp],
-    "wbc_chol": [_i, _dp],
-    "wbc_chol_solve": [_i, _i, _dp, _dp],
-    "wbc_chol_inverse": [_i, _dp, _dp],
-    "wbc_trsm_ln": [_i, _i, _dp, _dp],
-    "wbc_lq": [_i, _i, _dp, _dp],
-    "wbc_lq_null_rows": [_i, _i, _dp, _dp, _dp],
-    "wbc_pinv": [_i, _i, _dp, _d, _dp, _dp, _sz],
-    "wbc_damped_inv": [_i, _dp, _d, _dp],
-    "wbc_spd_inverse_rev": [_i, _dp, _dp],
+    "wbc_la_all_finite": [_dp, _i],
+    "wbc_la_gemm": [_i, _i, _i, _i, _i, _d, _dp, _dp, _d, _dp],
+    "wbc_la_matmul": [_i, _i, _i, _dp, _dp, _dp],
+    "wbc_la_matmul_tn": [_i, _i, _i, _dp, _dp, _dp],
+    "wbc_la_matmul_nt": [_i, _i, _i, _dp, _dp, _dp],
+    "wbc_la_matmul_acc": [_i, _i, _i, _i, _i, _d, _dp, _dp, _dp],
+    "wbc_la_gemv": [_i, _i, _i, _d, _dp, _dp, _d, _dp],
+    "wbc_la_matvec": [_i, _i, _dp, _dp, _dp],
+    "wbc_la_matvec_t": [_i, _i, _dp, _dp, _dp],
+    "wbc_la_matvec_acc": [_i, _i, _dp, _dp, _dp],
+    "wbc_la_matvec_t_acc": [_i, _i, _dp, _dp, _dp],
+    "wbc_la_chol": [_i, _dp],
+    "wbc_la_chol_solve": [_i, _i, _dp, _dp],
+    "wbc_la_chol_inverse": [_i, _dp, _dp],
+    "wbc_la_trsm_ln": [_i, _i, _dp, _dp],
+    "wbc_la_lq": [_i, _i, _dp, _dp],
+    "wbc_la_lq_null_rows": [_i, _i, _dp, _dp, _dp],
+    "wbc_la_pinv": [_i, _i, _dp, _d, _dp, _dp, _sz],
+    "wbc_la_damped_inv": [_i, _dp, _d, _dp],
+    "wbc_la_spd_inverse_rev": [_i, _dp, _dp],
 }
 
 
@@ -113,14 +113,14 @@ def rand_sizes(rng, count, lo=1, hi=40):
 
 def test_all_finite(lib):
     x = arr(np.arange(10.0))
-    assert lib.wbc_all_finite(P(x), 10) == 1
+    assert lib.wbc_la_all_finite(P(x), 10) == 1
     for bad in (np.nan, np.inf, -np.inf):
         y = x.copy()
         y[7] = bad
-        assert lib.wbc_all_finite(P(y), 10) == 0
-        assert lib.wbc_all_finite(P(y), 7) == 1
-    assert lib.wbc_all_finite(None, 0) == 1
-    assert lib.wbc_all_finite(None, 3) == 0
+        assert lib.wbc_la_all_finite(P(y), 10) == 0
+        assert lib.wbc_la_all_finite(P(y), 7) == 1
+    assert lib.wbc_la_all_finite(None, 0) == 1
+    assert lib.wbc_la_all_finite(None, 3) == 0
 
 
 # ---- products ------------------------------------------------------------------------------
@@ -140,7 +140,7 @@ def test_gemm_vs_numpy(lib):
                     c = c0.copy()
                     if bet == 0.0:
                         c[...] = np.nan  # beta == 0 must not read C
-                    st = lib.wbc_gemm(ta, tb, m, k, n, alpha, P(a), P(b), bet, P(c))
+                    st = lib.wbc_la_gemm(ta, tb, m, k, n, alpha, P(a), P(b), bet, P(c))
                     assert st == OK
                     ref = alpha * opa @ opb + (bet * c0 if bet != 0.0 else 0.0)
                     assert rel(c, ref) < 1e-13, (m, k, n, ta, tb, bet)
@@ -152,17 +152,17 @@ def test_matmul_wrappers(lib):
         a, b = arr(rng.standard_normal((m, k))), arr(rng.standard_normal((k, n)))
         at, bt = arr(a.T), arr(b.T)
         c = np.empty((m, n))
-        assert lib.wbc_matmul(m, k, n, P(a), P(b), P(c)) == OK
+        assert lib.wbc_la_matmul(m, k, n, P(a), P(b), P(c)) == OK
         assert rel(c, a @ b) < 1e-13
         c = np.empty((m, n))
-        assert lib.wbc_matmul_tn(m, k, n, P(at), P(b), P(c)) == OK
+        assert lib.wbc_la_matmul_tn(m, k, n, P(at), P(b), P(c)) == OK
         assert rel(c, a @ b) < 1e-13
         c = np.empty((m, n))
-        assert lib.wbc_matmul_nt(m, k, n, P(a), P(bt), P(c)) == OK
+        assert lib.wbc_la_matmul_nt(m, k, n, P(a), P(bt), P(c)) == OK
         assert rel(c, a @ b) < 1e-13
         c0 = arr(rng.standard_normal((m, n)))
         c = c0.copy()
-        assert lib.wbc_matmul_acc(T, T, m, k, n, -0.5, P(at), P(bt), P(c)) == OK
+        assert lib.wbc_la_matmul_acc(T, T, m, k, n, -0.5, P(at), P(bt), P(c)) == OK
         assert rel(c, c0 - 0.5 * a @ b) < 1e-13
 
 
@@ -174,22 +174,22 @@ def test_gemv_vs_numpy(lib):
         y0, yt0 = arr(rng.standard_normal(m)), arr(rng.standard_normal(n))
         alpha, beta = 1.7, -0.3
         y = y0.copy()
-        assert lib.wbc_gemv(N, m, n, alpha, P(a), P(x), beta, P(y)) == OK
+        assert lib.wbc_la_gemv(N, m, n, alpha, P(a), P(x), beta, P(y)) == OK
         assert rel(y, alpha * a @ x + beta * y0) < 1e-13
         y = yt0.copy()
-        assert lib.wbc_gemv(T, m, n, alpha, P(a), P(xt), beta, P(y)) == OK
+        assert lib.wbc_la_gemv(T, m, n, alpha, P(a), P(xt), beta, P(y)) == OK
         assert rel(y, alpha * a.T @ xt + beta * yt0) < 1e-13
         y = np.full(m, np.nan)
-        assert lib.wbc_matvec(m, n, P(a), P(x), P(y)) == OK
+        assert lib.wbc_la_matvec(m, n, P(a), P(x), P(y)) == OK
         assert rel(y, a @ x) < 1e-13
         y = np.full(n, np.nan)
-        assert lib.wbc_matvec_t(m, n, P(a), P(xt), P(y)) == OK
+        assert lib.wbc_la_matvec_t(m, n, P(a), P(xt), P(y)) == OK
         assert rel(y, a.T @ xt) < 1e-13
         y = y0.copy()
-        assert lib.wbc_matvec_acc(m, n, P(a), P(x), P(y)) == OK
+        assert lib.wbc_la_matvec_acc(m, n, P(a), P(x), P(y)) == OK
         assert rel(y, y0 + a @ x) < 1e-13
         y = yt0.copy()
-        assert lib.wbc_matvec_t_acc(m, n, P(a), P(xt), P(y)) == OK
+        assert lib.wbc_la_matvec_t_acc(m, n, P(a), P(xt), P(y)) == OK
         assert rel(y, yt0 + a.T @ xt) < 1e-13
 
 
@@ -197,18 +197,18 @@ def test_product_argument_checks(lib):
     a = arr(np.ones((3, 3)))
     b = arr(np.ones((3, 3)))
     c = arr(np.full((3, 3), 7.0))
-    assert lib.wbc_gemm(2, N, 3, 3, 3, 1.0, P(a), P(b), 0.0, P(c)) == INVALID_ARGUMENT
-    assert lib.wbc_gemm(N, N, -1, 3, 3, 1.0, P(a), P(b), 0.0, P(c)) == INVALID_SIZE
-    assert lib.wbc_gemm(N, N, 3, 3, 5000, 1.0, P(a), P(b), 0.0, P(c)) == INVALID_SIZE
-    assert lib.wbc_gemm(N, N, 3, 3, 3, 1.0, None, P(b), 0.0, P(c)) == NULL_INPUT
-    assert lib.wbc_gemm(N, N, 3, 3, 3, 1.0, P(a), P(b), 0.0, None) == NULL_INPUT
-    assert lib.wbc_matmul(3, 3, 3, P(a), P(b), P(a)) == ALIASED
-    assert lib.wbc_matmul(3, 3, 3, P(a), P(b), P(b)) == ALIASED
+    assert lib.wbc_la_gemm(2, N, 3, 3, 3, 1.0, P(a), P(b), 0.0, P(c)) == INVALID_ARGUMENT
+    assert lib.wbc_la_gemm(N, N, -1, 3, 3, 1.0, P(a), P(b), 0.0, P(c)) == INVALID_SIZE
+    assert lib.wbc_la_gemm(N, N, 3, 3, 5000, 1.0, P(a), P(b), 0.0, P(c)) == INVALID_SIZE
+    assert lib.wbc_la_gemm(N, N, 3, 3, 3, 1.0, None, P(b), 0.0, P(c)) == NULL_INPUT
+    assert lib.wbc_la_gemm(N, N, 3, 3, 3, 1.0, P(a), P(b), 0.0, None) == NULL_INPUT
+    assert lib.wbc_la_matmul(3, 3, 3, P(a), P(b), P(a)) == ALIASED
+    assert lib.wbc_la_matmul(3, 3, 3, P(a), P(b), P(b)) == ALIASED
     assert np.all(c == 7.0) and np.all(a == 1.0) and np.all(b == 1.0)
     x = arr(np.ones(3))
-    assert lib.wbc_gemv(N, 3, 3, 1.0, P(a), P(x), 0.0, P(x)) == ALIASED
-    assert lib.wbc_gemv(5, 3, 3, 1.0, P(a), P(x), 0.0, P(x)) == INVALID_ARGUMENT
-    assert lib.wbc_matvec(3, 3, P(a), None, P(x)) == NULL_INPUT
+    assert lib.wbc_la_gemv(N, 3, 3, 1.0, P(a), P(x), 0.0, P(x)) == ALIASED
+    assert lib.wbc_la_gemv(5, 3, 3, 1.0, P(a), P(x), 0.0, P(x)) == INVALID_ARGUMENT
+    assert lib.wbc_la_matvec(3, 3, P(a), None, P(x)) == NULL_INPUT
 
 
 # ---- Cholesky ------------------------------------------------------------------------------
@@ -221,7 +221,7 @@ def test_chol_vs_numpy(lib):
         a = spd(rng, n, cond) * 10.0 ** rng.uniform(-3, 3)
         f = a.copy()
         f[np.triu_indices(n, 1)] = np.nan  # only the lower triangle may be read
-        assert lib.wbc_chol(n, P(f)) == OK, (n, cond)
+        assert lib.wbc_la_chol(n, P(f)) == OK, (n, cond)
         assert np.all(np.triu(f, 1) == 0.0) and np.all(np.diag(f) > 0)
         ref = np.linalg.cholesky(a)
         # backward error is the meaningful check for cond up to 1e10; forward vs numpy loosely
@@ -237,12 +237,12 @@ def test_chol_diagonal_scaling(lib):
         d = 10.0 ** rng.uniform(-100, 100, n)
         b = arr(d[:, None] * a * d[None, :])
         f = b.copy()
-        assert lib.wbc_chol(n, P(f)) == OK
+        assert lib.wbc_la_chol(n, P(f)) == OK
         lref = np.linalg.cholesky(a)
         assert np.max(np.abs(f / d[:, None] - lref)) < 1e-12
         x = arr(rng.standard_normal((n, 1)) * d[:, None])
         y = x.copy()
-        assert lib.wbc_chol_solve(n, 1, P(f), P(y)) == OK
+        assert lib.wbc_la_chol_solve(n, 1, P(f), P(y)) == OK
         assert rel(d[:, None] * y, np.linalg.solve(a, x / d[:, None])) < 1e-10
 
 
@@ -270,18 +270,18 @@ def test_chol_not_pd(lib):
     for tag, a in cases:
         n = a.shape[0]
         f = a.copy()
-        assert lib.wbc_chol(n, P(f)) == NOT_PD, tag
+        assert lib.wbc_la_chol(n, P(f)) == NOT_PD, tag
     # NaN / inf in the lower triangle: status, input untouched
     a = spd(rng, 5)
     a[3, 1] = np.nan
     f = a.copy()
-    assert lib.wbc_chol(5, P(f)) == NONFINITE
+    assert lib.wbc_la_chol(5, P(f)) == NONFINITE
     assert np.array_equal(f, a, equal_nan=True)
     a[3, 1] = np.inf
-    assert lib.wbc_chol(5, P(a)) == NONFINITE
-    assert lib.wbc_chol(-1, P(a)) == INVALID_SIZE
-    assert lib.wbc_chol(3, None) == NULL_INPUT
-    assert lib.wbc_chol(0, None) == OK
+    assert lib.wbc_la_chol(5, P(a)) == NONFINITE
+    assert lib.wbc_la_chol(-1, P(a)) == INVALID_SIZE
+    assert lib.wbc_la_chol(3, None) == NULL_INPUT
+    assert lib.wbc_la_chol(0, None) == OK
 
 
 def test_chol_solve_and_inverse(lib):
@@ -291,27 +291,27 @@ def test_chol_solve_and_inverse(lib):
         cond = 10.0 ** rng.uniform(0, 8)
         a = spd(rng, n, cond)
         L = a.copy()
-        assert lib.wbc_chol(n, P(L)) == OK
+        assert lib.wbc_la_chol(n, P(L)) == OK
         b = arr(rng.standard_normal((n, k)))
         x = b.copy()
-        assert lib.wbc_chol_solve(n, k, P(L), P(x)) == OK
+        assert lib.wbc_la_chol_solve(n, k, P(L), P(x)) == OK
         assert rel(x, np.linalg.solve(a, b)) < 1e-15 * cond * n + 1e-13
         assert np.max(np.abs(a @ x - b)) < 1e-12 * max(1.0, np.max(np.abs(x)))
         ai = np.full((n, n), np.nan)
-        assert lib.wbc_chol_inverse(n, P(L), P(ai)) == OK
+        assert lib.wbc_la_chol_inverse(n, P(L), P(ai)) == OK
         ref = np.linalg.inv(a)
         assert np.array_equal(ai, ai.T)
         assert rel(ai, ref) < 1e-15 * cond * n + 1e-13, (n, cond)
         inplace = L.copy()
-        assert lib.wbc_chol_inverse(n, P(inplace), P(inplace)) == OK
+        assert lib.wbc_la_chol_inverse(n, P(inplace), P(inplace)) == OK
         assert np.array_equal(inplace, ai)
     # zero diagonal in the factor: SINGULAR, B untouched
     L = arr(np.eye(4))
     L[2, 2] = 0.0
     b = arr(np.ones((4, 2)))
-    assert lib.wbc_chol_solve(4, 2, P(L), P(b)) == SINGULAR and np.all(b == 1.0)
+    assert lib.wbc_la_chol_solve(4, 2, P(L), P(b)) == SINGULAR and np.all(b == 1.0)
     out = arr(np.full((4, 4), 3.0))
-    assert lib.wbc_chol_inverse(4, P(L), P(out)) == SINGULAR and np.all(out == 3.0)
+    assert lib.wbc_la_chol_inverse(4, P(L), P(out)) == SINGULAR and np.all(out == 3.0)
 
 
 def tree_mass_like(rng, sizes=(6, 4, 4, 4, 4, 6)):
@@ -327,13 +327,13 @@ def tree_mass_like(rng, sizes=(6, 4, 4, 4, 4, 6)):
 
 
 def check_spd_inverse_rev(lib, a):
-    """wbc_spd_inverse_rev(a) = numpy's inverse (only the lower triangle read), symmetric."""
+    """wbc_la_spd_inverse_rev(a) = numpy's inverse (only the lower triangle read), symmetric."""
     n = a.shape[0]
     cond = np.linalg.cond(a)
     x = a.copy()
     x[np.triu_indices(n, 1)] = np.nan  # only the lower triangle is read
     work = arr(np.full(n * n, np.nan))
-    assert lib.wbc_spd_inverse_rev(n, P(x), P(work)) == OK
+    assert lib.wbc_la_spd_inverse_rev(n, P(x), P(work)) == OK
     assert np.array_equal(x, x.T)
     assert rel(x, np.linalg.inv(a)) < 1e-15 * cond * n + 1e-13, (n, cond)
 
@@ -348,16 +348,16 @@ def test_spd_inverse_rev(lib):
     # not positive definite, singular, NaN, sizes, aliasing
     w = arr(np.zeros(16))
     for bad in (np.array([[1.0, 2.0], [2.0, 1.0]]), np.zeros((2, 2)), np.array([[1.0, 1.0], [1.0, 1.0]])):
-        assert lib.wbc_spd_inverse_rev(2, P(arr(bad)), P(w)) == NOT_PD
+        assert lib.wbc_la_spd_inverse_rev(2, P(arr(bad)), P(w)) == NOT_PD
     nan = arr(np.eye(3))
     nan[2, 0] = np.nan
     keep = nan.copy()
-    assert lib.wbc_spd_inverse_rev(3, P(nan), P(w)) == NONFINITE
+    assert lib.wbc_la_spd_inverse_rev(3, P(nan), P(w)) == NONFINITE
     assert np.array_equal(np.isnan(nan), np.isnan(keep)) and np.array_equal(nan[~np.isnan(nan)], keep[~np.isnan(keep)])
-    assert lib.wbc_spd_inverse_rev(0, None, None) == OK
-    assert lib.wbc_spd_inverse_rev(-1, P(w), P(w)) == INVALID_SIZE
-    assert lib.wbc_spd_inverse_rev(2, None, P(w)) == NULL_INPUT
-    assert lib.wbc_spd_inverse_rev(2, P(w), P(w)) == ALIASED
+    assert lib.wbc_la_spd_inverse_rev(0, None, None) == OK
+    assert lib.wbc_la_spd_inverse_rev(-1, P(w), P(w)) == INVALID_SIZE
+    assert lib.wbc_la_spd_inverse_rev(2, None, P(w)) == NULL_INPUT
+    assert lib.wbc_la_spd_inverse_rev(2, P(w), P(w)) == ALIASED
 
 
 def test_spd_inverse_rev_long_rows(lib):
@@ -378,36 +378,36 @@ def test_trsm(lib):
         L = arr(L)
         b = arr(rng.standard_normal((n, k)))
         x = b.copy()
-        assert lib.wbc_trsm_ln(n, k, P(Lg), P(x)) == OK
+        assert lib.wbc_la_trsm_ln(n, k, P(Lg), P(x)) == OK
         assert rel(x, np.linalg.solve(L, b)) < 1e-15 * n * np.linalg.cond(L)
         assert rel(L @ x, b) < 1e-12 * max(1.0, np.max(np.abs(x)))
     L = arr(np.eye(3))
     b = arr(np.ones((3, 3)))
     for bad in (0.0, np.nan, np.inf):
         L[1, 1] = bad
-        assert lib.wbc_trsm_ln(3, 3, P(L), P(b)) == SINGULAR
-        assert lib.wbc_chol_solve(3, 3, P(L), P(b)) == SINGULAR
+        assert lib.wbc_la_trsm_ln(3, 3, P(L), P(b)) == SINGULAR
+        assert lib.wbc_la_chol_solve(3, 3, P(L), P(b)) == SINGULAR
     assert np.all(b == 1.0)
-    assert lib.wbc_trsm_ln(3, -2, P(L), P(b)) == INVALID_SIZE
-    assert lib.wbc_trsm_ln(3, 0, P(L), None) == OK
+    assert lib.wbc_la_trsm_ln(3, -2, P(L), P(b)) == INVALID_SIZE
+    assert lib.wbc_la_trsm_ln(3, 0, P(L), None) == OK
 
 
 # ---- LQ (the QR of A' by rows) ---------------------------------------------------------
 
 def _qr(lib, a):
-    """The QR of a (n x k) through wbc_lq of a' (k x n): compact form, tau, R = L', Q (n x n) built
-    from the documented reflectors, and the null-space rows Q_2' of wbc_lq_null_rows."""
+    """The QR of a (n x k) through wbc_la_lq of a' (k x n): compact form, tau, R = L', Q (n x n) built
+    from the documented reflectors, and the null-space rows Q_2' of wbc_la_lq_null_rows."""
     n, k = a.shape
     f = arr(a.T)
     tau = np.full(k, np.nan)
-    assert lib.wbc_lq(k, n, P(f), P(tau)) == OK
+    assert lib.wbc_la_lq(k, n, P(f), P(tau)) == OK
     r = np.tril(f[:, :k]).T
     q = np.eye(n)
     for j in reversed(range(k)):  # Q = H_0 H_1 ... H_(k-1)
         v = np.r_[np.zeros(j), 1.0, f[j, j + 1:]]
         q = q - tau[j] * np.outer(v, v @ q)
     p = np.full((n - k, n), np.nan)
-    assert lib.wbc_lq_null_rows(k, n, P(f), P(tau), P(p)) == OK
+    assert lib.wbc_la_lq_null_rows(k, n, P(f), P(tau), P(p)) == OK
     return f, tau, r, q, p
 
 
@@ -473,20 +473,20 @@ def test_qr_special_columns(lib):
 def test_qr_argument_checks(lib):
     a = arr(np.ones((4, 3)))
     tau = np.zeros(4)
-    assert lib.wbc_lq(4, 3, P(a), P(tau)) == INVALID_SIZE  # more rows than columns
-    assert lib.wbc_lq(3, 4, None, P(tau)) == NULL_INPUT
+    assert lib.wbc_la_lq(4, 3, P(a), P(tau)) == INVALID_SIZE  # more rows than columns
+    assert lib.wbc_la_lq(3, 4, None, P(tau)) == NULL_INPUT
     a = arr(np.ones((3, 4)))
     a[1, 2] = np.nan
     keep = a.copy()
-    assert lib.wbc_lq(3, 4, P(a), P(tau)) == NONFINITE
+    assert lib.wbc_la_lq(3, 4, P(a), P(tau)) == NONFINITE
     assert np.array_equal(a, keep, equal_nan=True)
-    assert lib.wbc_lq(0, 4, None, None) == OK
+    assert lib.wbc_la_lq(0, 4, None, None) == OK
     q = np.zeros((4, 4))
-    assert lib.wbc_lq_null_rows(0, 4, None, None, P(q)) == OK and np.array_equal(q, np.eye(4))
+    assert lib.wbc_la_lq_null_rows(0, 4, None, None, P(q)) == OK and np.array_equal(q, np.eye(4))
     a = arr(np.ones((3, 4)))
-    assert lib.wbc_lq(3, 4, P(a), P(tau)) == OK
-    assert lib.wbc_lq_null_rows(3, 4, P(a), P(tau), P(a)) == ALIASED
-    assert lib.wbc_lq_null_rows(4, 3, P(a), P(tau), P(q)) == INVALID_SIZE
+    assert lib.wbc_la_lq(3, 4, P(a), P(tau)) == OK
+    assert lib.wbc_la_lq_null_rows(3, 4, P(a), P(tau), P(a)) == ALIASED
+    assert lib.wbc_la_lq_null_rows(4, 3, P(a), P(tau), P(q)) == INVALID_SIZE
 
 
 # ---- pseudo-inverses -----------------------------------------------------------------------
@@ -496,7 +496,7 @@ def _pinv(lib, a, lam, work=None):
     w = m * m
     work = np.full(max(w, 1), np.nan) if work is None else work
     out = np.full((n, m), np.nan)
-    st = lib.wbc_pinv(m, n, P(arr(a)), lam, P(out), P(work), work.size)
+    st = lib.wbc_la_pinv(m, n, P(arr(a)), lam, P(out), P(work), work.size)
     return st, out
 
 
@@ -550,22 +550,22 @@ def test_damped_inv(lib):
         x = arr(b @ b.T)
         lam = float(10.0 ** rng.uniform(-2, 0.5))
         out = np.full((r, r), np.nan)
-        assert lib.wbc_damped_inv(r, P(x), lam, P(out)) == OK
+        assert lib.wbc_la_damped_inv(r, P(x), lam, P(out)) == OK
         ref = np.linalg.inv(x + lam**2 * np.eye(r))
         assert np.array_equal(out, out.T)
         assert rel(out, ref) < 1e-15 * r * np.linalg.cond(x + lam**2 * np.eye(r)), (r, rank, lam)
         inplace = x.copy()
-        assert lib.wbc_damped_inv(r, P(inplace), lam, P(inplace)) == OK
+        assert lib.wbc_la_damped_inv(r, P(inplace), lam, P(inplace)) == OK
         assert np.array_equal(inplace, out)
         if rank < r:
-            assert lib.wbc_damped_inv(r, P(x.copy()), 0.0, P(out)) == NOT_PD
+            assert lib.wbc_la_damped_inv(r, P(x.copy()), 0.0, P(out)) == NOT_PD
         else:
-            assert lib.wbc_damped_inv(r, P(x.copy()), 0.0, P(out)) == OK
+            assert lib.wbc_la_damped_inv(r, P(x.copy()), 0.0, P(out)) == OK
             assert rel(out, np.linalg.inv(x)) < 1e-6
     x = arr(np.eye(3))
     x[2, 0] = np.nan
-    assert lib.wbc_damped_inv(3, P(x), 0.1, P(np.zeros((3, 3)))) == NONFINITE
-    assert lib.wbc_damped_inv(3, P(arr(np.eye(3))), np.inf, P(np.zeros((3, 3)))) == NONFINITE
+    assert lib.wbc_la_damped_inv(3, P(x), 0.1, P(np.zeros((3, 3)))) == NONFINITE
+    assert lib.wbc_la_damped_inv(3, P(arr(np.eye(3))), np.inf, P(np.zeros((3, 3)))) == NONFINITE
 
 
 # ---- compilation: strict gcc / clang, Cortex-M7 cross build, no libc beyond libm -----------------
