@@ -26,7 +26,8 @@ extern "C" {
 
 /* The generated tick kernel: fills res[0..WBC_N_KERNEL_OUTPUTS-1] (wbc_kernel_outputs order, sizes
  * out_size) from q (nq) and v (nv), using kernel_work (kernel_work_bytes). Returns 0 on success. */
-typedef int (*wbc_step_kernel_fn)(const double *q, const double *v, double *const *res, void *kernel_work);
+typedef int (*wbc_step_kernel_fn)(const double *q, const double *v, double *const *res,
+                                  void *kernel_work);
 
 typedef struct {
     const wbc_config *config;      /* the compiled config: a caller's config must have its sizes */

@@ -118,7 +118,8 @@ static size_t motion_solve_work(const wbc_motion_desc *d)
 size_t wbc_step_motion_work_size(const wbc_motion_desc *desc)
 {
     if (desc == NULL || desc->config == NULL) return 0;
-    return align8(motion_head_count(desc) * sizeof(double)) + desc->kernel_work_bytes + motion_solve_work(desc);
+    return align8(motion_head_count(desc) * sizeof(double)) + desc->kernel_work_bytes +
+           motion_solve_work(desc);
 }
 
 static double max_residual(int m, int N, const double *C, const double *Y, const double *d)
@@ -146,8 +147,8 @@ static int motion_output_finite(const wbc_motion_output *out, int N, int nw)
 /* The references of the motion inputs are finite (joint references optional). */
 static int motion_reference_finite(const wbc_motion_reference *ref, int nv)
 {
-    return wbc_la_all_finite(ref->com_vel, 2) && wbc_la_all_finite(ref->com_acc, 2) && isfinite(ref->height_vel) &&
-           isfinite(ref->height_acc) && wbc_la_all_finite(ref->base_omega, 3) &&
+    return wbc_la_all_finite(ref->com_vel, 2) && wbc_la_all_finite(ref->com_acc, 2) &&
+           isfinite(ref->height_vel) && isfinite(ref->height_acc) && wbc_la_all_finite(ref->base_omega, 3) &&
            wbc_la_all_finite(ref->base_omega_dot, 3) &&
            (ref->joint_vel == NULL || wbc_la_all_finite(ref->joint_vel, nv - 6)) &&
            (ref->joint_acc == NULL || wbc_la_all_finite(ref->joint_acc, nv - 6));
@@ -179,7 +180,9 @@ static int motion_inputs_check(const wbc_motion_desc *d, const double *q, const 
         work == NULL) {
         return WBC_MOTION_NULL_INPUT;
     }
-    if (d->config->nv < 6 || d->config->nv > WBC_MAX_NV || d->N != d->config->nv + 6) return WBC_MOTION_BAD_SIZE;
+    if (d->config->nv < 6 || d->config->nv > WBC_MAX_NV || d->N != d->config->nv + 6) {
+        return WBC_MOTION_BAD_SIZE;
+    }
     if (work_size < wbc_step_motion_work_size(d) || ((size_t)work & (sizeof(double) - 1u)) != 0u) {
         return WBC_MOTION_WORK_TOO_SMALL;
     }
