@@ -23,6 +23,10 @@ endif()
 
 # The control tick: these kernels + towr_isir_arm_wbc_step.c + the hand-written runtime -> libtowr_isir_arm_wbc
 set(WBCGEN_RUNTIME "${CMAKE_CURRENT_SOURCE_DIR}/../../runtime_c" CACHE PATH "the runtime_c folder of wbcgen")
+if(NOT EXISTS "${WBCGEN_RUNTIME}/include/wbc_step.h")
+  message(FATAL_ERROR "WBCGEN_RUNTIME=${WBCGEN_RUNTIME} is not wbcgen's runtime_c folder: pass "
+          "-DWBCGEN_RUNTIME=$(python -c 'from codegen.build import runtime_dir; print(runtime_dir())')")
+endif()
 file(GLOB WBCGEN_RUNTIME_SOURCES CONFIGURE_DEPENDS ${WBCGEN_RUNTIME}/src/*.c)
 add_library(towr_isir_arm_wbc_objects OBJECT ${WBCGEN_RUNTIME_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/towr_isir_arm_wbc_step.c)
 set_target_properties(towr_isir_arm_wbc_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -31,3 +31,13 @@ def test_cmake_controller_equals_the_makefile_one(tmp_path):
         a, b = by_cmake.compute(q, v, ref), by_make.compute(q, v, ref)
         assert a["status"] == b["status"] == 0
         assert np.array_equal(a["tau"], b["tau"])
+
+
+def test_cmake_refuses_a_folder_that_is_not_the_runtime(tmp_path):
+    """A generated folder copied elsewhere and configured without WBCGEN_RUNTIME stops at configure time
+    with the fix in the message (not a library with unresolved runtime symbols)."""
+    robot = "towr_isir"
+    gen = tmp_path / "gen"
+    shutil.copytree(os.path.join(REPO, "generated_c", robot), gen, ignore=shutil.ignore_patterns("build"))
+    r = subprocess.run(["cmake", "-S", str(gen), "-B", str(tmp_path / "b")], capture_output=True, text=True)
+    assert r.returncode != 0 and "is not wbcgen's runtime_c folder" in r.stderr, r.stderr
