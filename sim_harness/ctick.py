@@ -16,29 +16,16 @@ import numpy as np
 from codegen import abi
 from codegen.build import runtime_dir
 from sim_harness import oracle as R
-from sim_harness.wbc_library import reference_struct
+from sim_harness.wbc_library import (CONTROLLERS, PD, PI, PROJECTORS, Config, D, Info, Reference,  # noqa: F401
+                                      Settings, reference_struct)
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RUNTIME = runtime_dir()
 LIB = os.path.join(RUNTIME, "build", "libwbcrt.so")
-
-_LIMITS = abi.constant_values()
-MAX_TASKS, MAX_CONTACTS, MAX_NV = _LIMITS["WBC_MAX_TASKS"], _LIMITS["WBC_MAX_CONTACTS"], _LIMITS["WBC_MAX_NV"]
-CONTROLLERS = abi.CONTROLLER.keys()
-PROJECTORS = abi.PROJECTOR.keys()
 TASK_TYPES = abi.TASK_TYPE.keys()
 
-D = ct.c_double
-PD = ct.POINTER(ct.c_double)
-PI = ct.POINTER(ct.c_int)
-
-# ctypes mirrors of the structs of runtime_c/include/wbc_abi.h, from the same description
-Config = abi.ctypes_struct("wbc_config")
+# the ctypes mirrors the generated step's loader uses, and the two only this tool needs
 KERNEL_NAMES = abi.KERNEL_OUTPUT_NAMES
 Kernels = abi.ctypes_struct("wbc_kernel_outputs")
-Reference = abi.ctypes_struct("wbc_reference")
-Settings = abi.ctypes_struct("wbc_tick_settings")
-Info = abi.ctypes_struct("wbc_tick_info")
 Views = abi.ctypes_struct("wbc_tick_views")
 
 
