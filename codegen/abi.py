@@ -89,7 +89,7 @@ CONSTANTS = (
     Constant("WBC_MAX_TASKS", "16", "largest number of tasks (and of QP levels)"),
     Constant("WBC_MAX_FRAMES", "8", "largest number of frame tasks"),
     Constant("WBC_MOTION_MAX_N", "(WBC_MAX_NV + 6)", "largest number of motion-generator unknowns n + 6"),
-    Constant("WBC_N_KERNEL_OUTPUTS", "17", "outputs of NAME_wbc_kernels (wbc_kernel_outputs)"),
+    Constant("WBC_N_KERNEL_OUTPUTS", "18", "outputs of NAME_wbc_kernels (wbc_kernel_outputs)"),
 )
 
 TICK_STATUS = Enum("wbc_tick_status", "Status of a control tick: 0 ok, < 0 failure (wbc_tick.h says what "
@@ -108,6 +108,8 @@ TICK_STATUS = Enum("wbc_tick_status", "Status of a control tick: 0 ok, < 0 failu
     Member("WBC_TICK_OUT_OF_RANGE", -10, "|v_i|, |base position| or |joint| beyond the WBC_MAX_ABS_* of "
            "wbc_tick.h, or a torque beyond the actuator limit"),
     Member("WBC_TICK_BAD_QUATERNION", -11, "| |quat| - 1 | > WBC_QUAT_NORM_TOL"),
+    Member("WBC_TICK_BAD_CONTACT_SET", -12, "reference.contact_active has no contact in stance, or an entry / "
+           "task_active entry not 0 or 1"),
 ))
 
 TASK_TYPE = Enum("wbc_task_type", "Task types (robot.toml [[tasks]] type).", (
@@ -115,6 +117,10 @@ TASK_TYPE = Enum("wbc_task_type", "Task types (robot.toml [[tasks]] type).", (
            "centroidal"),
     Member("WBC_TASK_WHEELS", 1, "nw rows: wheel joint PD (3.5)", "wheels"),
     Member("WBC_TASK_FRAME", 2, "6 rows: frame pose PD, rotation-vector error (3.6)", "frame"),
+    Member("WBC_TASK_ORIENTATION", 3, "3 rows: base orientation PD in the base frame, J = [0 1 0] (the task form "
+           "of (3.7a))", "orientation"),
+    Member("WBC_TASK_SWING", 4, "3 rows: position PD of a contact point (swing foot), its J_c rows (3.6)",
+           "swing"),
 ))
 
 CONTROLLER = Enum("wbc_controller", "Controllers (--controller, robot.toml [control] controller).", (
@@ -167,6 +173,7 @@ CONFIG = Struct("wbc_config", "Constant data of the robot and the controller (NA
     Field("task_level", PI, "(ntask) non-decreasing"),
     Field("task_weight", PD, "(ntask) > 0"),
     Field("task_frame", PI, "(ntask) kernel frame index of a FRAME task (else -1, ignored)"),
+    Field("task_contact", PI, "(ntask) contact index of a SWING task (else -1, ignored)"),
     Field("q_lower", PD, "(na) position limits [rad, m], -INFINITY / +INFINITY for continuous joints"),
     Field("q_upper", PD, "(na) [rad, m]"),
     Field("v_max", PD, "(na) [rad/s, m/s]"),
@@ -201,6 +208,11 @@ CONFIG = Struct("wbc_config", "Constant data of the robot and the controller (NA
     Field("rel_height_kd", CD, "(4.31)", "", True),
     Field("level_z_kp", CD, "(4.34b) wheel centres 2..nc level with the first along z_b", "", True),
     Field("level_z_kd", CD, "(4.34b)", "", True),
+    Field("orientation_kp", CD, "ORIENTATION task: base orientation stiffness per base axis [N m/rad per unit "
+          "task inertia]", "3", True),
+    Field("orientation_kd", CD, "ORIENTATION task damping", "3", True),
+    Field("swing_kp", CD, "SWING tasks: contact-point position stiffness, world axes", "3", True),
+    Field("swing_kd", CD, "SWING tasks damping", "3", True),
 ))
 
 KERNEL_OUTPUTS = (
@@ -221,6 +233,7 @@ KERNEL_OUTPUTS = (
     KernelOutput("frame_R", "3 x 3nf", "frame task rotations"),
     KernelOutput("frame_J", "6nf x n", "frame task Jacobians, LOCAL_WORLD_ALIGNED"),
     KernelOutput("frame_Jdot_v", "6nf x 1", "their Jdot v"),
+    KernelOutput("p_c", "3 x nc", "contact points in the world: wheel (2.15), point: the sphere's lowest point"),
 )
 KERNEL_OUTPUT_NAMES = tuple(k.name for k in KERNEL_OUTPUTS)
 
@@ -251,6 +264,12 @@ REFERENCE = Struct("wbc_reference", "The desired signals of one tick. Row-major 
     Field("has_height", CI, "1: impedance (4.31) on p~_G[z] = e_z' R_b'(p_G - p_b)"),
     Field("height", CD, "p~_G[z]^d [m]"),
     Field("height_vel", CD, "its rate [m/s]"),
+    Field("contact_active", PI, "(nc) 1 in stance, 0 not; NULL: every contact in stance"),
+    Field("task_active", PI, "(ntask, config order) 1 on, 0 off; NULL: every task on except the SWING tasks of "
+          "contacts in stance"),
+    Field("swing_pos", PD, "(3 nc) desired contact points of the SWING tasks, world [m]; NULL: the current ones"),
+    Field("swing_vel", PD, "(3 nc) [m/s] or NULL (zero)"),
+    Field("swing_acc", PD, "(3 nc) [m/s^2] or NULL (zero)"),
 ))
 
 SETTINGS = Struct("wbc_tick_settings", "Per-call choices of the tick.", (
@@ -265,7 +284,9 @@ INFO = Struct("wbc_tick_info", "What a tick did.", (
     Field("n_qp", CI, "QPs solved"),
     Field("qp_status", CI, "wbc_qp_status per level", "WBC_MAX_TASKS"),
     Field("qp_iterations", CI, "per level", "WBC_MAX_TASKS"),
-    Field("contact_forces", CD, "(3nc) F_c implied by tau [N]", "3 * WBC_MAX_CONTACTS"),
+    Field("contact_forces", CD, "(3nc) F_c implied by tau [N], contact order; zero for contacts not in stance",
+          "3 * WBC_MAX_CONTACTS"),
+    Field("n_stance", CI, "contacts in stance this tick"),
 ))
 
 VIEWS = Struct("wbc_tick_views", "Pointers into the work buffer of the intermediate results of the last tick "

@@ -4,14 +4,15 @@ unknown key, a wrong type, a number out of range, a name the URDF does not have,
 generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``WbcgenError``)::
 
     [robot]          name (C identifier), urdf, mjcf, frames = [link or joint names]
-    [[contacts]]     name, type = "wheel" | "point", frame; wheel: radius, wheel_joint, axis; point: radius
+    [[contacts]]     name, type = "wheel" | "point", frame; wheel: radius, wheel_joint, axis; point: radius, offset
     [[couplings]]    joint, master, ratio      # q[joint] = ratio * q[master] (QuadISIR's parallelogram)
     [limits]         friction, base_pos_min/max, base_rpy_min/max
     [nominal]        base_height, com_height, whole_body_com_height, step_period; [nominal.q_stand] joint = angle
     [manipulator]    joints, ee_frame, mount_link                    (documentation; names are checked)
     [leg_design]     lambda, K, foot_sphere_radius                   (documentation)
     [control]        period, regularization, damping, controller
-    [[tasks]]        name, type = "centroidal" | "wheels" | "frame", level, weight; frame (frame); exclude (centroidal)
+    [[tasks]]        name, type = "centroidal" | "wheels" | "frame" | "orientation" | "swing", level, weight;
+                     frame (frame); exclude (centroidal); contact (swing: the name of a [[contacts]])
     [gains], [gain_profiles.NAME]   the keys of GAIN_SIZES
 
 ``load_spec`` checks everything that needs no URDF (the control sections too, when [[tasks]] is there);
@@ -42,7 +43,7 @@ TOP_KEYS = ("robot", "contacts", "couplings", "limits", "nominal", "manipulator"
             "tasks", "gains", "gain_profiles")
 ROBOT_KEYS = ("name", "urdf", "mjcf", "frames")
 CONTACT_KEYS = {"wheel": ("name", "type", "frame", "radius", "wheel_joint", "axis"),
-                "point": ("name", "type", "frame", "radius")}   # a point's radius: the harness' foot sphere
+                "point": ("name", "type", "frame", "radius", "offset")}
 COUPLING_KEYS = ("joint", "master", "ratio")
 LIMITS_KEYS = ("friction", "base_pos_min", "base_pos_max", "base_rpy_min", "base_rpy_max")
 NOMINAL_KEYS = ("base_height", "com_height", "whole_body_com_height", "step_period", "q_stand")
@@ -53,7 +54,9 @@ CONTROLLERS = abi.controllers()                          # wbc_controller
 TASK_TYPES = abi.task_types()
 TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
              "wheels": ("name", "type", "level", "weight"),
-             "frame": ("name", "type", "level", "weight", "frame")}
+             "frame": ("name", "type", "level", "weight", "frame"),
+             "orientation": ("name", "type", "level", "weight"),
+             "swing": ("name", "type", "level", "weight", "contact")}
 GAIN_SIZES = abi.gain_sizes()     # the gains of wbc_config (codegen/abi.py), in config order
 REQUIRED_GAINS = ("com_kp", "com_kd", "wheel_kp", "wheel_kd")   # the others default to zero
 # gains named for what they act on: the frame tasks (3.6) and the wheel centres relative to the base (3.8)
@@ -74,7 +77,7 @@ class Contact:
     radius: float = 0.0
     wheel_joint: str = ""
     axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    sphere_radius: float | None = None   # point: the harness' foot sphere (m) when robot.toml gives one
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)   # point: the sphere centre in ``frame`` (m)
 
 
 @dataclass(frozen=True)
@@ -357,8 +360,12 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
                 raise WbcgenError(path, f"{where}.axis", f"must be a direction: its length {norm:g} is not "
                                   "between 1e-06 and 1e+06")
             kw["axis"] = axis
-        elif "radius" in c:
-            kw["sphere_radius"] = _number(path, f"{where}.radius", c["radius"], ge=0, le=10.0, what=" m")
+        else:   # point: a sphere of radius (default 0) centred at offset in the frame
+            kw["radius"] = _number(path, f"{where}.radius", c.get("radius", 0.0), ge=0, le=10.0, what=" m")
+            offset = _vector(path, c, "offset", 3, [0.0, 0.0, 0.0], where)
+            if max(abs(x) for x in offset) > 10.0:
+                raise WbcgenError(path, f"{where}.offset", "must be within 10 m of the frame")
+            kw["offset"] = offset
         contacts.append(Contact(**kw))
 
     couplings = []
@@ -557,11 +564,12 @@ def _check_wheel(spec, model, k, c, fr, wheel) -> None:
 @dataclass(frozen=True)
 class TaskSpec:
     name: str
-    type: str            # "centroidal" | "wheels" | "frame"
+    type: str            # "centroidal" | "wheels" | "frame" | "orientation" | "swing"
     level: int           # 1 = highest priority
     weight: float = 1.0
     frame: str = ""      # "frame" tasks
     exclude: tuple[str, ...] = ()   # "centroidal": joints whose subtrees are not counted (3.3)
+    contact: str = ""    # "swing": the name of the contact whose point it moves
 
 
 @dataclass(frozen=True)
@@ -615,8 +623,9 @@ def _task(path, t, k, names: dict) -> TaskSpec:
         raise WbcgenError(path, f"{where}.weight", f"must be between {WEIGHT_RANGE[0]:g} and "
                           f"{WEIGHT_RANGE[1]:g} (weights are relative inside a level)")
     frame = _name(path, t, f"{where}.frame") if ttype == "frame" else ""
+    contact = _name(path, t, f"{where}.contact") if ttype == "swing" else ""
     exclude = _names(path, t, f"{where}.exclude")
-    return TaskSpec(name, ttype, level, weight, frame, exclude)
+    return TaskSpec(name, ttype, level, weight, frame, exclude, contact)
 
 
 def load_control(spec: RobotSpec) -> ControlSpec:
@@ -653,9 +662,19 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     if len(spec.contacts) > WBC_MAX_CONTACTS:
         raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts: the C runtime takes at most "
                           f"{WBC_MAX_CONTACTS} (WBC_MAX_CONTACTS)")
+    contact_names = [c.name for c in spec.contacts]
+    swung: dict[str, int] = {}
     for k, t in enumerate(tasks):
         if t.type == "wheels" and not any(c.type == "wheel" for c in spec.contacts):
             raise WbcgenError(path, f"tasks[{k}].type", "a 'wheels' task needs a wheel contact")
+        if t.type == "swing":
+            if t.contact not in contact_names:
+                raise WbcgenError(path, f"tasks[{k}].contact", f"no contact {_q(t.contact)} in [[contacts]] "
+                                  f"(known: {', '.join(contact_names)})")
+            if t.contact in swung:
+                raise WbcgenError(path, f"tasks[{k}].contact", f"{_q(t.contact)} already has a swing task "
+                                  f"(tasks[{swung[t.contact]}])")
+            swung[t.contact] = k
 
     def gain(table, key, default, where):
         """One gain of a [gains]-like table: known, of its size, finite, in [0, MAX_GAIN]."""

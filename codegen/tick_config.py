@@ -65,6 +65,8 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
         task_type=[types[t.type] for t in tasks], task_level=[t.level for t in tasks],
         task_weight=[float(t.weight) for t in tasks],
         task_frame=[frame_tasks.index(t) if t.type == "frame" else -1 for t in tasks],
+        task_contact=[[c.name for c in spec.contacts].index(t.contact) if t.type == "swing" else -1
+                      for t in tasks],
         q_lower=[json_number(b.lower if b.jtype != "continuous" else -math.inf) for b in actuated],
         q_upper=[json_number(b.upper if b.jtype != "continuous" else math.inf) for b in actuated],
         v_max=[float(b.velocity) for b in actuated], tau_max=[float(b.effort) for b in actuated],

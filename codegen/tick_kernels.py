@@ -23,6 +23,7 @@ Outputs (dense, column-major), n = nv, n_c contacts, n_f frame tasks:
 | 14 | frame_R | 3×3n_f | |
 | 15 | frame_J | 6n_f×n, LOCAL_WORLD_ALIGNED | |
 | 16 | frame_Jdot_v | 6n_f | |
+| 17 | p_c | 3×n_c, contact points in the world (swing tasks) | (2.15), codegen/contacts.py |
 
 The Python reference (sim_harness/oracle.py) computes the same quantities with Pinocchio.
 """
@@ -107,6 +108,7 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
 
     stack = contact_stack(model, q, v, spec.contacts)
     Jc_rows, Jdv, Rc = [s[2] for s in stack], [s[3] for s in stack], [s[1] for s in stack]
+    pc = [s[0] for s in stack]
     rel, J_rel = [], []
     local = dyn.placements(model, qs)
     R_b, p_b = local[0]
@@ -145,7 +147,7 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
     exprs = [to_sx(M), to_sx(h), cat(Jc_rows, False, 0, n), cat(Jdv, False, 0, 1), cat(Rc, True, 3, 0),
              to_sx(J_G), to_sx(JG_dot_v), to_sx(com), to_sx(com_vel_k), to_sx(R_b), to_sx(p_b),
              cat(rel, True, 3, 0), cat(J_rel, False, 0, n), cat(fp, True, 3, 0), cat(fR, True, 3, 0),
-             cat(fJ, False, 0, n), cat(fJdv, False, 0, 1)]
+             cat(fJ, False, 0, n), cat(fJdv, False, 0, 1), cat(pc, True, 3, 0)]
     exprs = [ca.densify(e) for e in ca.cse(exprs)]   # one CSE over all outputs: shared sin/cos, frames
     f = ca.Function(f"{name}_wbc_kernels", [q, v], exprs, ["q", "v"], list(OUTPUTS))
     assert nc * 3 == exprs[2].size1() and nf * 6 == exprs[15].size1()

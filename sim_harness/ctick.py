@@ -90,6 +90,8 @@ def make_config(cm):
     cfg.task_level = i([t.level for t in tasks])
     cfg.task_weight = d([t.weight for t in tasks])
     cfg.task_frame = i([ft.index(t.name) if t.type == "frame" else -1 for t in tasks])
+    names = [c.name for c in cm.contacts]
+    cfg.task_contact = i([names.index(t.contact) if t.type == "swing" else -1 for t in tasks])
     cfg.q_lower, cfg.q_upper = d(cm.q_lower), d(cm.q_upper)
     cfg.v_max, cfg.tau_max = d(cm.v_max), d(cm.tau_max)
     cfg.wheel_rel_nominal = d(np.concatenate(cm.wheel_rel_nominal))
@@ -106,7 +108,7 @@ def make_config(cm):
 
 
 def kernel_outputs_from_measurements(cm, meas):
-    """The 17 kernel outputs as column-major arrays, from reference.measure."""
+    """The kernel outputs as column-major arrays, from oracle.measure (every contact)."""
     ft = frame_tasks(cm)
     fr = [meas.frames[t.frame] for t in ft]
     outs = dict(
@@ -117,7 +119,8 @@ def kernel_outputs_from_measurements(cm, meas):
         frame_p=np.column_stack([f[0] for f in fr]) if fr else np.zeros(1),
         frame_R=np.hstack([f[1] for f in fr]) if fr else np.zeros(1),
         frame_J=np.vstack([f[2] for f in fr]) if fr else np.zeros(1),
-        frame_Jdot_v=np.concatenate([f[3] for f in fr]) if fr else np.zeros(1))
+        frame_Jdot_v=np.concatenate([f[3] for f in fr]) if fr else np.zeros(1),
+        p_c=np.asarray(meas.pc).T)
     return {k: np.asarray(v, dtype=float).flatten(order="F") for k, v in outs.items()}
 
 
@@ -136,7 +139,8 @@ class CTick:
         self.settings = Settings(CONTROLLERS[kind], PROJECTORS[projector], 0, 1)
 
     def _reference(self, ref, keep):
-        return reference_struct(ref, [t.name for t in frame_tasks(self.cm)], keep)
+        return reference_struct(ref, [t.name for t in frame_tasks(self.cm)], keep,
+                                [t.name for t in sorted_tasks(self.cm)])
 
     def compute_from_measurements(self, meas, q, v, ref):
         """dict(tau, status, info, views) for one tick fed with the reference's measurements."""

@@ -296,9 +296,9 @@ class MujocoRobot:
     def contact_radius(self, i: int) -> float:
         """Contact i's radius: the wheel's, a point's foot sphere from robot.toml, else the MJCF sphere's."""
         c = self.contacts[i]
-        if c.type == "wheel":
+        if c.type == "wheel" or c.radius > 0:
             return c.radius
-        return c.sphere_radius if c.sphere_radius is not None else self._sphere_radius(i)
+        return self._sphere_radius(i)
 
     def _sphere_radius(self, i: int) -> float:
         for g in self.contact_geoms[i]:

@@ -24,7 +24,12 @@ Choices the thesis leaves open (written down here, mirrored by the C tick):
 - sub-tasks inside one level are prioritized in file order (the P_j recursion of Algorithm 1);
 - in each QP cost (3.14)/(3.22) every task's rows are weighted by weight / max diag(A_tᵀA_t) (the
   task normalized by its own scale), then ε·1 is added;
-- a level whose QP fails contributes τ_i = 0 (the levels above stand) and is reported.
+- a level whose QP fails contributes τ_i = 0 (the levels above stand) and is reported;
+- the contacts in stance (ref["contact_active"], default all) alone enter J_c, Λ_c, J̄_c, N_c, the
+  friction rows, (3.8), (4.34b) and F_c; the tasks that are on (ref["task_active"], name → on, default:
+  all but the swing tasks of contacts in stance) alone enter the hierarchy;
+- the orientation task is (3.7a) as a task: J = [0 1 0] (ω_b), J̇v = 0, e = K_p R_bᵀ log(R_d R_bᵀ) +
+  K_d (ω_d − ω_b) per base axis; a swing task is (3.6) on a contact point: its J_c rows and J̇_c v.
 """
 from __future__ import annotations
 
@@ -77,9 +82,14 @@ class ControlModel:
         return self.S.shape[0]
 
 
+def spec_path(robot: str) -> str:
+    """A robot name (robots/NAME/robot.toml) or the path of a robot.toml."""
+    return robot if robot.endswith(".toml") else os.path.join(REPO, "robots", robot, "robot.toml")
+
+
 def load_control_model(robot: str, profile: str | None = None) -> ControlModel:
-    """The robot's control model; ``profile`` selects a [gain_profiles.NAME] of robot.toml."""
-    spec = load_spec(os.path.join(REPO, "robots", robot, "robot.toml"))
+    """The control model of a robot name or robot.toml path; ``profile`` selects a [gain_profiles.NAME]."""
+    spec = load_spec(spec_path(robot))
     control = load_control(spec)
     control = dataclasses.replace(control, gains=control.gains_of(profile))
     pm = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
@@ -158,7 +168,9 @@ class Measurements:
     com_vel: np.ndarray
     k_G: np.ndarray        # centroidal angular momentum
     frames: dict           # task frame name -> (p, R, J, Jdot_v)
-    wheel_rel: list        # per wheel contact: (p_rel (3, base frame), J_rel (3 × n))
+    wheel_rel: list        # per contact: (p_rel (3, base frame), J_rel (3 × n))
+    stance: list = None    # the contact indices of Jc, Rc, wheel_rel (None: every contact)
+    all: "Measurements" = None   # the measurements of every contact (swing tasks read them)
 
 
 def contact_kinematics(cm: ControlModel, data, q_pin, v):
@@ -192,10 +204,12 @@ def contact_kinematics(cm: ControlModel, data, q_pin, v):
             x_c = np.cross(z_w, z_c)
             R_c = np.column_stack([x_c, z_w, z_c])
             p = oMf.translation + r
-        else:
-            J, a = J6[0:3], acc.linear
+        else:   # a sphere centred at o = R_f offset from the frame; its lowest point, the centre's J
+            o = oMf.rotation @ np.asarray(c.offset, dtype=float)
+            J = J6[0:3] - pin.skew(o) @ J6[3:6]
+            a = acc.linear + np.cross(acc.angular, o) + np.cross(vel.angular, np.cross(vel.angular, o))
             R_c = np.eye(3)
-            p = oMf.translation.copy()
+            p = oMf.translation + o - np.array([0.0, 0.0, c.radius])
         rows.append(J)
         bias.append(a)
         frames.append(R_c)
@@ -245,6 +259,27 @@ def measure(cm: ControlModel, q: np.ndarray, v: np.ndarray) -> Measurements:
                         k_G=A[3:6] @ v, frames=frames, wheel_rel=wheel_rel)
 
 
+def in_stance(cm: ControlModel, meas: Measurements, ref) -> Measurements:
+    """The measurements of the contacts in stance (ref["contact_active"], default every contact)."""
+    active = ref.get("contact_active")
+    idx = list(range(len(cm.contacts))) if active is None else [i for i, a in enumerate(active) if a]
+    if not idx:
+        raise ValueError("no contact in stance")
+    rows = [3 * i + r for i in idx for r in range(3)]
+    return dataclasses.replace(meas, Jc=meas.Jc[rows], Jc_dot_v=meas.Jc_dot_v[rows], Rc=[meas.Rc[i] for i in idx],
+                               wheel_rel=[meas.wheel_rel[i] for i in idx], stance=idx, all=meas)
+
+
+def tasks_on(cm: ControlModel, ref, stance) -> list:
+    """The spec tasks that are on: ref["task_active"] (name → on) or every task but the swing tasks of
+    contacts in stance."""
+    names = [c.name for c in cm.contacts]
+    given = ref.get("task_active")
+    if given is not None:
+        return [t for t in cm.control.tasks if given.get(t.name, True)]
+    return [t for t in cm.control.tasks if t.type != "swing" or names.index(t.contact) not in stance]
+
+
 # ---- tasks and impedances -----------------------------------------------------------------------------
 
 @dataclass
@@ -266,8 +301,25 @@ def rotation_error(R_des, R):
 def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
     g, n = cm.control.gains, cm.n
     tasks = []
-    for t in cm.control.tasks:
-        if t.type == "centroidal":
+    stance = meas.stance if meas.stance is not None else list(range(len(cm.contacts)))
+    for t in tasks_on(cm, ref, stance):
+        if t.type == "orientation":
+            J = np.zeros((3, n))
+            J[:, 3:6] = np.eye(3)
+            R_d = ref.get("base_rot", rpy_matrix(ref.get("base_rpy", np.zeros(3))))
+            e = g["orientation_kp"] * (meas.R_b.T @ rotation_error(R_d, meas.R_b)) + g["orientation_kd"] * (
+                ref.get("base_omega", np.zeros(3)) - v[3:6])
+            tasks.append(Task(t.name, t.level, t.weight, J, np.zeros(3), np.zeros(3), J.T @ e))
+        elif t.type == "swing":
+            full = meas.all if meas.all is not None else meas
+            i = [c.name for c in cm.contacts].index(t.contact)
+            J, Jdv, p = full.Jc[3 * i:3 * i + 3], full.Jc_dot_v[3 * i:3 * i + 3], full.pc[i]
+            p_d = np.asarray(ref["swing_pos"][i]) if "swing_pos" in ref else p
+            v_d = np.asarray(ref["swing_vel"][i]) if "swing_vel" in ref else np.zeros(3)
+            a_d = np.asarray(ref["swing_acc"][i]) if "swing_acc" in ref else np.zeros(3)
+            e = g["swing_kp"] * (p_d - p) + g["swing_kd"] * (v_d - J @ v)
+            tasks.append(Task(t.name, t.level, t.weight, J, Jdv, a_d, J.T @ e))
+        elif t.type == "centroidal":
             e = np.concatenate([g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel),
                                 g["angmom_kd"] * (np.zeros(3) - meas.k_G)])
             tau_im = meas.J_G.T @ e
@@ -333,7 +385,8 @@ def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.nd
     if "base_pos" in ref:
         tau += J_bv.T @ (g["base_pos_kp"] * (ref["base_pos"] - meas.p_b)
                          + g["base_pos_kd"] * (ref.get("base_vel", np.zeros(3)) - R_b @ v[0:3]))
-    for k, (p_rel, J_rel) in enumerate(meas.wheel_rel):
+    stance = meas.stance if meas.stance is not None else list(range(len(meas.wheel_rel)))
+    for k, (p_rel, J_rel) in zip(stance, meas.wheel_rel):
         p_des = ref["wheel_rel"][k] if "wheel_rel" in ref else cm.wheel_rel_nominal[k]
         tau += J_rel.T @ (g["wheel_rel_kp"] * (p_des - p_rel) - g["wheel_rel_kd"] * (J_rel @ v))
     if g["level_z_kp"][0] != 0.0 or g["level_z_kd"][0] != 0.0:     # (4.34b)
@@ -600,7 +653,7 @@ class OracleController:
     def compute(self, q, v, ref):
         """All intermediate quantities of one tick (for the tests) and the torque."""
         cm = self.cm
-        meas = measure(cm, q, v)
+        meas = in_stance(cm, measure(cm, q, v), ref)
         tasks = build_tasks(cm, meas, q, v, ref)
         cd = contact_dynamics(meas)
         pri = prioritize(cm, meas, cd, tasks, v)
@@ -618,8 +671,11 @@ class OracleController:
             groups = _levels(tasks, pri) if self.kind == "phwqp" else [[(t, p)] for t, p in zip(tasks, pri)]
             tau, status = self._hierarchical(meas, cd, groups, G, W, q, v)
         # contact force and q̈ implied by τ under the dynamics of (3.12)
-        Fc = -cd.Jbar_c.T @ cm.S.T @ tau + cd.h_c + cd.Jbar_c.T @ G
-        qdd = meas.Minv @ (meas.Jc.T @ Fc + cm.S.T @ tau - meas.h - G)
+        Fs = -cd.Jbar_c.T @ cm.S.T @ tau + cd.h_c + cd.Jbar_c.T @ G
+        qdd = meas.Minv @ (meas.Jc.T @ Fs + cm.S.T @ tau - meas.h - G)
+        Fc = np.zeros(3 * len(cm.contacts))        # contact order, zero for the contacts not in stance
+        for j, i in enumerate(meas.stance):
+            Fc[3 * i:3 * i + 3] = Fs[3 * j:3 * j + 3]
         out.update(tau=tau, qp_status=status, Fc=Fc, qdd=qdd, W=W)
         return out
 

@@ -47,6 +47,7 @@ class StepManifest:
     wheel_v: tuple[int, ...]       # v index of each wheel joint
     contacts: tuple[str, ...]
     frame_tasks: tuple[str, ...]   # kernel frame order
+    tasks: tuple[str, ...]         # task names in config order (sorted by level)
     profiles: tuple[str, ...]      # robot.toml [gain_profiles.*]
     period: float
     has_motion: bool
@@ -64,7 +65,8 @@ class StepManifest:
             raise ValueError(f"{folder}/manifest.json: no controller (robot.toml has no [[tasks]])")
         return StepManifest(name=m["name"], nq=m["nq"], nv=m["nv"], actuated=tuple(c["actuated_joints"]),
                             wheel_v=tuple(c["config"]["wheel_v"]), contacts=tuple(c["contacts"]),
-                            frame_tasks=tuple(c["frame_tasks"]), profiles=tuple(p["name"] for p in c["profiles"]),
+                            frame_tasks=tuple(c["frame_tasks"]), tasks=tuple(t["name"] for t in c["tasks"]),
+                            profiles=tuple(p["name"] for p in c["profiles"]),
                             period=float(c["config"]["period"]), has_motion=c["motion"] is not None)
 
 
@@ -84,9 +86,11 @@ def _d(a, keep):
     return a.ctypes.data_as(PD)
 
 
-def reference_struct(ref: dict, frame_task_names, keep: list):
+def reference_struct(ref: dict, frame_task_names, keep: list, task_names=()):
     """The wbc_reference of a desired-signals dict (the oracle's keys; frame task NAME: NAME_pos, NAME_rot,
-    NAME_vel, NAME_acc). Arrays it points to are appended to keep (they must outlive the call)."""
+    NAME_vel, NAME_acc; contact_active (nc, 0/1), task_active {task name: on} over ``task_names`` (config
+    order), swing_pos / swing_vel / swing_acc (nc × 3)). Arrays it points to are appended to keep (they must
+    outlive the call)."""
     r = Reference()
     r.com_pos, r.com_vel, r.com_acc = [(D * 3)(*ref[k]) for k in ("com_pos", "com_vel", "com_acc")]
     r.wheel_pos, r.wheel_vel, r.wheel_acc = [_d(ref[k], keep) for k in ("wheel_pos", "wheel_vel", "wheel_acc")]
@@ -110,6 +114,17 @@ def reference_struct(ref: dict, frame_task_names, keep: list):
         r.frame_vel = _d(np.concatenate([ref.get(f"{t}_vel", np.zeros(6)) for t in ft]), keep)
         r.frame_acc = _d(np.concatenate([ref.get(f"{t}_acc", np.zeros(6)) for t in ft]), keep)
     r.com_ang_acc = (D * 3)(*ref.get("com_ang_acc", np.zeros(3)))
+    if ref.get("contact_active") is not None:
+        a = np.ascontiguousarray(np.asarray(ref["contact_active"]).astype(np.int32))
+        keep.append(a)
+        r.contact_active = a.ctypes.data_as(PI)
+    if ref.get("task_active") is not None:
+        a = np.array([int(bool(ref["task_active"].get(t, True))) for t in task_names], dtype=np.int32)
+        keep.append(a)
+        r.task_active = a.ctypes.data_as(PI)
+    for key in ("swing_pos", "swing_vel", "swing_acc"):
+        if key in ref:
+            setattr(r, key, _d(ref[key], keep))
     if "height" in ref:
         r.has_height = 1
         r.height = float(np.asarray(ref["height"]).reshape(-1)[0])
@@ -151,7 +166,7 @@ class GeneratedTick:
 
     def compute(self, q, v, ref):
         keep = []
-        r = reference_struct(ref, self.manifest.frame_tasks, keep)
+        r = reference_struct(ref, self.manifest.frame_tasks, keep, self.manifest.tasks)
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
         info = Info()

@@ -33,6 +33,7 @@ static const int task_type[2] = { 0, 1 };
 static const int task_level[2] = { 1, 2 };
 static const double task_weight[2] = { 1.0, 1.0 };
 static const int task_frame[2] = { -1, -1 };
+static const int task_contact[2] = { -1, -1 };
 static const double q_lower[16] = { -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.6, 0.15, -INFINITY, -0.6, -1.6, 0.15, -INFINITY };
 static const double q_upper[16] = { 0.6, 1.6, -0.15, INFINITY, 0.6, 1.6, -0.15, INFINITY, 0.6, 1.2, 2.6, INFINITY, 0.6, 1.2, 2.6, INFINITY };
 static const double v_max[16] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0 };
@@ -52,6 +53,7 @@ const wbc_config towr_isir_wbc_config = {
     .task_level = task_level,
     .task_weight = task_weight,
     .task_frame = task_frame,
+    .task_contact = task_contact,
     .q_lower = q_lower,
     .q_upper = q_upper,
     .v_max = v_max,
@@ -84,7 +86,11 @@ const wbc_config towr_isir_wbc_config = {
     .rel_height_kp = 0.0,
     .rel_height_kd = 0.0,
     .level_z_kp = 0.0,
-    .level_z_kd = 0.0
+    .level_z_kd = 0.0,
+    .orientation_kp = { 0.0, 0.0, 0.0 },
+    .orientation_kd = { 0.0, 0.0, 0.0 },
+    .swing_kp = { 0.0, 0.0, 0.0 },
+    .swing_kd = { 0.0, 0.0, 0.0 }
 };
 
 /* gain profile 'rough_terrain' of robot.toml [gain_profiles.rough_terrain] */
@@ -101,6 +107,7 @@ const wbc_config towr_isir_wbc_config_rough_terrain = {
     .task_level = task_level,
     .task_weight = task_weight,
     .task_frame = task_frame,
+    .task_contact = task_contact,
     .q_lower = q_lower,
     .q_upper = q_upper,
     .v_max = v_max,
@@ -133,13 +140,17 @@ const wbc_config towr_isir_wbc_config_rough_terrain = {
     .rel_height_kp = 20000.0,
     .rel_height_kd = 5000.0,
     .level_z_kp = 600.0,
-    .level_z_kd = 60.0
+    .level_z_kd = 60.0,
+    .orientation_kp = { 0.0, 0.0, 0.0 },
+    .orientation_kd = { 0.0, 0.0, 0.0 },
+    .swing_kp = { 0.0, 0.0, 0.0 },
+    .swing_kd = { 0.0, 0.0, 0.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }
 
 /* Number of values of each output of towr_isir_wbc_kernels (wbc_kernel_outputs order). */
-static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 484, 22, 264, 12, 36, 132, 6, 3, 6, 9, 3, 12, 264, 0, 0, 0, 0 };
+static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 484, 22, 264, 12, 36, 132, 6, 3, 6, 9, 3, 12, 264, 0, 0, 0, 0, 12 };
 
 /* Bytes of the kernel's w then iw, each 8-byte aligned. */
 static size_t kernel_work_bytes(void)

@@ -39,6 +39,7 @@ static const int task_type[3] = { 0, 1, 2 };
 static const int task_level[3] = { 1, 2, 3 };
 static const double task_weight[3] = { 1.0, 1.0, 1.0 };
 static const int task_frame[3] = { -1, -1, 0 };
+static const int task_contact[3] = { -1, -1, -1 };
 static const double q_lower[22] = { -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.6, 0.15, -INFINITY, -0.6, -1.6, 0.15, -INFINITY, -3.14159265359, -2.0, -2.6, -3.14159265359, -2.0, -3.14159265359 };
 static const double q_upper[22] = { 0.6, 1.6, -0.15, INFINITY, 0.6, 1.6, -0.15, INFINITY, 0.6, 1.2, 2.6, INFINITY, 0.6, 1.2, 2.6, INFINITY, 3.14159265359, 2.0, 2.6, 3.14159265359, 2.0, 3.14159265359 };
 static const double v_max[22] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14 };
@@ -58,6 +59,7 @@ const wbc_config towr_isir_arm_wbc_config = {
     .task_level = task_level,
     .task_weight = task_weight,
     .task_frame = task_frame,
+    .task_contact = task_contact,
     .q_lower = q_lower,
     .q_upper = q_upper,
     .v_max = v_max,
@@ -90,13 +92,17 @@ const wbc_config towr_isir_arm_wbc_config = {
     .rel_height_kp = 0.0,
     .rel_height_kd = 0.0,
     .level_z_kp = 0.0,
-    .level_z_kd = 0.0
+    .level_z_kd = 0.0,
+    .orientation_kp = { 0.0, 0.0, 0.0 },
+    .orientation_kd = { 0.0, 0.0, 0.0 },
+    .swing_kp = { 0.0, 0.0, 0.0 },
+    .swing_kd = { 0.0, 0.0, 0.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }
 
 /* Number of values of each output of towr_isir_arm_wbc_kernels (wbc_kernel_outputs order). */
-static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 784, 28, 336, 12, 36, 168, 6, 3, 6, 9, 3, 12, 336, 3, 9, 168, 6 };
+static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 784, 28, 336, 12, 36, 168, 6, 3, 6, 9, 3, 12, 336, 3, 9, 168, 6, 12 };
 
 /* Bytes of the kernel's w then iw, each 8-byte aligned. */
 static size_t kernel_work_bytes(void)

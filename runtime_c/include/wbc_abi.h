@@ -14,7 +14,7 @@ extern "C" {
 #define WBC_MAX_TASKS 16  /* largest number of tasks (and of QP levels) */
 #define WBC_MAX_FRAMES 8  /* largest number of frame tasks */
 #define WBC_MOTION_MAX_N (WBC_MAX_NV + 6)  /* largest number of motion-generator unknowns n + 6 */
-#define WBC_N_KERNEL_OUTPUTS 17  /* outputs of NAME_wbc_kernels (wbc_kernel_outputs) */
+#define WBC_N_KERNEL_OUTPUTS 18  /* outputs of NAME_wbc_kernels (wbc_kernel_outputs) */
 
 /* Status of a control tick: 0 ok, < 0 failure (wbc_tick.h says what tau_out and info hold then). */
 typedef enum {
@@ -29,14 +29,17 @@ typedef enum {
     WBC_TICK_INVALID_SETTINGS = -8,     /* unknown controller / projector */
     WBC_TICK_KERNEL_FAILED = -9,        /* the generated kernel returned non-zero */
     WBC_TICK_OUT_OF_RANGE = -10,        /* |v_i|, |base position| or |joint| beyond the WBC_MAX_ABS_* of wbc_tick.h, or a torque beyond the actuator limit */
-    WBC_TICK_BAD_QUATERNION = -11       /* | |quat| - 1 | > WBC_QUAT_NORM_TOL */
+    WBC_TICK_BAD_QUATERNION = -11,      /* | |quat| - 1 | > WBC_QUAT_NORM_TOL */
+    WBC_TICK_BAD_CONTACT_SET = -12      /* reference.contact_active has no contact in stance, or an entry / task_active entry not 0 or 1 */
 } wbc_tick_status;
 
 /* Task types (robot.toml [[tasks]] type). */
 typedef enum {
     WBC_TASK_CENTROIDAL = 0,            /* 6 rows: J_G (quadruped bodies), e = [CoM PD; -k_d k_G] (3.2)-(3.4) */
     WBC_TASK_WHEELS = 1,                /* nw rows: wheel joint PD (3.5) */
-    WBC_TASK_FRAME = 2                  /* 6 rows: frame pose PD, rotation-vector error (3.6) */
+    WBC_TASK_FRAME = 2,                 /* 6 rows: frame pose PD, rotation-vector error (3.6) */
+    WBC_TASK_ORIENTATION = 3,           /* 3 rows: base orientation PD in the base frame, J = [0 1 0] (the task form of (3.7a)) */
+    WBC_TASK_SWING = 4                  /* 3 rows: position PD of a contact point (swing foot), its J_c rows (3.6) */
 } wbc_task_type;
 
 /* Controllers (--controller, robot.toml [control] controller). */
@@ -89,6 +92,7 @@ typedef struct {
     const int *task_level;           /* (ntask) non-decreasing */
     const double *task_weight;       /* (ntask) > 0 */
     const int *task_frame;           /* (ntask) kernel frame index of a FRAME task (else -1, ignored) */
+    const int *task_contact;         /* (ntask) contact index of a SWING task (else -1, ignored) */
     const double *q_lower;           /* (na) position limits [rad, m], -INFINITY / +INFINITY for continuous joints */
     const double *q_upper;           /* (na) [rad, m] */
     const double *v_max;             /* (na) [rad/s, m/s] */
@@ -122,6 +126,10 @@ typedef struct {
     double rel_height_kd;            /* (4.31) */
     double level_z_kp;               /* (4.34b) wheel centres 2..nc level with the first along z_b */
     double level_z_kd;               /* (4.34b) */
+    double orientation_kp[3];        /* ORIENTATION task: base orientation stiffness per base axis [N m/rad per unit task inertia] */
+    double orientation_kd[3];        /* ORIENTATION task damping */
+    double swing_kp[3];              /* SWING tasks: contact-point position stiffness, world axes */
+    double swing_kd[3];              /* SWING tasks damping */
 } wbc_config;
 
 /* The outputs of NAME_wbc_kernels(q, v), dense COLUMN-MAJOR, borrowed (docs/abi.md has their order and thesis equations). */
@@ -143,32 +151,38 @@ typedef struct {
     const double *frame_R;      /* (3 x 3nf) frame task rotations */
     const double *frame_J;      /* (6nf x n) frame task Jacobians, LOCAL_WORLD_ALIGNED */
     const double *frame_Jdot_v; /* (6nf x 1) their Jdot v */
+    const double *p_c;          /* (3 x nc) contact points in the world: wheel (2.15), point: the sphere's lowest point */
 } wbc_kernel_outputs;
 
 /* The desired signals of one tick. Row-major 3x3 rotations. */
 typedef struct {
-    double com_pos[3];        /* CoM position [m] */
-    double com_vel[3];        /* [m/s] */
-    double com_acc[3];        /* [m/s^2] */
-    const double *wheel_pos;  /* (nw) [rad] */
-    const double *wheel_vel;  /* (nw) */
-    const double *wheel_acc;  /* (nw) */
-    double base_rot[9];       /* desired base rotation (row-major) */
-    double base_omega[3];     /* desired base angular velocity (base frame) [rad/s] */
-    int has_base_pos;         /* 0: no base position impedance (3.7b) */
-    double base_pos[3];       /* [m] */
-    double base_vel[3];       /* [m/s] */
-    const double *wheel_rel;  /* (3 nc) or NULL: config.wheel_rel_nominal */
-    const int *frame_has_pos; /* (nf) or NULL (frame tasks by kernel frame index; NULL / 0: current pose) */
-    const int *frame_has_rot; /* (nf) or NULL */
-    const double *frame_pos;  /* (3 nf) */
-    const double *frame_rot;  /* (9 nf) row-major per frame */
-    const double *frame_vel;  /* (6 nf) or NULL (zero) */
-    const double *frame_acc;  /* (6 nf) or NULL (zero) */
-    double com_ang_acc[3];    /* feed-forward of the centroidal task's angular rows (Ibar_G^-1 kdot_G) */
-    int has_height;           /* 1: impedance (4.31) on p~_G[z] = e_z' R_b'(p_G - p_b) */
-    double height;            /* p~_G[z]^d [m] */
-    double height_vel;        /* its rate [m/s] */
+    double com_pos[3];         /* CoM position [m] */
+    double com_vel[3];         /* [m/s] */
+    double com_acc[3];         /* [m/s^2] */
+    const double *wheel_pos;   /* (nw) [rad] */
+    const double *wheel_vel;   /* (nw) */
+    const double *wheel_acc;   /* (nw) */
+    double base_rot[9];        /* desired base rotation (row-major) */
+    double base_omega[3];      /* desired base angular velocity (base frame) [rad/s] */
+    int has_base_pos;          /* 0: no base position impedance (3.7b) */
+    double base_pos[3];        /* [m] */
+    double base_vel[3];        /* [m/s] */
+    const double *wheel_rel;   /* (3 nc) or NULL: config.wheel_rel_nominal */
+    const int *frame_has_pos;  /* (nf) or NULL (frame tasks by kernel frame index; NULL / 0: current pose) */
+    const int *frame_has_rot;  /* (nf) or NULL */
+    const double *frame_pos;   /* (3 nf) */
+    const double *frame_rot;   /* (9 nf) row-major per frame */
+    const double *frame_vel;   /* (6 nf) or NULL (zero) */
+    const double *frame_acc;   /* (6 nf) or NULL (zero) */
+    double com_ang_acc[3];     /* feed-forward of the centroidal task's angular rows (Ibar_G^-1 kdot_G) */
+    int has_height;            /* 1: impedance (4.31) on p~_G[z] = e_z' R_b'(p_G - p_b) */
+    double height;             /* p~_G[z]^d [m] */
+    double height_vel;         /* its rate [m/s] */
+    const int *contact_active; /* (nc) 1 in stance, 0 not; NULL: every contact in stance */
+    const int *task_active;    /* (ntask, config order) 1 on, 0 off; NULL: every task on except the SWING tasks of contacts in stance */
+    const double *swing_pos;   /* (3 nc) desired contact points of the SWING tasks, world [m]; NULL: the current ones */
+    const double *swing_vel;   /* (3 nc) [m/s] or NULL (zero) */
+    const double *swing_acc;   /* (3 nc) [m/s^2] or NULL (zero) */
 } wbc_reference;
 
 /* Per-call choices of the tick. */
@@ -185,7 +199,8 @@ typedef struct {
     int n_qp;                                    /* QPs solved */
     int qp_status[WBC_MAX_TASKS];                /* wbc_qp_status per level */
     int qp_iterations[WBC_MAX_TASKS];            /* per level */
-    double contact_forces[3 * WBC_MAX_CONTACTS]; /* (3nc) F_c implied by tau [N] */
+    double contact_forces[3 * WBC_MAX_CONTACTS]; /* (3nc) F_c implied by tau [N], contact order; zero for contacts not in stance */
+    int n_stance;                                /* contacts in stance this tick */
 } wbc_tick_info;
 
 /* Pointers into the work buffer of the intermediate results of the last tick (for tests). wbc_tick_views_get also forms Jbar_c, N_c and N_pre there. */
@@ -259,7 +274,11 @@ typedef struct {
     X(rel_height_kp, 1) \
     X(rel_height_kd, 1) \
     X(level_z_kp, 1) \
-    X(level_z_kd, 1)
+    X(level_z_kd, 1) \
+    X(orientation_kp, 3) \
+    X(orientation_kd, 3) \
+    X(swing_kp, 3) \
+    X(swing_kd, 3)
 
 /* X-macro over the outputs of NAME_wbc_kernels in their order: X(name). */
 #define WBC_KERNEL_OUTPUT_LIST(X) \
@@ -279,7 +298,8 @@ typedef struct {
     X(frame_p) \
     X(frame_R) \
     X(frame_J) \
-    X(frame_Jdot_v)
+    X(frame_Jdot_v) \
+    X(p_c)
 
 #ifdef __cplusplus
 }

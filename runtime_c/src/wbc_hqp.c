@@ -130,7 +130,7 @@ int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, c
         if (rc != WBC_TICK_OK) {
             return rc;
         }
-        if (wbc_level_solve(c, &w->cs, &w->lv, rows, level, st, info) != WBC_QP_OPTIMAL) {
+        if (wbc_level_solve(c, &w->cs, &w->lv, rows, level, w->lv.slot[t0], st, info) != WBC_QP_OPTIMAL) {
             failed = 1;            /* a failed level contributes nothing; the levels above stand */
             memset(w->lv.x, 0, sizeof(double) * (size_t)na);
         }

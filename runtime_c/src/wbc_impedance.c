@@ -32,8 +32,52 @@ static void height_impedance(const wbc_config *c, const wbc_kernel_outputs *K, c
     for (j = 0; j < n; ++j) ti[j] += tk->Jh[j] * e;
 }
 
+/* ORIENTATION task: the base orientation in the base frame, J = [0 1 0] (omega_b = v[3..5]), Jdot v = 0,
+ * e = K_p R_b' log(R_d R_b') + K_d (omega_d - omega_b) per base axis (the task form of (3.7a)). */
+static void orientation_task(const wbc_config *c, const double *v, const wbc_reference *ref,
+                             const wbc_tick_model *md, double *J, double *Jdv, double *xdd, double *ti)
+{
+    const int n = c->nv;
+    double Re[9], er[3], eb[3];
+    int i;
+    memset(J, 0, sizeof(double) * (size_t)(3 * n));
+    memset(ti, 0, sizeof(double) * (size_t)n);
+    wbc_mat3_mul_nt(ref->base_rot, md->Rb, Re);
+    wbc_so3_log(Re, er);
+    wbc_mat3_tvec(md->Rb, er, eb);
+    for (i = 0; i < 3; ++i) {
+        J[i * n + 3 + i] = 1.0;
+        Jdv[i] = 0.0;
+        xdd[i] = 0.0;
+        ti[3 + i] = c->orientation_kp[i] * eb[i] + c->orientation_kd[i] * (ref->base_omega[i] - v[3 + i]);
+    }
+}
+
+/* SWING task of contact ic: its point p_c, J_c rows and Jdot_c v (of every contact's kernel outputs,
+ * Kall), e = K_p (p_d - p_c) + K_d (pdot_d - J_c v) per world axis, xdd = pddot_d (3.6). */
+static void swing_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const double *v,
+                       const wbc_reference *ref, double *J, double *Jdv, double *xdd, double *ti)
+{
+    const int n = c->nv, k = 3 * tk->nc_all;
+    const double *p = tk->Kall->p_c + 3 * ic;
+    double e[3];
+    int i, j;
+    for (i = 0; i < 3; ++i) {
+        double vel = 0.0;
+        for (j = 0; j < n; ++j) {
+            J[i * n + j] = tk->Kall->Jc[j * k + 3 * ic + i];
+            vel += J[i * n + j] * v[j];
+        }
+        Jdv[i] = tk->Kall->Jc_dot_v[3 * ic + i];
+        xdd[i] = ref->swing_acc != NULL ? ref->swing_acc[3 * ic + i] : 0.0;
+        e[i] = c->swing_kp[i] * ((ref->swing_pos != NULL ? ref->swing_pos[3 * ic + i] : p[i]) - p[i]) +
+               c->swing_kd[i] * ((ref->swing_vel != NULL ? ref->swing_vel[3 * ic + i] : 0.0) - vel);
+    }
+    wbc_la_matvec_t(3, n, J, e, ti);
+}
+
 /* reference.build_tasks: J, Jdot_v, xdd_ref and the own impedance tau_im of each task: (3.4) centroidal,
- * (3.5) wheels, (3.6) frames. */
+ * (3.5) wheels, (3.6) frames and swing feet, (3.7a) as a task: the base orientation. */
 void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
                     const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk)
 {
@@ -57,6 +101,10 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
             }
             wbc_la_matvec_t(6, n, J, e, ti);
             if (ref->has_height) height_impedance(c, K, v, ref, md, tk, ti);
+        } else if (c->task_type[t] == WBC_TASK_ORIENTATION) {
+            orientation_task(c, v, ref, md, J, Jdv, xdd, ti);
+        } else if (c->task_type[t] == WBC_TASK_SWING) {
+            swing_task(c, tk, c->task_contact[t], v, ref, J, Jdv, xdd, ti);
         } else if (c->task_type[t] == WBC_TASK_WHEELS) {
             for (i = 0; i < m * n; ++i) {
                 J[i] = 0.0;

@@ -38,7 +38,7 @@ int wbc_pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, 
     if (rc != WBC_TICK_OK) {
         return rc;
     }
-    qrc = wbc_level_solve(c, &w->cs, &w->lv, w->tk.mtot, 0, st, info);
+    qrc = wbc_level_solve(c, &w->cs, &w->lv, w->tk.mtot, 0, w->lv.slot[0], st, info);
     if (qrc != WBC_QP_OPTIMAL) {   /* the one level failed: no torque of its iterate is trusted */
         memset(tau, 0, sizeof(double) * (size_t)na);
         return WBC_TICK_QP_FAILED;

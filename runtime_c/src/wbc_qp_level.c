@@ -98,7 +98,7 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
 /* (3.14)/(3.22) one level's QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt),
  * rows Acon. */
 int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, int mrows,
-                    int qp_index, const wbc_tick_settings *st, wbc_tick_info *info)
+                    int qp_index, int slot, const wbc_tick_settings *st, wbc_tick_info *info)
 {
     const int na = c->na;
     double *WA = lv->WA, *d = lv->d, scale, dmax = 0.0;
@@ -155,7 +155,7 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     if (st->qp_max_iter > 0) {
         qs.max_iter = st->qp_max_iter;
     }
-    rc = wbc_qp_solve(&pb, &qs, lv->x, NULL, lv->qpw + lv->qp_bytes * (size_t)qp_index, lv->qp_bytes, &res);
+    rc = wbc_qp_solve(&pb, &qs, lv->x, NULL, lv->qpw + lv->qp_bytes * (size_t)slot, lv->qp_bytes, &res);
     if (info != NULL && qp_index < WBC_MAX_TASKS) {
         info->qp_status[qp_index] = rc;
         info->qp_iterations[qp_index] = res.iterations;

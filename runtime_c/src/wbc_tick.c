@@ -10,7 +10,8 @@
  *   inequality rows (3.39)                        wbc_constraints.c
  *   P-WQP (3.14)-(3.20)                           wbc_pwqp.c, wbc_qp_level.c
  *   P-HQP (3.22)-(3.40), P-HWQP Algorithm 1       wbc_hqp.c, wbc_qp_level.c
- * Checks of the inputs and outputs: wbc_tick_check.c. All matrices row-major; the kernel outputs
+ * The contacts in stance and the tasks on this tick: wbc_active.c (every later step sees a config of
+ * those only). Checks of the inputs and outputs: wbc_tick_check.c. All matrices row-major; the kernel outputs
  * (column-major) are copied in first.
  */
 #include "wbc_tick_internal.h"
@@ -33,11 +34,12 @@ static const char *const status_messages[] = {
     "the generated kernel failed",
     "state or torque out of range (see WBC_MAX_ABS_* and the actuator limits)",
     "base quaternion norm farther than WBC_QUAT_NORM_TOL from 1",
+    "no contact in stance, or a contact_active / task_active entry not 0 or 1",
 };
 
 const char *wbc_tick_status_message(int status)
 {
-    if (status <= 0 && status >= WBC_TICK_BAD_QUATERNION) {
+    if (status <= 0 && status >= WBC_TICK_BAD_CONTACT_SET) {
         return status_messages[-status];
     }
     return "unknown status";
@@ -57,7 +59,12 @@ void wbc_tick_default_settings(wbc_tick_settings *s)
 
 static int task_rows(const wbc_config *c, int t)
 {
-    return c->task_type[t] == WBC_TASK_WHEELS ? c->nw : 6;
+    switch (c->task_type[t]) {
+    case WBC_TASK_WHEELS: return c->nw;
+    case WBC_TASK_ORIENTATION:
+    case WBC_TASK_SWING: return 3;
+    default: return 6;
+    }
 }
 
 /* Bump allocator over the work buffer: count doubles (at least one) at off; NULL when sizing only. */
@@ -175,8 +182,30 @@ static void layout_controllers(const wbc_config *c, carver *cv, int mmax, wbc_ti
     w->tau = carve(cv, na);
 }
 
-/* Fill w (pointers NULL when base is NULL); config must be valid. */
-static void tick_layout(const wbc_config *c, unsigned char *base, wbc_tick_ws *w)
+/* The part of the work that does not depend on the tick's sets, sized for every contact and task of the
+ * config (full): the signature of the last tick's sets, one QP warm-start buffer per task (a level's is
+ * that of its first task), the gathered stance rows. */
+static void layout_persistent(const wbc_config *full, unsigned char *base, carver *cv, wbc_tick_ws *w)
+{
+    const int n = full->nv, k = 3 * full->nc;
+    const int mcon = 2 * full->na + 6 + 5 * full->nc;
+    w->signature = base != NULL ? (unsigned long *)(void *)base : NULL;
+    cv->off = sizeof(double);
+    w->lv.qp_bytes = (wbc_qp_work_size(full->na, mcon) + 7u) & ~(size_t)7u;
+    w->lv.qpw = base != NULL ? base + cv->off : NULL;
+    cv->off += w->lv.qp_bytes * (size_t)full->ntask;
+    w->ab.Jc = carve(cv, k * n);
+    w->ab.J_rel = carve(cv, k * n);
+    w->ab.Jc_dot_v = carve(cv, k);
+    w->ab.Rc = carve(cv, 3 * k);
+    w->ab.wheel_rel = carve(cv, k);
+    w->ab.ref_wheel_rel = carve(cv, k);
+}
+
+/* Fill w (pointers NULL when base is NULL) for the sets of c (a wbc_active config of full, or full
+ * itself); both valid. Every size is non-decreasing in nc and the task rows: full's layout is the
+ * largest. */
+static void tick_layout(const wbc_config *full, const wbc_config *c, unsigned char *base, wbc_tick_ws *w)
 {
     const int T = c->ntask;
     int t, mt = 0, lt = 0, mmax = 1;
@@ -195,10 +224,11 @@ static void tick_layout(const wbc_config *c, unsigned char *base, wbc_tick_ws *w
     w->tk.row0[T] = mt;
     w->tk.mtot = mt;
     w->cs.mcon = 2 * c->na + 6 + 5 * c->nc;   /* (3.39): the joint position and velocity rows share a row */
-    w->lv.qp_bytes = (wbc_qp_work_size(c->na, w->cs.mcon) + 7u) & ~(size_t)7u;
-    w->lv.qpw = base;
     cv.base = base;
-    cv.off = w->lv.qp_bytes * (size_t)T;
+    layout_persistent(full, base, &cv, w);
+    for (t = 0; t < T; ++t) {
+        w->lv.slot[t] = t;
+    }
     layout_model(c, &cv, &w->tk, w);
     layout_dynamics(c, &cv, lt, w);
     layout_controllers(c, &cv, mmax, w);
@@ -211,7 +241,7 @@ size_t wbc_tick_work_size(const wbc_config *c)
     if (wbc_config_check(c) != WBC_TICK_OK) {
         return 0;
     }
-    tick_layout(c, NULL, &w);
+    tick_layout(c, c, NULL, &w);
     return w.total;
 }
 
@@ -225,7 +255,7 @@ int wbc_tick_views_get(const wbc_config *c, void *work, size_t work_size, wbc_ti
     if (work == NULL || vw == NULL) {
         return WBC_TICK_NULL_INPUT;
     }
-    tick_layout(c, (unsigned char *)work, &w);
+    tick_layout(c, c, (unsigned char *)work, &w);
     if (work_size < w.total) {
         return WBC_TICK_WORK_TOO_SMALL;
     }
@@ -344,6 +374,41 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
     return rc;
 }
 
+/* The tick on the contacts in stance and the tasks on (wbc_active.c): lay re-laid for them, the warm
+ * starts forgotten when the sets changed since the last tick, the contact forces in contact order. */
+static int tick_of_sets(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+                        const wbc_reference *ref, const wbc_tick_settings *st, unsigned char *work,
+                        wbc_tick_ws *lay, wbc_tick_info *info)
+{
+    wbc_active a;
+    int rc = wbc_active_select(c, K, ref, &lay->ab, &a), t;
+    if (rc != WBC_TICK_OK) {
+        return rc;
+    }
+    if (!a.full) {
+        tick_layout(c, &a.c, work, lay);
+    }
+    for (t = 0; t < a.ntask; ++t) {
+        lay->lv.slot[t] = a.task[t];
+    }
+    lay->tk.Kall = K;
+    lay->tk.nc_all = c->nc;
+    if (*lay->signature != a.signature) {   /* other sets: every level starts cold */
+        for (t = 0; t < c->ntask; ++t) {
+            wbc_qp_reset(lay->lv.qpw + lay->lv.qp_bytes * (size_t)t, lay->lv.qp_bytes);
+        }
+        *lay->signature = a.signature;
+    }
+    rc = tick(&a.c, &a.K, q, v, &a.ref, st, lay, lay->tau, info);
+    if (info != NULL) {
+        info->n_stance = a.ns;
+        if (!a.full) {
+            wbc_active_scatter_forces(&a, c->nc, info->contact_forces, info->contact_forces);
+        }
+    }
+    return rc;
+}
+
 /* Checks before any arithmetic, in order: config, pointers, settings, work, kernel outputs,
  * references, state. */
 static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
@@ -366,7 +431,7 @@ static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, c
     if (((size_t)work & (sizeof(double) - 1u)) != 0u) {
         return WBC_TICK_WORK_TOO_SMALL;   /* misaligned: the doubles of the work cannot start there */
     }
-    tick_layout(c, (unsigned char *)work, lay);
+    tick_layout(c, c, (unsigned char *)work, lay);
     if (work_size < lay->total) {
         return WBC_TICK_WORK_TOO_SMALL;
     }
@@ -400,7 +465,7 @@ int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, cons
     }
     rc = tick_inputs_check(c, K, q, v, ref, settings, work, work_size, tau_out, &lay);
     if (rc == WBC_TICK_OK) {
-        rc = tick(c, K, q, v, ref, settings, &lay, lay.tau, info);
+        rc = tick_of_sets(c, K, q, v, ref, settings, (unsigned char *)work, &lay, info);
         if (rc == WBC_TICK_OK || rc == WBC_TICK_QP_FAILED) {
             int out = wbc_tick_torque_check(c, lay.tau);
             if (out == WBC_TICK_OK && info != NULL && !wbc_la_all_finite(info->contact_forces, 3 * c->nc)) {

@@ -76,13 +76,17 @@ int wbc_config_check(const wbc_config *c)
     }
     for (i = 0; i < c->ntask; ++i) {
         int ty = c->task_type[i];
-        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_FRAME || !(c->task_weight[i] > 0.0) ||
+        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_SWING || !(c->task_weight[i] > 0.0) ||
             (i > 0 && c->task_level[i] < c->task_level[i - 1]) ||
             (ty == WBC_TASK_WHEELS && c->nw < 1)) {
             return WBC_TICK_INVALID_CONFIG;
         }
         if (ty == WBC_TASK_FRAME &&
             (c->task_frame == NULL || c->task_frame[i] < 0 || c->task_frame[i] >= c->nf)) {
+            return WBC_TICK_INVALID_CONFIG;
+        }
+        if (ty == WBC_TASK_SWING &&
+            (c->task_contact == NULL || c->task_contact[i] < 0 || c->task_contact[i] >= c->nc)) {
             return WBC_TICK_INVALID_CONFIG;
         }
     }
@@ -100,7 +104,7 @@ int wbc_tick_kernels_finite(const wbc_config *c, const wbc_kernel_outputs *K)
     const int n = c->nv, k = 3 * c->nc, nf = c->nf;
     if (K->M == NULL || K->h == NULL || K->Jc == NULL || K->Jc_dot_v == NULL || K->Rc == NULL ||
         K->J_G == NULL || K->JG_dot_v == NULL || K->com == NULL || K->com_vel_k == NULL ||
-        K->R_b == NULL || K->p_b == NULL || K->wheel_rel == NULL || K->J_rel == NULL ||
+        K->R_b == NULL || K->p_b == NULL || K->wheel_rel == NULL || K->J_rel == NULL || K->p_c == NULL ||
         (nf > 0 && (K->frame_p == NULL || K->frame_R == NULL || K->frame_J == NULL ||
                     K->frame_Jdot_v == NULL))) {
         return WBC_TICK_NULL_INPUT;
@@ -111,6 +115,7 @@ int wbc_tick_kernels_finite(const wbc_config *c, const wbc_kernel_outputs *K)
         !wbc_la_all_finite(K->com, 3) || !wbc_la_all_finite(K->com_vel_k, 6) ||
         !wbc_la_all_finite(K->R_b, 9) || !wbc_la_all_finite(K->p_b, 3) ||
         !wbc_la_all_finite(K->wheel_rel, k) || !wbc_la_all_finite(K->J_rel, k * n) ||
+        !wbc_la_all_finite(K->p_c, k) ||
         (nf > 0 && (!wbc_la_all_finite(K->frame_p, 3 * nf) || !wbc_la_all_finite(K->frame_R, 9 * nf) ||
                     !wbc_la_all_finite(K->frame_J, 6 * nf * n) ||
                     !wbc_la_all_finite(K->frame_Jdot_v, 6 * nf)))) {
@@ -135,6 +140,9 @@ int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r)
                     !wbc_la_all_finite(r->wheel_acc, nw))) ||
         (r->has_base_pos && (!wbc_la_all_finite(r->base_pos, 3) || !wbc_la_all_finite(r->base_vel, 3))) ||
         (r->wheel_rel != NULL && !wbc_la_all_finite(r->wheel_rel, 3 * c->nc)) ||
+        (r->swing_pos != NULL && !wbc_la_all_finite(r->swing_pos, 3 * c->nc)) ||
+        (r->swing_vel != NULL && !wbc_la_all_finite(r->swing_vel, 3 * c->nc)) ||
+        (r->swing_acc != NULL && !wbc_la_all_finite(r->swing_acc, 3 * c->nc)) ||
         (r->frame_vel != NULL && !wbc_la_all_finite(r->frame_vel, 6 * nf)) ||
         (r->frame_acc != NULL && !wbc_la_all_finite(r->frame_acc, 6 * nf))) {
         return WBC_TICK_NONFINITE_INPUT;

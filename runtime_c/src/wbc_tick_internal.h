@@ -52,8 +52,37 @@ typedef struct {
     double *hc;    /* (k) h_c = Jbar_c' h - Lambda_c Jdot_c v */
 } wbc_contact_ws;
 
+/* wbc_active.c: the problem of one tick, the contacts in stance and the tasks that are on. */
+typedef struct {
+    wbc_config c;          /* the config of this tick: nc = contacts in stance, ntask = tasks on */
+    wbc_kernel_outputs K;  /* the kernel outputs with the stance contacts' rows only (p_c: every contact) */
+    wbc_reference ref;     /* wheel_rel of the stance contacts */
+    int full;              /* 1: every contact in stance and every task on (c, K, ref as given) */
+    int ns;                /* contacts in stance */
+    int ntask;             /* tasks on */
+    int contact[WBC_MAX_CONTACTS]; /* stance contact i -> contact index */
+    int task[WBC_MAX_TASKS];       /* task on t -> config task index */
+    int task_type[WBC_MAX_TASKS], task_level[WBC_MAX_TASKS], task_frame[WBC_MAX_TASKS];
+    int task_contact[WBC_MAX_TASKS];
+    double task_weight[WBC_MAX_TASKS];
+    double wheel_rel_nominal[3 * WBC_MAX_CONTACTS];
+    unsigned long signature; /* bit i: contact i in stance; bit WBC_MAX_CONTACTS + t: task t on */
+} wbc_active;
+
+/* Where wbc_active_select gathers the stance rows (sizes for every contact, k = 3 nc). */
+typedef struct {
+    double *Jc;        /* (k x n) column-major */
+    double *J_rel;     /* (k x n) column-major */
+    double *Jc_dot_v;  /* (k) */
+    double *Rc;        /* (3 x k) */
+    double *wheel_rel; /* (k) */
+    double *ref_wheel_rel; /* (k) */
+} wbc_active_buffers;
+
 /* wbc_impedance.c: the tasks and their impedances (3.4)-(3.10). */
 typedef struct {
+    const wbc_kernel_outputs *Kall; /* the kernel outputs of every contact (SWING tasks read their rows) */
+    int nc_all;    /* contacts of Kall */
     int row0[WBC_MAX_TASKS + 1]; /* first row of task t in the stacked task arrays; row0[T] = mtot */
     int mtot;      /* sum of the task rows */
     double *J;     /* (mtot x n) task Jacobians */
@@ -110,6 +139,7 @@ typedef struct {
 
 /* wbc_qp_level.c, wbc_pwqp.c, wbc_hqp.c: the QP of each level. */
 typedef struct {
+    int slot[WBC_MAX_TASKS]; /* warm-start buffer of the level whose first task is t: config index of t */
     unsigned char *qpw; /* (T x qp_bytes bytes) one wbc_qp warm-start buffer per level */
     size_t qp_bytes;    /* wbc_qp_work_size(na, mcon) rounded up to 8 */
     double *At;    /* (mtot x na) task rows A_t' of the level */
@@ -129,6 +159,8 @@ typedef struct {
 
 /* The whole work buffer of a tick. */
 typedef struct {
+    unsigned long *signature; /* persists: the wbc_active signature of the last tick (warm starts) */
+    wbc_active_buffers ab;
     wbc_tick_model md;
     wbc_tick_scratch sc;
     wbc_contact_ws cd;
@@ -179,6 +211,11 @@ int wbc_mat3_inv(const double *A, double *B);
 void wbc_so3_log(const double *R, double *w);
 void wbc_so3_to_rpy(const double *R, double *rpy);
 
+/* wbc_active.c */
+int wbc_active_select(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_reference *ref,
+                      const wbc_active_buffers *buf, wbc_active *a);
+void wbc_active_scatter_forces(const wbc_active *a, int nc, const double *Fs, double *Fc);
+
 /* wbc_contact.c */
 int wbc_contact_dynamics(const wbc_config *c, const wbc_tick_model *md, wbc_contact_ws *cd);
 void wbc_contact_nullspace(const wbc_config *c, const wbc_tick_model *md, wbc_contact_ws *cd);
@@ -212,7 +249,7 @@ int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const 
 
 /* wbc_qp_level.c */
 int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, int mrows,
-                    int qp_index, const wbc_tick_settings *st, wbc_tick_info *info);
+                    int qp_index, int slot, const wbc_tick_settings *st, wbc_tick_info *info);
 void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt);
 const double *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, double *Z);
 

@@ -22,6 +22,7 @@ int main(void)
     FIELD(wbc_config, task_level);
     FIELD(wbc_config, task_weight);
     FIELD(wbc_config, task_frame);
+    FIELD(wbc_config, task_contact);
     FIELD(wbc_config, q_lower);
     FIELD(wbc_config, q_upper);
     FIELD(wbc_config, v_max);
@@ -55,6 +56,10 @@ int main(void)
     FIELD(wbc_config, rel_height_kd);
     FIELD(wbc_config, level_z_kp);
     FIELD(wbc_config, level_z_kd);
+    FIELD(wbc_config, orientation_kp);
+    FIELD(wbc_config, orientation_kd);
+    FIELD(wbc_config, swing_kp);
+    FIELD(wbc_config, swing_kd);
     printf("%s - 0 %lu\n", "wbc_config", (unsigned long)sizeof(wbc_config));
     FIELD(wbc_kernel_outputs, M);
     FIELD(wbc_kernel_outputs, h);
@@ -73,6 +78,7 @@ int main(void)
     FIELD(wbc_kernel_outputs, frame_R);
     FIELD(wbc_kernel_outputs, frame_J);
     FIELD(wbc_kernel_outputs, frame_Jdot_v);
+    FIELD(wbc_kernel_outputs, p_c);
     printf("%s - 0 %lu\n", "wbc_kernel_outputs", (unsigned long)sizeof(wbc_kernel_outputs));
     FIELD(wbc_reference, com_pos);
     FIELD(wbc_reference, com_vel);
@@ -96,6 +102,11 @@ int main(void)
     FIELD(wbc_reference, has_height);
     FIELD(wbc_reference, height);
     FIELD(wbc_reference, height_vel);
+    FIELD(wbc_reference, contact_active);
+    FIELD(wbc_reference, task_active);
+    FIELD(wbc_reference, swing_pos);
+    FIELD(wbc_reference, swing_vel);
+    FIELD(wbc_reference, swing_acc);
     printf("%s - 0 %lu\n", "wbc_reference", (unsigned long)sizeof(wbc_reference));
     FIELD(wbc_tick_settings, controller);
     FIELD(wbc_tick_settings, projector);
@@ -107,6 +118,7 @@ int main(void)
     FIELD(wbc_tick_info, qp_status);
     FIELD(wbc_tick_info, qp_iterations);
     FIELD(wbc_tick_info, contact_forces);
+    FIELD(wbc_tick_info, n_stance);
     printf("%s - 0 %lu\n", "wbc_tick_info", (unsigned long)sizeof(wbc_tick_info));
     FIELD(wbc_tick_views, Minv);
     FIELD(wbc_tick_views, Lc);
@@ -168,9 +180,12 @@ int main(void)
     printf("enum WBC_TICK_KERNEL_FAILED %d\n", (int)WBC_TICK_KERNEL_FAILED);
     printf("enum WBC_TICK_OUT_OF_RANGE %d\n", (int)WBC_TICK_OUT_OF_RANGE);
     printf("enum WBC_TICK_BAD_QUATERNION %d\n", (int)WBC_TICK_BAD_QUATERNION);
+    printf("enum WBC_TICK_BAD_CONTACT_SET %d\n", (int)WBC_TICK_BAD_CONTACT_SET);
     printf("enum WBC_TASK_CENTROIDAL %d\n", (int)WBC_TASK_CENTROIDAL);
     printf("enum WBC_TASK_WHEELS %d\n", (int)WBC_TASK_WHEELS);
     printf("enum WBC_TASK_FRAME %d\n", (int)WBC_TASK_FRAME);
+    printf("enum WBC_TASK_ORIENTATION %d\n", (int)WBC_TASK_ORIENTATION);
+    printf("enum WBC_TASK_SWING %d\n", (int)WBC_TASK_SWING);
     printf("enum WBC_CTRL_PINV %d\n", (int)WBC_CTRL_PINV);
     printf("enum WBC_CTRL_PWQP %d\n", (int)WBC_CTRL_PWQP);
     printf("enum WBC_CTRL_PHQP %d\n", (int)WBC_CTRL_PHQP);
