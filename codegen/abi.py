@@ -121,6 +121,8 @@ TASK_TYPE = Enum("wbc_task_type", "Task types (robot.toml [[tasks]] type).", (
            "of (3.7a))", "orientation"),
     Member("WBC_TASK_SWING", 4, "3 rows: position PD of a contact point (swing foot), its J_c rows (3.6)",
            "swing"),
+    Member("WBC_TASK_COM", 5, "3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows",
+           "com"),
 ))
 
 CONTROLLER = Enum("wbc_controller", "Controllers (--controller, robot.toml [control] controller).", (

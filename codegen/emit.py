@@ -121,7 +121,7 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
     if spec is not None and spec.has_controller:
         from .spec import load_control
         from .tick_kernels import build_tick_kernel
-        control = load_control(spec)
+        control = load_control(spec, model)
         tick_kernel = build_tick_kernel(model, name, spec, control)
         kernels.append(tick_kernel)
         if any(c.type == "wheel" for c in spec.contacts):

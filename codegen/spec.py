@@ -11,8 +11,8 @@ generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``W
     [manipulator]    joints, ee_frame, mount_link                    (documentation; names are checked)
     [leg_design]     lambda, K, foot_sphere_radius                   (documentation)
     [control]        period, regularization, damping, controller
-    [[tasks]]        name, type = "centroidal" | "wheels" | "frame" | "orientation" | "swing", level, weight;
-                     frame (frame); exclude (centroidal); contact (swing: the name of a [[contacts]])
+    [[tasks]]        name, type = "centroidal" | "com" | "wheels" | "frame" | "orientation" | "swing", level,
+                     weight; frame (frame); exclude (centroidal, com); contact (swing: a [[contacts]] name)
     [gains], [gain_profiles.NAME]   the keys of GAIN_SIZES
 
 ``load_spec`` checks everything that needs no URDF (the control sections too, when [[tasks]] is there);
@@ -56,7 +56,8 @@ TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
              "wheels": ("name", "type", "level", "weight"),
              "frame": ("name", "type", "level", "weight", "frame"),
              "orientation": ("name", "type", "level", "weight"),
-             "swing": ("name", "type", "level", "weight", "contact")}
+             "swing": ("name", "type", "level", "weight", "contact"),
+             "com": ("name", "type", "level", "weight", "exclude")}
 GAIN_SIZES = abi.gain_sizes()     # the gains of wbc_config (codegen/abi.py), in config order
 REQUIRED_GAINS = ("com_kp", "com_kd", "wheel_kp", "wheel_kd")   # the others default to zero
 # gains named for what they act on: the frame tasks (3.6) and the wheel centres relative to the base (3.8)
@@ -98,6 +99,7 @@ class RobotSpec:
     couplings: tuple[Coupling, ...]
     raw: dict = field(default_factory=dict, compare=False)
     q_stand: dict = field(default_factory=dict, compare=False)   # [nominal.q_stand], joint -> angle
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     # Typed views of sections load_spec has checked, so no caller reads ``raw``.
     def _nominal(self, key: str) -> float | None:
@@ -106,8 +108,27 @@ class RobotSpec:
 
     @property
     def base_height(self) -> float | None:
-        """[nominal] base_height (m): the base origin above flat ground at q_stand; None if not given."""
-        return self._nominal("base_height")
+        """[nominal] base_height (m): the base origin above flat ground at q_stand; when not given, the
+        height that puts the lowest contact point on z = 0 (None without contacts)."""
+        given = self._nominal("base_height")
+        if given is not None or not self.contacts:
+            return given
+        from .default_control import stand
+        return stand(self.model(), self).base_height
+
+    def model(self):
+        """The URDF's RobotModel (loaded once per spec)."""
+        if "model" not in self._cache:
+            from .model import load_urdf
+            self._cache["model"] = load_urdf(self.urdf, self.couplings)
+        return self._cache["model"]
+
+    @property
+    def default_controller(self) -> bool:
+        """No [[tasks]], but [[contacts]] and [nominal.q_stand]: the controller of codegen/default_control.py
+        (a robot with [[couplings]] needs the mechanism-aware controller of thesis ch. 5 instead)."""
+        return (not self.raw.get("tasks") and bool(self.contacts) and bool(self.q_stand)
+                and not self.couplings)
 
     @property
     def com_height(self) -> float | None:
@@ -126,13 +147,13 @@ class RobotSpec:
 
     @property
     def has_controller(self) -> bool:
-        """robot.toml has [[tasks]]: the control tick (and its config) is generated."""
-        return bool(self.raw.get("tasks"))
+        """robot.toml has [[tasks]] or gets the default controller: the control tick is generated."""
+        return bool(self.raw.get("tasks")) or self.default_controller
 
     @property
     def control_period(self) -> float:
         """[control] period (s) as load_control reads it; the default for a robot without a controller."""
-        return load_control(self).period if "tasks" in self.raw else DEFAULT_PERIOD
+        return load_control(self).period if self.has_controller else DEFAULT_PERIOD
 
     @property
     def friction(self) -> float:
@@ -416,7 +437,7 @@ def load_spec(path: str | os.PathLike) -> RobotSpec:
                      couplings=tuple(couplings), raw=raw, q_stand=q_stand)
     if "tasks" in raw:
         load_control(spec)
-    else:
+    elif not spec.default_controller:
         for key in ("control", "gains", "gain_profiles"):
             if key in raw:
                 raise WbcgenError(path, "tasks", f"missing: [{key}] is given but no [[tasks]], so no "
@@ -504,9 +525,9 @@ def check_against_model(spec: RobotSpec, model) -> None:
             raise WbcgenError(path, f"nominal.q_stand.{_show(c.joint)}",
                               f"{qj:g} breaks couplings[{k}]: ratio * {_show(c.master)} = {c.ratio * qm:g}")
 
-    if "tasks" not in spec.raw:
+    if not spec.has_controller:
         return
-    control = load_control(spec)
+    control = load_control(spec, model)
     na = len(model.joints) - len({c.joint for c in spec.couplings})
     if model.nv > WBC_MAX_NV:
         raise WbcgenError(path, "tasks", f"the URDF has nv = {model.nv} > WBC_MAX_NV = {WBC_MAX_NV}: the C "
@@ -564,7 +585,7 @@ def _check_wheel(spec, model, k, c, fr, wheel) -> None:
 @dataclass(frozen=True)
 class TaskSpec:
     name: str
-    type: str            # "centroidal" | "wheels" | "frame" | "orientation" | "swing"
+    type: str            # "centroidal" | "wheels" | "frame" | "orientation" | "swing" | "com"
     level: int           # 1 = highest priority
     weight: float = 1.0
     frame: str = ""      # "frame" tasks
@@ -628,8 +649,10 @@ def _task(path, t, k, names: dict) -> TaskSpec:
     return TaskSpec(name, ttype, level, weight, frame, exclude, contact)
 
 
-def load_control(spec: RobotSpec) -> ControlSpec:
-    """The [control], [[tasks]], [gains], [gain_profiles.*] and [limits] sections; one-line errors."""
+def load_control(spec: RobotSpec, model=None) -> ControlSpec:
+    """The [control], [[tasks]], [gains], [gain_profiles.*] and [limits] sections; one-line errors. Without
+    [[tasks]] (spec.default_controller) the tasks, and without [gains] every gain, come from
+    codegen/default_control.py, computed on ``model`` (default: the spec's URDF)."""
     path, raw = spec.path, spec.raw
     control = _table(path, raw, "control")
     _keys(path, control, "control", CONTROL_KEYS)
@@ -648,6 +671,9 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     names: dict[str, int] = {}
     for k, t in enumerate(_array(path, raw, "tasks")):
         tasks.append(_task(path, t, k, names))
+    if not tasks and spec.default_controller:
+        from .default_control import default_tasks
+        tasks = list(default_tasks(spec))
     if not tasks:
         raise WbcgenError(path, "tasks", "no [[tasks]]: the controller needs at least one")
     if len(tasks) > WBC_MAX_TASKS:
@@ -692,9 +718,16 @@ def load_control(spec: RobotSpec) -> ControlSpec:
     gains_raw = _table(path, raw, "gains")
     for key in gains_raw:
         gain(gains_raw, key, None, "gains")         # an unknown key is an error
+    scaled = None
+    if spec.default_controller or "gains" not in raw:   # the rule of codegen/default_control.py
+        from .default_control import scaled_gains
+        scaled = scaled_gains(model if model is not None else spec.model(), spec)
     gains = {}
     for key, size in GAIN_SIZES.items():
-        default = None if key in REQUIRED_GAINS else [0.0] * size
+        if scaled is not None:
+            default = [float(x) for x in scaled[key]]
+        else:
+            default = None if key in REQUIRED_GAINS else [0.0] * size
         gains[key] = gain(gains_raw, key, default if size > 1 else (default[0] if default else None), "gains")
     profiles = []
     profiles_raw = raw.get("gain_profiles", {})

@@ -86,7 +86,9 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
         actuated_joints=[b.name for b in actuated], actuated_ids=[joint_ids[b.name] for b in actuated],
         wheel_joints=wheels, contacts=[c.name for c in spec.contacts],
         tasks=[dict(name=t.name, type=t.type, level=t.level, weight=float(t.weight),
-                    frame=t.frame if t.type == "frame" else None) for t in tasks],
+                    frame=t.frame if t.type == "frame" else None,
+                    contact=[c.name for c in spec.contacts].index(t.contact) if t.type == "swing" else -1)
+               for t in tasks],
         frame_tasks=[t.name for t in frame_tasks],
         kernel_outputs=[[f.name_out(i), int(f.numel_out(i))] for i in range(f.n_out())],
         motion=motion_rows)

@@ -79,7 +79,7 @@ class QuadrupedCentroidal:
 
 
 def quadruped_centroidal(model: RobotModel, control, qs) -> QuadrupedCentroidal:
-    exclude = [j for t in control.tasks if t.type == "centroidal" for j in t.exclude]
+    exclude = [j for t in control.tasks if t.type in ("centroidal", "com") for j in t.exclude]
     quad = without_subtrees(model, exclude) if exclude else model
     lq = dyn.placements(quad, qs)
     Mq, Icq = dyn.crba(quad, qs, lq)

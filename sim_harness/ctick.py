@@ -139,8 +139,10 @@ class CTick:
         self.settings = Settings(CONTROLLERS[kind], PROJECTORS[projector], 0, 1)
 
     def _reference(self, ref, keep):
+        names = [c.name for c in self.cm.contacts]
         return reference_struct(ref, [t.name for t in frame_tasks(self.cm)], keep,
-                                [t.name for t in sorted_tasks(self.cm)])
+                                [(t.name, names.index(t.contact) if t.type == "swing" else -1)
+                                 for t in sorted_tasks(self.cm)])
 
     def compute_from_measurements(self, meas, q, v, ref):
         """dict(tau, status, info, views) for one tick fed with the reference's measurements."""

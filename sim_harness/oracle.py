@@ -271,13 +271,12 @@ def in_stance(cm: ControlModel, meas: Measurements, ref) -> Measurements:
 
 
 def tasks_on(cm: ControlModel, ref, stance) -> list:
-    """The spec tasks that are on: ref["task_active"] (name → on) or every task but the swing tasks of
-    contacts in stance."""
+    """The spec tasks that are on: those ref["task_active"] (name → on) names as it says, the others by
+    the default: every task but the swing tasks of contacts in stance."""
     names = [c.name for c in cm.contacts]
-    given = ref.get("task_active")
-    if given is not None:
-        return [t for t in cm.control.tasks if given.get(t.name, True)]
-    return [t for t in cm.control.tasks if t.type != "swing" or names.index(t.contact) not in stance]
+    given = ref.get("task_active") or {}
+    return [t for t in cm.control.tasks
+            if given.get(t.name, t.type != "swing" or names.index(t.contact) not in stance)]
 
 
 # ---- tasks and impedances -----------------------------------------------------------------------------
@@ -319,6 +318,10 @@ def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
             a_d = np.asarray(ref["swing_acc"][i]) if "swing_acc" in ref else np.zeros(3)
             e = g["swing_kp"] * (p_d - p) + g["swing_kd"] * (v_d - J @ v)
             tasks.append(Task(t.name, t.level, t.weight, J, Jdv, a_d, J.T @ e))
+        elif t.type == "com":      # (3.4), the CoM rows of the centroidal task
+            e = g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel)
+            tasks.append(Task(t.name, t.level, t.weight, meas.J_G[0:3], meas.JG_dot_v[0:3],
+                              np.asarray(ref["com_acc"], dtype=float), meas.J_G[0:3].T @ e))
         elif t.type == "centroidal":
             e = np.concatenate([g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel),
                                 g["angmom_kd"] * (np.zeros(3) - meas.k_G)])
@@ -583,13 +586,16 @@ def solve_qp(H, g, A, lb, ub):
             rows.append(-A[i])
             rhs.append(-lb[i])
     Aq = np.array(rows) if rows else np.zeros((0, H.shape[0]))
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-11
-    solver = clarabel.DefaultSolver(sparse.csc_matrix(np.triu(H)), g, sparse.csc_matrix(Aq), np.array(rhs),
-                                    [clarabel.NonnegativeConeT(len(rhs))], settings)
-    sol = solver.solve()
-    ok = str(sol.status) in ("Solved", "AlmostSolved")
+    for tol in (1e-11, 1e-8):   # the tighter first; the polish below finishes either exactly
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = tol
+        solver = clarabel.DefaultSolver(sparse.csc_matrix(np.triu(H)), g, sparse.csc_matrix(Aq), np.array(rhs),
+                                        [clarabel.NonnegativeConeT(len(rhs))], settings)
+        sol = solver.solve()
+        ok = str(sol.status) in ("Solved", "AlmostSolved")
+        if ok:
+            break
     x = np.array(sol.x)
     if ok and rows:
         x = _polish(H, g, Aq, np.array(rhs), x, np.array(sol.z))
@@ -604,7 +610,13 @@ def _polish(H, g, A, b, x, z):
     n = H.shape[0]
     tol = 1e-9 * np.maximum(1.0, np.abs(b))
     scale = max(1.0, float(np.max(np.abs(z))))
-    work = [int(i) for i in np.where((z > 1e-6 * scale) | (b - A @ x < tol))[0]]
+    candidates = [int(i) for i in np.where((z > 1e-6 * scale) | (b - A @ x < tol))[0]]
+    work = []
+    for i in sorted(candidates, key=lambda i: -z[i]):   # a linearly independent subset, largest z first
+        rows = A[work + [i]]
+        if np.linalg.matrix_rank(rows, tol=1e-10 * max(1.0, float(np.max(np.abs(rows))))) == len(work) + 1:
+            work.append(i)
+    work.sort()
     for _ in range(4 * (len(b) + n)):
         if work:
             Aa = A[work]
@@ -614,16 +626,48 @@ def _polish(H, g, A, b, x, z):
         else:
             xp, lam = np.linalg.solve(H, -g), np.zeros(0)
         if lam.size and lam.min() < -1e-10 * max(1.0, float(np.max(np.abs(lam)))):
-            work.pop(int(np.argmin(lam)))
-            continue
+            # dependent active rows (a friction pyramid at zero force): the multipliers are not unique,
+            # a non-negative set of them may still exist
+            from scipy.optimize import nnls
+            r = -(H @ xp + g)
+            lam_nn, res = nnls(A[work].T, r)
+            if res > 1e-9 * max(1.0, float(np.linalg.norm(r))):
+                work.pop(int(np.argmin(lam)))
+                continue
         viol = A @ xp - b - tol
         if viol.max() > 0:
             i = int(np.argmax(viol))
             if i in work:
-                return x
+                break
             work.append(i)
             continue
         return xp
+    return _enumerate_active(H, g, A, b, candidates, tol, x)
+
+
+def _enumerate_active(H, g, A, b, candidates, tol, x):
+    """The exact optimum when the active-set steps cycle on degenerate rows (a friction pyramid at zero
+    force: five rows through one point of a 3-D force): every subset of Clarabel's near-active rows,
+    smallest first, solved as an equality-constrained QP; the first primal-feasible one with
+    non-negative multipliers is the optimum (H is positive definite: the KKT point is unique)."""
+    import itertools
+    n = H.shape[0]
+    for size in range(len(candidates) + 1):
+        if size > 12:
+            break
+        for work in itertools.combinations(candidates, size):
+            work = list(work)
+            Aa = A[work]
+            K = np.block([[H, Aa.T], [Aa, np.zeros((size, size))]])
+            try:
+                sol = np.linalg.solve(K, np.r_[-g, b[work]])
+            except np.linalg.LinAlgError:
+                continue
+            xp, lam = sol[:n], sol[n:]
+            if lam.size and lam.min() < -1e-10 * max(1.0, float(np.max(np.abs(lam)))):
+                continue
+            if np.max(A @ xp - b - tol) <= 0:
+                return xp
     return x
 
 

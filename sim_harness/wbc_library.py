@@ -47,7 +47,7 @@ class StepManifest:
     wheel_v: tuple[int, ...]       # v index of each wheel joint
     contacts: tuple[str, ...]
     frame_tasks: tuple[str, ...]   # kernel frame order
-    tasks: tuple[str, ...]         # task names in config order (sorted by level)
+    tasks: tuple[tuple[str, int], ...]   # (name, contact of a swing task else -1), config order
     profiles: tuple[str, ...]      # robot.toml [gain_profiles.*]
     period: float
     has_motion: bool
@@ -65,7 +65,7 @@ class StepManifest:
             raise ValueError(f"{folder}/manifest.json: no controller (robot.toml has no [[tasks]])")
         return StepManifest(name=m["name"], nq=m["nq"], nv=m["nv"], actuated=tuple(c["actuated_joints"]),
                             wheel_v=tuple(c["config"]["wheel_v"]), contacts=tuple(c["contacts"]),
-                            frame_tasks=tuple(c["frame_tasks"]), tasks=tuple(t["name"] for t in c["tasks"]),
+                            frame_tasks=tuple(c["frame_tasks"]), tasks=tuple((t["name"], t.get("contact", -1)) for t in c["tasks"]),
                             profiles=tuple(p["name"] for p in c["profiles"]),
                             period=float(c["config"]["period"]), has_motion=c["motion"] is not None)
 
@@ -74,8 +74,9 @@ def generated_folder(robot: str) -> str:
     return os.path.join(REPO, "generated_c", robot)
 
 
-def build_library(robot: str) -> str:
-    folder = generated_folder(robot)
+def build_library(robot: str, folder: str | None = None) -> str:
+    """lib<robot>_wbc.so of generated_c/<robot> (or of ``folder``), built with its Makefile."""
+    folder = folder or generated_folder(robot)
     subprocess.run(["make", "-s", "-C", folder, f"RUNTIME={runtime_dir()}", "wbc"], check=True, capture_output=True)
     return os.path.join(folder, "build", f"lib{robot}_wbc.so")
 
@@ -86,11 +87,22 @@ def _d(a, keep):
     return a.ctypes.data_as(PD)
 
 
-def reference_struct(ref: dict, frame_task_names, keep: list, task_names=()):
+def task_switches(ref: dict, tasks) -> np.ndarray:
+    """wbc_reference.task_active (config order) of ref["task_active"] ({task name: on}, the tasks it does
+    not name by the default rule: on, but a swing task while its contact is in stance). ``tasks``:
+    (name, contact index of a swing task else -1) in config order."""
+    active = ref.get("contact_active")
+    stance = [True] * (1 + max([c for _, c in tasks], default=0)) if active is None else [bool(a) for a in active]
+    given = ref["task_active"]
+    return np.array([int(bool(given[name])) if name in given else int(c < 0 or not stance[c])
+                     for name, c in tasks], dtype=np.int32)
+
+
+def reference_struct(ref: dict, frame_task_names, keep: list, tasks=()):
     """The wbc_reference of a desired-signals dict (the oracle's keys; frame task NAME: NAME_pos, NAME_rot,
-    NAME_vel, NAME_acc; contact_active (nc, 0/1), task_active {task name: on} over ``task_names`` (config
-    order), swing_pos / swing_vel / swing_acc (nc × 3)). Arrays it points to are appended to keep (they must
-    outlive the call)."""
+    NAME_vel, NAME_acc; contact_active (nc, 0/1), task_active {task name: on} (see task_switches; ``tasks``
+    its (name, swing contact) list), swing_pos / swing_vel / swing_acc (nc × 3)). Arrays it points to are
+    appended to keep (they must outlive the call)."""
     r = Reference()
     r.com_pos, r.com_vel, r.com_acc = [(D * 3)(*ref[k]) for k in ("com_pos", "com_vel", "com_acc")]
     r.wheel_pos, r.wheel_vel, r.wheel_acc = [_d(ref[k], keep) for k in ("wheel_pos", "wheel_vel", "wheel_acc")]
@@ -119,7 +131,7 @@ def reference_struct(ref: dict, frame_task_names, keep: list, task_names=()):
         keep.append(a)
         r.contact_active = a.ctypes.data_as(PI)
     if ref.get("task_active") is not None:
-        a = np.array([int(bool(ref["task_active"].get(t, True))) for t in task_names], dtype=np.int32)
+        a = task_switches(ref, tasks)
         keep.append(a)
         r.task_active = a.ctypes.data_as(PI)
     for key in ("swing_pos", "swing_vel", "swing_acc"):
@@ -141,15 +153,16 @@ def _status_messages(lib):
 
 class GeneratedTick:
     """``profile``: a robot.toml [gain_profiles.NAME], compiled as ``<robot>_wbc_config_NAME``;
-    ``library``: a lib<robot>_wbc.so built elsewhere (CMake, other flags), else built here with make."""
+    ``library``: a lib<robot>_wbc.so built elsewhere (CMake, other flags), else built here with make;
+    ``folder``: the generated folder (default generated_c/<robot>)."""
 
     def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None,
-                 library: str | None = None):
+                 library: str | None = None, folder: str | None = None):
         self.robot = robot
-        self.manifest = StepManifest.load(generated_folder(robot))
+        self.manifest = StepManifest.load(folder or generated_folder(robot))
         if profile not in (None, "default") and profile not in self.manifest.profiles:
             raise KeyError(f"unknown gain profile {profile!r} (known: {', '.join(self.manifest.profiles) or 'none'})")
-        self.lib = ct.CDLL(library or build_library(robot))
+        self.lib = ct.CDLL(library or build_library(robot, folder))
         cname = f"{robot}_wbc_config" + ("" if profile in (None, "default") else f"_{profile}")
         self.config = Config.in_dll(self.lib, cname)
         self.step_fn = getattr(self.lib, f"{robot}_wbc_step_with")

@@ -39,7 +39,8 @@ typedef enum {
     WBC_TASK_WHEELS = 1,                /* nw rows: wheel joint PD (3.5) */
     WBC_TASK_FRAME = 2,                 /* 6 rows: frame pose PD, rotation-vector error (3.6) */
     WBC_TASK_ORIENTATION = 3,           /* 3 rows: base orientation PD in the base frame, J = [0 1 0] (the task form of (3.7a)) */
-    WBC_TASK_SWING = 4                  /* 3 rows: position PD of a contact point (swing foot), its J_c rows (3.6) */
+    WBC_TASK_SWING = 4,                 /* 3 rows: position PD of a contact point (swing foot), its J_c rows (3.6) */
+    WBC_TASK_COM = 5                    /* 3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows */
 } wbc_task_type;
 
 /* Controllers (--controller, robot.toml [control] controller). */

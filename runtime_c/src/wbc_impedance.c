@@ -87,7 +87,16 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
         double *J = tk->J + r0 * n, *Jdv = tk->Jdv + r0, *xdd = tk->xdd + r0, *ti = tk->tauim + t * n;
         double e[6];
-        if (c->task_type[t] == WBC_TASK_CENTROIDAL) {
+        if (c->task_type[t] == WBC_TASK_COM) {   /* (3.4), CoM rows only */
+            memcpy(J, md->JG, sizeof(double) * (size_t)(3 * n));
+            for (i = 0; i < 3; ++i) {
+                Jdv[i] = K->JG_dot_v[i];
+                e[i] = c->com_kp[i] * (ref->com_pos[i] - K->com[i]) +
+                       c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
+                xdd[i] = ref->com_acc[i];
+            }
+            wbc_la_matvec_t(3, n, J, e, ti);
+        } else if (c->task_type[t] == WBC_TASK_CENTROIDAL) {
             memcpy(J, md->JG, sizeof(double) * (size_t)(6 * n));
             for (i = 0; i < 6; ++i) {
                 Jdv[i] = K->JG_dot_v[i];

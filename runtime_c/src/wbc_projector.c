@@ -98,6 +98,10 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
  * (2.64)-(2.67) without Q. Needs nu <= k and Jc E of full column rank (else returns 0 and the caller
  * takes the basis path).
  */
+/* Smallest squared pivot of the Cholesky of Ku' Ku, relative to its largest diagonal entry, for which
+ * Jc E counts as of full column rank (round-off of a rank-deficient one is ~1e-16). */
+#define WBC_WOODBURY_RCOND 1e-10
+
 static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_projector_ws *pj,
                              const wbc_tick_scratch *sc)
 {
@@ -105,6 +109,7 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
     double *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
     int u[WBC_MAX_NV], mark[WBC_MAX_NV];
     int i, a;
+    double cmax = 0.0;
     if (nu > k) {
         return 0;
     }
@@ -139,8 +144,16 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         wbc_tick_select_act(c, md->act0, K + i * n, KS + i * na);
     }
     wbc_la_matmul_tn(nu, k, nu, KU, KU, L);
+    for (i = 0; i < nu; ++i) {
+        cmax = L[i * nu + i] > cmax ? L[i * nu + i] : cmax;
+    }
     if (wbc_la_chol(nu, L) != WBC_LINALG_OK) {
         return 0;
+    }
+    for (i = 0; i < nu; ++i) {   /* Jc E rank-deficient (two point feet: the line through them) */
+        if (!(L[i * nu + i] * L[i * nu + i] > WBC_WOODBURY_RCOND * cmax)) {
+            return 0;
+        }
     }
     /* Vt = E' Pi = E' - KU' K (nu x n); SV = S Pi E = (Vt S')' */
     wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, nu, k, n, -1.0, KU, K, 0.0, Vt);
@@ -202,9 +215,11 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
             pj->PS[i * na + j] = pj->P[i * n + c->act_v[j]];
         }
     }
-    /* P S' has full row rank for the QR projector (r = n - 3nc <= na): its right inverse by Cholesky;
-     * the direct and OSC projectors are rank-deficient: SVD with numpy's cut-off */
-    if (proj != WBC_PROJ_QR || r > na ||
+    /* P S' has full row rank for the QR projector when r = n - 3nc < na: its right inverse by Cholesky;
+     * the direct and OSC projectors are rank-deficient, and so is a square P S' of the QR projector when
+     * the contacts leave a motion no torque reaches (two point feet: the rotation about the line through
+     * them): SVD with numpy's cut-off */
+    if (proj != WBC_PROJ_QR || r >= na ||
         wbc_la_pinv(r, na, pj->PS, 0.0, pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
         pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
     }

@@ -62,7 +62,8 @@ static int task_rows(const wbc_config *c, int t)
     switch (c->task_type[t]) {
     case WBC_TASK_WHEELS: return c->nw;
     case WBC_TASK_ORIENTATION:
-    case WBC_TASK_SWING: return 3;
+    case WBC_TASK_SWING:
+    case WBC_TASK_COM: return 3;
     default: return 6;
     }
 }

@@ -186,6 +186,7 @@ int main(void)
     printf("enum WBC_TASK_FRAME %d\n", (int)WBC_TASK_FRAME);
     printf("enum WBC_TASK_ORIENTATION %d\n", (int)WBC_TASK_ORIENTATION);
     printf("enum WBC_TASK_SWING %d\n", (int)WBC_TASK_SWING);
+    printf("enum WBC_TASK_COM %d\n", (int)WBC_TASK_COM);
     printf("enum WBC_CTRL_PINV %d\n", (int)WBC_CTRL_PINV);
     printf("enum WBC_CTRL_PWQP %d\n", (int)WBC_CTRL_PWQP);
     printf("enum WBC_CTRL_PHQP %d\n", (int)WBC_CTRL_PHQP);

@@ -1,0 +1,49 @@
+"""Short robot.toml files (the keys of a user's first spec only) for public quadrupeds of the
+example-robot-data package: solo12 (2.5 kg) and Go1 (12 kg). The standing posture is the SRDF's
+"standing" group_state, read here with ElementTree (independent of wbcgen's own reader)."""
+from __future__ import annotations
+
+import glob
+import os
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+
+# name: (urdf, srdf, foot frames, foot radius of the URDF's collision sphere)
+ROBOTS = {
+    "solo12": ("solo_description/robots/solo12.urdf", "solo_description/srdf/solo.srdf",
+               ("FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"), 0.016),
+    "go1": ("go1_description/urdf/go1.urdf", "go1_description/srdf/go1.srdf",
+            ("FL_foot", "FR_foot", "RL_foot", "RR_foot"), 0.02),
+}
+
+
+def robots_dir() -> str | None:
+    hits = glob.glob(os.path.join(sys.prefix, "lib", "python3*", "site-packages", "cmeel.prefix", "share",
+                                  "example-robot-data", "robots"))
+    return hits[0] if hits else None
+
+
+def standing(srdf: str) -> dict[str, float]:
+    root = ET.parse(srdf).getroot()
+    state = next(s for s in root.iter("group_state") if s.get("name") == "standing")
+    return {j.get("name"): float(j.get("value")) for j in state.iter("joint") if j.get("name") != "root_joint"}
+
+
+def short_spec(name: str, folder: str) -> str:
+    """Writes folder/<name>.toml and returns its path (skips the test when the package is missing)."""
+    base = robots_dir()
+    if base is None:
+        pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+    urdf, srdf, feet, radius = ROBOTS[name]
+    lines = ["[robot]", f'name = "{name}"', f'urdf = "{os.path.join(base, urdf)}"']
+    for foot in feet:
+        lines += ["[[contacts]]", f'name = "{foot.lower()}"', 'type = "point"', f'frame = "{foot}"',
+                  f"radius = {radius}"]
+    lines.append("[nominal.q_stand]")
+    lines += [f"{j} = {x!r}" for j, x in standing(os.path.join(base, srdf)).items()]
+    path = os.path.join(folder, f"{name}.toml")
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    return path
