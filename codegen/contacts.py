@@ -10,10 +10,14 @@ Sizes: per contact p_c (3), R_c (3×3, columns [t_c, b_c, u_c]), J_c (3×nv), J�
   configuration rate q̇(q, v) — exact, including the motion of the contact point over the wheel.
 - Point (a foot): a sphere of radius r centred at c = p_f + R_f o (o the spec's ``offset`` in the frame).
   The contact point is the sphere's lowest point in the world, p_c = c − r e_z, on flat ground of normal
-  e_z, R_c = 1. Its Jacobian is that of the sphere centre, J_c = J_f,lin − S(R_f o) J_f,ang: p_c − c is a
-  constant world vector, so ṗ_c = ċ exactly (the foot may roll on the sphere; the point where it
-  touches moves with the centre), and J̇_c v is the centre's classical acceleration at q̈ = 0. A
-  radius of 0 and no offset is the frame origin.
+  e_z, R_c = 1. J_c is the velocity of the foot's material point at p_c, as for a wheel:
+  J_c = J_f,lin − S(p_c − p_f) J_f,ang, and J̇_c v = d/dt (J_c(q) v) at q̈ = 0 (the same directional
+  derivative, exact including the motion of p_c over the sphere). The choice, and not the sphere
+  centre's Jacobian (the time derivative of the geometric lowest point): no slip holds at the material
+  point, so the constraint J_c q̇ = 0 lets the foot roll on its sphere as a real foot and MuJoCo's
+  contact do; with the centre's Jacobian the controller would forbid the roll the physics allows, and
+  the unobserved roll lets the feet creep (2 cm/s on solo12 standing, a fall after 2 s). A radius of 0
+  and no offset is the frame origin (the two coincide).
 """
 from __future__ import annotations
 
@@ -42,9 +46,9 @@ def contact_point(model, qs, contact):
     R_w, p_w = dyn.frame_placement_world(model, oMi, frame)
     J6 = dyn.frame_jacobian(model, qs, frame)
     if contact.type != "wheel":
-        o = R_w @ sp.const(np.asarray(contact.offset, dtype=float))
-        J = J6[0:3, :] - sp.skew(o) @ J6[3:6, :]
-        return p_w + o - sp.const(np.array([0.0, 0.0, contact.radius])), sp.const(np.eye(3)), J
+        r = R_w @ sp.const(np.asarray(contact.offset, dtype=float)) - sp.const(np.array([0.0, 0.0, contact.radius]))
+        J = J6[0:3, :] - sp.skew(r) @ J6[3:6, :]
+        return p_w + r, sp.const(np.eye(3)), J
     axis = np.asarray(contact.axis, dtype=float)
     z_w = R_w @ sp.const(axis / np.linalg.norm(axis))
     u = sp.vec(0.0, 0.0, 1.0) - sp.scale(z_w, z_w[2])

@@ -141,21 +141,34 @@ def mjcf_with_terrain(mjcf_path: str, terrain) -> str:
 
 
 class MujocoRobot:
-    """One MuJoCo model + data of robots/<name>/, read and driven in manifest joint order."""
+    """One MuJoCo model + data of robots/<name>/ (or of a robot.toml path: its MJCF, or the model
+    sim_harness/urdf_mjcf.py builds from its URDF when it names none), read and driven in our joint
+    order."""
 
     def __init__(self, robot_name: str, terrain=None):
-        self.name = robot_name
-        self.spec = robot_spec(robot_name)
-        self.robot_dir = os.path.join(ROBOTS_DIR, robot_name)
+        if robot_name.endswith(".toml"):
+            self.spec = load_spec(robot_name)
+            self.robot_dir = os.path.dirname(os.path.abspath(robot_name))
+            joints = [b.name for b in self.spec.model().joints]
+        else:
+            self.spec = robot_spec(robot_name)
+            self.robot_dir = os.path.join(ROBOTS_DIR, robot_name)
+            joints = manifest_joints(robot_name)
+        self.name = self.spec.name
         self.terrain = terrain
         mjcf = self.spec.mjcf
-        if terrain is None:
+        if not mjcf:
+            from .urdf_mjcf import mjcf_from_spec
+            if terrain is not None:
+                raise ValueError(f"{self.name}: terrains need an MJCF file (robot.toml [robot] mjcf)")
+            self.model = mujoco.MjModel.from_xml_string(mjcf_from_spec(self.spec, self.spec.model()))
+        elif terrain is None:
             self.model = mujoco.MjModel.from_xml_path(mjcf)
         else:
             self.model = mujoco.MjModel.from_xml_string(mjcf_with_terrain(mjcf, terrain))
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.joint_names = manifest_joints(robot_name)
+        self.joint_names = joints
         self.n_joints = len(self.joint_names)
         self.nq, self.nv = 7 + self.n_joints, 6 + self.n_joints
         if m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
@@ -287,9 +300,19 @@ class MujocoRobot:
             out[i] = self.data.site_xpos[sid] if sid >= 0 else self.data.xpos[self.contact_body[i]]
         return out
 
+    def contact_centres(self) -> np.ndarray:
+        """(n_contacts, 3) wheel centres / foot sphere centres: the site contact_<name> of a model built
+        from the URDF (the frame moved by the contact's offset), else the contact frame."""
+        out = self.contact_frame_positions()
+        for i, c in enumerate(self.contacts):
+            sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, f"contact_{c.name}")
+            if sid >= 0:
+                out[i] = self.data.site_xpos[sid]
+        return out
+
     def contact_points_z(self) -> np.ndarray:
         """Height of each contact's lowest point: wheel centre - r (wheel), sphere centre - r (foot)."""
-        p = self.contact_frame_positions()
+        p = self.contact_centres()
         r = np.array([self.contact_radius(i) for i in range(len(self.contacts))])
         return p[:, 2] - r
 

@@ -204,12 +204,13 @@ def contact_kinematics(cm: ControlModel, data, q_pin, v):
             x_c = np.cross(z_w, z_c)
             R_c = np.column_stack([x_c, z_w, z_c])
             p = oMf.translation + r
-        else:   # a sphere centred at o = R_f offset from the frame; its lowest point, the centre's J
+        else:   # a sphere centred at R_f offset from the frame; the material point at its lowest point
             o = oMf.rotation @ np.asarray(c.offset, dtype=float)
-            J = J6[0:3] - pin.skew(o) @ J6[3:6]
-            a = acc.linear + np.cross(acc.angular, o) + np.cross(vel.angular, np.cross(vel.angular, o))
+            r = o - np.array([0.0, 0.0, c.radius])
+            J = J6[0:3] - pin.skew(r) @ J6[3:6]
+            a = acc.linear + np.cross(acc.angular, r) + np.cross(vel.angular, np.cross(vel.angular, o))
             R_c = np.eye(3)
-            p = oMf.translation + o - np.array([0.0, 0.0, c.radius])
+            p = oMf.translation + r
         rows.append(J)
         bias.append(a)
         frames.append(R_c)

@@ -180,7 +180,8 @@ OUTPUTS = ("log.npz", "metrics.json", "*.png", "run.mp4")     # what `wbcgen sim
 
 def parser() -> argparse.ArgumentParser:
     ap = A.Parser(prog="wbcgen sim", description="closed-loop MuJoCo run of a scenario")
-    ap.add_argument("scenario", choices=scenarios.names())
+    ap.add_argument("scenario", choices=[*scenarios.names(), "weight_shift"],
+                    help="weight_shift runs any robot from --spec FILE.toml (wbcgen sim weight_shift --help)")
     ap.add_argument("--out", required=True, type=A.out_dir(OUTPUTS, "wbcgen sim"),
                     help="output folder (log.npz, metrics.json, PNGs), replaced as a whole at the end")
     ap.add_argument("--controller", choices=CONTROLLERS, default=None,
@@ -206,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     """wbcgen sim SCENARIO --out DIR [--controller NAME] [--seconds T] [--seed N] [--video]; exit code 0
     when the run passes the scenario's thresholds, 1 when it misses one, 2 on bad input, and the earlier
     content of DIR stays as it was unless the run completes."""
+    if argv and argv[0] == "weight_shift":     # any robot from its robot.toml (sim_harness/weight_shift.py)
+        from . import weight_shift
+        return weight_shift.main(argv[1:])
     a = parser().parse_args(argv)
     scn = scenarios.get(a.scenario, seed=a.seed)
     check_seconds(a.seconds, scn)

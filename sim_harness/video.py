@@ -124,6 +124,8 @@ def _worker(job_path: str) -> int:
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.distance, cam.azimuth, cam.elevation = CAMERA["distance"], CAMERA["azimuth"], CAMERA["elevation"]
+    size = min(1.0, max(0.25, float(robot.nominal_base_height or 0.44) / 0.44))   # a small robot closer
+    cam.distance *= size
     opt = mujoco.MjvOption()
     look = None
     v0 = np.zeros(robot.nv)
@@ -132,7 +134,7 @@ def _worker(job_path: str) -> int:
             k = min(K - 1, int(round(i / (fps * period))))
             robot.set_state(q[k], v0)
             p = q[k, 0:3]
-            target = np.array([p[0], p[1], p[2] - 0.15])
+            target = np.array([p[0], p[1], p[2] - 0.15 * size])
             # follow x exactly, low-pass y and z (a push or a stair must not shake the view)
             look = target if look is None else np.array([target[0], *(0.85 * look[1:] + 0.15 * target[1:])])
             cam.lookat[:] = look
