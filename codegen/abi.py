@@ -169,6 +169,8 @@ CONFIG = Struct("wbc_config", "Constant data of the robot and the controller (NA
     Field("nw", CI, "wheel joints"),
     Field("nf", CI, "frame tasks (kernel frame outputs)"),
     Field("ntask", CI, "tasks, sorted by level (stable: file order inside a level)"),
+    Field("internal_forces", CI, "1: every P-HQP / P-HWQP level also chooses the internal contact forces "
+          "(torques of null(P S'), which move nothing), at the cost of the regularization; 0: (3.31) as written"),
     Field("act_v", PI, "(na) v index of each actuated joint (>= 6): S"),
     Field("wheel_v", PI, "(nw) v index of each wheel joint"),
     Field("task_type", PI, "(ntask) wbc_task_type"),

@@ -8,12 +8,17 @@ the URDF at the standing posture q_stand (base level, its origin at the world or
 - tasks: level 1 the CoM (``com``) and the base orientation (``orientation``); level 2 a ``swing`` task
   per point contact (on only while its contact is out of the stance set) and the wheel joints
   (``wheels``) when there are wheel contacts;
-- gains, from the mass m, the CoM height above the ground l, the centroidal rotational inertia I_G
-  (diagonal) and the mass of the legs m_leg = (m − m_base) / n_contacts, with ω_G = 2 √(g / l):
+- gains, each task critically damped at a frequency scaled to the robot, on the inertia the task sees
+  at q_stand (its operational-space inertia Λ = (J N_c M⁻¹ Jᵀ)⁻¹ with the contacts in stance, N_c of
+  (2.58)): with ω_G = 2 √(g / l), l the CoM height above the ground,
 
-      com_kp = m ω_G²,              com_kd = 2 m ω_G                (CoM, critically damped)
-      orientation_kp = I_G ω_o²,    orientation_kd = 2 I_G ω_o,     ω_o = 2 ω_G
-      swing_kp = m_leg ω_s²,        swing_kd = 2 m_leg ω_s,         ω_s = 2 ω_G
+      com_kp = m ω_G²,                 com_kd = 2 m ω_G              (m the mass: Λ of the CoM ≈ m)
+      orientation_kp = diag(Λ_o) ω_o², orientation_kd = 2 diag(Λ_o) ω_o   (Λ_o: every contact in stance)
+      swing_kp = λ_s ω_s²,             swing_kd = 2 λ_s ω_s          (λ_s: the smallest eigenvalue of
+                                                                      the swing Λ of any foot, the
+                                                                      others in stance)
+      ω_o = ω_s = 2 ω_G, lowered where needed so that k_d dt / λ_min ≤ 1/2 (the damping of one control
+      period stays well inside explicit-Euler stability on the task's lightest direction)
       angmom_kd = 2 ω_G (a ``centroidal`` task's angular-momentum damping)
       wheel_kp = 0.1 m, wheel_kd = 0.01 m  (per N m/rad, N m s/rad: rolling-resistance compensation)
 
@@ -79,16 +84,43 @@ def default_tasks(spec):
     return tuple(tasks)
 
 
-def scaled_gains(model: RobotModel, spec) -> dict:
+def task_inertia(M: np.ndarray, Jc: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Λ = (J N_c M⁻¹ Jᵀ)⁻¹ of a task J with the contact rows Jc held (N_c of (2.58); Jc may be empty)."""
+    Minv = np.linalg.inv(M)
+    if Jc.shape[0]:
+        Lc = np.linalg.inv(Jc @ Minv @ Jc.T)
+        N = np.eye(M.shape[0]) - Minv @ Jc.T @ Lc @ Jc
+    else:
+        N = np.eye(M.shape[0])
+    return np.linalg.inv(J @ N @ Minv @ J.T)
+
+
+def capped_frequency(w: float, kd_per_w: float, lam_min: float, period: float) -> float:
+    """w lowered so that the damping k_d = kd_per_w w keeps k_d dt / λ_min <= 1/2."""
+    return min(w, 0.5 * lam_min / (kd_per_w * period)) if kd_per_w > 0 else w
+
+
+def scaled_gains(model: RobotModel, spec, period: float = 0.002) -> dict:
     """Every gain of wbc_config by the rule of the module docstring (numpy arrays, sizes of GAIN_SIZES)."""
     from .spec import GAIN_SIZES
     st = stand(model, spec)
     m = st.mass
     l = max(st.com_height, 1e-3)
     w_G = 2.0 * math.sqrt(GRAVITY / l)
-    w_o = w_s = 2.0 * w_G
-    I = np.maximum(np.diag(st.I_G), 1e-9)
-    m_leg = max(m - st.base_mass, 1e-6 * m) / max(len(spec.contacts), 1)
+    qs = stand_q(model, spec.q_stand)
+    M = np.array(dyn.crba(model, qs)[0], dtype=float)
+    rows = [np.array(contact_point(model, qs, c)[2], dtype=float) for c in spec.contacts]
+    Jc = np.vstack(rows) if rows else np.zeros((0, model.nv))
+    J_o = np.zeros((3, model.nv))
+    J_o[:, 3:6] = np.eye(3)
+    L_o = task_inertia(M, Jc, J_o)
+    I = np.maximum(np.diag(L_o), 1e-12)
+    w_o = capped_frequency(2.0 * w_G, 2.0 * float(np.max(I)), float(np.min(np.linalg.eigvalsh(L_o))), period)
+    points = [i for i, c in enumerate(spec.contacts) if c.type == "point"]
+    lam_s = min((float(np.min(np.linalg.eigvalsh(task_inertia(
+        M, np.vstack([rows[j] for j in range(len(rows)) if j != i]), rows[i])))) for i in points), default=1.0)
+    w_s = capped_frequency(2.0 * w_G, 2.0 * lam_s, lam_s, period)
+    m_leg = lam_s
     g = {k: np.zeros(n) for k, n in GAIN_SIZES.items()}
     g["com_kp"] = np.full(3, m * w_G ** 2)
     g["com_kd"] = np.full(3, 2.0 * m * w_G)

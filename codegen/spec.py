@@ -10,7 +10,7 @@ generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``W
     [nominal]        base_height, com_height, whole_body_com_height, step_period; [nominal.q_stand] joint = angle
     [manipulator]    joints, ee_frame, mount_link                    (documentation; names are checked)
     [leg_design]     lambda, K, foot_sphere_radius                   (documentation)
-    [control]        period, regularization, damping, controller
+    [control]        period, regularization, damping, controller, internal_forces
     [[tasks]]        name, type = "centroidal" | "com" | "wheels" | "frame" | "orientation" | "swing", level,
                      weight; frame (frame); exclude (centroidal, com); contact (swing: a [[contacts]] name)
     [gains], [gain_profiles.NAME]   the keys of GAIN_SIZES
@@ -49,7 +49,7 @@ LIMITS_KEYS = ("friction", "base_pos_min", "base_pos_max", "base_rpy_min", "base
 NOMINAL_KEYS = ("base_height", "com_height", "whole_body_com_height", "step_period", "q_stand")
 MANIPULATOR_KEYS = ("joints", "ee_frame", "mount_link")
 LEG_DESIGN_KEYS = ("lambda", "K", "foot_sphere_radius")
-CONTROL_KEYS = ("period", "regularization", "damping", "controller")
+CONTROL_KEYS = ("period", "regularization", "damping", "controller", "internal_forces")
 CONTROLLERS = abi.controllers()                          # wbc_controller
 TASK_TYPES = abi.task_types()
 TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
@@ -607,6 +607,7 @@ class ControlSpec:
     base_rpy_min: tuple[float, ...]
     base_rpy_max: tuple[float, ...]
     profiles: tuple = ()   # ((name, gains), ...): [gain_profiles.NAME] tables, each [gains] overridden
+    internal_forces: bool = False   # the QP levels also choose the internal contact forces (wbc_hqp.c)
 
     def gains_of(self, profile: str | None) -> dict:
         """The gains of a profile (None or "default": [gains])."""
@@ -664,6 +665,9 @@ def load_control(spec: RobotSpec, model=None) -> ControlSpec:
     damping = _number(path, "control.damping", control.get("damping", 1e-8), ge=0, le=1.0,
                       what=" (relative to the largest diagonal of J M^-1 J')")
     controller = _get(path, control, "control.controller", str, default="phqp")
+    internal = control.get("internal_forces", spec.default_controller)
+    if not isinstance(internal, bool):
+        raise WbcgenError(path, "control.internal_forces", f"must be true or false, not {_a(internal)}")
     if controller not in CONTROLLERS:
         raise WbcgenError(path, "control.controller", f"{_q(controller)} is not one of {', '.join(CONTROLLERS)}")
 
@@ -721,7 +725,7 @@ def load_control(spec: RobotSpec, model=None) -> ControlSpec:
     scaled = None
     if spec.default_controller or "gains" not in raw:   # the rule of codegen/default_control.py
         from .default_control import scaled_gains
-        scaled = scaled_gains(model if model is not None else spec.model(), spec)
+        scaled = scaled_gains(model if model is not None else spec.model(), spec, period)
     gains = {}
     for key, size in GAIN_SIZES.items():
         if scaled is not None:
@@ -751,6 +755,7 @@ def load_control(spec: RobotSpec, model=None) -> ControlSpec:
     friction, bounds = _limits(path, raw)
     return ControlSpec(
         period=period, regularization=regularization, damping=damping, controller=controller,
+        internal_forces=internal,
         friction=friction, tasks=tuple(tasks), gains=gains, profiles=tuple(profiles),
         base_pos_min=bounds["pos"][0], base_pos_max=bounds["pos"][1],
         base_rpy_min=bounds["rpy"][0], base_rpy_max=bounds["rpy"][1])

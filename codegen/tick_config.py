@@ -73,6 +73,7 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
         wheel_rel_nominal=nominal_wheel_rel(model, spec),
         period=float(control.period), regularization=float(control.regularization),
         damping=float(control.damping), friction=float(control.friction),
+        internal_forces=int(control.internal_forces),
         base_pos_min=[float(x) for x in control.base_pos_min], base_pos_max=[float(x) for x in control.base_pos_max],
         base_rpy_min=[float(x) for x in control.base_rpy_min], base_rpy_max=[float(x) for x in control.base_rpy_max],
         **gain_values(control.gains))

@@ -96,6 +96,7 @@ def make_config(cm):
     cfg.v_max, cfg.tau_max = d(cm.v_max), d(cm.tau_max)
     cfg.wheel_rel_nominal = d(np.concatenate(cm.wheel_rel_nominal))
     cfg.period, cfg.regularization, cfg.damping, cfg.friction = c.period, c.regularization, c.damping, c.friction
+    cfg.internal_forces = int(c.internal_forces)
     for name in ("base_pos_min", "base_pos_max", "base_rpy_min", "base_rpy_max"):
         setattr(cfg, name, (D * 3)(*getattr(c, name)))
     for name, val in g.items():

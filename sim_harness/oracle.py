@@ -755,6 +755,7 @@ class OracleController:
     # P-HQP (3.22)-(3.40) and P-HWQP (Algorithm 1): one QP per level over τ_i
     def _hierarchical(self, meas, cd, groups, G, W, q, v):
         cm, Minv, S, eps = self.cm, meas.Minv, self.cm.S, self.cm.control.regularization
+        Z = internal_force_torques(cm, meas) if cm.control.internal_forces else np.zeros((cm.na, 0))
         L = np.zeros(cm.na)          # Σ τ_t of the levels done (actuated space)
         Hsum = np.zeros(cm.n)        # Σ J_{t|pre}ᵀ F_{t|pre} of the levels done
         tau = np.zeros(cm.na)
@@ -776,16 +777,34 @@ class OracleController:
             xdd = np.concatenate([t.xdd_ref for t, _ in group])
             H = A.T @ (w[:, None] * A) + eps * np.eye(cm.na)
             g = -A.T @ (w * (xdd - B))
-            Ac, lb, ub, _ = constraint_rows(cm, meas, q, v, D, e, G, cd)
-            tau_i, st = solve_qp(H, g, Ac, lb, ub)
+            nz = Z.shape[1]                    # the internal forces y: tau_i = D x + Z y, cost eps |y|^2
+            H = np.block([[H, np.zeros((cm.na, nz))], [np.zeros((nz, cm.na)), eps * np.eye(nz)]])
+            g = np.r_[g, np.zeros(nz)]
+            Ac, lb, ub, _ = constraint_rows(cm, meas, q, v, np.hstack([D, Z]), e, G, cd)
+            x, st = solve_qp(H, g, Ac, lb, ub)
             status.append(st)
             if st != 0:
-                tau_i = np.zeros(cm.na)   # a failed level contributes nothing; the levels above stand
+                x = np.zeros(cm.na + nz)   # a failed level contributes nothing; the levels above stand
+            tau_i = x[:cm.na]
             L = L + tau_i
             Hsum = Hsum + P @ (S.T @ L - G)
-            tau = tau + D @ tau_i
+            tau = tau + D @ tau_i + Z @ x[cm.na:]
             e = tau.copy()
         return tau, status
+
+
+def internal_force_torques(cm: ControlModel, meas: Measurements) -> np.ndarray:
+    """Z (na × nz) = S J_cᵀ N_fᵀ, N_f an orthonormal basis (rows) of the contact forces f with
+    (J_c U)ᵀ f = 0 (U the unactuated columns: the base, passive joints): τ + Z y changes the contact
+    forces by −N_fᵀ y and no acceleration (``control.internal_forces``). None when J_c U has at least
+    as many columns as rows (k ≤ n_u: two point feet, whose one internal force along the line through
+    them is then left to (3.31))."""
+    from scipy.linalg import null_space
+    unact = [i for i in range(cm.n) if not cm.S[:, i].any()]
+    if len(unact) >= meas.Jc.shape[0]:      # as the C tick: none when J_c U is square or wide (two feet)
+        return np.zeros((cm.na, 0))
+    Nf = null_space(meas.Jc[:, unact].T).T
+    return cm.S @ meas.Jc.T @ Nf.T
 
 
 def _levels(tasks, pri):

@@ -53,6 +53,7 @@ const wbc_config towr_isir_arm_wbc_config = {
     .nw = 4,
     .nf = 1,
     .ntask = 3,
+    .internal_forces = 0,
     .act_v = act_v,
     .wheel_v = wheel_v,
     .task_type = task_type,

@@ -87,6 +87,7 @@ typedef struct {
     int nw;                          /* wheel joints */
     int nf;                          /* frame tasks (kernel frame outputs) */
     int ntask;                       /* tasks, sorted by level (stable: file order inside a level) */
+    int internal_forces;             /* 1: every P-HQP / P-HWQP level also chooses the internal contact forces (torques of null(P S'), which move nothing), at the cost of the regularization; 0: (3.31) as written */
     const int *act_v;                /* (na) v index of each actuated joint (>= 6): S */
     const int *wheel_v;              /* (nw) v index of each wheel joint */
     const int *task_type;            /* (ntask) wbc_task_type */

@@ -203,6 +203,9 @@ static int rows_contacts(const wbc_config *c, const wbc_kernel_outputs *K, const
                 sb += dir[l] * Bi[l];
             }
             comb3(na, dir[0], Ai, dir[1], Ai + na, dir[2], Ai + 2 * na, A + row * na);
+            if (w->lv.cdir != NULL) {
+                memcpy(w->lv.cdir + 3 * (5 * i + d), dir, sizeof(dir));
+            }
             lo[row] = -sb;
             hi[row] = INFINITY;
         }

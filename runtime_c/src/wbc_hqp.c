@@ -58,6 +58,50 @@ static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1,
     return rows;
 }
 
+/* config.internal_forces: the internal contact forces f in null((Jc U)') (U the unactuated columns of
+ * v: the base and passive joints), an orthonormal basis Nf (nz x k) from the LQ of (Jc U)', and their
+ * torques Z = S Jc' Nf' (S' Z y = Jc' Nf' y has no unactuated entry): tau + Z y changes the contact force
+ * by -Nf' y and no acceleration (q'' = Minv (Jc' F + S' tau - h - Gamma) is unchanged), so no task row
+ * sees y; only the inequality rows (3.39a), (3.39f)-(3.39j) do. nz = 0 when Jc U has as many columns as
+ * rows (two point feet) or more. */
+static void internal_force_basis(const wbc_config *c, wbc_tick_ws *w)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc;
+    int u[WBC_MAX_NV], mark[WBC_MAX_NV], nu = 0, i, a, z;
+    w->lv.nz = 0;
+    for (i = 0; i < n; ++i) {
+        mark[i] = 0;
+    }
+    for (i = 0; i < na; ++i) {
+        mark[c->act_v[i]] = 1;
+    }
+    for (i = 0; i < n; ++i) {
+        if (!mark[i]) {
+            u[nu++] = i;
+        }
+    }
+    if (nu >= k) {
+        return;
+    }
+    for (a = 0; a < nu; ++a) {
+        for (i = 0; i < k; ++i) {
+            w->lv.G[a * k + i] = w->md.Jc[i * n + u[a]];
+        }
+    }
+    (void)wbc_la_lq(nu, k, w->lv.G, w->lv.gtau);
+    (void)wbc_la_lq_null_rows(nu, k, w->lv.G, w->lv.gtau, w->lv.Nf);
+    w->lv.nz = k - nu;
+    for (z = 0; z < w->lv.nz; ++z) {
+        for (a = 0; a < na; ++a) {
+            double s = 0.0;
+            for (i = 0; i < k; ++i) {
+                s += w->lv.Nf[z * k + i] * w->md.Jc[i * n + c->act_v[a]];
+            }
+            w->lv.Zt[z * na + a] = s;
+        }
+    }
+}
+
 /* (3.31) after the QP of the level t0 .. t1 - 1: L += tau_i; Hsum += P (S' L - Gamma) with
  * P = sum_t J_pre' Jbar'; tau += D tau_i; e = tau; D, A_q, A_c of the next level. s (n) scratch. */
 static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1, double *s,
@@ -76,6 +120,9 @@ static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int
         wbc_la_matvec_t_acc(m, n, w->pr.Jp + r0 * n, y, w->lv.Hs);
     }
     wbc_la_matvec_acc(na, na, w->cs.D, w->lv.x, tau);
+    if (w->lv.nz > 0) {   /* the level's internal forces: tau += Z y */
+        wbc_la_matvec_t_acc(w->lv.nz, na, w->lv.Zt, w->lv.xf + na, tau);
+    }
     memcpy(w->cs.e, tau, sizeof(double) * (size_t)na);
     /* D of the next level: N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t, so D -= (W J_pre,t') (Jbar'_t S'),
      * and with it A_q = X D, A_c = Y D */
@@ -111,6 +158,10 @@ int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, c
         w->lv.Hs[i] = 0.0;
     }
     wbc_constraint_maps(c, &w->md, &w->cd, &w->cs);
+    w->lv.nz = 0;
+    if (c->internal_forces) {
+        internal_force_basis(c, w);
+    }
     wbc_tick_from_colmajor(n, na, w->pj.W, w->lv.Wt);
     /* D = W N_pre' S' (3.31) of the first level: N_pre = N_c, and W N_c' = W - (W Jc') Jbar' = W since
      * every projector has P Jc' = 0 (Q_2' Jc' = 0, N_c' Jc' = 0, N_c Minv Jc' = 0): D = W S' */
@@ -133,6 +184,9 @@ int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, c
         if (wbc_level_solve(c, &w->cs, &w->lv, rows, level, w->lv.slot[t0], st, info) != WBC_QP_OPTIMAL) {
             failed = 1;            /* a failed level contributes nothing; the levels above stand */
             memset(w->lv.x, 0, sizeof(double) * (size_t)na);
+            if (w->lv.nz > 0) {
+                memset(w->lv.xf, 0, sizeof(double) * (size_t)(na + w->lv.nz));
+            }
         }
         level_advance(c, w, t0, t1, s, tau);
         t0 = t1;

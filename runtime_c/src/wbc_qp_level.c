@@ -97,6 +97,49 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
 
 /* (3.14)/(3.22) one level's QP: min 1/2 x'Hx + g'x, H = At' diag(w) At + eps 1, g = -At' w (xt - Bt),
  * rows Acon. */
+/* The level's QP on [x; y] (config.internal_forces, wbc_hqp.c): H_f = [H 0; 0 eps 1], g_f = [g; 0], each
+ * row of (3.39) extended by its y coefficients: Z on the torque rows (3.39a), 0 on the rows of the
+ * motion (3.39b)-(3.39e), -dir' Nf' on a contact row (the force changes by -Nf' y). */
+static void with_internal_forces(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv,
+                                 double eps, wbc_qp_problem *pb)
+{
+    const int na = c->na, nz = lv->nz, nf = na + nz, k = 3 * c->nc, m = cs->mcon;
+    const int r_contacts = m - 5 * c->nc;
+    int i, j, z;
+    for (i = 0; i < nf * nf; ++i) {
+        lv->Hf[i] = 0.0;
+    }
+    for (i = 0; i < na; ++i) {
+        memcpy(lv->Hf + i * nf, lv->H + i * na, sizeof(double) * (size_t)na);
+        lv->gf[i] = lv->g[i];
+    }
+    for (z = 0; z < nz; ++z) {
+        lv->Hf[(na + z) * nf + na + z] = eps;
+        lv->gf[na + z] = 0.0;
+    }
+    for (i = 0; i < m; ++i) {
+        double *row = lv->Af + i * nf;
+        memcpy(row, cs->Acon + i * na, sizeof(double) * (size_t)na);
+        for (z = 0; z < nz; ++z) {
+            double s = 0.0;
+            if (i < na) {
+                s = lv->Zt[z * na + i];
+            } else if (i >= r_contacts) {
+                const int ic = (i - r_contacts) / 5;
+                const double *dir = lv->cdir + 3 * (i - r_contacts);
+                for (j = 0; j < 3; ++j) {
+                    s -= dir[j] * lv->Nf[z * k + 3 * ic + j];
+                }
+            }
+            row[na + z] = s;
+        }
+    }
+    pb->n = nf;
+    pb->H = lv->Hf;
+    pb->g = lv->gf;
+    pb->A = lv->Af;
+}
+
 int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, int mrows,
                     int qp_index, int slot, const wbc_tick_settings *st, wbc_tick_info *info)
 {
@@ -146,6 +189,9 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     pb.H = lv->H;
     pb.g = lv->g;
     pb.A = cs->Acon;
+    if (lv->nz > 0) {
+        with_internal_forces(c, cs, lv, scale * c->regularization, &pb);
+    }
     pb.lbA = cs->lb;
     pb.ubA = cs->ub;
     pb.lb = NULL;
@@ -155,7 +201,11 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     if (st->qp_max_iter > 0) {
         qs.max_iter = st->qp_max_iter;
     }
-    rc = wbc_qp_solve(&pb, &qs, lv->x, NULL, lv->qpw + lv->qp_bytes * (size_t)slot, lv->qp_bytes, &res);
+    rc = wbc_qp_solve(&pb, &qs, lv->nz > 0 ? lv->xf : lv->x, NULL, lv->qpw + lv->qp_bytes * (size_t)slot,
+                      lv->qp_bytes, &res);
+    if (lv->nz > 0) {
+        memcpy(lv->x, lv->xf, sizeof(double) * (size_t)na);
+    }
     if (info != NULL && qp_index < WBC_MAX_TASKS) {
         info->qp_status[qp_index] = rc;
         info->qp_iterations[qp_index] = res.iterations;

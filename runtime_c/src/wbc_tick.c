@@ -180,6 +180,18 @@ static void layout_controllers(const wbc_config *c, carver *cv, int mmax, wbc_ti
     w->lv.Wt = carve(cv, n * na);
     w->lv.YW = carve(cv, mmax * (n + k));
     w->lv.d = carve(cv, mt > na ? mt : na);
+    if (c->internal_forces) {
+        const int nf = na + k;
+        w->lv.Nf = carve(cv, k * k);
+        w->lv.Zt = carve(cv, k * na);
+        w->lv.G = carve(cv, n * k);
+        w->lv.gtau = carve(cv, n > k ? n : k);
+        w->lv.cdir = carve(cv, 5 * k);
+        w->lv.Hf = carve(cv, nf * nf);
+        w->lv.gf = carve(cv, nf);
+        w->lv.Af = carve(cv, mcon * nf);
+        w->lv.xf = carve(cv, nf);
+    }
     w->tau = carve(cv, na);
 }
 
@@ -192,7 +204,8 @@ static void layout_persistent(const wbc_config *full, unsigned char *base, carve
     const int mcon = 2 * full->na + 6 + 5 * full->nc;
     w->signature = base != NULL ? (unsigned long *)(void *)base : NULL;
     cv->off = sizeof(double);
-    w->lv.qp_bytes = (wbc_qp_work_size(full->na, mcon) + 7u) & ~(size_t)7u;
+    /* with internal forces the QP has up to na + k unknowns (wbc_hqp.c) */
+    w->lv.qp_bytes = (wbc_qp_work_size(full->na + (full->internal_forces ? k : 0), mcon) + 7u) & ~(size_t)7u;
     w->lv.qpw = base != NULL ? base + cv->off : NULL;
     cv->off += w->lv.qp_bytes * (size_t)full->ntask;
     w->ab.Jc = carve(cv, k * n);

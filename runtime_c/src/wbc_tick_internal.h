@@ -155,6 +155,17 @@ typedef struct {
     double *Wt;    /* (n x na) W' */
     double *YW;    /* (mmax x (n + k)) rows of ([X; Y] W J_pre')' */
     double *d;     /* (max(mtot, na)) diag(A_t' diag(w) A_t), then the gradient weights of the rows */
+    /* config.internal_forces: the QP also chooses y, internal contact forces f = -Nf' y (wbc_hqp.c) */
+    int nz;        /* internal-force coordinates (0: none) */
+    double *Nf;    /* (nz x k) orthonormal rows, Nf (Jc U) = 0 (U the unactuated columns) */
+    double *Zt;    /* (nz x na) Z' = Nf Jc S': tau = ... + Z y */
+    double *G;     /* (nu x k) (Jc U)', then its LQ */
+    double *gtau;  /* (k) LQ reflector scalars */
+    double *cdir;  /* (5 nc x 3) the force direction of each contact row (wbc_constraints.c) */
+    double *Hf;    /* ((na + nz)^2) the QP with y */
+    double *gf;    /* (na + nz) */
+    double *Af;    /* (mcon x (na + nz)) */
+    double *xf;    /* (na + nz) */
 } wbc_level_ws;
 
 /* The whole work buffer of a tick. */

@@ -16,6 +16,7 @@ int main(void)
     FIELD(wbc_config, nw);
     FIELD(wbc_config, nf);
     FIELD(wbc_config, ntask);
+    FIELD(wbc_config, internal_forces);
     FIELD(wbc_config, act_v);
     FIELD(wbc_config, wheel_v);
     FIELD(wbc_config, task_type);

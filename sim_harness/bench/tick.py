@@ -1,4 +1,5 @@
-"""`wbcgen bench tick ROBOT`: the generated C control tick against the Python reference, same run.
+"""`wbcgen bench tick ROBOT | --spec FILE.toml`: the generated C control tick against the Python reference,
+same run.
 
 States: a slowly varying sequence around the robot's standing posture (what a control loop sees:
 joint angles drifting by ~0.05 rad, small velocities), the same for both implementations. The C
@@ -13,6 +14,12 @@ the worst state: the largest over the states of each state's fastest pass. On a 
 max is the operating system's (preemptions, interrupts: the kernel alone, a fixed sequence of ~12 k
 operations, shows the same spikes); the worst state is the computation's own worst case, the one a
 real-time core with nothing else on it would see. Both are printed; neither hides the other.
+
+With ``--spec FILE.toml`` (any robot, e.g. a short robot.toml of point feet) the controller is generated
+into a temporary folder first, and the stance set changes every STANCE_TICKS ticks, drawn at random
+among the sets of at least max(2, nc - 2) contacts (a walking robot's: every foot down, or one or two up);
+the swing tasks follow the set (the tick's default). Target for a 12-joint quadruped with 4 point feet
+under 2-level P-HQP: median <= 20 us and >= 100x the Python reference.
 """
 from __future__ import annotations
 
@@ -36,9 +43,28 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 CONTROLLERS = abi.CONTROLLER.keys()
 
 
-def states(cm, T, seed=0):
+STANCE_TICKS = 50
+
+
+def stance_sets(nc: int, T: int, seed: int = 0, every: bool = False) -> np.ndarray:
+    """(T, nc) stance sets: all ones, or (every) a random set of at least max(2, nc - 2) contacts drawn
+    every STANCE_TICKS ticks."""
+    out = np.ones((T, nc))
+    if not every:
+        return out
+    rng = np.random.default_rng(seed)
+    lo = max(2, nc - 2) if nc >= 2 else 1
+    for k0 in range(0, T, STANCE_TICKS):
+        m = np.zeros(nc)
+        m[rng.choice(nc, size=int(rng.integers(lo, nc + 1)), replace=False)] = 1.0
+        out[k0:k0 + STANCE_TICKS] = m
+    return out
+
+
+def states(cm, T, seed=0, height=None):
     """T slowly varying states about the robot's nominal posture and base height (robot.toml [nominal])."""
-    height = load_spec(os.path.join(REPO, "robots", cm.name, "robot.toml")).base_height
+    if height is None:
+        height = load_spec(os.path.join(REPO, "robots", cm.name, "robot.toml")).base_height
     rng = np.random.default_rng(seed)
     out = []
     phase = rng.uniform(0, 2 * np.pi, len(cm.q_stand))
@@ -57,14 +83,25 @@ ROBOTS = ("towr_isir", "towr_isir_arm")     # the robots with a generated contro
 def main(argv: list[str]) -> int:
     """Exit 0 with the table printed (targets met or not), 2 on bad input."""
     ap = A.Parser(prog="wbcgen bench tick", description=__doc__.splitlines()[0])
-    ap.add_argument("robot", nargs="?", default="towr_isir_arm", choices=ROBOTS)
+    ap.add_argument("robot", nargs="?", default=None, choices=ROBOTS, help="default towr_isir_arm")
+    ap.add_argument("--spec", type=A.in_file, default=None,
+                    help="any robot.toml instead of a thesis robot (generated into a temporary folder)")
     ap.add_argument("--controller", default="phqp", choices=sorted(CONTROLLERS))
     ap.add_argument("--ticks", type=A.int_in(1, 10**6), default=2000, help="C states (default 2000)")
     ap.add_argument("--python-ticks", type=A.int_in(1, 10**5), default=100, help="Python states (default 100)")
     ap.add_argument("--runs", type=A.int_in(1, 1000), default=5, help="timed passes over the C sequence (default 5)")
     a = ap.parse_args(argv)
+    if a.robot is not None and a.spec is not None:
+        raise A.UsageError("bench tick", "--spec", "give a robot name or --spec, not both")
     try:
-        return _bench(a)
+        if a.spec is None:
+            return _bench(a, a.robot or "towr_isir_arm", os.path.join(REPO, "generated_c", a.robot or "towr_isir_arm"))
+        from codegen import cli as gen_cli
+        with tempfile.TemporaryDirectory(prefix="wbcgen-bench-") as tmp:
+            folder = os.path.join(tmp, "generated")
+            if gen_cli.main(["generate", "--spec", a.spec, "--out", folder]) != 0:
+                return 2
+            return _bench(a, os.path.abspath(a.spec), folder)
     except subprocess.CalledProcessError as e:
         err = e.stderr.decode(errors="replace") if isinstance(e.stderr, bytes) else (e.stderr or "")
         last = err.strip().splitlines()[-1:] or [""]
@@ -73,23 +110,25 @@ def main(argv: list[str]) -> int:
         return 1
 
 
-def _bench(a) -> int:
-    ref_ctrl = OracleController(a.robot, a.controller)
+def _bench(a, robot: str, gen: str) -> int:
+    """robot: a thesis robot's name or a robot.toml path; gen: its generated folder."""
+    ref_ctrl = OracleController(robot, a.controller)
     cm = ref_ctrl.cm
-    build_library(a.robot)
-    seq = states(cm, a.ticks)
+    spec = load_spec(robot if robot.endswith(".toml") else os.path.join(REPO, "robots", robot, "robot.toml"))
+    build_library(spec.name, gen)
+    seq = states(cm, a.ticks, height=spec.base_height)
+    sets = stance_sets(len(cm.contacts), len(seq), every=robot.endswith(".toml"))
     m0 = measure(cm, *seq[0])
     nw = len(cm.wheel_v)
     with tempfile.TemporaryDirectory(prefix="wbcgen-tick-") as tmp:
         blob = [float(len(seq))]
-        for q, v in seq:
-            blob += list(q) + list(v) + list(m0.com) + [0.0] * nw
+        for (q, v), s in zip(seq, sets):
+            blob += list(q) + list(v) + list(m0.com) + [0.0] * nw + list(s)
         np.array(blob).tofile(os.path.join(tmp, "states.bin"))
-        gen = os.path.join(REPO, "generated_c", a.robot)
         exe = os.path.join(tmp, "tick_bench")
-        subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={a.robot}", "-I", gen, "-I",
+        subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={spec.name}", "-I", gen, "-I",
                         os.path.join(runtime_dir(), "include"), os.path.join(HERE, "tick_bench.c"),
-                        os.path.join(gen, "build", f"lib{a.robot}_wbc.a"), "-lm", "-o", exe], check=True)
+                        os.path.join(gen, "build", f"lib{spec.name}_wbc.a"), "-lm", "-o", exe], check=True)
         runs = max(1, a.runs)
         subprocess.run([exe, os.path.join(tmp, "states.bin"), os.path.join(tmp, "out.txt"),
                         str(CONTROLLERS[a.controller]), str(runs)], check=True)
@@ -99,13 +138,15 @@ def _bench(a) -> int:
     py = []
     ref = dict(com_pos=m0.com, com_vel=np.zeros(3), com_acc=np.zeros(3), wheel_pos=np.zeros(nw),
                wheel_vel=np.zeros(nw), wheel_acc=np.zeros(nw))
-    for q, v in seq[: a.python_ticks]:
+    for (q, v), s in list(zip(seq, sets))[: a.python_ticks]:
+        ref["contact_active"] = s.astype(int)
         t0 = time.perf_counter()
         ref_ctrl.compute(q, v, ref)
         py.append((time.perf_counter() - t0) * 1e6)
     py = np.array(py)
-    print(f"tick benchmark: {a.robot}, {a.controller}, {len(cm.control.levels())} levels, n = {cm.n}, "
-          f"na = {cm.na}; {len(seq)} slowly varying states x {runs} runs (C), {len(py)} of them (Python)")
+    print(f"tick benchmark: {spec.name}, {a.controller}, {len(cm.control.levels())} levels, n = {cm.n}, "
+          f"na = {cm.na}, {len(cm.contacts)} contacts; {len(seq)} slowly varying states x {runs} runs (C), "
+          f"{len(py)} of them (Python)" + ("; stance sets drawn at random" if sets.min() == 0 else ""))
     print(f"  {'':34s} {'median':>10s} {'max':>10s} {'worst state':>12s}")
 
     def row(name, x):
@@ -121,9 +162,14 @@ def _bench(a) -> int:
     print(f"  worst state = max over the states of the fastest of the {runs} runs; max = raw, with the OS's "
           f"preemptions (see the kernel's)")
     verdict = lambda ok: "met" if ok else "MISSED"
-    print(f"  targets (set for towr_isir_arm under 3-level P-HQP): median <= 40 us: {verdict(med <= 40)} ({med:.1f}); max <= 150 us: worst state "
-          f"{verdict(worst <= 150)} ({worst:.1f}), raw {verdict(raw <= 150)} ({raw:.1f}); >= 100x: "
-          f"{verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures in the C run: {failures}")
+    if robot.endswith(".toml"):
+        print(f"  targets (set for a 12-joint quadruped, 4 point feet, 2-level P-HQP): median <= 20 us: "
+              f"{verdict(med <= 20)} ({med:.1f}); >= 100x: {verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures "
+              f"in the C run: {failures}")
+    else:
+        print(f"  targets (set for towr_isir_arm under 3-level P-HQP): median <= 40 us: {verdict(med <= 40)} ({med:.1f}); max <= 150 us: worst state "
+              f"{verdict(worst <= 150)} ({worst:.1f}), raw {verdict(raw <= 150)} ({raw:.1f}); >= 100x: "
+              f"{verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures in the C run: {failures}")
     return 0
 
 

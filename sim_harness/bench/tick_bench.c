@@ -1,6 +1,7 @@
 /* tick_bench.c -- times ROBOT_wbc_step (the generated C control tick) on a recorded sequence of states.
  * Built by sim_harness/bench/tick.py with -DROBOT=<name> against generated_c/<name>/build/lib<name>_wbc.a.
- * Input file (doubles): T, then per tick q (nq), v (nv), com_pos (3), wheel_pos (nw).
+ * Input file (doubles): T, then per tick q (nq), v (nv), com_pos (3), wheel_pos (nw), the stance set (nc:
+ * 1 in stance, 0 not).
  * Usage: tick_bench states.bin out.txt controller(0-3) [runs]
  * One warm-up pass over the sequence, then `runs` (default 1) timed passes, each from a zeroed work
  * buffer (the same QP warm starts, so the same computation per state in every pass).
@@ -37,7 +38,8 @@ int main(int argc, char **argv)
     FILE *in, *out;
     double Td, *data, tau[64], zeros[64] = {0}, *kout, *kw;
     long T, t, stride;
-    int nq = CONFIG.nv + 1, nv = CONFIG.nv, nw = CONFIG.nw, rep, controller, runs = 1;
+    int nq = CONFIG.nv + 1, nv = CONFIG.nv, nw = CONFIG.nw, nc = CONFIG.nc, rep, controller, runs = 1;
+    int stance[WBC_MAX_CONTACTS], i;
     size_t ws = WORK_SIZE();
     void *work, *work_pinv;
     casadi_int sz_arg, sz_res, sz_iw, sz_w;
@@ -55,7 +57,7 @@ int main(int argc, char **argv)
     in = fopen(argv[1], "rb");
     if (!in || fread(&Td, sizeof(double), 1, in) != 1) return 2;
     T = (long)Td;
-    stride = nq + nv + 3 + nw;
+    stride = nq + nv + 3 + nw + nc;
     data = malloc(sizeof(double) * (size_t)(T * stride));
     if (!data || fread(data, sizeof(double), (size_t)(T * stride), in) != (size_t)(T * stride)) return 2;
     fclose(in);
@@ -90,6 +92,8 @@ int main(int argc, char **argv)
             int s1, s2;
             memcpy(ref.com_pos, row + nq + nv, 3 * sizeof(double));
             ref.wheel_pos = row + nq + nv + 3;
+            for (i = 0; i < nc; ++i) stance[i] = row[nq + nv + 3 + nw + i] != 0.0;
+            ref.contact_active = stance;
             karg[0] = row;
             karg[1] = row + nq;
             t0 = now_us();
