@@ -17,8 +17,9 @@ on while the contact is out of the stance set (the tick's default).
 
 metrics.json: fell, qp_failures, lifted (the contacts whose foot reached LIFTED_FRACTION of the lift above
 its stance height while every other contact kept a positive normal force), com_max_err_m,
-swing_max_err_m, min_normal_force_N (per contact, over its stance ticks), tick_us_median, passed, and the
-thresholds. Exit code 0 when passed, 1 when not, 2 on bad input.
+swing_max_err_m (lift and hold), min_normal_force_N (per contact, over its stance ticks after LANDING_S),
+tick_us_median, passed, and the thresholds: com_max_err_m <= 10 % of the CoM height, swing_max_err_m
+<= 30 % of the lift. Exit code 0 when passed, 1 when not, 2 on bad input.
 """
 from __future__ import annotations
 
@@ -41,7 +42,8 @@ LIFT_M = 0.05                 # the issue's 5 cm
 LOWER_SPEED = 0.1             # m/s toward the ground it does not know
 LOWER_RAMP_S = 0.1            # the lowering speed ramps in over this time (no jump in the reference)
 LOWER_MAX_M = 0.15            # give up lowering this far below the lift-off height (no ground there)
-TOUCHDOWN_FRACTION = 0.03     # of the robot's weight: the foot switch's threshold
+TOUCHDOWN_FRACTION = 0.005    # of the robot's weight: the foot switch's threshold
+LANDING_S = 0.1               # the start, when the keyframe's feet (exactly at z = 0) load: not in the metrics
 LIFTED_FRACTION = 0.8         # 4 cm of 5
 OUTPUTS = ("log.npz", "metrics.json", "weight_shift.png", "run.mp4", "generated")
 
@@ -76,6 +78,8 @@ class Schedule:
         self.swing0 = np.zeros(3)          # lift-off point of the swinging foot
         self.lowered_from = 0.0
         self.done = False
+        self.missed_touchdown = None      # the contact whose touchdown never came (the run stops)
+        self.lower_timeout = (lift + LOWER_MAX_M) / LOWER_SPEED + LOWER_RAMP_S + 1.0
         self.targets = [centroid(np.delete(feet[:, 0:2], i, axis=0)) for i in range(self.nc)]
         self.margins = [polygon_margin(self.targets[i], np.delete(feet[:, 0:2], i, axis=0)) for i in range(self.nc)]
 
@@ -104,6 +108,9 @@ class Schedule:
         elif ph.name == "lower" and touchdown[ph.contact]:
             self.stance[ph.contact] = 1
             self._go("settle", ph.contact, t)
+        elif ph.name == "lower" and dt > self.lower_timeout:
+            self.missed_touchdown = ph.contact
+            self.done = True
         elif ph.name == "return" and dt >= SHIFT_S + STAND_S:
             self.done = True
 
@@ -136,6 +143,12 @@ class Schedule:
                 down, vel, acc = self.lift + LOWER_MAX_M, 0.0, 0.0
             return self.swing0 + (self.lift - down) * ez, -vel * ez, -acc * ez
         return None
+
+
+def duration(nc: int) -> float:
+    """The schedule's length when every touchdown comes at the lift-off height."""
+    lower = LIFT_M / LOWER_SPEED + LOWER_RAMP_S
+    return STAND_S + nc * (SHIFT_S + LIFT_S + HOLD_S + lower + SETTLE_S) + SHIFT_S + STAND_S
 
 
 def make_controller(spec_path: str, kind: str, folder: str):
@@ -172,7 +185,7 @@ def run(spec_path: str, kind: str, folder: str, seconds: float | None = None) ->
     nc = len(robot.contacts)
     log = {k: [] for k in ("t", "q", "v", "tau", "com", "com_ref", "foot", "swing_ref", "swinging", "fn",
                            "stance", "status", "tick_us", "phase")}
-    limit = float("inf") if seconds is None else float(seconds)
+    limit = 2.0 * duration(nc) if seconds is None else float(seconds)
     t, fell_at = 0.0, None
     phases = ("stand", "shift", "lift", "hold", "lower", "settle", "return")
     while not sched.done and t < limit - 1e-9:
@@ -233,7 +246,9 @@ def metrics(log: dict, names: list[str], sched: Schedule, fell_at, weight: float
     swinging = log["swinging"]
     err = [float(np.linalg.norm(foot[k, i] - log["swing_ref"][k, i])) for k, i in enumerate(swinging)
            if i >= 0 and log["phase"][k] in (2, 3)]   # lift and hold (lowering ends on the ground it meets)
-    min_fn = [float(np.min(fn[stance[:, i] == 1, i])) if np.any(stance[:, i] == 1) else None for i in range(nc)]
+    loaded = log["t"] >= LANDING_S
+    min_fn = [float(np.min(fn[(stance[:, i] == 1) & loaded, i])) if np.any((stance[:, i] == 1) & loaded) else None
+              for i in range(nc)]
     com_err = np.linalg.norm(log["com"] - log["com_ref"], axis=1)
     height = float(sched.com0[2] - np.min(sched.feet0[:, 2]))
     thresholds = dict(com_max_err_m=0.1 * height, swing_max_err_m=0.3 * sched.lift)
@@ -257,8 +272,9 @@ def metrics(log: dict, names: list[str], sched: Schedule, fell_at, weight: float
     for key, lim in thresholds.items():
         if m[key] is None or m[key] > lim:
             failed.append(f"{key} {m[key]} > {lim:.4g}")
-    if not sched.done and fell_at is None and m["sim_seconds"] + 1e-9 < 0:
-        failed.append("schedule not completed")
+    if sched.missed_touchdown is not None:
+        failed.append(f"no touchdown of {names[sched.missed_touchdown]} after lowering it "
+                      f"{sched.lift + LOWER_MAX_M:g} m")
     m["failed_checks"], m["passed"] = failed, not failed
     return m
 
