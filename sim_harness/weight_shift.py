@@ -147,7 +147,7 @@ class Schedule:
 
 def duration(nc: int) -> float:
     """The schedule's length when every touchdown comes at the lift-off height."""
-    lower = LIFT_M / LOWER_SPEED + LOWER_RAMP_S
+    lower = LIFT_M / LOWER_SPEED + LOWER_RAMP_S / 2     # the ramp-in covers half its time at full speed
     return STAND_S + nc * (SHIFT_S + LIFT_S + HOLD_S + lower + SETTLE_S) + SHIFT_S + STAND_S
 
 

@@ -59,7 +59,7 @@ def test_sanitized_tick_runs_clean(tmp_path):
     m0 = measure(rc.cm, *seq[0])
     blob = [float(len(seq))]
     for q, v in seq:
-        blob += list(q) + list(v) + list(m0.com) + [0.0] * 4
+        blob += list(q) + list(v) + list(m0.com) + [0.0] * 4 + [1.0] * 4   # wheel_pos, the stance set
     np.array(blob).tofile(tmp_path / "states.bin")
     for ctrl in range(4):
         subprocess.run([str(exe), str(tmp_path / "states.bin"), str(tmp_path / "out.txt"), str(ctrl)], check=True,
