@@ -3,6 +3,7 @@
 #   make test       set up, then run the whole test suite (what CI runs, .ci/run)
 #   make test-fast  set up, then the tests not marked slow (a few minutes)
 #   make rough      (extra) the four ch. 4 rough-terrain scenarios with plots and videos in out/
+#   make legged     (extra) a public quadruped (solo12) from a 15-line robot.toml: weight_shift, bench
 # Each does every set-up step itself (apt packages when run as root, a venv, pip install of the
 # versions pinned in constraints.txt).
 
@@ -14,7 +15,7 @@ BIN    := $(VENV)/bin
 APT_PACKAGES := gcc-arm-none-eabi gcc-aarch64-linux-gnu clang libclang-rt-14-dev libeigen3-dev valgrind cmake \
                 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 ffmpeg
 
-.PHONY: setup apt venv test test-fast demo rough clean
+.PHONY: setup apt venv test test-fast demo rough legged clean
 
 setup: apt venv
 
@@ -53,6 +54,17 @@ demo: apt $(BIN)/.installed-sim
 ROUGH := towr_artificial towr_slopes3d towr_altitude towr_asymmetric
 rough: apt $(BIN)/.installed-sim
 	@for s in $(ROUGH); do $(BIN)/wbcgen sim $$s --out out/$$s --video || exit 1; done
+
+# Any legged robot from its URDF: `wbcgen init` writes the short robot.toml of solo12 (example-robot-data,
+# installed with the test tools), the default controller stands it up and lifts each foot in turn
+LEGGED_OUT := out/solo12
+legged: apt $(BIN)/.installed-test
+	@erd=$$($(BIN)/python -c "import glob, sys; print(glob.glob(sys.prefix + '/lib/python3*/site-packages/cmeel.prefix/share/example-robot-data/robots')[0])"); \
+	$(BIN)/wbcgen init $$erd/solo_description/robots/solo12.urdf --contacts FL_FOOT,FR_FOOT,HL_FOOT,HR_FOOT \
+	  --radius 0.016 --srdf $$erd/solo_description/srdf/solo.srdf --name solo12 --out $(LEGGED_OUT)/robot.toml
+	@for c in phqp pwqp; do $(BIN)/wbcgen sim weight_shift --spec $(LEGGED_OUT)/robot.toml --controller $$c \
+	  --out $(LEGGED_OUT)/weight_shift_$$c --video || exit 1; done
+	$(BIN)/wbcgen bench tick --spec $(LEGGED_OUT)/robot.toml
 
 clean:
 	rm -rf runtime_c/build build .pytest_cache

@@ -3,6 +3,7 @@
     wbcgen generate URDF [--spec robot.toml] [--frames F1,F2] --out DIR [--name NAME]
     wbcgen build DIR
     wbcgen check URDF [--spec robot.toml] [--frames F1,F2] [--samples N] [--out DIR]
+    wbcgen init URDF --contacts F1,F2,... [--radius R] [--srdf FILE [--state NAME]] [--name NAME] --out FILE
 
 The console script ``wbcgen`` is sim_harness/cli.py, which adds demo, sim, sweep, video and bench to this
 parser; the generator never imports the harness.
@@ -89,6 +90,14 @@ def cmd_check(args) -> int:
     return 1 if bad else 0
 
 
+def cmd_init(args) -> int:
+    from .init_spec import init
+    init(args.urdf, _frames(args.contacts), args.radius, args.out, args.srdf, args.state, args.name)
+    print(f"wrote {args.out} ({len(_frames(args.contacts))} point contacts); next: "
+          f"wbcgen sim weight_shift --spec {args.out} --out DIR")
+    return 0
+
+
 def parser(extend=None) -> argparse.ArgumentParser:
     """The generator's commands; ``extend(subparsers)`` adds more (the harness's, sim_harness/cli.py)."""
     p = A.Parser(prog="wbcgen", description="URDF -> whole-body controller in C", epilog=EXIT_CODES,
@@ -116,6 +125,15 @@ def parser(extend=None) -> argparse.ArgumentParser:
     c.add_argument("--samples", type=A.positive_int(100000), default=20, help="random states (1 .. 100000)")
     c.add_argument("--out", type=A.out_dir(GENERATED_OUTPUTS, "wbcgen check"), help="keep the generated folder here")
     c.set_defaults(func=cmd_check)
+    i = sub.add_parser("init", help="write the short robot.toml of a legged robot (point feet)")
+    i.add_argument("urdf", type=A.in_file, help="URDF file")
+    i.add_argument("--contacts", required=True, type=A.text, help="comma-separated foot frames (URDF link names)")
+    i.add_argument("--radius", type=A.float_in(0.0, 10.0), default=0.02, help="foot sphere radius [m] (default 0.02)")
+    i.add_argument("--srdf", type=A.in_file, help="SRDF whose group_state gives the standing posture")
+    i.add_argument("--state", type=A.text, help="the group_state's name (default: 'standing', else the first)")
+    i.add_argument("--name", type=A.text, help="robot name (default: the URDF's, as a C identifier)")
+    i.add_argument("--out", required=True, type=A.out_file, help="the robot.toml to write")
+    i.set_defaults(func=cmd_init)
     if extend:
         extend(sub)
     return p
