@@ -104,3 +104,32 @@ def test_bench_tick_of_a_spec(tmp_path, capsys):
     assert "solo12" in out and "stance sets drawn at random" in out and "median <= 20 us" in out
     assert "QP failures in the C run: 0" in out
     assert os.path.isfile(spec)
+
+
+def test_mujoco_model_of_a_spec_has_the_generated_mass_matrix(tmp_path):
+    """MujocoRobot(robot.toml) without an MJCF: the model built from the URDF, read in our convention
+    (qvel = T v with T = blkdiag(R_b, 1, 1)), has M_ours = Tᵀ M_mj T equal to the generated mass matrix
+    (codegen's CasADi expression, the one the C is generated from) at random states."""
+    import casadi as ca
+    import mujoco
+
+    from codegen.kernels import build_kernels
+    from codegen.model import load_urdf
+    from sim_harness.mujoco_robot import MujocoRobot, quat_xyzw_to_R
+    spec = short_spec("go1", str(tmp_path))
+    robot = MujocoRobot(spec)
+    model = load_urdf(robot.spec.urdf)
+    mass = next(k.function for k in build_kernels(model, "go1", {}) if k.function.name() == "go1_mass_matrix")
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q = np.r_[rng.normal(size=3), rng.normal(size=4), 0.4 * rng.normal(size=robot.n_joints)]
+        q[3:7] /= np.linalg.norm(q[3:7])
+        robot.set_state(q, np.zeros(robot.nv))
+        M_mj = np.zeros((robot.model.nv, robot.model.nv))
+        mujoco.mj_fullM(robot.model, robot.data, M_mj)     # MuJoCo 4: (m, d, dst)
+        idx = np.r_[0:6, robot.dadr]                      # our v order in MuJoCo's dofs
+        T = np.eye(robot.nv)
+        T[0:3, 0:3] = quat_xyzw_to_R(q[3:7])
+        M = T.T @ M_mj[np.ix_(idx, idx)] @ T
+        ref = np.array(mass(ca.DM(q)))
+        assert np.max(np.abs(M - ref)) <= 1e-9 * np.max(np.abs(ref))
