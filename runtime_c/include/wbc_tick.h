@@ -75,6 +75,11 @@ size_t wbc_tick_work_size(const wbc_config *config);
 /*
  * One tick after the kernel: tau_out (na) and info (may be NULL). q (nv + 1, Pinocchio's free-flyer
  * q with one angle per continuous joint), v (nv). settings NULL: defaults.
+ * The contacts in stance and the tasks on are ref->contact_active / ref->task_active (NULL: every
+ * contact; every task but the SWING tasks of contacts in stance); only those enter the tick
+ * (wbc_active.c), info->contact_forces is in contact order with zeros for the others. A change of either
+ * set since the last tick on this work buffer starts every QP level cold. The work buffer must persist
+ * from tick to tick (it carries the warm starts and the last sets).
  */
 int wbc_tick_from_kernels(const wbc_config *config, const wbc_kernel_outputs *kernels,
                           const double *q, const double *v, const wbc_reference *ref,
@@ -87,7 +92,8 @@ int wbc_tick_from_kernels(const wbc_config *config, const wbc_kernel_outputs *ke
  * WBC_TICK_NULL_INPUT, WBC_TICK_NONFINITE_INPUT, WBC_TICK_OUT_OF_RANGE or WBC_TICK_BAD_QUATERNION. */
 int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out);
 
-/* Pointers to the intermediates of the last tick inside work (WBC_TICK_OK or an error). */
+/* Pointers to the intermediates of the last tick inside work (WBC_TICK_OK or an error); laid out for
+ * every contact in stance and every task on (a tick with other sets leaves them in another layout). */
 int wbc_tick_views_get(const wbc_config *config, void *work, size_t work_size,
                        wbc_tick_views *views);
 
