@@ -3,11 +3,13 @@
     wbcgen generate URDF [--spec robot.toml] [--frames F1,F2] --out DIR [--name NAME]
     wbcgen build DIR
     wbcgen check URDF [--spec robot.toml] [--frames F1,F2] [--samples N] [--out DIR]
+    wbcgen init URDF --contacts F1,F2,... [--radius R] [--srdf FILE [--state NAME]] [--name NAME] --out FILE
     wbcgen demo [--robot R] [--scenario S ...] [--no-video] [--out DIR]
     wbcgen sim SCENARIO --out DIR [--controller C] [--seconds T] [--seed N] [--no-plots] [--video]
+    wbcgen sim weight_shift --spec robot.toml --out DIR [--controller C] [--seconds T] [--video]
     wbcgen sweep SCENARIO --seeds N [--first S] [--jobs J] [--controller C] [--seconds T] [--out DIR]
     wbcgen video RUN_DIR [--scenario S] [--seed N] [--terrain T] [--robot R] [--out FILE]
-    wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp | wbcgen bench tick ROBOT
+    wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp | wbcgen bench tick ROBOT | wbcgen bench tick --spec FILE
 
 The harness commands need the ``sim`` extra (MuJoCo, matplotlib, Clarabel, SciPy); each imports its
 module only when it runs, so generate, build and check work without them. Exit codes and the one-line
@@ -143,7 +145,7 @@ def add_commands(sub) -> None:
         sp = sub.add_parser(name, help=text, add_help=False)
         sp.add_argument("rest", nargs=argparse.REMAINDER)
         sp.set_defaults(func=COMMANDS[name])
-    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick [ROBOT]")
+    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT|--spec F")
     be.add_argument("what", choices=list(BENCHES), help="the benchmark")
     be.add_argument("rest", nargs=argparse.REMAINDER, help="its arguments (see wbcgen bench WHAT --help)")
     be.set_defaults(func=cmd_bench)

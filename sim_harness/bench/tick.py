@@ -1,5 +1,4 @@
-"""`wbcgen bench tick ROBOT | --spec FILE.toml`: the generated C control tick against the Python reference,
-same run.
+"""`wbcgen bench tick ROBOT | --spec FILE.toml`: the generated C tick against the Python reference, same run.
 
 States: a slowly varying sequence around the robot's standing posture (what a control loop sees:
 joint angles drifting by ~0.05 rad, small velocities), the same for both implementations. The C
