@@ -139,3 +139,44 @@ def test_bad_masks_are_a_status_and_zero_torque(lib, legged):
         co = c.compute_from_measurements(meas, q, v, ref)
         assert co["status"] == -12, mask
         assert np.all(co["tau"] == 0.0) and np.all(co["Fc"] == 0.0)
+
+
+@pytest.mark.slow
+def test_sanitized_tick_with_changing_stance_sets(tmp_path):
+    """ASan + UBSan build of a short spec's generated step (solo12) on a sequence of states whose stance
+    set changes every 50 ticks (2 to 4 feet), for every controller: no sanitizer report, every tick ok."""
+    import glob
+    import os
+    import subprocess
+
+    from codegen import cli as gen_cli
+    from conftest import REPO
+    from sim_harness.bench import tick as B
+    spec = short_spec("solo12", str(tmp_path))
+    gen = str(tmp_path / "gen")
+    assert gen_cli.main(["generate", "--spec", spec, "--out", gen]) == 0
+    sources = [f"{gen}/solo12_wbc_step.c", *glob.glob(f"{gen}/src/solo12_wbc_kernels.c"),
+               *glob.glob(f"{REPO}/runtime_c/src/*.c")]
+    exe = tmp_path / "tick_asan"
+    subprocess.run(["clang", "-O1", "-g", "-std=c99", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                    "-DROBOT=solo12", "-I", gen, "-I", f"{REPO}/runtime_c/include",
+                    f"{REPO}/sim_harness/bench/tick_bench.c", *sources, "-lm", "-o", str(exe)], check=True)
+    cm = R.load_control_model(spec)
+    seq = B.states(cm, 200, height=load_height(spec))
+    sets = B.stance_sets(4, len(seq), every=True)
+    assert sets.sum(axis=1).min() == 2 and sets.sum(axis=1).max() == 4
+    m0 = R.measure(cm, *seq[0])
+    blob = [float(len(seq))]
+    for (q, v), s in zip(seq, sets):
+        blob += list(q) + list(v) + list(m0.com) + list(s)
+    np.array(blob).tofile(tmp_path / "states.bin")
+    for ctrl in range(4):
+        subprocess.run([str(exe), str(tmp_path / "states.bin"), str(tmp_path / "out.txt"), str(ctrl)], check=True,
+                       env=dict(os.environ, ASAN_OPTIONS="detect_leaks=0"))
+        res = np.loadtxt(tmp_path / "out.txt")
+        assert np.all(res[:, 3] == 0), (ctrl, sorted(set(res[:, 3])))
+
+
+def load_height(spec):
+    from codegen.spec import load_spec
+    return load_spec(spec).base_height
