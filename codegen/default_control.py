@@ -44,11 +44,11 @@ GRAVITY = 9.81
 class Stand:
     """The robot at q_stand, base level with its origin at the world origin."""
     contact_points: np.ndarray   # (nc, 3)
+    contact_jacobians: list      # nc × (3, nv), J_c of each contact (codegen/contacts.py)
     base_height: float           # the lowest contact point on z = 0
     com: np.ndarray              # (3) whole-body CoM, base frame
     mass: float
-    base_mass: float
-    I_G: np.ndarray              # (3, 3) centroidal rotational inertia
+    M: np.ndarray                # (nv, nv) mass matrix
 
     @property
     def com_height(self) -> float:
@@ -63,15 +63,13 @@ def stand_q(model: RobotModel, q_stand: dict) -> list[float]:
 
 def stand(model: RobotModel, spec) -> Stand:
     qs = stand_q(model, spec.q_stand)
-    pts = np.array([[float(x) for x in contact_point(model, qs, c)[0]] for c in spec.contacts])
-    local = dyn.placements(model, qs)
-    _, Ic = dyn.crba(model, qs, local)
-    I_G = cen.centroidal_inertia(model, qs, local[0], Ic[0])
+    kin = [contact_point(model, qs, c) for c in spec.contacts]
+    pts = np.array([[float(x) for x in p] for p, _, _ in kin])
+    M, _ = dyn.crba(model, qs)
     com = np.array([float(x) for x in cen.com(model, qs)])
-    mass = float(model.total_mass)
-    return Stand(contact_points=pts, base_height=-float(np.min(pts[:, 2])) if len(pts) else 0.0, com=com,
-                 mass=mass, base_mass=float(model.bodies[0].inertia.mass),
-                 I_G=np.array(I_G[3:6, 3:6], dtype=float))
+    return Stand(contact_points=pts, contact_jacobians=[np.array(J, dtype=float) for _, _, J in kin],
+                 base_height=-float(np.min(pts[:, 2])) if len(pts) else 0.0, com=com,
+                 mass=float(model.total_mass), M=np.array(M, dtype=float))
 
 
 def default_tasks(spec):
@@ -107,9 +105,7 @@ def scaled_gains(model: RobotModel, spec, period: float = 0.002) -> dict:
     m = st.mass
     l = max(st.com_height, 1e-3)
     w_G = 2.0 * math.sqrt(GRAVITY / l)
-    qs = stand_q(model, spec.q_stand)
-    M = np.array(dyn.crba(model, qs)[0], dtype=float)
-    rows = [np.array(contact_point(model, qs, c)[2], dtype=float) for c in spec.contacts]
+    M, rows = st.M, st.contact_jacobians
     Jc = np.vstack(rows) if rows else np.zeros((0, model.nv))
     J_o = np.zeros((3, model.nv))
     J_o[:, 3:6] = np.eye(3)
@@ -120,15 +116,14 @@ def scaled_gains(model: RobotModel, spec, period: float = 0.002) -> dict:
     lam_s = min((float(np.min(np.linalg.eigvalsh(task_inertia(
         M, np.vstack([rows[j] for j in range(len(rows)) if j != i]), rows[i])))) for i in points), default=1.0)
     w_s = capped_frequency(2.0 * w_G, 2.0 * lam_s, lam_s, period)
-    m_leg = lam_s
     g = {k: np.zeros(n) for k, n in GAIN_SIZES.items()}
     g["com_kp"] = np.full(3, m * w_G ** 2)
     g["com_kd"] = np.full(3, 2.0 * m * w_G)
     g["angmom_kd"] = np.full(3, 2.0 * w_G)
     g["orientation_kp"] = I * w_o ** 2
     g["orientation_kd"] = 2.0 * I * w_o
-    g["swing_kp"] = np.full(3, m_leg * w_s ** 2)
-    g["swing_kd"] = np.full(3, 2.0 * m_leg * w_s)
+    g["swing_kp"] = np.full(3, lam_s * w_s ** 2)
+    g["swing_kd"] = np.full(3, 2.0 * lam_s * w_s)
     g["wheel_kp"] = np.array([0.1 * m])
     g["wheel_kd"] = np.array([0.01 * m])
     return g

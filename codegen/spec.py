@@ -113,8 +113,10 @@ class RobotSpec:
         given = self._nominal("base_height")
         if given is not None or not self.contacts:
             return given
-        from .default_control import stand
-        return stand(self.model(), self).base_height
+        if "stand" not in self._cache:
+            from .default_control import stand
+            self._cache["stand"] = stand(self.model(), self)
+        return self._cache["stand"].base_height
 
     def model(self):
         """The URDF's RobotModel (loaded once per spec)."""

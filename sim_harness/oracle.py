@@ -169,7 +169,7 @@ class Measurements:
     k_G: np.ndarray        # centroidal angular momentum
     frames: dict           # task frame name -> (p, R, J, Jdot_v)
     wheel_rel: list        # per contact: (p_rel (3, base frame), J_rel (3 × n))
-    stance: list = None    # the contact indices of Jc, Rc, wheel_rel (None: every contact)
+    stance: list = None    # the contact indices of Jc, Rc, wheel_rel
     all: "Measurements" = None   # the measurements of every contact (swing tasks read them)
 
 
@@ -257,7 +257,7 @@ def measure(cm: ControlModel, q: np.ndarray, v: np.ndarray) -> Measurements:
         wheel_rel.append((R_b.T @ (data.oMf[fid].translation - p_b), R_b.T @ J))
     return Measurements(M=M, h=h, Minv=np.linalg.inv(M), Jc=Jc, Jc_dot_v=Jc_dot_v, Rc=Rc, pc=pc, R_b=R_b,
                         p_b=p_b, J_G=J_G, JG_dot_v=JG_dot_v, com=com, com_vel=A[0:3] @ v / mass,
-                        k_G=A[3:6] @ v, frames=frames, wheel_rel=wheel_rel)
+                        k_G=A[3:6] @ v, frames=frames, wheel_rel=wheel_rel, stance=list(range(len(cm.contacts))))
 
 
 def in_stance(cm: ControlModel, meas: Measurements, ref) -> Measurements:
@@ -301,8 +301,7 @@ def rotation_error(R_des, R):
 def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
     g, n = cm.control.gains, cm.n
     tasks = []
-    stance = meas.stance if meas.stance is not None else list(range(len(cm.contacts)))
-    for t in tasks_on(cm, ref, stance):
+    for t in tasks_on(cm, ref, meas.stance):
         if t.type == "orientation":
             J = np.zeros((3, n))
             J[:, 3:6] = np.eye(3)
@@ -389,8 +388,7 @@ def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.nd
     if "base_pos" in ref:
         tau += J_bv.T @ (g["base_pos_kp"] * (ref["base_pos"] - meas.p_b)
                          + g["base_pos_kd"] * (ref.get("base_vel", np.zeros(3)) - R_b @ v[0:3]))
-    stance = meas.stance if meas.stance is not None else list(range(len(meas.wheel_rel)))
-    for k, (p_rel, J_rel) in zip(stance, meas.wheel_rel):
+    for k, (p_rel, J_rel) in zip(meas.stance, meas.wheel_rel):
         p_des = ref["wheel_rel"][k] if "wheel_rel" in ref else cm.wheel_rel_nominal[k]
         tau += J_rel.T @ (g["wheel_rel_kp"] * (p_des - p_rel) - g["wheel_rel_kd"] * (J_rel @ v))
     if g["level_z_kp"][0] != 0.0 or g["level_z_kd"][0] != 0.0:     # (4.34b)

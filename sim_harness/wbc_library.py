@@ -74,6 +74,15 @@ def generated_folder(robot: str) -> str:
     return os.path.join(REPO, "generated_c", robot)
 
 
+def generate(spec_path: str, folder: str) -> None:
+    """``wbcgen generate --spec spec_path --out folder`` (a WbcgenError when it fails)."""
+    from codegen import cli as gen_cli
+    from codegen.errors import WbcgenError
+    rc = gen_cli.main(["generate", "--spec", spec_path, "--out", folder])
+    if rc != 0:
+        raise WbcgenError(spec_path, "generate", f"code generation failed (exit {rc})")
+
+
 def build_library(robot: str, folder: str | None = None) -> str:
     """lib<robot>_wbc.so of generated_c/<robot> (or of ``folder``), built with its Makefile."""
     folder = folder or generated_folder(robot)

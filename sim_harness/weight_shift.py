@@ -153,12 +153,9 @@ def duration(nc: int) -> float:
 
 def make_controller(spec_path: str, kind: str, folder: str):
     """Generate the spec's controller into folder, build it and load it (the generated C tick)."""
-    from codegen import cli as gen_cli
-    from .wbc_library import GeneratedTick
-    rc = gen_cli.main(["generate", "--spec", spec_path, "--out", folder])
-    if rc != 0:
-        raise WbcgenError(spec_path, "generate", f"code generation failed (exit {rc})")
     from codegen.spec import load_spec
+    from .wbc_library import GeneratedTick, generate
+    generate(spec_path, folder)
     return GeneratedTick(load_spec(spec_path).name, kind, folder=folder)
 
 

@@ -4,12 +4,10 @@ non-physical camera inertia, which wbcgen's loader rejects). The standing postur
 "standing" group_state, read here with ElementTree (independent of wbcgen's own reader)."""
 from __future__ import annotations
 
-import glob
 import os
-import sys
 import xml.etree.ElementTree as ET
 
-import pytest
+from conftest import example_robot
 
 # name: (urdf, srdf, foot frames, foot radius of the URDF's collision sphere[, its centre in the foot frame])
 ROBOTS = {
@@ -26,12 +24,6 @@ ROBOTS = {
 }
 
 
-def robots_dir() -> str | None:
-    hits = glob.glob(os.path.join(sys.prefix, "lib", "python3*", "site-packages", "cmeel.prefix", "share",
-                                  "example-robot-data", "robots"))
-    return hits[0] if hits else None
-
-
 def standing(srdf: str) -> dict[str, float]:
     root = ET.parse(srdf).getroot()
     state = next(s for s in root.iter("group_state") if s.get("name") == "standing")
@@ -39,17 +31,14 @@ def standing(srdf: str) -> dict[str, float]:
 
 
 def short_spec(name: str, folder: str) -> str:
-    """Writes folder/<name>.toml and returns its path (skips the test when the package is missing)."""
-    base = robots_dir()
-    if base is None:
-        pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+    """Writes folder/<name>.toml and returns its path."""
     urdf, srdf, feet, radius, *offset = ROBOTS[name]
-    lines = ["[robot]", f'name = "{name}"', f'urdf = "{os.path.join(base, urdf)}"']
+    lines = ["[robot]", f'name = "{name}"', f'urdf = "{example_robot(urdf)}"']
     for foot in feet:
         lines += ["[[contacts]]", f'name = "{foot.lower()}"', 'type = "point"', f'frame = "{foot}"',
                   f"radius = {radius}"] + ([f"offset = {list(offset[0])}"] if offset else [])
     lines.append("[nominal.q_stand]")
-    lines += [f"{j} = {x!r}" for j, x in standing(os.path.join(base, srdf)).items()]
+    lines += [f"{j} = {x!r}" for j, x in standing(example_robot(srdf)).items()]
     path = os.path.join(folder, f"{name}.toml")
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")

@@ -67,20 +67,9 @@ static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1,
 static void internal_force_basis(const wbc_config *c, wbc_tick_ws *w)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
-    int u[WBC_MAX_NV], mark[WBC_MAX_NV], nu = 0, i, a, z;
+    int u[WBC_MAX_NV], nu = wbc_tick_unactuated(c, u), i, a, z;
     w->lv.nz = 0;
-    for (i = 0; i < n; ++i) {
-        mark[i] = 0;
-    }
-    for (i = 0; i < na; ++i) {
-        mark[c->act_v[i]] = 1;
-    }
-    for (i = 0; i < n; ++i) {
-        if (!mark[i]) {
-            u[nu++] = i;
-        }
-    }
-    if (nu >= k) {
+    if (nu < 0 || nu >= k) {
         return;
     }
     for (a = 0; a < nu; ++a) {

@@ -107,25 +107,11 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc, nu = n - na;
     double *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
-    int u[WBC_MAX_NV], mark[WBC_MAX_NV];
+    int u[WBC_MAX_NV];
     int i, a;
     double cmax = 0.0;
-    if (nu > k) {
+    if (nu > k || wbc_tick_unactuated(c, u) != nu) {
         return 0;
-    }
-    for (i = 0; i < n; ++i) {
-        mark[i] = 0;
-    }
-    for (i = 0; i < na; ++i) {
-        if (mark[c->act_v[i]]) {
-            return 0;
-        }
-        mark[c->act_v[i]] = 1;
-    }
-    for (i = 0, a = 0; i < n; ++i) {
-        if (!mark[i]) {
-            u[a++] = i;
-        }
     }
     /* K = L^-1 Jc */
     wbc_la_matmul(k, n, k, md->Jc, md->Jct, L); /* Jc Jc', the zeros of Jc skipped */

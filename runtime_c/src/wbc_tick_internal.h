@@ -208,6 +208,28 @@ static inline void wbc_tick_select_act(const wbc_config *c, int act0, const doub
     }
 }
 
+/* u (n - na): the v indices no actuated joint has (the base, passive joints), ascending; returns their
+ * number, -1 when act_v names a v index twice. */
+static inline int wbc_tick_unactuated(const wbc_config *c, int *u)
+{
+    int mark[WBC_MAX_NV], i, a = 0;
+    for (i = 0; i < c->nv; ++i) {
+        mark[i] = 0;
+    }
+    for (i = 0; i < c->na; ++i) {
+        if (mark[c->act_v[i]]) {
+            return -1;
+        }
+        mark[c->act_v[i]] = 1;
+    }
+    for (i = 0; i < c->nv; ++i) {
+        if (!mark[i]) {
+            u[a++] = i;
+        }
+    }
+    return a;
+}
+
 /* wbc_tick_check.c */
 int wbc_tick_kernels_finite(const wbc_config *c, const wbc_kernel_outputs *K);
 int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r);

@@ -60,6 +60,15 @@ def stance_sets(nc: int, T: int, seed: int = 0, every: bool = False) -> np.ndarr
     return out
 
 
+def write_states(path: str, seq, com, nw: int, sets) -> None:
+    """The input file of tick_bench.c: T, then per tick q, v, com_pos (3), wheel_pos (nw, zeros), the
+    stance set (nc)."""
+    blob = [float(len(seq))]
+    for (q, v), s in zip(seq, sets):
+        blob += list(q) + list(v) + list(com) + [0.0] * nw + list(s)
+    np.array(blob).tofile(path)
+
+
 def states(cm, T, seed=0, height=None):
     """T slowly varying states about the robot's nominal posture and base height (robot.toml [nominal])."""
     if height is None:
@@ -95,11 +104,10 @@ def main(argv: list[str]) -> int:
     try:
         if a.spec is None:
             return _bench(a, a.robot or "towr_isir_arm", os.path.join(REPO, "generated_c", a.robot or "towr_isir_arm"))
-        from codegen import cli as gen_cli
+        from ..wbc_library import generate
         with tempfile.TemporaryDirectory(prefix="wbcgen-bench-") as tmp:
             folder = os.path.join(tmp, "generated")
-            if gen_cli.main(["generate", "--spec", a.spec, "--out", folder]) != 0:
-                return 2
+            generate(a.spec, folder)
             return _bench(a, os.path.abspath(a.spec), folder)
     except subprocess.CalledProcessError as e:
         err = e.stderr.decode(errors="replace") if isinstance(e.stderr, bytes) else (e.stderr or "")
@@ -120,10 +128,7 @@ def _bench(a, robot: str, gen: str) -> int:
     m0 = measure(cm, *seq[0])
     nw = len(cm.wheel_v)
     with tempfile.TemporaryDirectory(prefix="wbcgen-tick-") as tmp:
-        blob = [float(len(seq))]
-        for (q, v), s in zip(seq, sets):
-            blob += list(q) + list(v) + list(m0.com) + [0.0] * nw + list(s)
-        np.array(blob).tofile(os.path.join(tmp, "states.bin"))
+        write_states(os.path.join(tmp, "states.bin"), seq, m0.com, nw, sets)
         exe = os.path.join(tmp, "tick_bench")
         subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={spec.name}", "-I", gen, "-I",
                         os.path.join(runtime_dir(), "include"), os.path.join(HERE, "tick_bench.c"),

@@ -9,18 +9,15 @@ import pytest
 from codegen.errors import WbcgenError
 from codegen.init_spec import init
 from codegen.spec import load_control, load_spec
-from legged_specs import ROBOTS, robots_dir, standing
+from conftest import example_robot
+from legged_specs import ROBOTS, standing
 
 FEET = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
 
 
 @pytest.fixture(scope="module")
 def solo():
-    base = robots_dir()
-    if base is None:
-        pytest.skip("example-robot-data is not installed")
-    urdf, srdf = (os.path.join(base, p) for p in ROBOTS["solo12"][:2])
-    return urdf, srdf
+    return tuple(example_robot(p) for p in ROBOTS["solo12"][:2])
 
 
 def test_written_spec_loads_with_the_srdf_posture(solo, tmp_path):

@@ -149,12 +149,12 @@ def test_sanitized_tick_with_changing_stance_sets(tmp_path):
     import os
     import subprocess
 
-    from codegen import cli as gen_cli
     from conftest import REPO
     from sim_harness.bench import tick as B
+    from sim_harness.wbc_library import generate
     spec = short_spec("solo12", str(tmp_path))
     gen = str(tmp_path / "gen")
-    assert gen_cli.main(["generate", "--spec", spec, "--out", gen]) == 0
+    generate(spec, gen)
     sources = [f"{gen}/solo12_wbc_step.c", *glob.glob(f"{gen}/src/solo12_wbc_kernels.c"),
                *glob.glob(f"{REPO}/runtime_c/src/*.c")]
     exe = tmp_path / "tick_asan"
@@ -166,10 +166,7 @@ def test_sanitized_tick_with_changing_stance_sets(tmp_path):
     sets = B.stance_sets(4, len(seq), every=True)
     assert sets.sum(axis=1).min() == 2 and sets.sum(axis=1).max() == 4
     m0 = R.measure(cm, *seq[0])
-    blob = [float(len(seq))]
-    for (q, v), s in zip(seq, sets):
-        blob += list(q) + list(v) + list(m0.com) + list(s)
-    np.array(blob).tofile(tmp_path / "states.bin")
+    B.write_states(str(tmp_path / "states.bin"), seq, m0.com, 0, sets)
     for ctrl in range(4):
         subprocess.run([str(exe), str(tmp_path / "states.bin"), str(tmp_path / "out.txt"), str(ctrl)], check=True,
                        env=dict(os.environ, ASAN_OPTIONS="detect_leaks=0"))

@@ -57,10 +57,7 @@ def test_sanitized_tick_runs_clean(tmp_path):
     rc = controller(robot, "phqp")
     seq = tick.states(rc.cm, 30)
     m0 = measure(rc.cm, *seq[0])
-    blob = [float(len(seq))]
-    for q, v in seq:
-        blob += list(q) + list(v) + list(m0.com) + [0.0] * 4 + [1.0] * 4   # wheel_pos, the stance set
-    np.array(blob).tofile(tmp_path / "states.bin")
+    tick.write_states(str(tmp_path / "states.bin"), seq, m0.com, 4, np.ones((len(seq), 4)))
     for ctrl in range(4):
         subprocess.run([str(exe), str(tmp_path / "states.bin"), str(tmp_path / "out.txt"), str(ctrl)], check=True,
                        env=dict(os.environ, ASAN_OPTIONS="detect_leaks=0"))
