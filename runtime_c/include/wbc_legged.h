@@ -19,7 +19,8 @@
  * derivatives in the base frame (5.27). Matrices are 3 x 3 row-major.
  *
  * All memory is the caller's; no malloc, no stdio, no global state. Every function returns a
- * wbc_legged_status; on failure every output is zero (the gait state is left untouched).
+ * wbc_legged_status; on failure every output is zero (a profile's outputs only when its dim is in
+ * range) and the gait state is left untouched.
  */
 #ifndef WBC_LEGGED_H
 #define WBC_LEGGED_H

@@ -35,11 +35,12 @@ int wbc_gait_init(const wbc_gait_params *params, wbc_gait_state *state)
     int k, st;
     if (params == NULL || state == NULL) return WBC_LEGGED_NULL_INPUT;
     st = params_check(params);
+    if (st != WBC_LEGGED_OK) return st;
     state->step = 1;
-    state->t_o = st == WBC_LEGGED_OK ? params->T_b : 0.0;
-    state->h_start = st == WBC_LEGGED_OK ? params->H : 0.0;
+    state->t_o = params->T_b;
+    state->h_start = params->H;
     for (k = 0; k < 4; ++k) state->s_control[k] = 1;
-    return st;
+    return WBC_LEGGED_OK;
 }
 
 static int mode_of(const int *s)
