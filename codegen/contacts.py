@@ -68,15 +68,21 @@ def contact_jdot_v(q_sym, v_sym, J_times_v):
     return ca.jtimes(J_times_v, q_sym, qdot)
 
 
-def contact_stack(model, q, v, contacts):
-    """Per contact, as SX: (p_c, R_c, J_c, J̇_c v) for SX symbols q (nq) and v (nv)."""
+def contact_stack(model, q, v, contacts, mech=None):
+    """Per contact, as SX: (p_c, R_c, J_c, J̇_c v) for SX symbols q (nq) and v (nv) — or, with a
+    codegen/mechanism.py Mechanism, for the minimal q̲, v̲: J_c T and J̇_c v at q_full(q̲), T v̲ (5.20)."""
     from .kernels import to_sx
-    qs = [q[i] for i in range(q.numel())]
+    if mech is None:
+        qs = [q[i] for i in range(q.numel())]
+        T = None
+    else:
+        qs = mech.q_full([q[i] for i in range(q.numel())])
+        T = ca.DM(mech.T)
     vs = ca.vertcat(*[v[i] for i in range(v.numel())])
     out = []
     for c in contacts:
         p_c, R_c, J = contact_point(model, qs, c)
-        Jsx = to_sx(J)
+        Jsx = to_sx(J) if T is None else ca.mtimes(to_sx(J), T)
         out.append((to_sx(p_c), to_sx(R_c), Jsx, contact_jdot_v(q, v, ca.mtimes(Jsx, vs))))
     return out
 

@@ -35,6 +35,7 @@ import numpy as np
 from . import centroidal as cen
 from . import dynamics as dyn
 from .contacts import contact_point
+from .mechanism import mechanism
 from .model import RobotModel
 
 GRAVITY = 9.81
@@ -44,11 +45,11 @@ GRAVITY = 9.81
 class Stand:
     """The robot at q_stand, base level with its origin at the world origin."""
     contact_points: np.ndarray   # (nc, 3)
-    contact_jacobians: list      # nc × (3, nv), J_c of each contact (codegen/contacts.py)
+    contact_jacobians: list      # nc × (3, n̲), J_c T of each contact (codegen/contacts.py, (5.20))
     base_height: float           # the lowest contact point on z = 0
     com: np.ndarray              # (3) whole-body CoM, base frame
     mass: float
-    M: np.ndarray                # (nv, nv) mass matrix
+    M: np.ndarray                # (n̲, n̲) mass matrix in the controller's coordinates (M̲ = TᵀMT, (5.10a))
 
     @property
     def com_height(self) -> float:
@@ -62,14 +63,17 @@ def stand_q(model: RobotModel, q_stand: dict) -> list[float]:
 
 
 def stand(model: RobotModel, spec) -> Stand:
+    """The Stand at q_stand, its inertias and Jacobians in the controller's minimal coordinates
+    (codegen/mechanism.py; the tree's own without [[couplings]])."""
+    T = mechanism(model, spec.couplings).T
     qs = stand_q(model, spec.q_stand)
     kin = [contact_point(model, qs, c) for c in spec.contacts]
     pts = np.array([[float(x) for x in p] for p, _, _ in kin])
     M, _ = dyn.crba(model, qs)
     com = np.array([float(x) for x in cen.com(model, qs)])
-    return Stand(contact_points=pts, contact_jacobians=[np.array(J, dtype=float) for _, _, J in kin],
+    return Stand(contact_points=pts, contact_jacobians=[np.array(J, dtype=float) @ T for _, _, J in kin],
                  base_height=-float(np.min(pts[:, 2])) if len(pts) else 0.0, com=com,
-                 mass=float(model.total_mass), M=np.array(M, dtype=float))
+                 mass=float(model.total_mass), M=T.T @ np.array(M, dtype=float) @ T)
 
 
 def default_tasks(spec):
@@ -106,8 +110,9 @@ def scaled_gains(model: RobotModel, spec, period: float = 0.002) -> dict:
     l = max(st.com_height, 1e-3)
     w_G = 2.0 * math.sqrt(GRAVITY / l)
     M, rows = st.M, st.contact_jacobians
-    Jc = np.vstack(rows) if rows else np.zeros((0, model.nv))
-    J_o = np.zeros((3, model.nv))
+    n = M.shape[0]
+    Jc = np.vstack(rows) if rows else np.zeros((0, n))
+    J_o = np.zeros((3, n))
     J_o[:, 3:6] = np.eye(3)
     L_o = task_inertia(M, Jc, J_o)
     I = np.maximum(np.diag(L_o), 1e-12)

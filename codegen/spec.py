@@ -128,9 +128,8 @@ class RobotSpec:
     @property
     def default_controller(self) -> bool:
         """No [[tasks]], but [[contacts]] and [nominal.q_stand]: the controller of codegen/default_control.py
-        (a robot with [[couplings]] needs the mechanism-aware controller of thesis ch. 5 instead)."""
-        return (not self.raw.get("tasks") and bool(self.contacts) and bool(self.q_stand)
-                and not self.couplings)
+        (with [[couplings]], in the minimal coordinates of codegen/mechanism.py)."""
+        return not self.raw.get("tasks") and bool(self.contacts) and bool(self.q_stand)
 
     @property
     def com_height(self) -> float | None:
@@ -531,14 +530,18 @@ def check_against_model(spec: RobotSpec, model) -> None:
         return
     control = load_control(spec, model)
     na = len(model.joints) - len({c.joint for c in spec.couplings})
-    if model.nv > WBC_MAX_NV:
-        raise WbcgenError(path, "tasks", f"the URDF has nv = {model.nv} > WBC_MAX_NV = {WBC_MAX_NV}: the C "
-                          "control tick cannot run it")
+    nv = model.nv - len(spec.couplings)        # the controller's minimal coordinates (codegen/mechanism.py)
+    if nv > WBC_MAX_NV:
+        raise WbcgenError(path, "tasks", f"the URDF has nv = {nv} > WBC_MAX_NV = {WBC_MAX_NV} (without the "
+                          "coupled joints): the C control tick cannot run it")
     if not 1 <= na <= WBC_MAX_NA:      # na < 1: no moving joint (a master is never coupled itself)
         raise WbcgenError(path, "tasks", f"{na} actuated joints: the C control tick needs 1..{WBC_MAX_NA}")
-    if not 3 * len(spec.contacts) < model.nv:
+    if not 3 * len(spec.contacts) < nv:
         raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts give {3 * len(spec.contacts)} "
-                          f"constraint rows, not fewer than nv = {model.nv}: the robot could not move")
+                          f"constraint rows, not fewer than nv = {nv}: the robot could not move")
+    if spec.couplings and any(c.type == "wheel" for c in spec.contacts):
+        raise WbcgenError(path, "couplings", "joint couplings with wheel contacts are not supported: the wheel "
+                          "motion generators of thesis ch. 4 run on the tree's coordinates")
     dropped = set()
     for k, t in enumerate(control.tasks):
         if t.type == "frame":

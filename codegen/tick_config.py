@@ -9,6 +9,8 @@
     wheel_joints, contacts, tasks (sorted by level, as the tick runs them), frame_tasks (kernel frame order)
     kernel_outputs  [name, number of values] of NAME_wbc_kernels, in the ABI order
     motion          the row counts of NAME_motion, or null
+    minimal_q/_v    the tree's q and v entries the controller reads (codegen/mechanism.py: all but the
+                    coupled joints'); config.nv, act_v and wheel_v are in those coordinates
 
 Infinite limits (continuous joints) are the strings "inf" / "-inf" (JSON has no infinity).
 """
@@ -20,6 +22,7 @@ import numpy as np
 
 from . import abi
 from . import dynamics as dyn
+from .mechanism import mechanism
 from .model import RobotModel
 from .names import unique_identifiers
 
@@ -51,6 +54,8 @@ def nominal_wheel_rel(model: RobotModel, spec) -> list[float]:
 
 def controller_manifest(model: RobotModel, spec, control, tick_function, motion_rows) -> dict:
     joints = list(model.joints)
+    mech = mechanism(model, spec.couplings)
+    vmin = {i: k for k, i in enumerate(mech.kept_v)}       # tree v index -> controller (minimal) index
     coupled = {c.joint for c in spec.couplings}
     actuated = [b for b in joints if b.name not in coupled]
     by_name = {b.name: b for b in joints}
@@ -59,9 +64,9 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
     frame_tasks = [t for t in control.tasks if t.type == "frame"]
     types = abi.TASK_TYPE.keys()
     config = dict(
-        nv=model.nv, na=len(actuated), nc=len(spec.contacts), nw=len(wheels), nf=len(frame_tasks),
+        nv=mech.nv, na=len(actuated), nc=len(spec.contacts), nw=len(wheels), nf=len(frame_tasks),
         ntask=len(tasks),
-        act_v=[b.idx_v for b in actuated], wheel_v=[by_name[w].idx_v for w in wheels],
+        act_v=[vmin[b.idx_v] for b in actuated], wheel_v=[vmin[by_name[w].idx_v] for w in wheels],
         task_type=[types[t.type] for t in tasks], task_level=[t.level for t in tasks],
         task_weight=[float(t.weight) for t in tasks],
         task_frame=[frame_tasks.index(t) if t.type == "frame" else -1 for t in tasks],
@@ -91,5 +96,6 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
                     contact=[c.name for c in spec.contacts].index(t.contact) if t.type == "swing" else -1)
                for t in tasks],
         frame_tasks=[t.name for t in frame_tasks],
+        minimal_q=list(mech.kept_q), minimal_v=list(mech.kept_v),
         kernel_outputs=[[f.name_out(i), int(f.numel_out(i))] for i in range(f.n_out())],
         motion=motion_rows)

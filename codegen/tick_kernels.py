@@ -2,7 +2,12 @@
 of the controllers of thesis ch. 3, in one CasADi function so they share their kinematics
 (docs/design.md §8: one combined function per use is 10–14 % faster than separate calls).
 
-Outputs (dense, column-major), n = nv, n_c contacts, n_f frame tasks:
+Inputs: the controller's coordinates (codegen/mechanism.py): q̲ (base + uncoupled joints) and v̲; the
+tree's q and v are q_full(q̲) and T v̲. Every output is the tree's quantity in those coordinates: M̲ = TᵀMT,
+h̲ = Tᵀh (5.10), every Jacobian J T (5.20), the biases J̇ v at v = T v̲ (T is constant). Without
+[[couplings]] T = 1.
+
+Outputs (dense, column-major), n = n̲ (nv less the coupled joints), n_c contacts, n_f frame tasks:
 
 | # | name | size | thesis |
 |---|------|------|--------|
@@ -40,6 +45,7 @@ from . import dynamics as dyn
 from . import spatial as sp
 from .contacts import contact_stack
 from .kernels import Kernel, to_sx
+from .mechanism import mechanism
 from .model import Inertia, RobotModel
 
 OUTPUTS = abi.KERNEL_OUTPUT_NAMES     # their order is the ABI (codegen/abi.py)
@@ -97,16 +103,22 @@ def wheel_rel_jacobian(model: RobotModel, qs, R_b, frame) -> np.ndarray:
 
 
 def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
-    q = ca.SX.sym("q", model.nq)
-    v = ca.SX.sym("v", model.nv)
-    qs = [q[i] for i in range(model.nq)]
-    vs = [v[i] for i in range(model.nv)]
-    n, zero = model.nv, np.zeros(model.nv)
+    mech = mechanism(model, spec.couplings)
+    q = ca.SX.sym("q", mech.nq)
+    v = ca.SX.sym("v", mech.nv)
+    qs = mech.q_full([q[i] for i in range(mech.nq)])
+    vs = mech.v_full([v[i] for i in range(mech.nv)])
+    n, zero = mech.nv, np.zeros(model.nv)
+    T = ca.DM(mech.T)
+
+    def reduce(J):
+        """J T: a Jacobian of the tree's v as one of v̲ (5.20)."""
+        return ca.mtimes(to_sx(J), T)
 
     M, _ = dyn.crba(model, qs)
     h = dyn.rnea(model, qs, vs, zero)
 
-    stack = contact_stack(model, q, v, spec.contacts)
+    stack = contact_stack(model, q, v, spec.contacts, mech)
     Jc_rows, Jdv, Rc = [s[2] for s in stack], [s[3] for s in stack], [s[1] for s in stack]
     pc = [s[0] for s in stack]
     rel, J_rel = [], []
@@ -116,7 +128,7 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
         frame = model.frame(c.frame)
         oMf = dyn.frame_placement_world(model, dyn.world_placements(model, qs), frame)
         rel.append(to_sx(R_b.T @ (oMf[1] - p_b)))
-        J_rel.append(to_sx(wheel_rel_jacobian(model, qs, R_b, frame)))
+        J_rel.append(reduce(wheel_rel_jacobian(model, qs, R_b, frame)))
 
     qc = quadruped_centroidal(model, control, qs)
     quad, lq, A, mass = qc.model, qc.local, qc.A, qc.mass
@@ -135,7 +147,7 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
             oMf = dyn.frame_placement_world(model, dyn.world_placements(model, qs), frame)
             fp.append(to_sx(oMf[1]))
             fR.append(to_sx(oMf[0]))
-            fJ.append(to_sx(dyn.frame_jacobian(model, qs, frame)))
+            fJ.append(reduce(dyn.frame_jacobian(model, qs, frame)))
             fJdv.append(to_sx(dyn.frame_jdot_v(model, qs, vs, frame)))
 
     def cat(parts, horizontal, rows, cols):
@@ -144,8 +156,9 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
         return ca.horzcat(*parts) if horizontal else ca.vertcat(*parts)
 
     nc, nf = len(spec.contacts), len(fp)
-    exprs = [to_sx(M), to_sx(h), cat(Jc_rows, False, 0, n), cat(Jdv, False, 0, 1), cat(Rc, True, 3, 0),
-             to_sx(J_G), to_sx(JG_dot_v), to_sx(com), to_sx(com_vel_k), to_sx(R_b), to_sx(p_b),
+    exprs = [ca.mtimes([T.T, to_sx(M), T]), ca.mtimes(T.T, to_sx(h)), cat(Jc_rows, False, 0, n),
+             cat(Jdv, False, 0, 1), cat(Rc, True, 3, 0),
+             reduce(J_G), to_sx(JG_dot_v), to_sx(com), to_sx(com_vel_k), to_sx(R_b), to_sx(p_b),
              cat(rel, True, 3, 0), cat(J_rel, False, 0, n), cat(fp, True, 3, 0), cat(fR, True, 3, 0),
              cat(fJ, False, 0, n), cat(fJdv, False, 0, 1), cat(pc, True, 3, 0)]
     exprs = [ca.densify(e) for e in ca.cse(exprs)]   # one CSE over all outputs: shared sin/cos, frames

@@ -329,6 +329,22 @@ class MujocoRobot:
                 return float(self.model.geom_size[g, 0])
         return 0.0
 
+    def contact_forces(self) -> np.ndarray:
+        """(n_contacts, 3) total force [N], world frame, that anything else exerts on each contact's geoms."""
+        m, d = self.model, self.data
+        out = np.zeros((len(self.contacts), 3))
+        f6 = np.zeros(6)
+        for k in range(d.ncon):
+            con = d.contact[k]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            i = self.geom_to_contact.get(g1, self.geom_to_contact.get(g2))
+            if i is None:
+                continue
+            mujoco.mj_contactForce(m, d, k, f6)
+            f = np.asarray(con.frame).reshape(3, 3).T @ f6[0:3]   # on geom2, the normal from geom1 to geom2
+            out[i] += f if g2 in self.geom_to_contact else -f
+        return out
+
     def contact_normal_forces(self) -> np.ndarray:
         """(n_contacts,) total normal force [N] between each contact's geoms and anything else."""
         m, d = self.model, self.data

@@ -72,10 +72,29 @@ class ControlModel:
     tau_max: np.ndarray        # (na)
     q_stand: np.ndarray        # (n-6) nominal joint positions
     wheel_rel_nominal: list = None   # wheel centres in the base frame at q_stand (3.8)
+    T: np.ndarray = None       # (nv × n) v = T v̲: the tree's velocity of the minimal one (5.9)
+    kept_q: list = None        # the tree's q entries of q̲ (base and uncoupled joints)
+    kept_v: list = None        # the tree's v entries of v̲
+    coupled: list = None       # (q index of the coupled joint, q index of its master, ratio)
 
     @property
     def n(self):
-        return self.pmodel.nv
+        """The controller's velocity dimension n̲ (nv less the coupled joints)."""
+        return self.T.shape[1]
+
+    def minimal(self, q, v):
+        """(q̲, v̲) of a tree state: its base and uncoupled-joint entries."""
+        return np.asarray(q, dtype=float)[self.kept_q], np.asarray(v, dtype=float)[self.kept_v]
+
+    def tree(self, q, v):
+        """The tree state the controller sees in (q, v): the coupled joints' entries replaced by what the
+        couplings give from their masters (the controller never reads them)."""
+        qm, vm = self.minimal(q, v)
+        qt = np.asarray(q, dtype=float).copy()
+        qt[self.kept_q] = qm
+        for j, m, r in self.coupled:
+            qt[j] = r * qt[m]
+        return qt, self.T @ vm
 
     @property
     def na(self):
@@ -96,12 +115,25 @@ def load_control_model(robot: str, profile: str | None = None) -> ControlModel:
     joints = list(pm.names)[2:]
     coupled = {c.joint for c in spec.couplings}
     actuated = [j for j in joints if j not in coupled]
-    S = np.zeros((len(actuated), pm.nv))
+    # minimal coordinates (5.9): v = T v̲, one column per base coordinate and uncoupled joint, the coupled
+    # joint's row ratio on its master's column
+    kept_v = list(range(6)) + [pm.joints[pm.getJointId(j)].idx_v for j in actuated]
+    col = {i: k for k, i in enumerate(kept_v)}
+    T = np.zeros((pm.nv, len(kept_v)))
+    for i, k in col.items():
+        T[i, k] = 1.0
+    cpl = []
+    for c in spec.couplings:
+        jv, mv = pm.joints[pm.getJointId(c.joint)].idx_v, pm.joints[pm.getJointId(c.master)].idx_v
+        T[jv, col[mv]] = c.ratio
+        cpl.append((7 + joints.index(c.joint), 7 + joints.index(c.master), float(c.ratio)))
+    kept_q = list(range(7)) + [7 + joints.index(j) for j in actuated]
+    S = np.zeros((len(actuated), len(kept_v)))
     lower, upper, vmax, tmax = [], [], [], []
     for r, name in enumerate(actuated):
         jid = pm.getJointId(name)
         jm = pm.joints[jid]
-        S[r, jm.idx_v] = 1.0
+        S[r, col[jm.idx_v]] = 1.0
         if jm.nq == 2:  # continuous
             lower.append(-INF)
             upper.append(INF)
@@ -124,9 +156,9 @@ def load_control_model(robot: str, profile: str | None = None) -> ControlModel:
     cm = ControlModel(
         name=spec.name, pmodel=pm, pquad=pquad, control=control, joints=joints, actuated=actuated, S=S,
         contacts=list(spec.contacts), contact_frames=[pm.getFrameId(c.frame) for c in spec.contacts],
-        wheel_v=[pm.joints[pm.getJointId(c.wheel_joint)].idx_v for c in spec.contacts if c.type == "wheel"],
+        wheel_v=[col[pm.joints[pm.getJointId(c.wheel_joint)].idx_v] for c in spec.contacts if c.type == "wheel"],
         nq_pin=pm.nq, q_lower=np.array(lower), q_upper=np.array(upper), v_max=np.array(vmax),
-        tau_max=np.array(tmax), q_stand=q_stand)
+        tau_max=np.array(tmax), q_stand=q_stand, T=T, kept_q=kept_q, kept_v=kept_v, coupled=cpl)
     pin.framesForwardKinematics(pm, data, pinocchio_q(cm, cm_q))
     cm.wheel_rel_nominal = [data.oMf[f].translation.copy() for f in cm.contact_frames]
     return cm
@@ -219,6 +251,18 @@ def contact_kinematics(cm: ControlModel, data, q_pin, v):
 
 
 def measure(cm: ControlModel, q: np.ndarray, v: np.ndarray) -> Measurements:
+    """The tick's quantities at the tree state (q, v), in the controller's minimal coordinates: the
+    tree's from Pinocchio at ``cm.tree(q, v)``, then M̲ = TᵀMT, h̲ = Tᵀh (5.10), J T (5.20)."""
+    q, v = cm.tree(q, v)
+    meas = _measure_tree(cm, q, v)
+    T = cm.T
+    return dataclasses.replace(
+        meas, M=T.T @ meas.M @ T, h=T.T @ meas.h, Minv=np.linalg.inv(T.T @ meas.M @ T), Jc=meas.Jc @ T,
+        J_G=meas.J_G @ T, frames={k: (p, R, J @ T, a) for k, (p, R, J, a) in meas.frames.items()},
+        wheel_rel=[(p, J @ T) for p, J in meas.wheel_rel])
+
+
+def _measure_tree(cm: ControlModel, q: np.ndarray, v: np.ndarray) -> Measurements:
     pm = cm.pmodel
     data = pm.createData()
     qp = pinocchio_q(cm, q)
@@ -697,6 +741,7 @@ class OracleController:
         """All intermediate quantities of one tick (for the tests) and the torque."""
         cm = self.cm
         meas = in_stance(cm, measure(cm, q, v), ref)
+        q, v = cm.minimal(q, v)                            # the controller's coordinates from here on
         tasks = build_tasks(cm, meas, q, v, ref)
         cd = contact_dynamics(meas)
         pri = prioritize(cm, meas, cd, tasks, v)

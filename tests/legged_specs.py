@@ -30,13 +30,16 @@ def standing(srdf: str) -> dict[str, float]:
     return {j.get("name"): float(j.get("value")) for j in state.iter("joint") if j.get("name") != "root_joint"}
 
 
-def short_spec(name: str, folder: str) -> str:
-    """Writes folder/<name>.toml and returns its path."""
+def short_spec(name: str, folder: str, couplings=()) -> str:
+    """Writes folder/<name>.toml and returns its path; ``couplings``: (joint, master, ratio) entries of
+    [[couplings]] (the coupled joint then passive)."""
     urdf, srdf, feet, radius, *offset = ROBOTS[name]
     lines = ["[robot]", f'name = "{name}"', f'urdf = "{example_robot(urdf)}"']
     for foot in feet:
         lines += ["[[contacts]]", f'name = "{foot.lower()}"', 'type = "point"', f'frame = "{foot}"',
                   f"radius = {radius}"] + ([f"offset = {list(offset[0])}"] if offset else [])
+    for joint, master, ratio in couplings:
+        lines += ["[[couplings]]", f'joint = "{joint}"', f'master = "{master}"', f"ratio = {ratio!r}"]
     lines.append("[nominal.q_stand]")
     lines += [f"{j} = {x!r}" for j, x in standing(example_robot(srdf)).items()]
     path = os.path.join(folder, f"{name}.toml")

@@ -24,7 +24,7 @@ LARGE_CFLAGS ?= -Wno-misleading-indentation
 is_large = $(filter $(LARGE),$(basename $(notdir $(1))))
 opt_of   = $(if $(call is_large,$(1)),$(OPT_LARGE),$(OPT))
 
-all: build/libquad_isir.so build/libquad_isir.a
+all: build/libquad_isir.so build/libquad_isir.a wbc
 static: build/libquad_isir.a
 
 build/obj:
@@ -43,6 +43,32 @@ build/libquad_isir.a: $(OBJS)
 	@echo "  AR  $@"
 	@rm -f $@ && $(AR) rcs $@ $^
 
+
+# The control tick: these kernels + quad_isir_wbc_step.c + the hand-written runtime (QP, linear algebra,
+# controllers) -> build/libquad_isir_wbc.{so,a}. RUNTIME is the runtime_c folder of wbcgen.
+RUNTIME ?= ../../runtime_c
+RT_SRCS := $(sort $(wildcard $(RUNTIME)/src/*.c))
+RT_OBJS := $(patsubst $(RUNTIME)/src/%.c,build/obj/rt_%.o,$(RT_SRCS))
+RT_HDRS := $(wildcard $(RUNTIME)/include/*.h $(RUNTIME)/src/*.h)
+wbc: build/libquad_isir_wbc.so build/libquad_isir_wbc.a
+
+build/obj/rt_%.o: $(RUNTIME)/src/%.c $(RT_HDRS) | build/obj
+	@echo "  CC  $<"
+	@$(CC) $(OPT) $(CFLAGS) $(EXTRA_CFLAGS) -fPIC -I$(RUNTIME)/include -c $< -o $@
+
+build/obj/quad_isir_wbc_step.o: quad_isir_wbc_step.c quad_isir_wbc.h $(RT_HDRS) | build/obj
+	@echo "  CC  $<"
+	@$(CC) $(OPT) $(CFLAGS) $(EXTRA_CFLAGS) -fPIC -I. -I$(RUNTIME)/include -c $< -o $@
+
+build/libquad_isir_wbc.so: $(OBJS) $(RT_OBJS) build/obj/quad_isir_wbc_step.o
+	@echo "  LD  $@"
+	@$(CC) -shared -o $@ $^ -lm
+
+build/libquad_isir_wbc.a: $(OBJS) $(RT_OBJS) build/obj/quad_isir_wbc_step.o
+	@echo "  AR  $@"
+	@rm -f $@ && $(AR) rcs $@ $^
+
+.PHONY: wbc
 
 clean:
 	rm -rf build

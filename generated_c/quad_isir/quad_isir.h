@@ -239,4 +239,8 @@
  * contact points, J_c, J̇_c v and the decomposition L, L_w (2.13)-(2.24) */
 #include "src/quad_isir_contacts.h"
 
+/* quad_isir_wbc_kernels(q[19], v[18]) -> M[18x18], h[18x1], Jc[12x18], Jc_dot_v[12x1], Rc[3x12], J_G[6x18], JG_dot_v[6x1], com[3x1], com_vel_k[6x1], R_b[3x3], p_b[3x1], wheel_rel[3x4], J_rel[12x18], frame_p[3x0], frame_R[3x0], frame_J[0x18], frame_Jdot_v[0x1], p_c[3x4]
+ * every state-dependent quantity of the control tick (see codegen/tick_kernels.py) */
+#include "src/quad_isir_wbc_kernels.h"
+
 #endif /* WBCGEN_QUAD_ISIR_H */
