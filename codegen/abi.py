@@ -89,7 +89,7 @@ CONSTANTS = (
     Constant("WBC_MAX_TASKS", "16", "largest number of tasks (and of QP levels)"),
     Constant("WBC_MAX_FRAMES", "8", "largest number of frame tasks"),
     Constant("WBC_MOTION_MAX_N", "(WBC_MAX_NV + 6)", "largest number of motion-generator unknowns n + 6"),
-    Constant("WBC_N_KERNEL_OUTPUTS", "18", "outputs of NAME_wbc_kernels (wbc_kernel_outputs)"),
+    Constant("WBC_N_KERNEL_OUTPUTS", "21", "outputs of NAME_wbc_kernels (wbc_kernel_outputs)"),
 )
 
 TICK_STATUS = Enum("wbc_tick_status", "Status of a control tick: 0 ok, < 0 failure (wbc_tick.h says what "
@@ -123,6 +123,8 @@ TASK_TYPE = Enum("wbc_task_type", "Task types (robot.toml [[tasks]] type).", (
            "swing"),
     Member("WBC_TASK_COM", 5, "3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows",
            "com"),
+    Member("WBC_TASK_LEG", 6, "3 rows: the CoM of a contact's leg relative to the base, base axes, J_p = [0 S_d J^p] "
+           "(5.83), with the tendon impedance (5.84) back to its q_stand position", "leg"),
 ))
 
 CONTROLLER = Enum("wbc_controller", "Controllers (--controller, robot.toml [control] controller).", (
@@ -177,12 +179,13 @@ CONFIG = Struct("wbc_config", "Constant data of the robot and the controller (NA
     Field("task_level", PI, "(ntask) non-decreasing"),
     Field("task_weight", PD, "(ntask) > 0"),
     Field("task_frame", PI, "(ntask) kernel frame index of a FRAME task (else -1, ignored)"),
-    Field("task_contact", PI, "(ntask) contact index of a SWING task (else -1, ignored)"),
+    Field("task_contact", PI, "(ntask) contact index of a SWING or LEG task (else -1, ignored)"),
     Field("q_lower", PD, "(na) position limits [rad, m], -INFINITY / +INFINITY for continuous joints"),
     Field("q_upper", PD, "(na) [rad, m]"),
     Field("v_max", PD, "(na) [rad/s, m/s]"),
     Field("tau_max", PD, "(na) [N m, N]"),
     Field("wheel_rel_nominal", PD, "(3 nc) contact frames' origins in the base frame at q_stand (3.8) [m]"),
+    Field("leg_rest", PD, "(3 nc) each contact's leg CoM in the base frame at q_stand: P~^d of (5.84) [m]"),
     Field("period", CD, "dt [s]"),
     Field("regularization", CD, "epsilon of (3.14)/(3.22)"),
     Field("damping", CD, "delta: Lambda = (X + delta max diag X 1)^-1"),
@@ -217,6 +220,10 @@ CONFIG = Struct("wbc_config", "Constant data of the robot and the controller (NA
     Field("orientation_kd", CD, "ORIENTATION task damping", "3", True),
     Field("swing_kp", CD, "SWING tasks: contact-point position stiffness, world axes", "3", True),
     Field("swing_kd", CD, "SWING tasks damping", "3", True),
+    Field("leg_com_kp", CD, "LEG tasks (5.83): leg-CoM stiffness, base axes [N/m per unit task inertia]", "3", True),
+    Field("leg_com_kd", CD, "LEG tasks damping (5.83)", "3", True),
+    Field("tendon_kp", CD, "LEG tasks (5.84): pull of the leg CoM back to leg_rest, base x and y", "2", True),
+    Field("tendon_kd", CD, "LEG tasks (5.84): damping of its base x, y rate", "2", True),
 ))
 
 KERNEL_OUTPUTS = (
@@ -238,12 +245,41 @@ KERNEL_OUTPUTS = (
     KernelOutput("frame_J", "6nf x n", "frame task Jacobians, LOCAL_WORLD_ALIGNED"),
     KernelOutput("frame_Jdot_v", "6nf x 1", "their Jdot v"),
     KernelOutput("p_c", "3 x nc", "contact points in the world: wheel (2.15), point: the sphere's lowest point"),
+    KernelOutput("leg_p", "3 x nl", "LEG tasks: their contacts' leg CoMs relative to the base origin, base axes "
+                 "(5.12) (nl = nc with a LEG task, else 0)"),
+    KernelOutput("leg_J", "3nl x n", "their Jacobians J_p = [0 S_d J^p] (base columns zero) (5.83)"),
+    KernelOutput("leg_Jdot_v", "3nl x 1", "their Jdot_p v (5.28b)"),
 )
 KERNEL_OUTPUT_NAMES = tuple(k.name for k in KERNEL_OUTPUTS)
 
 KERNELS = Struct("wbc_kernel_outputs", "The outputs of NAME_wbc_kernels(q, v), dense COLUMN-MAJOR, borrowed "
                  "(docs/abi.md has their order and thesis equations).",
                  tuple(Field(k.name, PD, f"({k.size}) {k.doc}") for k in KERNEL_OUTPUTS))
+
+# NAME_leg_com(q, v) (codegen/leg_com.py): the leg-CoM model of thesis 5.2.2-5.2.4 the legged motion generator
+# reads (runtime_c/src/wbc_trot.c); L legs (one per contact here), nc contacts, n = nv
+LEG_COM_OUTPUTS = (
+    KernelOutput("m_leg", "L x 1", "leg masses m_i (5.15)"),
+    KernelOutput("p_leg", "3 x L", "leg CoMs p~_i relative to the base origin, base axes (5.12)"),
+    KernelOutput("J_leg", "6L x n", "J_i, rows [v_i; omega_i] (CoM velocity, average angular velocity), base axes (5.22)"),
+    KernelOutput("Jdot_v_leg", "6L x 1", "Jdot_i v (5.26)"),
+    KernelOutput("Jdot_v_rel", "6L x 1", "Jdot_i^a qdot_a: Jdot_i v with the base at rest (5.28b)"),
+    KernelOutput("I_leg", "3 x 3L", "Ibar_i about the leg CoM, base axes (5.23)"),
+    KernelOutput("Idot_w_leg", "3L x 1", "Ibar_i-dot omega_i, base axes (5.42a)"),
+    KernelOutput("hip", "3 x L", "the legs' first joints in the base frame (5.11a)"),
+    KernelOutput("foot", "3 x nc", "the contact sphere centres in the base frame (5.11)"),
+    KernelOutput("J_foot", "3nc x n", "R_b' J_c: the contact points' velocities, base axes (5.30a)"),
+    KernelOutput("Jdot_v_foot", "3nc x 1", "R_b' Jdot_c v (5.30b)"),
+    KernelOutput("R_b", "3 x 3", "base rotation"),
+    KernelOutput("p_G_base", "3 x 1", "p~_G, the CoM relative to the base origin, base axes (5.31b)"),
+    KernelOutput("I_G", "3 x 3", "Ibar_G about the CoM, world axes (5.33a)"),
+    KernelOutput("h_G", "6 x 1", "[l_G; k_G] about the CoM, world axes (5.35), (5.39)"),
+    KernelOutput("lambda_leg", "3 x 3L", "lambda_i of the leg design (5.17), (5.18); empty without [leg_design] lambda"),
+)
+LEG_COM_OUTPUT_NAMES = tuple(k.name for k in LEG_COM_OUTPUTS)
+
+LEG_KERNELS = Struct("wbc_leg_com_outputs", "The outputs of NAME_leg_com(q, v), dense COLUMN-MAJOR, borrowed.",
+                     tuple(Field(k.name, PD, f"({k.size}) {k.doc}") for k in LEG_COM_OUTPUTS))
 
 REFERENCE = Struct("wbc_reference", "The desired signals of one tick. Row-major 3x3 rotations.", (
     Field("com_pos", CD, "CoM position [m]", "3"),
@@ -269,11 +305,15 @@ REFERENCE = Struct("wbc_reference", "The desired signals of one tick. Row-major 
     Field("height", CD, "p~_G[z]^d [m]"),
     Field("height_vel", CD, "its rate [m/s]"),
     Field("contact_active", PI, "(nc) 1 in stance, 0 not; NULL: every contact in stance"),
-    Field("task_active", PI, "(ntask, config order) 1 on, 0 off; NULL: every task on except the SWING tasks of "
-          "contacts in stance"),
+    Field("task_active", PI, "(ntask, config order) 1 on, 0 off; NULL: every task on except the SWING and LEG "
+          "tasks of contacts in stance"),
     Field("swing_pos", PD, "(3 nc) desired contact points of the SWING tasks, world [m]; NULL: the current ones"),
     Field("swing_vel", PD, "(3 nc) [m/s] or NULL (zero)"),
     Field("swing_acc", PD, "(3 nc) [m/s^2] or NULL (zero)"),
+    Field("leg_pos", PD, "(3 nc) desired leg CoMs of the LEG tasks, relative to the base, base axes [m]; NULL: the "
+          "current ones"),
+    Field("leg_vel", PD, "(3 nc) their rates in the base frame [m/s] or NULL (zero)"),
+    Field("leg_acc", PD, "(3 nc) [m/s^2] or NULL (zero)"),
 ))
 
 SETTINGS = Struct("wbc_tick_settings", "Per-call choices of the tick.", (
@@ -342,7 +382,7 @@ MOTION_OUTPUT = Struct("wbc_motion_output", "The desired whole-body motion.", (
     Field("residual_acc", CD, "the same at the acceleration level"),
 ))
 
-STRUCTS = (CONFIG, KERNELS, REFERENCE, SETTINGS, INFO, VIEWS, MOTION_REFERENCE, MOTION_OUTPUT)
+STRUCTS = (CONFIG, KERNELS, LEG_KERNELS, REFERENCE, SETTINGS, INFO, VIEWS, MOTION_REFERENCE, MOTION_OUTPUT)
 
 
 def constant_values() -> dict[str, int]:

@@ -128,6 +128,10 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
             from .motion import build_motion_kernel, row_counts
             kernels.append(build_motion_kernel(model, name, spec, control))
             motion_rows = row_counts(model, spec)
+        if any(t.type == "leg" for t in control.tasks):      # the legged generator of thesis 5.3
+            from .leg_com import build_leg_com_kernel
+            from .mechanism import mechanism
+            kernels.append(build_leg_com_kernel(model, mechanism(model, spec.couplings), name, spec))
 
     fn_names = [k.function.name() for k in kernels]
     twice = sorted({f for f in fn_names if fn_names.count(f) > 1})

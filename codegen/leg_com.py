@@ -78,6 +78,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from . import abi
 from . import dynamics as dyn
 from . import spatial as sp
 from .contacts import contact_jdot_v, contact_point
@@ -85,9 +86,7 @@ from .errors import WbcgenError
 from .kernels import Kernel, to_sx
 from .model import RobotModel
 
-OUTPUTS = ("m_leg", "p_leg", "J_leg", "Jdot_v_leg", "Jdot_v_rel", "I_leg", "Idot_w_leg", "hip", "foot",
-           "J_foot", "Jdot_v_foot", "R_b", "p_G_base", "I_G", "h_G")
-DESIGN_OUTPUT = "lambda_leg"
+OUTPUTS = abi.LEG_COM_OUTPUT_NAMES      # their order is the ABI (codegen/abi.py, wbc_leg_com_outputs)
 
 
 @dataclass(frozen=True)
@@ -350,10 +349,10 @@ def build_leg_com_kernel(model: RobotModel, mech, name: str, spec) -> Kernel:
              ca.vertcat(*[ca.mtimes(Rt, J) for J in J_c]),
              ca.vertcat(*[ca.mtimes(Rt, a) for a in Jdv_c]),
              to_sx(R_b), to_sx(pG), to_sx(I_G), to_sx(h_G)]
-    names = list(OUTPUTS)
     if lay.design_lambda is not None:
         exprs.append(ca.horzcat(*[to_sx(design_lambda(model, leg, lay.design_lambda, local)) for leg in lay.legs]))
-        names.append(DESIGN_OUTPUT)
+    else:
+        exprs.append(ca.SX(3, 0))
     exprs = [ca.densify(e) for e in ca.cse(exprs)]
-    f = ca.Function(f"{name}_leg_com", [q, v], exprs, ["q", "v"], names)
+    f = ca.Function(f"{name}_leg_com", [q, v], exprs, ["q", "v"], list(OUTPUTS))
     return Kernel(f, "leg CoMs, their Jacobians and the base + legs centroidal decomposition (5.11)-(5.43)")

@@ -77,6 +77,10 @@ def context(manifest: dict) -> dict:
                          doc=f"gain profile '{p['name']}' of robot.toml [gain_profiles.{p['name']}]",
                          fields=config_initializer(cfg, p["gains"])) for p in ctrl["profiles"]],
                    out_sizes=[str(n) for _, n in ctrl["kernel_outputs"]])
+        leg_sig = manifest["signatures"].get(f"{name}_leg_com")
+        if leg_sig is not None:
+            ctx.update(leg_out_sizes=[str(r * c) for _, r, c in leg_sig["outputs"]],
+                       leg_out_names=[n for n, _, _ in leg_sig["outputs"]])
     return ctx
 
 

@@ -11,8 +11,9 @@ generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``W
     [manipulator]    joints, ee_frame, mount_link                    (documentation; names are checked)
     [leg_design]     lambda, K, foot_sphere_radius                   (documentation)
     [control]        period, regularization, damping, controller, internal_forces
-    [[tasks]]        name, type = "centroidal" | "com" | "wheels" | "frame" | "orientation" | "swing", level,
-                     weight; frame (frame); exclude (centroidal, com); contact (swing: a [[contacts]] name)
+    [[tasks]]        name, type = "centroidal" | "com" | "wheels" | "frame" | "orientation" | "swing" | "leg",
+                     level, weight; frame (frame); exclude (centroidal, com); contact (swing, leg: a [[contacts]]
+                     name)
     [gains], [gain_profiles.NAME]   the keys of GAIN_SIZES
 
 ``load_spec`` checks everything that needs no URDF (the control sections too, when [[tasks]] is there);
@@ -57,7 +58,9 @@ TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
              "frame": ("name", "type", "level", "weight", "frame"),
              "orientation": ("name", "type", "level", "weight"),
              "swing": ("name", "type", "level", "weight", "contact"),
+             "leg": ("name", "type", "level", "weight", "contact"),
              "com": ("name", "type", "level", "weight", "exclude")}
+CONTACT_TASKS = ("swing", "leg")   # task types that act on one contact's leg (off while it is in stance)
 GAIN_SIZES = abi.gain_sizes()     # the gains of wbc_config (codegen/abi.py), in config order
 REQUIRED_GAINS = ("com_kp", "com_kd", "wheel_kp", "wheel_kd")   # the others default to zero
 # gains named for what they act on: the frame tasks (3.6) and the wheel centres relative to the base (3.8)
@@ -590,12 +593,12 @@ def _check_wheel(spec, model, k, c, fr, wheel) -> None:
 @dataclass(frozen=True)
 class TaskSpec:
     name: str
-    type: str            # "centroidal" | "wheels" | "frame" | "orientation" | "swing" | "com"
+    type: str            # "centroidal" | "wheels" | "frame" | "orientation" | "swing" | "com" | "leg"
     level: int           # 1 = highest priority
     weight: float = 1.0
     frame: str = ""      # "frame" tasks
     exclude: tuple[str, ...] = ()   # "centroidal": joints whose subtrees are not counted (3.3)
-    contact: str = ""    # "swing": the name of the contact whose point it moves
+    contact: str = ""    # "swing", "leg": the name of the contact whose point (leg CoM) it moves
 
 
 @dataclass(frozen=True)
@@ -650,7 +653,7 @@ def _task(path, t, k, names: dict) -> TaskSpec:
         raise WbcgenError(path, f"{where}.weight", f"must be between {WEIGHT_RANGE[0]:g} and "
                           f"{WEIGHT_RANGE[1]:g} (weights are relative inside a level)")
     frame = _name(path, t, f"{where}.frame") if ttype == "frame" else ""
-    contact = _name(path, t, f"{where}.contact") if ttype == "swing" else ""
+    contact = _name(path, t, f"{where}.contact") if ttype in CONTACT_TASKS else ""
     exclude = _names(path, t, f"{where}.exclude")
     return TaskSpec(name, ttype, level, weight, frame, exclude, contact)
 
@@ -698,18 +701,18 @@ def load_control(spec: RobotSpec, model=None) -> ControlSpec:
         raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts: the C runtime takes at most "
                           f"{WBC_MAX_CONTACTS} (WBC_MAX_CONTACTS)")
     contact_names = [c.name for c in spec.contacts]
-    swung: dict[str, int] = {}
+    swung: dict[tuple[str, str], int] = {}
     for k, t in enumerate(tasks):
         if t.type == "wheels" and not any(c.type == "wheel" for c in spec.contacts):
             raise WbcgenError(path, f"tasks[{k}].type", "a 'wheels' task needs a wheel contact")
-        if t.type == "swing":
+        if t.type in CONTACT_TASKS:
             if t.contact not in contact_names:
                 raise WbcgenError(path, f"tasks[{k}].contact", f"no contact {_q(t.contact)} in [[contacts]] "
                                   f"(known: {', '.join(contact_names)})")
-            if t.contact in swung:
-                raise WbcgenError(path, f"tasks[{k}].contact", f"{_q(t.contact)} already has a swing task "
-                                  f"(tasks[{swung[t.contact]}])")
-            swung[t.contact] = k
+            if (t.type, t.contact) in swung:
+                raise WbcgenError(path, f"tasks[{k}].contact", f"{_q(t.contact)} already has a {t.type} task "
+                                  f"(tasks[{swung[(t.type, t.contact)]}])")
+            swung[(t.type, t.contact)] = k
 
     def gain(table, key, default, where):
         """One gain of a [gains]-like table: known, of its size, finite, in [0, MAX_GAIN]."""

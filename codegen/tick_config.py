@@ -11,6 +11,7 @@
     motion          the row counts of NAME_motion, or null
     minimal_q/_v    the tree's q and v entries the controller reads (codegen/mechanism.py: all but the
                     coupled joints'); config.nv, act_v and wheel_v are in those coordinates
+    trot            the legged generator's robot constants (trot_constants), or null
 
 Infinite limits (continuous joints) are the strings "inf" / "-inf" (JSON has no infinity).
 """
@@ -22,9 +23,12 @@ import numpy as np
 
 from . import abi
 from . import dynamics as dyn
+from .leg_com import layout, leg_inertia
 from .mechanism import mechanism
 from .model import RobotModel
+from .errors import WbcgenError
 from .names import unique_identifiers
+from .spec import CONTACT_TASKS
 
 
 def json_number(x: float):
@@ -52,6 +56,42 @@ def nominal_wheel_rel(model: RobotModel, spec) -> list[float]:
     return rel
 
 
+def nominal_leg_rest(model: RobotModel, spec, control, mech) -> list[float]:
+    """(3 nc) P̃^d of (5.84): each contact's leg CoM in the base frame at q_stand (codegen/leg_com.py); zeros
+    when no task is of type ``leg``."""
+    if not any(t.type == "leg" for t in control.tasks):
+        return [0.0] * (3 * len(spec.contacts))
+    lay = layout(model, spec, mech)
+    q = [0.0] * 6 + [1.0] + [float(spec.q_stand.get(b.name, 0.0)) for b in model.joints]
+    local = dyn.placements(model, q)
+    Ic = dyn.composite_inertias(model, local)
+    leg_of = {k: leg for leg in lay.legs for k in leg.contacts}
+    return [float(x) for k in range(len(spec.contacts)) for x in leg_inertia(model, local, Ic, leg_of[k])[1]]
+
+
+def trot_constants(model: RobotModel, spec, control, mech):
+    """The robot's constants of the legged generator (runtime_c/include/wbc_trot.h, thesis 5.3) when a task
+    is of type ``leg``, else None: each leg's three minimal joints, the masses, the base's inertia, the hips
+    B_sw (5.71) at q_stand; the leg-CoM kernel's output sizes."""
+    if not any(t.type == "leg" for t in control.tasks):
+        return None
+    lay = layout(model, spec, mech)
+    if len(spec.contacts) != 4 or len(lay.legs) != 4 or any(len(g.columns) != 3 for g in lay.legs):
+        raise WbcgenError(spec.path, "tasks", "the legged generator of thesis 5.3 needs four legs of three "
+                          "minimal joints, one point contact each")
+    q = [0.0] * 6 + [1.0] + [float(spec.q_stand.get(b.name, 0.0)) for b in model.joints]
+    local = dyn.placements(model, q)
+    masses = [g.mass for g in lay.legs]
+    if max(masses) - min(masses) > 1e-9 * max(masses):
+        raise WbcgenError(spec.path, "tasks", f"the legged generator of thesis 5.3 needs four legs of one mass "
+                          f"(5.15): {', '.join(f'{m:g}' for m in masses)} kg")
+    return dict(leg_v=[list(g.columns) for g in lay.legs], m_leg=float(masses[0]), m_G=float(lay.total_mass),
+                base_mass=float(lay.base_mass), base_com=[float(x) for x in lay.base_com],
+                base_inertia=[float(x) for x in lay.base_inertia.ravel()],
+                hips=[[float(x) for x in local[g.root][1]] for g in lay.legs],
+                step_period=float(spec.raw.get("nominal", {}).get("step_period", 0.25)))
+
+
 def controller_manifest(model: RobotModel, spec, control, tick_function, motion_rows) -> dict:
     joints = list(model.joints)
     mech = mechanism(model, spec.couplings)
@@ -70,12 +110,13 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
         task_type=[types[t.type] for t in tasks], task_level=[t.level for t in tasks],
         task_weight=[float(t.weight) for t in tasks],
         task_frame=[frame_tasks.index(t) if t.type == "frame" else -1 for t in tasks],
-        task_contact=[[c.name for c in spec.contacts].index(t.contact) if t.type == "swing" else -1
+        task_contact=[[c.name for c in spec.contacts].index(t.contact) if t.type in CONTACT_TASKS else -1
                       for t in tasks],
         q_lower=[json_number(b.lower if b.jtype != "continuous" else -math.inf) for b in actuated],
         q_upper=[json_number(b.upper if b.jtype != "continuous" else math.inf) for b in actuated],
         v_max=[float(b.velocity) for b in actuated], tau_max=[float(b.effort) for b in actuated],
         wheel_rel_nominal=nominal_wheel_rel(model, spec),
+        leg_rest=nominal_leg_rest(model, spec, control, mech),
         period=float(control.period), regularization=float(control.regularization),
         damping=float(control.damping), friction=float(control.friction),
         internal_forces=int(control.internal_forces),
@@ -93,9 +134,10 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
         wheel_joints=wheels, contacts=[c.name for c in spec.contacts],
         tasks=[dict(name=t.name, type=t.type, level=t.level, weight=float(t.weight),
                     frame=t.frame if t.type == "frame" else None,
-                    contact=[c.name for c in spec.contacts].index(t.contact) if t.type == "swing" else -1)
+                    contact=[c.name for c in spec.contacts].index(t.contact) if t.type in CONTACT_TASKS else -1)
                for t in tasks],
         frame_tasks=[t.name for t in frame_tasks],
         minimal_q=list(mech.kept_q), minimal_v=list(mech.kept_v),
+        trot=trot_constants(model, spec, control, mech),
         kernel_outputs=[[f.name_out(i), int(f.numel_out(i))] for i in range(f.n_out())],
         motion=motion_rows)

@@ -29,6 +29,11 @@ Outputs (dense, column-major), n = n̲ (nv less the coupled joints), n_c contact
 | 15 | frame_J | 6n_f×n, LOCAL_WORLD_ALIGNED | |
 | 16 | frame_Jdot_v | 6n_f | |
 | 17 | p_c | 3×n_c, contact points in the world (swing tasks) | (2.15), codegen/contacts.py |
+| 18 | leg_p | 3×n_l, each contact's leg CoM p̃_i relative to the base origin, base axes (LEG tasks) | (5.12), codegen/leg_com.py |
+| 19 | leg_J | 3n_l×n, J_p = [0 S_d J^p]: p̃̇_i (base columns zero, p̃_i depends on the joints only) | (5.83) |
+| 20 | leg_Jdot_v | 3n_l, J̇_p v | (5.28b) |
+
+n_l = n_c when a task is of type ``leg``, else 0 (the outputs are empty and cost nothing).
 
 The Python reference (sim_harness/oracle.py) computes the same quantities with Pinocchio.
 """
@@ -43,7 +48,8 @@ from . import abi
 from . import centroidal as cen
 from . import dynamics as dyn
 from . import spatial as sp
-from .contacts import contact_stack
+from .contacts import configuration_rate, contact_stack
+from .leg_com import layout, leg_inertia
 from .kernels import Kernel, to_sx
 from .mechanism import mechanism
 from .model import Inertia, RobotModel
@@ -102,6 +108,28 @@ def wheel_rel_jacobian(model: RobotModel, qs, R_b, frame) -> np.ndarray:
     return R_b.T @ Jw
 
 
+def leg_rows(model: RobotModel, spec, control, mech, q, v, local):
+    """Per contact, (p̃_i, J_p, J̇_p v) of its leg's CoM (5.12), (5.83) when a task is of type ``leg``
+    (else three empty lists): p̃_i = the leg's CoM relative to the base origin in base axes
+    (codegen/leg_com.py), a function of the joints only, so J_p is its joint derivative with the base
+    columns zero and J̇_p v its second directional derivative along q̇(q̲, v̲)."""
+    if not any(t.type == "leg" for t in control.tasks):
+        return [], [], []
+    lay = layout(model, spec, mech)
+    Ic = dyn.composite_inertias(model, local)
+    leg_of = {k: leg for leg in lay.legs for k in leg.contacts}
+    qdot = ca.vertcat(*configuration_rate([q[i] for i in range(q.numel())], [v[i] for i in range(v.numel())]))
+    ps, Js, Jdvs = [], [], []
+    for k in range(len(spec.contacts)):
+        _, c, _ = leg_inertia(model, local, Ic, leg_of[k])
+        p = to_sx(c)
+        J = ca.horzcat(ca.SX(3, 6), ca.jacobian(p, q[7:]))
+        ps.append(p)
+        Js.append(J)
+        Jdvs.append(ca.jtimes(ca.mtimes(J, v), q, qdot))
+    return ps, Js, Jdvs
+
+
 def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
     mech = mechanism(model, spec.couplings)
     q = ca.SX.sym("q", mech.nq)
@@ -150,6 +178,8 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
             fJ.append(reduce(dyn.frame_jacobian(model, qs, frame)))
             fJdv.append(to_sx(dyn.frame_jdot_v(model, qs, vs, frame)))
 
+    lp, lJ, lJdv = leg_rows(model, spec, control, mech, q, v, local)
+
     def cat(parts, horizontal, rows, cols):
         if not parts:
             return ca.SX(rows, cols)
@@ -160,7 +190,8 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
              cat(Jdv, False, 0, 1), cat(Rc, True, 3, 0),
              reduce(J_G), to_sx(JG_dot_v), to_sx(com), to_sx(com_vel_k), to_sx(R_b), to_sx(p_b),
              cat(rel, True, 3, 0), cat(J_rel, False, 0, n), cat(fp, True, 3, 0), cat(fR, True, 3, 0),
-             cat(fJ, False, 0, n), cat(fJdv, False, 0, 1), cat(pc, True, 3, 0)]
+             cat(fJ, False, 0, n), cat(fJdv, False, 0, 1), cat(pc, True, 3, 0),
+             cat(lp, True, 3, 0), cat(lJ, False, 0, n), cat(lJdv, False, 0, 1)]
     exprs = [ca.densify(e) for e in ca.cse(exprs)]   # one CSE over all outputs: shared sin/cos, frames
     f = ca.Function(f"{name}_wbc_kernels", [q, v], exprs, ["q", "v"], list(OUTPUTS))
     assert nc * 3 == exprs[2].size1() and nf * 6 == exprs[15].size1()

@@ -15,6 +15,7 @@ import numpy as np
 
 from codegen import abi
 from codegen.build import runtime_dir
+from codegen.spec import CONTACT_TASKS
 from sim_harness import oracle as R
 from sim_harness.wbc_library import (CONTROLLERS, PD, PI, PROJECTORS, Config, D, Info, Reference,  # noqa: F401
                                       Settings, reference_struct)
@@ -91,10 +92,11 @@ def make_config(cm):
     cfg.task_weight = d([t.weight for t in tasks])
     cfg.task_frame = i([ft.index(t.name) if t.type == "frame" else -1 for t in tasks])
     names = [c.name for c in cm.contacts]
-    cfg.task_contact = i([names.index(t.contact) if t.type == "swing" else -1 for t in tasks])
+    cfg.task_contact = i([names.index(t.contact) if t.type in CONTACT_TASKS else -1 for t in tasks])
     cfg.q_lower, cfg.q_upper = d(cm.q_lower), d(cm.q_upper)
     cfg.v_max, cfg.tau_max = d(cm.v_max), d(cm.tau_max)
     cfg.wheel_rel_nominal = d(np.concatenate(cm.wheel_rel_nominal))
+    cfg.leg_rest = d(np.asarray(cm.leg_rest, dtype=float).ravel())
     cfg.period, cfg.regularization, cfg.damping, cfg.friction = c.period, c.regularization, c.damping, c.friction
     cfg.internal_forces = int(c.internal_forces)
     for name in ("base_pos_min", "base_pos_max", "base_rpy_min", "base_rpy_max"):
@@ -121,7 +123,10 @@ def kernel_outputs_from_measurements(cm, meas):
         frame_R=np.hstack([f[1] for f in fr]) if fr else np.zeros(1),
         frame_J=np.vstack([f[2] for f in fr]) if fr else np.zeros(1),
         frame_Jdot_v=np.concatenate([f[3] for f in fr]) if fr else np.zeros(1),
-        p_c=np.asarray(meas.pc).T)
+        p_c=np.asarray(meas.pc).T,
+        leg_p=np.column_stack([p for p, _, _ in meas.legs]) if meas.legs else np.zeros(1),
+        leg_J=np.vstack([J for _, J, _ in meas.legs]) if meas.legs else np.zeros(1),
+        leg_Jdot_v=np.concatenate([a for _, _, a in meas.legs]) if meas.legs else np.zeros(1))
     return {k: np.asarray(v, dtype=float).flatten(order="F") for k, v in outs.items()}
 
 
@@ -142,12 +147,13 @@ class CTick:
     def _reference(self, ref, keep):
         names = [c.name for c in self.cm.contacts]
         return reference_struct(ref, [t.name for t in frame_tasks(self.cm)], keep,
-                                [(t.name, names.index(t.contact) if t.type == "swing" else -1)
+                                [(t.name, names.index(t.contact) if t.type in CONTACT_TASKS else -1)
                                  for t in sorted_tasks(self.cm)])
 
     def compute_from_measurements(self, meas, q, v, ref):
         """dict(tau, status, info, views) for one tick fed with the reference's measurements."""
         keep = []
+        q, v = self.cm.minimal(q, v)                       # the runtime's coordinates (codegen/mechanism.py)
         kern = kernel_outputs_from_measurements(self.cm, meas)
         K = Kernels()
         for name in KERNEL_NAMES:

@@ -196,6 +196,7 @@ class LeggedInput:
     dp_Gb: np.ndarray
     ddp_Gb: np.ndarray
     legs: list                   # 4 × Leg, repository order
+    m_b_c_b: np.ndarray = None   # m_b c_b, base frame (None: the base CoM at the base origin, as (5.31b))
 
 
 def omega_matrix(inp, i):
@@ -209,9 +210,11 @@ def composite(inp, stance):
     r = inp.m_G / inp.m
     R = inp.R_bG
     s = sum(np.cross(inp.omega_b, np.cross(inp.omega_b, l.p) + 2.0 * l.pd) for l in inp.legs)   # (5.56)
-    Pi1 = r * R @ inp.p_Gb                                                                       # (5.62)
+    mc = np.zeros(3) if inp.m_b_c_b is None else np.asarray(inp.m_b_c_b, dtype=float)
+    Pi1 = r * R @ inp.p_Gb - mc / inp.m                                                          # (5.62), c_b off the origin
     Pi2 = r * R @ inp.dp_Gb - r * np.cross(inp.omega_b, inp.p_G)                                 # (5.63a)
-    Pi3 = r * R @ inp.ddp_Gb - s - r * np.cross(inp.domega_b, inp.p_G)                           # (5.65a)
+    Pi3 = (r * R @ inp.ddp_Gb - s - r * np.cross(inp.domega_b, inp.p_G)                          # (5.65a)
+           - np.cross(inp.omega_b, np.cross(inp.omega_b, mc)) / inp.m)                            # c_b's share
     w = R @ np.cross(inp.omega_G, inp.Ibar_G @ inp.omega_G) - inp.e - sum(
         l.Ibar @ (np.cross(inp.omega_b, l.L @ l.pd) - l.Q) for l in inp.legs)                    # (5.61)
     K = R @ inp.Ibar_G @ R.T

@@ -43,7 +43,7 @@ import numpy as np
 import pinocchio as pin
 
 from codegen import abi
-from codegen.spec import ControlSpec, load_control, load_spec
+from codegen.spec import CONTACT_TASKS, ControlSpec, load_control, load_spec
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 INF = np.inf
@@ -76,6 +76,8 @@ class ControlModel:
     kept_q: list = None        # the tree's q entries of q̲ (base and uncoupled joints)
     kept_v: list = None        # the tree's v entries of v̲
     coupled: list = None       # (q index of the coupled joint, q index of its master, ratio)
+    leg_joints: list = None    # per contact, the Pinocchio joint id of its leg's root (LEG tasks, else None)
+    leg_rest: np.ndarray = None   # (nc × 3) each contact's leg CoM in the base frame at q_stand (5.84)
 
     @property
     def n(self):
@@ -161,7 +163,47 @@ def load_control_model(robot: str, profile: str | None = None) -> ControlModel:
         tau_max=np.array(tmax), q_stand=q_stand, T=T, kept_q=kept_q, kept_v=kept_v, coupled=cpl)
     pin.framesForwardKinematics(pm, data, pinocchio_q(cm, cm_q))
     cm.wheel_rel_nominal = [data.oMf[f].translation.copy() for f in cm.contact_frames]
+    cm.leg_rest = np.zeros((len(cm.contacts), 3))
+    if any(t.type == "leg" for t in control.tasks):
+        cm.leg_joints = [_leg_root(pm, pm.frames[f].parentJoint) for f in cm.contact_frames]
+        cm.leg_rest = np.array([p for p, _, _ in leg_measurements(cm, cm_q, np.zeros(pm.nv))])
     return cm
+
+
+def _leg_root(pm, jid):
+    """The child joint of the free flyer above joint jid: the root of its leg."""
+    while pm.parents[jid] != 1:
+        jid = pm.parents[jid]
+    return jid
+
+
+def leg_measurements(cm: ControlModel, q, v) -> list:
+    """Per contact (LEG tasks, (5.12), (5.83)), at the tree state (q, v): its leg CoM p̃ relative to the base
+    origin in base axes, J_p (3 × nv, base columns zero: p̃ depends on the joints only) and J̇_p v — from
+    Pinocchio's subtree CoM and its Jacobian (world), and the mass-weighted classical accelerations of the
+    leg's body CoMs at a = 0 with the base at rest (then p̃̈ = R_bᵀ c̈)."""
+    pm = cm.pmodel
+    data = pm.createData()
+    qp = pinocchio_q(cm, q)
+    pin.centerOfMass(pm, data, qp, True)
+    R_b, p_b = data.oMi[1].rotation.copy(), data.oMi[1].translation.copy()
+    d2 = pm.createData()
+    pin.forwardKinematics(pm, d2, qp, np.r_[np.zeros(6), v[6:]], np.zeros(pm.nv))
+    out = []
+    for jid in cm.leg_joints:
+        c = data.oMi[jid].act(data.com[jid])       # centerOfMass leaves a subtree's CoM in its joint frame
+        J = R_b.T @ pin.jacobianSubtreeCenterOfMass(pm, data, jid)
+        J[:, 0:6] = 0.0
+        acc, mass = np.zeros(3), 0.0
+        for k in range(jid, pm.njoints):
+            if not _is_in_subtree(pm, k, jid):
+                continue
+            m, r = pm.inertias[k].mass, pm.inertias[k].lever
+            w, vl, a = d2.v[k].angular, d2.v[k].linear, d2.a[k]
+            acc += m * (d2.oMi[k].rotation @ (a.linear + np.cross(a.angular, r) + np.cross(w, vl + np.cross(w, r))))
+            mass += m
+        out.append((R_b.T @ (c - p_b), J, R_b.T @ acc / mass))
+    return out
 
 
 def _is_in_subtree(pm, jid, root):
@@ -201,6 +243,7 @@ class Measurements:
     k_G: np.ndarray        # centroidal angular momentum
     frames: dict           # task frame name -> (p, R, J, Jdot_v)
     wheel_rel: list        # per contact: (p_rel (3, base frame), J_rel (3 × n))
+    legs: list = None      # per contact (LEG tasks, else empty): (p̃ (3), J_p (3 × n), J̇_p v (3)), base axes
     stance: list = None    # the contact indices of Jc, Rc, wheel_rel
     all: "Measurements" = None   # the measurements of every contact (swing tasks read them)
 
@@ -259,7 +302,8 @@ def measure(cm: ControlModel, q: np.ndarray, v: np.ndarray) -> Measurements:
     return dataclasses.replace(
         meas, M=T.T @ meas.M @ T, h=T.T @ meas.h, Minv=np.linalg.inv(T.T @ meas.M @ T), Jc=meas.Jc @ T,
         J_G=meas.J_G @ T, frames={k: (p, R, J @ T, a) for k, (p, R, J, a) in meas.frames.items()},
-        wheel_rel=[(p, J @ T) for p, J in meas.wheel_rel])
+        wheel_rel=[(p, J @ T) for p, J in meas.wheel_rel],
+        legs=[(p, J @ T, a) for p, J, a in leg_measurements(cm, q, v)] if cm.leg_joints else [])
 
 
 def _measure_tree(cm: ControlModel, q: np.ndarray, v: np.ndarray) -> Measurements:
@@ -321,7 +365,7 @@ def tasks_on(cm: ControlModel, ref, stance) -> list:
     names = [c.name for c in cm.contacts]
     given = ref.get("task_active") or {}
     return [t for t in cm.control.tasks
-            if given.get(t.name, t.type != "swing" or names.index(t.contact) not in stance)]
+            if given.get(t.name, t.type not in CONTACT_TASKS or names.index(t.contact) not in stance)]
 
 
 # ---- tasks and impedances -----------------------------------------------------------------------------
@@ -361,6 +405,16 @@ def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
             v_d = np.asarray(ref["swing_vel"][i]) if "swing_vel" in ref else np.zeros(3)
             a_d = np.asarray(ref["swing_acc"][i]) if "swing_acc" in ref else np.zeros(3)
             e = g["swing_kp"] * (p_d - p) + g["swing_kd"] * (v_d - J @ v)
+            tasks.append(Task(t.name, t.level, t.weight, J, Jdv, a_d, J.T @ e))
+        elif t.type == "leg":      # (5.83) with the tendon (5.84) on base x, y
+            i = [c.name for c in cm.contacts].index(t.contact)
+            p, J, Jdv = meas.legs[i]
+            p_d = np.asarray(ref["leg_pos"][i]) if "leg_pos" in ref else p
+            v_d = np.asarray(ref["leg_vel"][i]) if "leg_vel" in ref else np.zeros(3)
+            a_d = np.asarray(ref["leg_acc"][i]) if "leg_acc" in ref else np.zeros(3)
+            pd = J @ v
+            e = g["leg_com_kp"] * (p_d - p) + g["leg_com_kd"] * (v_d - pd)
+            e[0:2] += g["tendon_kp"] * (cm.leg_rest[i][0:2] - p[0:2]) - g["tendon_kd"] * pd[0:2]
             tasks.append(Task(t.name, t.level, t.weight, J, Jdv, a_d, J.T @ e))
         elif t.type == "com":      # (3.4), the CoM rows of the centroidal task
             e = g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel)

@@ -110,7 +110,8 @@ def task_switches(ref: dict, tasks) -> np.ndarray:
 def reference_struct(ref: dict, frame_task_names, keep: list, tasks=()):
     """The wbc_reference of a desired-signals dict (the oracle's keys; frame task NAME: NAME_pos, NAME_rot,
     NAME_vel, NAME_acc; contact_active (nc, 0/1), task_active {task name: on} (see task_switches; ``tasks``
-    its (name, swing contact) list), swing_pos / swing_vel / swing_acc (nc × 3)). Arrays it points to are
+    its (name, swing contact) list), swing_pos / swing_vel / swing_acc, leg_pos / leg_vel / leg_acc (nc × 3,
+    LEG tasks: leg CoMs relative to the base, base axes)). Arrays it points to are
     appended to keep (they must outlive the call)."""
     r = Reference()
     r.com_pos, r.com_vel, r.com_acc = [(D * 3)(*ref[k]) for k in ("com_pos", "com_vel", "com_acc")]
@@ -143,7 +144,7 @@ def reference_struct(ref: dict, frame_task_names, keep: list, tasks=()):
         a = task_switches(ref, tasks)
         keep.append(a)
         r.task_active = a.ctypes.data_as(PI)
-    for key in ("swing_pos", "swing_vel", "swing_acc"):
+    for key in ("swing_pos", "swing_vel", "swing_acc", "leg_pos", "leg_vel", "leg_acc"):
         if key in ref:
             setattr(r, key, _d(ref[key], keep))
     if "height" in ref:

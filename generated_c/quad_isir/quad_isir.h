@@ -239,8 +239,12 @@
  * contact points, J_c, J̇_c v and the decomposition L, L_w (2.13)-(2.24) */
 #include "src/quad_isir_contacts.h"
 
-/* quad_isir_wbc_kernels(q[19], v[18]) -> M[18x18], h[18x1], Jc[12x18], Jc_dot_v[12x1], Rc[3x12], J_G[6x18], JG_dot_v[6x1], com[3x1], com_vel_k[6x1], R_b[3x3], p_b[3x1], wheel_rel[3x4], J_rel[12x18], frame_p[3x0], frame_R[3x0], frame_J[0x18], frame_Jdot_v[0x1], p_c[3x4]
+/* quad_isir_wbc_kernels(q[19], v[18]) -> M[18x18], h[18x1], Jc[12x18], Jc_dot_v[12x1], Rc[3x12], J_G[6x18], JG_dot_v[6x1], com[3x1], com_vel_k[6x1], R_b[3x3], p_b[3x1], wheel_rel[3x4], J_rel[12x18], frame_p[3x0], frame_R[3x0], frame_J[0x18], frame_Jdot_v[0x1], p_c[3x4], leg_p[3x4], leg_J[12x18], leg_Jdot_v[12x1]
  * every state-dependent quantity of the control tick (see codegen/tick_kernels.py) */
 #include "src/quad_isir_wbc_kernels.h"
+
+/* quad_isir_leg_com(q[19], v[18]) -> m_leg[4x1], p_leg[3x4], J_leg[24x18], Jdot_v_leg[24x1], Jdot_v_rel[24x1], I_leg[3x12], Idot_w_leg[12x1], hip[3x4], foot[3x4], J_foot[12x18], Jdot_v_foot[12x1], R_b[3x3], p_G_base[3x1], I_G[3x3], h_G[6x1], lambda_leg[3x12]
+ * leg CoMs, their Jacobians and the base + legs centroidal decomposition (5.11)-(5.43) */
+#include "src/quad_isir_leg_com.h"
 
 #endif /* WBCGEN_QUAD_ISIR_H */

@@ -38,6 +38,23 @@ int quad_isir_wbc_step_with(const wbc_config *config, const double *q, const dou
                              size_t work_size, double *tau_out, wbc_tick_info *info);
 
 
+#include "wbc_trot.h"
+
+/* The legged motion generator of thesis 5.3 (runtime_c/include/wbc_trot.h) on quad_isir_leg_com. */
+/* Bytes of work memory quad_isir_wbc_trot needs (8-byte aligned, owned by the caller). */
+size_t quad_isir_wbc_trot_work_size(void);
+
+/* The robot's constants (legs, masses, base inertia, hips B_sw of (5.71) at q_stand), xi = 1, r_sw = 0.5,
+ * T_sw = robot.toml [nominal] step_period, sigma = 1.2; T_b = 0 and bump = 0 for the caller to set. */
+void quad_isir_wbc_trot_defaults(wbc_trot_params *params);
+
+/* One tick of the generator at time t: s_contact (4, contact order), q, v as quad_isir_wbc_step takes them.
+ * Returns a wbc_legged_status; out->s_control is reference.contact_active, out->com_*, base_rot, base_omega
+ * and leg_* the references of the LEG tasks. */
+int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state,
+                        double t, const int *s_contact, const double *q, const double *v, void *work,
+                        size_t work_size, wbc_trot_output *out);
+
 #ifdef __cplusplus
 }
 #endif

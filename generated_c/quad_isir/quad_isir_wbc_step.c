@@ -6,6 +6,7 @@
 
 #include "quad_isir_wbc.h"
 #include "src/quad_isir_wbc_kernels.h"
+#include "src/quad_isir_leg_com.h"
 #include "wbc_step.h"
 
 /* Constant controller data (robot.toml + URDF limits); actuated joints in order:
@@ -24,16 +25,17 @@
  */
 static const int act_v[12] = { 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
 static const int wheel_v[1] = { 0 };
-static const int task_type[6] = { 5, 3, 4, 4, 4, 4 };
-static const int task_level[6] = { 1, 1, 2, 2, 2, 2 };
-static const double task_weight[6] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
-static const int task_frame[6] = { -1, -1, -1, -1, -1, -1 };
-static const int task_contact[6] = { -1, -1, 0, 1, 2, 3 };
+static const int task_type[5] = { 0, 6, 6, 6, 6 };
+static const int task_level[5] = { 1, 2, 2, 2, 2 };
+static const double task_weight[5] = { 1.0, 1.0, 1.0, 1.0, 1.0 };
+static const int task_frame[5] = { -1, -1, -1, -1, -1 };
+static const int task_contact[5] = { -1, 0, 1, 2, 3 };
 static const double q_lower[12] = { -0.6, -1.2, -2.8, -0.6, -1.2, -2.8, -0.6, -1.6, 0.3, -0.6, -1.6, 0.3 };
 static const double q_upper[12] = { 0.6, 1.6, -0.3, 0.6, 1.6, -0.3, 0.6, 1.2, 2.8, 0.6, 1.2, 2.8 };
 static const double v_max[12] = { 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0 };
 static const double tau_max[12] = { 150.0, 250.0, 250.0, 150.0, 250.0, 250.0, 150.0, 250.0, 250.0, 150.0, 250.0, 250.0 };
 static const double wheel_rel_nominal[12] = { 0.2999999999997598, 0.2415, -0.5100000000004278, 0.2999999999997598, -0.2415, -0.5100000000004278, -0.2999999999997598, 0.2415, -0.5100000000004278, -0.2999999999997598, -0.2415, -0.5100000000004278 };
+static const double leg_rest[12] = { 0.2999999999998939, 0.22444736842105262, -0.1342105263158697, 0.2999999999998939, -0.22444736842105262, -0.1342105263158697, -0.2999999999998939, 0.22444736842105262, -0.1342105263158697, -0.2999999999998939, -0.22444736842105262, -0.1342105263158697 };
 
 const wbc_config quad_isir_wbc_config = {
     .nv = 18,
@@ -41,7 +43,7 @@ const wbc_config quad_isir_wbc_config = {
     .nc = 4,
     .nw = 0,
     .nf = 0,
-    .ntask = 6,
+    .ntask = 5,
     .internal_forces = 1,
     .act_v = act_v,
     .wheel_v = wheel_v,
@@ -55,6 +57,7 @@ const wbc_config quad_isir_wbc_config = {
     .v_max = v_max,
     .tau_max = tau_max,
     .wheel_rel_nominal = wheel_rel_nominal,
+    .leg_rest = leg_rest,
     .period = 0.002,
     .regularization = 1e-06,
     .damping = 1e-08,
@@ -63,13 +66,13 @@ const wbc_config quad_isir_wbc_config = {
     .base_pos_max = { 1000.0, 1000.0, 0.65 },
     .base_rpy_min = { -0.4, -0.4, -3.1416 },
     .base_rpy_max = { 0.4, 0.4, 3.1416 },
-    .com_kp = { 6948.12173377904, 6948.12173377904, 6948.12173377904 },
-    .com_kd = { 1633.4254637941551, 1633.4254637941551, 1633.4254637941551 },
-    .angmom_kd = { 17.01484858118912, 17.01484858118912, 17.01484858118912 },
-    .wheel_kp = 9.599999999999998,
-    .wheel_kd = 0.9599999999999997,
-    .base_rot_kp = { 0.0, 0.0, 0.0 },
-    .base_rot_kd = { 0.0, 0.0, 0.0 },
+    .com_kp = { 6948.0, 6948.0, 6948.0 },
+    .com_kd = { 1633.0, 1633.0, 1633.0 },
+    .angmom_kd = { 17.0, 17.0, 17.0 },
+    .wheel_kp = 0.0,
+    .wheel_kd = 0.0,
+    .base_rot_kp = { 308.0, 1576.0, 1845.0 },
+    .base_rot_kd = { 36.0, 185.0, 217.0 },
     .base_pos_kp = { 0.0, 0.0, 0.0 },
     .base_pos_kd = { 0.0, 0.0, 0.0 },
     .wheel_rel_kp = { 0.0, 0.0, 0.0 },
@@ -83,16 +86,20 @@ const wbc_config quad_isir_wbc_config = {
     .rel_height_kd = 0.0,
     .level_z_kp = 0.0,
     .level_z_kd = 0.0,
-    .orientation_kp = { 308.0174247197829, 1576.1645420094326, 1845.3143165266808 },
-    .orientation_kd = { 36.20572034479503, 185.2692998692885, 216.9063459743956 },
-    .swing_kp = { 269.1878443546076, 269.1878443546076, 269.1878443546076 },
-    .swing_kd = { 31.64152100092269, 31.64152100092269, 31.64152100092269 }
+    .orientation_kp = { 0.0, 0.0, 0.0 },
+    .orientation_kd = { 0.0, 0.0, 0.0 },
+    .swing_kp = { 0.0, 0.0, 0.0 },
+    .swing_kd = { 0.0, 0.0, 0.0 },
+    .leg_com_kp = { 6000.0, 6000.0, 6000.0 },
+    .leg_com_kd = { 400.0, 400.0, 400.0 },
+    .tendon_kp = { 300.0, 300.0 },
+    .tendon_kd = { 30.0, 30.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }
 
 /* Number of values of each output of quad_isir_wbc_kernels (wbc_kernel_outputs order). */
-static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 324, 18, 216, 12, 36, 108, 6, 3, 6, 9, 3, 12, 216, 0, 0, 0, 0, 12 };
+static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 324, 18, 216, 12, 36, 108, 6, 3, 6, 9, 3, 12, 216, 0, 0, 0, 0, 12, 12, 216, 12 };
 
 /* Bytes of the kernel's w then iw, each 8-byte aligned. */
 static size_t kernel_work_bytes(void)
@@ -159,5 +166,125 @@ int quad_isir_wbc_step_with(const wbc_config *config, const double *q, const dou
         vm[i] = v[minimal_v[i]];
     }
     return wbc_step_tick(&d, config, qm, vm, ref, settings, work, work_size, tau_out, info);
+}
+
+
+
+/* ---- the legged motion generator of thesis 5.3: quad_isir_leg_com(q, v), then wbc_trot_step (wbc_trot.h). */
+static const size_t leg_out_size[16] = { 4, 12, 432, 24, 24, 36, 12, 12, 12, 216, 12, 9, 3, 9, 6, 36 };
+
+static size_t leg_kernel_work_bytes(void)
+{
+    casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
+    quad_isir_leg_com_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    return align8((size_t)sz_w * sizeof(double)) + align8((size_t)sz_iw * sizeof(casadi_int));
+}
+
+static size_t leg_outputs_bytes(void)
+{
+    size_t k, n = 0;
+    for (k = 0; k < 16; ++k) {
+        n += leg_out_size[k] > 0 ? leg_out_size[k] : 1;
+    }
+    return align8(n * sizeof(double));
+}
+
+size_t quad_isir_wbc_trot_work_size(void)
+{
+    return leg_outputs_bytes() + leg_kernel_work_bytes();
+}
+
+void quad_isir_wbc_trot_defaults(wbc_trot_params *p)
+{
+    static const int leg_v[4][3] = { { 6, 7, 8 }, { 9, 10, 11 }, { 12, 13, 14 }, { 15, 16, 17 } };
+    static const double hips[4][3] = { { 0.3, 0.12, 0.0 }, { 0.3, -0.12, 0.0 }, { -0.3, 0.12, 0.0 }, { -0.3, -0.12, 0.0 } };
+    static const double base_com[3] = { 0.0, 0.0, 0.08 };
+    static const double base_inertia[9] = { 0.718716412737, 0.0, 0.153598305064, 0.0, 3.37621333333, 0.0, 0.153598305064, 0.0, 3.6414969206 };
+    int i, k;
+    p->nv = 18;
+    for (i = 0; i < 4; ++i) {
+        for (k = 0; k < 3; ++k) {
+            p->leg_v[i][k] = leg_v[i][k];
+            p->trot.B[i][k] = hips[i][k];
+        }
+    }
+    p->m_leg = 7.6000000000000005;
+    p->m_G = 96.0;
+    p->base_mass = 65.6;
+    for (k = 0; k < 3; ++k) {
+        p->base_com[k] = base_com[k];
+    }
+    for (k = 0; k < 9; ++k) {
+        p->base_inertia[k] = base_inertia[k];
+    }
+    p->T_b = 0.0;
+    p->T_sw = 0.25;
+    p->sigma = 1.2;
+    p->bump = 0.0;
+    p->trot.xi = 1.0;
+    p->trot.r_sw[0] = p->trot.r_sw[1] = 0.5;
+}
+
+int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state,
+                        double t, const int *s_contact, const double *q, const double *v, void *work,
+                        size_t work_size, wbc_trot_output *out)
+{
+    const casadi_real *arg[2];
+    double *res[16], *w;
+    casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
+    wbc_leg_com_outputs K;
+    double qm[19], vm[18];
+    size_t k;
+    int i;
+    if (out == NULL || q == NULL || v == NULL || work == NULL) {
+        return out == NULL ? WBC_LEGGED_NULL_INPUT : wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+    }
+    if (work_size < quad_isir_wbc_trot_work_size() || ((size_t)work & 7u) != 0) {
+        (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+        return WBC_LEGGED_INVALID_ARGUMENT;
+    }
+    for (i = 0; i < 19; ++i) {
+        qm[i] = q[minimal_q[i]];
+    }
+    for (i = 0; i < 18; ++i) {
+        vm[i] = v[minimal_v[i]];
+    }
+    for (i = 0; i < 19; ++i) {
+        if (!isfinite(qm[i])) {
+            (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+            return WBC_LEGGED_NONFINITE_INPUT;
+        }
+    }
+    w = (double *)work;
+    for (k = 0; k < 16; ++k) {
+        res[k] = w;
+        w += leg_out_size[k] > 0 ? leg_out_size[k] : 1;
+    }
+    quad_isir_leg_com_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    arg[0] = qm;
+    arg[1] = vm;
+    w = (double *)((unsigned char *)work + leg_outputs_bytes());
+    if (quad_isir_leg_com(arg, (casadi_real **)res, (casadi_int *)((unsigned char *)w + align8((size_t)sz_w * sizeof(double))),
+                           (casadi_real *)w, 0) != 0) {
+        (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+        return WBC_LEGGED_INVALID_ARGUMENT;
+    }
+    K.m_leg = res[0];
+    K.p_leg = res[1];
+    K.J_leg = res[2];
+    K.Jdot_v_leg = res[3];
+    K.Jdot_v_rel = res[4];
+    K.I_leg = res[5];
+    K.Idot_w_leg = res[6];
+    K.hip = res[7];
+    K.foot = res[8];
+    K.J_foot = res[9];
+    K.Jdot_v_foot = res[10];
+    K.R_b = res[11];
+    K.p_G_base = res[12];
+    K.I_G = res[13];
+    K.h_G = res[14];
+    K.lambda_leg = res[15];
+    return wbc_trot_step(params, plan, state, t, s_contact, vm, &K, out);
 }
 

@@ -303,7 +303,7 @@
  * contact points, J_c, J̇_c v and the decomposition L, L_w (2.13)-(2.24) */
 #include "src/towr_isir_contacts.h"
 
-/* towr_isir_wbc_kernels(q[23], v[22]) -> M[22x22], h[22x1], Jc[12x22], Jc_dot_v[12x1], Rc[3x12], J_G[6x22], JG_dot_v[6x1], com[3x1], com_vel_k[6x1], R_b[3x3], p_b[3x1], wheel_rel[3x4], J_rel[12x22], frame_p[3x0], frame_R[3x0], frame_J[0x22], frame_Jdot_v[0x1], p_c[3x4]
+/* towr_isir_wbc_kernels(q[23], v[22]) -> M[22x22], h[22x1], Jc[12x22], Jc_dot_v[12x1], Rc[3x12], J_G[6x22], JG_dot_v[6x1], com[3x1], com_vel_k[6x1], R_b[3x3], p_b[3x1], wheel_rel[3x4], J_rel[12x22], frame_p[3x0], frame_R[3x0], frame_J[0x22], frame_Jdot_v[0x1], p_c[3x4], leg_p[3x0], leg_J[0x22], leg_Jdot_v[0x1]
  * every state-dependent quantity of the control tick (see codegen/tick_kernels.py) */
 #include "src/towr_isir_wbc_kernels.h"
 

@@ -39,6 +39,7 @@ static const double q_upper[16] = { 0.6, 1.6, -0.15, INFINITY, 0.6, 1.6, -0.15, 
 static const double v_max[16] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0 };
 static const double tau_max[16] = { 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0 };
 static const double wheel_rel_nominal[12] = { 0.454999999999953, 0.25, -0.3661927343097128, 0.454999999999953, -0.25, -0.3661927343097128, -0.454999999999953, 0.25, -0.3661927343097128, -0.454999999999953, -0.25, -0.3661927343097128 };
+static const double leg_rest[12] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 
 const wbc_config towr_isir_wbc_config = {
     .nv = 22,
@@ -60,6 +61,7 @@ const wbc_config towr_isir_wbc_config = {
     .v_max = v_max,
     .tau_max = tau_max,
     .wheel_rel_nominal = wheel_rel_nominal,
+    .leg_rest = leg_rest,
     .period = 0.002,
     .regularization = 1e-06,
     .damping = 1e-10,
@@ -91,7 +93,11 @@ const wbc_config towr_isir_wbc_config = {
     .orientation_kp = { 0.0, 0.0, 0.0 },
     .orientation_kd = { 0.0, 0.0, 0.0 },
     .swing_kp = { 0.0, 0.0, 0.0 },
-    .swing_kd = { 0.0, 0.0, 0.0 }
+    .swing_kd = { 0.0, 0.0, 0.0 },
+    .leg_com_kp = { 0.0, 0.0, 0.0 },
+    .leg_com_kd = { 0.0, 0.0, 0.0 },
+    .tendon_kp = { 0.0, 0.0 },
+    .tendon_kd = { 0.0, 0.0 }
 };
 
 /* gain profile 'rough_terrain' of robot.toml [gain_profiles.rough_terrain] */
@@ -115,6 +121,7 @@ const wbc_config towr_isir_wbc_config_rough_terrain = {
     .v_max = v_max,
     .tau_max = tau_max,
     .wheel_rel_nominal = wheel_rel_nominal,
+    .leg_rest = leg_rest,
     .period = 0.002,
     .regularization = 1e-06,
     .damping = 1e-10,
@@ -146,13 +153,17 @@ const wbc_config towr_isir_wbc_config_rough_terrain = {
     .orientation_kp = { 0.0, 0.0, 0.0 },
     .orientation_kd = { 0.0, 0.0, 0.0 },
     .swing_kp = { 0.0, 0.0, 0.0 },
-    .swing_kd = { 0.0, 0.0, 0.0 }
+    .swing_kd = { 0.0, 0.0, 0.0 },
+    .leg_com_kp = { 0.0, 0.0, 0.0 },
+    .leg_com_kd = { 0.0, 0.0, 0.0 },
+    .tendon_kp = { 0.0, 0.0 },
+    .tendon_kd = { 0.0, 0.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }
 
 /* Number of values of each output of towr_isir_wbc_kernels (wbc_kernel_outputs order). */
-static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 484, 22, 264, 12, 36, 132, 6, 3, 6, 9, 3, 12, 264, 0, 0, 0, 0, 12 };
+static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 484, 22, 264, 12, 36, 132, 6, 3, 6, 9, 3, 12, 264, 0, 0, 0, 0, 12, 0, 0, 0 };
 
 /* Bytes of the kernel's w then iw, each 8-byte aligned. */
 static size_t kernel_work_bytes(void)
@@ -254,4 +265,5 @@ int towr_isir_wbc_motion(const double *q, const double *v, const wbc_motion_refe
     const wbc_motion_desc d = motion_desc();
     return wbc_step_motion(&d, q, v, ref, generator, work, work_size, out);
 }
+
 

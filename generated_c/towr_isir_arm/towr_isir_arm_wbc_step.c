@@ -45,6 +45,7 @@ static const double q_upper[22] = { 0.6, 1.6, -0.15, INFINITY, 0.6, 1.6, -0.15, 
 static const double v_max[22] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14 };
 static const double tau_max[22] = { 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 40.0, 60.0, 40.0, 12.0, 12.0, 8.0 };
 static const double wheel_rel_nominal[12] = { 0.454999999999953, 0.25, -0.3661927343097128, 0.454999999999953, -0.25, -0.3661927343097128, -0.454999999999953, 0.25, -0.3661927343097128, -0.454999999999953, -0.25, -0.3661927343097128 };
+static const double leg_rest[12] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 
 const wbc_config towr_isir_arm_wbc_config = {
     .nv = 28,
@@ -66,6 +67,7 @@ const wbc_config towr_isir_arm_wbc_config = {
     .v_max = v_max,
     .tau_max = tau_max,
     .wheel_rel_nominal = wheel_rel_nominal,
+    .leg_rest = leg_rest,
     .period = 0.002,
     .regularization = 1e-06,
     .damping = 1e-10,
@@ -97,13 +99,17 @@ const wbc_config towr_isir_arm_wbc_config = {
     .orientation_kp = { 0.0, 0.0, 0.0 },
     .orientation_kd = { 0.0, 0.0, 0.0 },
     .swing_kp = { 0.0, 0.0, 0.0 },
-    .swing_kd = { 0.0, 0.0, 0.0 }
+    .swing_kd = { 0.0, 0.0, 0.0 },
+    .leg_com_kp = { 0.0, 0.0, 0.0 },
+    .leg_com_kd = { 0.0, 0.0, 0.0 },
+    .tendon_kp = { 0.0, 0.0 },
+    .tendon_kd = { 0.0, 0.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }
 
 /* Number of values of each output of towr_isir_arm_wbc_kernels (wbc_kernel_outputs order). */
-static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 784, 28, 336, 12, 36, 168, 6, 3, 6, 9, 3, 12, 336, 3, 9, 168, 6, 12 };
+static const size_t out_size[WBC_N_KERNEL_OUTPUTS] = { 784, 28, 336, 12, 36, 168, 6, 3, 6, 9, 3, 12, 336, 3, 9, 168, 6, 12, 0, 0, 0 };
 
 /* Bytes of the kernel's w then iw, each 8-byte aligned. */
 static size_t kernel_work_bytes(void)
@@ -205,4 +211,5 @@ int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_
     const wbc_motion_desc d = motion_desc();
     return wbc_step_motion(&d, q, v, ref, generator, work, work_size, out);
 }
+
 

@@ -14,7 +14,7 @@ extern "C" {
 #define WBC_MAX_TASKS 16  /* largest number of tasks (and of QP levels) */
 #define WBC_MAX_FRAMES 8  /* largest number of frame tasks */
 #define WBC_MOTION_MAX_N (WBC_MAX_NV + 6)  /* largest number of motion-generator unknowns n + 6 */
-#define WBC_N_KERNEL_OUTPUTS 18  /* outputs of NAME_wbc_kernels (wbc_kernel_outputs) */
+#define WBC_N_KERNEL_OUTPUTS 21  /* outputs of NAME_wbc_kernels (wbc_kernel_outputs) */
 
 /* Status of a control tick: 0 ok, < 0 failure (wbc_tick.h says what tau_out and info hold then). */
 typedef enum {
@@ -40,7 +40,8 @@ typedef enum {
     WBC_TASK_FRAME = 2,                 /* 6 rows: frame pose PD, rotation-vector error (3.6) */
     WBC_TASK_ORIENTATION = 3,           /* 3 rows: base orientation PD in the base frame, J = [0 1 0] (the task form of (3.7a)) */
     WBC_TASK_SWING = 4,                 /* 3 rows: position PD of a contact point (swing foot), its J_c rows (3.6) */
-    WBC_TASK_COM = 5                    /* 3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows */
+    WBC_TASK_COM = 5,                   /* 3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows */
+    WBC_TASK_LEG = 6                    /* 3 rows: the CoM of a contact's leg relative to the base, base axes, J_p = [0 S_d J^p] (5.83), with the tendon impedance (5.84) back to its q_stand position */
 } wbc_task_type;
 
 /* Controllers (--controller, robot.toml [control] controller). */
@@ -94,12 +95,13 @@ typedef struct {
     const int *task_level;           /* (ntask) non-decreasing */
     const double *task_weight;       /* (ntask) > 0 */
     const int *task_frame;           /* (ntask) kernel frame index of a FRAME task (else -1, ignored) */
-    const int *task_contact;         /* (ntask) contact index of a SWING task (else -1, ignored) */
+    const int *task_contact;         /* (ntask) contact index of a SWING or LEG task (else -1, ignored) */
     const double *q_lower;           /* (na) position limits [rad, m], -INFINITY / +INFINITY for continuous joints */
     const double *q_upper;           /* (na) [rad, m] */
     const double *v_max;             /* (na) [rad/s, m/s] */
     const double *tau_max;           /* (na) [N m, N] */
     const double *wheel_rel_nominal; /* (3 nc) contact frames' origins in the base frame at q_stand (3.8) [m] */
+    const double *leg_rest;          /* (3 nc) each contact's leg CoM in the base frame at q_stand: P~^d of (5.84) [m] */
     double period;                   /* dt [s] */
     double regularization;           /* epsilon of (3.14)/(3.22) */
     double damping;                  /* delta: Lambda = (X + delta max diag X 1)^-1 */
@@ -132,6 +134,10 @@ typedef struct {
     double orientation_kd[3];        /* ORIENTATION task damping */
     double swing_kp[3];              /* SWING tasks: contact-point position stiffness, world axes */
     double swing_kd[3];              /* SWING tasks damping */
+    double leg_com_kp[3];            /* LEG tasks (5.83): leg-CoM stiffness, base axes [N/m per unit task inertia] */
+    double leg_com_kd[3];            /* LEG tasks damping (5.83) */
+    double tendon_kp[2];             /* LEG tasks (5.84): pull of the leg CoM back to leg_rest, base x and y */
+    double tendon_kd[2];             /* LEG tasks (5.84): damping of its base x, y rate */
 } wbc_config;
 
 /* The outputs of NAME_wbc_kernels(q, v), dense COLUMN-MAJOR, borrowed (docs/abi.md has their order and thesis equations). */
@@ -154,7 +160,30 @@ typedef struct {
     const double *frame_J;      /* (6nf x n) frame task Jacobians, LOCAL_WORLD_ALIGNED */
     const double *frame_Jdot_v; /* (6nf x 1) their Jdot v */
     const double *p_c;          /* (3 x nc) contact points in the world: wheel (2.15), point: the sphere's lowest point */
+    const double *leg_p;        /* (3 x nl) LEG tasks: their contacts' leg CoMs relative to the base origin, base axes (5.12) (nl = nc with a LEG task, else 0) */
+    const double *leg_J;        /* (3nl x n) their Jacobians J_p = [0 S_d J^p] (base columns zero) (5.83) */
+    const double *leg_Jdot_v;   /* (3nl x 1) their Jdot_p v (5.28b) */
 } wbc_kernel_outputs;
+
+/* The outputs of NAME_leg_com(q, v), dense COLUMN-MAJOR, borrowed. */
+typedef struct {
+    const double *m_leg;       /* (L x 1) leg masses m_i (5.15) */
+    const double *p_leg;       /* (3 x L) leg CoMs p~_i relative to the base origin, base axes (5.12) */
+    const double *J_leg;       /* (6L x n) J_i, rows [v_i; omega_i] (CoM velocity, average angular velocity), base axes (5.22) */
+    const double *Jdot_v_leg;  /* (6L x 1) Jdot_i v (5.26) */
+    const double *Jdot_v_rel;  /* (6L x 1) Jdot_i^a qdot_a: Jdot_i v with the base at rest (5.28b) */
+    const double *I_leg;       /* (3 x 3L) Ibar_i about the leg CoM, base axes (5.23) */
+    const double *Idot_w_leg;  /* (3L x 1) Ibar_i-dot omega_i, base axes (5.42a) */
+    const double *hip;         /* (3 x L) the legs' first joints in the base frame (5.11a) */
+    const double *foot;        /* (3 x nc) the contact sphere centres in the base frame (5.11) */
+    const double *J_foot;      /* (3nc x n) R_b' J_c: the contact points' velocities, base axes (5.30a) */
+    const double *Jdot_v_foot; /* (3nc x 1) R_b' Jdot_c v (5.30b) */
+    const double *R_b;         /* (3 x 3) base rotation */
+    const double *p_G_base;    /* (3 x 1) p~_G, the CoM relative to the base origin, base axes (5.31b) */
+    const double *I_G;         /* (3 x 3) Ibar_G about the CoM, world axes (5.33a) */
+    const double *h_G;         /* (6 x 1) [l_G; k_G] about the CoM, world axes (5.35), (5.39) */
+    const double *lambda_leg;  /* (3 x 3L) lambda_i of the leg design (5.17), (5.18); empty without [leg_design] lambda */
+} wbc_leg_com_outputs;
 
 /* The desired signals of one tick. Row-major 3x3 rotations. */
 typedef struct {
@@ -181,10 +210,13 @@ typedef struct {
     double height;             /* p~_G[z]^d [m] */
     double height_vel;         /* its rate [m/s] */
     const int *contact_active; /* (nc) 1 in stance, 0 not; NULL: every contact in stance */
-    const int *task_active;    /* (ntask, config order) 1 on, 0 off; NULL: every task on except the SWING tasks of contacts in stance */
+    const int *task_active;    /* (ntask, config order) 1 on, 0 off; NULL: every task on except the SWING and LEG tasks of contacts in stance */
     const double *swing_pos;   /* (3 nc) desired contact points of the SWING tasks, world [m]; NULL: the current ones */
     const double *swing_vel;   /* (3 nc) [m/s] or NULL (zero) */
     const double *swing_acc;   /* (3 nc) [m/s^2] or NULL (zero) */
+    const double *leg_pos;     /* (3 nc) desired leg CoMs of the LEG tasks, relative to the base, base axes [m]; NULL: the current ones */
+    const double *leg_vel;     /* (3 nc) their rates in the base frame [m/s] or NULL (zero) */
+    const double *leg_acc;     /* (3 nc) [m/s^2] or NULL (zero) */
 } wbc_reference;
 
 /* Per-call choices of the tick. */
@@ -280,7 +312,11 @@ typedef struct {
     X(orientation_kp, 3) \
     X(orientation_kd, 3) \
     X(swing_kp, 3) \
-    X(swing_kd, 3)
+    X(swing_kd, 3) \
+    X(leg_com_kp, 3) \
+    X(leg_com_kd, 3) \
+    X(tendon_kp, 2) \
+    X(tendon_kd, 2)
 
 /* X-macro over the outputs of NAME_wbc_kernels in their order: X(name). */
 #define WBC_KERNEL_OUTPUT_LIST(X) \
@@ -301,7 +337,10 @@ typedef struct {
     X(frame_R) \
     X(frame_J) \
     X(frame_Jdot_v) \
-    X(p_c)
+    X(p_c) \
+    X(leg_p) \
+    X(leg_J) \
+    X(leg_Jdot_v)
 
 #ifdef __cplusplus
 }

@@ -155,8 +155,9 @@ typedef struct {
     double Q[3];                       /* Q_i (5.29d): omega~dot_i = L_i p~ddot_i - Q_i */
 } wbc_legged_leg;
 
-/* The robot's actual state and the internal reference. The base CoM is at the base origin, as
- * (5.31b) and (5.36) assume: p_G = (m / m_G) sum_i p_i then. */
+/* The robot's actual state and the internal reference. p_G = (m_b c_b + m sum_i p_i) / m_G: (5.31b) with
+ * the base CoM c_b off the base origin (m_b_c_b below); the angular terms need no change (Ibar_G and p_G
+ * carry it). */
 typedef struct {
     double m;                          /* leg mass (all four legs equal) [kg], > 0 */
     double m_G;                        /* robot mass [kg], > 0 */
@@ -171,6 +172,9 @@ typedef struct {
     double dp_Gb[3];                   /* its rate */
     double ddp_Gb[3];                  /* its second rate */
     wbc_legged_leg leg[4];             /* repo order */
+    double m_b_c_b[3];                 /* m_b c_b: the base mass times its CoM, base frame (zero: the base CoM at
+                                        * its origin, as (5.31b) has it); (5.62) then reads
+                                        * sum p~_sw = (m_G / m) ^bR_G p_Gb - m_b c_b / m - sum p~_st */
 } wbc_legged_input;
 
 /* The right-hand sides of section 5.3.7 for a stance set (base axes). */

@@ -6,7 +6,7 @@
  * task that is off is dropped from the task list (it has no rows, no Lambda, no QP level).
  *
  * Defaults: contact_active NULL = every contact in stance; task_active NULL = every task on except the
- * SWING task of a contact in stance (its point is held by the contact constraint).
+ * SWING or LEG task of a contact in stance (its point is held by the contact constraint).
  */
 #include "wbc_tick_internal.h"
 
@@ -61,7 +61,8 @@ static int select_sets(const wbc_config *c, const wbc_reference *ref, wbc_active
                 return WBC_TICK_BAD_CONTACT_SET;
             }
         } else {
-            on = c->task_type[t] != WBC_TASK_SWING || !((a->signature >> c->task_contact[t]) & 1ul);
+            on = (c->task_type[t] != WBC_TASK_SWING && c->task_type[t] != WBC_TASK_LEG) ||
+                 !((a->signature >> c->task_contact[t]) & 1ul);
         }
         if (on) {
             a->task[a->ntask++] = t;

@@ -76,8 +76,35 @@ static void swing_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const
     wbc_la_matvec_t(3, n, J, e, ti);
 }
 
+/* LEG task of contact ic (5.83)-(5.84): its leg CoM p~ relative to the base (base axes), J_p = [0 S_d J^p]
+ * and Jdot_p v (of every contact's kernel outputs, Kall), e = K_sw (p~_d - p~) + K_sw,d (p~dot_d - J_p v)
+ * per base axis, plus the tendon (5.84) on base x, y: K_p (P~_rest - p~) + D_p (0 - p~dot); xdd = p~ddot_d. */
+static void leg_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const double *v,
+                     const wbc_reference *ref, double *J, double *Jdv, double *xdd, double *ti)
+{
+    const int n = c->nv, k = 3 * tk->nc_all;
+    const double *p = tk->Kall->leg_p + 3 * ic, *rest = c->leg_rest + 3 * ic;
+    double e[3];
+    int i, j;
+    for (i = 0; i < 3; ++i) {
+        double vel = 0.0;
+        for (j = 0; j < n; ++j) {
+            J[i * n + j] = tk->Kall->leg_J[j * k + 3 * ic + i];
+            vel += J[i * n + j] * v[j];
+        }
+        Jdv[i] = tk->Kall->leg_Jdot_v[3 * ic + i];
+        xdd[i] = ref->leg_acc != NULL ? ref->leg_acc[3 * ic + i] : 0.0;
+        e[i] = c->leg_com_kp[i] * ((ref->leg_pos != NULL ? ref->leg_pos[3 * ic + i] : p[i]) - p[i]) +
+               c->leg_com_kd[i] * ((ref->leg_vel != NULL ? ref->leg_vel[3 * ic + i] : 0.0) - vel);
+        if (i < 2) {
+            e[i] += c->tendon_kp[i] * (rest[i] - p[i]) - c->tendon_kd[i] * vel;
+        }
+    }
+    wbc_la_matvec_t(3, n, J, e, ti);
+}
+
 /* reference.build_tasks: J, Jdot_v, xdd_ref and the own impedance tau_im of each task: (3.4) centroidal,
- * (3.5) wheels, (3.6) frames and swing feet, (3.7a) as a task: the base orientation. */
+ * (3.5) wheels, (3.6) frames and swing feet, (3.7a) as a task: the base orientation, (5.83) swing legs. */
 void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
                     const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk)
 {
@@ -114,6 +141,8 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
             orientation_task(c, v, ref, md, J, Jdv, xdd, ti);
         } else if (c->task_type[t] == WBC_TASK_SWING) {
             swing_task(c, tk, c->task_contact[t], v, ref, J, Jdv, xdd, ti);
+        } else if (c->task_type[t] == WBC_TASK_LEG) {
+            leg_task(c, tk, c->task_contact[t], v, ref, J, Jdv, xdd, ti);
         } else if (c->task_type[t] == WBC_TASK_WHEELS) {
             for (i = 0; i < m * n; ++i) {
                 J[i] = 0.0;

@@ -135,7 +135,7 @@ static int input_check(const wbc_legged_input *in, const int *s_control)
     if (!finite_n(&in->m, 1) || !finite_n(&in->m_G, 1) || !finite_n(in->R_bG, 9) || !finite_n(in->p_G, 3) ||
         !finite_n(in->Ibar_G, 9) || !finite_n(in->omega_b, 3) || !finite_n(in->domega_b, 3) ||
         !finite_n(in->omega_G, 3) || !finite_n(in->e, 3) || !finite_n(in->p_Gb, 3) ||
-        !finite_n(in->dp_Gb, 3) || !finite_n(in->ddp_Gb, 3)) {
+        !finite_n(in->dp_Gb, 3) || !finite_n(in->ddp_Gb, 3) || !finite_n(in->m_b_c_b, 3)) {
         return WBC_LEGGED_NONFINITE_INPUT;
     }
     for (i = 0; i < 4; ++i) {
@@ -160,7 +160,7 @@ static void translational_terms(const wbc_legged_input *in, const int *s_control
     cross(in->omega_b, in->p_G, t);
     cross(in->domega_b, in->p_G, u);
     for (k = 0; k < 3; ++k) {
-        c->Pi1[k] *= ratio;
+        c->Pi1[k] = ratio * c->Pi1[k] - in->m_b_c_b[k] / in->m;
         c->Pi2[k] = ratio * (c->Pi2[k] - t[k]);
         c->Pi3[k] = ratio * (c->Pi3[k] - u[k]);
         c->s[k] = 0.0;
@@ -172,8 +172,12 @@ static void translational_terms(const wbc_legged_input *in, const int *s_control
         cross(in->omega_b, t, u);
         axpy(1.0, u, c->s);
     }
+    /* the base CoM off the origin: (m_G/m) omega_b x (omega_b x p~_G) = sum_i omega_b x (omega_b x p~_i) +
+     * omega_b x (omega_b x m_b c_b) / m, the last not in s */
+    cross(in->omega_b, in->m_b_c_b, t);
+    cross(in->omega_b, t, u);
     for (k = 0; k < 3; ++k) {
-        c->Pi3[k] -= c->s[k];
+        c->Pi3[k] -= c->s[k] + u[k] / in->m;
         c->sum_p[k] = c->Pi1[k];
         c->sum_v[k] = c->Pi2[k];
         c->sum_a[k] = c->Pi3[k];

@@ -11,14 +11,13 @@
 #include "wbc_linalg.h"
 
 /*
- * Ap (c x r) = pseudo-inverse of A (r x c) with singular values below rcond * sigma_max dropped
- * (numpy.linalg.pinv), by one-sided Jacobi SVD: U (r x c) and V (c x c) scratch.
+ * One-sided Jacobi SVD: rotates the columns of U (r x c, overwritten) until they are orthogonal,
+ * accumulating the rotations in V (c x c, set to the identity first): then U = A V holds the left singular
+ * vectors scaled by the singular values (its column norms).
  */
-static void pinv_svd(int r, int c, const double *A, double rcond, double *U, double *V, double *Ap)
+static void jacobi_columns(int r, int c, double *U, double *V)
 {
-    int i, j, p, q, sweep;
-    double smax = 0.0;
-    memcpy(U, A, sizeof(double) * (size_t)(r * c));
+    int i, p, q, sweep;
     for (i = 0; i < c * c; ++i) {
         V[i] = 0.0;
     }
@@ -59,23 +58,38 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
             break;
         }
     }
+}
+
+/* Squared norm of column j of U (r x c). */
+static double column_norm2(int r, int c, const double *U, int j)
+{
+    double s2 = 0.0;
+    int i;
+    for (i = 0; i < r; ++i) {
+        s2 += U[i * c + j] * U[i * c + j];
+    }
+    return s2;
+}
+
+/*
+ * Ap (c x r) = pseudo-inverse of A (r x c) with singular values below rcond * sigma_max dropped
+ * (numpy.linalg.pinv), by one-sided Jacobi SVD: U (r x c) and V (c x c) scratch.
+ */
+static void pinv_svd(int r, int c, const double *A, double rcond, double *U, double *V, double *Ap)
+{
+    int i, j, p, q;
+    double smax = 0.0;
+    memcpy(U, A, sizeof(double) * (size_t)(r * c));
+    jacobi_columns(r, c, U, V);
     for (i = 0; i < c * r; ++i) {
         Ap[i] = 0.0;
     }
     for (j = 0; j < c; ++j) {
-        double s2 = 0.0;
-        for (i = 0; i < r; ++i) {
-            s2 += U[i * c + j] * U[i * c + j];
-        }
-        if (sqrt(s2) > smax) {
-            smax = sqrt(s2);
-        }
+        const double s = sqrt(column_norm2(r, c, U, j));
+        smax = s > smax ? s : smax;
     }
     for (j = 0; j < c; ++j) {
-        double s2 = 0.0;
-        for (i = 0; i < r; ++i) {
-            s2 += U[i * c + j] * U[i * c + j];
-        }
+        const double s2 = column_norm2(r, c, U, j);
         if (sqrt(s2) > rcond * smax && s2 > 0.0) {
             /* Ap += V_:j U_:j' / s2 */
             for (p = 0; p < c; ++p) {
@@ -98,8 +112,8 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
  * (2.64)-(2.67) without Q. Needs nu <= k and Jc E of full column rank (else returns 0 and the caller
  * takes the basis path).
  */
-/* Smallest squared pivot of the Cholesky of Ku' Ku, relative to its largest diagonal entry, for which
- * Jc E counts as of full column rank (round-off of a rank-deficient one is ~1e-16). */
+/* Smallest squared singular value of Ku = L^-1 Jc E, relative to its largest, for which Jc E counts as of
+ * full column rank (round-off of a rank-deficient one is ~1e-32). */
 #define WBC_WOODBURY_RCOND 1e-10
 
 static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_projector_ws *pj,
@@ -109,7 +123,7 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
     double *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
     int u[WBC_MAX_NV];
     int i, a;
-    double cmax = 0.0;
+    double smin, smax;
     if (nu > k || wbc_tick_unactuated(c, u) != nu) {
         return 0;
     }
@@ -129,17 +143,23 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         }
         wbc_tick_select_act(c, md->act0, K + i * n, KS + i * na);
     }
-    wbc_la_matmul_tn(nu, k, nu, KU, KU, L);
-    for (i = 0; i < nu; ++i) {
-        cmax = L[i * nu + i] > cmax ? L[i * nu + i] : cmax;
+    /* Jc E rank-deficient (two point feet: the rotation about the line through them)? Its singular values
+     * by Jacobi SVD of KU (in P and Vt, free here): a Cholesky pivot is no rank test (a singular KU'KU gave
+     * a last pivot^2 of 1.7e-10 cmax on QuadISIR) */
+    memcpy(pj->P, KU, sizeof(double) * (size_t)(k * nu));
+    jacobi_columns(k, nu, pj->P, Vt);
+    smin = smax = column_norm2(k, nu, pj->P, 0);
+    for (a = 1; a < nu; ++a) {
+        const double s2 = column_norm2(k, nu, pj->P, a);
+        smin = s2 < smin ? s2 : smin;
+        smax = s2 > smax ? s2 : smax;
     }
-    if (wbc_la_chol(nu, L) != WBC_LINALG_OK) {
+    if (!(smin > WBC_WOODBURY_RCOND * smax)) {
         return 0;
     }
-    for (i = 0; i < nu; ++i) {   /* Jc E rank-deficient (two point feet: the line through them) */
-        if (!(L[i * nu + i] * L[i * nu + i] > WBC_WOODBURY_RCOND * cmax)) {
-            return 0;
-        }
+    wbc_la_matmul_tn(nu, k, nu, KU, KU, L);
+    if (wbc_la_chol(nu, L) != WBC_LINALG_OK) {
+        return 0;
     }
     /* Vt = E' Pi = E' - KU' K (nu x n); SV = S Pi E = (Vt S')' */
     wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, nu, k, n, -1.0, KU, K, 0.0, Vt);

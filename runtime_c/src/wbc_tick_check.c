@@ -26,7 +26,8 @@ static int config_numbers_check(const wbc_config *c)
     int i;
     /* every gain of the ABI (wbc_abi.h WBC_CONFIG_GAINS): a scalar gain is its own 1-element array */
 #define WBC_GAIN_OK(name, n) && all_nonneg_finite((const double *)&c->name, n)
-    if (!(1 WBC_CONFIG_GAINS(WBC_GAIN_OK)) || !wbc_la_all_finite(c->wheel_rel_nominal, 3 * c->nc)) {
+    if (!(1 WBC_CONFIG_GAINS(WBC_GAIN_OK)) || !wbc_la_all_finite(c->wheel_rel_nominal, 3 * c->nc) ||
+        !wbc_la_all_finite(c->leg_rest, 3 * c->nc)) {
         return WBC_TICK_INVALID_CONFIG;
     }
 #undef WBC_GAIN_OK
@@ -61,7 +62,7 @@ int wbc_config_check(const wbc_config *c)
     }
     if (c->act_v == NULL || c->task_type == NULL || c->task_level == NULL || c->task_weight == NULL ||
         c->q_lower == NULL || c->q_upper == NULL || c->v_max == NULL || c->tau_max == NULL ||
-        c->wheel_rel_nominal == NULL || (c->nw > 0 && c->wheel_v == NULL)) {
+        c->wheel_rel_nominal == NULL || c->leg_rest == NULL || (c->nw > 0 && c->wheel_v == NULL)) {
         return WBC_TICK_NULL_INPUT;
     }
     for (i = 0; i < c->na; ++i) {
@@ -76,7 +77,7 @@ int wbc_config_check(const wbc_config *c)
     }
     for (i = 0; i < c->ntask; ++i) {
         int ty = c->task_type[i];
-        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_COM || !(c->task_weight[i] > 0.0) ||
+        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_LEG || !(c->task_weight[i] > 0.0) ||
             (i > 0 && c->task_level[i] < c->task_level[i - 1]) ||
             (ty == WBC_TASK_WHEELS && c->nw < 1)) {
             return WBC_TICK_INVALID_CONFIG;
@@ -85,7 +86,7 @@ int wbc_config_check(const wbc_config *c)
             (c->task_frame == NULL || c->task_frame[i] < 0 || c->task_frame[i] >= c->nf)) {
             return WBC_TICK_INVALID_CONFIG;
         }
-        if (ty == WBC_TASK_SWING &&
+        if ((ty == WBC_TASK_SWING || ty == WBC_TASK_LEG) &&
             (c->task_contact == NULL || c->task_contact[i] < 0 || c->task_contact[i] >= c->nc)) {
             return WBC_TICK_INVALID_CONFIG;
         }
@@ -143,6 +144,9 @@ int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r)
         (r->swing_pos != NULL && !wbc_la_all_finite(r->swing_pos, 3 * c->nc)) ||
         (r->swing_vel != NULL && !wbc_la_all_finite(r->swing_vel, 3 * c->nc)) ||
         (r->swing_acc != NULL && !wbc_la_all_finite(r->swing_acc, 3 * c->nc)) ||
+        (r->leg_pos != NULL && !wbc_la_all_finite(r->leg_pos, 3 * c->nc)) ||
+        (r->leg_vel != NULL && !wbc_la_all_finite(r->leg_vel, 3 * c->nc)) ||
+        (r->leg_acc != NULL && !wbc_la_all_finite(r->leg_acc, 3 * c->nc)) ||
         (r->frame_vel != NULL && !wbc_la_all_finite(r->frame_vel, 6 * nf)) ||
         (r->frame_acc != NULL && !wbc_la_all_finite(r->frame_acc, 6 * nf))) {
         return WBC_TICK_NONFINITE_INPUT;

@@ -56,7 +56,7 @@ class Leg(ctypes.Structure):
 class Input(ctypes.Structure):
     _fields_ = [("m", D), ("m_G", D), ("R_bG", D9), ("p_G", D3), ("Ibar_G", D9), ("omega_b", D3),
                 ("domega_b", D3), ("omega_G", D3), ("e", D3), ("p_Gb", D3), ("dp_Gb", D3), ("ddp_Gb", D3),
-                ("leg", Leg * 4)]
+                ("leg", Leg * 4), ("m_b_c_b", D3)]
 
 
 COMP_FIELDS = ["Pi1", "Pi2", "Pi3", "s", "w", "Xi1", "Xi2", "sum_p", "sum_v", "sum_a"]
@@ -393,24 +393,27 @@ def spd(rng, scale):
 
 
 class Robot:
-    """A random robot consistent with §5.2: base CoM at the base origin, Ī_G by (5.57), e by (5.43a),
-    the actual ω_G from the momentum decomposition (5.39a)."""
+    """A random robot consistent with §5.2, its base CoM c_b off the base origin: p̃_G by (5.31b) with m_b c_b,
+    Ī_G by (5.57), e by (5.43a) (both with the base terms of c_b), the actual ω_G from (5.39a)."""
 
     def __init__(self, rng):
         self.m, self.m_b = float(rng.uniform(2, 10)), float(rng.uniform(30, 80))
         self.m_G = self.m_b + 4 * self.m
         self.R = rotation(rng).T                                 # ᵇR_G = ᵇR_0
         self.Ib = spd(rng, 2.0)
+        self.c_b = 0.05 * rng.normal(size=3)
         hips = [G.hip_offset(i, 0.8, 0.4, 0.0) for i in range(4)]
         self.legs = [G.Leg(p=hips[i] + np.array([0, 0, -0.25]) + 0.05 * rng.normal(size=3), pd=rng.normal(size=3) * 0.5,
                            pdd=rng.normal(size=3), Ibar=spd(rng, 0.05), L=rng.normal(size=(3, 3)) * 3,
                            Q=rng.normal(size=3)) for i in range(4)]
         self.w_b, self.dw_b = rng.normal(size=3) * 0.5, rng.normal(size=3)
-        self.p_G = self.m / self.m_G * sum(l.p for l in self.legs)              # (5.31b)
-        self.IG = self.R.T @ (self.Ib - self.m_b * G.skew(self.p_G) @ G.skew(self.p_G) + sum(
+        self.p_G = (self.m * sum(l.p for l in self.legs) + self.m_b * self.c_b) / self.m_G   # (5.31b)
+        d_b = self.c_b - self.p_G
+        self.IG = self.R.T @ (self.Ib - self.m_b * G.skew(d_b) @ G.skew(d_b) + sum(
             l.Ibar - self.m * G.skew(self.p_G - l.p) @ G.skew(self.p_G - l.p) for l in self.legs)) @ self.R  # (5.57)
         self.w_G = np.linalg.solve(self.IG, self.k_G([l.pd for l in self.legs]))
-        self.e = np.cross(self.w_b, self.Ib @ self.w_b) + sum(
+        self.e = np.cross(self.w_b, self.Ib @ self.w_b) - np.cross(
+            -d_b, self.m_b * np.cross(self.w_b, np.cross(self.w_b, self.c_b))) + sum(
             np.cross(self.w_i(i), l.Ibar @ self.w_i(i))
             - np.cross(self.p_G - l.p, np.cross(self.w_b, self.m * (np.cross(self.w_b, l.p) + 2 * l.pd)))
             for i, l in enumerate(self.legs))                                  # (5.43a)
@@ -421,13 +424,13 @@ class Robot:
 
     def k_G(self, pds):
         """(5.39a) with the leg velocities pds."""
-        return self.R.T @ (self.Ib @ self.w_b + sum(
-            l.Ibar @ self.w_i(i, pds[i]) - np.cross(self.p_G - l.p, self.m * (np.cross(self.w_b, l.p) + pds[i]))
+        return self.R.T @ (self.Ib @ self.w_b + np.cross(self.c_b - self.p_G, self.m_b * np.cross(self.w_b, self.c_b))
+                           + sum(l.Ibar @ self.w_i(i, pds[i]) - np.cross(self.p_G - l.p, self.m * (np.cross(self.w_b, l.p) + pds[i]))
             for i, l in enumerate(self.legs)))
 
     def kdot_G(self, pdds):
         """(5.42a) with the leg accelerations pdds (velocities actual), ω̇_i from (5.27b), (5.29b)."""
-        tot = self.Ib @ self.dw_b + self.e
+        tot = self.Ib @ self.dw_b + np.cross(self.c_b - self.p_G, self.m_b * np.cross(self.dw_b, self.c_b)) + self.e
         for i, l in enumerate(self.legs):
             dw_i = self.dw_b + l.L @ pdds[i] - l.Q + np.cross(self.w_b, l.L @ l.pd)
             tot = tot + l.Ibar @ dw_i - np.cross(self.p_G - l.p, self.m * (np.cross(self.dw_b, l.p) + pdds[i]))
@@ -437,12 +440,13 @@ class Robot:
         return G.LeggedInput(m=self.m, m_G=self.m_G, R_bG=self.R, p_G=self.p_G, Ibar_G=self.IG, omega_b=self.w_b,
                              domega_b=self.dw_b, omega_G=self.w_G, e=self.e,
                              p_Gb=np.r_[0, 0, rng.uniform(-0.3, -0.2)], dp_Gb=np.r_[0, 0, rng.normal() * 0.1],
-                             ddp_Gb=np.r_[0, 0, rng.normal()], legs=self.legs)
+                             ddp_Gb=np.r_[0, 0, rng.normal()], legs=self.legs, m_b_c_b=self.m_b * self.c_b)
 
 
 def to_c(inp):
     s = Input(m=inp.m, m_G=inp.m_G)
-    for name in ("R_bG", "p_G", "Ibar_G", "omega_b", "domega_b", "omega_G", "e", "p_Gb", "dp_Gb", "ddp_Gb"):
+    for name in ("R_bG", "p_G", "Ibar_G", "omega_b", "domega_b", "omega_G", "e", "p_Gb", "dp_Gb", "ddp_Gb",
+                 "m_b_c_b"):
         getattr(s, name)[:] = list(arr(getattr(inp, name)))
     for i, l in enumerate(inp.legs):
         for name in ("p", "pd", "pdd", "Ibar", "L", "Q"):
@@ -522,12 +526,15 @@ def test_swing_satisfies_the_original_equations(lib, s_control):
         s = sum(np.cross(rob.w_b, np.cross(rob.w_b, l.p) + 2 * l.pd) for l in rob.legs)
         if swing:   # with no swing leg, the stance legs alone set p_Gb: nothing to track
             # (5.31): the CoM relative to the base is the reference p_Gb
-            assert close(R.T @ (r * sum(p)), inp.p_Gb)
+            assert close(R.T @ (r * sum(p) + rob.m_b * rob.c_b / rob.m_G), inp.p_Gb)
             # (5.54a): its rate, with the actual positions
-            assert close(r * R.T @ sum(np.cross(rob.w_b, l.p) + pd[i] for i, l in enumerate(rob.legs)), inp.dp_Gb)
+            base_v = rob.m_b / rob.m_G * np.cross(rob.w_b, rob.c_b)          # the base CoM's share
+            base_a = rob.m_b / rob.m_G * (np.cross(rob.dw_b, rob.c_b) + np.cross(rob.w_b, np.cross(rob.w_b, rob.c_b)))
+            assert close(R.T @ (r * sum(np.cross(rob.w_b, l.p) + pd[i] for i, l in enumerate(rob.legs)) + base_v),
+                         inp.dp_Gb)
             # (5.55a), (5.56): its second rate
-            assert close(r * R.T @ (s + sum(np.cross(rob.dw_b, l.p) + pdd[i] for i, l in enumerate(rob.legs))),
-                         inp.ddp_Gb)
+            assert close(R.T @ (r * (s + sum(np.cross(rob.dw_b, l.p) + pdd[i] for i, l in enumerate(rob.legs)))
+                                + base_a), inp.ddp_Gb)
         # (5.39a): the angular momentum of the desired leg motion is Ī_G ω_G
         assert close(rob.IG @ c["omega_G"], rob.k_G(pd))
         # (5.40) with (5.42a): its rate, Ī_G ω̇_G + ω_G × Ī_G ω_G (ω_G the actual one)
@@ -536,9 +543,10 @@ def test_swing_satisfies_the_original_equations(lib, s_control):
             f, h = swing
             st_f, st_h = (G.FR, G.HL) if f == G.FL else (G.FL, G.HR)
             z = R.T[2]
-            Pi1 = R @ inp.p_Gb / r
+            Pi1 = R @ inp.p_Gb / r - rob.m_b * rob.c_b / rob.m
             Pi2 = (R @ inp.dp_Gb - np.cross(rob.w_b, rob.p_G)) / r
-            Pi3 = (R @ inp.ddp_Gb - np.cross(rob.dw_b, rob.p_G)) / r - s
+            Pi3 = ((R @ inp.ddp_Gb - np.cross(rob.dw_b, rob.p_G)) / r - s
+                   - np.cross(rob.w_b, np.cross(rob.w_b, rob.m_b * rob.c_b)) / rob.m)
             for q, Pi in ((p, Pi1), (pd, Pi2), (pdd, Pi3)):
                 # (5.68): the front swing leg against the hind stance leg in x, the front stance in y
                 assert close(q[f][:2], r_sw * Pi[:2] - [q[st_h][0], q[st_f][1]])

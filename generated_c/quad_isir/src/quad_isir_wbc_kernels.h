@@ -32,7 +32,7 @@ const casadi_int* quad_isir_wbc_kernels_sparsity_out(casadi_int i);
 int quad_isir_wbc_kernels_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int quad_isir_wbc_kernels_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define quad_isir_wbc_kernels_SZ_ARG 2
-#define quad_isir_wbc_kernels_SZ_RES 18
+#define quad_isir_wbc_kernels_SZ_RES 21
 #define quad_isir_wbc_kernels_SZ_IW 0
 #define quad_isir_wbc_kernels_SZ_W 0
 void quad_isir_wbc_kernels_casadi_version(int* major, int* minor, int* patch);

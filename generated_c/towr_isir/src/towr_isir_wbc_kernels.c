@@ -88,7 +88,7 @@ static const casadi_int casadi_s11[3] = {3, 0, 1};
 static const casadi_int casadi_s12[3] = {0, 22, 1};
 static const casadi_int casadi_s13[3] = {0, 1, 1};
 
-/* towr_isir_wbc_kernels:(q[23],v[22])->(M[22x22],h[22],Jc[12x22],Jc_dot_v[12],Rc[3x12],J_G[6x22],JG_dot_v[6],com[3],com_vel_k[6],R_b[3x3],p_b[3],wheel_rel[3x4],J_rel[12x22],frame_p[3x0],frame_R[3x0],frame_J[0x22],frame_Jdot_v[0],p_c[3x4]) */
+/* towr_isir_wbc_kernels:(q[23],v[22])->(M[22x22],h[22],Jc[12x22],Jc_dot_v[12],Rc[3x12],J_G[6x22],JG_dot_v[6],com[3],com_vel_k[6],R_b[3x3],p_b[3],wheel_rel[3x4],J_rel[12x22],frame_p[3x0],frame_R[3x0],frame_J[0x22],frame_Jdot_v[0],p_c[3x4],leg_p[3x0],leg_J[0x22],leg_Jdot_v[0]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -9707,7 +9707,7 @@ CASADI_SYMBOL_EXPORT void towr_isir_wbc_kernels_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int towr_isir_wbc_kernels_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int towr_isir_wbc_kernels_n_out(void) { return 18;}
+CASADI_SYMBOL_EXPORT casadi_int towr_isir_wbc_kernels_n_out(void) { return 21;}
 
 CASADI_SYMBOL_EXPORT casadi_real towr_isir_wbc_kernels_default_in(casadi_int i) {
   (void)i;
@@ -9746,6 +9746,9 @@ CASADI_SYMBOL_EXPORT const char* towr_isir_wbc_kernels_name_out(casadi_int i) {
     case 15: return "frame_J";
     case 16: return "frame_Jdot_v";
     case 17: return "p_c";
+    case 18: return "leg_p";
+    case 19: return "leg_J";
+    case 20: return "leg_Jdot_v";
     default: return 0;
   }
 }
@@ -9780,6 +9783,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* towr_isir_wbc_kernels_sparsity_out(casadi
     case 15: return casadi_s12;
     case 16: return casadi_s13;
     case 17: return casadi_s10;
+    case 18: return casadi_s11;
+    case 19: return casadi_s12;
+    case 20: return casadi_s13;
     default: return 0;
   }
 }
@@ -9787,7 +9793,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* towr_isir_wbc_kernels_sparsity_out(casadi
 CASADI_SYMBOL_EXPORT int towr_isir_wbc_kernels_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 18;
+  if (sz_res) *sz_res = 21;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
@@ -9796,7 +9802,7 @@ CASADI_SYMBOL_EXPORT int towr_isir_wbc_kernels_work(casadi_int *sz_arg, casadi_i
 CASADI_SYMBOL_EXPORT int towr_isir_wbc_kernels_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 18*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 21*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

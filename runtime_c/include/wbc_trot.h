@@ -1,0 +1,88 @@
+/*
+ * wbc_trot.h - one tick of the legged motion generator of thesis section 5.3 on a quadruped's leg-CoM
+ * model: the references of the P-HQP torque controller of section 5.4 (wbc_tick.h) from the plan, the
+ * contact sensors and the actual state.
+ *
+ *   1. Algorithm 2 (wbc_gait_tick): S_control, the step's phase;
+ *   2. the external references (5.45)-(5.48): base position x, y, z and yaw from velocity Beziers;
+ *   3. the internal reference p_Gb = [0, 0, p_Gb_z] (5.49): the normal value H in four-foot stance, the
+ *      bump of Table 5.2 during a step, (5.52) after T_sw;
+ *   4. the CoM reference: S_xy p_G = S_xy p_b (5.47), p_G,z = p_b,z + p_Gb_z (5.44);
+ *   5. the leg states of section 5.2.2 from NAME_leg_com (wbc_leg_com_outputs): p~_i, p~dot_i (5.27),
+ *      L_i, Q_i (5.29), stance legs' p~ddot_i from the contact constraint at the desired base acceleration
+ *      (5.30b); e (5.43a) with the exact rate of the legs' inertias and the base CoM off the base origin;
+ *   6. the swing legs by walking (5.67) or trotting (5.73)-(5.77) (wbc_legged_swing).
+ *
+ * H, the normal p_Gb_z, is latched from the actual state at the first tick t >= T_b (the four-foot stance
+ * posture the trot starts from; H - p_Gb_z of the standing posture moves every swing foot by ~24 times
+ * as much on QuadISIR, so it cannot be a constant of the robot). The bump's peak is H + params.bump.
+ * All arrays in the minimal coordinates of the controller (codegen/mechanism.py); legs in contact order
+ * fl, fr, hl, hr. No malloc, no stdio, no global state.
+ */
+#ifndef WBC_TROT_H
+#define WBC_TROT_H
+
+#include "wbc_abi.h"
+#include "wbc_legged.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct {
+    int nv;                            /* minimal velocity dimension */
+    int leg_v[4][3];                   /* minimal v index of each leg's three joints */
+    double m_leg;                      /* leg mass [kg] (four equal legs) */
+    double m_G;                        /* robot mass [kg] */
+    double base_mass;                  /* m_b [kg] */
+    double base_com[3];                /* c_b, base frame [m] */
+    double base_inertia[9];            /* Ibar_b about c_b, base axes, row-major */
+    double T_b, T_sw, sigma;           /* Algorithm 2: trot start [s], step period [s], sigma */
+    double bump;                       /* H_Gb - H [m] */
+    wbc_legged_trot_params trot;       /* xi, r_sw, B (5.68)-(5.71) */
+} wbc_trot_params;
+
+typedef struct {
+    wbc_legged_profile base;           /* dim 3: base position x, y, z (world) */
+    wbc_legged_profile yaw;            /* dim 1: base yaw [rad] */
+} wbc_trot_plan;
+
+typedef struct {
+    wbc_gait_state gait;               /* Algorithm 2 */
+    int latched;                       /* H taken */
+    double H;                          /* normal p_Gb_z [m] */
+} wbc_trot_state;
+
+typedef struct {
+    int s_control[4];                  /* 1 stance, 0 swing: reference.contact_active */
+    int n_level;                       /* 1 before T_b, 2 after */
+    int mode;                          /* wbc_legged_mode */
+    int step;                          /* Algorithm 2's i */
+    int switched;                      /* 1 if a step ended this tick */
+    double base_pos[3], base_vel[3], base_acc[3];   /* world */
+    double yaw[3];                     /* yaw, its rate and second rate */
+    double p_Gb_z[3];                  /* p_Gb_z reference and its rates */
+    double com_pos[3], com_vel[3], com_acc[3];      /* world */
+    double base_rot[9];                /* Rz(yaw), row-major */
+    double base_omega[3];              /* desired base angular velocity, base frame */
+    double com_ang_vel[3], com_ang_acc[3];          /* omega_G^d and its rate, world axes */
+    double leg_pos[12], leg_vel[12], leg_acc[12];   /* base axes: the swing legs' desired, the stance legs' actual */
+    double H;                          /* the latched normal p_Gb_z (0 before T_b) */
+} wbc_trot_output;
+
+/* The state before the first tick. Returns a wbc_legged_status. */
+int wbc_trot_init(const wbc_trot_params *params, wbc_trot_state *state);
+
+/*
+ * One tick at time t: s_contact (4, 0/1), v the minimal velocity (params->nv), K the leg-CoM kernel at the
+ * same state. Returns a wbc_legged_status; on failure every output is zero except s_control (all stance)
+ * and the state is left as it was.
+ */
+int wbc_trot_step(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state, double t,
+                  const int *s_contact, const double *v, const wbc_leg_com_outputs *K, wbc_trot_output *out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* WBC_TROT_H */
