@@ -29,7 +29,7 @@ from codegen.atomic import atomic_dir
 from codegen.errors import WbcgenError
 
 from . import metrics as metrics_mod
-from . import scenarios
+from . import quad_trot, scenarios
 from .mujoco_robot import MujocoRobot
 
 CONTROLLERS = [*abi.controllers(), "pd"]     # the C controllers and the harness PD stand-in
@@ -180,8 +180,9 @@ OUTPUTS = ("log.npz", "metrics.json", "*.png", "run.mp4")     # what `wbcgen sim
 
 def parser() -> argparse.ArgumentParser:
     ap = A.Parser(prog="wbcgen sim", description="closed-loop MuJoCo run of a scenario")
-    ap.add_argument("scenario", choices=[*scenarios.names(), "weight_shift"],
-                    help="weight_shift runs any robot from --spec FILE.toml (wbcgen sim weight_shift --help)")
+    ap.add_argument("scenario", choices=[*scenarios.names(), "weight_shift", *quad_trot.SCENARIOS],
+                    help="weight_shift runs any robot from --spec FILE.toml (wbcgen sim weight_shift --help); "
+                         "quad_* are QuadISIR's trots of thesis ch. 5 (wbcgen sim quad_trot --help)")
     ap.add_argument("--out", required=True, type=A.out_dir(OUTPUTS, "wbcgen sim"),
                     help="output folder (log.npz, metrics.json, PNGs), replaced as a whole at the end")
     ap.add_argument("--controller", choices=CONTROLLERS, default=None,
@@ -210,6 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "weight_shift":     # any robot from its robot.toml (sim_harness/weight_shift.py)
         from . import weight_shift
         return weight_shift.main(argv[1:])
+    if argv and argv[0] in quad_trot.SCENARIOS:  # thesis ch. 5 on QuadISIR (sim_harness/quad_trot.py)
+        return quad_trot.main(argv[0], argv[1:])
     a = parser().parse_args(argv)
     scn = scenarios.get(a.scenario, seed=a.seed)
     check_seconds(a.seconds, scn)

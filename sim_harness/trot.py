@@ -52,7 +52,7 @@ class State(ct.Structure):          # wbc_trot_state
 
 OUTPUT_ARRAYS = (("base_pos", 3), ("base_vel", 3), ("base_acc", 3), ("yaw", 3), ("p_Gb_z", 3), ("com_pos", 3),
                  ("com_vel", 3), ("com_acc", 3), ("base_rot", 9), ("base_omega", 3), ("com_ang_vel", 3),
-                 ("com_ang_acc", 3), ("leg_pos", 12), ("leg_vel", 12), ("leg_acc", 12))
+                 ("com_ang_acc", 3), ("leg_pos", 12), ("leg_vel", 12), ("leg_acc", 12), ("leg_now", 12))
 
 
 class Output(ct.Structure):         # wbc_trot_output

@@ -67,6 +67,7 @@ typedef struct {
     double base_omega[3];              /* desired base angular velocity, base frame */
     double com_ang_vel[3], com_ang_acc[3];          /* omega_G^d and its rate, world axes */
     double leg_pos[12], leg_vel[12], leg_acc[12];   /* base axes: the swing legs' desired, the stance legs' actual */
+    double leg_now[12];                /* every leg's actual CoM p~_i, base axes */
     double H;                          /* the latched normal p_Gb_z (0 before T_b) */
 } wbc_trot_output;
 

@@ -230,8 +230,13 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
         return st;
     }
     /* internal reference p_Gb_z (5.49)-(5.52) */
-    if (go.n_level == 1 || go.mode == WBC_LEGGED_STANCE) {
-        out->p_Gb_z[0] = next.latched ? next.gait.h_start : 0.0;
+    if (!next.latched) {            /* before T_b: the actual p_Gb_z, so that the CoM reference is the base's */
+        double pw[3];
+        mv3(Rb, K->p_G_base, pw);
+        out->p_Gb_z[0] = pw[2];
+        out->p_Gb_z[1] = out->p_Gb_z[2] = 0.0;
+    } else if (go.mode == WBC_LEGGED_STANCE) {
+        out->p_Gb_z[0] = next.gait.h_start;
         out->p_Gb_z[1] = out->p_Gb_z[2] = 0.0;
     } else {
         wbc_legged_bump b;
@@ -301,7 +306,7 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
     }
     for (i = 0; i < 4; ++i) {
         for (k = 0; k < 3; ++k) {
-            out->leg_pos[3 * i + k] = in.leg[i].p[k];
+            out->leg_pos[3 * i + k] = out->leg_now[3 * i + k] = in.leg[i].p[k];
             out->leg_vel[3 * i + k] = in.leg[i].pd[k];
             out->leg_acc[3 * i + k] = in.leg[i].pdd[k];
         }

@@ -1,0 +1,193 @@
+"""QuadISIR trotting, thesis §5.5 (Fig. 5.11–5.23): the generated legged motion generator of §5.3
+(``quad_isir_wbc_trot``) and the generated P-HQP of §5.4 (``quad_isir_wbc_step``) in the loop, MuJoCo with
+the parallelogram as an equality; the contact sets come from MuJoCo's contacts (a foot is in contact when
+its normal force exceeds TOUCHDOWN_FRACTION of the weight, as a foot switch would), never from the ground.
+
+    wbcgen sim quad_trot | quad_lateral | quad_turn | quad_in_place --out DIR [--seconds T] [--video] [--no-plots]
+
+- ``quad_trot`` (Fig. 5.11–5.19): squat 0.53 → 0.50 m, 0 → 0.8 m/s in 1 s, 18 s at 0.8 m/s, stop in 1 s
+  (15.2 m), then trot in place; T_sw = 0.25 s, σ = 1.2.
+- ``quad_lateral`` (Fig. 5.20–5.21): 2.5 m sideways at 0.25 m/s (1 s ramps, 9 s at speed).
+- ``quad_turn`` (Fig. 5.22–5.23): T_sw = 0.28 s, 3π/4 counter-clockwise then π clockwise at π/8 rad/s
+  (1 s ramps).
+- ``quad_in_place``: the end of S5-1 alone, trotting in place for 5 s (no base motion).
+
+Choices where the thesis is silent (§5.5's introduction is lost): the squat lasts SQUAT_S and the trot
+starts STAND_S after it (T_b); the bump of p_Gb_z (Table 5.2) is sized from the wanted foot lift LIFT_M by
+the leg design: a swing foot rises λ_z (m_G / (2 m)) times p_Gb_z's rise when two legs share it ((5.62),
+(5.17)); every run ends with REST_S of trotting in place (the reference at rest).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from codegen.spec import load_spec
+
+from . import trot_metrics
+from .mujoco_robot import MujocoRobot
+from .trot import GeneratedTrot, Plan
+from .wbc_library import GeneratedTick
+
+ROBOT = "quad_isir"
+TOUCHDOWN_FRACTION = 0.005    # of the weight: the foot switch
+SQUAT_S, STAND_S, REST_S = 1.0, 0.5, 3.0
+SQUAT_M = 0.03                # 0.53 -> 0.50 m (Fig. 5.11)
+LIFT_M = 0.06                 # wanted swing-foot lift
+RAMP_S = 1.0
+
+
+@dataclass(frozen=True)
+class TrotScenario:
+    name: str
+    doc: str
+    segments: tuple            # ((duration, (vx, vy)) ...) after T_b
+    yaw_segments: tuple = ()   # ((duration, yaw rate) ...) after T_b
+    T_sw: float = 0.25
+    sigma: float = 1.2
+
+
+def _trot(speed, cruise):
+    return ((RAMP_S, (speed, 0.0)), (cruise, (speed, 0.0)), (RAMP_S, (0.0, 0.0)))
+
+
+SCENARIOS = {
+    "quad_trot": TrotScenario("quad_trot", "forward 15.2 m at 0.8 m/s (Fig. 5.11-5.19)", _trot(0.8, 18.0)),
+    "quad_lateral": TrotScenario("quad_lateral", "2.5 m sideways at 0.25 m/s (Fig. 5.20-5.21)",
+                                 ((RAMP_S, (0.0, 0.25)), (9.0, (0.0, 0.25)), (RAMP_S, (0.0, 0.0)))),
+    "quad_in_place": TrotScenario("quad_in_place", "trot in place for 5 s (the end of S5-1)", ((5.0, (0.0, 0.0)),)),
+    "quad_turn": TrotScenario("quad_turn", "turn 3pi/4 ccw then pi cw at pi/8 rad/s (Fig. 5.22-5.23)", (),
+                              ((RAMP_S, math.pi / 8), (5.0, math.pi / 8), (RAMP_S, 0.0),
+                               (RAMP_S, -math.pi / 8), (7.0, -math.pi / 8), (RAMP_S, 0.0)), T_sw=0.28),
+}
+
+
+def plan_of(sc: TrotScenario, p0, yaw0) -> tuple[Plan, float]:
+    """The external reference and T_b: the squat (z), STAND_S, then the scenario's segments."""
+    T_b = SQUAT_S + STAND_S
+    v_z = -2.0 * SQUAT_M / SQUAT_S                 # two symmetric ramps of SQUAT_S / 2: down SQUAT_M
+    segs = [(0.5 * SQUAT_S, (0.0, 0.0, v_z)), (0.5 * SQUAT_S, (0.0, 0.0, 0.0)), (STAND_S, (0.0, 0.0, 0.0))]
+    segs += [(d, (v[0], v[1], 0.0)) for d, v in sc.segments]
+    yaw = [(T_b, 0.0)] + list(sc.yaw_segments)
+    return Plan(p0=np.asarray(p0, dtype=float), yaw0=float(yaw0), segments=segs, yaw_segments=yaw), T_b
+
+
+def bump_for_lift(spec, lift: float) -> float:
+    """H_Gb − H giving a swing foot lift of ``lift``: λ_z m_G / (2 m) per metre of p_Gb_z ((5.62), (5.17))."""
+    lam = spec.raw.get("leg_design", {}).get("lambda")
+    model = spec.model()
+    legs = 4
+    m_G = model.total_mass
+    m = (m_G - model.bodies[0].inertia.mass) / legs
+    lam_z = float(lam[2]) if lam else 1.0
+    return lift / (lam_z * m_G / (2.0 * m))
+
+
+def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float = LIFT_M,
+        sigma: float | None = None):
+    sc = SCENARIOS[name]
+    robot = MujocoRobot(ROBOT)
+    robot.reset("stand")
+    spec = load_spec(robot.spec.path)
+    tick = GeneratedTick(ROBOT, "phwqp")
+    q, v = robot.state()
+    plan, T_b = plan_of(sc, q[0:3], 0.0)
+    gen = GeneratedTrot(ROBOT, plan, T_b=T_b, sigma=sc.sigma if sigma is None else sigma,
+                        bump=bump_for_lift(spec, lift), T_sw=sc.T_sw)
+    period = 0.002
+    n_sub = int(round(period / robot.model.opt.timestep))
+    duration = sum(d for d, _ in plan.segments) + REST_S if seconds is None else float(seconds)
+    weight = robot.weight
+    keys = ("t", "q", "v", "tau", "status", "tick_us", "s_control", "s_contact", "step", "base_ref", "yaw_ref",
+            "foot", "ground_z", "leg_p", "leg_ref", "foot_b", "com", "com_ref", "p_Gb_z", "p_Gb_z_ref", "gen_status")
+    log = {k: [] for k in keys}
+    t, fell_at, t_wall = 0.0, None, time.perf_counter()
+    while t < duration - 1e-9:
+        q, v = robot.state()
+        s_contact = (robot.contact_normal_forces() > TOUCHDOWN_FRACTION * weight).astype(int)
+        ref, out = gen.step(t, s_contact, q, v)
+        tau, info = tick.step(q, v, ref)
+        status = 0 if out["status"] == 0 and not any(info["qp_status"]) else 1
+        robot.apply(tau, tick.actuated_joints)
+        R_b = robot.base_rotation()
+        feet = robot.contact_centres()
+        feet[:, 2] -= np.array([robot.contact_radius(i) for i in range(4)])
+        com = robot.com()
+        if len(log["t"]) % log_every == 0:
+            for key, val in (("t", t), ("q", q), ("v", v), ("tau", tau), ("status", status),
+                             ("tick_us", info["tick_us"]), ("s_control", out["s_control"]), ("s_contact", s_contact),
+                             ("step", out["step"]), ("base_ref", out["base_pos"]), ("yaw_ref", out["yaw"][0]),
+                             ("foot", feet), ("ground_z", np.zeros(4)), ("leg_p", out["leg_now"].reshape(4, 3)),
+                             ("leg_ref", out["leg_pos"].reshape(4, 3)),
+                             ("foot_b", (R_b.T @ (feet - q[0:3]).T).T), ("com", com), ("com_ref", out["com_pos"]),
+                             ("p_Gb_z", com[2] - q[2]), ("p_Gb_z_ref", out["p_Gb_z"][0]), ("gen_status", out["status"])):
+                log[key].append(val)
+        if q[2] < 0.25 or abs(robot.base_rpy()[0]) > 0.8 or abs(robot.base_rpy()[1]) > 0.8:
+            fell_at = t
+            break
+        robot.step(n_sub)
+        t += period
+    arrays = {k: np.asarray(val) for k, val in log.items()}
+    end_p, end_yaw = plan.end()
+    arrays.update(period=np.array(period), base_ref_end=end_p, yaw_ref_end=np.array(end_yaw),
+                  wall_s=np.array(time.perf_counter() - t_wall), fell=np.array(fell_at is not None),
+                  fell_time=np.array(np.nan if fell_at is None else fell_at), T_sw=np.array(sc.T_sw),
+                  T_b=np.array(T_b))
+    return arrays, trot_metrics.metrics(arrays)
+
+
+OUTPUTS = ("log.npz", "metrics.json", "run.mp4")
+
+
+def parser(name: str):
+    import argparse  # noqa: F401  (codegen.cli_args builds on it)
+    from codegen import cli_args as A
+    p = A.Parser(prog=f"wbcgen sim {name}", description=f"QuadISIR: {SCENARIOS[name].doc}")
+    p.add_argument("--out", required=True, type=A.out_dir(OUTPUTS, f"wbcgen sim {name}"),
+                   help="output folder (log.npz, metrics.json, trot_*.png), replaced at the end")
+    p.add_argument("--seconds", type=A.positive_float(A.MAX_SIM_SECONDS), default=None,
+                   help="stop after T s (default: the plan, then REST_S of trotting in place)")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--video", action="store_true", help="also render DIR/run.mp4 (offscreen MuJoCo)")
+    return p
+
+
+def main(name: str, argv=None) -> int:
+    from codegen import cli_args as A
+    from codegen.atomic import atomic_dir
+
+    @A.reports_errors
+    def _main(argv):
+        a = parser(name).parse_args(argv)
+        with atomic_dir(a.out) as tmp:
+            log, m = run(name, a.seconds)
+            write(tmp, log, m, plots=not a.no_plots)
+            print(f"{name} (quad_isir): {m['sim_seconds']:.3f} s simulated"
+                  + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
+            for line in trot_metrics.summary_lines(m):
+                print(f"  {line}")
+            print("PASSED" if m["passed"] else "FAILED: " + "; ".join(m["failed_checks"]))
+            if a.video:
+                from . import video
+                video.render(ROBOT, None, log["q"], float(log["period"]), os.path.join(tmp, "run.mp4"),
+                             shown_as=os.path.join(os.path.abspath(a.out), "run.mp4"))
+        print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, trot_*.png)")
+        return 0 if m["passed"] else 1
+    return _main(argv)
+
+
+def write(out_dir: str, log: dict, m: dict, plots: bool = True) -> list[str]:
+    os.makedirs(out_dir, exist_ok=True)
+    np.savez_compressed(os.path.join(out_dir, "log.npz"), **log)
+    with open(os.path.join(out_dir, "metrics.json"), "w") as fh:
+        json.dump(m, fh, indent=1, default=lambda x: x.tolist() if hasattr(x, "tolist") else str(x))
+    files = []
+    if plots:
+        from .trot_plots import plot
+        files = plot(log, out_dir, "trot")
+    return files
