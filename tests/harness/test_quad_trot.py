@@ -1,0 +1,44 @@
+"""QuadISIR trotting in MuJoCo (sim_harness/quad_trot.py): the generated generator of thesis §5.3 and the
+P-HQP of §5.4 in the loop, contact sets from MuJoCo's foot forces. Trotting in place is judged by the
+thesis-5.5 metrics (sim_harness/trot_metrics.py); the plans of the moving scenarios end where they should."""
+import math
+
+import numpy as np
+
+from sim_harness import quad_trot as QT
+from sim_harness import trot_metrics
+
+
+def test_plans_end_where_the_thesis_says():
+    """Fig. 5.11: 15.2 m forward; Fig. 5.20: 2.5 m sideways; Fig. 5.22: 3π/4 ccw then π cw = −π/4; every
+    plan squats 0.53 → 0.50 m before T_b."""
+    ends = {}
+    for name in ("quad_trot", "quad_lateral", "quad_turn"):
+        plan, T_b = QT.plan_of(QT.SCENARIOS[name], np.array([0.0, 0.0, 0.53]), 0.0)
+        ends[name] = plan.end()
+        assert T_b == QT.SQUAT_S + QT.STAND_S
+        assert abs(ends[name][0][2] - 0.50) < 1e-12
+    assert np.allclose(ends["quad_trot"][0][:2], [15.2, 0.0], atol=1e-12)
+    assert np.allclose(ends["quad_lateral"][0][:2], [0.0, 2.5], atol=1e-12)
+    assert abs(ends["quad_turn"][1] - (3 * math.pi / 4 - math.pi)) < 1e-12
+
+
+def test_trot_in_place_first_steps():
+    """T_b + 1.1 s of trotting in place: no fall, no controller failure, diagonal pairs, feet lifted clear of
+    the ground, steps within σ T_sw."""
+    log, m = QT.run("quad_in_place", seconds=QT.SQUAT_S + QT.STAND_S + 1.1)
+    assert not m["fell"] and m["qp_failures"] == 0
+    assert m["steps"] >= 3
+    assert m["diagonal_fraction"] >= 0.9
+    assert m["swing_clearance_min_m"] >= 0.03
+    assert m["step_period_s"][1] <= 1.2 * 0.25 + 1e-9
+    assert m["roll_pitch_max_rad"] < 0.02
+
+
+def test_quad_in_place_passes(tmp_path):
+    """The whole scenario from the command line: PASSED, exit 0, the outputs written."""
+    out = tmp_path / "qip"
+    assert QT.main("quad_in_place", ["--out", str(out)]) == 0
+    m = trot_metrics.metrics(np.load(out / "log.npz"))
+    assert m["passed"] and m["steps"] >= 25
+    assert (out / "trot_gait.png").stat().st_size > 0
