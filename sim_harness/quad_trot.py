@@ -89,22 +89,23 @@ def bump_for_lift(spec, lift: float) -> float:
 
 
 def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float = LIFT_M,
-        sigma: float | None = None):
+        sigma: float | None = None, profile: str | None = None):
     sc = SCENARIOS[name]
     robot = MujocoRobot(ROBOT)
     robot.reset("stand")
     spec = load_spec(robot.spec.path)
-    tick = GeneratedTick(ROBOT, "phwqp")
+    tick = GeneratedTick(ROBOT, "phwqp", profile=profile)
     q, v = robot.state()
     plan, T_b = plan_of(sc, q[0:3], 0.0)
     gen = GeneratedTrot(ROBOT, plan, T_b=T_b, sigma=sc.sigma if sigma is None else sigma,
                         bump=bump_for_lift(spec, lift), T_sw=sc.T_sw)
     period = 0.002
     n_sub = int(round(period / robot.model.opt.timestep))
-    duration = sum(d for d, _ in plan.segments) + REST_S if seconds is None else float(seconds)
+    plan_s = max(sum(d for d, _ in plan.segments), sum(d for d, _ in plan.yaw_segments))
+    duration = plan_s + REST_S if seconds is None else float(seconds)
     weight = robot.weight
     keys = ("t", "q", "v", "tau", "status", "tick_us", "s_control", "s_contact", "step", "base_ref", "yaw_ref",
-            "foot", "ground_z", "leg_p", "leg_ref", "foot_b", "com", "com_ref", "p_Gb_z", "p_Gb_z_ref", "gen_status")
+            "foot", "ground_z", "leg_p", "leg_ref", "foot_b", "com", "com_ref", "p_Gb_z", "p_Gb_z_ref", "gen_status", "qp_status")
     log = {k: [] for k in keys}
     t, fell_at, t_wall = 0.0, None, time.perf_counter()
     while t < duration - 1e-9:
@@ -125,7 +126,8 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
                              ("foot", feet), ("ground_z", np.zeros(4)), ("leg_p", out["leg_now"].reshape(4, 3)),
                              ("leg_ref", out["leg_pos"].reshape(4, 3)),
                              ("foot_b", (R_b.T @ (feet - q[0:3]).T).T), ("com", com), ("com_ref", out["com_pos"]),
-                             ("p_Gb_z", com[2] - q[2]), ("p_Gb_z_ref", out["p_Gb_z"][0]), ("gen_status", out["status"])):
+                             ("p_Gb_z", com[2] - q[2]), ("p_Gb_z_ref", out["p_Gb_z"][0]), ("gen_status", out["status"]),
+                             ("qp_status", (list(info["qp_status"]) + [0, 0, 0])[:3])):
                 log[key].append(val)
         if q[2] < 0.25 or abs(robot.base_rpy()[0]) > 0.8 or abs(robot.base_rpy()[1]) > 0.8:
             fell_at = t

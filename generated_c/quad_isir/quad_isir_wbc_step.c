@@ -90,8 +90,8 @@ const wbc_config quad_isir_wbc_config = {
     .orientation_kd = { 0.0, 0.0, 0.0 },
     .swing_kp = { 0.0, 0.0, 0.0 },
     .swing_kd = { 0.0, 0.0, 0.0 },
-    .leg_com_kp = { 6000.0, 6000.0, 6000.0 },
-    .leg_com_kd = { 400.0, 400.0, 400.0 },
+    .leg_com_kp = { 6000.0, 1500.0, 6000.0 },
+    .leg_com_kd = { 400.0, 150.0, 400.0 },
     .tendon_kp = { 300.0, 3000.0 },
     .tendon_kd = { 30.0, 150.0 }
 };

@@ -183,6 +183,83 @@ int wbc_trot_init(const wbc_trot_params *params, wbc_trot_state *state)
     return WBC_LEGGED_OK;
 }
 
+/* The external and internal references of one tick (5.44)-(5.52): base position and yaw from the plan,
+ * p_Gb_z (the actual one before T_b, H in four-foot stance, the bump of the step), the CoM and the base
+ * orientation. y (3): the yaw, its rate and second rate. */
+static int plan_references(const wbc_trot_params *par, const wbc_trot_plan *plan, const wbc_trot_state *next,
+                           const wbc_gait_output *go, const double *Rb, const wbc_leg_com_outputs *K, double t,
+                           double *y, wbc_trot_output *out)
+{
+    int k, st = wbc_legged_profile_eval(&plan->base, t, out->base_pos, out->base_vel, out->base_acc);
+    if (st == WBC_LEGGED_OK) st = wbc_legged_profile_eval(&plan->yaw, t, &y[0], &y[1], &y[2]);
+    if (st != WBC_LEGGED_OK) return st;
+    if (!next->latched) {            /* before T_b: the actual p_Gb_z, so that the CoM reference is the base's */
+        double pw[3];
+        mv3(Rb, K->p_G_base, pw);
+        out->p_Gb_z[0] = pw[2];
+        out->p_Gb_z[1] = out->p_Gb_z[2] = 0.0;
+    } else if (go->mode == WBC_LEGGED_STANCE) {
+        out->p_Gb_z[0] = next->gait.h_start;
+        out->p_Gb_z[1] = out->p_Gb_z[2] = 0.0;
+    } else {
+        wbc_legged_bump b;
+        b.H = next->H;
+        b.H_Gb = next->H + par->bump;
+        b.h_start = go->h_start;
+        b.T_sw = par->T_sw;
+        st = wbc_legged_bump_eval(&b, go->phase, out->p_Gb_z);
+        if (st != WBC_LEGGED_OK) return st;
+    }
+    for (k = 0; k < 3; ++k) out->yaw[k] = y[k];
+    out->base_rot[0] = cos(y[0]);
+    out->base_rot[1] = -sin(y[0]);
+    out->base_rot[3] = sin(y[0]);
+    out->base_rot[4] = cos(y[0]);
+    out->base_rot[8] = 1.0;
+    out->base_omega[2] = y[1];
+    for (k = 0; k < 3; ++k) {                                   /* (5.44), (5.47) */
+        out->com_pos[k] = out->base_pos[k];
+        out->com_vel[k] = out->base_vel[k];
+        out->com_acc[k] = out->base_acc[k];
+    }
+    out->com_pos[2] += out->p_Gb_z[0];
+    out->com_vel[2] += out->p_Gb_z[1];
+    out->com_acc[2] += out->p_Gb_z[2];
+    return WBC_LEGGED_OK;
+}
+
+/* The swing solver's input (section 5.2.2, 5.3.6) from the leg-CoM kernel: the legs, the whole body, e,
+ * the desired base acceleration a_b (6, base frame) and p_Gb. 0 when a leg's Jacobian is singular. */
+static int generator_input(const wbc_trot_params *par, const wbc_leg_com_outputs *K, const double *v,
+                           const double *Rb, const int *s_control, const double *a_b, const double *p_Gb_z,
+                           wbc_legged_input *in)
+{
+    double omega[4][3];
+    int i, k;
+    memset(in, 0, sizeof(*in));
+    in->m = par->m_leg;
+    in->m_G = par->m_G;
+    for (i = 0; i < 3; ++i) {
+        for (k = 0; k < 3; ++k) {
+            in->R_bG[3 * i + k] = Rb[3 * k + i];                    /* ^bR_G = R_b' (CoM axes = world) */
+            in->Ibar_G[3 * i + k] = CM(K->I_G, 3, i, k);
+        }
+        in->p_G[i] = K->p_G_base[i];
+        in->omega_b[i] = v[3 + i];
+        in->domega_b[i] = a_b[3 + i];
+        in->m_b_c_b[i] = par->base_mass * par->base_com[i];
+    }
+    for (i = 0; i < 4; ++i) {
+        if (!leg_state(par, K, v, i, s_control[i], a_b, &in->leg[i], omega[i])) return 0;
+    }
+    solve3(in->Ibar_G, K->h_G + 3, in->omega_G);                 /* actual omega_G = Ibar_G^-1 k_G */
+    bias_e(par, K, v, in->leg, (const double (*)[3])omega, in->e);
+    in->p_Gb[2] = p_Gb_z[0];
+    in->dp_Gb[2] = p_Gb_z[1];
+    in->ddp_Gb[2] = p_Gb_z[2];
+    return 1;
+}
+
 int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_trot_state *state, double t,
                   const int *s_contact, const double *v, const wbc_leg_com_outputs *K, wbc_trot_output *out)
 {
@@ -191,7 +268,7 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
     wbc_gait_output go;
     wbc_legged_input in;
     wbc_legged_swing_output sw;
-    double omega[4][3], Rb[9], a_b[6], pdd_b[3], wv[3], y[3], *Rt;
+    double Rb[9], a_b[6], pdd_b[3], wv[3], y[3];
     int i, k, st;
     if (out == NULL) return WBC_LEGGED_NULL_INPUT;
     output_clear(out);
@@ -221,50 +298,11 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
     g.H = next.H;
     g.H_Gb = next.H + par->bump;
     st = wbc_gait_tick(&g, &next.gait, t, s_contact, &go);
-    if (st != WBC_LEGGED_OK) return st;
-    /* external references (5.45)-(5.48) */
-    st = wbc_legged_profile_eval(&plan->base, t, out->base_pos, out->base_vel, out->base_acc);
-    if (st == WBC_LEGGED_OK) st = wbc_legged_profile_eval(&plan->yaw, t, &y[0], &y[1], &y[2]);
+    if (st == WBC_LEGGED_OK) st = plan_references(par, plan, &next, &go, Rb, K, t, y, out);
     if (st != WBC_LEGGED_OK) {
         output_clear(out);
         return st;
     }
-    /* internal reference p_Gb_z (5.49)-(5.52) */
-    if (!next.latched) {            /* before T_b: the actual p_Gb_z, so that the CoM reference is the base's */
-        double pw[3];
-        mv3(Rb, K->p_G_base, pw);
-        out->p_Gb_z[0] = pw[2];
-        out->p_Gb_z[1] = out->p_Gb_z[2] = 0.0;
-    } else if (go.mode == WBC_LEGGED_STANCE) {
-        out->p_Gb_z[0] = next.gait.h_start;
-        out->p_Gb_z[1] = out->p_Gb_z[2] = 0.0;
-    } else {
-        wbc_legged_bump b;
-        b.H = next.H;
-        b.H_Gb = next.H + par->bump;
-        b.h_start = go.h_start;
-        b.T_sw = par->T_sw;
-        st = wbc_legged_bump_eval(&b, go.phase, out->p_Gb_z);
-        if (st != WBC_LEGGED_OK) {
-            output_clear(out);
-            return st;
-        }
-    }
-    for (k = 0; k < 3; ++k) out->yaw[k] = y[k];
-    out->base_rot[0] = cos(y[0]);
-    out->base_rot[1] = -sin(y[0]);
-    out->base_rot[3] = sin(y[0]);
-    out->base_rot[4] = cos(y[0]);
-    out->base_rot[8] = 1.0;
-    out->base_omega[2] = y[1];
-    for (k = 0; k < 3; ++k) {                                   /* (5.44), (5.47) */
-        out->com_pos[k] = out->base_pos[k];
-        out->com_vel[k] = out->base_vel[k];
-        out->com_acc[k] = out->base_acc[k];
-    }
-    out->com_pos[2] += out->p_Gb_z[0];
-    out->com_vel[2] += out->p_Gb_z[1];
-    out->com_acc[2] += out->p_Gb_z[2];
     /* the desired base acceleration in the base frame: R_b' pddot_b - omega_b x v_b, R_b' [0 0 yaw''] */
     mtv3(Rb, out->base_acc, pdd_b);
     cross3(v + 3, v, wv);
@@ -273,32 +311,10 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
         wv[k] = k == 2 ? y[2] : 0.0;
     }
     mtv3(Rb, wv, a_b + 3);
-    /* leg states and the generator's input (section 5.2.2, 5.3.6) */
-    memset(&in, 0, sizeof(in));
-    in.m = par->m_leg;
-    in.m_G = par->m_G;
-    Rt = in.R_bG;
-    for (i = 0; i < 3; ++i) {
-        for (k = 0; k < 3; ++k) {
-            Rt[3 * i + k] = Rb[3 * k + i];                          /* ^bR_G = R_b' (CoM axes = world) */
-            in.Ibar_G[3 * i + k] = CM(K->I_G, 3, i, k);
-        }
-        in.p_G[i] = K->p_G_base[i];
-        in.omega_b[i] = v[3 + i];
-        in.domega_b[i] = a_b[3 + i];
-        in.m_b_c_b[i] = par->base_mass * par->base_com[i];
+    if (!generator_input(par, K, v, Rb, go.s_control, a_b, out->p_Gb_z, &in)) {
+        output_clear(out);
+        return WBC_LEGGED_SINGULAR;
     }
-    for (i = 0; i < 4; ++i) {
-        if (!leg_state(par, K, v, i, go.s_control[i], a_b, &in.leg[i], omega[i])) {
-            output_clear(out);
-            return WBC_LEGGED_SINGULAR;
-        }
-    }
-    solve3(in.Ibar_G, K->h_G + 3, in.omega_G);                  /* actual omega_G = Ibar_G^-1 k_G */
-    bias_e(par, K, v, in.leg, (const double (*)[3])omega, in.e);
-    in.p_Gb[2] = out->p_Gb_z[0];
-    in.dp_Gb[2] = out->p_Gb_z[1];
-    in.ddp_Gb[2] = out->p_Gb_z[2];
     st = wbc_legged_swing(&in, &par->trot, go.s_control, &sw);
     if (st != WBC_LEGGED_OK) {
         output_clear(out);

@@ -1,6 +1,8 @@
 """QuadISIR standing in MuJoCo (the parallelogram an <equality joint>) on the generated C tick in the
 minimal coordinates of codegen/mechanism.py: the contact force the controller estimates by (5.20),
 F_c = −J̄_{c|m}ᵀ Sᵀ τ + μ_{c|m} + ρ_{c|m} (no force sensor), is the force MuJoCo's contacts exert."""
+import os
+
 import numpy as np
 import pytest
 
@@ -43,3 +45,20 @@ def test_estimated_contact_forces_are_mujocos_in_a_static_stance(kind):
     assert np.abs(F_c - F_mj).max() <= FORCE_TOL_FRACTION * weight, (F_c, F_mj)
     # the lateral internal forces are really there (the comparison is not of zeros)
     assert np.abs(F_mj[:, 1]).min() > 10.0
+
+
+@pytest.mark.slow
+def test_quad_isir_default_controller_lifts_each_foot(tmp_path):
+    """QuadISIR's robot.toml without its [[tasks]] and [gains]: the default controller
+    (codegen/default_control.py) in the minimal coordinates stands and lifts each foot in turn in MuJoCo."""
+    from sim_harness import weight_shift
+    from sim_harness.oracle import spec_path
+    text = open(spec_path("quad_isir")).read()
+    text = text[:text.index("[[tasks]]")] + text[text.index("[leg_design]"):]
+    folder = os.path.dirname(spec_path("quad_isir"))
+    text = text.replace('urdf = "quad_isir.urdf"', f'urdf = "{folder}/quad_isir.urdf"')
+    text = text.replace('mjcf = "quad_isir.xml"', f'mjcf = "{folder}/quad_isir.xml"')
+    path = tmp_path / "quad_default.toml"
+    path.write_text(text)
+    _, m, _ = weight_shift.run(str(path), "phqp", str(tmp_path / "generated"), None)
+    assert m["passed"], m["failed_checks"]
