@@ -60,12 +60,13 @@ def stance_sets(nc: int, T: int, seed: int = 0, every: bool = False) -> np.ndarr
     return out
 
 
-def write_states(path: str, seq, com, nw: int, sets) -> None:
-    """The input file of tick_bench.c: T, then per tick q, v, com_pos (3), wheel_pos (nw, zeros), the
-    stance set (nc)."""
+def write_states(path: str, seq, com, nw: int, sets, minimal) -> None:
+    """The input file of tick_bench.c: T, then per tick the tree's q, v, the controller's minimal q̲, v̲
+    (``minimal(q, v)``, codegen/mechanism.py), com_pos (3), wheel_pos (nw, zeros), the stance set (nc)."""
     blob = [float(len(seq))]
     for (q, v), s in zip(seq, sets):
-        blob += list(q) + list(v) + list(com) + [0.0] * nw + list(s)
+        qm, vm = minimal(q, v)
+        blob += list(q) + list(v) + list(qm) + list(vm) + list(com) + [0.0] * nw + list(s)
     np.array(blob).tofile(path)
 
 
@@ -80,7 +81,7 @@ def states(cm, T, seed=0, height=None):
         s = np.sin(2 * np.pi * k / 500 + phase)
         q = np.r_[0.0, 0.0, height, 0.0, 0.0, 0.0, 1.0, cm.q_stand + 0.05 * s]
         v = np.r_[0.01 * rng.normal(size=6), 0.05 * np.cos(2 * np.pi * k / 500 + phase)]
-        out.append((q, v))
+        out.append(cm.tree(q, v))                # the couplings' joints as their masters give them
     return out
 
 
@@ -128,9 +129,11 @@ def _bench(a, robot: str, gen: str) -> int:
     m0 = measure(cm, *seq[0])
     nw = len(cm.wheel_v)
     with tempfile.TemporaryDirectory(prefix="wbcgen-tick-") as tmp:
-        write_states(os.path.join(tmp, "states.bin"), seq, m0.com, nw, sets)
+        write_states(os.path.join(tmp, "states.bin"), seq, m0.com, nw, sets, cm.minimal)
         exe = os.path.join(tmp, "tick_bench")
-        subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={spec.name}", "-I", gen, "-I",
+        tree_nq, tree_nv = len(seq[0][0]), len(seq[0][1])
+        subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={spec.name}", f"-DTREE_NQ={tree_nq}",
+                        f"-DTREE_NV={tree_nv}", "-I", gen, "-I",
                         os.path.join(runtime_dir(), "include"), os.path.join(HERE, "tick_bench.c"),
                         os.path.join(gen, "build", f"lib{spec.name}_wbc.a"), "-lm", "-o", exe], check=True)
         runs = max(1, a.runs)
@@ -165,7 +168,8 @@ def _bench(a, robot: str, gen: str) -> int:
     print(f"  speed-up (median Python / median C): {ratio:.0f}x")
     print(f"  worst state = max over the states of the fastest of the {runs} runs; max = raw, with the OS's "
           f"preemptions (see the kernel's)")
-    verdict = lambda ok: "met" if ok else "MISSED"
+    def verdict(ok):          # a target with a failed tick is not met, however fast
+        return "met" if ok and failures == 0 else "MISSED"
     if robot.endswith(".toml"):
         print(f"  targets (set for a 12-joint quadruped, 4 point feet, 2-level P-HQP): median <= 20 us: "
               f"{verdict(med <= 20)} ({med:.1f}); >= 100x: {verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures "

@@ -1,7 +1,9 @@
 /* tick_bench.c -- times ROBOT_wbc_step (the generated C control tick) on a recorded sequence of states.
  * Built by sim_harness/bench/tick.py with -DROBOT=<name> against generated_c/<name>/build/lib<name>_wbc.a.
- * Input file (doubles): T, then per tick q (nq), v (nv), com_pos (3), wheel_pos (nw), the stance set (nc:
- * 1 in stance, 0 not).
+ * Built with -DTREE_NQ, -DTREE_NV: the sizes of the tree's q and v the step takes (more than the
+ * controller's nv + 1, nv when the robot has joint couplings: codegen/mechanism.py).
+ * Input file (doubles): T, then per tick the tree's q (TREE_NQ), v (TREE_NV), the controller's minimal q
+ * (nv + 1) and v (nv) the kernel takes, com_pos (3), wheel_pos (nw), the stance set (nc: 1 in stance, 0 not).
  * Usage: tick_bench states.bin out.txt controller(0-3) [runs]
  * One warm-up pass over the sequence, then `runs` (default 1) timed passes, each from a zeroed work
  * buffer (the same QP warm starts, so the same computation per state in every pass).
@@ -25,6 +27,10 @@
 #define KERNEL CAT(ROBOT, _wbc_kernels)
 #define KERNEL_WORK CAT(ROBOT, _wbc_kernels_work)
 #define CONFIG CAT(ROBOT, _wbc_config)
+#ifndef TREE_NQ                          /* a robot without couplings: the tree is the controller's */
+#define TREE_NQ (CONFIG.nv + 1)
+#define TREE_NV (CONFIG.nv)
+#endif
 
 static double now_us(void)
 {
@@ -38,7 +44,8 @@ int main(int argc, char **argv)
     FILE *in, *out;
     double Td, *data, tau[64], zeros[64] = {0}, *kout, *kw;
     long T, t, stride;
-    int nq = CONFIG.nv + 1, nv = CONFIG.nv, nw = CONFIG.nw, nc = CONFIG.nc, rep, controller, runs = 1;
+    int nq = TREE_NQ, nv = TREE_NV, mq = CONFIG.nv + 1, mv = CONFIG.nv, nw = CONFIG.nw, nc = CONFIG.nc, rep,
+        controller, runs = 1, k0;
     int stance[WBC_MAX_CONTACTS], i;
     size_t ws = WORK_SIZE();
     void *work, *work_pinv;
@@ -57,7 +64,8 @@ int main(int argc, char **argv)
     in = fopen(argv[1], "rb");
     if (!in || fread(&Td, sizeof(double), 1, in) != 1) return 2;
     T = (long)Td;
-    stride = nq + nv + 3 + nw + nc;
+    k0 = nq + nv + mq + mv;                  /* offset of com_pos */
+    stride = k0 + 3 + nw + nc;
     data = malloc(sizeof(double) * (size_t)(T * stride));
     if (!data || fread(data, sizeof(double), (size_t)(T * stride), in) != (size_t)(T * stride)) return 2;
     fclose(in);
@@ -90,12 +98,12 @@ int main(int argc, char **argv)
         for (t = 0; t < T; ++t) {
             double *row = data + t * stride, t0, t1, t2, t3;
             int s1, s2;
-            memcpy(ref.com_pos, row + nq + nv, 3 * sizeof(double));
-            ref.wheel_pos = row + nq + nv + 3;
-            for (i = 0; i < nc; ++i) stance[i] = row[nq + nv + 3 + nw + i] != 0.0;
+            memcpy(ref.com_pos, row + k0, 3 * sizeof(double));
+            ref.wheel_pos = row + k0 + 3;
+            for (i = 0; i < nc; ++i) stance[i] = row[k0 + 3 + nw + i] != 0.0;
             ref.contact_active = stance;
-            karg[0] = row;
-            karg[1] = row + nq;
+            karg[0] = row + nq + nv;
+            karg[1] = row + nq + nv + mq;
             t0 = now_us();
             s1 = STEP(row, row + nq, &ref, &st, work, ws, tau, &info);
             t1 = now_us();

@@ -166,7 +166,7 @@ def test_sanitized_tick_with_changing_stance_sets(tmp_path):
     sets = B.stance_sets(4, len(seq), every=True)
     assert sets.sum(axis=1).min() == 2 and sets.sum(axis=1).max() == 4
     m0 = R.measure(cm, *seq[0])
-    B.write_states(str(tmp_path / "states.bin"), seq, m0.com, 0, sets)
+    B.write_states(str(tmp_path / "states.bin"), seq, m0.com, 0, sets, cm.minimal)
     for ctrl in range(4):
         subprocess.run([str(exe), str(tmp_path / "states.bin"), str(tmp_path / "out.txt"), str(ctrl)], check=True,
                        env=dict(os.environ, ASAN_OPTIONS="detect_leaks=0"))

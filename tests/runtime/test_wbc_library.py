@@ -57,7 +57,7 @@ def test_sanitized_tick_runs_clean(tmp_path):
     rc = controller(robot, "phqp")
     seq = tick.states(rc.cm, 30)
     m0 = measure(rc.cm, *seq[0])
-    tick.write_states(str(tmp_path / "states.bin"), seq, m0.com, 4, np.ones((len(seq), 4)))
+    tick.write_states(str(tmp_path / "states.bin"), seq, m0.com, 4, np.ones((len(seq), 4)), rc.cm.minimal)
     for ctrl in range(4):
         subprocess.run([str(exe), str(tmp_path / "states.bin"), str(tmp_path / "out.txt"), str(ctrl)], check=True,
                        env=dict(os.environ, ASAN_OPTIONS="detect_leaks=0"))
