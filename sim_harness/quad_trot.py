@@ -153,7 +153,7 @@ def parser(name: str):
     p.add_argument("--out", required=True, type=A.out_dir(OUTPUTS, f"wbcgen sim {name}"),
                    help="output folder (log.npz, metrics.json, trot_*.png), replaced at the end")
     p.add_argument("--seconds", type=A.positive_float(A.MAX_SIM_SECONDS), default=None,
-                   help="stop after T s (default: the plan, then REST_S of trotting in place)")
+                   help=f"stop after T s (default: the plan, then {REST_S:g} s of trotting in place)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--video", action="store_true", help="also render DIR/run.mp4 (offscreen MuJoCo)")
     return p
