@@ -93,12 +93,12 @@ def compare_library(out_dir: str, manifest: dict, samples: int = 20, seed: int =
     pmodel = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
     pdata = pmodel.createData()
     lib = os.path.join(out_dir, "build", f"lib{manifest['name']}.so")
-    # the contact, control-tick and motion-generator kernels have their own Pinocchio cross-checks
-    # (tests/generator/test_tick_kernels.py, tests/runtime/test_motion.py)
+    # the contact, control-tick, motion-generator and leg-CoM kernels have their own Pinocchio cross-checks
+    # (tests/generator/test_tick_kernels.py, tests/runtime/test_motion.py, tests/generator/test_leg_com.py)
     if len(set(manifest["functions"])) != len(manifest["functions"]):
         raise WbcgenError(os.path.join(out_dir, "manifest.json"), "functions", "a function name appears twice")
     funcs = {fn: ca.external(fn, lib) for fn in manifest["functions"]
-             if not fn.endswith(("_wbc_kernels", "_contacts", "_motion"))}
+             if not fn.endswith(("_wbc_kernels", "_contacts", "_motion", "_leg_com"))}
     rng = np.random.default_rng(seed)
     worst = {fn: 0.0 for fn in funcs}
     for _ in range(samples):

@@ -58,6 +58,36 @@
 
 #define NV_MAX WBC_MAX_NV
 #define NQ_MAX (WBC_MAX_NV + 1)
+
+/* A robot with joint couplings (codegen/mechanism.py): the fuzzed state is in the controller's minimal
+ * coordinates (the kernel's); the step takes the tree's q, v, built here with the coupled joints' entries
+ * NaN, which the step must never read. -DFZ_TREE_NQ=.. -DFZ_TREE_NV=.. -DFZ_MINIMAL_Q=i,j,.. -DFZ_MINIMAL_V=.. */
+#ifdef FZ_TREE_NQ
+static const int minimal_q[] = {FZ_MINIMAL_Q};
+static const int minimal_v[] = {FZ_MINIMAL_V};
+#endif
+
+/* The step's q, v of a minimal state (NULL stays NULL). */
+static void step_state(const double *q, const double *v, int nq, int nv, double *qt, double *vt,
+                       const double **qs, const double **vs)
+{
+#ifdef FZ_TREE_NQ
+    int i;
+    for (i = 0; i < FZ_TREE_NQ; ++i) qt[i] = NAN;
+    for (i = 0; i < FZ_TREE_NV; ++i) vt[i] = NAN;
+    for (i = 0; q != NULL && i < nq; ++i) qt[minimal_q[i]] = q[i];
+    for (i = 0; v != NULL && i < nv; ++i) vt[minimal_v[i]] = v[i];
+    *qs = q == NULL ? NULL : qt;
+    *vs = v == NULL ? NULL : vt;
+#else
+    (void)nq;
+    (void)nv;
+    (void)qt;
+    (void)vt;
+    *qs = q;
+    *vs = v;
+#endif
+}
 #define SENTINEL 1234.5678
 #define FZ_HEADER 16
 
@@ -329,12 +359,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         frame_rot[9 * WBC_MAX_FRAMES + 1], frame_vel[6 * WBC_MAX_FRAMES + 1],
         frame_acc[6 * WBC_MAX_FRAMES + 1];
     int frame_has_pos[WBC_MAX_FRAMES + 1], frame_has_rot[WBC_MAX_FRAMES + 1];
+#ifndef FZ_NO_MOTION
     double joint_vel[NV_MAX], joint_acc[NV_MAX];
+    wbc_motion_reference mref;
+    wbc_motion_output mout;
+#endif
     wbc_reference ref;
     wbc_tick_settings settings;
     wbc_tick_info info;
-    wbc_motion_reference mref;
-    wbc_motion_output mout;
     wbc_config cfg;
     config_arrays arrays;
     const wbc_config *use_cfg = k;
@@ -509,8 +541,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const double sentinel = (r & 1) ? NAN : SENTINEL;
         const int info_null = (nullmask & 0x08) != 0;
         wbc_tick_info *ip = info_null ? NULL : &info;
-        const double *qp = (nullmask & 1) ? NULL : q, *vp = (nullmask & 2) ? NULL : v;
+        const double *qp, *vp;
+        double qt[NQ_MAX + WBC_MAX_NV], vt[NV_MAX + WBC_MAX_NV];
         const wbc_reference *rp = (nullmask & 4) ? NULL : &ref;
+        step_state((nullmask & 1) ? NULL : q, (nullmask & 2) ? NULL : v, nq, nv, qt, vt, &qp, &vp);
         for (i = 0; i < na + 1; ++i) {
             tau[i] = sentinel;
         }
@@ -569,6 +603,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     free(wmem);
 
     /* ---- motion generator on the same state ---- */
+#ifndef FZ_NO_MOTION
     {
         const uint8_t mm = hdr[7];
         const int gen = (mm & 0x80) ? fz_int(&c) : mm & 1;
@@ -620,5 +655,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         free(mw);
     }
+#endif
     return 0;
 }

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import glob
+import json
 import os
 import pathlib
 import re
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # also run as a script
@@ -49,8 +51,26 @@ def _need_libfuzzer(tmp):
 
 
 def q_stand(robot):
+    """The minimal joints' angles at stand (the fuzzed state is the controller's, codegen/mechanism.py)."""
     from sim_harness.oracle import load_control_model
-    return [float(x) for x in load_control_model(robot).q_stand]
+    cm = load_control_model(robot)
+    q = np.r_[np.zeros(6), 1.0, cm.q_stand]
+    return [float(x) for x in cm.minimal(q, np.zeros(cm.pmodel.nv))[0][7:]]
+
+
+def robot_flags(robot):
+    """-D flags of the fuzz driver from the robot's manifest: the tree's sizes and the minimal coordinates
+    when it has couplings, FZ_NO_MOTION without a motion generator."""
+    with open(os.path.join(REPO, "generated_c", robot, "manifest.json")) as fh:
+        m = json.load(fh)
+    ctrl, flags = m["controller"], []
+    if len(ctrl["minimal_v"]) < m["nv"]:
+        flags += [f"-DFZ_TREE_NQ={m['nq']}", f"-DFZ_TREE_NV={m['nv']}",
+                  "-DFZ_MINIMAL_Q=" + ",".join(map(str, ctrl["minimal_q"])),
+                  "-DFZ_MINIMAL_V=" + ",".join(map(str, ctrl["minimal_v"]))]
+    if not ctrl.get("motion"):
+        flags.append("-DFZ_NO_MOTION")
+    return flags
 
 
 def build(out_dir, robots=ROBOTS):
@@ -67,8 +87,9 @@ def build(out_dir, robots=ROBOTS):
         gen = os.path.join(REPO, "generated_c", robot)
         inc = ["-I", gen, "-I", f"{RUNTIME}/include"]
         objs = []
-        # the tick and motion kernels (and their parts, if the generator split them)
-        kernels = sorted(glob.glob(f"{gen}/src/{robot}_wbc_kernels*.c") + glob.glob(f"{gen}/src/{robot}_motion*.c"))
+        # the tick, motion and leg-CoM kernels (and their parts, if the generator split them)
+        kernels = sorted(glob.glob(f"{gen}/src/{robot}_wbc_kernels*.c") + glob.glob(f"{gen}/src/{robot}_motion*.c")
+                         + glob.glob(f"{gen}/src/{robot}_leg_com*.c"))
         assert kernels, f"{robot}: no kernel sources"
         for src in kernels:
             obj = out_dir / f"{robot}_{os.path.basename(src)}.o"
@@ -76,7 +97,8 @@ def build(out_dir, robots=ROBOTS):
             objs.append(str(obj))
         stand = ",".join(repr(x) for x in q_stand(robot))
         for src, extra in ((f"{gen}/{robot}_wbc_step.c", []),
-                           (HARNESS, ["-Wall", "-Wextra", "-Werror", f"-DROBOT={robot}", f"-DFZ_Q_STAND={stand}"])):
+                           (HARNESS, ["-Wall", "-Wextra", "-Werror", f"-DROBOT={robot}", f"-DFZ_Q_STAND={stand}",
+                                      *robot_flags(robot)])):
             obj = out_dir / f"{robot}_{os.path.basename(src)}.o"
             jobs.append(["clang", *STD, "-O1", "-fsanitize=fuzzer-no-link", *SAN, *extra, *inc, "-c", src,
                          "-o", str(obj)])
