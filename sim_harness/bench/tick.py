@@ -118,6 +118,24 @@ def main(argv: list[str]) -> int:
         return 1
 
 
+def trot_times(tmp, gen, name, seq, cm, nw, runs):
+    """(runs × T × 2) [µs, status] of the robot's generated legged generator (NAME_wbc_trot, trot_bench.c)
+    on the states of tmp/states.bin, or None when it has none."""
+    import json
+    with open(os.path.join(gen, "manifest.json")) as fh:
+        if not (json.load(fh).get("controller") or {}).get("trot"):
+            return None
+    exe = os.path.join(tmp, "trot_bench")
+    qm, vm = cm.minimal(*seq[0])
+    subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={name}", f"-DTREE_NQ={len(seq[0][0])}",
+                    f"-DTREE_NV={len(seq[0][1])}", f"-DMIN_NQ={len(qm)}", f"-DMIN_NV={len(vm)}", f"-DNW={nw}",
+                    f"-DNC={len(cm.contacts)}", "-I", gen, "-I", os.path.join(runtime_dir(), "include"),
+                    os.path.join(HERE, "trot_bench.c"), os.path.join(gen, "build", f"lib{name}_wbc.a"), "-lm",
+                    "-o", exe], check=True)
+    subprocess.run([exe, os.path.join(tmp, "states.bin"), os.path.join(tmp, "trot.txt"), str(runs)], check=True)
+    return np.loadtxt(os.path.join(tmp, "trot.txt"), ndmin=2).reshape(runs, len(seq), -1)
+
+
 def _bench(a, robot: str, gen: str) -> int:
     """robot: a thesis robot's name or a robot.toml path; gen: its generated folder."""
     ref_ctrl = OracleController(robot, a.controller)
@@ -140,6 +158,7 @@ def _bench(a, robot: str, gen: str) -> int:
         subprocess.run([exe, os.path.join(tmp, "states.bin"), os.path.join(tmp, "out.txt"),
                         str(CONTROLLERS[a.controller]), str(runs)], check=True)
         res = np.loadtxt(os.path.join(tmp, "out.txt"), ndmin=2).reshape(runs, len(seq), -1)
+        trot = trot_times(tmp, gen, spec.name, seq, cm, nw, runs)
     total, kernel, pinv = res[:, :, 0], res[:, :, 1], res[:, :, 2]
     failures = int(np.sum(res[0, :, 3] != 0))
     py = []
@@ -163,6 +182,9 @@ def _bench(a, robot: str, gen: str) -> int:
     row("  pinv tick (no QP) [us]", pinv)
     print(f"  {'  => QP cascade + rows [us]':34s} {np.median(total) - np.median(pinv):10.1f}")
     print(f"  {'Python reference [us]':34s} {np.median(py):10.1f} {np.max(py):10.1f}")
+    if trot is not None:
+        row("legged generator step [us]", trot[:, :, 0])
+        gen_failures = int(np.sum(trot[0, :, 1] != 0))
     med, worst, raw = np.median(total), np.max(np.min(total, axis=0)), np.max(total)
     ratio = np.median(py) / med
     print(f"  speed-up (median Python / median C): {ratio:.0f}x")
@@ -170,6 +192,10 @@ def _bench(a, robot: str, gen: str) -> int:
           f"preemptions (see the kernel's)")
     def verdict(ok):          # a target with a failed tick is not met, however fast
         return "met" if ok and failures == 0 else "MISSED"
+    if trot is not None:
+        print(f"  target of the legged generator step (thesis 5.3, NAME_wbc_trot): median <= 10 us: "
+              f"{'met' if np.median(trot[:, :, 0]) <= 10 and gen_failures == 0 else 'MISSED'} "
+              f"({np.median(trot[:, :, 0]):.1f}); failed steps: {gen_failures}")
     if robot.endswith(".toml"):
         print(f"  targets (set for a 12-joint quadruped, 4 point feet, 2-level P-HQP): median <= 20 us: "
               f"{verdict(med <= 20)} ({med:.1f}); >= 100x: {verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures "

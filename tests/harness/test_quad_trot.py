@@ -4,6 +4,7 @@ thesis-5.5 metrics (sim_harness/trot_metrics.py); the plans of the moving scenar
 import math
 
 import numpy as np
+import pytest
 
 from sim_harness import quad_trot as QT
 from sim_harness import trot_metrics
@@ -42,3 +43,16 @@ def test_quad_in_place_passes(tmp_path):
     m = trot_metrics.metrics(np.load(out / "log.npz"))
     assert m["passed"] and m["steps"] >= 25
     assert (out / "trot_gait.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_bench_times_the_generator_step(capsys):
+    """`wbcgen bench tick --spec` on QuadISIR also times the generated legged generator step, with no
+    failed step on the bench's states."""
+    from sim_harness.bench import tick as bench
+    from sim_harness.oracle import spec_path
+    assert bench.main(["--spec", spec_path("quad_isir"), "--controller", "phwqp", "--ticks", "60",
+                       "--python-ticks", "3", "--runs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "legged generator step [us]" in out
+    assert "failed steps: 0" in out and "QP failures in the C run: 0" in out
