@@ -218,6 +218,13 @@ def _inertia_rate_times(model, local, leg, rel_vel, w):
     return _leg_to_base(model, local, leg, g)[1]
 
 
+def contact_leg_coms(model: RobotModel, lay: LegLayout, n_contacts: int, local) -> list:
+    """p̃_i of each contact's leg (5.12), in contact order, at the placements ``local`` (SX or floats)."""
+    Ic = dyn.composite_inertias(model, local)
+    leg_of = {k: leg for leg in lay.legs for k in leg.contacts}
+    return [leg_inertia(model, local, Ic, leg_of[k])[1] for k in range(n_contacts)]
+
+
 @dataclass
 class LegState:
     """Leg i at (q, v), full coordinates: mass, CoM, inertia and its inverse, J_i (6×nv), J_i v,

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import abi
 from . import dynamics as dyn
-from .leg_com import layout, leg_inertia
+from .leg_com import contact_leg_coms, layout
 from .mechanism import mechanism
 from .model import RobotModel
 from .errors import WbcgenError
@@ -63,10 +63,7 @@ def nominal_leg_rest(model: RobotModel, spec, control, mech) -> list[float]:
         return [0.0] * (3 * len(spec.contacts))
     lay = layout(model, spec, mech)
     q = [0.0] * 6 + [1.0] + [float(spec.q_stand.get(b.name, 0.0)) for b in model.joints]
-    local = dyn.placements(model, q)
-    Ic = dyn.composite_inertias(model, local)
-    leg_of = {k: leg for leg in lay.legs for k in leg.contacts}
-    return [float(x) for k in range(len(spec.contacts)) for x in leg_inertia(model, local, Ic, leg_of[k])[1]]
+    return [float(x) for c in contact_leg_coms(model, lay, len(spec.contacts), dyn.placements(model, q)) for x in c]
 
 
 def trot_constants(model: RobotModel, spec, control, mech):

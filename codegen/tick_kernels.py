@@ -49,7 +49,7 @@ from . import centroidal as cen
 from . import dynamics as dyn
 from . import spatial as sp
 from .contacts import configuration_rate, contact_stack
-from .leg_com import layout, leg_inertia
+from .leg_com import contact_leg_coms, layout
 from .kernels import Kernel, to_sx
 from .mechanism import mechanism
 from .model import Inertia, RobotModel
@@ -116,12 +116,9 @@ def leg_rows(model: RobotModel, spec, control, mech, q, v, local):
     if not any(t.type == "leg" for t in control.tasks):
         return [], [], []
     lay = layout(model, spec, mech)
-    Ic = dyn.composite_inertias(model, local)
-    leg_of = {k: leg for leg in lay.legs for k in leg.contacts}
     qdot = ca.vertcat(*configuration_rate([q[i] for i in range(q.numel())], [v[i] for i in range(v.numel())]))
     ps, Js, Jdvs = [], [], []
-    for k in range(len(spec.contacts)):
-        _, c, _ = leg_inertia(model, local, Ic, leg_of[k])
+    for c in contact_leg_coms(model, lay, len(spec.contacts), local):
         p = to_sx(c)
         J = ca.horzcat(ca.SX(3, 6), ca.jacobian(p, q[7:]))
         ps.append(p)

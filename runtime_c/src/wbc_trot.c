@@ -4,29 +4,19 @@
  */
 #include "wbc_trot.h"
 
+#include "wbc_tick_internal.h"
+
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
 
-/* 3 x 3 row-major helpers */
+/* a x b (3), c may alias a or b (3 x 3 products: wbc_mat3_vec, wbc_mat3_tvec of wbc_so3.c) */
 static void cross3(const double *a, const double *b, double *c)
 {
     double c0 = a[1] * b[2] - a[2] * b[1], c1 = a[2] * b[0] - a[0] * b[2], c2 = a[0] * b[1] - a[1] * b[0];
     c[0] = c0;
     c[1] = c1;
     c[2] = c2;
-}
-
-static void mv3(const double *M, const double *x, double *y)
-{
-    int i;
-    for (i = 0; i < 3; ++i) y[i] = M[3 * i] * x[0] + M[3 * i + 1] * x[1] + M[3 * i + 2] * x[2];
-}
-
-static void mtv3(const double *M, const double *x, double *y)
-{
-    int i;
-    for (i = 0; i < 3; ++i) y[i] = M[i] * x[0] + M[3 + i] * x[1] + M[6 + i] * x[2];
 }
 
 /* x = A^-1 b for a 3 x 3 A (row-major) by Cramer's rule; 0 when |det| is below 1e-12 of the product of the
@@ -73,7 +63,7 @@ static int leg_state(const wbc_trot_params *par, const wbc_leg_com_outputs *K, c
     }
     for (r = 0; r < 6; ++r) Jr[r] = K->Jdot_v_rel[6 * i + r];
     for (c = 0; c < 3; ++c) qd[c] = v[cols[c]];
-    mv3(A, qd, leg->pd);                                             /* (5.28a) */
+    wbc_mat3_vec(A, qd, leg->pd);                                             /* (5.28a) */
     for (r = 0; r < 3; ++r) {
         double w = 0.0;
         for (j = 0; j < n; ++j) w += CM(K->J_leg, r6, 6 * i + 3 + r, j) * v[j];
@@ -92,7 +82,7 @@ static int leg_state(const wbc_trot_params *par, const wbc_leg_com_outputs *K, c
         for (r = 0; r < 3; ++r) leg->L[3 * c + r] = x[r];
     }
     /* Q_i (5.29d) with coordinate derivatives in base axes: L S_c Jdot^a qdot - S_u Jdot^a qdot */
-    mv3(leg->L, Jr, leg->Q);
+    wbc_mat3_vec(leg->L, Jr, leg->Q);
     for (r = 0; r < 3; ++r) leg->Q[r] -= Jr[3 + r];
     for (c = 0; c < 3; ++c) qdd[c] = 0.0;
     if (stance) {   /* (5.30b): J_foot^b a_b + J_foot^a qddot_a + Jdot_foot v = 0 */
@@ -105,7 +95,7 @@ static int leg_state(const wbc_trot_params *par, const wbc_leg_com_outputs *K, c
         }
         if (!solve3(F, rhs, qdd)) return 0;
     }
-    mv3(A, qdd, leg->pdd);
+    wbc_mat3_vec(A, qdd, leg->pdd);
     for (r = 0; r < 3; ++r) leg->pdd[r] += Jr[r];
     return 1;
 }
@@ -118,7 +108,7 @@ static void bias_e(const wbc_trot_params *par, const wbc_leg_com_outputs *K, con
     const double *w = v + 3, *pG = K->p_G_base, *c_b = par->base_com;
     double t[3], u[3], d[3];
     int i, k;
-    mv3(par->base_inertia, w, t);
+    wbc_mat3_vec(par->base_inertia, w, t);
     cross3(w, t, e);
     cross3(w, c_b, t);
     cross3(w, t, u);
@@ -130,7 +120,7 @@ static void bias_e(const wbc_trot_params *par, const wbc_leg_com_outputs *K, con
     for (k = 0; k < 3; ++k) e[k] -= t[k];
     for (i = 0; i < 4; ++i) {
         const wbc_legged_leg *l = &legs[i];
-        mv3(l->Ibar, omega[i], t);
+        wbc_mat3_vec(l->Ibar, omega[i], t);
         cross3(w, t, u);
         for (k = 0; k < 3; ++k) e[k] += u[k] + K->Idot_w_leg[3 * i + k];
         cross3(w, l->p, t);
@@ -195,7 +185,7 @@ static int plan_references(const wbc_trot_params *par, const wbc_trot_plan *plan
     if (st != WBC_LEGGED_OK) return st;
     if (!next->latched) {            /* before T_b: the actual p_Gb_z, so that the CoM reference is the base's */
         double pw[3];
-        mv3(Rb, K->p_G_base, pw);
+        wbc_mat3_vec(Rb, K->p_G_base, pw);
         out->p_Gb_z[0] = pw[2];
         out->p_Gb_z[1] = out->p_Gb_z[2] = 0.0;
     } else if (go->mode == WBC_LEGGED_STANCE) {
@@ -287,7 +277,7 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
     /* H: the actual p_Gb_z = e_z' R_b p~_G at the first tick of the trot */
     if (!next.latched && t >= par->T_b) {
         double pw[3];
-        mv3(Rb, K->p_G_base, pw);
+        wbc_mat3_vec(Rb, K->p_G_base, pw);
         next.H = pw[2];
         next.latched = 1;
         next.gait.h_start = pw[2];
@@ -304,13 +294,13 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
         return st;
     }
     /* the desired base acceleration in the base frame: R_b' pddot_b - omega_b x v_b, R_b' [0 0 yaw''] */
-    mtv3(Rb, out->base_acc, pdd_b);
+    wbc_mat3_tvec(Rb, out->base_acc, pdd_b);
     cross3(v + 3, v, wv);
     for (k = 0; k < 3; ++k) {
         a_b[k] = pdd_b[k] - wv[k];
         wv[k] = k == 2 ? y[2] : 0.0;
     }
-    mtv3(Rb, wv, a_b + 3);
+    wbc_mat3_tvec(Rb, wv, a_b + 3);
     if (!generator_input(par, K, v, Rb, go.s_control, a_b, out->p_Gb_z, &in)) {
         output_clear(out);
         return WBC_LEGGED_SINGULAR;
