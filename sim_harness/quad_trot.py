@@ -113,6 +113,8 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
         s_contact = (robot.contact_normal_forces() > TOUCHDOWN_FRACTION * weight).astype(int)
         ref, out = gen.step(t, s_contact, q, v)
         tau, info = tick.step(q, v, ref)
+        if out["status"] != 0:             # a failed generator step has no references: zero torque
+            tau = np.zeros_like(tau)
         status = 0 if out["status"] == 0 and not any(info["qp_status"]) else 1
         robot.apply(tau, tick.actuated_joints)
         R_b = robot.base_rotation()
