@@ -56,3 +56,48 @@ def test_bench_times_the_generator_step(capsys):
     out = capsys.readouterr().out
     assert "legged generator step [us]" in out
     assert "failed steps: 0" in out and "QP failures in the C run: 0" in out
+
+
+@pytest.fixture(scope="module")
+def full_runs(tmp_path_factory):
+    """The three moving scenarios of thesis §5.5 at full length from the command line (exit codes, logs)."""
+    runs = {}
+    for name in ("quad_trot", "quad_lateral", "quad_turn"):
+        out = tmp_path_factory.mktemp(name) / "out"
+        rc = QT.main(name, ["--out", str(out), "--no-plots"])
+        runs[name] = (rc, dict(np.load(out / "log.npz")))
+    return runs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["quad_trot", "quad_lateral", "quad_turn"])
+def test_moving_trots_pass_at_full_length(full_runs, name):
+    """Fig. 5.11–5.23: every moving trot PASSES its thresholds (no fall or QP failure, the end point and
+    yaw reached, roll/pitch small, diagonal pairs, feet clear) and its steps last T_sw to σ T_sw."""
+    rc, log = full_runs[name]
+    m = trot_metrics.metrics(log)
+    assert rc == 0 and m["passed"], m["failed_checks"]
+    sc = QT.SCENARIOS[name]
+    assert m["step_period_s"][1] <= sc.sigma * sc.T_sw + float(log["period"]) + 1e-9   # Alg. 2 ends it at a tick
+
+
+@pytest.mark.slow
+def test_legs_return_to_their_start_posture(full_runs):
+    """Thesis §5.5, S5-1: after the forward trot the robot "recovers to its beginning state ... because the
+    impedance controller in (5.84) pulls the legs to the beginning state". Pinocchio's subtree CoMs of the
+    legs (base axes), averaged over the last 0.5 s of trotting in place, are within 1 cm of those of the
+    four-foot stance before T_b: within 3 mm, a tenth of the ±3 cm the 0.8 m/s stride swept them over (the
+    feet swing λ_x ≈ 3.8 times further, (5.17))."""
+    from sim_harness import oracle
+    _, log = full_runs["quad_trot"]
+    cm = oracle.load_control_model("quad_isir")
+    t, q, v = log["t"], log["q"], log["v"]
+
+    def legs(i):
+        return np.array([p for p, _, _ in oracle.leg_measurements(cm, q[i], v[i])])
+
+    start = legs(int(np.searchsorted(t, float(log["T_b"])) - 1))
+    cruise = np.array([legs(i) for i in np.flatnonzero((t > 10.0) & (t < 10.5))[::5]])
+    end = np.array([legs(i) for i in np.flatnonzero(t > t[-1] - 0.5)[::5]]).mean(axis=0)
+    assert np.abs(cruise - start)[:, :, 0].max() > 0.025       # the legs did swing far from it
+    assert np.abs(end - start)[:, :2].max() < 0.003
