@@ -33,6 +33,8 @@ ROBOTS = ["towr_isir", "towr_isir_arm", "quad_isir"]
 SIM_EXTRA = ("mujoco", "matplotlib", "clarabel", "scipy")   # pip install 'wbcgen[sim]'
 OWN_PARSER = ("sim", "sweep", "video")                      # `wbcgen sim --help` is run.py's own
 BENCHES = ("dynamics", "qp", "tick")
+DEMO_SCENARIOS = {"towr_isir": ["towr_roll_flat", "towr_artificial"],   # `wbcgen demo --robot R` runs these
+                  "quad_isir": ["quad_trot"]}
 
 
 def _harness(command: str, module: str):
@@ -48,18 +50,27 @@ def _harness(command: str, module: str):
 
 def cmd_demo(args) -> int:
     """The main job: regenerate a thesis robot, build it, cross-check it against Pinocchio, time it
-    against Pinocchio's C++, then run the closed-loop scenarios in MuJoCo (default: towr_roll_flat, the
-    ch. 3 P-HQP roll, then towr_artificial, thesis Fig. 4.4), plot them and render their videos."""
+    against Pinocchio's C++, then run the robot's closed-loop scenarios in MuJoCo (DEMO_SCENARIOS; TowrISIR:
+    towr_roll_flat, the ch. 3 P-HQP roll, then towr_artificial, thesis Fig. 4.4; QuadISIR: quad_trot, thesis
+    Fig. 5.11), plot them and render their videos."""
     run = _harness("demo", "sim_harness.run")
     scenarios = _harness("demo", "sim_harness.scenarios")
 
     from codegen.check import TOLERANCE
     from codegen.spec import load_spec
+    quad_trot = _harness("demo", "sim_harness.quad_trot")
+
+    def robot_of(name):
+        return quad_trot.ROBOT if name in quad_trot.SCENARIOS else scenarios.get(name).robot
+
     out = os.path.abspath(args.out)
-    scenario_names = args.scenario or ["towr_roll_flat", "towr_artificial"]
+    scenario_names = args.scenario or DEMO_SCENARIOS.get(args.robot, [])
+    known = [*scenarios.names(), *quad_trot.SCENARIOS]
     for s in scenario_names:              # every output checked before the first one is made
-        if s not in scenarios.names():
-            raise WbcgenError("demo", "--scenario", f"unknown scenario {s!r}; one of: {', '.join(scenarios.names())}")
+        if s not in known:
+            raise WbcgenError("demo", "--scenario", f"unknown scenario {s!r}; one of: {', '.join(known)}")
+        if robot_of(s) != args.robot:
+            raise WbcgenError("demo", "--scenario", f"{s} runs {robot_of(s)}, not {args.robot}: add --robot {robot_of(s)}")
     target = os.path.join(out, args.robot)
     for folder, owned in [(target, GENERATED_OUTPUTS)] + [(os.path.join(out, s), run.OUTPUTS) for s in scenario_names]:
         try:
@@ -135,7 +146,7 @@ def add_commands(sub) -> None:
     d = sub.add_parser("demo", help="check, benchmark and simulate a thesis robot (plots, videos)")
     d.add_argument("--robot", default="towr_isir", choices=ROBOTS)
     d.add_argument("--scenario", action="append", type=A.text,
-                   help="scenario to run (repeatable; default: towr_roll_flat then towr_artificial)")
+                   help="scenario to run (repeatable; default: towr_isir: towr_roll_flat then towr_artificial; quad_isir: quad_trot)")
     d.add_argument("--no-video", action="store_true", help="skip the MP4")
     d.add_argument("--out", default=os.path.join(REPO, "out"), type=A.writable_dir)
     d.set_defaults(func=cmd_demo)
