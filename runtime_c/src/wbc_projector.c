@@ -103,6 +103,166 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
 }
 
 /*
+ * Householder QR with column pivoting of R (m x n, overwritten: R above its diagonal, the reflectors'
+ * tails below it), A Pi = Q R; perm (n) the column order, tq (min(m, n)) the reflector scalars. Stops
+ * at the first column whose remaining norm is not above rcond |R_00|: returns that numerical rank.
+ */
+static int qr_pivoted(int m, int n, double *R, int *perm, double *tq, double rcond)
+{
+    int i, j, k;
+    double r00 = 0.0;
+    for (j = 0; j < n; ++j) {
+        perm[j] = j;
+    }
+    for (k = 0; k < m && k < n; ++k) {
+        int p = k;
+        double best = -1.0, x0, nrm, alpha, scale;
+        for (j = k; j < n; ++j) {
+            const double s2 = column_norm2(m - k, n, R + k * n, j);
+            if (s2 > best) {
+                best = s2;
+                p = j;
+            }
+        }
+        if (p != k) {
+            for (i = 0; i < m; ++i) {
+                const double t = R[i * n + k];
+                R[i * n + k] = R[i * n + p];
+                R[i * n + p] = t;
+            }
+            j = perm[k], perm[k] = perm[p], perm[p] = j;
+        }
+        nrm = sqrt(best);
+        r00 = k == 0 ? nrm : r00;
+        if (!(nrm > rcond * r00)) {
+            break;
+        }
+        /* H = 1 - tq v v', v = [1; R_(k+1:m, k) / (x0 - alpha)], H R_(k:m, k) = alpha e_1 */
+        x0 = R[k * n + k];
+        alpha = x0 >= 0.0 ? -nrm : nrm;
+        tq[k] = (alpha - x0) / alpha;
+        scale = 1.0 / (x0 - alpha);
+        for (i = k + 1; i < m; ++i) {
+            R[i * n + k] *= scale;
+        }
+        R[k * n + k] = alpha;
+        for (j = k + 1; j < n; ++j) {
+            double s = R[k * n + j];
+            for (i = k + 1; i < m; ++i) {
+                s += R[i * n + k] * R[i * n + j];
+            }
+            s *= tq[k];
+            R[k * n + j] -= s;
+            for (i = k + 1; i < m; ++i) {
+                R[i * n + j] -= s * R[i * n + k];
+            }
+        }
+    }
+    return k;
+}
+
+/*
+ * The top rank rows [R11 R12] of a pivoted QR (m x n) as [T 0] Z, T upper triangular, Z = G_0 ... G_(rank-1)
+ * by reflectors from the right (row i's on columns i and rank..n-1; its tail stored in R_(i, rank:n)).
+ */
+static void rz_rows(int n, int rank, double *R, double *tz)
+{
+    int i, j, l;
+    for (i = rank - 1; i >= 0; --i) {
+        double s2 = R[i * n + i] * R[i * n + i], x0 = R[i * n + i], nrm, alpha, scale;
+        for (l = rank; l < n; ++l) {
+            s2 += R[i * n + l] * R[i * n + l];
+        }
+        nrm = sqrt(s2);
+        alpha = x0 >= 0.0 ? -nrm : nrm;
+        tz[i] = (alpha - x0) / alpha;
+        scale = 1.0 / (x0 - alpha);
+        for (l = rank; l < n; ++l) {
+            R[i * n + l] *= scale;
+        }
+        R[i * n + i] = alpha;
+        for (j = 0; j < i; ++j) {
+            double s = R[j * n + i];
+            for (l = rank; l < n; ++l) {
+                s += R[j * n + l] * R[i * n + l];
+            }
+            s *= tz[i];
+            R[j * n + i] -= s;
+            for (l = rank; l < n; ++l) {
+                R[j * n + l] -= s * R[i * n + l];
+            }
+        }
+    }
+}
+
+/*
+ * Ap (n x m) = pseudo-inverse of A (m x n, n <= WBC_MAX_NV) with the columns whose pivoted-QR norm is not
+ * above rcond |R_00| dropped, by a complete orthogonal decomposition: A Pi = Q [T 0; 0 0] Z gives
+ * A^+ = Pi Z' [T^-1 0; 0 0] Q'. Scratch R (m x n), Yt (m x m), X (n x m; may be A, read once). About 10 times fewer
+ * operations than the Jacobi SVD of pinv_svd, equal to it when the dropped part is round-off (a rank
+ * deficiency of the structure, e.g. two point feet).
+ */
+static void pinv_cod(int m, int n, const double *A, double rcond, double *R, double *Yt, double *X, double *Ap)
+{
+    int perm[WBC_MAX_NV], i, j, k, q, rank;
+    double tq[WBC_MAX_NV], tz[WBC_MAX_NV];
+    memcpy(R, A, sizeof(double) * (size_t)(m * n));
+    rank = qr_pivoted(m, n, R, perm, tq, rcond);
+    if (rank < n) {
+        rz_rows(n, rank, R, tz);
+    }
+    /* Yt (m x rank) = Q [1; 0] = H_0 ... H_(rank-1) [1; 0] */
+    for (i = 0; i < m * rank; ++i) {
+        Yt[i] = 0.0;
+    }
+    for (i = 0; i < rank; ++i) {
+        Yt[i * rank + i] = 1.0;
+    }
+    for (k = rank - 1; k >= 0; --k) {
+        for (q = 0; q < rank; ++q) {
+            double s = Yt[k * rank + q];
+            for (i = k + 1; i < m; ++i) {
+                s += R[i * n + k] * Yt[i * rank + q];
+            }
+            s *= tq[k];
+            Yt[k * rank + q] -= s;
+            for (i = k + 1; i < m; ++i) {
+                Yt[i * rank + q] -= s * R[i * n + k];
+            }
+        }
+    }
+    /* X (n x m) = [T^-1 Yt'; 0], then Z' X = G_(rank-1) ... G_0 X */
+    for (i = 0; i < n * m; ++i) {
+        X[i] = 0.0;
+    }
+    for (q = 0; q < m; ++q) {
+        for (i = rank - 1; i >= 0; --i) {
+            double s = Yt[q * rank + i];
+            for (j = i + 1; j < rank; ++j) {
+                s -= R[i * n + j] * X[j * m + q];
+            }
+            X[i * m + q] = s / R[i * n + i];
+        }
+    }
+    for (i = 0; i < rank && rank < n; ++i) {
+        for (q = 0; q < m; ++q) {
+            double s = X[i * m + q];
+            for (j = rank; j < n; ++j) {
+                s += R[i * n + j] * X[j * m + q];
+            }
+            s *= tz[i];
+            X[i * m + q] -= s;
+            for (j = rank; j < n; ++j) {
+                X[j * m + q] -= s * R[i * n + j];
+            }
+        }
+    }
+    for (j = 0; j < n; ++j) {
+        memcpy(Ap + perm[j] * m, X + j * m, sizeof(double) * (size_t)m);
+    }
+}
+
+/*
  * W = (P S')^+ P for the QR projector without the null-space basis. P = Q_2' has orthonormal rows,
  * P'P = Pi = 1 - Jc' G^-1 Jc (G = Jc Jc'), and S'S = 1 - E E' with E (n x nu) the unactuated
  * columns. With P S' of full row rank, (P S')^+ = S P' (1 - P E E' P')^-1, and by Woodbury
@@ -112,18 +272,17 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
  * (2.64)-(2.67) without Q. Needs nu <= k and Jc E of full column rank (else returns 0 and the caller
  * takes the basis path).
  */
-/* Smallest squared singular value of Ku = L^-1 Jc E, relative to its largest, for which Jc E counts as of
- * full column rank (round-off of a rank-deficient one is ~1e-32). */
-#define WBC_WOODBURY_RCOND 1e-10
+/* Smallest pivot of the pivoted QR of Ku = L^-1 Jc E, relative to its first, for which Jc E counts as of
+ * full column rank (round-off of a rank-deficient one is ~1e-16). */
+#define WBC_WOODBURY_RCOND 1e-5
 
 static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_projector_ws *pj,
                              const wbc_tick_scratch *sc)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc, nu = n - na;
     double *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
-    int u[WBC_MAX_NV];
+    int u[WBC_MAX_NV], perm[WBC_MAX_NV];
     int i, a;
-    double smin, smax;
     if (nu > k || wbc_tick_unactuated(c, u) != nu) {
         return 0;
     }
@@ -143,18 +302,11 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         }
         wbc_tick_select_act(c, md->act0, K + i * n, KS + i * na);
     }
-    /* Jc E rank-deficient (two point feet: the rotation about the line through them)? Its singular values
-     * by Jacobi SVD of KU (in P and Vt, free here): a Cholesky pivot is no rank test (a singular KU'KU gave
-     * a last pivot^2 of 1.7e-10 cmax on QuadISIR) */
+    /* Jc E rank-deficient (two point feet: the rotation about the line through them)? The rank of KU by
+     * pivoted QR (in P): a Cholesky pivot of KU'KU is no rank test (a singular KU'KU gave a last pivot^2
+     * of 1.7e-10 cmax on QuadISIR) */
     memcpy(pj->P, KU, sizeof(double) * (size_t)(k * nu));
-    jacobi_columns(k, nu, pj->P, Vt);
-    smin = smax = column_norm2(k, nu, pj->P, 0);
-    for (a = 1; a < nu; ++a) {
-        const double s2 = column_norm2(k, nu, pj->P, a);
-        smin = s2 < smin ? s2 : smin;
-        smax = s2 > smax ? s2 : smax;
-    }
-    if (!(smin > WBC_WOODBURY_RCOND * smax)) {
+    if (qr_pivoted(k, nu, pj->P, perm, pj->tauqr, WBC_WOODBURY_RCOND) < nu) {
         return 0;
     }
     wbc_la_matmul_tn(nu, k, nu, KU, KU, L);
@@ -224,10 +376,14 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
     /* P S' has full row rank for the QR projector when r = n - 3nc < na: its right inverse by Cholesky;
      * the direct and OSC projectors are rank-deficient, and so is a square P S' of the QR projector when
      * the contacts leave a motion no torque reaches (two point feet: the rotation about the line through
-     * them): SVD with numpy's cut-off */
+     * them): by complete orthogonal decomposition for QR, by SVD for the others, numpy's cut-off */
     if (proj != WBC_PROJ_QR || r >= na ||
         wbc_la_pinv(r, na, pj->PS, 0.0, pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
-        pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
+        if (proj == WBC_PROJ_QR) {   /* P S' square or tall: its rank deficiency is the structure's */
+            pinv_cod(r, na, pj->PS, 1e-12, pj->U, pj->Vt, pj->PS, pj->PSp);
+        } else {
+            pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
+        }
     }
     wbc_la_matmul(na, r, n, pj->PSp, pj->P, pj->W);
     return WBC_TICK_OK;

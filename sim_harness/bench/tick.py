@@ -85,7 +85,20 @@ def states(cm, T, seed=0, height=None):
     return out
 
 
-ROBOTS = ("towr_isir", "towr_isir_arm")     # the robots with a generated control tick
+ROBOTS = ("towr_isir", "towr_isir_arm", "quad_isir")     # the robots with a generated control tick
+
+
+def diagonal_sets(contact_points: np.ndarray, T: int) -> np.ndarray:
+    """(T, 4) the stance sets of a trot (thesis Alg. 2): two diagonal feet down, the diagonals alternating
+    every STANCE_TICKS ticks. A foot's diagonal partner is the foot farthest from it in the stance."""
+    p = np.asarray(contact_points, dtype=float)[:, :2]
+    partner = int(np.argmax(np.linalg.norm(p - p[0], axis=1)))
+    first = np.zeros(4)
+    first[[0, partner]] = 1.0
+    out = np.empty((T, 4))
+    for k0 in range(0, T, STANCE_TICKS):
+        out[k0:k0 + STANCE_TICKS] = first if (k0 // STANCE_TICKS) % 2 == 0 else 1.0 - first
+    return out
 
 
 @A.reports_errors
@@ -143,8 +156,10 @@ def _bench(a, robot: str, gen: str) -> int:
     spec = load_spec(robot if robot.endswith(".toml") else os.path.join(REPO, "robots", robot, "robot.toml"))
     build_library(spec.name, gen)
     seq = states(cm, a.ticks, height=spec.base_height)
-    sets = stance_sets(len(cm.contacts), len(seq), every=robot.endswith(".toml"))
     m0 = measure(cm, *seq[0])
+    trotting = robot == "quad_isir"          # its target is set on the trot's stance sets (thesis Tab. 5.3)
+    sets = diagonal_sets(m0.pc, len(seq)) if trotting else stance_sets(len(cm.contacts), len(seq),
+                                                                         every=robot.endswith(".toml"))
     nw = len(cm.wheel_v)
     with tempfile.TemporaryDirectory(prefix="wbcgen-tick-") as tmp:
         write_states(os.path.join(tmp, "states.bin"), seq, m0.com, nw, sets, cm.minimal)
@@ -172,7 +187,8 @@ def _bench(a, robot: str, gen: str) -> int:
     py = np.array(py)
     print(f"tick benchmark: {spec.name}, {a.controller}, {len(cm.control.levels())} levels, n = {cm.n}, "
           f"na = {cm.na}, {len(cm.contacts)} contacts; {len(seq)} slowly varying states x {runs} runs (C), "
-          f"{len(py)} of them (Python)" + ("; stance sets drawn at random" if sets.min() == 0 else ""))
+          f"{len(py)} of them (Python)" + ("; trot stance sets (diagonal pairs)" if trotting
+                                            else "; stance sets drawn at random" if sets.min() == 0 else ""))
     print(f"  {'':34s} {'median':>10s} {'max':>10s} {'worst state':>12s}")
 
     def row(name, x):
@@ -196,7 +212,11 @@ def _bench(a, robot: str, gen: str) -> int:
         print(f"  target of the legged generator step (thesis 5.3, NAME_wbc_trot): median <= 10 us: "
               f"{'met' if np.median(trot[:, :, 0]) <= 10 and gen_failures == 0 else 'MISSED'} "
               f"({np.median(trot[:, :, 0]):.1f}); failed steps: {gen_failures}")
-    if robot.endswith(".toml"):
+    if trotting:
+        print(f"  targets (thesis ch. 5 trot, P-HQP: 2 levels after the mechanism and the contacts): median <= 30 us: "
+              f"{verdict(med <= 30)} ({med:.1f}); >= 100x: {verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures "
+              f"in the C run: {failures}")
+    elif robot.endswith(".toml"):
         print(f"  targets (set for a 12-joint quadruped, 4 point feet, 2-level P-HQP): median <= 20 us: "
               f"{verdict(med <= 20)} ({med:.1f}); >= 100x: {verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures "
               f"in the C run: {failures}")
