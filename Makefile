@@ -49,6 +49,7 @@ test-fast: setup
 
 demo: apt $(BIN)/.installed-sim
 	$(BIN)/wbcgen demo
+	$(BIN)/wbcgen demo --robot quad_isir
 
 # The four rough-terrain scenarios of thesis ch. 4.5, full length, each with plots and video in out/
 ROUGH := towr_artificial towr_slopes3d towr_altitude towr_asymmetric
