@@ -224,6 +224,9 @@ CONFIG = Struct("wbc_config", "Constant data of the robot and the controller (NA
     Field("leg_com_kd", CD, "LEG tasks damping (5.83)", "3", True),
     Field("tendon_kp", CD, "LEG tasks (5.84): pull of the leg CoM back to leg_rest, base x and y", "2", True),
     Field("tendon_kd", CD, "LEG tasks (5.84): damping of its base x, y rate", "2", True),
+    Field("leg_pair_kp", CD, "(5.85)-(5.86) trot: the swing legs against their mirror legs, per base axis "
+          "(x, y: sums about leg_rest; z: the two swing legs level)", "3", True),
+    Field("leg_pair_kd", CD, "(5.85)-(5.86) damping", "3", True),
 ))
 
 KERNEL_OUTPUTS = (

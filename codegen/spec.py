@@ -21,6 +21,7 @@ generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``W
 """
 from __future__ import annotations
 
+import difflib
 import math
 import os
 import re
@@ -719,7 +720,9 @@ def load_control(spec: RobotSpec, model=None) -> ControlSpec:
         if key in RENAMED_GAINS:
             raise WbcgenError(path, f"{where}.{_show(key)}", f"renamed: write {RENAMED_GAINS[key]}")
         if key not in GAIN_SIZES:
-            raise WbcgenError(path, f"{where}.{_show(key)}", f"unknown gain (known: {', '.join(GAIN_SIZES)})")
+            near = difflib.get_close_matches(str(key), list(GAIN_SIZES), n=3)
+            hint = f"did you mean {' or '.join(near)}? " if near else ""
+            raise WbcgenError(path, f"{where}.{_show(key)}", f"unknown gain ({hint}every gain: docs/abi.md, wbc_config)")
         x = _vector(path, table, key, GAIN_SIZES[key], default, where)
         if any(e < 0 for e in x):
             raise WbcgenError(path, f"{where}.{key}", "gains must be >= 0")

@@ -471,7 +471,8 @@ def height_impedance(cm: ControlModel, meas: Measurements, v, ref) -> np.ndarray
 def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.ndarray:
     """Σ of the impedances that act on the whole body through every level: base orientation (3.7a),
     base position (3.7b), wheel centres relative to the base (3.8) (with per-axis gains: (4.34a) is its x_b
-    row), wheel centres level along z_b (4.34b), joint-limit potential (3.9)."""
+    row), wheel centres level along z_b (4.34b), the trot's inter-leg impedances (5.85), joint-limit
+    potential (3.9)."""
     g, n = cm.control.gains, cm.n
     tau = np.zeros(n)
     R_b = meas.R_b
@@ -494,7 +495,47 @@ def indirect_impedance(cm: ControlModel, meas: Measurements, q, v, ref) -> np.nd
         for p_rel, J_rel in meas.wheel_rel[1:]:
             Jz = J0 - J_rel[2]
             tau += Jz * (-g["level_z_kp"][0] * (z0 - p_rel[2]) - g["level_z_kd"][0] * (Jz @ v))
+    tau += leg_pair_impedance(cm, meas, v, ref)
     tau += limit_potential(cm, q, v)
+    return tau
+
+
+def trot_roles(cm: ControlModel, stance, ref) -> tuple[int, int, int, int] | None:
+    """(swing front, swing hind, stance front, stance hind) of a trot (thesis §5.3.9): a LEG task on, four
+    legs, two diagonal ones swinging (front: leg_rest x > 0, left: y > 0); None otherwise."""
+    if len(cm.contacts) != 4 or not any(t.type == "leg" for t in tasks_on(cm, ref, stance)):
+        return None
+    swing = [i for i in range(4) if i not in stance]
+    st = [i for i in range(4) if i in stance]
+    front = [cm.leg_rest[i][0] > 0.0 for i in range(4)]
+    left = [cm.leg_rest[i][1] > 0.0 for i in range(4)]
+    if len(swing) != 2 or front[swing[0]] == front[swing[1]] or left[swing[0]] == left[swing[1]]:
+        return None
+    swf, swh = sorted(swing, key=lambda i: not front[i])
+    stf, sth = sorted(st, key=lambda i: not front[i])
+    return swf, swh, stf, sth
+
+
+def leg_pair_impedance(cm: ControlModel, meas: Measurements, v, ref) -> np.ndarray:
+    """(5.85)–(5.86), written from the thesis: Γ_f = J_fᵀ[K e_f + D ė_f], Γ_h = J_hᵀ[K e_h + D ė_h] with
+    J_f = [S_x(J_swf + J_sth); S_y(J_swf + J_stf); S_z(J_swf − J_swh)], e_f = −[S_x(Δ_swf + Δ_sth);
+    S_y(Δ_swf + Δ_stf); S_z(p̃_swf − p̃_swh)] (Δ_i = p̃_i − P̃_i; the z row's printed p̃_swf + p̃_swh^d is
+    an erratum), ė_f = −J_f v, and Γ_h the same with swf ↔ swh, stf ↔ sth."""
+    g = cm.control.gains
+    tau = np.zeros(cm.n)
+    if not (np.any(g["leg_pair_kp"]) or np.any(g["leg_pair_kd"])) or not meas.legs:
+        return tau
+    roles = trot_roles(cm, meas.stance, ref)
+    if roles is None:
+        return tau
+    swf, swh, stf, sth = roles
+    p = [meas.legs[i][0] for i in range(4)]
+    J = [meas.legs[i][1] for i in range(4)]
+    dev = [p[i] - cm.leg_rest[i] for i in range(4)]
+    for a, (x_mate, y_mate, z_other) in ((swf, (sth, stf, swh)), (swh, (stf, sth, swf))):
+        Jf = np.array([J[a][0] + J[x_mate][0], J[a][1] + J[y_mate][1], J[a][2] - J[z_other][2]])
+        e = -np.array([dev[a][0] + dev[x_mate][0], dev[a][1] + dev[y_mate][1], p[a][2] - p[z_other][2]])
+        tau += Jf.T @ (g["leg_pair_kp"] * e + g["leg_pair_kd"] * (-(Jf @ v)))
     return tau
 
 

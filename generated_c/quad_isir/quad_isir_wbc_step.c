@@ -93,7 +93,9 @@ const wbc_config quad_isir_wbc_config = {
     .leg_com_kp = { 6000.0, 1500.0, 6000.0 },
     .leg_com_kd = { 400.0, 150.0, 400.0 },
     .tendon_kp = { 3000.0, 3000.0 },
-    .tendon_kd = { 150.0, 150.0 }
+    .tendon_kd = { 150.0, 150.0 },
+    .leg_pair_kp = { 500.0, 500.0, 500.0 },
+    .leg_pair_kd = { 25.0, 25.0, 25.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }

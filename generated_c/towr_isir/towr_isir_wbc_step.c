@@ -97,7 +97,9 @@ const wbc_config towr_isir_wbc_config = {
     .leg_com_kp = { 0.0, 0.0, 0.0 },
     .leg_com_kd = { 0.0, 0.0, 0.0 },
     .tendon_kp = { 0.0, 0.0 },
-    .tendon_kd = { 0.0, 0.0 }
+    .tendon_kd = { 0.0, 0.0 },
+    .leg_pair_kp = { 0.0, 0.0, 0.0 },
+    .leg_pair_kd = { 0.0, 0.0, 0.0 }
 };
 
 /* gain profile 'rough_terrain' of robot.toml [gain_profiles.rough_terrain] */
@@ -157,7 +159,9 @@ const wbc_config towr_isir_wbc_config_rough_terrain = {
     .leg_com_kp = { 0.0, 0.0, 0.0 },
     .leg_com_kd = { 0.0, 0.0, 0.0 },
     .tendon_kp = { 0.0, 0.0 },
-    .tendon_kd = { 0.0, 0.0 }
+    .tendon_kd = { 0.0, 0.0 },
+    .leg_pair_kp = { 0.0, 0.0, 0.0 },
+    .leg_pair_kd = { 0.0, 0.0, 0.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }

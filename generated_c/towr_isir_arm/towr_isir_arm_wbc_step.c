@@ -103,7 +103,9 @@ const wbc_config towr_isir_arm_wbc_config = {
     .leg_com_kp = { 0.0, 0.0, 0.0 },
     .leg_com_kd = { 0.0, 0.0, 0.0 },
     .tendon_kp = { 0.0, 0.0 },
-    .tendon_kd = { 0.0, 0.0 }
+    .tendon_kd = { 0.0, 0.0 },
+    .leg_pair_kp = { 0.0, 0.0, 0.0 },
+    .leg_pair_kd = { 0.0, 0.0, 0.0 }
 };
 
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }

@@ -138,6 +138,8 @@ typedef struct {
     double leg_com_kd[3];            /* LEG tasks damping (5.83) */
     double tendon_kp[2];             /* LEG tasks (5.84): pull of the leg CoM back to leg_rest, base x and y */
     double tendon_kd[2];             /* LEG tasks (5.84): damping of its base x, y rate */
+    double leg_pair_kp[3];           /* (5.85)-(5.86) trot: the swing legs against their mirror legs, per base axis (x, y: sums about leg_rest; z: the two swing legs level) */
+    double leg_pair_kd[3];           /* (5.85)-(5.86) damping */
 } wbc_config;
 
 /* The outputs of NAME_wbc_kernels(q, v), dense COLUMN-MAJOR, borrowed (docs/abi.md has their order and thesis equations). */
@@ -316,7 +318,9 @@ typedef struct {
     X(leg_com_kp, 3) \
     X(leg_com_kd, 3) \
     X(tendon_kp, 2) \
-    X(tendon_kd, 2)
+    X(tendon_kd, 2) \
+    X(leg_pair_kp, 3) \
+    X(leg_pair_kd, 3)
 
 /* X-macro over the outputs of NAME_wbc_kernels in their order: X(name). */
 #define WBC_KERNEL_OUTPUT_LIST(X) \

@@ -198,7 +198,71 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
     }
 }
 
-/* (3.7)-(3.9): the impedances acting through every level. */
+/* The leg roles of a trot (thesis 5.3.9) from the stance mask: two diagonal legs swinging. role = swing
+ * front, swing hind, stance front, stance hind (front: leg_rest x > 0, left: y > 0); 0 without a LEG task
+ * on, without four legs, or when the swing set is not a diagonal pair. */
+static int trot_roles(const wbc_config *c, int nc, const wbc_reference *ref, int role[4])
+{
+    int sw[4], st[4], nsw = 0, nst = 0, i, legs = 0;
+    for (i = 0; i < c->ntask; ++i) {
+        legs |= c->task_type[i] == WBC_TASK_LEG;
+    }
+    if (!legs || nc != 4 || ref->contact_active == NULL) {
+        return 0;
+    }
+    for (i = 0; i < 4; ++i) {
+        if (ref->contact_active[i]) {
+            st[nst++] = i;
+        } else {
+            sw[nsw++] = i;
+        }
+    }
+    if (nsw != 2 || (c->leg_rest[3 * sw[0]] > 0.0) == (c->leg_rest[3 * sw[1]] > 0.0) ||
+        (c->leg_rest[3 * sw[0] + 1] > 0.0) == (c->leg_rest[3 * sw[1] + 1] > 0.0)) {
+        return 0;
+    }
+    role[0] = c->leg_rest[3 * sw[0]] > 0.0 ? sw[0] : sw[1];
+    role[1] = role[0] == sw[0] ? sw[1] : sw[0];
+    role[2] = c->leg_rest[3 * st[0]] > 0.0 ? st[0] : st[1];
+    role[3] = role[2] == st[0] ? st[1] : st[0];
+    return 1;
+}
+
+/*
+ * (5.85)-(5.86): Gamma_f = J_f' [K e_f + D e_f'], Gamma_h likewise, while two diagonal legs swing. Rows
+ * (axis, leg a, leg b, s) of roles (0 swf, 1 swh, 2 stf, 3 sth): J = S_axis (J_p,a + s J_p,b) and
+ * e = -S_axis[(p~_a - P~_a) + s (p~_b - P~_b)], with P~ = leg_rest on x, y and 0 on z (the z rows hold the
+ * swing legs level; (5.86c,d) print p~_swf + p~_swh^d there, the Jacobian's sign is kept: erratum), so
+ * e' = -J v. The x rows pair a swing leg with the stance leg of its side, the y rows with that of its end.
+ */
+static void leg_pair_impedance(const wbc_config *c, const wbc_task_ws *tk, const wbc_reference *ref,
+                               const double *v, double *tau)
+{
+    static const int rows[6][4] = {{0, 0, 3, 1}, {1, 0, 2, 1}, {2, 0, 1, -1},
+                                   {0, 1, 2, 1}, {1, 1, 3, 1}, {2, 1, 0, -1}};
+    const int n = c->nv, nc = tk->nc_all, k = 3 * nc;
+    int role[4], r, j;
+    if (!trot_roles(c, nc, ref, role)) {
+        return;
+    }
+    for (r = 0; r < 6; ++r) {
+        const int ax = rows[r][0], a = role[rows[r][1]], b = role[rows[r][2]];
+        const double sg = rows[r][3];
+        const double *Ja = tk->Kall->leg_J + 3 * a + ax, *Jb = tk->Kall->leg_J + 3 * b + ax;
+        const double ra = ax < 2 ? c->leg_rest[3 * a + ax] : 0.0, rb = ax < 2 ? c->leg_rest[3 * b + ax] : 0.0;
+        const double e = -((tk->Kall->leg_p[3 * a + ax] - ra) + sg * (tk->Kall->leg_p[3 * b + ax] - rb));
+        double ev = 0.0, f;
+        for (j = 0; j < n; ++j) {
+            ev -= (Ja[j * k] + sg * Jb[j * k]) * v[j];
+        }
+        f = c->leg_pair_kp[ax] * e + c->leg_pair_kd[ax] * ev;
+        for (j = 0; j < n; ++j) {
+            tau[j] += (Ja[j * k] + sg * Jb[j * k]) * f;
+        }
+    }
+}
+
+/* (3.7)-(3.9), (4.34b), (5.85): the impedances acting through every level. */
 void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
                                  const double *v, const wbc_reference *ref, const wbc_tick_model *md,
                                  wbc_task_ws *tk)
@@ -258,6 +322,7 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
             for (i = 0; i < n; ++i) tau[i] += (J0[i] - Jk[i]) * f;
         }
     }
+    leg_pair_impedance(c, tk, ref, v, tau);
     /* (3.9) joint-limit potential */
     if (c->limit_kp != 0.0) {
         for (i = 0; i < c->na; ++i) {

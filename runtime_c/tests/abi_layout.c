@@ -66,6 +66,8 @@ int main(void)
     FIELD(wbc_config, leg_com_kd);
     FIELD(wbc_config, tendon_kp);
     FIELD(wbc_config, tendon_kd);
+    FIELD(wbc_config, leg_pair_kp);
+    FIELD(wbc_config, leg_pair_kd);
     printf("%s - 0 %lu\n", "wbc_config", (unsigned long)sizeof(wbc_config));
     FIELD(wbc_kernel_outputs, M);
     FIELD(wbc_kernel_outputs, h);

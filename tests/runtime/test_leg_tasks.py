@@ -113,3 +113,51 @@ def test_qr_projector_of_two_point_feet_matches_numpy(cm):
         a, b = rc.compute(q, v, ref), c.compute_from_measurements(meas, q, v, ref)
         assert b["status"] == 0
         assert np.abs(a["tau"] - b["tau"]).max() <= 1e-8 * max(1.0, np.abs(a["tau"]).max()), k
+
+
+def _leg_coms(cm, q):
+    """Pinocchio's subtree CoMs of the four legs relative to the base origin, base axes (no wbcgen code)."""
+    data = cm.pmodel.createData()
+    pin.centerOfMass(cm.pmodel, data, R.pinocchio_q(cm, q), True)
+    R_b, p_b = data.oMi[1].rotation, data.oMi[1].translation
+    return np.array([R_b.T @ (data.oMi[j].act(data.com[j]) - p_b) for j in cm.leg_joints])
+
+
+def test_leg_pair_impedance_is_the_gradient_of_its_springs(cm):
+    """(5.85)–(5.86) with D = 0 and v = 0 is a spring: Γ = −∂V/∂q̲ with V = ½ Σ_rows K_axis e², the six rows
+    of the thesis written here from the leg CoMs of Pinocchio (swing FL, HR: the x rows pair each with the
+    stance leg of its side, the y rows with that of its end, z holds the swing legs level). The gradient by
+    central differences in the minimal coordinates (the couplings follow their masters)."""
+    import dataclasses
+    kp = np.array([500.0, 700.0, 900.0])
+    cmk = dataclasses.replace(cm, control=dataclasses.replace(
+        cm.control, gains={**cm.control.gains, "leg_pair_kp": kp, "leg_pair_kd": np.zeros(3)}))
+    names = [c.name for c in cm.contacts]
+    fl, fr, hl, hr = (names.index(x) for x in ("fl", "fr", "hl", "hr"))
+    rest = cm.leg_rest
+
+    def potential(q):
+        qt, _ = cm.tree(q, np.zeros(cm.pmodel.nv))      # the coupled joints follow their masters
+        p = _leg_coms(cm, qt)
+        d = p - rest
+        e = [(0, d[fl, 0] + d[hl, 0]), (1, d[fl, 1] + d[fr, 1]), (2, p[fl, 2] - p[hr, 2]),
+             (0, d[hr, 0] + d[fr, 0]), (1, d[hr, 1] + d[hl, 1]), (2, p[hr, 2] - p[fl, 2])]
+        return 0.5 * sum(kp[ax] * x * x for ax, x in e)
+
+    rng = np.random.default_rng(5)
+    q, v = state(cm, rng, scale=0.05)
+    q, v = cm.tree(q, v)
+    zero = np.zeros(cm.pmodel.nv)
+    meas = R.in_stance(cm, R.measure(cm, q, zero), {"contact_active": [0, 1, 1, 0]})
+    tau = R.leg_pair_impedance(cmk, meas, np.zeros(cm.n), {"contact_active": [0, 1, 1, 0]})
+    grad = np.zeros(cm.n)
+    for j in range(6, cm.n):            # the minimal joints (the base moves no leg CoM relative to the base)
+        dq = np.zeros(len(q))
+        dq[cm.kept_q[j + 1]] = 1e-6
+        grad[j] = (potential(q + dq) - potential(q - dq)) / 2e-6
+    assert np.abs(tau[:6]).max() == 0.0
+    assert np.abs(tau + grad).max() <= 1e-5 * max(1.0, np.abs(grad).max())
+    assert np.abs(grad).max() > 1.0                                  # the springs are stretched
+    for mask in ([1, 1, 1, 1], [0, 1, 1, 1], [0, 0, 1, 1]):           # no diagonal pair swinging: off
+        m = R.in_stance(cm, R.measure(cm, q, v), {"contact_active": mask})
+        assert not np.any(R.leg_pair_impedance(cmk, m, v, {"contact_active": mask}))
