@@ -94,17 +94,30 @@ def forward_pass(model: RobotModel, q, v, a, gravity=None, local=None):
     return vel, acc
 
 
+def body_force(body: Body, vel, acc):
+    """f_i = I_i a_i + v_i ×* I_i v_i (Featherstone 2008 (5.9)), formed as Newton–Euler about the
+    body's CoM c, which needs fewer products than the spatial-inertia form when c and I_c are sparse
+    constants (they are the URDF's numbers):
+
+        a_c = a_lin + ω × v_lin + ω̇ × c + ω × (ω × c)   (classical acceleration of the CoM)
+        f   = [m a_c ;  I_c ω̇ + ω × (I_c ω) + c × m a_c]  (force, and moment about the body origin)."""
+    I = body.inertia
+    if I.mass == 0.0:
+        return (sp.zeros3(), sp.zeros3())
+    c, Ic = sp.const(I.com), sp.const(I.I_com)
+    vl, w = vel
+    al, wd = acc
+    F = sp.scale(al + sp.cross(w, vl) + sp.cross(wd, c) + sp.cross(w, sp.cross(w, c)), I.mass)
+    return (F, Ic @ wd + sp.cross(w, Ic @ w) + sp.cross(c, F))
+
+
 def rnea(model: RobotModel, q, v, a, gravity=GRAVITY, local=None):
     """Inverse dynamics τ = M(q) a + C(q, v) + G(q) (2.25) by RNEA; ``gravity=None`` drops G.
 
     The first six entries are the base wrench [force; moment] in the base frame."""
     local = placements(model, q) if local is None else local
     vel, acc = forward_pass(model, q, v, a, gravity, local)
-    forces = []
-    for i, b in enumerate(model.bodies):
-        I = body_inertia(b)
-        forces.append(sp.add(sp.inertia_times_motion(I, acc[i]),
-                             sp.cross_force(vel[i], sp.inertia_times_motion(I, vel[i]))))
+    forces = [body_force(b, vel[i], acc[i]) for i, b in enumerate(model.bodies)]
     tau = np.empty(model.nv, dtype=object)
     for i in range(len(model.bodies) - 1, 0, -1):
         b = model.bodies[i]

@@ -4,7 +4,10 @@
 
     DIR/manifest.json        the saved intermediate: sizes, joints, frames, functions, signatures
     DIR/<name>.h             one header: sizes, joint indices, every function
-    DIR/src/<function>.c/.h  one CasADi-generated C file per function (they build in parallel)
+    DIR/src/<function>.c/.h  one CasADi-generated C file per function (they build in parallel); per
+                             kernel, the joint angles its symmetry makes irrelevant are dropped
+                             (codegen/symmetry.py) and the (cos, sin) of the others computed once per
+                             call by a vectorized routine (codegen/trig.py, codegen/wrap.py)
     DIR/Makefile, DIR/CMakeLists.txt
     DIR/robot.urdf           a copy of the source URDF (what the cross-checks load)
 
@@ -12,6 +15,7 @@ Output is byte-identical for identical inputs: no dates, no absolute paths, sort
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -21,7 +25,7 @@ import sys
 
 import casadi as ca
 
-from . import __version__
+from . import __version__, symmetry, trig, wrap
 from .build import runtime_dir
 from .errors import WbcgenError
 from .kernels import BUILTIN_FUNCTIONS, FRAME_QUANTITIES, build_kernels
@@ -104,6 +108,12 @@ def silence_unused_parameters(code: str) -> str:
     return "\n".join(out) + "\n"
 
 
+def output_pattern(sp: ca.Sparsity) -> dict:
+    """A sparse output's pattern, compressed column (CasADi's storage of it): value k of the output
+    is element (row[k], j) for colind[j] <= k < colind[j + 1]."""
+    return {"nnz": int(sp.nnz()), "colind": [int(x) for x in sp.colind()], "row": [int(x) for x in sp.row()]}
+
+
 def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str] | None = None,
              spec: RobotSpec | None = None) -> dict:
     model = load_urdf(urdf, couplings=spec.couplings if spec is not None else ())
@@ -116,7 +126,8 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
     kernels = build_kernels(model, name, frame_ids)
     if spec is not None and spec.contacts:
         from .contacts import build_contact_kernel
-        kernels.append(build_contact_kernel(model, name, spec))
+        from .tick_kernels import contact_reads
+        kernels.append(dataclasses.replace(build_contact_kernel(model, name, spec), reads=contact_reads(spec)))
     tick_kernel, motion_rows, control = None, None, None
     if spec is not None and spec.has_controller:
         from .spec import load_control
@@ -142,13 +153,18 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
         shutil.rmtree(src)
     os.makedirs(src, exist_ok=True)
     signatures = {}
+    q_tree = {b.name: b.idx_q for b in model.joints}
     for k, kern in enumerate(kernels, start=1):
         f = kern.function
-        progress(f"[{k}/{len(kernels)}] {f.name()}: {f.n_instructions()} operations")
-        cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": True, "casadi_real": "double",
-                                                "verbose": False})
-        cg.add(f)
-        cg.generate(src + os.sep)
+        q_index = kern.q_index if kern.q_index is not None else q_tree
+        read = symmetry.read_entries(f)
+        pruned = [j for j in symmetry.prunable(model, kern.reads) if j in q_index and q_index[j] in read]
+        f = symmetry.prune(f, q_index, pruned, model, urdf)
+        split = trig.split_trig(f, f.name() + wrap.INNER_SUFFIX)
+        body = split.function
+        progress(f"[{k}/{len(kernels)}] {f.name()}: {body.n_instructions()} operations"
+                 + (f", angles pruned: {', '.join(pruned)}" if pruned else ""))
+        wrap.generate(f, split, src)
         path = os.path.join(src, f"{f.name()}.c")
         with open(path) as fh:
             code = fh.read()
@@ -158,7 +174,11 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
             "doc": kern.doc,
             "inputs": [[f.name_in(i), f.size1_in(i), f.size2_in(i)] for i in range(f.n_in())],
             "outputs": [[f.name_out(i), f.size1_out(i), f.size2_out(i)] for i in range(f.n_out())],
-            "operations": int(f.n_instructions()),
+            "sparsity": {f.name_out(i): output_pattern(f.sparsity_out(i)) for i in range(f.n_out())
+                         if not f.sparsity_out(i).is_dense()},
+            "operations": int(body.n_instructions()),
+            "pruned": pruned,
+            "trig": {"angles": list(split.angles), "libm": split.libm},
         }
 
     with open(urdf, "rb") as fh:

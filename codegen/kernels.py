@@ -15,7 +15,14 @@
 | NAME_<F>_jacobian             | q           | J_F (6×nv), LOCAL_WORLD_ALIGNED                 | (2.4)   |
 | NAME_<F>_jdot_v               | q, v        | J̇_F v (6), classical, LOCAL_WORLD_ALIGNED      | (2.11)  |
 
-Matrices are returned dense and column-major (CasADi's convention); rows are [linear; angular].
+Matrices are column-major (CasADi's convention); rows are [linear; angular]. An output with structural
+zeros (M of a kinematic tree, a frame Jacobian's columns of other branches) is sparse: only its
+structural nonzeros are stored, compressed column, its pattern in NAME_sparsity_out and manifest.json
+("sparsity"); the zeros are never written. Dense outputs are stored whole.
+
+Each kernel also says which frames it reads (``Kernel.reads``, codegen/symmetry.py): the dynamics
+and centroidal kernels none, a frame's kernels that frame wholly; the generator drops from a kernel
+the joint angles the model's symmetry makes irrelevant to it (codegen/emit.py).
 """
 from __future__ import annotations
 
@@ -37,8 +44,12 @@ FRAME_QUANTITIES = ("position", "rotation", "jacobian", "jdot_v")
 
 @dataclass(frozen=True)
 class Kernel:
+    """``reads``: the frames the kernel reads (codegen/symmetry.py FrameRead), None when unknown (then
+    no angle is pruned); ``q_index``: joint → entry of input 0 when that is not the tree's q (idx_q)."""
     function: ca.Function
     doc: str
+    reads: tuple | None = None
+    q_index: dict | None = None
 
 
 def to_sx(arr) -> ca.SX:
@@ -56,12 +67,13 @@ def build_kernels(model: RobotModel, name: str, frames: dict[str, str]) -> list[
     qs, vs, as_ = ([x[i] for i in range(x.numel())] for x in (q, v, a))
     zero = np.zeros(model.nv)
 
-    def fn(suffix, inputs, outputs, doc):
+    def fn(suffix, inputs, outputs, doc, reads=()):
         names_in = [{id(q): "q", id(v): "v", id(a): "a"}[id(x)] for x in inputs]
         names_out = [o for o, _ in outputs]
-        exprs = [ca.densify(e) for e in ca.cse([to_sx(e) for _, e in outputs])]  # merge repeated sub-expressions
+        # merge repeated sub-expressions; structural zeros leave the output's pattern (never written)
+        exprs = [ca.sparsify(ca.densify(e)) for e in ca.cse([to_sx(e) for _, e in outputs])]
         f = ca.Function(f"{name}_{suffix}", list(inputs), exprs, names_in, names_out)
-        return Kernel(f, doc)
+        return Kernel(f, doc, tuple(reads))
 
     M, _ = dyn.crba(model, qs)
     out = [
@@ -81,15 +93,17 @@ def build_kernels(model: RobotModel, name: str, frames: dict[str, str]) -> list[
         fn("centroidal_jacobian", [q], [("Jg", cen.centroidal_jacobian(model, qs))],
            "centroidal Jacobian J_G = I_G^-1 A_G (2.44)"),
     ]
+    from .symmetry import FrameRead
     for urdf_name, ident in frames.items():
         frame = model.frame(urdf_name)
+        whole = [FrameRead(urdf_name, "full")]
         oMf = dyn.frame_placement_world(model, dyn.world_placements(model, qs), frame)
         out += [
-            fn(f"{ident}_position", [q], [("position", oMf[1])], f"frame {ident}: origin, world"),
-            fn(f"{ident}_rotation", [q], [("rotation", oMf[0])], f"frame {ident}: rotation world<-frame"),
+            fn(f"{ident}_position", [q], [("position", oMf[1])], f"frame {ident}: origin, world", whole),
+            fn(f"{ident}_rotation", [q], [("rotation", oMf[0])], f"frame {ident}: rotation world<-frame", whole),
             fn(f"{ident}_jacobian", [q], [("J", dyn.frame_jacobian(model, qs, frame))],
-               f"frame {ident}: Jacobian, LOCAL_WORLD_ALIGNED, rows [linear; angular]"),
+               f"frame {ident}: Jacobian, LOCAL_WORLD_ALIGNED, rows [linear; angular]", whole),
             fn(f"{ident}_jdot_v", [q, v], [("jdot_v", dyn.frame_jdot_v(model, qs, vs, frame))],
-               f"frame {ident}: classical acceleration at zero joint acceleration, LOCAL_WORLD_ALIGNED"),
+               f"frame {ident}: classical acceleration at zero joint acceleration, LOCAL_WORLD_ALIGNED", whole),
         ]
     return out

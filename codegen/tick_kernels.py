@@ -53,6 +53,7 @@ from .leg_com import contact_leg_coms, layout
 from .kernels import Kernel, to_sx
 from .mechanism import mechanism
 from .model import Inertia, RobotModel
+from .symmetry import FrameRead
 
 OUTPUTS = abi.KERNEL_OUTPUT_NAMES     # their order is the ABI (codegen/abi.py)
 
@@ -192,4 +193,20 @@ def build_tick_kernel(model: RobotModel, name: str, spec, control) -> Kernel:
     exprs = [ca.densify(e) for e in ca.cse(exprs)]   # one CSE over all outputs: shared sin/cos, frames
     f = ca.Function(f"{name}_wbc_kernels", [q, v], exprs, ["q", "v"], list(OUTPUTS))
     assert nc * 3 == exprs[2].size1() and nf * 6 == exprs[15].size1()
-    return Kernel(f, "every state-dependent quantity of the control tick (see codegen/tick_kernels.py)")
+    return Kernel(f, "every state-dependent quantity of the control tick (see codegen/tick_kernels.py)",
+                  contact_reads(spec) + tuple(FrameRead(t.frame, "full") for t in control.tasks if t.type == "frame"),
+                  minimal_q_index(model, mech))
+
+
+def contact_reads(spec) -> tuple:
+    """What the contact rows read of each contact frame (codegen/symmetry.py): a wheel its centre and
+    its axis (p_c, R_c, J_c of (2.13)–(2.20), the centre's relative position and Jacobian of (3.8)), a
+    point contact its whole frame."""
+    from .symmetry import FrameRead
+    return tuple(FrameRead(c.frame, "origin_axis", tuple(float(x) for x in c.axis)) if c.type == "wheel"
+                 else FrameRead(c.frame, "full") for c in spec.contacts)
+
+
+def minimal_q_index(model: RobotModel, mech) -> dict:
+    """Joint → entry of the minimal q̲ (the coupled joints have none)."""
+    return {b.name: mech.kept_q.index(b.idx_q) for b in model.joints if b.idx_q in mech.kept_q}

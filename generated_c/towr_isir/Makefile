@@ -3,6 +3,9 @@
 #   make CC=arm-none-eabi-gcc CFLAGS="-std=c99 -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard" static
 #   make EXTRA_CFLAGS=-Dcasadi_real=float      single precision
 #   make OPT_LARGE=-O2        the large files at -O2 too (minutes to hours per file, GBs of memory)
+#   make FP_CONTRACT=fast EXTRA_CFLAGS=-march=native   fused multiply-add where the CPU has it: faster,
+#                             but the results then differ in the last bits from the default build's
+#                             (the default, off, gives the same bits on every target)
 # Optimization level per file: OPT, except the files of LARGE, which get OPT_LARGE. LARGE lists the
 # functions above 20000 CasADi operations (manifest.json "optimization"): gcc -O2
 # time and memory grow faster than linearly with the length of one function. An -O level in
@@ -13,6 +16,7 @@ OPT     ?= -O2
 OPT_LARGE ?= -O0
 LARGE   ?=
 CFLAGS  ?= -std=c99 -Wall -Wextra -pedantic
+FP_CONTRACT ?= off
 EXTRA_CFLAGS ?=
 SRCS    := $(sort $(wildcard src/*.c))
 # the large files first (largest first), so that make -j starts the longest compilations early
@@ -32,7 +36,7 @@ build/obj:
 
 build/obj/%.o: src/%.c | build/obj
 	@echo "  CC  $< $(call opt_of,$<) ($(N) files)"
-	@t0=$$(date +%s); $(CC) $(call opt_of,$<) $(CFLAGS) $(EXTRA_CFLAGS) $(if $(call is_large,$<),$(LARGE_CFLAGS)) -fPIC -c $< -o $@ && \
+	@t0=$$(date +%s); $(CC) $(call opt_of,$<) -ffp-contract=$(FP_CONTRACT) $(CFLAGS) $(EXTRA_CFLAGS) $(if $(call is_large,$<),$(LARGE_CFLAGS)) -fPIC -c $< -o $@ && \
 	  echo "  OK  $< $$(( $$(date +%s) - t0 )) s"
 
 build/libtowr_isir.so: $(OBJS)

@@ -7,6 +7,12 @@ set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 file(GLOB TOWR_ISIR_ARM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c)
 add_library(towr_isir_arm_objects OBJECT ${TOWR_ISIR_ARM_SOURCES})
+# Floating-point contraction (fused multiply-add) off by default: the same bits on every target. For a
+# build for one CPU: -DWBCGEN_FP_CONTRACT=fast -DCMAKE_C_FLAGS=-march=native.
+set(WBCGEN_FP_CONTRACT "off" CACHE STRING "gcc/clang -ffp-contract= for the generated kernels (off or fast)")
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(towr_isir_arm_objects PRIVATE "-ffp-contract=${WBCGEN_FP_CONTRACT}")
+endif()
 
 set_target_properties(towr_isir_arm_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(towr_isir_arm_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

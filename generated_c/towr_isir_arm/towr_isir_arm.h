@@ -5,8 +5,13 @@
  *   v = [base linear velocity (3, base frame), base angular velocity (3, base frame), joint rates]
  * Conventions are Pinocchio's (free-flyer root): spatial vectors [linear; angular], frame Jacobians
  * LOCAL_WORLD_ALIGNED, centroidal quantities about the CoM with world axes. Gravity -9.81 along world z.
- * Matrices are dense and COLUMN-MAJOR (CasADi's convention): element (i, j) of an r x c output is
- * res[i + r * j].
+ * Matrices are COLUMN-MAJOR (CasADi's convention): element (i, j) of a dense r x c output is
+ * res[i + r * j]. An output of the dynamics kernels with structural zeros (M, A_G, a frame Jacobian) is
+ * SPARSE: only its structural nonzeros are stored, in compressed-column order (f_sparsity_out(i):
+ * {nrow, ncol, colind[ncol + 1], row[nnz]}; also manifest.json "sparsity"); the zeros are never
+ * written. The outputs of NAME_contacts, NAME_wbc_kernels and the other controller kernels are dense.
+ * A joint angle the model's symmetry makes irrelevant to a function is not read by it (manifest.json
+ * "pruned"); the (cos, sin) of the others are computed once per call (manifest.json "trig").
  *
  * Every function has CasADi's calling convention:
  *   int f(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);

@@ -6,14 +6,20 @@
  * the functions as X-macros:  #define BENCH_FUNCTIONS X(name_mass_matrix) X(name_com) ...
  *
  *   dynamics_bench STATE_FILE OUT_FILE REPEATS TARGET_US [PAIR_A PAIR_B]
+ *   dynamics_bench STATE_FILE OUT_FILE count N [PAIR_A PAIR_B]
  *
  *   STATE_FILE  text lines "q n x1 .. xn", "v n ...", "a n ..." (q: wbcgen's q, one value per joint)
- *   OUT_FILE    every output at the state ("fname count x1 .. xcount", column-major), written before
+ *   OUT_FILE    every output at the state ("fname count x1 .. xcount", dense column-major, a sparse
+ *               output's structural zeros written out), written before
  *               timing so that the caller can cross-check against Pinocchio
  *   REPEATS     number of timed loops per function; TARGET_US: duration aimed at for one loop
  *   PAIR_A PAIR_B  two function names also timed back to back as one entry "M + nonlinear effects"
  *
  * stdout: one line per entry, "label<TAB>calls_per_loop<TAB>us_1 .. us_REPEATS" (µs per call).
+ * With "count N" nothing is timed: each entry is called once (warm-up), then N times inside one call of
+ * count_entry(), which valgrind --tool=callgrind --toggle-collect=count_entry --dump-after=count_entry
+ * turns into one profile part per entry (instructions per call = the part's total / N); stdout lists
+ * the labels in that order, one a line.
  * Inputs are bound by name (q, v, a); each function's sizes come from its CasADi sparsity.
  */
 #define _POSIX_C_SOURCE 199309L
@@ -71,6 +77,27 @@ static double now_s(void)
 /* CasADi sparsity: {nrow, ncol, 1} when dense (compact form), else {nrow, ncol, colind[ncol+1], row[]}
  * with colind[0] = 0. */
 static casadi_int nnz(const casadi_int *sp) { return sp[2] == 1 ? sp[0] * sp[1] : sp[2 + sp[1]]; }
+
+/* "name count x1 .. xcount": the output dense, column-major (a sparse output's zeros written out). */
+static void write_dense(FILE *out, const char *name, const casadi_int *sp, const casadi_real *x)
+{
+    casadi_int nrow = sp[0], ncol = sp[1], i, j, k;
+    fprintf(out, "%s %ld", name, (long)(nrow * ncol));
+    for (j = 0; j < ncol; ++j) {
+        casadi_int col[1024], kk;
+        for (i = 0; i < nrow && i < 1024; ++i) col[i] = -1;
+        if (sp[2] == 1) {
+            for (i = 0; i < nrow; ++i) col[i] = j * nrow + i;
+        } else {
+            for (kk = sp[2 + j]; kk < sp[2 + j + 1]; ++kk) col[sp[2 + ncol + 1 + kk]] = kk;
+        }
+        for (i = 0; i < nrow; ++i) {
+            k = i < 1024 ? col[i] : -1;
+            fprintf(out, " %.17g", k >= 0 ? (double)x[k] : 0.0);
+        }
+    }
+    fprintf(out, "\n");
+}
 
 static double *g_q, *g_v, *g_a;
 static long g_nq = -1, g_nv = -1, g_na = -1;
@@ -141,13 +168,17 @@ static void run_entry(const entry *e, long n)
     }
 }
 
+/* The only code callgrind collects in count mode (noinline: one symbol to toggle on). */
+__attribute__((noinline)) void count_entry(const entry *e, long n);
+__attribute__((noinline)) void count_entry(const entry *e, long n) { run_entry(e, n); }
+
 int main(int argc, char **argv)
 {
     bound_function bound[N_FUNCTIONS];
     entry entries[N_FUNCTIONS + 1];
     long ncalls[N_FUNCTIONS + 1];
     double *us;
-    int n_entries = 0, k, r, repeats;
+    int n_entries = 0, k, r, repeats, count_mode;
     double target_s;
     FILE *out;
 
@@ -155,6 +186,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: %s STATE OUT REPEATS TARGET_US [PAIR_A PAIR_B]\n", argv[0]);
         return 2;
     }
+    count_mode = !strcmp(argv[3], "count");
     repeats = atoi(argv[3]) > 0 ? atoi(argv[3]) : 1;
     target_s = (atof(argv[4]) > 0 ? atof(argv[4]) : 2000.0) * 1e-6;
     if (!read_state(argv[1])) {
@@ -186,14 +218,21 @@ int main(int argc, char **argv)
     out = fopen(argv[2], "w");
     if (!out) { fprintf(stderr, "dynamics_bench: cannot write %s\n", argv[2]); return 2; }
     for (k = 0; k < N_FUNCTIONS; ++k) {
-        casadi_int i, n = nnz(FUNCTIONS[k].sparsity_out(0));
         int status = FUNCTIONS[k].eval(bound[k].argv_, bound[k].resv, bound[k].iw, bound[k].w, 0);
         if (status) fprintf(stderr, "dynamics_bench: %s returned %d\n", FUNCTIONS[k].name, status);
-        fprintf(out, "%s %ld", FUNCTIONS[k].name, (long)n);
-        for (i = 0; i < n; ++i) fprintf(out, " %.17g", bound[k].resv[0][i]);
-        fprintf(out, "\n");
+        write_dense(out, FUNCTIONS[k].name, FUNCTIONS[k].sparsity_out(0), bound[k].resv[0]);
     }
     fclose(out);
+
+    if (count_mode) {
+        long n = atol(argv[4]) > 0 ? atol(argv[4]) : 1;
+        for (k = 0; k < n_entries; ++k) {
+            run_entry(&entries[k], 1);
+            count_entry(&entries[k], n);
+            printf("%s\n", entries[k].label);
+        }
+        return 0;
+    }
 
     /* calibrate: calls per loop so that one loop lasts about TARGET_US (after a warm-up) */
     for (k = 0; k < n_entries; ++k) {

@@ -3,6 +3,7 @@
 // One binary serves every robot: the URDF, the state and the frames are given at run time.
 //
 //   pinocchio_bench URDF STATE_FILE OUT_FILE REPEATS TARGET_US NAME [FRAME=IDENT=TYPE ...]
+//   pinocchio_bench URDF STATE_FILE OUT_FILE count N NAME [FRAME=IDENT=TYPE ...]
 //
 //   URDF        loaded with pinocchio::urdf::buildModel(URDF, JointModelFreeFlyer(), model)
 //   STATE_FILE  text lines "qp n x1 .. xn", "v n ...", "a n ..." (qp: Pinocchio's q, i.e. a
@@ -15,6 +16,9 @@
 //               back to FIXED_JOINT when no movable joint has that name)
 //
 // stdout: one line per entry, "label<TAB>calls_per_loop<TAB>us_1 us_2 .. us_REPEATS" (µs per call).
+// With "count N" nothing is timed: each entry is called once (warm-up), then N times inside one call of
+// count_entry(), for valgrind --tool=callgrind --toggle-collect=count_entry --dump-after=count_entry
+// (one profile part per entry); stdout lists the labels in that order, one a line.
 // Built once by sim_harness/bench/dynamics.py against pin's shipped libpinocchio_default.so and
 // cached in ~/.cache/wbcgen/.
 #include <pinocchio/multibody.hpp>
@@ -76,6 +80,13 @@ struct Entry
 };
 
 static volatile double g_sink;
+
+// The only code callgrind collects in count mode (noinline: one symbol to toggle on).
+extern "C" __attribute__((noinline)) void count_entry(const Entry * e, long n)
+{
+  for (long i = 0; i < n; ++i)
+    e->call();
+}
 
 int main(int argc, char ** argv)
 {
@@ -211,6 +222,18 @@ int main(int argc, char ** argv)
   entries.push_back({"M + nonlinear effects", [&] {
     g_sink = pin::crba(model, data, qp)(0, 0);
     g_sink = pin::nonLinearEffects(model, data, qp, v)[0]; }});
+
+  if (std::string(argv[4]) == "count")
+  {
+    const long n = std::atol(argv[5]) > 0 ? std::atol(argv[5]) : 1;
+    for (const Entry & e : entries)
+    {
+      e.call();
+      count_entry(&e, n);
+      std::printf("%s\n", e.label.c_str());
+    }
+    return 0;
+  }
 
   // ---- calibrate: calls per loop so that one loop lasts about TARGET_US ----
   std::vector<long> ncalls(entries.size());

@@ -1,6 +1,6 @@
 """Smoke test of ``wbcgen bench dynamics``: HyQ with one frame, few repetitions.
 
-Runtime: ~10 s once the Pinocchio driver is cached in ~/.cache/wbcgen; its first build takes ~65 s
+Runtime: ~40 s (the callgrind counts) once the Pinocchio driver is cached in ~/.cache/wbcgen; its first build takes ~65 s
 (one-off). WBCGEN_BENCH_NO_PINOCCHIO=1 skips the C++ side (the generated column is still tested).
 """
 from __future__ import annotations
@@ -63,9 +63,23 @@ def test_bench_dynamics_smoke(hyq_dir, tmp_path, capsys):
         assert re.search(line, out, re.M), f"no ratio line for {fn}:\n{out}"
 
     rows = {r["function"]: r for r in res["rows"]}
+    assert res["cpu"] and res["cpu"] in out.splitlines()[0]
     for fn in manifest["functions"]:
         assert rows[fn]["generated_us"] > 0
         assert rows[fn]["generated_samples"] == 4
+        # the figure is the smaller of the two rounds' medians
+        assert rows[fn]["generated_us"] == min(rows[fn]["generated_round_medians_us"])
+        if res["instructions_counted"]:
+            assert rows[fn]["generated_instructions"] > 0 and rows[fn]["fma_instructions"] > 0
+            if with_pin:
+                assert rows[fn]["pinocchio_instructions"] > 0
+                assert rows[fn]["instruction_ratio"] == pytest.approx(
+                    rows[fn]["pinocchio_instructions"] / rows[fn]["generated_instructions"])
+    if res["instructions_counted"]:
+        pair = rows[dynamics.PAIR_LABEL]     # the pair costs what its two calls cost
+        two = rows[f"{manifest['name']}_mass_matrix"]["generated_instructions"] + \
+            rows[f"{manifest['name']}_nonlinear_effects"]["generated_instructions"]
+        assert abs(pair["generated_instructions"] - two) <= 0.02 * two
         if with_pin:
             assert rows[fn]["pinocchio_us"] > 0 and rows[fn]["ratio"] > 0
     if with_pin:

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -62,182 +64,25 @@ CASADI_SYMBOL_EXPORT int quad_isir_base_link_jacobian_casadi_int_size(void) { re
 CASADI_SYMBOL_EXPORT int quad_isir_base_link_jacobian_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {23, 1, 1};
-static const casadi_int casadi_s1[3] = {6, 22, 1};
+static const casadi_int casadi_s1[43] = 
+  {6, 22, 0, 3, 6, 9, 12, 15,
+  18, 18, 18, 18, 18, 18, 18, 18,
+  18, 18, 18, 18, 18, 18, 18, 18,
+  18, 0, 1, 2, 0, 1, 2, 0,
+  1, 2, 3, 4, 5, 3, 4, 5,
+  3, 4, 5};
 
-/* quad_isir_base_link_jacobian:(q[23])->(J[6x22]) */
+/* quad_isir_base_link_jacobian:(q[23])->(J[6x22,18nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  if (res[0]!=0) res[0][0]=a05;
-  a06=arg[0]? arg[0][3] : 0;
-  a07=(a06*a01);
-  a08=arg[0]? arg[0][6] : 0;
-  a09=(a03*a08);
-  a10=(a07+a09);
-  a10=(2.*a10);
-  if (res[0]!=0) res[0][1]=a10;
-  a11=(a06*a03);
-  a12=(a01*a08);
-  a13=(a11-a12);
-  a13=(2.*a13);
-  if (res[0]!=0) res[0][2]=a13;
-  a14=0.;
-  if (res[0]!=0) res[0][3]=a14;
-  if (res[0]!=0) res[0][4]=a14;
-  if (res[0]!=0) res[0][5]=a14;
-  a07=(a07-a09);
-  a07=(2.*a07);
-  if (res[0]!=0) res[0][6]=a07;
-  a09=casadi_sq(a06);
-  a04=(a09+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  if (res[0]!=0) res[0][7]=a04;
-  a01=(a01*a03);
-  a06=(a06*a08);
-  a08=(a01+a06);
-  a08=(2.*a08);
-  if (res[0]!=0) res[0][8]=a08;
-  if (res[0]!=0) res[0][9]=a14;
-  if (res[0]!=0) res[0][10]=a14;
-  if (res[0]!=0) res[0][11]=a14;
-  a11=(a11+a12);
-  a11=(2.*a11);
-  if (res[0]!=0) res[0][12]=a11;
-  a01=(a01-a06);
-  a01=(2.*a01);
-  if (res[0]!=0) res[0][13]=a01;
-  a09=(a09+a02);
-  a09=(2.*a09);
-  a00=(a00-a09);
-  if (res[0]!=0) res[0][14]=a00;
-  if (res[0]!=0) res[0][15]=a14;
-  if (res[0]!=0) res[0][16]=a14;
-  if (res[0]!=0) res[0][17]=a14;
-  if (res[0]!=0) res[0][18]=a14;
-  if (res[0]!=0) res[0][19]=a14;
-  if (res[0]!=0) res[0][20]=a14;
-  if (res[0]!=0) res[0][21]=a05;
-  if (res[0]!=0) res[0][22]=a10;
-  if (res[0]!=0) res[0][23]=a13;
-  if (res[0]!=0) res[0][24]=a14;
-  if (res[0]!=0) res[0][25]=a14;
-  if (res[0]!=0) res[0][26]=a14;
-  if (res[0]!=0) res[0][27]=a07;
-  if (res[0]!=0) res[0][28]=a04;
-  if (res[0]!=0) res[0][29]=a08;
-  if (res[0]!=0) res[0][30]=a14;
-  if (res[0]!=0) res[0][31]=a14;
-  if (res[0]!=0) res[0][32]=a14;
-  if (res[0]!=0) res[0][33]=a11;
-  if (res[0]!=0) res[0][34]=a01;
-  if (res[0]!=0) res[0][35]=a00;
-  if (res[0]!=0) res[0][36]=a14;
-  if (res[0]!=0) res[0][37]=a14;
-  if (res[0]!=0) res[0][38]=a14;
-  if (res[0]!=0) res[0][39]=a14;
-  if (res[0]!=0) res[0][40]=a14;
-  if (res[0]!=0) res[0][41]=a14;
-  if (res[0]!=0) res[0][42]=a14;
-  if (res[0]!=0) res[0][43]=a14;
-  if (res[0]!=0) res[0][44]=a14;
-  if (res[0]!=0) res[0][45]=a14;
-  if (res[0]!=0) res[0][46]=a14;
-  if (res[0]!=0) res[0][47]=a14;
-  if (res[0]!=0) res[0][48]=a14;
-  if (res[0]!=0) res[0][49]=a14;
-  if (res[0]!=0) res[0][50]=a14;
-  if (res[0]!=0) res[0][51]=a14;
-  if (res[0]!=0) res[0][52]=a14;
-  if (res[0]!=0) res[0][53]=a14;
-  if (res[0]!=0) res[0][54]=a14;
-  if (res[0]!=0) res[0][55]=a14;
-  if (res[0]!=0) res[0][56]=a14;
-  if (res[0]!=0) res[0][57]=a14;
-  if (res[0]!=0) res[0][58]=a14;
-  if (res[0]!=0) res[0][59]=a14;
-  if (res[0]!=0) res[0][60]=a14;
-  if (res[0]!=0) res[0][61]=a14;
-  if (res[0]!=0) res[0][62]=a14;
-  if (res[0]!=0) res[0][63]=a14;
-  if (res[0]!=0) res[0][64]=a14;
-  if (res[0]!=0) res[0][65]=a14;
-  if (res[0]!=0) res[0][66]=a14;
-  if (res[0]!=0) res[0][67]=a14;
-  if (res[0]!=0) res[0][68]=a14;
-  if (res[0]!=0) res[0][69]=a14;
-  if (res[0]!=0) res[0][70]=a14;
-  if (res[0]!=0) res[0][71]=a14;
-  if (res[0]!=0) res[0][72]=a14;
-  if (res[0]!=0) res[0][73]=a14;
-  if (res[0]!=0) res[0][74]=a14;
-  if (res[0]!=0) res[0][75]=a14;
-  if (res[0]!=0) res[0][76]=a14;
-  if (res[0]!=0) res[0][77]=a14;
-  if (res[0]!=0) res[0][78]=a14;
-  if (res[0]!=0) res[0][79]=a14;
-  if (res[0]!=0) res[0][80]=a14;
-  if (res[0]!=0) res[0][81]=a14;
-  if (res[0]!=0) res[0][82]=a14;
-  if (res[0]!=0) res[0][83]=a14;
-  if (res[0]!=0) res[0][84]=a14;
-  if (res[0]!=0) res[0][85]=a14;
-  if (res[0]!=0) res[0][86]=a14;
-  if (res[0]!=0) res[0][87]=a14;
-  if (res[0]!=0) res[0][88]=a14;
-  if (res[0]!=0) res[0][89]=a14;
-  if (res[0]!=0) res[0][90]=a14;
-  if (res[0]!=0) res[0][91]=a14;
-  if (res[0]!=0) res[0][92]=a14;
-  if (res[0]!=0) res[0][93]=a14;
-  if (res[0]!=0) res[0][94]=a14;
-  if (res[0]!=0) res[0][95]=a14;
-  if (res[0]!=0) res[0][96]=a14;
-  if (res[0]!=0) res[0][97]=a14;
-  if (res[0]!=0) res[0][98]=a14;
-  if (res[0]!=0) res[0][99]=a14;
-  if (res[0]!=0) res[0][100]=a14;
-  if (res[0]!=0) res[0][101]=a14;
-  if (res[0]!=0) res[0][102]=a14;
-  if (res[0]!=0) res[0][103]=a14;
-  if (res[0]!=0) res[0][104]=a14;
-  if (res[0]!=0) res[0][105]=a14;
-  if (res[0]!=0) res[0][106]=a14;
-  if (res[0]!=0) res[0][107]=a14;
-  if (res[0]!=0) res[0][108]=a14;
-  if (res[0]!=0) res[0][109]=a14;
-  if (res[0]!=0) res[0][110]=a14;
-  if (res[0]!=0) res[0][111]=a14;
-  if (res[0]!=0) res[0][112]=a14;
-  if (res[0]!=0) res[0][113]=a14;
-  if (res[0]!=0) res[0][114]=a14;
-  if (res[0]!=0) res[0][115]=a14;
-  if (res[0]!=0) res[0][116]=a14;
-  if (res[0]!=0) res[0][117]=a14;
-  if (res[0]!=0) res[0][118]=a14;
-  if (res[0]!=0) res[0][119]=a14;
-  if (res[0]!=0) res[0][120]=a14;
-  if (res[0]!=0) res[0][121]=a14;
-  if (res[0]!=0) res[0][122]=a14;
-  if (res[0]!=0) res[0][123]=a14;
-  if (res[0]!=0) res[0][124]=a14;
-  if (res[0]!=0) res[0][125]=a14;
-  if (res[0]!=0) res[0][126]=a14;
-  if (res[0]!=0) res[0][127]=a14;
-  if (res[0]!=0) res[0][128]=a14;
-  if (res[0]!=0) res[0][129]=a14;
-  if (res[0]!=0) res[0][130]=a14;
-  if (res[0]!=0) res[0][131]=a14;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  a[1] = zero;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int quad_isir_base_link_jacobian(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -317,6 +162,67 @@ CASADI_SYMBOL_EXPORT int quad_isir_base_link_jacobian_work_bytes(casadi_int *sz_
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* quad_isir_base_link_jacobian_trigbody:(q[23],cs[0])->(J[6x22,18nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  if (res[0]!=0) res[0][0]=a05;
+  a06=arg[0][3];
+  a07=(a06*a01);
+  a08=arg[0][6];
+  a09=(a03*a08);
+  a10=(a07+a09);
+  a10=(2.*a10);
+  if (res[0]!=0) res[0][1]=a10;
+  a11=(a06*a03);
+  a12=(a01*a08);
+  a13=(a11-a12);
+  a13=(2.*a13);
+  if (res[0]!=0) res[0][2]=a13;
+  a07=(a07-a09);
+  a07=(2.*a07);
+  if (res[0]!=0) res[0][3]=a07;
+  a09=casadi_sq(a06);
+  a04=(a09+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  if (res[0]!=0) res[0][4]=a04;
+  a01=(a01*a03);
+  a06=(a06*a08);
+  a08=(a01+a06);
+  a08=(2.*a08);
+  if (res[0]!=0) res[0][5]=a08;
+  a11=(a11+a12);
+  a11=(2.*a11);
+  if (res[0]!=0) res[0][6]=a11;
+  a01=(a01-a06);
+  a01=(2.*a01);
+  if (res[0]!=0) res[0][7]=a01;
+  a09=(a09+a02);
+  a09=(2.*a09);
+  a00=(a00-a09);
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a05;
+  if (res[0]!=0) res[0][10]=a10;
+  if (res[0]!=0) res[0][11]=a13;
+  if (res[0]!=0) res[0][12]=a07;
+  if (res[0]!=0) res[0][13]=a04;
+  if (res[0]!=0) res[0][14]=a08;
+  if (res[0]!=0) res[0][15]=a11;
+  if (res[0]!=0) res[0][16]=a01;
+  if (res[0]!=0) res[0][17]=a00;
   return 0;
 }
 

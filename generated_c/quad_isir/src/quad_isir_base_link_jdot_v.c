@@ -30,9 +30,11 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -64,86 +66,20 @@ CASADI_SYMBOL_EXPORT int quad_isir_base_link_jdot_v_casadi_real_size(void) { ret
 
 static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {22, 1, 1};
-static const casadi_int casadi_s2[3] = {6, 1, 1};
+static const casadi_int casadi_s2[7] = {6, 1, 0, 3, 0, 1, 2};
 
-/* quad_isir_base_link_jdot_v:(q[23],v[22])->(jdot_v[6]) */
+/* quad_isir_base_link_jdot_v:(q[23],v[22])->(jdot_v[6x1,3nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  a06=arg[1]? arg[1][4] : 0;
-  a07=arg[1]? arg[1][2] : 0;
-  a08=(a06*a07);
-  a09=arg[1]? arg[1][5] : 0;
-  a10=arg[1]? arg[1][1] : 0;
-  a11=(a09*a10);
-  a08=(a08-a11);
-  a05=(a05*a08);
-  a11=arg[0]? arg[0][3] : 0;
-  a12=(a11*a01);
-  a13=arg[0]? arg[0][6] : 0;
-  a14=(a03*a13);
-  a15=(a12-a14);
-  a15=(2.*a15);
-  a16=arg[1]? arg[1][0] : 0;
-  a09=(a09*a16);
-  a17=arg[1]? arg[1][3] : 0;
-  a07=(a17*a07);
-  a09=(a09-a07);
-  a15=(a15*a09);
-  a05=(a05+a15);
-  a15=(a11*a03);
-  a07=(a01*a13);
-  a18=(a15+a07);
-  a18=(2.*a18);
-  a17=(a17*a10);
-  a06=(a06*a16);
-  a17=(a17-a06);
-  a18=(a18*a17);
-  a05=(a05+a18);
-  if (res[0]!=0) res[0][0]=a05;
-  a12=(a12+a14);
-  a12=(2.*a12);
-  a12=(a12*a08);
-  a14=casadi_sq(a11);
-  a04=(a14+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  a04=(a04*a09);
-  a12=(a12+a04);
-  a01=(a01*a03);
-  a11=(a11*a13);
-  a13=(a01-a11);
-  a13=(2.*a13);
-  a13=(a13*a17);
-  a12=(a12+a13);
-  if (res[0]!=0) res[0][1]=a12;
-  a15=(a15-a07);
-  a15=(2.*a15);
-  a15=(a15*a08);
-  a01=(a01+a11);
-  a01=(2.*a01);
-  a01=(a01*a09);
-  a15=(a15+a01);
-  a14=(a14+a02);
-  a14=(2.*a14);
-  a00=(a00-a14);
-  a00=(a00*a17);
-  a15=(a15+a00);
-  if (res[0]!=0) res[0][2]=a15;
-  a15=0.;
-  if (res[0]!=0) res[0][3]=a15;
-  if (res[0]!=0) res[0][4]=a15;
-  if (res[0]!=0) res[0][5]=a15;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[3];
+  a[0] = arg[0] ? arg[0] : zero;
+  a[1] = arg[1] ? arg[1] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  a[2] = zero;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int quad_isir_base_link_jdot_v(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -225,6 +161,82 @@ CASADI_SYMBOL_EXPORT int quad_isir_base_link_jdot_v_work_bytes(casadi_int *sz_ar
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* quad_isir_base_link_jdot_v_trigbody:(q[23],v[22],cs[0])->(jdot_v[6x1,3nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  a06=arg[1][4];
+  a07=arg[1][2];
+  a08=(a06*a07);
+  a09=arg[1][5];
+  a10=arg[1][1];
+  a11=(a09*a10);
+  a08=(a08-a11);
+  a05=(a05*a08);
+  a11=arg[0][3];
+  a12=(a11*a01);
+  a13=arg[0][6];
+  a14=(a03*a13);
+  a15=(a12-a14);
+  a15=(2.*a15);
+  a16=arg[1][0];
+  a09=(a09*a16);
+  a17=arg[1][3];
+  a07=(a17*a07);
+  a09=(a09-a07);
+  a15=(a15*a09);
+  a05=(a05+a15);
+  a15=(a11*a03);
+  a07=(a01*a13);
+  a18=(a15+a07);
+  a18=(2.*a18);
+  a17=(a17*a10);
+  a06=(a06*a16);
+  a17=(a17-a06);
+  a18=(a18*a17);
+  a05=(a05+a18);
+  if (res[0]!=0) res[0][0]=a05;
+  a12=(a12+a14);
+  a12=(2.*a12);
+  a12=(a12*a08);
+  a14=casadi_sq(a11);
+  a04=(a14+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  a04=(a04*a09);
+  a12=(a12+a04);
+  a01=(a01*a03);
+  a11=(a11*a13);
+  a13=(a01-a11);
+  a13=(2.*a13);
+  a13=(a13*a17);
+  a12=(a12+a13);
+  if (res[0]!=0) res[0][1]=a12;
+  a15=(a15-a07);
+  a15=(2.*a15);
+  a15=(a15*a08);
+  a01=(a01+a11);
+  a01=(2.*a01);
+  a01=(a01*a09);
+  a15=(a15+a01);
+  a14=(a14+a02);
+  a14=(2.*a14);
+  a00=(a00-a14);
+  a00=(a00*a17);
+  a15=(a15+a00);
+  if (res[0]!=0) res[0][2]=a15;
   return 0;
 }
 

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -64,250 +66,85 @@ CASADI_SYMBOL_EXPORT int quad_isir_com_casadi_real_size(void) { return (int) siz
 static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
 
+static void quad_isir_com_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void quad_isir_com_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void quad_isir_com_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) quad_isir_com_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else quad_isir_com_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
 /* quad_isir_com:(q[23])->(com[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  a00=arg[0]? arg[0][0] : 0;
-  a01=1.;
-  a02=arg[0]? arg[0][4] : 0;
-  a03=casadi_sq(a02);
-  a04=arg[0]? arg[0][5] : 0;
-  a05=casadi_sq(a04);
-  a06=(a03+a05);
-  a06=(2.*a06);
-  a06=(a01-a06);
-  a07=1.0416666666666670e-02;
-  a08=arg[0]? arg[0][20] : 0;
-  a09=cos(a08);
-  a10=arg[0]? arg[0][21] : 0;
-  a11=cos(a10);
-  a12=-9.9999999999959996e-02;
-  a13=arg[0]? arg[0][22] : 0;
-  a14=sin(a13);
-  a14=(a12*a14);
-  a15=(a11*a14);
-  a10=sin(a10);
-  a16=-1.5999999999959999e-01;
-  a13=cos(a13);
-  a13=(a12*a13);
-  a17=-2.3999999999999999e-01;
-  a13=(a13+a17);
-  a13=(a16+a13);
-  a18=(a10*a13);
-  a15=(a15+a18);
-  a18=(a09*a15);
-  a08=sin(a08);
-  a19=-2.9999999999987997e-01;
-  a11=(a11*a13);
-  a10=(a10*a14);
-  a11=(a11-a10);
-  a10=-5.9999999999999998e-01;
-  a11=(a11+a10);
-  a11=(a19+a11);
-  a14=(a08*a11);
-  a18=(a18+a14);
-  a14=-2.2799999999999998e+00;
-  a18=(a18+a14);
-  a13=arg[0]? arg[0][16] : 0;
-  a20=cos(a13);
-  a21=arg[0]? arg[0][17] : 0;
-  a22=cos(a21);
-  a23=arg[0]? arg[0][18] : 0;
-  a24=sin(a23);
-  a24=(a12*a24);
-  a25=(a22*a24);
-  a21=sin(a21);
-  a23=cos(a23);
-  a23=(a12*a23);
-  a23=(a23+a17);
-  a23=(a16+a23);
-  a26=(a21*a23);
-  a25=(a25+a26);
-  a26=(a20*a25);
-  a13=sin(a13);
-  a22=(a22*a23);
-  a21=(a21*a24);
-  a22=(a22-a21);
-  a22=(a22+a10);
-  a22=(a19+a22);
-  a21=(a13*a22);
-  a26=(a26+a21);
-  a26=(a26+a14);
-  a18=(a18+a26);
-  a26=arg[0]? arg[0][12] : 0;
-  a14=cos(a26);
-  a21=arg[0]? arg[0][13] : 0;
-  a24=cos(a21);
-  a23=arg[0]? arg[0][14] : 0;
-  a27=sin(a23);
-  a27=(a12*a27);
-  a28=(a24*a27);
-  a21=sin(a21);
-  a23=cos(a23);
-  a23=(a12*a23);
-  a23=(a23+a17);
-  a23=(a16+a23);
-  a29=(a21*a23);
-  a28=(a28+a29);
-  a29=(a14*a28);
-  a26=sin(a26);
-  a24=(a24*a23);
-  a21=(a21*a27);
-  a24=(a24-a21);
-  a24=(a24+a10);
-  a24=(a19+a24);
-  a21=(a26*a24);
-  a29=(a29+a21);
-  a21=2.2799999999999998e+00;
-  a29=(a29+a21);
-  a18=(a18+a29);
-  a29=arg[0]? arg[0][8] : 0;
-  a27=cos(a29);
-  a23=arg[0]? arg[0][9] : 0;
-  a30=cos(a23);
-  a31=arg[0]? arg[0][10] : 0;
-  a32=sin(a31);
-  a32=(a12*a32);
-  a33=(a30*a32);
-  a23=sin(a23);
-  a31=cos(a31);
-  a12=(a12*a31);
-  a12=(a12+a17);
-  a16=(a16+a12);
-  a12=(a23*a16);
-  a33=(a33+a12);
-  a12=(a27*a33);
-  a29=sin(a29);
-  a30=(a30*a16);
-  a23=(a23*a32);
-  a30=(a30-a23);
-  a30=(a30+a10);
-  a19=(a19+a30);
-  a30=(a29*a19);
-  a12=(a12+a30);
-  a12=(a12+a21);
-  a18=(a18+a12);
-  a18=(a07*a18);
-  a06=(a06*a18);
-  a12=arg[0]? arg[0][3] : 0;
-  a21=(a12*a02);
-  a30=arg[0]? arg[0][6] : 0;
-  a10=(a04*a30);
-  a23=(a21-a10);
-  a23=(2.*a23);
-  a32=-7.9379999999999995e-01;
-  a16=arg[0]? arg[0][19] : 0;
-  a17=cos(a16);
-  a31=(a32*a17);
-  a16=sin(a16);
-  a09=(a09*a11);
-  a08=(a08*a15);
-  a09=(a09-a08);
-  a08=(a16*a09);
-  a31=(a31-a08);
-  a08=-9.1199999999999992e-01;
-  a31=(a31+a08);
-  a15=7.9379999999999995e-01;
-  a11=arg[0]? arg[0][15] : 0;
-  a34=cos(a11);
-  a35=(a15*a34);
-  a11=sin(a11);
-  a20=(a20*a22);
-  a13=(a13*a25);
-  a20=(a20-a13);
-  a13=(a11*a20);
-  a35=(a35-a13);
-  a13=9.1199999999999992e-01;
-  a35=(a35+a13);
-  a31=(a31+a35);
-  a35=arg[0]? arg[0][11] : 0;
-  a25=cos(a35);
-  a22=(a32*a25);
-  a35=sin(a35);
-  a14=(a14*a24);
-  a26=(a26*a28);
-  a14=(a14-a26);
-  a26=(a35*a14);
-  a22=(a22-a26);
-  a22=(a22+a08);
-  a31=(a31+a22);
-  a22=arg[0]? arg[0][7] : 0;
-  a08=cos(a22);
-  a26=(a15*a08);
-  a22=sin(a22);
-  a27=(a27*a19);
-  a29=(a29*a33);
-  a27=(a27-a29);
-  a29=(a22*a27);
-  a26=(a26-a29);
-  a26=(a26+a13);
-  a31=(a31+a26);
-  a31=(a07*a31);
-  a23=(a23*a31);
-  a06=(a06+a23);
-  a23=(a12*a04);
-  a26=(a02*a30);
-  a13=(a23+a26);
-  a13=(2.*a13);
-  a29=5.2479999999999993e+00;
-  a16=(a32*a16);
-  a17=(a17*a09);
-  a16=(a16+a17);
-  a29=(a29+a16);
-  a11=(a15*a11);
-  a34=(a34*a20);
-  a11=(a11+a34);
-  a29=(a29+a11);
-  a32=(a32*a35);
-  a25=(a25*a14);
-  a32=(a32+a25);
-  a29=(a29+a32);
-  a15=(a15*a22);
-  a08=(a08*a27);
-  a15=(a15+a08);
-  a29=(a29+a15);
-  a07=(a07*a29);
-  a13=(a13*a07);
-  a06=(a06+a13);
-  a00=(a00+a06);
-  if (res[0]!=0) res[0][0]=a00;
-  a00=arg[0]? arg[0][1] : 0;
-  a21=(a21+a10);
-  a21=(2.*a21);
-  a21=(a21*a18);
-  a10=casadi_sq(a12);
-  a05=(a10+a05);
-  a05=(2.*a05);
-  a05=(a01-a05);
-  a05=(a05*a31);
-  a21=(a21+a05);
-  a02=(a02*a04);
-  a12=(a12*a30);
-  a30=(a02-a12);
-  a30=(2.*a30);
-  a30=(a30*a07);
-  a21=(a21+a30);
-  a00=(a00+a21);
-  if (res[0]!=0) res[0][1]=a00;
-  a00=arg[0]? arg[0][2] : 0;
-  a23=(a23-a26);
-  a23=(2.*a23);
-  a23=(a23*a18);
-  a02=(a02+a12);
-  a02=(2.*a02);
-  a02=(a02*a31);
-  a23=(a23+a02);
-  a10=(a10+a03);
-  a10=(2.*a10);
-  a01=(a01-a10);
-  a01=(a01*a07);
-  a23=(a23+a01);
-  a00=(a00+a23);
-  if (res[0]!=0) res[0][2]=a00;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[16] = {7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22};
+  casadi_real x[16], cs[32];
+  int i;
+  for (i = 0; i < 16; ++i) x[i] = 0;
+  for (i = 0; i < 16; ++i) x[i] = a[0][angle[i]];
+  quad_isir_com_sincos(x, cs, cs + 16, 16);
+  a[1] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int quad_isir_com(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -387,6 +224,236 @@ CASADI_SYMBOL_EXPORT int quad_isir_com_work_bytes(casadi_int *sz_arg, casadi_int
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* quad_isir_com_trigbody:(q[23],cs[32])->(com[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  a00=arg[0][0];
+  a01=1.;
+  a02=arg[0][4];
+  a03=casadi_sq(a02);
+  a04=arg[0][5];
+  a05=casadi_sq(a04);
+  a06=(a03+a05);
+  a06=(2.*a06);
+  a06=(a01-a06);
+  a07=1.0416666666666670e-02;
+  a08=arg[1][13];
+  a09=arg[1][14];
+  a10=-9.9999999999959996e-02;
+  a11=arg[1][31];
+  a11=(a10*a11);
+  a12=(a09*a11);
+  a13=arg[1][30];
+  a14=-1.5999999999959999e-01;
+  a15=arg[1][15];
+  a15=(a10*a15);
+  a16=-2.3999999999999999e-01;
+  a15=(a15+a16);
+  a15=(a14+a15);
+  a17=(a13*a15);
+  a12=(a12+a17);
+  a17=(a08*a12);
+  a18=arg[1][29];
+  a19=-2.9999999999987997e-01;
+  a09=(a09*a15);
+  a13=(a13*a11);
+  a09=(a09-a13);
+  a13=-5.9999999999999998e-01;
+  a09=(a09+a13);
+  a09=(a19+a09);
+  a11=(a18*a09);
+  a17=(a17+a11);
+  a11=-2.2799999999999998e+00;
+  a17=(a17+a11);
+  a15=arg[1][9];
+  a20=arg[1][10];
+  a21=arg[1][27];
+  a21=(a10*a21);
+  a22=(a20*a21);
+  a23=arg[1][26];
+  a24=arg[1][11];
+  a24=(a10*a24);
+  a24=(a24+a16);
+  a24=(a14+a24);
+  a25=(a23*a24);
+  a22=(a22+a25);
+  a25=(a15*a22);
+  a26=arg[1][25];
+  a20=(a20*a24);
+  a23=(a23*a21);
+  a20=(a20-a23);
+  a20=(a20+a13);
+  a20=(a19+a20);
+  a23=(a26*a20);
+  a25=(a25+a23);
+  a25=(a25+a11);
+  a17=(a17+a25);
+  a25=arg[1][5];
+  a11=arg[1][6];
+  a23=arg[1][23];
+  a23=(a10*a23);
+  a21=(a11*a23);
+  a24=arg[1][22];
+  a27=arg[1][7];
+  a27=(a10*a27);
+  a27=(a27+a16);
+  a27=(a14+a27);
+  a28=(a24*a27);
+  a21=(a21+a28);
+  a28=(a25*a21);
+  a29=arg[1][21];
+  a11=(a11*a27);
+  a24=(a24*a23);
+  a11=(a11-a24);
+  a11=(a11+a13);
+  a11=(a19+a11);
+  a24=(a29*a11);
+  a28=(a28+a24);
+  a24=2.2799999999999998e+00;
+  a28=(a28+a24);
+  a17=(a17+a28);
+  a28=arg[1][1];
+  a23=arg[1][2];
+  a27=arg[1][19];
+  a27=(a10*a27);
+  a30=(a23*a27);
+  a31=arg[1][18];
+  a32=arg[1][3];
+  a10=(a10*a32);
+  a10=(a10+a16);
+  a14=(a14+a10);
+  a10=(a31*a14);
+  a30=(a30+a10);
+  a10=(a28*a30);
+  a16=arg[1][17];
+  a23=(a23*a14);
+  a31=(a31*a27);
+  a23=(a23-a31);
+  a23=(a23+a13);
+  a19=(a19+a23);
+  a23=(a16*a19);
+  a10=(a10+a23);
+  a10=(a10+a24);
+  a17=(a17+a10);
+  a17=(a07*a17);
+  a06=(a06*a17);
+  a10=arg[0][3];
+  a24=(a10*a02);
+  a23=arg[0][6];
+  a13=(a04*a23);
+  a31=(a24-a13);
+  a31=(2.*a31);
+  a27=-7.9379999999999995e-01;
+  a14=arg[1][12];
+  a32=(a27*a14);
+  a33=arg[1][28];
+  a08=(a08*a09);
+  a18=(a18*a12);
+  a08=(a08-a18);
+  a18=(a33*a08);
+  a32=(a32-a18);
+  a18=-9.1199999999999992e-01;
+  a32=(a32+a18);
+  a12=7.9379999999999995e-01;
+  a09=arg[1][8];
+  a34=(a12*a09);
+  a35=arg[1][24];
+  a15=(a15*a20);
+  a26=(a26*a22);
+  a15=(a15-a26);
+  a26=(a35*a15);
+  a34=(a34-a26);
+  a26=9.1199999999999992e-01;
+  a34=(a34+a26);
+  a32=(a32+a34);
+  a34=arg[1][4];
+  a22=(a27*a34);
+  a20=arg[1][20];
+  a25=(a25*a11);
+  a29=(a29*a21);
+  a25=(a25-a29);
+  a29=(a20*a25);
+  a22=(a22-a29);
+  a22=(a22+a18);
+  a32=(a32+a22);
+  a22=arg[1][0];
+  a18=(a12*a22);
+  a29=arg[1][16];
+  a28=(a28*a19);
+  a16=(a16*a30);
+  a28=(a28-a16);
+  a16=(a29*a28);
+  a18=(a18-a16);
+  a18=(a18+a26);
+  a32=(a32+a18);
+  a32=(a07*a32);
+  a31=(a31*a32);
+  a06=(a06+a31);
+  a31=(a10*a04);
+  a18=(a02*a23);
+  a26=(a31+a18);
+  a26=(2.*a26);
+  a16=5.2479999999999993e+00;
+  a33=(a27*a33);
+  a14=(a14*a08);
+  a33=(a33+a14);
+  a16=(a16+a33);
+  a35=(a12*a35);
+  a09=(a09*a15);
+  a35=(a35+a09);
+  a16=(a16+a35);
+  a27=(a27*a20);
+  a34=(a34*a25);
+  a27=(a27+a34);
+  a16=(a16+a27);
+  a12=(a12*a29);
+  a22=(a22*a28);
+  a12=(a12+a22);
+  a16=(a16+a12);
+  a07=(a07*a16);
+  a26=(a26*a07);
+  a06=(a06+a26);
+  a00=(a00+a06);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[0][1];
+  a24=(a24+a13);
+  a24=(2.*a24);
+  a24=(a24*a17);
+  a13=casadi_sq(a10);
+  a05=(a13+a05);
+  a05=(2.*a05);
+  a05=(a01-a05);
+  a05=(a05*a32);
+  a24=(a24+a05);
+  a02=(a02*a04);
+  a10=(a10*a23);
+  a23=(a02-a10);
+  a23=(2.*a23);
+  a23=(a23*a07);
+  a24=(a24+a23);
+  a00=(a00+a24);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[0][2];
+  a31=(a31-a18);
+  a31=(2.*a31);
+  a31=(a31*a17);
+  a02=(a02+a10);
+  a02=(2.*a02);
+  a02=(a02*a32);
+  a31=(a31+a02);
+  a13=(a13+a03);
+  a13=(2.*a13);
+  a01=(a01-a13);
+  a01=(a01*a07);
+  a31=(a31+a01);
+  a00=(a00+a31);
+  if (res[0]!=0) res[0][2]=a00;
   return 0;
 }
 

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -62,222 +64,26 @@ CASADI_SYMBOL_EXPORT int quad_isir_fr_hip_link_jacobian_casadi_int_size(void) { 
 CASADI_SYMBOL_EXPORT int quad_isir_fr_hip_link_jacobian_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {23, 1, 1};
-static const casadi_int casadi_s1[3] = {6, 22, 1};
+static const casadi_int casadi_s1[55] = 
+  {6, 22, 0, 3, 6, 9, 15, 21,
+  27, 27, 27, 27, 27, 30, 30, 30,
+  30, 30, 30, 30, 30, 30, 30, 30,
+  30, 0, 1, 2, 0, 1, 2, 0,
+  1, 2, 0, 1, 2, 3, 4, 5,
+  0, 1, 2, 3, 4, 5, 0, 1,
+  2, 3, 4, 5, 3, 4, 5};
 
-/* quad_isir_fr_hip_link_jacobian:(q[23])->(J[6x22]) */
+/* quad_isir_fr_hip_link_jacobian:(q[23])->(J[6x22,30nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  if (res[0]!=0) res[0][0]=a05;
-  a06=arg[0]? arg[0][3] : 0;
-  a07=(a06*a01);
-  a08=arg[0]? arg[0][6] : 0;
-  a09=(a03*a08);
-  a10=(a07+a09);
-  a11=(2.*a10);
-  if (res[0]!=0) res[0][1]=a11;
-  a12=(a06*a03);
-  a13=(a01*a08);
-  a14=(a12-a13);
-  a15=(2.*a14);
-  if (res[0]!=0) res[0][2]=a15;
-  a16=0.;
-  if (res[0]!=0) res[0][3]=a16;
-  if (res[0]!=0) res[0][4]=a16;
-  if (res[0]!=0) res[0][5]=a16;
-  a07=(a07-a09);
-  a09=(2.*a07);
-  if (res[0]!=0) res[0][6]=a09;
-  a17=casadi_sq(a06);
-  a04=(a17+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  if (res[0]!=0) res[0][7]=a04;
-  a01=(a01*a03);
-  a06=(a06*a08);
-  a08=(a01+a06);
-  a03=(2.*a08);
-  if (res[0]!=0) res[0][8]=a03;
-  if (res[0]!=0) res[0][9]=a16;
-  if (res[0]!=0) res[0][10]=a16;
-  if (res[0]!=0) res[0][11]=a16;
-  a12=(a12+a13);
-  a12=(2.*a12);
-  if (res[0]!=0) res[0][12]=a12;
-  a01=(a01-a06);
-  a01=(2.*a01);
-  if (res[0]!=0) res[0][13]=a01;
-  a17=(a17+a02);
-  a17=(2.*a17);
-  a00=(a00-a17);
-  if (res[0]!=0) res[0][14]=a00;
-  if (res[0]!=0) res[0][15]=a16;
-  if (res[0]!=0) res[0][16]=a16;
-  if (res[0]!=0) res[0][17]=a16;
-  a17=5.9999999999999998e-01;
-  a14=(a17*a14);
-  a02=-2.3999999999999999e-01;
-  a08=(a02*a08);
-  a14=(a14+a08);
-  a08=(a11*a14);
-  a17=(a17*a10);
-  a10=-1.2000000000000000e-01;
-  a10=(a10*a04);
-  a17=(a17+a10);
-  a10=(a15*a17);
-  a08=(a08-a10);
-  if (res[0]!=0) res[0][18]=a08;
-  a08=2.9999999999999999e-01;
-  a08=(a08*a05);
-  a02=(a02*a07);
-  a08=(a08+a02);
-  a02=(a15*a08);
-  a07=(a05*a14);
-  a02=(a02-a07);
-  if (res[0]!=0) res[0][19]=a02;
-  a02=(a05*a17);
-  a07=(a11*a08);
-  a02=(a02-a07);
-  if (res[0]!=0) res[0][20]=a02;
-  if (res[0]!=0) res[0][21]=a05;
-  if (res[0]!=0) res[0][22]=a11;
-  if (res[0]!=0) res[0][23]=a15;
-  a02=(a04*a14);
-  a07=(a03*a17);
-  a02=(a02-a07);
-  if (res[0]!=0) res[0][24]=a02;
-  a02=(a03*a08);
-  a07=(a09*a14);
-  a02=(a02-a07);
-  if (res[0]!=0) res[0][25]=a02;
-  a02=(a09*a17);
-  a07=(a04*a08);
-  a02=(a02-a07);
-  if (res[0]!=0) res[0][26]=a02;
-  if (res[0]!=0) res[0][27]=a09;
-  if (res[0]!=0) res[0][28]=a04;
-  if (res[0]!=0) res[0][29]=a03;
-  a03=(a01*a14);
-  a04=(a00*a17);
-  a03=(a03-a04);
-  if (res[0]!=0) res[0][30]=a03;
-  a03=(a00*a08);
-  a14=(a12*a14);
-  a03=(a03-a14);
-  if (res[0]!=0) res[0][31]=a03;
-  a17=(a12*a17);
-  a08=(a01*a08);
-  a17=(a17-a08);
-  if (res[0]!=0) res[0][32]=a17;
-  if (res[0]!=0) res[0][33]=a12;
-  if (res[0]!=0) res[0][34]=a01;
-  if (res[0]!=0) res[0][35]=a00;
-  if (res[0]!=0) res[0][36]=a16;
-  if (res[0]!=0) res[0][37]=a16;
-  if (res[0]!=0) res[0][38]=a16;
-  if (res[0]!=0) res[0][39]=a16;
-  if (res[0]!=0) res[0][40]=a16;
-  if (res[0]!=0) res[0][41]=a16;
-  if (res[0]!=0) res[0][42]=a16;
-  if (res[0]!=0) res[0][43]=a16;
-  if (res[0]!=0) res[0][44]=a16;
-  if (res[0]!=0) res[0][45]=a16;
-  if (res[0]!=0) res[0][46]=a16;
-  if (res[0]!=0) res[0][47]=a16;
-  if (res[0]!=0) res[0][48]=a16;
-  if (res[0]!=0) res[0][49]=a16;
-  if (res[0]!=0) res[0][50]=a16;
-  if (res[0]!=0) res[0][51]=a16;
-  if (res[0]!=0) res[0][52]=a16;
-  if (res[0]!=0) res[0][53]=a16;
-  if (res[0]!=0) res[0][54]=a16;
-  if (res[0]!=0) res[0][55]=a16;
-  if (res[0]!=0) res[0][56]=a16;
-  if (res[0]!=0) res[0][57]=a16;
-  if (res[0]!=0) res[0][58]=a16;
-  if (res[0]!=0) res[0][59]=a16;
-  if (res[0]!=0) res[0][60]=a16;
-  if (res[0]!=0) res[0][61]=a16;
-  if (res[0]!=0) res[0][62]=a16;
-  if (res[0]!=0) res[0][63]=a05;
-  if (res[0]!=0) res[0][64]=a11;
-  if (res[0]!=0) res[0][65]=a15;
-  if (res[0]!=0) res[0][66]=a16;
-  if (res[0]!=0) res[0][67]=a16;
-  if (res[0]!=0) res[0][68]=a16;
-  if (res[0]!=0) res[0][69]=a16;
-  if (res[0]!=0) res[0][70]=a16;
-  if (res[0]!=0) res[0][71]=a16;
-  if (res[0]!=0) res[0][72]=a16;
-  if (res[0]!=0) res[0][73]=a16;
-  if (res[0]!=0) res[0][74]=a16;
-  if (res[0]!=0) res[0][75]=a16;
-  if (res[0]!=0) res[0][76]=a16;
-  if (res[0]!=0) res[0][77]=a16;
-  if (res[0]!=0) res[0][78]=a16;
-  if (res[0]!=0) res[0][79]=a16;
-  if (res[0]!=0) res[0][80]=a16;
-  if (res[0]!=0) res[0][81]=a16;
-  if (res[0]!=0) res[0][82]=a16;
-  if (res[0]!=0) res[0][83]=a16;
-  if (res[0]!=0) res[0][84]=a16;
-  if (res[0]!=0) res[0][85]=a16;
-  if (res[0]!=0) res[0][86]=a16;
-  if (res[0]!=0) res[0][87]=a16;
-  if (res[0]!=0) res[0][88]=a16;
-  if (res[0]!=0) res[0][89]=a16;
-  if (res[0]!=0) res[0][90]=a16;
-  if (res[0]!=0) res[0][91]=a16;
-  if (res[0]!=0) res[0][92]=a16;
-  if (res[0]!=0) res[0][93]=a16;
-  if (res[0]!=0) res[0][94]=a16;
-  if (res[0]!=0) res[0][95]=a16;
-  if (res[0]!=0) res[0][96]=a16;
-  if (res[0]!=0) res[0][97]=a16;
-  if (res[0]!=0) res[0][98]=a16;
-  if (res[0]!=0) res[0][99]=a16;
-  if (res[0]!=0) res[0][100]=a16;
-  if (res[0]!=0) res[0][101]=a16;
-  if (res[0]!=0) res[0][102]=a16;
-  if (res[0]!=0) res[0][103]=a16;
-  if (res[0]!=0) res[0][104]=a16;
-  if (res[0]!=0) res[0][105]=a16;
-  if (res[0]!=0) res[0][106]=a16;
-  if (res[0]!=0) res[0][107]=a16;
-  if (res[0]!=0) res[0][108]=a16;
-  if (res[0]!=0) res[0][109]=a16;
-  if (res[0]!=0) res[0][110]=a16;
-  if (res[0]!=0) res[0][111]=a16;
-  if (res[0]!=0) res[0][112]=a16;
-  if (res[0]!=0) res[0][113]=a16;
-  if (res[0]!=0) res[0][114]=a16;
-  if (res[0]!=0) res[0][115]=a16;
-  if (res[0]!=0) res[0][116]=a16;
-  if (res[0]!=0) res[0][117]=a16;
-  if (res[0]!=0) res[0][118]=a16;
-  if (res[0]!=0) res[0][119]=a16;
-  if (res[0]!=0) res[0][120]=a16;
-  if (res[0]!=0) res[0][121]=a16;
-  if (res[0]!=0) res[0][122]=a16;
-  if (res[0]!=0) res[0][123]=a16;
-  if (res[0]!=0) res[0][124]=a16;
-  if (res[0]!=0) res[0][125]=a16;
-  if (res[0]!=0) res[0][126]=a16;
-  if (res[0]!=0) res[0][127]=a16;
-  if (res[0]!=0) res[0][128]=a16;
-  if (res[0]!=0) res[0][129]=a16;
-  if (res[0]!=0) res[0][130]=a16;
-  if (res[0]!=0) res[0][131]=a16;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  a[1] = zero;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int quad_isir_fr_hip_link_jacobian(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -357,6 +163,119 @@ CASADI_SYMBOL_EXPORT int quad_isir_fr_hip_link_jacobian_work_bytes(casadi_int *s
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* quad_isir_fr_hip_link_jacobian_trigbody:(q[23],cs[0])->(J[6x22,30nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  if (res[0]!=0) res[0][0]=a05;
+  a06=arg[0][3];
+  a07=(a06*a01);
+  a08=arg[0][6];
+  a09=(a03*a08);
+  a10=(a07+a09);
+  a11=(2.*a10);
+  if (res[0]!=0) res[0][1]=a11;
+  a12=(a06*a03);
+  a13=(a01*a08);
+  a14=(a12-a13);
+  a15=(2.*a14);
+  if (res[0]!=0) res[0][2]=a15;
+  a07=(a07-a09);
+  a09=(2.*a07);
+  if (res[0]!=0) res[0][3]=a09;
+  a16=casadi_sq(a06);
+  a04=(a16+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  if (res[0]!=0) res[0][4]=a04;
+  a01=(a01*a03);
+  a06=(a06*a08);
+  a08=(a01+a06);
+  a03=(2.*a08);
+  if (res[0]!=0) res[0][5]=a03;
+  a12=(a12+a13);
+  a12=(2.*a12);
+  if (res[0]!=0) res[0][6]=a12;
+  a01=(a01-a06);
+  a01=(2.*a01);
+  if (res[0]!=0) res[0][7]=a01;
+  a16=(a16+a02);
+  a16=(2.*a16);
+  a00=(a00-a16);
+  if (res[0]!=0) res[0][8]=a00;
+  a16=5.9999999999999998e-01;
+  a14=(a16*a14);
+  a02=-2.3999999999999999e-01;
+  a08=(a02*a08);
+  a14=(a14+a08);
+  a08=(a11*a14);
+  a16=(a16*a10);
+  a10=-1.2000000000000000e-01;
+  a10=(a10*a04);
+  a16=(a16+a10);
+  a10=(a15*a16);
+  a08=(a08-a10);
+  if (res[0]!=0) res[0][9]=a08;
+  a08=2.9999999999999999e-01;
+  a08=(a08*a05);
+  a02=(a02*a07);
+  a08=(a08+a02);
+  a02=(a15*a08);
+  a07=(a05*a14);
+  a02=(a02-a07);
+  if (res[0]!=0) res[0][10]=a02;
+  a02=(a05*a16);
+  a07=(a11*a08);
+  a02=(a02-a07);
+  if (res[0]!=0) res[0][11]=a02;
+  if (res[0]!=0) res[0][12]=a05;
+  if (res[0]!=0) res[0][13]=a11;
+  if (res[0]!=0) res[0][14]=a15;
+  a02=(a04*a14);
+  a07=(a03*a16);
+  a02=(a02-a07);
+  if (res[0]!=0) res[0][15]=a02;
+  a02=(a03*a08);
+  a07=(a09*a14);
+  a02=(a02-a07);
+  if (res[0]!=0) res[0][16]=a02;
+  a02=(a09*a16);
+  a07=(a04*a08);
+  a02=(a02-a07);
+  if (res[0]!=0) res[0][17]=a02;
+  if (res[0]!=0) res[0][18]=a09;
+  if (res[0]!=0) res[0][19]=a04;
+  if (res[0]!=0) res[0][20]=a03;
+  a03=(a01*a14);
+  a04=(a00*a16);
+  a03=(a03-a04);
+  if (res[0]!=0) res[0][21]=a03;
+  a03=(a00*a08);
+  a14=(a12*a14);
+  a03=(a03-a14);
+  if (res[0]!=0) res[0][22]=a03;
+  a16=(a12*a16);
+  a08=(a01*a08);
+  a16=(a16-a08);
+  if (res[0]!=0) res[0][23]=a16;
+  if (res[0]!=0) res[0][24]=a12;
+  if (res[0]!=0) res[0][25]=a01;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a05;
+  if (res[0]!=0) res[0][28]=a11;
+  if (res[0]!=0) res[0][29]=a15;
   return 0;
 }
 

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -65,56 +67,16 @@ static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
 
 /* quad_isir_fr_hip_link_position:(q[23])->(position[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
-  a00=2.9999999999999999e-01;
-  a01=1.;
-  a02=arg[0]? arg[0][4] : 0;
-  a03=casadi_sq(a02);
-  a04=arg[0]? arg[0][5] : 0;
-  a05=casadi_sq(a04);
-  a03=(a03+a05);
-  a03=(2.*a03);
-  a03=(a01-a03);
-  a00=(a00*a03);
-  a03=-2.3999999999999999e-01;
-  a06=arg[0]? arg[0][3] : 0;
-  a07=(a06*a02);
-  a08=arg[0]? arg[0][6] : 0;
-  a09=(a04*a08);
-  a10=(a07-a09);
-  a10=(a03*a10);
-  a00=(a00+a10);
-  a10=arg[0]? arg[0][0] : 0;
-  a00=(a00+a10);
-  if (res[0]!=0) res[0][0]=a00;
-  a00=5.9999999999999998e-01;
-  a07=(a07+a09);
-  a07=(a00*a07);
-  a09=-1.2000000000000000e-01;
-  a10=casadi_sq(a06);
-  a10=(a10+a05);
-  a10=(2.*a10);
-  a01=(a01-a10);
-  a09=(a09*a01);
-  a07=(a07+a09);
-  a09=arg[0]? arg[0][1] : 0;
-  a07=(a07+a09);
-  if (res[0]!=0) res[0][1]=a07;
-  a07=(a06*a04);
-  a09=(a02*a08);
-  a07=(a07-a09);
-  a00=(a00*a07);
-  a02=(a02*a04);
-  a06=(a06*a08);
-  a02=(a02+a06);
-  a03=(a03*a02);
-  a00=(a00+a03);
-  a03=arg[0]? arg[0][2] : 0;
-  a00=(a00+a03);
-  if (res[0]!=0) res[0][2]=a00;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  a[1] = zero;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int quad_isir_fr_hip_link_position(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -194,6 +156,59 @@ CASADI_SYMBOL_EXPORT int quad_isir_fr_hip_link_position_work_bytes(casadi_int *s
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* quad_isir_fr_hip_link_position_trigbody:(q[23],cs[0])->(position[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
+  a00=2.9999999999999999e-01;
+  a01=1.;
+  a02=arg[0][4];
+  a03=casadi_sq(a02);
+  a04=arg[0][5];
+  a05=casadi_sq(a04);
+  a03=(a03+a05);
+  a03=(2.*a03);
+  a03=(a01-a03);
+  a00=(a00*a03);
+  a03=-2.3999999999999999e-01;
+  a06=arg[0][3];
+  a07=(a06*a02);
+  a08=arg[0][6];
+  a09=(a04*a08);
+  a10=(a07-a09);
+  a10=(a03*a10);
+  a00=(a00+a10);
+  a10=arg[0][0];
+  a00=(a00+a10);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=5.9999999999999998e-01;
+  a07=(a07+a09);
+  a07=(a00*a07);
+  a09=-1.2000000000000000e-01;
+  a10=casadi_sq(a06);
+  a10=(a10+a05);
+  a10=(2.*a10);
+  a01=(a01-a10);
+  a09=(a09*a01);
+  a07=(a07+a09);
+  a09=arg[0][1];
+  a07=(a07+a09);
+  if (res[0]!=0) res[0][1]=a07;
+  a07=(a06*a04);
+  a09=(a02*a08);
+  a07=(a07-a09);
+  a00=(a00*a07);
+  a02=(a02*a04);
+  a06=(a06*a08);
+  a02=(a02+a06);
+  a03=(a03*a02);
+  a00=(a00+a03);
+  a03=arg[0][2];
+  a00=(a00+a03);
+  if (res[0]!=0) res[0][2]=a00;
   return 0;
 }
 

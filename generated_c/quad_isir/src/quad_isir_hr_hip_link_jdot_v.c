@@ -30,9 +30,11 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -66,144 +68,86 @@ static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {22, 1, 1};
 static const casadi_int casadi_s2[3] = {6, 1, 1};
 
+static void quad_isir_hr_hip_link_jdot_v_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void quad_isir_hr_hip_link_jdot_v_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void quad_isir_hr_hip_link_jdot_v_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) quad_isir_hr_hip_link_jdot_v_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else quad_isir_hr_hip_link_jdot_v_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
 /* quad_isir_hr_hip_link_jdot_v:(q[23],v[22])->(jdot_v[6]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  a06=arg[0]? arg[0][19] : 0;
-  a07=cos(a06);
-  a08=arg[1]? arg[1][4] : 0;
-  a09=(a07*a08);
-  a06=sin(a06);
-  a10=arg[1]? arg[1][5] : 0;
-  a11=(a06*a10);
-  a09=(a09+a11);
-  a11=arg[1]? arg[1][2] : 0;
-  a12=-2.9999999999999999e-01;
-  a13=(a12*a08);
-  a14=-1.2000000000000000e-01;
-  a15=arg[1]? arg[1][3] : 0;
-  a16=(a14*a15);
-  a13=(a13-a16);
-  a11=(a11-a13);
-  a13=(a07*a11);
-  a16=arg[1]? arg[1][1] : 0;
-  a12=(a12*a10);
-  a16=(a16+a12);
-  a12=(a06*a16);
-  a13=(a13-a12);
-  a12=(a09*a13);
-  a17=(a07*a10);
-  a08=(a06*a08);
-  a17=(a17-a08);
-  a16=(a07*a16);
-  a11=(a06*a11);
-  a16=(a16+a11);
-  a11=(a17*a16);
-  a12=(a12-a11);
-  a05=(a05*a12);
-  a11=arg[0]? arg[0][3] : 0;
-  a08=(a11*a01);
-  a18=arg[0]? arg[0][6] : 0;
-  a19=(a03*a18);
-  a20=(a08-a19);
-  a20=(2.*a20);
-  a21=(a20*a07);
-  a22=(a11*a03);
-  a23=(a01*a18);
-  a24=(a22+a23);
-  a24=(2.*a24);
-  a25=(a24*a06);
-  a21=(a21+a25);
-  a25=arg[1]? arg[1][18] : 0;
-  a26=(a13*a25);
-  a27=arg[1]? arg[1][0] : 0;
-  a14=(a14*a10);
-  a27=(a27-a14);
-  a14=(a17*a27);
-  a15=(a15+a25);
-  a13=(a15*a13);
-  a14=(a14-a13);
-  a26=(a26+a14);
-  a14=(a21*a26);
-  a05=(a05+a14);
-  a24=(a24*a07);
-  a20=(a20*a06);
-  a24=(a24-a20);
-  a15=(a15*a16);
-  a27=(a09*a27);
-  a15=(a15-a27);
-  a16=(a16*a25);
-  a15=(a15-a16);
-  a16=(a24*a15);
-  a05=(a05+a16);
-  if (res[0]!=0) res[0][0]=a05;
-  a08=(a08+a19);
-  a08=(2.*a08);
-  a08=(a08*a12);
-  a19=casadi_sq(a11);
-  a04=(a19+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  a05=(a04*a07);
-  a01=(a01*a03);
-  a11=(a11*a18);
-  a18=(a01-a11);
-  a18=(2.*a18);
-  a03=(a18*a06);
-  a05=(a05+a03);
-  a03=(a05*a26);
-  a08=(a08+a03);
-  a18=(a18*a07);
-  a04=(a04*a06);
-  a18=(a18-a04);
-  a04=(a18*a15);
-  a08=(a08+a04);
-  if (res[0]!=0) res[0][1]=a08;
-  a22=(a22-a23);
-  a22=(2.*a22);
-  a22=(a22*a12);
-  a01=(a01+a11);
-  a01=(2.*a01);
-  a11=(a01*a07);
-  a19=(a19+a02);
-  a19=(2.*a19);
-  a00=(a00-a19);
-  a19=(a00*a06);
-  a11=(a11+a19);
-  a26=(a11*a26);
-  a22=(a22+a26);
-  a00=(a00*a07);
-  a01=(a01*a06);
-  a00=(a00-a01);
-  a15=(a00*a15);
-  a22=(a22+a15);
-  if (res[0]!=0) res[0][2]=a22;
-  a17=(a17*a25);
-  a21=(a21*a17);
-  a09=(a09*a25);
-  a24=(a24*a09);
-  a21=(a21-a24);
-  if (res[0]!=0) res[0][3]=a21;
-  a05=(a05*a17);
-  a18=(a18*a09);
-  a05=(a05-a18);
-  if (res[0]!=0) res[0][4]=a05;
-  a11=(a11*a17);
-  a00=(a00*a09);
-  a11=(a11-a00);
-  if (res[0]!=0) res[0][5]=a11;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[3];
+  a[0] = arg[0] ? arg[0] : zero;
+  a[1] = arg[1] ? arg[1] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[1] = {19};
+  casadi_real x[4], cs[8];
+  int i;
+  for (i = 0; i < 4; ++i) x[i] = 0;
+  for (i = 0; i < 1; ++i) x[i] = a[0][angle[i]];
+  quad_isir_hr_hip_link_jdot_v_sincos(x, cs, cs + 4, 4);
+  a[2] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int quad_isir_hr_hip_link_jdot_v(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -285,6 +229,145 @@ CASADI_SYMBOL_EXPORT int quad_isir_hr_hip_link_jdot_v_work_bytes(casadi_int *sz_
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* quad_isir_hr_hip_link_jdot_v_trigbody:(q[23],v[22],cs[8])->(jdot_v[6]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  a06=arg[2][0];
+  a07=arg[1][4];
+  a08=(a06*a07);
+  a09=arg[2][4];
+  a10=arg[1][5];
+  a11=(a09*a10);
+  a08=(a08+a11);
+  a11=arg[1][2];
+  a12=-2.9999999999999999e-01;
+  a13=(a12*a07);
+  a14=-1.2000000000000000e-01;
+  a15=arg[1][3];
+  a16=(a14*a15);
+  a13=(a13-a16);
+  a11=(a11-a13);
+  a13=(a06*a11);
+  a16=arg[1][1];
+  a12=(a12*a10);
+  a16=(a16+a12);
+  a12=(a09*a16);
+  a13=(a13-a12);
+  a12=(a08*a13);
+  a17=(a06*a10);
+  a07=(a09*a07);
+  a17=(a17-a07);
+  a16=(a06*a16);
+  a11=(a09*a11);
+  a16=(a16+a11);
+  a11=(a17*a16);
+  a12=(a12-a11);
+  a05=(a05*a12);
+  a11=arg[0][3];
+  a07=(a11*a01);
+  a18=arg[0][6];
+  a19=(a03*a18);
+  a20=(a07-a19);
+  a20=(2.*a20);
+  a21=(a20*a06);
+  a22=(a11*a03);
+  a23=(a01*a18);
+  a24=(a22+a23);
+  a24=(2.*a24);
+  a25=(a24*a09);
+  a21=(a21+a25);
+  a25=arg[1][18];
+  a26=(a13*a25);
+  a27=arg[1][0];
+  a14=(a14*a10);
+  a27=(a27-a14);
+  a14=(a17*a27);
+  a15=(a15+a25);
+  a13=(a15*a13);
+  a14=(a14-a13);
+  a26=(a26+a14);
+  a14=(a21*a26);
+  a05=(a05+a14);
+  a24=(a24*a06);
+  a20=(a20*a09);
+  a24=(a24-a20);
+  a15=(a15*a16);
+  a27=(a08*a27);
+  a15=(a15-a27);
+  a16=(a16*a25);
+  a15=(a15-a16);
+  a16=(a24*a15);
+  a05=(a05+a16);
+  if (res[0]!=0) res[0][0]=a05;
+  a07=(a07+a19);
+  a07=(2.*a07);
+  a07=(a07*a12);
+  a19=casadi_sq(a11);
+  a04=(a19+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  a05=(a04*a06);
+  a01=(a01*a03);
+  a11=(a11*a18);
+  a18=(a01-a11);
+  a18=(2.*a18);
+  a03=(a18*a09);
+  a05=(a05+a03);
+  a03=(a05*a26);
+  a07=(a07+a03);
+  a18=(a18*a06);
+  a04=(a04*a09);
+  a18=(a18-a04);
+  a04=(a18*a15);
+  a07=(a07+a04);
+  if (res[0]!=0) res[0][1]=a07;
+  a22=(a22-a23);
+  a22=(2.*a22);
+  a22=(a22*a12);
+  a01=(a01+a11);
+  a01=(2.*a01);
+  a11=(a01*a06);
+  a19=(a19+a02);
+  a19=(2.*a19);
+  a00=(a00-a19);
+  a19=(a00*a09);
+  a11=(a11+a19);
+  a26=(a11*a26);
+  a22=(a22+a26);
+  a00=(a00*a06);
+  a01=(a01*a09);
+  a00=(a00-a01);
+  a15=(a00*a15);
+  a22=(a22+a15);
+  if (res[0]!=0) res[0][2]=a22;
+  a17=(a17*a25);
+  a21=(a21*a17);
+  a08=(a08*a25);
+  a24=(a24*a08);
+  a21=(a21-a24);
+  if (res[0]!=0) res[0][3]=a21;
+  a05=(a05*a17);
+  a18=(a18*a08);
+  a05=(a05-a18);
+  if (res[0]!=0) res[0][4]=a05;
+  a11=(a11*a17);
+  a00=(a00*a08);
+  a11=(a11-a00);
+  if (res[0]!=0) res[0][5]=a11;
   return 0;
 }
 

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -65,54 +67,16 @@ static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 3, 1};
 
 /* towr_isir_base_link_rotation:(q[23])->(rotation[3x3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  if (res[0]!=0) res[0][0]=a05;
-  a05=arg[0]? arg[0][3] : 0;
-  a06=(a05*a01);
-  a07=arg[0]? arg[0][6] : 0;
-  a08=(a03*a07);
-  a09=(a06+a08);
-  a09=(2.*a09);
-  if (res[0]!=0) res[0][1]=a09;
-  a09=(a05*a03);
-  a10=(a01*a07);
-  a11=(a09-a10);
-  a11=(2.*a11);
-  if (res[0]!=0) res[0][2]=a11;
-  a06=(a06-a08);
-  a06=(2.*a06);
-  if (res[0]!=0) res[0][3]=a06;
-  a06=casadi_sq(a05);
-  a04=(a06+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  if (res[0]!=0) res[0][4]=a04;
-  a01=(a01*a03);
-  a05=(a05*a07);
-  a07=(a01+a05);
-  a07=(2.*a07);
-  if (res[0]!=0) res[0][5]=a07;
-  a09=(a09+a10);
-  a09=(2.*a09);
-  if (res[0]!=0) res[0][6]=a09;
-  a01=(a01-a05);
-  a01=(2.*a01);
-  if (res[0]!=0) res[0][7]=a01;
-  a06=(a06+a02);
-  a06=(2.*a06);
-  a00=(a00-a06);
-  if (res[0]!=0) res[0][8]=a00;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  a[1] = zero;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int towr_isir_base_link_rotation(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -192,6 +156,57 @@ CASADI_SYMBOL_EXPORT int towr_isir_base_link_rotation_work_bytes(casadi_int *sz_
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* towr_isir_base_link_rotation_trigbody:(q[23],cs[0])->(rotation[3x3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  if (res[0]!=0) res[0][0]=a05;
+  a05=arg[0][3];
+  a06=(a05*a01);
+  a07=arg[0][6];
+  a08=(a03*a07);
+  a09=(a06+a08);
+  a09=(2.*a09);
+  if (res[0]!=0) res[0][1]=a09;
+  a09=(a05*a03);
+  a10=(a01*a07);
+  a11=(a09-a10);
+  a11=(2.*a11);
+  if (res[0]!=0) res[0][2]=a11;
+  a06=(a06-a08);
+  a06=(2.*a06);
+  if (res[0]!=0) res[0][3]=a06;
+  a06=casadi_sq(a05);
+  a04=(a06+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  if (res[0]!=0) res[0][4]=a04;
+  a01=(a01*a03);
+  a05=(a05*a07);
+  a07=(a01+a05);
+  a07=(2.*a07);
+  if (res[0]!=0) res[0][5]=a07;
+  a09=(a09+a10);
+  a09=(2.*a09);
+  if (res[0]!=0) res[0][6]=a09;
+  a01=(a01-a05);
+  a01=(2.*a01);
+  if (res[0]!=0) res[0][7]=a01;
+  a06=(a06+a02);
+  a06=(2.*a06);
+  a00=(a00-a06);
+  if (res[0]!=0) res[0][8]=a00;
   return 0;
 }
 

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -64,204 +66,85 @@ CASADI_SYMBOL_EXPORT int towr_isir_com_casadi_real_size(void) { return (int) siz
 static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
 
+static void towr_isir_com_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void towr_isir_com_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void towr_isir_com_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) towr_isir_com_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else towr_isir_com_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
 /* towr_isir_com:(q[23])->(com[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  a00=arg[0]? arg[0][0] : 0;
-  a01=1.;
-  a02=arg[0]? arg[0][4] : 0;
-  a03=casadi_sq(a02);
-  a04=arg[0]? arg[0][5] : 0;
-  a05=casadi_sq(a04);
-  a06=(a03+a05);
-  a06=(2.*a06);
-  a06=(a01-a06);
-  a07=1.0000000000000004e-02;
-  a08=arg[0]? arg[0][20] : 0;
-  a09=cos(a08);
-  a10=-1.9719999999998001e+00;
-  a11=arg[0]? arg[0][21] : 0;
-  a12=sin(a11);
-  a12=(a10*a12);
-  a13=(a09*a12);
-  a08=sin(a08);
-  a14=3.6400000000000005e-01;
-  a11=cos(a11);
-  a11=(a10*a11);
-  a15=1.2600000000000000e+00;
-  a11=(a11+a15);
-  a11=(a14+a11);
-  a16=(a08*a11);
-  a13=(a13+a16);
-  a16=-2.5799999999999996e+00;
-  a13=(a13+a16);
-  a17=arg[0]? arg[0][16] : 0;
-  a18=cos(a17);
-  a19=arg[0]? arg[0][17] : 0;
-  a20=sin(a19);
-  a20=(a10*a20);
-  a21=(a18*a20);
-  a17=sin(a17);
-  a19=cos(a19);
-  a19=(a10*a19);
-  a19=(a19+a15);
-  a19=(a14+a19);
-  a22=(a17*a19);
-  a21=(a21+a22);
-  a21=(a21+a16);
-  a13=(a13+a21);
-  a21=arg[0]? arg[0][12] : 0;
-  a16=cos(a21);
-  a22=arg[0]? arg[0][13] : 0;
-  a23=sin(a22);
-  a23=(a10*a23);
-  a24=(a16*a23);
-  a21=sin(a21);
-  a22=cos(a22);
-  a22=(a10*a22);
-  a22=(a22+a15);
-  a22=(a14+a22);
-  a25=(a21*a22);
-  a24=(a24+a25);
-  a25=2.5799999999999996e+00;
-  a24=(a24+a25);
-  a13=(a13+a24);
-  a24=arg[0]? arg[0][8] : 0;
-  a26=cos(a24);
-  a27=arg[0]? arg[0][9] : 0;
-  a28=sin(a27);
-  a28=(a10*a28);
-  a29=(a26*a28);
-  a24=sin(a24);
-  a27=cos(a27);
-  a10=(a10*a27);
-  a10=(a10+a15);
-  a14=(a14+a10);
-  a10=(a24*a14);
-  a29=(a29+a10);
-  a29=(a29+a25);
-  a13=(a13+a29);
-  a13=(a07*a13);
-  a06=(a06*a13);
-  a29=arg[0]? arg[0][3] : 0;
-  a25=(a29*a02);
-  a10=arg[0]? arg[0][6] : 0;
-  a15=(a04*a10);
-  a27=(a25-a15);
-  a27=(2.*a27);
-  a30=-6.9600000000010009e-01;
-  a31=arg[0]? arg[0][19] : 0;
-  a32=cos(a31);
-  a33=(a30*a32);
-  a31=sin(a31);
-  a09=(a09*a11);
-  a08=(a08*a12);
-  a09=(a09-a08);
-  a08=(a31*a09);
-  a33=(a33-a08);
-  a08=-1.0320000000000000e+00;
-  a33=(a33+a08);
-  a12=6.9600000000010009e-01;
-  a11=arg[0]? arg[0][15] : 0;
-  a34=cos(a11);
-  a35=(a12*a34);
-  a11=sin(a11);
-  a18=(a18*a19);
-  a17=(a17*a20);
-  a18=(a18-a17);
-  a17=(a11*a18);
-  a35=(a35-a17);
-  a17=1.0320000000000000e+00;
-  a35=(a35+a17);
-  a33=(a33+a35);
-  a35=arg[0]? arg[0][11] : 0;
-  a20=cos(a35);
-  a19=(a30*a20);
-  a35=sin(a35);
-  a16=(a16*a22);
-  a21=(a21*a23);
-  a16=(a16-a21);
-  a21=(a35*a16);
-  a19=(a19-a21);
-  a19=(a19+a08);
-  a33=(a33+a19);
-  a19=arg[0]? arg[0][7] : 0;
-  a08=cos(a19);
-  a21=(a12*a08);
-  a19=sin(a19);
-  a26=(a26*a14);
-  a24=(a24*a28);
-  a26=(a26-a24);
-  a24=(a19*a26);
-  a21=(a21-a24);
-  a21=(a21+a17);
-  a33=(a33+a21);
-  a33=(a07*a33);
-  a27=(a27*a33);
-  a06=(a06+a27);
-  a27=(a29*a04);
-  a21=(a02*a10);
-  a17=(a27+a21);
-  a17=(2.*a17);
-  a24=5.2479999999999993e+00;
-  a31=(a30*a31);
-  a32=(a32*a09);
-  a31=(a31+a32);
-  a24=(a24+a31);
-  a11=(a12*a11);
-  a34=(a34*a18);
-  a11=(a11+a34);
-  a24=(a24+a11);
-  a30=(a30*a35);
-  a20=(a20*a16);
-  a30=(a30+a20);
-  a24=(a24+a30);
-  a12=(a12*a19);
-  a08=(a08*a26);
-  a12=(a12+a08);
-  a24=(a24+a12);
-  a07=(a07*a24);
-  a17=(a17*a07);
-  a06=(a06+a17);
-  a00=(a00+a06);
-  if (res[0]!=0) res[0][0]=a00;
-  a00=arg[0]? arg[0][1] : 0;
-  a25=(a25+a15);
-  a25=(2.*a25);
-  a25=(a25*a13);
-  a15=casadi_sq(a29);
-  a05=(a15+a05);
-  a05=(2.*a05);
-  a05=(a01-a05);
-  a05=(a05*a33);
-  a25=(a25+a05);
-  a02=(a02*a04);
-  a29=(a29*a10);
-  a10=(a02-a29);
-  a10=(2.*a10);
-  a10=(a10*a07);
-  a25=(a25+a10);
-  a00=(a00+a25);
-  if (res[0]!=0) res[0][1]=a00;
-  a00=arg[0]? arg[0][2] : 0;
-  a27=(a27-a21);
-  a27=(2.*a27);
-  a27=(a27*a13);
-  a02=(a02+a29);
-  a02=(2.*a02);
-  a02=(a02*a33);
-  a27=(a27+a02);
-  a15=(a15+a03);
-  a15=(2.*a15);
-  a01=(a01-a15);
-  a01=(a01*a07);
-  a27=(a27+a01);
-  a00=(a00+a27);
-  if (res[0]!=0) res[0][2]=a00;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[12] = {7, 8, 9, 11, 12, 13, 15, 16, 17, 19, 20, 21};
+  casadi_real x[12], cs[24];
+  int i;
+  for (i = 0; i < 12; ++i) x[i] = 0;
+  for (i = 0; i < 12; ++i) x[i] = a[0][angle[i]];
+  towr_isir_com_sincos(x, cs, cs + 12, 12);
+  a[1] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int towr_isir_com(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -341,6 +224,194 @@ CASADI_SYMBOL_EXPORT int towr_isir_com_work_bytes(casadi_int *sz_arg, casadi_int
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* towr_isir_com_trigbody:(q[23],cs[24])->(com[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  a00=arg[0][0];
+  a01=1.;
+  a02=arg[0][4];
+  a03=casadi_sq(a02);
+  a04=arg[0][5];
+  a05=casadi_sq(a04);
+  a06=(a03+a05);
+  a06=(2.*a06);
+  a06=(a01-a06);
+  a07=1.0000000000000004e-02;
+  a08=arg[1][10];
+  a09=-1.9719999999998001e+00;
+  a10=arg[1][23];
+  a10=(a09*a10);
+  a11=(a08*a10);
+  a12=arg[1][22];
+  a13=3.6400000000000005e-01;
+  a14=arg[1][11];
+  a14=(a09*a14);
+  a15=1.2600000000000000e+00;
+  a14=(a14+a15);
+  a14=(a13+a14);
+  a16=(a12*a14);
+  a11=(a11+a16);
+  a16=-2.5799999999999996e+00;
+  a11=(a11+a16);
+  a17=arg[1][7];
+  a18=arg[1][20];
+  a18=(a09*a18);
+  a19=(a17*a18);
+  a20=arg[1][19];
+  a21=arg[1][8];
+  a21=(a09*a21);
+  a21=(a21+a15);
+  a21=(a13+a21);
+  a22=(a20*a21);
+  a19=(a19+a22);
+  a19=(a19+a16);
+  a11=(a11+a19);
+  a19=arg[1][4];
+  a16=arg[1][17];
+  a16=(a09*a16);
+  a22=(a19*a16);
+  a23=arg[1][16];
+  a24=arg[1][5];
+  a24=(a09*a24);
+  a24=(a24+a15);
+  a24=(a13+a24);
+  a25=(a23*a24);
+  a22=(a22+a25);
+  a25=2.5799999999999996e+00;
+  a22=(a22+a25);
+  a11=(a11+a22);
+  a22=arg[1][1];
+  a26=arg[1][14];
+  a26=(a09*a26);
+  a27=(a22*a26);
+  a28=arg[1][13];
+  a29=arg[1][2];
+  a09=(a09*a29);
+  a09=(a09+a15);
+  a13=(a13+a09);
+  a09=(a28*a13);
+  a27=(a27+a09);
+  a27=(a27+a25);
+  a11=(a11+a27);
+  a11=(a07*a11);
+  a06=(a06*a11);
+  a27=arg[0][3];
+  a25=(a27*a02);
+  a09=arg[0][6];
+  a15=(a04*a09);
+  a29=(a25-a15);
+  a29=(2.*a29);
+  a30=-6.9600000000010009e-01;
+  a31=arg[1][9];
+  a32=(a30*a31);
+  a33=arg[1][21];
+  a08=(a08*a14);
+  a12=(a12*a10);
+  a08=(a08-a12);
+  a12=(a33*a08);
+  a32=(a32-a12);
+  a12=-1.0320000000000000e+00;
+  a32=(a32+a12);
+  a10=6.9600000000010009e-01;
+  a14=arg[1][6];
+  a34=(a10*a14);
+  a35=arg[1][18];
+  a17=(a17*a21);
+  a20=(a20*a18);
+  a17=(a17-a20);
+  a20=(a35*a17);
+  a34=(a34-a20);
+  a20=1.0320000000000000e+00;
+  a34=(a34+a20);
+  a32=(a32+a34);
+  a34=arg[1][3];
+  a18=(a30*a34);
+  a21=arg[1][15];
+  a19=(a19*a24);
+  a23=(a23*a16);
+  a19=(a19-a23);
+  a23=(a21*a19);
+  a18=(a18-a23);
+  a18=(a18+a12);
+  a32=(a32+a18);
+  a18=arg[1][0];
+  a12=(a10*a18);
+  a23=arg[1][12];
+  a22=(a22*a13);
+  a28=(a28*a26);
+  a22=(a22-a28);
+  a28=(a23*a22);
+  a12=(a12-a28);
+  a12=(a12+a20);
+  a32=(a32+a12);
+  a32=(a07*a32);
+  a29=(a29*a32);
+  a06=(a06+a29);
+  a29=(a27*a04);
+  a12=(a02*a09);
+  a20=(a29+a12);
+  a20=(2.*a20);
+  a28=5.2479999999999993e+00;
+  a33=(a30*a33);
+  a31=(a31*a08);
+  a33=(a33+a31);
+  a28=(a28+a33);
+  a35=(a10*a35);
+  a14=(a14*a17);
+  a35=(a35+a14);
+  a28=(a28+a35);
+  a30=(a30*a21);
+  a34=(a34*a19);
+  a30=(a30+a34);
+  a28=(a28+a30);
+  a10=(a10*a23);
+  a18=(a18*a22);
+  a10=(a10+a18);
+  a28=(a28+a10);
+  a07=(a07*a28);
+  a20=(a20*a07);
+  a06=(a06+a20);
+  a00=(a00+a06);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[0][1];
+  a25=(a25+a15);
+  a25=(2.*a25);
+  a25=(a25*a11);
+  a15=casadi_sq(a27);
+  a05=(a15+a05);
+  a05=(2.*a05);
+  a05=(a01-a05);
+  a05=(a05*a32);
+  a25=(a25+a05);
+  a02=(a02*a04);
+  a27=(a27*a09);
+  a09=(a02-a27);
+  a09=(2.*a09);
+  a09=(a09*a07);
+  a25=(a25+a09);
+  a00=(a00+a25);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[0][2];
+  a29=(a29-a12);
+  a29=(2.*a29);
+  a29=(a29*a11);
+  a02=(a02+a27);
+  a02=(2.*a02);
+  a02=(a02*a32);
+  a29=(a29+a02);
+  a15=(a15+a03);
+  a15=(2.*a15);
+  a01=(a01-a15);
+  a01=(a01*a07);
+  a29=(a29+a01);
+  a00=(a00+a29);
+  if (res[0]!=0) res[0][2]=a00;
   return 0;
 }
 

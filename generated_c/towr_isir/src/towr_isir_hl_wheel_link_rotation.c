@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -64,141 +66,85 @@ CASADI_SYMBOL_EXPORT int towr_isir_hl_wheel_link_rotation_casadi_real_size(void)
 static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 3, 1};
 
+static void towr_isir_hl_wheel_link_rotation_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void towr_isir_hl_wheel_link_rotation_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void towr_isir_hl_wheel_link_rotation_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) towr_isir_hl_wheel_link_rotation_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else towr_isir_hl_wheel_link_rotation_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
 /* towr_isir_hl_wheel_link_rotation:(q[23])->(rotation[3x3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  a06=arg[0]? arg[0][16] : 0;
-  a07=cos(a06);
-  a08=(a05*a07);
-  a09=arg[0]? arg[0][3] : 0;
-  a10=(a09*a03);
-  a11=arg[0]? arg[0][6] : 0;
-  a12=(a01*a11);
-  a13=(a10+a12);
-  a13=(2.*a13);
-  a14=arg[0]? arg[0][15] : 0;
-  a15=cos(a14);
-  a16=(a13*a15);
-  a17=(a09*a01);
-  a18=(a03*a11);
-  a19=(a17-a18);
-  a19=(2.*a19);
-  a14=sin(a14);
-  a20=(a19*a14);
-  a16=(a16-a20);
-  a06=sin(a06);
-  a20=(a16*a06);
-  a08=(a08-a20);
-  a20=arg[0]? arg[0][17] : 0;
-  a21=cos(a20);
-  a22=(a08*a21);
-  a05=(a05*a06);
-  a16=(a16*a07);
-  a05=(a05+a16);
-  a20=sin(a20);
-  a16=(a05*a20);
-  a22=(a22-a16);
-  a16=arg[0]? arg[0][18] : 0;
-  a23=cos(a16);
-  a24=(a22*a23);
-  a08=(a08*a20);
-  a05=(a05*a21);
-  a08=(a08+a05);
-  a16=sin(a16);
-  a05=(a08*a16);
-  a24=(a24-a05);
-  if (res[0]!=0) res[0][0]=a24;
-  a17=(a17+a18);
-  a17=(2.*a17);
-  a18=(a17*a07);
-  a01=(a01*a03);
-  a11=(a09*a11);
-  a03=(a01-a11);
-  a03=(2.*a03);
-  a24=(a03*a15);
-  a09=casadi_sq(a09);
-  a04=(a09+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  a05=(a04*a14);
-  a24=(a24-a05);
-  a05=(a24*a06);
-  a18=(a18-a05);
-  a05=(a18*a21);
-  a17=(a17*a06);
-  a24=(a24*a07);
-  a17=(a17+a24);
-  a24=(a17*a20);
-  a05=(a05-a24);
-  a24=(a05*a23);
-  a18=(a18*a20);
-  a17=(a17*a21);
-  a18=(a18+a17);
-  a17=(a18*a16);
-  a24=(a24-a17);
-  if (res[0]!=0) res[0][1]=a24;
-  a10=(a10-a12);
-  a10=(2.*a10);
-  a12=(a10*a07);
-  a09=(a09+a02);
-  a09=(2.*a09);
-  a00=(a00-a09);
-  a09=(a00*a15);
-  a01=(a01+a11);
-  a01=(2.*a01);
-  a11=(a01*a14);
-  a09=(a09-a11);
-  a11=(a09*a06);
-  a12=(a12-a11);
-  a11=(a12*a21);
-  a10=(a10*a06);
-  a09=(a09*a07);
-  a10=(a10+a09);
-  a09=(a10*a20);
-  a11=(a11-a09);
-  a09=(a11*a23);
-  a12=(a12*a20);
-  a10=(a10*a21);
-  a12=(a12+a10);
-  a10=(a12*a16);
-  a09=(a09-a10);
-  if (res[0]!=0) res[0][2]=a09;
-  a19=(a19*a15);
-  a13=(a13*a14);
-  a19=(a19+a13);
-  if (res[0]!=0) res[0][3]=a19;
-  a04=(a04*a15);
-  a03=(a03*a14);
-  a04=(a04+a03);
-  if (res[0]!=0) res[0][4]=a04;
-  a01=(a01*a15);
-  a00=(a00*a14);
-  a01=(a01+a00);
-  if (res[0]!=0) res[0][5]=a01;
-  a22=(a22*a16);
-  a08=(a08*a23);
-  a22=(a22+a08);
-  if (res[0]!=0) res[0][6]=a22;
-  a05=(a05*a16);
-  a18=(a18*a23);
-  a05=(a05+a18);
-  if (res[0]!=0) res[0][7]=a05;
-  a11=(a11*a16);
-  a12=(a12*a23);
-  a11=(a11+a12);
-  if (res[0]!=0) res[0][8]=a11;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[4] = {15, 16, 17, 18};
+  casadi_real x[4], cs[8];
+  int i;
+  for (i = 0; i < 4; ++i) x[i] = 0;
+  for (i = 0; i < 4; ++i) x[i] = a[0][angle[i]];
+  towr_isir_hl_wheel_link_rotation_sincos(x, cs, cs + 4, 4);
+  a[1] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int towr_isir_hl_wheel_link_rotation(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -278,6 +224,139 @@ CASADI_SYMBOL_EXPORT int towr_isir_hl_wheel_link_rotation_work_bytes(casadi_int 
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* towr_isir_hl_wheel_link_rotation_trigbody:(q[23],cs[8])->(rotation[3x3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  a06=arg[1][1];
+  a07=(a05*a06);
+  a08=arg[0][3];
+  a09=(a08*a03);
+  a10=arg[0][6];
+  a11=(a01*a10);
+  a12=(a09+a11);
+  a12=(2.*a12);
+  a13=arg[1][0];
+  a14=(a12*a13);
+  a15=(a08*a01);
+  a16=(a03*a10);
+  a17=(a15-a16);
+  a17=(2.*a17);
+  a18=arg[1][4];
+  a19=(a17*a18);
+  a14=(a14-a19);
+  a19=arg[1][5];
+  a20=(a14*a19);
+  a07=(a07-a20);
+  a20=arg[1][2];
+  a21=(a07*a20);
+  a05=(a05*a19);
+  a14=(a14*a06);
+  a05=(a05+a14);
+  a14=arg[1][6];
+  a22=(a05*a14);
+  a21=(a21-a22);
+  a22=arg[1][3];
+  a23=(a21*a22);
+  a07=(a07*a14);
+  a05=(a05*a20);
+  a07=(a07+a05);
+  a05=arg[1][7];
+  a24=(a07*a05);
+  a23=(a23-a24);
+  if (res[0]!=0) res[0][0]=a23;
+  a15=(a15+a16);
+  a15=(2.*a15);
+  a16=(a15*a06);
+  a01=(a01*a03);
+  a10=(a08*a10);
+  a03=(a01-a10);
+  a03=(2.*a03);
+  a23=(a03*a13);
+  a08=casadi_sq(a08);
+  a04=(a08+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  a24=(a04*a18);
+  a23=(a23-a24);
+  a24=(a23*a19);
+  a16=(a16-a24);
+  a24=(a16*a20);
+  a15=(a15*a19);
+  a23=(a23*a06);
+  a15=(a15+a23);
+  a23=(a15*a14);
+  a24=(a24-a23);
+  a23=(a24*a22);
+  a16=(a16*a14);
+  a15=(a15*a20);
+  a16=(a16+a15);
+  a15=(a16*a05);
+  a23=(a23-a15);
+  if (res[0]!=0) res[0][1]=a23;
+  a09=(a09-a11);
+  a09=(2.*a09);
+  a11=(a09*a06);
+  a08=(a08+a02);
+  a08=(2.*a08);
+  a00=(a00-a08);
+  a08=(a00*a13);
+  a01=(a01+a10);
+  a01=(2.*a01);
+  a10=(a01*a18);
+  a08=(a08-a10);
+  a10=(a08*a19);
+  a11=(a11-a10);
+  a10=(a11*a20);
+  a09=(a09*a19);
+  a08=(a08*a06);
+  a09=(a09+a08);
+  a08=(a09*a14);
+  a10=(a10-a08);
+  a08=(a10*a22);
+  a11=(a11*a14);
+  a09=(a09*a20);
+  a11=(a11+a09);
+  a09=(a11*a05);
+  a08=(a08-a09);
+  if (res[0]!=0) res[0][2]=a08;
+  a17=(a17*a13);
+  a12=(a12*a18);
+  a17=(a17+a12);
+  if (res[0]!=0) res[0][3]=a17;
+  a04=(a04*a13);
+  a03=(a03*a18);
+  a04=(a04+a03);
+  if (res[0]!=0) res[0][4]=a04;
+  a01=(a01*a13);
+  a00=(a00*a18);
+  a01=(a01+a00);
+  if (res[0]!=0) res[0][5]=a01;
+  a21=(a21*a05);
+  a07=(a07*a22);
+  a21=(a21+a07);
+  if (res[0]!=0) res[0][6]=a21;
+  a24=(a24*a05);
+  a16=(a16*a22);
+  a24=(a24+a16);
+  if (res[0]!=0) res[0][7]=a24;
+  a10=(a10*a05);
+  a11=(a11*a22);
+  a10=(a10+a11);
+  if (res[0]!=0) res[0][8]=a10;
   return 0;
 }
 

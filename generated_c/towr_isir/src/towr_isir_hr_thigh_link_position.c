@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -64,86 +66,85 @@ CASADI_SYMBOL_EXPORT int towr_isir_hr_thigh_link_position_casadi_real_size(void)
 static const casadi_int casadi_s0[3] = {23, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
 
+static void towr_isir_hr_thigh_link_position_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void towr_isir_hr_thigh_link_position_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void towr_isir_hr_thigh_link_position_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) towr_isir_hr_thigh_link_position_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else towr_isir_hr_thigh_link_position_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
 /* towr_isir_hr_thigh_link_position:(q[23])->(position[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17;
-  a00=-8.0000000000000002e-02;
-  a01=arg[0]? arg[0][3] : 0;
-  a02=arg[0]? arg[0][4] : 0;
-  a03=(a01*a02);
-  a04=arg[0]? arg[0][5] : 0;
-  a05=arg[0]? arg[0][6] : 0;
-  a06=(a04*a05);
-  a07=(a03-a06);
-  a08=(2.*a07);
-  a09=arg[0]? arg[0][19] : 0;
-  a10=cos(a09);
-  a08=(a08*a10);
-  a11=(a01*a04);
-  a12=(a02*a05);
-  a13=(a11+a12);
-  a13=(2.*a13);
-  a09=sin(a09);
-  a13=(a13*a09);
-  a08=(a08+a13);
-  a08=(a00*a08);
-  a13=-2.9999999999999999e-01;
-  a14=1.;
-  a15=casadi_sq(a02);
-  a16=casadi_sq(a04);
-  a17=(a15+a16);
-  a17=(2.*a17);
-  a17=(a14-a17);
-  a13=(a13*a17);
-  a17=-2.3999999999999999e-01;
-  a07=(a17*a07);
-  a13=(a13+a07);
-  a07=arg[0]? arg[0][0] : 0;
-  a13=(a13+a07);
-  a08=(a08+a13);
-  if (res[0]!=0) res[0][0]=a08;
-  a08=casadi_sq(a01);
-  a16=(a08+a16);
-  a16=(2.*a16);
-  a16=(a14-a16);
-  a13=(a16*a10);
-  a02=(a02*a04);
-  a01=(a01*a05);
-  a05=(a02-a01);
-  a05=(2.*a05);
-  a05=(a05*a09);
-  a13=(a13+a05);
-  a13=(a00*a13);
-  a05=-5.9999999999999998e-01;
-  a03=(a03+a06);
-  a03=(a05*a03);
-  a06=-1.2000000000000000e-01;
-  a06=(a06*a16);
-  a03=(a03+a06);
-  a06=arg[0]? arg[0][1] : 0;
-  a03=(a03+a06);
-  a13=(a13+a03);
-  if (res[0]!=0) res[0][1]=a13;
-  a02=(a02+a01);
-  a01=(2.*a02);
-  a01=(a01*a10);
-  a08=(a08+a15);
-  a08=(2.*a08);
-  a14=(a14-a08);
-  a14=(a14*a09);
-  a01=(a01+a14);
-  a00=(a00*a01);
-  a11=(a11-a12);
-  a05=(a05*a11);
-  a17=(a17*a02);
-  a05=(a05+a17);
-  a17=arg[0]? arg[0][2] : 0;
-  a05=(a05+a17);
-  a00=(a00+a05);
-  if (res[0]!=0) res[0][2]=a00;
-  return 0;
+  static const casadi_real zero[23] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[1] = {19};
+  casadi_real x[4], cs[8];
+  int i;
+  for (i = 0; i < 4; ++i) x[i] = 0;
+  for (i = 0; i < 1; ++i) x[i] = a[0][angle[i]];
+  towr_isir_hr_thigh_link_position_sincos(x, cs, cs + 4, 4);
+  a[1] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int towr_isir_hr_thigh_link_position(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -223,6 +224,87 @@ CASADI_SYMBOL_EXPORT int towr_isir_hr_thigh_link_position_work_bytes(casadi_int 
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* towr_isir_hr_thigh_link_position_trigbody:(q[23],cs[8])->(position[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17;
+  a00=-8.0000000000000002e-02;
+  a01=arg[0][3];
+  a02=arg[0][4];
+  a03=(a01*a02);
+  a04=arg[0][5];
+  a05=arg[0][6];
+  a06=(a04*a05);
+  a07=(a03-a06);
+  a08=(2.*a07);
+  a09=arg[1][0];
+  a08=(a08*a09);
+  a10=(a01*a04);
+  a11=(a02*a05);
+  a12=(a10+a11);
+  a12=(2.*a12);
+  a13=arg[1][4];
+  a12=(a12*a13);
+  a08=(a08+a12);
+  a08=(a00*a08);
+  a12=-2.9999999999999999e-01;
+  a14=1.;
+  a15=casadi_sq(a02);
+  a16=casadi_sq(a04);
+  a17=(a15+a16);
+  a17=(2.*a17);
+  a17=(a14-a17);
+  a12=(a12*a17);
+  a17=-2.3999999999999999e-01;
+  a07=(a17*a07);
+  a12=(a12+a07);
+  a07=arg[0][0];
+  a12=(a12+a07);
+  a08=(a08+a12);
+  if (res[0]!=0) res[0][0]=a08;
+  a08=casadi_sq(a01);
+  a16=(a08+a16);
+  a16=(2.*a16);
+  a16=(a14-a16);
+  a12=(a16*a09);
+  a02=(a02*a04);
+  a01=(a01*a05);
+  a05=(a02-a01);
+  a05=(2.*a05);
+  a05=(a05*a13);
+  a12=(a12+a05);
+  a12=(a00*a12);
+  a05=-5.9999999999999998e-01;
+  a03=(a03+a06);
+  a03=(a05*a03);
+  a06=-1.2000000000000000e-01;
+  a06=(a06*a16);
+  a03=(a03+a06);
+  a06=arg[0][1];
+  a03=(a03+a06);
+  a12=(a12+a03);
+  if (res[0]!=0) res[0][1]=a12;
+  a02=(a02+a01);
+  a01=(2.*a02);
+  a01=(a01*a09);
+  a08=(a08+a15);
+  a08=(2.*a08);
+  a14=(a14-a08);
+  a14=(a14*a13);
+  a01=(a01+a14);
+  a00=(a00*a01);
+  a10=(a10-a11);
+  a05=(a05*a10);
+  a17=(a17*a02);
+  a05=(a05+a17);
+  a17=arg[0][2];
+  a05=(a05+a17);
+  a00=(a00+a05);
+  if (res[0]!=0) res[0][2]=a00;
   return 0;
 }
 

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -64,198 +66,85 @@ CASADI_SYMBOL_EXPORT int towr_isir_arm_arm_ee_position_casadi_real_size(void) { 
 static const casadi_int casadi_s0[3] = {29, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
 
+static void towr_isir_arm_arm_ee_position_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void towr_isir_arm_arm_ee_position_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void towr_isir_arm_arm_ee_position_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) towr_isir_arm_arm_ee_position_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else towr_isir_arm_arm_ee_position_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
 /* towr_isir_arm_arm_ee_position:(q[29])->(position[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  a00=8.0000000000000002e-02;
-  a01=1.;
-  a02=arg[0]? arg[0][4] : 0;
-  a03=casadi_sq(a02);
-  a04=arg[0]? arg[0][5] : 0;
-  a05=casadi_sq(a04);
-  a06=(a03+a05);
-  a06=(2.*a06);
-  a06=(a01-a06);
-  a07=arg[0]? arg[0][23] : 0;
-  a08=cos(a07);
-  a09=(a06*a08);
-  a10=arg[0]? arg[0][3] : 0;
-  a11=(a10*a02);
-  a12=arg[0]? arg[0][6] : 0;
-  a13=(a04*a12);
-  a14=(a11-a13);
-  a14=(2.*a14);
-  a07=sin(a07);
-  a15=(a14*a07);
-  a09=(a09+a15);
-  a15=arg[0]? arg[0][24] : 0;
-  a16=cos(a15);
-  a17=(a09*a16);
-  a18=(a10*a04);
-  a19=(a02*a12);
-  a20=(a18+a19);
-  a21=(2.*a20);
-  a15=sin(a15);
-  a22=(a21*a15);
-  a17=(a17-a22);
-  a22=arg[0]? arg[0][25] : 0;
-  a23=cos(a22);
-  a24=(a17*a23);
-  a09=(a09*a15);
-  a21=(a21*a16);
-  a09=(a09+a21);
-  a22=sin(a22);
-  a21=(a09*a22);
-  a24=(a24-a21);
-  a21=arg[0]? arg[0][26] : 0;
-  a25=cos(a21);
-  a24=(a24*a25);
-  a14=(a14*a08);
-  a26=(a06*a07);
-  a14=(a14-a26);
-  a21=sin(a21);
-  a14=(a14*a21);
-  a24=(a24+a14);
-  a14=arg[0]? arg[0][27] : 0;
-  a26=sin(a14);
-  a24=(a24*a26);
-  a17=(a17*a22);
-  a27=(a09*a23);
-  a17=(a17+a27);
-  a14=cos(a14);
-  a27=(a17*a14);
-  a24=(a24+a27);
-  a27=(a00*a24);
-  a28=5.9999999999999998e-02;
-  a24=(a28*a24);
-  a29=1.2000000000000000e-01;
-  a30=(a29*a17);
-  a31=1.7999999999999999e-01;
-  a17=(a31*a17);
-  a32=3.4999999999999998e-01;
-  a09=(a32*a09);
-  a33=1.6000000000000000e-01;
-  a34=(a33*a20);
-  a35=2.0000000000000001e-01;
-  a35=(a35*a06);
-  a06=3.2000000000000001e-01;
-  a20=(a06*a20);
-  a35=(a35+a20);
-  a20=arg[0]? arg[0][0] : 0;
-  a35=(a35+a20);
-  a34=(a34+a35);
-  a09=(a09+a34);
-  a17=(a17+a09);
-  a30=(a30+a17);
-  a24=(a24+a30);
-  a27=(a27+a24);
-  if (res[0]!=0) res[0][0]=a27;
-  a11=(a11+a13);
-  a13=(2.*a11);
-  a27=(a13*a08);
-  a24=casadi_sq(a10);
-  a05=(a24+a05);
-  a05=(2.*a05);
-  a05=(a01-a05);
-  a30=(a05*a07);
-  a27=(a27+a30);
-  a30=(a27*a16);
-  a02=(a02*a04);
-  a10=(a10*a12);
-  a12=(a02-a10);
-  a04=(2.*a12);
-  a17=(a04*a15);
-  a30=(a30-a17);
-  a17=(a30*a23);
-  a27=(a27*a15);
-  a04=(a04*a16);
-  a27=(a27+a04);
-  a04=(a27*a22);
-  a17=(a17-a04);
-  a17=(a17*a25);
-  a05=(a05*a08);
-  a13=(a13*a07);
-  a05=(a05-a13);
-  a05=(a05*a21);
-  a17=(a17+a05);
-  a17=(a17*a26);
-  a30=(a30*a22);
-  a05=(a27*a23);
-  a30=(a30+a05);
-  a05=(a30*a14);
-  a17=(a17+a05);
-  a05=(a00*a17);
-  a17=(a28*a17);
-  a13=(a29*a30);
-  a30=(a31*a30);
-  a27=(a32*a27);
-  a04=(a33*a12);
-  a09=4.0000000000000002e-01;
-  a11=(a09*a11);
-  a06=(a06*a12);
-  a11=(a11+a06);
-  a06=arg[0]? arg[0][1] : 0;
-  a11=(a11+a06);
-  a04=(a04+a11);
-  a27=(a27+a04);
-  a30=(a30+a27);
-  a13=(a13+a30);
-  a17=(a17+a13);
-  a05=(a05+a17);
-  if (res[0]!=0) res[0][1]=a05;
-  a18=(a18-a19);
-  a19=(2.*a18);
-  a05=(a19*a08);
-  a02=(a02+a10);
-  a02=(2.*a02);
-  a10=(a02*a07);
-  a05=(a05+a10);
-  a10=(a05*a16);
-  a24=(a24+a03);
-  a24=(2.*a24);
-  a01=(a01-a24);
-  a24=(a01*a15);
-  a10=(a10-a24);
-  a24=(a10*a23);
-  a05=(a05*a15);
-  a16=(a01*a16);
-  a05=(a05+a16);
-  a16=(a05*a22);
-  a24=(a24-a16);
-  a24=(a24*a25);
-  a02=(a02*a08);
-  a19=(a19*a07);
-  a02=(a02-a19);
-  a02=(a02*a21);
-  a24=(a24+a02);
-  a24=(a24*a26);
-  a10=(a10*a22);
-  a23=(a05*a23);
-  a10=(a10+a23);
-  a14=(a10*a14);
-  a24=(a24+a14);
-  a14=(a00*a24);
-  a28=(a28*a24);
-  a29=(a29*a10);
-  a31=(a31*a10);
-  a32=(a32*a05);
-  a00=(a00*a01);
-  a09=(a09*a18);
-  a33=(a33*a01);
-  a09=(a09+a33);
-  a33=arg[0]? arg[0][2] : 0;
-  a09=(a09+a33);
-  a00=(a00+a09);
-  a32=(a32+a00);
-  a31=(a31+a32);
-  a29=(a29+a31);
-  a28=(a28+a29);
-  a14=(a14+a28);
-  if (res[0]!=0) res[0][2]=a14;
-  return 0;
+  static const casadi_real zero[29] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[5] = {23, 24, 25, 26, 27};
+  casadi_real x[8], cs[16];
+  int i;
+  for (i = 0; i < 8; ++i) x[i] = 0;
+  for (i = 0; i < 5; ++i) x[i] = a[0][angle[i]];
+  towr_isir_arm_arm_ee_position_sincos(x, cs, cs + 8, 8);
+  a[1] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int towr_isir_arm_arm_ee_position(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -335,6 +224,195 @@ CASADI_SYMBOL_EXPORT int towr_isir_arm_arm_ee_position_work_bytes(casadi_int *sz
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* towr_isir_arm_arm_ee_position_trigbody:(q[29],cs[16])->(position[3]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  a00=8.0000000000000002e-02;
+  a01=1.;
+  a02=arg[0][4];
+  a03=casadi_sq(a02);
+  a04=arg[0][5];
+  a05=casadi_sq(a04);
+  a06=(a03+a05);
+  a06=(2.*a06);
+  a06=(a01-a06);
+  a07=arg[1][0];
+  a08=(a06*a07);
+  a09=arg[0][3];
+  a10=(a09*a02);
+  a11=arg[0][6];
+  a12=(a04*a11);
+  a13=(a10-a12);
+  a13=(2.*a13);
+  a14=arg[1][8];
+  a15=(a13*a14);
+  a08=(a08+a15);
+  a15=arg[1][1];
+  a16=(a08*a15);
+  a17=(a09*a04);
+  a18=(a02*a11);
+  a19=(a17+a18);
+  a20=(2.*a19);
+  a21=arg[1][9];
+  a22=(a20*a21);
+  a16=(a16-a22);
+  a22=arg[1][2];
+  a23=(a16*a22);
+  a08=(a08*a21);
+  a20=(a20*a15);
+  a08=(a08+a20);
+  a20=arg[1][10];
+  a24=(a08*a20);
+  a23=(a23-a24);
+  a24=arg[1][3];
+  a23=(a23*a24);
+  a13=(a13*a07);
+  a25=(a06*a14);
+  a13=(a13-a25);
+  a25=arg[1][11];
+  a13=(a13*a25);
+  a23=(a23+a13);
+  a13=arg[1][12];
+  a23=(a23*a13);
+  a16=(a16*a20);
+  a26=(a08*a22);
+  a16=(a16+a26);
+  a26=arg[1][4];
+  a27=(a16*a26);
+  a23=(a23+a27);
+  a27=(a00*a23);
+  a28=5.9999999999999998e-02;
+  a23=(a28*a23);
+  a29=1.2000000000000000e-01;
+  a30=(a29*a16);
+  a31=1.7999999999999999e-01;
+  a16=(a31*a16);
+  a32=3.4999999999999998e-01;
+  a08=(a32*a08);
+  a33=1.6000000000000000e-01;
+  a34=(a33*a19);
+  a35=2.0000000000000001e-01;
+  a35=(a35*a06);
+  a06=3.2000000000000001e-01;
+  a19=(a06*a19);
+  a35=(a35+a19);
+  a19=arg[0][0];
+  a35=(a35+a19);
+  a34=(a34+a35);
+  a08=(a08+a34);
+  a16=(a16+a08);
+  a30=(a30+a16);
+  a23=(a23+a30);
+  a27=(a27+a23);
+  if (res[0]!=0) res[0][0]=a27;
+  a10=(a10+a12);
+  a12=(2.*a10);
+  a27=(a12*a07);
+  a23=casadi_sq(a09);
+  a05=(a23+a05);
+  a05=(2.*a05);
+  a05=(a01-a05);
+  a30=(a05*a14);
+  a27=(a27+a30);
+  a30=(a27*a15);
+  a02=(a02*a04);
+  a09=(a09*a11);
+  a11=(a02-a09);
+  a04=(2.*a11);
+  a16=(a04*a21);
+  a30=(a30-a16);
+  a16=(a30*a22);
+  a27=(a27*a21);
+  a04=(a04*a15);
+  a27=(a27+a04);
+  a04=(a27*a20);
+  a16=(a16-a04);
+  a16=(a16*a24);
+  a05=(a05*a07);
+  a12=(a12*a14);
+  a05=(a05-a12);
+  a05=(a05*a25);
+  a16=(a16+a05);
+  a16=(a16*a13);
+  a30=(a30*a20);
+  a05=(a27*a22);
+  a30=(a30+a05);
+  a05=(a30*a26);
+  a16=(a16+a05);
+  a05=(a00*a16);
+  a16=(a28*a16);
+  a12=(a29*a30);
+  a30=(a31*a30);
+  a27=(a32*a27);
+  a04=(a33*a11);
+  a08=4.0000000000000002e-01;
+  a10=(a08*a10);
+  a06=(a06*a11);
+  a10=(a10+a06);
+  a06=arg[0][1];
+  a10=(a10+a06);
+  a04=(a04+a10);
+  a27=(a27+a04);
+  a30=(a30+a27);
+  a12=(a12+a30);
+  a16=(a16+a12);
+  a05=(a05+a16);
+  if (res[0]!=0) res[0][1]=a05;
+  a17=(a17-a18);
+  a18=(2.*a17);
+  a05=(a18*a07);
+  a02=(a02+a09);
+  a02=(2.*a02);
+  a09=(a02*a14);
+  a05=(a05+a09);
+  a09=(a05*a15);
+  a23=(a23+a03);
+  a23=(2.*a23);
+  a01=(a01-a23);
+  a23=(a01*a21);
+  a09=(a09-a23);
+  a23=(a09*a22);
+  a05=(a05*a21);
+  a15=(a01*a15);
+  a05=(a05+a15);
+  a15=(a05*a20);
+  a23=(a23-a15);
+  a23=(a23*a24);
+  a02=(a02*a07);
+  a18=(a18*a14);
+  a02=(a02-a18);
+  a02=(a02*a25);
+  a23=(a23+a02);
+  a23=(a23*a13);
+  a09=(a09*a20);
+  a22=(a05*a22);
+  a09=(a09+a22);
+  a26=(a09*a26);
+  a23=(a23+a26);
+  a26=(a00*a23);
+  a28=(a28*a23);
+  a29=(a29*a09);
+  a31=(a31*a09);
+  a32=(a32*a05);
+  a00=(a00*a01);
+  a08=(a08*a17);
+  a33=(a33*a01);
+  a08=(a08+a33);
+  a33=arg[0][2];
+  a08=(a08+a33);
+  a00=(a00+a08);
+  a32=(a32+a00);
+  a31=(a31+a32);
+  a29=(a29+a31);
+  a28=(a28+a29);
+  a26=(a26+a28);
+  if (res[0]!=0) res[0][2]=a26;
   return 0;
 }
 

@@ -30,8 +30,10 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -62,336 +64,97 @@ CASADI_SYMBOL_EXPORT int towr_isir_arm_hl_shank_link_jacobian_casadi_int_size(vo
 CASADI_SYMBOL_EXPORT int towr_isir_arm_hl_shank_link_jacobian_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {29, 1, 1};
-static const casadi_int casadi_s1[3] = {6, 28, 1};
+static const casadi_int casadi_s1[73] = 
+  {6, 28, 0, 3, 6, 9, 15, 21,
+  27, 27, 27, 27, 27, 27, 27, 27,
+  27, 33, 39, 42, 42, 42, 42, 42,
+  42, 42, 42, 42, 42, 42, 42, 0,
+  1, 2, 0, 1, 2, 0, 1, 2,
+  0, 1, 2, 3, 4, 5, 0, 1,
+  2, 3, 4, 5, 0, 1, 2, 3,
+  4, 5, 0, 1, 2, 3, 4, 5,
+  0, 1, 2, 3, 4, 5, 3, 4,
+  5};
 
-/* towr_isir_arm_hl_shank_link_jacobian:(q[29])->(J[6x28]) */
+static void towr_isir_arm_hl_shank_link_jacobian_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void towr_isir_arm_hl_shank_link_jacobian_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void towr_isir_arm_hl_shank_link_jacobian_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) towr_isir_arm_hl_shank_link_jacobian_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else towr_isir_arm_hl_shank_link_jacobian_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
+/* towr_isir_arm_hl_shank_link_jacobian:(q[29])->(J[6x28,42nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  if (res[0]!=0) res[0][0]=a05;
-  a06=arg[0]? arg[0][3] : 0;
-  a07=(a06*a01);
-  a08=arg[0]? arg[0][6] : 0;
-  a09=(a03*a08);
-  a10=(a07+a09);
-  a11=(2.*a10);
-  if (res[0]!=0) res[0][1]=a11;
-  a12=(a06*a03);
-  a13=(a01*a08);
-  a14=(a12-a13);
-  a15=(2.*a14);
-  if (res[0]!=0) res[0][2]=a15;
-  a16=0.;
-  if (res[0]!=0) res[0][3]=a16;
-  if (res[0]!=0) res[0][4]=a16;
-  if (res[0]!=0) res[0][5]=a16;
-  a07=(a07-a09);
-  a09=(2.*a07);
-  if (res[0]!=0) res[0][6]=a09;
-  a17=casadi_sq(a06);
-  a04=(a17+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  if (res[0]!=0) res[0][7]=a04;
-  a01=(a01*a03);
-  a06=(a06*a08);
-  a08=(a01+a06);
-  a03=(2.*a08);
-  if (res[0]!=0) res[0][8]=a03;
-  if (res[0]!=0) res[0][9]=a16;
-  if (res[0]!=0) res[0][10]=a16;
-  if (res[0]!=0) res[0][11]=a16;
-  a12=(a12+a13);
-  a12=(2.*a12);
-  if (res[0]!=0) res[0][12]=a12;
-  a01=(a01-a06);
-  a01=(2.*a01);
-  if (res[0]!=0) res[0][13]=a01;
-  a17=(a17+a02);
-  a17=(2.*a17);
-  a00=(a00-a17);
-  if (res[0]!=0) res[0][14]=a00;
-  if (res[0]!=0) res[0][15]=a16;
-  if (res[0]!=0) res[0][16]=a16;
-  if (res[0]!=0) res[0][17]=a16;
-  a17=3.4999999999999998e-01;
-  a02=arg[0]? arg[0][16] : 0;
-  a06=sin(a02);
-  a13=(a15*a06);
-  a18=arg[0]? arg[0][15] : 0;
-  a19=cos(a18);
-  a20=(a00*a19);
-  a18=sin(a18);
-  a21=(a03*a18);
-  a20=(a20-a21);
-  a02=cos(a02);
-  a20=(a20*a02);
-  a13=(a13+a20);
-  a13=(a17*a13);
-  a20=8.0000000000000002e-02;
-  a21=(a03*a19);
-  a22=(a00*a18);
-  a21=(a21+a22);
-  a22=(a20*a21);
-  a23=-5.9999999999999998e-01;
-  a14=(a23*a14);
-  a24=2.3999999999999999e-01;
-  a08=(a24*a08);
-  a14=(a14+a08);
-  a08=arg[0]? arg[0][2] : 0;
-  a14=(a14+a08);
-  a22=(a22+a14);
-  a22=(a13+a22);
-  a08=(a22-a08);
-  a25=(a11*a08);
-  a26=(a11*a06);
-  a27=(a01*a19);
-  a28=(a04*a18);
-  a27=(a27-a28);
-  a27=(a27*a02);
-  a26=(a26+a27);
-  a26=(a17*a26);
-  a27=(a04*a19);
-  a28=(a01*a18);
-  a27=(a27+a28);
-  a28=(a20*a27);
-  a23=(a23*a10);
-  a10=1.2000000000000000e-01;
-  a10=(a10*a04);
-  a23=(a23+a10);
-  a10=arg[0]? arg[0][1] : 0;
-  a23=(a23+a10);
-  a28=(a28+a23);
-  a28=(a26+a28);
-  a10=(a28-a10);
-  a29=(a15*a10);
-  a25=(a25-a29);
-  if (res[0]!=0) res[0][18]=a25;
-  a06=(a05*a06);
-  a25=(a12*a19);
-  a29=(a09*a18);
-  a25=(a25-a29);
-  a25=(a25*a02);
-  a06=(a06+a25);
-  a17=(a17*a06);
-  a19=(a09*a19);
-  a18=(a12*a18);
-  a19=(a19+a18);
-  a20=(a20*a19);
-  a18=-2.9999999999999999e-01;
-  a18=(a18*a05);
-  a24=(a24*a07);
-  a18=(a18+a24);
-  a24=arg[0]? arg[0][0] : 0;
-  a18=(a18+a24);
-  a20=(a20+a18);
-  a20=(a17+a20);
-  a24=(a20-a24);
-  a07=(a15*a24);
-  a06=(a05*a08);
-  a07=(a07-a06);
-  if (res[0]!=0) res[0][19]=a07;
-  a07=(a05*a10);
-  a06=(a11*a24);
-  a07=(a07-a06);
-  if (res[0]!=0) res[0][20]=a07;
-  if (res[0]!=0) res[0][21]=a05;
-  if (res[0]!=0) res[0][22]=a11;
-  if (res[0]!=0) res[0][23]=a15;
-  a07=(a04*a08);
-  a06=(a03*a10);
-  a07=(a07-a06);
-  if (res[0]!=0) res[0][24]=a07;
-  a07=(a03*a24);
-  a06=(a09*a08);
-  a07=(a07-a06);
-  if (res[0]!=0) res[0][25]=a07;
-  a07=(a09*a10);
-  a06=(a04*a24);
-  a07=(a07-a06);
-  if (res[0]!=0) res[0][26]=a07;
-  if (res[0]!=0) res[0][27]=a09;
-  if (res[0]!=0) res[0][28]=a04;
-  if (res[0]!=0) res[0][29]=a03;
-  a03=(a01*a08);
-  a04=(a00*a10);
-  a03=(a03-a04);
-  if (res[0]!=0) res[0][30]=a03;
-  a03=(a00*a24);
-  a08=(a12*a08);
-  a03=(a03-a08);
-  if (res[0]!=0) res[0][31]=a03;
-  a10=(a12*a10);
-  a24=(a01*a24);
-  a10=(a10-a24);
-  if (res[0]!=0) res[0][32]=a10;
-  if (res[0]!=0) res[0][33]=a12;
-  if (res[0]!=0) res[0][34]=a01;
-  if (res[0]!=0) res[0][35]=a00;
-  if (res[0]!=0) res[0][36]=a16;
-  if (res[0]!=0) res[0][37]=a16;
-  if (res[0]!=0) res[0][38]=a16;
-  if (res[0]!=0) res[0][39]=a16;
-  if (res[0]!=0) res[0][40]=a16;
-  if (res[0]!=0) res[0][41]=a16;
-  if (res[0]!=0) res[0][42]=a16;
-  if (res[0]!=0) res[0][43]=a16;
-  if (res[0]!=0) res[0][44]=a16;
-  if (res[0]!=0) res[0][45]=a16;
-  if (res[0]!=0) res[0][46]=a16;
-  if (res[0]!=0) res[0][47]=a16;
-  if (res[0]!=0) res[0][48]=a16;
-  if (res[0]!=0) res[0][49]=a16;
-  if (res[0]!=0) res[0][50]=a16;
-  if (res[0]!=0) res[0][51]=a16;
-  if (res[0]!=0) res[0][52]=a16;
-  if (res[0]!=0) res[0][53]=a16;
-  if (res[0]!=0) res[0][54]=a16;
-  if (res[0]!=0) res[0][55]=a16;
-  if (res[0]!=0) res[0][56]=a16;
-  if (res[0]!=0) res[0][57]=a16;
-  if (res[0]!=0) res[0][58]=a16;
-  if (res[0]!=0) res[0][59]=a16;
-  if (res[0]!=0) res[0][60]=a16;
-  if (res[0]!=0) res[0][61]=a16;
-  if (res[0]!=0) res[0][62]=a16;
-  if (res[0]!=0) res[0][63]=a16;
-  if (res[0]!=0) res[0][64]=a16;
-  if (res[0]!=0) res[0][65]=a16;
-  if (res[0]!=0) res[0][66]=a16;
-  if (res[0]!=0) res[0][67]=a16;
-  if (res[0]!=0) res[0][68]=a16;
-  if (res[0]!=0) res[0][69]=a16;
-  if (res[0]!=0) res[0][70]=a16;
-  if (res[0]!=0) res[0][71]=a16;
-  if (res[0]!=0) res[0][72]=a16;
-  if (res[0]!=0) res[0][73]=a16;
-  if (res[0]!=0) res[0][74]=a16;
-  if (res[0]!=0) res[0][75]=a16;
-  if (res[0]!=0) res[0][76]=a16;
-  if (res[0]!=0) res[0][77]=a16;
-  if (res[0]!=0) res[0][78]=a16;
-  if (res[0]!=0) res[0][79]=a16;
-  if (res[0]!=0) res[0][80]=a16;
-  if (res[0]!=0) res[0][81]=a16;
-  if (res[0]!=0) res[0][82]=a16;
-  if (res[0]!=0) res[0][83]=a16;
-  a22=(a22-a14);
-  a14=(a11*a22);
-  a28=(a28-a23);
-  a23=(a15*a28);
-  a14=(a14-a23);
-  if (res[0]!=0) res[0][84]=a14;
-  a20=(a20-a18);
-  a18=(a15*a20);
-  a22=(a05*a22);
-  a18=(a18-a22);
-  if (res[0]!=0) res[0][85]=a18;
-  a28=(a05*a28);
-  a20=(a11*a20);
-  a28=(a28-a20);
-  if (res[0]!=0) res[0][86]=a28;
-  if (res[0]!=0) res[0][87]=a05;
-  if (res[0]!=0) res[0][88]=a11;
-  if (res[0]!=0) res[0][89]=a15;
-  a15=(a27*a13);
-  a11=(a21*a26);
-  a15=(a15-a11);
-  if (res[0]!=0) res[0][90]=a15;
-  a15=(a21*a17);
-  a13=(a19*a13);
-  a15=(a15-a13);
-  if (res[0]!=0) res[0][91]=a15;
-  a26=(a19*a26);
-  a17=(a27*a17);
-  a26=(a26-a17);
-  if (res[0]!=0) res[0][92]=a26;
-  if (res[0]!=0) res[0][93]=a19;
-  if (res[0]!=0) res[0][94]=a27;
-  if (res[0]!=0) res[0][95]=a21;
-  if (res[0]!=0) res[0][96]=a16;
-  if (res[0]!=0) res[0][97]=a16;
-  if (res[0]!=0) res[0][98]=a16;
-  if (res[0]!=0) res[0][99]=a19;
-  if (res[0]!=0) res[0][100]=a27;
-  if (res[0]!=0) res[0][101]=a21;
-  if (res[0]!=0) res[0][102]=a16;
-  if (res[0]!=0) res[0][103]=a16;
-  if (res[0]!=0) res[0][104]=a16;
-  if (res[0]!=0) res[0][105]=a16;
-  if (res[0]!=0) res[0][106]=a16;
-  if (res[0]!=0) res[0][107]=a16;
-  if (res[0]!=0) res[0][108]=a16;
-  if (res[0]!=0) res[0][109]=a16;
-  if (res[0]!=0) res[0][110]=a16;
-  if (res[0]!=0) res[0][111]=a16;
-  if (res[0]!=0) res[0][112]=a16;
-  if (res[0]!=0) res[0][113]=a16;
-  if (res[0]!=0) res[0][114]=a16;
-  if (res[0]!=0) res[0][115]=a16;
-  if (res[0]!=0) res[0][116]=a16;
-  if (res[0]!=0) res[0][117]=a16;
-  if (res[0]!=0) res[0][118]=a16;
-  if (res[0]!=0) res[0][119]=a16;
-  if (res[0]!=0) res[0][120]=a16;
-  if (res[0]!=0) res[0][121]=a16;
-  if (res[0]!=0) res[0][122]=a16;
-  if (res[0]!=0) res[0][123]=a16;
-  if (res[0]!=0) res[0][124]=a16;
-  if (res[0]!=0) res[0][125]=a16;
-  if (res[0]!=0) res[0][126]=a16;
-  if (res[0]!=0) res[0][127]=a16;
-  if (res[0]!=0) res[0][128]=a16;
-  if (res[0]!=0) res[0][129]=a16;
-  if (res[0]!=0) res[0][130]=a16;
-  if (res[0]!=0) res[0][131]=a16;
-  if (res[0]!=0) res[0][132]=a16;
-  if (res[0]!=0) res[0][133]=a16;
-  if (res[0]!=0) res[0][134]=a16;
-  if (res[0]!=0) res[0][135]=a16;
-  if (res[0]!=0) res[0][136]=a16;
-  if (res[0]!=0) res[0][137]=a16;
-  if (res[0]!=0) res[0][138]=a16;
-  if (res[0]!=0) res[0][139]=a16;
-  if (res[0]!=0) res[0][140]=a16;
-  if (res[0]!=0) res[0][141]=a16;
-  if (res[0]!=0) res[0][142]=a16;
-  if (res[0]!=0) res[0][143]=a16;
-  if (res[0]!=0) res[0][144]=a16;
-  if (res[0]!=0) res[0][145]=a16;
-  if (res[0]!=0) res[0][146]=a16;
-  if (res[0]!=0) res[0][147]=a16;
-  if (res[0]!=0) res[0][148]=a16;
-  if (res[0]!=0) res[0][149]=a16;
-  if (res[0]!=0) res[0][150]=a16;
-  if (res[0]!=0) res[0][151]=a16;
-  if (res[0]!=0) res[0][152]=a16;
-  if (res[0]!=0) res[0][153]=a16;
-  if (res[0]!=0) res[0][154]=a16;
-  if (res[0]!=0) res[0][155]=a16;
-  if (res[0]!=0) res[0][156]=a16;
-  if (res[0]!=0) res[0][157]=a16;
-  if (res[0]!=0) res[0][158]=a16;
-  if (res[0]!=0) res[0][159]=a16;
-  if (res[0]!=0) res[0][160]=a16;
-  if (res[0]!=0) res[0][161]=a16;
-  if (res[0]!=0) res[0][162]=a16;
-  if (res[0]!=0) res[0][163]=a16;
-  if (res[0]!=0) res[0][164]=a16;
-  if (res[0]!=0) res[0][165]=a16;
-  if (res[0]!=0) res[0][166]=a16;
-  if (res[0]!=0) res[0][167]=a16;
-  return 0;
+  static const casadi_real zero[29] = {0};
+  const casadi_real* a[2];
+  a[0] = arg[0] ? arg[0] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[2] = {15, 16};
+  casadi_real x[4], cs[8];
+  int i;
+  for (i = 0; i < 4; ++i) x[i] = 0;
+  for (i = 0; i < 2; ++i) x[i] = a[0][angle[i]];
+  towr_isir_arm_hl_shank_link_jacobian_sincos(x, cs, cs + 4, 4);
+  a[1] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int towr_isir_arm_hl_shank_link_jacobian(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -471,6 +234,207 @@ CASADI_SYMBOL_EXPORT int towr_isir_arm_hl_shank_link_jacobian_work_bytes(casadi_
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* towr_isir_arm_hl_shank_link_jacobian_trigbody:(q[29],cs[8])->(J[6x28,42nz]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  if (res[0]!=0) res[0][0]=a05;
+  a06=arg[0][3];
+  a07=(a06*a01);
+  a08=arg[0][6];
+  a09=(a03*a08);
+  a10=(a07+a09);
+  a11=(2.*a10);
+  if (res[0]!=0) res[0][1]=a11;
+  a12=(a06*a03);
+  a13=(a01*a08);
+  a14=(a12-a13);
+  a15=(2.*a14);
+  if (res[0]!=0) res[0][2]=a15;
+  a07=(a07-a09);
+  a09=(2.*a07);
+  if (res[0]!=0) res[0][3]=a09;
+  a16=casadi_sq(a06);
+  a04=(a16+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  if (res[0]!=0) res[0][4]=a04;
+  a01=(a01*a03);
+  a06=(a06*a08);
+  a08=(a01+a06);
+  a03=(2.*a08);
+  if (res[0]!=0) res[0][5]=a03;
+  a12=(a12+a13);
+  a12=(2.*a12);
+  if (res[0]!=0) res[0][6]=a12;
+  a01=(a01-a06);
+  a01=(2.*a01);
+  if (res[0]!=0) res[0][7]=a01;
+  a16=(a16+a02);
+  a16=(2.*a16);
+  a00=(a00-a16);
+  if (res[0]!=0) res[0][8]=a00;
+  a16=3.4999999999999998e-01;
+  a02=arg[1][5];
+  a06=(a15*a02);
+  a13=arg[1][0];
+  a17=(a00*a13);
+  a18=arg[1][4];
+  a19=(a03*a18);
+  a17=(a17-a19);
+  a19=arg[1][1];
+  a17=(a17*a19);
+  a06=(a06+a17);
+  a06=(a16*a06);
+  a17=8.0000000000000002e-02;
+  a20=(a03*a13);
+  a21=(a00*a18);
+  a20=(a20+a21);
+  a21=(a17*a20);
+  a22=-5.9999999999999998e-01;
+  a14=(a22*a14);
+  a23=2.3999999999999999e-01;
+  a08=(a23*a08);
+  a14=(a14+a08);
+  a08=arg[0][2];
+  a14=(a14+a08);
+  a21=(a21+a14);
+  a21=(a06+a21);
+  a08=(a21-a08);
+  a24=(a11*a08);
+  a25=(a11*a02);
+  a26=(a01*a13);
+  a27=(a04*a18);
+  a26=(a26-a27);
+  a26=(a26*a19);
+  a25=(a25+a26);
+  a25=(a16*a25);
+  a26=(a04*a13);
+  a27=(a01*a18);
+  a26=(a26+a27);
+  a27=(a17*a26);
+  a22=(a22*a10);
+  a10=1.2000000000000000e-01;
+  a10=(a10*a04);
+  a22=(a22+a10);
+  a10=arg[0][1];
+  a22=(a22+a10);
+  a27=(a27+a22);
+  a27=(a25+a27);
+  a10=(a27-a10);
+  a28=(a15*a10);
+  a24=(a24-a28);
+  if (res[0]!=0) res[0][9]=a24;
+  a02=(a05*a02);
+  a24=(a12*a13);
+  a28=(a09*a18);
+  a24=(a24-a28);
+  a24=(a24*a19);
+  a02=(a02+a24);
+  a16=(a16*a02);
+  a13=(a09*a13);
+  a18=(a12*a18);
+  a13=(a13+a18);
+  a17=(a17*a13);
+  a18=-2.9999999999999999e-01;
+  a18=(a18*a05);
+  a23=(a23*a07);
+  a18=(a18+a23);
+  a23=arg[0][0];
+  a18=(a18+a23);
+  a17=(a17+a18);
+  a17=(a16+a17);
+  a23=(a17-a23);
+  a07=(a15*a23);
+  a02=(a05*a08);
+  a07=(a07-a02);
+  if (res[0]!=0) res[0][10]=a07;
+  a07=(a05*a10);
+  a02=(a11*a23);
+  a07=(a07-a02);
+  if (res[0]!=0) res[0][11]=a07;
+  if (res[0]!=0) res[0][12]=a05;
+  if (res[0]!=0) res[0][13]=a11;
+  if (res[0]!=0) res[0][14]=a15;
+  a07=(a04*a08);
+  a02=(a03*a10);
+  a07=(a07-a02);
+  if (res[0]!=0) res[0][15]=a07;
+  a07=(a03*a23);
+  a02=(a09*a08);
+  a07=(a07-a02);
+  if (res[0]!=0) res[0][16]=a07;
+  a07=(a09*a10);
+  a02=(a04*a23);
+  a07=(a07-a02);
+  if (res[0]!=0) res[0][17]=a07;
+  if (res[0]!=0) res[0][18]=a09;
+  if (res[0]!=0) res[0][19]=a04;
+  if (res[0]!=0) res[0][20]=a03;
+  a03=(a01*a08);
+  a04=(a00*a10);
+  a03=(a03-a04);
+  if (res[0]!=0) res[0][21]=a03;
+  a03=(a00*a23);
+  a08=(a12*a08);
+  a03=(a03-a08);
+  if (res[0]!=0) res[0][22]=a03;
+  a10=(a12*a10);
+  a23=(a01*a23);
+  a10=(a10-a23);
+  if (res[0]!=0) res[0][23]=a10;
+  if (res[0]!=0) res[0][24]=a12;
+  if (res[0]!=0) res[0][25]=a01;
+  if (res[0]!=0) res[0][26]=a00;
+  a21=(a21-a14);
+  a14=(a11*a21);
+  a27=(a27-a22);
+  a22=(a15*a27);
+  a14=(a14-a22);
+  if (res[0]!=0) res[0][27]=a14;
+  a17=(a17-a18);
+  a18=(a15*a17);
+  a21=(a05*a21);
+  a18=(a18-a21);
+  if (res[0]!=0) res[0][28]=a18;
+  a27=(a05*a27);
+  a17=(a11*a17);
+  a27=(a27-a17);
+  if (res[0]!=0) res[0][29]=a27;
+  if (res[0]!=0) res[0][30]=a05;
+  if (res[0]!=0) res[0][31]=a11;
+  if (res[0]!=0) res[0][32]=a15;
+  a15=(a26*a06);
+  a11=(a20*a25);
+  a15=(a15-a11);
+  if (res[0]!=0) res[0][33]=a15;
+  a15=(a20*a16);
+  a06=(a13*a06);
+  a15=(a15-a06);
+  if (res[0]!=0) res[0][34]=a15;
+  a25=(a13*a25);
+  a16=(a26*a16);
+  a25=(a25-a16);
+  if (res[0]!=0) res[0][35]=a25;
+  if (res[0]!=0) res[0][36]=a13;
+  if (res[0]!=0) res[0][37]=a26;
+  if (res[0]!=0) res[0][38]=a20;
+  if (res[0]!=0) res[0][39]=a13;
+  if (res[0]!=0) res[0][40]=a26;
+  if (res[0]!=0) res[0][41]=a20;
   return 0;
 }
 

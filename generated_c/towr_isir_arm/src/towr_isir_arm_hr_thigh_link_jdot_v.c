@@ -30,9 +30,11 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -66,209 +68,86 @@ static const casadi_int casadi_s0[3] = {29, 1, 1};
 static const casadi_int casadi_s1[3] = {28, 1, 1};
 static const casadi_int casadi_s2[3] = {6, 1, 1};
 
+static void towr_isir_arm_hr_thigh_link_jdot_v_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    double z = r * r;
+    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    int q = (int)k;
+    double odd = (double)(q & 1), even = 1.0 - odd;
+    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
+    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
+      double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+      }
+    }
+  }
+}
+
+static void towr_isir_arm_hr_thigh_link_jdot_v_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
+{
+  int i, bad = 0;
+  for (i = 0; i < n; ++i) {
+    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    float z = r * r;
+    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    int q = (int)k;
+    float odd = (float)(q & 1), even = 1.0f - odd;
+    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
+    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
+    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+  }
+  if (bad) {
+    for (i = 0; i < n; ++i) {
+      float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
+      float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+        s[i] = sinf(x[i]);
+        c[i] = cosf(x[i]);
+      }
+    }
+  }
+}
+
+/* (cos x_i, sin x_i), i < n: codegen/trig.py (Cody-Waite reduction, minimax polynomials, libm for
+   |x| beyond the reduction's exact range); the float routine in a casadi_real = float build. */
+static void towr_isir_arm_hr_thigh_link_jdot_v_sincos(const casadi_real *x, casadi_real *c, casadi_real *s, int n)
+{
+  if (sizeof(casadi_real) == sizeof(float)) towr_isir_arm_hr_thigh_link_jdot_v_sincos_f((const float *)x, (float *)c, (float *)s, n);
+  else towr_isir_arm_hr_thigh_link_jdot_v_sincos_d((const double *)x, (double *)c, (double *)s, n);
+}
+
 /* towr_isir_arm_hr_thigh_link_jdot_v:(q[29],v[28])->(jdot_v[6]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  casadi_real a36;
-  a00=1.;
-  a01=arg[0]? arg[0][4] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][5] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a05=(2.*a05);
-  a05=(a00-a05);
-  a06=arg[0]? arg[0][20] : 0;
-  a07=cos(a06);
-  a08=(a05*a07);
-  a09=arg[0]? arg[0][3] : 0;
-  a10=(a09*a03);
-  a11=arg[0]? arg[0][6] : 0;
-  a12=(a01*a11);
-  a13=(a10+a12);
-  a13=(2.*a13);
-  a14=arg[0]? arg[0][19] : 0;
-  a15=cos(a14);
-  a16=(a13*a15);
-  a17=(a09*a01);
-  a18=(a03*a11);
-  a19=(a17-a18);
-  a19=(2.*a19);
-  a14=sin(a14);
-  a20=(a19*a14);
-  a16=(a16-a20);
-  a06=sin(a06);
-  a20=(a16*a06);
-  a08=(a08-a20);
-  a20=-8.0000000000000002e-02;
-  a21=arg[1]? arg[1][4] : 0;
-  a22=(a15*a21);
-  a23=arg[1]? arg[1][5] : 0;
-  a24=(a14*a23);
-  a22=(a22+a24);
-  a24=arg[1]? arg[1][18] : 0;
-  a25=(a22*a24);
-  a26=(a20*a25);
-  a27=(a07*a26);
-  a28=arg[1]? arg[1][1] : 0;
-  a29=-2.9999999999999999e-01;
-  a30=(a29*a23);
-  a28=(a28+a30);
-  a30=(a15*a28);
-  a31=arg[1]? arg[1][2] : 0;
-  a29=(a29*a21);
-  a32=-1.2000000000000000e-01;
-  a33=arg[1]? arg[1][3] : 0;
-  a34=(a32*a33);
-  a29=(a29-a34);
-  a31=(a31-a29);
-  a29=(a14*a31);
-  a30=(a30+a29);
-  a29=(a30*a24);
-  a34=(a06*a29);
-  a27=(a27+a34);
-  a34=arg[1]? arg[1][0] : 0;
-  a32=(a32*a23);
-  a34=(a34-a32);
-  a23=(a15*a23);
-  a21=(a14*a21);
-  a23=(a23-a21);
-  a21=(a20*a23);
-  a34=(a34-a21);
-  a21=(a06*a34);
-  a31=(a15*a31);
-  a28=(a14*a28);
-  a31=(a31-a28);
-  a33=(a33+a24);
-  a20=(a20*a33);
-  a20=(a31+a20);
-  a28=(a07*a20);
-  a21=(a21+a28);
-  a28=arg[1]? arg[1][19] : 0;
-  a32=(a21*a28);
-  a27=(a27-a32);
-  a22=(a22+a28);
-  a32=(a22*a21);
-  a35=(a06*a33);
-  a36=(a07*a23);
-  a35=(a35+a36);
-  a36=(a35*a30);
-  a32=(a32-a36);
-  a27=(a27+a32);
-  a32=(a08*a27);
-  a19=(a19*a15);
-  a13=(a13*a14);
-  a19=(a19+a13);
-  a31=(a31*a24);
-  a34=(a07*a34);
-  a20=(a06*a20);
-  a34=(a34-a20);
-  a20=(a35*a34);
-  a33=(a07*a33);
-  a13=(a06*a23);
-  a33=(a33-a13);
-  a21=(a33*a21);
-  a20=(a20-a21);
-  a31=(a31+a20);
-  a20=(a19*a31);
-  a32=(a32+a20);
-  a05=(a05*a06);
-  a16=(a16*a07);
-  a05=(a05+a16);
-  a26=(a06*a26);
-  a29=(a07*a29);
-  a26=(a26-a29);
-  a29=(a34*a28);
-  a26=(a26+a29);
-  a30=(a33*a30);
-  a22=(a22*a34);
-  a30=(a30-a22);
-  a26=(a26+a30);
-  a30=(a05*a26);
-  a32=(a32+a30);
-  if (res[0]!=0) res[0][0]=a32;
-  a17=(a17+a18);
-  a17=(2.*a17);
-  a18=(a17*a07);
-  a01=(a01*a03);
-  a11=(a09*a11);
-  a03=(a01-a11);
-  a03=(2.*a03);
-  a32=(a03*a15);
-  a09=casadi_sq(a09);
-  a04=(a09+a04);
-  a04=(2.*a04);
-  a04=(a00-a04);
-  a30=(a04*a14);
-  a32=(a32-a30);
-  a30=(a32*a06);
-  a18=(a18-a30);
-  a30=(a18*a27);
-  a04=(a04*a15);
-  a03=(a03*a14);
-  a04=(a04+a03);
-  a03=(a04*a31);
-  a30=(a30+a03);
-  a17=(a17*a06);
-  a32=(a32*a07);
-  a17=(a17+a32);
-  a32=(a17*a26);
-  a30=(a30+a32);
-  if (res[0]!=0) res[0][1]=a30;
-  a10=(a10-a12);
-  a10=(2.*a10);
-  a12=(a10*a07);
-  a09=(a09+a02);
-  a09=(2.*a09);
-  a00=(a00-a09);
-  a09=(a00*a15);
-  a01=(a01+a11);
-  a01=(2.*a01);
-  a11=(a01*a14);
-  a09=(a09-a11);
-  a11=(a09*a06);
-  a12=(a12-a11);
-  a27=(a12*a27);
-  a01=(a01*a15);
-  a00=(a00*a14);
-  a01=(a01+a00);
-  a31=(a01*a31);
-  a27=(a27+a31);
-  a10=(a10*a06);
-  a09=(a09*a07);
-  a10=(a10+a09);
-  a26=(a10*a26);
-  a27=(a27+a26);
-  if (res[0]!=0) res[0][2]=a27;
-  a06=(a06*a25);
-  a35=(a35*a28);
-  a06=(a06-a35);
-  a08=(a08*a06);
-  a23=(a23*a24);
-  a19=(a19*a23);
-  a08=(a08+a19);
-  a33=(a33*a28);
-  a07=(a07*a25);
-  a33=(a33-a07);
-  a05=(a05*a33);
-  a08=(a08+a05);
-  if (res[0]!=0) res[0][3]=a08;
-  a18=(a18*a06);
-  a04=(a04*a23);
-  a18=(a18+a04);
-  a17=(a17*a33);
-  a18=(a18+a17);
-  if (res[0]!=0) res[0][4]=a18;
-  a12=(a12*a06);
-  a01=(a01*a23);
-  a12=(a12+a01);
-  a10=(a10*a33);
-  a12=(a12+a10);
-  if (res[0]!=0) res[0][5]=a12;
-  return 0;
+  static const casadi_real zero[29] = {0};
+  const casadi_real* a[3];
+  a[0] = arg[0] ? arg[0] : zero;
+  a[1] = arg[1] ? arg[1] : zero;
+  /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
+  static const int angle[2] = {19, 20};
+  casadi_real x[4], cs[8];
+  int i;
+  for (i = 0; i < 4; ++i) x[i] = 0;
+  for (i = 0; i < 2; ++i) x[i] = a[0][angle[i]];
+  towr_isir_arm_hr_thigh_link_jdot_v_sincos(x, cs, cs + 4, 4);
+  a[2] = cs;
+  return casadi_f1(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int towr_isir_arm_hr_thigh_link_jdot_v(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
@@ -350,6 +229,209 @@ CASADI_SYMBOL_EXPORT int towr_isir_arm_hr_thigh_link_jdot_v_work_bytes(casadi_in
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* towr_isir_arm_hr_thigh_link_jdot_v_trigbody:(q[29],v[28],cs[8])->(jdot_v[6]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36;
+  a00=1.;
+  a01=arg[0][4];
+  a02=casadi_sq(a01);
+  a03=arg[0][5];
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a05=(2.*a05);
+  a05=(a00-a05);
+  a06=arg[2][1];
+  a07=(a05*a06);
+  a08=arg[0][3];
+  a09=(a08*a03);
+  a10=arg[0][6];
+  a11=(a01*a10);
+  a12=(a09+a11);
+  a12=(2.*a12);
+  a13=arg[2][0];
+  a14=(a12*a13);
+  a15=(a08*a01);
+  a16=(a03*a10);
+  a17=(a15-a16);
+  a17=(2.*a17);
+  a18=arg[2][4];
+  a19=(a17*a18);
+  a14=(a14-a19);
+  a19=arg[2][5];
+  a20=(a14*a19);
+  a07=(a07-a20);
+  a20=-8.0000000000000002e-02;
+  a21=arg[1][4];
+  a22=(a13*a21);
+  a23=arg[1][5];
+  a24=(a18*a23);
+  a22=(a22+a24);
+  a24=arg[1][18];
+  a25=(a22*a24);
+  a26=(a20*a25);
+  a27=(a06*a26);
+  a28=arg[1][1];
+  a29=-2.9999999999999999e-01;
+  a30=(a29*a23);
+  a28=(a28+a30);
+  a30=(a13*a28);
+  a31=arg[1][2];
+  a29=(a29*a21);
+  a32=-1.2000000000000000e-01;
+  a33=arg[1][3];
+  a34=(a32*a33);
+  a29=(a29-a34);
+  a31=(a31-a29);
+  a29=(a18*a31);
+  a30=(a30+a29);
+  a29=(a30*a24);
+  a34=(a19*a29);
+  a27=(a27+a34);
+  a34=arg[1][0];
+  a32=(a32*a23);
+  a34=(a34-a32);
+  a23=(a13*a23);
+  a21=(a18*a21);
+  a23=(a23-a21);
+  a21=(a20*a23);
+  a34=(a34-a21);
+  a21=(a19*a34);
+  a31=(a13*a31);
+  a28=(a18*a28);
+  a31=(a31-a28);
+  a33=(a33+a24);
+  a20=(a20*a33);
+  a20=(a31+a20);
+  a28=(a06*a20);
+  a21=(a21+a28);
+  a28=arg[1][19];
+  a32=(a21*a28);
+  a27=(a27-a32);
+  a22=(a22+a28);
+  a32=(a22*a21);
+  a35=(a19*a33);
+  a36=(a06*a23);
+  a35=(a35+a36);
+  a36=(a35*a30);
+  a32=(a32-a36);
+  a27=(a27+a32);
+  a32=(a07*a27);
+  a17=(a17*a13);
+  a12=(a12*a18);
+  a17=(a17+a12);
+  a31=(a31*a24);
+  a34=(a06*a34);
+  a20=(a19*a20);
+  a34=(a34-a20);
+  a20=(a35*a34);
+  a33=(a06*a33);
+  a12=(a19*a23);
+  a33=(a33-a12);
+  a21=(a33*a21);
+  a20=(a20-a21);
+  a31=(a31+a20);
+  a20=(a17*a31);
+  a32=(a32+a20);
+  a05=(a05*a19);
+  a14=(a14*a06);
+  a05=(a05+a14);
+  a26=(a19*a26);
+  a29=(a06*a29);
+  a26=(a26-a29);
+  a29=(a34*a28);
+  a26=(a26+a29);
+  a30=(a33*a30);
+  a22=(a22*a34);
+  a30=(a30-a22);
+  a26=(a26+a30);
+  a30=(a05*a26);
+  a32=(a32+a30);
+  if (res[0]!=0) res[0][0]=a32;
+  a15=(a15+a16);
+  a15=(2.*a15);
+  a16=(a15*a06);
+  a01=(a01*a03);
+  a10=(a08*a10);
+  a03=(a01-a10);
+  a03=(2.*a03);
+  a32=(a03*a13);
+  a08=casadi_sq(a08);
+  a04=(a08+a04);
+  a04=(2.*a04);
+  a04=(a00-a04);
+  a30=(a04*a18);
+  a32=(a32-a30);
+  a30=(a32*a19);
+  a16=(a16-a30);
+  a30=(a16*a27);
+  a04=(a04*a13);
+  a03=(a03*a18);
+  a04=(a04+a03);
+  a03=(a04*a31);
+  a30=(a30+a03);
+  a15=(a15*a19);
+  a32=(a32*a06);
+  a15=(a15+a32);
+  a32=(a15*a26);
+  a30=(a30+a32);
+  if (res[0]!=0) res[0][1]=a30;
+  a09=(a09-a11);
+  a09=(2.*a09);
+  a11=(a09*a06);
+  a08=(a08+a02);
+  a08=(2.*a08);
+  a00=(a00-a08);
+  a08=(a00*a13);
+  a01=(a01+a10);
+  a01=(2.*a01);
+  a10=(a01*a18);
+  a08=(a08-a10);
+  a10=(a08*a19);
+  a11=(a11-a10);
+  a27=(a11*a27);
+  a01=(a01*a13);
+  a00=(a00*a18);
+  a01=(a01+a00);
+  a31=(a01*a31);
+  a27=(a27+a31);
+  a09=(a09*a19);
+  a08=(a08*a06);
+  a09=(a09+a08);
+  a26=(a09*a26);
+  a27=(a27+a26);
+  if (res[0]!=0) res[0][2]=a27;
+  a19=(a19*a25);
+  a35=(a35*a28);
+  a19=(a19-a35);
+  a07=(a07*a19);
+  a23=(a23*a24);
+  a17=(a17*a23);
+  a07=(a07+a17);
+  a33=(a33*a28);
+  a06=(a06*a25);
+  a33=(a33-a06);
+  a05=(a05*a33);
+  a07=(a07+a05);
+  if (res[0]!=0) res[0][3]=a07;
+  a16=(a16*a19);
+  a04=(a04*a23);
+  a16=(a16+a04);
+  a15=(a15*a33);
+  a16=(a16+a15);
+  if (res[0]!=0) res[0][4]=a16;
+  a11=(a11*a19);
+  a01=(a01*a23);
+  a11=(a11+a01);
+  a09=(a09*a33);
+  a11=(a11+a09);
+  if (res[0]!=0) res[0][5]=a11;
   return 0;
 }
 
