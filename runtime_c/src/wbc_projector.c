@@ -263,18 +263,75 @@ static void pinv_cod(int m, int n, const double *A, double rcond, double *R, dou
 }
 
 /*
+ * W = (S Pi S')^+ S Pi (= (P S')^+ P for P = Q_2', P'P = Pi) when Ku = K E is not of full column rank
+ * (two point feet: the rotation about the line through them; one foot: k < nu). With K = L^-1 Jc (rows
+ * orthonormal, Pi = 1 - K'K) and KS = K S', S Pi S' = 1 - KS'KS and KS KS' = 1 - Ku Ku': the null space
+ * of S Pi S' is spanned by the orthonormal columns of Z = KS' M, M (k x d) an orthonormal basis of the
+ * left null space of Ku, and Pi S' Z = 0, so (S Pi S')^+ = (S Pi S' + Z Z')^-1 - Z Z' and
+ * W = (S Pi S' + Z Z')^-1 S Pi. QR (k x nu) and tq: the pivoted QR of Ku of numerical rank `rank`; K, KS as
+ * left by w_matrix_woodbury. Returns 0 when the Cholesky factor fails (the caller takes the basis path).
+ */
+static int w_matrix_null_space(const wbc_config *c, wbc_projector_ws *pj, const wbc_tick_scratch *sc,
+                               const double *QR, const double *tq, int nu, int rank)
+{
+    const int n = c->nv, na = c->na, k = 3 * c->nc, d = k - rank;
+    const double *K = pj->QRc, *KS = pj->U;
+    double *M = pj->Vt, *Z = sc->T1, *A = pj->V;
+    int i, r, q;
+    /* M = Q [0; 1_d] = H_0 ... H_(rank-1) [0; 1_d] */
+    for (i = 0; i < k * d; ++i) {
+        M[i] = 0.0;
+    }
+    for (i = 0; i < d; ++i) {
+        M[(rank + i) * d + i] = 1.0;
+    }
+    for (r = rank - 1; r >= 0; --r) {
+        for (q = 0; q < d; ++q) {
+            double s = M[r * d + q];
+            for (i = r + 1; i < k; ++i) {
+                s += QR[i * nu + r] * M[i * d + q];
+            }
+            s *= tq[r];
+            M[r * d + q] -= s;
+            for (i = r + 1; i < k; ++i) {
+                M[i * d + q] -= s * QR[i * nu + r];
+            }
+        }
+    }
+    /* A = 1 - KS'KS + Z Z', Z = KS' M */
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, d, 1.0, KS, M, 0.0, Z);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, na, -1.0, KS, KS, 0.0, A);
+    for (i = 0; i < na; ++i) {
+        A[i * na + i] += 1.0;
+    }
+    wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_TRANS, na, d, na, 1.0, Z, Z, 1.0, A);
+    if (wbc_la_chol(na, A) != WBC_LINALG_OK) {
+        return 0;
+    }
+    /* W = A^-1 (S - KS' K) */
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, n, -1.0, KS, K, 0.0, pj->W);
+    for (i = 0; i < na; ++i) {
+        pj->W[i * n + c->act_v[i]] += 1.0;
+    }
+    return wbc_la_chol_solve(na, n, A, pj->W) == WBC_LINALG_OK;
+}
+
+/*
  * W = (P S')^+ P for the QR projector without the null-space basis. P = Q_2' has orthonormal rows,
  * P'P = Pi = 1 - Jc' G^-1 Jc (G = Jc Jc'), and S'S = 1 - E E' with E (n x nu) the unactuated
  * columns. With P S' of full row rank, (P S')^+ = S P' (1 - P E E' P')^-1, and by Woodbury
  * (1 - Pu Pu')^-1 = 1 + Pu (1 - Pu' Pu)^-1 Pu' (Pu = P E; 1 - Pu' Pu = E' (1 - Pi) E = Ku' Ku,
  * K = L^-1 Jc with G = L L', Ku = K E):
  *   W = S Pi + S Pi E (Ku' Ku)^-1 E' Pi.
- * (2.64)-(2.67) without Q. Needs nu <= k and Jc E of full column rank (else returns 0 and the caller
- * takes the basis path).
+ * (2.64)-(2.67) without Q. Needs Jc E of full column rank (else w_matrix_null_space) and well
+ * conditioned (else returns 0 and the caller takes the basis path).
  */
-/* Smallest pivot of the pivoted QR of Ku = L^-1 Jc E, relative to its first, for which Jc E counts as of
- * full column rank (round-off of a rank-deficient one is ~1e-16). */
+/* Pivots of the pivoted QR of Ku = L^-1 Jc E (|Ku| <= 1): at or below WBC_NULL_RCOND |R_00| they are
+ * null (the singular values of P S' are those of Ku: numpy's pinv cut-off, 1e-12, of the oracle), above
+ * WBC_WOODBURY_RCOND |R_00| well conditioned; a pivot in between takes the basis path. Round-off of a
+ * structural rank deficiency is ~1e-16. */
 #define WBC_WOODBURY_RCOND 1e-5
+#define WBC_NULL_RCOND 1e-12
 
 static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_projector_ws *pj,
                              const wbc_tick_scratch *sc)
@@ -282,8 +339,8 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
     const int n = c->nv, na = c->na, k = 3 * c->nc, nu = n - na;
     double *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
     int u[WBC_MAX_NV], perm[WBC_MAX_NV];
-    int i, a;
-    if (nu > k || wbc_tick_unactuated(c, u) != nu) {
+    int i, a, rank;
+    if (wbc_tick_unactuated(c, u) != nu) {
         return 0;
     }
     /* K = L^-1 Jc */
@@ -304,10 +361,14 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
     }
     /* Jc E rank-deficient (two point feet: the rotation about the line through them)? The rank of KU by
      * pivoted QR (in P): a Cholesky pivot of KU'KU is no rank test (a singular KU'KU gave a last pivot^2
-     * of 1.7e-10 cmax on QuadISIR) */
+     * of 1.7e-10 cmax on QuadISIR). Rank-deficient: w_matrix_null_space, with that QR */
     memcpy(pj->P, KU, sizeof(double) * (size_t)(k * nu));
-    if (qr_pivoted(k, nu, pj->P, perm, pj->tauqr, WBC_WOODBURY_RCOND) < nu) {
+    rank = qr_pivoted(k, nu, pj->P, perm, pj->tauqr, WBC_NULL_RCOND);
+    if (rank > 0 && !(fabs(pj->P[(rank - 1) * nu + rank - 1]) > WBC_WOODBURY_RCOND * fabs(pj->P[0]))) {
         return 0;
+    }
+    if (rank < nu) {
+        return w_matrix_null_space(c, pj, sc, pj->P, pj->tauqr, nu, rank);
     }
     wbc_la_matmul_tn(nu, k, nu, KU, KU, L);
     if (wbc_la_chol(nu, L) != WBC_LINALG_OK) {
