@@ -161,3 +161,31 @@ def test_leg_pair_impedance_is_the_gradient_of_its_springs(cm):
     for mask in ([1, 1, 1, 1], [0, 1, 1, 1], [0, 0, 1, 1]):           # no diagonal pair swinging: off
         m = R.in_stance(cm, R.measure(cm, q, v), {"contact_active": mask})
         assert not np.any(R.leg_pair_impedance(cmk, m, v, {"contact_active": mask}))
+
+
+@pytest.mark.parametrize("mask", [[1, 1, 1, 1], [0, 1, 1, 0], [1, 0, 0, 1], [0, 1, 1, 1]])
+def test_table_5_3_degrees_of_freedom(cm, mask):
+    """Thesis Table 5.3: mechanism 4 + contacts 3 n_st + centroidal 6 + swing legs 3 n_sw = 22 in stance,
+    trot and walk, and that hierarchy fixes every one of the tree's 22 velocities: the stacked Jacobians
+    (tree coordinates, all from Pinocchio: the couplings' rows, the stance feet, the centroidal momentum
+    map, the swing legs' CoMs relative to the base) are square and of full rank."""
+    pm = cm.pmodel
+    rng = np.random.default_rng(7)
+    q, v = cm.tree(*state(cm, rng))
+    qp = R.pinocchio_q(cm, q)
+    data = pm.createData()
+    pin.computeJointJacobians(pm, data, qp)
+    pin.updateFramePlacements(pm, data)
+    J_m = np.zeros((len(cm.coupled), pm.nv))
+    for r, (j, m, ratio) in enumerate(cm.coupled):     # q_j = ratio q_m, revolute: v index = q index - 1
+        J_m[r, j - 1], J_m[r, m - 1] = 1.0, -ratio
+    J_c = [pin.getFrameJacobian(pm, data, f, pin.LOCAL_WORLD_ALIGNED)[0:3]
+           for i, f in enumerate(cm.contact_frames) if mask[i]]
+    A_G = pin.computeCentroidalMap(pm, data, qp)
+    legs = R.leg_measurements(cm, q, v)
+    J_sw = [legs[i][1] for i in range(4) if not mask[i]]
+    stack = np.vstack([J_m, *J_c, A_G, *J_sw])
+    assert len(cm.coupled) == 4 and pm.nv == 22
+    assert stack.shape == (22, 22)
+    s = np.linalg.svd(stack, compute_uv=False)
+    assert s[-1] > 1e-6 * s[0]
