@@ -12,14 +12,19 @@ equations, coefficients derived by :func:`fit_coefficients`):
     selected by exact arithmetic (products with 0, ±1), not branches.
 
 k is rounded by the shift trick (x·2/π + 1.5·2^52) − 1.5·2^52, which is exact in round-to-nearest and
-needs no libm. The main loop has no branches, so gcc -O2 vectorizes it; a
-second, scalar pass hands to libm every angle outside |x| ≤ LIMIT (the reduction's exact range, also
-NaN and ±inf) and every angle whose reduced argument falls within TINY of a non-zero multiple of π/2
-(where the reduction's absolute error, ~|k|·2^-86, would no longer be ≤ 2^-54 relative). Accuracy:
-≤ 2 ulp against glibc over the joint range (tests/generator/test_trig.py, compiled and compared).
+needs no libm. The main loop has no branches, so gcc -O2 vectorizes it; a second, scalar pass hands
+to libm every angle outside |x| ≤ LIMIT (also NaN and ±inf) and every angle whose reduced argument
+falls within TINY of a non-zero multiple of π/2. Why those bounds: the reduction's absolute error is
+that of rounding r1 − k·P2 (r1 = x − k·P1 is exact), ≤ ulp(|r| + |k|·P2)/2, and the last term k·P3
+adds ~1 ulp of r once |k|·P3 reaches it; LIMIT = 2^10 (1024 rad, |k| ≤ 652) keeps both below
+0.5 ulp of r for |r| ≥ TINY = 2^-22 (|k|·P2 ≤ 2^-24), and the polynomials add ≤ 0.5 ulp: measured
+≤ 1 ulp against glibc over |x| ≤ LIMIT, where 2^19 would allow 2 (tests/generator/test_trig.py
+compiles the routine and compares). A joint that turns past 1024 rad (a wheel after ~160 turns) gets
+libm's value, as before; in the kernels a wheel's angle is usually pruned (codegen/symmetry.py).
 
 A float build (casadi_real = float) gets the float routine: the same equations with float constants
-and shorter polynomials.
+(P1, P2 of 11 bits), shorter polynomials and LIMIT = 64 (|k| ≤ 41: |k|·P2 ≤ 2^-5.6, so for
+|r| ≥ TINY = 2^-4 the reduction stays within 0.5 float ulp); ≤ 1 float ulp against glibc's sinf/cosf.
 
 The rewrite (:func:`split_trig`): a kernel's CasADi graph is replayed instruction by instruction and
 every cos(q_i) / sin(q_i) of an input entry q_i becomes a read of an extra input ``cs`` =
@@ -136,7 +141,8 @@ def fit_coefficients() -> dict[str, tuple[float, ...]]:
 # ---- the C routine ------------------------------------------------------------------------------
 
 # Cody–Waite split of π/2: P1 = π/2 truncated to `bits` significant bits, P2 the next `bits`, P3 the
-# rest rounded; exact rational arithmetic on π/2 to 60 digits.
+# rest rounded; exact rational arithmetic on π/2 to 60 digits. k·P1 and k·P2 are exact products for
+# |k| < 2^(53 − bits) (double) — far more than LIMIT needs.
 
 
 def _truncate(x: Fraction, bits: int) -> Fraction:
@@ -153,9 +159,9 @@ def cody_waite(bits: int, rounding=float) -> tuple[float, ...]:
 
 P_D = cody_waite(33)
 P_F = cody_waite(11, np.float32)
-LIMIT_D = 2.0 ** 19          # |k| < 2^19·(2/π)+1 < 2^20
-LIMIT_F = 2.0 ** 9           # |k| < 2^9·(2/π)+1 < 2^10: k·P1, k·P2 (11 bits) exact in float's 24
-TINY_D = 2.0 ** -12          # |r| below which a k ≠ 0 angle goes to libm (|k| 2^-86 / 2^-12 ≤ 2^-54)
+LIMIT_D = 2.0 ** 10          # |k| ≤ 652: k·P1, k·P2 exact (33 + 10 bits), |k|·P2 ≤ 2^-24 (module docstring)
+LIMIT_F = 2.0 ** 6           # |k| ≤ 41: k·P1, k·P2 exact (11 + 6 bits of float's 24), |k|·P2 ≤ 2^-5.6
+TINY_D = 2.0 ** -22          # |r| below which a k ≠ 0 angle goes to libm
 TINY_F = 2.0 ** -4
 
 

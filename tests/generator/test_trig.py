@@ -1,7 +1,7 @@
 """codegen/trig.py: the generated (cos, sin) routine against libm, compiled as the generated code is.
 
 Properties: ≤ 2 ulp against glibc's cos/sin (double) and cosf/sinf (float build) over the joint
-range and near the multiples of π/2; outside the reduction's range (|x| > LIMIT, NaN, ±inf) the
+range and near the multiples of π/2 — measured ≤ 1, asserted with the issue's margin of 2; outside the reduction's range (|x| > LIMIT, NaN, ±inf) the
 routine's answer is libm's, bit for bit; the stored coefficients are what fit_coefficients derives;
 the rewrite of a kernel onto (cos, sin) inputs computes the same function.
 """
@@ -92,7 +92,8 @@ def test_float_within_two_ulp_of_libm(tmp_path):
 
 def test_outside_the_range_is_libm_bit_for_bit(tmp_path):
     lib = _build(tmp_path, "double")
-    x = np.array([trig.LIMIT_D * 1.0001, -3e6, 1e22, np.inf, -np.inf, np.nan, 1e300, 2.0 ** 19 + 0.5])
+    x = np.array([trig.LIMIT_D * 1.0001, -3e6, 1e22, np.inf, -np.inf, np.nan, 1e300, 2.0 ** 19 + 0.5,
+                  -trig.LIMIT_D * 1.5, 3 * np.pi / 2 + 1e-9, 5 * np.pi, np.pi])
     c, s = _call(lib, "run", x, np.float64)
     cr, sr = _call(lib, "ref", x, np.float64)
     assert np.array_equal(c, cr, equal_nan=True) and np.array_equal(s, sr, equal_nan=True)
@@ -116,10 +117,12 @@ def test_cody_waite_parts_sum_to_half_pi_and_products_are_exact():
     p1, p2, p3 = trig.P_D
     assert abs(Fraction(p1) + Fraction(p2) + Fraction(p3) - trig.PIO2) < Fraction(1, 2 ** 118)
     kmax = int(trig.LIMIT_D * 2 / math.pi) + 1
-    for p in (p1, p2):      # k·P exact: the product of the integers fits 53 bits
+    for p in (p1, p2):      # k·P exact: P has 33 significant bits, k < 2^20
         m, e = math.frexp(p)
-        assert (Fraction(p) * kmax).denominator == Fraction(p).denominator
         assert int(m * 2 ** 33) == m * 2 ** 33 and kmax < 2 ** 20
+    assert kmax * p2 <= 2.0 ** -24 and trig.TINY_D >= 2.0 ** -22    # the docstring's error budget
+    kf = int(trig.LIMIT_F * 2 / math.pi) + 1
+    assert kf * trig.P_F[1] <= 2.0 ** -5.5 and trig.TINY_F >= 2.0 ** -4
 
 
 def test_split_trig_is_the_same_function():

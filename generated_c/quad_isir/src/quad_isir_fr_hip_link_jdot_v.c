@@ -81,13 +81,13 @@ static void quad_isir_fr_hip_link_jdot_v_sincos_d(const double *restrict x, doub
     double odd = (double)(q & 1), even = 1.0 - odd;
     s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
     c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
-    bad |= (!(fabs(x[i]) <= 5.24288000000000000e+05)) | ((q != 0) & (fabs(r) < 2.44140625000000000e-04));
+    bad |= (!(fabs(x[i]) <= 1.02400000000000000e+03)) | ((q != 0) & (fabs(r) < 2.38418579101562500e-07));
   }
   if (bad) {
     for (i = 0; i < n; ++i) {
       double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
       double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
-      if (!(fabs(x[i]) <= 5.24288000000000000e+05) || (k != 0 && fabs(r) < 2.44140625000000000e-04)) {
+      if (!(fabs(x[i]) <= 1.02400000000000000e+03) || (k != 0 && fabs(r) < 2.38418579101562500e-07)) {
         s[i] = sin(x[i]);
         c[i] = cos(x[i]);
       }
@@ -108,13 +108,13 @@ static void quad_isir_fr_hip_link_jdot_v_sincos_f(const float *restrict x, float
     float odd = (float)(q & 1), even = 1.0f - odd;
     s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
     c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
-    bad |= (!(fabsf(x[i]) <= 5.120000000e+02f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+    bad |= (!(fabsf(x[i]) <= 6.400000000e+01f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
   }
   if (bad) {
     for (i = 0; i < n; ++i) {
       float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
       float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
-      if (!(fabsf(x[i]) <= 5.120000000e+02f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
+      if (!(fabsf(x[i]) <= 6.400000000e+01f) || (k != 0 && fabsf(r) < 6.250000000e-02f)) {
         s[i] = sinf(x[i]);
         c[i] = cosf(x[i]);
       }
