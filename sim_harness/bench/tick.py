@@ -19,6 +19,11 @@ into a temporary folder first, and the stance set changes every STANCE_TICKS tic
 among the sets of at least max(2, nc - 2) contacts (a walking robot's: every foot down, or one or two up);
 the swing tasks follow the set (the tick's default). Target for a 12-joint quadruped with 4 point feet
 under 2-level P-HQP: median <= 20 us and >= 100x the Python reference.
+
+``quad_isir`` (thesis ch. 5) is timed on the trot's stance sets (two diagonal feet down, alternating every
+STANCE_TICKS ticks) under its robot.toml controller, Table 5.3's hierarchy (the centroidal task, then the
+swing legs sharing one level): median <= 30 us and >= 100x the Python reference, and the legged generator
+step <= 10 us.
 """
 from __future__ import annotations
 
@@ -33,7 +38,7 @@ import numpy as np
 from codegen import abi
 from codegen import cli_args as A
 from codegen.build import runtime_dir
-from codegen.spec import load_spec
+from codegen.spec import load_control, load_spec
 
 from ..oracle import OracleController, measure
 from ..wbc_library import REPO, build_library
@@ -108,7 +113,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("robot", nargs="?", default=None, choices=ROBOTS, help="default towr_isir_arm")
     ap.add_argument("--spec", type=A.in_file, default=None,
                     help="any robot.toml instead of a thesis robot (generated into a temporary folder)")
-    ap.add_argument("--controller", default="phqp", choices=sorted(CONTROLLERS))
+    ap.add_argument("--controller", default=None, choices=sorted(CONTROLLERS),
+                    help="default: the robot's robot.toml [control] controller")
     ap.add_argument("--ticks", type=A.int_in(1, 10**6), default=2000, help="C states (default 2000)")
     ap.add_argument("--python-ticks", type=A.int_in(1, 10**5), default=100, help="Python states (default 100)")
     ap.add_argument("--runs", type=A.int_in(1, 1000), default=5, help="timed passes over the C sequence (default 5)")
@@ -151,9 +157,10 @@ def trot_times(tmp, gen, name, seq, cm, nw, runs):
 
 def _bench(a, robot: str, gen: str) -> int:
     """robot: a thesis robot's name or a robot.toml path; gen: its generated folder."""
+    spec = load_spec(robot if robot.endswith(".toml") else os.path.join(REPO, "robots", robot, "robot.toml"))
+    a.controller = a.controller or load_control(spec).controller     # default: the robot's [control]
     ref_ctrl = OracleController(robot, a.controller)
     cm = ref_ctrl.cm
-    spec = load_spec(robot if robot.endswith(".toml") else os.path.join(REPO, "robots", robot, "robot.toml"))
     build_library(spec.name, gen)
     seq = states(cm, a.ticks, height=spec.base_height)
     m0 = measure(cm, *seq[0])
@@ -213,7 +220,8 @@ def _bench(a, robot: str, gen: str) -> int:
               f"{'met' if np.median(trot[:, :, 0]) <= 10 and gen_failures == 0 else 'MISSED'} "
               f"({np.median(trot[:, :, 0]):.1f}); failed steps: {gen_failures}")
     if trotting:
-        print(f"  targets (thesis ch. 5 trot, P-HQP: 2 levels after the mechanism and the contacts): median <= 30 us: "
+        print(f"  targets (thesis ch. 5 trot, Table 5.3: 2 levels after the mechanism and the contacts, the swing "
+              f"legs sharing level 2 as robot.toml's phwqp has them): median <= 30 us: "
               f"{verdict(med <= 30)} ({med:.1f}); >= 100x: {verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures "
               f"in the C run: {failures}")
     elif robot.endswith(".toml"):
