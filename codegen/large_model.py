@@ -44,7 +44,7 @@ def optimization(signatures: dict, threshold: int | None = None) -> dict:
             "large_functions": large}
 
 
-_F0 = re.compile(r"^static int casadi_f0\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, "
+_FN = re.compile(r"^static int casadi_f(\d+)\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, "
                  r"casadi_real\* w, int mem\) \{$")
 _DECL = re.compile(r"^  casadi_real (a\d+(?:, a\d+)*);$")
 _STMT = re.compile(r"^  (?:a\d+=[^;{}]*;|if \(res\[\d+\]!=0\) res\[\d+\]\[\d+\]=[^;{}]*;)$")
@@ -52,8 +52,9 @@ _LOCAL = re.compile(r"\ba(\d+)\b")
 
 
 def split_body(code: str, part_statements: int | None = None) -> str:
-    """CasADi's straight-line ``casadi_f0`` → a sequence of static functions of at most
-    ``part_statements`` statements each, called in order.
+    """CasADi's straight-line body (``casadi_f0``, or ``casadi_f1`` behind the (cos, sin) wrapper of
+    codegen/wrap.py) → a sequence of static functions of at most ``part_statements`` statements each,
+    called in order.
 
     gcc optimizes each part on its own, so compile time and memory grow with the part size instead
     of with the whole function (7 GB and 9 min at -O0 for one 500 k-statement function). Inside a
@@ -62,10 +63,18 @@ def split_body(code: str, part_statements: int | None = None) -> str:
     emits for an SX function is returned unchanged."""
     part_statements = part_statements or PART_STATEMENTS
     lines = code.split("\n")
-    starts = [i for i, l in enumerate(lines) if _F0.match(l)]
-    if len(starts) != 1:
-        return code
-    i = starts[0] + 1
+    for start, line in enumerate(lines):
+        m = _FN.match(line)
+        split = m and _split_at(lines, start, m.group(1), part_statements)
+        if split:
+            return split
+    return code
+
+
+def _split_at(lines: list, start: int, fn: str, part_statements: int) -> str | None:
+    """split_body of the function casadi_f<fn> defined at line ``start``; None when its body is not
+    the plain straight-line shape or is short."""
+    i = start + 1
     head = []
     while i < len(lines) and lines[i].startswith("  (void)"):
         head.append(lines[i])
@@ -77,7 +86,7 @@ def split_body(code: str, part_statements: int | None = None) -> str:
         i += 1
     body = lines[body_start:i]
     if lines[i:i + 2] != ["  return 0;", "}"] or len(body) <= part_statements:
-        return code
+        return None
     chunks = [body[k:k + part_statements] for k in range(0, len(body), part_statements)]
     info = []                                   # per part: (upward-exposed reads, writes, all names)
     for chunk in chunks:
@@ -96,12 +105,12 @@ def split_body(code: str, part_statements: int | None = None) -> str:
         live_in[p] = reads | (live - writes)
         live = live_in[p]
     if live_in[0]:
-        return code                             # reads a local before any write: not CasADi's shape
+        return None                             # reads a local before any write: not CasADi's shape
     shared = sorted(set().union(*live_in[1:]))
     slot = {n: k for k, n in enumerate(shared)}
     parts, calls = [], []
     for p, chunk in enumerate(chunks):
-        fname = f"CASADI_PREFIX(f0_part{p})"
+        fname = f"CASADI_PREFIX(f{fn}_part{p})"
         names = sorted(info[p][2])
         live_out = live_in[p + 1] if p + 1 < len(chunks) else set()
         parts.append(f"static void {fname}(const casadi_real** arg, casadi_real** res, casadi_real* a) {{")
@@ -112,8 +121,8 @@ def split_body(code: str, part_statements: int | None = None) -> str:
         parts += [f"  a[{slot[n]}]=a{n};" for n in sorted(live_out & info[p][1])]
         parts += ["}", ""]
         calls.append(f"  {fname}(arg, res, a);")
-    main = [lines[starts[0]]] + head + [f"  casadi_real a[{max(len(shared), 1)}];"] + calls + ["  return 0;", "}"]
-    return "\n".join(lines[:starts[0]] + parts + main + lines[i + 2:])
+    main = [lines[start]] + head + [f"  casadi_real a[{max(len(shared), 1)}];"] + calls + ["  return 0;", "}"]
+    return "\n".join(lines[:start] + parts + main + lines[i + 2:])
 
 
 def large_functions(signatures: dict, src_dir: str) -> dict:

@@ -57,7 +57,7 @@ def test_small_model_gets_the_default_level(write_urdf, tmp_path):
     flags = compile_flags(out)
     assert sorted(flags) == sorted(manifest["functions"])
     assert all(f == ["-O2"] for f in flags.values()), flags
-    assert not any("f0_part" in open(os.path.join(out, "src", f"{fn}.c")).read() for fn in flags)
+    assert not any(re.search(r"f\d+_part", open(os.path.join(out, "src", f"{fn}.c")).read()) for fn in flags)
 
 
 @pytest.mark.slow
@@ -79,7 +79,7 @@ def test_threshold_of_one_operation_splits_every_file_and_still_matches(write_ur
     assert all(f == [large_model.LARGE_OPT] for f in flags.values()), flags
     assert all(f == ["-O1"] for f in compile_flags(out, "OPT_LARGE=-O1").values())
     mm = open(os.path.join(out, "src", "optbot_mass_matrix.c")).read()
-    assert len(re.findall(r"^static void CASADI_PREFIX\(f0_part\d+\)", mm, re.M)) >= 3
+    assert len(re.findall(r"^static void CASADI_PREFIX\(f\d+_part\d+\)", mm, re.M)) >= 3
     build(out)
     subprocess.run(["make", "-B", "-C", out, "--no-print-directory", f"RUNTIME={RUNTIME}",
                     "CFLAGS=-std=c99 -Wall -Wextra -pedantic -Werror", "build/liboptbot.so"],
