@@ -251,13 +251,14 @@ static void leg_pair_impedance(const wbc_config *c, const wbc_task_ws *tk, const
         const double *Ja = tk->Kall->leg_J + 3 * a + ax, *Jb = tk->Kall->leg_J + 3 * b + ax;
         const double ra = ax < 2 ? c->leg_rest[3 * a + ax] : 0.0, rb = ax < 2 ? c->leg_rest[3 * b + ax] : 0.0;
         const double e = -((tk->Kall->leg_p[3 * a + ax] - ra) + sg * (tk->Kall->leg_p[3 * b + ax] - rb));
-        double ev = 0.0, f;
+        double row[WBC_MAX_NV], ev = 0.0, f;
         for (j = 0; j < n; ++j) {
-            ev -= (Ja[j * k] + sg * Jb[j * k]) * v[j];
+            row[j] = Ja[j * k] + sg * Jb[j * k];
+            ev -= row[j] * v[j];
         }
         f = c->leg_pair_kp[ax] * e + c->leg_pair_kd[ax] * ev;
         for (j = 0; j < n; ++j) {
-            tau[j] += (Ja[j * k] + sg * Jb[j * k]) * f;
+            tau[j] += row[j] * f;
         }
     }
 }

@@ -162,107 +162,6 @@ static int qr_pivoted(int m, int n, double *R, int *perm, double *tq, double rco
 }
 
 /*
- * The top rank rows [R11 R12] of a pivoted QR (m x n) as [T 0] Z, T upper triangular, Z = G_0 ... G_(rank-1)
- * by reflectors from the right (row i's on columns i and rank..n-1; its tail stored in R_(i, rank:n)).
- */
-static void rz_rows(int n, int rank, double *R, double *tz)
-{
-    int i, j, l;
-    for (i = rank - 1; i >= 0; --i) {
-        double s2 = R[i * n + i] * R[i * n + i], x0 = R[i * n + i], nrm, alpha, scale;
-        for (l = rank; l < n; ++l) {
-            s2 += R[i * n + l] * R[i * n + l];
-        }
-        nrm = sqrt(s2);
-        alpha = x0 >= 0.0 ? -nrm : nrm;
-        tz[i] = (alpha - x0) / alpha;
-        scale = 1.0 / (x0 - alpha);
-        for (l = rank; l < n; ++l) {
-            R[i * n + l] *= scale;
-        }
-        R[i * n + i] = alpha;
-        for (j = 0; j < i; ++j) {
-            double s = R[j * n + i];
-            for (l = rank; l < n; ++l) {
-                s += R[j * n + l] * R[i * n + l];
-            }
-            s *= tz[i];
-            R[j * n + i] -= s;
-            for (l = rank; l < n; ++l) {
-                R[j * n + l] -= s * R[i * n + l];
-            }
-        }
-    }
-}
-
-/*
- * Ap (n x m) = pseudo-inverse of A (m x n, n <= WBC_MAX_NV) with the columns whose pivoted-QR norm is not
- * above rcond |R_00| dropped, by a complete orthogonal decomposition: A Pi = Q [T 0; 0 0] Z gives
- * A^+ = Pi Z' [T^-1 0; 0 0] Q'. Scratch R (m x n), Yt (m x m), X (n x m; may be A, read once). About 10 times fewer
- * operations than the Jacobi SVD of pinv_svd, equal to it when the dropped part is round-off (a rank
- * deficiency of the structure, e.g. two point feet).
- */
-static void pinv_cod(int m, int n, const double *A, double rcond, double *R, double *Yt, double *X, double *Ap)
-{
-    int perm[WBC_MAX_NV], i, j, k, q, rank;
-    double tq[WBC_MAX_NV], tz[WBC_MAX_NV];
-    memcpy(R, A, sizeof(double) * (size_t)(m * n));
-    rank = qr_pivoted(m, n, R, perm, tq, rcond);
-    if (rank < n) {
-        rz_rows(n, rank, R, tz);
-    }
-    /* Yt (m x rank) = Q [1; 0] = H_0 ... H_(rank-1) [1; 0] */
-    for (i = 0; i < m * rank; ++i) {
-        Yt[i] = 0.0;
-    }
-    for (i = 0; i < rank; ++i) {
-        Yt[i * rank + i] = 1.0;
-    }
-    for (k = rank - 1; k >= 0; --k) {
-        for (q = 0; q < rank; ++q) {
-            double s = Yt[k * rank + q];
-            for (i = k + 1; i < m; ++i) {
-                s += R[i * n + k] * Yt[i * rank + q];
-            }
-            s *= tq[k];
-            Yt[k * rank + q] -= s;
-            for (i = k + 1; i < m; ++i) {
-                Yt[i * rank + q] -= s * R[i * n + k];
-            }
-        }
-    }
-    /* X (n x m) = [T^-1 Yt'; 0], then Z' X = G_(rank-1) ... G_0 X */
-    for (i = 0; i < n * m; ++i) {
-        X[i] = 0.0;
-    }
-    for (q = 0; q < m; ++q) {
-        for (i = rank - 1; i >= 0; --i) {
-            double s = Yt[q * rank + i];
-            for (j = i + 1; j < rank; ++j) {
-                s -= R[i * n + j] * X[j * m + q];
-            }
-            X[i * m + q] = s / R[i * n + i];
-        }
-    }
-    for (i = 0; i < rank && rank < n; ++i) {
-        for (q = 0; q < m; ++q) {
-            double s = X[i * m + q];
-            for (j = rank; j < n; ++j) {
-                s += R[i * n + j] * X[j * m + q];
-            }
-            s *= tz[i];
-            X[i * m + q] -= s;
-            for (j = rank; j < n; ++j) {
-                X[j * m + q] -= s * R[i * n + j];
-            }
-        }
-    }
-    for (j = 0; j < n; ++j) {
-        memcpy(Ap + perm[j] * m, X + j * m, sizeof(double) * (size_t)m);
-    }
-}
-
-/*
  * W = (S Pi S')^+ S Pi (= (P S')^+ P for P = Q_2', P'P = Pi) when Ku = K E is not of full column rank
  * (two point feet: the rotation about the line through them; one foot: k < nu). With K = L^-1 Jc (rows
  * orthonormal, Pi = 1 - K'K) and KS = K S', S Pi S' = 1 - KS'KS and KS KS' = 1 - Ku Ku': the null space
@@ -437,14 +336,10 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
     /* P S' has full row rank for the QR projector when r = n - 3nc < na: its right inverse by Cholesky;
      * the direct and OSC projectors are rank-deficient, and so is a square P S' of the QR projector when
      * the contacts leave a motion no torque reaches (two point feet: the rotation about the line through
-     * them): by complete orthogonal decomposition for QR, by SVD for the others, numpy's cut-off */
+     * them; w_matrix_woodbury takes that case unless it is ill-conditioned): SVD with numpy's cut-off */
     if (proj != WBC_PROJ_QR || r >= na ||
         wbc_la_pinv(r, na, pj->PS, 0.0, pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
-        if (proj == WBC_PROJ_QR) {   /* P S' square or tall: its rank deficiency is the structure's */
-            pinv_cod(r, na, pj->PS, 1e-12, pj->U, pj->Vt, pj->PS, pj->PSp);
-        } else {
-            pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
-        }
+        pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
     }
     wbc_la_matmul(na, r, n, pj->PSp, pj->P, pj->W);
     return WBC_TICK_OK;
