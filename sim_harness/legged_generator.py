@@ -263,9 +263,32 @@ def trot_roles(s_control):
     raise ValueError("not a diagonal pair")
 
 
-def swing(inp, s_control, xi=1.0, r_sw=(0.5, 0.5), B=None):
+def _walk_in_trot(inp, comp, sw, xi, r_sw, B, key, level):
+    """The one swing leg of a trot's walking mode (wbc_legged.h ``walk_in_trot``) at one level: x from
+    (5.68a) or (5.69a) with its same-side stance leg, y with its same-end stance leg, and (5.70) with its landed
+    diagonal partner; B enters the position level only."""
+    front = sw in (FL, FR)
+    partner = {FL: HR, FR: HL, HL: FR, HR: FL}[sw]
+    side = {FL: HL, FR: HR, HL: FL, HR: FR}[sw]
+    end = {FL: FR, FR: FL, HL: HR, HR: HL}[sw]
+    share = np.asarray(r_sw, float) if front else 1.0 - np.asarray(r_sw, float)
+    Pi = comp[("Pi1", "Pi2", "Pi3")[level]]
+    z = inp.R_bG.T[2]
+    Bs, Bp = (B[sw], B[partner]) if level == 0 else (np.zeros(3), np.zeros(3))
+    other = getattr(inp.legs[partner], key)
+
+    def res(p):
+        f, h = (p - Bs, other - Bp) if front else (other - Bp, p - Bs)
+        return np.r_[p[0] - (share[0] * Pi[0] - getattr(inp.legs[side], key)[0]),
+                     p[1] - (share[1] * Pi[1] - getattr(inp.legs[end], key)[1]),
+                     z @ f - xi * z @ h]                                                   # (5.70)
+    return solve_affine(res, 3)
+
+
+def swing(inp, s_control, xi=1.0, r_sw=(0.5, 0.5), B=None, walk_in_trot=False):
     """The desired swing-leg motion and ω_G, ω̇_G for a stance set (repository order).
-    Returns a dict: mode, swing (legs), p_sw, v_sw, a_sw (2×3), omega_G, domega_G, comp."""
+    Returns a dict: mode, swing (legs), p_sw, v_sw, a_sw (2×3), omega_G, domega_G, comp.
+    ``walk_in_trot``: one swing leg whose diagonal partner stands keeps the trot relations instead of (5.67)."""
     s_control = [int(x) for x in s_control]
     comp = composite(inp, s_control)
     actual = {k: [getattr(l, k) for l in inp.legs] for k in ("p", "pd", "pdd")}
@@ -278,7 +301,10 @@ def swing(inp, s_control, xi=1.0, r_sw=(0.5, 0.5), B=None):
             sw = swing_legs[0]
             out.update(mode=WALK, swing=[sw, -1])
             out["p_sw"][0], out["v_sw"][0], out["a_sw"][0] = comp["sum_p"], comp["sum_v"], comp["sum_a"]  # (5.67)
-            rates_v[sw], rates_a[sw] = comp["sum_v"], comp["sum_a"]
+            if walk_in_trot and s_control[3 - sw]:
+                out["p_sw"][0], out["v_sw"][0], out["a_sw"][0] = (
+                    _walk_in_trot(inp, comp, sw, xi, r_sw, B, key, level) for level, key in enumerate(("p", "pd", "pdd")))
+            rates_v[sw], rates_a[sw] = out["v_sw"][0], out["a_sw"][0]
         out["omega_G"] = solve_affine(_angular(inp, rates_v, 1), 3)
         out["domega_G"] = solve_affine(_angular(inp, rates_a, 2), 3)
         return out

@@ -40,6 +40,7 @@ SQUAT_S, STAND_S, REST_S = 1.0, 0.5, 3.0
 SQUAT_M = 0.03                # 0.53 -> 0.50 m (Fig. 5.11)
 LIFT_M = 0.06                 # wanted swing-foot lift
 RAMP_S = 1.0
+A_LONG = 1e6                  # T_b of a run without stepping: after any run
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,8 @@ class TrotScenario:
     yaw_segments: tuple = ()   # ((duration, yaw rate) ...) after T_b
     T_sw: float = 0.25
     sigma: float = 1.2
+    pushes: tuple = ()         # ((t_start, duration, force_world (3)) ...)
+    stepping: bool = True      # False: the four-foot stance throughout (Algorithm 2's T_b after the run)
 
 
 def _trot(speed, cruise):
@@ -89,14 +92,18 @@ def bump_for_lift(spec, lift: float) -> float:
 
 
 def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float = LIFT_M,
-        sigma: float | None = None, profile: str | None = None):
-    sc = SCENARIOS[name]
+        sigma: float | None = None, profile: str | None = None, pushes=None, sc: TrotScenario | None = None):
+    sc = SCENARIOS[name] if sc is None else sc
     robot = MujocoRobot(ROBOT)
     robot.reset("stand")
+    for t0, dur, f in (sc.pushes if pushes is None else pushes):
+        robot.push(np.asarray(f, float), duration=dur, start=t0)
     spec = load_spec(robot.spec.path)
     tick = GeneratedTick(ROBOT, "phwqp", profile=profile)
     q, v = robot.state()
     plan, T_b = plan_of(sc, q[0:3], 0.0)
+    if not sc.stepping:
+        T_b = float(A_LONG)
     gen = GeneratedTrot(ROBOT, plan, T_b=T_b, sigma=sc.sigma if sigma is None else sigma,
                         bump=bump_for_lift(spec, lift), T_sw=sc.T_sw)
     period = 0.002

@@ -223,8 +223,11 @@ void quad_isir_wbc_trot_defaults(wbc_trot_params *p)
     p->T_sw = 0.25;
     p->sigma = 1.2;
     p->bump = 0.0;
+    p->foothold_kp[0] = p->foothold_kp[1] = 0.0;
+    p->foothold_kv[0] = p->foothold_kv[1] = 0.0;
     p->trot.xi = 1.0;
     p->trot.r_sw[0] = p->trot.r_sw[1] = 0.5;
+    p->trot.walk_in_trot = 0;
 }
 
 int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state,
@@ -239,10 +242,10 @@ int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan,
     size_t k;
     int i;
     if (out == NULL || q == NULL || v == NULL || work == NULL) {
-        return out == NULL ? WBC_LEGGED_NULL_INPUT : wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+        return out == NULL ? WBC_LEGGED_NULL_INPUT : wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, NULL, out);
     }
     if (work_size < quad_isir_wbc_trot_work_size() || ((size_t)work & 7u) != 0) {
-        (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+        (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, NULL, out);
         return WBC_LEGGED_INVALID_ARGUMENT;
     }
     for (i = 0; i < 19; ++i) {
@@ -253,7 +256,7 @@ int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan,
     }
     for (i = 0; i < 19; ++i) {
         if (!isfinite(qm[i])) {
-            (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+            (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, NULL, out);
             return WBC_LEGGED_NONFINITE_INPUT;
         }
     }
@@ -268,7 +271,7 @@ int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan,
     w = (double *)((unsigned char *)work + leg_outputs_bytes());
     if (quad_isir_leg_com(arg, (casadi_real **)res, (casadi_int *)((unsigned char *)w + align8((size_t)sz_w * sizeof(double))),
                            (casadi_real *)w, 0) != 0) {
-        (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, out);
+        (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, NULL, out);
         return WBC_LEGGED_INVALID_ARGUMENT;
     }
     K.m_leg = res[0];
@@ -287,6 +290,6 @@ int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan,
     K.I_G = res[13];
     K.h_G = res[14];
     K.lambda_leg = res[15];
-    return wbc_trot_step(params, plan, state, t, s_contact, vm, &K, out);
+    return wbc_trot_step(params, plan, state, t, s_contact, q, vm, &K, out);
 }
 

@@ -191,6 +191,7 @@ typedef struct {
     double xi;                         /* (5.70): vertical ratio of the two swing legs (1 on flat ground) */
     double r_sw[2];                    /* (5.68): diagonal of r_sw (0.5, 0.5) */
     double B[4][3];                    /* B_sw of each leg (5.71), base axes, repo order */
+    int walk_in_trot;                  /* 1: walking inside a trot keeps the trot relations (see below); 0: (5.67) */
 } wbc_legged_trot_params;
 
 typedef struct {

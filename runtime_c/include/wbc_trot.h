@@ -13,11 +13,17 @@
  *      (5.30b); e (5.43a) with the exact rate of the legs' inertias and the base CoM off the base origin;
  *   6. the swing legs by walking (5.67) or trotting (5.73)-(5.77) (wbc_legged_swing).
  *
- * H, the normal p_Gb_z, is latched from the actual state at the first tick t >= T_b (the four-foot stance
- * posture the trot starts from; H - p_Gb_z of the standing posture moves every swing foot by ~24 times
- * as much on QuadISIR, so it cannot be a constant of the robot). The bump's peak is H + params.bump.
- * All arrays in the minimal coordinates of the controller (codegen/mechanism.py); legs in contact order
- * fl, fr, hl, hr. No malloc, no stdio, no global state.
+ * Foothold feedback (not in the thesis): the trot relations (5.62), (5.68) place the swing legs from the
+ * actual stance legs, so the feet follow the base but never lead it; pushed sideways while two diagonal
+ * feet stand on a line, the robot has no moment about that line to resist with and falls (measured on
+ * QuadISIR: a 150 N lateral push at 0.5 m/s). During a trot the two swing feet are placed
+ * d = -(foothold_kp e_p + foothold_kv e_v) further (base axes x, y), e_p = p_b^d - p_b and
+ * e_v = v_b^d - v_b the base's horizontal errors in base axes: the landing line then passes through the
+ * centre of pressure that the CoM task's feedback asks for (with kp = (h_G / g) com_kp / m_G and
+ * kv = (h_G / g) com_kd / m_G, the linear-inverted-pendulum CoP of the feedback acceleration). Each swing
+ * leg's CoM moves (S_c J_i^a)(J_foot,i^a)^-1 d (section 5.2.2's maps); their mean enters the swing solve as
+ * (2 m / m_G) R_b (mean) added to p_Gb's horizontal part in (5.62), (5.68) only (the CoM reference (5.47)
+ * is unchanged), its rates taken as zero. Zero gains: the thesis' generator.
  */
 #ifndef WBC_TROT_H
 #define WBC_TROT_H
@@ -39,6 +45,8 @@ typedef struct {
     double base_inertia[9];            /* Ibar_b about c_b, base axes, row-major */
     double T_b, T_sw, sigma;           /* Algorithm 2: trot start [s], step period [s], sigma */
     double bump;                       /* H_Gb - H [m] */
+    double foothold_kp[2];             /* foothold feedback on the base position error, base x, y [m/m] (see above) */
+    double foothold_kv[2];             /* foothold feedback on the base velocity error, base x, y [s] */
     wbc_legged_trot_params trot;       /* xi, r_sw, B (5.68)-(5.71) */
 } wbc_trot_params;
 
@@ -75,12 +83,12 @@ typedef struct {
 int wbc_trot_init(const wbc_trot_params *params, wbc_trot_state *state);
 
 /*
- * One tick at time t: s_contact (4, 0/1), v the minimal velocity (params->nv), K the leg-CoM kernel at the
+ * One tick at time t: s_contact (4, 0/1), p_b the base position (3, world), v the minimal velocity (params->nv), K the leg-CoM kernel at the
  * same state. Returns a wbc_legged_status; on failure every output is zero except s_control (all stance)
  * and the state is left as it was.
  */
 int wbc_trot_step(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state, double t,
-                  const int *s_contact, const double *v, const wbc_leg_com_outputs *K, wbc_trot_output *out);
+                  const int *s_contact, const double *p_b, const double *v, const wbc_leg_com_outputs *K, wbc_trot_output *out);
 
 #ifdef __cplusplus
 }

@@ -295,6 +295,50 @@ static int walk(const wbc_legged_input *in, int sw, wbc_legged_swing_output *out
     return st;
 }
 
+/* Walking inside a trot (the choice of wbc_legged.h): the one swing leg sw keeps its trot relations, x and
+ * y from (5.68) or (5.69) with its mirror stance legs, z level with its landed diagonal partner (5.70);
+ * then (5.59)-(5.60). */
+static int walk_in_trot(const wbc_legged_input *in, const wbc_legged_trot_params *tp, int sw,
+                        wbc_legged_swing_output *out)
+{
+    static const int partner[4] = {WBC_LEG_HR, WBC_LEG_HL, WBC_LEG_FR, WBC_LEG_FL};
+    static const int side_mate[4] = {WBC_LEG_HL, WBC_LEG_HR, WBC_LEG_FL, WBC_LEG_FR};   /* same side */
+    static const int end_mate[4] = {WBC_LEG_FR, WBC_LEG_FL, WBC_LEG_HR, WBC_LEG_HL};    /* same end */
+    const wbc_legged_composite *c = &out->comp;
+    const int front = sw == WBC_LEG_FL || sw == WBC_LEG_FR, pt = partner[sw];
+    const double share0 = front ? tp->r_sw[0] : 1.0 - tp->r_sw[0];
+    const double share1 = front ? tp->r_sw[1] : 1.0 - tp->r_sw[1];
+    const double ratio = front ? tp->xi : 1.0 / tp->xi;
+    const wbc_legged_leg *mx = &in->leg[side_mate[sw]], *my = &in->leg[end_mate[sw]], *lp = &in->leg[pt];
+    const double z[3] = {in->R_bG[2], in->R_bG[5], in->R_bG[8]};
+    double Om[9], t[3];
+    int level, k, st;
+    if (!(fabs(z[2]) > 1e-6) || !(fabs(tp->xi) > 1e-12)) return WBC_LEGGED_SINGULAR;
+    for (level = 0; level < 3; ++level) {
+        const double *Pi = level == 0 ? c->Pi1 : (level == 1 ? c->Pi2 : c->Pi3);
+        const double *ax = level == 0 ? mx->p : (level == 1 ? mx->pd : mx->pdd);
+        const double *ay = level == 0 ? my->p : (level == 1 ? my->pd : my->pdd);
+        const double *ap = level == 0 ? lp->p : (level == 1 ? lp->pd : lp->pdd);
+        double *o = level == 0 ? out->p_sw[0] : (level == 1 ? out->v_sw[0] : out->a_sw[0]);
+        double rhs = 0.0;
+        o[0] = share0 * Pi[0] - ax[0];
+        o[1] = share1 * Pi[1] - ay[1];
+        for (k = 0; k < 3; ++k) {
+            double B_sw = level == 0 ? tp->B[sw][k] : 0.0, B_pt = level == 0 ? tp->B[pt][k] : 0.0;
+            rhs += z[k] * (B_sw + ratio * (ap[k] - B_pt));
+        }
+        o[2] = (rhs - z[0] * o[0] - z[1] * o[1]) / z[2];
+    }
+    omega_matrix(in, sw, Om);
+    mat_vec(Om, out->v_sw[0], t);
+    for (k = 0; k < 3; ++k) out->omega_G[k] = c->Xi1[k] + t[k];
+    mat_vec(Om, out->a_sw[0], t);
+    for (k = 0; k < 3; ++k) out->domega_G[k] = c->Xi2[k] + t[k];
+    st = solve_centroidal(in, out->omega_G);
+    if (st == WBC_LEGGED_OK) st = solve_centroidal(in, out->domega_G);
+    return st;
+}
+
 /* The diagonal pair of a trot: roles of (5.68)-(5.69) (Fig. 5.10). */
 typedef struct {
     int sw_f, sw_h, st_f, st_h;
@@ -420,6 +464,11 @@ static int trot_params_check(const wbc_legged_trot_params *tp)
     return WBC_LEGGED_OK;
 }
 
+static int partner_of(int leg)
+{
+    return 3 - leg;   /* fl <-> hr, fr <-> hl */
+}
+
 /* The desired motion for the stance set s_control (section 5.3.7-5.3.10). */
 static int swing_dispatch(const wbc_legged_input *in, const wbc_legged_trot_params *trot_p,
                           const int *s_control, wbc_legged_swing_output *out)
@@ -438,6 +487,10 @@ static int swing_dispatch(const wbc_legged_input *in, const wbc_legged_trot_para
             if (!s_control[i]) out->swing[0] = i;
         }
         out->mode = WBC_LEGGED_WALK;
+        if (trot_p != NULL && trot_p->walk_in_trot && s_control[partner_of(out->swing[0])]) {
+            st = trot_params_check(trot_p);
+            return st != WBC_LEGGED_OK ? st : walk_in_trot(in, trot_p, out->swing[0], out);
+        }
         return walk(in, out->swing[0], out);
     }
     if (n_swing == 2 && s_control[WBC_LEG_FL] == s_control[WBC_LEG_HR]) {

@@ -138,12 +138,17 @@ static void output_clear(wbc_trot_output *out)
     out->s_control[0] = out->s_control[1] = out->s_control[2] = out->s_control[3] = 1;
 }
 
+static int gains_ok(const double *k)
+{
+    return k[0] >= 0.0 && k[1] >= 0.0 && isfinite(k[0]) && isfinite(k[1]);
+}
+
 static int params_check(const wbc_trot_params *p)
 {
     int i, c;
     if (p->nv < 18 || !(p->m_leg > 0.0) || !(p->m_G > 4.0 * p->m_leg) || !(p->base_mass >= 0.0) ||
         !(p->T_sw > 0.0) || !(p->sigma > 0.0) || !isfinite(p->T_b) || !isfinite(p->bump) ||
-        !isfinite(p->m_G)) {
+        !isfinite(p->m_G) || !gains_ok(p->foothold_kp) || !gains_ok(p->foothold_kv)) {
         return WBC_LEGGED_INVALID_ARGUMENT;
     }
     for (i = 0; i < 4; ++i) {
@@ -250,8 +255,51 @@ static int generator_input(const wbc_trot_params *par, const wbc_leg_com_outputs
     return 1;
 }
 
+/* The foothold shift of one leg's CoM for a foot shift d (base axes): (S_c J^a)(J_foot^a)^-1 d. 0 when the
+ * foot's J^a is singular (then no shift). */
+static int leg_shift(const wbc_trot_params *par, const wbc_leg_com_outputs *K, int i, const double *d,
+                     double *out)
+{
+    const int *cols = par->leg_v[i];
+    double A[9], F[9], x[3];
+    int r, c;
+    for (r = 0; r < 3; ++r) {
+        for (c = 0; c < 3; ++c) {
+            A[3 * r + c] = CM(K->J_leg, 24, 6 * i + r, cols[c]);
+            F[3 * r + c] = CM(K->J_foot, 12, 3 * i + r, cols[c]);
+        }
+    }
+    if (!solve3(F, d, x)) return 0;
+    wbc_mat3_vec(A, x, out);
+    return 1;
+}
+
+/* The foothold feedback of wbc_trot.h during a trot: p_Gb[x, y] += (2 m / m_G) S_xy R_b (mean of the swing
+ * legs' CoM shifts for d = -(kp e_p + kv e_v)). */
+static void foothold_feedback(const wbc_trot_params *par, const wbc_leg_com_outputs *K, const double *Rb,
+                              const double *p_b, const double *v, const wbc_trot_output *ref, const int *s_control,
+                              wbc_legged_input *in)
+{
+    double e_w[3], e_p[3], v_ref[3], d[3], s[3], mean[3] = {0.0, 0.0, 0.0}, w[3];
+    int i, k, n = 0;
+    for (k = 0; k < 3; ++k) e_w[k] = k < 2 ? ref->base_pos[k] - p_b[k] : 0.0;
+    wbc_mat3_tvec(Rb, e_w, e_p);
+    wbc_mat3_tvec(Rb, ref->base_vel, v_ref);
+    for (k = 0; k < 2; ++k) d[k] = -(par->foothold_kp[k] * e_p[k] + par->foothold_kv[k] * (v_ref[k] - v[k]));
+    d[2] = 0.0;
+    for (i = 0; i < 4; ++i) {
+        if (s_control[i] || !leg_shift(par, K, i, d, s)) continue;
+        for (k = 0; k < 3; ++k) mean[k] += s[k];
+        ++n;
+    }
+    if (n != 2) return;
+    mean[2] = 0.0;
+    wbc_mat3_vec(Rb, mean, w);
+    for (k = 0; k < 2; ++k) in->p_Gb[k] += par->m_leg / par->m_G * w[k];   /* 2 m / m_G x (sum / 2) */
+}
+
 int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_trot_state *state, double t,
-                  const int *s_contact, const double *v, const wbc_leg_com_outputs *K, wbc_trot_output *out)
+                  const int *s_contact, const double *p_b, const double *v, const wbc_leg_com_outputs *K, wbc_trot_output *out)
 {
     wbc_trot_state next;
     wbc_gait_params g;
@@ -262,13 +310,16 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
     int i, k, st;
     if (out == NULL) return WBC_LEGGED_NULL_INPUT;
     output_clear(out);
-    if (par == NULL || plan == NULL || state == NULL || s_contact == NULL || v == NULL || K == NULL) {
+    if (par == NULL || plan == NULL || state == NULL || s_contact == NULL || p_b == NULL || v == NULL || K == NULL) {
         return WBC_LEGGED_NULL_INPUT;
     }
     st = params_check(par);
     if (st != WBC_LEGGED_OK) return st;
     for (k = 0; k < par->nv; ++k) {
         if (!isfinite(v[k])) return WBC_LEGGED_NONFINITE_INPUT;
+    }
+    for (k = 0; k < 3; ++k) {
+        if (!isfinite(p_b[k])) return WBC_LEGGED_NONFINITE_INPUT;
     }
     next = *state;
     for (i = 0; i < 3; ++i) {
@@ -305,6 +356,7 @@ int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_tro
         output_clear(out);
         return WBC_LEGGED_SINGULAR;
     }
+    if (go.mode == WBC_LEGGED_TROT) foothold_feedback(par, K, Rb, p_b, v, out, go.s_control, &in);
     st = wbc_legged_swing(&in, &par->trot, go.s_control, &sw);
     if (st != WBC_LEGGED_OK) {
         output_clear(out);

@@ -67,7 +67,7 @@ class Composite(ctypes.Structure):
 
 
 class TrotParams(ctypes.Structure):
-    _fields_ = [("xi", D), ("r_sw", D * 2), ("B", D3 * 4)]
+    _fields_ = [("xi", D), ("r_sw", D * 2), ("B", D3 * 4), ("walk_in_trot", ctypes.c_int)]
 
 
 class SwingOutput(ctypes.Structure):
@@ -454,8 +454,8 @@ def to_c(inp):
     return s
 
 
-def c_swing(lib, inp, s_control, xi=1.0, r_sw=(0.5, 0.5), B=None):
-    tp = TrotParams(xi=xi)
+def c_swing(lib, inp, s_control, xi=1.0, r_sw=(0.5, 0.5), B=None, walk_in_trot=0):
+    tp = TrotParams(xi=xi, walk_in_trot=walk_in_trot)
     tp.r_sw[:] = list(r_sw)
     for i in range(4):
         tp.B[i][:] = list(B[i]) if B is not None else [0.0, 0.0, 0.0]
@@ -503,6 +503,32 @@ def test_swing_c_equals_oracle(lib):
                 assert close(c[k], o[k]), (s, k)
             for k in COMP_FIELDS:
                 assert close(c["comp"][k], o["comp"][k]), (s, k)
+
+
+def test_walk_in_trot_c_equals_oracle(lib):
+    """The walking mode inside a trot (walk_in_trot): C = the oracle, which solves the trot relations
+    (5.68)-(5.70) of the remaining swing leg; the partner standing and B entering the positions only."""
+    rng = np.random.default_rng(15)
+    walks = [s for s in SETS if sum(s) == 3]
+    for trial in range(20):
+        inp = Robot(rng).input(rng)
+        inp.omega_G = rng.normal(size=3)
+        inp.e = rng.normal(size=3)
+        B, _ = hips(rng)
+        xi, r_sw = float(rng.uniform(0.5, 1.5)), rng.uniform(0.3, 0.7, size=2)
+        for s in walks:
+            c = c_swing(lib, inp, s, xi, r_sw, B, walk_in_trot=1)
+            o = G.swing(inp, s, xi, r_sw, B, walk_in_trot=True)
+            plain = G.swing(inp, s, xi, r_sw, B)
+            assert c["status"] == OK and c["mode"] == G.WALK
+            assert not close(c["p_sw"], plain["p_sw"])        # the choice changes the answer
+            for k in ("p_sw", "v_sw", "a_sw", "omega_G", "domega_G"):
+                assert close(c[k], o[k]), (s, k)
+            sw = c["swing"][0]
+            z = inp.R_bG.T[2]
+            p, partner = c["p_sw"][0], inp.legs[3 - sw].p
+            f, h = (p - B[sw], partner - B[3 - sw]) if sw in (G.FL, G.FR) else (partner - B[3 - sw], p - B[sw])
+            assert abs(z @ f - xi * z @ h) < 1e-9                  # (5.70a): level with the landed partner
 
 
 @pytest.mark.parametrize("s_control", SETS)

@@ -154,3 +154,50 @@ def test_bad_input_gives_a_status_and_all_stance(model):
     gen.params.nv = 5
     _, o = gen.step(T_B + 0.1, [0, 1, 1, 0], q, v)
     assert o["status"] != 0
+
+
+def test_foothold_feedback_moves_the_swing_feet_by_d(model):
+    """The foothold feedback of wbc_trot.h: with gains, the two swing legs' references move together by
+    the mean of the leg-CoM shifts that move each foot by d = -(kp e_p + kv e_v) (base axes), those shifts
+    taken from Pinocchio's subtree-CoM and foot Jacobians; zero gains leave the thesis' references."""
+    import pinocchio as pin
+    cm = R.load_control_model("quad_isir")
+    rng = np.random.default_rng(11)
+    q, v = state(cm, rng)
+    kp, kv = np.array([0.3, 0.7]), np.array([0.2, 0.1])
+    outs = []
+    for gains in (False, True):
+        gen = TR.GeneratedTrot("quad_isir", plan(), T_b=T_B, bump=0.002)
+        if gains:
+            gen.params.foothold_kp[:] = list(kp)
+            gen.params.foothold_kv[:] = list(kv)
+        gen.step(T_B, [1, 1, 1, 1], q, v)
+        outs.append(gen.step(T_B + 0.06, [0, 1, 1, 0], q, v)[1])
+    plain, fed = outs
+    assert plain["status"] == fed["status"] == 0
+    pm = cm.pmodel
+    data = pm.createData()
+    qp = R.pinocchio_q(cm, q)
+    pin.computeJointJacobians(pm, data, qp)
+    pin.updateFramePlacements(pm, data)
+    R_b = data.oMi[1].rotation
+    e_p = R_b.T @ np.r_[fed["base_pos"][0:2] - q[0:2], 0.0]
+    e_v = R_b.T @ fed["base_vel"] - v[0:3]              # v: the base's velocity in base axes
+    d = np.r_[-(kp * e_p[0:2] + kv * e_v[0:2]), 0.0]
+    meas = R.leg_measurements(cm, q, v)
+    shifts = []
+    for leg in (0, 3):                                  # fl, hr swing
+        cols = list(gen.params.leg_v[leg])
+        J_leg = (meas[leg][1] @ cm.T)[:, cols]
+        J6 = pin.getFrameJacobian(pm, data, cm.contact_frames[leg], pin.LOCAL_WORLD_ALIGNED)
+        r = np.array([0.0, 0.0, -cm.contacts[leg].radius])   # the contact point: the sphere's lowest point
+        J_point = J6[0:3] - np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]]) @ J6[3:6]
+        J_foot = (R_b.T @ J_point @ cm.T)[:, cols]
+        shifts.append(J_leg @ np.linalg.solve(J_foot, d))
+    mean = 0.5 * (shifts[0] + shifts[1])
+    moved = (fed["leg_pos"] - plain["leg_pos"]).reshape(4, 3)
+    sum_moved = 0.5 * (moved[0] + moved[3])
+    want = R_b.T @ np.r_[(R_b @ mean)[0:2], 0.0]        # S_xy in world axes, seen in base axes
+    assert np.abs(mean[0:2]).max() > 1e-4              # the feedback does something here
+    assert np.abs(sum_moved - want).max() <= 1e-9 * np.abs(want).max()
+    assert np.array_equal(moved[1], np.zeros(3)) and np.array_equal(moved[2], np.zeros(3))   # stance: actual
