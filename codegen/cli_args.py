@@ -107,6 +107,37 @@ def positive_float(hi: float = 1e9):
     return float_in(0.0, hi, lo_open=True)
 
 
+MAX_PUSH_N = 1e5     # |FORCE_N| of --push
+
+
+def push(text: str) -> tuple:
+    """--push FORCE_N,START_S,DURATION_S,DIRECTION_DEG: a horizontal force on the base from START_S for
+    DURATION_S, its direction in the horizontal plane (0 = +x, 90 = +y). Returns (start, duration,
+    force_world (3))."""
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f"{_show(text)} is not FORCE_N,START_S,DURATION_S,DIRECTION_DEG")
+    names = ("FORCE_N", "START_S", "DURATION_S", "DIRECTION_DEG")
+    vals = []
+    for name, part in zip(names, parts):
+        try:
+            x = float(part.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {_show(part)} is not a number") from None
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"{name} {_show(part)} is not a finite number")
+        vals.append(x)
+    force, start, duration, deg = vals
+    if not 0.0 <= force <= MAX_PUSH_N:
+        raise argparse.ArgumentTypeError(f"FORCE_N {force:g} is out of range (>= 0 and <= {MAX_PUSH_N:g})")
+    if not 0.0 <= start <= MAX_SIM_SECONDS:
+        raise argparse.ArgumentTypeError(f"START_S {start:g} is out of range (>= 0 and <= {MAX_SIM_SECONDS:g})")
+    if not 0.0 < duration <= MAX_SIM_SECONDS:
+        raise argparse.ArgumentTypeError(f"DURATION_S {duration:g} is out of range (> 0 and <= {MAX_SIM_SECONDS:g})")
+    a = math.radians(deg)
+    return (start, duration, (force * math.cos(a), force * math.sin(a), 0.0))
+
+
 def _range(lo, hi) -> str:
     return f"{lo} .. {hi}"
 

@@ -5,7 +5,7 @@
     wbcgen check URDF [--spec robot.toml] [--frames F1,F2] [--samples N] [--out DIR]
     wbcgen init URDF --contacts F1,F2,... [--radius R] [--srdf FILE [--state NAME]] [--name NAME] --out FILE
     wbcgen demo [--robot R] [--scenario S ...] [--no-video] [--out DIR]
-    wbcgen sim SCENARIO --out DIR [--controller C] [--seconds T] [--seed N] [--no-plots] [--video]
+    wbcgen sim SCENARIO --out DIR [--controller C] [--seconds T] [--seed N] [--push F,T0,DT,DEG ...] [--no-plots] [--video]
     wbcgen sim weight_shift --spec robot.toml --out DIR [--controller C] [--seconds T] [--video]
     wbcgen sweep SCENARIO --seeds N [--first S] [--jobs J] [--controller C] [--seconds T] [--out DIR]
     wbcgen video RUN_DIR [--scenario S] [--seed N] [--terrain T] [--robot R] [--out FILE]

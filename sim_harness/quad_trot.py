@@ -3,7 +3,8 @@
 the parallelogram as an equality; the contact sets come from MuJoCo's contacts (a foot is in contact when
 its normal force exceeds TOUCHDOWN_FRACTION of the weight, as a foot switch would), never from the ground.
 
-    wbcgen sim quad_trot | quad_lateral | quad_turn | quad_in_place --out DIR [--seconds T] [--video] [--no-plots]
+    wbcgen sim quad_trot | quad_lateral | quad_turn | quad_in_place | quad_push --out DIR [--seconds T]
+        [--push F,T0,DT,DEG ...] [--no-stepping] [--video] [--no-plots]
 
 - ``quad_trot`` (Fig. 5.11–5.19): squat 0.53 → 0.50 m, 0 → 0.8 m/s in 1 s, 18 s at 0.8 m/s, stop in 1 s
   (15.2 m), then trot in place; T_sw = 0.25 s, σ = 1.2.
@@ -23,7 +24,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -40,6 +41,11 @@ SQUAT_S, STAND_S, REST_S = 1.0, 0.5, 3.0
 SQUAT_M = 0.03                # 0.53 -> 0.50 m (Fig. 5.11)
 LIFT_M = 0.06                 # wanted swing-foot lift
 RAMP_S = 1.0
+# quad_push's default force: "big" (thesis abstract), i.e. one the four-foot stance cannot resist. Measured
+# (wbcgen sim quad_push --no-stepping): standing still, 300 N for 3 s moves the base 5 cm and it stands,
+# 400 N tips it over (the tipping bound of a rigid stance, m g (w / 2) / h = 942 N x 0.24 m / 0.61 m =
+# 370 N, h the base CoM height).
+PUSH_N = 400.0
 A_LONG = 1e6                  # T_b of a run without stepping: after any run
 
 
@@ -64,6 +70,9 @@ SCENARIOS = {
     "quad_lateral": TrotScenario("quad_lateral", "2.5 m sideways at 0.25 m/s (Fig. 5.20-5.21)",
                                  ((RAMP_S, (0.0, 0.25)), (9.0, (0.0, 0.25)), (RAMP_S, (0.0, 0.0)))),
     "quad_in_place": TrotScenario("quad_in_place", "trot in place for 5 s (the end of S5-1)", ((5.0, (0.0, 0.0)),)),
+    # Fig. 5.24: 0.5 m/s to 6.5 m, a lateral push over t in [9, 12] s, sigma = 1.3 (PUSH_N: see the docstring)
+    "quad_push": TrotScenario("quad_push", "forward 6.5 m at 0.5 m/s, pushed sideways over t in [9, 12] s (Fig. 5.24)",
+                              _trot(0.5, 12.0), sigma=1.3, pushes=((9.0, 3.0, (0.0, PUSH_N, 0.0)),)),
     "quad_turn": TrotScenario("quad_turn", "turn 3pi/4 ccw then pi cw at pi/8 rad/s (Fig. 5.22-5.23)", (),
                               ((RAMP_S, math.pi / 8), (5.0, math.pi / 8), (RAMP_S, 0.0),
                                (RAMP_S, -math.pi / 8), (7.0, -math.pi / 8), (RAMP_S, 0.0)), T_sw=0.28),
@@ -92,8 +101,13 @@ def bump_for_lift(spec, lift: float) -> float:
 
 
 def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float = LIFT_M,
-        sigma: float | None = None, profile: str | None = None, pushes=None, sc: TrotScenario | None = None):
+        sigma: float | None = None, profile: str | None = None, pushes=None, sc: TrotScenario | None = None,
+        stepping: bool = True):
+    """``pushes``: ((t_start, duration, force_world (3)) ...) replacing the scenario's; ``stepping=False``:
+    the four-foot stance throughout, the base reference at rest (what the stance alone resists)."""
     sc = SCENARIOS[name] if sc is None else sc
+    if not stepping:
+        sc = replace(sc, segments=((sum(d for d, _ in sc.segments), (0.0, 0.0)),), yaw_segments=(), stepping=False)
     robot = MujocoRobot(ROBOT)
     robot.reset("stand")
     for t0, dur, f in (sc.pushes if pushes is None else pushes):
@@ -102,6 +116,7 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
     tick = GeneratedTick(ROBOT, "phwqp", profile=profile)
     q, v = robot.state()
     plan, T_b = plan_of(sc, q[0:3], 0.0)
+    T_b_log = T_b                   # the metrics judge the run from the end of the squat, stepping or not
     if not sc.stepping:
         T_b = float(A_LONG)
     gen = GeneratedTrot(ROBOT, plan, T_b=T_b, sigma=sc.sigma if sigma is None else sigma,
@@ -148,8 +163,10 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
     arrays.update(period=np.array(period), base_ref_end=end_p, yaw_ref_end=np.array(end_yaw),
                   wall_s=np.array(time.perf_counter() - t_wall), fell=np.array(fell_at is not None),
                   fell_time=np.array(np.nan if fell_at is None else fell_at), T_sw=np.array(sc.T_sw),
-                  T_b=np.array(T_b))
-    return arrays, trot_metrics.metrics(arrays)
+                  T_b=np.array(T_b_log))
+    arrays.update(pushes=np.array([[t0, dur, *f] for t0, dur, f in (sc.pushes if pushes is None else pushes)],
+                                  dtype=float).reshape(-1, 5))
+    return arrays, trot_metrics.metrics(arrays, trot_metrics.thresholds_of(name))
 
 
 OUTPUTS = ("log.npz", "metrics.json", "run.mp4")
@@ -163,6 +180,11 @@ def parser(name: str):
                    help="output folder (log.npz, metrics.json, trot_*.png), replaced at the end")
     p.add_argument("--seconds", type=A.positive_float(A.MAX_SIM_SECONDS), default=None,
                    help=f"stop after T s (default: the plan, then {REST_S:g} s of trotting in place)")
+    p.add_argument("--push", action="append", type=A.push, metavar="FORCE_N,START_S,DURATION_S,DIRECTION_DEG",
+                   help="a horizontal force on the base (direction 0 = +x, 90 = +y); repeatable; replaces the "
+                        "scenario's own pushes")
+    p.add_argument("--no-stepping", action="store_true",
+                   help="stand on four feet throughout, the base reference at rest (what the stance alone resists)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--video", action="store_true", help="also render DIR/run.mp4 (offscreen MuJoCo)")
     return p
@@ -176,7 +198,7 @@ def main(name: str, argv=None) -> int:
     def _main(argv):
         a = parser(name).parse_args(argv)
         with atomic_dir(a.out) as tmp:
-            log, m = run(name, a.seconds)
+            log, m = run(name, a.seconds, pushes=a.push, stepping=not a.no_stepping)
             write(tmp, log, m, plots=not a.no_plots)
             print(f"{name} (quad_isir): {m['sim_seconds']:.3f} s simulated"
                   + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))

@@ -191,6 +191,9 @@ def parser() -> argparse.ArgumentParser:
                     help=f"default: the scenario's (at least one control period, at most {A.MAX_SIM_SECONDS:g})")
     ap.add_argument("--seed", type=A.nonneg_int(), default=None,
                     help="terrain / push seed (default: the canonical layout)")
+    ap.add_argument("--push", action="append", type=A.push, metavar="FORCE_N,START_S,DURATION_S,DIRECTION_DEG",
+                    help="a horizontal force on the base (direction 0 = +x, 90 = +y); repeatable; replaces the "
+                         "scenario's own pushes")
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--video", action="store_true", help="also render DIR/run.mp4 (offscreen MuJoCo)")
     return ap
@@ -215,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
         return quad_trot.main(argv[0], argv[1:])
     a = parser().parse_args(argv)
     scn = scenarios.get(a.scenario, seed=a.seed)
+    if a.push:
+        scn.pushes = [(t0, dur, list(f)) for t0, dur, f in a.push]
     check_seconds(a.seconds, scn)
     name = a.controller or scn.controller
     with atomic_dir(a.out) as tmp:

@@ -28,6 +28,11 @@ Definitions (`metrics`):
   swing_phases               the number of phases that enter swing_clearance_min_m.
   contact_agreement_fraction share of the ticks with t >= T_b where s_contact = s_control for every leg
                              (informative, no threshold: touchdown detection lags the plan).
+  push_peak_lateral_m        with pushes (log ``pushes``, rows t_start, duration, force xyz): the largest |lateral
+                             deviation| of the base from its reference after the first push starts, lateral
+                             = across the path's direction (base_ref_end - base_ref[0], horizontal; the whole
+                             horizontal error when the path has no length). None without pushes.
+  recovered                  with pushes: the lateral deviation at the last tick is <= RECOVERED_M.
   tick_us_median, realtime_factor (simulated time / wall_s), ticks, sim_seconds, step_period_ref_s (T_sw).
 Roll, pitch, yaw are the ZYX Euler angles of the base, R = Rz(yaw) Ry(pitch) Rx(roll) (3.36).
 """
@@ -51,6 +56,31 @@ THRESHOLDS = {
     "swing_clearance_min_m": 0.03,
 }
 LOWER_BOUNDS = ("diagonal_fraction", "swing_clearance_min_m")
+RECOVERED_M = 0.15
+BOOLEAN = {"fell", "recovered"}   # must equal their threshold
+# Per scenario (issue: thesis Fig. 5.24): the push run is judged on its recovery, not on the trot's tightness.
+SCENARIO_THRESHOLDS = {
+    "quad_push": {"fell": False, "qp_failures": 0, "final_base_err_m": 0.3, "recovered": True,
+                  "roll_pitch_max_rad": 0.25},
+}
+
+
+def thresholds_of(scenario: str) -> dict:
+    return SCENARIO_THRESHOLDS.get(scenario, THRESHOLDS)
+
+
+def lateral_deviation(log) -> np.ndarray | None:
+    """Per tick, the base's deviation from its reference across the path (see the module docstring)."""
+    q = np.asarray(log["q"], float)
+    ref = np.asarray(log["base_ref"], float)
+    if q.shape[0] == 0:
+        return None
+    err = q[:, 0:2] - ref[:, 0:2]
+    path = np.asarray(_get(log, "base_ref_end"), float)[0:2] - ref[0, 0:2]
+    if np.linalg.norm(path) < 1e-9:
+        return np.linalg.norm(err, axis=1)
+    u = path / np.linalg.norm(path)
+    return u[0] * err[:, 1] - u[1] * err[:, 0]
 
 
 def _get(log, key, default=None):
@@ -126,7 +156,7 @@ def swing_clearances(log) -> list[tuple[int, float, float]]:
     return out
 
 
-def metrics(log) -> dict:
+def metrics(log, thresholds: dict = THRESHOLDS) -> dict:
     """The metrics of a trotting run (the module docstring defines each), with passed and failed_checks."""
     t = np.asarray(log["t"], float)
     K = int(t.size)
@@ -176,11 +206,22 @@ def metrics(log) -> dict:
         "swing_phases": len(clear),
         "contact_agreement_fraction": (_f(np.mean(np.all(contact[after] == s[after], axis=1)))
                                        if np.any(after) else None),
+        **push_metrics(log, t),
         "tick_us_median": _f(np.median(log["tick_us"])) if K else None,
         "realtime_factor": _f(sim_seconds / wall) if wall > 0 else None,
     }
-    m["passed"], m["failed_checks"] = check(m)
+    m["passed"], m["failed_checks"] = check(m, thresholds)
     return m
+
+
+def push_metrics(log, t) -> dict:
+    pushes = np.asarray(_get(log, "pushes", np.zeros((0, 5))), float).reshape(-1, 5)
+    dev = lateral_deviation(log) if t.size else None
+    if pushes.shape[0] == 0 or dev is None:
+        return {"push_peak_lateral_m": None, "recovered": None}
+    after = t >= float(np.min(pushes[:, 0]))
+    return {"push_peak_lateral_m": _f(np.max(np.abs(dev[after]))) if np.any(after) else 0.0,
+            "recovered": bool(abs(dev[-1]) <= RECOVERED_M)}
 
 
 def check(m: dict, thresholds: dict = THRESHOLDS) -> tuple[bool, list[str]]:
@@ -188,8 +229,8 @@ def check(m: dict, thresholds: dict = THRESHOLDS) -> tuple[bool, list[str]]:
     failed = []
     for key, limit in thresholds.items():
         val = m.get(key)
-        if key == "fell":
-            bad = bool(val) != bool(limit)
+        if key in BOOLEAN:
+            bad = val is None or bool(val) != bool(limit)
         elif val is None:
             bad = True
         elif key in LOWER_BOUNDS:

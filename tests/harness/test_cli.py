@@ -137,6 +137,17 @@ def test_number_helpers_reject_what_they_should():
             ni(bad)
 
 
+def test_push_option_parses_force_time_and_direction():
+    import argparse
+    t0, dur, f = cli_args.push("400, 9, 3, 90")
+    assert (t0, dur) == (9.0, 3.0) and np.allclose(f, [0.0, 400.0, 0.0], atol=1e-12)
+    assert np.allclose(cli_args.push("10,0,0.5,-135")[2], [-10 / np.sqrt(2), -10 / np.sqrt(2), 0.0])
+    for bad in ("400,9,3", "400,9,3,90,1", "-1,9,3,90", "400,-1,3,90", "400,9,0,90", "400,9,3,inf", "a,9,3,90",
+                "1e6,9,3,90"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            cli_args.push(bad)
+
+
 def test_output_folder_checks(tmp_path):
     import argparse
     owned = ("log.npz", "*.png")
