@@ -35,7 +35,8 @@ class TrotParams(ct.Structure):     # wbc_legged_trot_params
 class Params(ct.Structure):         # wbc_trot_params (wbc_trot.h)
     _fields_ = [("nv", I), ("leg_v", (I * 3) * 4), ("m_leg", D), ("m_G", D), ("base_mass", D),
                 ("base_com", D * 3), ("base_inertia", D * 9), ("T_b", D), ("T_sw", D), ("sigma", D), ("bump", D),
-                ("foothold_kp", D * 2), ("foothold_kv", D * 2), ("trot", TrotParams)]
+                ("foothold_kp", D * 2), ("foothold_kv", D * 2), ("foothold_max", D * 2),
+                ("trot", TrotParams)]
 
 
 class PlanStruct(ct.Structure):     # wbc_trot_plan

@@ -225,6 +225,7 @@ void quad_isir_wbc_trot_defaults(wbc_trot_params *p)
     p->bump = 0.0;
     p->foothold_kp[0] = p->foothold_kp[1] = 0.0;
     p->foothold_kv[0] = p->foothold_kv[1] = 0.0;
+    p->foothold_max[0] = p->foothold_max[1] = 0.0;
     p->trot.xi = 1.0;
     p->trot.r_sw[0] = p->trot.r_sw[1] = 0.5;
     p->trot.walk_in_trot = 0;

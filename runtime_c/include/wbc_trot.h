@@ -18,7 +18,7 @@
  * feet stand on a line, the robot has no moment about that line to resist with and falls (measured on
  * QuadISIR: a 150 N lateral push at 0.5 m/s). During a trot the two swing feet are placed
  * d = -(foothold_kp e_p + foothold_kv e_v) further (base axes x, y), e_p = p_b^d - p_b and
- * e_v = v_b^d - v_b the base's horizontal errors in base axes: the landing line then passes through the
+ * e_v = v_b^d - v_b the base's horizontal errors in base axes, each component clipped to +-foothold_max: the landing line then passes through the
  * centre of pressure that the CoM task's feedback asks for (with kp = (h_G / g) com_kp / m_G and
  * kv = (h_G / g) com_kd / m_G, the linear-inverted-pendulum CoP of the feedback acceleration). Each swing
  * leg's CoM moves (S_c J_i^a)(J_foot,i^a)^-1 d (section 5.2.2's maps); their mean enters the swing solve as
@@ -47,6 +47,7 @@ typedef struct {
     double bump;                       /* H_Gb - H [m] */
     double foothold_kp[2];             /* foothold feedback on the base position error, base x, y [m/m] (see above) */
     double foothold_kv[2];             /* foothold feedback on the base velocity error, base x, y [s] */
+    double foothold_max[2];            /* |d| per base axis at most this [m] (the legs' reach) */
     wbc_legged_trot_params trot;       /* xi, r_sw, B (5.68)-(5.71) */
 } wbc_trot_params;
 

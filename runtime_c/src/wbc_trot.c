@@ -148,7 +148,8 @@ static int params_check(const wbc_trot_params *p)
     int i, c;
     if (p->nv < 18 || !(p->m_leg > 0.0) || !(p->m_G > 4.0 * p->m_leg) || !(p->base_mass >= 0.0) ||
         !(p->T_sw > 0.0) || !(p->sigma > 0.0) || !isfinite(p->T_b) || !isfinite(p->bump) ||
-        !isfinite(p->m_G) || !gains_ok(p->foothold_kp) || !gains_ok(p->foothold_kv)) {
+        !isfinite(p->m_G) || !gains_ok(p->foothold_kp) || !gains_ok(p->foothold_kv) ||
+        !gains_ok(p->foothold_max)) {
         return WBC_LEGGED_INVALID_ARGUMENT;
     }
     for (i = 0; i < 4; ++i) {
@@ -285,7 +286,10 @@ static void foothold_feedback(const wbc_trot_params *par, const wbc_leg_com_outp
     for (k = 0; k < 3; ++k) e_w[k] = k < 2 ? ref->base_pos[k] - p_b[k] : 0.0;
     wbc_mat3_tvec(Rb, e_w, e_p);
     wbc_mat3_tvec(Rb, ref->base_vel, v_ref);
-    for (k = 0; k < 2; ++k) d[k] = -(par->foothold_kp[k] * e_p[k] + par->foothold_kv[k] * (v_ref[k] - v[k]));
+    for (k = 0; k < 2; ++k) {
+        const double dk = -(par->foothold_kp[k] * e_p[k] + par->foothold_kv[k] * (v_ref[k] - v[k]));
+        d[k] = fmax(-par->foothold_max[k], fmin(par->foothold_max[k], dk));
+    }
     d[2] = 0.0;
     for (i = 0; i < 4; ++i) {
         if (s_control[i] || !leg_shift(par, K, i, d, s)) continue;

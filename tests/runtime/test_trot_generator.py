@@ -171,6 +171,7 @@ def test_foothold_feedback_moves_the_swing_feet_by_d(model):
         if gains:
             gen.params.foothold_kp[:] = list(kp)
             gen.params.foothold_kv[:] = list(kv)
+            gen.params.foothold_max[:] = [1.0, 1.0]
         gen.step(T_B, [1, 1, 1, 1], q, v)
         outs.append(gen.step(T_B + 0.06, [0, 1, 1, 0], q, v)[1])
     plain, fed = outs
