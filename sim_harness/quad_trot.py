@@ -30,7 +30,7 @@ import numpy as np
 
 from codegen.spec import load_spec
 
-from . import trot_metrics
+from . import quad_course, trot_metrics
 from .mujoco_robot import MujocoRobot
 from .trot import GeneratedTrot, Plan
 from .wbc_library import GeneratedTick
@@ -59,6 +59,7 @@ class TrotScenario:
     sigma: float = 1.2
     pushes: tuple = ()         # ((t_start, duration, force_world (3)) ...)
     stepping: bool = True      # False: the four-foot stance throughout (Algorithm 2's T_b after the run)
+    course: bool = False       # True: the rough course of sim_harness/quad_course.py
 
 
 def _trot(speed, cruise):
@@ -73,10 +74,21 @@ SCENARIOS = {
     # Fig. 5.24: 0.5 m/s to 6.5 m, a lateral push over t in [9, 12] s, sigma = 1.3 (PUSH_N: see the docstring)
     "quad_push": TrotScenario("quad_push", "forward 6.5 m at 0.5 m/s, pushed sideways over t in [9, 12] s (Fig. 5.24)",
                               _trot(0.5, 12.0), sigma=1.3, pushes=((9.0, 3.0, (0.0, PUSH_N, 0.0)),)),
+    # Fig. 5.25-5.26: 0.5 m/s over the three roads of sim_harness/quad_course.py, sigma = 1.6
+    "quad_rough": TrotScenario("quad_rough", "0.5 m/s over stairs and bumps on three roads (Fig. 5.25-5.26)",
+                               quad_course.plan_segments()[0], quad_course.plan_segments()[1], sigma=1.6,
+                               course=True),
     "quad_turn": TrotScenario("quad_turn", "turn 3pi/4 ccw then pi cw at pi/8 rad/s (Fig. 5.22-5.23)", (),
                               ((RAMP_S, math.pi / 8), (5.0, math.pi / 8), (RAMP_S, 0.0),
                                (RAMP_S, -math.pi / 8), (7.0, -math.pi / 8), (RAMP_S, 0.0)), T_sw=0.28),
 }
+
+
+def ground_under(terrain, feet) -> np.ndarray:
+    """The terrain height under each foot (4); 0 on the flat floor."""
+    if terrain is None:
+        return np.zeros(len(feet))
+    return np.array([terrain.height(float(f[0]), float(f[1])) for f in feet])
 
 
 def plan_of(sc: TrotScenario, p0, yaw0) -> tuple[Plan, float]:
@@ -100,15 +112,32 @@ def bump_for_lift(spec, lift: float) -> float:
     return lift / (lam_z * m_G / (2.0 * m))
 
 
+def seeded(sc: TrotScenario, seed: int | None) -> TrotScenario:
+    """quad_push with ``seed`` (None or 0: the canonical push): each push's magnitude scaled by U(0.75, 1.25),
+    its direction +y or -y, its start moved by U(-1, 1) s. Other scenarios are returned as they are (the
+    rough course draws its own terrain from the seed)."""
+    if not seed or not sc.pushes:
+        return sc
+    rng = np.random.default_rng(int(seed))
+    pushes = []
+    for t0, dur, f in sc.pushes:
+        sign = 1.0 if rng.uniform() < 0.5 else -1.0
+        k = float(rng.uniform(0.75, 1.25))
+        pushes.append((t0 + float(rng.uniform(-1.0, 1.0)), dur, (0.0, sign * k * float(np.linalg.norm(f)), 0.0)))
+    return replace(sc, pushes=tuple(pushes))
+
+
 def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float = LIFT_M,
         sigma: float | None = None, profile: str | None = None, pushes=None, sc: TrotScenario | None = None,
-        stepping: bool = True):
+        stepping: bool = True, seed: int | None = None):
     """``pushes``: ((t_start, duration, force_world (3)) ...) replacing the scenario's; ``stepping=False``:
-    the four-foot stance throughout, the base reference at rest (what the stance alone resists)."""
-    sc = SCENARIOS[name] if sc is None else sc
+    the four-foot stance throughout, the base reference at rest (what the stance alone resists); ``seed``:
+    the push (quad_push, see ``seeded``) or the course (quad_rough) it draws."""
+    sc = seeded(SCENARIOS[name] if sc is None else sc, seed)
     if not stepping:
         sc = replace(sc, segments=((sum(d for d, _ in sc.segments), (0.0, 0.0)),), yaw_segments=(), stepping=False)
-    robot = MujocoRobot(ROBOT)
+    terrain = quad_course.build(seed) if sc.course else None
+    robot = MujocoRobot(ROBOT, terrain=terrain)
     robot.reset("stand")
     for t0, dur, f in (sc.pushes if pushes is None else pushes):
         robot.push(np.asarray(f, float), duration=dur, start=t0)
@@ -147,7 +176,7 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
             for key, val in (("t", t), ("q", q), ("v", v), ("tau", tau), ("status", status),
                              ("tick_us", info["tick_us"]), ("s_control", out["s_control"]), ("s_contact", s_contact),
                              ("step", out["step"]), ("base_ref", out["base_pos"]), ("yaw_ref", out["yaw"][0]),
-                             ("foot", feet), ("ground_z", np.zeros(4)), ("leg_p", out["leg_now"].reshape(4, 3)),
+                             ("foot", feet), ("ground_z", ground_under(terrain, feet)), ("leg_p", out["leg_now"].reshape(4, 3)),
                              ("leg_ref", out["leg_pos"].reshape(4, 3)),
                              ("foot_b", (R_b.T @ (feet - q[0:3]).T).T), ("com", com), ("com_ref", out["com_pos"]),
                              ("p_Gb_z", com[2] - q[2]), ("p_Gb_z_ref", out["p_Gb_z"][0]), ("gen_status", out["status"]),
@@ -164,6 +193,8 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
                   wall_s=np.array(time.perf_counter() - t_wall), fell=np.array(fell_at is not None),
                   fell_time=np.array(np.nan if fell_at is None else fell_at), T_sw=np.array(sc.T_sw),
                   T_b=np.array(T_b_log))
+    if terrain is not None:
+        arrays.update(features=np.array(json.dumps(terrain.features)), seed=np.array(-1 if seed is None else seed))
     arrays.update(pushes=np.array([[t0, dur, *f] for t0, dur, f in (sc.pushes if pushes is None else pushes)],
                                   dtype=float).reshape(-1, 5))
     return arrays, trot_metrics.metrics(arrays, trot_metrics.thresholds_of(name))
@@ -183,6 +214,9 @@ def parser(name: str):
     p.add_argument("--push", action="append", type=A.push, metavar="FORCE_N,START_S,DURATION_S,DIRECTION_DEG",
                    help="a horizontal force on the base (direction 0 = +x, 90 = +y); repeatable; replaces the "
                         "scenario's own pushes")
+    p.add_argument("--seed", type=A.nonneg_int(), default=None,
+                   help="quad_push: the push (magnitude +-25 %%, direction +-y, start +-1 s); quad_rough: the course "
+                        "(rises and heights +-30 %%, bump positions); 0 or none: the canonical one")
     p.add_argument("--no-stepping", action="store_true",
                    help="stand on four feet throughout, the base reference at rest (what the stance alone resists)")
     p.add_argument("--no-plots", action="store_true")
@@ -198,7 +232,7 @@ def main(name: str, argv=None) -> int:
     def _main(argv):
         a = parser(name).parse_args(argv)
         with atomic_dir(a.out) as tmp:
-            log, m = run(name, a.seconds, pushes=a.push, stepping=not a.no_stepping)
+            log, m = run(name, a.seconds, pushes=a.push, stepping=not a.no_stepping, seed=a.seed)
             write(tmp, log, m, plots=not a.no_plots)
             print(f"{name} (quad_isir): {m['sim_seconds']:.3f} s simulated"
                   + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))

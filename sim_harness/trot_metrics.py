@@ -62,6 +62,7 @@ BOOLEAN = {"fell", "recovered"}   # must equal their threshold
 SCENARIO_THRESHOLDS = {
     "quad_push": {"fell": False, "qp_failures": 0, "final_base_err_m": 0.3, "recovered": True,
                   "roll_pitch_max_rad": 0.25},
+    "quad_rough": {"fell": False, "qp_failures": 0, "final_base_err_m": 0.5, "roll_pitch_max_rad": 0.3},
 }
 
 
