@@ -161,7 +161,7 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
     t, fell_at, t_wall = 0.0, None, time.perf_counter()
     while t < duration - 1e-9:
         q, v = robot.state()
-        s_contact = (robot.contact_normal_forces() > TOUCHDOWN_FRACTION * weight).astype(int)
+        s_contact = (robot.contact_forces()[:, 2] > TOUCHDOWN_FRACTION * weight).astype(int)   # load along z
         ref, out = gen.step(t, s_contact, q, v)
         tau, info = tick.step(q, v, ref)
         if out["status"] != 0:             # a failed generator step has no references: zero torque

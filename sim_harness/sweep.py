@@ -37,8 +37,11 @@ KEY_METRICS = [
     ("com_fwd_rms_err_flat_m", "fwd rms flat", "m"), ("com_fwd_rms_err_m", "fwd rms", "m"),
     ("com_rms_err_m", "com rms", "m"), ("com_rel_height_rms_err_m", "rel-z rms", "m"),
     ("wheel_contact_fraction", "contact", ""), ("base_roll_pitch_max_rad", "tilt max", "rad"),
+    ("final_base_err_m", "final err", "m"), ("push_peak_lateral_m", "push peak", "m"),
+    ("roll_pitch_max_rad", "roll/pitch max", "rad"), ("steps", "steps", ""),
     ("qp_failures", "qp fail", ""), ("sim_seconds", "sim", "s"),
 ]
+SEEDED_TROTS = ("quad_push", "quad_rough")    # sim_harness/quad_trot.py scenarios that draw from a seed
 
 
 def run_seed(name: str, seed: int, controller: str | None, seconds: float | None, out_dir: str | None) -> dict:
@@ -48,6 +51,18 @@ def run_seed(name: str, seed: int, controller: str | None, seconds: float | None
            "metrics": {}}
     try:
         from . import run, scenarios
+        if name in SEEDED_TROTS:
+            from . import quad_trot
+            if controller not in (None, "phwqp"):
+                raise ValueError(f"{name} runs the generated P-HWQP of robots/quad_isir/robot.toml only")
+            log, m = quad_trot.run(name, seconds, seed=seed)
+            if out_dir is not None:
+                quad_trot.write(out_dir, log, m, plots=False)
+            res.update(passed=bool(m["passed"]), failed_checks=list(m["failed_checks"]), fell=bool(m["fell"]),
+                       fell_time_s=m.get("fell_time_s"), controller="phwqp",
+                       metrics={k: m.get(k) for k, _, _ in KEY_METRICS if m.get(k) is not None})
+            res["wall_s"] = time.perf_counter() - t0
+            return res
         scn = scenarios.get(name, seed=seed)
         cname = controller or scn.controller
         ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator)
@@ -193,7 +208,7 @@ def _sweep(name, seeds, controller, seconds, work, out, jobs, echo) -> list[dict
 def parser() -> argparse.ArgumentParser:
     from . import run, scenarios
     ap = A.Parser(prog="wbcgen sweep", description="run a scenario over seeds in parallel")
-    ap.add_argument("scenario", choices=scenarios.names())
+    ap.add_argument("scenario", choices=[*scenarios.names(), *SEEDED_TROTS])
     ap.add_argument("--seeds", type=A.positive_int(MAX_SEEDS), required=True,
                     help=f"number of seeds N (seeds FIRST .. FIRST+N-1; 1 .. {MAX_SEEDS})")
     ap.add_argument("--first", type=A.nonneg_int(), default=0, help="first seed (default 0)")
@@ -212,7 +227,8 @@ def main(argv: list[str] | None = None) -> int:
     a = parser().parse_args(argv)
     if a.first + a.seeds - 1 > A.SEED_MAX:
         raise WbcgenError("sweep", "--first", f"seeds {a.first} .. {a.first + a.seeds - 1} go past {A.SEED_MAX}")
-    run.check_seconds(a.seconds, scenarios.get(a.scenario), "sweep")
+    if a.scenario not in SEEDED_TROTS:
+        run.check_seconds(a.seconds, scenarios.get(a.scenario), "sweep")
     out = a.out
     if out is None:
         out = os.path.join(REPO, "out", "sweep", a.scenario + (f"_{a.controller}" if a.controller else ""))
