@@ -8,9 +8,13 @@ describes the log), as PNGs with matplotlib's Agg backend:
   NAME_attitude.png     (d) roll, pitch, yaw and the yaw reference; controller failures and the fall marked
   NAME_torques.png      (e) the joint torques, one panel per group of three columns (per leg with 12)
   NAME_gait.png         (f) the gait diagram (Fig. 5.18): stance in s_control and in s_contact per leg
+  NAME_errors.png       (g) Figs. 5.24, 5.26: base translation errors (x, y, z) and angular errors (roll, pitch,
+                        yaw - yaw reference), the push windows and the terrain features shaded; p_Gb_z
+                        against its reference with the late landings ((5.52): a step longer than T_sw) shaded
 """
 from __future__ import annotations
 
+import json
 import os
 
 import matplotlib
@@ -31,12 +35,78 @@ def _trot(log) -> np.ndarray:
     return sel if np.any(sel) else np.ones(t.size, bool)
 
 
+def windows(log) -> list[tuple[str, float, float]]:
+    """(label, t_start, t_end): each push (log ``pushes``) and each terrain feature of log ``features`` (the
+    ticks where the base reference is within 0.6 m plus the feature's half length of it)."""
+    out = []
+    for t0, dur, *_ in np.asarray(TM._get(log, "pushes", np.zeros((0, 5))), float).reshape(-1, 5):
+        out.append(("push", float(t0), float(t0 + dur)))
+    feats = TM._get(log, "features")
+    if feats is None:
+        return out
+    t, ref = np.asarray(log["t"], float), np.asarray(log["base_ref"], float)[:, 0:2]
+    for f in json.loads(str(feats)):
+        if "x_start" in f:
+            near = (ref[:, 0] > f["x_start"] - 0.6) & (ref[:, 0] < f["x_end"] + 0.6)
+        else:
+            near = np.linalg.norm(ref - np.asarray(f["centre"]), axis=1) < 0.6 + 0.5 * f["length_m"]
+        if np.any(near):
+            out.append((f["name"], float(t[near][0]), float(t[near][-1])))
+    return out
+
+
+def _shade(ax, log, spans=None):
+    for k, (label, a, b) in enumerate(windows(log) if spans is None else spans):
+        ax.axvspan(a, b, color="tab:red" if label == "push" else "tab:olive", alpha=0.12, lw=0)
+
+
+def late_landings(log) -> list[tuple[float, float]]:
+    """(t_start, t_end) of the part of each step beyond T_sw: (5.52) keeps p_Gb_z descending there."""
+    sw = TM.step_switch_times(log)
+    T_sw = float(TM._get(log, "T_sw", np.nan))
+    return [(a + T_sw, b) for a, b in zip(sw[:-1], sw[1:]) if b - a > T_sw]
+
+
+def panel_errors(fig, log):
+    t = np.asarray(log["t"], float)
+    q, ref = np.asarray(log["q"], float), np.asarray(log["base_ref"], float)
+    ang = TM.rpy(q[:, 3:7]) if t.size else np.zeros((0, 3))
+    axes = fig.subplots(3, 1, sharex=True)
+    for k, lab in enumerate("xyz"):
+        axes[0].plot(t, q[:, k] - ref[:, k], label=f"{lab} - {lab}_d", **ACT)
+    axes[0].set_ylabel("base error [m]")
+    err = np.c_[ang[:, 0], ang[:, 1], TM.wrap(ang[:, 2] - np.asarray(log["yaw_ref"], float))]
+    for k, lab in enumerate(("roll", "pitch", "yaw - yaw_d")):
+        axes[1].plot(t, err[:, k], label=lab, **ACT)
+    axes[1].set_ylabel("angular error [rad]")
+    axes[2].plot(t, np.asarray(log["p_Gb_z_ref"], float), label="p_Gb_z desired", **DES)
+    axes[2].plot(t, np.asarray(log["p_Gb_z"], float), color="tab:purple", label="p_Gb_z", **ACT)
+    axes[2].set_ylabel("CoM above base [m]")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes[0:2]:
+        _shade(ax, log)
+    _shade(axes[2], log, [("late", a, b) for a, b in late_landings(log)])
+    axes[0].set_title("(g) tracking errors (shaded: pushes red, terrain features olive; p_Gb_z: late landings)",
+                      fontsize=9)
+    for ax in axes:
+        ax.legend(fontsize=6, loc="upper left", ncol=3)
+        ax.grid(alpha=0.3)
+
+
 def panel_path(fig, log):
     ax = fig.add_subplot(1, 1, 1)
     q, ref = np.asarray(log["q"], float), np.asarray(log["base_ref"], float)
+    t = np.asarray(log["t"], float)
     end = np.asarray(TM._get(log, "base_ref_end"), float)
     ax.plot(ref[:, 0], ref[:, 1], label="reference", **DES)
     ax.plot(q[:, 0], q[:, 1], color="tab:blue", label="base", **ACT)
+    for k, (label, a, b) in enumerate(w for w in windows(log) if w[0] == "push"):
+        sel = (t >= a) & (t <= b)
+        ax.plot(q[sel, 0], q[sel, 1], color="tab:red", lw=2.0, label="pushed" if k == 0 else None)
+    feats = TM._get(log, "features")
+    for k, f in enumerate(json.loads(str(feats)) if feats is not None else []):
+        if "centre" in f:
+            ax.plot(*f["centre"], "s", color="tab:olive", ms=4, label="bump" if k <= 1 else None)
     ax.plot(q[0, 0], q[0, 1], "o", color="tab:blue", ms=5, label="start")
     ax.plot(end[0], end[1], "x", color="k", ms=8, mew=2, label="plan end")
     ax.set_aspect("equal", adjustable="datalim")
@@ -169,6 +239,7 @@ PANELS = [
     ("attitude", panel_attitude, (9, 5)),
     ("torques", panel_torques, (9, 8)),
     ("gait", panel_gait, (10, 3.2)),
+    ("errors", panel_errors, (9, 7)),
 ]
 
 
