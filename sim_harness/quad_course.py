@@ -12,8 +12,10 @@ The sizes chosen here, and why:
 
 - Roads: after T_b (1.5 s) the plan ramps to 0.5 m/s in 1 s, cruises CRUISE_S[0] along +x, turns the
   velocity and the yaw by 45° over TURN_S, cruises CRUISE_S[1], turns 45° more (to +y), cruises
-  CRUISE_S[2] and stops in 1 s: 55 s of trotting, ~205 steps at the trot's 0.27 s, and the features fall
-  in the thesis' time windows.
+  CRUISE_S[2] and stops in 1 s: 55 s of trotting, ~205 steps at the trot's 0.27 s; the features fall
+  near the thesis' time windows. TURN_S = 6 s because turning while trotting is marginal: on the flat
+  version of this course (no stairs, no bumps) 2 s and 8 s turns fall at a corner, 6 s turns pass (the
+  stride-spread mode of the trot relations, see robots/quad_isir/robot.toml, grows on the outer side).
 - Stairs (road 1, along x): five edges STAIR_TREAD apart from x = STAIR_X0: three up by STAIR_RISE, then
   two down by 1.5 STAIR_RISE each, back to the floor. 3 cm is "small" against the swing foot's 6 cm lift
   (sim_harness/quad_trot.LIFT_M), and the 0.5 m tread is shorter than the 0.6 m between the front and hind
@@ -37,14 +39,14 @@ from . import terrain as T
 from .legged_generator import BaseProfile
 
 SPEED = 0.5
-RAMP_S, TURN_S = 1.0, 2.0
-CRUISE_S = (17.0, 15.0, 15.0)
+RAMP_S, TURN_S = 1.0, 6.0
+CRUISE_S = (15.0, 13.0, 13.0)
 T_B = 1.5                      # sim_harness/quad_trot: SQUAT_S + STAND_S (the plan's t of the first segment)
 ROAD_HALF_WIDTH = 0.6          # feet at |y_b| = 0.24 m: bumps span the road, with room for lateral sway
 STAIR_X0, STAIR_TREAD, STAIR_RISE = 1.0, 0.5, 0.03
-BUMP2_HEIGHT, BUMP2_LENGTH, BUMP2_T = 0.04, 0.8, (26.0, 32.0)
+BUMP2_HEIGHT, BUMP2_LENGTH, BUMP2_T = 0.04, 0.8, (27.0, 33.0)
 BUMP3_HEIGHT, BUMP3_LENGTH = 0.03, 0.6
-BUMP3_LEFT_T, BUMP3_RIGHT_T = (41.5, 45.5, 49.5), (43.5, 47.5)
+BUMP3_LEFT_T, BUMP3_RIGHT_T = (44.5, 48.5, 52.5), (46.5, 50.5)
 CELL = 0.01                    # heightfield resolution [m]
 JITTER = 0.3                   # ±30 % of each rise and height (seeded)
 SHIFT_S = 1.0                  # ± plan time of each bump (seeded)
