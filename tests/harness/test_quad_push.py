@@ -47,3 +47,16 @@ def test_lateral_deviation_is_across_the_path():
     assert np.allclose(TM.lateral_deviation(log2), 0.25, atol=1e-12)
     log2["pushes"] = np.zeros((0, 5))
     assert TM.push_metrics(log2, t2) == {"push_peak_lateral_m": None, "recovered": None}
+
+
+def test_push_seeds_draw_within_the_documented_ranges():
+    base = Q.SCENARIOS["quad_push"]
+    assert Q.seeded(base, None) is base and Q.seeded(base, 0) is base
+    sides = set()
+    for seed in range(1, 25):
+        (t0, dur, f), = Q.seeded(base, seed).pushes
+        assert abs(t0 - 9.0) <= 1.0 and dur == 3.0 and f[0] == 0.0 and f[2] == 0.0
+        assert 0.75 * Q.PUSH_N <= abs(f[1]) <= 1.25 * Q.PUSH_N
+        sides.add(np.sign(f[1]))
+    assert sides == {-1.0, 1.0}
+    assert Q.seeded(base, 3) == Q.seeded(base, 3)
