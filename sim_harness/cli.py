@@ -10,6 +10,7 @@
     wbcgen sweep SCENARIO --seeds N [--first S] [--jobs J] [--controller C] [--seconds T] [--out DIR]
     wbcgen video RUN_DIR [--scenario S] [--seed N] [--terrain T] [--robot R] [--out FILE]
     wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp | wbcgen bench tick ROBOT | wbcgen bench tick --spec FILE
+    wbcgen bench embedded ROBOT [--controller C] [--states N]
 
 The harness commands need the ``sim`` extra (MuJoCo, matplotlib, Clarabel, SciPy); each imports its
 module only when it runs, so generate, build and check work without them. Exit codes and the one-line
@@ -32,7 +33,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROBOTS = ["towr_isir", "towr_isir_arm", "quad_isir"]
 SIM_EXTRA = ("mujoco", "matplotlib", "clarabel", "scipy")   # pip install 'wbcgen[sim]'
 OWN_PARSER = ("sim", "sweep", "video")                      # `wbcgen sim --help` is run.py's own
-BENCHES = ("dynamics", "qp", "tick")
+BENCHES = ("dynamics", "qp", "tick", "embedded")
 DEMO_SCENARIOS = {"towr_isir": ["towr_roll_flat", "towr_artificial"],   # `wbcgen demo --robot R` runs these
                   "quad_isir": ["quad_trot"]}
 
@@ -156,7 +157,7 @@ def add_commands(sub) -> None:
         sp = sub.add_parser(name, help=text, add_help=False)
         sp.add_argument("rest", nargs=argparse.REMAINDER)
         sp.set_defaults(func=COMMANDS[name])
-    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT|--spec F")
+    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT|--spec F | embedded ROBOT")
     be.add_argument("what", choices=list(BENCHES), help="the benchmark")
     be.add_argument("rest", nargs=argparse.REMAINDER, help="its arguments (see wbcgen bench WHAT --help)")
     be.set_defaults(func=cmd_bench)

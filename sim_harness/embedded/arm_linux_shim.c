@@ -36,14 +36,23 @@ void _exit(int code) { for (;;) sys3(1, code, 0, 0); }
 int _kill(int pid, int sig) { (void)pid; (void)sig; errno = EINVAL; return -1; }
 int _getpid(void) { return 1; }
 static unsigned char heap[16u << 20];   /* malloc's arena: the states file and the work buffer */
-void *_sbrk(int inc) { static unsigned long top; void *p; if (top + (unsigned long)inc > sizeof heap) { errno = ENOMEM; return (void *)-1; } p = heap + top; top += (unsigned long)inc; return p; }
+void *_sbrk(int inc)
+{
+    static unsigned long top;
+    void *p;
+    if (top + (unsigned long)inc > sizeof heap) {
+        errno = ENOMEM;
+        return (void *)-1;
+    }
+    p = heap + top;
+    top += (unsigned long)inc;
+    return p;
+}
 extern int main(int, char **);
 extern void __libc_init_array(void);
-extern char __bss_start__[], __bss_end__[];
+/* qemu's Linux loader maps .bss zero-filled (as the kernel does), so there is nothing to clear. */
 void start_c(int argc, char **argv)
 {
-    char *p;
-    for (p = __bss_start__; p < __bss_end__; ++p) *p = 0;
     __libc_init_array();
     _exit(main(argc, argv));
 }

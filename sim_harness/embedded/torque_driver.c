@@ -21,6 +21,26 @@
 #define WORK_SIZE CAT(ROBOT, _wbc_work_size)
 #define CONFIG CAT(ROBOT, _wbc_config)
 
+/* Called right before and right after each step: the instruction counter of sim_harness/bench/embedded.py
+ * counts qemu's executed instructions between their entries. */
+volatile long tick_marks;
+void tick_begin(long t);
+void tick_end(long t);
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+void tick_begin(long t)
+{
+    tick_marks = t;
+}
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+void tick_end(long t)
+{
+    tick_marks = -t;
+}
+
 static int read_all(int fd, void *buf, size_t n)
 {
     unsigned char *p = (unsigned char *)buf;
@@ -82,7 +102,9 @@ int main(int argc, char **argv)
         ref.wheel_pos = row + k0 + 3;
         for (i = 0; i < nc; ++i) stance[i] = row[k0 + 3 + nw + i] != 0.0;
         ref.contact_active = stance;
+        tick_begin(t);
         rec[0] = (double)STEP(row, row + nq, &ref, &st, work, ws, rec + 1, &info);
+        tick_end(t);
         if (!write_all(fd, rec, sizeof(double) * (size_t)(1 + na))) return 5;
     }
     close(fd);

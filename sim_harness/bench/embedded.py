@@ -1,0 +1,121 @@
+"""``wbcgen bench embedded ROBOT``: instructions per control tick on a Cortex-M7, exact, beside the host's.
+
+The generated controller is built for the Cortex-M7 as an embedded user builds it (`make static`,
+arm-none-eabi-gcc -O2 -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard, sim_harness/embedded/cross.py)
+and run under qemu user mode one instruction per translation block (-singlestep -d nochain,exec): every
+executed Thumb-2 instruction is one trace line, and the lines between the driver's tick_begin and tick_end
+(sim_harness/embedded/torque_driver.c) are that tick's instructions. The states are the tick benchmark's
+(sim_harness/bench/tick.py: about the nominal posture; QuadISIR's stance sets alternate diagonally). The host
+figure is callgrind's instruction count of the same driver inside ``ROBOT_wbc_step``, over the same states
+(x86-64, gcc -O2). Printed: the mean and the worst state, and the time they take at 600 MHz if every
+instruction took one cycle (a lower bound: the M7's double-precision divide and square root take more).
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+
+import numpy as np
+
+from codegen import cli_args as A
+from codegen.errors import WbcgenError
+
+from ..embedded import cross
+from . import tick as B
+
+ROBOTS = B.ROBOTS
+CONTROLLERS = {"pinv": 0, "pwqp": 1, "phqp": 2, "phwqp": 3}
+CLOCK_HZ = 600e6
+PERIOD_S = 0.002
+
+
+def count_between_marks(lines) -> list[int]:
+    """Instructions between each tick_begin and the following tick_end entry in a qemu exec trace (one
+    instruction per line; the symbol is the line's last word)."""
+    counts, inside, n, prev = [], False, 0, ""
+    for line in lines:
+        sym = line.rsplit(None, 1)[-1] if line.startswith("Trace") else ""
+        if not sym:
+            continue
+        if sym == "tick_begin" and prev != "tick_begin":
+            inside, n = True, 0
+        elif sym == "tick_end" and prev != "tick_end" and inside:
+            counts.append(n)
+            inside = False
+        elif inside and sym != "tick_begin":
+            n += 1
+        prev = sym
+    return counts
+
+
+def m7_counts(exe: str, states: str, controller: int) -> list[int]:
+    """Per tick: the Cortex-M7 instructions of ROBOT_wbc_step, from a qemu exec trace streamed through a
+    FIFO (it would be gigabytes as a file)."""
+    with tempfile.TemporaryDirectory(prefix="wbcgen-m7-") as tmp:
+        fifo = os.path.join(tmp, "trace")
+        os.mkfifo(fifo)
+        result: list = []
+        reader = threading.Thread(target=lambda: result.append(count_between_marks(open(fifo, errors="replace"))))
+        reader.start()
+        subprocess.run([*cross.TARGETS["cortex_m7"]["emulator"], "-singlestep", "-d", "nochain,exec", "-D", fifo,
+                        exe, states, os.path.join(tmp, "out.bin"), str(controller)], check=True, capture_output=True)
+        reader.join()
+    return result[0]
+
+
+def host_counts(exe: str, states: str, controller: int, robot: str) -> float:
+    """Mean instructions per tick inside ROBOT_wbc_step on the host (callgrind, --toggle-collect)."""
+    with tempfile.TemporaryDirectory(prefix="wbcgen-cg-") as tmp:
+        out = os.path.join(tmp, "cg.out")
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                        f"--toggle-collect={robot}_wbc_step", exe, states, os.path.join(tmp, "o.bin"), str(controller)],
+                       check=True, capture_output=True)
+        text = open(out).read()
+    m = re.search(r"^summary:\s+(\d+)", text, re.M) or re.search(r"^totals:\s+(\d+)", text, re.M)
+    return float(m.group(1))
+
+
+def main(argv=None) -> int:
+    ap = A.Parser(prog="wbcgen bench embedded", description=__doc__.splitlines()[0])
+    ap.add_argument("robot", choices=ROBOTS)
+    ap.add_argument("--controller", choices=list(CONTROLLERS), default="phqp")
+    ap.add_argument("--states", type=A.int_in(1, 500), default=20, help="recorded states (default 20)")
+    a = ap.parse_args(argv)
+    missing = cross.missing_tools("cortex_m7") + [t for t in ("valgrind",) if not shutil_which(t)]
+    if missing:
+        raise WbcgenError("bench embedded", missing[0], "not installed: make setup installs it")
+    from .. import oracle as R
+    cm = R.load_control_model(a.robot)
+    seq = B.states(cm, a.states, seed=0)
+    m0 = R.measure(cm, *seq[0])
+    sets = B.diagonal_sets(m0.pc, a.states) if a.robot == "quad_isir" else B.stance_sets(len(cm.contacts), a.states)
+    c = CONTROLLERS[a.controller]
+    with tempfile.TemporaryDirectory(prefix="wbcgen-embedded-") as tmp:
+        states = os.path.join(tmp, "states.bin")
+        B.write_states(states, seq, m0.com, len(cm.wheel_v), sets, cm.minimal)
+        m7 = np.array(m7_counts(cross.build(a.robot, "cortex_m7", tmp, len(seq[0][0]), len(seq[0][1])), states, c))
+        host = host_counts(cross.build(a.robot, "host", tmp, len(seq[0][0]), len(seq[0][1])), states, c,
+                           a.robot) / a.states
+    if m7.size != a.states:
+        raise WbcgenError("bench embedded", "trace", f"{m7.size} ticks counted, {a.states} run")
+    worst = int(np.argmax(m7))
+    print(f"{a.robot} {a.controller}, {a.states} states (instructions per tick of {a.robot}_wbc_step):")
+    print(f"  Cortex-M7 Thumb-2 (qemu, exact): mean {m7.mean():,.0f}, worst {m7[worst]:,} (state {worst})")
+    print(f"  host x86-64 (callgrind):         mean {host:,.0f}")
+    for label, n in (("mean", m7.mean()), ("worst", m7[worst])):
+        print(f"  at {CLOCK_HZ / 1e6:.0f} MHz, one cycle each: {label} {n / CLOCK_HZ * 1e3:.2f} ms of the "
+              f"{PERIOD_S * 1e3:.0f} ms period (a lower bound)")
+    return 0
+
+
+def shutil_which(tool: str) -> bool:
+    import shutil
+    return shutil.which(tool) is not None
+
+
+if __name__ == "__main__":
+    sys.exit(A.run_main(main))
