@@ -157,7 +157,7 @@ def add_commands(sub) -> None:
         sp = sub.add_parser(name, help=text, add_help=False)
         sp.add_argument("rest", nargs=argparse.REMAINDER)
         sp.set_defaults(func=COMMANDS[name])
-    be = sub.add_parser("bench", help="benchmarks: dynamics NAME_OR_DIR | qp | tick ROBOT|--spec F | embedded ROBOT")
+    be = sub.add_parser("bench", help="benchmarks: dynamics | qp | tick | embedded")
     be.add_argument("what", choices=list(BENCHES), help="the benchmark")
     be.add_argument("rest", nargs=argparse.REMAINDER, help="its arguments (see wbcgen bench WHAT --help)")
     be.set_defaults(func=cmd_bench)

@@ -241,7 +241,8 @@ def main(name: str, argv=None) -> int:
             print("PASSED" if m["passed"] else "FAILED: " + "; ".join(m["failed_checks"]))
             if a.video:
                 from . import video
-                video.render(ROBOT, None, log["q"], float(log["period"]), os.path.join(tmp, "run.mp4"),
+                terrain = quad_course.build(a.seed) if SCENARIOS[name].course else None
+                video.render(ROBOT, terrain, log["q"], float(log["period"]), os.path.join(tmp, "run.mp4"),
                              shown_as=os.path.join(os.path.abspath(a.out), "run.mp4"))
         print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, trot_*.png)")
         return 0 if m["passed"] else 1

@@ -250,9 +250,31 @@ def test_plot_writes_every_panel(tmp_path):
     paths = TP.plot(log, str(tmp_path / "plots"), "quad_trot")
     names = sorted(p.rsplit("/", 1)[-1] for p in paths)
     assert names == sorted(f"quad_trot_{p}.png" for p in
-                           ("path", "position", "loops", "step_periods", "attitude", "torques", "gait"))
+                           ("path", "position", "loops", "step_periods", "attitude", "torques", "gait", "errors"))
     for p in paths:
         with open(p, "rb") as fh:
             data = fh.read()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert len(TP.plot(trot_log(step_ticks=[]), str(tmp_path), "stand")) == len(names)   # no steps to draw
+
+
+def test_late_landings_and_windows_for_the_errors_panel():
+    """The shaded spans of trot_errors.png: the part of each step beyond T_sw, each push window, and each
+    terrain feature while the base reference is near it."""
+    import json
+    n = STEP
+    log = trot_log(step_ticks=[n, n + 30, n, n])
+    log["T_sw"] = np.array(n * DT)
+    t = np.asarray(log["t"], float)
+    (a, b), = TP.late_landings(log)                    # the second step is 30 ticks longer than T_sw
+    assert a == pytest.approx(t[PRE + n] + n * DT) and b == pytest.approx(t[PRE + 2 * n + 30])
+    log["pushes"] = np.array([[1.0, 0.5, 0.0, 100.0, 0.0]])
+    ref = np.zeros((t.size, 3))
+    ref[:, 0] = np.linspace(0.0, 4.0, t.size)
+    log["base_ref"] = ref
+    log["features"] = np.array(json.dumps([{"name": "stairs", "x_start": 2.0, "x_end": 2.5}]))
+    w = TP.windows(log)
+    assert w[0] == ("push", 1.0, 1.5)
+    name, a, b = w[1]
+    near = t[(ref[:, 0] > 1.4) & (ref[:, 0] < 3.1)]
+    assert name == "stairs" and (a, b) == (near[0], near[-1])
