@@ -9,9 +9,15 @@ executed Thumb-2 instruction is one trace line, and the lines between the driver
 figure is callgrind's instruction count of the same driver inside ``ROBOT_wbc_step``, over the same states
 (x86-64, gcc -O2). Printed: the mean and the worst state, and the time they take at 600 MHz if every
 instruction took one cycle (a lower bound: the M7's double-precision divide and square root take more).
+
+Then the memory a firmware needs, from the same Cortex-M7 build: text, data and bss of the library's
+parts (arm-none-eabi-size: the generated kernels, ROBOT_wbc_step.c, runtime_c), the work buffers the
+caller provides (ROBOT_wbc_work_size() and, where the robot has them, the motion and trot generators'),
+and the largest stack frames (gcc -fstack-usage).
 """
 from __future__ import annotations
 
+import glob
 import os
 import re
 import subprocess
@@ -79,6 +85,48 @@ def host_counts(exe: str, states: str, controller: int, robot: str) -> float:
     return float(m.group(1))
 
 
+def parts_sizes(gen: str, robot: str) -> dict:
+    """{part: (text, data, bss)} of the Cortex-M7 objects of a built folder (cross.built_folder)."""
+    objs = sorted(glob.glob(os.path.join(gen, "build", "static", "obj", "*.o")))
+    out = subprocess.run(["arm-none-eabi-size", *objs], capture_output=True, text=True, check=True).stdout
+    parts: dict = {"generated kernels (all of src/)": [0, 0, 0], f"{robot}_wbc_step.c": [0, 0, 0], "runtime_c": [0, 0, 0]}
+    for line in out.splitlines()[1:]:
+        f = line.split()
+        name = os.path.basename(f[5])
+        part = "runtime_c" if name.startswith("rt_") else (f"{robot}_wbc_step.c" if name == f"{robot}_wbc_step.o"
+                                                           else "generated kernels (all of src/)")
+        for k in range(3):
+            parts[part][k] += int(f[k])
+    return {k: tuple(v) for k, v in parts.items()}
+
+
+def largest_frames(gen: str, top: int = 3) -> list[tuple[int, str]]:
+    """The ``top`` largest stack frames [bytes] and their functions (gcc -fstack-usage .su files)."""
+    frames = []
+    for su in glob.glob(os.path.join(gen, "build", "static", "obj", "*.su")):
+        for line in open(su):
+            f = line.rsplit("\t", 2)
+            if len(f) == 3 and f[1].isdigit():
+                frames.append((int(f[1]), f[0].rsplit(":", 1)[-1]))
+    return sorted(frames, reverse=True)[:top]
+
+
+def work_sizes(robot: str) -> dict:
+    """{buffer: bytes} of the host build: what ROBOT_wbc_work_size() and the generators' sizes return (the
+    layouts hold doubles and ints only, the same on a 32-bit target)."""
+    import ctypes as ct
+    from ..wbc_library import build_library
+    lib = ct.CDLL(build_library(robot))
+    out = {}
+    for what, fn in (("tick", "wbc_work_size"), ("motion generator", "wbc_motion_work_size"),
+                     ("trot generator", "wbc_trot_work_size")):
+        f = getattr(lib, f"{robot}_{fn}", None)
+        if f is not None:
+            f.restype = ct.c_size_t
+            out[what] = int(f())
+    return out
+
+
 def main(argv=None) -> int:
     ap = A.Parser(prog="wbcgen bench embedded", description=__doc__.splitlines()[0])
     ap.add_argument("robot", choices=ROBOTS)
@@ -97,7 +145,10 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="wbcgen-embedded-") as tmp:
         states = os.path.join(tmp, "states.bin")
         B.write_states(states, seq, m0.com, len(cm.wheel_v), sets, cm.minimal)
-        m7 = np.array(m7_counts(cross.build(a.robot, "cortex_m7", tmp, len(seq[0][0]), len(seq[0][1])), states, c))
+        m7 = np.array(m7_counts(cross.build(a.robot, "cortex_m7", tmp, len(seq[0][0]), len(seq[0][1]),
+                                            extra_cflags="-fstack-usage"), states, c))
+        gen = cross.built_folder(a.robot, "cortex_m7", tmp)
+        parts, frames = parts_sizes(gen, a.robot), largest_frames(gen)
         host = host_counts(cross.build(a.robot, "host", tmp, len(seq[0][0]), len(seq[0][1])), states, c,
                            a.robot) / a.states
     if m7.size != a.states:
@@ -109,6 +160,12 @@ def main(argv=None) -> int:
     for label, n in (("mean", m7.mean()), ("worst", m7[worst])):
         print(f"  at {CLOCK_HZ / 1e6:.0f} MHz, one cycle each: {label} {n / CLOCK_HZ * 1e3:.2f} ms of the "
               f"{PERIOD_S * 1e3:.0f} ms period (a lower bound)")
+    print("  memory of the Cortex-M7 build [bytes]:   text     data      bss")
+    for part, (text, data, bss) in parts.items():
+        print(f"    {part:34s} {text:8d} {data:8d} {bss:8d}")
+    for what, n in work_sizes(a.robot).items():
+        print(f"    work buffer of the {what:18s} {n:8d} (8-byte aligned, the caller's)")
+    print("    largest stack frames: " + ", ".join(f"{fn} {n}" for n, fn in frames))
     return 0
 
 

@@ -40,23 +40,31 @@ def missing_tools(target: str) -> list[str]:
     return [tool for tool in [t["cc"], *t["emulator"][:1]] if shutil.which(tool) is None]
 
 
-def build(robot: str, target: str, work: str, tree_nq: int, tree_nv: int, folder: str | None = None) -> str:
+def build(robot: str, target: str, work: str, tree_nq: int, tree_nv: int, folder: str | None = None,
+          extra_cflags: str = "") -> str:
     """The driver for ``target``, linked with lib<robot>_wbc.a from `make static` in a copy of the
-    generated folder (default generated_c/<robot>) under ``work``; returns the executable's path."""
+    generated folder (default generated_c/<robot>) under ``work`` (built_folder() names it); returns the
+    executable's path. ``extra_cflags`` go to the library's objects only (e.g. -fstack-usage)."""
     t = TARGETS[target]
     src = folder or os.path.join(REPO, "generated_c", robot)
-    gen = os.path.join(work, f"{robot}_{target}")
+    gen = built_folder(robot, target, work)
     if os.path.isdir(gen):
         shutil.rmtree(gen)
     shutil.copytree(src, gen, ignore=shutil.ignore_patterns("build"))
     subprocess.run(["make", "-s", "-j2", "static", f"CC={t['cc']}", f"CFLAGS={t['cflags']}",
-                    f"RUNTIME={runtime_dir()}"], cwd=gen, check=True, capture_output=True)
+                    f"EXTRA_CFLAGS={extra_cflags}", f"RUNTIME={runtime_dir()}"], cwd=gen, check=True,
+                   capture_output=True)
     exe = os.path.join(work, f"torque_driver_{robot}_{target}")
     subprocess.run([t["cc"], *t["cflags"].split(), f"-DROBOT={robot}", f"-DTREE_NQ={tree_nq}",
                     f"-DTREE_NV={tree_nv}", "-I", gen, "-I", os.path.join(runtime_dir(), "include"),
                     os.path.join(HERE, "torque_driver.c"), os.path.join(gen, "build", "static", f"lib{robot}_wbc.a"),
                     *t["ldflags"], "-lm", "-o", exe], check=True, capture_output=True)
     return exe
+
+
+def built_folder(robot: str, target: str, work: str) -> str:
+    """The copy of the generated folder that build() made for ``target`` (its objects in build/static/obj)."""
+    return os.path.join(work, f"{robot}_{target}")
 
 
 def run(exe: str, target: str, states: str, controller: int, na: int) -> np.ndarray:

@@ -1,5 +1,6 @@
-"""The Cortex-M7 instruction counter of `wbcgen bench embedded` (sim_harness/bench/embedded.py): on a loop
-whose instructions the disassembler lists, running it 1000 more times counts 1000 times the loop's length."""
+"""`wbcgen bench embedded` (sim_harness/bench/embedded.py): its Cortex-M7 instruction counter on a loop whose
+instructions the disassembler lists (1000 more iterations count 1000 times the loop's length), and its
+memory report against arm-none-eabi-size's own totals."""
 import os
 import re
 import shutil
@@ -41,3 +42,23 @@ def test_counts_every_executed_instruction_once(tmp_path):
         counts += E.count_between_marks(open(log))
     assert len(counts) == 2
     assert counts[1] - counts[0] == 1000 * loop_len
+
+
+def test_memory_report_adds_up_to_the_library(tmp_path):
+    """The parts of the Cortex-M7 library (kernels, step, runtime) add up to arm-none-eabi-size's totals of
+    lib<robot>_wbc.a; the stack frames come from -fstack-usage and include the step's."""
+    robot = "towr_isir"
+    from sim_harness import oracle as R
+    from sim_harness.bench import tick as B
+    (q, v), = B.states(R.load_control_model(robot), 1)
+    cross.build(robot, "cortex_m7", str(tmp_path), len(q), len(v), extra_cflags="-fstack-usage")
+    gen = cross.built_folder(robot, "cortex_m7", str(tmp_path))
+    parts = E.parts_sizes(gen, robot)
+    lib = os.path.join(gen, "build", "static", f"lib{robot}_wbc.a")
+    total = subprocess.run(["arm-none-eabi-size", "-t", lib], capture_output=True, text=True, check=True).stdout
+    want = [int(x) for x in total.strip().splitlines()[-1].split()[:3]]
+    assert [sum(p[k] for p in parts.values()) for k in range(3)] == want
+    assert all(p[0] > 0 for p in parts.values())
+    frames = E.largest_frames(gen, top=1000)
+    assert frames and frames == sorted(frames, reverse=True)
+    assert any(fn == f"{robot}_wbc_step_with" or fn.startswith("wbc_step") for _, fn in frames)
