@@ -108,6 +108,16 @@ def silence_unused_parameters(code: str) -> str:
     return "\n".join(out) + "\n"
 
 
+def kernel_work(code: str, fn: str, source: str) -> dict:
+    """The work the C function fn asks for (its NAME_work's sz_iw and sz_w): codegen/work_size.py sizes
+    the step's buffers from them."""
+    m = re.search(r"int " + re.escape(fn) + r"_work\(.*?\n\}", code, re.S)
+    got = dict(re.findall(r"\*sz_(iw|w) = (\d+);", m.group(0))) if m else {}
+    if set(got) != {"iw", "w"}:
+        raise WbcgenError(source, fn, "the generated C has no readable NAME_work (sz_iw, sz_w)")
+    return {"iw": int(got["iw"]), "w": int(got["w"])}
+
+
 def output_pattern(sp: ca.Sparsity) -> dict:
     """A sparse output's pattern, compressed column (CasADi's storage of it): value k of the output
     is element (row[k], j) for colind[j] <= k < colind[j + 1]."""
@@ -179,6 +189,7 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
             "operations": int(body.n_instructions()),
             "pruned": pruned,
             "trig": {"angles": list(split.angles), "libm": split.libm},
+            "work": kernel_work(code, f.name(), urdf),
         }
 
     with open(urdf, "rb") as fh:

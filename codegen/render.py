@@ -13,6 +13,7 @@ import os
 import jinja2
 
 from . import abi
+from .work_size import WORK_ALIGN, work_sizes
 
 TEMPLATES = os.path.join(os.path.dirname(__file__), "templates")
 
@@ -76,7 +77,8 @@ def context(manifest: dict) -> dict:
                    [dict(cname=f"{name}_wbc_config_{p['name']}",
                          doc=f"gain profile '{p['name']}' of robot.toml [gain_profiles.{p['name']}]",
                          fields=config_initializer(cfg, p["gains"])) for p in ctrl["profiles"]],
-                   out_sizes=[str(n) for _, n in ctrl["kernel_outputs"]])
+                   out_sizes=[str(n) for _, n in ctrl["kernel_outputs"]],
+                   work_sizes=work_sizes(manifest), work_align=WORK_ALIGN)
         leg_sig = manifest["signatures"].get(f"{name}_leg_com")
         if leg_sig is not None:
             ctx.update(leg_out_sizes=[str(r * c) for _, r, c in leg_sig["outputs"]],

@@ -114,6 +114,16 @@ size_t wbc_qp_work_size(int n, int m);
 /* Forget the stored warm start (equivalent to zeroing the buffer). Safe on any buffer. */
 void wbc_qp_reset(void *work, size_t work_size);
 
+/* The warm start alone, so that several problems can share one work buffer and keep a warm start each
+ * (wbc_tick keeps one per priority level): a record of wbc_qp_warm_size(n) bytes (any alignment) holds
+ * the stored working set and multipliers of a solve with n variables; an all-zero record is an empty
+ * one. save copies the warm start stored in work into rec (an empty record when work holds none or rec
+ * is too small for it); load puts rec's into work, which the next solve validates as any stored warm
+ * start (an empty or unfitting record leaves work with none). Both are safe on any buffers. */
+size_t wbc_qp_warm_size(int n);
+void wbc_qp_warm_save(const void *work, size_t work_size, void *rec, size_t rec_size);
+void wbc_qp_warm_load(void *work, size_t work_size, const void *rec, size_t rec_size);
+
 /* Fill settings with defaults (warm start on). */
 void wbc_qp_default_settings(wbc_qp_settings *settings);
 

@@ -157,6 +157,77 @@ static void ws_map(qp_ws *w, void *work, int n, int m)
     w->inW = p;
 }
 
+/* ---- warm-start records: [qp_header | lam (n doubles) | Widx (n ints) | Wside (n ints)] --------- */
+
+size_t wbc_qp_warm_size(int n)
+{
+    if (!sizes_ok(n, 0)) {
+        return 0;
+    }
+    return sizeof(qp_header) + (sizeof(double) + 2u * sizeof(int)) * (size_t)n;
+}
+
+/* The header stored in work, when work is large enough to hold the problem it names; else 0. */
+static int stored_header(const void *work, size_t work_size, qp_header *h)
+{
+    if (work == NULL || work_size < 8u + sizeof(qp_header)) {
+        return 0;
+    }
+    memcpy(h, header_of((void *)(uintptr_t)work), sizeof(*h));
+    return h->magic == WBC_QP_MAGIC && sizes_ok(h->n, h->m) && h->nW >= 0 && h->nW <= h->n &&
+           work_size >= wbc_qp_work_size(h->n, h->m);
+}
+
+void wbc_qp_warm_save(const void *work, size_t work_size, void *rec, size_t rec_size)
+{
+    unsigned char *r = (unsigned char *)rec;
+    qp_header h;
+    qp_ws w;
+    size_t nW;
+    if (rec == NULL || rec_size < sizeof(qp_header)) {
+        return;
+    }
+    if (!stored_header(work, work_size, &h) || rec_size < wbc_qp_warm_size(h.n)) {
+        memset(r, 0, sizeof(qp_header));
+        return;
+    }
+    ws_map(&w, (void *)(uintptr_t)work, h.n, h.m);
+    nW = (size_t)h.nW;
+    memcpy(r, &h, sizeof(h));
+    r += sizeof(h);
+    memcpy(r, w.lam, sizeof(double) * nW);
+    r += sizeof(double) * (size_t)h.n;
+    memcpy(r, w.Widx, sizeof(int) * nW);
+    r += sizeof(int) * (size_t)h.n;
+    memcpy(r, w.Wside, sizeof(int) * nW);
+}
+
+void wbc_qp_warm_load(void *work, size_t work_size, const void *rec, size_t rec_size)
+{
+    const unsigned char *r = (const unsigned char *)rec;
+    qp_header h;
+    qp_ws w;
+    size_t nW;
+    wbc_qp_reset(work, work_size);
+    if (work == NULL || rec == NULL || rec_size < sizeof(qp_header)) {
+        return;
+    }
+    memcpy(&h, r, sizeof(h));
+    if (h.magic != WBC_QP_MAGIC || !sizes_ok(h.n, h.m) || h.nW < 0 || h.nW > h.n ||
+        rec_size < wbc_qp_warm_size(h.n) || work_size < wbc_qp_work_size(h.n, h.m)) {
+        return;
+    }
+    ws_map(&w, work, h.n, h.m);
+    nW = (size_t)h.nW;
+    r += sizeof(h);
+    memcpy(w.lam, r, sizeof(double) * nW);
+    r += sizeof(double) * (size_t)h.n;
+    memcpy(w.Widx, r, sizeof(int) * nW);
+    r += sizeof(int) * (size_t)h.n;
+    memcpy(w.Wside, r, sizeof(int) * nW);
+    memcpy(w.hdr, &h, sizeof(h));
+}
+
 /* ---- status messages ----------------------------------------------------------------- */
 
 const char *wbc_qp_status_message(int status)

@@ -201,8 +201,9 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     if (st->qp_max_iter > 0) {
         qs.max_iter = st->qp_max_iter;
     }
-    rc = wbc_qp_solve(&pb, &qs, lv->nz > 0 ? lv->xf : lv->x, NULL, lv->qpw + lv->qp_bytes * (size_t)slot,
-                      lv->qp_bytes, &res);
+    wbc_qp_warm_load(lv->qpw, lv->qp_bytes, lv->warm + lv->warm_bytes * (size_t)slot, lv->warm_bytes);
+    rc = wbc_qp_solve(&pb, &qs, lv->nz > 0 ? lv->xf : lv->x, NULL, lv->qpw, lv->qp_bytes, &res);
+    wbc_qp_warm_save(lv->qpw, lv->qp_bytes, lv->warm + lv->warm_bytes * (size_t)slot, lv->warm_bytes);
     if (lv->nz > 0) {
         memcpy(lv->x, lv->xf, sizeof(double) * (size_t)na);
     }

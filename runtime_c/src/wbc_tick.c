@@ -197,18 +197,22 @@ static void layout_controllers(const wbc_config *c, carver *cv, int mmax, wbc_ti
 }
 
 /* The part of the work that does not depend on the tick's sets, sized for every contact and task of the
- * config (full): the signature of the last tick's sets, one QP warm-start buffer per task (a level's is
- * that of its first task), the gathered stance rows. */
+ * config (full): the signature of the last tick's sets, one QP warm-start record per task (a level's is
+ * that of its first task), the QP work all levels share, the gathered stance rows. */
 static void layout_persistent(const wbc_config *full, unsigned char *base, carver *cv, wbc_tick_ws *w)
 {
     const int n = full->nv, k = 3 * full->nc;
     const int mcon = 2 * full->na + 6 + 5 * full->nc;
+    /* with internal forces the QP has up to na + k unknowns (wbc_hqp.c) */
+    const int nqp = full->na + (full->internal_forces ? k : 0);
     w->signature = base != NULL ? (unsigned long *)(void *)base : NULL;
     cv->off = sizeof(double);
-    /* with internal forces the QP has up to na + k unknowns (wbc_hqp.c) */
-    w->lv.qp_bytes = (wbc_qp_work_size(full->na + (full->internal_forces ? k : 0), mcon) + 7u) & ~(size_t)7u;
+    w->lv.warm_bytes = (wbc_qp_warm_size(nqp) + 7u) & ~(size_t)7u;
+    w->lv.warm = base != NULL ? base + cv->off : NULL;
+    cv->off += w->lv.warm_bytes * (size_t)full->ntask;
+    w->lv.qp_bytes = (wbc_qp_work_size(nqp, mcon) + 7u) & ~(size_t)7u;
     w->lv.qpw = base != NULL ? base + cv->off : NULL;
-    cv->off += w->lv.qp_bytes * (size_t)full->ntask;
+    cv->off += w->lv.qp_bytes;
     w->ab.Jc = carve(cv, k * n);
     w->ab.J_rel = carve(cv, k * n);
     w->ab.Jc_dot_v = carve(cv, k);
@@ -409,9 +413,7 @@ static int tick_of_sets(const wbc_config *c, const wbc_kernel_outputs *K, const 
     lay->tk.Kall = K;
     lay->tk.nc_all = c->nc;
     if (*lay->signature != a.signature) {   /* other sets: every level starts cold */
-        for (t = 0; t < c->ntask; ++t) {
-            wbc_qp_reset(lay->lv.qpw + lay->lv.qp_bytes * (size_t)t, lay->lv.qp_bytes);
-        }
+        memset(lay->lv.warm, 0, lay->lv.warm_bytes * (size_t)c->ntask);
         *lay->signature = a.signature;
     }
     rc = tick(&a.c, &a.K, q, v, &a.ref, st, lay, lay->tau, info);

@@ -139,9 +139,11 @@ typedef struct {
 
 /* wbc_qp_level.c, wbc_pwqp.c, wbc_hqp.c: the QP of each level. */
 typedef struct {
-    int slot[WBC_MAX_TASKS]; /* warm-start buffer of the level whose first task is t: config index of t */
-    unsigned char *qpw; /* (T x qp_bytes bytes) one wbc_qp warm-start buffer per level */
-    size_t qp_bytes;    /* wbc_qp_work_size(na, mcon) rounded up to 8 */
+    int slot[WBC_MAX_TASKS]; /* warm-start record of the level whose first task is t: config index of t */
+    unsigned char *qpw;   /* (qp_bytes) the wbc_qp work every level's solve shares */
+    size_t qp_bytes;      /* wbc_qp_work_size(na, mcon) rounded up to 8 */
+    unsigned char *warm;  /* (T x warm_bytes) persists: one wbc_qp warm-start record per level */
+    size_t warm_bytes;    /* wbc_qp_warm_size(na) rounded up to 8 */
     double *At;    /* (mtot x na) task rows A_t' of the level */
     double *WA;    /* (mtot x na) scaled weights times At */
     double *Bt;    /* (mtot) B_t */

@@ -76,6 +76,11 @@ def load(path: pathlib.Path | str = LIB) -> ctypes.CDLL:
     lib.wbc_qp_status_message.restype = ctypes.c_char_p
     lib.wbc_qp_reset.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
     lib.wbc_qp_reset.restype = None
+    lib.wbc_qp_warm_size.argtypes = [ctypes.c_int]
+    lib.wbc_qp_warm_size.restype = ctypes.c_size_t
+    for fn in (lib.wbc_qp_warm_save, lib.wbc_qp_warm_load):
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_size_t]
+        fn.restype = None
     lib.wbc_qp_default_settings.argtypes = [ctypes.POINTER(Settings)]
     lib.wbc_qp_default_settings.restype = None
     lib.wbc_qp_solve.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Settings), _dp, _dp,

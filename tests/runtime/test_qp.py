@@ -128,6 +128,60 @@ def test_warm_start_sequence(lib):
     assert it_warm < 0.3 * it_cold, (it_warm, it_cold)
 
 
+def test_warm_records_let_problems_share_one_buffer(lib):
+    """Two problem sequences in one shared buffer, each keeping its warm start in a record
+    (wbc_qp_warm_save / load): every solve is the one of a buffer of its own, bit for bit — the same x,
+    iterations and warm starts."""
+    rng = np.random.default_rng([h.seed_base(), 1002])
+    seqs = [list(_tick_sequence(rng))[:40], [h.random_qp(rng, 9, 14) for _ in range(40)]]
+    own = [h.Solver(lib, s[0].n, s[0].m) for s in seqs]
+    shared = h.Solver(lib, seqs[0][0].n, seqs[0][0].m)        # the larger of the two
+    assert ctypes.sizeof(shared.work) >= lib.wbc_qp_work_size(9, 14)
+    recs = [ctypes.create_string_buffer(lib.wbc_qp_warm_size(s[0].n)) for s in seqs]
+    n_warm = 0
+    for k in range(40):
+        for i in (0, 1):
+            qp = seqs[i][k]
+            st, x, _, res = own[i].solve(qp)
+            lib.wbc_qp_warm_load(shared.work, ctypes.sizeof(shared.work), recs[i], ctypes.sizeof(recs[i]))
+            shared.n, shared.m = qp.n, qp.m
+            st2, x2, _, res2 = shared.solve(qp)
+            lib.wbc_qp_warm_save(shared.work, ctypes.sizeof(shared.work), recs[i], ctypes.sizeof(recs[i]))
+            assert st2 == st and np.array_equal(x2, x), (i, k)
+            assert (res2.iterations, res2.warm_started) == (res.iterations, res.warm_started), (i, k)
+            n_warm += res2.warm_started
+    assert n_warm >= 60
+
+
+def test_warm_records_are_safe_on_any_bytes(lib):
+    """A record of random bytes, a record too small for the stored set, a NULL or a tiny buffer: never a
+    crash, and a solve after loading garbage is a cold solve's answer."""
+    rng = np.random.default_rng([h.seed_base(), 1003])
+    qp = next(_tick_sequence(rng))
+    s = h.Solver(lib, qp.n, qp.m)
+    cold_settings = h.Settings()
+    lib.wbc_qp_default_settings(ctypes.byref(cold_settings))
+    cold_settings.warm_start = 0
+    _, x_cold, _, _ = s.solve(qp, cold_settings)
+    rec_size = lib.wbc_qp_warm_size(qp.n)
+    assert rec_size > 0 and lib.wbc_qp_warm_size(0) == 0
+    for trial in range(50):
+        rec = ctypes.create_string_buffer(rng.integers(0, 256, rec_size, dtype=np.uint8).tobytes(), rec_size)
+        if trial % 2:   # a plausible header with garbage after it
+            ctypes.memmove(rec, np.array([0x57424351, qp.n, qp.m, qp.n], dtype=np.uint32).tobytes(), 16)
+        lib.wbc_qp_warm_load(s.work, ctypes.sizeof(s.work), rec, rec_size)
+        st, x, _, _ = s.solve(qp)
+        assert st == h.OPTIMAL and np.max(np.abs(x - x_cold)) <= 1e-8 * _scale(x_cold), trial
+    small = ctypes.create_string_buffer(rec_size - 1)
+    ctypes.memset(small, 0x5A, rec_size - 1)
+    lib.wbc_qp_warm_save(s.work, ctypes.sizeof(s.work), small, rec_size - 1)
+    assert small.raw[:24] == bytes(24)                                   # an empty record
+    lib.wbc_qp_warm_save(s.work, ctypes.sizeof(s.work), None, rec_size)
+    lib.wbc_qp_warm_load(None, 0, small, rec_size - 1)
+    lib.wbc_qp_warm_save(s.work, 8, small, rec_size - 1)
+    assert small.raw[:24] == bytes(24)
+
+
 def test_warm_start_reset(lib):
     rng = np.random.default_rng([h.seed_base(), 1001])
     qp = next(_tick_sequence(rng))
