@@ -12,14 +12,14 @@ PYTHON ?= python3
 PYTEST_ARGS ?=
 VENV   := .venv
 BIN    := $(VENV)/bin
-APT_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-aarch64-linux-gnu qemu-user-static clang libclang-rt-14-dev libeigen3-dev valgrind cmake \
+APT_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-aarch64-linux-gnu qemu-user-static qemu-system-arm clang libclang-rt-14-dev libeigen3-dev valgrind cmake \
                 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 ffmpeg
 
 .PHONY: setup apt venv test test-fast demo rough legged clean
 
 setup: apt venv
 
-# Debian packages: cross-compilers and qemu user mode (the aarch64 / Cortex-M7 equality tests), clang (sanitizers, libFuzzer), Eigen (Pinocchio C++ bench), valgrind, cmake,
+# Debian packages: cross-compilers, qemu user mode (the aarch64 / Cortex-M7 equality tests) and qemu-system-arm (the example firmware), clang (sanitizers, libFuzzer), Eigen (Pinocchio C++ bench), valgrind, cmake,
 # offscreen GL for the MuJoCo videos (Mesa EGL, OSMesa fallback) and ffmpeg (H.264 encoding).
 apt:
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
