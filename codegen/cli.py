@@ -20,8 +20,8 @@ a hidden ``.NAME.wbcgen-tmp-*`` folder or file next to its target, never a half-
 
 exit codes:
   0    done; the scenario passed / every check passed
-  1    a scenario missed a threshold, a seed of a sweep failed, a check failed, a video was skipped
-       (no GL, no encoder), a benchmark driver failed to build or run
+  1    a scenario missed a threshold, a seed of a sweep failed, a campaign missed its target, a check
+       failed, a video was skipped (no GL, no encoder), a benchmark driver failed to build or run
   2    bad input: one line "wbcgen: <file or argument>: <element>: <problem>" on stderr
   130  interrupted (Ctrl-C); outputs of the interrupted run are not left behind
 """

@@ -95,6 +95,22 @@ def float_in(lo: float, hi: float, lo_open: bool = False):
     return parse
 
 
+def float_pair(lo: float, hi: float):
+    """LO,HI: two finite numbers in [lo, hi] with LO <= HI."""
+    one = float_in(lo, hi)
+
+    def parse(text: str) -> tuple[float, float]:
+        parts = text.split(",")
+        if len(parts) != 2:
+            raise argparse.ArgumentTypeError(f"{_show(text)} is not LO,HI")
+        a, b = one(parts[0]), one(parts[1])
+        if a > b:
+            raise argparse.ArgumentTypeError(f"{_show(text)}: LO {a:g} is above HI {b:g}")
+        return (a, b)
+    parse.__name__ = "range"
+    return parse
+
+
 def positive_int(hi: int = 10**9):
     return int_in(1, hi)
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from codegen.spec import load_spec
 
-from . import quad_course, trot_metrics
+from . import perturb, quad_course, trot_metrics
 from .mujoco_robot import MujocoRobot
 from .trot import GeneratedTrot, Plan
 from .wbc_library import GeneratedTick
@@ -101,6 +101,17 @@ def plan_of(sc: TrotScenario, p0, yaw0) -> tuple[Plan, float]:
     return Plan(p0=np.asarray(p0, dtype=float), yaw0=float(yaw0), segments=segs, yaw_segments=yaw), T_b
 
 
+def duration_of(name: str, seed: int | None = None) -> float:
+    """How long run(name, seed=seed) lasts by default: its plan, then REST_S."""
+    plan, _ = plan_of(seeded(SCENARIOS[name], seed), np.zeros(3), 0.0)
+    return plan_seconds(plan) + REST_S
+
+
+def plan_seconds(plan: Plan) -> float:
+    """The plan's length: its longer schedule, translation or yaw."""
+    return max(sum(d for d, _ in plan.segments), sum(d for d, _ in plan.yaw_segments))
+
+
 def bump_for_lift(spec, lift: float) -> float:
     """H_Gb − H giving a swing foot lift of ``lift``: λ_z m_G / (2 m) per metre of p_Gb_z ((5.62), (5.17))."""
     lam = spec.raw.get("leg_design", {}).get("lambda")
@@ -129,17 +140,22 @@ def seeded(sc: TrotScenario, seed: int | None) -> TrotScenario:
 
 def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float = LIFT_M,
         sigma: float | None = None, profile: str | None = None, pushes=None, sc: TrotScenario | None = None,
-        stepping: bool = True, seed: int | None = None):
+        stepping: bool = True, seed: int | None = None, perturbation=None):
     """``pushes``: ((t_start, duration, force_world (3)) ...) replacing the scenario's; ``stepping=False``:
     the four-foot stance throughout, the base reference at rest (what the stance alone resists); ``seed``:
-    the push (quad_push, see ``seeded``) or the course (quad_rough) it draws."""
+    the push (quad_push, see ``seeded``) or the course (quad_rough) it draws; ``perturbation``
+    (sim_harness/perturb.py): the simulated robot, its sensors and actuation changed, its pushes added."""
     sc = seeded(SCENARIOS[name] if sc is None else sc, seed)
     if not stepping:
         sc = replace(sc, segments=((sum(d for d, _ in sc.segments), (0.0, 0.0)),), yaw_segments=(), stepping=False)
     terrain = quad_course.build(seed) if sc.course else None
     robot = MujocoRobot(ROBOT, terrain=terrain)
+    pushes = list(sc.pushes if pushes is None else pushes)
+    if perturbation is not None:
+        perturb.apply(perturbation, robot)
+        pushes += perturbation.pushes
     robot.reset("stand")
-    for t0, dur, f in (sc.pushes if pushes is None else pushes):
+    for t0, dur, f in pushes:
         robot.push(np.asarray(f, float), duration=dur, start=t0)
     spec = load_spec(robot.spec.path)
     tick = GeneratedTick(ROBOT, "phwqp", profile=profile)
@@ -152,22 +168,23 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
                         bump=bump_for_lift(spec, lift), T_sw=sc.T_sw)
     period = 0.002
     n_sub = int(round(period / robot.model.opt.timestep))
-    plan_s = max(sum(d for d, _ in plan.segments), sum(d for d, _ in plan.yaw_segments))
-    duration = plan_s + REST_S if seconds is None else float(seconds)
+    duration = plan_seconds(plan) + REST_S if seconds is None else float(seconds)
     weight = robot.weight
     keys = ("t", "q", "v", "tau", "status", "tick_us", "s_control", "s_contact", "step", "base_ref", "yaw_ref",
             "foot", "ground_z", "leg_p", "leg_ref", "foot_b", "com", "com_ref", "p_Gb_z", "p_Gb_z_ref", "gen_status", "qp_status")
     log = {k: [] for k in keys}
     t, fell_at, t_wall = 0.0, None, time.perf_counter()
+    sensing = perturb.Sensing(perturbation, robot.nq, robot.nv, len(tick.actuated_joints))
     while t < duration - 1e-9:
         q, v = robot.state()
+        qs, vs = sensing.read(q, v)
         s_contact = (robot.contact_forces()[:, 2] > TOUCHDOWN_FRACTION * weight).astype(int)   # load along z
-        ref, out = gen.step(t, s_contact, q, v)
-        tau, info = tick.step(q, v, ref)
+        ref, out = gen.step(t, s_contact, qs, vs)
+        tau, info = tick.step(qs, vs, ref)
         if out["status"] != 0:             # a failed generator step has no references: zero torque
             tau = np.zeros_like(tau)
         status = 0 if out["status"] == 0 and not any(info["qp_status"]) else 1
-        robot.apply(tau, tick.actuated_joints)
+        robot.apply(sensing.write(tau), tick.actuated_joints)
         R_b = robot.base_rotation()
         feet = robot.contact_centres()
         feet[:, 2] -= np.array([robot.contact_radius(i) for i in range(4)])
@@ -195,8 +212,7 @@ def run(name: str, seconds: float | None = None, log_every: int = 1, lift: float
                   T_b=np.array(T_b_log))
     if terrain is not None:
         arrays.update(features=np.array(json.dumps(terrain.features)), seed=np.array(-1 if seed is None else seed))
-    arrays.update(pushes=np.array([[t0, dur, *f] for t0, dur, f in (sc.pushes if pushes is None else pushes)],
-                                  dtype=float).reshape(-1, 5))
+    arrays.update(pushes=np.array([[t0, dur, *f] for t0, dur, f in pushes], dtype=float).reshape(-1, 5))
     return arrays, trot_metrics.metrics(arrays, trot_metrics.thresholds_of(name))
 
 
@@ -217,6 +233,7 @@ def parser(name: str):
     p.add_argument("--seed", type=A.nonneg_int(), default=None,
                    help="quad_push: the push (magnitude +-25 %%, direction +-y, start +-1 s); quad_rough: the course "
                         "(rises and heights +-30 %%, bump positions); 0 or none: the canonical one")
+    perturb.add_sim_options(p)
     p.add_argument("--no-stepping", action="store_true",
                    help="stand on four feet throughout, the base reference at rest (what the stance alone resists)")
     p.add_argument("--no-plots", action="store_true")
@@ -231,8 +248,12 @@ def main(name: str, argv=None) -> int:
     @A.reports_errors
     def _main(argv):
         a = parser(name).parse_args(argv)
+        seed = a.perturb_seed if a.seed is None else a.seed
+        p = perturb.from_args(a, ROBOT, duration_of(name, seed) if a.seconds is None else a.seconds)
         with atomic_dir(a.out) as tmp:
-            log, m = run(name, a.seconds, pushes=a.push, stepping=not a.no_stepping, seed=a.seed)
+            log, m = run(name, a.seconds, pushes=a.push, stepping=not a.no_stepping, seed=seed, perturbation=p)
+            if p is not None:
+                m["perturbation"] = p.as_dict()
             write(tmp, log, m, plots=not a.no_plots)
             print(f"{name} (quad_isir): {m['sim_seconds']:.3f} s simulated"
                   + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
@@ -241,7 +262,7 @@ def main(name: str, argv=None) -> int:
             print("PASSED" if m["passed"] else "FAILED: " + "; ".join(m["failed_checks"]))
             if a.video:
                 from . import video
-                terrain = quad_course.build(a.seed) if SCENARIOS[name].course else None
+                terrain = quad_course.build(seed) if SCENARIOS[name].course else None
                 video.render(ROBOT, terrain, log["q"], float(log["period"]), os.path.join(tmp, "run.mp4"),
                              shown_as=os.path.join(os.path.abspath(a.out), "run.mp4"))
         print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, trot_*.png)")

@@ -29,7 +29,7 @@ from codegen.atomic import atomic_dir
 from codegen.errors import WbcgenError
 
 from . import metrics as metrics_mod
-from . import quad_trot, scenarios
+from . import perturb, quad_trot, scenarios
 from .mujoco_robot import MujocoRobot
 
 CONTROLLERS = [*abi.controllers(), "pd"]     # the C controllers and the harness PD stand-in
@@ -71,13 +71,19 @@ def _as_array(x, n=None):
 
 
 def run(scenario, controller, seconds: float | None = None, out_dir: str | None = None,
-        plots: bool = True, robot: MujocoRobot | None = None) -> dict:
+        plots: bool = True, robot: MujocoRobot | None = None, perturbation=None) -> dict:
     """Run `controller` on `scenario` (a Scenario or its name) for `seconds` (default the
-    scenario's). Writes log.npz, metrics.json and PNGs to out_dir when given. Returns the metrics."""
+    scenario's). Writes log.npz, metrics.json and PNGs to out_dir when given. Returns the metrics.
+    ``perturbation`` (sim_harness/perturb.py): the simulated robot changed, its pushes added to the
+    scenario's, the controller reading noisy encoders and writing delayed torques; the log keeps the
+    true state."""
     scn = scenarios.get(scenario) if isinstance(scenario, str) else scenario
     seconds = scn.seconds if seconds is None else float(seconds)
     if robot is None:
         robot = MujocoRobot(scn.robot, terrain=scn.terrain)
+    if perturbation is not None:
+        perturb.apply(perturbation, robot)
+        scn.pushes = [*scn.pushes, *perturbation.pushes]
     robot.reset("stand")
     scn.start(robot)
     substeps = max(1, int(round(scn.period / robot.dt)))
@@ -101,19 +107,21 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "flat": np.ones(n_ticks, bool),
     }
     fell, fell_time, k_end = False, None, n_ticks
+    sensing = perturb.Sensing(perturbation, robot.nq, robot.nv, na)
     wall0 = time.perf_counter()
     for k in range(n_ticks):
         t = robot.time
         q, v = robot.state()
+        qs, vs = sensing.read(q, v)
         com, com_vel = robot.com(), robot.com_vel()
         scn.events(robot, t)
-        ref = scn.reference(t, {"q": q, "v": v, "com": com, "com_vel": com_vel})
+        ref = scn.reference(t, {"q": qs, "v": vs, "com": com, "com_vel": com_vel})
         c0 = time.perf_counter()
-        tau, info = controller.step(q.copy(), v.copy(), ref, t)
+        tau, info = controller.step(qs.copy(), vs.copy(), ref, t)
         c1 = time.perf_counter()
         info = info or {}
         tau = _as_array(tau, na)
-        applied = robot.apply(tau, joints)
+        applied = robot.apply(sensing.write(tau), joints)
         # log the state this tick acted on
         L["t"][k], L["q"][k], L["v"][k] = t, q, v
         L["tau"][k], L["tau_cmd"][k] = applied, tau
@@ -152,6 +160,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     m.update({"scenario": scn.name, "robot": scn.robot, "controller": getattr(controller, "name", type(controller).__name__),
               "period_s": period, "requested_seconds": seconds, "wall_seconds": wall,
               "contacts": robot.contact_names, "seed": scn.seed})
+    if perturbation is not None:
+        m["perturbation"] = perturbation.as_dict()
     m["failed_checks"] = metrics_mod.failed_checks(m, metrics_mod.THRESHOLDS[scn.thresholds])
     m["passed"] = not m["failed_checks"]
     if out_dir is not None:
@@ -196,6 +206,7 @@ def parser() -> argparse.ArgumentParser:
                          "scenario's own pushes")
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--video", action="store_true", help="also render DIR/run.mp4 (offscreen MuJoCo)")
+    perturb.add_sim_options(ap)
     return ap
 
 
@@ -217,10 +228,11 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] in quad_trot.SCENARIOS:  # thesis ch. 5 on QuadISIR (sim_harness/quad_trot.py)
         return quad_trot.main(argv[0], argv[1:])
     a = parser().parse_args(argv)
-    scn = scenarios.get(a.scenario, seed=a.seed)
+    scn = scenarios.get(a.scenario, seed=a.perturb_seed if a.seed is None else a.seed)
     if a.push:
         scn.pushes = [(t0, dur, list(f)) for t0, dur, f in a.push]
     check_seconds(a.seconds, scn)
+    p = perturb.from_args(a, scn.robot, scn.seconds if a.seconds is None else a.seconds)
     name = a.controller or scn.controller
     with atomic_dir(a.out) as tmp:
         try:
@@ -232,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
                 ctrl.name = name
             except AttributeError:
                 pass
-        m = run(scn, ctrl, a.seconds, tmp, plots=not a.no_plots)
+        m = run(scn, ctrl, a.seconds, tmp, plots=not a.no_plots, perturbation=p)
         print(f"{scn.name} ({scn.robot}) with controller {name}: {m['sim_seconds']:.3f} s simulated"
               + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
         for line in metrics_mod.summary_lines({k: m[k] for k in metrics_mod.METRIC_KEYS}):

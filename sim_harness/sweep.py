@@ -1,8 +1,9 @@
-"""Seed sweep of a scenario: `wbcgen sweep SCENARIO --seeds N [--jobs J] [--controller C] [--seconds T]
-[--out DIR] [--first S]`.
+"""Seed sweep of a scenario: `wbcgen sweep SCENARIO --seeds N [--jobs J] [--engine local|ray] [--address A]
+[--controller C] [--seconds T] [--out DIR] [--first S]`.
 
-Runs the scenario for seeds S .. S+N-1 (default S = 0) in parallel local processes (ProcessPoolExecutor,
-spawn start method, default J = os.cpu_count()), each exactly as `wbcgen sim` would:
+Runs the scenario for seeds S .. S+N-1 (default S = 0) in parallel on the campaigns' engine
+(sim_harness/engines.py: local processes by default, default J = os.cpu_count()), each exactly as
+`wbcgen sim` would, with no perturbation of the robot (what `wbcgen campaign` adds):
 
     scn = scenarios.get(name, seed=s)
     ctrl = run.make_controller(controller or scn.controller, scn.robot, scn.period, scn.generator)
@@ -16,19 +17,17 @@ on Ctrl-C (the workers are stopped; DIR keeps its earlier content).
 from __future__ import annotations
 
 import argparse
-import glob
 import json
-import multiprocessing as mp
 import os
-import signal
 import sys
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from codegen import cli_args as A
 from codegen.atomic import atomic_dir
 from codegen.errors import WbcgenError
+
+from . import engines
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -44,18 +43,25 @@ KEY_METRICS = [
 SEEDED_TROTS = ("quad_push", "quad_rough")    # sim_harness/quad_trot.py scenarios that draw from a seed
 
 
-def run_seed(name: str, seed: int, controller: str | None, seconds: float | None, out_dir: str | None) -> dict:
-    """One seed, in the calling process; never raises (errors come back in "error")."""
+def run_seed(name: str, seed: int, controller: str | None, seconds: float | None, out_dir: str | None,
+             ranges=None) -> dict:
+    """One seed, in the calling process; never raises (errors come back in "error"). With ``ranges``
+    (sim_harness/perturb.Ranges) the simulated robot is perturbed as perturb.draw(seed, ranges, …) says
+    and the result has the perturbation's "perturbation" and "summary"."""
     t0 = time.perf_counter()
     res = {"seed": seed, "passed": False, "failed_checks": [], "fell": None, "error": None, "out": out_dir,
            "metrics": {}}
     try:
-        from . import run, scenarios
+        from . import perturb, run, scenarios
+        p = None
+        if ranges is not None:
+            p = perturb.draw(seed, ranges, *scenario_robot_and_seconds(name, seed, seconds))
+            res["perturbation"], res["summary"] = p.as_dict(), p.summary()
         if name in SEEDED_TROTS:
             from . import quad_trot
             if controller not in (None, "phwqp"):
                 raise ValueError(f"{name} runs the generated P-HWQP of robots/quad_isir/robot.toml only")
-            log, m = quad_trot.run(name, seconds, seed=seed)
+            log, m = quad_trot.run(name, seconds, seed=seed, perturbation=p)
             if out_dir is not None:
                 quad_trot.write(out_dir, log, m, plots=False)
             res.update(passed=bool(m["passed"]), failed_checks=list(m["failed_checks"]), fell=bool(m["fell"]),
@@ -71,7 +77,7 @@ def run_seed(name: str, seed: int, controller: str | None, seconds: float | None
                 ctrl.name = cname
             except AttributeError:
                 pass
-        m = run.run(scn, ctrl, seconds, out_dir, plots=False)
+        m = run.run(scn, ctrl, seconds, out_dir, plots=False, perturbation=p)
         res["passed"] = bool(m["passed"])
         res["failed_checks"] = list(m["failed_checks"])
         res["fell"] = bool(m.get("fell"))
@@ -83,6 +89,18 @@ def run_seed(name: str, seed: int, controller: str | None, seconds: float | None
         res["traceback"] = traceback.format_exc()
     res["wall_s"] = time.perf_counter() - t0
     return res
+
+
+def scenario_robot_and_seconds(name: str, seed: int | None, seconds: float | None) -> tuple[str, float]:
+    """The robot a scenario runs and how long a run of it lasts (``seconds``, else the scenario's)."""
+    if name in SEEDED_TROTS:
+        from . import quad_trot
+        robot, length = quad_trot.ROBOT, quad_trot.duration_of(name, seed)
+    else:
+        from . import scenarios
+        scn = scenarios.get(name, seed=seed)
+        robot, length = scn.robot, scn.seconds
+    return robot, float(length if seconds is None else seconds)
 
 
 def _fmt(v) -> str:
@@ -113,49 +131,18 @@ OUTPUTS = ("sweep.json", "seed_*")      # what `wbcgen sweep` writes into --out
 MAX_SEEDS = 10000
 
 
-def _main_thread() -> bool:
-    import threading
-    return threading.current_thread() is threading.main_thread()
-
-
-def _kill_tree(pid: int) -> None:
-    """Stop ``pid`` (so it starts nothing more), kill its descendants, then it: a child a worker was
-    talking to (e.g. a library probe on a pipe) must not outlive it and print a BrokenPipe traceback."""
-    try:
-        os.kill(pid, signal.SIGSTOP)
-    except (ProcessLookupError, PermissionError):
-        return
-    children = []
-    for f in glob.glob(f"/proc/{pid}/task/*/children"):
-        try:
-            with open(f) as fh:
-                children += [int(c) for c in fh.read().split()]
-        except OSError:
-            pass
-    for c in children:
-        _kill_tree(c)
-    try:
-        os.kill(pid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
-
-
-def _worker_init() -> None:
-    """Workers leave Ctrl-C to the parent, which stops them (no traceback per worker)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def sweep(name: str, seeds: list[int], controller: str | None = None, seconds: float | None = None,
-          out: str | None = None, jobs: int | None = None, echo=print) -> list[dict]:
+          out: str | None = None, jobs: int | None = None, echo=print, engine: str = "local",
+          address: str | None = None) -> list[dict]:
     """Run every seed (jobs processes; jobs 1 = in this process); returns the results sorted by seed.
     With ``out``, the seeds' folders and sweep.json appear in ``out`` together at the end (codegen.atomic)."""
     if not out:
-        return _sweep(name, seeds, controller, seconds, None, None, jobs, echo)
+        return _sweep(name, seeds, controller, seconds, None, None, jobs, echo, engine, address)
     with atomic_dir(out) as tmp:
-        return _sweep(name, seeds, controller, seconds, tmp, out, jobs, echo)
+        return _sweep(name, seeds, controller, seconds, tmp, out, jobs, echo, engine, address)
 
 
-def _sweep(name, seeds, controller, seconds, work, out, jobs, echo) -> list[dict]:
+def _sweep(name, seeds, controller, seconds, work, out, jobs, echo, engine, address) -> list[dict]:
     jobs = max(1, min(int(jobs or os.cpu_count() or 1), len(seeds)))
     dirs = {s: (os.path.join(work, f"seed_{s}") if work else None) for s in seeds}
     shown = {s: (os.path.join(os.path.abspath(out), f"seed_{s}") if out else None) for s in seeds}
@@ -166,35 +153,9 @@ def _sweep(name, seeds, controller, seconds, work, out, jobs, echo) -> list[dict
         echo(line(r))
         results.append(r)
 
-    if jobs == 1:
-        for s in seeds:
-            done(run_seed(name, s, controller, seconds, dirs[s]))
-    else:
-        ex = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init)
-        try:
-            # the workers are spawned by submit(): ignored at exec, Ctrl-C never reaches their start-up
-            old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
-            try:
-                futs = {ex.submit(run_seed, name, s, controller, seconds, dirs[s]): s for s in seeds}
-            finally:
-                if old is not None:
-                    signal.signal(signal.SIGINT, old)
-            for f in as_completed(futs):
-                try:
-                    r = f.result()
-                except Exception as e:  # noqa: BLE001 - a worker died (segfault in C, OOM)
-                    r = {"seed": futs[f], "passed": False, "failed_checks": [], "fell": None, "metrics": {},
-                         "error": f"worker died: {type(e).__name__}: {e}", "wall_s": 0.0}
-                done(r)
-        except BaseException:
-            procs = list((getattr(ex, "_processes", None) or {}).values())
-            ex.shutdown(wait=False, cancel_futures=True)
-            for p in procs:           # the pool's own workers, by handle, with what they started
-                _kill_tree(p.pid)
-            for p in procs:
-                p.join(5)
-            raise
-        ex.shutdown(wait=True)
+    tasks = [(name, s, controller, seconds, dirs[s]) for s in seeds]
+    for r in engines.run_tasks(run_seed, tasks, engine, jobs, address):
+        done(r)
     results.sort(key=lambda r: r["seed"])
     k = sum(bool(r["passed"]) for r in results)
     echo(f"{name}: {k}/{len(results)} passed" + (f" (controller {controller})" if controller else ""))
@@ -205,6 +166,14 @@ def _sweep(name, seeds, controller, seconds, work, out, jobs, echo) -> list[dict
     return results
 
 
+def add_engine_options(ap: argparse.ArgumentParser) -> None:
+    """--engine and --address (shared with `wbcgen campaign`)."""
+    ap.add_argument("--engine", choices=engines.ENGINES, default="local",
+                    help="local processes (default) or Ray (pip install -e '.[sim,ray]')")
+    ap.add_argument("--address", type=A.text, default=None,
+                    help="Ray cluster address (default: RAY_ADDRESS, else a local Ray instance)")
+
+
 def parser() -> argparse.ArgumentParser:
     from . import run, scenarios
     ap = A.Parser(prog="wbcgen sweep", description="run a scenario over seeds in parallel")
@@ -213,6 +182,7 @@ def parser() -> argparse.ArgumentParser:
                     help=f"number of seeds N (seeds FIRST .. FIRST+N-1; 1 .. {MAX_SEEDS})")
     ap.add_argument("--first", type=A.nonneg_int(), default=0, help="first seed (default 0)")
     ap.add_argument("--jobs", type=A.int_in(1, 256), default=None, help="parallel processes (default: os.cpu_count())")
+    add_engine_options(ap)
     ap.add_argument("--controller", choices=run.CONTROLLERS, default=None, help="default: the scenario's")
     ap.add_argument("--seconds", type=A.positive_float(A.MAX_SIM_SECONDS), default=None,
                     help="default: the scenario's duration")
@@ -239,7 +209,10 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(a.first, a.first + a.seeds))
     jobs = max(1, min(int(a.jobs or os.cpu_count() or 1), len(seeds)))
     print(f"sweep {a.scenario}: seeds {seeds[0]}..{seeds[-1]}, {jobs} processes, outputs in {out}/")
-    results = sweep(a.scenario, seeds, a.controller, a.seconds, out, jobs)
+    try:
+        results = sweep(a.scenario, seeds, a.controller, a.seconds, out, jobs, engine=a.engine, address=a.address)
+    except engines.EngineUnavailable as e:
+        raise WbcgenError("sweep", "--engine", str(e)) from None
     return 0 if all(r["passed"] for r in results) else 1
 
 
