@@ -9,6 +9,7 @@
     wbcgen sim weight_shift --spec robot.toml --out DIR [--controller C] [--seconds T] [--video]
     wbcgen sweep SCENARIO --seeds N [--first S] [--jobs J] [--engine local|ray] [--controller C] [--seconds T] [--out DIR]
     wbcgen campaign SCENARIO --runs N [--first K] [--engine local|ray] [--address A] [--jobs J] [--out DIR] [--resume]
+    wbcgen soak SCENARIO --minutes M [--controller C] [--out FILE]
     wbcgen video RUN_DIR [--scenario S] [--seed N] [--terrain T] [--robot R] [--out FILE]
     wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp | wbcgen bench tick ROBOT | wbcgen bench tick --spec FILE
     wbcgen bench embedded ROBOT [--controller C] [--states N]
@@ -33,7 +34,7 @@ from codegen.errors import WbcgenError
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROBOTS = ["towr_isir", "towr_isir_arm", "quad_isir"]
 SIM_EXTRA = ("mujoco", "matplotlib", "clarabel", "scipy")   # pip install 'wbcgen[sim]'
-OWN_PARSER = ("sim", "sweep", "campaign", "video")                      # `wbcgen sim --help` is run.py's own
+OWN_PARSER = ("sim", "sweep", "campaign", "soak", "video")                      # `wbcgen sim --help` is run.py's own
 BENCHES = ("dynamics", "qp", "tick", "embedded")
 DEMO_SCENARIOS = {"towr_isir": ["towr_roll_flat", "towr_artificial"],   # `wbcgen demo --robot R` runs these
                   "quad_isir": ["quad_trot"]}
@@ -136,6 +137,10 @@ def cmd_campaign(args) -> int:
     return _harness("campaign", "sim_harness.campaign").main(args.rest)
 
 
+def cmd_soak(args) -> int:
+    return _harness("soak", "sim_harness.soak").main(args.rest)
+
+
 def cmd_video(args) -> int:
     return _harness("video", "sim_harness.video").main(args.rest)
 
@@ -144,7 +149,7 @@ def cmd_bench(args) -> int:
     return _harness("bench", f"sim_harness.bench.{args.what}").main(args.rest)
 
 
-COMMANDS = {"sim": cmd_sim, "sweep": cmd_sweep, "campaign": cmd_campaign, "video": cmd_video}
+COMMANDS = {"sim": cmd_sim, "sweep": cmd_sweep, "campaign": cmd_campaign, "soak": cmd_soak, "video": cmd_video}
 
 
 def add_commands(sub) -> None:
@@ -159,6 +164,7 @@ def add_commands(sub) -> None:
     for name, text in [("sim", "run a closed-loop MuJoCo scenario into --out DIR"),
                        ("sweep", "run a scenario over N seeds in parallel processes"),
                        ("campaign", "robustness campaign over N perturbed robots (local or Ray)"),
+                       ("soak", "loop a scenario for M simulated minutes: no fall, flat tick time and memory"),
                        ("video", "render RUN_DIR/log.npz to an MP4 (default RUN_DIR/run.mp4)")]:
         sp = sub.add_parser(name, help=text, add_help=False)
         sp.add_argument("rest", nargs=argparse.REMAINDER)
@@ -170,7 +176,7 @@ def add_commands(sub) -> None:
 
 
 def direct(argv: list[str]) -> argparse.Namespace | None:
-    """sim, sweep, campaign, video and bench WHAT parse their own arguments (their --help is theirs)."""
+    """sim, sweep, campaign, soak, video and bench WHAT parse their own arguments (their --help is theirs)."""
     if argv and argv[0] in OWN_PARSER:
         return argparse.Namespace(rest=argv[1:], func=COMMANDS[argv[0]])
     if len(argv) >= 2 and argv[0] == "bench" and argv[1] in BENCHES:

@@ -73,13 +73,15 @@ class RollingController:
         return out
 
     def step(self, q, v, ref, t=0.0):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         gen = self.generate(q, v, ref)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         tref = self.tick_reference(ref, gen)
         tau, info = self.tick.step(q, v, tref, t)
         info = dict(info or {})
         info["motion_us"] = (t1 - t0) * 1e6
         if info.get("tick_us") is not None:
             info["tick_us"] = float(info["tick_us"]) + info["motion_us"]
+        if info.get("tick_cpu_us") is not None:
+            info["tick_cpu_us"] = float(info["tick_cpu_us"]) + (c1 - c0) * 1e6
         return tau, info

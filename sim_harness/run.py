@@ -6,7 +6,7 @@ Controller interface (narrow on purpose):
     controller.step(q, v, ref, t) -> (tau, info)
         q (7 + n), v (6 + n) in our convention (sim_harness/mujoco_robot.py), ref = Scenario.reference
         info: optional "qp_status" (list of ints, 0 ok, < 0 failure), "contact_forces" (3 nc),
-              "tick_us" (float, the controller's own timing of its C tick)
+              "tick_us" (float, the controller's own timing of its C tick), "tick_cpu_us" (its thread CPU time)
 
 Each control tick (period 2 ms = 2 MuJoCo steps of 1 ms): read the state, build the reference,
 call the controller, apply tau (clipped to the motor ranges), step. Outputs in DIR: log.npz (every
@@ -71,12 +71,12 @@ def _as_array(x, n=None):
 
 
 def run(scenario, controller, seconds: float | None = None, out_dir: str | None = None,
-        plots: bool = True, robot: MujocoRobot | None = None, perturbation=None) -> dict:
+        plots: bool = True, robot: MujocoRobot | None = None, perturbation=None, log: dict | None = None) -> dict:
     """Run `controller` on `scenario` (a Scenario or its name) for `seconds` (default the
     scenario's). Writes log.npz, metrics.json and PNGs to out_dir when given. Returns the metrics.
     ``perturbation`` (sim_harness/perturb.py): the simulated robot changed, its pushes added to the
     scenario's, the controller reading noisy encoders and writing delayed torques; the log keeps the
-    true state."""
+    true state. ``log``: a dict that receives the per-tick log (the arrays of log.npz)."""
     scn = scenarios.get(scenario) if isinstance(scenario, str) else scenario
     seconds = scn.seconds if seconds is None else float(seconds)
     if robot is None:
@@ -100,7 +100,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "fn": np.zeros((n_ticks, nc)), "fc_cmd": np.full((n_ticks, 3 * nc), np.nan),
         "contact_z": np.zeros((n_ticks, nc)), "ground_z": np.zeros(n_ticks), "rpy": np.zeros((n_ticks, 3)),
         "qp_fail": np.zeros(n_ticks, bool), "qp_status_min": np.zeros(n_ticks, int),
-        "tick_us": np.zeros(n_ticks), "step_wall_us": np.zeros(n_ticks), "clipped": np.zeros(n_ticks, int),
+        "tick_us": np.zeros(n_ticks), "tick_cpu_us": np.full(n_ticks, np.nan), "step_wall_us": np.zeros(n_ticks),
+        "clipped": np.zeros(n_ticks, int),
         "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
         "com_rel_z": np.zeros(n_ticks), "com_rel_z_ref": np.full(n_ticks, np.nan),
         "heading": np.tile([np.cos(scn.yaw0), np.sin(scn.yaw0), 0.0], (n_ticks, 1)),
@@ -146,6 +147,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
             L["fc_cmd"][k, :min(fc.size, 3 * nc)] = fc[:3 * nc]
         L["step_wall_us"][k] = (c1 - c0) * 1e6
         L["tick_us"][k] = float(info["tick_us"]) if info.get("tick_us") is not None else (c1 - c0) * 1e6
+        if info.get("tick_cpu_us") is not None:
+            L["tick_cpu_us"][k] = float(info["tick_cpu_us"])
         L["clipped"][k] = robot.last_clipped
         robot.step(substeps)
         L["wall"][k] = time.perf_counter() - wall0
@@ -156,6 +159,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     wall = time.perf_counter() - wall0
     L = {key: val[:k_end] for key, val in L.items()}
     L["period"] = period
+    if log is not None:
+        log.update(L)
     m = metrics_mod.compute(L, fell, fell_time, wall)
     m.update({"scenario": scn.name, "robot": scn.robot, "controller": getattr(controller, "name", type(controller).__name__),
               "period_s": period, "requested_seconds": seconds, "wall_seconds": wall,

@@ -193,19 +193,21 @@ class GeneratedTick:
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
         info = Info()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         st = self.step_fn(ct.byref(self.config), q.ctypes.data_as(PD), v.ctypes.data_as(PD), ct.byref(r),
                           ct.byref(self.settings),
                           self.work.ctypes.data, self.work.nbytes, self.tau.ctypes.data_as(PD), ct.byref(info))
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.thread_time() - c0
         return dict(tau=self.tau.copy(), status=st, message=self.lib.wbc_tick_status_message(st).decode(),
                     qp_status=list(info.qp_status[:info.n_qp]), qp_iterations=list(info.qp_iterations[:info.n_qp]),
-                    Fc=np.array(info.contact_forces[:3 * len(self.manifest.contacts)]), tick_us=dt * 1e6)
+                    Fc=np.array(info.contact_forces[:3 * len(self.manifest.contacts)]), tick_us=dt * 1e6,
+                    tick_cpu_us=dc * 1e6)
 
     def step(self, q, v, ref, t=0.0):
         out = self.compute(q, v, ref)
         status = out["qp_status"] if out["status"] in (0, -6) else [out["status"]]
-        return out["tau"], dict(qp_status=status, contact_forces=out["Fc"], tick_us=out["tick_us"])
+        return out["tau"], dict(qp_status=status, contact_forces=out["Fc"], tick_us=out["tick_us"],
+                                tick_cpu_us=out["tick_cpu_us"])
 
 
 class GeneratedMotion:

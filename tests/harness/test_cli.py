@@ -386,7 +386,7 @@ def test_generator_cli_alone_has_only_its_commands(tmp_path):
 def test_help_lists_every_command_on_one_line(tmp_path):
     from sim_harness import cli as wbcgen_cli
     commands = wbcgen_cli.parser()._subparsers._group_actions[0].choices
-    assert list(commands) == ["generate", "build", "check", "init", "demo", "sim", "sweep", "campaign", "video", "bench"]
+    assert list(commands) == ["generate", "build", "check", "init", "demo", "sim", "sweep", "campaign", "soak", "video", "bench"]
     out = wbcgen(["--help"], cwd=tmp_path).stdout
     listing = out[out.index("  COMMAND\n") + len("  COMMAND\n"):out.index("\noptions:")].splitlines()
     assert [line.split()[0] for line in listing if line.strip()] == list(commands), out
