@@ -13,6 +13,7 @@
     wbcgen video RUN_DIR [--scenario S] [--seed N] [--terrain T] [--robot R] [--out FILE]
     wbcgen bench dynamics NAME_OR_DIR | wbcgen bench qp | wbcgen bench tick ROBOT | wbcgen bench tick --spec FILE
     wbcgen bench embedded ROBOT [--controller C] [--states N]
+    wbcgen bench sim SCENARIO [--seconds T] [--controller C] [--json FILE]
 
 The harness commands need the ``sim`` extra (MuJoCo, matplotlib, Clarabel, SciPy); each imports its
 module only when it runs, so generate, build and check work without them. Exit codes and the one-line
@@ -35,7 +36,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROBOTS = ["towr_isir", "towr_isir_arm", "quad_isir"]
 SIM_EXTRA = ("mujoco", "matplotlib", "clarabel", "scipy")   # pip install 'wbcgen[sim]'
 OWN_PARSER = ("sim", "sweep", "campaign", "soak", "video")                      # `wbcgen sim --help` is run.py's own
-BENCHES = ("dynamics", "qp", "tick", "embedded")
+BENCHES = ("dynamics", "qp", "tick", "embedded", "sim")
 DEMO_SCENARIOS = {"towr_isir": ["towr_roll_flat", "towr_artificial"],   # `wbcgen demo --robot R` runs these
                   "quad_isir": ["quad_trot"]}
 
@@ -169,7 +170,7 @@ def add_commands(sub) -> None:
         sp = sub.add_parser(name, help=text, add_help=False)
         sp.add_argument("rest", nargs=argparse.REMAINDER)
         sp.set_defaults(func=COMMANDS[name])
-    be = sub.add_parser("bench", help="benchmarks: dynamics | qp | tick | embedded")
+    be = sub.add_parser("bench", help="benchmarks: dynamics | qp | tick | embedded | sim")
     be.add_argument("what", choices=list(BENCHES), help="the benchmark")
     be.add_argument("rest", nargs=argparse.REMAINDER, help="its arguments (see wbcgen bench WHAT --help)")
     be.set_defaults(func=cmd_bench)

@@ -33,6 +33,8 @@ from . import perturb, quad_trot, scenarios
 from .mujoco_robot import MujocoRobot
 
 CONTROLLERS = [*abi.controllers(), "pd"]     # the C controllers and the harness PD stand-in
+# the phases of a loop tick whose wall time run() sums (metrics "wall_phases_s"; wbcgen bench sim)
+PHASES = ("state", "references", "controller", "actuation", "logging", "physics", "fall_check")
 
 
 class ControllerUnavailable(RuntimeError):
@@ -101,6 +103,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "contact_z": np.zeros((n_ticks, nc)), "ground_z": np.zeros(n_ticks), "rpy": np.zeros((n_ticks, 3)),
         "qp_fail": np.zeros(n_ticks, bool), "qp_status_min": np.zeros(n_ticks, int),
         "tick_us": np.zeros(n_ticks), "tick_cpu_us": np.full(n_ticks, np.nan), "step_wall_us": np.zeros(n_ticks),
+        "motion_us": np.zeros(n_ticks),
         "clipped": np.zeros(n_ticks, int),
         "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
         "com_rel_z": np.zeros(n_ticks), "com_rel_z_ref": np.full(n_ticks, np.nan),
@@ -109,12 +112,15 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     }
     fell, fell_time, k_end = False, None, n_ticks
     sensing = perturb.Sensing(perturbation, robot.nq, robot.nv, na)
+    phase = [0.0] * len(PHASES)   # wall seconds per phase of the loop (wbcgen bench sim)
     wall0 = time.perf_counter()
     for k in range(n_ticks):
+        p0 = time.perf_counter()
         t = robot.time
         q, v = robot.state()
         qs, vs = sensing.read(q, v)
         com, com_vel = robot.com(), robot.com_vel()
+        p1 = time.perf_counter()
         scn.events(robot, t)
         ref = scn.reference(t, {"q": qs, "v": vs, "com": com, "com_vel": com_vel})
         c0 = time.perf_counter()
@@ -123,6 +129,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         info = info or {}
         tau = _as_array(tau, na)
         applied = robot.apply(sensing.write(tau), joints)
+        p3 = time.perf_counter()
         # log the state this tick acted on
         L["t"][k], L["q"][k], L["v"][k] = t, q, v
         L["tau"][k], L["tau_cmd"][k] = applied, tau
@@ -149,11 +156,18 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         L["tick_us"][k] = float(info["tick_us"]) if info.get("tick_us") is not None else (c1 - c0) * 1e6
         if info.get("tick_cpu_us") is not None:
             L["tick_cpu_us"][k] = float(info["tick_cpu_us"])
+        L["motion_us"][k] = float(info.get("motion_us", 0.0))
         L["clipped"][k] = robot.last_clipped
+        p4 = time.perf_counter()
         robot.step(substeps)
-        L["wall"][k] = time.perf_counter() - wall0
+        p5 = time.perf_counter()
+        L["wall"][k] = p5 - wall0
         qn, _ = robot.state()
-        if metrics_mod.fell_now(qn, robot.base_rpy(), robot.nominal_base_height, L["ground_z"][k]):
+        fell_here = metrics_mod.fell_now(qn, robot.base_rpy(), robot.nominal_base_height, L["ground_z"][k])
+        p6 = time.perf_counter()
+        for i, dt in enumerate((p1 - p0, c0 - p1, c1 - c0, p3 - c1, p4 - p3, p5 - p4, p6 - p5)):
+            phase[i] += dt
+        if fell_here:
             fell, fell_time, k_end = True, robot.time, k + 1
             break
     wall = time.perf_counter() - wall0
@@ -165,6 +179,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     m.update({"scenario": scn.name, "robot": scn.robot, "controller": getattr(controller, "name", type(controller).__name__),
               "period_s": period, "requested_seconds": seconds, "wall_seconds": wall,
               "contacts": robot.contact_names, "seed": scn.seed})
+    m["wall_phases_s"] = dict(zip(PHASES, phase))
     if perturbation is not None:
         m["perturbation"] = perturbation.as_dict()
     m["failed_checks"] = metrics_mod.failed_checks(m, metrics_mod.THRESHOLDS[scn.thresholds])
