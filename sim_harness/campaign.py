@@ -227,7 +227,7 @@ def parser() -> argparse.ArgumentParser:
     from . import run, scenarios
     ap = A.Parser(prog="wbcgen campaign", description="Monte-Carlo robustness campaign: perturbed robots, "
                                                       "sensors and actuation over N seeds")
-    ap.add_argument("scenario", choices=[*scenarios.names(), *sweep.SEEDED_TROTS])
+    ap.add_argument("scenario", choices=[*scenarios.names(), *sweep.trots()])
     ap.add_argument("--runs", type=A.positive_int(MAX_RUNS), required=True, help=f"number of runs N (1 .. {MAX_RUNS})")
     ap.add_argument("--first", type=A.nonneg_int(), default=0, help="first run's seed K (default 0)")
     ap.add_argument("--jobs", type=A.int_in(1, 256), default=None,
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     a = parser().parse_args(argv)
     if a.first + a.runs - 1 > A.SEED_MAX:
         raise WbcgenError("campaign", "--first", f"seeds {a.first} .. {a.first + a.runs - 1} go past {A.SEED_MAX}")
-    if a.scenario not in sweep.SEEDED_TROTS:
+    if a.scenario not in sweep.trots():
         run.check_seconds(a.seconds, scenarios.get(a.scenario), "campaign")
     out = a.out or os.path.join(REPO, "out", "campaign", a.scenario + (f"_{a.controller}" if a.controller else ""))
     try:

@@ -43,6 +43,12 @@ KEY_METRICS = [
 SEEDED_TROTS = ("quad_push", "quad_rough")    # sim_harness/quad_trot.py scenarios that draw from a seed
 
 
+def trots() -> tuple[str, ...]:
+    """Every QuadISIR trot of sim_harness/quad_trot.py (a campaign perturbs any of them)."""
+    from . import quad_trot
+    return tuple(quad_trot.SCENARIOS)
+
+
 def run_seed(name: str, seed: int, controller: str | None, seconds: float | None, out_dir: str | None,
              ranges=None) -> dict:
     """One seed, in the calling process; never raises (errors come back in "error"). With ``ranges``
@@ -57,7 +63,7 @@ def run_seed(name: str, seed: int, controller: str | None, seconds: float | None
         if ranges is not None:
             p = perturb.draw(seed, ranges, *scenario_robot_and_seconds(name, seed, seconds))
             res["perturbation"], res["summary"] = p.as_dict(), p.summary()
-        if name in SEEDED_TROTS:
+        if name in trots():
             from . import quad_trot
             if controller not in (None, "phwqp"):
                 raise ValueError(f"{name} runs the generated P-HWQP of robots/quad_isir/robot.toml only")
@@ -93,7 +99,7 @@ def run_seed(name: str, seed: int, controller: str | None, seconds: float | None
 
 def scenario_robot_and_seconds(name: str, seed: int | None, seconds: float | None) -> tuple[str, float]:
     """The robot a scenario runs and how long a run of it lasts (``seconds``, else the scenario's)."""
-    if name in SEEDED_TROTS:
+    if name in trots():
         from . import quad_trot
         robot, length = quad_trot.ROBOT, quad_trot.duration_of(name, seed)
     else:
