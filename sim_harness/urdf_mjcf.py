@@ -214,7 +214,7 @@ def mjcf_from_spec(spec, model=None, timestep=0.0005) -> str:
     root = ET.Element("mujoco", model=spec.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="false")
     ET.SubElement(root, "option", timestep=_num(timestep), integrator="implicitfast", gravity="0 0 -9.81",
-                  noslip_iterations="4")   # as robots/*/*.xml: soft contacts otherwise creep under a steady load
+                  noslip_iterations="4", cone="elliptic")   # as robots/*/*.xml: no creep, Coulomb's circle
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "joint", armature="0", damping="0", frictionloss="0")
     ET.SubElement(default, "geom", contype="0", conaffinity="0", condim="3", friction=FRICTION)
