@@ -74,6 +74,11 @@ int wbc_la_matmul_tn(int m, int k, int n, const double *A, const double *B, doub
 /* C (m x n) = A B' with A (m x k), B (n x k). */
 int wbc_la_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C);
 
+/* The lower triangle (j <= i) of C (m x m) = A B' with A, B (m x k), over the nonzero entries of each
+ * row of A (each entry one sum in ascending p); the strict upper triangle of C is not written. For a
+ * Gram matrix about to be factored (wbc_la_chol reads the lower triangle only). */
+int wbc_la_matmul_nt_lower(int m, int k, const double *A, const double *B, double *C);
+
 /* C (m x n) += alpha op(A) op(B)  (wbc_la_gemm with beta = 1). */
 int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
                       const double *A, const double *B, double *C);

@@ -12,9 +12,9 @@ int wbc_contact_dynamics(const wbc_config *c, const wbc_tick_model *md, wbc_cont
     const int n = c->nv, k = 3 * c->nc;
     /* JcM (k x n) = Jc Minv; Lc = (JcM Jc')^-1 */
     wbc_la_matmul(k, n, n, md->Jc, md->Minv, cd->JcM);
-    /* Lc^-1 = Jc (Jc Minv)': rows of Jc (their zeros skipped) against the rows of (Jc Minv)' */
-    wbc_tick_from_colmajor(n, k, cd->JcM, cd->JcMt);
-    wbc_la_matmul(k, n, k, md->Jc, cd->JcMt, cd->Lc);
+    /* Lc^-1 = Jc (Jc Minv)' (2.49), its lower triangle only (all the Cholesky factor reads): each row
+     * of Jc over its nonzeros (the base and the contact's own chain) against the rows of Jc Minv */
+    wbc_la_matmul_nt_lower(k, n, md->Jc, cd->JcM, cd->Lc);
     if (wbc_la_chol(k, cd->Lc) != WBC_LINALG_OK || wbc_la_chol_inverse(k, cd->Lc, cd->Lc) != WBC_LINALG_OK) {
         return WBC_TICK_SINGULAR;
     }

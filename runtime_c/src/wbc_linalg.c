@@ -83,14 +83,24 @@ int wbc_la_all_finite(const double *x, int n)
 
 /*
  * c (n entries) = or += a0 b0 + ... (cnt = 1..4 rows b_r, one pass over c; set: c = the sum, else
- * c += it). Two entries at a time: SLP-vectorizable at -O2.
+ * c + the terms). Every entry one chain, left to right from c (or from the first term): on a
+ * Cortex-M7 each term is one multiply-accumulate (vmla, unfused: the same rounding as a multiply and
+ * an add). Two entries at a time: SLP-vectorizable at -O2.
  */
-#define AXPY_LOOP(OP, EXPR0, EXPR1)                                                            \
-    for (j = 0; j + 2 <= n; j += 2) {                                                          \
-        c[j] OP EXPR0;                                                                         \
-        c[j + 1] OP EXPR1;                                                                     \
-    }                                                                                          \
-    if (j < n) c[j] OP EXPR0;
+#define AXPY_LOOP(EXPR)                                                                        \
+    if (set) {                                                                                 \
+        for (j = 0; j + 2 <= n; j += 2) {                                                      \
+            c[j] = EXPR(, j);                                                                  \
+            c[j + 1] = EXPR(, j + 1);                                                          \
+        }                                                                                      \
+        if (j < n) c[j] = EXPR(, j);                                                           \
+    } else {                                                                                   \
+        for (j = 0; j + 2 <= n; j += 2) {                                                      \
+            c[j] = EXPR(c[j] +, j);                                                            \
+            c[j + 1] = EXPR(c[j + 1] +, j + 1);                                                \
+        }                                                                                      \
+        if (j < n) c[j] = EXPR(c[j] +, j);                                                     \
+    }
 static void axpyn(int n, int cnt, const double *a, const double *const *b, double *restrict c,
                   int set)
 {
@@ -99,19 +109,15 @@ static void axpyn(int n, int cnt, const double *a, const double *const *b, doubl
     const double *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
                  *restrict b2 = b[cnt > 2 ? 2 : 0], *restrict b3 = b[cnt > 3 ? 3 : 0];
     int j;
-#define E4(j) a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j]
-#define E3(j) a0 * b0[j] + a1 * b1[j] + a2 * b2[j]
-#define E2(j) a0 * b0[j] + a1 * b1[j]
-#define E1(j) a0 * b0[j]
-    switch (cnt * 2 + (set ? 1 : 0)) {
-    case 9: AXPY_LOOP(=, E4(j), E4(j + 1)) break;
-    case 8: AXPY_LOOP(+=, E4(j), E4(j + 1)) break;
-    case 7: AXPY_LOOP(=, E3(j), E3(j + 1)) break;
-    case 6: AXPY_LOOP(+=, E3(j), E3(j + 1)) break;
-    case 5: AXPY_LOOP(=, E2(j), E2(j + 1)) break;
-    case 4: AXPY_LOOP(+=, E2(j), E2(j + 1)) break;
-    case 3: AXPY_LOOP(=, E1(j), E1(j + 1)) break;
-    default: AXPY_LOOP(+=, E1(j), E1(j + 1)) break;
+#define E4(L, j) (L a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j])
+#define E3(L, j) (L a0 * b0[j] + a1 * b1[j] + a2 * b2[j])
+#define E2(L, j) (L a0 * b0[j] + a1 * b1[j])
+#define E1(L, j) (L a0 * b0[j])
+    switch (cnt) {
+    case 4: AXPY_LOOP(E4) break;
+    case 3: AXPY_LOOP(E3) break;
+    case 2: AXPY_LOOP(E2) break;
+    default: AXPY_LOOP(E1) break;
     }
 #undef E4
 #undef E3
@@ -279,28 +285,42 @@ static void axpy2(int len, double a, const double *restrict x, double b, const d
                   double *restrict y)
 {
     int j;
-    for (j = 0; j + 2 <= len; j += 2) {
-        y[j] += a * x[j] + b * z[j];
-        y[j + 1] += a * x[j + 1] + b * z[j + 1];
+    for (j = 0; j + 2 <= len; j += 2) { /* one chain from y (two multiply-accumulates) */
+        y[j] = y[j] + a * x[j] + b * z[j];
+        y[j + 1] = y[j + 1] + a * x[j + 1] + b * z[j + 1];
     }
-    if (j < len) y[j] += a * x[j] + b * z[j];
+    if (j < len) y[j] = y[j] + a * x[j] + b * z[j];
 }
 
 /*
  * Rows i, i+1 of C together (each B row loaded once for both): c0 (=/+=) sum_r a0_r b_r,
- * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP). A group of fewer
- * than four rows has its own loop (no zero-coefficient terms).
+ * c1 (=/+=) sum_r a1_r b_r over cnt = 1..4 rows b_r, two entries at a time (SLP). Every entry one
+ * chain, left to right from c (when adding) or from the first term (one multiply-accumulate per term
+ * on a Cortex-M7). A group of fewer than four rows has its own loop (no zero-coefficient terms).
  */
-#define ROWS2_LOOP(OP, EX, EY)                                                                 \
-    for (j = 0; j + 2 <= n; j += 2) {                                                          \
-        c0[j] OP EX(x, j);                                                                     \
-        c0[j + 1] OP EX(x, j + 1);                                                             \
-        c1[j] OP EY(y, j);                                                                     \
-        c1[j + 1] OP EY(y, j + 1);                                                             \
-    }                                                                                          \
-    if (j < n) {                                                                               \
-        c0[j] OP EX(x, j);                                                                     \
-        c1[j] OP EY(y, j);                                                                     \
+#define ROWS2_LOOP(TE)                                                                         \
+    if (set) {                                                                                 \
+        for (j = 0; j + 2 <= n; j += 2) {                                                      \
+            c0[j] = TE(, x, j);                                                                \
+            c0[j + 1] = TE(, x, j + 1);                                                        \
+            c1[j] = TE(, y, j);                                                                \
+            c1[j + 1] = TE(, y, j + 1);                                                        \
+        }                                                                                      \
+        if (j < n) {                                                                           \
+            c0[j] = TE(, x, j);                                                                \
+            c1[j] = TE(, y, j);                                                                \
+        }                                                                                      \
+    } else {                                                                                   \
+        for (j = 0; j + 2 <= n; j += 2) {                                                      \
+            c0[j] = TE(c0[j] +, x, j);                                                         \
+            c0[j + 1] = TE(c0[j + 1] +, x, j + 1);                                             \
+            c1[j] = TE(c1[j] +, y, j);                                                         \
+            c1[j + 1] = TE(c1[j + 1] +, y, j + 1);                                             \
+        }                                                                                      \
+        if (j < n) {                                                                           \
+            c0[j] = TE(c0[j] +, x, j);                                                         \
+            c1[j] = TE(c1[j] +, y, j);                                                         \
+        }                                                                                      \
     }
 static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const double *const *b,
                       double *restrict c0, double *restrict c1, int set)
@@ -312,39 +332,39 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
     const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
                  y3 = cnt > 3 ? a1[3] : 0.0;
     int j;
-#define T4(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + (v##2 * b2[j] + v##3 * b3[j]))
-#define T3(v, j) ((v##0 * b0[j] + v##1 * b1[j]) + v##2 * b2[j])
-#define T2(v, j) (v##0 * b0[j] + v##1 * b1[j])
-#define T1(v, j) (v##0 * b0[j])
+#define T4(L, v, j) (L v##0 * b0[j] + v##1 * b1[j] + v##2 * b2[j] + v##3 * b3[j])
+#define T3(L, v, j) (L v##0 * b0[j] + v##1 * b1[j] + v##2 * b2[j])
+#define T2(L, v, j) (L v##0 * b0[j] + v##1 * b1[j])
+#define T1(L, v, j) (L v##0 * b0[j])
 #ifdef WBC_V2D
     { /* the same sums on two-lane vectors: each B pair loaded once for both rows */
         const wbc_v2d X0 = {x0, x0}, X1 = {x1, x1}, X2 = {x2, x2}, X3 = {x3, x3};
         const wbc_v2d Y0 = {y0, y0}, Y1 = {y1, y1}, Y2 = {y2, y2}, Y3 = {y3, y3};
-#define V4(V) ((V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j)) +                              \
-               (V##2 * v2_load(b2 + j) + V##3 * v2_load(b3 + j)))
-#define V3(V) ((V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j)) + V##2 * v2_load(b2 + j))
-#define V2(V) (V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j))
-#define V1(V) (V##0 * v2_load(b0 + j))
+#define V4(L, V) (L V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j) + V##2 * v2_load(b2 + j) +     \
+                  V##3 * v2_load(b3 + j))
+#define V3(L, V) (L V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j) + V##2 * v2_load(b2 + j))
+#define V2(L, V) (L V##0 * v2_load(b0 + j) + V##1 * v2_load(b1 + j))
+#define V1(L, V) (L V##0 * v2_load(b0 + j))
 #define V2ROWS(VE, TE)                                                                         \
         if (set) {                                                                             \
             for (j = 0; j + 2 <= n; j += 2) {                                                  \
-                const wbc_v2d r = VE(X), q = VE(Y);                                            \
+                const wbc_v2d r = VE(, X), q = VE(, Y);                                        \
                 v2_store(c0 + j, r);                                                           \
                 v2_store(c1 + j, q);                                                           \
             }                                                                                  \
             if (j < n) {                                                                       \
-                c0[j] = TE(x, j);                                                              \
-                c1[j] = TE(y, j);                                                              \
+                c0[j] = TE(, x, j);                                                            \
+                c1[j] = TE(, y, j);                                                            \
             }                                                                                  \
         } else {                                                                               \
             for (j = 0; j + 2 <= n; j += 2) {                                                  \
-                const wbc_v2d r = VE(X), q = VE(Y);                                            \
-                v2_store(c0 + j, v2_load(c0 + j) + r);                                         \
-                v2_store(c1 + j, v2_load(c1 + j) + q);                                         \
+                const wbc_v2d r = VE(v2_load(c0 + j) +, X), q = VE(v2_load(c1 + j) +, Y);      \
+                v2_store(c0 + j, r);                                                           \
+                v2_store(c1 + j, q);                                                           \
             }                                                                                  \
             if (j < n) {                                                                       \
-                c0[j] += TE(x, j);                                                             \
-                c1[j] += TE(y, j);                                                             \
+                c0[j] = TE(c0[j] +, x, j);                                                     \
+                c1[j] = TE(c1[j] +, y, j);                                                     \
             }                                                                                  \
         }
         switch (cnt) {
@@ -360,15 +380,11 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
 #undef V1
     }
 #else
-    switch (cnt * 2 + (set ? 1 : 0)) {
-    case 9: ROWS2_LOOP(=, T4, T4) break;
-    case 8: ROWS2_LOOP(+=, T4, T4) break;
-    case 7: ROWS2_LOOP(=, T3, T3) break;
-    case 6: ROWS2_LOOP(+=, T3, T3) break;
-    case 5: ROWS2_LOOP(=, T2, T2) break;
-    case 4: ROWS2_LOOP(+=, T2, T2) break;
-    case 3: ROWS2_LOOP(=, T1, T1) break;
-    default: ROWS2_LOOP(+=, T1, T1) break;
+    switch (cnt) {
+    case 4: ROWS2_LOOP(T4) break;
+    case 3: ROWS2_LOOP(T3) break;
+    case 2: ROWS2_LOOP(T2) break;
+    default: ROWS2_LOOP(T1) break;
     }
 #endif
 #undef T4
@@ -530,6 +546,71 @@ int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
                       const double *A, const double *B, double *C)
 {
     return wbc_la_gemm(transA, transB, m, k, n, alpha, A, B, 1.0, C);
+}
+
+/*
+ * The lower triangle (j <= i) of C (m x m) = A B', A and B (m x k): row i of A scanned once for its
+ * nonzero entries (their byte offsets and values, LOWER_CHUNK at a time), then its dot with rows
+ * j .. j + 3 of B over those only, one chain each in ascending p. The strict upper triangle is not
+ * written (a Cholesky factor reads the lower one only): a Gram matrix J_c M^-1 J_c' or J_c J_c' of
+ * contact rows, whose entries outside the base and the contact's own chain are zero.
+ */
+#define LOWER_CHUNK 32
+static void lower_row(int i, int k, const double *restrict ai, const double *B, double *restrict ci,
+                      int first_p, int set)
+{
+    size_t off[LOWER_CHUNK];
+    double av[LOWER_CHUNK];
+    int p, q, cnt = 0, j;
+    const int pe = k - first_p > LOWER_CHUNK ? first_p + LOWER_CHUNK : k;
+    for (p = first_p; p < pe; ++p) {
+        av[cnt] = ai[p];
+        off[cnt] = (size_t)p;
+        cnt += ai[p] != 0.0;
+    }
+    for (j = 0; j + 4 <= i + 1; j += 4) {
+        const double *b0 = B + ix(j, 0, k), *b1 = b0 + k, *b2 = b1 + k, *b3 = b2 + k;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (q = 0; q < cnt; ++q) {
+            const size_t o = off[q];
+            const double a = av[q];
+            s0 += a * b0[o];
+            s1 += a * b1[o];
+            s2 += a * b2[o];
+            s3 += a * b3[o];
+        }
+        ci[j] = set ? s0 : ci[j] + s0;
+        ci[j + 1] = set ? s1 : ci[j + 1] + s1;
+        ci[j + 2] = set ? s2 : ci[j + 2] + s2;
+        ci[j + 3] = set ? s3 : ci[j + 3] + s3;
+    }
+    for (; j <= i; ++j) {
+        const double *bj = B + ix(j, 0, k);
+        double s = 0.0;
+        for (q = 0; q < cnt; ++q) s += av[q] * bj[off[q]];
+        ci[j] = set ? s : ci[j] + s;
+    }
+}
+
+int wbc_la_matmul_nt_lower(int m, int k, const double *A, const double *B, double *C)
+{
+    int i, p;
+    if (bad_size(m) || bad_size(k)) return WBC_LINALG_INVALID_SIZE;
+    if (m == 0) return WBC_LINALG_OK;
+    if (missing(C, (size_t)m * (size_t)m) || missing(A, (size_t)m * (size_t)k) ||
+        missing(B, (size_t)m * (size_t)k))
+        return WBC_LINALG_NULL_INPUT;
+    if (k > 0 && (C == A || C == B)) return WBC_LINALG_ALIASED;
+    for (i = 0; i < m; ++i) {
+        double *ci = C + ix(i, 0, m);
+        if (k == 0) {
+            for (p = 0; p <= i; ++p) ci[p] = 0.0;
+        }
+        for (p = 0; p < k; p += LOWER_CHUNK) {
+            lower_row(i, k, A + ix(i, 0, k), B, ci, p, p == 0);
+        }
+    }
+    return WBC_LINALG_OK;
 }
 
 int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,

@@ -243,7 +243,7 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         return 0;
     }
     /* K = L^-1 Jc */
-    wbc_la_matmul(k, n, k, md->Jc, md->Jct, L); /* Jc Jc', the zeros of Jc skipped */
+    wbc_la_matmul_nt_lower(k, n, md->Jc, md->Jc, L); /* Jc Jc' (lower), the zeros of Jc skipped */
     if (wbc_la_chol(k, L) != WBC_LINALG_OK) {
         return 0;
     }

@@ -98,7 +98,7 @@ static void layout_model(const wbc_config *c, carver *cv, const wbc_task_ws *tk,
     w->pr.Jp = below(w->md.Jc, k * n);
     w->cd.JbcT = carve(cv, (k + mt) * n);
     w->pr.JbarT = below(w->cd.JbcT, k * n);
-    w->md.Jct = carve(cv, n * k);
+    w->md.Jct = carve(cv, n * k);   /* no longer filled (J_c J_c' is wbc_la_matmul_nt_lower's); kept: layout */
     w->md.Jcdv = carve(cv, k);
     w->md.h = carve(cv, n);
     w->md.Rb = carve(cv, 9);
@@ -123,7 +123,7 @@ static void layout_dynamics(const wbc_config *c, carver *cv, int lamtot, wbc_tic
 {
     const int n = c->nv, k = 3 * c->nc, T = c->ntask, mt = w->tk.mtot;
     w->cd.JcM = carve(cv, k * n);
-    w->cd.JcMt = carve(cv, n * k);
+    w->cd.JcMt = carve(cv, n * k);  /* no longer filled (wbc_contact.c); kept: the layout */
     w->cd.Lc = carve(cv, k * k);
     w->cd.Jbar = carve(cv, n * k);
     w->cd.Nc = carve(cv, n * n);
@@ -323,7 +323,6 @@ static int load_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const 
         }
     }
     wbc_tick_from_colmajor(k, n, K->Jc, w->md.Jc);
-    memcpy(w->md.Jct, K->Jc, sizeof(double) * (size_t)(k * n)); /* column-major Jc = row-major Jc' */
     memcpy(w->md.Jcdv, K->Jc_dot_v, sizeof(double) * (size_t)k);
     memcpy(w->md.h, K->h, sizeof(double) * (size_t)n);
     wbc_tick_from_colmajor(3, 3, K->R_b, w->md.Rb);

@@ -23,7 +23,7 @@
 typedef struct {
     double *Minv;  /* (n x n) M^-1, full symmetric */
     double *Jc;    /* (k x n) contact Jacobian: the first k rows of the ((k + mtot) x n) stack [Jc; J_pre] */
-    double *Jct;   /* (n x k) Jc' */
+    double *Jct;   /* (n x k) unused (was Jc'), kept for the work layout */
     double *Jcdv;  /* (k) Jdot_c v */
     double *h;     /* (n) C + G */
     double *Rb;    /* (3 x 3) base rotation */
@@ -43,7 +43,7 @@ typedef struct {
 /* wbc_contact.c: contact dynamics (2.49), (2.58). */
 typedef struct {
     double *JcM;   /* (k x n) Jc M^-1 */
-    double *JcMt;  /* (n x k) (Jc M^-1)' */
+    double *JcMt;  /* (n x k) unused (was (Jc M^-1)'), kept for the work layout */
     double *Lc;    /* (k x k) Lambda_c = (Jc M^-1 Jc')^-1 */
     double *JbcT;  /* (k x n) Jbar_c': the first k rows of the ((k + mtot) x n) stack [Jbar_c'; Jbar'] */
     double *Jbar;  /* (n x k) Jbar_c (views only) */

@@ -41,6 +41,7 @@ _SIGS = {
     "wbc_la_matmul": [_i, _i, _i, _dp, _dp, _dp],
     "wbc_la_matmul_tn": [_i, _i, _i, _dp, _dp, _dp],
     "wbc_la_matmul_nt": [_i, _i, _i, _dp, _dp, _dp],
+    "wbc_la_matmul_nt_lower": [_i, _i, _dp, _dp, _dp],
     "wbc_la_matmul_acc": [_i, _i, _i, _i, _i, _d, _dp, _dp, _dp],
     "wbc_la_gemv": [_i, _i, _i, _d, _dp, _dp, _d, _dp],
     "wbc_la_matvec": [_i, _i, _dp, _dp, _dp],
@@ -164,6 +165,36 @@ def test_matmul_wrappers(lib):
         c = c0.copy()
         assert lib.wbc_la_matmul_acc(T, T, m, k, n, -0.5, P(at), P(bt), P(c)) == OK
         assert rel(c, c0 - 0.5 * a @ b) < 1e-13
+
+
+def test_matmul_nt_lower_vs_dense(lib):
+    """The lower triangle of A B' over the nonzeros of A's rows (contact-like rows: a shared dense
+    block and a private one, the rest zero; k past the 32-entry chunk too) = the dense product; the
+    strict upper triangle untouched."""
+    rng = np.random.default_rng(21)
+    for m, k in [(1, 1), (3, 7), (12, 22), (12, 40), (13, 70), (5, 0), (0, 4)] + [s[:2] for s in rand_sizes(rng, 10)]:
+        m, k = int(m), int(k)
+        a = rng.standard_normal((m, k))
+        if k >= 10:
+            for i in range(m):   # rows of contact i // 3: columns 0..5 and a block of its own
+                own = 6 + 4 * (i // 3) % max(k - 6, 1)
+                mask = np.zeros(k, bool)
+                mask[:6] = True
+                mask[own:own + 4] = True
+                a[i, ~mask] = 0.0
+        a, b = arr(a), arr(rng.standard_normal((m, k)))
+        c = np.full((m, m), 7.0)
+        assert lib.wbc_la_matmul_nt_lower(m, k, P(a), P(b), P(c)) == OK
+        ref = a @ b.T
+        low = np.tril(np.ones((m, m), bool))
+        if m:
+            assert np.allclose(c[low], ref[low], rtol=0, atol=1e-13 * max(1.0, np.abs(ref).max()))
+            assert np.all(c[~low] == 7.0)
+    c = np.zeros((2, 2))
+    assert lib.wbc_la_matmul_nt_lower(-1, 2, P(c), P(c), P(c)) == INVALID_SIZE
+    assert lib.wbc_la_matmul_nt_lower(2, 2, None, P(c), P(c)) == NULL_INPUT
+    a = arr(np.ones((2, 2)))
+    assert lib.wbc_la_matmul_nt_lower(2, 2, P(a), P(c), P(a)) == ALIASED
 
 
 def test_gemv_vs_numpy(lib):
