@@ -7,8 +7,9 @@ as the run log's tick_cpu_us: the thread's CPU time, and tick_us: wall time) p50
 process's resident memory, and checks:
 
 - no episode fell, no torque was NaN or infinite, no QP failed;
-- no upward trend of the tick time: the last minute's CPU-time p99 is at most P99_GROWTH (1.2) x the
-  first's (CPU time, not wall time: a busy machine preempts the process, which wall time counts);
+- no upward trend of the tick time: the CPU-time p99 of the last minutes is at most P99_GROWTH (1.2) x
+  that of the first minutes (trend_ends: medians over up to three minutes at each end; CPU time, not wall
+  time: a busy machine preempts the process, which wall time counts);
 - constant memory: every resident-set sample after the first episode within RSS_BAND (5 %) of the first.
 
 Outputs: DIR/soak.json (default out/soak/SCENARIO). Exit code 0 when every check holds, 1 when
@@ -69,6 +70,17 @@ def _stats(x: np.ndarray, prefix: str) -> dict:
             f"{prefix}max_us": float(x.max())}
 
 
+def trend_ends(minutes: list[dict]) -> tuple[float | None, float | None]:
+    """The CPU-time p99 at the start and at the end of the soak: the median over the first and the last
+    k = min(3, n // 2) minutes (one minute each for n = 2 or 3), so that one noisy minute at either end
+    does not decide; (None, None) with fewer than two minutes."""
+    p99 = [m["cpu_p99_us"] for m in minutes]
+    if len(p99) < 2:
+        return None, None
+    k = max(1, min(3, len(p99) // 2))
+    return float(np.median(p99[:k])), float(np.median(p99[-k:]))
+
+
 def checks(res: dict) -> list[str]:
     """The failed checks of a soak result (empty: it passed)."""
     failed = []
@@ -78,10 +90,10 @@ def checks(res: dict) -> list[str]:
         failed.append(f"{res['nonfinite_torques']} tick(s) with a NaN or infinite torque")
     if res["qp_failures"]:
         failed.append(f"{res['qp_failures']} tick(s) with a QP failure")
-    mins = res["minutes"]
-    if len(mins) >= 2 and mins[-1]["cpu_p99_us"] > P99_GROWTH * mins[0]["cpu_p99_us"]:
-        failed.append(f"tick CPU time p99 grew from {mins[0]['cpu_p99_us']:.1f} us (minute 1) to "
-                      f"{mins[-1]['cpu_p99_us']:.1f} us (minute {mins[-1]['minute']}), more than {P99_GROWTH:g}x")
+    first, last = trend_ends(res["minutes"])
+    if first is not None and last > P99_GROWTH * first:
+        failed.append(f"tick CPU time p99 grew from {first:.1f} us (first minutes) to {last:.1f} us (last minutes), "
+                      f"more than {P99_GROWTH:g}x")
     rss = [s["rss_bytes"] for s in res["rss"][1:]]
     if rss and (max(rss) > (1 + RSS_BAND) * rss[0] or min(rss) < (1 - RSS_BAND) * rss[0]):
         failed.append(f"resident memory moved from {rss[0] / 2**20:.1f} MiB to {min(rss) / 2**20:.1f}-"

@@ -39,6 +39,11 @@ def test_checks_name_each_failure():
     assert "QP failure" in S.checks(_result(qp_failures=5))[0]
     grown = _result(minutes=[{"minute": 1, "cpu_p99_us": 100.0}, {"minute": 9, "cpu_p99_us": 121.0}])
     assert "grew" in S.checks(grown)[0]
+    ten = [{"minute": k + 1, "cpu_p99_us": p} for k, p in enumerate([240, 250, 292, 274, 271, 277, 267, 287, 266, 303])]
+    assert S.trend_ends(ten) == (250.0, 287.0) and S.checks(_result(minutes=ten)) == []   # noise, no trend
+    rising = [{"minute": k + 1, "cpu_p99_us": 250.0 + 12.0 * k} for k in range(10)]
+    assert S.trend_ends(rising) == (262.0, 346.0) and "grew" in S.checks(_result(minutes=rising))[0]
+    assert S.trend_ends(ten[:1]) == (None, None)
     leak = _result(rss=[{"rss_bytes": 100 << 20}, {"rss_bytes": 120 << 20}, {"rss_bytes": 127 << 20}])
     assert "resident memory" in S.checks(leak)[0]
 
