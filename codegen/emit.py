@@ -29,7 +29,7 @@ from . import __version__, symmetry, trig, wrap
 from .build import runtime_dir
 from .errors import WbcgenError
 from .kernels import BUILTIN_FUNCTIONS, FRAME_QUANTITIES, build_kernels
-from .large_model import large_functions
+from .large_model import large_functions, split_for_stack
 from .model import RobotModel, load_urdf
 from .names import c_identifier, frame_identifiers, unique_identifiers
 from .render import render_folder
@@ -177,9 +177,10 @@ def generate(urdf: str, out_dir: str, name: str | None = None, frames: list[str]
         wrap.generate(f, split, src)
         path = os.path.join(src, f"{f.name()}.c")
         with open(path) as fh:
-            code = fh.read()
+            code = silence_unused_parameters(fh.read())
+        code = split_for_stack(code, f.name(), int(body.n_instructions()))
         with open(path, "w") as fh:
-            fh.write(silence_unused_parameters(code))
+            fh.write(code)
         signatures[f.name()] = {
             "doc": kern.doc,
             "inputs": [[f.name_in(i), f.size1_in(i), f.size2_in(i)] for i in range(f.n_in())],

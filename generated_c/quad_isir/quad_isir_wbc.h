@@ -23,8 +23,8 @@ extern const wbc_config quad_isir_wbc_config;
  * alignment every work pointer needs (a step given a misaligned one returns its WORK_TOO_SMALL status).
  * E.g. static double work[(QUAD_ISIR_WBC_WORK_BYTES + 7) / 8]; (a double array is 8-byte aligned). */
 #define QUAD_ISIR_WBC_WORK_ALIGN 8u
-#define QUAD_ISIR_WBC_WORK_BYTES 153544u
-#define QUAD_ISIR_WBC_TROT_WORK_BYTES 6872u
+#define QUAD_ISIR_WBC_WORK_BYTES 158568u
+#define QUAD_ISIR_WBC_TROT_WORK_BYTES 10352u
 
 /* Bytes of work memory quad_isir_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
  * once before the first tick: it carries the QP warm starts). */

@@ -25,8 +25,8 @@ extern const wbc_config towr_isir_wbc_config_rough_terrain;
  * alignment every work pointer needs (a step given a misaligned one returns its WORK_TOO_SMALL status).
  * E.g. static double work[(TOWR_ISIR_WBC_WORK_BYTES + 7) / 8]; (a double array is 8-byte aligned). */
 #define TOWR_ISIR_WBC_WORK_ALIGN 8u
-#define TOWR_ISIR_WBC_WORK_BYTES 140240u
-#define TOWR_ISIR_WBC_MOTION_WORK_BYTES 38980u
+#define TOWR_ISIR_WBC_WORK_BYTES 144608u
+#define TOWR_ISIR_WBC_MOTION_WORK_BYTES 43364u
 
 /* Bytes of work memory towr_isir_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
  * once before the first tick: it carries the QP warm starts). */

@@ -23,8 +23,8 @@ extern const wbc_config towr_isir_arm_wbc_config;
  * alignment every work pointer needs (a step given a misaligned one returns its WORK_TOO_SMALL status).
  * E.g. static double work[(TOWR_ISIR_ARM_WBC_WORK_BYTES + 7) / 8]; (a double array is 8-byte aligned). */
 #define TOWR_ISIR_ARM_WBC_WORK_ALIGN 8u
-#define TOWR_ISIR_ARM_WBC_WORK_BYTES 233280u
-#define TOWR_ISIR_ARM_WBC_MOTION_WORK_BYTES 57124u
+#define TOWR_ISIR_ARM_WBC_WORK_BYTES 238720u
+#define TOWR_ISIR_ARM_WBC_MOTION_WORK_BYTES 61572u
 
 /* Bytes of work memory towr_isir_arm_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
  * once before the first tick: it carries the QP warm starts). */

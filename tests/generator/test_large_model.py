@@ -112,3 +112,49 @@ def test_150_link_chain_generates_builds_and_matches(tmp_path):
     assert "chain_mass_matrix" in manifest["optimization"]["large_functions"]
     assert max(worst.values()) <= TOLERANCE, worst
     assert t3 - t0 < 600
+
+
+def test_stack_split_puts_the_values_across_parts_in_the_work_and_still_matches(write_urdf, tmp_path, monkeypatch):
+    """A function above STACK_OPERATIONS is split at the default level, the values live across its
+    parts in the caller's work: NAME_work asks for exactly those, casadi.external (which allocates
+    what NAME_work says) gets Pinocchio's values, and the generated C builds -pedantic -Werror."""
+    monkeypatch.setattr(large_model, "STACK_OPERATIONS", 100)
+    monkeypatch.setattr(large_model, "STACK_PART_STATEMENTS", 40)
+    text, links = random_urdf(5, 7, name="stackbot")
+    out = str(tmp_path / "gen")
+    manifest = generate(write_urdf(text), out, frames=links[1:2])
+    assert manifest["optimization"]["large_functions"] == []
+    split = 0
+    for fn in manifest["functions"]:
+        code = open(os.path.join(out, "src", f"{fn}.c")).read()
+        m = re.search(r"casadi_real\* a = w; /\* (\d+) values: WBCGEN_WORK_SLOTS \*/", code)
+        ops = manifest["signatures"][fn]["operations"]
+        if ops <= 100:
+            assert m is None, fn
+            continue
+        assert m and len(re.findall(r"^static void CASADI_PREFIX\(f\d+_part\d+\)\(.*\{$", code, re.M)) >= 3, fn
+        assert manifest["signatures"][fn]["work"]["w"] == int(m.group(1)) > 0, fn
+        split += 1
+    assert split >= 3
+    assert all(f == ["-O2"] for f in compile_flags(out).values())
+    subprocess.run(["make", "-B", "-C", out, "--no-print-directory", f"RUNTIME={RUNTIME}",
+                    "CFLAGS=-std=c99 -Wall -Wextra -pedantic -Werror", "build/libstackbot.so"],
+                   check=True, capture_output=True)
+    worst = compare_library(out, manifest, samples=4)
+    assert len(worst) == 13 and max(worst.values()) <= TOLERANCE, worst
+
+
+def test_work_slots_are_shared_only_by_values_never_live_together():
+    live_in = [set(), {1, 2}, {2, 3}, {4}, {1}, {5}]
+    for by_part in (False, True):
+        slot, n = large_model._slots(live_in, by_part=by_part)
+        occupied = {}                                        # boundaries (parts: b - 1 and b) taken
+        for b, live in enumerate(live_in[1:], start=1):
+            for x in live:
+                occupied.setdefault(x, set()).update((b - 1, b) if by_part else (b,))
+        assert sorted(slot) == sorted(occupied) and n == len(set(slot.values()))
+        for x in occupied:
+            for y in occupied:
+                if x != y and occupied[x] & occupied[y]:
+                    assert slot[x] != slot[y], (by_part, x, y)
+    assert large_model._slots([set(), {1}, {2}, {3}])[1] == 1          # one value at a time: one slot
