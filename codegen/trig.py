@@ -9,7 +9,10 @@ equations, coefficients derived by :func:`fit_coefficients`):
                                            significant bits that k·P1 and k·P2 are exact for |k| < 2^K),
     sin r = r + r·z·S(z),  cos r = 1 − (z/2 − z²·C(z)),  z = r²   (S, C minimax polynomials),
     (sin x, cos x) = (sin r, cos r), (cos r, −sin r), (−sin r, −cos r), (−cos r, sin r) for k mod 4 = 0..3,
-    selected by exact arithmetic (products with 0, ±1), not branches.
+    selected by bit operations, not branches: the shift trick below leaves k mod 4 in the low bits of
+    x·2/π + 1.5·2^52, whose bit 0 picks (sin r, cos r) or (cos r, sin r) and bit 1 of k and of k + 1
+    flip the signs of sin and cos. The range test is integer arithmetic on the bits too (for
+    non-negative a, b below 2^63 the top bit of a − b says a < b), so the loop has no comparison.
 
 k is rounded by the shift trick (x·2/π + 1.5·2^52) − 1.5·2^52, which is exact in round-to-nearest and
 needs no libm. The main loop has no branches, so gcc -O2 vectorizes it; a second, scalar pass hands
@@ -165,6 +168,12 @@ TINY_D = 2.0 ** -22          # |r| below which a k ≠ 0 angle goes to libm
 TINY_F = 2.0 ** -4
 
 
+def _bits(x: float, typ: str) -> int:
+    """The IEEE bits of ``x`` as a ``typ`` (double or float)."""
+    return int(np.array(x, dtype=np.float64 if typ == "double" else np.float32).view(
+        np.uint64 if typ == "double" else np.uint32))
+
+
 def _lit(x: float, suffix: str = "") -> str:
     return f"{x:.17e}{suffix}" if not suffix else f"{np.float32(x):.9e}{suffix}"
 
@@ -181,27 +190,42 @@ def routine_c(prefix: str) -> str:
     (double and float bodies, chosen by sizeof(casadi_real)); ``n`` is a multiple of 4 at every call
     the generator emits, so gcc's very-cheap vectorizer takes the main loop without an epilogue."""
     parts = []
-    for typ, sfx, P, S, C, lim, tiny, shift, fs, fc, fabs in (
-            ("double", "", P_D, SIN_D, COS_D, LIMIT_D, TINY_D, "6755399441055744.0", "sin", "cos", "fabs"),
-            ("float", "f", P_F, SIN_F, COS_F, LIMIT_F, TINY_F, "12582912.0f", "sinf", "cosf", "fabsf")):
+    for typ, sfx, P, S, C, lim, tiny, shift, fs, fc, fabs, bits, top in (
+            ("double", "", P_D, SIN_D, COS_D, LIMIT_D, TINY_D, "6755399441055744.0", "sin", "cos", "fabs",
+             "unsigned long long", 63),
+            ("float", "f", P_F, SIN_F, COS_F, LIMIT_F, TINY_F, "12582912.0f", "sinf", "cosf", "fabsf",
+             "unsigned int", 31)):
         half = "0.5" + sfx
         one = "1.0" + sfx
+        u = "ULL" if sfx == "" else "U"
+        mag = f"0x{(1 << top) - 1:X}{u}"
+        lim_bits, tiny_bits = f"0x{_bits(lim, typ):X}{u}", f"0x{_bits(tiny, typ):X}{u}"
         parts.append(f"""static void {prefix}_sincos_{typ[0]}(const {typ} *restrict x, {typ} *restrict c, {typ} *restrict s, int n)
 {{
-  int i, bad = 0;
+  int i;
+  {bits} bad = 0;
   for (i = 0; i < n; ++i) {{
-    {typ} k = (x[i] * {_lit(2 / np.pi, sfx)} + {shift}) - {shift};
-    {typ} r = ((x[i] - k * {_lit(P[0], sfx)}) - k * {_lit(P[1], sfx)}) - k * {_lit(P[2], sfx)};
-    {typ} z = r * r;
-    {typ} sr = r + r * z * ({_poly(S, 'z', sfx)});
-    {typ} cr = {one} - ({half} * z - z * z * ({_poly(C, 'z', sfx)}));
-    int q = (int)k;
-    {typ} odd = ({typ})(q & 1), even = {one} - odd;
-    s[i] = (sr * even + cr * odd) * ({one} - ({typ})(q & 2));
-    c[i] = (cr * even + sr * odd) * ({one} - ({typ})((q + 1) & 2));
-    bad |= (!({fabs}(x[i]) <= {_lit(lim, sfx)})) | ((q != 0) & ({fabs}(r) < {_lit(tiny, sfx)}));
+    union {{ {typ} f; {bits} u; }} t, xb, rb, sr, cr, so, co;
+    {typ} k, r, z;
+    {bits} odd, ax, ar;
+    t.f = x[i] * {_lit(2 / np.pi, sfx)} + {shift};
+    k = t.f - {shift};
+    r = ((x[i] - k * {_lit(P[0], sfx)}) - k * {_lit(P[1], sfx)}) - k * {_lit(P[2], sfx)};
+    z = r * r;
+    sr.f = r + r * z * ({_poly(S, 'z', sfx)});
+    cr.f = {one} - ({half} * z - z * z * ({_poly(C, 'z', sfx)}));
+    odd = 0{u} - (t.u & 1{u});
+    so.u = ((sr.u & ~odd) | (cr.u & odd)) ^ ((t.u & 2{u}) << {top - 1});
+    co.u = ((cr.u & ~odd) | (sr.u & odd)) ^ (((t.u + 1{u}) & 2{u}) << {top - 1});
+    s[i] = so.f;
+    c[i] = co.f;
+    xb.f = x[i];
+    rb.f = r;
+    ax = xb.u & {mag};
+    ar = rb.u & {mag};
+    bad |= ({lim_bits} - ax) | ((ar - {tiny_bits}) & ~(ax - {tiny_bits}));
   }}
-  if (bad) {{
+  if (bad >> {top}) {{
     for (i = 0; i < n; ++i) {{
       {typ} k = (x[i] * {_lit(2 / np.pi, sfx)} + {shift}) - {shift};
       {typ} r = ((x[i] - k * {_lit(P[0], sfx)}) - k * {_lit(P[1], sfx)}) - k * {_lit(P[2], sfx)};

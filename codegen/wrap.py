@@ -7,7 +7,7 @@ what CasADi writes for a function of that signature, and replaces only its body:
     /* NAME:(q[..],…)->(…) */
     static int casadi_f0(arg, res, iw, w, mem) {
       a[i] = arg[i] ? arg[i] : zero;                  -- a NULL input reads as zeros (CasADi's rule)
-      x[k] = a[0][angle[k]] (0 in the padding); NAME_sincos(x, c, s, n);
+      x[k] = a[0][angle_k] (0 in the padding, straight-line); NAME_sincos(x, c, s, n);
       return casadi_f1({a[0], …, cs}, res, iw, w, mem);   -- the rewritten body, CasADi's code
     }
 
@@ -53,12 +53,9 @@ def wrapper_body(public: str, inner_body: str, angles, f: ca.Function) -> str:
     lines = [f"  a[{i}] = arg[{i}] ? arg[{i}] : zero;\n" for i in range(n_in)]
     trig_lines = ""
     if n:
-        idx = ", ".join(str(a) for a in angles)
-        trig_lines = (f"  static const int angle[{n}] = {{{idx}}};\n"
-                      f"  casadi_real x[{npad}], cs[{2 * npad}];\n"
-                      f"  int i;\n"
-                      f"  for (i = 0; i < {npad}; ++i) x[i] = 0;\n"
-                      f"  for (i = 0; i < {n}; ++i) x[i] = a[0][angle[i]];\n"
+        gather = "".join(f"  x[{i}] = a[0][{a}];\n" for i, a in enumerate(angles))
+        gather += "".join(f"  x[{i}] = 0;\n" for i in range(n, npad))
+        trig_lines = (f"  casadi_real x[{npad}], cs[{2 * npad}];\n{gather}"
                       f"  {public}_sincos(x, cs, cs + {npad}, {npad});\n")
     cs = "cs" if n else "zero"
     return f"""static int {inner_body}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);

@@ -70,20 +70,30 @@ static const casadi_int casadi_s2[3] = {6, 1, 1};
 
 static void towr_isir_fl_thigh_link_jdot_v_sincos_d(const double *restrict x, double *restrict c, double *restrict s, int n)
 {
-  int i, bad = 0;
+  int i;
+  unsigned long long bad = 0;
   for (i = 0; i < n; ++i) {
-    double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
-    double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
-    double z = r * r;
-    double sr = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
-    double cr = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
-    int q = (int)k;
-    double odd = (double)(q & 1), even = 1.0 - odd;
-    s[i] = (sr * even + cr * odd) * (1.0 - (double)(q & 2));
-    c[i] = (cr * even + sr * odd) * (1.0 - (double)((q + 1) & 2));
-    bad |= (!(fabs(x[i]) <= 1.02400000000000000e+03)) | ((q != 0) & (fabs(r) < 2.38418579101562500e-07));
+    union { double f; unsigned long long u; } t, xb, rb, sr, cr, so, co;
+    double k, r, z;
+    unsigned long long odd, ax, ar;
+    t.f = x[i] * 6.36619772367581382e-01 + 6755399441055744.0;
+    k = t.f - 6755399441055744.0;
+    r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
+    z = r * r;
+    sr.f = r + r * z * (-1.66666666666666657e-01 + z * (8.33333333333094971e-03 + z * (-1.98412698367592051e-04 + z * (2.75573161027226417e-06 + z * (-2.50511318550989633e-08 + z * (1.59181285565681109e-10))))));
+    cr.f = 1.0 - (0.5 * z - z * z * (4.16666666666666644e-02 + z * (-1.38888888888873976e-03 + z * (2.48015872987659127e-05 + z * (-2.75573172717592698e-07 + z * (2.08761462604570334e-09 + z * (-1.13826310390742549e-11)))))));
+    odd = 0ULL - (t.u & 1ULL);
+    so.u = ((sr.u & ~odd) | (cr.u & odd)) ^ ((t.u & 2ULL) << 62);
+    co.u = ((cr.u & ~odd) | (sr.u & odd)) ^ (((t.u + 1ULL) & 2ULL) << 62);
+    s[i] = so.f;
+    c[i] = co.f;
+    xb.f = x[i];
+    rb.f = r;
+    ax = xb.u & 0x7FFFFFFFFFFFFFFFULL;
+    ar = rb.u & 0x7FFFFFFFFFFFFFFFULL;
+    bad |= (0x4090000000000000ULL - ax) | ((ar - 0x3E90000000000000ULL) & ~(ax - 0x3E90000000000000ULL));
   }
-  if (bad) {
+  if (bad >> 63) {
     for (i = 0; i < n; ++i) {
       double k = (x[i] * 6.36619772367581382e-01 + 6755399441055744.0) - 6755399441055744.0;
       double r = ((x[i] - k * 1.57079632673412561e+00) - k * 6.07710050630396598e-11) - k * 2.02226624879595063e-21;
@@ -97,20 +107,30 @@ static void towr_isir_fl_thigh_link_jdot_v_sincos_d(const double *restrict x, do
 
 static void towr_isir_fl_thigh_link_jdot_v_sincos_f(const float *restrict x, float *restrict c, float *restrict s, int n)
 {
-  int i, bad = 0;
+  int i;
+  unsigned int bad = 0;
   for (i = 0; i < n; ++i) {
-    float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
-    float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
-    float z = r * r;
-    float sr = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
-    float cr = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
-    int q = (int)k;
-    float odd = (float)(q & 1), even = 1.0f - odd;
-    s[i] = (sr * even + cr * odd) * (1.0f - (float)(q & 2));
-    c[i] = (cr * even + sr * odd) * (1.0f - (float)((q + 1) & 2));
-    bad |= (!(fabsf(x[i]) <= 6.400000000e+01f)) | ((q != 0) & (fabsf(r) < 6.250000000e-02f));
+    union { float f; unsigned int u; } t, xb, rb, sr, cr, so, co;
+    float k, r, z;
+    unsigned int odd, ax, ar;
+    t.f = x[i] * 6.366197467e-01f + 12582912.0f;
+    k = t.f - 12582912.0f;
+    r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
+    z = r * r;
+    sr.f = r + r * z * (-1.666666418e-01f + z * (8.332748897e-03f + z * (-1.958798384e-04f)));
+    cr.f = 1.0f - (0.5f * z - z * z * (4.166666418e-02f + z * (-1.388830366e-03f + z * (2.454801506e-05f))));
+    odd = 0U - (t.u & 1U);
+    so.u = ((sr.u & ~odd) | (cr.u & odd)) ^ ((t.u & 2U) << 30);
+    co.u = ((cr.u & ~odd) | (sr.u & odd)) ^ (((t.u + 1U) & 2U) << 30);
+    s[i] = so.f;
+    c[i] = co.f;
+    xb.f = x[i];
+    rb.f = r;
+    ax = xb.u & 0x7FFFFFFFU;
+    ar = rb.u & 0x7FFFFFFFU;
+    bad |= (0x42800000U - ax) | ((ar - 0x3D800000U) & ~(ax - 0x3D800000U));
   }
-  if (bad) {
+  if (bad >> 31) {
     for (i = 0; i < n; ++i) {
       float k = (x[i] * 6.366197467e-01f + 12582912.0f) - 12582912.0f;
       float r = ((x[i] - k * 1.570312500e+00f) - k * 4.837512970e-04f) - k * 7.549790126e-08f;
@@ -140,11 +160,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a[0] = arg[0] ? arg[0] : zero;
   a[1] = arg[1] ? arg[1] : zero;
   /* the entries of q whose (cos, sin) the body reads, once per call (codegen/trig.py) */
-  static const int angle[2] = {7, 8};
   casadi_real x[4], cs[8];
-  int i;
-  for (i = 0; i < 4; ++i) x[i] = 0;
-  for (i = 0; i < 2; ++i) x[i] = a[0][angle[i]];
+  x[0] = a[0][7];
+  x[1] = a[0][8];
+  x[2] = 0;
+  x[3] = 0;
   towr_isir_fl_thigh_link_jdot_v_sincos(x, cs, cs + 4, 4);
   a[2] = cs;
   return casadi_f1(a, res, iw, w, mem);
