@@ -13,7 +13,9 @@ instruction took one cycle (a lower bound: the M7's double-precision divide and 
 Then the memory a firmware needs, from the same Cortex-M7 build: text, data and bss of the library's
 parts (arm-none-eabi-size: the generated kernels, ROBOT_wbc_step.c, runtime_c), the work buffers the
 caller provides (ROBOT_wbc_work_size() and, where the robot has them, the motion and trot generators'),
-and the largest stack frames (gcc -fstack-usage).
+the largest stack frames (gcc -fstack-usage) and the worst stack chain of each entry point (gcc
+-fcallgraph-info=su: the deepest sum of frames along the static call graph; libm and libc callees are
+named, not counted).
 """
 from __future__ import annotations
 
@@ -111,6 +113,79 @@ def largest_frames(gen: str, top: int = 3) -> list[tuple[int, str]]:
     return sorted(frames, reverse=True)[:top]
 
 
+_CI_NODE = re.compile(r'node: \{ title: "([^"]+)" label: "([^"]*)"')
+_CI_EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
+_CI_BYTES = re.compile(r"\\n(\d+) bytes \((static|dynamic[^)]*)\)")
+
+
+def call_graph(gen: str) -> tuple[dict, dict]:
+    """The Cortex-M7 build's call graph from gcc -fcallgraph-info=su (.ci files): ({(file, function):
+    frame bytes}, {(file, function): [callee titles]}) for every function the library defines."""
+    frames, calls = {}, {}
+    for ci in sorted(glob.glob(os.path.join(gen, "build", "static", "obj", "*.ci"))):
+        text = open(ci).read()
+        f = os.path.basename(ci)
+        for title, label in _CI_NODE.findall(text):
+            m = _CI_BYTES.search(label)
+            if m:
+                frames[(f, title)] = int(m.group(1))
+        for src, dst in _CI_EDGE.findall(text):
+            calls.setdefault((f, src), []).append(dst)
+    return frames, calls
+
+
+INDIRECT = "__indirect_call"
+
+
+def worst_stack_chain(frames: dict, calls: dict, root: str, indirect: dict | None = None
+                      ) -> tuple[int, list[tuple[str, int]], list[str]]:
+    """(bytes, [(function, frame)] from ``root`` down, external callees) of the deepest call chain.
+
+    A call resolves to the caller's file first (static functions), else to the one file that defines it;
+    a callee no object defines (libm, memcpy) counts 0 bytes and is listed. An indirect call (the runtime's
+    kernel pointers, the QP's chunk table) may reach any static function that nothing calls directly, of
+    the caller's file or of the files ``indirect[caller's file]`` names (runtime_c's wbc_step.c calls the
+    kernel wrappers of the generated step through its descriptors): the deepest of them is taken. A
+    recursive cycle raises."""
+    by_name: dict = {}
+    for f, fn in frames:
+        by_name.setdefault(fn, []).append(f)
+    called = {c for callees in calls.values() for c in callees}
+    external: set = set()
+    memo: dict = {}
+
+    def resolve(f, name):
+        if (f, name) in frames:
+            return [(f, name)]
+        if name == INDIRECT:
+            files = (f, *(indirect or {}).get(f, ()))
+            return [n for n in frames if n[0] in files and ".c:" in n[1] and n[1] not in called]
+        files = by_name.get(name, [])
+        return [(files[0], name)] if len(files) == 1 else []
+
+    def deepest(node, path):
+        if node in path:
+            raise ValueError(f"recursive call chain through {node[1]}")
+        if node not in memo:
+            best, chain = 0, []
+            for callee in calls.get(node, []):
+                targets = resolve(node[0], callee)
+                if not targets:
+                    external.add(callee)
+                for target in targets:
+                    depth, sub = deepest(target, path | {node})
+                    if depth > best:
+                        best, chain = depth, sub
+            memo[node] = (frames[node] + best, [(node[1], frames[node])] + chain)
+        return memo[node]
+
+    start = resolve("", root)
+    if len(start) != 1:
+        raise ValueError(f"{root} is not in the call graph")
+    depth, chain = deepest(start[0], frozenset())
+    return depth, chain, sorted(external)
+
+
 def work_sizes(robot: str) -> dict:
     """{buffer: bytes} of the host build: what ROBOT_wbc_work_size() and the generators' sizes return (the
     layouts hold doubles and ints only, the same on a 32-bit target)."""
@@ -146,9 +221,11 @@ def main(argv=None) -> int:
         states = os.path.join(tmp, "states.bin")
         B.write_states(states, seq, m0.com, len(cm.wheel_v), sets, cm.minimal)
         m7 = np.array(m7_counts(cross.build(a.robot, "cortex_m7", tmp, len(seq[0][0]), len(seq[0][1]),
-                                            extra_cflags="-fstack-usage"), states, c))
+                                            extra_cflags="-fstack-usage -fcallgraph-info=su"), states, c))
         gen = cross.built_folder(a.robot, "cortex_m7", tmp)
         parts, frames = parts_sizes(gen, a.robot), largest_frames(gen)
+        graph = call_graph(gen)
+        chains = {fn: worst_stack_chain(*graph, fn, indirect_calls(a.robot)) for fn in entry_points(a.robot, graph[0])}
         host = host_counts(cross.build(a.robot, "host", tmp, len(seq[0][0]), len(seq[0][1])), states, c,
                            a.robot) / a.states
     if m7.size != a.states:
@@ -166,7 +243,22 @@ def main(argv=None) -> int:
     for what, n in work_sizes(a.robot).items():
         print(f"    work buffer of the {what:18s} {n:8d} (8-byte aligned, the caller's)")
     print("    largest stack frames: " + ", ".join(f"{fn} {n}" for n, fn in frames))
+    for fn, (depth, chain, external) in chains.items():
+        print(f"    worst stack chain of {fn}: {depth} bytes: " + " > ".join(f"{os.path.basename(f)} {n}" for f, n in chain)
+              + (f" (not counted: {', '.join(external)})" if external else ""))
     return 0
+
+
+def indirect_calls(robot: str) -> dict:
+    """Where the library's indirect calls may go beyond their own file: runtime_c/src/wbc_step.c calls the
+    kernel wrappers of the generated ROBOT_wbc_step.c through its descriptors (objects rt_<file>.o)."""
+    return {"rt_wbc_step.ci": (f"{robot}_wbc_step.ci",)}
+
+
+def entry_points(robot: str, frames: dict) -> list[str]:
+    """The library's entry points a firmware calls each tick: the step, and the motion / trot generator."""
+    names = {fn for _, fn in frames}
+    return [fn for fn in (f"{robot}_wbc_step", f"{robot}_wbc_motion", f"{robot}_wbc_trot") if fn in names]
 
 
 def shutil_which(tool: str) -> bool:

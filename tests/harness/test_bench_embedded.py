@@ -51,7 +51,7 @@ def test_memory_report_adds_up_to_the_library(tmp_path):
     from sim_harness import oracle as R
     from sim_harness.bench import tick as B
     (q, v), = B.states(R.load_control_model(robot), 1)
-    cross.build(robot, "cortex_m7", str(tmp_path), len(q), len(v), extra_cflags="-fstack-usage")
+    cross.build(robot, "cortex_m7", str(tmp_path), len(q), len(v), extra_cflags="-fstack-usage -fcallgraph-info=su")
     gen = cross.built_folder(robot, "cortex_m7", str(tmp_path))
     parts = E.parts_sizes(gen, robot)
     lib = os.path.join(gen, "build", "static", f"lib{robot}_wbc.a")
@@ -62,3 +62,38 @@ def test_memory_report_adds_up_to_the_library(tmp_path):
     frames = E.largest_frames(gen, top=1000)
     assert frames and frames == sorted(frames, reverse=True)
     assert any(fn == f"{robot}_wbc_step_with" or fn.startswith("wbc_step") for _, fn in frames)
+    # the worst stack chain of the step: a real call path of the graph, its frames those of -fstack-usage
+    graph = E.call_graph(gen)
+    su = {fn: n for n, fn in frames}
+    assert E.entry_points(robot, graph[0]) == [f"{robot}_wbc_step", f"{robot}_wbc_motion"]
+    depth, chain, external = E.worst_stack_chain(*graph, f"{robot}_wbc_step", E.indirect_calls(robot))
+    assert chain[0][0] == f"{robot}_wbc_step" and depth == sum(n for _, n in chain) and len(chain) >= 3
+    for (a, _), (b, _) in zip(chain, chain[1:]):
+        assert any(b in callees or E.INDIRECT in callees for (f, fn), callees in graph[1].items() if fn == a)
+    # the motion generator reaches its CasADi kernel only through the descriptor's pointer
+    _, mchain, _ = E.worst_stack_chain(*graph, f"{robot}_wbc_motion", E.indirect_calls(robot))
+    kernels = [fn.rsplit(":", 1)[-1] for fn, _ in mchain]
+    assert any(fn.startswith((f"{robot}_motion_f", f"{robot}_wbc_kernels_f")) for fn in kernels), mchain
+    assert all(su[fn] == n for fn, n in chain if fn in su)
+    assert depth > max(n for _, n in chain)
+    assert external and all((f, e) not in graph[0] for e in external for f, _ in graph[0])   # libm, libc
+
+
+def test_worst_stack_chain_resolution():
+    """Calls resolve to the caller's file first (static functions), then to the single definer; what no
+    object defines counts 0 and is listed; recursion is an error, not an endless walk."""
+    frames = {("a.ci", "root"): 100, ("a.ci", "helper"): 50, ("b.ci", "helper"): 900, ("b.ci", "deep"): 300,
+              ("b.ci", "leaf"): 10}
+    calls = {("a.ci", "root"): ["helper", "deep", "sin"], ("a.ci", "helper"): ["leaf"], ("b.ci", "deep"): ["leaf"]}
+    depth, chain, external = E.worst_stack_chain(frames, calls, "root")
+    assert (depth, chain, external) == (410, [("root", 100), ("deep", 300), ("leaf", 10)], ["sin"])
+    # an indirect call: the uncalled static functions of the caller's file, and of the files named for it
+    frames.update({("a.ci", "a.c:table0"): 700, ("c.ci", "c.c:wrapper"): 2000, ("c.ci", "c.c:called"): 5000})
+    calls[("a.ci", "helper")] = ["leaf", E.INDIRECT]
+    calls[("c.ci", "c.c:wrapper")] = ["c.c:called"]
+    assert E.worst_stack_chain(frames, calls, "root")[0] == 100 + 50 + 700
+    assert E.worst_stack_chain(frames, calls, "root", {"a.ci": ("c.ci",)})[1] == [
+        ("root", 100), ("helper", 50), ("c.c:wrapper", 2000), ("c.c:called", 5000)]
+    calls[("b.ci", "leaf")] = ["deep"]
+    with pytest.raises(ValueError, match="recursive"):
+        E.worst_stack_chain(frames, calls, "root")
