@@ -35,7 +35,7 @@ from . import engines, perturb, sweep
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUTPUTS = ("runs", "config.json", "campaign.json", "runs.csv", "table.txt", "success_vs_perturbation.png")
-TARGETS = {"towr_roll_flat": 0.99, "towr_artificial": 0.95}   # issue 17's success-rate targets
+TARGETS = {"towr_roll_flat": 0.99, "towr_artificial": 0.95}   # what a robust controller should reach
 DEFAULT_TARGET = 0.90
 MAX_RUNS = 100000
 

@@ -165,7 +165,7 @@ def add_commands(sub) -> None:
     for name, text in [("sim", "run a closed-loop MuJoCo scenario into --out DIR"),
                        ("sweep", "run a scenario over N seeds in parallel processes"),
                        ("campaign", "robustness campaign over N perturbed robots (local or Ray)"),
-                       ("soak", "loop a scenario for M simulated minutes: no fall, flat tick time and memory"),
+                       ("soak", "loop a scenario for M minutes: falls, tick time, memory"),
                        ("video", "render RUN_DIR/log.npz to an MP4 (default RUN_DIR/run.mp4)")]:
         sp = sub.add_parser(name, help=text, add_help=False)
         sp.add_argument("rest", nargs=argparse.REMAINDER)

@@ -33,7 +33,7 @@ from codegen import cli_args as A
 
 @dataclass(frozen=True)
 class Ranges:
-    """What a campaign draws from (the options of `wbcgen campaign`; the defaults of issue 17)."""
+    """What a campaign draws from (the options of `wbcgen campaign`, with their defaults)."""
     payload_frac: float = 0.15
     payload_offset_m: float = 0.03
     mass_scale: float = 0.10

@@ -8,8 +8,8 @@ writing the torques, logging, physics (robot.step: the mj_step calls, the pushes
 makes the readings current) and the fall check.
 
 In the same run it replays the recorded torques on a fresh copy of the same model: mj_step only, with the
-same pushes, ctrl set from the log each tick; that is the physics-only real-time factor. The issue-17
-target is the whole loop at >= 0.8x the physics-only factor (everything but the physics at most 25 % of
+same pushes, ctrl set from the log each tick; that is the physics-only real-time factor. The target
+is the whole loop at >= 0.8x the physics-only factor (everything but the physics at most 25 % of
 the physics' time): the line `loop / physics-only` says MET or MISSED.
 
 The figures are wall-clock times of this machine (the CPU is named); a machine busy with other work
