@@ -310,16 +310,19 @@ static void axpy2(int len, double a, const double *restrict x, double b, const d
             c0[j] = TE(, x, j);                                                                \
             c1[j] = TE(, y, j);                                                                \
         }                                                                                      \
-    } else {                                                                                   \
-        for (j = 0; j + 2 <= n; j += 2) {                                                      \
-            c0[j] = TE(c0[j] +, x, j);                                                         \
-            c0[j + 1] = TE(c0[j + 1] +, x, j + 1);                                             \
-            c1[j] = TE(c1[j] +, y, j);                                                         \
-            c1[j + 1] = TE(c1[j + 1] +, y, j + 1);                                             \
+    } else { /* moving pointers: six increments a pass (indexed: eight, two per row of C) */  \
+        double *restrict e0 = c0 + (n & ~1);                                                   \
+        for (; c0 != e0; c0 += 2, c1 += 2, b0 += 2, b1 += 2, b2 += 2, b3 += 2) {               \
+            const double u0 = TE(c0[0] +, x, 0), u1 = TE(c0[1] +, x, 1);                       \
+            const double w0 = TE(c1[0] +, y, 0), w1 = TE(c1[1] +, y, 1);                       \
+            c0[0] = u0;                                                                        \
+            c0[1] = u1;                                                                        \
+            c1[0] = w0;                                                                        \
+            c1[1] = w1;                                                                        \
         }                                                                                      \
-        if (j < n) {                                                                           \
-            c0[j] = TE(c0[j] +, x, j);                                                         \
-            c1[j] = TE(c1[j] +, y, j);                                                         \
+        if (n & 1) {                                                                           \
+            c0[0] = TE(c0[0] +, x, 0);                                                         \
+            c1[0] = TE(c1[0] +, y, 0);                                                         \
         }                                                                                      \
     }
 static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const double *const *b,
