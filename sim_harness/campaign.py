@@ -245,18 +245,8 @@ def parser() -> argparse.ArgumentParser:
 
 @A.reports_errors
 def main(argv: list[str] | None = None) -> int:
-    from . import run, scenarios
     a = parser().parse_args(argv)
-    if a.first + a.runs - 1 > A.SEED_MAX:
-        raise WbcgenError("campaign", "--first", f"seeds {a.first} .. {a.first + a.runs - 1} go past {A.SEED_MAX}")
-    if a.scenario not in sweep.trots():
-        run.check_seconds(a.seconds, scenarios.get(a.scenario), "campaign")
-    out = a.out or os.path.join(REPO, "out", "campaign", a.scenario + (f"_{a.controller}" if a.controller else ""))
-    try:
-        A.check_out_dir(out, OUTPUTS, "wbcgen campaign")
-    except argparse.ArgumentTypeError as e:
-        raise WbcgenError("campaign", "--out", str(e)) from None
-    seeds = list(range(a.first, a.first + a.runs))
+    seeds, out = sweep.checked_seeds_and_out(a, a.runs, "campaign", OUTPUTS)
     print(f"campaign {a.scenario}: runs {seeds[0]}..{seeds[-1]}, engine {a.engine}, outputs in {out}/")
     try:
         s = campaign(a.scenario, seeds, perturb.ranges_from(a), out, a.controller, a.seconds, a.engine, a.jobs,

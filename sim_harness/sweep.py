@@ -197,22 +197,26 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
+def checked_seeds_and_out(a: argparse.Namespace, n: int, command: str, outputs: tuple[str, ...]) -> tuple[list, str]:
+    """The seeds a.first .. a.first + n - 1 and the output folder (default out/COMMAND/SCENARIO[_CONTROLLER])
+    of `wbcgen sweep` and `wbcgen campaign`, after checking the seed range, --seconds and the folder."""
+    from . import run, scenarios
+    if a.first + n - 1 > A.SEED_MAX:
+        raise WbcgenError(command, "--first", f"seeds {a.first} .. {a.first + n - 1} go past {A.SEED_MAX}")
+    if a.scenario not in trots():
+        run.check_seconds(a.seconds, scenarios.get(a.scenario), command)
+    out = a.out or os.path.join(REPO, "out", command, a.scenario + (f"_{a.controller}" if a.controller else ""))
+    try:
+        A.check_out_dir(out, outputs, f"wbcgen {command}")
+    except argparse.ArgumentTypeError as e:
+        raise WbcgenError(command, "--out", str(e)) from None
+    return list(range(a.first, a.first + n)), out
+
+
 @A.reports_errors
 def main(argv: list[str] | None = None) -> int:
-    from . import run, scenarios
     a = parser().parse_args(argv)
-    if a.first + a.seeds - 1 > A.SEED_MAX:
-        raise WbcgenError("sweep", "--first", f"seeds {a.first} .. {a.first + a.seeds - 1} go past {A.SEED_MAX}")
-    if a.scenario not in SEEDED_TROTS:
-        run.check_seconds(a.seconds, scenarios.get(a.scenario), "sweep")
-    out = a.out
-    if out is None:
-        out = os.path.join(REPO, "out", "sweep", a.scenario + (f"_{a.controller}" if a.controller else ""))
-        try:
-            A.check_out_dir(out, OUTPUTS, "wbcgen sweep")
-        except argparse.ArgumentTypeError as e:
-            raise WbcgenError("sweep", "--out", str(e)) from None
-    seeds = list(range(a.first, a.first + a.seeds))
+    seeds, out = checked_seeds_and_out(a, a.seeds, "sweep", OUTPUTS)
     jobs = max(1, min(int(a.jobs or os.cpu_count() or 1), len(seeds)))
     print(f"sweep {a.scenario}: seeds {seeds[0]}..{seeds[-1]}, {jobs} processes, outputs in {out}/")
     try:
