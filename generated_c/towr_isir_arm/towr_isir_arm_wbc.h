@@ -17,6 +17,8 @@ extern "C" {
 
 /* The robot's constant controller data (robot.toml, URDF limits). */
 extern const wbc_config towr_isir_arm_wbc_config;
+/* Gain profile 'rough_terrain' (robot.toml [gain_profiles.rough_terrain]): the same config, other gains. */
+extern const wbc_config towr_isir_arm_wbc_config_rough_terrain;
 
 /* Work memory as compile-time constants, for buffers reserved statically: bytes, equal to what
  * towr_isir_arm_wbc_work_size(), towr_isir_arm_wbc_motion_work_size() return (codegen/work_size.py), and the
