@@ -132,6 +132,7 @@ class Link:
     visuals: list = field(default_factory=list)
     contact: Geom | None = None  # the one collision geom (wheel / foot) or None
     friction: float = 1.0
+    contact_mjcf: str = ""       # extra MJCF attributes of the contact geom
 
 
 @dataclass
@@ -380,6 +381,16 @@ ARM = [
 ]
 ARM_MOUNT_MASS = 1.0  # flange + shoulder housing bolted to the base (total arm 1.0 + 6.0 = 7.0 kg)
 ARM_EE_XYZ = (0.0, 0.0, 0.08)  # tool centre point 8 cm past the last joint
+# The tool: a massless rubber-capped sphere centred on the tool frame (a sphere, not a pad: its contact
+# normal does not depend on the compliant wrist orientation, so pressing on a door leaf, a wall or a
+# rail works at any angle). Low friction of its own: MuJoCo takes the larger friction of the two geoms,
+# so the object touched (door, wall, handrail) sets it.
+ARM_TOOL_RADIUS = 0.04
+ARM_TOOL_FRICTION = 0.1
+# A 5 mm rubber cap: the contact acts from 5 mm off (margin) and is softer than MuJoCo's default
+# (time constant 0.04 s, not 0.02). Without it, a tool pressed along a surface by its impedance sat at
+# the edge of contact and separated for single steps (~8 % of the ticks of a door push).
+ARM_TOOL_MJCF = 'margin="0.005" solref="0.04 1"'
 # stand posture of the arm: upper arm up, forearm forward, wrist pointing down (compact, CoM over base)
 ARM_STAND = {"arm_j1": 0.0, "arm_j2": 0.0, "arm_j3": 1.5708, "arm_j4": 0.0, "arm_j5": 1.5708, "arm_j6": 0.0}
 
@@ -397,14 +408,15 @@ def build_towr_arm():
     for i, (jn, ax, off, m, L, r, lo, hi, eff, vel) in enumerate(ARM, start=1):
         ln = f"arm_link{i}"
         # link = tube of length L along +z from its joint, CoM at mid-length
-        rb.add_link(
-            Link(ln, m, (0.0, 0.0, 0.5 * L), cyl_inertia(m, r, L, "z"),
-                 visuals=[Geom("cylinder", (r, L), (0.0, 0.0, 0.5 * L), "z", "0.9 0.9 0.9 1")])
-        )
+        # each arm link collides with the world (door, wall, handrail, desk), not with the robot itself
+        tube = Geom("cylinder", (r, L), (0.0, 0.0, 0.5 * L), "z", "0.9 0.9 0.9 1")
+        rb.add_link(Link(ln, m, (0.0, 0.0, 0.5 * L), cyl_inertia(m, r, L, "z"), visuals=[tube], contact=tube,
+                         friction=ARM_TOOL_FRICTION))
         rb.add_joint(Joint(jn, "revolute", parent, ln, off, ax, lo, hi, eff, vel))
         rb.actuated.append(jn)
         parent = ln
-    rb.add_link(Link("arm_ee"))  # massless end-effector frame
+    rb.add_link(Link("arm_ee", contact=Geom("sphere", (ARM_TOOL_RADIUS,), (0.0, 0.0, 0.0), rgba="0.8 0.2 0.2 1"),
+                     friction=ARM_TOOL_FRICTION, contact_mjcf=ARM_TOOL_MJCF))  # massless tool frame + its sphere
     rb.add_joint(Joint("arm_ee_joint", "fixed", parent, "arm_ee", ARM_EE_XYZ))
     rb.q_stand.update(ARM_STAND)
     return rb
@@ -640,7 +652,8 @@ def write_mjcf(rb: Robot, path):
                 L.append(f'{ind}  <site name="{c.name}" pos="{fv(cj.xyz)}" size="0.01"/>')
                 if c.contact is not None:
                     g = Geom(c.contact.kind, c.contact.size, tuple(np.add(cj.xyz, c.contact.xyz)), c.contact.axis, c.contact.rgba)
-                    L.append(ind + "  " + mj_geom(g, True, c.friction).replace("<geom ", f'<geom name="{c.name}_geom" '))
+                    geom = mj_geom(g, True, c.friction).replace("<geom ", f'<geom name="{c.name}_geom" ')
+                    L.append(ind + "  " + (geom.replace("/>", f" {c.contact_mjcf}/>") if c.contact_mjcf else geom))
             else:
                 body(cj.child, cj, ind + "  ")
         L.append(f"{ind}</body>")

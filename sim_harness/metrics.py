@@ -21,12 +21,21 @@ METRIC_KEYS = [
 ]
 
 # Pass thresholds of the ch. 3 scenarios (flat ground) and the ch. 4 terrains; a scenario names one.
+_ARM = {"fell": False, "qp_failures": 0, "wheel_contact_fraction": 0.99, "ee_contact_fraction": 0.9,
+        "ee_force_N": 150.0}   # the ch. 3 arm scenarios (sim_harness/arm_scenarios.py)
 THRESHOLDS = {
     "ch3": {"fell": False, "min_normal_force_N": 0.0, "com_rms_err_m": 0.02, "qp_failures": 0},
+    "arm_door": {**_ARM, "door_angle_max_rad": 0.5},
+    "arm_wall": dict(_ARM),
+    "arm_handrail": dict(_ARM),
+    "arm_parked": {"fell": False, "qp_failures": 0, "wheel_contact_fraction": 0.99},
     "ch4": {"fell": False, "wheel_contact_fraction": 0.99, "com_fwd_rms_err_flat_m": 0.03,
             "com_fwd_rms_err_m": 0.08, "com_rel_height_rms_err_m": 0.02, "qp_failures": 0,
             "base_roll_pitch_max_rad": 0.35},
 }
+
+
+AT_LEAST = ("wheel_contact_fraction", "ee_contact_fraction", "door_angle_max_rad")   # limits from below
 
 
 def failed_checks(m: dict, thresholds: dict) -> list[str]:
@@ -40,9 +49,10 @@ def failed_checks(m: dict, thresholds: dict) -> list[str]:
         elif key == "min_normal_force_N":
             if not val or any(x is None or x <= limit for x in val):
                 out.append(f"min_normal_force_N {val} not all > {limit}")
-        elif key == "wheel_contact_fraction":
-            if val is None or val < limit:
-                out.append(f"wheel_contact_fraction {val} < {limit}")
+        elif key in AT_LEAST:
+            vals = val if isinstance(val, list) else [val]
+            if not vals or any(x is None or x < limit for x in vals):
+                out.append(f"{key} {val} < {limit}")
         else:
             vals = val if isinstance(val, list) else [val]
             if any(x is None or x > limit for x in vals):

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from codegen.spec import RobotSpec, load_spec
+from codegen.spec import RobotSpec, load_control, load_spec
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROBOTS_DIR = os.path.join(ROOT, "robots")
@@ -137,6 +137,12 @@ def mjcf_with_terrain(mjcf_path: str, terrain) -> str:
         if dst is None:
             dst = ET.SubElement(root, tag)
         dst.extend(list(extra.find(tag)))
+    added = tuple(getattr(terrain, "extra_qpos", ()))
+    if added:   # joints of the terrain's bodies come after the robot's: keyframes get their qpos0 (and qvel 0)
+        for key in root.iter("key"):
+            for attr, vals in (("qpos", added), ("qvel", (0.0,) * len(added))):
+                if key.get(attr) is not None:
+                    key.set(attr, key.get(attr) + " " + " ".join(f"{x:.17g}" for x in vals))
     return ET.tostring(root, encoding="unicode")
 
 
@@ -200,6 +206,10 @@ class MujocoRobot:
             self.contact_geoms.append(geoms)
         self.geom_to_contact = {g: i for i, gs in enumerate(self.contact_geoms) for g in gs}
         self.total_mass = float(np.sum(m.body_mass))
+        # the controlled CoM (thesis (3.2)-(3.3)): the bodies outside the subtrees of the centroidal
+        # task's `exclude` joints (the arm of towr_isir_arm); all bodies when nothing is excluded
+        roots = {int(m.jnt_bodyid[m.joint(j).id]) for t in load_control(self.spec).tasks for j in t.exclude}
+        self.com_excluded_roots = sorted(b for b in roots if not self._has_ancestor_in(b, roots))
         self.weight = self.total_mass * float(-m.opt.gravity[2])
         self.nominal_base_height = self.spec.base_height
         self.dt = float(m.opt.timestep)
@@ -270,16 +280,36 @@ class MujocoRobot:
     def base_rpy(self) -> np.ndarray:
         return rpy_from_R(self.base_rotation())
 
+    def _has_ancestor_in(self, body: int, bodies: set) -> bool:
+        b = int(self.model.body_parentid[body])
+        while b > 0:
+            if b in bodies:
+                return True
+            b = int(self.model.body_parentid[b])
+        return False
+
+    def _controlled(self, per_subtree: np.ndarray) -> np.ndarray:
+        """The mass-weighted mean of a per-subtree quantity (subtree_com, subtree_linvel) over the
+        controlled bodies: the base subtree's, minus the excluded subtrees' shares."""
+        m = self.model.body_subtreemass
+        total = m[self.base_body] * per_subtree[self.base_body]
+        mass = float(m[self.base_body])
+        for b in self.com_excluded_roots:
+            total = total - m[b] * per_subtree[b]
+            mass -= float(m[b])
+        return np.array(total / mass)
+
     def com(self) -> np.ndarray:
-        """Whole-body CoM (3), world."""
-        return self.data.subtree_com[self.base_body].copy()
+        """The controlled CoM (3), world: the whole body's, or with a centroidal task that excludes
+        subtrees (thesis (3.3): the quadruped bodies of towr_isir_arm) the CoM of the bodies it counts."""
+        return self._controlled(self.data.subtree_com)
 
     def com_vel(self) -> np.ndarray:
-        """Whole-body CoM velocity (3), world (total linear momentum / mass)."""
+        """The controlled CoM's velocity (3), world (linear momentum / mass of the bodies com() counts)."""
         # cvel of each body is [angular; linear] at subtree_com[0]; the linear momentum is
         # sum m_i (v_lin_i + w_i x (x_ci - c0)), which mj_subtreeVel gives as subtree_linvel.
         mujoco.mj_subtreeVel(self.model, self.data)
-        return self.data.subtree_linvel[self.base_body].copy()
+        return self._controlled(self.data.subtree_linvel)
 
     def body_velocity_world(self, body: str) -> np.ndarray:
         """[linear (3); angular (3)] of a body origin, world-aligned axes (mj_objectVelocity)."""
@@ -358,6 +388,18 @@ class MujocoRobot:
             mujoco.mj_contactForce(m, d, k, f6)
             out[i] += f6[0]
         return out
+
+    def geom_normal_force(self, geom: int) -> float:
+        """Total normal force [N] between one geom (an end-effector tool) and anything else."""
+        m, d = self.model, self.data
+        tot = 0.0
+        f6 = np.zeros(6)
+        for k in range(d.ncon):
+            con = d.contact[k]
+            if int(con.geom1) == geom or int(con.geom2) == geom:
+                mujoco.mj_contactForce(m, d, k, f6)
+                tot += f6[0]
+        return tot
 
     def other_contact_force(self) -> float:
         """Total normal force on collision geoms that are NOT a declared contact (torso on floor)."""

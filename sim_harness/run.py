@@ -41,15 +41,16 @@ class ControllerUnavailable(RuntimeError):
     pass
 
 
-def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD, generator: str | None = None):
+def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD, generator: str | None = None,
+                    profile: str | None = None):
     """Controller by name for a robot (name or MujocoRobot). 'pd' is the harness' stand-in; the
     others come from sim_harness.controllers.make(name, robot_name, period). With a motion
     ``generator`` ("wholebody" | "wheel", the ch. 4 scenarios) the controller runs behind it
-    (sim_harness/rolling.py)."""
+    (sim_harness/rolling.py), with the robot.toml gain ``profile`` (default: the loop's)."""
     robot_name = robot if isinstance(robot, str) else robot.name
     if generator is not None and name != "pd":
-        from .rolling import RollingController
-        return RollingController(robot_name, name, generator)
+        from .rolling import PROFILE, RollingController
+        return RollingController(robot_name, name, generator, profile=profile or PROFILE)
     if name == "pd":
         from .pd_controller import PDController
         return PDController(robot_name)
@@ -158,6 +159,10 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
             L["tick_cpu_us"][k] = float(info["tick_cpu_us"])
         L["motion_us"][k] = float(info.get("motion_us", 0.0))
         L["clipped"][k] = robot.last_clipped
+        for key, val in (scn.probe(robot, ref) if hasattr(scn, "probe") else {}).items():
+            if key not in L:
+                L[key] = np.zeros((n_ticks, np.size(val)))
+            L[key][k] = val
         p4 = time.perf_counter()
         robot.step(substeps)
         p5 = time.perf_counter()
@@ -176,6 +181,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
     if log is not None:
         log.update(L)
     m = metrics_mod.compute(L, fell, fell_time, wall)
+    if hasattr(scn, "extra_metrics"):
+        m.update(scn.extra_metrics(L))
     m.update({"scenario": scn.name, "robot": scn.robot, "controller": getattr(controller, "name", type(controller).__name__),
               "period_s": period, "requested_seconds": seconds, "wall_seconds": wall,
               "contacts": robot.contact_names, "seed": scn.seed})
@@ -256,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     name = a.controller or scn.controller
     with atomic_dir(a.out) as tmp:
         try:
-            ctrl = make_controller(name, scn.robot, scn.period, scn.generator)
+            ctrl = make_controller(name, scn.robot, scn.period, scn.generator, scn.profile)
         except ControllerUnavailable as e:
             raise WbcgenError("sim", "--controller", str(e)) from None
         if not hasattr(ctrl, "name"):

@@ -105,6 +105,7 @@ class Scenario:
     terrain: object = None          # sim_harness.terrain.Terrain, or None (flat floor)
     seed: int | None = None
     thresholds: str = "ch3"         # key of metrics.THRESHOLDS
+    profile: str | None = None      # the controller's robot.toml gain profile (None: the loop's default)
 
     # filled by start()
     com0: np.ndarray | None = None
@@ -250,15 +251,22 @@ REGISTRY = {
 }
 
 
+def _registry() -> dict:
+    """The scenarios of this module and the ch. 3 arm scenarios (sim_harness/arm_scenarios.py)."""
+    from . import arm_scenarios
+    return {**REGISTRY, **arm_scenarios.REGISTRY}
+
+
 def names() -> list[str]:
-    return sorted(REGISTRY)
+    return sorted(_registry())
 
 
 def get(name: str, seed: int | None = None) -> Scenario:
     """A fresh scenario; ``seed`` randomizes the terrain and the pushes of the ch. 4 scenarios (None:
     the canonical layout; the ch. 3 scenarios on flat ground ignore it)."""
-    if name not in REGISTRY:
+    registry = _registry()
+    if name not in registry:
         raise KeyError(f"unknown scenario {name!r} (known: {', '.join(names())})")
-    scn = REGISTRY[name](seed)
+    scn = registry[name](seed)
     scn.seed = seed
     return scn

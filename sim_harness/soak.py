@@ -108,7 +108,7 @@ def soak(name: str, minutes: float, controller: str | None = None, echo=print) -
     total = 60.0 * minutes
     scn = scenarios.get(name)
     cname = controller or scn.controller
-    ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator)
+    ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator, scn.profile)
     robot = MujocoRobot(scn.robot, terrain=scn.terrain)
     stats, rss = MinuteStats(), []
     falls, first_fall, nonfinite, qp_fail, episodes, done = 0, None, 0, 0, 0, 0.0

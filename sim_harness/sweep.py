@@ -6,7 +6,7 @@ Runs the scenario for seeds S .. S+N-1 (default S = 0) in parallel on the campai
 `wbcgen sim` would, with no perturbation of the robot (what `wbcgen campaign` adds):
 
     scn = scenarios.get(name, seed=s)
-    ctrl = run.make_controller(controller or scn.controller, scn.robot, scn.period, scn.generator)
+    ctrl = run.make_controller(controller or scn.controller, scn.robot, scn.period, scn.generator, scn.profile)
     m = run.run(scn, ctrl, seconds, DIR/seed_<s>, plots=False)
 
 A seed succeeds when m["passed"] (the scenario's thresholds, metrics.py). One line per seed as it
@@ -77,7 +77,7 @@ def run_seed(name: str, seed: int, controller: str | None, seconds: float | None
             return res
         scn = scenarios.get(name, seed=seed)
         cname = controller or scn.controller
-        ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator)
+        ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator, scn.profile)
         if not hasattr(ctrl, "name"):
             try:
                 ctrl.name = cname

@@ -217,6 +217,7 @@ class Terrain:
     stones: list[dict] = field(default_factory=list)        # per stone: name, x0, x1, y0, y1, rise, limit
     params: dict = field(default_factory=dict)              # the dimensions used (after seeded jitter)
     flat_margin: float = FLAT_MARGIN
+    extra_qpos: tuple = ()       # qpos0 of the joints worldbody_xml adds (a door hinge), appended to keyframes
 
     def __post_init__(self):
         segs = []

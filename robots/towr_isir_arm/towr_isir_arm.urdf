@@ -161,6 +161,7 @@
       <inertia ixx="0.00204166666667" ixy="0" ixz="0" iyy="0.00204166666667" iyz="0" izz="0.00175"/>
     </inertial>
     <visual><origin xyz="0 0 0.05" rpy="0 0 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></visual>
+    <collision><origin xyz="0 0 0.05" rpy="0 0 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></collision>
   </link>
   <link name="arm_link2">
     <inertial>
@@ -169,6 +170,7 @@
       <inertia ixx="0.0169733333333" ixy="0" ixz="0" iyy="0.0169733333333" iyz="0" izz="0.00128"/>
     </inertial>
     <visual><origin xyz="0 0 0.175" rpy="0 0 0"/><geometry><cylinder radius="0.04" length="0.35"/></geometry></visual>
+    <collision><origin xyz="0 0 0.175" rpy="0 0 0"/><geometry><cylinder radius="0.04" length="0.35"/></geometry></collision>
   </link>
   <link name="arm_link3">
     <inertial>
@@ -177,6 +179,7 @@
       <inertia ixx="0.0036075" ixy="0" ixz="0" iyy="0.0036075" iyz="0" izz="0.000735"/>
     </inertial>
     <visual><origin xyz="0 0 0.09" rpy="0 0 0"/><geometry><cylinder radius="0.035" length="0.18"/></geometry></visual>
+    <collision><origin xyz="0 0 0.09" rpy="0 0 0"/><geometry><cylinder radius="0.035" length="0.18"/></geometry></collision>
   </link>
   <link name="arm_link4">
     <inertial>
@@ -185,6 +188,7 @@
       <inertia ixx="0.0009975" ixy="0" ixz="0" iyy="0.0009975" iyz="0" izz="0.000315"/>
     </inertial>
     <visual><origin xyz="0 0 0.06" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.12"/></geometry></visual>
+    <collision><origin xyz="0 0 0.06" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.12"/></geometry></collision>
   </link>
   <link name="arm_link5">
     <inertial>
@@ -193,6 +197,7 @@
       <inertia ixx="0.000315" ixy="0" ixz="0" iyy="0.000315" iyz="0" izz="0.00027"/>
     </inertial>
     <visual><origin xyz="0 0 0.03" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.06"/></geometry></visual>
+    <collision><origin xyz="0 0 0.03" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.06"/></geometry></collision>
   </link>
   <link name="arm_link6">
     <inertial>
@@ -201,8 +206,10 @@
       <inertia ixx="0.000379166666667" ixy="0" ixz="0" iyy="0.000379166666667" iyz="0" izz="0.000225"/>
     </inertial>
     <visual><origin xyz="0 0 0.04" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.08"/></geometry></visual>
+    <collision><origin xyz="0 0 0.04" rpy="0 0 0"/><geometry><cylinder radius="0.03" length="0.08"/></geometry></collision>
   </link>
   <link name="arm_ee">
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.04"/></geometry></collision>
   </link>
   <joint name="fl_haa" type="revolute">
     <parent link="base_link"/>

@@ -105,28 +105,29 @@
         <body name="arm_link1" pos="0 0 0.06">
           <joint name="arm_j1" type="hinge" axis="0 0 1" range="-3.14159265359 3.14159265359"/>
           <inertial pos="0 0 0.05" mass="1.4" fullinertia="0.00204166666667 0.00204166666667 0.00175 0 0 0"/>
-          <geom type="cylinder" size="0.05 0.05" pos="0 0 0.05" contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.9 1"/>
+          <geom type="cylinder" size="0.05 0.05" pos="0 0 0.05" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.9 0.9 0.9 1"/>
           <body name="arm_link2" pos="0 0 0.08">
             <joint name="arm_j2" type="hinge" axis="0 1 0" range="-2 2"/>
             <inertial pos="0 0 0.175" mass="1.6" fullinertia="0.0169733333333 0.0169733333333 0.00128 0 0 0"/>
-            <geom type="cylinder" size="0.04 0.175" pos="0 0 0.175" contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.9 1"/>
+            <geom type="cylinder" size="0.04 0.175" pos="0 0 0.175" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.9 0.9 0.9 1"/>
             <body name="arm_link3" pos="0 0 0.35">
               <joint name="arm_j3" type="hinge" axis="0 1 0" range="-2.6 2.6"/>
               <inertial pos="0 0 0.09" mass="1.2" fullinertia="0.0036075 0.0036075 0.000735 0 0 0"/>
-              <geom type="cylinder" size="0.035 0.09" pos="0 0 0.09" contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.9 1"/>
+              <geom type="cylinder" size="0.035 0.09" pos="0 0 0.09" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.9 0.9 0.9 1"/>
               <body name="arm_link4" pos="0 0 0.18">
                 <joint name="arm_j4" type="hinge" axis="0 0 1" range="-3.14159265359 3.14159265359"/>
                 <inertial pos="0 0 0.06" mass="0.7" fullinertia="0.0009975 0.0009975 0.000315 0 0 0"/>
-                <geom type="cylinder" size="0.03 0.06" pos="0 0 0.06" contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.9 1"/>
+                <geom type="cylinder" size="0.03 0.06" pos="0 0 0.06" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.9 0.9 0.9 1"/>
                 <body name="arm_link5" pos="0 0 0.12">
                   <joint name="arm_j5" type="hinge" axis="0 1 0" range="-2 2"/>
                   <inertial pos="0 0 0.03" mass="0.6" fullinertia="0.000315 0.000315 0.00027 0 0 0"/>
-                  <geom type="cylinder" size="0.03 0.03" pos="0 0 0.03" contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.9 1"/>
+                  <geom type="cylinder" size="0.03 0.03" pos="0 0 0.03" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.9 0.9 0.9 1"/>
                   <body name="arm_link6" pos="0 0 0.06">
                     <joint name="arm_j6" type="hinge" axis="0 0 1" range="-3.14159265359 3.14159265359"/>
                     <inertial pos="0 0 0.04" mass="0.5" fullinertia="0.000379166666667 0.000379166666667 0.000225 0 0 0"/>
-                    <geom type="cylinder" size="0.03 0.04" pos="0 0 0.04" contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.9 1"/>
+                    <geom type="cylinder" size="0.03 0.04" pos="0 0 0.04" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.9 0.9 0.9 1"/>
                     <site name="arm_ee" pos="0 0 0.08" size="0.01"/>
+                    <geom name="arm_ee_geom" type="sphere" size="0.04" pos="0 0 0.08" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.8 0.2 0.2 1" margin="0.005" solref="0.04 1"/>
                   </body>
                 </body>
               </body>

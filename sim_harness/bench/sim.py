@@ -57,7 +57,7 @@ def measure(name: str, seconds: float | None = None, controller: str | None = No
     from .dynamics import cpu_model
     scn = scenarios.get(name)
     cname = controller or scn.controller
-    ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator)
+    ctrl = run.make_controller(cname, scn.robot, scn.period, scn.generator, scn.profile)
     log: dict = {}
     m = run.run(scn, ctrl, seconds, None, plots=False, log=log)
     log["tau_joints"] = np.array(list(ctrl.actuated_joints))
