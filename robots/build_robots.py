@@ -381,16 +381,16 @@ ARM = [
 ]
 ARM_MOUNT_MASS = 1.0  # flange + shoulder housing bolted to the base (total arm 1.0 + 6.0 = 7.0 kg)
 ARM_EE_XYZ = (0.0, 0.0, 0.08)  # tool centre point 8 cm past the last joint
-# The tool: a massless rubber-capped sphere centred on the tool frame (a sphere, not a pad: its contact
-# normal does not depend on the compliant wrist orientation, so pressing on a door leaf, a wall or a
-# rail works at any angle). Low friction of its own: MuJoCo takes the larger friction of the two geoms,
-# so the object touched (door, wall, handrail) sets it.
+# The tool: a massless sphere centred on the tool frame (a sphere, not a pad: its contact normal does
+# not depend on the compliant wrist orientation, so pressing on a door leaf, a wall or a rail works at
+# any angle), with a smooth low-friction cap (PTFE-like, mu 0.1) that sets the friction of its contacts
+# (priority 1: MuJoCo otherwise takes the larger of the two geoms'). With the wall's 0.5 the sliding
+# friction, 4 cm off the wrist axes, spun the light flange (2.25e-4 kg m^2) into a stick-slip cycle
+# that lifted the tool off the wall one tick in five. The cap is also soft and acts from 5 mm off
+# (margin; time constant 0.04 s, not MuJoCo's 0.02).
 ARM_TOOL_RADIUS = 0.04
 ARM_TOOL_FRICTION = 0.1
-# A 5 mm rubber cap: the contact acts from 5 mm off (margin) and is softer than MuJoCo's default
-# (time constant 0.04 s, not 0.02). Without it, a tool pressed along a surface by its impedance sat at
-# the edge of contact and separated for single steps (~8 % of the ticks of a door push).
-ARM_TOOL_MJCF = 'margin="0.005" solref="0.04 1"'
+ARM_TOOL_MJCF = 'priority="1" margin="0.005" solref="0.04 1"'
 # stand posture of the arm: upper arm up, forearm forward, wrist pointing down (compact, CoM over base)
 ARM_STAND = {"arm_j1": 0.0, "arm_j2": 0.0, "arm_j3": 1.5708, "arm_j4": 0.0, "arm_j5": 1.5708, "arm_j6": 0.0}
 

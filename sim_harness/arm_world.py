@@ -30,9 +30,11 @@ from __future__ import annotations
 
 from . import terrain as T
 
-FRICTION_DOOR = 0.3        # painted wood on the rubber tool
+# Frictions of the objects against the arm's links (the tool's own low-friction cap sets its contacts'
+# friction, robots/build_robots.py)
+FRICTION_DOOR = 0.3        # painted wood
 FRICTION_WALL = 0.5        # a wet wall being washed
-FRICTION_RAIL = 0.2        # polished steel rail: the tool slides along it as the robot rolls
+FRICTION_RAIL = 0.2        # a polished steel rail
 _OBJ = 'contype="0" conaffinity="1" condim="3" group="2"'
 
 
