@@ -121,10 +121,13 @@ TASK_TYPE = Enum("wbc_task_type", "Task types (robot.toml [[tasks]] type).", (
            "of (3.7a))", "orientation"),
     Member("WBC_TASK_SWING", 4, "3 rows: position PD of a contact point (swing foot), its J_c rows (3.6)",
            "swing"),
-    Member("WBC_TASK_COM", 5, "3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows",
+    Member("WBC_TASK_COM", 5, "3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows "
+           "(with the altitude impedance (4.31) when the reference gives a height)",
            "com"),
     Member("WBC_TASK_LEG", 6, "3 rows: the CoM of a contact's leg relative to the base, base axes, J_p = [0 S_d J^p] "
            "(5.83), with the tendon impedance (5.84) back to its q_stand position", "leg"),
+    Member("WBC_TASK_ANGMOM", 7, "3 rows: the angular-momentum rows of the centroidal task (3.4) without its CoM rows "
+           "(with COM on one level: the P-HWQP split of thesis Fig. 3.6)", "angular_momentum"),
 ))
 
 CONTROLLER = Enum("wbc_controller", "Controllers (--controller, robot.toml [control] controller).", (
@@ -211,7 +214,7 @@ CONFIG = Struct("wbc_config", "Constant data of the robot and the controller (NA
     Field("limit_kd", CD, "(3.9)", "", True),
     Field("limit_margin", CD, "(3.9) width of the field inside the limits [rad, m]", "", True),
     Field("rel_height_kp", CD, "(4.31) CoM height above the base along z_b, own impedance of the centroidal "
-          "task", "", True),
+          "task (of the com task, when the centroidal task is split)", "", True),
     Field("rel_height_kd", CD, "(4.31)", "", True),
     Field("level_z_kp", CD, "(4.34b) wheel centres 2..nc level with the first along z_b", "", True),
     Field("level_z_kd", CD, "(4.34b)", "", True),

@@ -34,25 +34,29 @@ def _literal(f: abi.Field, x) -> str:
     return one(x)
 
 
-def config_arrays(config: dict) -> list[dict]:
-    """The static arrays a wbc_config points to (a one-element zero array for an empty one)."""
+def config_arrays(config: dict, suffix: str = "", only=None) -> list[dict]:
+    """The static arrays a wbc_config points to (a one-element zero array for an empty one), named
+    field + suffix; ``only``: just those fields."""
     arrays = []
     for f in abi.CONFIG.fields:
-        if f.ctype.endswith("*"):
+        if f.ctype.endswith("*") and (only is None or f.name in only):
             values = config[f.name] or [0]
-            arrays.append(dict(name=f.name, ctype=f.ctype.replace("const", "").replace("*", "").strip(),
+            arrays.append(dict(name=f.name + suffix, ctype=f.ctype.replace("const", "").replace("*", "").strip(),
                                size=len(values), init=_literal(f, values)))
     return arrays
 
 
-def config_initializer(config: dict, gains: dict) -> list[tuple[str, str]]:
-    """(field, C initializer) of a wbc_config, in the struct's order; gains override config's."""
+def config_initializer(config: dict, gains: dict, own=None, suffix: str = "") -> list[tuple[str, str]]:
+    """(field, C initializer) of a wbc_config, in the struct's order; gains override config's, and
+    ``own`` (a profile's task fields) both: its arrays are named field + suffix."""
+    own = own or {}
     out = []
     for f in abi.CONFIG.fields:
         if f.ctype.endswith("*"):
-            out.append((f.name, f.name))
+            out.append((f.name, f.name + (suffix if f.name in own else "")))
         else:
-            out.append((f.name, _literal(f, gains[f.name] if f.gain else config[f.name])))
+            out.append((f.name, _literal(f, own[f.name] if f.name in own else
+                                         gains[f.name] if f.gain else config[f.name])))
     return out
 
 
@@ -72,11 +76,17 @@ def context(manifest: dict) -> dict:
                optimization=manifest["optimization"], has_tick=ctrl is not None, ctrl=ctrl)
     if ctrl is not None:
         cfg = ctrl["config"]
-        ctx.update(arrays=config_arrays(cfg),
+        arrays = config_arrays(cfg)
+        for p in ctrl["profiles"]:
+            if p.get("task_config"):
+                arrays += config_arrays(p["task_config"], f"_{p['name']}", p["task_config"])
+        ctx.update(arrays=arrays,
                    configs=[dict(cname=f"{name}_wbc_config", doc="", fields=config_initializer(cfg, cfg))] +
                    [dict(cname=f"{name}_wbc_config_{p['name']}",
-                         doc=f"gain profile '{p['name']}' of robot.toml [gain_profiles.{p['name']}]",
-                         fields=config_initializer(cfg, p["gains"])) for p in ctrl["profiles"]],
+                         doc=f"gain profile '{p['name']}' of robot.toml [gain_profiles.{p['name']}]"
+                             + (", with its own tasks" if p.get("task_config") else ""),
+                         fields=config_initializer(cfg, p["gains"], p.get("task_config"), f"_{p['name']}"))
+                    for p in ctrl["profiles"]],
                    out_sizes=[str(n) for _, n in ctrl["kernel_outputs"]],
                    work_sizes=work_sizes(manifest), work_align=WORK_ALIGN)
         leg_sig = manifest["signatures"].get(f"{name}_leg_com")

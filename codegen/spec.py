@@ -11,10 +11,14 @@ generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``W
     [manipulator]    joints, ee_frame, mount_link                    (documentation; names are checked)
     [leg_design]     lambda, K, foot_sphere_radius                   (documentation)
     [control]        period, regularization, damping, controller, internal_forces
-    [[tasks]]        name, type = "centroidal" | "com" | "wheels" | "frame" | "orientation" | "swing" | "leg",
-                     level, weight; frame (frame); exclude (centroidal, com); contact (swing, leg: a [[contacts]]
-                     name)
-    [gains], [gain_profiles.NAME]   the keys of GAIN_SIZES
+    [[tasks]]        name, type = "centroidal" | "com" | "angular_momentum" | "wheels" | "frame" | "orientation"
+                     | "swing" | "leg", level, weight; frame (frame); exclude (centroidal, com,
+                     angular_momentum); contact (swing, leg: a [[contacts]] name)
+    [gains], [gain_profiles.NAME]   the keys of GAIN_SIZES; a profile also: extends = "OTHER" (start from that
+                     profile's gains and tasks instead of [gains] and [[tasks]]) and
+                     [[gain_profiles.NAME.tasks]] (the keys of [[tasks]]: that profile's own task list, on
+                     the kernels of [[tasks]]: the same frame tasks, the same J_G exclude set, leg tasks only
+                     if [[tasks]] has one)
 
 ``load_spec`` checks everything that needs no URDF (the control sections too, when [[tasks]] is there);
 ``check_against_model`` checks the rest against the loaded URDF, before any kernel is generated.
@@ -60,7 +64,9 @@ TASK_KEYS = {"centroidal": ("name", "type", "level", "weight", "exclude"),
              "orientation": ("name", "type", "level", "weight"),
              "swing": ("name", "type", "level", "weight", "contact"),
              "leg": ("name", "type", "level", "weight", "contact"),
-             "com": ("name", "type", "level", "weight", "exclude")}
+             "com": ("name", "type", "level", "weight", "exclude"),
+             "angular_momentum": ("name", "type", "level", "weight", "exclude")}
+JG_TASKS = ("centroidal", "com", "angular_momentum")   # task types on the rows of J_G (3.2)-(3.3)
 CONTACT_TASKS = ("swing", "leg")   # task types that act on one contact's leg (off while it is in stance)
 GAIN_SIZES = abi.gain_sizes()     # the gains of wbc_config (codegen/abi.py), in config order
 REQUIRED_GAINS = ("com_kp", "com_kd", "wheel_kp", "wheel_kd")   # the others default to zero
@@ -595,10 +601,11 @@ def _check_wheel(spec, model, k, c, fr, wheel) -> None:
 class TaskSpec:
     name: str
     type: str            # "centroidal" | "wheels" | "frame" | "orientation" | "swing" | "com" | "leg"
+                         # | "angular_momentum"
     level: int           # 1 = highest priority
     weight: float = 1.0
     frame: str = ""      # "frame" tasks
-    exclude: tuple[str, ...] = ()   # "centroidal": joints whose subtrees are not counted (3.3)
+    exclude: tuple[str, ...] = ()   # JG_TASKS: joints whose subtrees are not counted (3.3)
     contact: str = ""    # "swing", "leg": the name of the contact whose point (leg CoM) it moves
 
 
@@ -615,8 +622,11 @@ class ControlSpec:
     base_pos_max: tuple[float, ...]
     base_rpy_min: tuple[float, ...]
     base_rpy_max: tuple[float, ...]
-    profiles: tuple = ()   # ((name, gains), ...): [gain_profiles.NAME] tables, each [gains] overridden
+    profiles: tuple = ()   # ((name, gains), ...): [gain_profiles.NAME] tables, each [gains] (or the gains of
+                           # the profile it extends) overridden
     internal_forces: bool = False   # the QP levels also choose the internal contact forces (wbc_hqp.c)
+    profile_tasks: tuple = ()   # ((name, tasks or None), ...): a profile's own (or inherited) task list;
+                                # None: it runs [[tasks]]
 
     def gains_of(self, profile: str | None) -> dict:
         """The gains of a profile (None or "default": [gains])."""
@@ -628,13 +638,32 @@ class ControlSpec:
         known = ", ".join(["default"] + [n for n, _ in self.profiles])
         raise KeyError(f"unknown gain profile {profile!r} (known: {known})")
 
+    def tasks_of(self, profile: str | None) -> tuple[TaskSpec, ...]:
+        """The tasks of a profile (None or "default": [[tasks]]): its [[gain_profiles.NAME.tasks]], those
+        of the profile it extends, or [[tasks]]."""
+        if profile in (None, "default"):
+            return self.tasks
+        self.gains_of(profile)      # an unknown profile is a KeyError
+        own = dict(self.profile_tasks).get(profile)
+        return self.tasks if own is None else own
+
     def levels(self) -> list[list[TaskSpec]]:
         """Tasks grouped by level, levels in priority order, tasks in file order inside a level."""
         return [[t for t in self.tasks if t.level == lv] for lv in sorted({t.level for t in self.tasks})]
 
 
-def _task(path, t, k, names: dict) -> TaskSpec:
-    where = f"tasks[{k}]"
+def kernel_exclude(tasks) -> list[str]:
+    """The joints whose subtrees the kernel's J_G leaves out (M_quad of (3.3)): those the JG_TASKS of
+    ``tasks`` exclude, in file order, each once."""
+    out: list[str] = []
+    for t in tasks:
+        if t.type in JG_TASKS:
+            out += [j for j in t.exclude if j not in out]
+    return out
+
+
+def _task(path, t, k, names: dict, prefix: str = "tasks") -> TaskSpec:
+    where = f"{prefix}[{k}]"
     ttype = _get(path, t, f"{where}.type", str)
     if ttype not in TASK_TYPES:
         raise WbcgenError(path, f"{where}.type", f"{_q(ttype)} is not one of {', '.join(TASK_TYPES)}")
@@ -643,7 +672,7 @@ def _task(path, t, k, names: dict) -> TaskSpec:
     if not NAME.fullmatch(name):
         raise WbcgenError(path, f"{where}.name", "a name is 1-64 letters, digits, '_', '.' or '-'")
     if name in names:
-        raise WbcgenError(path, f"{where}.name", f"{_q(name)} is also the name of tasks[{names[name]}]")
+        raise WbcgenError(path, f"{where}.name", f"{_q(name)} is also the name of {prefix}[{names[name]}]")
     names[name] = k
     level = _get(path, t, f"{where}.level", int)
     if not 1 <= level <= WBC_MAX_TASKS:
@@ -657,6 +686,123 @@ def _task(path, t, k, names: dict) -> TaskSpec:
     contact = _name(path, t, f"{where}.contact") if ttype in CONTACT_TASKS else ""
     exclude = _names(path, t, f"{where}.exclude")
     return TaskSpec(name, ttype, level, weight, frame, exclude, contact)
+
+
+def _task_list(path, spec, items, prefix) -> tuple[TaskSpec, ...]:
+    """The tasks of a [[tasks]]-like array (``prefix``: its name in messages), each checked."""
+    names: dict[str, int] = {}
+    return tuple(_task(path, t, k, names, prefix) for k, t in enumerate(items))
+
+
+def _check_tasks(path, spec, tasks, prefix) -> None:
+    """What a task list needs of the C runtime and the contacts (``prefix``: its name in messages)."""
+    if not tasks:
+        raise WbcgenError(path, prefix, f"no [[{prefix}]]: the controller needs at least one")
+    if len(tasks) > WBC_MAX_TASKS:
+        raise WbcgenError(path, prefix, f"{len(tasks)} tasks: the C runtime takes at most {WBC_MAX_TASKS} "
+                          "(WBC_MAX_TASKS)")
+    nf = sum(t.type == "frame" for t in tasks)
+    if nf > WBC_MAX_FRAMES:
+        raise WbcgenError(path, prefix, f"{nf} frame tasks: the C runtime takes at most {WBC_MAX_FRAMES} "
+                          "(WBC_MAX_FRAMES)")
+    if not spec.contacts:
+        raise WbcgenError(path, "contacts", "no [[contacts]]: the control tick needs at least one")
+    if len(spec.contacts) > WBC_MAX_CONTACTS:
+        raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts: the C runtime takes at most "
+                          f"{WBC_MAX_CONTACTS} (WBC_MAX_CONTACTS)")
+    contact_names = [c.name for c in spec.contacts]
+    swung: dict[tuple[str, str], int] = {}
+    for k, t in enumerate(tasks):
+        if t.type == "wheels" and not any(c.type == "wheel" for c in spec.contacts):
+            raise WbcgenError(path, f"{prefix}[{k}].type", "a 'wheels' task needs a wheel contact")
+        if t.type in CONTACT_TASKS:
+            if t.contact not in contact_names:
+                raise WbcgenError(path, f"{prefix}[{k}].contact", f"no contact {_q(t.contact)} in [[contacts]] "
+                                  f"(known: {', '.join(contact_names)})")
+            if (t.type, t.contact) in swung:
+                raise WbcgenError(path, f"{prefix}[{k}].contact", f"{_q(t.contact)} already has a {t.type} task "
+                                  f"({prefix}[{swung[(t.type, t.contact)]}])")
+            swung[(t.type, t.contact)] = k
+
+
+def _check_on_kernels(path, tasks, kernel_tasks, prefix) -> None:
+    """A profile's tasks run on the kernels generated for [[tasks]] (``kernel_tasks``), which every
+    profile shares: the same frame tasks in the same order (one kernel frame output each), J_G with the
+    one exclude set the kernel has, the leg-CoM outputs only if [[tasks]] has a leg task."""
+    frames = [t.frame for t in kernel_tasks if t.type == "frame"]
+    mine = [(k, t) for k, t in enumerate(tasks) if t.type == "frame"]
+    for i, (k, t) in enumerate(mine):
+        if i >= len(frames) or t.frame != frames[i]:
+            raise WbcgenError(path, f"{prefix}[{k}].frame", f"{_q(t.frame)} is not frame task {i + 1} of [[tasks]] "
+                              f"({', '.join(frames) or 'none'}): the kernels of [[tasks]], which every profile "
+                              "shares, compute those frames, in that order")
+    if len(mine) < len(frames):
+        raise WbcgenError(path, prefix, f"{len(mine)} frame tasks, [[tasks]] has {len(frames)} "
+                          f"({', '.join(frames)}): a profile has the frame tasks of the kernels it shares")
+    exclude = kernel_exclude(kernel_tasks)
+    for k, t in enumerate(tasks):
+        if t.type in JG_TASKS and set(t.exclude) != set(exclude):
+            raise WbcgenError(path, f"{prefix}[{k}].exclude", f"must be [{', '.join(exclude)}]: the kernels "
+                              "every profile shares compute one J_G, with the exclude set of [[tasks]]")
+        if t.type == "leg" and not any(u.type == "leg" for u in kernel_tasks):
+            raise WbcgenError(path, f"{prefix}[{k}].type", "a 'leg' task needs the leg-CoM kernel outputs, "
+                              "which are generated only when [[tasks]] has a leg task")
+
+
+def _profiles(path, spec, raw, gains, tasks, gain) -> tuple[list, list]:
+    """[gain_profiles.NAME] in file order: [(name, gains)], [(name, tasks or None)], each profile starting
+    from the profile it extends (else [gains], [[tasks]]); ``gain`` checks one gain."""
+    profiles_raw = raw.get("gain_profiles", {})
+    if not isinstance(profiles_raw, dict):
+        raise WbcgenError(path, "gain_profiles", "must be tables [gain_profiles.NAME]")
+    if len(profiles_raw) > MAX_PROFILES:
+        raise WbcgenError(path, "gain_profiles", f"{len(profiles_raw)} profiles: at most {MAX_PROFILES} (each is "
+                          "a wbc_config compiled into the library)")
+    for pname, table in profiles_raw.items():
+        where = f"gain_profiles.{_show(pname)}"
+        if not isinstance(table, dict):
+            raise WbcgenError(path, where, "must be a table of gains")
+        if not (pname.isidentifier() and pname.isascii()) or pname == "default" or len(pname) > 32:
+            raise WbcgenError(path, where, "a profile name is an ASCII identifier of at most 32 characters "
+                              "other than 'default'")
+    done: dict[str, tuple] = {}
+
+    def resolve(pname, chain):
+        if pname in done:
+            return done[pname]
+        table, where = profiles_raw[pname], f"gain_profiles.{pname}"
+        g0, t0 = gains, None
+        if "extends" in table:
+            parent = table["extends"]
+            if not isinstance(parent, str):
+                raise WbcgenError(path, f"{where}.extends", f"must be the name of another [gain_profiles.NAME], "
+                                  f"not {_a(parent)}")
+            if parent not in profiles_raw:
+                known = ", ".join(n for n in profiles_raw if n != pname) or "none"
+                hint = ": without extends a profile starts from [gains]" if parent == "default" else ""
+                raise WbcgenError(path, f"{where}.extends", f"no profile {_q(parent)} (known: {known}){hint}")
+            if parent in chain + [pname]:
+                loop = (chain + [pname])[(chain + [pname]).index(parent):] + [parent]
+                raise WbcgenError(path, f"{where}.extends", f"{_q(pname)} extends itself" if parent == pname
+                                  else f"a cycle: {' -> '.join(_q(n) for n in loop)}")
+            g0, t0 = resolve(parent, chain + [pname])
+        g = dict(g0)
+        for key in table:
+            if key not in ("extends", "tasks"):
+                g[key] = gain(table, key, None, where)
+        own = t0
+        if "tasks" in table:
+            items = table["tasks"]
+            if not isinstance(items, list) or not all(isinstance(x, dict) for x in items):
+                raise WbcgenError(path, f"{where}.tasks", f"must be an array of tables [[{where}.tasks]]")
+            own = _task_list(path, spec, items, f"{where}.tasks")
+            _check_tasks(path, spec, own, f"{where}.tasks")
+            _check_on_kernels(path, own, tasks, f"{where}.tasks")
+        done[pname] = (g, own)
+        return done[pname]
+
+    out = [(pname, resolve(pname, [])) for pname in profiles_raw]
+    return [(n, g) for n, (g, _) in out], [(n, t) for n, (_, t) in out]
 
 
 def load_control(spec: RobotSpec, model=None) -> ControlSpec:
@@ -680,40 +826,11 @@ def load_control(spec: RobotSpec, model=None) -> ControlSpec:
     if controller not in CONTROLLERS:
         raise WbcgenError(path, "control.controller", f"{_q(controller)} is not one of {', '.join(CONTROLLERS)}")
 
-    tasks: list[TaskSpec] = []
-    names: dict[str, int] = {}
-    for k, t in enumerate(_array(path, raw, "tasks")):
-        tasks.append(_task(path, t, k, names))
+    tasks = list(_task_list(path, spec, _array(path, raw, "tasks"), "tasks"))
     if not tasks and spec.default_controller:
         from .default_control import default_tasks
         tasks = list(default_tasks(spec))
-    if not tasks:
-        raise WbcgenError(path, "tasks", "no [[tasks]]: the controller needs at least one")
-    if len(tasks) > WBC_MAX_TASKS:
-        raise WbcgenError(path, "tasks", f"{len(tasks)} tasks: the C runtime takes at most {WBC_MAX_TASKS} "
-                          "(WBC_MAX_TASKS)")
-    nf = sum(t.type == "frame" for t in tasks)
-    if nf > WBC_MAX_FRAMES:
-        raise WbcgenError(path, "tasks", f"{nf} frame tasks: the C runtime takes at most {WBC_MAX_FRAMES} "
-                          "(WBC_MAX_FRAMES)")
-    if not spec.contacts:
-        raise WbcgenError(path, "contacts", "no [[contacts]]: the control tick needs at least one")
-    if len(spec.contacts) > WBC_MAX_CONTACTS:
-        raise WbcgenError(path, "contacts", f"{len(spec.contacts)} contacts: the C runtime takes at most "
-                          f"{WBC_MAX_CONTACTS} (WBC_MAX_CONTACTS)")
-    contact_names = [c.name for c in spec.contacts]
-    swung: dict[tuple[str, str], int] = {}
-    for k, t in enumerate(tasks):
-        if t.type == "wheels" and not any(c.type == "wheel" for c in spec.contacts):
-            raise WbcgenError(path, f"tasks[{k}].type", "a 'wheels' task needs a wheel contact")
-        if t.type in CONTACT_TASKS:
-            if t.contact not in contact_names:
-                raise WbcgenError(path, f"tasks[{k}].contact", f"no contact {_q(t.contact)} in [[contacts]] "
-                                  f"(known: {', '.join(contact_names)})")
-            if (t.type, t.contact) in swung:
-                raise WbcgenError(path, f"tasks[{k}].contact", f"{_q(t.contact)} already has a {t.type} task "
-                                  f"(tasks[{swung[(t.type, t.contact)]}])")
-            swung[(t.type, t.contact)] = k
+    _check_tasks(path, spec, tasks, "tasks")
 
     def gain(table, key, default, where):
         """One gain of a [gains]-like table: known, of its size, finite, in [0, MAX_GAIN]."""
@@ -744,29 +861,13 @@ def load_control(spec: RobotSpec, model=None) -> ControlSpec:
         else:
             default = None if key in REQUIRED_GAINS else [0.0] * size
         gains[key] = gain(gains_raw, key, default if size > 1 else (default[0] if default else None), "gains")
-    profiles = []
-    profiles_raw = raw.get("gain_profiles", {})
-    if not isinstance(profiles_raw, dict):
-        raise WbcgenError(path, "gain_profiles", "must be tables [gain_profiles.NAME]")
-    if len(profiles_raw) > MAX_PROFILES:
-        raise WbcgenError(path, "gain_profiles", f"{len(profiles_raw)} profiles: at most {MAX_PROFILES} (each is "
-                          "a wbc_config compiled into the library)")
-    for pname, table in profiles_raw.items():
-        where = f"gain_profiles.{_show(pname)}"
-        if not isinstance(table, dict):
-            raise WbcgenError(path, where, "must be a table of gains")
-        if not (pname.isidentifier() and pname.isascii()) or pname == "default" or len(pname) > 32:
-            raise WbcgenError(path, where, "a profile name is an ASCII identifier of at most 32 characters "
-                              "other than 'default'")
-        g = dict(gains)
-        for key in table:
-            g[key] = gain(table, key, None, where)
-        profiles.append((pname, g))
+    profiles, profile_tasks = _profiles(path, spec, raw, gains, tuple(tasks), gain)
 
     friction, bounds = _limits(path, raw)
     return ControlSpec(
         period=period, regularization=regularization, damping=damping, controller=controller,
         internal_forces=internal,
         friction=friction, tasks=tuple(tasks), gains=gains, profiles=tuple(profiles),
+        profile_tasks=tuple(profile_tasks),
         base_pos_min=bounds["pos"][0], base_pos_max=bounds["pos"][1],
         base_rpy_min=bounds["rpy"][0], base_rpy_max=bounds["rpy"][1])

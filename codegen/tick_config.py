@@ -4,7 +4,10 @@
 ``controller_manifest(model, spec, control, tick_function, motion_rows)`` returns plain JSON data:
 
     config          one value per field of wbc_config (codegen/abi.py CONFIG), the default gains
-    profiles        [{name, gains}] of robot.toml [gain_profiles.*], one more wbc_config each
+    profiles        [{name, gains, tasks, frame_tasks, task_config}] of robot.toml [gain_profiles.*], one more
+                    wbc_config each: its gains, its tasks (its own [[gain_profiles.NAME.tasks]], inherited
+                    through extends, or [[tasks]]) and task_config, the task fields of its wbc_config
+                    (null when it runs [[tasks]])
     actuated_joints the joints of tau, in order (their C identifiers in actuated_ids)
     wheel_joints, contacts, tasks (sorted by level, as the tick runs them), frame_tasks (kernel frame order)
     kernel_outputs  [name, number of values] of NAME_wbc_kernels, in the ABI order
@@ -89,6 +92,38 @@ def trot_constants(model: RobotModel, spec, control, mech):
                 step_period=float(spec.raw.get("nominal", {}).get("step_period", 0.25)))
 
 
+def task_config(spec, tasks) -> dict:
+    """The task fields of a wbc_config (ntask, task_type, ...) for a task list: sorted by level (stable),
+    the frame tasks by their kernel frame (file order)."""
+    ordered = sorted(tasks, key=lambda t: t.level)
+    frames = [t for t in tasks if t.type == "frame"]
+    types, contacts = abi.TASK_TYPE.keys(), [c.name for c in spec.contacts]
+    return dict(ntask=len(ordered), task_type=[types[t.type] for t in ordered],
+                task_level=[t.level for t in ordered], task_weight=[float(t.weight) for t in ordered],
+                task_frame=[frames.index(t) if t.type == "frame" else -1 for t in ordered],
+                task_contact=[contacts.index(t.contact) if t.type in CONTACT_TASKS else -1 for t in ordered])
+
+
+def task_entries(spec, tasks) -> tuple[list, list]:
+    """The manifest's tasks (sorted by level, as the tick runs them) and frame_tasks (kernel frame order)."""
+    contacts = [c.name for c in spec.contacts]
+    return ([dict(name=t.name, type=t.type, level=t.level, weight=float(t.weight),
+                  frame=t.frame if t.type == "frame" else None,
+                  contact=contacts.index(t.contact) if t.type in CONTACT_TASKS else -1)
+             for t in sorted(tasks, key=lambda t: t.level)],
+            [t.name for t in tasks if t.type == "frame"])
+
+
+def profile_entries(spec, control) -> list[dict]:
+    """manifest.json controller.profiles."""
+    out = []
+    for (name, gains), (_, own) in zip(control.profiles, control.profile_tasks):
+        tasks, frames = task_entries(spec, own if own is not None else control.tasks)
+        out.append(dict(name=name, gains=gain_values(gains), tasks=tasks, frame_tasks=frames,
+                        task_config=task_config(spec, own) if own is not None else None))
+    return out
+
+
 def controller_manifest(model: RobotModel, spec, control, tick_function, motion_rows) -> dict:
     joints = list(model.joints)
     mech = mechanism(model, spec.couplings)
@@ -97,18 +132,13 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
     actuated = [b for b in joints if b.name not in coupled]
     by_name = {b.name: b for b in joints}
     wheels = [c.wheel_joint for c in spec.contacts if c.type == "wheel"]
-    tasks = sorted(control.tasks, key=lambda t: t.level)
-    frame_tasks = [t for t in control.tasks if t.type == "frame"]
-    types = abi.TASK_TYPE.keys()
+    tasks, frame_tasks = task_entries(spec, control.tasks)
+    tc = task_config(spec, control.tasks)
     config = dict(
         nv=mech.nv, na=len(actuated), nc=len(spec.contacts), nw=len(wheels), nf=len(frame_tasks),
-        ntask=len(tasks),
+        ntask=tc.pop("ntask"),
         act_v=[vmin[b.idx_v] for b in actuated], wheel_v=[vmin[by_name[w].idx_v] for w in wheels],
-        task_type=[types[t.type] for t in tasks], task_level=[t.level for t in tasks],
-        task_weight=[float(t.weight) for t in tasks],
-        task_frame=[frame_tasks.index(t) if t.type == "frame" else -1 for t in tasks],
-        task_contact=[[c.name for c in spec.contacts].index(t.contact) if t.type in CONTACT_TASKS else -1
-                      for t in tasks],
+        **tc,
         q_lower=[json_number(b.lower if b.jtype != "continuous" else -math.inf) for b in actuated],
         q_upper=[json_number(b.upper if b.jtype != "continuous" else math.inf) for b in actuated],
         v_max=[float(b.velocity) for b in actuated], tau_max=[float(b.effort) for b in actuated],
@@ -126,14 +156,10 @@ def controller_manifest(model: RobotModel, spec, control, tick_function, motion_
     f = tick_function
     return dict(
         config=config,
-        profiles=[dict(name=p, gains=gain_values(g)) for p, g in control.profiles],
+        profiles=profile_entries(spec, control),
         actuated_joints=[b.name for b in actuated], actuated_ids=[joint_ids[b.name] for b in actuated],
         wheel_joints=wheels, contacts=[c.name for c in spec.contacts],
-        tasks=[dict(name=t.name, type=t.type, level=t.level, weight=float(t.weight),
-                    frame=t.frame if t.type == "frame" else None,
-                    contact=[c.name for c in spec.contacts].index(t.contact) if t.type in CONTACT_TASKS else -1)
-               for t in tasks],
-        frame_tasks=[t.name for t in frame_tasks],
+        tasks=tasks, frame_tasks=frame_tasks,
         minimal_q=list(mech.kept_q), minimal_v=list(mech.kept_v),
         trot=trot_constants(model, spec, control, mech),
         kernel_outputs=[[f.name_out(i), int(f.numel_out(i))] for i in range(f.n_out())],

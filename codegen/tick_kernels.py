@@ -53,6 +53,7 @@ from .leg_com import contact_leg_coms, layout
 from .kernels import Kernel, to_sx
 from .mechanism import mechanism
 from .model import Inertia, RobotModel
+from .spec import kernel_exclude
 from .symmetry import FrameRead
 
 OUTPUTS = abi.KERNEL_OUTPUT_NAMES     # their order is the ABI (codegen/abi.py)
@@ -92,7 +93,7 @@ class QuadrupedCentroidal:
 
 
 def quadruped_centroidal(model: RobotModel, control, qs) -> QuadrupedCentroidal:
-    exclude = [j for t in control.tasks if t.type in ("centroidal", "com") for j in t.exclude]
+    exclude = kernel_exclude(control.tasks)
     quad = without_subtrees(model, exclude) if exclude else model
     lq = dyn.placements(quad, qs)
     Mq, Icq = dyn.crba(quad, qs, lq)

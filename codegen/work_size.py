@@ -39,7 +39,7 @@ def task_rows(cfg: dict, task_type: int) -> int:
     name = TASK_TYPES[task_type]
     if name == "wheels":
         return cfg["nw"]
-    return 3 if name in ("orientation", "swing", "leg", "com") else 6
+    return 3 if name in ("orientation", "swing", "leg", "com", "angular_momentum") else 6
 
 
 def _doubles(counts) -> int:
@@ -101,11 +101,14 @@ def trot_work_size(leg_out_sizes: list[int], kernel_work: dict) -> int:
 
 def work_sizes(manifest: dict) -> dict:
     """The work macros of NAME_wbc.h from manifest.json: {"WORK": bytes, "MOTION_WORK": …, "TROT_WORK": …}
-    (the last two only for robots with that generator)."""
+    (the last two only for robots with that generator); WORK covers the default config and every gain
+    profile's (NAME_wbc_work_size: the largest)."""
     name, ctrl, sigs = manifest["name"], manifest["controller"], manifest["signatures"]
     cfg = ctrl["config"]
-    sizes = {"WORK": step_work_size(cfg, [n for _, n in ctrl["kernel_outputs"]],
-                                    sigs[f"{name}_wbc_kernels"]["work"])}
+    # every profile runs on the same kernels, its own tasks perhaps: the largest config's tick work
+    configs = [cfg] + [{**cfg, **(p.get("task_config") or {})} for p in ctrl.get("profiles", [])]
+    sizes = {"WORK": max(step_work_size(c, [n for _, n in ctrl["kernel_outputs"]], sigs[f"{name}_wbc_kernels"]["work"])
+                         for c in configs)}
     if ctrl.get("motion"):
         sizes["MOTION_WORK"] = motion_work_size(cfg["nv"], ctrl["motion"], sigs[f"{name}_motion"]["work"])
     leg = sigs.get(f"{name}_leg_com")

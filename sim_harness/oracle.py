@@ -28,6 +28,8 @@ Choices the thesis leaves open (written down here, mirrored by the C tick):
 - the contacts in stance (ref["contact_active"], default all) alone enter J_c, Λ_c, J̄_c, N_c, the
   friction rows, (3.8), (4.34b) and F_c; the tasks that are on (ref["task_active"], name → on, default:
   all but the swing tasks of contacts in stance) alone enter the hierarchy;
+- the centroidal task split into two sub-tasks (thesis Fig. 3.6, P-HWQP): ``com`` its CoM rows 0–2 (with
+  the altitude impedance (4.31) of the centroidal task), ``angular_momentum`` its rows 3–5;
 - the orientation task is (3.7a) as a task: J = [0 1 0] (ω_b), J̇v = 0, e = K_p R_bᵀ log(R_d R_bᵀ) +
   K_d (ω_d − ω_b) per base axis; a swing task is (3.6) on a contact point: its J_c rows and J̇_c v.
 """
@@ -109,10 +111,11 @@ def spec_path(robot: str) -> str:
 
 
 def load_control_model(robot: str, profile: str | None = None) -> ControlModel:
-    """The control model of a robot name or robot.toml path; ``profile`` selects a [gain_profiles.NAME]."""
+    """The control model of a robot name or robot.toml path; ``profile`` selects a [gain_profiles.NAME]:
+    its gains and its tasks (its own [[gain_profiles.NAME.tasks]], inherited, or [[tasks]])."""
     spec = load_spec(spec_path(robot))
     control = load_control(spec)
-    control = dataclasses.replace(control, gains=control.gains_of(profile))
+    control = dataclasses.replace(control, gains=control.gains_of(profile), tasks=control.tasks_of(profile))
     pm = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
     joints = list(pm.names)[2:]
     coupled = {c.joint for c in spec.couplings}
@@ -416,10 +419,17 @@ def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
             e = g["leg_com_kp"] * (p_d - p) + g["leg_com_kd"] * (v_d - pd)
             e[0:2] += g["tendon_kp"] * (cm.leg_rest[i][0:2] - p[0:2]) - g["tendon_kd"] * pd[0:2]
             tasks.append(Task(t.name, t.level, t.weight, J, Jdv, a_d, J.T @ e))
-        elif t.type == "com":      # (3.4), the CoM rows of the centroidal task
+        elif t.type == "com":      # (3.4), the CoM rows of the centroidal task, with its altitude impedance
             e = g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel)
+            tau_im = meas.J_G[0:3].T @ e
+            if "height" in ref:
+                tau_im = tau_im + height_impedance(cm, meas, v, ref)
             tasks.append(Task(t.name, t.level, t.weight, meas.J_G[0:3], meas.JG_dot_v[0:3],
-                              np.asarray(ref["com_acc"], dtype=float), meas.J_G[0:3].T @ e))
+                              np.asarray(ref["com_acc"], dtype=float), tau_im))
+        elif t.type == "angular_momentum":   # (3.4), the angular-momentum rows of the centroidal task
+            e = g["angmom_kd"] * (np.zeros(3) - meas.k_G)
+            tasks.append(Task(t.name, t.level, t.weight, meas.J_G[3:6], meas.JG_dot_v[3:6],
+                              np.asarray(ref.get("com_ang_acc", np.zeros(3)), dtype=float), meas.J_G[3:6].T @ e))
         elif t.type == "centroidal":
             e = np.concatenate([g["com_kp"] * (ref["com_pos"] - meas.com) + g["com_kd"] * (ref["com_vel"] - meas.com_vel),
                                 g["angmom_kd"] * (np.zeros(3) - meas.k_G)])

@@ -9,6 +9,7 @@ and the struct layouts from codegen/abi.py: the C path runs without the Pinocchi
 from __future__ import annotations
 
 import ctypes as ct
+import dataclasses
 import json
 import os
 import subprocess
@@ -51,6 +52,17 @@ class StepManifest:
     profiles: tuple[str, ...]      # robot.toml [gain_profiles.*]
     period: float
     has_motion: bool
+    profile_tasks: tuple = ()      # per profile: (name, frame_tasks, tasks) of its config
+
+    def for_profile(self, profile: str | None) -> "StepManifest":
+        """The manifest as a profile's config runs it: its tasks and frame task names (a profile may have
+        its own [[gain_profiles.NAME.tasks]]); None or "default": this one."""
+        if profile in (None, "default"):
+            return self
+        for name, frames, tasks in self.profile_tasks:
+            if name == profile:
+                return dataclasses.replace(self, frame_tasks=frames, tasks=tasks)
+        raise KeyError(f"unknown gain profile {profile!r} (known: {', '.join(self.profiles) or 'none'})")
 
     @property
     def na(self) -> int:
@@ -65,9 +77,16 @@ class StepManifest:
             raise ValueError(f"{folder}/manifest.json: no controller (robot.toml has no [[tasks]])")
         return StepManifest(name=m["name"], nq=m["nq"], nv=m["nv"], actuated=tuple(c["actuated_joints"]),
                             wheel_v=tuple(c["config"]["wheel_v"]), contacts=tuple(c["contacts"]),
-                            frame_tasks=tuple(c["frame_tasks"]), tasks=tuple((t["name"], t.get("contact", -1)) for t in c["tasks"]),
+                            frame_tasks=tuple(c["frame_tasks"]), tasks=_task_pairs(c["tasks"]),
                             profiles=tuple(p["name"] for p in c["profiles"]),
-                            period=float(c["config"]["period"]), has_motion=c["motion"] is not None)
+                            period=float(c["config"]["period"]), has_motion=c["motion"] is not None,
+                            profile_tasks=tuple((p["name"], tuple(p.get("frame_tasks", c["frame_tasks"])),
+                                                 _task_pairs(p.get("tasks", c["tasks"]))) for p in c["profiles"]))
+
+
+def _task_pairs(tasks) -> tuple[tuple[str, int], ...]:
+    """manifest.json tasks -> (name, contact of a swing task else -1), config order."""
+    return tuple((t["name"], t.get("contact", -1)) for t in tasks)
 
 
 def generated_folder(robot: str) -> str:
@@ -169,9 +188,7 @@ class GeneratedTick:
     def __init__(self, robot: str, kind: str = "phqp", projector: str = "qr", profile: str | None = None,
                  library: str | None = None, folder: str | None = None):
         self.robot = robot
-        self.manifest = StepManifest.load(folder or generated_folder(robot))
-        if profile not in (None, "default") and profile not in self.manifest.profiles:
-            raise KeyError(f"unknown gain profile {profile!r} (known: {', '.join(self.manifest.profiles) or 'none'})")
+        self.manifest = StepManifest.load(folder or generated_folder(robot)).for_profile(profile)
         self.lib = ct.CDLL(library or build_library(robot, folder))
         cname = f"{robot}_wbc_config" + ("" if profile in (None, "default") else f"_{profile}")
         self.config = Config.in_dll(self.lib, cname)

@@ -29,7 +29,7 @@ extern const wbc_config towr_isir_wbc_config_rough_terrain;
 #define TOWR_ISIR_WBC_MOTION_WORK_BYTES 43364u
 
 /* Bytes of work memory towr_isir_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
- * once before the first tick: it carries the QP warm starts). */
+ * once before the first tick: it carries the QP warm starts): enough for every config above. */
 size_t towr_isir_wbc_work_size(void);
 
 /* One control tick: q (23), v (22) in the conventions of towr_isir.h, the references, settings

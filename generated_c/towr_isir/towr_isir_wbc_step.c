@@ -199,10 +199,22 @@ static wbc_step_desc step_desc(void)
     return d;
 }
 
+/* The work of the largest config: the default one and every gain profile's (their tasks may differ). */
 size_t towr_isir_wbc_work_size(void)
 {
-    const wbc_step_desc d = step_desc();
-    return wbc_step_work_size(&d);
+    static const wbc_config *const configs[] = {
+        &towr_isir_wbc_config,
+        &towr_isir_wbc_config_rough_terrain
+    };
+    wbc_step_desc d = step_desc();
+    size_t k, most = 0;
+    for (k = 0; k < sizeof(configs) / sizeof(configs[0]); ++k) {
+        const size_t s = wbc_step_work_size_for(&d, configs[k]);
+        if (s > most) {
+            most = s;
+        }
+    }
+    return most;
 }
 
 int towr_isir_wbc_step(const double *q, const double *v, const wbc_reference *ref,

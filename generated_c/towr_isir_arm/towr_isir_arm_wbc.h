@@ -19,17 +19,21 @@ extern "C" {
 extern const wbc_config towr_isir_arm_wbc_config;
 /* Gain profile 'rough_terrain' (robot.toml [gain_profiles.rough_terrain]): the same config, other gains. */
 extern const wbc_config towr_isir_arm_wbc_config_rough_terrain;
+/* Gain profile 'rough_terrain_split' (robot.toml [gain_profiles.rough_terrain_split]): the same config, other gains and its own tasks. */
+extern const wbc_config towr_isir_arm_wbc_config_rough_terrain_split;
+/* Gain profile 'rough_terrain_wheels_low' (robot.toml [gain_profiles.rough_terrain_wheels_low]): the same config, other gains. */
+extern const wbc_config towr_isir_arm_wbc_config_rough_terrain_wheels_low;
 
 /* Work memory as compile-time constants, for buffers reserved statically: bytes, equal to what
  * towr_isir_arm_wbc_work_size(), towr_isir_arm_wbc_motion_work_size() return (codegen/work_size.py), and the
  * alignment every work pointer needs (a step given a misaligned one returns its WORK_TOO_SMALL status).
  * E.g. static double work[(TOWR_ISIR_ARM_WBC_WORK_BYTES + 7) / 8]; (a double array is 8-byte aligned). */
 #define TOWR_ISIR_ARM_WBC_WORK_ALIGN 8u
-#define TOWR_ISIR_ARM_WBC_WORK_BYTES 238720u
+#define TOWR_ISIR_ARM_WBC_WORK_BYTES 245448u
 #define TOWR_ISIR_ARM_WBC_MOTION_WORK_BYTES 61572u
 
 /* Bytes of work memory towr_isir_arm_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
- * once before the first tick: it carries the QP warm starts). */
+ * once before the first tick: it carries the QP warm starts): enough for every config above. */
 size_t towr_isir_arm_wbc_work_size(void);
 
 /* One control tick: q (29), v (28) in the conventions of towr_isir_arm.h, the references, settings

@@ -46,6 +46,11 @@ static const double v_max[22] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0
 static const double tau_max[22] = { 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 40.0, 60.0, 40.0, 12.0, 12.0, 8.0 };
 static const double wheel_rel_nominal[12] = { 0.454999999999953, 0.25, -0.3661927343097128, 0.454999999999953, -0.25, -0.3661927343097128, -0.454999999999953, 0.25, -0.3661927343097128, -0.454999999999953, -0.25, -0.3661927343097128 };
 static const double leg_rest[12] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+static const int task_type_rough_terrain_split[4] = { 5, 7, 1, 2 };
+static const int task_level_rough_terrain_split[4] = { 1, 1, 2, 3 };
+static const double task_weight_rough_terrain_split[4] = { 1.0, 1.0, 1.0, 1.0 };
+static const int task_frame_rough_terrain_split[4] = { -1, -1, -1, 0 };
+static const int task_contact_rough_terrain_split[4] = { -1, -1, -1, -1 };
 
 const wbc_config towr_isir_arm_wbc_config = {
     .nv = 28,
@@ -170,6 +175,130 @@ const wbc_config towr_isir_arm_wbc_config_rough_terrain = {
     .leg_pair_kd = { 0.0, 0.0, 0.0 }
 };
 
+/* gain profile 'rough_terrain_split' of robot.toml [gain_profiles.rough_terrain_split], with its own tasks */
+const wbc_config towr_isir_arm_wbc_config_rough_terrain_split = {
+    .nv = 28,
+    .na = 22,
+    .nc = 4,
+    .nw = 4,
+    .nf = 1,
+    .ntask = 4,
+    .internal_forces = 0,
+    .act_v = act_v,
+    .wheel_v = wheel_v,
+    .task_type = task_type_rough_terrain_split,
+    .task_level = task_level_rough_terrain_split,
+    .task_weight = task_weight_rough_terrain_split,
+    .task_frame = task_frame_rough_terrain_split,
+    .task_contact = task_contact_rough_terrain_split,
+    .q_lower = q_lower,
+    .q_upper = q_upper,
+    .v_max = v_max,
+    .tau_max = tau_max,
+    .wheel_rel_nominal = wheel_rel_nominal,
+    .leg_rest = leg_rest,
+    .period = 0.002,
+    .regularization = 1e-06,
+    .damping = 1e-10,
+    .friction = 0.7,
+    .base_pos_min = { -1000.0, -1000.0, 0.25 },
+    .base_pos_max = { 1000.0, 1000.0, 0.6 },
+    .base_rpy_min = { -0.5, -0.5, -3.1416 },
+    .base_rpy_max = { 0.5, 0.5, 3.1416 },
+    .com_kp = { 9000.0, 9000.0, 0.0 },
+    .com_kd = { 1900.0, 1900.0, 0.0 },
+    .angmom_kd = { 20.0, 20.0, 20.0 },
+    .wheel_kp = 10.0,
+    .wheel_kd = 1.0,
+    .base_rot_kp = { 1500.0, 0.0, 300.0 },
+    .base_rot_kd = { 150.0, 0.0, 60.0 },
+    .base_pos_kp = { 0.0, 0.0, 0.0 },
+    .base_pos_kd = { 0.0, 0.0, 0.0 },
+    .wheel_rel_kp = { 600.0, 600.0, 2000.0 },
+    .wheel_rel_kd = { 60.0, 60.0, 120.0 },
+    .frame_kp = { 400.0, 400.0, 400.0, 40.0, 40.0, 40.0 },
+    .frame_kd = { 40.0, 40.0, 40.0, 4.0, 4.0, 4.0 },
+    .limit_kp = 200.0,
+    .limit_kd = 5.0,
+    .limit_margin = 0.1,
+    .rel_height_kp = 20000.0,
+    .rel_height_kd = 5000.0,
+    .level_z_kp = 600.0,
+    .level_z_kd = 60.0,
+    .orientation_kp = { 0.0, 0.0, 0.0 },
+    .orientation_kd = { 0.0, 0.0, 0.0 },
+    .swing_kp = { 0.0, 0.0, 0.0 },
+    .swing_kd = { 0.0, 0.0, 0.0 },
+    .leg_com_kp = { 0.0, 0.0, 0.0 },
+    .leg_com_kd = { 0.0, 0.0, 0.0 },
+    .tendon_kp = { 0.0, 0.0 },
+    .tendon_kd = { 0.0, 0.0 },
+    .leg_pair_kp = { 0.0, 0.0, 0.0 },
+    .leg_pair_kd = { 0.0, 0.0, 0.0 }
+};
+
+/* gain profile 'rough_terrain_wheels_low' of robot.toml [gain_profiles.rough_terrain_wheels_low] */
+const wbc_config towr_isir_arm_wbc_config_rough_terrain_wheels_low = {
+    .nv = 28,
+    .na = 22,
+    .nc = 4,
+    .nw = 4,
+    .nf = 1,
+    .ntask = 3,
+    .internal_forces = 0,
+    .act_v = act_v,
+    .wheel_v = wheel_v,
+    .task_type = task_type,
+    .task_level = task_level,
+    .task_weight = task_weight,
+    .task_frame = task_frame,
+    .task_contact = task_contact,
+    .q_lower = q_lower,
+    .q_upper = q_upper,
+    .v_max = v_max,
+    .tau_max = tau_max,
+    .wheel_rel_nominal = wheel_rel_nominal,
+    .leg_rest = leg_rest,
+    .period = 0.002,
+    .regularization = 1e-06,
+    .damping = 1e-10,
+    .friction = 0.7,
+    .base_pos_min = { -1000.0, -1000.0, 0.25 },
+    .base_pos_max = { 1000.0, 1000.0, 0.6 },
+    .base_rpy_min = { -0.5, -0.5, -3.1416 },
+    .base_rpy_max = { 0.5, 0.5, 3.1416 },
+    .com_kp = { 9000.0, 9000.0, 0.0 },
+    .com_kd = { 1900.0, 1900.0, 0.0 },
+    .angmom_kd = { 20.0, 20.0, 20.0 },
+    .wheel_kp = 1.0,
+    .wheel_kd = 0.1,
+    .base_rot_kp = { 1500.0, 0.0, 300.0 },
+    .base_rot_kd = { 150.0, 0.0, 60.0 },
+    .base_pos_kp = { 0.0, 0.0, 0.0 },
+    .base_pos_kd = { 0.0, 0.0, 0.0 },
+    .wheel_rel_kp = { 600.0, 600.0, 2000.0 },
+    .wheel_rel_kd = { 60.0, 60.0, 120.0 },
+    .frame_kp = { 400.0, 400.0, 400.0, 40.0, 40.0, 40.0 },
+    .frame_kd = { 40.0, 40.0, 40.0, 4.0, 4.0, 4.0 },
+    .limit_kp = 200.0,
+    .limit_kd = 5.0,
+    .limit_margin = 0.1,
+    .rel_height_kp = 20000.0,
+    .rel_height_kd = 5000.0,
+    .level_z_kp = 600.0,
+    .level_z_kd = 60.0,
+    .orientation_kp = { 0.0, 0.0, 0.0 },
+    .orientation_kd = { 0.0, 0.0, 0.0 },
+    .swing_kp = { 0.0, 0.0, 0.0 },
+    .swing_kd = { 0.0, 0.0, 0.0 },
+    .leg_com_kp = { 0.0, 0.0, 0.0 },
+    .leg_com_kd = { 0.0, 0.0, 0.0 },
+    .tendon_kp = { 0.0, 0.0 },
+    .tendon_kd = { 0.0, 0.0 },
+    .leg_pair_kp = { 0.0, 0.0, 0.0 },
+    .leg_pair_kd = { 0.0, 0.0, 0.0 }
+};
+
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }
 
 /* Number of values of each output of towr_isir_arm_wbc_kernels (wbc_kernel_outputs order). */
@@ -205,10 +334,24 @@ static wbc_step_desc step_desc(void)
     return d;
 }
 
+/* The work of the largest config: the default one and every gain profile's (their tasks may differ). */
 size_t towr_isir_arm_wbc_work_size(void)
 {
-    const wbc_step_desc d = step_desc();
-    return wbc_step_work_size(&d);
+    static const wbc_config *const configs[] = {
+        &towr_isir_arm_wbc_config,
+        &towr_isir_arm_wbc_config_rough_terrain,
+        &towr_isir_arm_wbc_config_rough_terrain_split,
+        &towr_isir_arm_wbc_config_rough_terrain_wheels_low
+    };
+    wbc_step_desc d = step_desc();
+    size_t k, most = 0;
+    for (k = 0; k < sizeof(configs) / sizeof(configs[0]); ++k) {
+        const size_t s = wbc_step_work_size_for(&d, configs[k]);
+        if (s > most) {
+            most = s;
+        }
+    }
+    return most;
 }
 
 int towr_isir_arm_wbc_step(const double *q, const double *v, const wbc_reference *ref,

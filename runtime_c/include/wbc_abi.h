@@ -40,8 +40,9 @@ typedef enum {
     WBC_TASK_FRAME = 2,                 /* 6 rows: frame pose PD, rotation-vector error (3.6) */
     WBC_TASK_ORIENTATION = 3,           /* 3 rows: base orientation PD in the base frame, J = [0 1 0] (the task form of (3.7a)) */
     WBC_TASK_SWING = 4,                 /* 3 rows: position PD of a contact point (swing foot), its J_c rows (3.6) */
-    WBC_TASK_COM = 5,                   /* 3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows */
-    WBC_TASK_LEG = 6                    /* 3 rows: the CoM of a contact's leg relative to the base, base axes, J_p = [0 S_d J^p] (5.83), with the tendon impedance (5.84) back to its q_stand position */
+    WBC_TASK_COM = 5,                   /* 3 rows: the CoM rows of the centroidal task (3.4) without its angular-momentum rows (with the altitude impedance (4.31) when the reference gives a height) */
+    WBC_TASK_LEG = 6,                   /* 3 rows: the CoM of a contact's leg relative to the base, base axes, J_p = [0 S_d J^p] (5.83), with the tendon impedance (5.84) back to its q_stand position */
+    WBC_TASK_ANGMOM = 7                 /* 3 rows: the angular-momentum rows of the centroidal task (3.4) without its CoM rows (with COM on one level: the P-HWQP split of thesis Fig. 3.6) */
 } wbc_task_type;
 
 /* Controllers (--controller, robot.toml [control] controller). */
@@ -126,7 +127,7 @@ typedef struct {
     double limit_kp;                 /* (3.9) potential field away from the joint limits */
     double limit_kd;                 /* (3.9) */
     double limit_margin;             /* (3.9) width of the field inside the limits [rad, m] */
-    double rel_height_kp;            /* (4.31) CoM height above the base along z_b, own impedance of the centroidal task */
+    double rel_height_kp;            /* (4.31) CoM height above the base along z_b, own impedance of the centroidal task (of the com task, when the centroidal task is split) */
     double rel_height_kd;            /* (4.31) */
     double level_z_kp;               /* (4.34b) wheel centres 2..nc level with the first along z_b */
     double level_z_kd;               /* (4.34b) */

@@ -54,8 +54,11 @@ typedef struct {
     int m_A;                       /* least-squares (contact) rows of the wheel generator */
 } wbc_motion_desc;
 
-/* Bytes of work of wbc_step_tick for desc. */
+/* Bytes of work of wbc_step_tick for desc (with its own config). */
 size_t wbc_step_work_size(const wbc_step_desc *desc);
+/* Bytes of work of wbc_step_tick for desc run with config (of desc's sizes; its tasks may differ): 0 when
+ * config is NULL or invalid. */
+size_t wbc_step_work_size_for(const wbc_step_desc *desc, const wbc_config *config);
 
 /* One control tick with config (desc->config or a caller's copy with the same sizes): see
  * NAME_wbc_step_with in the generated NAME_wbc.h. tau_out (na) is zeroed and info cleared before any

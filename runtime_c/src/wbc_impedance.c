@@ -103,6 +103,29 @@ static void leg_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const d
     wbc_la_matvec_t(3, n, J, e, ti);
 }
 
+/* (3.4) CENTROIDAL: the 6 rows of J_G (quadruped bodies), e = [K_p (p_G^d - p_G) + K_d (v_G^d - v_G);
+ * D_w (0 - k_G)], xdd = [com_acc; com_ang_acc]; COM its rows 0-2, ANGMOM its rows 3-5 (the two sub-tasks
+ * of the P-HWQP split, thesis Fig. 3.6). The altitude impedance (4.31) goes with the CoM rows. */
+static void centroidal_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *v,
+                            const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk, int type,
+                            double *J, double *Jdv, double *xdd, double *ti)
+{
+    const int n = c->nv, r0 = type == WBC_TASK_ANGMOM ? 3 : 0, m = type == WBC_TASK_CENTROIDAL ? 6 : 3;
+    double e[6];
+    int i;
+    for (i = 0; i < 3; ++i) {
+        e[i] = c->com_kp[i] * (ref->com_pos[i] - K->com[i]) + c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
+        e[3 + i] = c->angmom_kd[i] * (0.0 - K->com_vel_k[3 + i]);
+    }
+    memcpy(J, md->JG + r0 * n, sizeof(double) * (size_t)(m * n));
+    for (i = 0; i < m; ++i) {
+        Jdv[i] = K->JG_dot_v[r0 + i];
+        xdd[i] = r0 + i < 3 ? ref->com_acc[r0 + i] : ref->com_ang_acc[r0 + i - 3];
+    }
+    wbc_la_matvec_t(m, n, J, e + r0, ti);
+    if (type != WBC_TASK_ANGMOM && ref->has_height) height_impedance(c, K, v, ref, md, tk, ti);
+}
+
 /* reference.build_tasks: J, Jdot_v, xdd_ref and the own impedance tau_im of each task: (3.4) centroidal,
  * (3.5) wheels, (3.6) frames and swing feet, (3.7a) as a task: the base orientation, (5.83) swing legs. */
 void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
@@ -114,29 +137,9 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
         double *J = tk->J + r0 * n, *Jdv = tk->Jdv + r0, *xdd = tk->xdd + r0, *ti = tk->tauim + t * n;
         double e[6];
-        if (c->task_type[t] == WBC_TASK_COM) {   /* (3.4), CoM rows only */
-            memcpy(J, md->JG, sizeof(double) * (size_t)(3 * n));
-            for (i = 0; i < 3; ++i) {
-                Jdv[i] = K->JG_dot_v[i];
-                e[i] = c->com_kp[i] * (ref->com_pos[i] - K->com[i]) +
-                       c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
-                xdd[i] = ref->com_acc[i];
-            }
-            wbc_la_matvec_t(3, n, J, e, ti);
-        } else if (c->task_type[t] == WBC_TASK_CENTROIDAL) {
-            memcpy(J, md->JG, sizeof(double) * (size_t)(6 * n));
-            for (i = 0; i < 6; ++i) {
-                Jdv[i] = K->JG_dot_v[i];
-            }
-            for (i = 0; i < 3; ++i) {
-                e[i] = c->com_kp[i] * (ref->com_pos[i] - K->com[i]) +
-                       c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
-                e[3 + i] = c->angmom_kd[i] * (0.0 - K->com_vel_k[3 + i]);
-                xdd[i] = ref->com_acc[i];
-                xdd[3 + i] = ref->com_ang_acc[i];
-            }
-            wbc_la_matvec_t(6, n, J, e, ti);
-            if (ref->has_height) height_impedance(c, K, v, ref, md, tk, ti);
+        if (c->task_type[t] == WBC_TASK_CENTROIDAL || c->task_type[t] == WBC_TASK_COM ||
+            c->task_type[t] == WBC_TASK_ANGMOM) {
+            centroidal_rows(c, K, v, ref, md, tk, c->task_type[t], J, Jdv, xdd, ti);
         } else if (c->task_type[t] == WBC_TASK_ORIENTATION) {
             orientation_task(c, v, ref, md, J, Jdv, xdd, ti);
         } else if (c->task_type[t] == WBC_TASK_SWING) {

@@ -16,11 +16,18 @@ static size_t tick_outputs_count(const wbc_step_desc *desc)
     return total;
 }
 
+size_t wbc_step_work_size_for(const wbc_step_desc *desc, const wbc_config *config)
+{
+    size_t tick;
+    if (desc == NULL || config == NULL || desc->out_size == NULL) return 0;
+    tick = wbc_tick_work_size(config);
+    if (tick == 0) return 0;   /* an invalid config */
+    return align8(tick_outputs_count(desc) * sizeof(double)) + desc->kernel_work_bytes + tick;
+}
+
 size_t wbc_step_work_size(const wbc_step_desc *desc)
 {
-    if (desc == NULL || desc->config == NULL || desc->out_size == NULL) return 0;
-    return align8(tick_outputs_count(desc) * sizeof(double)) + desc->kernel_work_bytes +
-           wbc_tick_work_size(desc->config);
+    return desc == NULL ? 0 : wbc_step_work_size_for(desc, desc->config);
 }
 
 /* A failure before the tick proper (tau_out and info are zeroed already): the status, also in info. */
@@ -32,11 +39,11 @@ static int step_failed(int status, wbc_tick_info *info)
     return status;
 }
 
-/* A caller's config must have the compiled sizes: the kernel's outputs are laid out for them. */
+/* A caller's config must have the compiled sizes: the kernel's outputs are laid out for them. Its
+ * tasks may be other ones (a gain profile's own task list on the same kernels). */
 static int sizes_match(const wbc_config *a, const wbc_config *b)
 {
-    return a->nv == b->nv && a->na == b->na && a->nc == b->nc && a->nw == b->nw && a->nf == b->nf &&
-           a->ntask == b->ntask;
+    return a->nv == b->nv && a->na == b->na && a->nc == b->nc && a->nw == b->nw && a->nf == b->nf;
 }
 
 int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const double *q, const double *v,
@@ -63,7 +70,7 @@ int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const dou
     if (!sizes_match(config, desc->config) || desc->config->nv < 6 || desc->config->nv > WBC_MAX_NV) {
         return step_failed(WBC_TICK_INVALID_CONFIG, info);
     }
-    if (work_size < wbc_step_work_size(desc) || ((size_t)work & (sizeof(double) - 1u)) != 0u) {
+    if (work_size < wbc_step_work_size_for(desc, config) || ((size_t)work & (sizeof(double) - 1u)) != 0u) {
         return step_failed(WBC_TICK_WORK_TOO_SMALL, info);
     }
     st = wbc_tick_check_state(desc->config->nv, q, v, qn);

@@ -64,7 +64,8 @@ static int task_rows(const wbc_config *c, int t)
     case WBC_TASK_ORIENTATION:
     case WBC_TASK_SWING:
     case WBC_TASK_LEG:
-    case WBC_TASK_COM: return 3;
+    case WBC_TASK_COM:
+    case WBC_TASK_ANGMOM: return 3;
     default: return 6;
     }
 }

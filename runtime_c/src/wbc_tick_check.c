@@ -77,7 +77,7 @@ int wbc_config_check(const wbc_config *c)
     }
     for (i = 0; i < c->ntask; ++i) {
         int ty = c->task_type[i];
-        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_LEG || !(c->task_weight[i] > 0.0) ||
+        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_ANGMOM || !(c->task_weight[i] > 0.0) ||
             (i > 0 && c->task_level[i] < c->task_level[i - 1]) ||
             (ty == WBC_TASK_WHEELS && c->nw < 1)) {
             return WBC_TICK_INVALID_CONFIG;

@@ -219,6 +219,7 @@ int main(void)
     printf("enum WBC_TASK_SWING %d\n", (int)WBC_TASK_SWING);
     printf("enum WBC_TASK_COM %d\n", (int)WBC_TASK_COM);
     printf("enum WBC_TASK_LEG %d\n", (int)WBC_TASK_LEG);
+    printf("enum WBC_TASK_ANGMOM %d\n", (int)WBC_TASK_ANGMOM);
     printf("enum WBC_CTRL_PINV %d\n", (int)WBC_CTRL_PINV);
     printf("enum WBC_CTRL_PWQP %d\n", (int)WBC_CTRL_PWQP);
     printf("enum WBC_CTRL_PHQP %d\n", (int)WBC_CTRL_PHQP);
