@@ -21,7 +21,8 @@ generated C cannot run — is one line ``<file>: <table.key>: <problem>`` (a ``W
                      if [[tasks]] has one)
 
 ``load_spec`` checks everything that needs no URDF (the control sections too, when [[tasks]] is there);
-``check_against_model`` checks the rest against the loaded URDF, before any kernel is generated.
+``check_against_model`` checks the rest against the loaded URDF, and that every profile's own tasks run on
+the kernels of [[tasks]], before any kernel is generated.
 """
 from __future__ import annotations
 
@@ -563,6 +564,10 @@ def check_against_model(spec: RobotSpec, model) -> None:
         k = next((k for k, t in enumerate(control.tasks) if t.exclude), None)
         raise WbcgenError(path, f"tasks[{k}].exclude" if k is not None else "tasks",
                           "no mass is left for the centroidal quantities (the bodies counted are massless)")
+    profiles_raw = spec.raw.get("gain_profiles", {})
+    for pname, own in control.profile_tasks:
+        if "tasks" in profiles_raw.get(pname, {}):      # its own list (an inherited one is checked where given)
+            _check_on_kernels(path, own, control.tasks, f"gain_profiles.{pname}.tasks")
 
 
 def _check_wheel(spec, model, k, c, fr, wheel) -> None:
@@ -797,7 +802,6 @@ def _profiles(path, spec, raw, gains, tasks, gain) -> tuple[list, list]:
                 raise WbcgenError(path, f"{where}.tasks", f"must be an array of tables [[{where}.tasks]]")
             own = _task_list(path, spec, items, f"{where}.tasks")
             _check_tasks(path, spec, own, f"{where}.tasks")
-            _check_on_kernels(path, own, tasks, f"{where}.tasks")
         done[pname] = (g, own)
         return done[pname]
 

@@ -63,7 +63,8 @@ def test_tick_layout_equals_the_runtime_on_random_task_sets(robot):
     tick = CTick(R.load_control_model(robot), lib=lib)
     cfg, rng = tick.cfg, np.random.default_rng(sum(map(ord, robot)))
     assert W.tick_work_size(config_dict(cfg, cfg.ntask)) == tick.work_size
-    kinds = ["centroidal", "wheels", "orientation", "com", "swing", "leg"] + (["frame"] if cfg.nf else [])
+    kinds = ["centroidal", "wheels", "orientation", "com", "angular_momentum", "swing", "leg"] + (
+        ["frame"] if cfg.nf else [])
     if cfg.nw == 0:
         kinds.remove("wheels")
     keep = []
@@ -85,12 +86,54 @@ def test_tick_layout_equals_the_runtime_on_random_task_sets(robot):
         assert W.tick_work_size(config_dict(cfg, T)) == c_size, (names, cfg.internal_forces)
 
 
-@pytest.mark.parametrize("robot", ["towr_isir", "towr_isir_arm"])
-def test_a_buffer_of_exactly_the_macro_bytes_works_and_one_byte_less_does_not(robot):
+def manifest_controller(robot: str) -> tuple[dict, dict]:
+    with open(os.path.join(generated_folder(robot), "manifest.json")) as fh:
+        m = json.load(fh)
+    return m, m["controller"]
+
+
+def profile_step_sizes(robot: str) -> dict:
+    """{profile (None: default): bytes of its step} from the manifest and codegen/work_size.py."""
+    m, ctrl = manifest_controller(robot)
+    outs, kw = [n for _, n in ctrl["kernel_outputs"]], m["signatures"][f"{robot}_wbc_kernels"]["work"]
+    sizes = {None: W.step_work_size(ctrl["config"], outs, kw)}
+    for p in ctrl["profiles"]:
+        sizes[p["name"]] = W.step_work_size({**ctrl["config"], **(p["task_config"] or {})}, outs, kw)
+    return sizes
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_the_work_macro_covers_the_largest_profile(robot):
+    """A profile with its own tasks has its own tick work: the macro (= NAME_wbc_work_size()) is the largest
+    config's, and each profile config's tick work in the C equals codegen/work_size.py's."""
+    lib = ct.CDLL(build_library(robot))
+    lib.wbc_tick_work_size.restype = ct.c_size_t
+    _, ctrl = manifest_controller(robot)
+    assert header_macros(robot)["WORK"] == max(profile_step_sizes(robot).values())
+    for p in [None] + [p["name"] for p in ctrl["profiles"]]:
+        cfg = {**ctrl["config"], **next((q["task_config"] or {} for q in ctrl["profiles"] if q["name"] == p), {})}
+        c = abi.ctypes_struct("wbc_config").in_dll(lib, f"{robot}_wbc_config" + (f"_{p}" if p else ""))
+        assert c.ntask == cfg["ntask"] and [c.task_type[i] for i in range(c.ntask)] == cfg["task_type"], p
+        assert lib.wbc_tick_work_size(ct.byref(c)) == W.tick_work_size(cfg), (robot, p)
+
+
+def test_the_split_profile_is_the_largest_of_towr_isir_arm():
+    """Four tasks (com, angular, wheels, arm) against three: more task rows, more work."""
+    sizes = profile_step_sizes("towr_isir_arm")
+    assert max(sizes, key=sizes.get) == "rough_terrain_split"
+    assert sizes["rough_terrain_split"] > sizes[None] == sizes["rough_terrain"]
+
+
+@pytest.mark.parametrize("robot,profile", [("towr_isir", None), ("towr_isir_arm", None),
+                                           ("towr_isir_arm", "rough_terrain_split")])
+def test_a_buffer_of_exactly_the_macro_bytes_works_and_one_byte_less_does_not(robot, profile):
+    """Each config's step needs its own bytes (those of codegen/work_size.py): exactly that works, one byte
+    less is WBC_TICK_WORK_TOO_SMALL; the macro is the largest."""
     from test_tick import tick_input
-    g = GeneratedTick(robot)
-    n = header_macros(robot)["WORK"]
-    q, v, _, ref = tick_input(R.load_control_model(robot), 0, calm=True)
+    g = GeneratedTick(robot, profile=profile)
+    n = profile_step_sizes(robot)[profile]
+    assert n <= header_macros(robot)["WORK"]
+    q, v, _, ref = tick_input(R.load_control_model(robot, profile), 0, calm=True)
     keep = []
     r = reference_struct(ref, g.manifest.frame_tasks, keep, g.manifest.tasks)
     q, v = np.ascontiguousarray(q, float), np.ascontiguousarray(v, float)
