@@ -20,6 +20,11 @@ among the sets of at least max(2, nc - 2) contacts (a walking robot's: every foo
 the swing tasks follow the set (the tick's default). Target for a 12-joint quadruped with 4 point feet
 under 2-level P-HQP: median <= 20 us and >= 100x the Python reference.
 
+``--profile NAME`` runs a robot.toml [gain_profiles.NAME] (its gains and, if it has them, its own tasks), e.g.
+``towr_isir_arm --controller phwqp --profile rough_terrain_split``: the P-HWQP hierarchy of thesis Fig. 3.6,
+level 1 = {CoM, angular momentum}. For towr_isir_arm the thesis' own computation time is printed beside
+(3.5.2: at most 1.2 ms per tick for P-WQP, 1.35 ms for P-HQP and P-HWQP, on an i7-7700 at 3.6 GHz).
+
 ``quad_isir`` (thesis ch. 5) is timed on the trot's stance sets (two diagonal feet down, alternating every
 STANCE_TICKS ticks) under its robot.toml controller, Table 5.3's hierarchy (the centroidal task, then the
 swing legs sharing one level): median <= 30 us and >= 100x the Python reference, and the legged generator
@@ -106,6 +111,17 @@ def diagonal_sets(contact_points: np.ndarray, T: int) -> np.ndarray:
     return out
 
 
+def checked_profile(spec, control, profile):
+    """--profile: None for [gains] and [[tasks]] (not given, or "default"), else a [gain_profiles.NAME]."""
+    if profile in (None, "default"):
+        return None
+    if profile not in [n for n, _ in control.profiles]:
+        known = ", ".join(n for n, _ in control.profiles) or "none"
+        raise A.UsageError("bench tick", "--profile", f"{profile!r} is not a [gain_profiles.NAME] of {spec.name} "
+                           f"(known: {known})")
+    return profile
+
+
 @A.reports_errors
 def main(argv: list[str]) -> int:
     """Exit 0 with the table printed (targets met or not), 2 on bad input."""
@@ -115,12 +131,17 @@ def main(argv: list[str]) -> int:
                     help="any robot.toml instead of a thesis robot (generated into a temporary folder)")
     ap.add_argument("--controller", default=None, choices=sorted(CONTROLLERS),
                     help="default: the robot's robot.toml [control] controller")
+    ap.add_argument("--profile", default=None,
+                    help="a robot.toml [gain_profiles.NAME] to run (its gains and tasks); default: [gains], [[tasks]]")
     ap.add_argument("--ticks", type=A.int_in(1, 10**6), default=2000, help="C states (default 2000)")
     ap.add_argument("--python-ticks", type=A.int_in(1, 10**5), default=100, help="Python states (default 100)")
     ap.add_argument("--runs", type=A.int_in(1, 1000), default=5, help="timed passes over the C sequence (default 5)")
     a = ap.parse_args(argv)
     if a.robot is not None and a.spec is not None:
         raise A.UsageError("bench tick", "--spec", "give a robot name or --spec, not both")
+    if a.profile is not None:         # before anything is generated or built
+        spec = load_spec(a.spec or os.path.join(REPO, "robots", a.robot or "towr_isir_arm", "robot.toml"))
+        checked_profile(spec, load_control(spec), a.profile)
     try:
         if a.spec is None:
             return _bench(a, a.robot or "towr_isir_arm", os.path.join(REPO, "generated_c", a.robot or "towr_isir_arm"))
@@ -158,8 +179,10 @@ def trot_times(tmp, gen, name, seq, cm, nw, runs):
 def _bench(a, robot: str, gen: str) -> int:
     """robot: a thesis robot's name or a robot.toml path; gen: its generated folder."""
     spec = load_spec(robot if robot.endswith(".toml") else os.path.join(REPO, "robots", robot, "robot.toml"))
-    a.controller = a.controller or load_control(spec).controller     # default: the robot's [control]
-    ref_ctrl = OracleController(robot, a.controller)
+    control = load_control(spec)
+    a.controller = a.controller or control.controller     # default: the robot's [control]
+    profile = checked_profile(spec, control, a.profile)
+    ref_ctrl = OracleController(robot, a.controller, profile=profile)
     cm = ref_ctrl.cm
     build_library(spec.name, gen)
     seq = states(cm, a.ticks, height=spec.base_height)
@@ -173,7 +196,7 @@ def _bench(a, robot: str, gen: str) -> int:
         exe = os.path.join(tmp, "tick_bench")
         tree_nq, tree_nv = len(seq[0][0]), len(seq[0][1])
         subprocess.run(["gcc", "-O2", "-std=c99", f"-DROBOT={spec.name}", f"-DTREE_NQ={tree_nq}",
-                        f"-DTREE_NV={tree_nv}", "-I", gen, "-I",
+                        f"-DTREE_NV={tree_nv}"] + ([f"-DPROFILE={profile}"] if profile else []) + ["-I", gen, "-I",
                         os.path.join(runtime_dir(), "include"), os.path.join(HERE, "tick_bench.c"),
                         os.path.join(gen, "build", f"lib{spec.name}_wbc.a"), "-lm", "-o", exe], check=True)
         runs = max(1, a.runs)
@@ -192,7 +215,8 @@ def _bench(a, robot: str, gen: str) -> int:
         ref_ctrl.compute(q, v, ref)
         py.append((time.perf_counter() - t0) * 1e6)
     py = np.array(py)
-    print(f"tick benchmark: {spec.name}, {a.controller}, {len(cm.control.levels())} levels, n = {cm.n}, "
+    print(f"tick benchmark: {spec.name}" + (f" [gain_profiles.{profile}]" if profile else "") +
+          f", {a.controller}, {len(cm.control.levels())} levels, {len(cm.control.tasks)} tasks, n = {cm.n}, "
           f"na = {cm.na}, {len(cm.contacts)} contacts; {len(seq)} slowly varying states x {runs} runs (C), "
           f"{len(py)} of them (Python)" + ("; trot stance sets (diagonal pairs)" if trotting
                                             else "; stance sets drawn at random" if sets.min() == 0 else ""))
@@ -229,6 +253,11 @@ def _bench(a, robot: str, gen: str) -> int:
               f"{verdict(med <= 20)} ({med:.1f}); >= 100x: {verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures "
               f"in the C run: {failures}")
     else:
+        if spec.name == "towr_isir_arm":
+            bound = 1200.0 if a.controller == "pwqp" else 1350.0
+            print(f"  thesis 3.5.2 (i7-7700, 3.6 GHz, Gazebo loop): at most {bound:.0f} us per tick for "
+                  f"{a.controller}; this run: worst state {worst:.1f} us = {100 * worst / bound:.1f} % of it, "
+                  f"raw max {raw:.1f} us = {100 * raw / bound:.1f} %")
         print(f"  targets (set for towr_isir_arm under 3-level P-HQP): median <= 40 us: {verdict(med <= 40)} ({med:.1f}); max <= 150 us: worst state "
               f"{verdict(worst <= 150)} ({worst:.1f}), raw {verdict(raw <= 150)} ({raw:.1f}); >= 100x: "
               f"{verdict(ratio >= 100)} ({ratio:.0f}x);  QP failures in the C run: {failures}")

@@ -1,7 +1,8 @@
 /* tick_bench.c -- times ROBOT_wbc_step (the generated C control tick) on a recorded sequence of states.
  * Built by sim_harness/bench/tick.py with -DROBOT=<name> against generated_c/<name>/build/lib<name>_wbc.a.
  * Built with -DTREE_NQ, -DTREE_NV: the sizes of the tree's q and v the step takes (more than the
- * controller's nv + 1, nv when the robot has joint couplings: codegen/mechanism.py).
+ * controller's nv + 1, nv when the robot has joint couplings: codegen/mechanism.py); with -DPROFILE=<name>
+ * the step runs the gain profile's config <name>_wbc_config_<profile> (its gains and its tasks).
  * Input file (doubles): T, then per tick the tree's q (TREE_NQ), v (TREE_NV), the controller's minimal q
  * (nv + 1) and v (nv) the kernel takes, com_pos (3), wheel_pos (nw), the stance set (nc: 1 in stance, 0 not).
  * Usage: tick_bench states.bin out.txt controller(0-3) [runs]
@@ -22,11 +23,16 @@
 #include STR(CAT(ROBOT, _wbc.h))
 #include STR(src/CAT(ROBOT, _wbc_kernels.h))
 
-#define STEP CAT(ROBOT, _wbc_step)
+#define STEP_WITH CAT(ROBOT, _wbc_step_with)
 #define WORK_SIZE CAT(ROBOT, _wbc_work_size)
 #define KERNEL CAT(ROBOT, _wbc_kernels)
 #define KERNEL_WORK CAT(ROBOT, _wbc_kernels_work)
 #define CONFIG CAT(ROBOT, _wbc_config)
+#ifdef PROFILE
+#define RUN_CONFIG CAT(CAT(ROBOT, _wbc_config_), PROFILE)
+#else
+#define RUN_CONFIG CONFIG
+#endif
 #ifndef TREE_NQ                          /* a robot without couplings: the tree is the controller's */
 #define TREE_NQ (CONFIG.nv + 1)
 #define TREE_NV (CONFIG.nv)
@@ -105,11 +111,11 @@ int main(int argc, char **argv)
             karg[0] = row + nq + nv;
             karg[1] = row + nq + nv + mq;
             t0 = now_us();
-            s1 = STEP(row, row + nq, &ref, &st, work, ws, tau, &info);
+            s1 = STEP_WITH(&RUN_CONFIG, row, row + nq, &ref, &st, work, ws, tau, &info);
             t1 = now_us();
             KERNEL(karg, kres, NULL, kw, 0);
             t2 = now_us();
-            s2 = STEP(row, row + nq, &ref, &st_pinv, work_pinv, ws, tau, NULL);
+            s2 = STEP_WITH(&RUN_CONFIG, row, row + nq, &ref, &st_pinv, work_pinv, ws, tau, NULL);
             t3 = now_us();
             if (rep >= 1) {
                 fprintf(out, "%.4f %.4f %.4f %d %d %d\n", t1 - t0, t2 - t1, t3 - t2, s1, s2,

@@ -71,3 +71,14 @@ def test_bench_tick_smoke(capsys):
     out = capsys.readouterr().out
     assert "C tick total" in out and "Python reference" in out and "speed-up" in out
     assert "worst state" in out and "median <= 40 us:" in out and "QP failures in the C run: 0" in out
+
+
+def test_bench_tick_runs_a_profile_with_its_own_tasks(capsys):
+    """`wbcgen bench tick towr_isir_arm --controller phwqp --profile rough_terrain_split`: the P-HWQP
+    hierarchy of thesis Fig. 3.6 (level 1 = CoM + angular momentum), timed beside the thesis' 1.35 ms."""
+    from sim_harness.bench import tick
+    assert tick.main(["towr_isir_arm", "--controller", "phwqp", "--profile", "rough_terrain_split", "--ticks", "40",
+                      "--python-ticks", "2", "--runs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "[gain_profiles.rough_terrain_split], phwqp, 3 levels, 4 tasks" in out
+    assert "at most 1350 us per tick for phwqp" in out and "QP failures in the C run: 0" in out
