@@ -386,11 +386,13 @@ ARM_EE_XYZ = (0.0, 0.0, 0.08)  # tool centre point 8 cm past the last joint
 # any angle), with a smooth low-friction cap (PTFE-like, mu 0.1) that sets the friction of its contacts
 # (priority 1: MuJoCo otherwise takes the larger of the two geoms'). With the wall's 0.5 the sliding
 # friction, 4 cm off the wrist axes, spun the light flange (2.25e-4 kg m^2) into a stick-slip cycle
-# that lifted the tool off the wall one tick in five. The cap is also soft and acts from 5 mm off
-# (margin; time constant 0.04 s, not MuJoCo's 0.02).
+# that lifted the tool off the wall one tick in five. The cap is also soft: its contact impedance ramps
+# from 0 at first touch to MuJoCo's 0.95 over 5 mm of penetration (solimp), where MuJoCo's default
+# (0.9 at first touch) made a tool pressed by its impedance chatter on and off the surface every few
+# steps (25 % of the ticks on the handrail, at ~24 N).
 ARM_TOOL_RADIUS = 0.04
 ARM_TOOL_FRICTION = 0.1
-ARM_TOOL_MJCF = 'priority="1" margin="0.005" solref="0.04 1"'
+ARM_TOOL_MJCF = 'priority="1" solimp="0.01 0.95 0.005"'
 # stand posture of the arm: upper arm up, forearm forward, wrist pointing down (compact, CoM over base)
 ARM_STAND = {"arm_j1": 0.0, "arm_j2": 0.0, "arm_j3": 1.5708, "arm_j4": 0.0, "arm_j5": 1.5708, "arm_j6": 0.0}
 

@@ -202,12 +202,12 @@ def arm_door(seed=None) -> ArmScenario:
 
 
 def arm_wall(seed=None) -> ArmScenario:
-    # the wall face at y = 0.58; the tool's reference 4 cm beyond it (centre at face + 0.04 - radius:
-    # K x 0.04 m = 16 N of pressing), wiping up and down +-6 cm every 2 s
-    w = arm_world.WALL
-    y = w["face_y"] - 0.04 + 0.04
-    press = (0.45, y, 0.25)
-    plan = EEPlan([(0.0, STAND), (8.3, STAND), (9.4, press), (14.7, press), (15.7, STAND)],
+    # the wall face at y = 0.45: the tool reaches out to 5 mm off it (8.3-9.2 s), then its reference goes
+    # 4 cm beyond the touching point (K x 0.04 m = 16 N of pressing) by 9.6 s, wipes up and down +-6 cm
+    # every 2 s while rolling over the two bumps, and comes back at 14.6 s (thesis: contact 9.6-14.6 s)
+    face = arm_world.WALL["face_y"]
+    touch, press = (0.45, face - 0.045, 0.25), (0.45, face - 0.04 + 0.04, 0.25)
+    plan = EEPlan([(0.0, STAND), (8.3, STAND), (9.2, touch), (9.6, press), (14.6, press), (15.6, STAND)],
                   wipe=(9.6, 14.6, 0.06, 2.0))
     return _rolling("arm_wall", arm_world.wall_course(), 15.5, "pwqp",
                     "Fig. 3.4(b): 1 m/s over two bumps, the arm washing a wall beside the path",
@@ -221,10 +221,10 @@ def _handrail_plan(park_only: bool = False) -> EEPlan:
         return EEPlan([(0.0, STAND), (0.3, STAND), (1.0, PARK)])
     r = arm_world.RAIL
     y = r["y"]
-    over = (0.45, y, r["z"] + 0.10 - scenarios_base_height())
-    press = (0.45, y, r["z"] + 0.02 - scenarios_base_height())   # 4 cm below the tool's resting height
-    return EEPlan([(0.0, STAND), (2.0, STAND), (3.0, over), (3.6, press), (7.2, press), (7.6, over),
-                   (8.8, PARK)])
+    rest = r["z"] + r["radius"] + 0.04 - scenarios_base_height()    # the tool resting on the rail
+    over, touch, press = (0.45, y, rest + 0.05), (0.45, y, rest + 0.005), (0.45, y, rest - 0.045)
+    return EEPlan([(0.0, STAND), (2.0, STAND), (3.0, over), (3.7, touch), (4.1, press), (7.2, press),
+                   (7.6, over), (8.8, PARK)])
 
 
 def scenarios_base_height() -> float:
@@ -234,15 +234,19 @@ def scenarios_base_height() -> float:
 
 def _handrail(name, controller, profile_note, park_only=False) -> ArmScenario:
     world = arm_world.handrail_course()
-    windows = [] if park_only else [(4.0, 7.2)]
+    windows = [] if park_only else [(4.1, 7.2)]
     scn = _rolling(name, world, 11.0, controller, profile_note, _handrail_plan(park_only), windows)
     scn.height_profile = planner.squat_profile(ROBOT, world, PARK_TOP)
     return scn
 
 
 def arm_handrail(seed=None) -> ArmScenario:
-    return _handrail("arm_handrail", "phwqp",
-                     "Fig. 3.6: rough ground holding a handrail, retract, squat under a desk over a bump")
+    # P-HWQP with level 1 split into CoM translation and CoM rotation sub-tasks (Algorithm 1): the
+    # robot.toml profile rough_terrain_split
+    scn = _handrail("arm_handrail", "phwqp",
+                    "Fig. 3.6: rough ground holding a handrail, retract, squat under a desk over a bump")
+    scn.profile = "rough_terrain_split"
+    return scn
 
 
 REGISTRY = {"arm_door": arm_door, "arm_wall": arm_wall, "arm_handrail": arm_handrail}

@@ -127,7 +127,7 @@
                     <inertial pos="0 0 0.04" mass="0.5" fullinertia="0.000379166666667 0.000379166666667 0.000225 0 0 0"/>
                     <geom type="cylinder" size="0.03 0.04" pos="0 0 0.04" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.9 0.9 0.9 1"/>
                     <site name="arm_ee" pos="0 0 0.08" size="0.01"/>
-                    <geom name="arm_ee_geom" type="sphere" size="0.04" pos="0 0 0.08" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.8 0.2 0.2 1" priority="1" margin="0.005" solref="0.04 1"/>
+                    <geom name="arm_ee_geom" type="sphere" size="0.04" pos="0 0 0.08" contype="1" conaffinity="0" condim="3" friction="0.1 0.005 0.0001" group="0" rgba="0.8 0.2 0.2 1" priority="1" solimp="0.01 0.95 0.005"/>
                   </body>
                 </body>
               </body>
