@@ -18,9 +18,11 @@ The arm task (choices the thesis leaves open, notes A.5 item 5):
   damping acts on its motion relative to the base, not on the robot's rolling.
 
 Every scenario gives: the end-effector reference keyframes, the contact windows (where the tool must
-touch), and the metrics of the issue's list: ``ee_contact_fraction`` (per window, share of ticks with a
-positive normal force on the tool), ``ee_force_N`` ([mean, max] of the tool's normal force inside the
-windows), ``ee_pos_rms_err_m`` (outside the windows, base frame), ``door_angle_max_rad``.
+touch), and the metrics: ``ee_contact_fraction`` (per window, share of ticks with a positive normal
+force on the tool), ``ee_force_N`` ([mean, max] of the tool's normal force inside the windows),
+``ee_pos_rms_err_m`` (outside the windows, base frame), ``ee_force_outside_max_N`` (no hammering on the
+way in), ``collision_max_N`` (the arm's links and the torso touch nothing: under the desk, beside the
+door), ``door_angle_max_rad``.
 """
 from __future__ import annotations
 
@@ -37,6 +39,9 @@ from .smooth import quintic_ramp
 ROBOT = "towr_isir_arm"
 TASK = "arm"                 # the frame task of robots/towr_isir_arm/robot.toml
 TOOL_GEOM = "arm_ee_geom"    # the tool sphere of the MJCF (robots/build_robots.py)
+# The end effector that touches things: the tool and the hand it is mounted on (the wrist-pitch and
+# flange links, which meet a door leaf with the tool when the compliant wrist tilts on impact)
+HAND_BODIES = ("arm_link5", "arm_link6")
 STAND = (0.50, 0.0, 0.45)    # m, base frame: the tool at the stand posture (robot.toml header)
 # Reach: the tool points down, so the wrist centre is 0.14 m above it, and the elbow straightens (a
 # singularity) when the wrist centre is 0.65 m from the shoulder (0.2, 0, 0.24): every working pose
@@ -46,6 +51,7 @@ STAND = (0.50, 0.0, 0.45)    # m, base frame: the tool at the stand posture (rob
 # against 1.066 m at the stand posture (the elbow), so it passes under a 0.76 m desk with a small squat.
 PARK = (0.567, 0.0, -0.175)
 PARK_TOP = 0.746             # m above flat ground, the arm's highest point when parked
+PARK_FRONT = 0.62            # m ahead of the base origin: the parked arm's front (the tool sphere)
 
 
 class EEPlan:
@@ -122,7 +128,10 @@ class ArmScenario(scenarios.Scenario):
         q, _ = robot.state()
         R_b = quat_xyzw_to_R(q[3:7])
         self.R_rel = R_b.T @ robot.data.site_xmat[robot.model.site("arm_ee").id].reshape(3, 3)
-        self._tool = robot.model.geom(TOOL_GEOM).id
+        m = robot.model
+        hand = {m.body(b).id for b in HAND_BODIES}
+        self._ee = {m.geom(TOOL_GEOM).id} | {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in hand
+                                             and (m.geom_contype[g] or m.geom_conaffinity[g])}
         self._door = robot.model.joint("door_hinge").id if mujoco.mj_name2id(
             robot.model, mujoco.mjtObj.mjOBJ_JOINT, "door_hinge") >= 0 else None
         if self.com_height is not None:
@@ -136,7 +145,8 @@ class ArmScenario(scenarios.Scenario):
 
     def probe(self, robot, ref: dict) -> dict:
         """Per-tick log entries: the tool in the base frame (measured and reference), its orientation
-        error, its normal force, the door angle."""
+        error, the end effector's normal force (tool and hand), the other robot geoms' (collisions),
+        the door angle."""
         m, d = robot.model, robot.data
         q, _ = robot.state()
         R_b = quat_xyzw_to_R(q[3:7])
@@ -144,8 +154,9 @@ class ArmScenario(scenarios.Scenario):
         p_rel = R_b.T @ (d.site_xpos[sid] - q[0:3])
         R_rel = R_b.T @ d.site_xmat[sid].reshape(3, 3)
         p_ref, _, _ = self.ee_plan(robot.time)
+        fn = robot.geom_normal_force(self._ee)
         out = {"ee_rel": p_rel, "ee_rel_ref": p_ref, "ee_rot_err": _log_so3(self.R_rel.T @ R_rel),
-               "tool_fn": np.array([robot.geom_normal_force(self._tool)])}
+               "ee_fn": np.array([fn]), "body_fn": np.array([robot.other_contact_force() - fn])}
         if self._door is not None:
             out["door_angle"] = np.array([d.qpos[m.jnt_qposadr[self._door]]])
         return out
@@ -153,11 +164,15 @@ class ArmScenario(scenarios.Scenario):
     def extra_metrics(self, log: dict) -> dict:
         return ee_metrics(log, self.windows)
 
+    def extra_plots(self, log: dict, out_dir: str, title: str) -> list[str]:
+        from . import arm_plots
+        return arm_plots.make_all(log, out_dir, title, self.windows)
+
 
 def ee_metrics(log: dict, windows) -> dict:
     """The end-effector metrics of a logged run (see the module docstring)."""
     t = log["t"]
-    fn = log["tool_fn"][:, 0] if "tool_fn" in log else np.zeros(t.size)
+    fn = log["ee_fn"][:, 0] if "ee_fn" in log else np.zeros(t.size)
     inside = np.zeros(t.size, bool)
     frac = []
     for t0, t1 in windows:
@@ -168,7 +183,9 @@ def ee_metrics(log: dict, windows) -> dict:
     out = {"ee_contact_fraction": frac,
            "ee_force_N": [float(np.mean(fn[inside])), float(np.max(fn[inside]))] if np.any(inside) else [0.0, 0.0],
            "ee_pos_rms_err_m": float(np.sqrt(np.mean(np.sum(err[~inside] ** 2, axis=1)))) if np.any(~inside) else None,
-           "ee_force_outside_max_N": float(np.max(fn[~inside])) if np.any(~inside) else 0.0}
+           "ee_force_outside_max_N": float(np.max(fn[~inside])) if np.any(~inside) else 0.0,
+           # the robot's other geoms (arm links, torso) against anything: the desk, the door, the wall
+           "collision_max_N": float(np.max(log["body_fn"])) if "body_fn" in log else 0.0}
     if "door_angle" in log:
         out["door_angle_max_rad"] = float(np.max(log["door_angle"]))
     return out
@@ -236,7 +253,8 @@ def _handrail(name, controller, profile_note, park_only=False) -> ArmScenario:
     world = arm_world.handrail_course()
     windows = [] if park_only else [(4.1, 7.2)]
     scn = _rolling(name, world, 11.0, controller, profile_note, _handrail_plan(park_only), windows)
-    scn.height_profile = planner.squat_profile(ROBOT, world, PARK_TOP)
+    scn.height_profile = planner.squat_profile(ROBOT, world, PARK_TOP,
+                                               extent=(arm_world.T.BASE_HALF_LENGTH, PARK_FRONT))
     return scn
 
 

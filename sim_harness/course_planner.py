@@ -59,19 +59,29 @@ SQUAT_MARGIN = 0.015      # m of clearance kept between the base top and an obst
 SQUAT_LEAD = 1.0          # m of CoM travel over which the squat is entered / left (quintic in x)
 
 
-def squat_profile(robot_name: str, terrain, base_top: float):
+def squat_profile(robot_name: str, terrain, base_top: float, extent: tuple[float, float] | None = None):
     """x -> (dh, dh', dh'') of p~_G[z] for the obstacles the planner knows (terrain.squat_info: the
-    bar's / desk's x extent and underside height): over each zone, widened by the base half length,
-    the base is lowered by the depth that keeps its top SQUAT_MARGIN under the underside where the
-    wheels stand highest; the depth is entered and left over SQUAT_LEAD (C2 quintic in x). The depth is
-    mapped to p~_G[z] through :func:`squat_height_table`."""
+    bar's / desk's x extent and underside height): over each zone, widened by the robot's extent behind
+    and ahead of its CoM (default: the base half length both ways; a parked arm reaches further ahead),
+    the base is lowered by the depth that keeps its top (``base_top``: the robot's highest point) SQUAT_MARGIN
+    under the underside where the wheels stand highest; the depth is entered and left over SQUAT_LEAD
+    (C2 quintic in x). With an ``extent``, the top is also lifted by the base's pitch over its axles at the
+    robot's ends (a parked arm 0.6 m ahead rises 1.8 cm when the front wheels climb a 3 cm bump). The
+    depth is mapped to p~_G[z] through :func:`squat_height_table`."""
     depths, dh = squat_height_table(robot_name)
+    back, front = (BASE_HALF_LENGTH, BASE_HALF_LENGTH) if extent is None else extent
+    ends = (0.0,) if extent is None else (-back, front)
     zones = []
     for z in getattr(terrain, "squat_info", []):
-        x0, x1 = z["x_start"] - BASE_HALF_LENGTH, z["x_end"] + BASE_HALF_LENGTH
+        x0, x1 = z["x_start"] - front, z["x_end"] + back
         xs = np.linspace(x0, x1, 60)
-        ground = max(0.5 * (terrain.height(x - WHEEL_X, 0.0) + terrain.height(x + WHEEL_X, 0.0)) for x in xs)
-        depth = base_top + ground - z["underside_z"] + SQUAT_MARGIN
+        lift = -np.inf
+        for x in xs:
+            hr, hf = terrain.height(x - WHEEL_X, 0.0), terrain.height(x + WHEEL_X, 0.0)
+            for e in ends:
+                if extent is None or z["x_start"] <= x + e <= z["x_end"]:
+                    lift = max(lift, 0.5 * (hf + hr) + e * (hf - hr) / (2.0 * WHEEL_X))
+        depth = base_top + lift - z["underside_z"] + SQUAT_MARGIN
         if depth > depths[-1]:
             raise ValueError(f"{terrain.name}: obstacle {z['name']} needs a {depth:.3f} m squat, more than "
                              f"the {depths[-1]:.3f} m the legs reach")

@@ -17,18 +17,20 @@ METRIC_KEYS = [
     "min_normal_force_N", "qp_failures", "tick_us_median", "tick_us_max", "realtime_factor",
     "torque_clip_fraction", "wheel_contact_fraction", "com_rel_height_rms_err_m", "base_tilt_max_rad",
     "wheel_rms_err_rad", "max_abs_torque_Nm", "com_fwd_rms_err_m", "com_fwd_rms_err_flat_m",
-    "base_roll_pitch_max_rad",
+    "base_roll_pitch_max_rad", "wheel_track_rms_err_rad", "wheel_track_final_err_rad",
 ]
 
 # Pass thresholds of the ch. 3 scenarios (flat ground) and the ch. 4 terrains; a scenario names one.
+# the ch. 3 arm scenarios (sim_harness/arm_scenarios.py): compliant contact (no hammering, 150 N, in the
+# windows or on the way in), nothing but the tool and the wheels touches the world
 _ARM = {"fell": False, "qp_failures": 0, "wheel_contact_fraction": 0.99, "ee_contact_fraction": 0.9,
-        "ee_force_N": 150.0}   # the ch. 3 arm scenarios (sim_harness/arm_scenarios.py)
+        "ee_force_N": 150.0, "ee_force_outside_max_N": 150.0, "collision_max_N": 1.0}
 THRESHOLDS = {
     "ch3": {"fell": False, "min_normal_force_N": 0.0, "com_rms_err_m": 0.02, "qp_failures": 0},
     "arm_door": {**_ARM, "door_angle_max_rad": 0.5},
     "arm_wall": dict(_ARM),
     "arm_handrail": dict(_ARM),
-    "arm_parked": {"fell": False, "qp_failures": 0, "wheel_contact_fraction": 0.99},
+    "arm_parked": {"fell": False, "qp_failures": 0, "wheel_contact_fraction": 0.99, "collision_max_N": 1.0},
     "ch4": {"fell": False, "wheel_contact_fraction": 0.99, "com_fwd_rms_err_flat_m": 0.03,
             "com_fwd_rms_err_m": 0.08, "com_rel_height_rms_err_m": 0.02, "qp_failures": 0,
             "base_roll_pitch_max_rad": 0.35},
@@ -85,6 +87,19 @@ def _f(x) -> float | None:
 SETTLE_S = 0.1  # min_normal_force_N ignores the first 0.1 s (touch-down from the keyframe)
 
 
+def wheel_tracking_error(log: dict) -> np.ndarray | None:
+    """(K, nw) position error of the wheel joints against the motion generator's wheel velocity
+    reference (4.14), integrated: e(t) = sum of q̇_w^d dt - (q_w(t) - q_w(0)). The generator's position
+    reference (4.15) restarts from the measured angle every tick, so this is the error the wheel task's
+    impedance (3.5) leaves over a run (thesis Fig. 3.7(c), 3.9(b)). None without a generator."""
+    ref = log.get("wheel_vel_ref")
+    if ref is None or not ref.size or not np.all(np.isfinite(ref)):
+        return None
+    dt = float(log.get("period", 0.0))
+    planned = np.vstack([np.zeros((1, ref.shape[1])), np.cumsum(ref[:-1] * dt, axis=0)])
+    return planned - (log["wheel"] - log["wheel"][0])
+
+
 def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float) -> dict:
     K = int(log["t"].size)
     settled = log["t"] >= log["t"][0] + SETTLE_S if K else np.zeros(0, bool)
@@ -106,6 +121,7 @@ def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float)
     flat = log.get("flat")
     flat = np.ones(K, bool) if flat is None else np.asarray(flat, bool)
     werr = log["wheel"] - log["wheel_ref"]
+    wte = wheel_tracking_error(log) if K else None
     n_tau = log["tau"].size
     return {
         "fell": bool(fell),
@@ -128,6 +144,8 @@ def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float)
         "com_fwd_rms_err_m": _f(np.sqrt(np.mean(fwd ** 2))) if K else None,
         "com_fwd_rms_err_flat_m": _f(np.sqrt(np.mean(fwd[flat] ** 2))) if K and np.any(flat) else None,
         "base_roll_pitch_max_rad": _f(np.max(np.abs(log["rpy"][:, 0:2]))) if K else None,
+        "wheel_track_rms_err_rad": None if wte is None else [_f(x) for x in np.sqrt(np.mean(wte ** 2, axis=0))],
+        "wheel_track_final_err_rad": None if wte is None else [_f(x) for x in np.abs(wte[-1])],
     }
 
 

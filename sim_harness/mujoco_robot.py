@@ -389,14 +389,15 @@ class MujocoRobot:
             out[i] += f6[0]
         return out
 
-    def geom_normal_force(self, geom: int) -> float:
-        """Total normal force [N] between one geom (an end-effector tool) and anything else."""
+    def geom_normal_force(self, geoms) -> float:
+        """Total normal force [N] between a set of geoms (an end effector's) and anything else."""
         m, d = self.model, self.data
+        geoms = set(geoms)
         tot = 0.0
         f6 = np.zeros(6)
         for k in range(d.ncon):
             con = d.contact[k]
-            if int(con.geom1) == geom or int(con.geom2) == geom:
+            if (int(con.geom1) in geoms) != (int(con.geom2) in geoms):
                 mujoco.mj_contactForce(m, d, k, f6)
                 tot += f6[0]
         return tot

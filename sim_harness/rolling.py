@@ -80,6 +80,7 @@ class RollingController:
         tau, info = self.tick.step(q, v, tref, t)
         info = dict(info or {})
         info["motion_us"] = (t1 - t0) * 1e6
+        info["wheel_vel_ref"] = np.asarray(gen["wheel_vel"], float)   # the wheel task's q̇_w^d (4.14)
         if info.get("tick_us") is not None:
             info["tick_us"] = float(info["tick_us"]) + info["motion_us"]
         if info.get("tick_cpu_us") is not None:

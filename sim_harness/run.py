@@ -104,7 +104,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "contact_z": np.zeros((n_ticks, nc)), "ground_z": np.zeros(n_ticks), "rpy": np.zeros((n_ticks, 3)),
         "qp_fail": np.zeros(n_ticks, bool), "qp_status_min": np.zeros(n_ticks, int),
         "tick_us": np.zeros(n_ticks), "tick_cpu_us": np.full(n_ticks, np.nan), "step_wall_us": np.zeros(n_ticks),
-        "motion_us": np.zeros(n_ticks),
+        "motion_us": np.zeros(n_ticks), "wheel_vel_ref": np.full((n_ticks, nw), np.nan),
         "clipped": np.zeros(n_ticks, int),
         "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
         "com_rel_z": np.zeros(n_ticks), "com_rel_z_ref": np.full(n_ticks, np.nan),
@@ -158,6 +158,8 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         if info.get("tick_cpu_us") is not None:
             L["tick_cpu_us"][k] = float(info["tick_cpu_us"])
         L["motion_us"][k] = float(info.get("motion_us", 0.0))
+        if info.get("wheel_vel_ref") is not None:
+            L["wheel_vel_ref"][k] = info["wheel_vel_ref"]
         L["clipped"][k] = robot.last_clipped
         for key, val in (scn.probe(robot, ref) if hasattr(scn, "probe") else {}).items():
             if key not in L:
@@ -205,8 +207,10 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         if plots:
             from . import plots as plots_mod
             L.update(meta)
-            m["plots"] = [os.path.basename(p) for p in plots_mod.make_all(
-                L, out_dir, f"{scn.name} / {m['controller']}")]
+            pngs = plots_mod.make_all(L, out_dir, f"{scn.name} / {m['controller']}")
+            if hasattr(scn, "extra_plots"):
+                pngs += scn.extra_plots(L, out_dir, f"{scn.name} / {m['controller']}")
+            m["plots"] = [os.path.basename(p) for p in pngs]
             with open(os.path.join(out_dir, "metrics.json"), "w") as fh:
                 json.dump(m, fh, indent=1)
     return m
