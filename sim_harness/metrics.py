@@ -17,7 +17,7 @@ METRIC_KEYS = [
     "min_normal_force_N", "qp_failures", "tick_us_median", "tick_us_max", "realtime_factor",
     "torque_clip_fraction", "wheel_contact_fraction", "com_rel_height_rms_err_m", "base_tilt_max_rad",
     "wheel_rms_err_rad", "max_abs_torque_Nm", "com_fwd_rms_err_m", "com_fwd_rms_err_flat_m",
-    "base_roll_pitch_max_rad", "wheel_track_rms_err_rad", "wheel_track_final_err_rad",
+    "base_roll_pitch_max_rad", "wheel_track_rms_err_rad", "wheel_track_final_err_rad", "wheel_vel_rms_err_rad_s",
 ]
 
 # Pass thresholds of the ch. 3 scenarios (flat ground) and the ch. 4 terrains; a scenario names one.
@@ -100,6 +100,16 @@ def wheel_tracking_error(log: dict) -> np.ndarray | None:
     return planned - (log["wheel"] - log["wheel"][0])
 
 
+def wheel_velocity_error(log: dict) -> np.ndarray | None:
+    """(K, nw) q̇_w^d - q̇_w: the wheel joints' velocity error against the motion generator's reference
+    (4.14), the error the wheel impedance (3.5) acts on in the rolling loop (its position reference (4.15)
+    restarts from the measured angle each tick). None without a generator."""
+    ref = log.get("wheel_vel_ref")
+    if ref is None or not ref.size or not np.all(np.isfinite(ref)) or "wheel_rate" not in log:
+        return None
+    return ref - log["wheel_rate"]
+
+
 def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float) -> dict:
     K = int(log["t"].size)
     settled = log["t"] >= log["t"][0] + SETTLE_S if K else np.zeros(0, bool)
@@ -122,6 +132,7 @@ def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float)
     flat = np.ones(K, bool) if flat is None else np.asarray(flat, bool)
     werr = log["wheel"] - log["wheel_ref"]
     wte = wheel_tracking_error(log) if K else None
+    wve = wheel_velocity_error(log) if K else None
     n_tau = log["tau"].size
     return {
         "fell": bool(fell),
@@ -146,6 +157,7 @@ def compute(log: dict, fell: bool, fell_time: float | None, wall_seconds: float)
         "base_roll_pitch_max_rad": _f(np.max(np.abs(log["rpy"][:, 0:2]))) if K else None,
         "wheel_track_rms_err_rad": None if wte is None else [_f(x) for x in np.sqrt(np.mean(wte ** 2, axis=0))],
         "wheel_track_final_err_rad": None if wte is None else [_f(x) for x in np.abs(wte[-1])],
+        "wheel_vel_rms_err_rad_s": None if wve is None else [_f(x) for x in np.sqrt(np.mean(wve ** 2, axis=0))],
     }
 
 

@@ -420,6 +420,11 @@ class MujocoRobot:
         return np.array([self.data.qpos[self.model.jnt_qposadr[self.model.joint(c.wheel_joint).id]]
                          for c in self.contacts if c.type == "wheel"])
 
+    def wheel_rates(self) -> np.ndarray:
+        """Rate of each wheel contact's wheel joint (contact order, wheel contacts only)."""
+        return np.array([self.data.qvel[self.model.jnt_dofadr[self.model.joint(c.wheel_joint).id]]
+                         for c in self.contacts if c.type == "wheel"])
+
     # -------------------------------------------------------------------- actuation
     def apply(self, tau: np.ndarray, joint_names: list[str]) -> np.ndarray:
         """Write joint torques to the motors of `joint_names` (clipped to ctrlrange); returns the

@@ -29,7 +29,7 @@ from codegen.atomic import atomic_dir
 from codegen.errors import WbcgenError
 
 from . import metrics as metrics_mod
-from . import perturb, quad_trot, scenarios
+from . import arm_compare, perturb, quad_trot, scenarios
 from .mujoco_robot import MujocoRobot
 
 CONTROLLERS = [*abi.controllers(), "pd"]     # the C controllers and the harness PD stand-in
@@ -105,6 +105,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "qp_fail": np.zeros(n_ticks, bool), "qp_status_min": np.zeros(n_ticks, int),
         "tick_us": np.zeros(n_ticks), "tick_cpu_us": np.full(n_ticks, np.nan), "step_wall_us": np.zeros(n_ticks),
         "motion_us": np.zeros(n_ticks), "wheel_vel_ref": np.full((n_ticks, nw), np.nan),
+        "wheel_rate": np.zeros((n_ticks, nw)),
         "clipped": np.zeros(n_ticks, int),
         "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
         "com_rel_z": np.zeros(n_ticks), "com_rel_z_ref": np.full(n_ticks, np.nan),
@@ -137,6 +138,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         L["com"][k], L["com_ref"][k] = com, ref["com_pos"]
         L["com_vel"][k], L["com_vel_ref"][k] = com_vel, ref["com_vel"]
         L["wheel"][k], L["wheel_ref"][k] = robot.wheel_angles(), ref["wheel_pos"]
+        L["wheel_rate"][k] = robot.wheel_rates()
         L["fn"][k], L["contact_z"][k] = robot.contact_normal_forces(), robot.contact_points_z()
         L["other_fn"][k] = robot.other_contact_force()
         L["ground_z"][k] = float(np.asarray(ref.get("ground_z", 0.0)).reshape(-1)[0])
@@ -221,9 +223,10 @@ OUTPUTS = ("log.npz", "metrics.json", "*.png", "run.mp4")     # what `wbcgen sim
 
 def parser() -> argparse.ArgumentParser:
     ap = A.Parser(prog="wbcgen sim", description="closed-loop MuJoCo run of a scenario")
-    ap.add_argument("scenario", choices=[*scenarios.names(), "weight_shift", *quad_trot.SCENARIOS],
+    ap.add_argument("scenario", choices=[*scenarios.names(), "weight_shift", *quad_trot.SCENARIOS, *arm_compare.NAMES],
                     help="weight_shift runs any robot from --spec FILE.toml (wbcgen sim weight_shift --help); "
-                         "quad_* are QuadISIR's trots of thesis ch. 5 (wbcgen sim quad_trot --help)")
+                         "quad_* are QuadISIR's trots of thesis ch. 5 (wbcgen sim quad_trot --help); "
+                         "arm_compare and hierarchy are the two-run comparisons of thesis ch. 3")
     ap.add_argument("--out", required=True, type=A.out_dir(OUTPUTS, "wbcgen sim"),
                     help="output folder (log.npz, metrics.json, PNGs), replaced as a whole at the end")
     ap.add_argument("--controller", choices=CONTROLLERS, default=None,
@@ -258,6 +261,8 @@ def main(argv: list[str] | None = None) -> int:
         return weight_shift.main(argv[1:])
     if argv and argv[0] in quad_trot.SCENARIOS:  # thesis ch. 5 on QuadISIR (sim_harness/quad_trot.py)
         return quad_trot.main(argv[0], argv[1:])
+    if argv and argv[0] in arm_compare.NAMES:    # thesis Fig. 3.8 / 3.9 (sim_harness/arm_compare.py)
+        return arm_compare.main(argv[0], argv[1:])
     a = parser().parse_args(argv)
     scn = scenarios.get(a.scenario, seed=a.perturb_seed if a.seed is None else a.seed)
     if a.push:

@@ -23,6 +23,8 @@ extern const wbc_config towr_isir_arm_wbc_config_rough_terrain;
 extern const wbc_config towr_isir_arm_wbc_config_rough_terrain_split;
 /* Gain profile 'rough_terrain_wheels_low' (robot.toml [gain_profiles.rough_terrain_wheels_low]): the same config, other gains. */
 extern const wbc_config towr_isir_arm_wbc_config_rough_terrain_wheels_low;
+/* Gain profile 'rough_terrain_arm_heavy' (robot.toml [gain_profiles.rough_terrain_arm_heavy]): the same config, other gains and its own tasks. */
+extern const wbc_config towr_isir_arm_wbc_config_rough_terrain_arm_heavy;
 
 /* Work memory as compile-time constants, for buffers reserved statically: bytes, equal to what
  * towr_isir_arm_wbc_work_size(), towr_isir_arm_wbc_motion_work_size() return (codegen/work_size.py), and the

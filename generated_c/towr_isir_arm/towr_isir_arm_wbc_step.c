@@ -51,6 +51,11 @@ static const int task_level_rough_terrain_split[4] = { 1, 1, 2, 3 };
 static const double task_weight_rough_terrain_split[4] = { 1.0, 1.0, 1.0, 1.0 };
 static const int task_frame_rough_terrain_split[4] = { -1, -1, -1, 0 };
 static const int task_contact_rough_terrain_split[4] = { -1, -1, -1, -1 };
+static const int task_type_rough_terrain_arm_heavy[3] = { 0, 1, 2 };
+static const int task_level_rough_terrain_arm_heavy[3] = { 1, 2, 3 };
+static const double task_weight_rough_terrain_arm_heavy[3] = { 1.0, 1.0, 10.0 };
+static const int task_frame_rough_terrain_arm_heavy[3] = { -1, -1, 0 };
+static const int task_contact_rough_terrain_arm_heavy[3] = { -1, -1, -1 };
 
 const wbc_config towr_isir_arm_wbc_config = {
     .nv = 28,
@@ -299,6 +304,68 @@ const wbc_config towr_isir_arm_wbc_config_rough_terrain_wheels_low = {
     .leg_pair_kd = { 0.0, 0.0, 0.0 }
 };
 
+/* gain profile 'rough_terrain_arm_heavy' of robot.toml [gain_profiles.rough_terrain_arm_heavy], with its own tasks */
+const wbc_config towr_isir_arm_wbc_config_rough_terrain_arm_heavy = {
+    .nv = 28,
+    .na = 22,
+    .nc = 4,
+    .nw = 4,
+    .nf = 1,
+    .ntask = 3,
+    .internal_forces = 0,
+    .act_v = act_v,
+    .wheel_v = wheel_v,
+    .task_type = task_type_rough_terrain_arm_heavy,
+    .task_level = task_level_rough_terrain_arm_heavy,
+    .task_weight = task_weight_rough_terrain_arm_heavy,
+    .task_frame = task_frame_rough_terrain_arm_heavy,
+    .task_contact = task_contact_rough_terrain_arm_heavy,
+    .q_lower = q_lower,
+    .q_upper = q_upper,
+    .v_max = v_max,
+    .tau_max = tau_max,
+    .wheel_rel_nominal = wheel_rel_nominal,
+    .leg_rest = leg_rest,
+    .period = 0.002,
+    .regularization = 1e-10,
+    .damping = 1e-10,
+    .friction = 0.7,
+    .base_pos_min = { -1000.0, -1000.0, 0.25 },
+    .base_pos_max = { 1000.0, 1000.0, 0.6 },
+    .base_rpy_min = { -0.5, -0.5, -3.1416 },
+    .base_rpy_max = { 0.5, 0.5, 3.1416 },
+    .com_kp = { 9000.0, 9000.0, 0.0 },
+    .com_kd = { 1900.0, 1900.0, 0.0 },
+    .angmom_kd = { 20.0, 20.0, 20.0 },
+    .wheel_kp = 10.0,
+    .wheel_kd = 1.0,
+    .base_rot_kp = { 1500.0, 0.0, 300.0 },
+    .base_rot_kd = { 150.0, 0.0, 60.0 },
+    .base_pos_kp = { 0.0, 0.0, 0.0 },
+    .base_pos_kd = { 0.0, 0.0, 0.0 },
+    .wheel_rel_kp = { 600.0, 600.0, 2000.0 },
+    .wheel_rel_kd = { 60.0, 60.0, 120.0 },
+    .frame_kp = { 400.0, 400.0, 400.0, 40.0, 40.0, 2.0 },
+    .frame_kd = { 40.0, 40.0, 40.0, 1.0, 1.0, 0.05 },
+    .limit_kp = 200.0,
+    .limit_kd = 5.0,
+    .limit_margin = 0.1,
+    .rel_height_kp = 20000.0,
+    .rel_height_kd = 5000.0,
+    .level_z_kp = 600.0,
+    .level_z_kd = 60.0,
+    .orientation_kp = { 0.0, 0.0, 0.0 },
+    .orientation_kd = { 0.0, 0.0, 0.0 },
+    .swing_kp = { 0.0, 0.0, 0.0 },
+    .swing_kd = { 0.0, 0.0, 0.0 },
+    .leg_com_kp = { 0.0, 0.0, 0.0 },
+    .leg_com_kd = { 0.0, 0.0, 0.0 },
+    .tendon_kp = { 0.0, 0.0 },
+    .tendon_kd = { 0.0, 0.0 },
+    .leg_pair_kp = { 0.0, 0.0, 0.0 },
+    .leg_pair_kd = { 0.0, 0.0, 0.0 }
+};
+
 static size_t align8(size_t x) { return (x + 7u) & ~(size_t)7u; }
 
 /* Number of values of each output of towr_isir_arm_wbc_kernels (wbc_kernel_outputs order). */
@@ -341,7 +408,8 @@ size_t towr_isir_arm_wbc_work_size(void)
         &towr_isir_arm_wbc_config,
         &towr_isir_arm_wbc_config_rough_terrain,
         &towr_isir_arm_wbc_config_rough_terrain_split,
-        &towr_isir_arm_wbc_config_rough_terrain_wheels_low
+        &towr_isir_arm_wbc_config_rough_terrain_wheels_low,
+        &towr_isir_arm_wbc_config_rough_terrain_arm_heavy
     };
     wbc_step_desc d = step_desc();
     size_t k, most = 0;
