@@ -182,6 +182,9 @@ class MujocoRobot:
         self.base_body = int(m.jnt_bodyid[0])
         jids = [m.joint(n).id for n in self.joint_names]
         self.qadr = np.array([m.jnt_qposadr[j] for j in jids], dtype=int)
+        # qpos of the world's own joints (a terrain's door hinge): what a replay of q alone would miss
+        robot_q = set(range(7)) | set(int(a) for a in self.qadr)
+        self.world_qadr = np.array([i for i in range(m.nq) if i not in robot_q], dtype=int)
         self.dadr = np.array([m.jnt_dofadr[j] for j in jids], dtype=int)
         # motors: joint name -> actuator id
         self.actuator_of: dict[str, int] = {}

@@ -820,11 +820,14 @@ def _enumerate_active(H, g, A, b, candidates, tol, x):
 
 
 def task_weights(A_t, weight):
-    """Row weights of one task in a QP cost: weight / max diag(A_tᵀA_t). Each task enters normalized by
-    its own scale (a CoM row moves ~1e-2 m/s² per N m, a wheel row ~1e2 rad/s²), so one weight and one
-    ε mean the same for every task and every level: cond(H) ≲ max weight / ε."""
-    s = float(np.max(np.sum(A_t * A_t, axis=0)))
-    return np.full(A_t.shape[0], weight / (s if s > 1e-300 else 1.0))
+    """Row weights of one task in a QP cost: weight / |A_i|² for each row i. Each row enters normalized by
+    its own scale (a CoM row moves ~1e-2 m/s² per N m, a wheel row ~1e2 rad/s², an end effector's
+    translation ~1e1 m/s² and its rotation ~1e3 rad/s² about a light wrist), so one weight and one ε mean
+    the same for every row of every task and level: cond(H) ≲ max weight / ε. A row's own scale, not its
+    task's largest: with one scale per task the arm's translation rows weighed 1e-4 of its wrist rows
+    and ε |τ|² won over holding the arm up against gravity."""
+    s = np.sum(A_t * A_t, axis=1)
+    return weight / np.where(s > 1e-300, s, 1.0)
 
 
 # ---- the controllers --------------------------------------------------------------------------------

@@ -105,7 +105,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         "qp_fail": np.zeros(n_ticks, bool), "qp_status_min": np.zeros(n_ticks, int),
         "tick_us": np.zeros(n_ticks), "tick_cpu_us": np.full(n_ticks, np.nan), "step_wall_us": np.zeros(n_ticks),
         "motion_us": np.zeros(n_ticks), "wheel_vel_ref": np.full((n_ticks, nw), np.nan),
-        "wheel_rate": np.zeros((n_ticks, nw)),
+        "wheel_rate": np.zeros((n_ticks, nw)), "world_qpos": np.zeros((n_ticks, robot.world_qadr.size)),
         "clipped": np.zeros(n_ticks, int),
         "wall": np.zeros(n_ticks), "other_fn": np.zeros(n_ticks),
         "com_rel_z": np.zeros(n_ticks), "com_rel_z_ref": np.full(n_ticks, np.nan),
@@ -139,6 +139,7 @@ def run(scenario, controller, seconds: float | None = None, out_dir: str | None 
         L["com_vel"][k], L["com_vel_ref"][k] = com_vel, ref["com_vel"]
         L["wheel"][k], L["wheel_ref"][k] = robot.wheel_angles(), ref["wheel_pos"]
         L["wheel_rate"][k] = robot.wheel_rates()
+        L["world_qpos"][k] = robot.data.qpos[robot.world_qadr]
         L["fn"][k], L["contact_z"][k] = robot.contact_normal_forces(), robot.contact_points_z()
         L["other_fn"][k] = robot.other_contact_force()
         L["ground_z"][k] = float(np.asarray(ref.get("ground_z", 0.0)).reshape(-1)[0])
@@ -290,6 +291,7 @@ def main(argv: list[str] | None = None) -> int:
             from . import video
             log = np.load(os.path.join(tmp, "log.npz"))
             video.render(scn.robot, scn.terrain, log["q"], float(log["period"]), os.path.join(tmp, "run.mp4"),
+                         world_qpos=log["world_qpos"],
                          shown_as=os.path.join(os.path.abspath(a.out), "run.mp4"))
     print(f"outputs: {os.path.abspath(a.out)}/ (log.npz, metrics.json, "
           f"{', '.join(m.get('plots', []))})")

@@ -50,9 +50,11 @@ def _encoder_args(ffmpeg: str) -> list[str] | None:
 
 
 def render(robot_name: str, terrain, qpos_log, period: float, out_mp4: str, fps: int = 30,
-           width: int = 640, height: int = 360, quiet: bool = False, shown_as: str | None = None) -> str | None:
+           width: int = 640, height: int = 360, quiet: bool = False, shown_as: str | None = None,
+           world_qpos=None) -> str | None:
     """Render the run to out_mp4; returns its path, or None (after one "video skipped: ..." line).
-    ``shown_as``: the path printed (when out_mp4 is a temporary name of it)."""
+    ``shown_as``: the path printed (when out_mp4 is a temporary name of it); ``world_qpos``: K x n of
+    the terrain's own joints (a door's hinge: run.py's log "world_qpos"), else they stay at qpos0."""
     def skip(why: str) -> None:
         print(f"video skipped: {why}")
         return None
@@ -74,6 +76,7 @@ def render(robot_name: str, terrain, qpos_log, period: float, out_mp4: str, fps:
         job = os.path.join(tmp, "job.pkl")
         with open(job, "wb") as fh:
             pickle.dump(dict(robot=robot_name, terrain=terrain, q=q, period=float(period), out=out_mp4,
+                             world_qpos=None if world_qpos is None else np.asarray(world_qpos, float),
                              fps=int(fps), width=width, height=height, ffmpeg=ffmpeg, enc=enc), fh)
         for gl in GL_BACKENDS:
             env = dict(os.environ, MUJOCO_GL=gl, PYOPENGL_PLATFORM=gl)
@@ -132,6 +135,8 @@ def _worker(job_path: str) -> int:
     try:
         for i in range(n_frames):
             k = min(K - 1, int(round(i / (fps * period))))
+            if job.get("world_qpos") is not None and job["world_qpos"].shape[1] == robot.world_qadr.size:
+                d.qpos[robot.world_qadr] = job["world_qpos"][k]
             robot.set_state(q[k], v0)
             p = q[k, 0:3]
             target = np.array([p[0], p[1], p[2] - 0.15 * size])
@@ -180,7 +185,7 @@ def load_log(run_dir: str) -> tuple[dict, dict]:
     log = {}
     try:
         with np.load(path, allow_pickle=False) as npz:
-            for key in ("q", "period", "scenario", "seed", "robot"):
+            for key in ("q", "period", "scenario", "seed", "robot", "world_qpos"):
                 if key in npz.files:
                     log[key] = npz[key]
     except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as e:
@@ -211,8 +216,9 @@ def load_log(run_dir: str) -> tuple[dict, dict]:
 
 def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = None,
                 terrain_name: str | None = None, robot: str | None = None):
-    """(robot_name, terrain or None, q, period) of RUN_DIR/log.npz (scenario / seed from the log's keys
-    `scenario`, `seed`, else metrics.json, unless given)."""
+    """(robot_name, terrain or None, q, period, world_qpos or None) of RUN_DIR/log.npz (scenario / seed
+    from the log's keys `scenario`, `seed`, else metrics.json, unless given; world_qpos: the terrain's
+    own joints, a door's hinge)."""
     from . import terrain as terrain_mod
     from .mujoco_robot import control_period
     log, meta = load_log(run_dir)
@@ -239,7 +245,8 @@ def resolve_run(run_dir: str, scenario: str | None = None, seed: int | None = No
     period = _scalar(log, "period") or meta.get("period_s") or control_period(robot)
     if not isinstance(period, (int, float)) or isinstance(period, bool) or not 0 < period < 1:
         raise WbcgenError(os.path.join(run_dir, "metrics.json"), "period_s", f"expected seconds, got {period!r}")
-    return robot, t, np.asarray(log["q"], float), float(period)
+    world_q = np.asarray(log["world_qpos"], float) if "world_qpos" in log else None
+    return robot, t, np.asarray(log["q"], float), float(period), world_q
 
 
 def _robot_nq(robot: str) -> int:
@@ -266,7 +273,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Exit 0 with the MP4 written, 1 when it was skipped (no GL, no encoder), 2 on bad input."""
     a = parser().parse_args(argv)
-    robot, t, q, period = resolve_run(a.run_dir, a.scenario, a.seed, a.terrain, a.robot)
+    robot, t, q, period, world_q = resolve_run(a.run_dir, a.scenario, a.seed, a.terrain, a.robot)
     if robot not in ROBOTS:
         raise WbcgenError(a.run_dir, "robot", f"unknown robot {robot!r} in the log's metadata; give --robot")
     nq = _robot_nq(robot)
@@ -278,7 +285,8 @@ def main(argv: list[str] | None = None) -> int:
         raise WbcgenError(out, "--out", "is a folder, expected a file name")
     try:
         with atomic_file(out) as tmp:
-            if render(robot, t, q, period, tmp, a.fps, a.width, a.height, shown_as=os.path.abspath(out)) is None:
+            if render(robot, t, q, period, tmp, a.fps, a.width, a.height, shown_as=os.path.abspath(out),
+                      world_qpos=world_q) is None:
                 raise _Skipped
     except _Skipped:
         return 1

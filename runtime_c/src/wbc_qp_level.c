@@ -215,29 +215,18 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     return rc;
 }
 
-/* Weights of one task's rows: weight / max diag(A_t' A_t) — each task enters the cost normalized by
- * its own scale (tasks of a level differ by orders of magnitude in units), see sim_harness/oracle.py. */
+/* Weights of one task's rows: weight / |A_i|^2 — each row enters the cost normalized by its own scale
+ * (tasks, and the rows of one task such as an end effector's translation and its wrist rotation, differ
+ * by orders of magnitude), see sim_harness/oracle.py task_weights. */
 void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt)
 {
-    double s = 0.0;
     int i, j;
-    double d[WBC_MAX_NA];
-    for (j = 0; j < na; ++j) {
-        d[j] = 0.0;
-    }
-    for (i = 0; i < m; ++i) { /* i ascending for every j, rows streamed */
+    for (i = 0; i < m; ++i) { /* each row by its own scale |A_i|^2, j ascending */
+        double s = 0.0;
         for (j = 0; j < na; ++j) {
-            d[j] += At[i * na + j] * At[i * na + j];
+            s += At[i * na + j] * At[i * na + j];
         }
-    }
-    for (j = 0; j < na; ++j) {
-        if (d[j] > s) {
-            s = d[j];
-        }
-    }
-    s = weight / (s > 1e-300 ? s : 1.0);
-    for (i = 0; i < m; ++i) {
-        wt[i] = s;
+        wt[i] = weight / (s > 1e-300 ? s : 1.0);
     }
 }
 

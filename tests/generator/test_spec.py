@@ -134,7 +134,7 @@ def test_the_committed_split_and_low_wheel_profiles(tmp_path):
 @pytest.mark.parametrize("old,new,field,problem", [
     ('extends = "a"', 'extends = "b"', "gain_profiles.b.extends", "extends itself"),
     ('extends = "a"', 'extends = "c"', "gain_profiles.c.extends", "a cycle: 'b' -> 'c' -> 'b'"),
-    ('extends = "a"', 'extends = "nope"', "gain_profiles.b.extends", "no profile 'nope' (known: rough_terrain, rough_terrain_split, rough_terrain_wheels_low, a, c)"),
+    ('extends = "a"', 'extends = "nope"', "gain_profiles.b.extends", "no profile 'nope' (known: rough_terrain, rough_terrain_split, rough_terrain_wheels_low, rough_terrain_arm_heavy, a, c)"),
     ('extends = "a"', 'extends = ["a"]', "gain_profiles.b.extends", "not a list"),
     ('name = "t_ang"', 'name = "t_com"', "gain_profiles.b.tasks[1].name", "also the name of gain_profiles.b.tasks[0]"),
     ('level = 2\n', 'level = 0\n', "gain_profiles.b.tasks[2].level", ">= 1"),

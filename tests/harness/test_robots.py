@@ -274,8 +274,9 @@ def test_stand_keyframe_touches_ground(robot):
     lows = []
     floor = mj.geom("floor").id
     for g in range(mj.ngeom):
-        if g == floor or mj.geom_contype[g] == 0 or mj.geom_bodyid[g] == mj.body("base_link").id:
-            continue  # only wheels / feet (the torso box is a fall bumper)
+        if (g == floor or mj.geom_contype[g] == 0 or mj.geom_bodyid[g] == mj.body("base_link").id
+                or mj.body(mj.geom_bodyid[g]).name.startswith("arm_")):
+            continue  # only wheels / feet (the torso box is a fall bumper, the arm's links and tool touch objects)
         c, R = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
         if mj.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
             lows.append(c[2] - mj.geom_size[g, 0])
@@ -368,7 +369,8 @@ def test_towr_numbers(name):
         assert abs(total - 107.0) <= 5.0  # thesis fig. 3.1: ~107 kg
         assert model.nv - 6 == 22 and mj.nu == 22  # n = 28, 22 actuated
     # wheel diameter 150 mm
-    wheel_geoms = [g for g in range(mj.ngeom) if mj.geom_contype[g] and mj.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER]
+    wheel_geoms = [g for g in range(mj.ngeom) if mj.geom_contype[g] and mj.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
+                   and not mj.body(mj.geom_bodyid[g]).name.startswith("arm_")]
     assert len(wheel_geoms) == 4 and np.allclose(mj.geom_size[wheel_geoms, 0], 0.075)
     # envelope at stand: length ~1.06 m, width ~0.55 m (+-3 cm), ch. 3 CoM height 0.4735 m (+-5 mm)
     q = stand_q(model, s)

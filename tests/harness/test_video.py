@@ -65,8 +65,9 @@ def test_video_command_on_a_run_dir(tmp_path, capsys):
     Q, period = _qlog(t, seconds=0.2)
     np.savez_compressed(tmp_path / "log.npz", q=Q, period=np.array(period), scenario=np.array("no_such_scenario"),
                         seed=np.array(3))
-    robot, tt, q, p = video.resolve_run(str(tmp_path), terrain_name="towr_asymmetric")
+    robot, tt, q, p, world_q = video.resolve_run(str(tmp_path), terrain_name="towr_asymmetric")
     assert robot == ROBOT and tt.worldbody_xml == t.worldbody_xml and p == period and q.shape == Q.shape
+    assert world_q is None           # a terrain without joints of its own
     from sim_harness.cli import main
     rc = main(["video", str(tmp_path), "--terrain", "towr_asymmetric", "--fps", "10", "--width", "160",
                "--height", "90"])
