@@ -139,6 +139,7 @@ def parser(name: str) -> argparse.ArgumentParser:
 def main(name: str, argv: list[str]) -> int:
     """Exit 0 when both runs pass and the thesis' claims hold, 1 otherwise, 2 on bad input."""
     a = parser(name).parse_args(argv)
+    run_mod.check_seconds(a.seconds, runs(name)[0][1])
     with atomic_dir(a.out) as tmp:
         print(f"{name}: two runs of the handrail course (towr_isir_arm)")
         out = run_comparison(name, tmp, a.seconds, plots=not a.no_plots)

@@ -47,11 +47,13 @@ STAND = (0.50, 0.0, 0.45)    # m, base frame: the tool at the stand posture (rob
 # singularity) when the wrist centre is 0.65 m from the shoulder (0.2, 0, 0.24): every working pose
 # below keeps it within ~0.55 m.
 # The retracted ("parked") arm: upper arm forward and level (arm_j2 = 1.5), forearm and wrist folded
-# down in front of the base (arm_j3 = 1.6, arm_j5 = 0): the arm's top is 0.746 m above flat ground,
-# against 1.066 m at the stand posture (the elbow), so it passes under a 0.76 m desk with a small squat.
-PARK = (0.567, 0.0, -0.175)
+# down in front of the base (arm_j3 = 1.2, arm_j5 = 0.44: the wrist kept 0.44 rad off its straight,
+# singular pose, where the wrist roll and the flange roll align and spin against each other): the arm's
+# top is 0.746 m above flat ground, against 1.066 m at the stand posture (the elbow), so it passes under
+# a 0.76 m desk with a small squat.
+PARK = (0.678, 0.0, -0.146)
 PARK_TOP = 0.746             # m above flat ground, the arm's highest point when parked
-PARK_FRONT = 0.62            # m ahead of the base origin: the parked arm's front (the tool sphere)
+PARK_FRONT = 0.72            # m ahead of the base origin: the parked arm's front (the tool sphere)
 
 
 class EEPlan:

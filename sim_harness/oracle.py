@@ -382,6 +382,7 @@ class Task:
     Jdot_v: np.ndarray     # m
     xdd_ref: np.ndarray    # m: the feed-forward task acceleration x̃*
     tau_im: np.ndarray     # n: the task's own impedance torque (3.4)–(3.6)
+    weight_block: int | None = None   # rows per block of its QP weights (task_weights): 1 for a frame task
 
 
 def rotation_error(R_des, R):
@@ -454,7 +455,7 @@ def build_tasks(cm: ControlModel, meas: Measurements, q, v, ref) -> list[Task]:
             e = g["frame_kp"] * np.concatenate([p_d - p, rotation_error(R_d, R)]) + g["frame_kd"] * (
                 ref.get(f"{t.name}_vel", np.zeros(6)) - vel)
             tasks.append(Task(t.name, t.level, t.weight, J, Jdv, np.array(ref.get(f"{t.name}_acc", np.zeros(6))),
-                              J.T @ e))
+                              J.T @ e, weight_block=1))
     tasks.sort(key=lambda t: t.level)  # stable: file order inside a level
     return tasks
 
@@ -819,15 +820,22 @@ def _enumerate_active(H, g, A, b, candidates, tol, x):
     return x
 
 
-def task_weights(A_t, weight):
-    """Row weights of one task in a QP cost: weight / |A_i|² for each row i. Each row enters normalized by
-    its own scale (a CoM row moves ~1e-2 m/s² per N m, a wheel row ~1e2 rad/s², an end effector's
-    translation ~1e1 m/s² and its rotation ~1e3 rad/s² about a light wrist), so one weight and one ε mean
-    the same for every row of every task and level: cond(H) ≲ max weight / ε. A row's own scale, not its
-    task's largest: with one scale per task the arm's translation rows weighed 1e-4 of its wrist rows
-    and ε |τ|² won over holding the arm up against gravity."""
-    s = np.sum(A_t * A_t, axis=1)
-    return weight / np.where(s > 1e-300, s, 1.0)
+def task_weights(A_t, weight, block=None):
+    """Row weights of one task in a QP cost: weight / max diag(A_bᵀA_b) for each block b of ``block`` rows
+    (default: the whole task; a frame task: each row, Task.weight_block). Each task enters normalized by
+    its own scale (a CoM row moves ~1e-2 m/s² per N m, a wheel row ~1e2 rad/s²), so one weight and one ε
+    mean the same for every task and every level: cond(H) ≲ max weight / ε. A frame task row by row: an
+    end effector moves ~1e1 m/s² per N m along a row the shoulder and elbow drive and ~1e3 rad/s² about a
+    light wrist, and with one scale for its six rows (the wrist's) its translation weighed 1e-4 and
+    ε |τ|² let the arm fall under gravity."""
+    m = A_t.shape[0]
+    block = m if block is None else block
+    w = np.empty(m)
+    for b0 in range(0, m, block):
+        blk = A_t[b0:b0 + block]
+        s = float(np.max(np.sum(blk * blk, axis=0)))
+        w[b0:b0 + block] = weight / (s if s > 1e-300 else 1.0)
+    return w
 
 
 # ---- the controllers --------------------------------------------------------------------------------
@@ -892,7 +900,7 @@ class OracleController:
             B_t = -p.J_pre @ Minv @ G - t.J @ Minv @ P @ G - np.linalg.solve(p.Lambda, p.h_pre)  # (3.17b)
             A_rows.append(A_t)
             B_rows.append(B_t)
-            w_rows.append(task_weights(A_t, t.weight))
+            w_rows.append(task_weights(A_t, t.weight, t.weight_block))
             P = P + p.J_pre.T @ p.JbarT
         A, B, w = np.vstack(A_rows), np.concatenate(B_rows), np.concatenate(w_rows)
         xdd = np.concatenate([t.xdd_ref for t in tasks])
@@ -922,7 +930,7 @@ class OracleController:
                 V = p.Lambda @ t.J @ Minv @ (Hsum + P @ (S.T @ L - G))
                 A_rows.append(p.J_pre @ Minv @ S.T + np.linalg.solve(p.Lambda, U))
                 B_rows.append(p.J_pre @ Minv @ (S.T @ L - G) + np.linalg.solve(p.Lambda, V - p.h_pre))
-                w_rows.append(task_weights(A_rows[-1], t.weight))
+                w_rows.append(task_weights(A_rows[-1], t.weight, t.weight_block))
                 P = P + p.J_pre.T @ p.JbarT
             A, B, w = np.vstack(A_rows), np.concatenate(B_rows), np.concatenate(w_rows)
             xdd = np.concatenate([t.xdd_ref for t, _ in group])

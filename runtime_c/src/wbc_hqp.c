@@ -52,7 +52,7 @@ static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1,
             w->lv.Bt[rows + i] = b - w->pr.hb[r0 + i];
             w->lv.xt[rows + i] = w->tk.xdd[r0 + i];
         }
-        wbc_level_task_weights(na, m, w->lv.At + rows * na, c->task_weight[t], w->lv.wt + rows);
+        wbc_level_task_weights(na, m, wbc_level_weight_block(c, t, m), w->lv.At + rows * na, c->task_weight[t], w->lv.wt + rows);
         rows += m;
     }
     return rows;

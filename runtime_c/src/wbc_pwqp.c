@@ -24,7 +24,7 @@ int wbc_pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, 
             w->lv.Bt[r0 + i] = -zg - w->pr.hb[r0 + i];
             w->lv.xt[r0 + i] = w->tk.xdd[r0 + i];
         }
-        wbc_level_task_weights(na, m, w->lv.At + r0 * na, c->task_weight[t], w->lv.wt + r0);
+        wbc_level_task_weights(na, m, wbc_level_weight_block(c, t, m), w->lv.At + r0 * na, c->task_weight[t], w->lv.wt + r0);
     }
     for (i = 0; i < na * na; ++i) {
         w->cs.D[i] = 0.0;

@@ -215,18 +215,43 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     return rc;
 }
 
-/* Weights of one task's rows: weight / |A_i|^2 — each row enters the cost normalized by its own scale
- * (tasks, and the rows of one task such as an end effector's translation and its wrist rotation, differ
- * by orders of magnitude), see sim_harness/oracle.py task_weights. */
-void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt)
+/* A frame task's rows are weighted one by one, every other task as a whole: an end effector moves
+ * ~1e1 m/s^2 per N m along a row the shoulder and elbow drive and ~1e3 rad/s^2 about a light wrist, so
+ * with one scale for its six rows (the wrist's) its translation weighed 1e-4 and eps |tau|^2 let the arm
+ * fall under gravity. */
+int wbc_level_weight_block(const wbc_config *c, int t, int m)
 {
-    int i, j;
-    for (i = 0; i < m; ++i) { /* each row by its own scale |A_i|^2, j ascending */
+    return c->task_type[t] == WBC_TASK_FRAME ? 1 : m;
+}
+
+/* Weights of one task's rows: weight / max diag(A_b' A_b) over each block b of `block` rows (the whole
+ * task, or one row of a frame task: wbc_level_weight_block) — each block enters the cost normalized by
+ * its own scale (tasks of a level differ by orders of magnitude in units), see sim_harness/oracle.py
+ * task_weights. */
+void wbc_level_task_weights(int na, int m, int block, const double *At, double weight, double *wt)
+{
+    int i, j, b0;
+    double d[WBC_MAX_NA];
+    for (b0 = 0; b0 < m; b0 += block) {
+        const int b1 = b0 + block < m ? b0 + block : m;
         double s = 0.0;
         for (j = 0; j < na; ++j) {
-            s += At[i * na + j] * At[i * na + j];
+            d[j] = 0.0;
         }
-        wt[i] = weight / (s > 1e-300 ? s : 1.0);
+        for (i = b0; i < b1; ++i) { /* i ascending for every j, rows streamed */
+            for (j = 0; j < na; ++j) {
+                d[j] += At[i * na + j] * At[i * na + j];
+            }
+        }
+        for (j = 0; j < na; ++j) {
+            if (d[j] > s) {
+                s = d[j];
+            }
+        }
+        s = weight / (s > 1e-300 ? s : 1.0);
+        for (i = b0; i < b1; ++i) {
+            wt[i] = s;
+        }
     }
 }
 

@@ -285,7 +285,9 @@ int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const 
 /* wbc_qp_level.c */
 int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, int mrows,
                     int qp_index, int slot, const wbc_tick_settings *st, wbc_tick_info *info);
-void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt);
+/* the rows per block of task t's weights (wbc_level_task_weights): 1 for a frame task, else all m */
+int wbc_level_weight_block(const wbc_config *c, int t, int m);
+void wbc_level_task_weights(int na, int m, int block, const double *At, double weight, double *wt);
 const double *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, double *Z);
 
 /* wbc_pwqp.c, wbc_hqp.c */
