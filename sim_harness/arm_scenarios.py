@@ -120,6 +120,10 @@ def _log_so3(R: np.ndarray) -> np.ndarray:
 
 @dataclass
 class ArmScenario(scenarios.Scenario):
+    # the end-effector metrics `wbcgen sim` prints after the common ones (ee_metrics)
+    METRIC_KEYS = ("ee_contact_fraction", "ee_force_N", "ee_force_outside_max_N", "ee_pos_rms_err_m",
+                   "collision_max_N", "door_angle_max_rad")
+
     ee_plan: EEPlan | None = None
     windows: list = field(default_factory=list)     # [(t0, t1)]: the tool must touch the object
     com_height: float | None = None                 # m: the quadruped CoM height on flat ground (3.5.1)

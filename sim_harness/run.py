@@ -284,7 +284,8 @@ def main(argv: list[str] | None = None) -> int:
         m = run(scn, ctrl, a.seconds, tmp, plots=not a.no_plots, perturbation=p)
         print(f"{scn.name} ({scn.robot}) with controller {name}: {m['sim_seconds']:.3f} s simulated"
               + (f", FELL at {m['fell_time_s']:.3f} s" if m["fell"] else ""))
-        for line in metrics_mod.summary_lines({k: m[k] for k in metrics_mod.METRIC_KEYS}):
+        keys = [*metrics_mod.METRIC_KEYS, *(k for k in getattr(scn, "METRIC_KEYS", ()) if k in m)]
+        for line in metrics_mod.summary_lines({k: m[k] for k in keys}):
             print(line)
         print("PASSED" if m["passed"] else "FAILED: " + "; ".join(m["failed_checks"]))
         if a.video:
