@@ -4,6 +4,7 @@
 #   make test-fast  set up, then the tests not marked slow (a few minutes)
 #   make rough      (extra) the four ch. 4 rough-terrain scenarios with plots and videos in out/
 #   make legged     (extra) a public quadruped (solo12) from a 15-line robot.toml: weight_shift, bench
+#   make arm        (extra) the ch. 3 arm scenarios and comparisons with plots (and a door video) in out/
 # Each does every set-up step itself (apt packages when run as root, a venv, pip install of the
 # versions pinned in constraints.txt).
 
@@ -15,7 +16,7 @@ BIN    := $(VENV)/bin
 APT_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-aarch64-linux-gnu qemu-user-static qemu-system-arm clang libclang-rt-14-dev libeigen3-dev valgrind cmake \
                 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 ffmpeg
 
-.PHONY: setup apt venv test test-fast demo rough legged clean
+.PHONY: setup apt venv test test-fast demo rough legged arm clean
 
 setup: apt venv
 
@@ -55,6 +56,14 @@ demo: apt $(BIN)/.installed-sim
 ROUGH := towr_artificial towr_slopes3d towr_altitude towr_asymmetric
 rough: apt $(BIN)/.installed-sim
 	@for s in $(ROUGH); do $(BIN)/wbcgen sim $$s --out out/$$s --video || exit 1; done
+
+# The arm at work, thesis ch. 3.5: door, wall, handrail + desk, the Fig. 3.9 hierarchy pair, then the
+# Fig. 3.8 comparison, whose claim is not reproduced yet (README, "The arm at work")
+ARM := arm_wall arm_handrail hierarchy
+arm: apt $(BIN)/.installed-sim
+	$(BIN)/wbcgen sim arm_door --out out/arm_door --video
+	@for s in $(ARM); do $(BIN)/wbcgen sim $$s --out out/$$s || exit 1; done
+	-$(BIN)/wbcgen sim arm_compare --out out/arm_compare
 
 # Any legged robot from its URDF: `wbcgen init` writes the short robot.toml of solo12 (example-robot-data,
 # installed with the test tools), the default controller stands it up and lifts each foot in turn
