@@ -28,7 +28,7 @@ def c_double(x) -> str:
 
 
 def _literal(f: abi.Field, x) -> str:
-    one = c_double if "double" in f.ctype else (lambda e: str(int(e)))
+    one = c_double if "real" in f.ctype else (lambda e: str(int(e)))
     if isinstance(x, list):
         return "{ " + ", ".join(one(e) for e in x) + " }"
     return one(x)

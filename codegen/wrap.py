@@ -72,6 +72,26 @@ static int {_placeholder}(const casadi_real** arg, casadi_real** res, casadi_int
 _placeholder = "PLACEHOLDER"
 
 
+_CASADI_REAL = "#ifndef casadi_real\n#define casadi_real double\n#endif\n"
+# libm calls of the CasADi bodies (not the typed sincos routine): C99 has no type-generic sqrt without
+# <tgmath.h>, so each becomes a macro of casadi_real's precision (sqrtf in a float build)
+_LIBM_NAMES = ("sqrt", "fabs", "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "floor", "ceil")
+_LIBM = re.compile(r"(?<![\w.])(" + "|".join(_LIBM_NAMES) + r")\(")
+
+
+def real_follows_wbc(text: str) -> str:
+    """CasADi's casadi_real default (double) becomes WBC_REAL when defined (one -DWBC_REAL=float switches
+    kernels and runtime, runtime_c/include/wbc_real.h); the wbcgen_NAME macros of the libm calls used
+    are defined after it."""
+    if _CASADI_REAL not in text:
+        raise RuntimeError("the CasADi code has no casadi_real default")
+    used = [n for n in _LIBM_NAMES if f"wbcgen_{n}(" in text]
+    libm = "".join(f"#define wbcgen_{n}(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real){n}f((float)(x)) "
+                   f": (casadi_real){n}((double)(x)))\n" for n in used)
+    return text.replace(_CASADI_REAL, "#ifndef casadi_real\n#ifdef WBC_REAL\n#define casadi_real WBC_REAL\n#else\n"
+                        "#define casadi_real double\n#endif\n#endif\n" + libm, 1)
+
+
 def generate(f: ca.Function, split: trig.TrigSplit, src_dir: str) -> None:
     """Write ``src_dir/NAME.c`` and ``NAME.h`` for ``f`` (public) with body ``split.function``."""
     public = f.name()
@@ -106,8 +126,11 @@ def generate(f: ca.Function, split: trig.TrigSplit, src_dir: str) -> None:
                 block = trig.routine_c(public) + "\n" + block
         elif block.lstrip("\n").startswith(f"/* {inner}:("):
             block = _INPUT_READ.sub(r"arg[\1][\2]", block)      # the wrapper passes no NULL input
+            block = _LIBM.sub(r"wbcgen_\1(", block)
+            block = block.replace("=(2.*", "=(2*")   # CasADi's 2.*x: a double literal would promote a float x
         out.append(block)
     text = "\n\n".join(out)
+    text = real_follows_wbc(text)
     for m in re.finditer(r"^static const casadi_int (casadi_s\d+)\[.*$\n", text, re.M):
         if len(re.findall(r"\b" + m.group(1) + r"\b", text)) <= 2:     # the #define and the definition
             text = text.replace(m.group(0), "")
@@ -116,7 +139,7 @@ def generate(f: ca.Function, split: trig.TrigSplit, src_dir: str) -> None:
     with open(h_path) as fh:
         header = fh.read()
     with open(h_path, "w") as fh:
-        fh.write("".join(line for line in header.splitlines(keepends=True) if not own.search(line)))
+        fh.write(real_follows_wbc("".join(line for line in header.splitlines(keepends=True) if not own.search(line))))
 
 
 def _renamed(f: ca.Function, name: str) -> ca.Function:

@@ -27,14 +27,14 @@ PROFILE = "rough_terrain"
 
 class RollingController:
     def __init__(self, robot: str, kind: str = "phqp", generator: str = "wholebody", impl: str = "c",
-                 profile: str = PROFILE):
+                 profile: str = PROFILE, real: str | None = None):
         if generator not in ("wholebody", "wheel"):
             raise ValueError(f"unknown motion generator {generator!r} (wholebody or wheel)")
         self.generator, self.impl, self.kind = generator, impl, kind
         self.name = f"{kind}+{generator}"
         if impl == "c":
             from .wbc_library import GeneratedMotion, GeneratedTick
-            self.tick = GeneratedTick(robot, kind, profile=profile)
+            self.tick = GeneratedTick(robot, kind, profile=profile, real=real)   # real: wbc_library.GeneratedTick
             self.motion = GeneratedMotion(robot, lib=self.tick.lib, manifest=self.tick.manifest)
             self.cm = None
         else:

@@ -21,6 +21,7 @@ extern const wbc_config quad_isir_wbc_config;
 /* Work memory as compile-time constants, for buffers reserved statically: bytes, equal to what
  * quad_isir_wbc_work_size(), quad_isir_wbc_trot_work_size() return (codegen/work_size.py), and the
  * alignment every work pointer needs (a step given a misaligned one returns its WORK_TOO_SMALL status).
+ * These are the sizes of the double build; a WBC_REAL=float build needs at most as much.
  * E.g. static double work[(QUAD_ISIR_WBC_WORK_BYTES + 7) / 8]; (a double array is 8-byte aligned). */
 #define QUAD_ISIR_WBC_WORK_ALIGN 8u
 #define QUAD_ISIR_WBC_WORK_BYTES 158568u
@@ -35,15 +36,15 @@ size_t quad_isir_wbc_work_size(void);
  * manifest.json controller.minimal_q / minimal_v), the references, settings
  * (NULL: P-HQP, QR projector, warm start) -> tau_out (12, actuated joints in config order) and
  * info (may be NULL). Returns a wbc_tick_status; NaN/inf input is a status, never a NaN torque. */
-int quad_isir_wbc_step(const double *q, const double *v, const wbc_reference *ref,
+int quad_isir_wbc_step(const wbc_real *q, const wbc_real *v, const wbc_reference *ref,
                         const wbc_tick_settings *settings, void *work, size_t work_size,
-                        double *tau_out, wbc_tick_info *info);
+                        wbc_real *tau_out, wbc_tick_info *info);
 
 /* The same tick with another config: a gain profile above, or a caller's copy of quad_isir_wbc_config
  * with other gains or limits (sizes must match: WBC_TICK_INVALID_CONFIG otherwise). */
-int quad_isir_wbc_step_with(const wbc_config *config, const double *q, const double *v,
+int quad_isir_wbc_step_with(const wbc_config *config, const wbc_real *q, const wbc_real *v,
                              const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
-                             size_t work_size, double *tau_out, wbc_tick_info *info);
+                             size_t work_size, wbc_real *tau_out, wbc_tick_info *info);
 
 
 #include "wbc_trot.h"
@@ -60,7 +61,7 @@ void quad_isir_wbc_trot_defaults(wbc_trot_params *params);
  * Returns a wbc_legged_status; out->s_control is reference.contact_active, out->com_*, base_rot, base_omega
  * and leg_* the references of the LEG tasks. */
 int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state,
-                        double t, const int *s_contact, const double *q, const double *v, void *work,
+                        wbc_real t, const int *s_contact, const wbc_real *q, const wbc_real *v, void *work,
                         size_t work_size, wbc_trot_output *out);
 
 #ifdef __cplusplus

@@ -9,6 +9,10 @@
 #include "src/quad_isir_leg_com.h"
 #include "wbc_step.h"
 
+/* The kernels' casadi_real and the runtime's wbc_real are one type: both follow WBC_REAL (wbc_real.h);
+   a build that sets casadi_real alone stops here. */
+typedef char quad_isir_casadi_real_is_wbc_real[sizeof(casadi_real) == sizeof(wbc_real) ? 1 : -1];
+
 /* Constant controller data (robot.toml + URDF limits); actuated joints in order:
  *   0: fl_haa
  *   1: fl_hfe
@@ -27,15 +31,15 @@ static const int act_v[12] = { 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
 static const int wheel_v[1] = { 0 };
 static const int task_type[5] = { 0, 6, 6, 6, 6 };
 static const int task_level[5] = { 1, 2, 2, 2, 2 };
-static const double task_weight[5] = { 1.0, 1.0, 1.0, 1.0, 1.0 };
+static const wbc_real task_weight[5] = { 1.0, 1.0, 1.0, 1.0, 1.0 };
 static const int task_frame[5] = { -1, -1, -1, -1, -1 };
 static const int task_contact[5] = { -1, 0, 1, 2, 3 };
-static const double q_lower[12] = { -0.6, -1.2, -2.8, -0.6, -1.2, -2.8, -0.6, -1.6, 0.3, -0.6, -1.6, 0.3 };
-static const double q_upper[12] = { 0.6, 1.6, -0.3, 0.6, 1.6, -0.3, 0.6, 1.2, 2.8, 0.6, 1.2, 2.8 };
-static const double v_max[12] = { 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0 };
-static const double tau_max[12] = { 150.0, 250.0, 250.0, 150.0, 250.0, 250.0, 150.0, 250.0, 250.0, 150.0, 250.0, 250.0 };
-static const double wheel_rel_nominal[12] = { 0.2999999999997598, 0.2415, -0.5100000000004278, 0.2999999999997598, -0.2415, -0.5100000000004278, -0.2999999999997598, 0.2415, -0.5100000000004278, -0.2999999999997598, -0.2415, -0.5100000000004278 };
-static const double leg_rest[12] = { 0.2999999999998939, 0.22444736842105262, -0.1342105263158697, 0.2999999999998939, -0.22444736842105262, -0.1342105263158697, -0.2999999999998939, 0.22444736842105262, -0.1342105263158697, -0.2999999999998939, -0.22444736842105262, -0.1342105263158697 };
+static const wbc_real q_lower[12] = { -0.6, -1.2, -2.8, -0.6, -1.2, -2.8, -0.6, -1.6, 0.3, -0.6, -1.6, 0.3 };
+static const wbc_real q_upper[12] = { 0.6, 1.6, -0.3, 0.6, 1.6, -0.3, 0.6, 1.2, 2.8, 0.6, 1.2, 2.8 };
+static const wbc_real v_max[12] = { 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0 };
+static const wbc_real tau_max[12] = { 150.0, 250.0, 250.0, 150.0, 250.0, 250.0, 150.0, 250.0, 250.0, 150.0, 250.0, 250.0 };
+static const wbc_real wheel_rel_nominal[12] = { 0.2999999999997598, 0.2415, -0.5100000000004278, 0.2999999999997598, -0.2415, -0.5100000000004278, -0.2999999999997598, 0.2415, -0.5100000000004278, -0.2999999999997598, -0.2415, -0.5100000000004278 };
+static const wbc_real leg_rest[12] = { 0.2999999999998939, 0.22444736842105262, -0.1342105263158697, 0.2999999999998939, -0.22444736842105262, -0.1342105263158697, -0.2999999999998939, 0.22444736842105262, -0.1342105263158697, -0.2999999999998939, -0.22444736842105262, -0.1342105263158697 };
 
 const wbc_config quad_isir_wbc_config = {
     .nv = 18,
@@ -108,10 +112,10 @@ static size_t kernel_work_bytes(void)
 {
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
     quad_isir_wbc_kernels_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    return align8((size_t)sz_w * sizeof(double)) + align8((size_t)sz_iw * sizeof(casadi_int));
+    return align8((size_t)sz_w * sizeof(wbc_real)) + align8((size_t)sz_iw * sizeof(casadi_int));
 }
 
-static int kernel_call(const double *q, const double *v, double *const *res, void *kernel_work)
+static int kernel_call(const wbc_real *q, const wbc_real *v, wbc_real *const *res, void *kernel_work)
 {
     const casadi_real *arg[2];
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
@@ -119,7 +123,7 @@ static int kernel_call(const double *q, const double *v, double *const *res, voi
     arg[0] = q;
     arg[1] = v;
     return quad_isir_wbc_kernels(arg, (casadi_real **)res,
-                                  (casadi_int *)((unsigned char *)kernel_work + align8((size_t)sz_w * sizeof(double))),
+                                  (casadi_int *)((unsigned char *)kernel_work + align8((size_t)sz_w * sizeof(wbc_real))),
                                   (casadi_real *)kernel_work, 0);
 }
 
@@ -150,9 +154,9 @@ size_t quad_isir_wbc_work_size(void)
     return most;
 }
 
-int quad_isir_wbc_step(const double *q, const double *v, const wbc_reference *ref,
+int quad_isir_wbc_step(const wbc_real *q, const wbc_real *v, const wbc_reference *ref,
                         const wbc_tick_settings *settings, void *work, size_t work_size,
-                        double *tau_out, wbc_tick_info *info)
+                        wbc_real *tau_out, wbc_tick_info *info)
 {
     return quad_isir_wbc_step_with(&quad_isir_wbc_config, q, v, ref, settings, work, work_size, tau_out, info);
 }
@@ -162,12 +166,12 @@ int quad_isir_wbc_step(const double *q, const double *v, const wbc_reference *re
 static const int minimal_q[19] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 15, 16, 17, 19, 20, 21 };
 static const int minimal_v[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20 };
 
-int quad_isir_wbc_step_with(const wbc_config *config, const double *q, const double *v,
+int quad_isir_wbc_step_with(const wbc_config *config, const wbc_real *q, const wbc_real *v,
                              const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
-                             size_t work_size, double *tau_out, wbc_tick_info *info)
+                             size_t work_size, wbc_real *tau_out, wbc_tick_info *info)
 {
     const wbc_step_desc d = step_desc();
-    double qm[19], vm[18];
+    wbc_real qm[19], vm[18];
     int i;
     if (q == NULL || v == NULL) {   /* the tick reports it (and writes zero torque) */
         return wbc_step_tick(&d, config, q, v, ref, settings, work, work_size, tau_out, info);
@@ -190,7 +194,7 @@ static size_t leg_kernel_work_bytes(void)
 {
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
     quad_isir_leg_com_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    return align8((size_t)sz_w * sizeof(double)) + align8((size_t)sz_iw * sizeof(casadi_int));
+    return align8((size_t)sz_w * sizeof(wbc_real)) + align8((size_t)sz_iw * sizeof(casadi_int));
 }
 
 static size_t leg_outputs_bytes(void)
@@ -199,7 +203,7 @@ static size_t leg_outputs_bytes(void)
     for (k = 0; k < 16; ++k) {
         n += leg_out_size[k] > 0 ? leg_out_size[k] : 1;
     }
-    return align8(n * sizeof(double));
+    return align8(n * sizeof(wbc_real));
 }
 
 size_t quad_isir_wbc_trot_work_size(void)
@@ -210,9 +214,9 @@ size_t quad_isir_wbc_trot_work_size(void)
 void quad_isir_wbc_trot_defaults(wbc_trot_params *p)
 {
     static const int leg_v[4][3] = { { 6, 7, 8 }, { 9, 10, 11 }, { 12, 13, 14 }, { 15, 16, 17 } };
-    static const double hips[4][3] = { { 0.3, 0.12, 0.0 }, { 0.3, -0.12, 0.0 }, { -0.3, 0.12, 0.0 }, { -0.3, -0.12, 0.0 } };
-    static const double base_com[3] = { 0.0, 0.0, 0.08 };
-    static const double base_inertia[9] = { 0.718716412737, 0.0, 0.153598305064, 0.0, 3.37621333333, 0.0, 0.153598305064, 0.0, 3.6414969206 };
+    static const wbc_real hips[4][3] = { { 0.3, 0.12, 0.0 }, { 0.3, -0.12, 0.0 }, { -0.3, 0.12, 0.0 }, { -0.3, -0.12, 0.0 } };
+    static const wbc_real base_com[3] = { 0.0, 0.0, 0.08 };
+    static const wbc_real base_inertia[9] = { 0.718716412737, 0.0, 0.153598305064, 0.0, 3.37621333333, 0.0, 0.153598305064, 0.0, 3.6414969206 };
     int i, k;
     p->nv = 18;
     for (i = 0; i < 4; ++i) {
@@ -243,14 +247,14 @@ void quad_isir_wbc_trot_defaults(wbc_trot_params *p)
 }
 
 int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state,
-                        double t, const int *s_contact, const double *q, const double *v, void *work,
+                        wbc_real t, const int *s_contact, const wbc_real *q, const wbc_real *v, void *work,
                         size_t work_size, wbc_trot_output *out)
 {
     const casadi_real *arg[2];
-    double *res[16], *w;
+    wbc_real *res[16], *w;
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
     wbc_leg_com_outputs K;
-    double qm[19], vm[18];
+    wbc_real qm[19], vm[18];
     size_t k;
     int i;
     if (out == NULL || q == NULL || v == NULL || work == NULL) {
@@ -272,7 +276,7 @@ int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan,
             return WBC_LEGGED_NONFINITE_INPUT;
         }
     }
-    w = (double *)work;
+    w = (wbc_real *)work;
     for (k = 0; k < 16; ++k) {
         res[k] = w;
         w += leg_out_size[k] > 0 ? leg_out_size[k] : 1;
@@ -280,8 +284,8 @@ int quad_isir_wbc_trot(const wbc_trot_params *params, const wbc_trot_plan *plan,
     quad_isir_leg_com_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
     arg[0] = qm;
     arg[1] = vm;
-    w = (double *)((unsigned char *)work + leg_outputs_bytes());
-    if (quad_isir_leg_com(arg, (casadi_real **)res, (casadi_int *)((unsigned char *)w + align8((size_t)sz_w * sizeof(double))),
+    w = (wbc_real *)((unsigned char *)work + leg_outputs_bytes());
+    if (quad_isir_leg_com(arg, (casadi_real **)res, (casadi_int *)((unsigned char *)w + align8((size_t)sz_w * sizeof(wbc_real))),
                            (casadi_real *)w, 0) != 0) {
         (void)wbc_trot_step(params, plan, state, t, s_contact, NULL, NULL, NULL, out);
         return WBC_LEGGED_INVALID_ARGUMENT;

@@ -23,6 +23,7 @@ extern const wbc_config towr_isir_wbc_config_rough_terrain;
 /* Work memory as compile-time constants, for buffers reserved statically: bytes, equal to what
  * towr_isir_wbc_work_size(), towr_isir_wbc_motion_work_size() return (codegen/work_size.py), and the
  * alignment every work pointer needs (a step given a misaligned one returns its WORK_TOO_SMALL status).
+ * These are the sizes of the double build; a WBC_REAL=float build needs at most as much.
  * E.g. static double work[(TOWR_ISIR_WBC_WORK_BYTES + 7) / 8]; (a double array is 8-byte aligned). */
 #define TOWR_ISIR_WBC_WORK_ALIGN 8u
 #define TOWR_ISIR_WBC_WORK_BYTES 144608u
@@ -35,15 +36,15 @@ size_t towr_isir_wbc_work_size(void);
 /* One control tick: q (23), v (22) in the conventions of towr_isir.h, the references, settings
  * (NULL: P-HQP, QR projector, warm start) -> tau_out (16, actuated joints in config order) and
  * info (may be NULL). Returns a wbc_tick_status; NaN/inf input is a status, never a NaN torque. */
-int towr_isir_wbc_step(const double *q, const double *v, const wbc_reference *ref,
+int towr_isir_wbc_step(const wbc_real *q, const wbc_real *v, const wbc_reference *ref,
                         const wbc_tick_settings *settings, void *work, size_t work_size,
-                        double *tau_out, wbc_tick_info *info);
+                        wbc_real *tau_out, wbc_tick_info *info);
 
 /* The same tick with another config: a gain profile above, or a caller's copy of towr_isir_wbc_config
  * with other gains or limits (sizes must match: WBC_TICK_INVALID_CONFIG otherwise). */
-int towr_isir_wbc_step_with(const wbc_config *config, const double *q, const double *v,
+int towr_isir_wbc_step_with(const wbc_config *config, const wbc_real *q, const wbc_real *v,
                              const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
-                             size_t work_size, double *tau_out, wbc_tick_info *info);
+                             size_t work_size, wbc_real *tau_out, wbc_tick_info *info);
 
 
 #include "wbc_motion.h"
@@ -60,7 +61,7 @@ size_t towr_isir_wbc_motion_work_size(void);
 /* The desired whole-body motion of one tick from the actual q, v and the references: generator
  * WBC_MOTION_WHOLEBODY (4.23)-(4.29) or WBC_MOTION_WHEEL (4.1)-(4.14); wheel positions (4.15) one
  * period ahead. Returns (and sets out->status) a wbc_motion_status; NaN/inf input is a status. */
-int towr_isir_wbc_motion(const double *q, const double *v, const wbc_motion_reference *ref, int generator,
+int towr_isir_wbc_motion(const wbc_real *q, const wbc_real *v, const wbc_motion_reference *ref, int generator,
                           void *work, size_t work_size, wbc_motion_output *out);
 
 #ifdef __cplusplus

@@ -6,7 +6,10 @@
 #                             their own (build/static/obj), CFLAGS as given (for any cross compiler);
 #                             STATIC_DIR=build/m7 puts them elsewhere (one folder per target: make does
 #                             not rebuild objects when only CC changes)
-#   make EXTRA_CFLAGS=-Dcasadi_real=float      single precision
+#   make REAL=float           single precision, kernels and controller (-DWBC_REAL=float: casadi_real and
+#                             the runtime's wbc_real follow it): build/libtowr_isir_arm_float.so, .a,
+#                             build/libtowr_isir_arm_wbc_float.so, .a (objects in build/obj_float; never the
+#                             double libraries); `make static REAL=float` likewise
 #   make OPT_LARGE=-O2        the large files at -O2 too (minutes to hours per file, GBs of memory)
 #   make FP_CONTRACT=fast EXTRA_CFLAGS=-march=native   fused multiply-add where the CPU has it: faster,
 #                             but the results then differ in the last bits from the default build's
@@ -23,9 +26,16 @@ LARGE   ?=
 CFLAGS  ?= -std=c99 -Wall -Wextra -pedantic
 FP_CONTRACT ?= off
 EXTRA_CFLAGS ?=
+REAL    ?= double
+ifeq ($(REAL),float)
+REAL_CFLAGS := -DWBC_REAL=float
+SFX     := _float
+else ifneq ($(REAL),double)
+$(error REAL must be double or float, not '$(REAL)')
+endif
 # PIC: position-independent objects for the shared libraries; `make static` builds without (PIC=) in OBJ
 PIC     ?= -fPIC
-OBJ     ?= build/obj
+OBJ     ?= build/obj$(SFX)
 LIB     ?= build
 SRCS    := $(sort $(wildcard src/*.c))
 # the large files first (largest first), so that make -j starts the longest compilations early
@@ -37,25 +47,25 @@ LARGE_CFLAGS ?= -Wno-misleading-indentation
 is_large = $(filter $(LARGE),$(basename $(notdir $(1))))
 opt_of   = $(if $(call is_large,$(1)),$(OPT_LARGE),$(OPT))
 
-all: build/libtowr_isir_arm.so build/libtowr_isir_arm.a wbc
+all: build/libtowr_isir_arm$(SFX).so $(LIB)/libtowr_isir_arm$(SFX).a wbc
 STATIC_DIR ?= build/static
 static:
-	@$(MAKE) --no-print-directory PIC= OBJ=$(STATIC_DIR)/obj LIB=$(STATIC_DIR) static-libs
-static-libs: $(LIB)/libtowr_isir_arm.a $(LIB)/libtowr_isir_arm_wbc.a
+	@$(MAKE) --no-print-directory PIC= OBJ=$(STATIC_DIR)/obj$(SFX) LIB=$(STATIC_DIR) static-libs
+static-libs: $(LIB)/libtowr_isir_arm$(SFX).a $(LIB)/libtowr_isir_arm_wbc$(SFX).a
 
 $(OBJ):
 	@mkdir -p $@
 
 $(OBJ)/%.o: src/%.c | $(OBJ)
 	@echo "  CC  $< $(call opt_of,$<) ($(N) files)"
-	@t0=$$(date +%s); $(CC) $(call opt_of,$<) -ffp-contract=$(FP_CONTRACT) $(CFLAGS) $(EXTRA_CFLAGS) $(if $(call is_large,$<),$(LARGE_CFLAGS)) $(PIC) -c $< -o $@ && \
+	@t0=$$(date +%s); $(CC) $(call opt_of,$<) -ffp-contract=$(FP_CONTRACT) $(CFLAGS) $(REAL_CFLAGS) $(EXTRA_CFLAGS) $(if $(call is_large,$<),$(LARGE_CFLAGS)) $(PIC) -c $< -o $@ && \
 	  echo "  OK  $< $$(( $$(date +%s) - t0 )) s"
 
-build/libtowr_isir_arm.so: $(OBJS)
+build/libtowr_isir_arm$(SFX).so: $(OBJS)
 	@echo "  LD  $@"
 	@$(CC) -shared -o $@ $^ -lm
 
-$(LIB)/libtowr_isir_arm.a: $(OBJS)
+$(LIB)/libtowr_isir_arm$(SFX).a: $(OBJS)
 	@echo "  AR  $@"
 	@rm -f $@ && $(AR) rcs $@ $^
 
@@ -66,21 +76,21 @@ RUNTIME ?= ../../runtime_c
 RT_SRCS := $(sort $(wildcard $(RUNTIME)/src/*.c))
 RT_OBJS := $(patsubst $(RUNTIME)/src/%.c,$(OBJ)/rt_%.o,$(RT_SRCS))
 RT_HDRS := $(wildcard $(RUNTIME)/include/*.h $(RUNTIME)/src/*.h)
-wbc: build/libtowr_isir_arm_wbc.so build/libtowr_isir_arm_wbc.a
+wbc: build/libtowr_isir_arm_wbc$(SFX).so $(LIB)/libtowr_isir_arm_wbc$(SFX).a
 
 $(OBJ)/rt_%.o: $(RUNTIME)/src/%.c $(RT_HDRS) | $(OBJ)
 	@echo "  CC  $<"
-	@$(CC) $(OPT) -ffp-contract=$(FP_CONTRACT) $(CFLAGS) $(EXTRA_CFLAGS) $(PIC) -I$(RUNTIME)/include -c $< -o $@
+	@$(CC) $(OPT) -ffp-contract=$(FP_CONTRACT) $(CFLAGS) $(REAL_CFLAGS) $(EXTRA_CFLAGS) $(PIC) -I$(RUNTIME)/include -c $< -o $@
 
 $(OBJ)/towr_isir_arm_wbc_step.o: towr_isir_arm_wbc_step.c towr_isir_arm_wbc.h $(RT_HDRS) | $(OBJ)
 	@echo "  CC  $<"
-	@$(CC) $(OPT) -ffp-contract=$(FP_CONTRACT) $(CFLAGS) $(EXTRA_CFLAGS) $(PIC) -I. -I$(RUNTIME)/include -c $< -o $@
+	@$(CC) $(OPT) -ffp-contract=$(FP_CONTRACT) $(CFLAGS) $(REAL_CFLAGS) $(EXTRA_CFLAGS) $(PIC) -I. -I$(RUNTIME)/include -c $< -o $@
 
-build/libtowr_isir_arm_wbc.so: $(OBJS) $(RT_OBJS) $(OBJ)/towr_isir_arm_wbc_step.o
+build/libtowr_isir_arm_wbc$(SFX).so: $(OBJS) $(RT_OBJS) $(OBJ)/towr_isir_arm_wbc_step.o
 	@echo "  LD  $@"
 	@$(CC) -shared -o $@ $^ -lm
 
-$(LIB)/libtowr_isir_arm_wbc.a: $(OBJS) $(RT_OBJS) $(OBJ)/towr_isir_arm_wbc_step.o
+$(LIB)/libtowr_isir_arm_wbc$(SFX).a: $(OBJS) $(RT_OBJS) $(OBJ)/towr_isir_arm_wbc_step.o
 	@echo "  AR  $@"
 	@rm -f $@ && $(AR) rcs $@ $^
 

@@ -9,6 +9,10 @@
 #include "src/towr_isir_arm_motion.h"
 #include "wbc_step.h"
 
+/* The kernels' casadi_real and the runtime's wbc_real are one type: both follow WBC_REAL (wbc_real.h);
+   a build that sets casadi_real alone stops here. */
+typedef char towr_isir_arm_casadi_real_is_wbc_real[sizeof(casadi_real) == sizeof(wbc_real) ? 1 : -1];
+
 /* Constant controller data (robot.toml + URDF limits); actuated joints in order:
  *   0: fl_haa
  *   1: fl_hfe
@@ -37,23 +41,23 @@ static const int act_v[22] = { 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 1
 static const int wheel_v[4] = { 9, 13, 17, 21 };
 static const int task_type[3] = { 0, 1, 2 };
 static const int task_level[3] = { 1, 2, 3 };
-static const double task_weight[3] = { 1.0, 1.0, 1.0 };
+static const wbc_real task_weight[3] = { 1.0, 1.0, 1.0 };
 static const int task_frame[3] = { -1, -1, 0 };
 static const int task_contact[3] = { -1, -1, -1 };
-static const double q_lower[22] = { -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.6, 0.15, -INFINITY, -0.6, -1.6, 0.15, -INFINITY, -3.14159265359, -2.0, -2.6, -3.14159265359, -2.0, -3.14159265359 };
-static const double q_upper[22] = { 0.6, 1.6, -0.15, INFINITY, 0.6, 1.6, -0.15, INFINITY, 0.6, 1.2, 2.6, INFINITY, 0.6, 1.2, 2.6, INFINITY, 3.14159265359, 2.0, 2.6, 3.14159265359, 2.0, 3.14159265359 };
-static const double v_max[22] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14 };
-static const double tau_max[22] = { 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 40.0, 60.0, 40.0, 12.0, 12.0, 8.0 };
-static const double wheel_rel_nominal[12] = { 0.454999999999953, 0.25, -0.3661927343097128, 0.454999999999953, -0.25, -0.3661927343097128, -0.454999999999953, 0.25, -0.3661927343097128, -0.454999999999953, -0.25, -0.3661927343097128 };
-static const double leg_rest[12] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+static const wbc_real q_lower[22] = { -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.2, -2.6, -INFINITY, -0.6, -1.6, 0.15, -INFINITY, -0.6, -1.6, 0.15, -INFINITY, -3.14159265359, -2.0, -2.6, -3.14159265359, -2.0, -3.14159265359 };
+static const wbc_real q_upper[22] = { 0.6, 1.6, -0.15, INFINITY, 0.6, 1.6, -0.15, INFINITY, 0.6, 1.2, 2.6, INFINITY, 0.6, 1.2, 2.6, INFINITY, 3.14159265359, 2.0, 2.6, 3.14159265359, 2.0, 3.14159265359 };
+static const wbc_real v_max[22] = { 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 12.0, 12.0, 12.0, 30.0, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14 };
+static const wbc_real tau_max[22] = { 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 150.0, 250.0, 250.0, 40.0, 40.0, 60.0, 40.0, 12.0, 12.0, 8.0 };
+static const wbc_real wheel_rel_nominal[12] = { 0.454999999999953, 0.25, -0.3661927343097128, 0.454999999999953, -0.25, -0.3661927343097128, -0.454999999999953, 0.25, -0.3661927343097128, -0.454999999999953, -0.25, -0.3661927343097128 };
+static const wbc_real leg_rest[12] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const int task_type_rough_terrain_split[4] = { 5, 7, 1, 2 };
 static const int task_level_rough_terrain_split[4] = { 1, 1, 2, 3 };
-static const double task_weight_rough_terrain_split[4] = { 1.0, 1.0, 1.0, 1.0 };
+static const wbc_real task_weight_rough_terrain_split[4] = { 1.0, 1.0, 1.0, 1.0 };
 static const int task_frame_rough_terrain_split[4] = { -1, -1, -1, 0 };
 static const int task_contact_rough_terrain_split[4] = { -1, -1, -1, -1 };
 static const int task_type_rough_terrain_arm_heavy[3] = { 0, 1, 2 };
 static const int task_level_rough_terrain_arm_heavy[3] = { 1, 2, 3 };
-static const double task_weight_rough_terrain_arm_heavy[3] = { 1.0, 1.0, 10.0 };
+static const wbc_real task_weight_rough_terrain_arm_heavy[3] = { 1.0, 1.0, 10.0 };
 static const int task_frame_rough_terrain_arm_heavy[3] = { -1, -1, 0 };
 static const int task_contact_rough_terrain_arm_heavy[3] = { -1, -1, -1 };
 
@@ -376,10 +380,10 @@ static size_t kernel_work_bytes(void)
 {
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
     towr_isir_arm_wbc_kernels_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    return align8((size_t)sz_w * sizeof(double)) + align8((size_t)sz_iw * sizeof(casadi_int));
+    return align8((size_t)sz_w * sizeof(wbc_real)) + align8((size_t)sz_iw * sizeof(casadi_int));
 }
 
-static int kernel_call(const double *q, const double *v, double *const *res, void *kernel_work)
+static int kernel_call(const wbc_real *q, const wbc_real *v, wbc_real *const *res, void *kernel_work)
 {
     const casadi_real *arg[2];
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
@@ -387,7 +391,7 @@ static int kernel_call(const double *q, const double *v, double *const *res, voi
     arg[0] = q;
     arg[1] = v;
     return towr_isir_arm_wbc_kernels(arg, (casadi_real **)res,
-                                  (casadi_int *)((unsigned char *)kernel_work + align8((size_t)sz_w * sizeof(double))),
+                                  (casadi_int *)((unsigned char *)kernel_work + align8((size_t)sz_w * sizeof(wbc_real))),
                                   (casadi_real *)kernel_work, 0);
 }
 
@@ -422,16 +426,16 @@ size_t towr_isir_arm_wbc_work_size(void)
     return most;
 }
 
-int towr_isir_arm_wbc_step(const double *q, const double *v, const wbc_reference *ref,
+int towr_isir_arm_wbc_step(const wbc_real *q, const wbc_real *v, const wbc_reference *ref,
                         const wbc_tick_settings *settings, void *work, size_t work_size,
-                        double *tau_out, wbc_tick_info *info)
+                        wbc_real *tau_out, wbc_tick_info *info)
 {
     return towr_isir_arm_wbc_step_with(&towr_isir_arm_wbc_config, q, v, ref, settings, work, work_size, tau_out, info);
 }
 
-int towr_isir_arm_wbc_step_with(const wbc_config *config, const double *q, const double *v,
+int towr_isir_arm_wbc_step_with(const wbc_config *config, const wbc_real *q, const wbc_real *v,
                              const wbc_reference *ref, const wbc_tick_settings *settings, void *work,
-                             size_t work_size, double *tau_out, wbc_tick_info *info)
+                             size_t work_size, wbc_real *tau_out, wbc_tick_info *info)
 {
     const wbc_step_desc d = step_desc();
     return wbc_step_tick(&d, config, q, v, ref, settings, work, work_size, tau_out, info);
@@ -443,11 +447,11 @@ static size_t motion_kernel_work_bytes(void)
 {
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
     towr_isir_arm_motion_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    return align8((size_t)sz_w * sizeof(double)) + align8((size_t)sz_iw * sizeof(casadi_int));
+    return align8((size_t)sz_w * sizeof(wbc_real)) + align8((size_t)sz_iw * sizeof(casadi_int));
 }
 
-static int motion_kernel_call(const double *q, const double *v, const double *r_vel, const double *r_acc,
-                              double *const *res, void *kernel_work)
+static int motion_kernel_call(const wbc_real *q, const wbc_real *v, const wbc_real *r_vel, const wbc_real *r_acc,
+                              wbc_real *const *res, void *kernel_work)
 {
     const casadi_real *arg[4];
     casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0;
@@ -457,7 +461,7 @@ static int motion_kernel_call(const double *q, const double *v, const double *r_
     arg[2] = r_vel;
     arg[3] = r_acc;
     return towr_isir_arm_motion(arg, (casadi_real **)res,
-                             (casadi_int *)((unsigned char *)kernel_work + align8((size_t)sz_w * sizeof(double))),
+                             (casadi_int *)((unsigned char *)kernel_work + align8((size_t)sz_w * sizeof(wbc_real))),
                              (casadi_real *)kernel_work, 0);
 }
 
@@ -480,7 +484,7 @@ size_t towr_isir_arm_wbc_motion_work_size(void)
     return wbc_step_motion_work_size(&d);
 }
 
-int towr_isir_arm_wbc_motion(const double *q, const double *v, const wbc_motion_reference *ref, int generator,
+int towr_isir_arm_wbc_motion(const wbc_real *q, const wbc_real *v, const wbc_motion_reference *ref, int generator,
                           void *work, size_t work_size, wbc_motion_output *out)
 {
     const wbc_motion_desc d = motion_desc();

@@ -4,6 +4,8 @@
 #ifndef WBC_ABI_H
 #define WBC_ABI_H
 
+#include "wbc_real.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -83,143 +85,143 @@ typedef enum {
 
 /* Constant data of the robot and the controller (NAME_wbc_config of the generated step; the oracle's ControlModel). Pointers are borrowed. */
 typedef struct {
-    int nv;                          /* n, velocity dimension (6 + joints) */
-    int na;                          /* actuated joints */
-    int nc;                          /* contacts */
-    int nw;                          /* wheel joints */
-    int nf;                          /* frame tasks (kernel frame outputs) */
-    int ntask;                       /* tasks, sorted by level (stable: file order inside a level) */
-    int internal_forces;             /* 1: every P-HQP / P-HWQP level also chooses the internal contact forces (torques of null(P S'), which move nothing), at the cost of the regularization; 0: (3.31) as written */
-    const int *act_v;                /* (na) v index of each actuated joint (>= 6): S */
-    const int *wheel_v;              /* (nw) v index of each wheel joint */
-    const int *task_type;            /* (ntask) wbc_task_type */
-    const int *task_level;           /* (ntask) non-decreasing */
-    const double *task_weight;       /* (ntask) > 0 */
-    const int *task_frame;           /* (ntask) kernel frame index of a FRAME task (else -1, ignored) */
-    const int *task_contact;         /* (ntask) contact index of a SWING or LEG task (else -1, ignored) */
-    const double *q_lower;           /* (na) position limits [rad, m], -INFINITY / +INFINITY for continuous joints */
-    const double *q_upper;           /* (na) [rad, m] */
-    const double *v_max;             /* (na) [rad/s, m/s] */
-    const double *tau_max;           /* (na) [N m, N] */
-    const double *wheel_rel_nominal; /* (3 nc) contact frames' origins in the base frame at q_stand (3.8) [m] */
-    const double *leg_rest;          /* (3 nc) each contact's leg CoM in the base frame at q_stand: P~^d of (5.84) [m] */
-    double period;                   /* dt [s] */
-    double regularization;           /* epsilon of (3.14)/(3.22) */
-    double damping;                  /* delta: Lambda = (X + delta max diag X 1)^-1 */
-    double friction;                 /* mu of the friction pyramid (3.19f) */
-    double base_pos_min[3];          /* (3.19b) [m] */
-    double base_pos_max[3];          /* (3.19b) [m] */
-    double base_rpy_min[3];          /* (3.19c) [rad] */
-    double base_rpy_max[3];          /* (3.19c) [rad] */
-    double com_kp[3];                /* (3.4) CoM stiffness [N/m per kg of task inertia] */
-    double com_kd[3];                /* (3.4) CoM damping */
-    double angmom_kd[3];             /* (3.4) damping of the centroidal angular momentum [1/s] */
-    double wheel_kp;                 /* (3.5) wheel joints */
-    double wheel_kd;                 /* (3.5) wheel joints */
-    double base_rot_kp[3];           /* (3.7a) base orientation, rotation-vector error */
-    double base_rot_kd[3];           /* (3.7a) */
-    double base_pos_kp[3];           /* (3.7b) base position (off when zero) */
-    double base_pos_kd[3];           /* (3.7b) */
-    double wheel_rel_kp[3];          /* (3.8) wheel centres relative to the base, per base axis */
-    double wheel_rel_kd[3];          /* (3.8) */
-    double frame_kp[6];              /* (3.6) every frame task, [linear; angular] */
-    double frame_kd[6];              /* (3.6) */
-    double limit_kp;                 /* (3.9) potential field away from the joint limits */
-    double limit_kd;                 /* (3.9) */
-    double limit_margin;             /* (3.9) width of the field inside the limits [rad, m] */
-    double rel_height_kp;            /* (4.31) CoM height above the base along z_b, own impedance of the centroidal task (of the com task, when the centroidal task is split) */
-    double rel_height_kd;            /* (4.31) */
-    double level_z_kp;               /* (4.34b) wheel centres 2..nc level with the first along z_b */
-    double level_z_kd;               /* (4.34b) */
-    double orientation_kp[3];        /* ORIENTATION task: base orientation stiffness per base axis [N m/rad per unit task inertia] */
-    double orientation_kd[3];        /* ORIENTATION task damping */
-    double swing_kp[3];              /* SWING tasks: contact-point position stiffness, world axes */
-    double swing_kd[3];              /* SWING tasks damping */
-    double leg_com_kp[3];            /* LEG tasks (5.83): leg-CoM stiffness, base axes [N/m per unit task inertia] */
-    double leg_com_kd[3];            /* LEG tasks damping (5.83) */
-    double tendon_kp[2];             /* LEG tasks (5.84): pull of the leg CoM back to leg_rest, base x and y */
-    double tendon_kd[2];             /* LEG tasks (5.84): damping of its base x, y rate */
-    double leg_pair_kp[3];           /* (5.85)-(5.86) trot: the swing legs against their mirror legs, per base axis (x, y: sums about leg_rest; z: the two swing legs level) */
-    double leg_pair_kd[3];           /* (5.85)-(5.86) damping */
+    int nv;                            /* n, velocity dimension (6 + joints) */
+    int na;                            /* actuated joints */
+    int nc;                            /* contacts */
+    int nw;                            /* wheel joints */
+    int nf;                            /* frame tasks (kernel frame outputs) */
+    int ntask;                         /* tasks, sorted by level (stable: file order inside a level) */
+    int internal_forces;               /* 1: every P-HQP / P-HWQP level also chooses the internal contact forces (torques of null(P S'), which move nothing), at the cost of the regularization; 0: (3.31) as written */
+    const int *act_v;                  /* (na) v index of each actuated joint (>= 6): S */
+    const int *wheel_v;                /* (nw) v index of each wheel joint */
+    const int *task_type;              /* (ntask) wbc_task_type */
+    const int *task_level;             /* (ntask) non-decreasing */
+    const wbc_real *task_weight;       /* (ntask) > 0 */
+    const int *task_frame;             /* (ntask) kernel frame index of a FRAME task (else -1, ignored) */
+    const int *task_contact;           /* (ntask) contact index of a SWING or LEG task (else -1, ignored) */
+    const wbc_real *q_lower;           /* (na) position limits [rad, m], -INFINITY / +INFINITY for continuous joints */
+    const wbc_real *q_upper;           /* (na) [rad, m] */
+    const wbc_real *v_max;             /* (na) [rad/s, m/s] */
+    const wbc_real *tau_max;           /* (na) [N m, N] */
+    const wbc_real *wheel_rel_nominal; /* (3 nc) contact frames' origins in the base frame at q_stand (3.8) [m] */
+    const wbc_real *leg_rest;          /* (3 nc) each contact's leg CoM in the base frame at q_stand: P~^d of (5.84) [m] */
+    wbc_real period;                   /* dt [s] */
+    wbc_real regularization;           /* epsilon of (3.14)/(3.22) */
+    wbc_real damping;                  /* delta: Lambda = (X + delta max diag X 1)^-1 */
+    wbc_real friction;                 /* mu of the friction pyramid (3.19f) */
+    wbc_real base_pos_min[3];          /* (3.19b) [m] */
+    wbc_real base_pos_max[3];          /* (3.19b) [m] */
+    wbc_real base_rpy_min[3];          /* (3.19c) [rad] */
+    wbc_real base_rpy_max[3];          /* (3.19c) [rad] */
+    wbc_real com_kp[3];                /* (3.4) CoM stiffness [N/m per kg of task inertia] */
+    wbc_real com_kd[3];                /* (3.4) CoM damping */
+    wbc_real angmom_kd[3];             /* (3.4) damping of the centroidal angular momentum [1/s] */
+    wbc_real wheel_kp;                 /* (3.5) wheel joints */
+    wbc_real wheel_kd;                 /* (3.5) wheel joints */
+    wbc_real base_rot_kp[3];           /* (3.7a) base orientation, rotation-vector error */
+    wbc_real base_rot_kd[3];           /* (3.7a) */
+    wbc_real base_pos_kp[3];           /* (3.7b) base position (off when zero) */
+    wbc_real base_pos_kd[3];           /* (3.7b) */
+    wbc_real wheel_rel_kp[3];          /* (3.8) wheel centres relative to the base, per base axis */
+    wbc_real wheel_rel_kd[3];          /* (3.8) */
+    wbc_real frame_kp[6];              /* (3.6) every frame task, [linear; angular] */
+    wbc_real frame_kd[6];              /* (3.6) */
+    wbc_real limit_kp;                 /* (3.9) potential field away from the joint limits */
+    wbc_real limit_kd;                 /* (3.9) */
+    wbc_real limit_margin;             /* (3.9) width of the field inside the limits [rad, m] */
+    wbc_real rel_height_kp;            /* (4.31) CoM height above the base along z_b, own impedance of the centroidal task (of the com task, when the centroidal task is split) */
+    wbc_real rel_height_kd;            /* (4.31) */
+    wbc_real level_z_kp;               /* (4.34b) wheel centres 2..nc level with the first along z_b */
+    wbc_real level_z_kd;               /* (4.34b) */
+    wbc_real orientation_kp[3];        /* ORIENTATION task: base orientation stiffness per base axis [N m/rad per unit task inertia] */
+    wbc_real orientation_kd[3];        /* ORIENTATION task damping */
+    wbc_real swing_kp[3];              /* SWING tasks: contact-point position stiffness, world axes */
+    wbc_real swing_kd[3];              /* SWING tasks damping */
+    wbc_real leg_com_kp[3];            /* LEG tasks (5.83): leg-CoM stiffness, base axes [N/m per unit task inertia] */
+    wbc_real leg_com_kd[3];            /* LEG tasks damping (5.83) */
+    wbc_real tendon_kp[2];             /* LEG tasks (5.84): pull of the leg CoM back to leg_rest, base x and y */
+    wbc_real tendon_kd[2];             /* LEG tasks (5.84): damping of its base x, y rate */
+    wbc_real leg_pair_kp[3];           /* (5.85)-(5.86) trot: the swing legs against their mirror legs, per base axis (x, y: sums about leg_rest; z: the two swing legs level) */
+    wbc_real leg_pair_kd[3];           /* (5.85)-(5.86) damping */
 } wbc_config;
 
 /* The outputs of NAME_wbc_kernels(q, v), dense COLUMN-MAJOR, borrowed (docs/abi.md has their order and thesis equations). */
 typedef struct {
-    const double *M;            /* (n x n) (2.29a) */
-    const double *h;            /* (n x 1) C + G (2.29b,c) */
-    const double *Jc;           /* (3nc x n) (2.17)-(2.20) */
-    const double *Jc_dot_v;     /* (3nc x 1) (2.17b) */
-    const double *Rc;           /* (3 x 3nc) contact i: columns 3i..3i+2 = [t_c, b_c, u_c] (2.16a) */
-    const double *J_G;          /* (6 x n) [A_lin/m ; Ibar_G^-1 A_ang] of the quadruped bodies (2.44), (3.2)-(3.3) */
-    const double *JG_dot_v;     /* (6 x 1) [Adot_lin v/m ; Ibar_G^-1 Adot_ang v] (2.41) */
-    const double *com;          /* (3 x 1) CoM of the quadruped bodies (2.37) */
-    const double *com_vel_k;    /* (6 x 1) [CoM velocity; centroidal angular momentum k_G] (2.30) */
-    const double *R_b;          /* (3 x 3) base rotation */
-    const double *p_b;          /* (3 x 1) base position */
-    const double *wheel_rel;    /* (3 x nc) contact frames' origins in the base frame (3.8) */
-    const double *J_rel;        /* (3nc x n) their Jacobians, base columns zero (3.8) */
-    const double *frame_p;      /* (3 x nf) frame task positions (3.6) */
-    const double *frame_R;      /* (3 x 3nf) frame task rotations */
-    const double *frame_J;      /* (6nf x n) frame task Jacobians, LOCAL_WORLD_ALIGNED */
-    const double *frame_Jdot_v; /* (6nf x 1) their Jdot v */
-    const double *p_c;          /* (3 x nc) contact points in the world: wheel (2.15), point: the sphere's lowest point */
-    const double *leg_p;        /* (3 x nl) LEG tasks: their contacts' leg CoMs relative to the base origin, base axes (5.12) (nl = nc with a LEG task, else 0) */
-    const double *leg_J;        /* (3nl x n) their Jacobians J_p = [0 S_d J^p] (base columns zero) (5.83) */
-    const double *leg_Jdot_v;   /* (3nl x 1) their Jdot_p v (5.28b) */
+    const wbc_real *M;            /* (n x n) (2.29a) */
+    const wbc_real *h;            /* (n x 1) C + G (2.29b,c) */
+    const wbc_real *Jc;           /* (3nc x n) (2.17)-(2.20) */
+    const wbc_real *Jc_dot_v;     /* (3nc x 1) (2.17b) */
+    const wbc_real *Rc;           /* (3 x 3nc) contact i: columns 3i..3i+2 = [t_c, b_c, u_c] (2.16a) */
+    const wbc_real *J_G;          /* (6 x n) [A_lin/m ; Ibar_G^-1 A_ang] of the quadruped bodies (2.44), (3.2)-(3.3) */
+    const wbc_real *JG_dot_v;     /* (6 x 1) [Adot_lin v/m ; Ibar_G^-1 Adot_ang v] (2.41) */
+    const wbc_real *com;          /* (3 x 1) CoM of the quadruped bodies (2.37) */
+    const wbc_real *com_vel_k;    /* (6 x 1) [CoM velocity; centroidal angular momentum k_G] (2.30) */
+    const wbc_real *R_b;          /* (3 x 3) base rotation */
+    const wbc_real *p_b;          /* (3 x 1) base position */
+    const wbc_real *wheel_rel;    /* (3 x nc) contact frames' origins in the base frame (3.8) */
+    const wbc_real *J_rel;        /* (3nc x n) their Jacobians, base columns zero (3.8) */
+    const wbc_real *frame_p;      /* (3 x nf) frame task positions (3.6) */
+    const wbc_real *frame_R;      /* (3 x 3nf) frame task rotations */
+    const wbc_real *frame_J;      /* (6nf x n) frame task Jacobians, LOCAL_WORLD_ALIGNED */
+    const wbc_real *frame_Jdot_v; /* (6nf x 1) their Jdot v */
+    const wbc_real *p_c;          /* (3 x nc) contact points in the world: wheel (2.15), point: the sphere's lowest point */
+    const wbc_real *leg_p;        /* (3 x nl) LEG tasks: their contacts' leg CoMs relative to the base origin, base axes (5.12) (nl = nc with a LEG task, else 0) */
+    const wbc_real *leg_J;        /* (3nl x n) their Jacobians J_p = [0 S_d J^p] (base columns zero) (5.83) */
+    const wbc_real *leg_Jdot_v;   /* (3nl x 1) their Jdot_p v (5.28b) */
 } wbc_kernel_outputs;
 
 /* The outputs of NAME_leg_com(q, v), dense COLUMN-MAJOR, borrowed. */
 typedef struct {
-    const double *m_leg;       /* (L x 1) leg masses m_i (5.15) */
-    const double *p_leg;       /* (3 x L) leg CoMs p~_i relative to the base origin, base axes (5.12) */
-    const double *J_leg;       /* (6L x n) J_i, rows [v_i; omega_i] (CoM velocity, average angular velocity), base axes (5.22) */
-    const double *Jdot_v_leg;  /* (6L x 1) Jdot_i v (5.26) */
-    const double *Jdot_v_rel;  /* (6L x 1) Jdot_i^a qdot_a: Jdot_i v with the base at rest (5.28b) */
-    const double *I_leg;       /* (3 x 3L) Ibar_i about the leg CoM, base axes (5.23) */
-    const double *Idot_w_leg;  /* (3L x 1) Ibar_i-dot omega_i, base axes (5.42a) */
-    const double *hip;         /* (3 x L) the legs' first joints in the base frame (5.11a) */
-    const double *foot;        /* (3 x nc) the contact sphere centres in the base frame (5.11) */
-    const double *J_foot;      /* (3nc x n) R_b' J_c: the contact points' velocities, base axes (5.30a) */
-    const double *Jdot_v_foot; /* (3nc x 1) R_b' Jdot_c v (5.30b) */
-    const double *R_b;         /* (3 x 3) base rotation */
-    const double *p_G_base;    /* (3 x 1) p~_G, the CoM relative to the base origin, base axes (5.31b) */
-    const double *I_G;         /* (3 x 3) Ibar_G about the CoM, world axes (5.33a) */
-    const double *h_G;         /* (6 x 1) [l_G; k_G] about the CoM, world axes (5.35), (5.39) */
-    const double *lambda_leg;  /* (3 x 3L) lambda_i of the leg design (5.17), (5.18); empty without [leg_design] lambda */
+    const wbc_real *m_leg;       /* (L x 1) leg masses m_i (5.15) */
+    const wbc_real *p_leg;       /* (3 x L) leg CoMs p~_i relative to the base origin, base axes (5.12) */
+    const wbc_real *J_leg;       /* (6L x n) J_i, rows [v_i; omega_i] (CoM velocity, average angular velocity), base axes (5.22) */
+    const wbc_real *Jdot_v_leg;  /* (6L x 1) Jdot_i v (5.26) */
+    const wbc_real *Jdot_v_rel;  /* (6L x 1) Jdot_i^a qdot_a: Jdot_i v with the base at rest (5.28b) */
+    const wbc_real *I_leg;       /* (3 x 3L) Ibar_i about the leg CoM, base axes (5.23) */
+    const wbc_real *Idot_w_leg;  /* (3L x 1) Ibar_i-dot omega_i, base axes (5.42a) */
+    const wbc_real *hip;         /* (3 x L) the legs' first joints in the base frame (5.11a) */
+    const wbc_real *foot;        /* (3 x nc) the contact sphere centres in the base frame (5.11) */
+    const wbc_real *J_foot;      /* (3nc x n) R_b' J_c: the contact points' velocities, base axes (5.30a) */
+    const wbc_real *Jdot_v_foot; /* (3nc x 1) R_b' Jdot_c v (5.30b) */
+    const wbc_real *R_b;         /* (3 x 3) base rotation */
+    const wbc_real *p_G_base;    /* (3 x 1) p~_G, the CoM relative to the base origin, base axes (5.31b) */
+    const wbc_real *I_G;         /* (3 x 3) Ibar_G about the CoM, world axes (5.33a) */
+    const wbc_real *h_G;         /* (6 x 1) [l_G; k_G] about the CoM, world axes (5.35), (5.39) */
+    const wbc_real *lambda_leg;  /* (3 x 3L) lambda_i of the leg design (5.17), (5.18); empty without [leg_design] lambda */
 } wbc_leg_com_outputs;
 
 /* The desired signals of one tick. Row-major 3x3 rotations. */
 typedef struct {
-    double com_pos[3];         /* CoM position [m] */
-    double com_vel[3];         /* [m/s] */
-    double com_acc[3];         /* [m/s^2] */
-    const double *wheel_pos;   /* (nw) [rad] */
-    const double *wheel_vel;   /* (nw) */
-    const double *wheel_acc;   /* (nw) */
-    double base_rot[9];        /* desired base rotation (row-major) */
-    double base_omega[3];      /* desired base angular velocity (base frame) [rad/s] */
+    wbc_real com_pos[3];       /* CoM position [m] */
+    wbc_real com_vel[3];       /* [m/s] */
+    wbc_real com_acc[3];       /* [m/s^2] */
+    const wbc_real *wheel_pos; /* (nw) [rad] */
+    const wbc_real *wheel_vel; /* (nw) */
+    const wbc_real *wheel_acc; /* (nw) */
+    wbc_real base_rot[9];      /* desired base rotation (row-major) */
+    wbc_real base_omega[3];    /* desired base angular velocity (base frame) [rad/s] */
     int has_base_pos;          /* 0: no base position impedance (3.7b) */
-    double base_pos[3];        /* [m] */
-    double base_vel[3];        /* [m/s] */
-    const double *wheel_rel;   /* (3 nc) or NULL: config.wheel_rel_nominal */
+    wbc_real base_pos[3];      /* [m] */
+    wbc_real base_vel[3];      /* [m/s] */
+    const wbc_real *wheel_rel; /* (3 nc) or NULL: config.wheel_rel_nominal */
     const int *frame_has_pos;  /* (nf) or NULL (frame tasks by kernel frame index; NULL / 0: current pose) */
     const int *frame_has_rot;  /* (nf) or NULL */
-    const double *frame_pos;   /* (3 nf) */
-    const double *frame_rot;   /* (9 nf) row-major per frame */
-    const double *frame_vel;   /* (6 nf) or NULL (zero) */
-    const double *frame_acc;   /* (6 nf) or NULL (zero) */
-    double com_ang_acc[3];     /* feed-forward of the centroidal task's angular rows (Ibar_G^-1 kdot_G) */
+    const wbc_real *frame_pos; /* (3 nf) */
+    const wbc_real *frame_rot; /* (9 nf) row-major per frame */
+    const wbc_real *frame_vel; /* (6 nf) or NULL (zero) */
+    const wbc_real *frame_acc; /* (6 nf) or NULL (zero) */
+    wbc_real com_ang_acc[3];   /* feed-forward of the centroidal task's angular rows (Ibar_G^-1 kdot_G) */
     int has_height;            /* 1: impedance (4.31) on p~_G[z] = e_z' R_b'(p_G - p_b) */
-    double height;             /* p~_G[z]^d [m] */
-    double height_vel;         /* its rate [m/s] */
+    wbc_real height;           /* p~_G[z]^d [m] */
+    wbc_real height_vel;       /* its rate [m/s] */
     const int *contact_active; /* (nc) 1 in stance, 0 not; NULL: every contact in stance */
     const int *task_active;    /* (ntask, config order) 1 on, 0 off; NULL: every task on except the SWING and LEG tasks of contacts in stance */
-    const double *swing_pos;   /* (3 nc) desired contact points of the SWING tasks, world [m]; NULL: the current ones */
-    const double *swing_vel;   /* (3 nc) [m/s] or NULL (zero) */
-    const double *swing_acc;   /* (3 nc) [m/s^2] or NULL (zero) */
-    const double *leg_pos;     /* (3 nc) desired leg CoMs of the LEG tasks, relative to the base, base axes [m]; NULL: the current ones */
-    const double *leg_vel;     /* (3 nc) their rates in the base frame [m/s] or NULL (zero) */
-    const double *leg_acc;     /* (3 nc) [m/s^2] or NULL (zero) */
+    const wbc_real *swing_pos; /* (3 nc) desired contact points of the SWING tasks, world [m]; NULL: the current ones */
+    const wbc_real *swing_vel; /* (3 nc) [m/s] or NULL (zero) */
+    const wbc_real *swing_acc; /* (3 nc) [m/s^2] or NULL (zero) */
+    const wbc_real *leg_pos;   /* (3 nc) desired leg CoMs of the LEG tasks, relative to the base, base axes [m]; NULL: the current ones */
+    const wbc_real *leg_vel;   /* (3 nc) their rates in the base frame [m/s] or NULL (zero) */
+    const wbc_real *leg_acc;   /* (3 nc) [m/s^2] or NULL (zero) */
 } wbc_reference;
 
 /* Per-call choices of the tick. */
@@ -232,62 +234,62 @@ typedef struct {
 
 /* What a tick did. */
 typedef struct {
-    int status;                                  /* wbc_tick_status */
-    int n_qp;                                    /* QPs solved */
-    int qp_status[WBC_MAX_TASKS];                /* wbc_qp_status per level */
-    int qp_iterations[WBC_MAX_TASKS];            /* per level */
-    double contact_forces[3 * WBC_MAX_CONTACTS]; /* (3nc) F_c implied by tau [N], contact order; zero for contacts not in stance */
-    int n_stance;                                /* contacts in stance this tick */
+    int status;                                    /* wbc_tick_status */
+    int n_qp;                                      /* QPs solved */
+    int qp_status[WBC_MAX_TASKS];                  /* wbc_qp_status per level */
+    int qp_iterations[WBC_MAX_TASKS];              /* per level */
+    wbc_real contact_forces[3 * WBC_MAX_CONTACTS]; /* (3nc) F_c implied by tau [N], contact order; zero for contacts not in stance */
+    int n_stance;                                  /* contacts in stance this tick */
 } wbc_tick_info;
 
 /* Pointers into the work buffer of the intermediate results of the last tick (for tests). wbc_tick_views_get also forms Jbar_c, N_c and N_pre there. */
 typedef struct {
-    double *Minv;                /* (n x n) row-major */
-    double *Lc;                  /* (k x k) */
-    double *Jbar_c;              /* (n x k) */
-    double *N_c;                 /* (n x n) */
-    double *h_c;                 /* (k) */
+    wbc_real *Minv;              /* (n x n) row-major */
+    wbc_real *Lc;                /* (k x k) */
+    wbc_real *Jbar_c;            /* (n x k) */
+    wbc_real *N_c;               /* (n x n) */
+    wbc_real *h_c;               /* (k) */
     int mtot;                    /* sum of task rows */
     int row0[WBC_MAX_TASKS + 1]; /* first row of each task in the stacked arrays */
-    double *J;                   /* (mtot x n) task Jacobians */
-    double *xdd;                 /* (mtot) */
-    double *tau_im;              /* (ntask x n) */
-    double *J_pre;               /* (mtot x n) */
-    double *Lam;                 /* (ntask blocks of m_t x m_t, see lam0) */
+    wbc_real *J;                 /* (mtot x n) task Jacobians */
+    wbc_real *xdd;               /* (mtot) */
+    wbc_real *tau_im;            /* (ntask x n) */
+    wbc_real *J_pre;             /* (mtot x n) */
+    wbc_real *Lam;               /* (ntask blocks of m_t x m_t, see lam0) */
     int lam0[WBC_MAX_TASKS];     /* offset of each task's Lambda in Lam */
-    double *JbarT;               /* (mtot x n) */
-    double *h_pre;               /* (mtot) */
-    double *N_pre;               /* (ntask x n x n) */
-    double *tau_ind;             /* (n) */
-    double *Gamma;               /* (n) */
-    double *W;                   /* (na x n) */
+    wbc_real *JbarT;             /* (mtot x n) */
+    wbc_real *h_pre;             /* (mtot) */
+    wbc_real *N_pre;             /* (ntask x n x n) */
+    wbc_real *tau_ind;           /* (n) */
+    wbc_real *Gamma;             /* (n) */
+    wbc_real *W;                 /* (na x n) */
 } wbc_tick_views;
 
 /* References of one motion-generator tick (thesis Fig. 4.1 / 4.2). */
 typedef struct {
-    double com_vel[2];        /* pdot_G^ref along world x, y [m/s] */
-    double com_acc[2];        /* pddot_G^ref [m/s^2] */
-    double height_vel;        /* rate of p~_G[z] (CoM above the base, z_b) [m/s] */
-    double height_acc;        /* its acceleration [m/s^2] */
-    double base_omega[3];     /* omega_b^ref (base frame) [rad/s] */
-    double base_omega_dot[3]; /* its rate [rad/s^2] */
-    const double *joint_vel;  /* (n - 6) joint rate references, NULL: zero (the thesis) */
-    const double *joint_acc;  /* (n - 6) or NULL: zero */
+    wbc_real com_vel[2];        /* pdot_G^ref along world x, y [m/s] */
+    wbc_real com_acc[2];        /* pddot_G^ref [m/s^2] */
+    wbc_real height_vel;        /* rate of p~_G[z] (CoM above the base, z_b) [m/s] */
+    wbc_real height_acc;        /* its acceleration [m/s^2] */
+    wbc_real base_omega[3];     /* omega_b^ref (base frame) [rad/s] */
+    wbc_real base_omega_dot[3]; /* its rate [rad/s^2] */
+    const wbc_real *joint_vel;  /* (n - 6) joint rate references, NULL: zero (the thesis) */
+    const wbc_real *joint_acc;  /* (n - 6) or NULL: zero */
 } wbc_motion_reference;
 
 /* The desired whole-body motion. */
 typedef struct {
-    int status;                              /* wbc_motion_status */
-    int generator;                           /* wbc_motion_generator */
-    double upsilon[WBC_MOTION_MAX_N];        /* Y = [pdot_G, omega_G, v^d] (n + 6) */
-    double upsilon_dot[WBC_MOTION_MAX_N];    /* [pddot_G, omegadot_G, vdot^d] (n + 6) */
-    double wheel_vel[WBC_MAX_CONTACTS];      /* (nw) qdot_w^d, config.wheel_v order */
-    double wheel_acc[WBC_MAX_CONTACTS];      /* (nw) qddot_w^d */
-    double wheel_pos_next[WBC_MAX_CONTACTS]; /* (nw) (4.15): q_w + dt qdot_w^d + dt^2/2 qddot_w^d */
-    double com_rel[3];                       /* actual p~_G = R_b'(p_G - p_b) (base frame) */
-    double com_rel_vel[3];                   /* its rate */
-    double residual_vel;                     /* max |row Y - rhs| over the exactly-imposed rows */
-    double residual_acc;                     /* the same at the acceleration level */
+    int status;                                /* wbc_motion_status */
+    int generator;                             /* wbc_motion_generator */
+    wbc_real upsilon[WBC_MOTION_MAX_N];        /* Y = [pdot_G, omega_G, v^d] (n + 6) */
+    wbc_real upsilon_dot[WBC_MOTION_MAX_N];    /* [pddot_G, omegadot_G, vdot^d] (n + 6) */
+    wbc_real wheel_vel[WBC_MAX_CONTACTS];      /* (nw) qdot_w^d, config.wheel_v order */
+    wbc_real wheel_acc[WBC_MAX_CONTACTS];      /* (nw) qddot_w^d */
+    wbc_real wheel_pos_next[WBC_MAX_CONTACTS]; /* (nw) (4.15): q_w + dt qdot_w^d + dt^2/2 qddot_w^d */
+    wbc_real com_rel[3];                       /* actual p~_G = R_b'(p_G - p_b) (base frame) */
+    wbc_real com_rel_vel[3];                   /* its rate */
+    wbc_real residual_vel;                     /* max |row Y - rhs| over the exactly-imposed rows */
+    wbc_real residual_acc;                     /* the same at the acceleration level */
 } wbc_motion_output;
 
 /* X-macro over the gains of wbc_config: X(name, number of values). */

@@ -25,6 +25,8 @@
 #ifndef WBC_LEGGED_H
 #define WBC_LEGGED_H
 
+#include "wbc_real.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -67,16 +69,16 @@ typedef enum {
 typedef struct {
     int dim;                           /* components, 1..WBC_LEGGED_MAX_DIM */
     int n_segments;                    /* >= 1 */
-    double t0;                         /* start of segment 0 [s] */
-    const double *duration;            /* (n_segments) [s], each > 0 */
-    const double *velocity;            /* (n_segments x dim) row-major: the target of each segment */
-    const double *v0;                  /* (dim) velocity before t0 */
-    const double *p0;                  /* (dim) position at t0 */
+    wbc_real t0;                         /* start of segment 0 [s] */
+    const wbc_real *duration;            /* (n_segments) [s], each > 0 */
+    const wbc_real *velocity;            /* (n_segments x dim) row-major: the target of each segment */
+    const wbc_real *v0;                  /* (dim) velocity before t0 */
+    const wbc_real *p0;                  /* (dim) position at t0 */
 } wbc_legged_profile;
 
 /* p, v, a (dim each; any may be NULL) of the profile at time t. */
-int wbc_legged_profile_eval(const wbc_legged_profile *profile, double t, double *p, double *v,
-                            double *a);
+int wbc_legged_profile_eval(const wbc_legged_profile *profile, wbc_real t, wbc_real *p, wbc_real *v,
+                            wbc_real *a);
 
 /* ---- (5.49)-(5.52), Table 5.2: the p_Gb_z bump of one step ------------------------------------ */
 
@@ -91,32 +93,32 @@ int wbc_legged_profile_eval(const wbc_legged_profile *profile, double t, double 
  * (H for the first step).
  */
 typedef struct {
-    double H;                          /* normal p_Gb_z [m] */
-    double H_Gb;                       /* bump peak (value at t_m) [m] */
-    double h_start;                    /* p_Gb_z at lift-off t_o [m] */
-    double T_sw;                       /* step period [s], > 0 */
+    wbc_real H;                          /* normal p_Gb_z [m] */
+    wbc_real H_Gb;                       /* bump peak (value at t_m) [m] */
+    wbc_real h_start;                    /* p_Gb_z at lift-off t_o [m] */
+    wbc_real T_sw;                       /* step period [s], > 0 */
 } wbc_legged_bump;
 
 /* Control points A (6) and B (5) of the bump (B in m/s). */
-int wbc_legged_bump_points(const wbc_legged_bump *bump, double *A, double *B);
+int wbc_legged_bump_points(const wbc_legged_bump *bump, wbc_real *A, wbc_real *B);
 
 /* pva (3) = [p_Gb_z, its rate, its second rate] at phase = t - t_o. */
-int wbc_legged_bump_eval(const wbc_legged_bump *bump, double phase, double *pva);
+int wbc_legged_bump_eval(const wbc_legged_bump *bump, wbc_real phase, wbc_real *pva);
 
 /* ---- Algorithm 2 (5.53): the trotting state machine --------------------------------------------- */
 
 typedef struct {
-    double T_b;                        /* start of the trot; before it, four-leg stance [s] */
-    double T_sw;                       /* normal step period [s], > 0 */
-    double sigma;                      /* a step ends at sigma T_sw at the latest, > 0 */
-    double H;                          /* bump of the steps (wbc_legged_bump): normal p_Gb_z */
-    double H_Gb;                       /* bump peak */
+    wbc_real T_b;                        /* start of the trot; before it, four-leg stance [s] */
+    wbc_real T_sw;                       /* normal step period [s], > 0 */
+    wbc_real sigma;                      /* a step ends at sigma T_sw at the latest, > 0 */
+    wbc_real H;                          /* bump of the steps (wbc_legged_bump): normal p_Gb_z */
+    wbc_real H_Gb;                       /* bump peak */
 } wbc_gait_params;
 
 typedef struct {
     int step;                          /* i, 1-based (step 1 swings FL-HR) */
-    double t_o;                        /* lift-off time of step i */
-    double h_start;                    /* p_Gb_z at t_o: the end value of step i - 1 */
+    wbc_real t_o;                        /* lift-off time of step i */
+    wbc_real h_start;                    /* p_Gb_z at t_o: the end value of step i - 1 */
     int s_control[4];                  /* last S_control (1 stance, 0 swing), repo order */
 } wbc_gait_state;
 
@@ -126,9 +128,9 @@ typedef struct {
     int mode;                          /* wbc_legged_mode of s_control */
     int step;                          /* i after this tick */
     int switched;                      /* 1 if this tick ended step i - 1 (t_d(i-1) = t_o(i) = t) */
-    double t_o;                        /* lift-off of step i */
-    double phase;                      /* t - t_o: the argument of wbc_legged_bump_eval */
-    double h_start;                    /* the bump's h_start for step i */
+    wbc_real t_o;                        /* lift-off of step i */
+    wbc_real phase;                      /* t - t_o: the argument of wbc_legged_bump_eval */
+    wbc_real h_start;                    /* the bump's h_start for step i */
 } wbc_gait_output;
 
 /* The state at initialization: i = 1, t_o = T_b, h_start = H, four legs in stance. */
@@ -140,73 +142,73 @@ int wbc_gait_init(const wbc_gait_params *params, wbc_gait_state *state);
  * S_control = S_contact; four contacts after 0.6 T_sw, or t - t_o >= sigma T_sw: step i ends
  * (t_d = t), step i + 1 starts at t with h_start = the bump of step i at t. t < T_b: all stance.
  */
-int wbc_gait_tick(const wbc_gait_params *params, wbc_gait_state *state, double t,
+int wbc_gait_tick(const wbc_gait_params *params, wbc_gait_state *state, wbc_real t,
                   const int *s_contact, wbc_gait_output *out);
 
 /* ---- (5.54)-(5.77): swing-leg motion ---------------------------------------------------------- */
 
 /* One leg's actual state (section 5.2.2), base axes. */
 typedef struct {
-    double p[3];                       /* p~_i: leg CoM relative to the base origin */
-    double pd[3];                      /* its rate */
-    double pdd[3];                     /* its second rate (stance legs: from the contact constraint (5.30b)) */
-    double Ibar[9];                    /* Ibar_i (3 x 3) row-major: angular inertia at the leg CoM */
-    double L[9];                       /* L_i (3 x 3) row-major (5.29c): omega~_i = L_i p~dot_i */
-    double Q[3];                       /* Q_i (5.29d): omega~dot_i = L_i p~ddot_i - Q_i */
+    wbc_real p[3];                       /* p~_i: leg CoM relative to the base origin */
+    wbc_real pd[3];                      /* its rate */
+    wbc_real pdd[3];                     /* its second rate (stance legs: from the contact constraint (5.30b)) */
+    wbc_real Ibar[9];                    /* Ibar_i (3 x 3) row-major: angular inertia at the leg CoM */
+    wbc_real L[9];                       /* L_i (3 x 3) row-major (5.29c): omega~_i = L_i p~dot_i */
+    wbc_real Q[3];                       /* Q_i (5.29d): omega~dot_i = L_i p~ddot_i - Q_i */
 } wbc_legged_leg;
 
 /* The robot's actual state and the internal reference. p_G = (m_b c_b + m sum_i p_i) / m_G: (5.31b) with
  * the base CoM c_b off the base origin (m_b_c_b below); the angular terms need no change (Ibar_G and p_G
  * carry it). */
 typedef struct {
-    double m;                          /* leg mass (all four legs equal) [kg], > 0 */
-    double m_G;                        /* robot mass [kg], > 0 */
-    double R_bG[9];                    /* ^bR_G (3 x 3) row-major: CoM axes -> base axes */
-    double p_G[3];                     /* p~_G: CoM relative to the base origin, base axes */
-    double Ibar_G[9];                  /* Ibar_G (3 x 3) row-major, CoM axes (5.57) */
-    double omega_b[3];                 /* base angular velocity, base axes */
-    double domega_b[3];                /* its rate */
-    double omega_G[3];                 /* actual centroidal angular velocity, CoM axes (in w (5.61)) */
-    double e[3];                       /* e (5.43a), base axes, from the actual velocities */
-    double p_Gb[3];                    /* reference p_Gb (5.49), inertial axes: [0, 0, p_Gb_z] */
-    double dp_Gb[3];                   /* its rate */
-    double ddp_Gb[3];                  /* its second rate */
+    wbc_real m;                          /* leg mass (all four legs equal) [kg], > 0 */
+    wbc_real m_G;                        /* robot mass [kg], > 0 */
+    wbc_real R_bG[9];                    /* ^bR_G (3 x 3) row-major: CoM axes -> base axes */
+    wbc_real p_G[3];                     /* p~_G: CoM relative to the base origin, base axes */
+    wbc_real Ibar_G[9];                  /* Ibar_G (3 x 3) row-major, CoM axes (5.57) */
+    wbc_real omega_b[3];                 /* base angular velocity, base axes */
+    wbc_real domega_b[3];                /* its rate */
+    wbc_real omega_G[3];                 /* actual centroidal angular velocity, CoM axes (in w (5.61)) */
+    wbc_real e[3];                       /* e (5.43a), base axes, from the actual velocities */
+    wbc_real p_Gb[3];                    /* reference p_Gb (5.49), inertial axes: [0, 0, p_Gb_z] */
+    wbc_real dp_Gb[3];                   /* its rate */
+    wbc_real ddp_Gb[3];                  /* its second rate */
     wbc_legged_leg leg[4];             /* repo order */
-    double m_b_c_b[3];                 /* m_b c_b: the base mass times its CoM, base frame (zero: the base CoM at
+    wbc_real m_b_c_b[3];                 /* m_b c_b: the base mass times its CoM, base frame (zero: the base CoM at
                                         * its origin, as (5.31b) has it); (5.62) then reads
                                         * sum p~_sw = (m_G / m) ^bR_G p_Gb - m_b c_b / m - sum p~_st */
 } wbc_legged_input;
 
 /* The right-hand sides of section 5.3.7 for a stance set (base axes). */
 typedef struct {
-    double Pi1[3], Pi2[3], Pi3[3];     /* (5.62), (5.63a), (5.65a) */
-    double s[3];                       /* (5.56), over the four legs */
-    double w[3];                       /* (5.61) */
-    double Xi1[3], Xi2[3];             /* (5.64), (5.66) */
-    double sum_p[3], sum_v[3], sum_a[3]; /* the swing group: Pi_k - sum over stance legs */
+    wbc_real Pi1[3], Pi2[3], Pi3[3];     /* (5.62), (5.63a), (5.65a) */
+    wbc_real s[3];                       /* (5.56), over the four legs */
+    wbc_real w[3];                       /* (5.61) */
+    wbc_real Xi1[3], Xi2[3];             /* (5.64), (5.66) */
+    wbc_real sum_p[3], sum_v[3], sum_a[3]; /* the swing group: Pi_k - sum over stance legs */
 } wbc_legged_composite;
 
 /* Trotting parameters. */
 typedef struct {
-    double xi;                         /* (5.70): vertical ratio of the two swing legs (1 on flat ground) */
-    double r_sw[2];                    /* (5.68): diagonal of r_sw (0.5, 0.5) */
-    double B[4][3];                    /* B_sw of each leg (5.71), base axes, repo order */
+    wbc_real xi;                         /* (5.70): vertical ratio of the two swing legs (1 on flat ground) */
+    wbc_real r_sw[2];                    /* (5.68): diagonal of r_sw (0.5, 0.5) */
+    wbc_real B[4][3];                    /* B_sw of each leg (5.71), base axes, repo order */
     int walk_in_trot;                  /* 1: walking inside a trot keeps the trot relations (see below); 0: (5.67) */
 } wbc_legged_trot_params;
 
 typedef struct {
     int mode;                          /* wbc_legged_mode */
     int swing[2];                      /* trot: [sw_f, sw_h]; walk: [sw, -1]; stance: [-1, -1] */
-    double p_sw[2][3];                 /* desired p~ of swing[k] */
-    double v_sw[2][3];                 /* its rate */
-    double a_sw[2][3];                 /* its second rate */
-    double omega_G[3];                 /* desired centroidal angular velocity, CoM axes */
-    double domega_G[3];                /* its rate */
+    wbc_real p_sw[2][3];                 /* desired p~ of swing[k] */
+    wbc_real v_sw[2][3];                 /* its rate */
+    wbc_real a_sw[2][3];                 /* its second rate */
+    wbc_real omega_G[3];                 /* desired centroidal angular velocity, CoM axes */
+    wbc_real domega_G[3];                /* its rate */
     wbc_legged_composite comp;         /* the terms of section 5.3.7 used */
 } wbc_legged_swing_output;
 
 /* B_sw (3) of a leg (5.71): [+-l_r/2, +-w_r/2, h_r] (front +x, left +y; HR is [-l_r/2, -w_r/2, h_r]). */
-int wbc_legged_hip_offset(int leg, double l_r, double w_r, double h_r, double *B);
+int wbc_legged_hip_offset(int leg, wbc_real l_r, wbc_real w_r, wbc_real h_r, wbc_real *B);
 
 /* The terms of section 5.3.7 for the stance legs of s_control (4, 1 stance, repo order). */
 int wbc_legged_composite_terms(const wbc_legged_input *in, const int *s_control,

@@ -26,6 +26,8 @@
 
 #include <stddef.h>
 
+#include "wbc_real.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -52,7 +54,7 @@ typedef enum {
 
 /* 1 if all n entries of x are finite (no NaN, no inf), else 0. n <= 0 gives 1; NULL with
  * n > 0 gives 0. */
-int wbc_la_all_finite(const double *x, int n);
+int wbc_la_all_finite(const wbc_real *x, int n);
 
 /* ---- products ------------------------------------------------------------------------ */
 
@@ -62,45 +64,45 @@ int wbc_la_all_finite(const double *x, int n);
  * or (n x k) if transposed. C (m x n). beta == 0 never reads C (C may hold NaN);
  * beta == 1 is the accumulate form C += alpha op(A) op(B). C must not equal A or B.
  */
-int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
-                const double *B, double beta, double *C);
+int wbc_la_gemm(int transA, int transB, int m, int k, int n, wbc_real alpha, const wbc_real *A,
+                const wbc_real *B, wbc_real beta, wbc_real *C);
 
 /* C (m x n) = A (m x k) B (k x n). */
-int wbc_la_matmul(int m, int k, int n, const double *A, const double *B, double *C);
+int wbc_la_matmul(int m, int k, int n, const wbc_real *A, const wbc_real *B, wbc_real *C);
 
 /* C (m x n) = A' B with A (k x m), B (k x n). */
-int wbc_la_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C);
+int wbc_la_matmul_tn(int m, int k, int n, const wbc_real *A, const wbc_real *B, wbc_real *C);
 
 /* C (m x n) = A B' with A (m x k), B (n x k). */
-int wbc_la_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C);
+int wbc_la_matmul_nt(int m, int k, int n, const wbc_real *A, const wbc_real *B, wbc_real *C);
 
 /* The lower triangle (j <= i) of C (m x m) = A B' with A, B (m x k), over the nonzero entries of each
  * row of A (each entry one sum in ascending p); the strict upper triangle of C is not written. For a
  * Gram matrix about to be factored (wbc_la_chol reads the lower triangle only). */
-int wbc_la_matmul_nt_lower(int m, int k, const double *A, const double *B, double *C);
+int wbc_la_matmul_nt_lower(int m, int k, const wbc_real *A, const wbc_real *B, wbc_real *C);
 
 /* C (m x n) += alpha op(A) op(B)  (wbc_la_gemm with beta = 1). */
-int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
-                      const double *A, const double *B, double *C);
+int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, wbc_real alpha,
+                      const wbc_real *A, const wbc_real *B, wbc_real *C);
 
 /*
  * y = alpha op(A) x + beta y with A (m x n). trans == WBC_LA_NOTRANS: x (n), y (m);
  * trans == WBC_LA_TRANS: x (m), y (n). beta == 0 never reads y. y must not equal x or A.
  */
-int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
-                double beta, double *y);
+int wbc_la_gemv(int trans, int m, int n, wbc_real alpha, const wbc_real *A, const wbc_real *x,
+                wbc_real beta, wbc_real *y);
 
 /* y (m) = A x, A (m x n), x (n). */
-int wbc_la_matvec(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y);
 
 /* y (n) = A' x, A (m x n), x (m). */
-int wbc_la_matvec_t(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec_t(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y);
 
 /* y (m) += A x, A (m x n), x (n). */
-int wbc_la_matvec_acc(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec_acc(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y);
 
 /* y (n) += A' x, A (m x n), x (m). */
-int wbc_la_matvec_t_acc(int m, int n, const double *A, const double *x, double *y);
+int wbc_la_matvec_t_acc(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y);
 
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
@@ -117,16 +119,16 @@ int wbc_la_matvec_t_acc(int m, int n, const double *A, const double *x, double *
  * exact for a matrix within rounding of A, and its inverse is huge). Damp (wbc_la_damped_inv,
  * wbc_la_pinv with lambda > 0) when near-singularity is possible.
  */
-int wbc_la_chol(int n, double *A);
+int wbc_la_chol(int n, wbc_real *A);
 
 /* Solve L L' X = B in place: L (n x n) from wbc_la_chol (lower triangle read), B (n x k)
  * overwritten by X. WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or
  * not finite. */
-int wbc_la_chol_solve(int n, int k, const double *L, double *B);
+int wbc_la_chol_solve(int n, int k, const wbc_real *L, wbc_real *B);
 
 /* Ainv (n x n) = (L L')^-1, full symmetric, from the factor L (n x n, lower triangle read).
  * Ainv may equal L (in place: the factor is replaced by the inverse). */
-int wbc_la_chol_inverse(int n, const double *L, double *Ainv);
+int wbc_la_chol_inverse(int n, const wbc_real *L, wbc_real *Ainv);
 
 /*
  * In place A (n x n) = A^-1 of a symmetric positive definite A (only its lower triangle is read),
@@ -137,11 +139,11 @@ int wbc_la_chol_inverse(int n, const double *L, double *Ainv);
  * WBC_LINALG_NOT_POSITIVE_DEFINITE leaves A garbage. NaN/inf in the lower triangle:
  * WBC_LINALG_NONFINITE_INPUT (A untouched).
  */
-int wbc_la_spd_inverse_rev(int n, double *A, double *work);
+int wbc_la_spd_inverse_rev(int n, wbc_real *A, wbc_real *work);
 
 /* Triangular solve with L (n x n) lower (only the lower triangle is read), in place on B.
  * WBC_LINALG_SINGULAR (B untouched) if a diagonal entry of L is 0 or not finite. */
-int wbc_la_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n x k) */
+int wbc_la_trsm_ln(int n, int k, const wbc_real *L, wbc_real *B); /* L  X = B, B (n x k) */
 
 /* ---- Householder LQ (thesis (2.64): J_c' = Q [R; 0], i.e. J_c = [R' 0] Q') -------------- */
 
@@ -154,11 +156,11 @@ int wbc_la_trsm_ln(int n, int k, const double *L, double *B); /* L  X = B, B (n 
  * tau (k) receives the tau_j.
  * NaN/inf in A: WBC_LINALG_NONFINITE_INPUT (A untouched). n < k: WBC_LINALG_INVALID_SIZE.
  */
-int wbc_la_lq(int k, int n, double *A, double *tau);
+int wbc_la_lq(int k, int n, wbc_real *A, wbc_real *tau);
 
 /* P ((n - k) x n) = the last n - k columns of Q, transposed (orthonormal rows spanning the null
  * space of A: P A' = 0), from the compact LQ (k x n) and tau (k). */
-int wbc_la_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P);
+int wbc_la_lq_null_rows(int k, int n, const wbc_real *LQ, const wbc_real *tau, wbc_real *P);
 
 /* ---- pseudo-inverses ----------------------------------------------------------------- */
 
@@ -170,7 +172,7 @@ int wbc_la_lq_null_rows(int k, int n, const double *LQ, const double *tau, doubl
  * (WBC_LINALG_WORK_TOO_SMALL otherwise). NaN/inf in A or lambda: WBC_LINALG_NONFINITE_INPUT.
  * Apinv must not equal A.
  */
-int wbc_la_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
+int wbc_la_pinv(int m, int n, const wbc_real *A, wbc_real lambda, wbc_real *Apinv, wbc_real *work,
                 size_t work_size);
 
 /*
@@ -179,7 +181,7 @@ int wbc_la_pinv(int m, int n, const double *A, double lambda, double *Apinv, dou
  * (in place). WBC_LINALG_NOT_POSITIVE_DEFINITE if X + lambda^2 I is numerically singular
  * (then Xinv holds garbage). NaN/inf in X or lambda: WBC_LINALG_NONFINITE_INPUT.
  */
-int wbc_la_damped_inv(int r, const double *X, double lambda, double *Xinv);
+int wbc_la_damped_inv(int r, const wbc_real *X, wbc_real lambda, wbc_real *Xinv);
 
 #ifdef __cplusplus
 }

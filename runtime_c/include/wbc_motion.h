@@ -40,8 +40,8 @@ size_t wbc_motion_solve_work_size(int N, int mC, int mA);
  * column-major; d (mC x 2), b (mA x 2), Y (N x 2) column-major (column 0 velocity, 1 acceleration).
  * mA = 0 and mC = N: plain LU. Returns a wbc_motion_status; on failure Y is zero.
  */
-int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, const double *A,
-                     const double *b, double *Y, void *work, size_t work_size);
+int wbc_motion_solve(int N, int mC, const wbc_real *C, const wbc_real *d, int mA, const wbc_real *A,
+                     const wbc_real *b, wbc_real *Y, void *work, size_t work_size);
 
 #ifdef __cplusplus
 }

@@ -30,6 +30,8 @@
 
 #include <stddef.h>
 
+#include "wbc_real.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -53,7 +55,7 @@ extern "C" {
  * dependent rows do not hold to the looser bound returns WBC_QP_NUMERICAL_ERROR instead.
  * Another evaluation order of a_i'x differs from the solver's by rounding, ~n eps sum_j |a_ij x_j|.
  */
-#define WBC_QP_DEPENDENT_TOL_FACTOR 1e3
+#define WBC_QP_DEPENDENT_TOL_FACTOR WBC_R(1e3)
 
 /* Status codes: 0 optimal, > 0 success with a remark (none defined yet), < 0 failure. */
 typedef enum {
@@ -76,25 +78,25 @@ typedef enum {
 typedef struct {
     int n;             /* number of variables, >= 1 */
     int m;             /* number of general rows, >= 0 */
-    const double *H;   /* (n x n) row-major, symmetric positive definite */
-    const double *g;   /* (n) linear cost */
-    const double *A;   /* (m x n) row-major; may be NULL when m == 0 */
-    const double *lbA; /* (m) lower row bounds, -INFINITY allowed; NULL when m == 0 */
-    const double *ubA; /* (m) upper row bounds, +INFINITY allowed; NULL when m == 0 */
-    const double *lb;  /* (n) lower variable bounds or NULL (no lower bounds) */
-    const double *ub;  /* (n) upper variable bounds or NULL (no upper bounds) */
+    const wbc_real *H;   /* (n x n) row-major, symmetric positive definite */
+    const wbc_real *g;   /* (n) linear cost */
+    const wbc_real *A;   /* (m x n) row-major; may be NULL when m == 0 */
+    const wbc_real *lbA; /* (m) lower row bounds, -INFINITY allowed; NULL when m == 0 */
+    const wbc_real *ubA; /* (m) upper row bounds, +INFINITY allowed; NULL when m == 0 */
+    const wbc_real *lb;  /* (n) lower variable bounds or NULL (no lower bounds) */
+    const wbc_real *ub;  /* (n) upper variable bounds or NULL (no upper bounds) */
 } wbc_qp_problem;
 
 /* Solver settings; fill with wbc_qp_default_settings() then override. */
 typedef struct {
     int max_iter;      /* working-set changes allowed; 0 = default 4 (n + m) + 50 */
     int warm_start;    /* 1: start from the working set stored in work, 0: cold */
-    double primal_tol; /* row violation allowed, relative to 1 + |bound| (default 1e-9); rows of the
+    wbc_real primal_tol; /* row violation allowed, relative to 1 + |bound| (default 1e-9, float 1e-4); rows of the
                           final working set and rows dependent on it: WBC_QP_DEPENDENT_TOL_FACTOR times
                           that (the guarantee above) */
-    double dual_tol;   /* negative multiplier allowed before dropping a row (default 1e-12) */
-    double zero_tol;   /* relative squared distance of a new row from the working set's span below
-                          which it is dependent (default 1e-11, between the 1e-13 rounding noise of exact
+    wbc_real dual_tol;   /* negative multiplier allowed before dropping a row (default 1e-12, float 4.9e-6) */
+    wbc_real zero_tol;   /* relative squared distance of a new row from the working set's span below
+                          which it is dependent (default 1e-11, float 1.4e-5; between the 1e-13 rounding noise of exact
                           duplicates at cond(H) 1e5 and the 4e-10 of the nearly dependent friction
                           rows of a saturated level, which 1e-9 skipped and then violated) */
 } wbc_qp_settings;
@@ -105,7 +107,7 @@ typedef struct {
     int iterations;    /* working-set changes performed */
     int n_active;      /* size of the final working set */
     int warm_started;  /* 1 if a stored working set was used */
-    double objective;  /* 1/2 x'Hx + g'x at the returned x (0 on failure) */
+    wbc_real objective;  /* 1/2 x'Hx + g'x at the returned x (0 on failure) */
 } wbc_qp_result;
 
 /* Bytes of work buffer needed for n variables and m general rows (0 if sizes are invalid). */
@@ -136,13 +138,13 @@ void wbc_qp_default_settings(wbc_qp_settings *settings);
  * ITERATION_LIMIT, zeros otherwise; the warm start is reset.
  */
 int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
-                 double *x, double *lambda, void *work, size_t work_size,
+                 wbc_real *x, wbc_real *lambda, void *work, size_t work_size,
                  wbc_qp_result *result);
 
 /* Flat ABI: wbc_qp_solve with default settings (warm start on). Returns a wbc_qp_status. */
-int wbc_qp_solve_dense(int n, int m, const double *H, const double *g, const double *A,
-                       const double *lbA, const double *ubA, const double *lb,
-                       const double *ub, double *x, void *work, size_t work_size);
+int wbc_qp_solve_dense(int n, int m, const wbc_real *H, const wbc_real *g, const wbc_real *A,
+                       const wbc_real *lbA, const wbc_real *ubA, const wbc_real *lb,
+                       const wbc_real *ub, wbc_real *x, void *work, size_t work_size);
 
 /* Human-readable message for a status code (never NULL). */
 const char *wbc_qp_status_message(int status);

@@ -26,7 +26,7 @@ extern "C" {
 
 /* The generated tick kernel: fills res[0..WBC_N_KERNEL_OUTPUTS-1] (wbc_kernel_outputs order, sizes
  * out_size) from q (nq) and v (nv), using kernel_work (kernel_work_bytes). Returns 0 on success. */
-typedef int (*wbc_step_kernel_fn)(const double *q, const double *v, double *const *res,
+typedef int (*wbc_step_kernel_fn)(const wbc_real *q, const wbc_real *v, wbc_real *const *res,
                                   void *kernel_work);
 
 typedef struct {
@@ -39,8 +39,8 @@ typedef struct {
 /* The generated motion kernel (codegen/motion.py): fills its 11 outputs res[0..10], of sizes
  * [n_omega N, n_omega, n_omega, m_C N, m_C, m_C, m_A N, m_A, m_A, 3, 3] (Omega, its two right-hand
  * sides, C, d (2), A, b (2), p~_G, its rate). Returns 0 on success. */
-typedef int (*wbc_motion_kernel_fn)(const double *q, const double *v, const double *r_vel, const double *r_acc,
-                                    double *const *res, void *kernel_work);
+typedef int (*wbc_motion_kernel_fn)(const wbc_real *q, const wbc_real *v, const wbc_real *r_vel, const wbc_real *r_acc,
+                                    wbc_real *const *res, void *kernel_work);
 
 #define WBC_MOTION_N_KERNEL_OUTPUTS 11
 
@@ -63,16 +63,16 @@ size_t wbc_step_work_size_for(const wbc_step_desc *desc, const wbc_config *confi
 /* One control tick with config (desc->config or a caller's copy with the same sizes): see
  * NAME_wbc_step_with in the generated NAME_wbc.h. tau_out (na) is zeroed and info cleared before any
  * return. Returns a wbc_tick_status. */
-int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const double *q, const double *v,
+int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const wbc_real *q, const wbc_real *v,
                   const wbc_reference *ref, const wbc_tick_settings *settings, void *work, size_t work_size,
-                  double *tau_out, wbc_tick_info *info);
+                  wbc_real *tau_out, wbc_tick_info *info);
 
 /* Bytes of work of wbc_step_motion for desc. */
 size_t wbc_step_motion_work_size(const wbc_motion_desc *desc);
 
 /* The desired whole-body motion of one tick (NAME_wbc_motion of NAME_wbc.h). Returns and sets
  * out->status, a wbc_motion_status; out is zeroed on failure. */
-int wbc_step_motion(const wbc_motion_desc *desc, const double *q, const double *v,
+int wbc_step_motion(const wbc_motion_desc *desc, const wbc_real *q, const wbc_real *v,
                     const wbc_motion_reference *ref, int generator, void *work, size_t work_size,
                     wbc_motion_output *out);
 

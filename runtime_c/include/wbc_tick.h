@@ -28,22 +28,23 @@
 extern "C" {
 #endif
 
-/* RELAX of the reference: absolute relaxation of every inequality row. */
-#define WBC_TICK_RELAX 1e-6
+/* RELAX of the reference: absolute relaxation of every inequality row (eps^0.38 of the type, like the
+ * QP tolerances: wbc_real.h). */
+#define WBC_TICK_RELAX WBC_PICK(1e-6, 2.2e-3f)
 
 /* Largest state magnitudes accepted (a finite but absurd state is a sensor fault, not a state). */
-#define WBC_MAX_ABS_POSITION 1e6   /* |base position| [m] */
-#define WBC_MAX_ABS_JOINT 1e9      /* |joint coordinate| [rad, m]: a continuous joint's angle may grow
+#define WBC_MAX_ABS_POSITION WBC_R(1e6)   /* |base position| [m] */
+#define WBC_MAX_ABS_JOINT WBC_R(1e9)      /* |joint coordinate| [rad, m]: a continuous joint's angle may grow
                                       (a wheel: 1e9 rad is 75 000 km at r = 0.075 m); wrap it beyond */
-#define WBC_MAX_ABS_VELOCITY 1e4   /* |v_i| [m/s, rad/s] */
+#define WBC_MAX_ABS_VELOCITY WBC_R(1e4)   /* |v_i| [m/s, rad/s] */
 
 /* The base quaternion q[3..6] (x, y, z, w): a norm within WBC_QUAT_NORM_TOL of 1 is normalized before
  * use (an estimator's round-off), a norm farther from 1 is WBC_TICK_BAD_QUATERNION. */
-#define WBC_QUAT_NORM_TOL 1e-2
+#define WBC_QUAT_NORM_TOL WBC_R(1e-2)
 
 /* Torque bound of joint i: |tau_i| <= tau_max_i + WBC_TICK_TAU_SLACK(tau_max_i) (the QP's relaxation
  * and tolerance); a torque beyond it is WBC_TICK_OUT_OF_RANGE. */
-#define WBC_TICK_TAU_SLACK(tau_max) (1e-6 * (tau_max) + 2.0 * WBC_TICK_RELAX)
+#define WBC_TICK_TAU_SLACK(tau_max) (WBC_PICK(1e-6, 2.2e-3f) * (tau_max) + WBC_R(2.0) * WBC_TICK_RELAX)
 
 /* Status codes: 0 ok, < 0 failure. On every failure tau_out is all zeros (whenever tau_out is not NULL
  * and the size of tau_out is known: config->na for wbc_tick_from_kernels, NAME_NA for the generated
@@ -59,6 +60,8 @@ extern "C" {
  * the structs wbc_config, wbc_kernel_outputs, wbc_reference, wbc_tick_settings, wbc_tick_info and
  * wbc_tick_views are declared in wbc_abi.h, generated from codegen/abi.py (docs/abi.md). */
 
+/* sizeof(wbc_real) of this build: 8 (double) or 4 (WBC_REAL=float). */
+extern const int wbc_real_size;
 /* Human-readable message for a status code (never NULL). */
 const char *wbc_tick_status_message(int status);
 
@@ -82,15 +85,15 @@ size_t wbc_tick_work_size(const wbc_config *config);
  * from tick to tick (it carries the warm starts and the last sets).
  */
 int wbc_tick_from_kernels(const wbc_config *config, const wbc_kernel_outputs *kernels,
-                          const double *q, const double *v, const wbc_reference *ref,
+                          const wbc_real *q, const wbc_real *v, const wbc_reference *ref,
                           const wbc_tick_settings *settings, void *work, size_t work_size,
-                          double *tau_out, wbc_tick_info *info);
+                          wbc_real *tau_out, wbc_tick_info *info);
 
 /* The state check of a control tick: q (nq = nv + 1) and v (nv) finite, within WBC_MAX_ABS_POSITION /
  * WBC_MAX_ABS_VELOCITY, the base quaternion within WBC_QUAT_NORM_TOL of unit norm. q_out (nq) receives
  * q with the quaternion normalized (a bit-exact copy when its norm is exactly 1). Returns WBC_TICK_OK,
  * WBC_TICK_NULL_INPUT, WBC_TICK_NONFINITE_INPUT, WBC_TICK_OUT_OF_RANGE or WBC_TICK_BAD_QUATERNION. */
-int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out);
+int wbc_tick_check_state(int nv, const wbc_real *q, const wbc_real *v, wbc_real *q_out);
 
 /* Pointers to the intermediates of the last tick inside work (WBC_TICK_OK or an error); laid out for
  * every contact in stance and every task on (a tick with other sets leaves them in another layout). */

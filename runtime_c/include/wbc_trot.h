@@ -38,16 +38,16 @@ extern "C" {
 typedef struct {
     int nv;                            /* minimal velocity dimension */
     int leg_v[4][3];                   /* minimal v index of each leg's three joints */
-    double m_leg;                      /* leg mass [kg] (four equal legs) */
-    double m_G;                        /* robot mass [kg] */
-    double base_mass;                  /* m_b [kg] */
-    double base_com[3];                /* c_b, base frame [m] */
-    double base_inertia[9];            /* Ibar_b about c_b, base axes, row-major */
-    double T_b, T_sw, sigma;           /* Algorithm 2: trot start [s], step period [s], sigma */
-    double bump;                       /* H_Gb - H [m] */
-    double foothold_kp[2];             /* foothold feedback on the base position error, base x, y [m/m] (see above) */
-    double foothold_kv[2];             /* foothold feedback on the base velocity error, base x, y [s] */
-    double foothold_max[2];            /* |d| per base axis at most this [m] (the legs' reach) */
+    wbc_real m_leg;                      /* leg mass [kg] (four equal legs) */
+    wbc_real m_G;                        /* robot mass [kg] */
+    wbc_real base_mass;                  /* m_b [kg] */
+    wbc_real base_com[3];                /* c_b, base frame [m] */
+    wbc_real base_inertia[9];            /* Ibar_b about c_b, base axes, row-major */
+    wbc_real T_b, T_sw, sigma;           /* Algorithm 2: trot start [s], step period [s], sigma */
+    wbc_real bump;                       /* H_Gb - H [m] */
+    wbc_real foothold_kp[2];             /* foothold feedback on the base position error, base x, y [m/m] (see above) */
+    wbc_real foothold_kv[2];             /* foothold feedback on the base velocity error, base x, y [s] */
+    wbc_real foothold_max[2];            /* |d| per base axis at most this [m] (the legs' reach) */
     wbc_legged_trot_params trot;       /* xi, r_sw, B (5.68)-(5.71) */
 } wbc_trot_params;
 
@@ -59,7 +59,7 @@ typedef struct {
 typedef struct {
     wbc_gait_state gait;               /* Algorithm 2 */
     int latched;                       /* H taken */
-    double H;                          /* normal p_Gb_z [m] */
+    wbc_real H;                          /* normal p_Gb_z [m] */
 } wbc_trot_state;
 
 typedef struct {
@@ -68,16 +68,16 @@ typedef struct {
     int mode;                          /* wbc_legged_mode */
     int step;                          /* Algorithm 2's i */
     int switched;                      /* 1 if a step ended this tick */
-    double base_pos[3], base_vel[3], base_acc[3];   /* world */
-    double yaw[3];                     /* yaw, its rate and second rate */
-    double p_Gb_z[3];                  /* p_Gb_z reference and its rates */
-    double com_pos[3], com_vel[3], com_acc[3];      /* world */
-    double base_rot[9];                /* Rz(yaw), row-major */
-    double base_omega[3];              /* desired base angular velocity, base frame */
-    double com_ang_vel[3], com_ang_acc[3];          /* omega_G^d and its rate, world axes */
-    double leg_pos[12], leg_vel[12], leg_acc[12];   /* base axes: the swing legs' desired, the stance legs' actual */
-    double leg_now[12];                /* every leg's actual CoM p~_i, base axes */
-    double H;                          /* the latched normal p_Gb_z (0 before T_b) */
+    wbc_real base_pos[3], base_vel[3], base_acc[3];   /* world */
+    wbc_real yaw[3];                     /* yaw, its rate and second rate */
+    wbc_real p_Gb_z[3];                  /* p_Gb_z reference and its rates */
+    wbc_real com_pos[3], com_vel[3], com_acc[3];      /* world */
+    wbc_real base_rot[9];                /* Rz(yaw), row-major */
+    wbc_real base_omega[3];              /* desired base angular velocity, base frame */
+    wbc_real com_ang_vel[3], com_ang_acc[3];          /* omega_G^d and its rate, world axes */
+    wbc_real leg_pos[12], leg_vel[12], leg_acc[12];   /* base axes: the swing legs' desired, the stance legs' actual */
+    wbc_real leg_now[12];                /* every leg's actual CoM p~_i, base axes */
+    wbc_real H;                          /* the latched normal p_Gb_z (0 before T_b) */
 } wbc_trot_output;
 
 /* The state before the first tick. Returns a wbc_legged_status. */
@@ -88,8 +88,8 @@ int wbc_trot_init(const wbc_trot_params *params, wbc_trot_state *state);
  * same state. Returns a wbc_legged_status; on failure every output is zero except s_control (all stance)
  * and the state is left as it was.
  */
-int wbc_trot_step(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state, double t,
-                  const int *s_contact, const double *p_b, const double *v, const wbc_leg_com_outputs *K, wbc_trot_output *out);
+int wbc_trot_step(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state, wbc_real t,
+                  const int *s_contact, const wbc_real *p_b, const wbc_real *v, const wbc_leg_com_outputs *K, wbc_trot_output *out);
 
 #ifdef __cplusplus
 }

@@ -11,7 +11,7 @@
 #include "wbc_tick_internal.h"
 
 /* Column-major (rows x n) src: the rows of the stance contacts (3 per contact) into dst (3 ns x n). */
-static void gather_rows(int nc, int ns, int n, const int *contact, const double *src, double *dst)
+static void gather_rows(int nc, int ns, int n, const int *contact, const wbc_real *src, wbc_real *dst)
 {
     int i, j, r;
     for (j = 0; j < n; ++j) {
@@ -24,11 +24,11 @@ static void gather_rows(int nc, int ns, int n, const int *contact, const double 
 }
 
 /* Column-major (3 x 3 nc) or (3 x nc) src, per contact `width` columns: those of the stance contacts. */
-static void gather_columns(int ns, int width, const int *contact, const double *src, double *dst)
+static void gather_columns(int ns, int width, const int *contact, const wbc_real *src, wbc_real *dst)
 {
     int i;
     for (i = 0; i < ns; ++i) {
-        memcpy(dst + 3 * width * i, src + 3 * width * contact[i], sizeof(double) * (size_t)(3 * width));
+        memcpy(dst + 3 * width * i, src + 3 * width * contact[i], sizeof(wbc_real) * (size_t)(3 * width));
     }
 }
 
@@ -106,7 +106,7 @@ int wbc_active_select(const wbc_config *c, const wbc_kernel_outputs *K, const wb
         return WBC_TICK_OK;
     }
     for (i = 0; i < a->ns; ++i) {
-        memcpy(a->wheel_rel_nominal + 3 * i, c->wheel_rel_nominal + 3 * a->contact[i], sizeof(double) * 3u);
+        memcpy(a->wheel_rel_nominal + 3 * i, c->wheel_rel_nominal + 3 * a->contact[i], sizeof(wbc_real) * 3u);
     }
     a->c.wheel_rel_nominal = a->wheel_rel_nominal;
     gather_rows(ns0, a->ns, n, a->contact, K->Jc, buf->Jc);
@@ -127,13 +127,13 @@ int wbc_active_select(const wbc_config *c, const wbc_kernel_outputs *K, const wb
 }
 
 /* The stance contacts' forces (3 ns) into the contact order (3 nc), zero for the others. */
-void wbc_active_scatter_forces(const wbc_active *a, int nc, const double *Fs, double *Fc)
+void wbc_active_scatter_forces(const wbc_active *a, int nc, const wbc_real *Fs, wbc_real *Fc)
 {
     int i;
-    double tmp[3 * WBC_MAX_CONTACTS];
-    memcpy(tmp, Fs, sizeof(double) * (size_t)(3 * a->ns));
-    memset(Fc, 0, sizeof(double) * (size_t)(3 * nc));
+    wbc_real tmp[3 * WBC_MAX_CONTACTS];
+    memcpy(tmp, Fs, sizeof(wbc_real) * (size_t)(3 * a->ns));
+    memset(Fc, 0, sizeof(wbc_real) * (size_t)(3 * nc));
     for (i = 0; i < a->ns; ++i) {
-        memcpy(Fc + 3 * a->contact[i], tmp + 3 * i, sizeof(double) * 3u);
+        memcpy(Fc + 3 * a->contact[i], tmp + 3 * i, sizeof(wbc_real) * 3u);
     }
 }

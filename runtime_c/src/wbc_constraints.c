@@ -17,23 +17,23 @@ void wbc_constraint_maps(const wbc_config *c, const wbc_tick_model *md, const wb
                          wbc_constraint_ws *cs)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
-    double *Xt = cs->X, *Yt = cs->X + na * n;
+    wbc_real *Xt = cs->X, *Yt = cs->X + na * n;
     int i, j;
     for (j = 0; j < na; ++j) {
-        memcpy(Xt + j * n, md->Minv + c->act_v[j] * n, sizeof(double) * (size_t)n);
+        memcpy(Xt + j * n, md->Minv + c->act_v[j] * n, sizeof(wbc_real) * (size_t)n);
         for (i = 0; i < k; ++i) {
             Yt[j * k + i] = -cd->JbcT[i * n + c->act_v[j]];
         }
     }
-    wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, na, k, n, 1.0, Yt, cd->JcM, Xt);
+    wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, na, k, n, WBC_R(1.0), Yt, cd->JcM, Xt);
     for (j = 0; j < na; ++j) {
-        memcpy(cs->XYt + j * (n + k), Xt + j * n, sizeof(double) * (size_t)n);
-        memcpy(cs->XYt + j * (n + k) + n, Yt + j * k, sizeof(double) * (size_t)k);
+        memcpy(cs->XYt + j * (n + k), Xt + j * n, sizeof(wbc_real) * (size_t)n);
+        memcpy(cs->XYt + j * (n + k) + n, Yt + j * k, sizeof(wbc_real) * (size_t)k);
     }
 }
 
 /* y (n) = a x, two entries at a time (SLP). */
-static void scale_row(int n, double a, const double *restrict x, double *restrict y)
+static void scale_row(int n, wbc_real a, const wbc_real *restrict x, wbc_real *restrict y)
 {
     int j;
     for (j = 0; j + 2 <= n; j += 2) {
@@ -46,8 +46,8 @@ static void scale_row(int n, double a, const double *restrict x, double *restric
 }
 
 /* y (n) = a x + b z + c u, two entries at a time (SLP). */
-static void comb3(int n, double a, const double *restrict x, double b, const double *restrict z,
-                  double c, const double *restrict u, double *restrict y)
+static void comb3(int n, wbc_real a, const wbc_real *restrict x, wbc_real b, const wbc_real *restrict z,
+                  wbc_real c, const wbc_real *restrict u, wbc_real *restrict y)
 {
     int j;
     for (j = 0; j + 2 <= n; j += 2) {
@@ -63,20 +63,20 @@ static void comb3(int n, double a, const double *restrict x, double b, const dou
 static void constraint_affine(const wbc_config *c, const wbc_tick_ws *w, int fresh)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
-    double *s2 = w->sc.v2;
+    wbc_real *s2 = w->sc.v2;
     int i;
     /* A_c = -Jbar' S' D = Y D ; B_c = h_c + Jbar' (Gamma - S' e) = B_c,0 + Y e
      * A_q = Minv (Jc' A_c + S' D) = Minv Nc' S' D = X D ; B_q = Minv (Jc' B_c + S' e - h - Gamma)
      * = B_q,0 + X e, with B_c,0, B_q,0 the values at e = 0 (formed when fresh) */
     if (fresh) {
-        double *B0 = w->cs.Bq + n + k, *Bc0 = B0 + n;
+        wbc_real *B0 = w->cs.Bq + n + k, *Bc0 = B0 + n;
         /* [A_q; A_c] = [X; Y] D, formed transposed as D' [X; Y]' (in Acon, not yet filled): the rows
          * of D' are its columns, and a joint without a contact path (an arm) has a unit column in D
          * (W S'), whose zeros are skipped; then transposed back */
-        double *AqT = w->cs.Acon;
-        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, na, n + k, 1.0, w->cs.D, w->cs.XYt, 0.0, AqT);
+        wbc_real *AqT = w->cs.Acon;
+        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, na, n + k, WBC_R(1.0), w->cs.D, w->cs.XYt, WBC_R(0.0), AqT);
         wbc_tick_from_colmajor(n + k, na, AqT, w->cs.Aq);
-        memcpy(Bc0, w->cd.hc, sizeof(double) * (size_t)k);
+        memcpy(Bc0, w->cd.hc, sizeof(wbc_real) * (size_t)k);
         wbc_la_matvec_acc(k, n, w->cd.JbcT, w->tk.Gamma, Bc0);
         for (i = 0; i < n; ++i) {
             s2[i] = -w->md.h[i] - w->tk.Gamma[i];
@@ -84,20 +84,20 @@ static void constraint_affine(const wbc_config *c, const wbc_tick_ws *w, int fre
         wbc_la_matvec_t_acc(k, n, w->md.Jc, Bc0, s2);
         wbc_la_matvec(n, n, w->md.Minv, s2, B0);
     }
-    memcpy(w->cs.Bq, w->cs.Bq + n + k, sizeof(double) * (size_t)(n + k));
-    wbc_la_gemv(WBC_LA_TRANS, na, n + k, 1.0, w->cs.XYt, w->cs.e, 1.0, w->cs.Bq); /* += [X; Y] e */
+    memcpy(w->cs.Bq, w->cs.Bq + n + k, sizeof(wbc_real) * (size_t)(n + k));
+    wbc_la_gemv(WBC_LA_TRANS, na, n + k, WBC_R(1.0), w->cs.XYt, w->cs.e, WBC_R(1.0), w->cs.Bq); /* += [X; Y] e */
 }
 
 /* (3.39b), (3.38): base position rows from row on; returns the next row. */
-static int rows_base_position(const wbc_config *c, const wbc_kernel_outputs *K, const double *v,
+static int rows_base_position(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *v,
                               const wbc_tick_ws *w, int row)
 {
     const int na = c->na;
-    const double dt = c->period, h2 = 0.5 * dt * dt;
-    double *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
-    const double *Rb = w->md.Rb;
+    const wbc_real dt = c->period, h2 = WBC_R(0.5) * dt * dt;
+    wbc_real *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
+    const wbc_real *Rb = w->md.Rb;
     int i;
-    double pdot[3], wxv[3], bq[3], cc[3];
+    wbc_real pdot[3], wxv[3], bq[3], cc[3];
     wbc_mat3_vec(Rb, v, pdot);
     wxv[0] = v[4] * v[2] - v[5] * v[1];
     wxv[1] = v[5] * v[0] - v[3] * v[2];
@@ -118,30 +118,30 @@ static int rows_base_position(const wbc_config *c, const wbc_kernel_outputs *K, 
 
 /* (3.39c), (3.36)-(3.37): base orientation rows from row on; returns the next row, -1 if the
  * roll-pitch-yaw rate map is singular. */
-static int rows_base_orientation(const wbc_config *c, const double *v, const wbc_tick_ws *w, int row)
+static int rows_base_orientation(const wbc_config *c, const wbc_real *v, const wbc_tick_ws *w, int row)
 {
     const int na = c->na;
-    const double dt = c->period, h2 = 0.5 * dt * dt;
-    double *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
-    const double *Rb = w->md.Rb;
+    const wbc_real dt = c->period, h2 = WBC_R(0.5) * dt * dt;
+    wbc_real *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
+    const wbc_real *Rb = w->md.Rb;
     int i;
-    double rpy[3], Th[9], Ti[9], thd[3], Thd[9], tt[3], bq[3], cc[3];
-    double sa, ca, sb, cb;
+    wbc_real rpy[3], Th[9], Ti[9], thd[3], Thd[9], tt[3], bq[3], cc[3];
+    wbc_real sa, ca, sb, cb;
     wbc_so3_to_rpy(Rb, rpy);
-    sa = sin(rpy[0]);
-    ca = cos(rpy[0]);
-    sb = sin(rpy[1]);
-    cb = cos(rpy[1]);
-    Th[0] = 1.0; Th[1] = 0.0; Th[2] = -sb;
-    Th[3] = 0.0; Th[4] = ca; Th[5] = cb * sa;
-    Th[6] = 0.0; Th[7] = -sa; Th[8] = ca * cb;
+    sa = wbc_sin(rpy[0]);
+    ca = wbc_cos(rpy[0]);
+    sb = wbc_sin(rpy[1]);
+    cb = wbc_cos(rpy[1]);
+    Th[0] = WBC_R(1.0); Th[1] = WBC_R(0.0); Th[2] = -sb;
+    Th[3] = WBC_R(0.0); Th[4] = ca; Th[5] = cb * sa;
+    Th[6] = WBC_R(0.0); Th[7] = -sa; Th[8] = ca * cb;
     if (!wbc_mat3_inv(Th, Ti)) {
         return -1;
     }
     wbc_mat3_vec(Ti, v + 3, thd);
-    Thd[0] = 0.0; Thd[1] = 0.0; Thd[2] = -cb * thd[1];
-    Thd[3] = 0.0; Thd[4] = -sa * thd[0]; Thd[5] = -sb * sa * thd[1] + cb * ca * thd[0];
-    Thd[6] = 0.0; Thd[7] = -ca * thd[0]; Thd[8] = -sa * cb * thd[0] - ca * sb * thd[1];
+    Thd[0] = WBC_R(0.0); Thd[1] = WBC_R(0.0); Thd[2] = -cb * thd[1];
+    Thd[3] = WBC_R(0.0); Thd[4] = -sa * thd[0]; Thd[5] = -sb * sa * thd[1] + cb * ca * thd[0];
+    Thd[6] = WBC_R(0.0); Thd[7] = -ca * thd[0]; Thd[8] = -sa * cb * thd[0] - ca * sb * thd[1];
     wbc_mat3_vec(Thd, thd, tt);
     for (i = 0; i < 3; ++i) {
         bq[i] = w->cs.Bq[3 + i] - tt[i];
@@ -158,25 +158,25 @@ static int rows_base_orientation(const wbc_config *c, const double *v, const wbc
 }
 
 /* (3.39d)-(3.39e): one row per joint from row on; returns the next row. */
-static int rows_joints(const wbc_config *c, const double *q, const double *v, const wbc_tick_ws *w,
+static int rows_joints(const wbc_config *c, const wbc_real *q, const wbc_real *v, const wbc_tick_ws *w,
                        int row)
 {
     const int na = c->na;
-    const double dt = c->period, h2 = 0.5 * dt * dt;
-    double *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
+    const wbc_real dt = c->period, h2 = WBC_R(0.5) * dt * dt;
+    wbc_real *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
     int i;
     /* joint positions (3.39d) and velocities (3.39e), one QP row per joint: both bound S A_q x (the
      * position row is h2 S A_q, the velocity row dt S A_q), so the velocity bounds, relaxed like every
      * row and scaled by h2 / dt, intersect the position bounds: the same feasible set as the two rows */
     for (i = 0; i < na; ++i, ++row) {
         const int iv = c->act_v[i];
-        const double cp = q[iv + 1] + v[iv] * dt + h2 * w->cs.Bq[iv];
-        const double cv = v[iv] + dt * w->cs.Bq[iv];
-        const double r = h2 / dt;
-        const double vlo = (-c->v_max[i] - cv - WBC_TICK_RELAX) * r, vhi = (c->v_max[i] - cv + WBC_TICK_RELAX) * r;
+        const wbc_real cp = q[iv + 1] + v[iv] * dt + h2 * w->cs.Bq[iv];
+        const wbc_real cv = v[iv] + dt * w->cs.Bq[iv];
+        const wbc_real r = h2 / dt;
+        const wbc_real vlo = (-c->v_max[i] - cv - WBC_TICK_RELAX) * r, vhi = (c->v_max[i] - cv + WBC_TICK_RELAX) * r;
         scale_row(na, h2, w->cs.Aq + iv * na, A + row * na);
-        lo[row] = fmax(c->q_lower[i] - cp - WBC_TICK_RELAX, vlo) + WBC_TICK_RELAX;   /* relaxed below */
-        hi[row] = fmin(c->q_upper[i] - cp + WBC_TICK_RELAX, vhi) - WBC_TICK_RELAX;
+        lo[row] = wbc_fmax(c->q_lower[i] - cp - WBC_TICK_RELAX, vlo) + WBC_TICK_RELAX;   /* relaxed below */
+        hi[row] = wbc_fmin(c->q_upper[i] - cp + WBC_TICK_RELAX, vhi) - WBC_TICK_RELAX;
     }
     return row;
 }
@@ -185,20 +185,20 @@ static int rows_joints(const wbc_config *c, const double *q, const double *v, co
 static int rows_contacts(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_tick_ws *w, int row)
 {
     const int na = c->na;
-    const double kf = c->friction / sqrt(2.0);
-    double *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
+    const wbc_real kf = c->friction / wbc_sqrt(WBC_R(2.0));
+    wbc_real *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
     int i;
     /* contacts (3.39f-j): u.F >= 0, |t.F|, |b.F| <= mu/sqrt2 u.F */
     for (i = 0; i < c->nc; ++i) {
-        const double *tc = K->Rc + 9 * i, *bc = K->Rc + 9 * i + 3, *uc = K->Rc + 9 * i + 6;
-        const double *Ai = w->cs.Ac + 3 * i * na, *Bi = w->cs.Bc + 3 * i;
+        const wbc_real *tc = K->Rc + 9 * i, *bc = K->Rc + 9 * i + 3, *uc = K->Rc + 9 * i + 6;
+        const wbc_real *Ai = w->cs.Ac + 3 * i * na, *Bi = w->cs.Bc + 3 * i;
         int d;
         for (d = 0; d < 5; ++d, ++row) {
-            double dir[3], sb = 0.0;
+            wbc_real dir[3], sb = WBC_R(0.0);
             int l;
             for (l = 0; l < 3; ++l) {
-                const double sg = (d == 1 || d == 3) ? -1.0 : 1.0;
-                const double dd = d == 0 ? 0.0 : sg * (d <= 2 ? tc[l] : bc[l]);
+                const wbc_real sg = (d == 1 || d == 3) ? -WBC_R(1.0) : WBC_R(1.0);
+                const wbc_real dd = d == 0 ? WBC_R(0.0) : sg * (d <= 2 ? tc[l] : bc[l]);
                 dir[l] = d == 0 ? uc[l] : kf * uc[l] - dd;
                 sb += dir[l] * Bi[l];
             }
@@ -215,16 +215,16 @@ static int rows_contacts(const wbc_config *c, const wbc_kernel_outputs *K, const
 
 /* (3.39) for tau = D x + e: fills Acon (mcon x na), lb, ub (relaxed by WBC_TICK_RELAX). A_c and A_q
  * are formed from D when fresh, else they are current already (wbc_hqp updates them with D). */
-int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
-                        const double *v, const wbc_tick_ws *w, int fresh)
+int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q,
+                        const wbc_real *v, const wbc_tick_ws *w, int fresh)
 {
     const int na = c->na;
-    double *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
+    wbc_real *A = w->cs.Acon, *lo = w->cs.lb, *hi = w->cs.ub;
     int i, row = 0;
     constraint_affine(c, w, fresh);
     /* torques */
     for (i = 0; i < na; ++i, ++row) {
-        memcpy(A + row * na, w->cs.D + i * na, sizeof(double) * (size_t)na);
+        memcpy(A + row * na, w->cs.D + i * na, sizeof(wbc_real) * (size_t)na);
         lo[row] = -c->tau_max[i] - w->cs.e[i];
         hi[row] = c->tau_max[i] - w->cs.e[i];
     }

@@ -21,8 +21,8 @@ int wbc_contact_dynamics(const wbc_config *c, const wbc_tick_model *md, wbc_cont
     /* Jbar_c' = (JcM' Lc)' = Lc JcM (Lc symmetric), kept transposed (long rows) */
     wbc_la_matmul(k, k, n, cd->Lc, cd->JcM, cd->JbcT);
     wbc_la_matvec(k, n, cd->JbcT, md->h, cd->Jbh); /* Jbar_c' h, kept for the task projections */
-    memcpy(cd->hc, cd->Jbh, sizeof(double) * (size_t)k);
-    wbc_la_gemv(WBC_LA_NOTRANS, k, k, -1.0, cd->Lc, md->Jcdv, 1.0, cd->hc);
+    memcpy(cd->hc, cd->Jbh, sizeof(wbc_real) * (size_t)k);
+    wbc_la_gemv(WBC_LA_NOTRANS, k, k, -WBC_R(1.0), cd->Lc, md->Jcdv, WBC_R(1.0), cd->hc);
     return WBC_TICK_OK;
 }
 
@@ -31,8 +31,8 @@ void wbc_contact_nullspace(const wbc_config *c, const wbc_tick_model *md, wbc_co
 {
     const int n = c->nv, k = 3 * c->nc;
     int i;
-    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, n, k, n, -1.0, cd->JbcT, md->Jc, 0.0, cd->Nc);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, n, k, n, -WBC_R(1.0), cd->JbcT, md->Jc, WBC_R(0.0), cd->Nc);
     for (i = 0; i < n; ++i) {
-        cd->Nc[i * n + i] += 1.0;
+        cd->Nc[i * n + i] += WBC_R(1.0);
     }
 }

@@ -8,7 +8,7 @@
 #include <stddef.h>
 
 /* Fraction of T_sw after which a touch-down is believed (both the 3- and the 4-contact rule). */
-#define EARLIEST_LANDING 0.6
+#define EARLIEST_LANDING WBC_R(0.6)
 
 /* S_control of step i: odd steps swing FL-HR (thesis [0 1 0 1] in FL, FR, HR, HL order), even steps
  * FR-HL. */
@@ -27,7 +27,7 @@ static int params_check(const wbc_gait_params *p)
         !isfinite(p->H_Gb)) {
         return WBC_LEGGED_NONFINITE_INPUT;
     }
-    return (p->T_sw > 0.0 && p->sigma > 0.0) ? WBC_LEGGED_OK : WBC_LEGGED_INVALID_ARGUMENT;
+    return (p->T_sw > WBC_R(0.0) && p->sigma > WBC_R(0.0)) ? WBC_LEGGED_OK : WBC_LEGGED_INVALID_ARGUMENT;
 }
 
 int wbc_gait_init(const wbc_gait_params *params, wbc_gait_state *state)
@@ -57,12 +57,12 @@ static void output_clear(wbc_gait_output *out)
     out->mode = 0;
     out->step = 0;
     out->switched = 0;
-    out->t_o = 0.0;
-    out->phase = 0.0;
-    out->h_start = 0.0;
+    out->t_o = WBC_R(0.0);
+    out->phase = WBC_R(0.0);
+    out->h_start = WBC_R(0.0);
 }
 
-static int inputs_check(const wbc_gait_params *params, const wbc_gait_state *state, double t,
+static int inputs_check(const wbc_gait_params *params, const wbc_gait_state *state, wbc_real t,
                         const int *s_contact)
 {
     int k, st = params_check(params);
@@ -79,7 +79,7 @@ static int inputs_check(const wbc_gait_params *params, const wbc_gait_state *sta
 }
 
 /* Algorithm 2, executed every control tick. */
-int wbc_gait_tick(const wbc_gait_params *params, wbc_gait_state *state, double t,
+int wbc_gait_tick(const wbc_gait_params *params, wbc_gait_state *state, wbc_real t,
                   const int *s_contact, wbc_gait_output *out)
 {
     int k, st, switched = 0, n_level = 1;
@@ -94,7 +94,7 @@ int wbc_gait_tick(const wbc_gait_params *params, wbc_gait_state *state, double t
         n_level = 2;
         if (t >= state->t_o) {
             int n_contact = s_contact[0] + s_contact[1] + s_contact[2] + s_contact[3];
-            double elapsed = t - state->t_o;
+            wbc_real elapsed = t - state->t_o;
             int settled = elapsed >= EARLIEST_LANDING * params->T_sw;
             parity_control(state->step, state->s_control);
             if (n_contact == 3 && settled) {
@@ -102,7 +102,7 @@ int wbc_gait_tick(const wbc_gait_params *params, wbc_gait_state *state, double t
             }
             if ((n_contact == 4 && settled) || elapsed >= params->sigma * params->T_sw) {
                 wbc_legged_bump bump;
-                double pva[3];
+                wbc_real pva[3];
                 bump.H = params->H;
                 bump.H_Gb = params->H_Gb;
                 bump.h_start = state->h_start;

@@ -9,7 +9,7 @@
 #include "wbc_qp.h"
 
 /* s (n) = S' L - Gamma. */
-static void torque_minus_gamma(const wbc_config *c, const wbc_tick_ws *w, double *s)
+static void torque_minus_gamma(const wbc_config *c, const wbc_tick_ws *w, wbc_real *s)
 {
     int i;
     for (i = 0; i < c->nv; ++i) {
@@ -22,23 +22,23 @@ static void torque_minus_gamma(const wbc_config *c, const wbc_tick_ws *w, double
 
 /* (3.25)-(3.29): the task rows x_i = A_i' tau_i + B_i (3.26) of the tasks t0 .. t1 - 1 of one level
  * (At, Bt, xt, wt); returns their number. s = S' L - Gamma, u = Minv Hsum (n each, scratch). */
-static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1, int level, double *s,
-                      double *u)
+static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1, int level, wbc_real *s,
+                      wbc_real *u)
 {
     const int n = c->nv, na = c->na;
-    double *Z = w->sc.T2;
+    wbc_real *Z = w->sc.T2;
     int rows = 0, i, j, t;
     torque_minus_gamma(c, w, s);
     if (level == 0) { /* Hsum = 0 */
-        memset(u, 0, sizeof(double) * (size_t)n);
+        memset(u, 0, sizeof(wbc_real) * (size_t)n);
     } else {
         wbc_la_matvec(n, n, w->md.Minv, w->lv.Hs, u);
     }
     for (t = t0; t < t1; ++t) {
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
-        const double *Zt = wbc_level_task_z(c, w, t, t0, Z), *J = w->tk.J + r0 * n;
+        const wbc_real *Zt = wbc_level_task_z(c, w, t, t0, Z), *J = w->tk.J + r0 * n;
         for (i = 0; i < m; ++i) {
-            double b = 0.0, b1 = 0.0;
+            wbc_real b = WBC_R(0.0), b1 = WBC_R(0.0);
             wbc_tick_select_act(c, w->md.act0, Zt + i * n, w->lv.At + (rows + i) * na);
             /* B_t: Z s + J Minv Hsum (two chains) */
             for (j = 0; j + 2 <= n; j += 2) {
@@ -82,7 +82,7 @@ static void internal_force_basis(const wbc_config *c, wbc_tick_ws *w)
     w->lv.nz = k - nu;
     for (z = 0; z < w->lv.nz; ++z) {
         for (a = 0; a < na; ++a) {
-            double s = 0.0;
+            wbc_real s = WBC_R(0.0);
             for (i = 0; i < k; ++i) {
                 s += w->lv.Nf[z * k + i] * w->md.Jc[i * n + c->act_v[a]];
             }
@@ -93,8 +93,8 @@ static void internal_force_basis(const wbc_config *c, wbc_tick_ws *w)
 
 /* (3.31) after the QP of the level t0 .. t1 - 1: L += tau_i; Hsum += P (S' L - Gamma) with
  * P = sum_t J_pre' Jbar'; tau += D tau_i; e = tau; D, A_q, A_c of the next level. s (n) scratch. */
-static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1, double *s,
-                          double *tau)
+static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1, wbc_real *s,
+                          wbc_real *tau)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc;
     int i, t;
@@ -104,7 +104,7 @@ static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int
     torque_minus_gamma(c, w, s);
     for (t = t0; t < t1 && t1 < c->ntask; ++t) { /* (Hsum is not needed after the last level) */
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
-        double y[WBC_MAX_NV];
+        wbc_real y[WBC_MAX_NV];
         wbc_la_matvec(m, n, w->pr.JbarT + r0 * n, s, y);
         wbc_la_matvec_t_acc(m, n, w->pr.Jp + r0 * n, y, w->lv.Hs);
     }
@@ -112,7 +112,7 @@ static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int
     if (w->lv.nz > 0) {   /* the level's internal forces: tau += Z y */
         wbc_la_matvec_t_acc(w->lv.nz, na, w->lv.Zt, w->lv.xf + na, tau);
     }
-    memcpy(w->cs.e, tau, sizeof(double) * (size_t)na);
+    memcpy(w->cs.e, tau, sizeof(wbc_real) * (size_t)na);
     /* D of the next level: N_pre,t+1 = N_pre,t - Jbar'_t' J_pre,t, so D -= (W J_pre,t') (Jbar'_t S'),
      * and with it A_q = X D, A_c = Y D */
     for (t = t0; t < t1 && t1 < c->ntask; ++t) {
@@ -123,28 +123,28 @@ static void level_advance(const wbc_config *c, const wbc_tick_ws *w, int t0, int
         for (i = 0; i < m; ++i) {
             wbc_tick_select_act(c, w->md.act0, w->pr.JbarT + (r0 + i) * n, w->sc.T3 + i * na);
         }
-        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, m, na, -1.0, w->sc.T1, w->sc.T3, 1.0, w->cs.D);
+        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, m, na, -WBC_R(1.0), w->sc.T1, w->sc.T3, WBC_R(1.0), w->cs.D);
         wbc_la_matmul(m, na, n + k, w->sc.T1, w->cs.XYt, w->lv.YW);
-        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, n + k, m, na, -1.0, w->lv.YW, w->sc.T3, 1.0, w->cs.Aq);
+        wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, n + k, m, na, -WBC_R(1.0), w->lv.YW, w->sc.T3, WBC_R(1.0), w->cs.Aq);
     }
 }
 
 /* P-HQP (3.22)-(3.40) (weighted = 0: one task per level) and P-HWQP (Algorithm 1, weighted = 1: the
  * tasks of a level together). */
-int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q, const wbc_real *v,
             wbc_tick_ws *w, int weighted, const wbc_tick_settings *st, wbc_tick_info *info,
-            double *tau)
+            wbc_real *tau)
 {
     const int n = c->nv, na = c->na;
-    double *s = w->sc.v3, *u = w->sc.v2;
+    wbc_real *s = w->sc.v3, *u = w->sc.v2;
     int t0 = 0, t1, level = 0, i, rc, failed = 0;
     for (i = 0; i < na; ++i) {
-        w->lv.L[i] = 0.0;
-        tau[i] = 0.0;
-        w->cs.e[i] = 0.0;
+        w->lv.L[i] = WBC_R(0.0);
+        tau[i] = WBC_R(0.0);
+        w->cs.e[i] = WBC_R(0.0);
     }
     for (i = 0; i < n; ++i) {
-        w->lv.Hs[i] = 0.0;
+        w->lv.Hs[i] = WBC_R(0.0);
     }
     wbc_constraint_maps(c, &w->md, &w->cd, &w->cs);
     w->lv.nz = 0;
@@ -172,9 +172,9 @@ int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, c
         }
         if (wbc_level_solve(c, &w->cs, &w->lv, rows, level, w->lv.slot[t0], st, info) != WBC_QP_OPTIMAL) {
             failed = 1;            /* a failed level contributes nothing; the levels above stand */
-            memset(w->lv.x, 0, sizeof(double) * (size_t)na);
+            memset(w->lv.x, 0, sizeof(wbc_real) * (size_t)na);
             if (w->lv.nz > 0) {
-                memset(w->lv.xf, 0, sizeof(double) * (size_t)(na + w->lv.nz));
+                memset(w->lv.xf, 0, sizeof(wbc_real) * (size_t)(na + w->lv.nz));
             }
         }
         level_advance(c, w, t0, t1, s, tau);

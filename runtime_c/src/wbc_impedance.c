@@ -9,20 +9,20 @@
 
 /* (4.31): ti += J_h' [k (h^d - h) + d (hdot^d - J_h v)], h = p~_G[z] = e_z' R_b'(p_G - p_b), its
  * Jacobian J_h = e_z' (R_b' J_G,lin - E_vb + [p~_G]x E_wb) (4.18a). */
-static void height_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *v,
+static void height_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *v,
                              const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk,
-                             double *ti)
+                             wbc_real *ti)
 {
     const int n = c->nv;
-    const double *Rb = md->Rb;
-    double d[3], prel[3], hv = 0.0, e;
+    const wbc_real *Rb = md->Rb;
+    wbc_real d[3], prel[3], hv = WBC_R(0.0), e;
     int i, j;
     for (i = 0; i < 3; ++i) d[i] = K->com[i] - K->p_b[i];
     wbc_mat3_tvec(Rb, d, prel);
     for (j = 0; j < n; ++j) {
-        double s = 0.0;
+        wbc_real s = WBC_R(0.0);
         for (i = 0; i < 3; ++i) s += Rb[3 * i + 2] * md->JG[i * n + j];
-        if (j == 2) s -= 1.0;
+        if (j == 2) s -= WBC_R(1.0);
         if (j == 3) s += -prel[1];
         if (j == 4) s += prel[0];
         tk->Jh[j] = s;
@@ -34,44 +34,44 @@ static void height_impedance(const wbc_config *c, const wbc_kernel_outputs *K, c
 
 /* ORIENTATION task: the base orientation in the base frame, J = [0 1 0] (omega_b = v[3..5]), Jdot v = 0,
  * e = K_p R_b' log(R_d R_b') + K_d (omega_d - omega_b) per base axis (the task form of (3.7a)). */
-static void orientation_task(const wbc_config *c, const double *v, const wbc_reference *ref,
-                             const wbc_tick_model *md, double *J, double *Jdv, double *xdd, double *ti)
+static void orientation_task(const wbc_config *c, const wbc_real *v, const wbc_reference *ref,
+                             const wbc_tick_model *md, wbc_real *J, wbc_real *Jdv, wbc_real *xdd, wbc_real *ti)
 {
     const int n = c->nv;
-    double Re[9], er[3], eb[3];
+    wbc_real Re[9], er[3], eb[3];
     int i;
-    memset(J, 0, sizeof(double) * (size_t)(3 * n));
-    memset(ti, 0, sizeof(double) * (size_t)n);
+    memset(J, 0, sizeof(wbc_real) * (size_t)(3 * n));
+    memset(ti, 0, sizeof(wbc_real) * (size_t)n);
     wbc_mat3_mul_nt(ref->base_rot, md->Rb, Re);
     wbc_so3_log(Re, er);
     wbc_mat3_tvec(md->Rb, er, eb);
     for (i = 0; i < 3; ++i) {
-        J[i * n + 3 + i] = 1.0;
-        Jdv[i] = 0.0;
-        xdd[i] = 0.0;
+        J[i * n + 3 + i] = WBC_R(1.0);
+        Jdv[i] = WBC_R(0.0);
+        xdd[i] = WBC_R(0.0);
         ti[3 + i] = c->orientation_kp[i] * eb[i] + c->orientation_kd[i] * (ref->base_omega[i] - v[3 + i]);
     }
 }
 
 /* SWING task of contact ic: its point p_c, J_c rows and Jdot_c v (of every contact's kernel outputs,
  * Kall), e = K_p (p_d - p_c) + K_d (pdot_d - J_c v) per world axis, xdd = pddot_d (3.6). */
-static void swing_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const double *v,
-                       const wbc_reference *ref, double *J, double *Jdv, double *xdd, double *ti)
+static void swing_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const wbc_real *v,
+                       const wbc_reference *ref, wbc_real *J, wbc_real *Jdv, wbc_real *xdd, wbc_real *ti)
 {
     const int n = c->nv, k = 3 * tk->nc_all;
-    const double *p = tk->Kall->p_c + 3 * ic;
-    double e[3];
+    const wbc_real *p = tk->Kall->p_c + 3 * ic;
+    wbc_real e[3];
     int i, j;
     for (i = 0; i < 3; ++i) {
-        double vel = 0.0;
+        wbc_real vel = WBC_R(0.0);
         for (j = 0; j < n; ++j) {
             J[i * n + j] = tk->Kall->Jc[j * k + 3 * ic + i];
             vel += J[i * n + j] * v[j];
         }
         Jdv[i] = tk->Kall->Jc_dot_v[3 * ic + i];
-        xdd[i] = ref->swing_acc != NULL ? ref->swing_acc[3 * ic + i] : 0.0;
+        xdd[i] = ref->swing_acc != NULL ? ref->swing_acc[3 * ic + i] : WBC_R(0.0);
         e[i] = c->swing_kp[i] * ((ref->swing_pos != NULL ? ref->swing_pos[3 * ic + i] : p[i]) - p[i]) +
-               c->swing_kd[i] * ((ref->swing_vel != NULL ? ref->swing_vel[3 * ic + i] : 0.0) - vel);
+               c->swing_kd[i] * ((ref->swing_vel != NULL ? ref->swing_vel[3 * ic + i] : WBC_R(0.0)) - vel);
     }
     wbc_la_matvec_t(3, n, J, e, ti);
 }
@@ -79,23 +79,23 @@ static void swing_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const
 /* LEG task of contact ic (5.83)-(5.84): its leg CoM p~ relative to the base (base axes), J_p = [0 S_d J^p]
  * and Jdot_p v (of every contact's kernel outputs, Kall), e = K_sw (p~_d - p~) + K_sw,d (p~dot_d - J_p v)
  * per base axis, plus the tendon (5.84) on base x, y: K_p (P~_rest - p~) + D_p (0 - p~dot); xdd = p~ddot_d. */
-static void leg_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const double *v,
-                     const wbc_reference *ref, double *J, double *Jdv, double *xdd, double *ti)
+static void leg_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const wbc_real *v,
+                     const wbc_reference *ref, wbc_real *J, wbc_real *Jdv, wbc_real *xdd, wbc_real *ti)
 {
     const int n = c->nv, k = 3 * tk->nc_all;
-    const double *p = tk->Kall->leg_p + 3 * ic, *rest = c->leg_rest + 3 * ic;
-    double e[3];
+    const wbc_real *p = tk->Kall->leg_p + 3 * ic, *rest = c->leg_rest + 3 * ic;
+    wbc_real e[3];
     int i, j;
     for (i = 0; i < 3; ++i) {
-        double vel = 0.0;
+        wbc_real vel = WBC_R(0.0);
         for (j = 0; j < n; ++j) {
             J[i * n + j] = tk->Kall->leg_J[j * k + 3 * ic + i];
             vel += J[i * n + j] * v[j];
         }
         Jdv[i] = tk->Kall->leg_Jdot_v[3 * ic + i];
-        xdd[i] = ref->leg_acc != NULL ? ref->leg_acc[3 * ic + i] : 0.0;
+        xdd[i] = ref->leg_acc != NULL ? ref->leg_acc[3 * ic + i] : WBC_R(0.0);
         e[i] = c->leg_com_kp[i] * ((ref->leg_pos != NULL ? ref->leg_pos[3 * ic + i] : p[i]) - p[i]) +
-               c->leg_com_kd[i] * ((ref->leg_vel != NULL ? ref->leg_vel[3 * ic + i] : 0.0) - vel);
+               c->leg_com_kd[i] * ((ref->leg_vel != NULL ? ref->leg_vel[3 * ic + i] : WBC_R(0.0)) - vel);
         if (i < 2) {
             e[i] += c->tendon_kp[i] * (rest[i] - p[i]) - c->tendon_kd[i] * vel;
         }
@@ -106,18 +106,18 @@ static void leg_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const d
 /* (3.4) CENTROIDAL: the 6 rows of J_G (quadruped bodies), e = [K_p (p_G^d - p_G) + K_d (v_G^d - v_G);
  * D_w (0 - k_G)], xdd = [com_acc; com_ang_acc]; COM its rows 0-2, ANGMOM its rows 3-5 (the two sub-tasks
  * of the P-HWQP split, thesis Fig. 3.6). The altitude impedance (4.31) goes with the CoM rows. */
-static void centroidal_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *v,
+static void centroidal_rows(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *v,
                             const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk, int type,
-                            double *J, double *Jdv, double *xdd, double *ti)
+                            wbc_real *J, wbc_real *Jdv, wbc_real *xdd, wbc_real *ti)
 {
     const int n = c->nv, r0 = type == WBC_TASK_ANGMOM ? 3 : 0, m = type == WBC_TASK_CENTROIDAL ? 6 : 3;
-    double e[6];
+    wbc_real e[6];
     int i;
     for (i = 0; i < 3; ++i) {
         e[i] = c->com_kp[i] * (ref->com_pos[i] - K->com[i]) + c->com_kd[i] * (ref->com_vel[i] - K->com_vel_k[i]);
-        e[3 + i] = c->angmom_kd[i] * (0.0 - K->com_vel_k[3 + i]);
+        e[3 + i] = c->angmom_kd[i] * (WBC_R(0.0) - K->com_vel_k[3 + i]);
     }
-    memcpy(J, md->JG + r0 * n, sizeof(double) * (size_t)(m * n));
+    memcpy(J, md->JG + r0 * n, sizeof(wbc_real) * (size_t)(m * n));
     for (i = 0; i < m; ++i) {
         Jdv[i] = K->JG_dot_v[r0 + i];
         xdd[i] = r0 + i < 3 ? ref->com_acc[r0 + i] : ref->com_ang_acc[r0 + i - 3];
@@ -128,15 +128,15 @@ static void centroidal_rows(const wbc_config *c, const wbc_kernel_outputs *K, co
 
 /* reference.build_tasks: J, Jdot_v, xdd_ref and the own impedance tau_im of each task: (3.4) centroidal,
  * (3.5) wheels, (3.6) frames and swing feet, (3.7a) as a task: the base orientation, (5.83) swing legs. */
-void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q, const wbc_real *v,
                     const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk)
 {
     const int n = c->nv;
     int t, i, j;
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
-        double *J = tk->J + r0 * n, *Jdv = tk->Jdv + r0, *xdd = tk->xdd + r0, *ti = tk->tauim + t * n;
-        double e[6];
+        wbc_real *J = tk->J + r0 * n, *Jdv = tk->Jdv + r0, *xdd = tk->xdd + r0, *ti = tk->tauim + t * n;
+        wbc_real e[6];
         if (c->task_type[t] == WBC_TASK_CENTROIDAL || c->task_type[t] == WBC_TASK_COM ||
             c->task_type[t] == WBC_TASK_ANGMOM) {
             centroidal_rows(c, K, v, ref, md, tk, c->task_type[t], J, Jdv, xdd, ti);
@@ -148,23 +148,23 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
             leg_task(c, tk, c->task_contact[t], v, ref, J, Jdv, xdd, ti);
         } else if (c->task_type[t] == WBC_TASK_WHEELS) {
             for (i = 0; i < m * n; ++i) {
-                J[i] = 0.0;
+                J[i] = WBC_R(0.0);
             }
             for (i = 0; i < n; ++i) {
-                ti[i] = 0.0;
+                ti[i] = WBC_R(0.0);
             }
             for (i = 0; i < m; ++i) {
                 const int iv = c->wheel_v[i];
-                J[i * n + iv] = 1.0;
-                Jdv[i] = 0.0;
+                J[i * n + iv] = WBC_R(1.0);
+                Jdv[i] = WBC_R(0.0);
                 xdd[i] = ref->wheel_acc[i];
                 ti[iv] += c->wheel_kp * (ref->wheel_pos[i] - q[iv + 1]) +
                           c->wheel_kd * (ref->wheel_vel[i] - v[iv]);
             }
         } else {
             const int f = c->task_frame[t];
-            double p[3], R[9], Rd[9], Re[9], er[3], vel[6];
-            const double *pd = p, *Rdp = R;
+            wbc_real p[3], R[9], Rd[9], Re[9], er[3], vel[6];
+            const wbc_real *pd = p, *Rdp = R;
             for (i = 0; i < 3; ++i) {
                 p[i] = K->frame_p[3 * f + i];
                 for (j = 0; j < 3; ++j) {
@@ -176,7 +176,7 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
                     J[i * n + j] = md->fJ[(6 * f + i) * n + j];
                 }
                 Jdv[i] = K->frame_Jdot_v[6 * f + i];
-                xdd[i] = ref->frame_acc != NULL ? ref->frame_acc[6 * f + i] : 0.0;
+                xdd[i] = ref->frame_acc != NULL ? ref->frame_acc[6 * f + i] : WBC_R(0.0);
             }
             if (ref->frame_has_pos != NULL && ref->frame_has_pos[f]) {
                 pd = ref->frame_pos + 3 * f;
@@ -193,7 +193,7 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const doub
                 e[3 + i] = er[i];
             }
             for (i = 0; i < 6; ++i) {
-                const double vr = ref->frame_vel != NULL ? ref->frame_vel[6 * f + i] : 0.0;
+                const wbc_real vr = ref->frame_vel != NULL ? ref->frame_vel[6 * f + i] : WBC_R(0.0);
                 e[i] = c->frame_kp[i] * e[i] + c->frame_kd[i] * (vr - vel[i]);
             }
             wbc_la_matvec_t(6, n, J, e, ti);
@@ -220,13 +220,13 @@ static int trot_roles(const wbc_config *c, int nc, const wbc_reference *ref, int
             sw[nsw++] = i;
         }
     }
-    if (nsw != 2 || (c->leg_rest[3 * sw[0]] > 0.0) == (c->leg_rest[3 * sw[1]] > 0.0) ||
-        (c->leg_rest[3 * sw[0] + 1] > 0.0) == (c->leg_rest[3 * sw[1] + 1] > 0.0)) {
+    if (nsw != 2 || (c->leg_rest[3 * sw[0]] > WBC_R(0.0)) == (c->leg_rest[3 * sw[1]] > WBC_R(0.0)) ||
+        (c->leg_rest[3 * sw[0] + 1] > WBC_R(0.0)) == (c->leg_rest[3 * sw[1] + 1] > WBC_R(0.0))) {
         return 0;
     }
-    role[0] = c->leg_rest[3 * sw[0]] > 0.0 ? sw[0] : sw[1];
+    role[0] = c->leg_rest[3 * sw[0]] > WBC_R(0.0) ? sw[0] : sw[1];
     role[1] = role[0] == sw[0] ? sw[1] : sw[0];
-    role[2] = c->leg_rest[3 * st[0]] > 0.0 ? st[0] : st[1];
+    role[2] = c->leg_rest[3 * st[0]] > WBC_R(0.0) ? st[0] : st[1];
     role[3] = role[2] == st[0] ? st[1] : st[0];
     return 1;
 }
@@ -239,7 +239,7 @@ static int trot_roles(const wbc_config *c, int nc, const wbc_reference *ref, int
  * e' = -J v. The x rows pair a swing leg with the stance leg of its side, the y rows with that of its end.
  */
 static void leg_pair_impedance(const wbc_config *c, const wbc_task_ws *tk, const wbc_reference *ref,
-                               const double *v, double *tau)
+                               const wbc_real *v, wbc_real *tau)
 {
     static const int rows[6][4] = {{0, 0, 3, 1}, {1, 0, 2, 1}, {2, 0, 1, -1},
                                    {0, 1, 2, 1}, {1, 1, 3, 1}, {2, 1, 0, -1}};
@@ -250,11 +250,11 @@ static void leg_pair_impedance(const wbc_config *c, const wbc_task_ws *tk, const
     }
     for (r = 0; r < 6; ++r) {
         const int ax = rows[r][0], a = role[rows[r][1]], b = role[rows[r][2]];
-        const double sg = rows[r][3];
-        const double *Ja = tk->Kall->leg_J + 3 * a + ax, *Jb = tk->Kall->leg_J + 3 * b + ax;
-        const double ra = ax < 2 ? c->leg_rest[3 * a + ax] : 0.0, rb = ax < 2 ? c->leg_rest[3 * b + ax] : 0.0;
-        const double e = -((tk->Kall->leg_p[3 * a + ax] - ra) + sg * (tk->Kall->leg_p[3 * b + ax] - rb));
-        double row[WBC_MAX_NV], ev = 0.0, f;
+        const wbc_real sg = rows[r][3];
+        const wbc_real *Ja = tk->Kall->leg_J + 3 * a + ax, *Jb = tk->Kall->leg_J + 3 * b + ax;
+        const wbc_real ra = ax < 2 ? c->leg_rest[3 * a + ax] : WBC_R(0.0), rb = ax < 2 ? c->leg_rest[3 * b + ax] : WBC_R(0.0);
+        const wbc_real e = -((tk->Kall->leg_p[3 * a + ax] - ra) + sg * (tk->Kall->leg_p[3 * b + ax] - rb));
+        wbc_real row[WBC_MAX_NV], ev = WBC_R(0.0), f;
         for (j = 0; j < n; ++j) {
             row[j] = Ja[j * k] + sg * Jb[j * k];
             ev -= row[j] * v[j];
@@ -267,17 +267,17 @@ static void leg_pair_impedance(const wbc_config *c, const wbc_task_ws *tk, const
 }
 
 /* (3.7)-(3.9), (4.34b), (5.85): the impedances acting through every level. */
-void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
-                                 const double *v, const wbc_reference *ref, const wbc_tick_model *md,
+void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q,
+                                 const wbc_real *v, const wbc_reference *ref, const wbc_tick_model *md,
                                  wbc_task_ws *tk)
 {
     const int n = c->nv;
-    double *tau = tk->tauind;
-    const double *Rb = md->Rb;
-    double Re[9], er[3], eb[3], a[3], b[3];
+    wbc_real *tau = tk->tauind;
+    const wbc_real *Rb = md->Rb;
+    wbc_real Re[9], er[3], eb[3], a[3], b[3];
     int i, kk;
     for (i = 0; i < n; ++i) {
-        tau[i] = 0.0;
+        tau[i] = WBC_R(0.0);
     }
     /* (3.7a) base orientation, gains per base axis */
     wbc_mat3_mul_nt(ref->base_rot, Rb, Re);
@@ -293,7 +293,7 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
     }
     /* (3.7b) base position */
     if (ref->has_base_pos) {
-        double vw[3];
+        wbc_real vw[3];
         wbc_mat3_vec(Rb, v, vw);
         for (i = 0; i < 3; ++i) {
             a[i] = c->base_pos_kp[i] * (ref->base_pos[i] - K->p_b[i]) +
@@ -306,9 +306,9 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
     }
     /* (3.8) wheel centres relative to the base */
     for (kk = 0; kk < c->nc; ++kk) {
-        const double *pdes = ref->wheel_rel != NULL ? ref->wheel_rel + 3 * kk : c->wheel_rel_nominal + 3 * kk;
-        const double *Jr = md->Jrel + 3 * kk * n;
-        double jv[3];
+        const wbc_real *pdes = ref->wheel_rel != NULL ? ref->wheel_rel + 3 * kk : c->wheel_rel_nominal + 3 * kk;
+        const wbc_real *Jr = md->Jrel + 3 * kk * n;
+        wbc_real jv[3];
         wbc_la_matvec(3, n, Jr, v, jv);
         for (i = 0; i < 3; ++i) {
             a[i] = c->wheel_rel_kp[i] * (pdes[i] - K->wheel_rel[3 * kk + i]) - c->wheel_rel_kd[i] * jv[i];
@@ -316,11 +316,11 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
         wbc_la_matvec_t_acc(3, n, Jr, a, tau);
     }
     /* (4.34b) wheel centres level along z_b: contacts 2..nc against the first */
-    if (c->level_z_kp != 0.0 || c->level_z_kd != 0.0) {
-        const double *J0 = md->Jrel + 2 * n;
+    if (c->level_z_kp != WBC_R(0.0) || c->level_z_kd != WBC_R(0.0)) {
+        const wbc_real *J0 = md->Jrel + 2 * n;
         for (kk = 1; kk < c->nc; ++kk) {
-            const double *Jk = md->Jrel + (3 * kk + 2) * n;
-            double dz = K->wheel_rel[2] - K->wheel_rel[3 * kk + 2], dzv = 0.0, f;
+            const wbc_real *Jk = md->Jrel + (3 * kk + 2) * n;
+            wbc_real dz = K->wheel_rel[2] - K->wheel_rel[3 * kk + 2], dzv = WBC_R(0.0), f;
             for (i = 0; i < n; ++i) dzv += (J0[i] - Jk[i]) * v[i];
             f = -c->level_z_kp * dz - c->level_z_kd * dzv;
             for (i = 0; i < n; ++i) tau[i] += (J0[i] - Jk[i]) * f;
@@ -328,11 +328,11 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
     }
     leg_pair_impedance(c, tk, ref, v, tau);
     /* (3.9) joint-limit potential */
-    if (c->limit_kp != 0.0) {
+    if (c->limit_kp != WBC_R(0.0)) {
         for (i = 0; i < c->na; ++i) {
             const int iv = c->act_v[i];
-            const double qa = q[iv + 1], va = v[iv];
-            const double lo = c->q_lower[i] + c->limit_margin, hi = c->q_upper[i] - c->limit_margin;
+            const wbc_real qa = q[iv + 1], va = v[iv];
+            const wbc_real lo = c->q_lower[i] + c->limit_margin, hi = c->q_upper[i] - c->limit_margin;
             if (qa < lo) {
                 tau[iv] += c->limit_kp * (lo - qa) - c->limit_kd * va;
             } else if (qa > hi) {
@@ -343,16 +343,16 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
 }
 
 /* (3.10): Gamma = sum_t J_pre' Jbar' (tau_im,t + tau_ind); u (n) scratch. */
-void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws *tk, double *u)
+void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws *tk, wbc_real *u)
 {
     const int n = c->nv;
     int t, i;
     for (i = 0; i < n; ++i) {
-        tk->Gamma[i] = 0.0;
+        tk->Gamma[i] = WBC_R(0.0);
     }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
-        double y[WBC_MAX_NV];
+        wbc_real y[WBC_MAX_NV];
         for (i = 0; i < n; ++i) {
             u[i] = tk->tauim[t * n + i] + tk->tauind[i];
         }

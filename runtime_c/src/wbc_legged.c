@@ -20,32 +20,33 @@ const char *wbc_legged_status_message(int status)
 
 /* Largest system solved here: A_v (5.75). */
 #define MAX_N 9
-/* A pivot below this, after each row is scaled to a largest entry of 1, is singular. */
-#define PIVOT_TOL 1e-12
+/* A pivot below this, after each row is scaled to a largest entry of 1, is singular (eps^0.77 of the
+ * type, wbc_real.h). */
+#define PIVOT_TOL WBC_PICK(1e-12, 4.9e-6f)
 
 /* ---- 3-vector and 3 x 3 helpers (row-major) ---- */
 
-static void cross(const double *a, const double *b, double *c)
+static void cross(const wbc_real *a, const wbc_real *b, wbc_real *c)
 {
-    double c0 = a[1] * b[2] - a[2] * b[1], c1 = a[2] * b[0] - a[0] * b[2], c2 = a[0] * b[1] - a[1] * b[0];
+    wbc_real c0 = a[1] * b[2] - a[2] * b[1], c1 = a[2] * b[0] - a[0] * b[2], c2 = a[0] * b[1] - a[1] * b[0];
     c[0] = c0;
     c[1] = c1;
     c[2] = c2;
 }
 
-static void mat_vec(const double *M, const double *x, double *y)
+static void mat_vec(const wbc_real *M, const wbc_real *x, wbc_real *y)
 {
     int i;
     for (i = 0; i < 3; ++i) y[i] = M[3 * i] * x[0] + M[3 * i + 1] * x[1] + M[3 * i + 2] * x[2];
 }
 
-static void mat_tvec(const double *M, const double *x, double *y)
+static void mat_tvec(const wbc_real *M, const wbc_real *x, wbc_real *y)
 {
     int i;
     for (i = 0; i < 3; ++i) y[i] = M[i] * x[0] + M[3 + i] * x[1] + M[6 + i] * x[2];
 }
 
-static void mat_mul(const double *A, const double *B, double *C)
+static void mat_mul(const wbc_real *A, const wbc_real *B, wbc_real *C)
 {
     int i, j;
     for (i = 0; i < 3; ++i) {
@@ -53,14 +54,14 @@ static void mat_mul(const double *A, const double *B, double *C)
     }
 }
 
-static void axpy(double a, const double *x, double *y)
+static void axpy(wbc_real a, const wbc_real *x, wbc_real *y)
 {
     y[0] += a * x[0];
     y[1] += a * x[1];
     y[2] += a * x[2];
 }
 
-static int finite_n(const double *x, int n)
+static int finite_n(const wbc_real *x, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
@@ -71,24 +72,24 @@ static int finite_n(const double *x, int n)
 
 /* Solve A x = b in place (A (n x n) row-major destroyed, b (n) becomes x): rows scaled to a largest
  * entry of 1 (the rows mix kg m^2 and dimensionless blocks), then LU with partial pivoting. */
-static int lu_solve(int n, double *A, double *b)
+static int lu_solve(int n, wbc_real *A, wbc_real *b)
 {
     int i, j, k;
     for (i = 0; i < n; ++i) {
-        double s = 0.0;
-        for (j = 0; j < n; ++j) s = fmax(s, fabs(A[i * n + j]));
-        if (!(s > 0.0)) return WBC_LEGGED_SINGULAR;
+        wbc_real s = WBC_R(0.0);
+        for (j = 0; j < n; ++j) s = wbc_fmax(s, wbc_fabs(A[i * n + j]));
+        if (!(s > WBC_R(0.0))) return WBC_LEGGED_SINGULAR;
         for (j = 0; j < n; ++j) A[i * n + j] /= s;
         b[i] /= s;
     }
     for (k = 0; k < n; ++k) {
         int p = k;
         for (i = k + 1; i < n; ++i) {
-            if (fabs(A[i * n + k]) > fabs(A[p * n + k])) p = i;
+            if (wbc_fabs(A[i * n + k]) > wbc_fabs(A[p * n + k])) p = i;
         }
-        if (!(fabs(A[p * n + k]) > PIVOT_TOL)) return WBC_LEGGED_SINGULAR;
+        if (!(wbc_fabs(A[p * n + k]) > PIVOT_TOL)) return WBC_LEGGED_SINGULAR;
         if (p != k) {
-            double t;
+            wbc_real t;
             for (j = 0; j < n; ++j) {
                 t = A[k * n + j];
                 A[k * n + j] = A[p * n + j];
@@ -99,14 +100,14 @@ static int lu_solve(int n, double *A, double *b)
             b[p] = t;
         }
         for (i = k + 1; i < n; ++i) {
-            double l = A[i * n + k] / A[k * n + k];
-            if (l == 0.0) continue;
+            wbc_real l = A[i * n + k] / A[k * n + k];
+            if (l == WBC_R(0.0)) continue;
             for (j = k + 1; j < n; ++j) A[i * n + j] -= l * A[k * n + j];
             b[i] -= l * b[k];
         }
     }
     for (k = n - 1; k >= 0; --k) {
-        double s = b[k];
+        wbc_real s = b[k];
         for (j = k + 1; j < n; ++j) s -= A[k * n + j] * b[j];
         b[k] = s / A[k * n + k];
     }
@@ -114,10 +115,10 @@ static int lu_solve(int n, double *A, double *b)
 }
 
 /* Omega_i = Ibar_i L_i - m (^ip_G x), ^ip_G = p~_G - p~_i (5.38), (5.63b) with the m of (5.59). */
-static void omega_matrix(const wbc_legged_input *in, int i, double *Om)
+static void omega_matrix(const wbc_legged_input *in, int i, wbc_real *Om)
 {
     const wbc_legged_leg *leg = &in->leg[i];
-    double r[3];
+    wbc_real r[3];
     int k;
     mat_mul(leg->Ibar, leg->L, Om);
     for (k = 0; k < 3; ++k) r[k] = in->m * (in->p_G[k] - leg->p[k]);
@@ -146,13 +147,13 @@ static int input_check(const wbc_legged_input *in, const int *s_control)
         }
         if (s_control[i] != 0 && s_control[i] != 1) return WBC_LEGGED_INVALID_ARGUMENT;
     }
-    return (in->m > 0.0 && in->m_G > 0.0) ? WBC_LEGGED_OK : WBC_LEGGED_INVALID_ARGUMENT;
+    return (in->m > WBC_R(0.0) && in->m_G > WBC_R(0.0)) ? WBC_LEGGED_OK : WBC_LEGGED_INVALID_ARGUMENT;
 }
 
 /* Pi_1, Pi_2, Pi_3 (5.62), (5.63a), (5.65a) with s (5.56); the swing-group sums. */
 static void translational_terms(const wbc_legged_input *in, const int *s_control, wbc_legged_composite *c)
 {
-    double ratio = in->m_G / in->m, t[3], u[3];
+    wbc_real ratio = in->m_G / in->m, t[3], u[3];
     int i, k;
     mat_vec(in->R_bG, in->p_Gb, c->Pi1);
     mat_vec(in->R_bG, in->dp_Gb, c->Pi2);
@@ -163,14 +164,14 @@ static void translational_terms(const wbc_legged_input *in, const int *s_control
         c->Pi1[k] = ratio * c->Pi1[k] - in->m_b_c_b[k] / in->m;
         c->Pi2[k] = ratio * (c->Pi2[k] - t[k]);
         c->Pi3[k] = ratio * (c->Pi3[k] - u[k]);
-        c->s[k] = 0.0;
+        c->s[k] = WBC_R(0.0);
     }
     for (i = 0; i < 4; ++i) {
         const wbc_legged_leg *l = &in->leg[i];
         cross(in->omega_b, l->p, t);
-        for (k = 0; k < 3; ++k) t[k] += 2.0 * l->pd[k];
+        for (k = 0; k < 3; ++k) t[k] += WBC_R(2.0) * l->pd[k];
         cross(in->omega_b, t, u);
-        axpy(1.0, u, c->s);
+        axpy(WBC_R(1.0), u, c->s);
     }
     /* the base CoM off the origin: (m_G/m) omega_b x (omega_b x p~_G) = sum_i omega_b x (omega_b x p~_i) +
      * omega_b x (omega_b x m_b c_b) / m, the last not in s */
@@ -184,16 +185,16 @@ static void translational_terms(const wbc_legged_input *in, const int *s_control
     }
     for (i = 0; i < 4; ++i) {
         if (!s_control[i]) continue;
-        axpy(-1.0, in->leg[i].p, c->sum_p);
-        axpy(-1.0, in->leg[i].pd, c->sum_v);
-        axpy(-1.0, in->leg[i].pdd, c->sum_a);
+        axpy(-WBC_R(1.0), in->leg[i].p, c->sum_p);
+        axpy(-WBC_R(1.0), in->leg[i].pd, c->sum_v);
+        axpy(-WBC_R(1.0), in->leg[i].pdd, c->sum_a);
     }
 }
 
 /* w (5.61), Xi_1 (5.64), Xi_2 (5.66). */
 static void angular_terms(const wbc_legged_input *in, const int *s_control, wbc_legged_composite *c)
 {
-    double Rt_w[3], IRt_w[3], t[3], u[3], Om[9];
+    wbc_real Rt_w[3], IRt_w[3], t[3], u[3], Om[9];
     int i, k;
     /* R Ibar_G R' omega_b and its rate, then R (omega_G x Ibar_G omega_G) */
     mat_tvec(in->R_bG, in->omega_b, Rt_w);
@@ -205,24 +206,24 @@ static void angular_terms(const wbc_legged_input *in, const int *s_control, wbc_
     mat_vec(in->Ibar_G, in->omega_G, t);
     cross(in->omega_G, t, u);
     mat_vec(in->R_bG, u, c->w);
-    axpy(-1.0, in->e, c->w);
+    axpy(-WBC_R(1.0), in->e, c->w);
     for (i = 0; i < 4; ++i) {
         const wbc_legged_leg *l = &in->leg[i];
-        double wrel[3];
+        wbc_real wrel[3];
         mat_vec(l->L, l->pd, wrel); /* omega~_i (5.29a) */
         cross(in->omega_b, wrel, t);
         for (k = 0; k < 3; ++k) t[k] -= l->Q[k];
         mat_vec(l->Ibar, t, u);
-        axpy(-1.0, u, c->w);
+        axpy(-WBC_R(1.0), u, c->w);
     }
-    axpy(-1.0, c->w, c->Xi2);
+    axpy(-WBC_R(1.0), c->w, c->Xi2);
     for (i = 0; i < 4; ++i) {
         if (!s_control[i]) continue;
         omega_matrix(in, i, Om);
         mat_vec(Om, in->leg[i].pd, t);
-        axpy(1.0, t, c->Xi1);
+        axpy(WBC_R(1.0), t, c->Xi1);
         mat_vec(Om, in->leg[i].pdd, t);
-        axpy(1.0, t, c->Xi2);
+        axpy(WBC_R(1.0), t, c->Xi2);
     }
 }
 
@@ -230,8 +231,8 @@ static void composite_clear(wbc_legged_composite *c)
 {
     int k;
     for (k = 0; k < 3; ++k) {
-        c->Pi1[k] = c->Pi2[k] = c->Pi3[k] = c->s[k] = c->w[k] = 0.0;
-        c->Xi1[k] = c->Xi2[k] = c->sum_p[k] = c->sum_v[k] = c->sum_a[k] = 0.0;
+        c->Pi1[k] = c->Pi2[k] = c->Pi3[k] = c->s[k] = c->w[k] = WBC_R(0.0);
+        c->Xi1[k] = c->Xi2[k] = c->sum_p[k] = c->sum_v[k] = c->sum_a[k] = WBC_R(0.0);
     }
 }
 
@@ -253,23 +254,23 @@ int wbc_legged_composite_terms(const wbc_legged_input *in, const int *s_control,
     return WBC_LEGGED_OK;
 }
 
-int wbc_legged_hip_offset(int leg, double l_r, double w_r, double h_r, double *B)
+int wbc_legged_hip_offset(int leg, wbc_real l_r, wbc_real w_r, wbc_real h_r, wbc_real *B)
 {
     if (B == NULL) return WBC_LEGGED_NULL_INPUT;
-    B[0] = B[1] = B[2] = 0.0;
+    B[0] = B[1] = B[2] = WBC_R(0.0);
     if (leg < WBC_LEG_FL || leg > WBC_LEG_HR) return WBC_LEGGED_INVALID_ARGUMENT;
     if (!isfinite(l_r) || !isfinite(w_r) || !isfinite(h_r)) return WBC_LEGGED_NONFINITE_INPUT;
     /* (5.71), with (5.71b) HR read as [-l_r/2, -w_r/2, h_r] (the print negates h_r too) */
-    B[0] = (leg == WBC_LEG_FL || leg == WBC_LEG_FR) ? 0.5 * l_r : -0.5 * l_r;
-    B[1] = (leg == WBC_LEG_FL || leg == WBC_LEG_HL) ? 0.5 * w_r : -0.5 * w_r;
+    B[0] = (leg == WBC_LEG_FL || leg == WBC_LEG_FR) ? WBC_R(0.5) * l_r : -WBC_R(0.5) * l_r;
+    B[1] = (leg == WBC_LEG_FL || leg == WBC_LEG_HL) ? WBC_R(0.5) * w_r : -WBC_R(0.5) * w_r;
     B[2] = h_r;
     return WBC_LEGGED_OK;
 }
 
 /* omega_G (and its rate) from (5.59)-(5.60): R Ibar_G x = rhs, x (3) in place. */
-static int solve_centroidal(const wbc_legged_input *in, double *x)
+static int solve_centroidal(const wbc_legged_input *in, wbc_real *x)
 {
-    double K[9];
+    wbc_real K[9];
     mat_mul(in->R_bG, in->Ibar_G, K);
     return lu_solve(3, K, x);
 }
@@ -278,7 +279,7 @@ static int solve_centroidal(const wbc_legged_input *in, double *x)
 static int walk(const wbc_legged_input *in, int sw, wbc_legged_swing_output *out)
 {
     const wbc_legged_composite *c = &out->comp;
-    double Om[9], t[3];
+    wbc_real Om[9], t[3];
     int k, st;
     omega_matrix(in, sw, Om);
     for (k = 0; k < 3; ++k) {
@@ -306,25 +307,26 @@ static int walk_in_trot(const wbc_legged_input *in, const wbc_legged_trot_params
     static const int end_mate[4] = {WBC_LEG_FR, WBC_LEG_FL, WBC_LEG_HR, WBC_LEG_HL};    /* same end */
     const wbc_legged_composite *c = &out->comp;
     const int front = sw == WBC_LEG_FL || sw == WBC_LEG_FR, pt = partner[sw];
-    const double share0 = front ? tp->r_sw[0] : 1.0 - tp->r_sw[0];
-    const double share1 = front ? tp->r_sw[1] : 1.0 - tp->r_sw[1];
-    const double ratio = front ? tp->xi : 1.0 / tp->xi;
+    const wbc_real share0 = front ? tp->r_sw[0] : WBC_R(1.0) - tp->r_sw[0];
+    const wbc_real share1 = front ? tp->r_sw[1] : WBC_R(1.0) - tp->r_sw[1];
+    const wbc_real ratio = front ? tp->xi : WBC_R(1.0) / tp->xi;
     const wbc_legged_leg *mx = &in->leg[side_mate[sw]], *my = &in->leg[end_mate[sw]], *lp = &in->leg[pt];
-    const double z[3] = {in->R_bG[2], in->R_bG[5], in->R_bG[8]};
-    double Om[9], t[3];
+    const wbc_real z[3] = {in->R_bG[2], in->R_bG[5], in->R_bG[8]};
+    wbc_real Om[9], t[3];
     int level, k, st;
-    if (!(fabs(z[2]) > 1e-6) || !(fabs(tp->xi) > 1e-12)) return WBC_LEGGED_SINGULAR;
+    /* guards against a division by ~0: eps^0.38 and eps^0.77 of the type (wbc_real.h) */
+    if (!(wbc_fabs(z[2]) > WBC_PICK(1e-6, 2.2e-3f)) || !(wbc_fabs(tp->xi) > PIVOT_TOL)) return WBC_LEGGED_SINGULAR;
     for (level = 0; level < 3; ++level) {
-        const double *Pi = level == 0 ? c->Pi1 : (level == 1 ? c->Pi2 : c->Pi3);
-        const double *ax = level == 0 ? mx->p : (level == 1 ? mx->pd : mx->pdd);
-        const double *ay = level == 0 ? my->p : (level == 1 ? my->pd : my->pdd);
-        const double *ap = level == 0 ? lp->p : (level == 1 ? lp->pd : lp->pdd);
-        double *o = level == 0 ? out->p_sw[0] : (level == 1 ? out->v_sw[0] : out->a_sw[0]);
-        double rhs = 0.0;
+        const wbc_real *Pi = level == 0 ? c->Pi1 : (level == 1 ? c->Pi2 : c->Pi3);
+        const wbc_real *ax = level == 0 ? mx->p : (level == 1 ? mx->pd : mx->pdd);
+        const wbc_real *ay = level == 0 ? my->p : (level == 1 ? my->pd : my->pdd);
+        const wbc_real *ap = level == 0 ? lp->p : (level == 1 ? lp->pd : lp->pdd);
+        wbc_real *o = level == 0 ? out->p_sw[0] : (level == 1 ? out->v_sw[0] : out->a_sw[0]);
+        wbc_real rhs = WBC_R(0.0);
         o[0] = share0 * Pi[0] - ax[0];
         o[1] = share1 * Pi[1] - ay[1];
         for (k = 0; k < 3; ++k) {
-            double B_sw = level == 0 ? tp->B[sw][k] : 0.0, B_pt = level == 0 ? tp->B[pt][k] : 0.0;
+            wbc_real B_sw = level == 0 ? tp->B[sw][k] : WBC_R(0.0), B_pt = level == 0 ? tp->B[pt][k] : WBC_R(0.0);
             rhs += z[k] * (B_sw + ratio * (ap[k] - B_pt));
         }
         o[2] = (rhs - z[0] * o[0] - z[1] * o[1]) / z[2];
@@ -345,17 +347,17 @@ typedef struct {
 } trot_roles;
 
 /* A_v = A_a (5.75), (5.77) (9 x 9) row-major: unknowns [omega_G; p~_swf; p~_swh] (or their rates). */
-static void trot_matrix_v(const wbc_legged_input *in, const trot_roles *r, double xi, double *A)
+static void trot_matrix_v(const wbc_legged_input *in, const trot_roles *r, wbc_real xi, wbc_real *A)
 {
-    double K[9], Of[9], Oh[9];
+    wbc_real K[9], Of[9], Oh[9];
     int i, j;
-    for (i = 0; i < 81; ++i) A[i] = 0.0;
+    for (i = 0; i < 81; ++i) A[i] = WBC_R(0.0);
     mat_mul(in->R_bG, in->Ibar_G, K);
     omega_matrix(in, r->sw_f, Of);
     omega_matrix(in, r->sw_h, Oh);
     for (i = 0; i < 3; ++i) {
-        A[i * 9 + 3 + i] = 1.0;
-        A[i * 9 + 6 + i] = 1.0;
+        A[i * 9 + 3 + i] = WBC_R(1.0);
+        A[i * 9 + 6 + i] = WBC_R(1.0);
         for (j = 0; j < 3; ++j) {
             A[(3 + i) * 9 + j] = K[3 * i + j];
             A[(3 + i) * 9 + 3 + j] = -Of[3 * i + j];
@@ -365,20 +367,20 @@ static void trot_matrix_v(const wbc_legged_input *in, const trot_roles *r, doubl
         A[8 * 9 + 3 + i] = in->R_bG[3 * i + 2];
         A[8 * 9 + 6 + i] = -xi * in->R_bG[3 * i + 2];
     }
-    A[6 * 9 + 3] = 1.0;
-    A[7 * 9 + 4] = 1.0;
+    A[6 * 9 + 3] = WBC_R(1.0);
+    A[7 * 9 + 4] = WBC_R(1.0);
 }
 
 /* B_v (5.74) (level 1) or B_a (5.76) (level 2) (9): the group sum, Xi, and the rows of (5.68b)
  * or (5.68c), the stance legs' rates of that level. */
 static void trot_rhs(const wbc_legged_input *in, const trot_roles *r, const wbc_legged_trot_params *tp,
-                     const wbc_legged_composite *c, int level, double *b)
+                     const wbc_legged_composite *c, int level, wbc_real *b)
 {
-    const double *sum = level == 1 ? c->sum_v : c->sum_a;
-    const double *Xi = level == 1 ? c->Xi1 : c->Xi2;
-    const double *Pi = level == 1 ? c->Pi2 : c->Pi3;
-    const double *st_h = level == 1 ? in->leg[r->st_h].pd : in->leg[r->st_h].pdd;
-    const double *st_f = level == 1 ? in->leg[r->st_f].pd : in->leg[r->st_f].pdd;
+    const wbc_real *sum = level == 1 ? c->sum_v : c->sum_a;
+    const wbc_real *Xi = level == 1 ? c->Xi1 : c->Xi2;
+    const wbc_real *Pi = level == 1 ? c->Pi2 : c->Pi3;
+    const wbc_real *st_h = level == 1 ? in->leg[r->st_h].pd : in->leg[r->st_h].pdd;
+    const wbc_real *st_f = level == 1 ? in->leg[r->st_f].pd : in->leg[r->st_f].pdd;
     int k;
     for (k = 0; k < 3; ++k) {
         b[k] = sum[k];
@@ -386,29 +388,29 @@ static void trot_rhs(const wbc_legged_input *in, const trot_roles *r, const wbc_
     }
     b[6] = tp->r_sw[0] * Pi[0] - st_h[0];
     b[7] = tp->r_sw[1] * Pi[1] - st_f[1];
-    b[8] = 0.0;
+    b[8] = WBC_R(0.0);
 }
 
 /* A_p (5.73) (6 x 6) and B_p (5.72): unknowns [p~_swf; p~_swh]. */
 static void trot_position_system(const wbc_legged_input *in, const trot_roles *r,
                                  const wbc_legged_trot_params *tp, const wbc_legged_composite *c,
-                                 double *A, double *b)
+                                 wbc_real *A, wbc_real *b)
 {
-    const double *Bf = tp->B[r->sw_f], *Bh = tp->B[r->sw_h];
+    const wbc_real *Bf = tp->B[r->sw_f], *Bh = tp->B[r->sw_h];
     int i;
-    for (i = 0; i < 36; ++i) A[i] = 0.0;
-    b[5] = 0.0;
+    for (i = 0; i < 36; ++i) A[i] = WBC_R(0.0);
+    b[5] = WBC_R(0.0);
     for (i = 0; i < 3; ++i) {
-        double z = in->R_bG[3 * i + 2];
-        A[i * 6 + i] = 1.0;
-        A[i * 6 + 3 + i] = 1.0;
+        wbc_real z = in->R_bG[3 * i + 2];
+        A[i * 6 + i] = WBC_R(1.0);
+        A[i * 6 + 3 + i] = WBC_R(1.0);
         b[i] = c->sum_p[i];
         A[5 * 6 + i] = z;
         A[5 * 6 + 3 + i] = -tp->xi * z;
         b[5] += z * (Bf[i] - tp->xi * Bh[i]);
     }
-    A[3 * 6 + 0] = 1.0;
-    A[4 * 6 + 1] = 1.0;
+    A[3 * 6 + 0] = WBC_R(1.0);
+    A[4 * 6 + 1] = WBC_R(1.0);
     b[3] = tp->r_sw[0] * c->Pi1[0] - in->leg[r->st_h].p[0];
     b[4] = tp->r_sw[1] * c->Pi1[1] - in->leg[r->st_f].p[1];
 }
@@ -417,7 +419,7 @@ static void trot_position_system(const wbc_legged_input *in, const trot_roles *r
 static int trot_solve(const wbc_legged_input *in, const wbc_legged_trot_params *tp, const trot_roles *r,
                 wbc_legged_swing_output *out)
 {
-    double A[MAX_N * MAX_N], b[MAX_N];
+    wbc_real A[MAX_N * MAX_N], b[MAX_N];
     int k, level, st;
     trot_position_system(in, r, tp, &out->comp, A, b);
     st = lu_solve(6, A, b);
@@ -427,8 +429,8 @@ static int trot_solve(const wbc_legged_input *in, const wbc_legged_trot_params *
         out->p_sw[1][k] = b[3 + k];
     }
     for (level = 1; level <= 2; ++level) {
-        double *wG = level == 1 ? out->omega_G : out->domega_G;
-        double (*sw)[3] = level == 1 ? out->v_sw : out->a_sw;
+        wbc_real *wG = level == 1 ? out->omega_G : out->domega_G;
+        wbc_real (*sw)[3] = level == 1 ? out->v_sw : out->a_sw;
         trot_matrix_v(in, r, tp->xi, A);
         trot_rhs(in, r, tp, &out->comp, level, b);
         st = lu_solve(9, A, b);
@@ -448,9 +450,9 @@ static void swing_clear(wbc_legged_swing_output *out)
     out->mode = WBC_LEGGED_STANCE;
     out->swing[0] = out->swing[1] = -1;
     for (j = 0; j < 2; ++j) {
-        for (k = 0; k < 3; ++k) out->p_sw[j][k] = out->v_sw[j][k] = out->a_sw[j][k] = 0.0;
+        for (k = 0; k < 3; ++k) out->p_sw[j][k] = out->v_sw[j][k] = out->a_sw[j][k] = WBC_R(0.0);
     }
-    for (k = 0; k < 3; ++k) out->omega_G[k] = out->domega_G[k] = 0.0;
+    for (k = 0; k < 3; ++k) out->omega_G[k] = out->domega_G[k] = WBC_R(0.0);
     composite_clear(&out->comp);
 }
 

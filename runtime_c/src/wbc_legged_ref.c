@@ -10,17 +10,17 @@
 #include <stddef.h>
 
 /* b (n + 1) = the Bernstein basis of degree n (n <= 5) at x. */
-static void bernstein(int n, double x, double *b)
+static void bernstein(int n, wbc_real x, wbc_real *b)
 {
-    static const double BINOM[6][6] = {{1, 0, 0, 0, 0, 0}, {1, 1, 0, 0, 0, 0}, {1, 2, 1, 0, 0, 0},
+    static const wbc_real BINOM[6][6] = {{1, 0, 0, 0, 0, 0}, {1, 1, 0, 0, 0, 0}, {1, 2, 1, 0, 0, 0},
                                        {1, 3, 3, 1, 0, 0}, {1, 4, 6, 4, 1, 0}, {1, 5, 10, 10, 5, 1}};
-    double xp[6], yp[6];
+    wbc_real xp[6], yp[6];
     int k;
-    xp[0] = 1.0;
-    yp[0] = 1.0;
+    xp[0] = WBC_R(1.0);
+    yp[0] = WBC_R(1.0);
     for (k = 1; k <= n; ++k) {
         xp[k] = xp[k - 1] * x;
-        yp[k] = yp[k - 1] * (1.0 - x);
+        yp[k] = yp[k - 1] * (WBC_R(1.0) - x);
     }
     for (k = 0; k <= n; ++k) b[k] = BINOM[n][k] * xp[k] * yp[n - k];
 }
@@ -28,26 +28,26 @@ static void bernstein(int n, double x, double *b)
 /* The value, first-derivative and integral factors of a quartic Bezier with points P (5) at x in
  * [0, 1] on a curve of duration T: f = sum P_k B4_k, f' = (4/T) sum (P_k+1 - P_k) B3_k,
  * F = (T/5) sum_k P_k sum_{j>k} B5_j (the integral from 0). */
-static void quartic_eval(const double *P, double x, double T, double *F, double *f, double *df)
+static void quartic_eval(const wbc_real *P, wbc_real x, wbc_real T, wbc_real *F, wbc_real *f, wbc_real *df)
 {
-    double b3[4], b4[5], b5[6], tail = 0.0, acc = 0.0;
+    wbc_real b3[4], b4[5], b5[6], tail = WBC_R(0.0), acc = WBC_R(0.0);
     int k;
     bernstein(3, x, b3);
     bernstein(4, x, b4);
     bernstein(5, x, b5);
-    *f = 0.0;
-    *df = 0.0;
+    *f = WBC_R(0.0);
+    *df = WBC_R(0.0);
     for (k = 0; k <= 4; ++k) *f += P[k] * b4[k];
     for (k = 0; k <= 3; ++k) *df += (P[k + 1] - P[k]) * b3[k];
-    *df *= 4.0 / T;
+    *df *= WBC_R(4.0) / T;
     for (k = 4; k >= 0; --k) {
         tail += b5[k + 1];
         acc += P[k] * tail;
     }
-    *F = acc * T / 5.0;
+    *F = acc * T / WBC_R(5.0);
 }
 
-static int profile_check(const wbc_legged_profile *pr, double t)
+static int profile_check(const wbc_legged_profile *pr, wbc_real t)
 {
     int j;
     if (pr->duration == NULL || pr->velocity == NULL || pr->v0 == NULL || pr->p0 == NULL) {
@@ -57,7 +57,7 @@ static int profile_check(const wbc_legged_profile *pr, double t)
     if (!isfinite(t) || !isfinite(pr->t0)) return WBC_LEGGED_NONFINITE_INPUT;
     for (j = 0; j < pr->n_segments; ++j) {
         if (!isfinite(pr->duration[j])) return WBC_LEGGED_NONFINITE_INPUT;
-        if (!(pr->duration[j] > 0.0)) return WBC_LEGGED_INVALID_ARGUMENT;
+        if (!(pr->duration[j] > WBC_R(0.0))) return WBC_LEGGED_INVALID_ARGUMENT;
     }
     for (j = 0; j < pr->n_segments * pr->dim; ++j) {
         if (!isfinite(pr->velocity[j])) return WBC_LEGGED_NONFINITE_INPUT;
@@ -69,33 +69,33 @@ static int profile_check(const wbc_legged_profile *pr, double t)
 }
 
 /* The evaluation of one component c; P holds the segment's 5 control points. */
-static void profile_component(const wbc_legged_profile *pr, int c, double t, double *pc, double *vc,
-                              double *ac)
+static void profile_component(const wbc_legged_profile *pr, int c, wbc_real t, wbc_real *pc, wbc_real *vc,
+                              wbc_real *ac)
 {
-    double start = pr->t0, pos = pr->p0[c], prev = pr->v0[c];
+    wbc_real start = pr->t0, pos = pr->p0[c], prev = pr->v0[c];
     int j;
     if (t < start) {
         *pc = pos + prev * (t - start);
         *vc = prev;
-        *ac = 0.0;
+        *ac = WBC_R(0.0);
         return;
     }
     for (j = 0; j < pr->n_segments; ++j) {
-        double T = pr->duration[j], target = pr->velocity[j * pr->dim + c];
-        double P[5];
+        wbc_real T = pr->duration[j], target = pr->velocity[j * pr->dim + c];
+        wbc_real P[5];
         P[0] = prev;
         P[1] = prev;
-        P[2] = 0.5 * (prev + target);
+        P[2] = WBC_R(0.5) * (prev + target);
         P[3] = target;
         P[4] = target;
         if (t <= start + T || j == pr->n_segments - 1) {
-            double x = (t - start) / T, F, f, df;
-            if (x > 1.0) {
+            wbc_real x = (t - start) / T, F, f, df;
+            if (x > WBC_R(1.0)) {
                 /* past the last segment: the last target held */
-                quartic_eval(P, 1.0, T, &F, &f, &df);
+                quartic_eval(P, WBC_R(1.0), T, &F, &f, &df);
                 *pc = pos + F + target * (t - start - T);
                 *vc = target;
-                *ac = 0.0;
+                *ac = WBC_R(0.0);
                 return;
             }
             quartic_eval(P, x, T, &F, &f, &df);
@@ -104,15 +104,15 @@ static void profile_component(const wbc_legged_profile *pr, int c, double t, dou
             *ac = df;
             return;
         }
-        pos += T * (P[0] + P[1] + P[2] + P[3] + P[4]) / 5.0;
+        pos += T * (P[0] + P[1] + P[2] + P[3] + P[4]) / WBC_R(5.0);
         start += T;
         prev = target;
     }
 }
 
 /* (5.45)-(5.46) */
-int wbc_legged_profile_eval(const wbc_legged_profile *profile, double t, double *p, double *v,
-                            double *a)
+int wbc_legged_profile_eval(const wbc_legged_profile *profile, wbc_real t, wbc_real *p, wbc_real *v,
+                            wbc_real *a)
 {
     int c, st;
     if (profile == NULL) return WBC_LEGGED_NULL_INPUT;
@@ -120,15 +120,15 @@ int wbc_legged_profile_eval(const wbc_legged_profile *profile, double t, double 
     if (st != WBC_LEGGED_OK) {
         if (profile->dim >= 1 && profile->dim <= WBC_LEGGED_MAX_DIM) {
             for (c = 0; c < profile->dim; ++c) {
-                if (p != NULL) p[c] = 0.0;
-                if (v != NULL) v[c] = 0.0;
-                if (a != NULL) a[c] = 0.0;
+                if (p != NULL) p[c] = WBC_R(0.0);
+                if (v != NULL) v[c] = WBC_R(0.0);
+                if (a != NULL) a[c] = WBC_R(0.0);
             }
         }
         return st;
     }
     for (c = 0; c < profile->dim; ++c) {
-        double pc = 0.0, vc = 0.0, ac = 0.0;
+        wbc_real pc = WBC_R(0.0), vc = WBC_R(0.0), ac = WBC_R(0.0);
         profile_component(profile, c, t, &pc, &vc, &ac);
         if (p != NULL) p[c] = pc;
         if (v != NULL) v[c] = vc;
@@ -138,15 +138,15 @@ int wbc_legged_profile_eval(const wbc_legged_profile *profile, double t, double 
 }
 
 /* Table 5.2 with the time scaling 1/tau_h of the velocity points (the table prints them unscaled). */
-static void bump_points(const wbc_legged_bump *b, double *A, double *B)
+static void bump_points(const wbc_legged_bump *b, wbc_real *A, wbc_real *B)
 {
-    double tau = 0.5 * b->T_sw;
+    wbc_real tau = WBC_R(0.5) * b->T_sw;
     A[0] = A[1] = A[2] = b->h_start;
-    A[3] = b->H + (b->H_Gb - b->H) / 1.4;
+    A[3] = b->H + (b->H_Gb - b->H) / WBC_R(1.4);
     A[4] = A[5] = b->H_Gb;
-    B[0] = 5.0 * (A[5] - A[4]) / tau;
-    B[1] = B[0] + 5.0 * 4.0 * (A[5] - 2.0 * A[4] + A[3]) / (4.0 * tau);
-    B[2] = (5.0 * (b->H - A[5]) / tau - B[0] - B[1]) / 3.0;
+    B[0] = WBC_R(5.0) * (A[5] - A[4]) / tau;
+    B[1] = B[0] + WBC_R(5.0) * WBC_R(4.0) * (A[5] - WBC_R(2.0) * A[4] + A[3]) / (WBC_R(4.0) * tau);
+    B[2] = (WBC_R(5.0) * (b->H - A[5]) / tau - B[0] - B[1]) / WBC_R(3.0);
     B[3] = B[2];
     B[4] = B[2];
 }
@@ -156,17 +156,17 @@ static int bump_check(const wbc_legged_bump *b)
     if (!isfinite(b->H) || !isfinite(b->H_Gb) || !isfinite(b->h_start) || !isfinite(b->T_sw)) {
         return WBC_LEGGED_NONFINITE_INPUT;
     }
-    return b->T_sw > 0.0 ? WBC_LEGGED_OK : WBC_LEGGED_INVALID_ARGUMENT;
+    return b->T_sw > WBC_R(0.0) ? WBC_LEGGED_OK : WBC_LEGGED_INVALID_ARGUMENT;
 }
 
-int wbc_legged_bump_points(const wbc_legged_bump *bump, double *A, double *B)
+int wbc_legged_bump_points(const wbc_legged_bump *bump, wbc_real *A, wbc_real *B)
 {
     int k, st;
     if (bump == NULL || A == NULL || B == NULL) return WBC_LEGGED_NULL_INPUT;
     st = bump_check(bump);
     if (st != WBC_LEGGED_OK) {
-        for (k = 0; k < 6; ++k) A[k] = 0.0;
-        for (k = 0; k < 5; ++k) B[k] = 0.0;
+        for (k = 0; k < 6; ++k) A[k] = WBC_R(0.0);
+        for (k = 0; k < 5; ++k) B[k] = WBC_R(0.0);
         return st;
     }
     bump_points(bump, A, B);
@@ -174,40 +174,40 @@ int wbc_legged_bump_points(const wbc_legged_bump *bump, double *A, double *B)
 }
 
 /* (5.50a), (5.51a): the quintic position curve 1 at x in [0, 1]. */
-static void bump_curve1(const double *A, double x, double tau, double *pva)
+static void bump_curve1(const wbc_real *A, wbc_real x, wbc_real tau, wbc_real *pva)
 {
-    double b3[4], b4[5], b5[6];
+    wbc_real b3[4], b4[5], b5[6];
     int k;
     bernstein(3, x, b3);
     bernstein(4, x, b4);
     bernstein(5, x, b5);
-    pva[0] = pva[1] = pva[2] = 0.0;
+    pva[0] = pva[1] = pva[2] = WBC_R(0.0);
     for (k = 0; k <= 5; ++k) pva[0] += A[k] * b5[k];
     for (k = 0; k <= 4; ++k) pva[1] += (A[k + 1] - A[k]) * b4[k];
-    for (k = 0; k <= 3; ++k) pva[2] += (A[k + 2] - 2.0 * A[k + 1] + A[k]) * b3[k];
-    pva[1] *= 5.0 / tau;
-    pva[2] *= 20.0 / (tau * tau);
+    for (k = 0; k <= 3; ++k) pva[2] += (A[k + 2] - WBC_R(2.0) * A[k + 1] + A[k]) * b3[k];
+    pva[1] *= WBC_R(5.0) / tau;
+    pva[2] *= WBC_R(20.0) / (tau * tau);
 }
 
 /* (5.49)-(5.52) */
-int wbc_legged_bump_eval(const wbc_legged_bump *bump, double phase, double *pva)
+int wbc_legged_bump_eval(const wbc_legged_bump *bump, wbc_real phase, wbc_real *pva)
 {
-    double A[6], B[5], tau;
+    wbc_real A[6], B[5], tau;
     int st;
     if (bump == NULL || pva == NULL) return WBC_LEGGED_NULL_INPUT;
-    pva[0] = pva[1] = pva[2] = 0.0;
+    pva[0] = pva[1] = pva[2] = WBC_R(0.0);
     st = bump_check(bump);
     if (st != WBC_LEGGED_OK) return st;
     if (!isfinite(phase)) return WBC_LEGGED_NONFINITE_INPUT;
     bump_points(bump, A, B);
-    tau = 0.5 * bump->T_sw;
-    if (phase < 0.0) {
+    tau = WBC_R(0.5) * bump->T_sw;
+    if (phase < WBC_R(0.0)) {
         pva[0] = bump->h_start;
     } else if (phase <= tau) {
         bump_curve1(A, phase / tau, tau, pva);
     } else if (phase <= bump->T_sw) {
         /* (5.50b), (5.51b): curve 2 in velocity, its position the integral from A5 */
-        double F, f, df;
+        wbc_real F, f, df;
         quartic_eval(B, (phase - tau) / tau, tau, &F, &f, &df);
         pva[0] = A[5] + F;
         pva[1] = f;

@@ -38,18 +38,18 @@ static int bad_size(int s) { return (s < 0 || s > WBC_LINALG_MAX_DIM) ? 1 : 0; }
 static int missing(const void *p, size_t count) { return (count > 0 && p == NULL) ? 1 : 0; }
 
 /* 1 if the diagonal of the lower factor L (n x n) has a zero or non-finite entry. */
-static int bad_diag(int n, const double *L)
+static int bad_diag(int n, const wbc_real *L)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        double d = L[ix(i, i, n)];
-        if (d == 0.0 || !isfinite(d)) return 1;
+        wbc_real d = L[ix(i, i, n)];
+        if (d == WBC_R(0.0) || !isfinite(d)) return 1;
     }
     return 0;
 }
 
 /* 1 if the lower triangle of A (n x n) is all finite. */
-static int lower_finite(int n, const double *A)
+static int lower_finite(int n, const wbc_real *A)
 {
     int i, j;
     for (i = 0; i < n; ++i)
@@ -58,25 +58,25 @@ static int lower_finite(int n, const double *A)
     return 1;
 }
 
-int wbc_la_all_finite(const double *x, int n)
+int wbc_la_all_finite(const wbc_real *x, int n)
 {
     int i;
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
+    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), s4 = WBC_R(0.0), s5 = WBC_R(0.0), s6 = WBC_R(0.0), s7 = WBC_R(0.0);
     if (n <= 0) return 1;
     if (x == NULL) return 0;
     /* x_i * 0 is 0 for finite x_i, NaN otherwise: eight independent chains in pairs (SLP) */
     for (i = 0; i + 8 <= n; i += 8) {
-        s0 += x[i] * 0.0;
-        s1 += x[i + 1] * 0.0;
-        s2 += x[i + 2] * 0.0;
-        s3 += x[i + 3] * 0.0;
-        s4 += x[i + 4] * 0.0;
-        s5 += x[i + 5] * 0.0;
-        s6 += x[i + 6] * 0.0;
-        s7 += x[i + 7] * 0.0;
+        s0 += x[i] * WBC_R(0.0);
+        s1 += x[i + 1] * WBC_R(0.0);
+        s2 += x[i + 2] * WBC_R(0.0);
+        s3 += x[i + 3] * WBC_R(0.0);
+        s4 += x[i + 4] * WBC_R(0.0);
+        s5 += x[i + 5] * WBC_R(0.0);
+        s6 += x[i + 6] * WBC_R(0.0);
+        s7 += x[i + 7] * WBC_R(0.0);
     }
-    for (; i < n; ++i) s0 += x[i] * 0.0;
-    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == 0.0 ? 1 : 0;
+    for (; i < n; ++i) s0 += x[i] * WBC_R(0.0);
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == WBC_R(0.0) ? 1 : 0;
 }
 
 /* ---- products ------------------------------------------------------------------------ */
@@ -101,12 +101,12 @@ int wbc_la_all_finite(const double *x, int n)
         }                                                                                      \
         if (j < n) c[j] = EXPR(c[j] +, j);                                                     \
     }
-static void axpyn(int n, int cnt, const double *a, const double *const *b, double *restrict c,
+static void axpyn(int n, int cnt, const wbc_real *a, const wbc_real *const *b, wbc_real *restrict c,
                   int set)
 {
-    const double a0 = a[0], a1 = cnt > 1 ? a[1] : 0.0, a2 = cnt > 2 ? a[2] : 0.0,
-                 a3 = cnt > 3 ? a[3] : 0.0;
-    const double *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
+    const wbc_real a0 = a[0], a1 = cnt > 1 ? a[1] : WBC_R(0.0), a2 = cnt > 2 ? a[2] : WBC_R(0.0),
+                 a3 = cnt > 3 ? a[3] : WBC_R(0.0);
+    const wbc_real *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
                  *restrict b2 = b[cnt > 2 ? 2 : 0], *restrict b3 = b[cnt > 3 ? 3 : 0];
     int j;
 #define E4(L, j) (L a0 * b0[j] + a1 * b1[j] + a2 * b2[j] + a3 * b3[j])
@@ -127,9 +127,9 @@ static void axpyn(int n, int cnt, const double *a, const double *const *b, doubl
 #undef AXPY_LOOP
 
 /* x . y (k entries). */
-static double dot1(int k, const double *restrict x, const double *restrict y)
+static wbc_real dot1(int k, const wbc_real *restrict x, const wbc_real *restrict y)
 {
-    double s0 = 0.0, s1 = 0.0;
+    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0);
     int p;
     for (p = 0; p + 2 <= k; p += 2) {
         s0 += x[p] * y[p];
@@ -143,16 +143,16 @@ static double dot1(int k, const double *restrict x, const double *restrict y)
 
 /* c_r += alpha x . y_r for the four rows y_r = y + r ld (k entries each); every row summed in two
  * halves (even / odd p), eight independent chains (two-lane vectors where available). */
-static void dot4(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
-                 double *restrict c)
+static void dot4(int k, wbc_real alpha, const wbc_real *restrict x, const wbc_real *restrict y, int ld,
+                 wbc_real *restrict c)
 {
-    const double *restrict y0 = y, *restrict y1 = y + ld, *restrict y2 = y + 2 * ld,
+    const wbc_real *restrict y0 = y, *restrict y1 = y + ld, *restrict y2 = y + 2 * ld,
                  *restrict y3 = y + 3 * ld;
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), t0 = WBC_R(0.0), t1 = WBC_R(0.0), t2 = WBC_R(0.0), t3 = WBC_R(0.0);
     int p;
 #ifdef WBC_V2D
     {
-        wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0}, v2 = {0.0, 0.0}, v3 = {0.0, 0.0};
+        wbc_v2d v0 = {0, 0}, v1 = {0, 0}, v2 = {0, 0}, v3 = {0, 0};
         for (p = 0; p + 2 <= k; p += 2) {
             const wbc_v2d xv = v2_load(x + p);
             v0 += xv * v2_load(y0 + p);
@@ -171,7 +171,7 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
     }
 #else
     for (p = 0; p + 2 <= k; p += 2) {
-        const double xp = x[p], xq = x[p + 1];
+        const wbc_real xp = x[p], xq = x[p + 1];
         s0 += xp * y0[p];
         t0 += xq * y0[p + 1];
         s1 += xp * y1[p];
@@ -183,7 +183,7 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
     }
 #endif
     if (p < k) {
-        const double xp = x[p];
+        const wbc_real xp = x[p];
         s0 += xp * y0[p];
         s1 += xp * y1[p];
         s2 += xp * y2[p];
@@ -197,15 +197,15 @@ static void dot4(int k, double alpha, const double *restrict x, const double *re
 
 /* c_r += alpha x . y_r for the two rows y_r = y + r ld (k entries each): dot1's two chains per row
  * (the same sums as two dot1 calls), x loaded once for both. */
-static void dot2(int k, double alpha, const double *restrict x, const double *restrict y, int ld,
-                 double *restrict c)
+static void dot2(int k, wbc_real alpha, const wbc_real *restrict x, const wbc_real *restrict y, int ld,
+                 wbc_real *restrict c)
 {
-    const double *restrict y0 = y, *restrict y1 = y + ld;
-    double s0 = 0.0, s1 = 0.0, t0 = 0.0, t1 = 0.0;
+    const wbc_real *restrict y0 = y, *restrict y1 = y + ld;
+    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), t0 = WBC_R(0.0), t1 = WBC_R(0.0);
     int p;
 #ifdef WBC_V2D
     {
-        wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0};
+        wbc_v2d v0 = {0, 0}, v1 = {0, 0};
         for (p = 0; p + 2 <= k; p += 2) {
             const wbc_v2d xv = v2_load(x + p);
             v0 += xv * v2_load(y0 + p);
@@ -218,7 +218,7 @@ static void dot2(int k, double alpha, const double *restrict x, const double *re
     }
 #else
     for (p = 0; p + 2 <= k; p += 2) {
-        const double xp = x[p], xq = x[p + 1];
+        const wbc_real xp = x[p], xq = x[p + 1];
         s0 += xp * y0[p];
         t0 += xq * y0[p + 1];
         s1 += xp * y1[p];
@@ -234,18 +234,18 @@ static void dot2(int k, double alpha, const double *restrict x, const double *re
 }
 
 /* s[r] = x . y_r for the four rows y_r = y + r ld (len entries), eight chains in SLP pairs. */
-static void dots4(int len, const double *restrict x, const double *restrict y, int ld,
-                  double *restrict s)
+static void dots4(int len, const wbc_real *restrict x, const wbc_real *restrict y, int ld,
+                  wbc_real *restrict s)
 {
-    s[0] = s[1] = s[2] = s[3] = 0.0;
-    dot4(len, 1.0, x, y, ld, s);
+    s[0] = s[1] = s[2] = s[3] = WBC_R(0.0);
+    dot4(len, WBC_R(1.0), x, y, ld, s);
 }
 
 /* s = [u.x, v.x, u.y, v.y] (len entries), eight chains in SLP pairs. */
-static void dots22(int len, const double *restrict u, const double *restrict v,
-                   const double *restrict x, const double *restrict y, double *restrict s)
+static void dots22(int len, const wbc_real *restrict u, const wbc_real *restrict v,
+                   const wbc_real *restrict x, const wbc_real *restrict y, wbc_real *restrict s)
 {
-    double a0 = 0.0, a1 = 0.0, b0 = 0.0, b1 = 0.0, c0 = 0.0, c1 = 0.0, d0 = 0.0, d1 = 0.0;
+    wbc_real a0 = WBC_R(0.0), a1 = WBC_R(0.0), b0 = WBC_R(0.0), b1 = WBC_R(0.0), c0 = WBC_R(0.0), c1 = WBC_R(0.0), d0 = WBC_R(0.0), d1 = WBC_R(0.0);
     int p;
     for (p = 0; p + 2 <= len; p += 2) {
         a0 += u[p] * x[p];
@@ -270,7 +270,7 @@ static void dots22(int len, const double *restrict u, const double *restrict v,
 }
 
 /* y += a x (len entries), two at a time (SLP). */
-static void axpy1(int len, double a, const double *restrict x, double *restrict y)
+static void axpy1(int len, wbc_real a, const wbc_real *restrict x, wbc_real *restrict y)
 {
     int j;
     for (j = 0; j + 2 <= len; j += 2) {
@@ -281,8 +281,8 @@ static void axpy1(int len, double a, const double *restrict x, double *restrict 
 }
 
 /* y += a x + b z (len entries), two at a time (SLP). */
-static void axpy2(int len, double a, const double *restrict x, double b, const double *restrict z,
-                  double *restrict y)
+static void axpy2(int len, wbc_real a, const wbc_real *restrict x, wbc_real b, const wbc_real *restrict z,
+                  wbc_real *restrict y)
 {
     int j;
     for (j = 0; j + 2 <= len; j += 2) { /* one chain from y (two multiply-accumulates) */
@@ -311,10 +311,10 @@ static void axpy2(int len, double a, const double *restrict x, double b, const d
             c1[j] = TE(, y, j);                                                                \
         }                                                                                      \
     } else { /* moving pointers: six increments a pass (indexed: eight, two per row of C) */  \
-        double *restrict e0 = c0 + (n & ~1);                                                   \
+        wbc_real *restrict e0 = c0 + (n & ~1);                                                   \
         for (; c0 != e0; c0 += 2, c1 += 2, b0 += 2, b1 += 2, b2 += 2, b3 += 2) {               \
-            const double u0 = TE(c0[0] +, x, 0), u1 = TE(c0[1] +, x, 1);                       \
-            const double w0 = TE(c1[0] +, y, 0), w1 = TE(c1[1] +, y, 1);                       \
+            const wbc_real u0 = TE(c0[0] +, x, 0), u1 = TE(c0[1] +, x, 1);                       \
+            const wbc_real w0 = TE(c1[0] +, y, 0), w1 = TE(c1[1] +, y, 1);                       \
             c0[0] = u0;                                                                        \
             c0[1] = u1;                                                                        \
             c1[0] = w0;                                                                        \
@@ -325,15 +325,15 @@ static void axpy2(int len, double a, const double *restrict x, double b, const d
             c1[0] = TE(c1[0] +, y, 0);                                                         \
         }                                                                                      \
     }
-static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const double *const *b,
-                      double *restrict c0, double *restrict c1, int set)
+static void axpy2rows(int n, int cnt, const wbc_real *a0, const wbc_real *a1, const wbc_real *const *b,
+                      wbc_real *restrict c0, wbc_real *restrict c1, int set)
 {
-    const double *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
+    const wbc_real *restrict b0 = b[0], *restrict b1 = b[cnt > 1 ? 1 : 0],
                  *restrict b2 = b[cnt > 2 ? 2 : 0], *restrict b3 = b[cnt > 3 ? 3 : 0];
-    const double x0 = a0[0], x1 = cnt > 1 ? a0[1] : 0.0, x2 = cnt > 2 ? a0[2] : 0.0,
-                 x3 = cnt > 3 ? a0[3] : 0.0;
-    const double y0 = a1[0], y1 = cnt > 1 ? a1[1] : 0.0, y2 = cnt > 2 ? a1[2] : 0.0,
-                 y3 = cnt > 3 ? a1[3] : 0.0;
+    const wbc_real x0 = a0[0], x1 = cnt > 1 ? a0[1] : WBC_R(0.0), x2 = cnt > 2 ? a0[2] : WBC_R(0.0),
+                 x3 = cnt > 3 ? a0[3] : WBC_R(0.0);
+    const wbc_real y0 = a1[0], y1 = cnt > 1 ? a1[1] : WBC_R(0.0), y2 = cnt > 2 ? a1[2] : WBC_R(0.0),
+                 y3 = cnt > 3 ? a1[3] : WBC_R(0.0);
     int j;
 #define T4(L, v, j) (L v##0 * b0[j] + v##1 * b1[j] + v##2 * b2[j] + v##3 * b3[j])
 #define T3(L, v, j) (L v##0 * b0[j] + v##1 * b1[j] + v##2 * b2[j])
@@ -403,16 +403,16 @@ static void axpy2rows(int n, int cnt, const double *a0, const double *a1, const 
  * (C never read), else C += it.
  */
 #define GEMM_CHUNK 32 /* p compacted per pass of gemm_nn (bounded stack) */
-static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, int la,
-                    const double *B, double *C, int set)
+static void gemm_nn(int m, int k, int n, wbc_real alpha, const wbc_real *A, int sa, int la,
+                    const wbc_real *B, wbc_real *C, int set)
 {
     int i, j, p;
     const size_t st = (size_t)sa;
     for (i = 0; i + 2 <= m; i += 2) {
-        double *c0 = C + ix(i, 0, n), *c1 = c0 + n;
-        const double *ap = A + (size_t)i * (size_t)la, *aq = A + (size_t)(i + 1) * (size_t)la;
-        double av[GEMM_CHUNK + 4], aw[GEMM_CHUNK + 4];
-        const double *bv[GEMM_CHUNK + 4];
+        wbc_real *c0 = C + ix(i, 0, n), *c1 = c0 + n;
+        const wbc_real *ap = A + (size_t)i * (size_t)la, *aq = A + (size_t)(i + 1) * (size_t)la;
+        wbc_real av[GEMM_CHUNK + 4], aw[GEMM_CHUNK + 4];
+        const wbc_real *bv[GEMM_CHUNK + 4];
         int cnt = 0, first = set, g, q, ng = 0;
         for (p = 0; p < k;) {
             /* compact a chunk of p, branch-free: the slot is kept only when alpha a or alpha b is
@@ -420,8 +420,8 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
              * at the end the last partial group */
             const int pe = k - p > GEMM_CHUNK ? p + GEMM_CHUNK : k;
             for (; p < pe; ++p) {
-                const double a = alpha * ap[(size_t)p * st], b = alpha * aq[(size_t)p * st];
-                uint64_t ua, ub;
+                const wbc_real a = alpha * ap[(size_t)p * st], b = alpha * aq[(size_t)p * st];
+                wbc_real_bits ua, ub;
                 memcpy(&ua, &a, sizeof ua);
                 memcpy(&ub, &b, sizeof ub);
                 av[cnt] = a;
@@ -442,20 +442,20 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
             cnt = cnt > g ? cnt - g : 0;
         }
         if (ng == 0 && first) {
-            for (j = 0; j < n; ++j) c0[j] = c1[j] = 0.0;
+            for (j = 0; j < n; ++j) c0[j] = c1[j] = WBC_R(0.0);
         }
     }
     if (i < m) {
-        double *ci = C + ix(i, 0, n);
-        const double *ap = A + (size_t)i * (size_t)la;
-        double av[4];
-        const double *bv[4];
+        wbc_real *ci = C + ix(i, 0, n);
+        const wbc_real *ap = A + (size_t)i * (size_t)la;
+        wbc_real av[4];
+        const wbc_real *bv[4];
         int cnt = 0, first = set;
         for (p = 0; p < k; ++p) {
-            const double a = alpha * ap[(size_t)p * (size_t)sa];
+            const wbc_real a = alpha * ap[(size_t)p * (size_t)sa];
             av[cnt] = a;
             bv[cnt] = B + ix(p, 0, n);
-            cnt += a != 0.0;
+            cnt += a != WBC_R(0.0);
             if (cnt == 4) {
                 axpyn(n, 4, av, bv, ci, first);
                 cnt = 0;
@@ -465,13 +465,13 @@ static void gemm_nn(int m, int k, int n, double alpha, const double *A, int sa, 
         if (cnt > 0) {
             axpyn(n, cnt, av, bv, ci, first);
         } else if (first) {
-            for (j = 0; j < n; ++j) ci[j] = 0.0;
+            for (j = 0; j < n; ++j) ci[j] = WBC_R(0.0);
         }
     }
 }
 
-int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const double *A,
-                const double *B, double beta, double *C)
+int wbc_la_gemm(int transA, int transB, int m, int k, int n, wbc_real alpha, const wbc_real *A,
+                const wbc_real *B, wbc_real beta, wbc_real *C)
 {
     int i, j, p;
     size_t mn;
@@ -485,7 +485,7 @@ int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const
         return WBC_LINALG_NULL_INPUT;
     if (k > 0 && (C == A || C == B)) return WBC_LINALG_ALIASED;
 
-    if (transB == WBC_LA_NOTRANS && beta == 0.0 && k > 0 && alpha != 0.0) {
+    if (transB == WBC_LA_NOTRANS && beta == WBC_R(0.0) && k > 0 && alpha != WBC_R(0.0)) {
         /* C_i: = (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time, the first group
          * stores (C is never read), a row without one is zeroed */
         const int sa = transA == WBC_LA_NOTRANS ? 1 : m, la = transA == WBC_LA_NOTRANS ? k : 1;
@@ -494,12 +494,12 @@ int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const
     }
 
     /* C = beta C (never reads C when beta == 0) */
-    if (beta == 0.0) {
-        for (i = 0; i < m * n; ++i) C[i] = 0.0;
-    } else if (beta != 1.0) {
+    if (beta == WBC_R(0.0)) {
+        for (i = 0; i < m * n; ++i) C[i] = WBC_R(0.0);
+    } else if (beta != WBC_R(1.0)) {
         for (i = 0; i < m * n; ++i) C[i] *= beta;
     }
-    if (k == 0 || alpha == 0.0) return WBC_LINALG_OK;
+    if (k == 0 || alpha == WBC_R(0.0)) return WBC_LINALG_OK;
 
     if (transB == WBC_LA_NOTRANS) {
         /* C_i: += (alpha op(A)_ip) B_p:, the nonzero op(A)_ip four at a time */
@@ -508,9 +508,9 @@ int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const
     } else {
         /* C_ij += alpha sum_p op(A)_ip B_jp, four j at a time */
         for (i = 0; i < m; ++i) {
-            double *ci = C + ix(i, 0, n);
+            wbc_real *ci = C + ix(i, 0, n);
             if (transA == WBC_LA_NOTRANS) {
-                const double *ai = A + ix(i, 0, k);
+                const wbc_real *ai = A + ix(i, 0, k);
                 for (j = 0; j + 4 <= n; j += 4) dot4(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
                 if (j + 2 <= n) {
                     dot2(k, alpha, ai, B + ix(j, 0, k), k, ci + j);
@@ -519,8 +519,8 @@ int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const
                 if (j < n) ci[j] += alpha * dot1(k, ai, B + ix(j, 0, k));
             } else {
                 for (j = 0; j < n; ++j) {
-                    const double *bj = B + ix(j, 0, k);
-                    double s = 0.0;
+                    const wbc_real *bj = B + ix(j, 0, k);
+                    wbc_real s = WBC_R(0.0);
                     for (p = 0; p < k; ++p) s += A[ix(p, i, m)] * bj[p];
                     ci[j] += alpha * s;
                 }
@@ -530,25 +530,25 @@ int wbc_la_gemm(int transA, int transB, int m, int k, int n, double alpha, const
     return WBC_LINALG_OK;
 }
 
-int wbc_la_matmul(int m, int k, int n, const double *A, const double *B, double *C)
+int wbc_la_matmul(int m, int k, int n, const wbc_real *A, const wbc_real *B, wbc_real *C)
 {
-    return wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
+    return wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, k, n, WBC_R(1.0), A, B, WBC_R(0.0), C);
 }
 
-int wbc_la_matmul_tn(int m, int k, int n, const double *A, const double *B, double *C)
+int wbc_la_matmul_tn(int m, int k, int n, const wbc_real *A, const wbc_real *B, wbc_real *C)
 {
-    return wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, m, k, n, 1.0, A, B, 0.0, C);
+    return wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, m, k, n, WBC_R(1.0), A, B, WBC_R(0.0), C);
 }
 
-int wbc_la_matmul_nt(int m, int k, int n, const double *A, const double *B, double *C)
+int wbc_la_matmul_nt(int m, int k, int n, const wbc_real *A, const wbc_real *B, wbc_real *C)
 {
-    return wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_TRANS, m, k, n, 1.0, A, B, 0.0, C);
+    return wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_TRANS, m, k, n, WBC_R(1.0), A, B, WBC_R(0.0), C);
 }
 
-int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
-                      const double *A, const double *B, double *C)
+int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, wbc_real alpha,
+                      const wbc_real *A, const wbc_real *B, wbc_real *C)
 {
-    return wbc_la_gemm(transA, transB, m, k, n, alpha, A, B, 1.0, C);
+    return wbc_la_gemm(transA, transB, m, k, n, alpha, A, B, WBC_R(1.0), C);
 }
 
 /*
@@ -559,24 +559,24 @@ int wbc_la_matmul_acc(int transA, int transB, int m, int k, int n, double alpha,
  * contact rows, whose entries outside the base and the contact's own chain are zero.
  */
 #define LOWER_CHUNK 32
-static void lower_row(int i, int k, const double *restrict ai, const double *B, double *restrict ci,
+static void lower_row(int i, int k, const wbc_real *restrict ai, const wbc_real *B, wbc_real *restrict ci,
                       int first_p, int set)
 {
     size_t off[LOWER_CHUNK];
-    double av[LOWER_CHUNK];
+    wbc_real av[LOWER_CHUNK];
     int p, q, cnt = 0, j;
     const int pe = k - first_p > LOWER_CHUNK ? first_p + LOWER_CHUNK : k;
     for (p = first_p; p < pe; ++p) {
         av[cnt] = ai[p];
         off[cnt] = (size_t)p;
-        cnt += ai[p] != 0.0;
+        cnt += ai[p] != WBC_R(0.0);
     }
     for (j = 0; j + 4 <= i + 1; j += 4) {
-        const double *b0 = B + ix(j, 0, k), *b1 = b0 + k, *b2 = b1 + k, *b3 = b2 + k;
-        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        const wbc_real *b0 = B + ix(j, 0, k), *b1 = b0 + k, *b2 = b1 + k, *b3 = b2 + k;
+        wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0);
         for (q = 0; q < cnt; ++q) {
             const size_t o = off[q];
-            const double a = av[q];
+            const wbc_real a = av[q];
             s0 += a * b0[o];
             s1 += a * b1[o];
             s2 += a * b2[o];
@@ -588,14 +588,14 @@ static void lower_row(int i, int k, const double *restrict ai, const double *B, 
         ci[j + 3] = set ? s3 : ci[j + 3] + s3;
     }
     for (; j <= i; ++j) {
-        const double *bj = B + ix(j, 0, k);
-        double s = 0.0;
+        const wbc_real *bj = B + ix(j, 0, k);
+        wbc_real s = WBC_R(0.0);
         for (q = 0; q < cnt; ++q) s += av[q] * bj[off[q]];
         ci[j] = set ? s : ci[j] + s;
     }
 }
 
-int wbc_la_matmul_nt_lower(int m, int k, const double *A, const double *B, double *C)
+int wbc_la_matmul_nt_lower(int m, int k, const wbc_real *A, const wbc_real *B, wbc_real *C)
 {
     int i, p;
     if (bad_size(m) || bad_size(k)) return WBC_LINALG_INVALID_SIZE;
@@ -605,9 +605,9 @@ int wbc_la_matmul_nt_lower(int m, int k, const double *A, const double *B, doubl
         return WBC_LINALG_NULL_INPUT;
     if (k > 0 && (C == A || C == B)) return WBC_LINALG_ALIASED;
     for (i = 0; i < m; ++i) {
-        double *ci = C + ix(i, 0, m);
+        wbc_real *ci = C + ix(i, 0, m);
         if (k == 0) {
-            for (p = 0; p <= i; ++p) ci[p] = 0.0;
+            for (p = 0; p <= i; ++p) ci[p] = WBC_R(0.0);
         }
         for (p = 0; p < k; p += LOWER_CHUNK) {
             lower_row(i, k, A + ix(i, 0, k), B, ci, p, p == 0);
@@ -616,8 +616,8 @@ int wbc_la_matmul_nt_lower(int m, int k, const double *A, const double *B, doubl
     return WBC_LINALG_OK;
 }
 
-int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const double *x,
-                double beta, double *y)
+int wbc_la_gemv(int trans, int m, int n, wbc_real alpha, const wbc_real *A, const wbc_real *x,
+                wbc_real beta, wbc_real *y)
 {
     int i, ny, nx;
     if (trans != WBC_LA_NOTRANS && trans != WBC_LA_TRANS) return WBC_LINALG_INVALID_ARGUMENT;
@@ -627,14 +627,14 @@ int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const do
     if (ny == 0) return WBC_LINALG_OK;
     if (missing(y, (size_t)ny) || missing(x, (size_t)nx) || missing(A, (size_t)m * (size_t)n))
         return WBC_LINALG_NULL_INPUT;
-    if (nx > 0 && ((const double *)y == x || (const double *)y == A)) return WBC_LINALG_ALIASED;
+    if (nx > 0 && ((const wbc_real *)y == x || (const wbc_real *)y == A)) return WBC_LINALG_ALIASED;
 
-    if (beta == 0.0) {
-        for (i = 0; i < ny; ++i) y[i] = 0.0;
-    } else if (beta != 1.0) {
+    if (beta == WBC_R(0.0)) {
+        for (i = 0; i < ny; ++i) y[i] = WBC_R(0.0);
+    } else if (beta != WBC_R(1.0)) {
         for (i = 0; i < ny; ++i) y[i] *= beta;
     }
-    if (nx == 0 || alpha == 0.0) return WBC_LINALG_OK;
+    if (nx == 0 || alpha == WBC_R(0.0)) return WBC_LINALG_OK;
 
     if (trans == WBC_LA_NOTRANS) {
         /* y_i += alpha A_i: x, four rows per pass over x (dot4) */
@@ -646,12 +646,12 @@ int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const do
         if (i < m) y[i] += alpha * dot1(n, A + ix(i, 0, n), x);
     } else {
         /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y */
-        const double *a0p = NULL;
-        double a0 = 0.0;
+        const wbc_real *a0p = NULL;
+        wbc_real a0 = WBC_R(0.0);
         for (i = 0; i < m; ++i) {
-            const double *ai = A + ix(i, 0, n);
-            double a = alpha * x[i];
-            if (a == 0.0) continue;
+            const wbc_real *ai = A + ix(i, 0, n);
+            wbc_real a = alpha * x[i];
+            if (a == WBC_R(0.0)) continue;
             if (a0p == NULL) {
                 a0 = a;
                 a0p = ai;
@@ -665,53 +665,53 @@ int wbc_la_gemv(int trans, int m, int n, double alpha, const double *A, const do
     return WBC_LINALG_OK;
 }
 
-int wbc_la_matvec(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y)
 {
-    return wbc_la_gemv(WBC_LA_NOTRANS, m, n, 1.0, A, x, 0.0, y);
+    return wbc_la_gemv(WBC_LA_NOTRANS, m, n, WBC_R(1.0), A, x, WBC_R(0.0), y);
 }
 
-int wbc_la_matvec_t(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec_t(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y)
 {
-    return wbc_la_gemv(WBC_LA_TRANS, m, n, 1.0, A, x, 0.0, y);
+    return wbc_la_gemv(WBC_LA_TRANS, m, n, WBC_R(1.0), A, x, WBC_R(0.0), y);
 }
 
-int wbc_la_matvec_acc(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec_acc(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y)
 {
-    return wbc_la_gemv(WBC_LA_NOTRANS, m, n, 1.0, A, x, 1.0, y);
+    return wbc_la_gemv(WBC_LA_NOTRANS, m, n, WBC_R(1.0), A, x, WBC_R(1.0), y);
 }
 
-int wbc_la_matvec_t_acc(int m, int n, const double *A, const double *x, double *y)
+int wbc_la_matvec_t_acc(int m, int n, const wbc_real *A, const wbc_real *x, wbc_real *y)
 {
-    return wbc_la_gemv(WBC_LA_TRANS, m, n, 1.0, A, x, 1.0, y);
+    return wbc_la_gemv(WBC_LA_TRANS, m, n, WBC_R(1.0), A, x, WBC_R(1.0), y);
 }
 
 /* ---- Cholesky ------------------------------------------------------------------------ */
 
 /* wbc_la_chol without the argument checks (n > 0, A valid and finite). */
-static int chol_raw(int n, double *A)
+static int chol_raw(int n, wbc_real *A)
 {
     int i, j, p;
-    const double tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
+    const wbc_real tol = WBC_R(4.0) * (wbc_real)(n + 1) * WBC_EPSILON;
 
     /* column j of L (left-looking): the pivot d_j = a_jj - sum_{p<j} L_jp^2, then
      * L_ij = (a_ij - sum_{p<j} L_ip L_jp) / L_jj for i > j, independent contiguous dot products of
      * rows i and j, four rows at a time */
     for (j = 0; j < n; ++j) {
-        double *lj = A + ix(j, 0, n);
-        const double ajj = lj[j];
-        double d = ajj, d1 = 0.0, inv;
+        wbc_real *lj = A + ix(j, 0, n);
+        const wbc_real ajj = lj[j];
+        wbc_real d = ajj, d1 = WBC_R(0.0), inv;
         for (p = 0; p + 1 < j; p += 2) {
             d -= lj[p] * lj[p];
             d1 -= lj[p + 1] * lj[p + 1];
         }
         if (p < j) d -= lj[p] * lj[p];
         d += d1;
-        if (!(ajj > 0.0) || !(d > tol * ajj) || !isfinite(d)) return WBC_LINALG_NOT_POSITIVE_DEFINITE;
-        lj[j] = sqrt(d);
-        inv = 1.0 / lj[j];
+        if (!(ajj > WBC_R(0.0)) || !(d > tol * ajj) || !isfinite(d)) return WBC_LINALG_NOT_POSITIVE_DEFINITE;
+        lj[j] = wbc_sqrt(d);
+        inv = WBC_R(1.0) / lj[j];
         for (i = j + 1; i + 3 < n; i += 4) {
-            double *l0 = A + ix(i, 0, n), *l1 = l0 + n, *l2 = l1 + n, *l3 = l2 + n;
-            double sv[4];
+            wbc_real *l0 = A + ix(i, 0, n), *l1 = l0 + n, *l2 = l1 + n, *l3 = l2 + n;
+            wbc_real sv[4];
             dots4(j, lj, l0, n, sv);
             l0[j] = (l0[j] - sv[0]) * inv;
             l1[j] = (l1[j] - sv[1]) * inv;
@@ -719,18 +719,18 @@ static int chol_raw(int n, double *A)
             l3[j] = (l3[j] - sv[3]) * inv;
         }
         for (; i < n; ++i) {
-            double *li = A + ix(i, 0, n);
-            double s = li[j];
+            wbc_real *li = A + ix(i, 0, n);
+            wbc_real s = li[j];
             for (p = 0; p < j; ++p) s -= li[p] * lj[p];
             li[j] = s * inv;
         }
     }
     for (j = 0; j < n; ++j)
-        for (p = j + 1; p < n; ++p) A[ix(j, p, n)] = 0.0;
+        for (p = j + 1; p < n; ++p) A[ix(j, p, n)] = WBC_R(0.0);
     return WBC_LINALG_OK;
 }
 
-int wbc_la_chol(int n, double *A)
+int wbc_la_chol(int n, wbc_real *A)
 {
     if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     if (n == 0) return WBC_LINALG_OK;
@@ -740,7 +740,7 @@ int wbc_la_chol(int n, double *A)
 }
 
 /* Checks shared by the triangular solves: L (n x n), B with n*k entries. */
-static int trsm_check(int n, int k, const double *L, const double *B)
+static int trsm_check(int n, int k, const wbc_real *L, const wbc_real *B)
 {
     if (bad_size(n) || bad_size(k)) return WBC_LINALG_INVALID_SIZE;
     if ((size_t)n * (size_t)k == 0) return 1; /* empty: nothing to do */
@@ -750,18 +750,18 @@ static int trsm_check(int n, int k, const double *L, const double *B)
 }
 
 /* L X = B, B (n x k): forward substitution on rows of B. */
-static void trsm_ln_raw(int n, int k, const double *L, double *B)
+static void trsm_ln_raw(int n, int k, const wbc_real *L, wbc_real *B)
 {
     int i, p, c;
     for (i = 0; i < n; ++i) {
-        double *bi = B + ix(i, 0, k);
-        double inv;
-        const double *lp = NULL;
-        double l0 = 0.0;
+        wbc_real *bi = B + ix(i, 0, k);
+        wbc_real inv;
+        const wbc_real *lp = NULL;
+        wbc_real l0 = WBC_R(0.0);
         for (p = 0; p < i; ++p) { /* the nonzero L_ip two rows per pass (same order) */
-            double l = L[ix(i, p, n)];
-            const double *bp = B + ix(p, 0, k);
-            if (l == 0.0) continue;
+            wbc_real l = L[ix(i, p, n)];
+            const wbc_real *bp = B + ix(p, 0, k);
+            if (l == WBC_R(0.0)) continue;
             if (lp == NULL) {
                 l0 = l;
                 lp = bp;
@@ -771,62 +771,62 @@ static void trsm_ln_raw(int n, int k, const double *L, double *B)
             lp = NULL;
         }
         if (lp != NULL) axpy1(k, -l0, lp, bi);
-        inv = 1.0 / L[ix(i, i, n)];
+        inv = WBC_R(1.0) / L[ix(i, i, n)];
         for (c = 0; c < k; ++c) bi[c] *= inv;
     }
 }
 
 /* L' X = B, B (n x k): backward substitution, (L')_ip = L_pi. */
-static void trsm_lt_raw(int n, int k, const double *L, double *B)
+static void trsm_lt_raw(int n, int k, const wbc_real *L, wbc_real *B)
 {
     int i, p, c;
     for (i = n - 1; i >= 0; --i) {
-        double *bi = B + ix(i, 0, k);
-        double inv;
+        wbc_real *bi = B + ix(i, 0, k);
+        wbc_real inv;
         for (p = i + 1; p < n; ++p) {
-            double l = L[ix(p, i, n)];
-            const double *bp = B + ix(p, 0, k);
-            if (l == 0.0) continue;
+            wbc_real l = L[ix(p, i, n)];
+            const wbc_real *bp = B + ix(p, 0, k);
+            if (l == WBC_R(0.0)) continue;
             axpy1(k, -l, bp, bi);
         }
-        inv = 1.0 / L[ix(i, i, n)];
+        inv = WBC_R(1.0) / L[ix(i, i, n)];
         for (c = 0; c < k; ++c) bi[c] *= inv;
     }
 }
 
 /* X L = B, B (k x n): per row x, L' x' = b' (backward), by rows of L: once x_j is final,
  * x_i -= x_j L_ji for i < j (contiguous). */
-static void trsm_rn_raw(int n, int k, const double *L, double *B)
+static void trsm_rn_raw(int n, int k, const wbc_real *L, wbc_real *B)
 {
     int r, j, i;
     for (r = 0; r < k; ++r) {
-        double *x = B + ix(r, 0, n);
+        wbc_real *x = B + ix(r, 0, n);
         for (j = n - 1; j >= 0; --j) {
-            const double *lj = L + ix(j, 0, n);
-            const double xj = x[j] / lj[j];
+            const wbc_real *lj = L + ix(j, 0, n);
+            const wbc_real xj = x[j] / lj[j];
             x[j] = xj;
-            if (xj == 0.0) continue;
+            if (xj == WBC_R(0.0)) continue;
             for (i = 0; i < j; ++i) x[i] -= xj * lj[i];
         }
     }
 }
 
 /* X L' = B, B (k x n): per row x, L x' = b' (forward). */
-static void trsm_rt_raw(int n, int k, const double *L, double *B)
+static void trsm_rt_raw(int n, int k, const wbc_real *L, wbc_real *B)
 {
     int r, j, p;
     for (r = 0; r < k; ++r) {
-        double *x = B + ix(r, 0, n);
+        wbc_real *x = B + ix(r, 0, n);
         for (j = 0; j < n; ++j) {
-            const double *lj = L + ix(j, 0, n);
-            double s = x[j];
+            const wbc_real *lj = L + ix(j, 0, n);
+            wbc_real s = x[j];
             for (p = 0; p < j; ++p) s -= lj[p] * x[p];
             x[j] = s / lj[j];
         }
     }
 }
 
-int wbc_la_trsm_ln(int n, int k, const double *L, double *B)
+int wbc_la_trsm_ln(int n, int k, const wbc_real *L, wbc_real *B)
 {
     int st = trsm_check(n, k, L, B);
     if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
@@ -834,7 +834,7 @@ int wbc_la_trsm_ln(int n, int k, const double *L, double *B)
     return WBC_LINALG_OK;
 }
 
-int wbc_la_chol_solve(int n, int k, const double *L, double *B)
+int wbc_la_chol_solve(int n, int k, const wbc_real *L, wbc_real *B)
 {
     int st = trsm_check(n, k, L, B);
     if (st != WBC_LINALG_OK) return st > 0 ? WBC_LINALG_OK : st;
@@ -844,7 +844,7 @@ int wbc_la_chol_solve(int n, int k, const double *L, double *B)
 }
 
 /* wbc_la_chol_inverse without the argument checks (n > 0, positive finite diagonal). */
-static void chol_inverse_raw(int n, const double *L, double *Ainv)
+static void chol_inverse_raw(int n, const wbc_real *L, wbc_real *Ainv)
 {
     int i, j, p;
     if (Ainv != L) {
@@ -855,12 +855,12 @@ static void chol_inverse_raw(int n, const double *L, double *Ainv)
      * L' U = I gives U_i = (e_i - sum_{p>i} L_pi U_p) / L_ii, a sum of contiguous rows U_p (p > i,
      * already final). Row i reads column i of L (strict lower, intact) and replaces L_ii last. */
     for (i = n - 1; i >= 0; --i) {
-        double *ui = Ainv + ix(i, 0, n);
-        const double d = 1.0 / ui[i];
-        for (j = i + 1; j < n; ++j) ui[j] = 0.0;
+        wbc_real *ui = Ainv + ix(i, 0, n);
+        const wbc_real d = WBC_R(1.0) / ui[i];
+        for (j = i + 1; j < n; ++j) ui[j] = WBC_R(0.0);
         for (p = i + 1; p + 1 < n; p += 2) { /* two rows per pass */
-            const double c = Ainv[ix(p, i, n)], c2 = Ainv[ix(p + 1, i, n)];
-            const double *up = Ainv + ix(p, 0, n), *up2 = Ainv + ix(p + 1, 0, n);
+            const wbc_real c = Ainv[ix(p, i, n)], c2 = Ainv[ix(p + 1, i, n)];
+            const wbc_real *up = Ainv + ix(p, 0, n), *up2 = Ainv + ix(p + 1, 0, n);
             ui[p] += c * up[p];
             axpy2(n - p - 1, c, up + p + 1, c2, up2 + p + 1, ui + p + 1);
         }
@@ -874,22 +874,22 @@ static void chol_inverse_raw(int n, const double *L, double *Ainv)
      * the strict lower triangle (L is no longer needed); row i of U is last read at step i, so the
      * diagonal entry replaces U_ii after it. */
     for (i = 0; i < n; i += 2) { /* rows i, i+1 of U against rows j, j+1: 2 x 2 dot products */
-        const double *ui = Ainv + ix(i, 0, n), *vi = ui + n;
-        double d0 = 0.0, d1 = 0.0, s10 = 0.0;
+        const wbc_real *ui = Ainv + ix(i, 0, n), *vi = ui + n;
+        wbc_real d0 = WBC_R(0.0), d1 = WBC_R(0.0), s10 = WBC_R(0.0);
         if (i + 1 == n) {
             Ainv[ix(i, i, n)] = ui[i] * ui[i];
             break;
         }
         {
-            double sv[4];
+            wbc_real sv[4];
             dots22(n - i - 1, ui + i + 1, vi + i + 1, ui + i + 1, vi + i + 1, sv);
             d0 = ui[i] * ui[i] + sv[0];
             s10 = sv[1];
             d1 = sv[3];
         }
         for (j = i + 2; j + 1 < n; j += 2) {
-            const double *uj = Ainv + ix(j, 0, n), *uk = uj + n;
-            double sv[4];
+            const wbc_real *uj = Ainv + ix(j, 0, n), *uk = uj + n;
+            wbc_real sv[4];
             dots22(n - j - 1, ui + j + 1, vi + j + 1, uj + j + 1, uk + j + 1, sv);
             Ainv[ix(j, i, n)] = ui[j] * uj[j] + sv[0];
             Ainv[ix(j, i + 1, n)] = vi[j] * uj[j] + sv[1];
@@ -897,7 +897,7 @@ static void chol_inverse_raw(int n, const double *L, double *Ainv)
             Ainv[ix(j + 1, i + 1, n)] = sv[3];
         }
         if (j < n) {
-            const double *uj = Ainv + ix(j, 0, n);
+            const wbc_real *uj = Ainv + ix(j, 0, n);
             Ainv[ix(j, i, n)] = ui[j] * uj[j];
             Ainv[ix(j, i + 1, n)] = vi[j] * uj[j];
         }
@@ -909,7 +909,7 @@ static void chol_inverse_raw(int n, const double *L, double *Ainv)
         for (j = 0; j < i; ++j) Ainv[ix(j, i, n)] = Ainv[ix(i, j, n)];
 }
 
-int wbc_la_chol_inverse(int n, const double *L, double *Ainv)
+int wbc_la_chol_inverse(int n, const wbc_real *L, wbc_real *Ainv)
 {
     if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     if (n == 0) return WBC_LINALG_OK;
@@ -922,11 +922,11 @@ int wbc_la_chol_inverse(int n, const double *L, double *Ainv)
 /* ---- Householder LQ ------------------------------------------------------------------ */
 
 /* b (n) = H_j b for H_j = 1 - tau v v', v = [0 (j); 1; v_(j+1..n-1)]: one reflector on a row. */
-static void reflect_row(int n, int j, const double *v, double tau, double *b)
+static void reflect_row(int n, int j, const wbc_real *v, wbc_real tau, wbc_real *b)
 {
-    double s;
+    wbc_real s;
     int i;
-    if (tau == 0.0) {
+    if (tau == WBC_R(0.0)) {
         return;
     }
     s = b[j];
@@ -934,7 +934,7 @@ static void reflect_row(int n, int j, const double *v, double tau, double *b)
         s += v[i] * b[i];
     }
     s *= tau;
-    if (s == 0.0) {
+    if (s == WBC_R(0.0)) {
         return;
     }
     b[j] -= s;
@@ -943,7 +943,7 @@ static void reflect_row(int n, int j, const double *v, double tau, double *b)
     }
 }
 
-int wbc_la_lq(int k, int n, double *A, double *tau)
+int wbc_la_lq(int k, int n, wbc_real *A, wbc_real *tau)
 {
     int i, j, rr;
     if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
@@ -952,35 +952,35 @@ int wbc_la_lq(int k, int n, double *A, double *tau)
     if (!wbc_la_all_finite(A, k * n)) return WBC_LINALG_NONFINITE_INPUT;
     for (j = 0; j < k; ++j) {
         /* reflector for x = A[j, j..]: x H = |x| e_1 */
-        double *aj = A + ix(j, 0, n);
-        double scale = 0.0, x1, sigma = 0.0, mu, v1, beta;
+        wbc_real *aj = A + ix(j, 0, n);
+        wbc_real scale = WBC_R(0.0), x1, sigma = WBC_R(0.0), mu, v1, beta;
         for (i = j; i < n; ++i) {
-            const double a = fabs(aj[i]);
+            const wbc_real a = wbc_fabs(aj[i]);
             if (a > scale) scale = a;
         }
-        if (scale == 0.0) { /* zero row: H = I, L_jj = 0 */
-            tau[j] = 0.0;
+        if (scale == WBC_R(0.0)) { /* zero row: H = I, L_jj = 0 */
+            tau[j] = WBC_R(0.0);
             continue;
         }
         x1 = aj[j] / scale;
         for (i = j + 1; i < n; ++i) {
-            const double a = aj[i] / scale;
+            const wbc_real a = aj[i] / scale;
             sigma += a * a;
         }
-        if (sigma == 0.0) {
+        if (sigma == WBC_R(0.0)) {
             /* x = x1 e_1: H = I if x1 >= 0, else H = I - 2 e_1 e_1' (sign flip) */
-            for (i = j + 1; i < n; ++i) aj[i] = 0.0;
-            beta = x1 >= 0.0 ? 0.0 : 2.0;
+            for (i = j + 1; i < n; ++i) aj[i] = WBC_R(0.0);
+            beta = x1 >= WBC_R(0.0) ? WBC_R(0.0) : WBC_R(2.0);
             tau[j] = beta;
-            if (beta != 0.0) {
+            if (beta != WBC_R(0.0)) {
                 for (rr = j + 1; rr < k; ++rr) reflect_row(n, j, aj, beta, A + ix(rr, 0, n));
                 aj[j] = -aj[j];
             }
             continue;
         }
-        mu = sqrt(x1 * x1 + sigma);
-        v1 = x1 <= 0.0 ? x1 - mu : -sigma / (x1 + mu);
-        beta = 2.0 * v1 * v1 / (sigma + v1 * v1);
+        mu = wbc_sqrt(x1 * x1 + sigma);
+        v1 = x1 <= WBC_R(0.0) ? x1 - mu : -sigma / (x1 + mu);
+        beta = WBC_R(2.0) * v1 * v1 / (sigma + v1 * v1);
         for (i = j + 1; i < n; ++i) aj[i] = (aj[i] / scale) / v1;
         tau[j] = beta;
         for (rr = j + 1; rr < k; ++rr) reflect_row(n, j, aj, beta, A + ix(rr, 0, n));
@@ -989,7 +989,7 @@ int wbc_la_lq(int k, int n, double *A, double *tau)
     return WBC_LINALG_OK;
 }
 
-int wbc_la_lq_null_rows(int k, int n, const double *LQ, const double *tau, double *P)
+int wbc_la_lq_null_rows(int k, int n, const wbc_real *LQ, const wbc_real *tau, wbc_real *P)
 {
     int i, j;
     if (bad_size(n) || bad_size(k) || n < k) return WBC_LINALG_INVALID_SIZE;
@@ -998,9 +998,9 @@ int wbc_la_lq_null_rows(int k, int n, const double *LQ, const double *tau, doubl
     if (k > 0 && (P == LQ || P == tau)) return WBC_LINALG_ALIASED;
     /* row i of P is (Q e_(k+i))' = (H_0 ... H_(k-1) e_(k+i))' */
     for (i = 0; i < n - k; ++i) {
-        double *b = P + ix(i, 0, n);
-        for (j = 0; j < n; ++j) b[j] = 0.0;
-        b[k + i] = 1.0;
+        wbc_real *b = P + ix(i, 0, n);
+        for (j = 0; j < n; ++j) b[j] = WBC_R(0.0);
+        b[k + i] = WBC_R(1.0);
         for (j = k - 1; j >= 0; --j) reflect_row(n, j, LQ + ix(j, 0, n), tau[j], b);
     }
     return WBC_LINALG_OK;
@@ -1015,27 +1015,27 @@ static size_t pinv_work(int m, int n)
     return (size_t)m * (size_t)m;
 }
 
-int wbc_la_pinv(int m, int n, const double *A, double lambda, double *Apinv, double *work,
+int wbc_la_pinv(int m, int n, const wbc_real *A, wbc_real lambda, wbc_real *Apinv, wbc_real *work,
                 size_t work_size)
 {
     int i, j, p;
-    double l2;
+    wbc_real l2;
     int st;
     if (bad_size(m) || bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     if ((size_t)m * (size_t)n == 0) return WBC_LINALG_OK;
     if (A == NULL || Apinv == NULL || work == NULL) return WBC_LINALG_NULL_INPUT;
     if (work_size < pinv_work(m, n)) return WBC_LINALG_WORK_TOO_SMALL;
-    if (A == (const double *)Apinv || work == Apinv || (const double *)work == A)
+    if (A == (const wbc_real *)Apinv || work == Apinv || (const wbc_real *)work == A)
         return WBC_LINALG_ALIASED;
     if (!isfinite(lambda) || !wbc_la_all_finite(A, m * n)) return WBC_LINALG_NONFINITE_INPUT;
     l2 = lambda * lambda;
 
     /* G = A A' + lambda^2 I, lower triangle */
     for (i = 0; i < m; ++i) {
-        const double *ai = A + ix(i, 0, n);
+        const wbc_real *ai = A + ix(i, 0, n);
         for (j = 0; j <= i; ++j) {
-            const double *aj = A + ix(j, 0, n);
-            double s = 0.0;
+            const wbc_real *aj = A + ix(j, 0, n);
+            wbc_real s = WBC_R(0.0);
             for (p = 0; p < n; ++p) s += ai[p] * aj[p];
             work[ix(i, j, m)] = i == j ? s + l2 : s;
         }
@@ -1050,10 +1050,10 @@ int wbc_la_pinv(int m, int n, const double *A, double lambda, double *Apinv, dou
     return WBC_LINALG_OK;
 }
 
-int wbc_la_damped_inv(int r, const double *X, double lambda, double *Xinv)
+int wbc_la_damped_inv(int r, const wbc_real *X, wbc_real lambda, wbc_real *Xinv)
 {
     int i, j, st;
-    double l2;
+    wbc_real l2;
     if (bad_size(r)) return WBC_LINALG_INVALID_SIZE;
     if (r == 0) return WBC_LINALG_OK;
     if (X == NULL || Xinv == NULL) return WBC_LINALG_NULL_INPUT;
@@ -1061,7 +1061,7 @@ int wbc_la_damped_inv(int r, const double *X, double lambda, double *Xinv)
     l2 = lambda * lambda;
     for (i = 0; i < r; ++i) {
         for (j = 0; j <= i; ++j) {
-            double v = X[ix(i, j, r)];
+            wbc_real v = X[ix(i, j, r)];
             Xinv[ix(i, j, r)] = i == j ? v + l2 : v;
         }
     }
@@ -1077,17 +1077,17 @@ int wbc_la_damped_inv(int r, const double *X, double lambda, double *Xinv)
 
 #define SPD_LIST 64 /* factor rows k <= SPD_LIST keep their nonzero list on the stack */
 
-int wbc_la_spd_inverse_rev(int n, double *A, double *work)
+int wbc_la_spd_inverse_rev(int n, wbc_real *A, wbc_real *work)
 {
     int i, j, k, p, c;
-    double tol;
-    double *dorig;
+    wbc_real tol;
+    wbc_real *dorig;
     if (bad_size(n)) return WBC_LINALG_INVALID_SIZE;
     if (n == 0) return WBC_LINALG_OK;
     if (A == NULL || work == NULL) return WBC_LINALG_NULL_INPUT;
-    if ((const double *)work == A) return WBC_LINALG_ALIASED;
+    if ((const wbc_real *)work == A) return WBC_LINALG_ALIASED;
     if (!lower_finite(n, A)) return WBC_LINALG_NONFINITE_INPUT;
-    tol = 4.0 * (double)(n + 1) * DBL_EPSILON;
+    tol = WBC_R(4.0) * (wbc_real)(n + 1) * WBC_EPSILON;
     dorig = work + ix(n - 1, 0, n); /* the last row of work: the original diagonal */
     for (k = 0; k < n; ++k) dorig[k] = A[ix(k, k, n)];
 
@@ -1096,40 +1096,40 @@ int wbc_la_spd_inverse_rev(int n, double *A, double *work)
      * list and values compacted on the stack (k <= SPD_LIST), else the list in work[0..c) as
      * doubles; the same updates in the same order either way */
     for (k = n - 1; k >= 0; --k) {
-        double *lk = A + ix(k, 0, n);
-        const double d = lk[k];
-        double inv;
-        if (!(dorig[k] > 0.0) || !(d > tol * dorig[k]) || !isfinite(d))
+        wbc_real *lk = A + ix(k, 0, n);
+        const wbc_real d = lk[k];
+        wbc_real inv;
+        if (!(dorig[k] > WBC_R(0.0)) || !(d > tol * dorig[k]) || !isfinite(d))
             return WBC_LINALG_NOT_POSITIVE_DEFINITE;
-        lk[k] = sqrt(d);
-        inv = 1.0 / lk[k];
+        lk[k] = wbc_sqrt(d);
+        inv = WBC_R(1.0) / lk[k];
         if (k <= SPD_LIST) {
             int idx[SPD_LIST];
-            double lv[SPD_LIST];
+            wbc_real lv[SPD_LIST];
             for (i = 0, c = 0; i < k; ++i) {
-                if (lk[i] != 0.0) {
+                if (lk[i] != WBC_R(0.0)) {
                     lk[i] *= inv;
                     lv[c] = lk[i];
                     idx[c++] = i;
                 }
             }
             for (p = 0; p < c; ++p) {
-                double *ai = A + ix(idx[p], 0, n);
-                const double f = lv[p];
+                wbc_real *ai = A + ix(idx[p], 0, n);
+                const wbc_real f = lv[p];
                 for (j = 0; j <= p; ++j) ai[idx[j]] -= f * lv[j];
             }
             continue;
         }
         for (i = 0, c = 0; i < k; ++i) {
-            if (lk[i] != 0.0) {
+            if (lk[i] != WBC_R(0.0)) {
                 lk[i] *= inv;
-                work[c++] = (double)i;
+                work[c++] = (wbc_real)i;
             }
         }
         for (p = 0; p < c; ++p) {
             const int ip = (int)work[p];
-            double *ai = A + ix(ip, 0, n);
-            const double f = lk[ip];
+            wbc_real *ai = A + ix(ip, 0, n);
+            const wbc_real f = lk[ip];
             for (j = 0; j <= p; ++j) {
                 const int jq = (int)work[j];
                 ai[jq] -= f * lk[jq];
@@ -1139,15 +1139,15 @@ int wbc_la_spd_inverse_rev(int n, double *A, double *work)
     /* V = L^-1 (lower) into work, rows ascending: V_i = e_i / L_ii - sum_{p<i} (L_ip / L_ii) V_p, V_p
      * nonzero on 0..p only (full rows kept zero beyond), the nonzero L_ip two at a time */
     for (i = 0; i < n; ++i) {
-        const double *li = A + ix(i, 0, n);
-        double *vi = work + ix(i, 0, n);
-        const double inv = 1.0 / li[i];
-        const double *v0 = NULL;
-        double c0 = 0.0;
-        for (j = 0; j < n; ++j) vi[j] = 0.0;
+        const wbc_real *li = A + ix(i, 0, n);
+        wbc_real *vi = work + ix(i, 0, n);
+        const wbc_real inv = WBC_R(1.0) / li[i];
+        const wbc_real *v0 = NULL;
+        wbc_real c0 = WBC_R(0.0);
+        for (j = 0; j < n; ++j) vi[j] = WBC_R(0.0);
         vi[i] = inv;
         for (p = 0; p < i; ++p) {
-            if (li[p] == 0.0) continue;
+            if (li[p] == WBC_R(0.0)) continue;
             if (v0 == NULL) {
                 v0 = work + ix(p, 0, n);
                 c0 = -li[p] * inv;
@@ -1160,20 +1160,20 @@ int wbc_la_spd_inverse_rev(int n, double *A, double *work)
     }
     /* V' into the upper triangle of A (L is no longer needed): row p of A = column p of V */
     for (i = 0; i < n; ++i) {
-        const double *vi = work + ix(i, 0, n);
+        const wbc_real *vi = work + ix(i, 0, n);
         for (p = 0; p <= i; ++p) A[ix(p, i, n)] = vi[p];
     }
     /* A^-1 = V V': row j, entries i >= j, is sum_{p<=j} V_jp (V')_p,i = the rows of V' for the
      * nonzero V_jp only (a tree: the ancestors of j), summed in work row j and stored to row and
      * column j of A; j descending, so the rows p <= j of V' are still intact when read */
     for (j = n - 1; j >= 0; --j) {
-        double *mj = work + ix(j, 0, n);
-        const double *r0 = NULL;
-        double c0 = 0.0;
-        for (i = j; i < n; ++i) mj[i] = 0.0;
+        wbc_real *mj = work + ix(j, 0, n);
+        const wbc_real *r0 = NULL;
+        wbc_real c0 = WBC_R(0.0);
+        for (i = j; i < n; ++i) mj[i] = WBC_R(0.0);
         for (p = 0; p <= j; ++p) { /* the nonzero V_jp two at a time */
-            const double vjp = A[ix(p, j, n)];
-            if (vjp == 0.0) continue;
+            const wbc_real vjp = A[ix(p, j, n)];
+            if (vjp == WBC_R(0.0)) continue;
             if (r0 == NULL) {
                 r0 = A + ix(p, j, n);
                 c0 = vjp;

@@ -33,41 +33,41 @@ size_t wbc_motion_solve_work_size(int N, int mC, int mA)
         return 0;
     }
     D = system_size(N, mC, mA);
-    return (size_t)D * (size_t)(D + 6) * sizeof(double) + (size_t)D * sizeof(int);
+    return (size_t)D * (size_t)(D + 6) * sizeof(wbc_real) + (size_t)D * sizeof(int);
 }
 
 /* In-place LU with partial pivoting of the row-major D x D matrix K (unit-lower L below the diagonal,
  * U on and above it, row swaps in piv). Returns 0 or WBC_MOTION_SINGULAR. */
-static int lu_factor(int D, double *K, int *piv)
+static int lu_factor(int D, wbc_real *K, int *piv)
 {
     int i, j, k;
-    double scale = 0.0;
-    for (i = 0; i < D * D; ++i) scale = fmax(scale, fabs(K[i]));
-    if (!(scale > 0.0)) return WBC_MOTION_SINGULAR;
+    wbc_real scale = WBC_R(0.0);
+    for (i = 0; i < D * D; ++i) scale = wbc_fmax(scale, wbc_fabs(K[i]));
+    if (!(scale > WBC_R(0.0))) return WBC_MOTION_SINGULAR;
     for (k = 0; k < D; ++k) {
         int p = k;
-        double best = fabs(K[k * D + k]);
+        wbc_real best = wbc_fabs(K[k * D + k]);
         for (i = k + 1; i < D; ++i) {
-            if (fabs(K[i * D + k]) > best) {
-                best = fabs(K[i * D + k]);
+            if (wbc_fabs(K[i * D + k]) > best) {
+                best = wbc_fabs(K[i * D + k]);
                 p = i;
             }
         }
-        if (!(best > 1e-12 * scale)) return WBC_MOTION_SINGULAR;
+        if (!(best > WBC_PICK(1e-12, 4.9e-6f) * scale)) return WBC_MOTION_SINGULAR; /* eps^0.77 (wbc_real.h) */
         piv[k] = p;
         if (p != k) {
             for (j = 0; j < D; ++j) {
-                double t = K[k * D + j];
+                wbc_real t = K[k * D + j];
                 K[k * D + j] = K[p * D + j];
                 K[p * D + j] = t;
             }
         }
         for (i = k + 1; i < D; ++i) {
-            double l = K[i * D + k] / K[k * D + k];
-            double *ri = K + i * D;
-            const double *rk = K + k * D;
+            wbc_real l = K[i * D + k] / K[k * D + k];
+            wbc_real *ri = K + i * D;
+            const wbc_real *rk = K + k * D;
             K[i * D + k] = l;
-            if (l == 0.0) continue;
+            if (l == WBC_R(0.0)) continue;
             for (j = k + 1; j < D; ++j) ri[j] -= l * rk[j];
         }
     }
@@ -75,20 +75,20 @@ static int lu_factor(int D, double *K, int *piv)
 }
 
 /* Solve with the factors of lu_factor for the two right-hand sides R (D x 2, row-major), in place. */
-static void lu_apply(int D, const double *K, const int *piv, double *R)
+static void lu_apply(int D, const wbc_real *K, const int *piv, wbc_real *R)
 {
     int j, k;
     for (k = 0; k < D; ++k) {
         if (piv[k] != k) {
             for (j = 0; j < 2; ++j) {
-                double t = R[k * 2 + j];
+                wbc_real t = R[k * 2 + j];
                 R[k * 2 + j] = R[piv[k] * 2 + j];
                 R[piv[k] * 2 + j] = t;
             }
         }
     }
     for (k = 1; k < D; ++k) {
-        double s0 = R[k * 2], s1 = R[k * 2 + 1];
+        wbc_real s0 = R[k * 2], s1 = R[k * 2 + 1];
         for (j = 0; j < k; ++j) {
             s0 -= K[k * D + j] * R[j * 2];
             s1 -= K[k * D + j] * R[j * 2 + 1];
@@ -97,7 +97,7 @@ static void lu_apply(int D, const double *K, const int *piv, double *R)
         R[k * 2 + 1] = s1;
     }
     for (k = D - 1; k >= 0; --k) {
-        double s0 = R[k * 2], s1 = R[k * 2 + 1];
+        wbc_real s0 = R[k * 2], s1 = R[k * 2 + 1];
         for (j = k + 1; j < D; ++j) {
             s0 -= K[k * D + j] * R[j * 2];
             s1 -= K[k * D + j] * R[j * 2 + 1];
@@ -107,11 +107,11 @@ static void lu_apply(int D, const double *K, const int *piv, double *R)
     }
 }
 
-int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, const double *A,
-                     const double *b, double *Y, void *work, size_t work_size)
+int wbc_motion_solve(int N, int mC, const wbc_real *C, const wbc_real *d, int mA, const wbc_real *A,
+                     const wbc_real *b, wbc_real *Y, void *work, size_t work_size)
 {
     int D, i, j, k, st;
-    double *K, *R, rho = 0.0;
+    wbc_real *K, *R, rho = WBC_R(0.0);
     int *piv;
     size_t need = wbc_motion_solve_work_size(N, mC, mA);
     if (Y == NULL || work == NULL || (mC > 0 && (C == NULL || d == NULL)) ||
@@ -119,14 +119,14 @@ int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, co
         return WBC_MOTION_NULL_INPUT;
     }
     if (need == 0) return WBC_MOTION_BAD_SIZE;
-    memset(Y, 0, sizeof(double) * (size_t)(2 * N));
+    memset(Y, 0, sizeof(wbc_real) * (size_t)(2 * N));
     if (work_size < need) return WBC_MOTION_WORK_TOO_SMALL;
     if (!wbc_la_all_finite(C, mC * N) || !wbc_la_all_finite(d, 2 * mC) || !wbc_la_all_finite(A, mA * N) ||
         !wbc_la_all_finite(b, 2 * mA)) {
         return WBC_MOTION_NONFINITE_INPUT;
     }
     D = system_size(N, mC, mA);
-    K = (double *)work;
+    K = (wbc_real *)work;
     R = K + (size_t)D * (size_t)D;
     piv = (int *)(R + 6 * D);
     if (D == N) {
@@ -138,24 +138,24 @@ int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, co
         }
     } else {
         /* KKT: [A'A + rho 1, C'; C, 0] [Y; mu] = [A'b; d] */
-        double maxdiag = 0.0;
-        memset(K, 0, sizeof(double) * (size_t)D * (size_t)D);
+        wbc_real maxdiag = WBC_R(0.0);
+        memset(K, 0, sizeof(wbc_real) * (size_t)D * (size_t)D);
         for (i = 0; i < N; ++i) {
             for (j = i; j < N; ++j) {
-                double s = 0.0;
+                wbc_real s = WBC_R(0.0);
                 for (k = 0; k < mA; ++k) s += A[i * mA + k] * A[j * mA + k];
                 K[i * D + j] = s;
                 K[j * D + i] = s;
             }
-            maxdiag = fmax(maxdiag, K[i * D + i]);
-            R[i * 2] = 0.0;
-            R[i * 2 + 1] = 0.0;
+            maxdiag = wbc_fmax(maxdiag, K[i * D + i]);
+            R[i * 2] = WBC_R(0.0);
+            R[i * 2 + 1] = WBC_R(0.0);
             for (k = 0; k < mA; ++k) {
                 R[i * 2] += A[i * mA + k] * b[k];
                 R[i * 2 + 1] += A[i * mA + k] * b[mA + k];
             }
         }
-        rho = 1e-12 * (1.0 + maxdiag);
+        rho = WBC_PICK(1e-12, 4.9e-6f) * (WBC_R(1.0) + maxdiag); /* eps^0.77 relative (wbc_real.h) */
         for (i = 0; i < N; ++i) K[i * D + i] += rho;
         for (i = 0; i < mC; ++i) {
             for (j = 0; j < N; ++j) {
@@ -173,15 +173,15 @@ int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, co
     } else {
         /* proximal refinement Y_{k+1} = K_rho^-1 (rhs + rho [Y_k; 0]): removes the bias of rho (error
          * ~ (rho / sigma_min^2)^(k+1), sigma_min the smallest singular value of A on null(C)) */
-        double *rhs = R + 2 * D, *T = rhs + 2 * D;
+        wbc_real *rhs = R + 2 * D, *T = rhs + 2 * D;
         int it;
-        memcpy(rhs, R, sizeof(double) * (size_t)(2 * D));
+        memcpy(rhs, R, sizeof(wbc_real) * (size_t)(2 * D));
         lu_apply(D, K, piv, R);
         for (it = 0; it < 2; ++it) {
-            memcpy(T, rhs, sizeof(double) * (size_t)(2 * D));
+            memcpy(T, rhs, sizeof(wbc_real) * (size_t)(2 * D));
             for (i = 0; i < 2 * N; ++i) T[i] += rho * R[i];
             lu_apply(D, K, piv, T);
-            memcpy(R, T, sizeof(double) * (size_t)(2 * D));
+            memcpy(R, T, sizeof(wbc_real) * (size_t)(2 * D));
         }
     }
     for (i = 0; i < N; ++i) {
@@ -189,7 +189,7 @@ int wbc_motion_solve(int N, int mC, const double *C, const double *d, int mA, co
         Y[N + i] = R[i * 2 + 1];
     }
     if (!wbc_la_all_finite(Y, 2 * N)) {
-        memset(Y, 0, sizeof(double) * (size_t)(2 * N));
+        memset(Y, 0, sizeof(wbc_real) * (size_t)(2 * N));
         return WBC_MOTION_SINGULAR;
     }
     return WBC_MOTION_OK;

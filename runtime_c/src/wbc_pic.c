@@ -6,17 +6,17 @@
 #include "wbc_linalg.h"
 
 /* (3.13): tau = W [Gamma + sum_t J_pre' F_t], F_t of (2.68). */
-void wbc_pic_torque(const wbc_config *c, const wbc_tick_ws *w, double *tau)
+void wbc_pic_torque(const wbc_config *c, const wbc_tick_ws *w, wbc_real *tau)
 {
     const int n = c->nv;
-    double *Hv = w->sc.v1, *y = w->sc.v2, *s = w->sc.v3;
+    wbc_real *Hv = w->sc.v1, *y = w->sc.v2, *s = w->sc.v3;
     int t, i;
     for (i = 0; i < n; ++i) {
-        Hv[i] = 0.0;
+        Hv[i] = WBC_R(0.0);
     }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
-        double z[WBC_MAX_NV], F[WBC_MAX_NV];
+        wbc_real z[WBC_MAX_NV], F[WBC_MAX_NV];
         wbc_la_matvec(n, n, w->md.Minv, Hv, y);
         wbc_la_matvec(m, n, w->tk.J + r0 * n, y, z);
         for (i = 0; i < m; ++i) {

@@ -16,20 +16,20 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
                          const wbc_task_ws *tk, wbc_priority_ws *pr, const wbc_tick_scratch *sc)
 {
     const int n = c->nv, k = 3 * c->nc;
-    double *a1 = sc->v1, *u = sc->v2, *C = pr->Cp;
+    wbc_real *a1 = sc->v1, *u = sc->v2, *C = pr->Cp;
     int t, i, j;
     /* a1 = Minv Nc' h + Jbar_c Jc_dot_v, Nc' h = h - Jc' (Jbar_c' h) */
     {
-        memcpy(u, md->h, sizeof(double) * (size_t)n);
-        wbc_la_gemv(WBC_LA_TRANS, k, n, -1.0, md->Jc, cd->Jbh, 1.0, u);
+        memcpy(u, md->h, sizeof(wbc_real) * (size_t)n);
+        wbc_la_gemv(WBC_LA_TRANS, k, n, -WBC_R(1.0), md->Jc, cd->Jbh, WBC_R(1.0), u);
         wbc_la_matvec(n, n, md->Minv, u, a1);
         wbc_la_matvec_t_acc(k, n, cd->JbcT, md->Jcdv, a1);
     }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
-        const double *J = tk->J + r0 * n;
-        double *Jp = pr->Jp + r0 * n, *Lam = pr->Lam + pr->lam0[t], *JbT = pr->JbarT + r0 * n;
-        double *hb = pr->hb + r0, dmax = 0.0;
+        const wbc_real *J = tk->J + r0 * n;
+        wbc_real *Jp = pr->Jp + r0 * n, *Lam = pr->Lam + pr->lam0[t], *JbT = pr->JbarT + r0 * n;
+        wbc_real *hb = pr->hb + r0, dmax = WBC_R(0.0);
         /* J_pre = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s = J - C [Jc; J_pre,<t], C = J [Jbar_c'; Jbar'_<t]'
          * = J JbB (the zeros of J skipped); JbB gains the columns Jbar'_(t-1)' */
         if (t == 0) {
@@ -37,7 +37,7 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
         } else {
             const int q0 = tk->row0[t - 1], ld0 = k + q0, ld = k + r0;
             for (j = n - 1; j >= 0; --j) { /* widen the rows in place, the last one first */
-                memmove(pr->JbB + j * ld, pr->JbB + j * ld0, sizeof(double) * (size_t)ld0);
+                memmove(pr->JbB + j * ld, pr->JbB + j * ld0, sizeof(wbc_real) * (size_t)ld0);
             }
             for (i = q0; i < r0; ++i) {
                 for (j = 0; j < n; ++j) {
@@ -46,8 +46,8 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
             }
         }
         wbc_la_matmul(m, n, k + r0, J, pr->JbB, C);
-        memcpy(Jp, J, sizeof(double) * (size_t)(m * n));
-        wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, k + r0, n, -1.0, C, md->Jc, Jp);
+        memcpy(Jp, J, sizeof(wbc_real) * (size_t)(m * n));
+        wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, k + r0, n, -WBC_R(1.0), C, md->Jc, Jp);
         wbc_la_matmul(m, n, n, Jp, md->Minv, pr->JpM + r0 * n);
         wbc_la_matmul_nt(m, n, m, pr->JpM + r0 * n, Jp, Lam);
         for (i = 0; i < m; ++i) {
@@ -55,10 +55,10 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
                 dmax = Lam[i * m + i];
             }
         }
-        if (dmax < 1e-300) {
-            dmax = 1e-300;
+        if (dmax < WBC_TINY) {
+            dmax = WBC_TINY;
         }
-        if (wbc_la_damped_inv(m, Lam, sqrt(c->damping * dmax), Lam) != WBC_LINALG_OK) {
+        if (wbc_la_damped_inv(m, Lam, wbc_sqrt(c->damping * dmax), Lam) != WBC_LINALG_OK) {
             return WBC_TICK_SINGULAR;
         }
         wbc_la_matmul(m, m, n, Lam, pr->JpM + r0 * n, JbT);
@@ -78,11 +78,11 @@ void wbc_priority_nullspaces(const wbc_config *c, const wbc_contact_ws *cd, cons
     const int n = c->nv;
     const size_t nn = (size_t)n * (size_t)n;
     int t;
-    memcpy(pr->Npre, cd->Nc, sizeof(double) * nn);
+    memcpy(pr->Npre, cd->Nc, sizeof(wbc_real) * nn);
     for (t = 0; t + 1 < c->ntask; ++t) {
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
-        memcpy(pr->Npre + (size_t)(t + 1) * nn, pr->Npre + (size_t)t * nn, sizeof(double) * nn);
-        wbc_la_matmul_acc(WBC_LA_TRANS, WBC_LA_NOTRANS, n, m, n, -1.0, pr->JbarT + r0 * n, pr->Jp + r0 * n,
+        memcpy(pr->Npre + (size_t)(t + 1) * nn, pr->Npre + (size_t)t * nn, sizeof(wbc_real) * nn);
+        wbc_la_matmul_acc(WBC_LA_TRANS, WBC_LA_NOTRANS, n, m, n, -WBC_R(1.0), pr->JbarT + r0 * n, pr->Jp + r0 * n,
                           pr->Npre + (size_t)(t + 1) * nn);
     }
 }

@@ -15,40 +15,40 @@
  * accumulating the rotations in V (c x c, set to the identity first): then U = A V holds the left singular
  * vectors scaled by the singular values (its column norms).
  */
-static void jacobi_columns(int r, int c, double *U, double *V)
+static void jacobi_columns(int r, int c, wbc_real *U, wbc_real *V)
 {
     int i, p, q, sweep;
     for (i = 0; i < c * c; ++i) {
-        V[i] = 0.0;
+        V[i] = WBC_R(0.0);
     }
     for (i = 0; i < c; ++i) {
-        V[i * c + i] = 1.0;
+        V[i * c + i] = WBC_R(1.0);
     }
     for (sweep = 0; sweep < 80; ++sweep) {
         int rotated = 0;
         for (p = 0; p < c - 1; ++p) {
             for (q = p + 1; q < c; ++q) {
-                double al = 0.0, be = 0.0, ga = 0.0, zeta, t, cs, sn;
+                wbc_real al = WBC_R(0.0), be = WBC_R(0.0), ga = WBC_R(0.0), zeta, t, cs, sn;
                 for (i = 0; i < r; ++i) {
                     al += U[i * c + p] * U[i * c + p];
                     be += U[i * c + q] * U[i * c + q];
                     ga += U[i * c + p] * U[i * c + q];
                 }
-                if (ga == 0.0 || fabs(ga) <= DBL_EPSILON * sqrt(al * be)) {
+                if (ga == WBC_R(0.0) || wbc_fabs(ga) <= WBC_EPSILON * wbc_sqrt(al * be)) {
                     continue;
                 }
                 rotated = 1;
-                zeta = (be - al) / (2.0 * ga);
-                t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
-                cs = 1.0 / sqrt(1.0 + t * t);
+                zeta = (be - al) / (WBC_R(2.0) * ga);
+                t = (zeta >= WBC_R(0.0) ? WBC_R(1.0) : -WBC_R(1.0)) / (wbc_fabs(zeta) + wbc_sqrt(WBC_R(1.0) + zeta * zeta));
+                cs = WBC_R(1.0) / wbc_sqrt(WBC_R(1.0) + t * t);
                 sn = cs * t;
                 for (i = 0; i < r; ++i) {
-                    const double up = U[i * c + p], uq = U[i * c + q];
+                    const wbc_real up = U[i * c + p], uq = U[i * c + q];
                     U[i * c + p] = cs * up - sn * uq;
                     U[i * c + q] = sn * up + cs * uq;
                 }
                 for (i = 0; i < c; ++i) {
-                    const double vp = V[i * c + p], vq = V[i * c + q];
+                    const wbc_real vp = V[i * c + p], vq = V[i * c + q];
                     V[i * c + p] = cs * vp - sn * vq;
                     V[i * c + q] = sn * vp + cs * vq;
                 }
@@ -61,9 +61,9 @@ static void jacobi_columns(int r, int c, double *U, double *V)
 }
 
 /* Squared norm of column j of U (r x c). */
-static double column_norm2(int r, int c, const double *U, int j)
+static wbc_real column_norm2(int r, int c, const wbc_real *U, int j)
 {
-    double s2 = 0.0;
+    wbc_real s2 = WBC_R(0.0);
     int i;
     for (i = 0; i < r; ++i) {
         s2 += U[i * c + j] * U[i * c + j];
@@ -75,25 +75,25 @@ static double column_norm2(int r, int c, const double *U, int j)
  * Ap (c x r) = pseudo-inverse of A (r x c) with singular values below rcond * sigma_max dropped
  * (numpy.linalg.pinv), by one-sided Jacobi SVD: U (r x c) and V (c x c) scratch.
  */
-static void pinv_svd(int r, int c, const double *A, double rcond, double *U, double *V, double *Ap)
+static void pinv_svd(int r, int c, const wbc_real *A, wbc_real rcond, wbc_real *U, wbc_real *V, wbc_real *Ap)
 {
     int i, j, p, q;
-    double smax = 0.0;
-    memcpy(U, A, sizeof(double) * (size_t)(r * c));
+    wbc_real smax = WBC_R(0.0);
+    memcpy(U, A, sizeof(wbc_real) * (size_t)(r * c));
     jacobi_columns(r, c, U, V);
     for (i = 0; i < c * r; ++i) {
-        Ap[i] = 0.0;
+        Ap[i] = WBC_R(0.0);
     }
     for (j = 0; j < c; ++j) {
-        const double s = sqrt(column_norm2(r, c, U, j));
+        const wbc_real s = wbc_sqrt(column_norm2(r, c, U, j));
         smax = s > smax ? s : smax;
     }
     for (j = 0; j < c; ++j) {
-        const double s2 = column_norm2(r, c, U, j);
-        if (sqrt(s2) > rcond * smax && s2 > 0.0) {
+        const wbc_real s2 = column_norm2(r, c, U, j);
+        if (wbc_sqrt(s2) > rcond * smax && s2 > WBC_R(0.0)) {
             /* Ap += V_:j U_:j' / s2 */
             for (p = 0; p < c; ++p) {
-                const double vp = V[p * c + j] / s2;
+                const wbc_real vp = V[p * c + j] / s2;
                 for (q = 0; q < r; ++q) {
                     Ap[p * r + q] += vp * U[q * c + j];
                 }
@@ -107,18 +107,18 @@ static void pinv_svd(int r, int c, const double *A, double rcond, double *U, dou
  * tails below it), A Pi = Q R; perm (n) the column order, tq (min(m, n)) the reflector scalars. Stops
  * at the first column whose remaining norm is not above rcond |R_00|: returns that numerical rank.
  */
-static int qr_pivoted(int m, int n, double *R, int *perm, double *tq, double rcond)
+static int qr_pivoted(int m, int n, wbc_real *R, int *perm, wbc_real *tq, wbc_real rcond)
 {
     int i, j, k;
-    double r00 = 0.0;
+    wbc_real r00 = WBC_R(0.0);
     for (j = 0; j < n; ++j) {
         perm[j] = j;
     }
     for (k = 0; k < m && k < n; ++k) {
         int p = k;
-        double best = -1.0, x0, nrm, alpha, scale;
+        wbc_real best = -WBC_R(1.0), x0, nrm, alpha, scale;
         for (j = k; j < n; ++j) {
-            const double s2 = column_norm2(m - k, n, R + k * n, j);
+            const wbc_real s2 = column_norm2(m - k, n, R + k * n, j);
             if (s2 > best) {
                 best = s2;
                 p = j;
@@ -126,28 +126,28 @@ static int qr_pivoted(int m, int n, double *R, int *perm, double *tq, double rco
         }
         if (p != k) {
             for (i = 0; i < m; ++i) {
-                const double t = R[i * n + k];
+                const wbc_real t = R[i * n + k];
                 R[i * n + k] = R[i * n + p];
                 R[i * n + p] = t;
             }
             j = perm[k], perm[k] = perm[p], perm[p] = j;
         }
-        nrm = sqrt(best);
+        nrm = wbc_sqrt(best);
         r00 = k == 0 ? nrm : r00;
         if (!(nrm > rcond * r00)) {
             break;
         }
         /* H = 1 - tq v v', v = [1; R_(k+1:m, k) / (x0 - alpha)], H R_(k:m, k) = alpha e_1 */
         x0 = R[k * n + k];
-        alpha = x0 >= 0.0 ? -nrm : nrm;
+        alpha = x0 >= WBC_R(0.0) ? -nrm : nrm;
         tq[k] = (alpha - x0) / alpha;
-        scale = 1.0 / (x0 - alpha);
+        scale = WBC_R(1.0) / (x0 - alpha);
         for (i = k + 1; i < m; ++i) {
             R[i * n + k] *= scale;
         }
         R[k * n + k] = alpha;
         for (j = k + 1; j < n; ++j) {
-            double s = R[k * n + j];
+            wbc_real s = R[k * n + j];
             for (i = k + 1; i < m; ++i) {
                 s += R[i * n + k] * R[i * n + j];
             }
@@ -171,22 +171,22 @@ static int qr_pivoted(int m, int n, double *R, int *perm, double *tq, double rco
  * left by w_matrix_woodbury. Returns 0 when the Cholesky factor fails (the caller takes the basis path).
  */
 static int w_matrix_null_space(const wbc_config *c, wbc_projector_ws *pj, const wbc_tick_scratch *sc,
-                               const double *QR, const double *tq, int nu, int rank)
+                               const wbc_real *QR, const wbc_real *tq, int nu, int rank)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc, d = k - rank;
-    const double *K = pj->QRc, *KS = pj->U;
-    double *M = pj->Vt, *Z = sc->T1, *A = pj->V;
+    const wbc_real *K = pj->QRc, *KS = pj->U;
+    wbc_real *M = pj->Vt, *Z = sc->T1, *A = pj->V;
     int i, r, q;
     /* M = Q [0; 1_d] = H_0 ... H_(rank-1) [0; 1_d] */
     for (i = 0; i < k * d; ++i) {
-        M[i] = 0.0;
+        M[i] = WBC_R(0.0);
     }
     for (i = 0; i < d; ++i) {
-        M[(rank + i) * d + i] = 1.0;
+        M[(rank + i) * d + i] = WBC_R(1.0);
     }
     for (r = rank - 1; r >= 0; --r) {
         for (q = 0; q < d; ++q) {
-            double s = M[r * d + q];
+            wbc_real s = M[r * d + q];
             for (i = r + 1; i < k; ++i) {
                 s += QR[i * nu + r] * M[i * d + q];
             }
@@ -198,19 +198,19 @@ static int w_matrix_null_space(const wbc_config *c, wbc_projector_ws *pj, const 
         }
     }
     /* A = 1 - KS'KS + Z Z', Z = KS' M */
-    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, d, 1.0, KS, M, 0.0, Z);
-    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, na, -1.0, KS, KS, 0.0, A);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, d, WBC_R(1.0), KS, M, WBC_R(0.0), Z);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, na, -WBC_R(1.0), KS, KS, WBC_R(0.0), A);
     for (i = 0; i < na; ++i) {
-        A[i * na + i] += 1.0;
+        A[i * na + i] += WBC_R(1.0);
     }
-    wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_TRANS, na, d, na, 1.0, Z, Z, 1.0, A);
+    wbc_la_gemm(WBC_LA_NOTRANS, WBC_LA_TRANS, na, d, na, WBC_R(1.0), Z, Z, WBC_R(1.0), A);
     if (wbc_la_chol(na, A) != WBC_LINALG_OK) {
         return 0;
     }
     /* W = A^-1 (S - KS' K) */
-    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, n, -1.0, KS, K, 0.0, pj->W);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, n, -WBC_R(1.0), KS, K, WBC_R(0.0), pj->W);
     for (i = 0; i < na; ++i) {
-        pj->W[i * n + c->act_v[i]] += 1.0;
+        pj->W[i * n + c->act_v[i]] += WBC_R(1.0);
     }
     return wbc_la_chol_solve(na, n, A, pj->W) == WBC_LINALG_OK;
 }
@@ -228,15 +228,16 @@ static int w_matrix_null_space(const wbc_config *c, wbc_projector_ws *pj, const 
 /* Pivots of the pivoted QR of Ku = L^-1 Jc E (|Ku| <= 1): at or below WBC_NULL_RCOND |R_00| they are
  * null (the singular values of P S' are those of Ku: numpy's pinv cut-off, 1e-12, of the oracle), above
  * WBC_WOODBURY_RCOND |R_00| well conditioned; a pivot in between takes the basis path. Round-off of a
- * structural rank deficiency is ~1e-16. */
-#define WBC_WOODBURY_RCOND 1e-5
-#define WBC_NULL_RCOND 1e-12
+ * structural rank deficiency is ~eps (1e-16 in double, 1e-7 in float): the float values are the same
+ * powers of the type's epsilon, eps^0.32 and eps^0.77 (wbc_real.h). */
+#define WBC_WOODBURY_RCOND WBC_PICK(1e-5, 6.1e-3f)
+#define WBC_NULL_RCOND WBC_PICK(1e-12, 4.9e-6f)
 
 static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_projector_ws *pj,
                              const wbc_tick_scratch *sc)
 {
     const int n = c->nv, na = c->na, k = 3 * c->nc, nu = n - na;
-    double *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
+    wbc_real *L = sc->T1, *K = pj->QRc, *KU = sc->T3, *Vt = pj->Vt, *SV = pj->PS, *KS = pj->U;
     int u[WBC_MAX_NV], perm[WBC_MAX_NV];
     int i, a, rank;
     if (wbc_tick_unactuated(c, u) != nu) {
@@ -247,7 +248,7 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
     if (wbc_la_chol(k, L) != WBC_LINALG_OK) {
         return 0;
     }
-    memcpy(K, md->Jc, sizeof(double) * (size_t)(k * n));
+    memcpy(K, md->Jc, sizeof(wbc_real) * (size_t)(k * n));
     if (wbc_la_trsm_ln(k, n, L, K) != WBC_LINALG_OK) {
         return 0;
     }
@@ -261,9 +262,9 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
     /* Jc E rank-deficient (two point feet: the rotation about the line through them)? The rank of KU by
      * pivoted QR (in P): a Cholesky pivot of KU'KU is no rank test (a singular KU'KU gave a last pivot^2
      * of 1.7e-10 cmax on QuadISIR). Rank-deficient: w_matrix_null_space, with that QR */
-    memcpy(pj->P, KU, sizeof(double) * (size_t)(k * nu));
+    memcpy(pj->P, KU, sizeof(wbc_real) * (size_t)(k * nu));
     rank = qr_pivoted(k, nu, pj->P, perm, pj->tauqr, WBC_NULL_RCOND);
-    if (rank > 0 && !(fabs(pj->P[(rank - 1) * nu + rank - 1]) > WBC_WOODBURY_RCOND * fabs(pj->P[0]))) {
+    if (rank > 0 && !(wbc_fabs(pj->P[(rank - 1) * nu + rank - 1]) > WBC_WOODBURY_RCOND * wbc_fabs(pj->P[0]))) {
         return 0;
     }
     if (rank < nu) {
@@ -274,9 +275,9 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         return 0;
     }
     /* Vt = E' Pi = E' - KU' K (nu x n); SV = S Pi E = (Vt S')' */
-    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, nu, k, n, -1.0, KU, K, 0.0, Vt);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, nu, k, n, -WBC_R(1.0), KU, K, WBC_R(0.0), Vt);
     for (a = 0; a < nu; ++a) {
-        Vt[a * n + u[a]] += 1.0;
+        Vt[a * n + u[a]] += WBC_R(1.0);
     }
     for (i = 0; i < na; ++i) {
         for (a = 0; a < nu; ++a) {
@@ -287,11 +288,11 @@ static int w_matrix_woodbury(const wbc_config *c, const wbc_tick_model *md, wbc_
         return 0;
     }
     /* W = S - KS' K + SV C^-1 E' Pi */
-    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, n, -1.0, KS, K, 0.0, pj->W);
+    wbc_la_gemm(WBC_LA_TRANS, WBC_LA_NOTRANS, na, k, n, -WBC_R(1.0), KS, K, WBC_R(0.0), pj->W);
     for (i = 0; i < na; ++i) {
-        pj->W[i * n + c->act_v[i]] += 1.0;
+        pj->W[i * n + c->act_v[i]] += WBC_R(1.0);
     }
-    wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, na, nu, n, 1.0, SV, Vt, pj->W);
+    wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, na, nu, n, WBC_R(1.0), SV, Vt, pj->W);
     return 1;
 }
 
@@ -318,13 +319,13 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
         r = na;
         wbc_la_matmul(n, n, n, cd->Nc, md->Minv, sc->T1);
         for (i = 0; i < na; ++i) {
-            memcpy(pj->P + i * n, sc->T1 + c->act_v[i] * n, sizeof(double) * (size_t)n);
+            memcpy(pj->P + i * n, sc->T1 + c->act_v[i] * n, sizeof(wbc_real) * (size_t)n);
         }
     } else {
         /* P = Q_2' of Jc' = Q [R; 0] (2.64)-(2.67): the last n - k columns of Q, from the LQ of Jc
          * (Jc is finite and k < n: the LQ cannot fail) */
         r = n - k;
-        memcpy(pj->QRc, md->Jc, sizeof(double) * (size_t)(k * n));
+        memcpy(pj->QRc, md->Jc, sizeof(wbc_real) * (size_t)(k * n));
         (void)wbc_la_lq(k, n, pj->QRc, pj->tauqr);
         (void)wbc_la_lq_null_rows(k, n, pj->QRc, pj->tauqr, pj->P);
     }
@@ -338,8 +339,8 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
      * the contacts leave a motion no torque reaches (two point feet: the rotation about the line through
      * them; w_matrix_woodbury takes that case unless it is ill-conditioned): SVD with numpy's cut-off */
     if (proj != WBC_PROJ_QR || r >= na ||
-        wbc_la_pinv(r, na, pj->PS, 0.0, pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
-        pinv_svd(r, na, pj->PS, 1e-12, pj->U, pj->V, pj->PSp);
+        wbc_la_pinv(r, na, pj->PS, WBC_R(0.0), pj->PSp, pj->U, (size_t)n * (size_t)na) != WBC_LINALG_OK) {
+        pinv_svd(r, na, pj->PS, WBC_NULL_RCOND, pj->U, pj->V, pj->PSp);
     }
     wbc_la_matmul(na, r, n, pj->PSp, pj->P, pj->W);
     return WBC_TICK_OK;

@@ -31,8 +31,10 @@
 #include "wbc_qp.h"
 #include "wbc_v2d.h"
 
-/* Relative size below which a coefficient of a dual ray is rounding noise (cannot block a step). */
-#define RAY_NOISE 1e-9
+/* Relative size below which a coefficient of a dual ray is rounding noise (cannot block a step).
+ * This and the tolerances below are powers of the type's epsilon: their float value is eps_f^p where
+ * the double value is eps_d^p (wbc_real.h); here p = 0.58. */
+#define RAY_NOISE WBC_PICK(1e-9, 1e-4f)
 
 #include <math.h>
 #include <stdint.h>
@@ -43,8 +45,8 @@
 #define WBC_QP_MAX_N 4096
 #define WBC_QP_MAX_M (1 << 20)
 #define WBC_QP_MAGIC 0x57424351u /* "WBCQ" */
-#define WBC_QP_SYM_TOL 1e-10     /* relative asymmetry of H tolerated */
-#define WBC_QP_PD_TOL 1e-14      /* Cholesky pivot relative to H_ii below which H is not PD */
+#define WBC_QP_SYM_TOL WBC_PICK(1e-10, 3.8e-5f) /* relative asymmetry of H tolerated (p = 0.64) */
+#define WBC_QP_PD_TOL WBC_PICK(1e-14, 6.4e-7f)  /* Cholesky pivot / H_ii below which H is not PD (p = 0.89) */
 
 /* ---- workspace layout ---------------------------------------------------------------- */
 
@@ -54,27 +56,27 @@ typedef struct {
     int n;              /* sizes the stored working set belongs to */
     int m;
     int nW;             /* stored working-set size */
-    double pad;         /* keeps the doubles that follow 8-byte aligned */
+    wbc_real pad;         /* keeps the doubles that follow 8-byte aligned */
 } qp_header;
 
 /* Views into the work buffer (all arrays owned by the caller's buffer). */
 typedef struct {
     int n, m;
     qp_header *hdr;
-    double *Lh;      /* (n x n) Cholesky factor L of H by columns: Lh[p n + r] = L_rp, r >= p */
-    double *dinv;    /* (n) 1 / Lh_ii */
-    double *v;       /* (n) L^-1 g */
-    double *MW;      /* (n x n) rows m_c of the working set, in W order */
-    double *LG;      /* (n x n) unit-lower LDL' factor of G = M_W M_W' */
-    double *DG;      /* (n) diagonal of that factor */
-    double *lam;     /* (n) multipliers of W (persist) */
-    double *dW;      /* (n) d_c of W rows */
-    double *lams;    /* (n) lam* */
-    double *mk;      /* (n) m_k of the row being added */
-    double *lk;      /* (n) L_G row of the row being added */
-    double *tmp;     /* (n) scratch */
-    double *u;       /* (n) v + M_W' lam */
-    double *xi;      /* (n) current primal iterate */
+    wbc_real *Lh;      /* (n x n) Cholesky factor L of H by columns: Lh[p n + r] = L_rp, r >= p */
+    wbc_real *dinv;    /* (n) 1 / Lh_ii */
+    wbc_real *v;       /* (n) L^-1 g */
+    wbc_real *MW;      /* (n x n) rows m_c of the working set, in W order */
+    wbc_real *LG;      /* (n x n) unit-lower LDL' factor of G = M_W M_W' */
+    wbc_real *DG;      /* (n) diagonal of that factor */
+    wbc_real *lam;     /* (n) multipliers of W (persist) */
+    wbc_real *dW;      /* (n) d_c of W rows */
+    wbc_real *lams;    /* (n) lam* */
+    wbc_real *mk;      /* (n) m_k of the row being added */
+    wbc_real *lk;      /* (n) L_G row of the row being added */
+    wbc_real *tmp;     /* (n) scratch */
+    wbc_real *u;       /* (n) v + M_W' lam */
+    wbc_real *xi;      /* (n) current primal iterate */
     int *Widx;       /* (n) row index of each W entry (persist) */
     int *Wside;      /* (n) side +1 / -1 of each W entry (persist) */
     unsigned char *inW; /* (m + n) 1 if the row is in W, 2 if skipped as degenerate */
@@ -97,7 +99,7 @@ size_t wbc_qp_work_size(int n, int m)
     nn = (size_t)n;
     s = 8u; /* alignment slack */
     s += align8(sizeof(qp_header));
-    s += sizeof(double) * (3u * nn * nn + 11u * nn);
+    s += sizeof(wbc_real) * (3u * nn * nn + 11u * nn);
     s += align8(sizeof(int) * 2u * nn);
     s += align8((size_t)m + nn);
     return s;
@@ -119,10 +121,10 @@ void wbc_qp_reset(void *work, size_t work_size)
 }
 
 /* Hand out `count` doubles from the cursor *p. */
-static double *take(unsigned char **p, size_t count)
+static wbc_real *take(unsigned char **p, size_t count)
 {
-    double *out = (double *)(void *)*p;
-    *p += sizeof(double) * count;
+    wbc_real *out = (wbc_real *)(void *)*p;
+    *p += sizeof(wbc_real) * count;
     return out;
 }
 
@@ -164,7 +166,7 @@ size_t wbc_qp_warm_size(int n)
     if (!sizes_ok(n, 0)) {
         return 0;
     }
-    return sizeof(qp_header) + (sizeof(double) + 2u * sizeof(int)) * (size_t)n;
+    return sizeof(qp_header) + (sizeof(wbc_real) + 2u * sizeof(int)) * (size_t)n;
 }
 
 /* The header stored in work, when work is large enough to hold the problem it names; else 0. */
@@ -195,8 +197,8 @@ void wbc_qp_warm_save(const void *work, size_t work_size, void *rec, size_t rec_
     nW = (size_t)h.nW;
     memcpy(r, &h, sizeof(h));
     r += sizeof(h);
-    memcpy(r, w.lam, sizeof(double) * nW);
-    r += sizeof(double) * (size_t)h.n;
+    memcpy(r, w.lam, sizeof(wbc_real) * nW);
+    r += sizeof(wbc_real) * (size_t)h.n;
     memcpy(r, w.Widx, sizeof(int) * nW);
     r += sizeof(int) * (size_t)h.n;
     memcpy(r, w.Wside, sizeof(int) * nW);
@@ -220,8 +222,8 @@ void wbc_qp_warm_load(void *work, size_t work_size, const void *rec, size_t rec_
     ws_map(&w, work, h.n, h.m);
     nW = (size_t)h.nW;
     r += sizeof(h);
-    memcpy(w.lam, r, sizeof(double) * nW);
-    r += sizeof(double) * (size_t)h.n;
+    memcpy(w.lam, r, sizeof(wbc_real) * nW);
+    r += sizeof(wbc_real) * (size_t)h.n;
     memcpy(w.Widx, r, sizeof(int) * nW);
     r += sizeof(int) * (size_t)h.n;
     memcpy(w.Wside, r, sizeof(int) * nW);
@@ -256,9 +258,9 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
     }
     s->max_iter = 0;
     s->warm_start = 1;
-    s->primal_tol = 1e-9;
-    s->dual_tol = 1e-12;
-    s->zero_tol = 1e-11;
+    s->primal_tol = WBC_PICK(1e-9, 1e-4f);  /* p = 0.58 */
+    s->dual_tol = WBC_PICK(1e-12, 4.9e-6f); /* p = 0.77 */
+    s->zero_tol = WBC_PICK(1e-11, 1.4e-5f); /* p = 0.70 */
 }
 
 /* ---- small dense kernels ------------------------------------------------------------- */
@@ -266,13 +268,13 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
 /* Two-lane double vectors: wbc_v2d.h (WBC_V2D, v2_load, v2_store, v2_lane). */
 
 
-static inline double dot(const double *a, const double *b, int n)
+static inline wbc_real dot(const wbc_real *a, const wbc_real *b, int n)
 {
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0);
     int i = 0;
 #ifdef WBC_V2D
     {
-        wbc_v2d u = {0.0, 0.0}, w = {0.0, 0.0}; /* (s0, s1), (s2, s3) */
+        wbc_v2d u = {0, 0}, w = {0, 0}; /* (s0, s1), (s2, s3) */
         for (; i + 4 <= n; i += 4) {
             u += v2_load(a + i) * v2_load(b + i);
             w += v2_load(a + i + 2) * v2_load(b + i + 2);
@@ -303,7 +305,7 @@ static inline double dot(const double *a, const double *b, int n)
 }
 
 /* y += s a (elementwise: the same roundings as the scalar loop). */
-static inline void axpy(double *y, const double *a, double s, int n)
+static inline void axpy(wbc_real *y, const wbc_real *a, wbc_real s, int n)
 {
     int i = 0;
 #ifdef WBC_V2D
@@ -320,19 +322,19 @@ static inline void axpy(double *y, const double *a, double s, int n)
 
 /* 1/2 x'Hx + g'x as sum_i x_i (1/2 dot(H_i, x) + g_i), four rows of H per pass; each row sum in the
  * four chains of dot() (same sums). */
-static double objective(const double *H, const double *g, const double *x, int n)
+static wbc_real objective(const wbc_real *H, const wbc_real *g, const wbc_real *x, int n)
 {
     const size_t nn = (size_t)n;
-    double obj = 0.0, h[4];
+    wbc_real obj = WBC_R(0.0), h[4];
     int i = 0, r, j;
     for (; i + 4 <= n; i += 4) {
-        const double *a0 = H + (size_t)i * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
-        double s[4][4];
+        const wbc_real *a0 = H + (size_t)i * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
+        wbc_real s[4][4];
         j = 0;
 #ifdef WBC_V2D
         {
-            wbc_v2d u0 = {0.0, 0.0}, w0 = {0.0, 0.0}, u1 = {0.0, 0.0}, w1 = {0.0, 0.0};
-            wbc_v2d u2 = {0.0, 0.0}, w2 = {0.0, 0.0}, u3 = {0.0, 0.0}, w3 = {0.0, 0.0};
+            wbc_v2d u0 = {0, 0}, w0 = {0, 0}, u1 = {0, 0}, w1 = {0, 0};
+            wbc_v2d u2 = {0, 0}, w2 = {0, 0}, u3 = {0, 0}, w3 = {0, 0};
             for (; j + 4 <= n; j += 4) {
                 const wbc_v2d xa = v2_load(x + j), xb = v2_load(x + j + 2);
                 u0 += v2_load(a0 + j) * xa;
@@ -355,10 +357,10 @@ static double objective(const double *H, const double *g, const double *x, int n
         }
 #else
         for (r = 0; r < 4; ++r) {
-            s[r][0] = s[r][1] = s[r][2] = s[r][3] = 0.0;
+            s[r][0] = s[r][1] = s[r][2] = s[r][3] = WBC_R(0.0);
         }
         for (; j + 4 <= n; j += 4) {
-            const double *rows[4];
+            const wbc_real *rows[4];
             rows[0] = a0;
             rows[1] = a1;
             rows[2] = a2;
@@ -381,39 +383,39 @@ static double objective(const double *H, const double *g, const double *x, int n
             h[r] = (s[r][0] + s[r][1]) + (s[r][2] + s[r][3]);
         }
         for (r = 0; r < 4; ++r) {
-            obj += x[i + r] * (0.5 * h[r] + g[i + r]);
+            obj += x[i + r] * (WBC_R(0.5) * h[r] + g[i + r]);
         }
     }
     for (; i < n; ++i) {
-        obj += x[i] * (0.5 * dot(H + (size_t)i * nn, x, n) + g[i]);
+        obj += x[i] * (WBC_R(0.5) * dot(H + (size_t)i * nn, x, n) + g[i]);
     }
     return obj;
 }
 
 /* 1 if every entry is finite (x * 0 is 0, or NaN for inf / NaN). Eight independent chains, in
  * pairs that -O2 SLP-vectorizes (four chains were add-latency bound). */
-static int all_finite(const double *a, size_t len)
+static int all_finite(const wbc_real *a, size_t len)
 {
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
+    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), s4 = WBC_R(0.0), s5 = WBC_R(0.0), s6 = WBC_R(0.0), s7 = WBC_R(0.0);
     size_t i = 0;
     for (; i + 8 <= len; i += 8) {
-        s0 += a[i] * 0.0;
-        s1 += a[i + 1] * 0.0;
-        s2 += a[i + 2] * 0.0;
-        s3 += a[i + 3] * 0.0;
-        s4 += a[i + 4] * 0.0;
-        s5 += a[i + 5] * 0.0;
-        s6 += a[i + 6] * 0.0;
-        s7 += a[i + 7] * 0.0;
+        s0 += a[i] * WBC_R(0.0);
+        s1 += a[i + 1] * WBC_R(0.0);
+        s2 += a[i + 2] * WBC_R(0.0);
+        s3 += a[i + 3] * WBC_R(0.0);
+        s4 += a[i + 4] * WBC_R(0.0);
+        s5 += a[i + 5] * WBC_R(0.0);
+        s6 += a[i + 6] * WBC_R(0.0);
+        s7 += a[i + 7] * WBC_R(0.0);
     }
     for (; i < len; ++i) {
-        s0 += a[i] * 0.0;
+        s0 += a[i] * WBC_R(0.0);
     }
-    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == 0.0;
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == WBC_R(0.0);
 }
 
 /* Bounds of row c: rows of A first, then the simple bounds. */
-static void row_bounds(const wbc_qp_problem *p, int c, double *lo, double *hi)
+static void row_bounds(const wbc_qp_problem *p, int c, wbc_real *lo, wbc_real *hi)
 {
     if (c < p->m) {
         *lo = p->lbA[c];
@@ -426,35 +428,35 @@ static void row_bounds(const wbc_qp_problem *p, int c, double *lo, double *hi)
 }
 
 /* s b_c: the right-hand side of the active row c written as s a_c'x <= s b_c. */
-static double btilde(const wbc_qp_problem *p, int c, int s)
+static wbc_real btilde(const wbc_qp_problem *p, int c, int s)
 {
-    double lo, hi;
+    wbc_real lo, hi;
     row_bounds(p, c, &lo, &hi);
     return s > 0 ? hi : -lo;
 }
 
 static int is_equality(const wbc_qp_problem *p, int c)
 {
-    double lo, hi;
+    wbc_real lo, hi;
     row_bounds(p, c, &lo, &hi);
     return lo == hi;
 }
 
 /* y := L^-1 y for y zero above entry j0: forward substitution by columns (contiguous axpys). */
-static void fwd_subst(const qp_ws *w, double *y, int j0)
+static void fwd_subst(const qp_ws *w, wbc_real *y, int j0)
 {
     const int n = w->n;
     const size_t nn = (size_t)n;
-    const double *d = w->dinv;
+    const wbc_real *d = w->dinv;
     int j = j0;
     /* four columns per pass: their 4 x 4 triangle, then the rows below take the four axpys in
      * column order in registers (the same roundings as one column at a time) */
     for (; j + 4 <= n; j += 4) {
-        const double *c0 = w->Lh + (size_t)j * nn, *c1 = c0 + nn, *c2 = c1 + nn, *c3 = c2 + nn;
-        const double y0 = y[j] * d[j];
-        const double y1 = (y[j + 1] - c0[j + 1] * y0) * d[j + 1];
-        const double y2 = ((y[j + 2] - c0[j + 2] * y0) - c1[j + 2] * y1) * d[j + 2];
-        const double y3 = (((y[j + 3] - c0[j + 3] * y0) - c1[j + 3] * y1) - c2[j + 3] * y2) * d[j + 3];
+        const wbc_real *c0 = w->Lh + (size_t)j * nn, *c1 = c0 + nn, *c2 = c1 + nn, *c3 = c2 + nn;
+        const wbc_real y0 = y[j] * d[j];
+        const wbc_real y1 = (y[j + 1] - c0[j + 1] * y0) * d[j + 1];
+        const wbc_real y2 = ((y[j + 2] - c0[j + 2] * y0) - c1[j + 2] * y1) * d[j + 2];
+        const wbc_real y3 = (((y[j + 3] - c0[j + 3] * y0) - c1[j + 3] * y1) - c2[j + 3] * y2) * d[j + 3];
         int r = j + 4;
         y[j] = y0;
         y[j + 1] = y1;
@@ -475,20 +477,20 @@ static void fwd_subst(const qp_ws *w, double *y, int j0)
         }
     }
     for (; j < n; ++j) {
-        const double yj = y[j] * w->dinv[j];
+        const wbc_real yj = y[j] * w->dinv[j];
         y[j] = yj;
         axpy(y + j + 1, w->Lh + (size_t)j * nn + (size_t)(j + 1), -yj, n - j - 1);
     }
 }
 
 /* out = L^-1 (s a_c). */
-static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, double *out)
+static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, wbc_real *out)
 {
     const int n = w->n;
     int i, j0;
     if (c < p->m) {
-        const double *a = p->A + (size_t)c * (size_t)n;
-        const double sg = (double)s;
+        const wbc_real *a = p->A + (size_t)c * (size_t)n;
+        const wbc_real sg = (wbc_real)s;
         for (i = 0; i < n; ++i) {
             out[i] = sg * a[i];
         }
@@ -497,9 +499,9 @@ static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, double
     }
     j0 = c - p->m;
     for (i = 0; i < n; ++i) {
-        out[i] = 0.0;
+        out[i] = WBC_R(0.0);
     }
-    out[j0] = (double)s;
+    out[j0] = (wbc_real)s;
     fwd_subst(w, out, j0);
 }
 
@@ -510,31 +512,31 @@ static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, double
 static int form_x(qp_ws *w, int have_u)
 {
     const int n = w->n, nW = w->hdr->nW;
-    double *u = w->u, *x = w->xi;
+    wbc_real *u = w->u, *x = w->xi;
     int i, k;
     if (have_u) {
         for (i = 0; i < n; ++i) {
             u[i] += w->v[i];
         }
     } else {
-        memcpy(u, w->v, sizeof(double) * (size_t)n);
+        memcpy(u, w->v, sizeof(wbc_real) * (size_t)n);
     }
     for (k = 0; k < nW; ++k) {
-        const double *mr = w->MW + (size_t)k * (size_t)n;
-        const double lk = have_u ? w->lam[k] - w->lams[k] : w->lam[k];
-        if (lk != 0.0) {
+        const wbc_real *mr = w->MW + (size_t)k * (size_t)n;
+        const wbc_real lk = have_u ? w->lam[k] - w->lams[k] : w->lam[k];
+        if (lk != WBC_R(0.0)) {
             axpy(u, mr, lk, n);
         }
     }
     for (i = n - 1; i >= 0; --i) { /* L'x = -u by rows of L' (columns of L): contiguous dots */
-        const double *Ui = w->Lh + (size_t)i * (size_t)n + (size_t)(i + 1);
+        const wbc_real *Ui = w->Lh + (size_t)i * (size_t)n + (size_t)(i + 1);
         x[i] = -(u[i] + dot(Ui, x + i + 1, n - 1 - i)) * w->dinv[i];
     }
     return all_finite(x, (size_t)n);
 }
 
 /* Solve G y = rhs with G = L_G D_G L_G' (y may alias rhs). */
-static void ldl_solve(const qp_ws *w, const double *rhs, double *y)
+static void ldl_solve(const qp_ws *w, const wbc_real *rhs, wbc_real *y)
 {
     const int n = w->n, nW = w->hdr->nW;
     int i, k;
@@ -545,8 +547,8 @@ static void ldl_solve(const qp_ws *w, const double *rhs, double *y)
         y[i] /= w->DG[i];
     }
     for (i = nW - 1; i >= 0; --i) {
-        const double *Li = w->LG + (size_t)i * (size_t)n;
-        const double yi = y[i];
+        const wbc_real *Li = w->LG + (size_t)i * (size_t)n;
+        const wbc_real yi = y[i];
         for (k = 0; k < i; ++k) {
             y[k] -= Li[k] * yi;
         }
@@ -557,11 +559,11 @@ static void ldl_solve(const qp_ws *w, const double *rhs, double *y)
  * Prepare the L_G row of m_k (in w->mk) against the current W: lk = D^-1 L^-1 (M_W m_k),
  * returns the pivot D_k = |m_k|^2 - sum y_i l_i, or 0 if m_k is (numerically) dependent.
  */
-static double ldl_probe(qp_ws *w, double zero_tol)
+static wbc_real ldl_probe(qp_ws *w, wbc_real zero_tol)
 {
     const int n = w->n, nW = w->hdr->nW;
-    double *y = w->tmp, *l = w->lk;
-    double nrm2, proj = 0.0, dk;
+    wbc_real *y = w->tmp, *l = w->lk;
+    wbc_real nrm2, proj = WBC_R(0.0), dk;
     int i;
     for (i = 0; i < nW; ++i) {
         y[i] = dot(w->MW + (size_t)i * (size_t)n, w->mk, n);
@@ -576,18 +578,18 @@ static double ldl_probe(qp_ws *w, double zero_tol)
     nrm2 = dot(w->mk, w->mk, n);
     dk = nrm2 - proj;
     if (nW >= n || !(dk > zero_tol * nrm2)) {
-        return 0.0;
+        return WBC_R(0.0);
     }
     return dk;
 }
 
 /* Append row c (side s, m_c in w->mk, L_G row in w->lk, pivot dk) to W with multiplier lam0. */
-static void ldl_append(qp_ws *w, int c, int s, double dk, double dc, double lam0)
+static void ldl_append(qp_ws *w, int c, int s, wbc_real dk, wbc_real dc, wbc_real lam0)
 {
     const int n = w->n;
     const int k = w->hdr->nW;
-    memcpy(w->MW + (size_t)k * (size_t)n, w->mk, sizeof(double) * (size_t)n);
-    memcpy(w->LG + (size_t)k * (size_t)n, w->lk, sizeof(double) * (size_t)k);
+    memcpy(w->MW + (size_t)k * (size_t)n, w->mk, sizeof(wbc_real) * (size_t)n);
+    memcpy(w->LG + (size_t)k * (size_t)n, w->lk, sizeof(wbc_real) * (size_t)k);
     w->DG[k] = dk;
     w->dW[k] = dc;
     w->lam[k] = lam0;
@@ -601,14 +603,14 @@ static void ldl_append(qp_ws *w, int c, int s, double dk, double dc, double lam0
  * One step of iterative refinement of c ~ argmin |M_W'c - m_k| (semi-normal equations):
  * c += G^-1 M_W (m_k - M_W'c). Uses w->u and w->lams as scratch.
  */
-static void ray_refine(qp_ws *w, double *c)
+static void ray_refine(qp_ws *w, wbc_real *c)
 {
     const int n = w->n, nW = w->hdr->nW;
-    double *r = w->u, *t = w->lams;
+    wbc_real *r = w->u, *t = w->lams;
     int i, k;
-    memcpy(r, w->mk, sizeof(double) * (size_t)n);
+    memcpy(r, w->mk, sizeof(wbc_real) * (size_t)n);
     for (k = 0; k < nW; ++k) {
-        const double *mr = w->MW + (size_t)k * (size_t)n;
+        const wbc_real *mr = w->MW + (size_t)k * (size_t)n;
         for (i = 0; i < n; ++i) {
             r[i] -= c[k] * mr[i];
         }
@@ -627,27 +629,27 @@ static void ray_refine(qp_ws *w, double *c)
  * 0; while it is not (to 1e-3 primal_tol), lam* -= G^-1 mu_W. Scratch: w->tmp. Returns 1 when
  * w->u holds M_W' lam* on exit.
  */
-static int lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
+static int lam_refine(qp_ws *w, const wbc_qp_problem *p, wbc_real ptol)
 {
     const int n = w->n, nW = w->hdr->nW;
-    double *u = w->u, *mu = w->tmp;
+    wbc_real *u = w->u, *mu = w->tmp;
     int pass, k;
     for (pass = 0; pass < 2; ++pass) {
-        double worst = 0.0;
-        memset(u, 0, sizeof(double) * (size_t)n);
+        wbc_real worst = WBC_R(0.0);
+        memset(u, 0, sizeof(wbc_real) * (size_t)n);
         for (k = 0; k < nW; ++k) {
-            const double *mr = w->MW + (size_t)k * (size_t)n;
+            const wbc_real *mr = w->MW + (size_t)k * (size_t)n;
             axpy(u, mr, w->lams[k], n);
         }
         for (k = 0; k < nW; ++k) {
-            const double r = w->dW[k] + dot(w->MW + (size_t)k * (size_t)n, u, n);
-            const double rel = fabs(r) / (1.0 + fabs(btilde(p, w->Widx[k], w->Wside[k])));
+            const wbc_real r = w->dW[k] + dot(w->MW + (size_t)k * (size_t)n, u, n);
+            const wbc_real rel = wbc_fabs(r) / (WBC_R(1.0) + wbc_fabs(btilde(p, w->Widx[k], w->Wside[k])));
             mu[k] = r;
             if (rel > worst) {
                 worst = rel;
             }
         }
-        if (!(worst > 1e-3 * ptol)) {
+        if (!(worst > WBC_R(1e-3) * ptol)) {
             return 1; /* u = M_W' lams */
         }
         ldl_solve(w, mu, mu);
@@ -659,21 +661,21 @@ static int lam_refine(qp_ws *w, const wbc_qp_problem *p, double ptol)
 }
 
 /* Max residual of the W rows at x, relative to 1 + |bound|; r (nW) receives btilde - s a'x. */
-static double w_residual(const qp_ws *w, const wbc_qp_problem *p, double *r)
+static wbc_real w_residual(const qp_ws *w, const wbc_qp_problem *p, wbc_real *r)
 {
     const int n = w->n, m = w->m, nW = w->hdr->nW;
-    double worst = 0.0;
+    wbc_real worst = WBC_R(0.0);
     int k;
     for (k = 0; k < nW; ++k) {
         const int c = w->Widx[k];
-        const double bt = btilde(p, c, w->Wside[k]);
-        const double ax = c < m ? dot(p->A + (size_t)c * (size_t)n, w->xi, n) : w->xi[c - m];
-        const double rk = bt - (double)w->Wside[k] * ax;
+        const wbc_real bt = btilde(p, c, w->Wside[k]);
+        const wbc_real ax = c < m ? dot(p->A + (size_t)c * (size_t)n, w->xi, n) : w->xi[c - m];
+        const wbc_real rk = bt - (wbc_real)w->Wside[k] * ax;
         if (r != NULL) {
             r[k] = rk;
         }
-        if (!(fabs(rk) <= worst * (1.0 + fabs(bt)))) {
-            worst = fabs(rk) / (1.0 + fabs(bt)); /* NaN propagates as "worse" */
+        if (!(wbc_fabs(rk) <= worst * (WBC_R(1.0) + wbc_fabs(bt)))) {
+            worst = wbc_fabs(rk) / (WBC_R(1.0) + wbc_fabs(bt)); /* NaN propagates as "worse" */
             if (worst != worst) {
                 return INFINITY;
             }
@@ -687,36 +689,36 @@ static double w_residual(const qp_ws *w, const wbc_qp_problem *p, double *r)
  * r = btilde_W - Atilde_W x, y = G^-1 r, x += L^-T M_W' y, lam -= y.
  * Returns 1 if x was changed (residual above 1e-2 primal_tol). Scratch: w->tmp, w->u.
  */
-static int polish(qp_ws *w, const wbc_qp_problem *p, double ptol)
+static int polish(qp_ws *w, const wbc_qp_problem *p, wbc_real ptol)
 {
     const int n = w->n, nW = w->hdr->nW;
-    double *r = w->tmp, *u = w->u, *x = w->xi, *save = w->mk;
-    double worst = w_residual(w, p, r), after;
+    wbc_real *r = w->tmp, *u = w->u, *x = w->xi, *save = w->mk;
+    wbc_real worst = w_residual(w, p, r), after;
     int i, k;
-    if (!(worst > 1e-2 * ptol) || worst == INFINITY) {
+    if (!(worst > WBC_R(1e-2) * ptol) || worst == INFINITY) {
         return 0;
     }
-    memcpy(save, x, sizeof(double) * (size_t)n);
+    memcpy(save, x, sizeof(wbc_real) * (size_t)n);
     ldl_solve(w, r, r);
-    memset(u, 0, sizeof(double) * (size_t)n);
+    memset(u, 0, sizeof(wbc_real) * (size_t)n);
     for (k = 0; k < nW; ++k) {
-        const double *mr = w->MW + (size_t)k * (size_t)n;
+        const wbc_real *mr = w->MW + (size_t)k * (size_t)n;
         axpy(u, mr, r[k], n);
     }
     for (i = n - 1; i >= 0; --i) { /* u := L^-T u in place, x += u */
-        const double *Ui = w->Lh + (size_t)i * (size_t)n + (size_t)(i + 1);
+        const wbc_real *Ui = w->Lh + (size_t)i * (size_t)n + (size_t)(i + 1);
         u[i] = (u[i] - dot(Ui, u + i + 1, n - 1 - i)) * w->dinv[i];
         x[i] += u[i];
     }
     after = w_residual(w, p, NULL);
     if (!(after < worst)) {
-        memcpy(x, save, sizeof(double) * (size_t)n); /* no improvement: keep x, lam */
+        memcpy(x, save, sizeof(wbc_real) * (size_t)n); /* no improvement: keep x, lam */
         return 0;
     }
     for (k = 0; k < nW; ++k) {
         w->lam[k] -= r[k];
-        if (w->lam[k] < 0.0 && !is_equality(p, w->Widx[k])) {
-            w->lam[k] = 0.0;
+        if (w->lam[k] < WBC_R(0.0) && !is_equality(p, w->Widx[k])) {
+            w->lam[k] = WBC_R(0.0);
         }
     }
     return 1;
@@ -737,8 +739,8 @@ static void ldl_remove(qp_ws *w, int j)
     }
     w->inW[w->Widx[j]] = 0u;
     const int n = w->n, nW = w->hdr->nW;
-    double *LG = w->LG, *DG = w->DG, *z = w->tmp;
-    double alpha = DG[j];
+    wbc_real *LG = w->LG, *DG = w->DG, *z = w->tmp;
+    wbc_real alpha = DG[j];
     int t = nW - j - 1, i, r, q, c;
     /* z = column j below the diagonal; G22 + alpha z z' refactored in place (Gill et al. C1). */
     for (i = 0; i < t; ++i) {
@@ -746,22 +748,22 @@ static void ldl_remove(qp_ws *w, int j)
     }
     for (i = 0; i < t; ++i) {
         const int qi = j + 1 + i;
-        const double pz = z[i];
-        const double dold = DG[qi];
-        const double dnew = dold + alpha * pz * pz;
-        const double beta = pz * alpha / dnew;
+        const wbc_real pz = z[i];
+        const wbc_real dold = DG[qi];
+        const wbc_real dnew = dold + alpha * pz * pz;
+        const wbc_real beta = pz * alpha / dnew;
         alpha = alpha * dold / dnew;
         DG[qi] = dnew;
         for (r = i + 1; r < t; ++r) {
-            double *Lrq = &LG[(size_t)(j + 1 + r) * (size_t)n + (size_t)qi];
+            wbc_real *Lrq = &LG[(size_t)(j + 1 + r) * (size_t)n + (size_t)qi];
             z[r] -= pz * *Lrq;
             *Lrq += beta * z[r];
         }
     }
     /* Compact: row q -> q-1 without column j. */
     for (q = j + 1; q < nW; ++q) {
-        const double *src = LG + (size_t)q * (size_t)n;
-        double *dst = LG + (size_t)(q - 1) * (size_t)n;
+        const wbc_real *src = LG + (size_t)q * (size_t)n;
+        wbc_real *dst = LG + (size_t)(q - 1) * (size_t)n;
         for (c = 0; c < j; ++c) {
             dst[c] = src[c];
         }
@@ -769,7 +771,7 @@ static void ldl_remove(qp_ws *w, int j)
             dst[c - 1] = src[c];
         }
         memcpy(w->MW + (size_t)(q - 1) * (size_t)n, w->MW + (size_t)q * (size_t)n,
-               sizeof(double) * (size_t)n);
+               sizeof(wbc_real) * (size_t)n);
         DG[q - 1] = DG[q];
         w->dW[q - 1] = w->dW[q];
         w->lam[q - 1] = w->lam[q];
@@ -786,29 +788,29 @@ static void ldl_remove(qp_ws *w, int j)
  * (H_ij - H_ji)^2 over i > j plus H_ii * 0 is 0 exactly then (a NaN or an inf on either side gives a
  * NaN or an inf term, a finite difference a term >= 0). A difference whose square underflows to 0
  * is accepted, as the relative symmetry test of check_problem accepts it. */
-static int h_finite_symmetric(const double *H, int n)
+static int h_finite_symmetric(const wbc_real *H, int n)
 {
     const size_t nn = (size_t)n;
-    double s = 0.0;
+    wbc_real s = WBC_R(0.0);
     int i, j;
 #ifdef WBC_V2D
-    wbc_v2d acc0 = {0.0, 0.0}, acc1 = {0.0, 0.0};
+    wbc_v2d acc0 = {0, 0}, acc1 = {0, 0};
 #endif
     /* rows i, i + 1 against columns i, i + 1, in 2 x 2 blocks */
     for (i = 0; i + 2 <= n; i += 2) {
-        const double *H0 = H + (size_t)i * nn, *H1 = H0 + nn;
-        const double *C = H + (size_t)i; /* C[j nn] = H_{j,i}, C[j nn + 1] = H_{j,i+1} */
-        double d, e;
+        const wbc_real *H0 = H + (size_t)i * nn, *H1 = H0 + nn;
+        const wbc_real *C = H + (size_t)i; /* C[j nn] = H_{j,i}, C[j nn + 1] = H_{j,i+1} */
+        wbc_real d, e;
         for (j = 0; j + 2 <= i; j += 2) {
-            const double *U0 = C + (size_t)j * nn, *U1 = U0 + nn;
+            const wbc_real *U0 = C + (size_t)j * nn, *U1 = U0 + nn;
 #ifdef WBC_V2D
             const wbc_v2d u0 = {U0[0], U1[0]}, u1 = {U0[1], U1[1]};
             const wbc_v2d d0 = v2_load(H0 + j) - u0, d1 = v2_load(H1 + j) - u1;
             acc0 += d0 * d0;
             acc1 += d1 * d1;
 #else
-            const double d00 = H0[j] - U0[0], d01 = H0[j + 1] - U1[0];
-            const double d10 = H1[j] - U0[1], d11 = H1[j + 1] - U1[1];
+            const wbc_real d00 = H0[j] - U0[0], d01 = H0[j + 1] - U1[0];
+            const wbc_real d10 = H1[j] - U0[1], d11 = H1[j + 1] - U1[1];
             s += (d00 * d00 + d01 * d01) + (d10 * d10 + d11 * d11);
 #endif
         }
@@ -818,15 +820,15 @@ static int h_finite_symmetric(const double *H, int n)
             s += d * d + e * e;
         }
         d = H1[i] - H0[i + 1];
-        s += d * d + (H0[i] * 0.0 + H1[i + 1] * 0.0);
+        s += d * d + (H0[i] * WBC_R(0.0) + H1[i + 1] * WBC_R(0.0));
     }
     if (i < n) {
-        const double *Hi = H + (size_t)i * nn;
+        const wbc_real *Hi = H + (size_t)i * nn;
         for (j = 0; j < i; ++j) {
-            const double d = Hi[j] - H[(size_t)j * nn + (size_t)i];
+            const wbc_real d = Hi[j] - H[(size_t)j * nn + (size_t)i];
             s += d * d;
         }
-        s += Hi[i] * 0.0;
+        s += Hi[i] * WBC_R(0.0);
     }
 #ifdef WBC_V2D
     {
@@ -834,18 +836,17 @@ static int h_finite_symmetric(const double *H, int n)
         s += v2_lane(acc, 0) + v2_lane(acc, 1);
     }
 #endif
-    return s == 0.0;
+    return s == WBC_R(0.0);
 }
 
 /* 1 if every lo_i <= hi_i with lo_i < inf and hi_i > -inf (and no NaN): exactly hi_i - lo_i >= 0
  * (inf - inf and NaN give NaN, lo = +inf or hi = -inf with the other side finite give -inf). */
-static int bounds_consistent(const double *lo, const double *hi, int len)
+static int bounds_consistent(const wbc_real *lo, const wbc_real *hi, int len)
 {
     int bad = 0, i = 0;
 #ifdef WBC_V2D
     {
-        typedef long long wbc_v2i __attribute__((vector_size(16)));
-        const wbc_v2d zero = {0.0, 0.0};
+        const wbc_v2d zero = {0, 0};
         wbc_v2i ok = {-1, -1};
         for (; i + 2 <= len; i += 2) {
             ok &= (v2_load(hi + i) - v2_load(lo + i)) >= zero;
@@ -854,7 +855,7 @@ static int bounds_consistent(const double *lo, const double *hi, int len)
     }
 #endif
     for (; i < len; ++i) {
-        bad |= !(hi[i] - lo[i] >= 0.0);
+        bad |= !(hi[i] - lo[i] >= WBC_R(0.0));
     }
     return !bad;
 }
@@ -882,7 +883,7 @@ static int check_problem(const wbc_qp_problem *p)
             bad = p->lb == NULL || p->ub == NULL || !bounds_consistent(p->lb, p->ub, n);
         }
         for (i = bad ? 0 : m + n; i < m + n; ++i) {
-            double lo, hi;
+            wbc_real lo, hi;
             row_bounds(p, i, &lo, &hi);
             if (lo != lo || hi != hi) {
                 return WBC_QP_NONFINITE_INPUT;
@@ -897,13 +898,13 @@ static int check_problem(const wbc_qp_problem *p)
     }
     /* the fast test failed on a finite H: some H_ij != H_ji; within tolerance? */
     for (i = 0; i < n; ++i) {
-        const double hii = fabs(p->H[(size_t)i * nn + (size_t)i]);
+        const wbc_real hii = wbc_fabs(p->H[(size_t)i * nn + (size_t)i]);
         for (j = 0; j < i; ++j) {
-            const double a = p->H[(size_t)i * nn + (size_t)j];
-            const double b = p->H[(size_t)j * nn + (size_t)i];
-            const double diff = a - b;
-            if (diff != 0.0) {
-                const double hjj = fabs(p->H[(size_t)j * nn + (size_t)j]);
+            const wbc_real a = p->H[(size_t)i * nn + (size_t)j];
+            const wbc_real b = p->H[(size_t)j * nn + (size_t)i];
+            const wbc_real diff = a - b;
+            if (diff != WBC_R(0.0)) {
+                const wbc_real hjj = wbc_fabs(p->H[(size_t)j * nn + (size_t)j]);
                 /* |H_ij - H_ji| <= tol sqrt(H_ii H_jj), the natural scale of H_ij */
                 if (diff * diff > WBC_QP_SYM_TOL * WBC_QP_SYM_TOL * hii * hjj) {
                     return WBC_QP_NOT_SYMMETRIC;
@@ -918,13 +919,13 @@ static int check_problem(const wbc_qp_problem *p)
 /* Rows r .. r + 2 nv - 1 of column j of the factor: Uj[i] = (H_ij - sum_{p<j} L_ip L_jp) dj, the sum
  * in p order in registers (nv two-row lanes; nv and diag are constants after inlining). With diag,
  * row j is in the first lane pair: its value is the pivot, checked, and gives dj (*dj out). */
-static inline int chol_rows(double *Uj, const double *U, const double *H, size_t nn, int j, int r,
-                            int nv, int diag, double *dj, double *dinv)
+static inline int chol_rows(wbc_real *Uj, const wbc_real *U, const wbc_real *H, size_t nn, int j, int r,
+                            int nv, int diag, wbc_real *dj, wbc_real *dinv)
 {
-    wbc_v2d a[4] = {{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}};
-    const double *c = U + (size_t)r;
-    const double *h = H + (size_t)r * nn + (size_t)j;
-    double sq = 0.0;
+    wbc_v2d a[4] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}};
+    const wbc_real *c = U + (size_t)r;
+    const wbc_real *h = H + (size_t)r * nn + (size_t)j;
+    wbc_real sq = WBC_R(0.0);
     wbc_v2d d;
     int p, q;
     for (p = 0; p < j; ++p, c += nn) {
@@ -938,13 +939,13 @@ static inline int chol_rows(double *Uj, const double *U, const double *H, size_t
         a[q] = hq - a[q];
     }
     if (diag) {
-        const double hjj = H[(size_t)j * nn + (size_t)j];
-        const double piv = v2_lane(a[0], j - r);
-        if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > 0.0) || !(piv < INFINITY)) {
+        const wbc_real hjj = H[(size_t)j * nn + (size_t)j];
+        const wbc_real piv = v2_lane(a[0], j - r);
+        if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > WBC_R(0.0)) || !(piv < INFINITY)) {
             return WBC_QP_NOT_POSITIVE_DEFINITE;
         }
-        sq = sqrt(piv);
-        *dj = 1.0 / sq;
+        sq = wbc_sqrt(piv);
+        *dj = WBC_R(1.0) / sq;
         dinv[j] = *dj;
     }
     d[0] = *dj;
@@ -961,26 +962,26 @@ static inline int chol_rows(double *Uj, const double *U, const double *H, size_t
 #endif
 
 /* Column j of the factor (below) one row at a time: the portable path, and column 0 of the other. */
-static int chol_col(qp_ws *w, const double *H, int j)
+static int chol_col(qp_ws *w, const wbc_real *H, int j)
 {
     const size_t nn = (size_t)w->n;
-    double *U = w->Lh, *Uj = U + (size_t)j * nn;
-    const double hjj = H[(size_t)j * nn + (size_t)j];
-    double piv, dj;
+    wbc_real *U = w->Lh, *Uj = U + (size_t)j * nn;
+    const wbc_real hjj = H[(size_t)j * nn + (size_t)j];
+    wbc_real piv, dj;
     int r, p;
     for (r = j; r < w->n; ++r) {
-        double a = 0.0;
+        wbc_real a = WBC_R(0.0);
         for (p = 0; p < j; ++p) {
             a += U[(size_t)p * nn + (size_t)r] * U[(size_t)p * nn + (size_t)j];
         }
         Uj[r] = H[(size_t)r * nn + (size_t)j] - a;
     }
     piv = Uj[j];
-    if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > 0.0) || !(piv < INFINITY)) {
+    if (!(piv > WBC_QP_PD_TOL * hjj) || !(hjj > WBC_R(0.0)) || !(piv < INFINITY)) {
         return WBC_QP_NOT_POSITIVE_DEFINITE;
     }
-    Uj[j] = sqrt(piv);
-    dj = 1.0 / Uj[j];
+    Uj[j] = wbc_sqrt(piv);
+    dj = WBC_R(1.0) / Uj[j];
     w->dinv[j] = dj;
     for (r = j + 1; r < w->n; ++r) {
         Uj[r] *= dj;
@@ -994,24 +995,24 @@ static int chol_col(qp_ws *w, const double *H, int j)
  * registers (two per lane pair, no horizontal sums); when n - j is odd its passes start one row
  * above the diagonal (an unused slot of the upper triangle), so that the rows go in pairs. The
  * first pass holds the diagonal and checks the pivot before it stores. */
-static int cholesky(qp_ws *w, const double *H)
+static int cholesky(qp_ws *w, const wbc_real *H)
 {
     const int n = w->n;
     int j = 0, st;
 #ifdef WBC_V2D
     if (n >= 2) {
         const size_t nn = (size_t)n;
-        double *U = w->Lh;
+        wbc_real *U = w->Lh;
         st = chol_col(w, H, 0);
         if (st != WBC_QP_OPTIMAL) {
             return st;
         }
         for (j = 1; j < n; ++j) {
-            double *Uj = U + (size_t)j * nn;
+            wbc_real *Uj = U + (size_t)j * nn;
             const unsigned rows = (unsigned)(n - j) + ((unsigned)(n - j) & 1u); /* even, from r0 */
             const int r0 = n - (int)rows;
             const unsigned first = rows - 8u * ((rows - 1u) / 8u); /* 2, 4, 6 or 8 rows */
-            double dj = 1.0;
+            wbc_real dj = WBC_R(1.0);
             int r;
             switch (first) {
             case 2: st = chol_rows(Uj, U, H, nn, j, r0, 1, 1, &dj, w->dinv); break;
@@ -1041,16 +1042,16 @@ static int cholesky(qp_ws *w, const double *H)
 /* ---- the solver ---------------------------------------------------------------------- */
 
 /* Keep row c (value val, bounds lo/hi) as the most violated so far if it beats *best. */
-static void consider(double val, double lo, double hi, double ptol, int c, double *best,
+static void consider(wbc_real val, wbc_real lo, wbc_real hi, wbc_real ptol, int c, wbc_real *best,
                      int *kbest, int *side)
 {
-    const double vu = val - hi, vl = lo - val;
-    if (vu > *best && vu > ptol * (1.0 + fabs(hi))) {
+    const wbc_real vu = val - hi, vl = lo - val;
+    if (vu > *best && vu > ptol * (WBC_R(1.0) + wbc_fabs(hi))) {
         *best = vu;
         *kbest = c;
         *side = 1;
     }
-    if (vl > *best && vl > ptol * (1.0 + fabs(lo))) {
+    if (vl > *best && vl > ptol * (WBC_R(1.0) + wbc_fabs(lo))) {
         *best = vl;
         *kbest = c;
         *side = -1;
@@ -1060,24 +1061,24 @@ static void consider(double val, double lo, double hi, double ptol, int c, doubl
 /* Most violated row not in W; returns its index (or -1) and its side in *side; -2 if a row of A
  * came out non-finite at the (finite) x: NaN / inf in A. A row in W never is one: its m_c would be
  * non-finite, and warm_rebuild / ldl_probe reject those. */
-static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, int *side)
+static int most_violated(const qp_ws *w, const wbc_qp_problem *p, wbc_real ptol, int *side)
 {
     const int n = w->n, m = w->m;
     const size_t nn = (size_t)n;
-    const double *x = w->xi;
+    const wbc_real *x = w->xi;
     const unsigned char *inW = w->inW;
-    double best = 0.0, fin = 0.0;
+    wbc_real best = WBC_R(0.0), fin = WBC_R(0.0);
     int c = 0, j, kbest = -1;
     /* rows of A, four at a time */
     for (; c + 4 <= m; c += 4) {
-        const double *a0 = p->A + (size_t)c * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
-        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+        const wbc_real *a0 = p->A + (size_t)c * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
+        wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), t0 = WBC_R(0.0), t1 = WBC_R(0.0), t2 = WBC_R(0.0), t3 = WBC_R(0.0);
         if (inW[c] && inW[c + 1] && inW[c + 2] && inW[c + 3]) {
             continue;
         }
 #ifdef WBC_V2D
         {
-            wbc_v2d v0 = {0.0, 0.0}, v1 = {0.0, 0.0}, v2 = {0.0, 0.0}, v3 = {0.0, 0.0}; /* (s_r, t_r) */
+            wbc_v2d v0 = {0, 0}, v1 = {0, 0}, v2 = {0, 0}, v3 = {0, 0}; /* (s_r, t_r) */
             for (j = 0; j + 2 <= n; j += 2) {
                 const wbc_v2d xv = v2_load(x + j);
                 v0 += v2_load(a0 + j) * xv;
@@ -1096,7 +1097,7 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
         }
 #else
         for (j = 0; j + 2 <= n; j += 2) { /* each row in two halves: eight chains (SLP pairs) */
-            const double xj = x[j], xk = x[j + 1];
+            const wbc_real xj = x[j], xk = x[j + 1];
             s0 += a0[j] * xj;
             t0 += a0[j + 1] * xk;
             s1 += a1[j] * xj;
@@ -1108,7 +1109,7 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
         }
 #endif
         if (j < n) {
-            const double xj = x[j];
+            const wbc_real xj = x[j];
             s0 += a0[j] * xj;
             s1 += a1[j] * xj;
             s2 += a2[j] * xj;
@@ -1118,7 +1119,7 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
         s1 += t1;
         s2 += t2;
         s3 += t3;
-        fin += ((s0 * 0.0 + s1 * 0.0) + (s2 * 0.0 + s3 * 0.0));
+        fin += ((s0 * WBC_R(0.0) + s1 * WBC_R(0.0)) + (s2 * WBC_R(0.0) + s3 * WBC_R(0.0)));
         if (!inW[c]) {
             consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
         }
@@ -1134,12 +1135,12 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
     }
     for (; c < m; ++c) {
         if (!inW[c]) {
-            const double s0 = dot(p->A + (size_t)c * nn, x, n);
-            fin += s0 * 0.0;
+            const wbc_real s0 = dot(p->A + (size_t)c * nn, x, n);
+            fin += s0 * WBC_R(0.0);
             consider(s0, p->lbA[c], p->ubA[c], ptol, c, &best, &kbest, side);
         }
     }
-    if (fin != 0.0) {
+    if (fin != WBC_R(0.0)) {
         return -2; /* a row of A is not finite (x is): see check_problem */
     }
     /* simple bounds */
@@ -1155,18 +1156,18 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, double ptol, i
 }
 
 /* 1 if every row skipped as degenerate holds at x to tol (relative to 1 + |bound|). */
-static int skipped_hold(const qp_ws *w, const wbc_qp_problem *p, double tol)
+static int skipped_hold(const qp_ws *w, const wbc_qp_problem *p, wbc_real tol)
 {
     const int n = w->n, m = w->m;
     int c;
     for (c = 0; c < m + n; ++c) {
-        double lo, hi, val;
+        wbc_real lo, hi, val;
         if (w->inW[c] != 2u) {
             continue;
         }
         row_bounds(p, c, &lo, &hi);
         val = c < m ? dot(p->A + (size_t)c * (size_t)n, w->xi, n) : w->xi[c - m];
-        if (!(val - hi <= tol * (1.0 + fabs(hi))) || !(lo - val <= tol * (1.0 + fabs(lo)))) {
+        if (!(val - hi <= tol * (WBC_R(1.0) + wbc_fabs(hi))) || !(lo - val <= tol * (WBC_R(1.0) + wbc_fabs(lo)))) {
             return 0;
         }
     }
@@ -1174,9 +1175,9 @@ static int skipped_hold(const qp_ws *w, const wbc_qp_problem *p, double tol)
 }
 
 /* d_c = s b_c + m_c'v for the row whose m_c is in w->mk. */
-static double form_d(const qp_ws *w, const wbc_qp_problem *p, int c, int s)
+static wbc_real form_d(const qp_ws *w, const wbc_qp_problem *p, int c, int s)
 {
-    double lo, hi;
+    wbc_real lo, hi;
     row_bounds(p, c, &lo, &hi);
     return (s > 0 ? hi : -lo) + dot(w->mk, w->v, w->n);
 }
@@ -1194,21 +1195,21 @@ static int warm_rebuild(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings
     for (i = 0; i < nold; ++i) {
         const int c = w->Widx[i];
         const int s = w->Wside[i];
-        double lam0 = w->lam[i];
-        double lo, hi, dk;
-        if (c < 0 || c >= w->m + w->n || (s != 1 && s != -1) || w->inW[c] || !(fabs(lam0) < INFINITY)) {
+        wbc_real lam0 = w->lam[i];
+        wbc_real lo, hi, dk;
+        if (c < 0 || c >= w->m + w->n || (s != 1 && s != -1) || w->inW[c] || !(wbc_fabs(lam0) < INFINITY)) {
             continue;
         }
         row_bounds(p, c, &lo, &hi);
-        if (fabs(s > 0 ? hi : lo) == INFINITY) {
+        if (wbc_fabs(s > 0 ? hi : lo) == INFINITY) {
             continue;
         }
-        if (lo != hi && lam0 < 0.0) {
-            lam0 = 0.0;
+        if (lo != hi && lam0 < WBC_R(0.0)) {
+            lam0 = WBC_R(0.0);
         }
         form_m(w, p, c, s, w->mk);
         dk = ldl_probe(w, st->zero_tol);
-        if (dk > 0.0) {
+        if (dk > WBC_R(0.0)) {
             ldl_append(w, c, s, dk, form_d(w, p, c, s), lam0);
         }
     }
@@ -1226,7 +1227,7 @@ typedef enum {
 } qp_fail;
 
 /* Sizes, pointers, buffer and settings, before any data is read; *fail the class of a failure. */
-static int solve_check(const wbc_qp_problem *problem, const wbc_qp_settings *st, const double *x,
+static int solve_check(const wbc_qp_problem *problem, const wbc_qp_settings *st, const wbc_real *x,
                        const void *work, size_t work_size, qp_fail *fail)
 {
     *fail = FAIL_EARLY;
@@ -1244,8 +1245,8 @@ static int solve_check(const wbc_qp_problem *problem, const wbc_qp_settings *st,
         return WBC_QP_WORK_TOO_SMALL;
     }
     *fail = FAIL_RESET;
-    if (!(st->max_iter >= 0) || !(st->primal_tol > 0.0 && st->primal_tol < 1.0) ||
-        !(st->dual_tol >= 0.0 && st->dual_tol < 1.0) || !(st->zero_tol > 0.0 && st->zero_tol < 1.0)) {
+    if (!(st->max_iter >= 0) || !(st->primal_tol > WBC_R(0.0) && st->primal_tol < WBC_R(1.0)) ||
+        !(st->dual_tol >= WBC_R(0.0) && st->dual_tol < WBC_R(1.0)) || !(st->zero_tol > WBC_R(0.0) && st->zero_tol < WBC_R(1.0))) {
         return WBC_QP_INVALID_SETTINGS;
     }
     return WBC_QP_OPTIMAL;
@@ -1261,7 +1262,7 @@ static int solve_factor(qp_ws *w, const wbc_qp_problem *p)
     if (status != WBC_QP_OPTIMAL) {
         return status;
     }
-    memcpy(w->v, p->g, sizeof(double) * (size_t)w->n);
+    memcpy(w->v, p->g, sizeof(wbc_real) * (size_t)w->n);
     fwd_subst(w, w->v, 0);
     return all_finite(w->v, (size_t)w->n) ? WBC_QP_OPTIMAL : WBC_QP_NUMERICAL_ERROR;
 }
@@ -1296,7 +1297,7 @@ static int count_iteration(int *iter, int max_iter)
 
 /* lam* = the multipliers with W active (refined; *have_u as lam_refine). Returns the row blocking a
  * step towards lam* (*amin the step) when lam* is not dual feasible, else -1. */
-static int dual_step(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, double *amin,
+static int dual_step(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, wbc_real *amin,
                      int *have_u)
 {
     const int nW = w->hdr->nW;
@@ -1309,7 +1310,7 @@ static int dual_step(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *s
     *have_u = lam_refine(w, p, st->primal_tol);
     for (i = 0; i < nW; ++i) {
         if (w->lams[i] < -st->dual_tol && !is_equality(p, w->Widx[i])) {
-            const double a = w->lam[i] / (w->lam[i] - w->lams[i]);
+            const wbc_real a = w->lam[i] / (w->lam[i] - w->lams[i]);
             if (a < *amin) {
                 *amin = a;
                 jblock = i;
@@ -1321,7 +1322,7 @@ static int dual_step(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *s
 
 /* pdir (nW) = c with m_k = M_W' c for a row k dependent on W: p_W = -L_G^-T l_k (lk holds
  * D^-1 L^-1 M_W m_k), refined. */
-static void ray_direction(qp_ws *w, double *pdir)
+static void ray_direction(qp_ws *w, wbc_real *pdir)
 {
     const int n = w->n, nWc = w->hdr->nW;
     int i, r;
@@ -1329,7 +1330,7 @@ static void ray_direction(qp_ws *w, double *pdir)
         pdir[i] = w->lk[i];
     }
     for (i = nWc - 1; i >= 0; --i) {
-        const double *Li = w->LG + (size_t)i * (size_t)n;
+        const wbc_real *Li = w->LG + (size_t)i * (size_t)n;
         for (r = 0; r < i; ++r) {
             pdir[r] -= Li[r] * pdir[i];
         }
@@ -1340,42 +1341,42 @@ static void ray_direction(qp_ws *w, double *pdir)
 /* Along the dual ray pdir of the dependent row k: *jblock the blocking row (*amin its step), or -1
  * when k is degenerate and skipped; WBC_QP_INFEASIBLE with a Farkas certificate. */
 static int ray_block(const qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, int k,
-                     int side, int dropped, const double *pdir, double *amin, int *jblock)
+                     int side, int dropped, const wbc_real *pdir, wbc_real *amin, int *jblock)
 {
     const int nWc = w->hdr->nW;
     /* m_k = M_W'c: every x with W active has s a_k'x = sum c_i btilde_i = btilde_k + gap, so the
      * violation of row k there is gap (Farkas when no multiplier blocks). gap at rounding level: row k
      * is degenerate (satisfied whenever W is active); skip it until W loses a row. */
-    double gap = -btilde(p, k, side), scale = fabs(gap), cmax = 0.0;
+    wbc_real gap = -btilde(p, k, side), scale = wbc_fabs(gap), cmax = WBC_R(0.0);
     int i;
     for (i = 0; i < nWc; ++i) {
-        const double t = pdir[i] * btilde(p, w->Widx[i], w->Wside[i]);
+        const wbc_real t = pdir[i] * btilde(p, w->Widx[i], w->Wside[i]);
         gap += t;
-        scale += fabs(t);
+        scale += wbc_fabs(t);
     }
-    if (!(fabs(gap) < INFINITY) || !(scale < INFINITY)) {
+    if (!(wbc_fabs(gap) < INFINITY) || !(scale < INFINITY)) {
         return WBC_QP_NUMERICAL_ERROR;
     }
     /* coefficients below RAY_NOISE max|c| are rounding noise: they cannot block */
     for (i = 0; i < nWc; ++i) {
-        cmax = fabs(pdir[i]) > cmax ? fabs(pdir[i]) : cmax;
+        cmax = wbc_fabs(pdir[i]) > cmax ? wbc_fabs(pdir[i]) : cmax;
     }
     cmax *= RAY_NOISE;
     *amin = INFINITY;
     *jblock = -1;
     for (i = 0; i < nWc; ++i) {
         if (pdir[i] > cmax && !is_equality(p, w->Widx[i])) {
-            const double a = w->lam[i] / pdir[i];
+            const wbc_real a = w->lam[i] / pdir[i];
             if (a < *amin) {
                 *amin = a;
                 *jblock = i;
             }
         }
     }
-    if (*jblock < 0 && gap > st->primal_tol * (1.0 + scale)) {
+    if (*jblock < 0 && gap > st->primal_tol * (WBC_R(1.0) + scale)) {
         return WBC_QP_INFEASIBLE;
     }
-    if (!dropped && fabs(gap) <= st->primal_tol * (1.0 + scale)) {
+    if (!dropped && wbc_fabs(gap) <= st->primal_tol * (WBC_R(1.0) + scale)) {
         *jblock = -1;
     }
     return WBC_QP_OPTIMAL;
@@ -1386,15 +1387,15 @@ static int ray_block(const qp_ws *w, const wbc_qp_problem *p, const wbc_qp_setti
 static int add_row(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, int k, int side,
                    int *iter, int max_iter)
 {
-    double lamk = 0.0, dk, dk0;
+    wbc_real lamk = WBC_R(0.0), dk, dk0;
     int dropped = 0, i, status;
     form_m(w, p, k, side, w->mk);
     dk0 = form_d(w, p, k, side);
     /* After a drop along the ray, m_k is independent of W in exact arithmetic: accept any pivot above
-     * rounding (1e-14) rather than zero_tol. */
-    while (!((dk = ldl_probe(w, dropped ? 1e-14 : st->zero_tol)) > 0.0)) {
+     * rounding (WBC_QP_PD_TOL: 1e-14 in double) rather than zero_tol. */
+    while (!((dk = ldl_probe(w, dropped ? WBC_QP_PD_TOL : st->zero_tol)) > WBC_R(0.0))) {
         const int nWc = w->hdr->nW;
-        double *pdir = w->tmp, amin;
+        wbc_real *pdir = w->tmp, amin;
         int jblock;
         ray_direction(w, pdir);
         status = ray_block(w, p, st, k, side, dropped, pdir, &amin, &jblock);
@@ -1409,7 +1410,7 @@ static int add_row(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st,
         for (i = 0; i < nWc; ++i) {
             w->lam[i] -= amin * pdir[i];
         }
-        w->lam[jblock] = 0.0;
+        w->lam[jblock] = WBC_R(0.0);
         lamk += amin;
         ldl_remove(w, jblock);
         dropped = 1;
@@ -1425,7 +1426,7 @@ static int add_row(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st,
 /* The guarantee of wbc_qp.h for active and dependent rows: skipped and active rows hold. */
 static int active_rows_hold(const qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st)
 {
-    const double dep_tol = WBC_QP_DEPENDENT_TOL_FACTOR * st->primal_tol;
+    const wbc_real dep_tol = WBC_QP_DEPENDENT_TOL_FACTOR * st->primal_tol;
     return !((w->nskip > 0 && !skipped_hold(w, p, dep_tol)) || !(w_residual(w, p, NULL) <= dep_tol));
 }
 
@@ -1438,7 +1439,7 @@ static int iterate(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st,
     *fail = FAIL_ITERATE;
     for (;;) {
         const int nW = w->hdr->nW;
-        double amin;
+        wbc_real amin;
         int have_u, k, side = 0, i, status;
         const int jblock = dual_step(w, p, st, &amin, &have_u);
         if (jblock >= 0) { /* partial step towards lam*, drop the blocking row */
@@ -1454,8 +1455,8 @@ static int iterate(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st,
         }
         /* lam* is dual feasible: take it and look for a violated row */
         for (i = 0; i < nW; ++i) {
-            const double li = w->lams[i];
-            w->lam[i] = (li < 0.0 && !is_equality(p, w->Widx[i])) ? 0.0 : li;
+            const wbc_real li = w->lams[i];
+            w->lam[i] = (li < WBC_R(0.0) && !is_equality(p, w->Widx[i])) ? WBC_R(0.0) : li;
         }
         if (!form_x(w, have_u)) {
             *fail = FAIL_RESET;
@@ -1484,7 +1485,7 @@ static int iterate(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st,
 }
 
 /* Success: x, lambda, the result, and the working set persisted for the next warm start. */
-static int finalize(qp_ws *w, const wbc_qp_problem *p, double *x, double *lambda, int iter,
+static int finalize(qp_ws *w, const wbc_qp_problem *p, wbc_real *x, wbc_real *lambda, int iter,
                     wbc_qp_result *res, int want_objective)
 {
     const int n = w->n, m = w->m;
@@ -1492,11 +1493,11 @@ static int finalize(qp_ws *w, const wbc_qp_problem *p, double *x, double *lambda
     if (!all_finite(w->xi, (size_t)n) || !all_finite(w->lam, (size_t)w->hdr->nW)) {
         return WBC_QP_NUMERICAL_ERROR;
     }
-    memcpy(x, w->xi, sizeof(double) * (size_t)n);
+    memcpy(x, w->xi, sizeof(wbc_real) * (size_t)n);
     if (lambda != NULL) {
-        memset(lambda, 0, sizeof(double) * (size_t)(m + n));
+        memset(lambda, 0, sizeof(wbc_real) * (size_t)(m + n));
         for (i = 0; i < w->hdr->nW; ++i) {
-            lambda[w->Widx[i]] = (double)w->Wside[i] * w->lam[i];
+            lambda[w->Widx[i]] = (wbc_real)w->Wside[i] * w->lam[i];
         }
     }
     w->hdr->magic = WBC_QP_MAGIC;
@@ -1509,27 +1510,27 @@ static int finalize(qp_ws *w, const wbc_qp_problem *p, double *x, double *lambda
 }
 
 /* The outputs of a failed solve of class fail (w mapped for FAIL_ITERATE). */
-static void fail_outputs(qp_fail fail, const qp_ws *w, const wbc_qp_problem *p, double *x,
-                         double *lambda, void *work, size_t work_size)
+static void fail_outputs(qp_fail fail, const qp_ws *w, const wbc_qp_problem *p, wbc_real *x,
+                         wbc_real *lambda, void *work, size_t work_size)
 {
     if (fail == FAIL_EARLY) {
         return;
     }
     if (fail == FAIL_ITERATE && all_finite(w->xi, (size_t)p->n)) {
-        memcpy(x, w->xi, sizeof(double) * (size_t)p->n);
+        memcpy(x, w->xi, sizeof(wbc_real) * (size_t)p->n);
     } else {
-        memset(x, 0, sizeof(double) * (size_t)p->n);
+        memset(x, 0, sizeof(wbc_real) * (size_t)p->n);
     }
     if (lambda != NULL) {
-        memset(lambda, 0, sizeof(double) * (size_t)(p->m + p->n));
+        memset(lambda, 0, sizeof(wbc_real) * (size_t)(p->m + p->n));
     }
     if (fail != FAIL_ZERO) {
         wbc_qp_reset(work, work_size);
     }
 }
 
-static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *settings, double *x,
-                      double *lambda, void *work, size_t work_size, wbc_qp_result *result)
+static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *settings, wbc_real *x,
+                      wbc_real *lambda, void *work, size_t work_size, wbc_qp_result *result)
 {
     wbc_qp_settings st;
     wbc_qp_result res;
@@ -1540,7 +1541,7 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
     res.iterations = 0;
     res.n_active = 0;
     res.warm_started = 0;
-    res.objective = 0.0;
+    res.objective = WBC_R(0.0);
     if (settings != NULL) {
         st = *settings;
     } else {
@@ -1574,8 +1575,8 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
 
 /* A warm start may only make a solve faster, never change its verdict: a warm-started solve that
  * fails (infeasible, iteration limit, numerical trouble) is redone cold from a reset buffer. */
-int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings, double *x,
-                 double *lambda, void *work, size_t work_size, wbc_qp_result *result)
+int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings, wbc_real *x,
+                 wbc_real *lambda, void *work, size_t work_size, wbc_qp_result *result)
 {
     wbc_qp_result res;
     int status = solve_once(problem, settings, x, lambda, work, work_size, &res);
@@ -1591,9 +1592,9 @@ int wbc_qp_solve(const wbc_qp_problem *problem, const wbc_qp_settings *settings,
     return status;
 }
 
-int wbc_qp_solve_dense(int n, int m, const double *H, const double *g, const double *A,
-                       const double *lbA, const double *ubA, const double *lb,
-                       const double *ub, double *x, void *work, size_t work_size)
+int wbc_qp_solve_dense(int n, int m, const wbc_real *H, const wbc_real *g, const wbc_real *A,
+                       const wbc_real *lbA, const wbc_real *ubA, const wbc_real *lb,
+                       const wbc_real *ub, wbc_real *x, void *work, size_t work_size)
 {
     wbc_qp_problem p;
     p.n = n;

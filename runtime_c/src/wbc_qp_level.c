@@ -16,11 +16,11 @@
  * added to H. */
 #ifdef WBC_V2D
 #define GRAM_CHUNK(CM)                                                                             \
-    static void gram_chunk##CM(int n, const double *A, const double *B, double *H, int first)     \
+    static void gram_chunk##CM(int n, const wbc_real *A, const wbc_real *B, wbc_real *H, int first)     \
     {                                                                                              \
         int r, i, j;                                                                               \
         for (r = 0; r < n; ++r) {                                                                  \
-            double *h = H + r * n;                                                                 \
+            wbc_real *h = H + r * n;                                                                 \
             const int len = r + 1, pairs = (len + 1 <= n ? len + 1 : len) / 2;                     \
             wbc_v2d ar[CM];                                                                        \
             for (i = 0; i < CM; ++i) {                                                             \
@@ -35,7 +35,7 @@
                 v2_store(h + j, first ? acc : v2_load(h + j) + acc);                               \
             }                                                                                      \
             if (j < len) {                                                                         \
-                double acc = A[r] * B[j];                                                          \
+                wbc_real acc = A[r] * B[j];                                                          \
                 for (i = 1; i < CM; ++i) {                                                         \
                     acc += A[i * n + r] * B[i * n + j];                                            \
                 }                                                                                  \
@@ -45,13 +45,13 @@
     }
 #else
 #define GRAM_CHUNK(CM)                                                                             \
-    static void gram_chunk##CM(int n, const double *A, const double *B, double *H, int first)     \
+    static void gram_chunk##CM(int n, const wbc_real *A, const wbc_real *B, wbc_real *H, int first)     \
     {                                                                                              \
         int r, i, j;                                                                               \
         for (r = 0; r < n; ++r) {                                                                  \
-            double *h = H + r * n;                                                                 \
+            wbc_real *h = H + r * n;                                                                 \
             for (j = 0; j <= r; ++j) {                                                             \
-                double acc = A[r] * B[j];                                                          \
+                wbc_real acc = A[r] * B[j];                                                          \
                 for (i = 1; i < CM; ++i) {                                                         \
                     acc += A[i * n + r] * B[i * n + j];                                            \
                 }                                                                                  \
@@ -72,15 +72,15 @@ GRAM_CHUNK(8)
 
 /* H (n x n) = A' B for A, B (m x n), H symmetric (B = diag(w) A): the lower triangle over chunks of
  * up to eight rows of A and B (gram_chunk*), mirrored to the upper one. m = 0 gives H = 0. */
-static void gram_lower(int n, int m, const double *A, const double *B, double *H)
+static void gram_lower(int n, int m, const wbc_real *A, const wbc_real *B, wbc_real *H)
 {
-    static void (*const chunk[8])(int, const double *, const double *, double *, int) = {
+    static void (*const chunk[8])(int, const wbc_real *, const wbc_real *, wbc_real *, int) = {
         gram_chunk1, gram_chunk2, gram_chunk3, gram_chunk4,
         gram_chunk5, gram_chunk6, gram_chunk7, gram_chunk8};
     int r, j, i0;
     if (m == 0) {
         for (r = 0; r < n * n; ++r) {
-            H[r] = 0.0;
+            H[r] = WBC_R(0.0);
         }
         return;
     }
@@ -101,32 +101,32 @@ static void gram_lower(int n, int m, const double *A, const double *B, double *H
  * row of (3.39) extended by its y coefficients: Z on the torque rows (3.39a), 0 on the rows of the
  * motion (3.39b)-(3.39e), -dir' Nf' on a contact row (the force changes by -Nf' y). */
 static void with_internal_forces(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv,
-                                 double eps, wbc_qp_problem *pb)
+                                 wbc_real eps, wbc_qp_problem *pb)
 {
     const int na = c->na, nz = lv->nz, nf = na + nz, k = 3 * c->nc, m = cs->mcon;
     const int r_contacts = m - 5 * c->nc;
     int i, j, z;
     for (i = 0; i < nf * nf; ++i) {
-        lv->Hf[i] = 0.0;
+        lv->Hf[i] = WBC_R(0.0);
     }
     for (i = 0; i < na; ++i) {
-        memcpy(lv->Hf + i * nf, lv->H + i * na, sizeof(double) * (size_t)na);
+        memcpy(lv->Hf + i * nf, lv->H + i * na, sizeof(wbc_real) * (size_t)na);
         lv->gf[i] = lv->g[i];
     }
     for (z = 0; z < nz; ++z) {
         lv->Hf[(na + z) * nf + na + z] = eps;
-        lv->gf[na + z] = 0.0;
+        lv->gf[na + z] = WBC_R(0.0);
     }
     for (i = 0; i < m; ++i) {
-        double *row = lv->Af + i * nf;
-        memcpy(row, cs->Acon + i * na, sizeof(double) * (size_t)na);
+        wbc_real *row = lv->Af + i * nf;
+        memcpy(row, cs->Acon + i * na, sizeof(wbc_real) * (size_t)na);
         for (z = 0; z < nz; ++z) {
-            double s = 0.0;
+            wbc_real s = WBC_R(0.0);
             if (i < na) {
                 s = lv->Zt[z * na + i];
             } else if (i >= r_contacts) {
                 const int ic = (i - r_contacts) / 5;
-                const double *dir = lv->cdir + 3 * (i - r_contacts);
+                const wbc_real *dir = lv->cdir + 3 * (i - r_contacts);
                 for (j = 0; j < 3; ++j) {
                     s -= dir[j] * lv->Nf[z * k + 3 * ic + j];
                 }
@@ -144,7 +144,7 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
                     int qp_index, int slot, const wbc_tick_settings *st, wbc_tick_info *info)
 {
     const int na = c->na;
-    double *WA = lv->WA, *d = lv->d, scale, dmax = 0.0;
+    wbc_real *WA = lv->WA, *d = lv->d, scale, dmax = WBC_R(0.0);
     int i, j;
     wbc_qp_problem pb;
     wbc_qp_settings qs;
@@ -156,24 +156,24 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
         /* d_j = sum_i wt_i At_ij^2, i ascending for every j (the row order of the sums), rows of At
          * streamed (contiguous j) */
         for (j = 0; j < na; ++j) {
-            d[j] = 0.0;
+            d[j] = WBC_R(0.0);
         }
         for (i = 0; i < mrows; ++i) {
-            const double wi = lv->wt[i], *ai = lv->At + i * na;
+            const wbc_real wi = lv->wt[i], *ai = lv->At + i * na;
             for (j = 0; j < na; ++j) {
                 d[j] += wi * ai[j] * ai[j];
             }
         }
         for (j = 0; j < na; ++j) {
-            const double dj = fabs(d[j] + c->regularization);
+            const wbc_real dj = wbc_fabs(d[j] + c->regularization);
             if (dj > dmax) {
                 dmax = dj;
             }
         }
     }
-    scale = 1.0 / (dmax > 1e-300 ? dmax : 1e-300);
+    scale = WBC_R(1.0) / (dmax > WBC_TINY ? dmax : WBC_TINY);
     for (i = 0; i < mrows; ++i) {
-        const double ws = scale * lv->wt[i];
+        const wbc_real ws = scale * lv->wt[i];
         for (j = 0; j < na; ++j) {
             WA[i * na + j] = ws * lv->At[i * na + j];
         }
@@ -205,7 +205,7 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
     rc = wbc_qp_solve(&pb, &qs, lv->nz > 0 ? lv->xf : lv->x, NULL, lv->qpw, lv->qp_bytes, &res);
     wbc_qp_warm_save(lv->qpw, lv->qp_bytes, lv->warm + lv->warm_bytes * (size_t)slot, lv->warm_bytes);
     if (lv->nz > 0) {
-        memcpy(lv->x, lv->xf, sizeof(double) * (size_t)na);
+        memcpy(lv->x, lv->xf, sizeof(wbc_real) * (size_t)na);
     }
     if (info != NULL && qp_index < WBC_MAX_TASKS) {
         info->qp_status[qp_index] = rc;
@@ -217,13 +217,13 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
 
 /* Weights of one task's rows: weight / max diag(A_t' A_t) — each task enters the cost normalized by
  * its own scale (tasks of a level differ by orders of magnitude in units), see sim_harness/oracle.py. */
-void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt)
+void wbc_level_task_weights(int na, int m, const wbc_real *At, wbc_real weight, wbc_real *wt)
 {
-    double s = 0.0;
+    wbc_real s = WBC_R(0.0);
     int i, j;
-    double d[WBC_MAX_NA];
+    wbc_real d[WBC_MAX_NA];
     for (j = 0; j < na; ++j) {
-        d[j] = 0.0;
+        d[j] = WBC_R(0.0);
     }
     for (i = 0; i < m; ++i) { /* i ascending for every j, rows streamed */
         for (j = 0; j < na; ++j) {
@@ -235,7 +235,7 @@ void wbc_level_task_weights(int na, int m, const double *At, double weight, doub
             s = d[j];
         }
     }
-    s = weight / (s > 1e-300 ? s : 1.0);
+    s = weight / (s > WBC_TINY ? s : WBC_R(1.0));
     for (i = 0; i < m; ++i) {
         wt[i] = s;
     }
@@ -244,18 +244,18 @@ void wbc_level_task_weights(int na, int m, const double *At, double weight, doub
 /* Z (m x n) = J_pre Minv + J Minv P of task t, P = sum_{s = t0..t-1} J_pre,s' Jbar'_s (the tasks
  * before t in its QP), with J Minv J_pre,s' = J (J_pre,s Minv)'. Returns J_pre Minv itself when P = 0,
  * else Z. */
-const double *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, double *Z)
+const wbc_real *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, wbc_real *Z)
 {
     const int n = c->nv, r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
     int s;
     if (t == t0) {
         return w->pr.JpM + r0 * n;
     }
-    memcpy(Z, w->pr.JpM + r0 * n, sizeof(double) * (size_t)(m * n));
+    memcpy(Z, w->pr.JpM + r0 * n, sizeof(wbc_real) * (size_t)(m * n));
     for (s = t0; s < t; ++s) {
         const int q0 = w->tk.row0[s], ms = w->tk.row0[s + 1] - q0;
         wbc_la_matmul_nt(m, n, ms, w->tk.J + r0 * n, w->pr.JpM + q0 * n, w->sc.T3);
-        wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, ms, n, 1.0, w->sc.T3, w->pr.JbarT + q0 * n, Z);
+        wbc_la_matmul_acc(WBC_LA_NOTRANS, WBC_LA_NOTRANS, m, ms, n, WBC_R(1.0), w->sc.T3, w->pr.JbarT + q0 * n, Z);
     }
     return Z;
 }

@@ -22,7 +22,7 @@ size_t wbc_step_work_size_for(const wbc_step_desc *desc, const wbc_config *confi
     if (desc == NULL || config == NULL || desc->out_size == NULL) return 0;
     tick = wbc_tick_work_size(config);
     if (tick == 0) return 0;   /* an invalid config */
-    return align8(tick_outputs_count(desc) * sizeof(double)) + desc->kernel_work_bytes + tick;
+    return align8(tick_outputs_count(desc) * sizeof(wbc_real)) + desc->kernel_work_bytes + tick;
 }
 
 size_t wbc_step_work_size(const wbc_step_desc *desc)
@@ -46,19 +46,19 @@ static int sizes_match(const wbc_config *a, const wbc_config *b)
     return a->nv == b->nv && a->na == b->na && a->nc == b->nc && a->nw == b->nw && a->nf == b->nf;
 }
 
-int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const double *q, const double *v,
+int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const wbc_real *q, const wbc_real *v,
                   const wbc_reference *ref, const wbc_tick_settings *settings, void *work, size_t work_size,
-                  double *tau_out, wbc_tick_info *info)
+                  wbc_real *tau_out, wbc_tick_info *info)
 {
-    double *res[WBC_N_KERNEL_OUTPUTS];
-    double qn[WBC_MAX_NV + 1];
+    wbc_real *res[WBC_N_KERNEL_OUTPUTS];
+    wbc_real qn[WBC_MAX_NV + 1];
     unsigned char *base = (unsigned char *)work;
     wbc_kernel_outputs K;
     size_t off = 0, head;
     int i, st;
     /* zero torque and a clean info before any return: a caller's buffer never keeps a stale torque */
     if (tau_out != NULL && desc != NULL && desc->config != NULL && desc->config->na > 0) {
-        memset(tau_out, 0, sizeof(double) * (size_t)desc->config->na);
+        memset(tau_out, 0, sizeof(wbc_real) * (size_t)desc->config->na);
     }
     if (info != NULL) {
         memset(info, 0, sizeof(*info));
@@ -70,7 +70,7 @@ int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const dou
     if (!sizes_match(config, desc->config) || desc->config->nv < 6 || desc->config->nv > WBC_MAX_NV) {
         return step_failed(WBC_TICK_INVALID_CONFIG, info);
     }
-    if (work_size < wbc_step_work_size_for(desc, config) || ((size_t)work & (sizeof(double) - 1u)) != 0u) {
+    if (work_size < wbc_step_work_size_for(desc, config) || ((size_t)work & (sizeof(wbc_real) - 1u)) != 0u) {
         return step_failed(WBC_TICK_WORK_TOO_SMALL, info);
     }
     st = wbc_tick_check_state(desc->config->nv, q, v, qn);
@@ -78,10 +78,10 @@ int wbc_step_tick(const wbc_step_desc *desc, const wbc_config *config, const dou
         return step_failed(st, info);
     }
     for (i = 0; i < WBC_N_KERNEL_OUTPUTS; ++i) {
-        res[i] = (double *)work + off;
+        res[i] = (wbc_real *)work + off;
         off += desc->out_size[i];
     }
-    head = align8(off * sizeof(double));
+    head = align8(off * sizeof(wbc_real));
     if (desc->kernel(qn, v, res, base + head) != 0) {
         return step_failed(WBC_TICK_KERNEL_FAILED, info);
     }
@@ -125,18 +125,18 @@ static size_t motion_solve_work(const wbc_motion_desc *d)
 size_t wbc_step_motion_work_size(const wbc_motion_desc *desc)
 {
     if (desc == NULL || desc->config == NULL) return 0;
-    return align8(motion_head_count(desc) * sizeof(double)) + desc->kernel_work_bytes +
+    return align8(motion_head_count(desc) * sizeof(wbc_real)) + desc->kernel_work_bytes +
            motion_solve_work(desc);
 }
 
-static double max_residual(int m, int N, const double *C, const double *Y, const double *d)
+static wbc_real max_residual(int m, int N, const wbc_real *C, const wbc_real *Y, const wbc_real *d)
 {
-    double r = 0.0;
+    wbc_real r = WBC_R(0.0);
     int i, j;
     for (i = 0; i < m; ++i) {
-        double s = -d[i];
+        wbc_real s = -d[i];
         for (j = 0; j < N; ++j) s += C[j * m + i] * Y[j];
-        r = fmax(r, fabs(s));
+        r = wbc_fmax(r, wbc_fabs(s));
     }
     return r;
 }
@@ -162,7 +162,7 @@ static int motion_reference_finite(const wbc_motion_reference *ref, int nv)
 }
 
 /* r_vel = [pdot_G^ref x, y; height rate; omega_b^ref; joint rates], r_acc likewise: the kernel inputs. */
-static void motion_kernel_references(const wbc_motion_reference *ref, int nv, double *r_vel, double *r_acc)
+static void motion_kernel_references(const wbc_motion_reference *ref, int nv, wbc_real *r_vel, wbc_real *r_acc)
 {
     int i;
     r_vel[0] = ref->com_vel[0]; r_vel[1] = ref->com_vel[1]; r_vel[2] = ref->height_vel;
@@ -172,15 +172,15 @@ static void motion_kernel_references(const wbc_motion_reference *ref, int nv, do
         r_acc[3 + i] = ref->base_omega_dot[i];
     }
     for (i = 6; i < nv; ++i) {
-        r_vel[i] = ref->joint_vel != NULL ? ref->joint_vel[i - 6] : 0.0;
-        r_acc[i] = ref->joint_acc != NULL ? ref->joint_acc[i - 6] : 0.0;
+        r_vel[i] = ref->joint_vel != NULL ? ref->joint_vel[i - 6] : WBC_R(0.0);
+        r_acc[i] = ref->joint_acc != NULL ? ref->joint_acc[i - 6] : WBC_R(0.0);
     }
 }
 
 /* The input checks of wbc_step_motion: WBC_MOTION_OK with qn the normalized q, or the failure. */
-static int motion_inputs_check(const wbc_motion_desc *d, const double *q, const double *v,
+static int motion_inputs_check(const wbc_motion_desc *d, const wbc_real *q, const wbc_real *v,
                                const wbc_motion_reference *ref, int generator, void *work, size_t work_size,
-                               double *qn)
+                               wbc_real *qn)
 {
     int st;
     if (d == NULL || d->config == NULL || d->kernel == NULL || q == NULL || v == NULL || ref == NULL ||
@@ -190,7 +190,7 @@ static int motion_inputs_check(const wbc_motion_desc *d, const double *q, const 
     if (d->config->nv < 6 || d->config->nv > WBC_MAX_NV || d->N != d->config->nv + 6) {
         return WBC_MOTION_BAD_SIZE;
     }
-    if (work_size < wbc_step_motion_work_size(d) || ((size_t)work & (sizeof(double) - 1u)) != 0u) {
+    if (work_size < wbc_step_motion_work_size(d) || ((size_t)work & (sizeof(wbc_real) - 1u)) != 0u) {
         return WBC_MOTION_WORK_TOO_SMALL;
     }
     if (generator != WBC_MOTION_WHOLEBODY && generator != WBC_MOTION_WHEEL) return WBC_MOTION_BAD_GENERATOR;
@@ -203,13 +203,13 @@ static int motion_inputs_check(const wbc_motion_desc *d, const double *q, const 
 }
 
 /* Solve the chosen generator's system from the kernel outputs res and fill out (status included). */
-static int motion_solve_outputs(const wbc_motion_desc *d, double *const *res, int generator, const double *q,
+static int motion_solve_outputs(const wbc_motion_desc *d, wbc_real *const *res, int generator, const wbc_real *q,
                                 void *solver_work, size_t solver_work_size, wbc_motion_output *out)
 {
     const int N = d->N, nw = d->config->nw;
-    const double dt = d->config->period;
-    const double *C, *rhs, *A = NULL, *b = NULL;
-    double Y[2 * WBC_MOTION_MAX_N];
+    const wbc_real dt = d->config->period;
+    const wbc_real *C, *rhs, *A = NULL, *b = NULL;
+    wbc_real Y[2 * WBC_MOTION_MAX_N];
     int i, st, mC, mA;
     if (generator == WBC_MOTION_WHOLEBODY) {
         C = res[0]; rhs = res[1]; mC = d->n_omega; mA = 0;
@@ -220,27 +220,27 @@ static int motion_solve_outputs(const wbc_motion_desc *d, double *const *res, in
     st = wbc_motion_solve(N, mC, C, rhs, mA, A, b, Y, solver_work, solver_work_size);
     out->status = st;
     if (st != WBC_MOTION_OK) return st;
-    memcpy(out->upsilon, Y, sizeof(double) * (size_t)N);
-    memcpy(out->upsilon_dot, Y + N, sizeof(double) * (size_t)N);
+    memcpy(out->upsilon, Y, sizeof(wbc_real) * (size_t)N);
+    memcpy(out->upsilon_dot, Y + N, sizeof(wbc_real) * (size_t)N);
     out->residual_vel = max_residual(mC, N, C, out->upsilon, rhs);
     out->residual_acc = max_residual(mC, N, C, out->upsilon_dot, rhs + mC);
     for (i = 0; i < nw; ++i) {
         const int iv = d->config->wheel_v[i];
         out->wheel_vel[i] = out->upsilon[6 + iv];
         out->wheel_acc[i] = out->upsilon_dot[6 + iv];
-        out->wheel_pos_next[i] = q[iv + 1] + dt * out->wheel_vel[i] + 0.5 * dt * dt * out->wheel_acc[i];
+        out->wheel_pos_next[i] = q[iv + 1] + dt * out->wheel_vel[i] + WBC_R(0.5) * dt * dt * out->wheel_acc[i];
     }
-    memcpy(out->com_rel, res[9], sizeof(double) * 3);
-    memcpy(out->com_rel_vel, res[10], sizeof(double) * 3);
+    memcpy(out->com_rel, res[9], sizeof(wbc_real) * 3);
+    memcpy(out->com_rel_vel, res[10], sizeof(wbc_real) * 3);
     return WBC_MOTION_OK;
 }
 
-int wbc_step_motion(const wbc_motion_desc *desc, const double *q, const double *v,
+int wbc_step_motion(const wbc_motion_desc *desc, const wbc_real *q, const wbc_real *v,
                     const wbc_motion_reference *ref, int generator, void *work, size_t work_size,
                     wbc_motion_output *out)
 {
     size_t size[WBC_MOTION_N_KERNEL_OUTPUTS], off = 0, head;
-    double *res[WBC_MOTION_N_KERNEL_OUTPUTS], *r_vel, *r_acc, qn[WBC_MAX_NV + 1];
+    wbc_real *res[WBC_MOTION_N_KERNEL_OUTPUTS], *r_vel, *r_acc, qn[WBC_MAX_NV + 1];
     unsigned char *base = (unsigned char *)work;
     int i, st;
     if (out == NULL) return WBC_MOTION_NULL_INPUT;
@@ -250,12 +250,12 @@ int wbc_step_motion(const wbc_motion_desc *desc, const double *q, const double *
     if (out->status != WBC_MOTION_OK) return out->status;
     motion_output_sizes(desc, size);
     for (i = 0; i < WBC_MOTION_N_KERNEL_OUTPUTS; ++i) {
-        res[i] = (double *)work + off;
+        res[i] = (wbc_real *)work + off;
         off += size[i];
     }
-    r_vel = (double *)work + off;
+    r_vel = (wbc_real *)work + off;
     r_acc = r_vel + desc->config->nv;
-    head = align8(motion_head_count(desc) * sizeof(double));
+    head = align8(motion_head_count(desc) * sizeof(wbc_real));
     motion_kernel_references(ref, desc->config->nv, r_vel, r_acc);
     out->status = WBC_MOTION_KERNEL_FAILED;
     if (desc->kernel(qn, v, r_vel, r_acc, res, base + head) != 0) return out->status;

@@ -37,6 +37,9 @@ static const char *const status_messages[] = {
     "no contact in stance, or a contact_active / task_active entry not 0 or 1",
 };
 
+/* sizeof(wbc_real): 8, or 4 in a WBC_REAL=float build (a ctypes loader picks its struct mirrors by it) */
+const int wbc_real_size = (int)sizeof(wbc_real);
+
 const char *wbc_tick_status_message(int status)
 {
     if (status <= 0 && status >= WBC_TICK_BAD_CONTACT_SET) {
@@ -76,15 +79,15 @@ typedef struct {
     size_t off;          /* bytes taken so far */
 } carver;
 
-static double *carve(carver *cv, int count)
+static wbc_real *carve(carver *cv, int count)
 {
-    double *p = cv->base != NULL ? (double *)(void *)(cv->base + cv->off) : NULL;
-    cv->off += sizeof(double) * (size_t)(count > 0 ? count : 1);
+    wbc_real *p = cv->base != NULL ? (wbc_real *)(void *)(cv->base + cv->off) : NULL;
+    cv->off += sizeof(wbc_real) * (size_t)(count > 0 ? count : 1);
     return p;
 }
 
 /* p + offset: a block inside a carved stack (NULL when sizing only). */
-static double *below(double *p, int offset)
+static wbc_real *below(wbc_real *p, int offset)
 {
     return p != NULL ? p + offset : NULL;
 }
@@ -207,7 +210,7 @@ static void layout_persistent(const wbc_config *full, unsigned char *base, carve
     /* with internal forces the QP has up to na + k unknowns (wbc_hqp.c) */
     const int nqp = full->na + (full->internal_forces ? k : 0);
     w->signature = base != NULL ? (unsigned long *)(void *)base : NULL;
-    cv->off = sizeof(double);
+    cv->off = sizeof(wbc_real);
     w->lv.warm_bytes = (wbc_qp_warm_size(nqp) + 7u) & ~(size_t)7u;
     w->lv.warm = base != NULL ? base + cv->off : NULL;
     cv->off += w->lv.warm_bytes * (size_t)full->ntask;
@@ -324,8 +327,8 @@ static int load_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const 
         }
     }
     wbc_tick_from_colmajor(k, n, K->Jc, w->md.Jc);
-    memcpy(w->md.Jcdv, K->Jc_dot_v, sizeof(double) * (size_t)k);
-    memcpy(w->md.h, K->h, sizeof(double) * (size_t)n);
+    memcpy(w->md.Jcdv, K->Jc_dot_v, sizeof(wbc_real) * (size_t)k);
+    memcpy(w->md.h, K->h, sizeof(wbc_real) * (size_t)n);
     wbc_tick_from_colmajor(3, 3, K->R_b, w->md.Rb);
     wbc_tick_from_colmajor(6, n, K->J_G, w->md.JG);
     wbc_tick_from_colmajor(k, n, K->J_rel, w->md.Jrel);
@@ -340,10 +343,10 @@ static int load_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const 
 }
 
 /* (2.51): F_c = -Jbar' S' tau + h_c + Jbar' Gamma (3nc). */
-static void contact_forces(const wbc_config *c, const wbc_tick_ws *w, const double *tau, double *Fc)
+static void contact_forces(const wbc_config *c, const wbc_tick_ws *w, const wbc_real *tau, wbc_real *Fc)
 {
     const int n = c->nv, k = 3 * c->nc;
-    double *s = w->sc.v1;
+    wbc_real *s = w->sc.v1;
     int i;
     for (i = 0; i < n; ++i) {
         s[i] = w->tk.Gamma[i];
@@ -351,12 +354,12 @@ static void contact_forces(const wbc_config *c, const wbc_tick_ws *w, const doub
     for (i = 0; i < c->na; ++i) {
         s[c->act_v[i]] -= tau[i];
     }
-    memcpy(Fc, w->cd.hc, sizeof(double) * (size_t)k);
+    memcpy(Fc, w->cd.hc, sizeof(wbc_real) * (size_t)k);
     wbc_la_matvec_acc(k, n, w->cd.JbcT, s, Fc);
 }
 
-static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
-                const wbc_reference *ref, const wbc_tick_settings *st, wbc_tick_ws *w, double *tau,
+static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q, const wbc_real *v,
+                const wbc_reference *ref, const wbc_tick_settings *st, wbc_tick_ws *w, wbc_real *tau,
                 wbc_tick_info *info)
 {
     int rc = load_kernels(c, K, w);
@@ -395,7 +398,7 @@ static int tick(const wbc_config *c, const wbc_kernel_outputs *K, const double *
 
 /* The tick on the contacts in stance and the tasks on (wbc_active.c): lay re-laid for them, the warm
  * starts forgotten when the sets changed since the last tick, the contact forces in contact order. */
-static int tick_of_sets(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+static int tick_of_sets(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q, const wbc_real *v,
                         const wbc_reference *ref, const wbc_tick_settings *st, unsigned char *work,
                         wbc_tick_ws *lay, wbc_tick_info *info)
 {
@@ -428,10 +431,10 @@ static int tick_of_sets(const wbc_config *c, const wbc_kernel_outputs *K, const 
 
 /* Checks before any arithmetic, in order: config, pointers, settings, work, kernel outputs,
  * references, state. */
-static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
-                             const double *v, const wbc_reference *ref,
+static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q,
+                             const wbc_real *v, const wbc_reference *ref,
                              const wbc_tick_settings *settings, void *work, size_t work_size,
-                             const double *tau_out, wbc_tick_ws *lay)
+                             const wbc_real *tau_out, wbc_tick_ws *lay)
 {
     int rc = wbc_config_check(c);
     if (rc != WBC_TICK_OK) {
@@ -445,7 +448,7 @@ static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, c
         settings->projector < WBC_PROJ_QR || settings->projector > WBC_PROJ_OSC) {
         return WBC_TICK_INVALID_SETTINGS;
     }
-    if (((size_t)work & (sizeof(double) - 1u)) != 0u) {
+    if (((size_t)work & (sizeof(wbc_real) - 1u)) != 0u) {
         return WBC_TICK_WORK_TOO_SMALL;   /* misaligned: the doubles of the work cannot start there */
     }
     tick_layout(c, c, (unsigned char *)work, lay);
@@ -462,9 +465,9 @@ static int tick_inputs_check(const wbc_config *c, const wbc_kernel_outputs *K, c
     return rc;
 }
 
-int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
-                          const double *v, const wbc_reference *ref, const wbc_tick_settings *settings,
-                          void *work, size_t work_size, double *tau_out, wbc_tick_info *info)
+int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q,
+                          const wbc_real *v, const wbc_reference *ref, const wbc_tick_settings *settings,
+                          void *work, size_t work_size, wbc_real *tau_out, wbc_tick_info *info)
 {
     wbc_tick_settings defaults;
     wbc_tick_ws lay;
@@ -474,7 +477,7 @@ int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, cons
         memset(info, 0, sizeof(*info));
     }
     if (c != NULL && tau_out != NULL && c->na >= 1 && c->na <= WBC_MAX_NA) {
-        memset(tau_out, 0, sizeof(double) * (size_t)c->na);
+        memset(tau_out, 0, sizeof(wbc_real) * (size_t)c->na);
     }
     if (settings == NULL) {
         wbc_tick_default_settings(&defaults);
@@ -491,7 +494,7 @@ int wbc_tick_from_kernels(const wbc_config *c, const wbc_kernel_outputs *K, cons
             if (out != WBC_TICK_OK) {
                 rc = out;
             } else {
-                memcpy(tau_out, lay.tau, sizeof(double) * (size_t)c->na);
+                memcpy(tau_out, lay.tau, sizeof(wbc_real) * (size_t)c->na);
             }
         }
     }

@@ -10,11 +10,11 @@
 
 /* Every number of a config a tick relies on: finite where the controller does arithmetic with it,
  * non-negative where it is a gain or a bound magnitude, min <= max (NaN fails every test here). */
-static int all_nonneg_finite(const double *x, int n)
+static int all_nonneg_finite(const wbc_real *x, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        if (!(x[i] >= 0.0) || !isfinite(x[i])) {
+        if (!(x[i] >= WBC_R(0.0)) || !isfinite(x[i])) {
             return 0;
         }
     }
@@ -25,7 +25,7 @@ static int config_numbers_check(const wbc_config *c)
 {
     int i;
     /* every gain of the ABI (wbc_abi.h WBC_CONFIG_GAINS): a scalar gain is its own 1-element array */
-#define WBC_GAIN_OK(name, n) && all_nonneg_finite((const double *)&c->name, n)
+#define WBC_GAIN_OK(name, n) && all_nonneg_finite((const wbc_real *)&c->name, n)
     if (!(1 WBC_CONFIG_GAINS(WBC_GAIN_OK)) || !wbc_la_all_finite(c->wheel_rel_nominal, 3 * c->nc) ||
         !wbc_la_all_finite(c->leg_rest, 3 * c->nc)) {
         return WBC_TICK_INVALID_CONFIG;
@@ -37,7 +37,7 @@ static int config_numbers_check(const wbc_config *c)
         }
     }
     for (i = 0; i < c->na; ++i) {  /* limits may be infinite, never NaN or inverted */
-        if (!(c->q_lower[i] <= c->q_upper[i]) || !(c->v_max[i] >= 0.0) || !(c->tau_max[i] >= 0.0)) {
+        if (!(c->q_lower[i] <= c->q_upper[i]) || !(c->v_max[i] >= WBC_R(0.0)) || !(c->tau_max[i] >= WBC_R(0.0))) {
             return WBC_TICK_INVALID_CONFIG;
         }
     }
@@ -77,7 +77,7 @@ int wbc_config_check(const wbc_config *c)
     }
     for (i = 0; i < c->ntask; ++i) {
         int ty = c->task_type[i];
-        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_ANGMOM || !(c->task_weight[i] > 0.0) ||
+        if (ty < WBC_TASK_CENTROIDAL || ty > WBC_TASK_ANGMOM || !(c->task_weight[i] > WBC_R(0.0)) ||
             (i > 0 && c->task_level[i] < c->task_level[i - 1]) ||
             (ty == WBC_TASK_WHEELS && c->nw < 1)) {
             return WBC_TICK_INVALID_CONFIG;
@@ -91,8 +91,8 @@ int wbc_config_check(const wbc_config *c)
             return WBC_TICK_INVALID_CONFIG;
         }
     }
-    if (!(c->period > 0.0) || !(c->regularization > 0.0) || !(c->damping >= 0.0) ||
-        !(c->friction > 0.0) || !isfinite(c->period) || !isfinite(c->regularization) ||
+    if (!(c->period > WBC_R(0.0)) || !(c->regularization > WBC_R(0.0)) || !(c->damping >= WBC_R(0.0)) ||
+        !(c->friction > WBC_R(0.0)) || !isfinite(c->period) || !isfinite(c->regularization) ||
         !isfinite(c->damping) || !isfinite(c->friction)) {
         return WBC_TICK_INVALID_CONFIG;
     }
@@ -165,33 +165,33 @@ int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r)
 }
 
 /* q (nv + 1) and v (nv) finite and within the WBC_MAX_ABS_* magnitudes (the quaternion aside). */
-int wbc_tick_state_in_range(int nv, const double *q, const double *v)
+int wbc_tick_state_in_range(int nv, const wbc_real *q, const wbc_real *v)
 {
     int i;
     if (!wbc_la_all_finite(q, nv + 1) || !wbc_la_all_finite(v, nv)) {
         return WBC_TICK_NONFINITE_INPUT;
     }
     for (i = 0; i < nv; ++i) {
-        if (fabs(v[i]) > WBC_MAX_ABS_VELOCITY) {
+        if (wbc_fabs(v[i]) > WBC_MAX_ABS_VELOCITY) {
             return WBC_TICK_OUT_OF_RANGE;
         }
     }
     for (i = 0; i < 3; ++i) {
-        if (fabs(q[i]) > WBC_MAX_ABS_POSITION) {
+        if (wbc_fabs(q[i]) > WBC_MAX_ABS_POSITION) {
             return WBC_TICK_OUT_OF_RANGE;
         }
     }
     for (i = 7; i < nv + 1; ++i) {
-        if (fabs(q[i]) > WBC_MAX_ABS_JOINT) {
+        if (wbc_fabs(q[i]) > WBC_MAX_ABS_JOINT) {
             return WBC_TICK_OUT_OF_RANGE;
         }
     }
     return WBC_TICK_OK;
 }
 
-int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out)
+int wbc_tick_check_state(int nv, const wbc_real *q, const wbc_real *v, wbc_real *q_out)
 {
-    double n2 = 0.0, norm;
+    wbc_real n2 = WBC_R(0.0), norm;
     int i, rc;
     if (q == NULL || v == NULL || q_out == NULL || nv < 6) {
         return WBC_TICK_NULL_INPUT;
@@ -202,18 +202,18 @@ int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out
     }
     for (i = 3; i < 7; ++i) {
         n2 += q[i] * q[i];          /* |q_i| <= 1.02 here or it fails below: no overflow, no underflow */
-        if (fabs(q[i]) > 1.0 + WBC_QUAT_NORM_TOL) {
+        if (wbc_fabs(q[i]) > WBC_R(1.0) + WBC_QUAT_NORM_TOL) {
             return WBC_TICK_BAD_QUATERNION;
         }
     }
-    norm = sqrt(n2);
-    if (!(fabs(norm - 1.0) <= WBC_QUAT_NORM_TOL)) {
+    norm = wbc_sqrt(n2);
+    if (!(wbc_fabs(norm - WBC_R(1.0)) <= WBC_QUAT_NORM_TOL)) {
         return WBC_TICK_BAD_QUATERNION;
     }
     if (q_out != q) {
-        memcpy(q_out, q, sizeof(double) * (size_t)(nv + 1));
+        memcpy(q_out, q, sizeof(wbc_real) * (size_t)(nv + 1));
     }
-    if (n2 != 1.0) {
+    if (n2 != WBC_R(1.0)) {
         for (i = 3; i < 7; ++i) {
             q_out[i] = q[i] / norm;
         }
@@ -222,14 +222,14 @@ int wbc_tick_check_state(int nv, const double *q, const double *v, double *q_out
 }
 
 /* The torque a tick may hand out: finite and within the actuator limits (WBC_TICK_TAU_SLACK). */
-int wbc_tick_torque_check(const wbc_config *c, const double *tau)
+int wbc_tick_torque_check(const wbc_config *c, const wbc_real *tau)
 {
     int i;
     if (!wbc_la_all_finite(tau, c->na)) {
         return WBC_TICK_NONFINITE_OUTPUT;
     }
     for (i = 0; i < c->na; ++i) {
-        if (fabs(tau[i]) > c->tau_max[i] + WBC_TICK_TAU_SLACK(c->tau_max[i])) {
+        if (wbc_fabs(tau[i]) > c->tau_max[i] + WBC_TICK_TAU_SLACK(c->tau_max[i])) {
             return WBC_TICK_OUT_OF_RANGE;
         }
     }

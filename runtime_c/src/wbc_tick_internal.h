@@ -21,35 +21,35 @@
 
 /* The kernel outputs in row-major and M^-1 (wbc_tick.c: load_kernels). */
 typedef struct {
-    double *Minv;  /* (n x n) M^-1, full symmetric */
-    double *Jc;    /* (k x n) contact Jacobian: the first k rows of the ((k + mtot) x n) stack [Jc; J_pre] */
-    double *Jct;   /* (n x k) unused (was Jc'), kept for the work layout */
-    double *Jcdv;  /* (k) Jdot_c v */
-    double *h;     /* (n) C + G */
-    double *Rb;    /* (3 x 3) base rotation */
-    double *JG;    /* (6 x n) centroidal momentum matrix */
-    double *Jrel;  /* (k x n) Jacobian of the wheel centres relative to the base */
-    double *fJ;    /* (6 nf x n) frame Jacobians */
+    wbc_real *Minv;  /* (n x n) M^-1, full symmetric */
+    wbc_real *Jc;    /* (k x n) contact Jacobian: the first k rows of the ((k + mtot) x n) stack [Jc; J_pre] */
+    wbc_real *Jct;   /* (n x k) unused (was Jc'), kept for the work layout */
+    wbc_real *Jcdv;  /* (k) Jdot_c v */
+    wbc_real *h;     /* (n) C + G */
+    wbc_real *Rb;    /* (3 x 3) base rotation */
+    wbc_real *JG;    /* (6 x n) centroidal momentum matrix */
+    wbc_real *Jrel;  /* (k x n) Jacobian of the wheel centres relative to the base */
+    wbc_real *fJ;    /* (6 nf x n) frame Jacobians */
     int act0;      /* act_v[0] when the actuated joints are v indices act_v[0], act_v[0] + 1, ... (S' a
                       block of the identity), else -1 */
 } wbc_tick_model;
 
 /* Scratch lent to one step at a time: nothing in it lives from one step to the next. */
 typedef struct {
-    double *T1, *T2, *T3; /* (n x n) each */
-    double *v1, *v2, *v3; /* (n) each */
+    wbc_real *T1, *T2, *T3; /* (n x n) each */
+    wbc_real *v1, *v2, *v3; /* (n) each */
 } wbc_tick_scratch;
 
 /* wbc_contact.c: contact dynamics (2.49), (2.58). */
 typedef struct {
-    double *JcM;   /* (k x n) Jc M^-1 */
-    double *JcMt;  /* (n x k) unused (was (Jc M^-1)'), kept for the work layout */
-    double *Lc;    /* (k x k) Lambda_c = (Jc M^-1 Jc')^-1 */
-    double *JbcT;  /* (k x n) Jbar_c': the first k rows of the ((k + mtot) x n) stack [Jbar_c'; Jbar'] */
-    double *Jbar;  /* (n x k) Jbar_c (views only) */
-    double *Nc;    /* (n x n) N_c = 1 - Jbar_c Jc (projectors and views only) */
-    double *Jbh;   /* (k) Jbar_c' h */
-    double *hc;    /* (k) h_c = Jbar_c' h - Lambda_c Jdot_c v */
+    wbc_real *JcM;   /* (k x n) Jc M^-1 */
+    wbc_real *JcMt;  /* (n x k) unused (was (Jc M^-1)'), kept for the work layout */
+    wbc_real *Lc;    /* (k x k) Lambda_c = (Jc M^-1 Jc')^-1 */
+    wbc_real *JbcT;  /* (k x n) Jbar_c': the first k rows of the ((k + mtot) x n) stack [Jbar_c'; Jbar'] */
+    wbc_real *Jbar;  /* (n x k) Jbar_c (views only) */
+    wbc_real *Nc;    /* (n x n) N_c = 1 - Jbar_c Jc (projectors and views only) */
+    wbc_real *Jbh;   /* (k) Jbar_c' h */
+    wbc_real *hc;    /* (k) h_c = Jbar_c' h - Lambda_c Jdot_c v */
 } wbc_contact_ws;
 
 /* wbc_active.c: the problem of one tick, the contacts in stance and the tasks that are on. */
@@ -64,19 +64,19 @@ typedef struct {
     int task[WBC_MAX_TASKS];       /* task on t -> config task index */
     int task_type[WBC_MAX_TASKS], task_level[WBC_MAX_TASKS], task_frame[WBC_MAX_TASKS];
     int task_contact[WBC_MAX_TASKS];
-    double task_weight[WBC_MAX_TASKS];
-    double wheel_rel_nominal[3 * WBC_MAX_CONTACTS];
+    wbc_real task_weight[WBC_MAX_TASKS];
+    wbc_real wheel_rel_nominal[3 * WBC_MAX_CONTACTS];
     unsigned long signature; /* bit i: contact i in stance; bit WBC_MAX_CONTACTS + t: task t on */
 } wbc_active;
 
 /* Where wbc_active_select gathers the stance rows (sizes for every contact, k = 3 nc). */
 typedef struct {
-    double *Jc;        /* (k x n) column-major */
-    double *J_rel;     /* (k x n) column-major */
-    double *Jc_dot_v;  /* (k) */
-    double *Rc;        /* (3 x k) */
-    double *wheel_rel; /* (k) */
-    double *ref_wheel_rel; /* (k) */
+    wbc_real *Jc;        /* (k x n) column-major */
+    wbc_real *J_rel;     /* (k x n) column-major */
+    wbc_real *Jc_dot_v;  /* (k) */
+    wbc_real *Rc;        /* (3 x k) */
+    wbc_real *wheel_rel; /* (k) */
+    wbc_real *ref_wheel_rel; /* (k) */
 } wbc_active_buffers;
 
 /* wbc_impedance.c: the tasks and their impedances (3.4)-(3.10). */
@@ -85,56 +85,56 @@ typedef struct {
     int nc_all;    /* contacts of Kall */
     int row0[WBC_MAX_TASKS + 1]; /* first row of task t in the stacked task arrays; row0[T] = mtot */
     int mtot;      /* sum of the task rows */
-    double *J;     /* (mtot x n) task Jacobians */
-    double *Jdv;   /* (mtot) Jdot v */
-    double *xdd;   /* (mtot) reference accelerations */
-    double *tauim; /* (T x n) own impedance torque of each task (3.4)-(3.6) */
-    double *tauind;/* (n) impedances acting through every level (3.7)-(3.9) */
-    double *Gamma; /* (n) prioritized impedance (3.10) */
-    double *Jh;    /* (n) Jacobian of the CoM height above the base (4.31) */
+    wbc_real *J;     /* (mtot x n) task Jacobians */
+    wbc_real *Jdv;   /* (mtot) Jdot v */
+    wbc_real *xdd;   /* (mtot) reference accelerations */
+    wbc_real *tauim; /* (T x n) own impedance torque of each task (3.4)-(3.6) */
+    wbc_real *tauind;/* (n) impedances acting through every level (3.7)-(3.9) */
+    wbc_real *Gamma; /* (n) prioritized impedance (3.10) */
+    wbc_real *Jh;    /* (n) Jacobian of the CoM height above the base (4.31) */
 } wbc_task_ws;
 
 /* wbc_priority.c: the prioritized task projections (2.68)-(2.69). */
 typedef struct {
     int lam0[WBC_MAX_TASKS]; /* offset of Lambda_t in Lam */
-    double *Jp;    /* (mtot x n) J_pre: rows k.. of the stack [Jc; J_pre] */
-    double *JbarT; /* (mtot x n) Jbar': rows k.. of the stack [Jbar_c'; Jbar'] */
-    double *JpM;   /* (mtot x n) J_pre M^-1 */
-    double *Lam;   /* (lamtot) Lambda_t (m_t x m_t) at lam0[t] */
-    double *hb;    /* (mtot) J a1 - Jdot v */
-    double *hpre;  /* (mtot) h_pre = Lambda hb */
-    double *Cp;    /* (max(mtot, 6) x (k + mtot)) J [Jbar_c'; Jbar'_<t]' */
-    double *JbB;   /* (n x (k + mtot)) [Jbar_c, Jbar'_0', ...], widened task by task */
-    double *Npre;  /* (T x n x n) N_pre of each task (views only) */
+    wbc_real *Jp;    /* (mtot x n) J_pre: rows k.. of the stack [Jc; J_pre] */
+    wbc_real *JbarT; /* (mtot x n) Jbar': rows k.. of the stack [Jbar_c'; Jbar'] */
+    wbc_real *JpM;   /* (mtot x n) J_pre M^-1 */
+    wbc_real *Lam;   /* (lamtot) Lambda_t (m_t x m_t) at lam0[t] */
+    wbc_real *hb;    /* (mtot) J a1 - Jdot v */
+    wbc_real *hpre;  /* (mtot) h_pre = Lambda hb */
+    wbc_real *Cp;    /* (max(mtot, 6) x (k + mtot)) J [Jbar_c'; Jbar'_<t]' */
+    wbc_real *JbB;   /* (n x (k + mtot)) [Jbar_c, Jbar'_0', ...], widened task by task */
+    wbc_real *Npre;  /* (T x n x n) N_pre of each task (views only) */
 } wbc_priority_ws;
 
 /* wbc_projector.c: W = (P S')^+ P (2.57), (2.63), (2.64)-(2.67). */
 typedef struct {
-    double *W;     /* (na x n) */
-    double *P;     /* (n x n) projector rows (r x n, r <= n) */
-    double *PS;    /* (n x na) P S' (r x na) */
-    double *PSp;   /* (na x n) (P S')^+ (na x r) */
-    double *U;     /* (n x na) SVD / pinv scratch */
-    double *V;     /* (na x na) SVD scratch */
-    double *QRc;   /* (k x n) compact LQ of Jc; L^-1 Jc for the Woodbury form */
-    double *tauqr; /* (k) LQ reflector scalars */
-    double *Vt;    /* (n x n) E' Pi (nu x n) of the Woodbury form */
+    wbc_real *W;     /* (na x n) */
+    wbc_real *P;     /* (n x n) projector rows (r x n, r <= n) */
+    wbc_real *PS;    /* (n x na) P S' (r x na) */
+    wbc_real *PSp;   /* (na x n) (P S')^+ (na x r) */
+    wbc_real *U;     /* (n x na) SVD / pinv scratch */
+    wbc_real *V;     /* (na x na) SVD scratch */
+    wbc_real *QRc;   /* (k x n) compact LQ of Jc; L^-1 Jc for the Woodbury form */
+    wbc_real *tauqr; /* (k) LQ reflector scalars */
+    wbc_real *Vt;    /* (n x n) E' Pi (nu x n) of the Woodbury form */
 } wbc_projector_ws;
 
 /* wbc_constraints.c: the inequality rows (3.39) on tau = D x + e. */
 typedef struct {
     int mcon;      /* QP rows: 2 na + 6 + 5 nc (a joint's position and velocity rows share one) */
-    double *X;     /* ((n + k) x na) X' (na x n) then Y' (na x k) */
-    double *XYt;   /* (na x (n + k)) [X; Y]' */
-    double *D;     /* (na x na) tau = D x + e */
-    double *e;     /* (na) */
-    double *Aq;    /* ((n + k) x na) [A_q; A_c] stacked */
-    double *Ac;    /* (k x na) A_c: rows n.. of Aq */
-    double *Bq;    /* (2 (n + k)) [B_q; B_c], then the same at e = 0 */
-    double *Bc;    /* (k) B_c: entries n.. of Bq */
-    double *Acon;  /* (mcon x na) QP rows */
-    double *lb;    /* (mcon) */
-    double *ub;    /* (mcon) */
+    wbc_real *X;     /* ((n + k) x na) X' (na x n) then Y' (na x k) */
+    wbc_real *XYt;   /* (na x (n + k)) [X; Y]' */
+    wbc_real *D;     /* (na x na) tau = D x + e */
+    wbc_real *e;     /* (na) */
+    wbc_real *Aq;    /* ((n + k) x na) [A_q; A_c] stacked */
+    wbc_real *Ac;    /* (k x na) A_c: rows n.. of Aq */
+    wbc_real *Bq;    /* (2 (n + k)) [B_q; B_c], then the same at e = 0 */
+    wbc_real *Bc;    /* (k) B_c: entries n.. of Bq */
+    wbc_real *Acon;  /* (mcon x na) QP rows */
+    wbc_real *lb;    /* (mcon) */
+    wbc_real *ub;    /* (mcon) */
 } wbc_constraint_ws;
 
 /* wbc_qp_level.c, wbc_pwqp.c, wbc_hqp.c: the QP of each level. */
@@ -144,30 +144,30 @@ typedef struct {
     size_t qp_bytes;      /* wbc_qp_work_size(na, mcon) rounded up to 8 */
     unsigned char *warm;  /* (T x warm_bytes) persists: one wbc_qp warm-start record per level */
     size_t warm_bytes;    /* wbc_qp_warm_size(na) rounded up to 8 */
-    double *At;    /* (mtot x na) task rows A_t' of the level */
-    double *WA;    /* (mtot x na) scaled weights times At */
-    double *Bt;    /* (mtot) B_t */
-    double *wt;    /* (mtot) row weights */
-    double *xt;    /* (mtot) reference accelerations of the rows */
-    double *H;     /* (na x na) QP Hessian */
-    double *g;     /* (na) QP gradient */
-    double *x;     /* (na) QP solution */
-    double *L;     /* (na) sum of the level torques tau_i */
-    double *Hs;    /* (n) sum_t J_pre' Jbar' (S' L - Gamma) of the levels so far */
-    double *Wt;    /* (n x na) W' */
-    double *YW;    /* (mmax x (n + k)) rows of ([X; Y] W J_pre')' */
-    double *d;     /* (max(mtot, na)) diag(A_t' diag(w) A_t), then the gradient weights of the rows */
+    wbc_real *At;    /* (mtot x na) task rows A_t' of the level */
+    wbc_real *WA;    /* (mtot x na) scaled weights times At */
+    wbc_real *Bt;    /* (mtot) B_t */
+    wbc_real *wt;    /* (mtot) row weights */
+    wbc_real *xt;    /* (mtot) reference accelerations of the rows */
+    wbc_real *H;     /* (na x na) QP Hessian */
+    wbc_real *g;     /* (na) QP gradient */
+    wbc_real *x;     /* (na) QP solution */
+    wbc_real *L;     /* (na) sum of the level torques tau_i */
+    wbc_real *Hs;    /* (n) sum_t J_pre' Jbar' (S' L - Gamma) of the levels so far */
+    wbc_real *Wt;    /* (n x na) W' */
+    wbc_real *YW;    /* (mmax x (n + k)) rows of ([X; Y] W J_pre')' */
+    wbc_real *d;     /* (max(mtot, na)) diag(A_t' diag(w) A_t), then the gradient weights of the rows */
     /* config.internal_forces: the QP also chooses y, internal contact forces f = -Nf' y (wbc_hqp.c) */
     int nz;        /* internal-force coordinates (0: none) */
-    double *Nf;    /* (nz x k) orthonormal rows, Nf (Jc U) = 0 (U the unactuated columns) */
-    double *Zt;    /* (nz x na) Z' = Nf Jc S': tau = ... + Z y */
-    double *G;     /* (nu x k) (Jc U)', then its LQ */
-    double *gtau;  /* (k) LQ reflector scalars */
-    double *cdir;  /* (5 nc x 3) the force direction of each contact row (wbc_constraints.c) */
-    double *Hf;    /* ((na + nz)^2) the QP with y */
-    double *gf;    /* (na + nz) */
-    double *Af;    /* (mcon x (na + nz)) */
-    double *xf;    /* (na + nz) */
+    wbc_real *Nf;    /* (nz x k) orthonormal rows, Nf (Jc U) = 0 (U the unactuated columns) */
+    wbc_real *Zt;    /* (nz x na) Z' = Nf Jc S': tau = ... + Z y */
+    wbc_real *G;     /* (nu x k) (Jc U)', then its LQ */
+    wbc_real *gtau;  /* (k) LQ reflector scalars */
+    wbc_real *cdir;  /* (5 nc x 3) the force direction of each contact row (wbc_constraints.c) */
+    wbc_real *Hf;    /* ((na + nz)^2) the QP with y */
+    wbc_real *gf;    /* (na + nz) */
+    wbc_real *Af;    /* (mcon x (na + nz)) */
+    wbc_real *xf;    /* (na + nz) */
 } wbc_level_ws;
 
 /* The whole work buffer of a tick. */
@@ -182,12 +182,12 @@ typedef struct {
     wbc_projector_ws pj;
     wbc_constraint_ws cs;
     wbc_level_ws lv;
-    double *tau;   /* (na) torque before the output checks */
+    wbc_real *tau;   /* (na) torque before the output checks */
     size_t total;  /* bytes */
 } wbc_tick_ws;
 
 /* dst (r x c, row-major) from src (r x c, column-major). */
-static inline void wbc_tick_from_colmajor(int r, int c, const double *src, double *dst)
+static inline void wbc_tick_from_colmajor(int r, int c, const wbc_real *src, wbc_real *dst)
 {
     int i, j;
     for (i = 0; i < r; ++i) {
@@ -198,11 +198,11 @@ static inline void wbc_tick_from_colmajor(int r, int c, const double *src, doubl
 }
 
 /* dst (na) = S x: the actuated entries of x (n), one copy when they are contiguous (act0 >= 0). */
-static inline void wbc_tick_select_act(const wbc_config *c, int act0, const double *x, double *dst)
+static inline void wbc_tick_select_act(const wbc_config *c, int act0, const wbc_real *x, wbc_real *dst)
 {
     int j;
     if (act0 >= 0) {
-        memcpy(dst, x + act0, sizeof(double) * (size_t)c->na);
+        memcpy(dst, x + act0, sizeof(wbc_real) * (size_t)c->na);
         return;
     }
     for (j = 0; j < c->na; ++j) {
@@ -235,33 +235,33 @@ static inline int wbc_tick_unactuated(const wbc_config *c, int *u)
 /* wbc_tick_check.c */
 int wbc_tick_kernels_finite(const wbc_config *c, const wbc_kernel_outputs *K);
 int wbc_tick_reference_finite(const wbc_config *c, const wbc_reference *r);
-int wbc_tick_state_in_range(int nv, const double *q, const double *v);
-int wbc_tick_torque_check(const wbc_config *c, const double *tau);
+int wbc_tick_state_in_range(int nv, const wbc_real *q, const wbc_real *v);
+int wbc_tick_torque_check(const wbc_config *c, const wbc_real *tau);
 
 /* wbc_so3.c */
-void wbc_mat3_mul_nt(const double *A, const double *B, double *C);
-void wbc_mat3_vec(const double *A, const double *x, double *y);
-void wbc_mat3_tvec(const double *A, const double *x, double *y);
-int wbc_mat3_inv(const double *A, double *B);
-void wbc_so3_log(const double *R, double *w);
-void wbc_so3_to_rpy(const double *R, double *rpy);
+void wbc_mat3_mul_nt(const wbc_real *A, const wbc_real *B, wbc_real *C);
+void wbc_mat3_vec(const wbc_real *A, const wbc_real *x, wbc_real *y);
+void wbc_mat3_tvec(const wbc_real *A, const wbc_real *x, wbc_real *y);
+int wbc_mat3_inv(const wbc_real *A, wbc_real *B);
+void wbc_so3_log(const wbc_real *R, wbc_real *w);
+void wbc_so3_to_rpy(const wbc_real *R, wbc_real *rpy);
 
 /* wbc_active.c */
 int wbc_active_select(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_reference *ref,
                       const wbc_active_buffers *buf, wbc_active *a);
-void wbc_active_scatter_forces(const wbc_active *a, int nc, const double *Fs, double *Fc);
+void wbc_active_scatter_forces(const wbc_active *a, int nc, const wbc_real *Fs, wbc_real *Fc);
 
 /* wbc_contact.c */
 int wbc_contact_dynamics(const wbc_config *c, const wbc_tick_model *md, wbc_contact_ws *cd);
 void wbc_contact_nullspace(const wbc_config *c, const wbc_tick_model *md, wbc_contact_ws *cd);
 
 /* wbc_impedance.c */
-void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q, const wbc_real *v,
                     const wbc_reference *ref, const wbc_tick_model *md, wbc_task_ws *tk);
-void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
-                                 const double *v, const wbc_reference *ref, const wbc_tick_model *md,
+void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q,
+                                 const wbc_real *v, const wbc_reference *ref, const wbc_tick_model *md,
                                  wbc_task_ws *tk);
-void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws *tk, double *u);
+void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws *tk, wbc_real *u);
 
 /* wbc_priority.c */
 int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wbc_contact_ws *cd,
@@ -274,25 +274,25 @@ int wbc_projector_w(const wbc_config *c, int proj, const wbc_tick_model *md, wbc
                     wbc_projector_ws *pj, const wbc_tick_scratch *sc);
 
 /* wbc_pic.c */
-void wbc_pic_torque(const wbc_config *c, const wbc_tick_ws *w, double *tau);
+void wbc_pic_torque(const wbc_config *c, const wbc_tick_ws *w, wbc_real *tau);
 
 /* wbc_constraints.c */
 void wbc_constraint_maps(const wbc_config *c, const wbc_tick_model *md, const wbc_contact_ws *cd,
                          wbc_constraint_ws *cs);
-int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const double *q,
-                        const double *v, const wbc_tick_ws *w, int fresh);
+int wbc_constraint_rows(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q,
+                        const wbc_real *v, const wbc_tick_ws *w, int fresh);
 
 /* wbc_qp_level.c */
 int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_ws *lv, int mrows,
                     int qp_index, int slot, const wbc_tick_settings *st, wbc_tick_info *info);
-void wbc_level_task_weights(int na, int m, const double *At, double weight, double *wt);
-const double *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, double *Z);
+void wbc_level_task_weights(int na, int m, const wbc_real *At, wbc_real weight, wbc_real *wt);
+const wbc_real *wbc_level_task_z(const wbc_config *c, const wbc_tick_ws *w, int t, int t0, wbc_real *Z);
 
 /* wbc_pwqp.c, wbc_hqp.c */
-int wbc_pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
-             wbc_tick_ws *w, const wbc_tick_settings *st, wbc_tick_info *info, double *tau);
-int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const double *q, const double *v,
+int wbc_pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q, const wbc_real *v,
+             wbc_tick_ws *w, const wbc_tick_settings *st, wbc_tick_info *info, wbc_real *tau);
+int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q, const wbc_real *v,
             wbc_tick_ws *w, int weighted, const wbc_tick_settings *st, wbc_tick_info *info,
-            double *tau);
+            wbc_real *tau);
 
 #endif /* WBC_TICK_INTERNAL_H */

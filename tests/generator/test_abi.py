@@ -83,9 +83,9 @@ def test_a_field_added_to_the_c_header_only_is_caught(tmp_path):
     shutil.copytree(INCLUDE, inc)
     header = inc / "wbc_abi.h"
     text = header.read_text()
-    anchor = "    double period;"
+    anchor = "    wbc_real period;"
     assert anchor in text
-    header.write_text(text.replace(anchor, "    double extra_gain;\n" + anchor, 1))
+    header.write_text(text.replace(anchor, "    wbc_real extra_gain;\n" + anchor, 1))
     diff = differences(compiled_layout(str(tmp_path), str(inc)), mirror_layout())
     assert any("wbc_config" in d and "'-'" in d for d in diff), diff
     assert any("'period'" in d for d in diff), diff                      # the fields after it moved

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -293,7 +297,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=arg[0][5];
   a004=casadi_sq(a003);
   a005=(a002+a004);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a000-a005);
   a006=6.5599999999999994e+01;
   a007=arg[1][4];
@@ -1163,7 +1167,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a220=arg[0][6];
   a234=(a003*a220);
   a235=(a208-a234);
-  a235=(2.*a235);
+  a235=(2*a235);
   a236=(a010*a042);
   a008=(a013*a008);
   a236=(a236-a008);
@@ -1500,7 +1504,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a209=(a221*a003);
   a021=(a001*a220);
   a197=(a209+a021);
-  a197=(2.*a197);
+  a197=(2*a197);
   a011=(a013*a011);
   a042=(a007*a042);
   a011=(a011-a042);
@@ -1529,30 +1533,30 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a195=(a195+a016);
   if (res[0]!=0) res[0][0]=a195;
   a208=(a208+a234);
-  a208=(2.*a208);
+  a208=(2*a208);
   a234=(a208*a015);
   a195=casadi_sq(a221);
   a004=(a195+a004);
-  a004=(2.*a004);
+  a004=(2*a004);
   a004=(a000-a004);
   a016=(a004*a008);
   a234=(a234+a016);
   a001=(a001*a003);
   a221=(a221*a220);
   a220=(a001-a221);
-  a220=(2.*a220);
+  a220=(2*a220);
   a003=(a220*a006);
   a234=(a234+a003);
   if (res[0]!=0) res[0][1]=a234;
   a209=(a209-a021);
-  a209=(2.*a209);
+  a209=(2*a209);
   a021=(a209*a015);
   a001=(a001+a221);
-  a001=(2.*a001);
+  a001=(2*a001);
   a221=(a001*a008);
   a021=(a021+a221);
   a195=(a195+a002);
-  a195=(2.*a195);
+  a195=(2*a195);
   a000=(a000-a195);
   a195=(a000*a006);
   a021=(a021+a195);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -284,7 +288,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=arg[0][5];
   a005=casadi_sq(a004);
   a006=(a003+a005);
-  a006=(2.*a006);
+  a006=(2*a006);
   a006=(a001-a006);
   a007=1.1385564127370000e+00;
   a008=5.9260333333299997e-03;
@@ -410,7 +414,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=(a047-a018);
   a018=(a044*a047);
   a043=(a043+a018);
-  a043=(2.*a043);
+  a043=(2*a043);
   a039=(a039+a043);
   a018=7.9343999999999992e-01;
   a039=(a039+a018);
@@ -517,7 +521,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a066-a053);
   a053=(a049*a066);
   a052=(a052+a053);
-  a052=(2.*a052);
+  a052=(2*a052);
   a056=(a056+a052);
   a056=(a056+a018);
   a007=(a007+a056);
@@ -623,7 +627,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a084=(a084-a071);
   a071=(a044*a084);
   a069=(a069+a071);
-  a069=(2.*a069);
+  a069=(2*a069);
   a074=(a074+a069);
   a074=(a074+a018);
   a007=(a007+a074);
@@ -727,7 +731,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a086=(a086-a032);
   a032=(a049*a086);
   a041=(a041+a032);
-  a041=(2.*a041);
+  a041=(2*a041);
   a031=(a031+a041);
   a031=(a031+a018);
   a007=(a007+a031);
@@ -771,7 +775,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a096=arg[0][6];
   a097=(a004*a096);
   a098=(a095-a097);
-  a098=(2.*a098);
+  a098=(2*a098);
   a099=-2.2799999999999998e+00;
   a100=(a011+a099);
   a099=(a057+a099);
@@ -845,7 +849,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=(a094*a004);
   a011=(a002*a096);
   a090=(a057+a011);
-  a090=(2.*a090);
+  a090=(2*a090);
   a087=1.5359830506399999e-01;
   a019=(a019*a046);
   a101=(a101*a048);
@@ -1109,18 +1113,18 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a053+a000);
   if (res[0]!=0) res[0][3]=a053;
   a095=(a095+a097);
-  a095=(2.*a095);
+  a095=(2*a095);
   a097=(a095*a007);
   a053=casadi_sq(a094);
   a005=(a053+a005);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a001-a005);
   a000=(a005*a100);
   a097=(a097+a000);
   a002=(a002*a004);
   a094=(a094*a096);
   a096=(a002-a094);
-  a096=(2.*a096);
+  a096=(2*a096);
   a004=(a096*a017);
   a097=(a097+a004);
   a004=(a097*a006);
@@ -1140,14 +1144,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004+a012);
   if (res[0]!=0) res[0][4]=a004;
   a057=(a057-a011);
-  a057=(2.*a057);
+  a057=(2*a057);
   a007=(a057*a007);
   a002=(a002+a094);
-  a002=(2.*a002);
+  a002=(2*a002);
   a100=(a002*a100);
   a007=(a007+a100);
   a053=(a053+a003);
-  a053=(2.*a053);
+  a053=(2*a053);
   a001=(a001-a053);
   a017=(a001*a017);
   a007=(a007+a017);

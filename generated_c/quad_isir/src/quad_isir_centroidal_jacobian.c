@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -303,7 +307,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=arg[0][5];
   a004=casadi_sq(a003);
   a005=(a002+a004);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a000-a005);
   if (res[0]!=0) res[0][0]=a005;
   a006=arg[0][3];
@@ -311,34 +315,34 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=arg[0][6];
   a009=(a003*a008);
   a010=(a007+a009);
-  a010=(2.*a010);
+  a010=(2*a010);
   if (res[0]!=0) res[0][1]=a010;
   a011=(a006*a003);
   a012=(a001*a008);
   a013=(a011-a012);
-  a013=(2.*a013);
+  a013=(2*a013);
   if (res[0]!=0) res[0][2]=a013;
   a007=(a007-a009);
-  a007=(2.*a007);
+  a007=(2*a007);
   if (res[0]!=0) res[0][3]=a007;
   a009=casadi_sq(a006);
   a004=(a009+a004);
-  a004=(2.*a004);
+  a004=(2*a004);
   a004=(a000-a004);
   if (res[0]!=0) res[0][4]=a004;
   a001=(a001*a003);
   a006=(a006*a008);
   a008=(a001+a006);
-  a008=(2.*a008);
+  a008=(2*a008);
   if (res[0]!=0) res[0][5]=a008;
   a011=(a011+a012);
-  a011=(2.*a011);
+  a011=(2*a011);
   if (res[0]!=0) res[0][6]=a011;
   a001=(a001-a006);
-  a001=(2.*a001);
+  a001=(2*a001);
   if (res[0]!=0) res[0][7]=a001;
   a009=(a009+a002);
-  a009=(2.*a009);
+  a009=(2*a009);
   a000=(a000-a009);
   if (res[0]!=0) res[0][8]=a000;
   a009=1.0416666666666670e-02;
@@ -586,7 +590,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a122=-1.2000000000000000e-01;
   a123=(a122*a012);
   a121=(a121+a123);
-  a121=(2.*a121);
+  a121=(2*a121);
   a118=(a118+a121);
   a124=7.9343999999999992e-01;
   a118=(a118+a124);
@@ -666,7 +670,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a134=1.2000000000000000e-01;
   a135=(a134*a037);
   a118=(a118+a135);
-  a118=(2.*a118);
+  a118=(2*a118);
   a028=(a028+a118);
   a028=(a028+a124);
   a053=(a053+a028);
@@ -746,7 +750,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a147=(a146*a028);
   a148=(a122*a055);
   a147=(a147+a148);
-  a147=(2.*a147);
+  a147=(2*a147);
   a145=(a145+a147);
   a145=(a145+a124);
   a053=(a053+a145);
@@ -824,7 +828,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a119=(a146*a150);
   a149=(a134*a071);
   a119=(a119+a149);
-  a119=(2.*a119);
+  a119=(2*a119);
   a136=(a136+a119);
   a136=(a136+a124);
   a053=(a053+a136);

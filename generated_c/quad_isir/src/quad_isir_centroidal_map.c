@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -303,7 +307,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=arg[0][5];
   a005=casadi_sq(a004);
   a006=(a003+a005);
-  a006=(2.*a006);
+  a006=(2*a006);
   a006=(a001-a006);
   a007=(a000*a006);
   if (res[0]!=0) res[0][0]=a007;
@@ -325,7 +329,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][3]=a011;
   a011=casadi_sq(a008);
   a005=(a011+a005);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a001-a005);
   a016=(a000*a005);
   if (res[0]!=0) res[0][4]=a016;
@@ -341,11 +345,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007*a002);
   if (res[0]!=0) res[0][7]=a007;
   a011=(a011+a003);
-  a011=(2.*a011);
+  a011=(2*a011);
   a001=(a001-a011);
   a000=(a000*a001);
   if (res[0]!=0) res[0][8]=a000;
-  a013=(2.*a013);
+  a013=(2*a013);
   a000=-7.9379999999999995e-01;
   a011=arg[1][12];
   a003=(a000*a011);
@@ -467,7 +471,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a052=(a070+a052);
   a033=(a033+a052);
   a052=(a013*a033);
-  a009=(2.*a009);
+  a009=(2*a009);
   a083=5.2479999999999993e+00;
   a084=(a000*a007);
   a085=(a011*a029);
@@ -488,13 +492,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a094=(a009*a083);
   a052=(a052-a094);
   if (res[0]!=0) res[0][9]=a052;
-  a002=(2.*a002);
+  a002=(2*a002);
   a052=(a002*a033);
   a094=(a005*a083);
   a052=(a052-a094);
   if (res[0]!=0) res[0][10]=a052;
   a052=(a001*a033);
-  a010=(2.*a010);
+  a010=(2*a010);
   a094=(a010*a083);
   a052=(a052-a094);
   if (res[0]!=0) res[0][11]=a052;
@@ -590,7 +594,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a121=-1.2000000000000000e-01;
   a122=(a121*a003);
   a120=(a120+a122);
-  a120=(2.*a120);
+  a120=(2*a120);
   a117=(a117+a120);
   a123=7.9343999999999992e-01;
   a117=(a117+a123);
@@ -670,7 +674,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a133=1.2000000000000000e-01;
   a134=(a133*a036);
   a117=(a117+a134);
-  a117=(2.*a117);
+  a117=(2*a117);
   a027=(a027+a117);
   a027=(a027+a123);
   a052=(a052+a027);
@@ -750,7 +754,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a146=(a145*a027);
   a147=(a121*a054);
   a146=(a146+a147);
-  a146=(2.*a146);
+  a146=(2*a146);
   a144=(a144+a146);
   a144=(a144+a123);
   a052=(a052+a144);
@@ -828,7 +832,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a118=(a145*a149);
   a148=(a133*a070);
   a118=(a118+a148);
-  a118=(2.*a118);
+  a118=(2*a118);
   a135=(a135+a118);
   a135=(a135+a123);
   a052=(a052+a135);
@@ -939,14 +943,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a149=(a013*a106);
   a155=(a155+a149);
   if (res[0]!=0) res[0][12]=a155;
-  a012=(2.*a012);
+  a012=(2*a012);
   a155=(a012*a052);
   a149=(a005*a156);
   a155=(a155+a149);
   a149=(a002*a106);
   a155=(a155+a149);
   if (res[0]!=0) res[0][13]=a155;
-  a015=(2.*a015);
+  a015=(2*a015);
   a052=(a015*a052);
   a156=(a010*a156);
   a052=(a052+a156);

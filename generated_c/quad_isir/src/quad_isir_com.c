@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -272,7 +276,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=arg[0][5];
   a05=casadi_sq(a04);
   a06=(a03+a05);
-  a06=(2.*a06);
+  a06=(2*a06);
   a06=(a01-a06);
   a07=1.0416666666666670e-02;
   a08=arg[1][13];
@@ -380,7 +384,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=arg[0][6];
   a13=(a04*a23);
   a31=(a24-a13);
-  a31=(2.*a31);
+  a31=(2*a31);
   a27=-7.9379999999999995e-01;
   a14=arg[1][12];
   a32=(a27*a14);
@@ -430,7 +434,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a31=(a10*a04);
   a18=(a02*a23);
   a26=(a31+a18);
-  a26=(2.*a26);
+  a26=(2*a26);
   a16=5.2479999999999993e+00;
   a33=(a27*a33);
   a14=(a14*a08);
@@ -455,32 +459,32 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a00;
   a00=arg[0][1];
   a24=(a24+a13);
-  a24=(2.*a24);
+  a24=(2*a24);
   a24=(a24*a17);
   a13=casadi_sq(a10);
   a05=(a13+a05);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a01-a05);
   a05=(a05*a32);
   a24=(a24+a05);
   a02=(a02*a04);
   a10=(a10*a23);
   a23=(a02-a10);
-  a23=(2.*a23);
+  a23=(2*a23);
   a23=(a23*a07);
   a24=(a24+a23);
   a00=(a00+a24);
   if (res[0]!=0) res[0][1]=a00;
   a00=arg[0][2];
   a31=(a31-a18);
-  a31=(2.*a31);
+  a31=(2*a31);
   a31=(a31*a17);
   a02=(a02+a10);
-  a02=(2.*a02);
+  a02=(2*a02);
   a02=(a02*a32);
   a31=(a31+a02);
   a13=(a13+a03);
-  a13=(2.*a13);
+  a13=(2*a13);
   a01=(a01-a13);
   a01=(a01*a07);
   a31=(a31+a01);

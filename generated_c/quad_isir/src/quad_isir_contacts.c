@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -315,7 +319,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=arg[0][5];
   a005=casadi_sq(a004);
   a006=(a003+a005);
-  a006=(2.*a006);
+  a006=(2*a006);
   a006=(a001-a006);
   a007=arg[2][1];
   a008=(a006*a007);
@@ -324,13 +328,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=arg[0][6];
   a012=(a002*a011);
   a013=(a010+a012);
-  a014=(2.*a013);
+  a014=(2*a013);
   a015=arg[2][0];
   a016=(a014*a015);
   a017=(a009*a002);
   a018=(a004*a011);
   a019=(a017-a018);
-  a020=(2.*a019);
+  a020=(2*a019);
   a021=arg[2][16];
   a022=(a020*a021);
   a016=(a016-a022);
@@ -375,16 +379,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=(a028+a032);
   if (res[0]!=0) res[0][0]=a032;
   a017=(a017+a018);
-  a018=(2.*a017);
+  a018=(2*a017);
   a042=(a018*a007);
   a043=(a002*a004);
   a044=(a009*a011);
   a045=(a043-a044);
-  a046=(2.*a045);
+  a046=(2*a045);
   a047=(a046*a015);
   a048=casadi_sq(a009);
   a005=(a048+a005);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a001-a005);
   a049=(a005*a021);
   a047=(a047-a049);
@@ -422,14 +426,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a051+a053);
   if (res[0]!=0) res[0][1]=a053;
   a010=(a010-a012);
-  a012=(2.*a010);
+  a012=(2*a010);
   a062=(a012*a007);
   a048=(a048+a003);
-  a048=(2.*a048);
+  a048=(2*a048);
   a001=(a001-a048);
   a048=(a001*a015);
   a043=(a043+a044);
-  a044=(2.*a043);
+  a044=(2*a043);
   a003=(a044*a021);
   a048=(a048-a003);
   a003=(a048*a022);
@@ -1466,15 +1470,15 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a284=(a004*a283);
   a282=(a282+a284);
   a284=(a279-a282);
-  a285=(2.*a284);
+  a285=(2*a284);
   a286=(a274*a285);
   a287=arg[1][0];
-  a288=(2.*a002);
+  a288=(2*a002);
   a288=(a288*a281);
-  a289=(2.*a004);
+  a289=(2*a004);
   a289=(a289*a275);
   a290=(a288+a289);
-  a291=(2.*a290);
+  a291=(2*a290);
   a292=(a287*a291);
   a286=(a286-a292);
   a292=arg[1][2];
@@ -1485,14 +1489,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a295=(a002*a283);
   a294=(a294+a295);
   a295=(a293+a294);
-  a296=(2.*a295);
+  a296=(2*a295);
   a297=(a292*a296);
   a286=(a286+a297);
   a279=(a279+a282);
-  a282=(2.*a279);
+  a282=(2*a279);
   a297=(a043*a282);
   a293=(a293-a294);
-  a294=(2.*a293);
+  a294=(2*a293);
   a298=(a007*a294);
   a299=arg[1][7];
   a300=(a022*a299);
@@ -1500,10 +1504,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a298=(a298-a301);
   a301=(a007*a299);
   a302=(a048*a301);
-  a303=(2.*a009);
+  a303=(2*a009);
   a303=(a303*a277);
   a288=(a303+a288);
-  a288=(2.*a288);
+  a288=(2*a288);
   a304=(a015*a288);
   a305=arg[1][6];
   a306=(a021*a305);
@@ -1516,7 +1520,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a009=(a009*a283);
   a011=(a011+a009);
   a009=(a004+a011);
-  a283=(2.*a009);
+  a283=(2*a009);
   a277=(a021*a283);
   a002=(a015*a305);
   a275=(a044*a002);
@@ -1591,13 +1595,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a314=(a018*a300);
   a313=(a313-a314);
   a004=(a004-a011);
-  a011=(2.*a004);
+  a011=(2*a004);
   a314=(a015*a011);
   a315=(a046*a306);
   a314=(a314-a315);
   a315=(a005*a002);
   a303=(a303+a289);
-  a289=(2.*a303);
+  a289=(2*a303);
   a316=(a021*a289);
   a315=(a315-a316);
   a314=(a314-a315);

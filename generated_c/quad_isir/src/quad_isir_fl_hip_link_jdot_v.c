@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -264,7 +268,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=arg[0][5];
   a04=casadi_sq(a03);
   a05=(a02+a04);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a00-a05);
   a06=arg[2][0];
   a07=arg[1][4];
@@ -302,12 +306,12 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=arg[0][6];
   a19=(a03*a18);
   a20=(a07-a19);
-  a20=(2.*a20);
+  a20=(2*a20);
   a21=(a20*a06);
   a22=(a11*a03);
   a23=(a01*a18);
   a24=(a22+a23);
-  a24=(2.*a24);
+  a24=(2*a24);
   a25=(a24*a09);
   a21=(a21+a25);
   a25=arg[1][6];
@@ -334,17 +338,17 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05+a16);
   if (res[0]!=0) res[0][0]=a05;
   a07=(a07+a19);
-  a07=(2.*a07);
+  a07=(2*a07);
   a07=(a07*a12);
   a19=casadi_sq(a11);
   a04=(a19+a04);
-  a04=(2.*a04);
+  a04=(2*a04);
   a04=(a00-a04);
   a05=(a04*a06);
   a01=(a01*a03);
   a11=(a11*a18);
   a18=(a01-a11);
-  a18=(2.*a18);
+  a18=(2*a18);
   a03=(a18*a09);
   a05=(a05+a03);
   a03=(a05*a26);
@@ -356,13 +360,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a07+a04);
   if (res[0]!=0) res[0][1]=a07;
   a22=(a22-a23);
-  a22=(2.*a22);
+  a22=(2*a22);
   a22=(a22*a12);
   a01=(a01+a11);
-  a01=(2.*a01);
+  a01=(2*a01);
   a11=(a01*a06);
   a19=(a19+a02);
-  a19=(2.*a19);
+  a19=(2*a19);
   a00=(a00-a19);
   a19=(a00*a09);
   a11=(a11+a19);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -170,7 +174,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=arg[0][5];
   a05=casadi_sq(a04);
   a03=(a03+a05);
-  a03=(2.*a03);
+  a03=(2*a03);
   a03=(a01-a03);
   a00=(a00*a03);
   a03=2.3999999999999999e-01;
@@ -190,7 +194,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=1.2000000000000000e-01;
   a10=casadi_sq(a06);
   a10=(a10+a05);
-  a10=(2.*a10);
+  a10=(2*a10);
   a01=(a01-a10);
   a09=(a09*a01);
   a07=(a07+a09);

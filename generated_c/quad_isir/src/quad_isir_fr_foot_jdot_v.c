@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -266,7 +270,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=arg[0][5];
   a04=casadi_sq(a03);
   a05=(a02+a04);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a00-a05);
   a06=arg[2][1];
   a07=(a05*a06);
@@ -275,13 +279,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=arg[0][6];
   a11=(a01*a10);
   a12=(a09+a11);
-  a12=(2.*a12);
+  a12=(2*a12);
   a13=arg[2][0];
   a14=(a12*a13);
   a15=(a08*a01);
   a16=(a03*a10);
   a17=(a15-a16);
-  a17=(2.*a17);
+  a17=(2*a17);
   a18=arg[2][4];
   a19=(a17*a18);
   a14=(a14-a19);
@@ -487,16 +491,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a40=(a40+a34);
   if (res[0]!=0) res[0][0]=a40;
   a15=(a15+a16);
-  a15=(2.*a15);
+  a15=(2*a15);
   a16=(a15*a06);
   a01=(a01*a03);
   a10=(a08*a10);
   a03=(a01-a10);
-  a03=(2.*a03);
+  a03=(2*a03);
   a40=(a03*a13);
   a08=casadi_sq(a08);
   a04=(a08+a04);
-  a04=(2.*a04);
+  a04=(2*a04);
   a04=(a00-a04);
   a34=(a04*a18);
   a40=(a40-a34);
@@ -527,14 +531,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a15+a16);
   if (res[0]!=0) res[0][1]=a15;
   a09=(a09-a11);
-  a09=(2.*a09);
+  a09=(2*a09);
   a11=(a09*a06);
   a08=(a08+a02);
-  a08=(2.*a08);
+  a08=(2*a08);
   a00=(a00-a08);
   a08=(a00*a13);
   a01=(a01+a10);
-  a01=(2.*a01);
+  a01=(2*a01);
   a10=(a01*a18);
   a08=(a08-a10);
   a10=(a08*a19);

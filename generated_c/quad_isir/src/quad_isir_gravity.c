@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -292,7 +296,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=casadi_sq(a10);
   a18=casadi_sq(a07);
   a17=(a17+a18);
-  a17=(2.*a17);
+  a17=(2*a17);
   a16=(a16-a17);
   a15=(a15*a16);
   a17=(a14*a15);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -258,7 +262,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=arg[0][5];
   a04=casadi_sq(a03);
   a05=(a02+a04);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a00-a05);
   if (res[0]!=0) res[0][0]=a05;
   a05=arg[0][3];
@@ -266,40 +270,40 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=arg[0][6];
   a08=(a03*a07);
   a09=(a06+a08);
-  a09=(2.*a09);
+  a09=(2*a09);
   if (res[0]!=0) res[0][1]=a09;
   a09=(a05*a03);
   a10=(a01*a07);
   a11=(a09-a10);
-  a11=(2.*a11);
+  a11=(2*a11);
   if (res[0]!=0) res[0][2]=a11;
   a06=(a06-a08);
-  a06=(2.*a06);
+  a06=(2*a06);
   a08=arg[1][0];
   a11=(a06*a08);
   a09=(a09+a10);
-  a09=(2.*a09);
+  a09=(2*a09);
   a10=arg[1][4];
   a12=(a09*a10);
   a11=(a11+a12);
   if (res[0]!=0) res[0][3]=a11;
   a11=casadi_sq(a05);
   a04=(a11+a04);
-  a04=(2.*a04);
+  a04=(2*a04);
   a04=(a00-a04);
   a12=(a04*a08);
   a01=(a01*a03);
   a05=(a05*a07);
   a07=(a01-a05);
-  a07=(2.*a07);
+  a07=(2*a07);
   a03=(a07*a10);
   a12=(a12+a03);
   if (res[0]!=0) res[0][4]=a12;
   a01=(a01+a05);
-  a01=(2.*a01);
+  a01=(2*a01);
   a05=(a01*a08);
   a11=(a11+a02);
-  a11=(2.*a11);
+  a11=(2*a11);
   a00=(a00-a11);
   a11=(a00*a10);
   a05=(a05+a11);

@@ -21,8 +21,13 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
 #endif
+#endif
+#define wbcgen_sin(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real)sinf((float)(x)) : (casadi_real)sin((double)(x)))
 
 #ifndef casadi_int
 #define casadi_int long long int
@@ -370,7 +375,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[4]=a4;
   a5=arg[0][9];
   a5=(-a5);
-  a5=sin(a5);
+  a5=wbcgen_sin(a5);
   a[5]=a5;
   a6=(a4*a5);
   a7=(a3*a6);
@@ -432,7 +437,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[37]=a37;
   a38=arg[0][12];
   a38=(-a38);
-  a38=sin(a38);
+  a38=wbcgen_sin(a38);
   a[38]=a38;
   a39=(a4*a38);
   a40=(a37*a39);
@@ -490,7 +495,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[64]=a64;
   a65=arg[0][15];
   a65=(-a65);
-  a65=sin(a65);
+  a65=wbcgen_sin(a65);
   a[65]=a65;
   a66=(a4*a65);
   a67=(a64*a66);
@@ -547,7 +552,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[89]=a89;
   a90=arg[0][18];
   a90=(-a90);
-  a90=sin(a90);
+  a90=wbcgen_sin(a90);
   a[90]=a90;
   a91=(a4*a90);
   a92=(a89*a91);
@@ -766,7 +771,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a153=(a139*a21);
   a154=(a137*a27);
   a153=(a153+a154);
-  a153=(2.*a153);
+  a153=(2*a153);
   a144=(a144+a153);
   a155=7.9343999999999992e-01;
   a144=(a144+a155);
@@ -1018,7 +1023,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a45=(a139*a50);
   a194=(a184*a54);
   a45=(a45+a194);
-  a45=(2.*a45);
+  a45=(2*a45);
   a188=(a188+a45);
   a188=(a188+a155);
   a[188]=a188;
@@ -1266,7 +1271,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a72=(a221*a77);
   a228=(a137*a82);
   a72=(a72+a228);
-  a72=(2.*a72);
+  a72=(2*a72);
   a220=(a220+a72);
   a220=(a220+a155);
   a[220]=a220;
@@ -1512,7 +1517,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a152=(a221*a102);
   a97=(a184*a105);
   a152=(a152+a97);
-  a152=(2.*a152);
+  a152=(2*a152);
   a128=(a128+a152);
   a128=(a128+a155);
   a[128]=a128;
@@ -4506,7 +4511,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a115=(a115+a376);
   a376=(a[35]*a[7]);
   a115=(a115+a376);
-  a115=(2.*a115);
+  a115=(2*a115);
   a[115]=a115;
   a376=(a[116]*a115);
   a386=(a[24]*a[116]);
@@ -5766,7 +5771,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a174=(a174+a345);
   a345=(a[62]*a40);
   a174=(a174+a345);
-  a174=(2.*a174);
+  a174=(2*a174);
   a[174]=a174;
   a345=(a175*a174);
   a385=(a[51]*a175);
@@ -7019,7 +7024,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a207=(a207+a30);
   a30=(a[87]*a67);
   a207=(a207+a30);
-  a207=(2.*a207);
+  a207=(2*a207);
   a[207]=a207;
   a30=(a211*a207);
   a324=(a[80]*a211);
@@ -8376,7 +8381,7 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a241=(a241+a419);
   a419=(a[110]*a[92]);
   a241=(a241+a419);
-  a241=(2.*a241);
+  a241=(2*a241);
   a[241]=a241;
   a419=(a[245]*a241);
   a355=(a[103]*a[245]);
@@ -12218,7 +12223,7 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a353=arg[0][5];
   a437=casadi_sq(a353);
   a433=(a354+a437);
-  a433=(2.*a433);
+  a433=(2*a433);
   a433=(a407-a433);
   a[428]=a433;
   a337=(a433*a[2]);
@@ -12227,13 +12232,13 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a346=arg[0][6];
   a406=(a442*a346);
   a402=(a420+a406);
-  a260=(2.*a402);
+  a260=(2*a402);
   a[260]=a260;
   a267=(a260*a[26]);
   a253=(a424*a442);
   a269=(a353*a346);
   a310=(a253-a269);
-  a220=(2.*a310);
+  a220=(2*a310);
   a[220]=a220;
   a263=(a220*a[28]);
   a267=(a267-a263);
@@ -12270,18 +12275,18 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a311=(a251-a241);
   a364=(a433*a311);
   a253=(a253+a269);
-  a269=(2.*a253);
+  a269=(2*a253);
   a[269]=a269;
   a312=(a269*a[2]);
   a252=(a442*a353);
   a219=(a424*a346);
   a141=(a252-a219);
-  a66=(2.*a141);
+  a66=(2*a141);
   a[66]=a66;
   a85=(a66*a[26]);
   a91=casadi_sq(a424);
   a437=(a91+a437);
-  a437=(2.*a437);
+  a437=(2*a437);
   a437=(a407-a437);
   a[432]=a437;
   a94=(a437*a[28]);
@@ -12320,16 +12325,16 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a388=(a269*a148);
   a364=(a364+a388);
   a420=(a420-a406);
-  a406=(2.*a420);
+  a406=(2*a420);
   a[406]=a406;
   a388=(a406*a[2]);
   a91=(a91+a354);
-  a91=(2.*a91);
+  a91=(2*a91);
   a407=(a407-a91);
   a[407]=a407;
   a91=(a407*a[26]);
   a252=(a252+a219);
-  a219=(2.*a252);
+  a219=(2*a252);
   a[219]=a219;
   a354=(a219*a[28]);
   a91=(a91-a354);
@@ -13788,15 +13793,15 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a32=(a353*a123);
   a46=(a46+a32);
   a32=(a348-a46);
-  a339=(2.*a32);
+  a339=(2*a32);
   a[339]=a339;
   a253=(a[292]*a339);
-  a138=(2.*a442);
+  a138=(2*a442);
   a138=(a138*a144);
-  a196=(2.*a353);
+  a196=(2*a353);
   a196=(a196*a201);
   a186=(a138+a196);
-  a4=(2.*a186);
+  a4=(2*a186);
   a[4]=a4;
   a128=(a[302]*a4);
   a253=(a253-a128);
@@ -13807,17 +13812,17 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a245=(a442*a123);
   a147=(a147+a245);
   a245=(a128+a147);
-  a141=(2.*a245);
+  a141=(2*a245);
   a[141]=a141;
   a242=(a[286]*a141);
   a253=(a253+a242);
   a[253]=a253;
   a348=(a348+a46);
-  a46=(2.*a348);
+  a46=(2*a348);
   a[46]=a46;
   a242=(a440*a46);
   a128=(a128-a147);
-  a147=(2.*a128);
+  a147=(2*a128);
   a[147]=a147;
   a310=(a[2]*a147);
   a402=(a[16]*a[307]);
@@ -13825,10 +13830,10 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a310=(a310-a48);
   a48=(a[2]*a[307]);
   a43=(a91*a48);
-  a281=(2.*a424);
+  a281=(2*a424);
   a281=(a281*a146);
   a138=(a281+a138);
-  a138=(2.*a138);
+  a138=(2*a138);
   a[138]=a138;
   a396=(a[26]*a138);
   a381=(a[28]*a[273]);
@@ -13841,7 +13846,7 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a424=(a424*a123);
   a346=(a346+a424);
   a424=(a353+a346);
-  a123=(2.*a424);
+  a123=(2*a424);
   a[123]=a123;
   a146=(a[28]*a123);
   a442=(a[26]*a[273]);
@@ -13914,14 +13919,14 @@ static void CASADI_PREFIX(f1_part3)(const casadi_real** arg, casadi_real** res, 
   a415=(a269*a402);
   a182=(a182-a415);
   a353=(a353-a346);
-  a346=(2.*a353);
+  a346=(2*a353);
   a[346]=a346;
   a415=(a[26]*a346);
   a290=(a66*a381);
   a415=(a415-a290);
   a290=(a437*a442);
   a281=(a281+a196);
-  a196=(2.*a281);
+  a196=(2*a281);
   a[196]=a196;
   a191=(a[28]*a196);
   a290=(a290-a191);

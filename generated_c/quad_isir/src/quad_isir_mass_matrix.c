@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -736,7 +740,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a154=-1.2000000000000000e-01;
   a155=(a154*a082);
   a153=(a153+a155);
-  a153=(2.*a153);
+  a153=(2*a153);
   a136=(a136+a153);
   a156=7.9343999999999992e-01;
   a136=(a136+a156);
@@ -813,7 +817,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a157=1.2000000000000000e-01;
   a032=(a157*a085);
   a037=(a037+a032);
-  a037=(2.*a037);
+  a037=(2*a037);
   a020=(a020+a037);
   a020=(a020+a156);
   a084=(a084+a020);
@@ -890,7 +894,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a051*a097);
   a172=(a154*a002);
   a020=(a020+a172);
-  a020=(2.*a020);
+  a020=(2*a020);
   a136=(a136+a020);
   a136=(a136+a156);
   a084=(a084+a136);
@@ -965,7 +969,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=(a051*a100);
   a174=(a157*a027);
   a008=(a008+a174);
-  a008=(2.*a008);
+  a008=(2*a008);
   a056=(a056+a008);
   a056=(a056+a156);
   a084=(a084+a056);

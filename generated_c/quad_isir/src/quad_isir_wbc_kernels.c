@@ -21,8 +21,13 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
 #endif
+#endif
+#define wbcgen_sin(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real)sinf((float)(x)) : (casadi_real)sin((double)(x)))
 
 #ifndef casadi_int
 #define casadi_int long long int
@@ -424,7 +429,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[16]=a16;
   a17=arg[0][18];
   a17=(-a17);
-  a17=sin(a17);
+  a17=wbcgen_sin(a17);
   a[17]=a17;
   a18=(a11*a17);
   a[18]=a18;
@@ -471,7 +476,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[38]=a39;
   a40=arg[0][15];
   a40=(-a40);
-  a40=sin(a40);
+  a40=wbcgen_sin(a40);
   a[39]=a40;
   a41=(a11*a40);
   a[40]=a41;
@@ -514,7 +519,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[58]=a59;
   a60=arg[0][12];
   a60=(-a60);
-  a60=sin(a60);
+  a60=wbcgen_sin(a60);
   a[59]=a60;
   a61=(a11*a60);
   a[60]=a61;
@@ -557,7 +562,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[78]=a79;
   a80=arg[0][9];
   a80=(-a80);
-  a80=sin(a80);
+  a80=wbcgen_sin(a80);
   a[79]=a80;
   a81=(a11*a80);
   a[80]=a81;
@@ -954,7 +959,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[199]=a207;
   a208=(a207*a92);
   a206=(a206+a208);
-  a206=(2.*a206);
+  a206=(2*a206);
   a192=(a192+a206);
   a209=7.9343999999999992e-01;
   a192=(a192+a209);
@@ -1032,7 +1037,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[212]=a220;
   a221=(a220*a96);
   a192=(a192+a221);
-  a192=(2.*a192);
+  a192=(2*a192);
   a210=(a210+a192);
   a210=(a210+a209);
   a125=(a125+a210);
@@ -1111,7 +1116,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a233=(a232*a137);
   a234=(a207*a101);
   a233=(a233+a234);
-  a233=(2.*a233);
+  a233=(2*a233);
   a210=(a210+a233);
   a210=(a210+a209);
   a125=(a125+a210);
@@ -1186,7 +1191,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a204=(a232*a142);
   a210=(a220*a103);
   a204=(a204+a210);
-  a204=(2.*a204);
+  a204=(2*a204);
   a235=(a235+a204);
   a235=(a235+a209);
   a125=(a125+a235);
@@ -2174,7 +2179,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a62=casadi_sq(a266);
   a229=casadi_sq(a124);
   a136=(a62+a229);
-  a136=(2.*a136);
+  a136=(2*a136);
   a136=(a114-a136);
   a[134]=a136;
   a150=(a150*a136);
@@ -4214,7 +4219,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[1]!=0) res[1][17]=a233;
   a233=casadi_sq(a179);
   a229=(a229+a233);
-  a229=(2.*a229);
+  a229=(2*a229);
   a229=(a114-a229);
   a[221]=a229;
   if (res[2]!=0) res[2][0]=a229;
@@ -4222,10 +4227,10 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a251=(a179*a19);
   a169=(a271+a251);
   a[163]=a169;
-  a352=(2.*a169);
+  a352=(2*a169);
   a[326]=a352;
   if (res[2]!=0) res[2][1]=a352;
-  a359=(2.*a127);
+  a359=(2*a127);
   a[332]=a359;
   if (res[2]!=0) res[2][2]=a359;
   if (res[2]!=0) res[2][3]=a229;
@@ -4239,15 +4244,15 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[2]!=0) res[2][11]=a359;
   a271=(a271-a251);
   a[258]=a271;
-  a251=(2.*a271);
+  a251=(2*a271);
   a[241]=a251;
   if (res[2]!=0) res[2][12]=a251;
   a62=(a62+a233);
-  a62=(2.*a62);
+  a62=(2*a62);
   a62=(a114-a62);
   a[61]=a62;
   if (res[2]!=0) res[2][13]=a62;
-  a233=(2.*a256);
+  a233=(2*a256);
   a[224]=a233;
   if (res[2]!=0) res[2][14]=a233;
   if (res[2]!=0) res[2][15]=a251;
@@ -4261,12 +4266,12 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[2]!=0) res[2][23]=a233;
   a158=(a158+a198);
   a[152]=a158;
-  a198=(2.*a158);
+  a198=(2*a158);
   a[191]=a198;
   if (res[2]!=0) res[2][24]=a198;
   a225=(a225-a279);
   a[217]=a225;
-  a279=(2.*a225);
+  a279=(2*a225);
   a[265]=a279;
   if (res[2]!=0) res[2][25]=a279;
   if (res[2]!=0) res[2][26]=a136;
@@ -5399,14 +5404,14 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a679=(a[173]*a197);
   a678=(a678+a679);
   a679=(a676-a678);
-  a680=(2.*a679);
+  a680=(2*a679);
   a681=(a[278]*a680);
-  a682=(2.*a[122]);
+  a682=(2*a[122]);
   a682=(a682*a677);
-  a683=(2.*a[173]);
+  a683=(2*a[173]);
   a683=(a683*a674);
   a684=(a682+a683);
-  a685=(2.*a684);
+  a685=(2*a684);
   a686=(a[160]*a685);
   a681=(a681-a686);
   a686=(a[173]*a675);
@@ -5416,14 +5421,14 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a688=(a[122]*a197);
   a687=(a687+a688);
   a688=(a686+a687);
-  a689=(2.*a688);
+  a689=(2*a688);
   a690=(a[77]*a689);
   a681=(a681+a690);
   a676=(a676+a678);
-  a678=(2.*a676);
+  a678=(2*a676);
   a690=(a[330]*a678);
   a686=(a686-a687);
-  a687=(2.*a686);
+  a687=(2*a686);
   a691=(a[73]*a687);
   a692=(a[83]*a[414]);
   a[622]=a692;
@@ -5432,10 +5437,10 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a693=(a[73]*a[414]);
   a[623]=a693;
   a694=(a[304]*a693);
-  a695=(2.*a[253]);
+  a695=(2*a[253]);
   a695=(a695*a675);
   a682=(a695+a682);
-  a682=(2.*a682);
+  a682=(2*a682);
   a696=(a[72]*a682);
   a697=(a[70]*a[400]);
   a[624]=a697;
@@ -5448,7 +5453,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a266=(a[253]*a197);
   a19=(a19+a266);
   a266=(a179+a19);
-  a197=(2.*a266);
+  a197=(2*a266);
   a675=(a[70]*a197);
   a124=(a[72]*a[400]);
   a[122]=a124;
@@ -5522,13 +5527,13 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a701=(a[326]*a692);
   a700=(a700-a701);
   a179=(a179-a19);
-  a19=(2.*a179);
+  a19=(2*a179);
   a701=(a[72]*a19);
   a702=(a[265]*a697);
   a701=(a701-a702);
   a702=(a[61]*a124);
   a695=(a695+a683);
-  a683=(2.*a695);
+  a683=(2*a695);
   a703=(a[70]*a683);
   a702=(a702-a703);
   a701=(a701-a702);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -175,7 +179,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=arg[0][5];
   a04=casadi_sq(a03);
   a05=(a02+a04);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a00-a05);
   a06=arg[1][4];
   a07=arg[1][2];
@@ -190,7 +194,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=arg[0][6];
   a14=(a03*a13);
   a15=(a12-a14);
-  a15=(2.*a15);
+  a15=(2*a15);
   a16=arg[1][0];
   a09=(a09*a16);
   a17=arg[1][3];
@@ -201,7 +205,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a11*a03);
   a07=(a01*a13);
   a18=(a15+a07);
-  a18=(2.*a18);
+  a18=(2*a18);
   a17=(a17*a10);
   a06=(a06*a16);
   a17=(a17-a06);
@@ -209,30 +213,30 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05+a18);
   if (res[0]!=0) res[0][0]=a05;
   a12=(a12+a14);
-  a12=(2.*a12);
+  a12=(2*a12);
   a12=(a12*a08);
   a14=casadi_sq(a11);
   a04=(a14+a04);
-  a04=(2.*a04);
+  a04=(2*a04);
   a04=(a00-a04);
   a04=(a04*a09);
   a12=(a12+a04);
   a01=(a01*a03);
   a11=(a11*a13);
   a13=(a01-a11);
-  a13=(2.*a13);
+  a13=(2*a13);
   a13=(a13*a17);
   a12=(a12+a13);
   if (res[0]!=0) res[0][1]=a12;
   a15=(a15-a07);
-  a15=(2.*a15);
+  a15=(2*a15);
   a15=(a15*a08);
   a01=(a01+a11);
-  a01=(2.*a01);
+  a01=(2*a01);
   a01=(a01*a09);
   a15=(a15+a01);
   a14=(a14+a02);
-  a14=(2.*a14);
+  a14=(2*a14);
   a00=(a00-a14);
   a00=(a00*a17);
   a15=(a15+a00);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -289,7 +293,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=arg[0][5];
   a004=casadi_sq(a003);
   a005=(a002+a004);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a000-a005);
   a006=6.5599999999999994e+01;
   a007=arg[1][4];
@@ -1143,7 +1147,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a227=arg[0][6];
   a228=(a003*a227);
   a229=(a203-a228);
-  a229=(2.*a229);
+  a229=(2*a229);
   a230=(a010*a042);
   a008=(a013*a008);
   a230=(a230-a008);
@@ -1384,7 +1388,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a204=(a218*a003);
   a084=(a001*a227);
   a193=(a204+a084);
-  a193=(2.*a193);
+  a193=(2*a193);
   a011=(a013*a011);
   a042=(a007*a042);
   a011=(a011-a042);
@@ -1413,30 +1417,30 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a219=(a219+a016);
   if (res[0]!=0) res[0][0]=a219;
   a203=(a203+a228);
-  a203=(2.*a203);
+  a203=(2*a203);
   a228=(a203*a015);
   a219=casadi_sq(a218);
   a004=(a219+a004);
-  a004=(2.*a004);
+  a004=(2*a004);
   a004=(a000-a004);
   a016=(a004*a231);
   a228=(a228+a016);
   a001=(a001*a003);
   a218=(a218*a227);
   a227=(a001-a218);
-  a227=(2.*a227);
+  a227=(2*a227);
   a003=(a227*a006);
   a228=(a228+a003);
   if (res[0]!=0) res[0][1]=a228;
   a204=(a204-a084);
-  a204=(2.*a204);
+  a204=(2*a204);
   a084=(a204*a015);
   a001=(a001+a218);
-  a001=(2.*a001);
+  a001=(2*a001);
   a218=(a001*a231);
   a084=(a084+a218);
   a219=(a219+a002);
-  a219=(2.*a219);
+  a219=(2*a219);
   a000=(a000-a219);
   a219=(a000*a006);
   a084=(a084+a219);

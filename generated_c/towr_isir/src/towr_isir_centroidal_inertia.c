@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -281,7 +285,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=arg[0][5];
   a005=casadi_sq(a004);
   a006=(a003+a005);
-  a006=(2.*a006);
+  a006=(2*a006);
   a006=(a001-a006);
   a007=1.1385564127370000e+00;
   a008=1.0880000000000001e-02;
@@ -363,7 +367,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a043=(a043-a032);
   a032=(a040*a043);
   a039=(a039+a032);
-  a039=(2.*a039);
+  a039=(2*a039);
   a024=(a024+a039);
   a032=8.9783999999999986e-01;
   a024=(a024+a032);
@@ -431,7 +435,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=(a062-a056);
   a056=(a059*a062);
   a030=(a030+a056);
-  a030=(2.*a030);
+  a030=(2*a030);
   a053=(a053+a030);
   a053=(a053+a032);
   a007=(a007+a053);
@@ -498,7 +502,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a081=(a081-a075);
   a075=(a040*a081);
   a079=(a079+a075);
-  a079=(2.*a079);
+  a079=(2*a079);
   a071=(a071+a079);
   a071=(a071+a032);
   a007=(a007+a071);
@@ -563,7 +567,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a031=(a031-a011);
   a011=(a059*a031);
   a037=(a037+a011);
-  a037=(2.*a037);
+  a037=(2*a037);
   a083=(a083+a037);
   a083=(a083+a032);
   a007=(a007+a083);
@@ -607,7 +611,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a097=arg[0][6];
   a098=(a004*a097);
   a099=(a096-a098);
-  a099=(2.*a099);
+  a099=(2*a099);
   a100=-5.4400000000049693e-02;
   a016=(a100*a016);
   a101=(a009*a016);
@@ -713,7 +717,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a088=(a095*a004);
   a057=(a002*a097);
   a076=(a088+a057);
-  a076=(2.*a076);
+  a076=(2*a076);
   a107=1.5359830506399999e-01;
   a101=(a101*a044);
   a027=(a027*a042);
@@ -1004,18 +1008,18 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a078+a000);
   if (res[0]!=0) res[0][3]=a078;
   a096=(a096+a098);
-  a096=(2.*a096);
+  a096=(2*a096);
   a098=(a096*a007);
   a078=casadi_sq(a095);
   a005=(a078+a005);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a001-a005);
   a000=(a005*a033);
   a098=(a098+a000);
   a002=(a002*a004);
   a095=(a095*a097);
   a097=(a002-a095);
-  a097=(2.*a097);
+  a097=(2*a097);
   a004=(a097*a102);
   a098=(a098+a004);
   a004=(a098*a006);
@@ -1035,14 +1039,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004+a034);
   if (res[0]!=0) res[0][4]=a004;
   a088=(a088-a057);
-  a088=(2.*a088);
+  a088=(2*a088);
   a007=(a088*a007);
   a002=(a002+a095);
-  a002=(2.*a002);
+  a002=(2*a002);
   a033=(a002*a033);
   a007=(a007+a033);
   a078=(a078+a003);
-  a078=(2.*a078);
+  a078=(2*a078);
   a001=(a001-a078);
   a102=(a001*a102);
   a007=(a007+a102);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -297,7 +301,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=arg[0][5];
   a004=casadi_sq(a003);
   a005=(a002+a004);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a000-a005);
   if (res[0]!=0) res[0][0]=a005;
   a006=arg[0][3];
@@ -305,34 +309,34 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=arg[0][6];
   a009=(a003*a008);
   a010=(a007+a009);
-  a010=(2.*a010);
+  a010=(2*a010);
   if (res[0]!=0) res[0][1]=a010;
   a011=(a006*a003);
   a012=(a001*a008);
   a013=(a011-a012);
-  a013=(2.*a013);
+  a013=(2*a013);
   if (res[0]!=0) res[0][2]=a013;
   a007=(a007-a009);
-  a007=(2.*a007);
+  a007=(2*a007);
   if (res[0]!=0) res[0][3]=a007;
   a009=casadi_sq(a006);
   a004=(a009+a004);
-  a004=(2.*a004);
+  a004=(2*a004);
   a004=(a000-a004);
   if (res[0]!=0) res[0][4]=a004;
   a001=(a001*a003);
   a006=(a006*a008);
   a008=(a001+a006);
-  a008=(2.*a008);
+  a008=(2*a008);
   if (res[0]!=0) res[0][5]=a008;
   a011=(a011+a012);
-  a011=(2.*a011);
+  a011=(2*a011);
   if (res[0]!=0) res[0][6]=a011;
   a001=(a001-a006);
-  a001=(2.*a001);
+  a001=(2*a001);
   if (res[0]!=0) res[0][7]=a001;
   a009=(a009+a002);
-  a009=(2.*a009);
+  a009=(2*a009);
   a000=(a000-a009);
   if (res[0]!=0) res[0][8]=a000;
   a009=1.0000000000000004e-02;
@@ -506,7 +510,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a097=-1.2000000000000000e-01;
   a098=(a097*a012);
   a096=(a096+a098);
-  a096=(2.*a096);
+  a096=(2*a096);
   a093=(a093+a096);
   a099=8.9783999999999986e-01;
   a093=(a093+a099);
@@ -557,7 +561,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a109=1.2000000000000000e-01;
   a110=(a109*a030);
   a108=(a108+a110);
-  a108=(2.*a108);
+  a108=(2*a108);
   a091=(a091+a108);
   a091=(a091+a099);
   a041=(a041+a091);
@@ -608,7 +612,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a122=(a121*a119);
   a123=(a097*a043);
   a122=(a122+a123);
-  a122=(2.*a122);
+  a122=(2*a122);
   a120=(a120+a122);
   a120=(a120+a099);
   a041=(a041+a120);
@@ -657,7 +661,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a094=(a121*a075);
   a127=(a109*a054);
   a094=(a094+a127);
-  a094=(2.*a094);
+  a094=(2*a094);
   a118=(a118+a094);
   a118=(a118+a099);
   a041=(a041+a118);

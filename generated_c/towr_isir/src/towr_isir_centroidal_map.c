@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -297,7 +301,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=arg[0][5];
   a005=casadi_sq(a004);
   a006=(a003+a005);
-  a006=(2.*a006);
+  a006=(2*a006);
   a006=(a001-a006);
   a007=(a000*a006);
   if (res[0]!=0) res[0][0]=a007;
@@ -319,7 +323,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][3]=a011;
   a011=casadi_sq(a008);
   a005=(a011+a005);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a001-a005);
   a016=(a000*a005);
   if (res[0]!=0) res[0][4]=a016;
@@ -335,11 +339,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007*a002);
   if (res[0]!=0) res[0][7]=a007;
   a011=(a011+a003);
-  a011=(2.*a011);
+  a011=(2*a011);
   a001=(a001-a011);
   a000=(a000*a001);
   if (res[0]!=0) res[0][8]=a000;
-  a013=(2.*a013);
+  a013=(2*a013);
   a000=-6.9600000000010009e-01;
   a011=arg[1][9];
   a003=(a000*a011);
@@ -419,7 +423,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a053+a040);
   a026=(a026+a040);
   a040=(a013*a026);
-  a009=(2.*a009);
+  a009=(2*a009);
   a061=5.2479999999999993e+00;
   a062=(a000*a007);
   a063=(a011*a020);
@@ -440,13 +444,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=(a009*a061);
   a040=(a040-a072);
   if (res[0]!=0) res[0][9]=a040;
-  a002=(2.*a002);
+  a002=(2*a002);
   a040=(a002*a026);
   a072=(a005*a061);
   a040=(a040-a072);
   if (res[0]!=0) res[0][10]=a040;
   a040=(a001*a026);
-  a010=(2.*a010);
+  a010=(2*a010);
   a072=(a010*a061);
   a040=(a040-a072);
   if (res[0]!=0) res[0][11]=a040;
@@ -510,7 +514,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a096=-1.2000000000000000e-01;
   a097=(a096*a003);
   a095=(a095+a097);
-  a095=(2.*a095);
+  a095=(2*a095);
   a092=(a092+a095);
   a098=8.9783999999999986e-01;
   a092=(a092+a098);
@@ -561,7 +565,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a108=1.2000000000000000e-01;
   a109=(a108*a029);
   a107=(a107+a109);
-  a107=(2.*a107);
+  a107=(2*a107);
   a090=(a090+a107);
   a090=(a090+a098);
   a040=(a040+a090);
@@ -612,7 +616,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a121=(a120*a118);
   a122=(a096*a042);
   a121=(a121+a122);
-  a121=(2.*a121);
+  a121=(2*a121);
   a119=(a119+a121);
   a119=(a119+a098);
   a040=(a040+a119);
@@ -661,7 +665,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a093=(a120*a074);
   a126=(a108*a053);
   a093=(a093+a126);
-  a093=(2.*a093);
+  a093=(2*a093);
   a117=(a117+a093);
   a117=(a117+a098);
   a040=(a040+a117);
@@ -804,14 +808,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a156=(a013*a118);
   a131=(a131+a156);
   if (res[0]!=0) res[0][12]=a131;
-  a012=(2.*a012);
+  a012=(2*a012);
   a131=(a012*a040);
   a156=(a005*a074);
   a131=(a131+a156);
   a156=(a002*a118);
   a131=(a131+a156);
   if (res[0]!=0) res[0][13]=a131;
-  a015=(2.*a015);
+  a015=(2*a015);
   a040=(a015*a040);
   a074=(a010*a074);
   a040=(a040+a074);

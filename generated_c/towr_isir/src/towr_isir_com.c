@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -268,7 +272,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=arg[0][5];
   a05=casadi_sq(a04);
   a06=(a03+a05);
-  a06=(2.*a06);
+  a06=(2*a06);
   a06=(a01-a06);
   a07=1.0000000000000004e-02;
   a08=arg[1][10];
@@ -334,7 +338,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=arg[0][6];
   a15=(a04*a09);
   a29=(a25-a15);
-  a29=(2.*a29);
+  a29=(2*a29);
   a30=-6.9600000000010009e-01;
   a31=arg[1][9];
   a32=(a30*a31);
@@ -384,7 +388,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a29=(a27*a04);
   a12=(a02*a09);
   a20=(a29+a12);
-  a20=(2.*a20);
+  a20=(2*a20);
   a28=5.2479999999999993e+00;
   a33=(a30*a33);
   a31=(a31*a08);
@@ -409,32 +413,32 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a00;
   a00=arg[0][1];
   a25=(a25+a15);
-  a25=(2.*a25);
+  a25=(2*a25);
   a25=(a25*a11);
   a15=casadi_sq(a27);
   a05=(a15+a05);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a01-a05);
   a05=(a05*a32);
   a25=(a25+a05);
   a02=(a02*a04);
   a27=(a27*a09);
   a09=(a02-a27);
-  a09=(2.*a09);
+  a09=(2*a09);
   a09=(a09*a07);
   a25=(a25+a09);
   a00=(a00+a25);
   if (res[0]!=0) res[0][1]=a00;
   a00=arg[0][2];
   a29=(a29-a12);
-  a29=(2.*a29);
+  a29=(2*a29);
   a29=(a29*a11);
   a02=(a02+a27);
-  a02=(2.*a02);
+  a02=(2*a02);
   a02=(a02*a32);
   a29=(a29+a02);
   a15=(a15+a03);
-  a15=(2.*a15);
+  a15=(2*a15);
   a01=(a01-a15);
   a01=(a01*a07);
   a29=(a29+a01);

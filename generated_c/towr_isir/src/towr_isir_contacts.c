@@ -21,8 +21,13 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
 #endif
+#endif
+#define wbcgen_sqrt(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real)sqrtf((float)(x)) : (casadi_real)sqrt((double)(x)))
 
 #ifndef casadi_int
 #define casadi_int long long int
@@ -314,13 +319,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a005=arg[0][6];
   a006=(a004*a005);
   a007=(a003-a006);
-  a008=(2.*a007);
+  a008=(2*a007);
   a009=arg[2][0];
   a010=(a008*a009);
   a011=(a001*a004);
   a012=(a002*a005);
   a013=(a011+a012);
-  a013=(2.*a013);
+  a013=(2*a013);
   a014=arg[2][12];
   a015=(a013*a014);
   a010=(a010+a015);
@@ -330,7 +335,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a018=casadi_sq(a002);
   a019=casadi_sq(a004);
   a020=(a018+a019);
-  a020=(2.*a020);
+  a020=(2*a020);
   a020=(a017-a020);
   a021=arg[2][1];
   a022=(a020*a021);
@@ -368,22 +373,22 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a038=(a002*a004);
   a039=(a001*a005);
   a040=(a038+a039);
-  a041=(2.*a040);
+  a041=(2*a040);
   a042=(a041*a009);
   a043=casadi_sq(a001);
   a018=(a043+a018);
-  a018=(2.*a018);
+  a018=(2*a018);
   a018=(a017-a018);
   a044=(a018*a014);
   a042=(a042+a044);
   a044=(a010*a042);
   a045=casadi_sq(a044);
   a043=(a043+a019);
-  a043=(2.*a043);
+  a043=(2*a043);
   a043=(a017-a043);
   a019=(a043*a009);
   a038=(a038-a039);
-  a038=(2.*a038);
+  a038=(2*a038);
   a039=(a038*a014);
   a019=(a019+a039);
   a039=(a019*a042);
@@ -393,14 +398,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a046=(a017-a046);
   a047=casadi_sq(a046);
   a045=(a045+a047);
-  a045=sqrt(a045);
+  a045=wbcgen_sqrt(a045);
   a047=(a044/a045);
   a048=(a037*a047);
   a049=(a029-a048);
   if (res[0]!=0) res[0][0]=a049;
   a049=(a000*a019);
   a003=(a003+a006);
-  a006=(2.*a003);
+  a006=(2*a003);
   a050=(a006*a021);
   a051=(a038*a009);
   a052=(a043*a014);
@@ -433,7 +438,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][1]=a062;
   a062=(a000*a042);
   a011=(a011-a012);
-  a012=(2.*a011);
+  a012=(2*a011);
   a063=(a012*a021);
   a064=(a018*a009);
   a065=(a041*a014);
@@ -512,7 +517,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a095=(a017-a095);
   a096=casadi_sq(a095);
   a092=(a092+a096);
-  a092=sqrt(a092);
+  a092=wbcgen_sqrt(a092);
   a096=(a091/a092);
   a097=(a037*a096);
   a098=(a084-a097);
@@ -620,7 +625,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a134=(a017-a134);
   a135=casadi_sq(a134);
   a131=(a131+a135);
-  a131=sqrt(a131);
+  a131=wbcgen_sqrt(a131);
   a135=(a130/a131);
   a136=(a037*a135);
   a137=(a124-a136);
@@ -726,7 +731,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a017=(a017-a171);
   a171=casadi_sq(a017);
   a168=(a168+a171);
-  a168=sqrt(a168);
+  a168=wbcgen_sqrt(a168);
   a171=(a167/a168);
   a172=(a037*a171);
   a173=(a163-a172);
@@ -1561,15 +1566,15 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a279=(a004*a278);
   a277=(a277+a279);
   a279=(a274-a277);
-  a280=(2.*a279);
+  a280=(2*a279);
   a281=(a269*a280);
   a282=arg[1][0];
-  a283=(2.*a002);
+  a283=(2*a002);
   a283=(a283*a276);
-  a284=(2.*a004);
+  a284=(2*a004);
   a284=(a284*a270);
   a285=(a283+a284);
-  a286=(2.*a285);
+  a286=(2*a285);
   a287=(a282*a286);
   a281=(a281-a287);
   a287=arg[1][2];
@@ -1580,11 +1585,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a290=(a002*a278);
   a289=(a289+a290);
   a290=(a288+a289);
-  a290=(2.*a290);
+  a290=(2*a290);
   a291=(a287*a290);
   a281=(a281+a291);
   a274=(a274+a277);
-  a277=(2.*a274);
+  a277=(2*a274);
   a291=(a187*a277);
   a004=(a004*a276);
   a002=(a002*a270);
@@ -1593,7 +1598,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a278=(a001*a278);
   a005=(a005+a278);
   a278=(a004+a005);
-  a002=(2.*a278);
+  a002=(2*a278);
   a270=(a009*a002);
   a276=arg[1][6];
   a292=(a014*a276);
@@ -1601,16 +1606,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a270=(a270-a293);
   a293=(a009*a276);
   a294=(a018*a293);
-  a001=(2.*a001);
+  a001=(2*a001);
   a001=(a001*a272);
   a283=(a001+a283);
-  a283=(2.*a283);
+  a283=(2*a283);
   a272=(a014*a283);
   a294=(a294-a272);
   a270=(a270+a294);
   a294=(a000*a270);
   a288=(a288-a289);
-  a289=(2.*a288);
+  a289=(2*a288);
   a272=(a021*a289);
   a295=arg[1][7];
   a296=(a024*a295);
@@ -1666,12 +1671,12 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a291=(a291+a304);
   a304=(a189*a289);
   a004=(a004-a005);
-  a004=(2.*a004);
+  a004=(2*a004);
   a005=(a014*a004);
   a305=(a038*a293);
   a005=(a005+a305);
   a001=(a001+a284);
-  a284=(2.*a001);
+  a284=(2*a001);
   a305=(a009*a284);
   a306=(a043*a292);
   a305=(a305+a306);
@@ -1726,11 +1731,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a304=(a304+a310);
   a291=(a291-a304);
   a304=(a073*a277);
-  a310=(2.*a042);
+  a310=(2*a042);
   a310=(a310*a270);
   a311=(a310/a045);
   a072=(a072/a045);
-  a044=(2.*a044);
+  a044=(2*a044);
   a312=(a009*a280);
   a313=(a008*a292);
   a312=(a312-a313);
@@ -1742,16 +1747,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a314=(a010*a270);
   a313=(a313+a314);
   a044=(a044*a313);
-  a039=(2.*a039);
+  a039=(2*a039);
   a314=(a042*a005);
   a315=(a019*a270);
   a314=(a314+a315);
   a039=(a039*a314);
   a044=(a044+a039);
-  a046=(2.*a046);
+  a046=(2*a046);
   a046=(a046*a310);
   a044=(a044-a046);
-  a046=(2.*a045);
+  a046=(2*a045);
   a044=(a044/a046);
   a072=(a072*a044);
   a311=(a311+a072);
@@ -2205,11 +2210,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=(a111+a102);
   a287=(a287-a111);
   a111=(a114*a277);
-  a102=(2.*a090);
+  a102=(2*a090);
   a102=(a102*a060);
   a100=(a102/a092);
   a113=(a113/a092);
-  a091=(2.*a091);
+  a091=(2*a091);
   a029=(a075*a280);
   a297=(a008*a298);
   a029=(a029-a297);
@@ -2221,16 +2226,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a050=(a076*a060);
   a297=(a297+a050);
   a091=(a091*a297);
-  a094=(2.*a094);
+  a094=(2*a094);
   a050=(a090*a052);
   a276=(a093*a060);
   a050=(a050+a276);
   a094=(a094*a050);
   a091=(a091+a094);
-  a095=(2.*a095);
+  a095=(2*a095);
   a095=(a095*a102);
   a091=(a091-a095);
-  a095=(2.*a092);
+  a095=(2*a092);
   a091=(a091/a095);
   a113=(a113*a091);
   a100=(a100+a113);
@@ -2668,11 +2673,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a150=(a150+a141);
   a287=(a287-a150);
   a150=(a153*a277);
-  a141=(2.*a129);
+  a141=(2*a129);
   a141=(a141*a105);
   a139=(a141/a131);
   a152=(a152/a131);
-  a130=(2.*a130);
+  a130=(2*a130);
   a084=(a115*a280);
   a010=(a008*a305);
   a084=(a084-a010);
@@ -2684,16 +2689,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a099=(a116*a105);
   a010=(a010+a099);
   a130=(a130*a010);
-  a133=(2.*a133);
+  a133=(2*a133);
   a099=(a129*a101);
   a314=(a132*a105);
   a099=(a099+a314);
   a133=(a133*a099);
   a130=(a130+a133);
-  a134=(2.*a134);
+  a134=(2*a134);
   a134=(a134*a141);
   a130=(a130-a134);
-  a134=(2.*a131);
+  a134=(2*a131);
   a130=(a130/a134);
   a152=(a152*a130);
   a139=(a139+a152);
@@ -3129,11 +3134,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a278=(a278+a001);
   a287=(a287-a278);
   a278=(a186*a277);
-  a001=(2.*a007);
+  a001=(2*a007);
   a001=(a001*a144);
   a010=(a001/a168);
   a040=(a040/a168);
-  a167=(2.*a167);
+  a167=(2*a167);
   a177=(a154*a280);
   a175=(a008*a313);
   a177=(a177-a175);
@@ -3145,16 +3150,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a136=(a155*a144);
   a175=(a175+a136);
   a167=(a167*a175);
-  a170=(2.*a170);
+  a170=(2*a170);
   a136=(a007*a084);
   a145=(a169*a144);
   a136=(a136+a145);
   a170=(a170*a136);
   a167=(a167+a170);
-  a017=(2.*a017);
+  a017=(2*a017);
   a017=(a017*a001);
   a167=(a167-a017);
-  a017=(2.*a168);
+  a017=(2*a168);
   a167=(a167/a017);
   a040=(a040*a167);
   a010=(a010+a040);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -259,7 +263,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=arg[0][5];
   a05=casadi_sq(a04);
   a06=(a03+a05);
-  a06=(2.*a06);
+  a06=(2*a06);
   a06=(a01-a06);
   a07=arg[1][5];
   a08=(a06*a07);
@@ -268,13 +272,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=arg[0][6];
   a12=(a02*a11);
   a13=(a10+a12);
-  a13=(2.*a13);
+  a13=(2*a13);
   a14=arg[1][0];
   a15=(a13*a14);
   a16=(a09*a02);
   a17=(a04*a11);
   a18=(a16-a17);
-  a19=(2.*a18);
+  a19=(2*a18);
   a20=arg[1][4];
   a21=(a19*a20);
   a15=(a15-a21);
@@ -298,16 +302,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08+a19);
   if (res[0]!=0) res[0][0]=a08;
   a16=(a16+a17);
-  a17=(2.*a16);
+  a17=(2*a16);
   a17=(a17*a07);
   a02=(a02*a04);
   a11=(a09*a11);
   a04=(a02-a11);
-  a04=(2.*a04);
+  a04=(2*a04);
   a08=(a04*a14);
   a09=casadi_sq(a09);
   a05=(a09+a05);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a01-a05);
   a19=(a05*a20);
   a08=(a08-a19);
@@ -329,14 +333,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a17+a08);
   if (res[0]!=0) res[0][1]=a17;
   a10=(a10-a12);
-  a12=(2.*a10);
+  a12=(2*a10);
   a12=(a12*a07);
   a09=(a09+a03);
-  a09=(2.*a09);
+  a09=(2*a09);
   a01=(a01-a09);
   a09=(a01*a14);
   a02=(a02+a11);
-  a11=(2.*a02);
+  a11=(2*a02);
   a03=(a11*a20);
   a09=(a09-a03);
   a09=(a09*a21);

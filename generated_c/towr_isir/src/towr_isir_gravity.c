@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -290,7 +294,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=casadi_sq(a09);
   a17=casadi_sq(a06);
   a16=(a16+a17);
-  a16=(2.*a16);
+  a16=(2*a16);
   a15=(a15-a16);
   a14=(a14*a15);
   a16=(a13*a14);

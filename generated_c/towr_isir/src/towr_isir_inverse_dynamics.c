@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -371,7 +375,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=casadi_sq(a003);
   a048=casadi_sq(a006);
   a047=(a047+a048);
-  a047=(2.*a047);
+  a047=(2*a047);
   a046=(a046-a047);
   a045=(a045*a046);
   a044=(a044-a045);

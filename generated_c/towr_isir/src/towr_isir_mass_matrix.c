@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -575,7 +579,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a112=-1.2000000000000000e-01;
   a113=(a112*a060);
   a111=(a111+a113);
-  a111=(2.*a111);
+  a111=(2*a111);
   a108=(a108+a111);
   a114=8.9783999999999986e-01;
   a108=(a108+a114);
@@ -623,7 +627,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a123=1.2000000000000000e-01;
   a124=(a123*a063);
   a122=(a122+a124);
-  a122=(2.*a122);
+  a122=(2*a122);
   a107=(a107+a122);
   a107=(a107+a114);
   a062=(a062+a107);
@@ -671,7 +675,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a135=(a134*a066);
   a136=(a112*a002);
   a135=(a135+a136);
-  a135=(2.*a135);
+  a135=(2*a135);
   a133=(a133+a135);
   a133=(a133+a114);
   a062=(a062+a133);
@@ -717,7 +721,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a109=(a134*a070);
   a091=(a123*a020);
   a109=(a109+a091);
-  a109=(2.*a109);
+  a109=(2*a109);
   a132=(a132+a109);
   a132=(a132+a114);
   a062=(a062+a132);

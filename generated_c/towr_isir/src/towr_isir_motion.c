@@ -21,8 +21,13 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
 #endif
+#endif
+#define wbcgen_sqrt(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real)sqrtf((float)(x)) : (casadi_real)sqrt((double)(x)))
 
 #ifndef casadi_int
 #define casadi_int long long int
@@ -392,7 +397,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[6]=a6;
   a7=(a5*a6);
   a8=(a4+a7);
-  a8=(2.*a8);
+  a8=(2*a8);
   a[8]=a8;
   if (res[0]!=0) res[0][24]=a8;
   if (res[0]!=0) res[0][25]=a1;
@@ -425,7 +430,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a9=(a5*a3);
   a10=(a2*a6);
   a11=(a9-a10);
-  a11=(2.*a11);
+  a11=(2*a11);
   a[11]=a11;
   if (res[0]!=0) res[0][52]=a11;
   if (res[0]!=0) res[0][53]=a1;
@@ -458,7 +463,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a12=casadi_sq(a2);
   a13=casadi_sq(a5);
   a14=(a12+a13);
-  a14=(2.*a14);
+  a14=(2*a14);
   a14=(a0-a14);
   a[14]=a14;
   if (res[0]!=0) res[0][80]=a14;
@@ -551,7 +556,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[0]!=0) res[0][167]=a1;
   a15=casadi_sq(a3);
   a13=(a13+a15);
-  a13=(2.*a13);
+  a13=(2*a13);
   a13=(a0-a13);
   a[13]=a13;
   a16=(-a13);
@@ -560,13 +565,13 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a17=(a2*a5);
   a18=(a3*a6);
   a19=(a17+a18);
-  a20=(2.*a19);
+  a20=(2*a19);
   a[20]=a20;
   a21=(-a20);
   a[21]=a21;
   if (res[0]!=0) res[0][169]=a21;
   a4=(a4-a7);
-  a7=(2.*a4);
+  a7=(2*a4);
   a[7]=a7;
   a22=(-a7);
   a[22]=a22;
@@ -597,20 +602,20 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[0]!=0) res[0][194]=a1;
   if (res[0]!=0) res[0][195]=a1;
   a17=(a17-a18);
-  a18=(2.*a17);
+  a18=(2*a17);
   a[18]=a18;
   a23=(-a18);
   a[23]=a23;
   if (res[0]!=0) res[0][196]=a23;
   a12=(a12+a15);
-  a12=(2.*a12);
+  a12=(2*a12);
   a12=(a0-a12);
   a[12]=a12;
   a15=(-a12);
   a[15]=a15;
   if (res[0]!=0) res[0][197]=a15;
   a9=(a9+a10);
-  a10=(2.*a9);
+  a10=(2*a9);
   a[10]=a10;
   a24=(-a10);
   a[24]=a24;
@@ -930,7 +935,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a130=(a129*a31);
   a[130]=a130;
   a128=(a128+a130);
-  a128=(2.*a128);
+  a128=(2*a128);
   a125=(a125+a128);
   a131=8.9783999999999986e-01;
   a125=(a125+a131);
@@ -1006,7 +1011,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[145]=a145;
   a146=(a145*a49);
   a144=(a144+a146);
-  a144=(2.*a144);
+  a144=(2*a144);
   a133=(a133+a144);
   a133=(a133+a131);
   a125=(a125+a133);
@@ -1083,7 +1088,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a160=(a159*a147);
   a161=(a129*a62);
   a160=(a160+a161);
-  a160=(2.*a160);
+  a160=(2*a160);
   a158=(a158+a160);
   a158=(a158+a131);
   a125=(a125+a158);
@@ -1156,7 +1161,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a126=(a159*a167);
   a170=(a145*a73);
   a126=(a126+a170);
-  a126=(2.*a126);
+  a126=(2*a126);
   a162=(a162+a126);
   a162=(a162+a131);
   a125=(a125+a162);
@@ -1850,7 +1855,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a168=(a168+a232);
   a232=casadi_sq(a110);
   a168=(a168+a232);
-  a168=sqrt(a168);
+  a168=wbcgen_sqrt(a168);
   a[168]=a168;
   a232=(a110/a168);
   a[232]=a232;
@@ -2006,7 +2011,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a276=(a276+a278);
   a278=casadi_sq(a273);
   a276=(a276+a278);
-  a276=sqrt(a276);
+  a276=wbcgen_sqrt(a276);
   a[276]=a276;
   a278=(a273/a276);
   a[278]=a278;
@@ -2158,7 +2163,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a316=(a316+a318);
   a318=casadi_sq(a313);
   a316=(a316+a318);
-  a316=sqrt(a316);
+  a316=wbcgen_sqrt(a316);
   a[316]=a316;
   a318=(a313/a316);
   a[318]=a318;
@@ -2314,7 +2319,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a353=(a353+a355);
   a355=casadi_sq(a271);
   a353=(a353+a355);
-  a353=sqrt(a353);
+  a353=wbcgen_sqrt(a353);
   a[353]=a353;
   a355=(a271/a353);
   a[355]=a355;
@@ -7079,7 +7084,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a105=(a[3]*a153);
   a757=(a757+a105);
   a105=(a166+a757);
-  a225=(2.*a105);
+  a225=(2*a105);
   a[225]=a225;
   a209=(a[226]*a225);
   a82=(a[3]*a167);
@@ -7089,7 +7094,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a173=(a[2]*a153);
   a138=(a138+a173);
   a173=(a82+a138);
-  a516=(2.*a173);
+  a516=(2*a173);
   a[514]=a516;
   a707=(a[45]*a516);
   a210=(a[74]*a660);
@@ -7097,12 +7102,12 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a707=(a707-a159);
   a159=(a[45]*a660);
   a145=(a[14]*a159);
-  a685=(2.*a[2]);
+  a685=(2*a[2]);
   a685=(a685*a91);
-  a749=(2.*a[5]);
+  a749=(2*a[5]);
   a749=(a749*a167);
   a687=(a685+a749);
-  a687=(2.*a687);
+  a687=(2*a687);
   a[539]=a687;
   a589=(a[74]*a687);
   a145=(a145-a589);
@@ -7116,7 +7121,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a5=(a[5]*a153);
   a6=(a6+a5);
   a5=(a91-a6);
-  a153=(2.*a5);
+  a153=(2*a5);
   a[153]=a153;
   a167=(a[75]*a153);
   a2=(a[79]*a695);
@@ -7173,15 +7178,15 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a209=(a209+a534);
   a534=(a[134]*a153);
   a82=(a82-a138);
-  a82=(2.*a82);
+  a82=(2*a82);
   a[82]=a82;
   a138=(a[74]*a82);
   a127=(a[11]*a159);
   a138=(a138+a127);
-  a3=(2.*a[3]);
+  a3=(2*a[3]);
   a3=(a3*a119);
   a685=(a685+a3);
-  a119=(2.*a685);
+  a119=(2*a685);
   a[119]=a119;
   a127=(a[45]*a119);
   a583=(a[12]*a210);
@@ -7242,20 +7247,20 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a[209]=a209;
   a534=(a[13]*a209);
   a749=(a749+a3);
-  a3=(2.*a749);
+  a3=(2*a749);
   a[3]=a3;
   a163=(a[163]*a3);
   a534=(a534-a163);
   a413=(a[413]*a225);
   a163=(a[245]*a153);
   a166=(a166-a757);
-  a757=(2.*a166);
+  a757=(2*a166);
   a[547]=a757;
   a674=(a[45]*a757);
   a735=(a[18]*a210);
   a674=(a674-a735);
   a91=(a91+a6);
-  a91=(2.*a91);
+  a91=(2*a91);
   a[91]=a91;
   a6=(a[74]*a91);
   a735=(a[8]*a159);
@@ -8260,25 +8265,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a180=(a180+a360);
   a183=(a183-a180);
   a180=(a[233]*a[225]);
-  a360=(2.*a[162]);
+  a360=(2*a[162]);
   a360=(a360*a[542]);
   a254=(a360/a[168]);
   a232=(a[232]/a[168]);
-  a169=(2.*a[169]);
+  a169=(2*a[169]);
   a342=(a[162]*a[536]);
   a112=(a[111]*a[542]);
   a342=(a342+a112);
   a169=(a169*a342);
-  a231=(2.*a[231]);
+  a231=(2*a[231]);
   a112=(a[162]*a[138]);
   a338=(a[137]*a[542]);
   a112=(a112+a338);
   a231=(a231*a112);
   a169=(a169+a231);
-  a110=(2.*a[110]);
+  a110=(2*a[110]);
   a110=(a110*a360);
   a169=(a169-a110);
-  a110=(2.*a[168]);
+  a110=(2*a[168]);
   a169=(a169/a110);
   a232=(a232*a169);
   a254=(a254+a232);
@@ -8519,25 +8524,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a111=(a111+a222);
   a724=(a724-a111);
   a111=(a[279]*a[225]);
-  a222=(2.*a[255]);
+  a222=(2*a[255]);
   a222=(a222*a[156]);
   a109=(a222/a[276]);
   a278=(a[278]/a[276]);
-  a275=(2.*a[275]);
+  a275=(2*a[275]);
   a137=(a[255]*a[242]);
   a251=(a[274]*a[156]);
   a137=(a137+a251);
   a275=(a275*a137);
-  a277=(2.*a[277]);
+  a277=(2*a[277]);
   a251=(a[255]*a[260]);
   a138=(a[264]*a[156]);
   a251=(a251+a138);
   a277=(a277*a251);
   a275=(a275+a277);
-  a273=(2.*a[273]);
+  a273=(2*a[273]);
   a273=(a273*a222);
   a275=(a275-a273);
-  a273=(2.*a[276]);
+  a273=(2*a[276]);
   a275=(a275/a273);
   a278=(a278*a275);
   a109=(a109+a278);
@@ -8768,25 +8773,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a274=(a274+a265);
   a677=(a677-a274);
   a274=(a[319]*a[225]);
-  a265=(2.*a[296]);
+  a265=(2*a[296]);
   a265=(a265*a[200]);
   a268=(a265/a[316]);
   a318=(a[318]/a[316]);
-  a315=(2.*a[315]);
+  a315=(2*a[315]);
   a264=(a[296]*a[288]);
   a293=(a[314]*a[200]);
   a264=(a264+a293);
   a315=(a315*a264);
-  a317=(2.*a[317]);
+  a317=(2*a[317]);
   a293=(a[296]*a[301]);
   a260=(a[305]*a[200]);
   a293=(a293+a260);
   a317=(a317*a293);
   a315=(a315+a317);
-  a313=(2.*a[313]);
+  a313=(2*a[313]);
   a313=(a313*a265);
   a315=(a315-a313);
-  a313=(2.*a[316]);
+  a313=(2*a[316]);
   a315=(a315/a313);
   a318=(a318*a315);
   a268=(a268+a318);
@@ -9017,25 +9022,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a314=(a314+a306);
   a626=(a626-a314);
   a314=(a[356]*a[225]);
-  a306=(2.*a[337]);
+  a306=(2*a[337]);
   a306=(a306*a[194]);
   a309=(a306/a[353]);
   a355=(a[355]/a[353]);
-  a352=(2.*a[352]);
+  a352=(2*a[352]);
   a305=(a[337]*a685);
   a334=(a[351]*a[194]);
   a305=(a305+a334);
   a352=(a352*a305);
-  a354=(2.*a[354]);
+  a354=(2*a[354]);
   a334=(a[337]*a[326]);
   a301=(a[344]*a[194]);
   a334=(a334+a301);
   a354=(a354*a334);
   a352=(a352+a354);
-  a271=(2.*a[271]);
+  a271=(2*a[271]);
   a271=(a271*a306);
   a352=(a352-a271);
-  a271=(2.*a[353]);
+  a271=(2*a[353]);
   a352=(a352/a271);
   a355=(a355*a352);
   a309=(a309+a355);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -358,7 +362,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=casadi_sq(a007);
   a010=casadi_sq(a010);
   a007=(a007+a010);
-  a007=(2.*a007);
+  a007=(2*a007);
   a041=(a041-a007);
   a011=(a011*a041);
   a041=(a017*a011);

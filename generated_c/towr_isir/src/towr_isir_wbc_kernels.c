@@ -21,8 +21,13 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
 #endif
+#endif
+#define wbcgen_sqrt(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real)sqrtf((float)(x)) : (casadi_real)sqrt((double)(x)))
 
 #ifndef casadi_int
 #define casadi_int long long int
@@ -742,7 +747,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[114]=a117;
   a118=(a117*a63);
   a116=(a116+a118);
-  a116=(2.*a116);
+  a116=(2*a116);
   a113=(a113+a116);
   a119=8.9783999999999986e-01;
   a113=(a113+a119);
@@ -791,7 +796,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[126]=a129;
   a130=(a129*a66);
   a128=(a128+a130);
-  a128=(2.*a128);
+  a128=(2*a128);
   a127=(a127+a128);
   a127=(a127+a119);
   a18=(a18+a127);
@@ -841,7 +846,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a141=(a140*a69);
   a142=(a117*a3);
   a141=(a141+a142);
-  a141=(2.*a141);
+  a141=(2*a141);
   a139=(a139+a141);
   a139=(a139+a119);
   a18=(a18+a139);
@@ -887,7 +892,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a114=(a140*a73);
   a147=(a129*a22);
   a114=(a114+a147);
-  a114=(2.*a114);
+  a114=(2*a114);
   a146=(a146+a114);
   a146=(a146+a119);
   a18=(a18+a146);
@@ -2014,7 +2019,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a183=casadi_sq(a106);
   a116=casadi_sq(a159);
   a180=(a183+a116);
-  a180=(2.*a180);
+  a180=(2*a180);
   a180=(a125-a180);
   a[176]=a180;
   a185=(a185*a180);
@@ -3987,7 +3992,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[1]!=0) res[1][21]=a192;
   a209=casadi_sq(a5);
   a116=(a116+a209);
-  a116=(2.*a116);
+  a116=(2*a116);
   a116=(a125-a116);
   a[113]=a116;
   if (res[2]!=0) res[2][0]=a116;
@@ -3995,10 +4000,10 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a128=(a5*a89);
   a284=(a139+a128);
   a[272]=a284;
-  a267=(2.*a284);
+  a267=(2*a284);
   a[256]=a267;
   if (res[2]!=0) res[2][1]=a267;
-  a256=(2.*a163);
+  a256=(2*a163);
   a[245]=a256;
   if (res[2]!=0) res[2][2]=a256;
   if (res[2]!=0) res[2][3]=a116;
@@ -4012,15 +4017,15 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[2]!=0) res[2][11]=a256;
   a139=(a139-a128);
   a[136]=a139;
-  a128=(2.*a139);
+  a128=(2*a139);
   a[125]=a128;
   if (res[2]!=0) res[2][12]=a128;
   a183=(a183+a209);
-  a183=(2.*a183);
+  a183=(2*a183);
   a183=(a125-a183);
   a[179]=a183;
   if (res[2]!=0) res[2][13]=a183;
-  a209=(2.*a181);
+  a209=(2*a181);
   a[202]=a209;
   if (res[2]!=0) res[2][14]=a209;
   if (res[2]!=0) res[2][15]=a128;
@@ -4034,12 +4039,12 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[2]!=0) res[2][23]=a209;
   a184=(a184+a122);
   a[180]=a184;
-  a122=(2.*a184);
+  a122=(2*a184);
   a[119]=a122;
   if (res[2]!=0) res[2][24]=a122;
   a136=(a136-a187);
   a[133]=a136;
-  a187=(2.*a136);
+  a187=(2*a136);
   a[183]=a187;
   if (res[2]!=0) res[2][25]=a187;
   if (res[2]!=0) res[2][26]=a180;
@@ -4153,7 +4158,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a121=(a121+a212);
   a212=casadi_sq(a509);
   a121=(a121+a212);
-  a121=sqrt(a121);
+  a121=wbcgen_sqrt(a121);
   a[118]=a121;
   a212=(a509/a121);
   a[205]=a212;
@@ -4321,7 +4326,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a247=(a247+a190);
   a190=casadi_sq(a500);
   a247=(a247+a190);
-  a247=sqrt(a247);
+  a247=wbcgen_sqrt(a247);
   a[236]=a247;
   a190=(a500/a247);
   a[185]=a190;
@@ -4486,7 +4491,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a437=(a437+a508);
   a508=casadi_sq(a427);
   a437=(a437+a508);
-  a437=sqrt(a437);
+  a437=wbcgen_sqrt(a437);
   a508=(a427/a437);
   a511=(a[210]*a508);
   a[494]=a511;
@@ -4614,7 +4619,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a543=(a543+a545);
   a545=casadi_sq(a125);
   a543=(a543+a545);
-  a543=sqrt(a543);
+  a543=wbcgen_sqrt(a543);
   a545=(a125/a543);
   a546=(a[210]*a545);
   a[512]=a546;
@@ -5335,14 +5340,14 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a589=(a[5]*a588);
   a587=(a587+a589);
   a589=(a574-a587);
-  a590=(2.*a589);
+  a590=(2*a589);
   a591=(a[150]*a590);
-  a592=(2.*a[156]);
+  a592=(2*a[156]);
   a592=(a592*a586);
-  a593=(2.*a[5]);
+  a593=(2*a[5]);
   a593=(a593*a582);
   a594=(a592+a593);
-  a595=(2.*a594);
+  a595=(2*a594);
   a596=(a[174]*a595);
   a591=(a591-a596);
   a596=(a[5]*a580);
@@ -5352,11 +5357,11 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a598=(a[156]*a588);
   a597=(a597+a598);
   a598=(a596+a597);
-  a598=(2.*a598);
+  a598=(2*a598);
   a599=(a[146]*a598);
   a591=(a591+a599);
   a574=(a574+a587);
-  a587=(2.*a574);
+  a587=(2*a574);
   a599=(a[360]*a587);
   a5=(a[5]*a586);
   a159=(a[156]*a582);
@@ -5365,23 +5370,23 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a588=(a[103]*a588);
   a89=(a89+a588);
   a588=(a5+a89);
-  a159=(2.*a588);
+  a159=(2*a588);
   a582=(a[52]*a159);
   a586=(a[51]*a[373]);
   a600=(a[202]*a586);
   a582=(a582-a600);
   a600=(a[52]*a[373]);
   a601=(a[176]*a600);
-  a106=(2.*a[103]);
+  a106=(2*a[103]);
   a106=(a106*a580);
   a592=(a106+a592);
-  a592=(2.*a592);
+  a592=(2*a592);
   a580=(a[51]*a592);
   a601=(a601-a580);
   a582=(a582+a601);
   a601=(a[234]*a582);
   a596=(a596-a597);
-  a597=(2.*a596);
+  a597=(2*a596);
   a580=(a[53]*a597);
   a602=(a[57]*a[386]);
   a603=(a[245]*a602);
@@ -5435,12 +5440,12 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a599=(a599+a609);
   a609=(a[398]*a597);
   a5=(a5-a89);
-  a5=(2.*a5);
+  a5=(2*a5);
   a89=(a[51]*a5);
   a610=(a[183]*a600);
   a89=(a89+a610);
   a106=(a106+a593);
-  a593=(2.*a106);
+  a593=(2*a106);
   a610=(a[52]*a593);
   a611=(a[179]*a586);
   a610=(a610+a611);
@@ -5495,11 +5500,11 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a609=(a609+a615);
   a599=(a599-a609);
   a609=(a[334]*a587);
-  a615=(2.*a[343]);
+  a615=(2*a[343]);
   a615=(a615*a582);
   a616=(a615/a[118]);
   a617=(a[205]/a[118]);
-  a399=(2.*a[384]);
+  a399=(2*a[384]);
   a618=(a[52]*a590);
   a619=(a[125]*a586);
   a618=(a618-a619);
@@ -5511,16 +5516,16 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a620=(a[427]*a582);
   a619=(a619+a620);
   a399=(a399*a619);
-  a388=(2.*a[374]);
+  a388=(2*a[374]);
   a620=(a[343]*a89);
   a621=(a[312]*a582);
   a620=(a620+a621);
   a388=(a388*a620);
   a399=(a399+a388);
-  a509=(2.*a[478]);
+  a509=(2*a[478]);
   a509=(a509*a615);
   a399=(a399-a509);
-  a509=(2.*a[118]);
+  a509=(2*a[118]);
   a399=(a399/a509);
   a617=(a617*a399);
   a616=(a616+a617);
@@ -5970,11 +5975,11 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a242=(a242+a343);
   a229=(a229-a242);
   a242=(a[221]*a587);
-  a343=(2.*a[396]);
+  a343=(2*a[396]);
   a343=(a343*a620);
   a487=(a343/a[236]);
   a582=(a[185]/a[236]);
-  a260=(2.*a[249]);
+  a260=(2*a[249]);
   a405=(a[39]*a590);
   a611=(a[125]*a135);
   a405=(a405-a611);
@@ -5986,16 +5991,16 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a286=(a[298]*a620);
   a611=(a611+a286);
   a260=(a260*a611);
-  a235=(2.*a[225]);
+  a235=(2*a[225]);
   a286=(a[396]*a371);
   a340=(a[477]*a620);
   a286=(a286+a340);
   a235=(a235*a286);
   a260=(a260+a235);
-  a500=(2.*a[471]);
+  a500=(2*a[471]);
   a500=(a500*a343);
   a260=(a260-a500);
-  a500=(2.*a[236]);
+  a500=(2*a[236]);
   a260=(a260/a500);
   a582=(a582*a260);
   a487=(a487+a582);
@@ -6429,11 +6434,11 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a216=(a216+a87);
   a229=(a229-a216);
   a216=(a511*a587);
-  a87=(2.*a189);
+  a87=(2*a189);
   a87=(a87*a286);
   a217=(a87/a437);
   a304=(a508/a437);
-  a510=(2.*a510);
+  a510=(2*a510);
   a226=(a[25]*a590);
   a138=(a[125]*a504);
   a226=(a226-a138);
@@ -6445,16 +6450,16 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a94=(a429*a286);
   a138=(a138+a94);
   a510=(a510*a138);
-  a489=(2.*a489);
+  a489=(2*a489);
   a94=(a189*a270);
   a620=(a214*a286);
   a94=(a94+a620);
   a489=(a489*a94);
   a510=(a510+a489);
-  a427=(2.*a427);
+  a427=(2*a427);
   a427=(a427*a87);
   a510=(a510-a427);
-  a427=(2.*a437);
+  a427=(2*a437);
   a510=(a510/a427);
   a304=(a304*a510);
   a217=(a217+a304);
@@ -6886,11 +6891,11 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a588=(a588+a106);
   a229=(a229-a588);
   a588=(a546*a587);
-  a106=(2.*a522);
+  a106=(2*a522);
   a106=(a106*a94);
   a405=(a106/a543);
   a539=(a545/a543);
-  a542=(2.*a542);
+  a542=(2*a542);
   a537=(a[6]*a590);
   a434=(a[125]*a194);
   a537=(a537-a434);
@@ -6902,16 +6907,16 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a83=(a541*a94);
   a434=(a434+a83);
   a542=(a542*a434);
-  a544=(2.*a544);
+  a544=(2*a544);
   a83=(a522*a138);
   a494=(a534*a94);
   a83=(a83+a494);
   a544=(a544*a83);
   a542=(a542+a544);
-  a125=(2.*a125);
+  a125=(2*a125);
   a125=(a125*a106);
   a542=(a542-a125);
-  a125=(2.*a543);
+  a125=(2*a543);
   a542=(a542/a125);
   a539=(a539*a542);
   a405=(a405+a539);

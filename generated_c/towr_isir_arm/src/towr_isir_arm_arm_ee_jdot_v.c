@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -270,7 +274,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=arg[0][5];
   a04=casadi_sq(a03);
   a05=(a02+a04);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a00-a05);
   a06=arg[2][0];
   a07=(a05*a06);
@@ -279,7 +283,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=arg[0][6];
   a11=(a03*a10);
   a12=(a09-a11);
-  a12=(2.*a12);
+  a12=(2*a12);
   a13=arg[2][8];
   a14=(a12*a13);
   a07=(a07+a14);
@@ -288,7 +292,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a08*a03);
   a17=(a01*a10);
   a18=(a16+a17);
-  a18=(2.*a18);
+  a18=(2*a18);
   a19=arg[2][9];
   a20=(a18*a19);
   a15=(a15-a20);
@@ -593,11 +597,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a45=(a45+a41);
   if (res[0]!=0) res[0][0]=a45;
   a09=(a09+a11);
-  a09=(2.*a09);
+  a09=(2*a09);
   a11=(a09*a06);
   a45=casadi_sq(a08);
   a04=(a45+a04);
-  a04=(2.*a04);
+  a04=(2*a04);
   a04=(a00-a04);
   a41=(a04*a13);
   a11=(a11+a41);
@@ -605,7 +609,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01*a03);
   a08=(a08*a10);
   a10=(a01-a08);
-  a10=(2.*a10);
+  a10=(2*a10);
   a03=(a10*a19);
   a41=(a41-a03);
   a03=(a41*a20);
@@ -645,15 +649,15 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(a03+a41);
   if (res[0]!=0) res[0][1]=a03;
   a16=(a16-a17);
-  a16=(2.*a16);
+  a16=(2*a16);
   a17=(a16*a06);
   a01=(a01+a08);
-  a01=(2.*a01);
+  a01=(2*a01);
   a08=(a01*a13);
   a17=(a17+a08);
   a08=(a17*a14);
   a45=(a45+a02);
-  a45=(2.*a45);
+  a45=(2*a45);
   a00=(a00-a45);
   a45=(a00*a19);
   a08=(a08-a45);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -264,7 +268,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=arg[0][5];
   a05=casadi_sq(a04);
   a06=(a03+a05);
-  a06=(2.*a06);
+  a06=(2*a06);
   a06=(a01-a06);
   a07=arg[1][0];
   a08=(a06*a07);
@@ -273,7 +277,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=arg[0][6];
   a12=(a04*a11);
   a13=(a10-a12);
-  a13=(2.*a13);
+  a13=(2*a13);
   a14=arg[1][8];
   a15=(a13*a14);
   a08=(a08+a15);
@@ -282,7 +286,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a09*a04);
   a18=(a02*a11);
   a19=(a17+a18);
-  a20=(2.*a19);
+  a20=(2*a19);
   a21=arg[1][9];
   a22=(a20*a21);
   a16=(a16-a22);
@@ -336,11 +340,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=(a27+a23);
   if (res[0]!=0) res[0][0]=a27;
   a10=(a10+a12);
-  a12=(2.*a10);
+  a12=(2*a10);
   a27=(a12*a07);
   a23=casadi_sq(a09);
   a05=(a23+a05);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a01-a05);
   a30=(a05*a14);
   a27=(a27+a30);
@@ -348,7 +352,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=(a02*a04);
   a09=(a09*a11);
   a11=(a02-a09);
-  a04=(2.*a11);
+  a04=(2*a11);
   a16=(a04*a21);
   a30=(a30-a16);
   a16=(a30*a22);
@@ -389,15 +393,15 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05+a16);
   if (res[0]!=0) res[0][1]=a05;
   a17=(a17-a18);
-  a18=(2.*a17);
+  a18=(2*a17);
   a05=(a18*a07);
   a02=(a02+a09);
-  a02=(2.*a02);
+  a02=(2*a02);
   a09=(a02*a14);
   a05=(a05+a09);
   a09=(a05*a15);
   a23=(a23+a03);
-  a23=(2.*a23);
+  a23=(2*a23);
   a01=(a01-a23);
   a23=(a01*a21);
   a09=(a09-a23);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -263,7 +267,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=arg[0][5];
   a04=casadi_sq(a03);
   a05=(a02+a04);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a00-a05);
   a06=arg[1][0];
   a07=(a05*a06);
@@ -272,7 +276,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=arg[0][6];
   a11=(a03*a10);
   a12=(a09-a11);
-  a12=(2.*a12);
+  a12=(2*a12);
   a13=arg[1][8];
   a14=(a12*a13);
   a07=(a07+a14);
@@ -281,7 +285,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a08*a03);
   a17=(a01*a10);
   a18=(a16+a17);
-  a18=(2.*a18);
+  a18=(2*a18);
   a19=arg[1][9];
   a20=(a18*a19);
   a15=(a15-a20);
@@ -319,11 +323,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=(a27+a28);
   if (res[0]!=0) res[0][0]=a27;
   a09=(a09+a11);
-  a09=(2.*a09);
+  a09=(2*a09);
   a11=(a09*a06);
   a27=casadi_sq(a08);
   a04=(a27+a04);
-  a04=(2.*a04);
+  a04=(2*a04);
   a04=(a00-a04);
   a28=(a04*a13);
   a11=(a11+a28);
@@ -331,7 +335,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01*a03);
   a08=(a08*a10);
   a10=(a01-a08);
-  a10=(2.*a10);
+  a10=(2*a10);
   a03=(a10*a19);
   a28=(a28-a03);
   a03=(a28*a20);
@@ -360,15 +364,15 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a11+a03);
   if (res[0]!=0) res[0][1]=a11;
   a16=(a16-a17);
-  a16=(2.*a16);
+  a16=(2*a16);
   a17=(a16*a06);
   a01=(a01+a08);
-  a01=(2.*a01);
+  a01=(2*a01);
   a08=(a01*a13);
   a17=(a17+a08);
   a08=(a17*a14);
   a27=(a27+a02);
-  a27=(2.*a27);
+  a27=(2*a27);
   a00=(a00-a27);
   a27=(a00*a19);
   a08=(a08-a27);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -303,7 +307,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=arg[0][5];
   a004=casadi_sq(a003);
   a005=(a002+a004);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a000-a005);
   a006=6.6599999999999994e+01;
   a007=arg[1][4];
@@ -1591,7 +1595,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a301=arg[0][6];
   a302=(a003*a301);
   a303=(a277-a302);
-  a303=(2.*a303);
+  a303=(2*a303);
   a304=(a010*a024);
   a008=(a016*a008);
   a304=(a304-a008);
@@ -1838,7 +1842,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a278=(a292*a003);
   a158=(a001*a301);
   a267=(a278+a158);
-  a267=(2.*a267);
+  a267=(2*a267);
   a011=(a016*a011);
   a024=(a007*a024);
   a011=(a011-a024);
@@ -1880,30 +1884,30 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a293=(a293+a115);
   if (res[0]!=0) res[0][0]=a293;
   a277=(a277+a302);
-  a277=(2.*a277);
+  a277=(2*a277);
   a302=(a277*a014);
   a293=casadi_sq(a292);
   a004=(a293+a004);
-  a004=(2.*a004);
+  a004=(2*a004);
   a004=(a000-a004);
   a115=(a004*a008);
   a302=(a302+a115);
   a001=(a001*a003);
   a292=(a292*a301);
   a301=(a001-a292);
-  a301=(2.*a301);
+  a301=(2*a301);
   a003=(a301*a006);
   a302=(a302+a003);
   if (res[0]!=0) res[0][1]=a302;
   a278=(a278-a158);
-  a278=(2.*a278);
+  a278=(2*a278);
   a158=(a278*a014);
   a001=(a001+a292);
-  a001=(2.*a001);
+  a001=(2*a001);
   a292=(a001*a008);
   a158=(a158+a292);
   a293=(a293+a002);
-  a293=(2.*a293);
+  a293=(2*a293);
   a000=(a000-a293);
   a293=(a000*a006);
   a158=(a158+a293);

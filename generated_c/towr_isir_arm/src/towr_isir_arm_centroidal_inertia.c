@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -291,7 +295,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=arg[0][5];
   a005=casadi_sq(a004);
   a006=(a003+a005);
-  a006=(2.*a006);
+  a006=(2*a006);
   a006=(a001-a006);
   a007=1.1566564127370000e+00;
   a008=arg[1][12];
@@ -496,7 +500,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a016=(a016+a030);
   a030=(a018*a016);
   a023=(a023+a030);
-  a023=(2.*a023);
+  a023=(2*a023);
   a025=(a025+a023);
   a030=3.9360000000000006e-01;
   a025=(a025+a030);
@@ -580,7 +584,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a071=(a071-a060);
   a060=(a068*a071);
   a067=(a067+a060);
-  a067=(2.*a067);
+  a067=(2*a067);
   a052=(a052+a067);
   a060=8.9783999999999986e-01;
   a052=(a052+a060);
@@ -648,7 +652,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a090=(a090-a084);
   a084=(a087*a090);
   a058=(a058+a084);
-  a058=(2.*a058);
+  a058=(2*a058);
   a081=(a081+a058);
   a081=(a081+a060);
   a007=(a007+a081);
@@ -715,7 +719,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a109=(a109-a103);
   a103=(a068*a109);
   a107=(a107+a103);
-  a107=(2.*a107);
+  a107=(2*a107);
   a099=(a099+a107);
   a099=(a099+a060);
   a007=(a007+a099);
@@ -780,7 +784,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a059=(a059-a029);
   a029=(a087*a059);
   a065=(a065+a029);
-  a065=(2.*a065);
+  a065=(2*a065);
   a111=(a111+a065);
   a111=(a111+a060);
   a007=(a007+a111);
@@ -831,7 +835,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a126=arg[0][6];
   a127=(a004*a126);
   a128=(a125-a127);
-  a128=(2.*a128);
+  a128=(2*a128);
   a043=(a043*a044);
   a011=(a011*a008);
   a043=(a043+a011);
@@ -947,7 +951,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a116=(a124*a004);
   a085=(a002*a126);
   a104=(a116+a085);
-  a104=(2.*a104);
+  a104=(2*a104);
   a049=1.2759830506399999e-01;
   a039=(a039*a010);
   a020=(a020*a017);
@@ -1296,18 +1300,18 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a106=(a106+a000);
   if (res[0]!=0) res[0][3]=a106;
   a125=(a125+a127);
-  a125=(2.*a125);
+  a125=(2*a125);
   a127=(a125*a007);
   a106=casadi_sq(a124);
   a005=(a106+a005);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a001-a005);
   a000=(a005*a134);
   a127=(a127+a000);
   a002=(a002*a004);
   a124=(a124*a126);
   a126=(a002-a124);
-  a126=(2.*a126);
+  a126=(2*a126);
   a004=(a126*a130);
   a127=(a127+a004);
   a004=(a127*a006);
@@ -1327,14 +1331,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004+a062);
   if (res[0]!=0) res[0][4]=a004;
   a116=(a116-a085);
-  a116=(2.*a116);
+  a116=(2*a116);
   a007=(a116*a007);
   a002=(a002+a124);
-  a002=(2.*a002);
+  a002=(2*a002);
   a134=(a002*a134);
   a007=(a007+a134);
   a106=(a106+a003);
-  a106=(2.*a106);
+  a106=(2*a106);
   a001=(a001-a106);
   a130=(a001*a130);
   a007=(a007+a130);

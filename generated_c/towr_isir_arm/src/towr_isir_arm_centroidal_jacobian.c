@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -314,7 +318,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=arg[0][5];
   a004=casadi_sq(a003);
   a005=(a002+a004);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a000-a005);
   if (res[0]!=0) res[0][0]=a005;
   a006=arg[0][3];
@@ -322,34 +326,34 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=arg[0][6];
   a009=(a003*a008);
   a010=(a007+a009);
-  a010=(2.*a010);
+  a010=(2*a010);
   if (res[0]!=0) res[0][1]=a010;
   a011=(a006*a003);
   a012=(a001*a008);
   a013=(a011-a012);
-  a013=(2.*a013);
+  a013=(2*a013);
   if (res[0]!=0) res[0][2]=a013;
   a007=(a007-a009);
-  a007=(2.*a007);
+  a007=(2*a007);
   if (res[0]!=0) res[0][3]=a007;
   a009=casadi_sq(a006);
   a004=(a009+a004);
-  a004=(2.*a004);
+  a004=(2*a004);
   a004=(a000-a004);
   if (res[0]!=0) res[0][4]=a004;
   a001=(a001*a003);
   a006=(a006*a008);
   a008=(a001+a006);
-  a008=(2.*a008);
+  a008=(2*a008);
   if (res[0]!=0) res[0][5]=a008;
   a011=(a011+a012);
-  a011=(2.*a011);
+  a011=(2*a011);
   if (res[0]!=0) res[0][6]=a011;
   a001=(a001-a006);
-  a001=(2.*a001);
+  a001=(2*a001);
   if (res[0]!=0) res[0][7]=a001;
   a009=(a009+a002);
-  a009=(2.*a009);
+  a009=(2*a009);
   a000=(a000-a009);
   if (res[0]!=0) res[0][8]=a000;
   a009=9.3457943925233673e-03;
@@ -673,7 +677,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a021=(a109*a106);
   a114=(a112*a089);
   a114=(a021+a114);
-  a114=(2.*a114);
+  a114=(2*a114);
   a132=(a132+a114);
   a103=3.9360000000000006e-01;
   a132=(a132+a103);
@@ -737,7 +741,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a156=-1.2000000000000000e-01;
   a157=(a156*a038);
   a155=(a155+a157);
-  a155=(2.*a155);
+  a155=(2*a155);
   a152=(a152+a155);
   a158=8.9783999999999986e-01;
   a152=(a152+a158);
@@ -788,7 +792,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a168=1.2000000000000000e-01;
   a169=(a168*a056);
   a167=(a167+a169);
-  a167=(2.*a167);
+  a167=(2*a167);
   a150=(a150+a167);
   a150=(a150+a158);
   a067=(a067+a150);
@@ -839,7 +843,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a181=(a180*a178);
   a182=(a156*a069);
   a181=(a181+a182);
-  a181=(2.*a181);
+  a181=(2*a181);
   a179=(a179+a181);
   a179=(a179+a158);
   a067=(a067+a179);
@@ -888,7 +892,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a153=(a180*a134);
   a186=(a168*a080);
   a153=(a153+a186);
-  a153=(2.*a153);
+  a153=(2*a153);
   a177=(a177+a153);
   a177=(a177+a158);
   a067=(a067+a177);

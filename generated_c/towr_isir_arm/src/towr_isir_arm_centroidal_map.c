@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -314,7 +318,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=arg[0][5];
   a005=casadi_sq(a004);
   a006=(a003+a005);
-  a006=(2.*a006);
+  a006=(2*a006);
   a006=(a001-a006);
   a007=(a000*a006);
   if (res[0]!=0) res[0][0]=a007;
@@ -336,7 +340,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][3]=a011;
   a011=casadi_sq(a008);
   a005=(a011+a005);
-  a005=(2.*a005);
+  a005=(2*a005);
   a005=(a001-a005);
   a016=(a000*a005);
   if (res[0]!=0) res[0][4]=a016;
@@ -352,11 +356,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007*a002);
   if (res[0]!=0) res[0][7]=a007;
   a011=(a011+a003);
-  a011=(2.*a011);
+  a011=(2*a011);
   a001=(a001-a011);
   a000=(a000*a001);
   if (res[0]!=0) res[0][8]=a000;
-  a013=(2.*a013);
+  a013=(2*a013);
   a000=arg[1][32];
   a011=arg[1][13];
   a003=arg[1][14];
@@ -476,7 +480,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a079+a066);
   a052=(a052+a066);
   a066=(a013*a052);
-  a009=(2.*a009);
+  a009=(2*a009);
   a087=5.3779999999999992e+00;
   a088=6.9999999999999993e-02;
   a026=(a011*a026);
@@ -507,13 +511,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a099=(a009*a087);
   a066=(a066-a099);
   if (res[0]!=0) res[0][9]=a066;
-  a002=(2.*a002);
+  a002=(2*a002);
   a066=(a002*a052);
   a099=(a005*a087);
   a066=(a066-a099);
   if (res[0]!=0) res[0][10]=a066;
   a066=(a001*a052);
-  a010=(2.*a010);
+  a010=(2*a010);
   a099=(a010*a087);
   a066=(a066-a099);
   if (res[0]!=0) res[0][11]=a066;
@@ -677,7 +681,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a108*a105);
   a113=(a111*a088);
   a113=(a020+a113);
-  a113=(2.*a113);
+  a113=(2*a113);
   a131=(a131+a113);
   a102=3.9360000000000006e-01;
   a131=(a131+a102);
@@ -741,7 +745,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a155=-1.2000000000000000e-01;
   a156=(a155*a037);
   a154=(a154+a156);
-  a154=(2.*a154);
+  a154=(2*a154);
   a151=(a151+a154);
   a157=8.9783999999999986e-01;
   a151=(a151+a157);
@@ -792,7 +796,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a167=1.2000000000000000e-01;
   a168=(a167*a055);
   a166=(a166+a168);
-  a166=(2.*a166);
+  a166=(2*a166);
   a149=(a149+a166);
   a149=(a149+a157);
   a066=(a066+a149);
@@ -843,7 +847,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a180=(a179*a177);
   a181=(a155*a068);
   a180=(a180+a181);
-  a180=(2.*a180);
+  a180=(2*a180);
   a178=(a178+a180);
   a178=(a178+a157);
   a066=(a066+a178);
@@ -892,7 +896,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a152=(a179*a133);
   a185=(a167*a079);
   a152=(a152+a185);
-  a152=(2.*a152);
+  a152=(2*a152);
   a176=(a176+a152);
   a176=(a176+a157);
   a066=(a066+a176);
@@ -1065,14 +1069,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a150=(a013*a141);
   a190=(a190+a150);
   if (res[0]!=0) res[0][12]=a190;
-  a012=(2.*a012);
+  a012=(2*a012);
   a190=(a012*a066);
   a150=(a005*a133);
   a190=(a190+a150);
   a150=(a002*a141);
   a190=(a190+a150);
   if (res[0]!=0) res[0][13]=a190;
-  a015=(2.*a015);
+  a015=(2*a015);
   a066=(a015*a066);
   a133=(a010*a133);
   a066=(a066+a133);

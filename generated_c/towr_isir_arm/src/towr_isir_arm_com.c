@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -277,7 +281,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=arg[0][5];
   a05=casadi_sq(a04);
   a06=(a03+a05);
-  a06=(2.*a06);
+  a06=(2*a06);
   a06=(a01-a06);
   a07=9.3457943925233673e-03;
   a08=2.0000000000000001e-01;
@@ -387,7 +391,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=arg[0][6];
   a24=(a04*a14);
   a37=(a33-a24);
-  a37=(2.*a37);
+  a37=(2*a37);
   a16=(a16*a18);
   a09=(a09*a12);
   a16=(a16+a09);
@@ -441,7 +445,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a37=(a35*a04);
   a21=(a02*a14);
   a28=(a37+a21);
-  a28=(2.*a28);
+  a28=(2*a28);
   a36=5.3779999999999992e+00;
   a34=6.9999999999999993e-02;
   a10=(a10*a19);
@@ -476,32 +480,32 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a00;
   a00=arg[0][1];
   a33=(a33+a24);
-  a33=(2.*a33);
+  a33=(2*a33);
   a33=(a33*a08);
   a24=casadi_sq(a35);
   a05=(a24+a05);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a01-a05);
   a05=(a05*a16);
   a33=(a33+a05);
   a02=(a02*a04);
   a35=(a35*a14);
   a14=(a02-a35);
-  a14=(2.*a14);
+  a14=(2*a14);
   a14=(a14*a07);
   a33=(a33+a14);
   a00=(a00+a33);
   if (res[0]!=0) res[0][1]=a00;
   a00=arg[0][2];
   a37=(a37-a21);
-  a37=(2.*a37);
+  a37=(2*a37);
   a37=(a37*a08);
   a02=(a02+a35);
-  a02=(2.*a02);
+  a02=(2*a02);
   a02=(a02*a16);
   a37=(a37+a02);
   a24=(a24+a03);
-  a24=(2.*a24);
+  a24=(2*a24);
   a01=(a01-a24);
   a01=(a01*a07);
   a37=(a37+a01);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -269,7 +273,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=arg[0][5];
   a04=casadi_sq(a03);
   a05=(a02+a04);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a00-a05);
   if (res[0]!=0) res[0][0]=a05;
   a06=arg[0][3];
@@ -277,34 +281,34 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=arg[0][6];
   a09=(a03*a08);
   a10=(a07+a09);
-  a11=(2.*a10);
+  a11=(2*a10);
   if (res[0]!=0) res[0][1]=a11;
   a12=(a06*a03);
   a13=(a01*a08);
   a14=(a12-a13);
-  a15=(2.*a14);
+  a15=(2*a14);
   if (res[0]!=0) res[0][2]=a15;
   a07=(a07-a09);
-  a09=(2.*a07);
+  a09=(2*a07);
   if (res[0]!=0) res[0][3]=a09;
   a16=casadi_sq(a06);
   a04=(a16+a04);
-  a04=(2.*a04);
+  a04=(2*a04);
   a04=(a00-a04);
   if (res[0]!=0) res[0][4]=a04;
   a01=(a01*a03);
   a06=(a06*a08);
   a08=(a01+a06);
-  a03=(2.*a08);
+  a03=(2*a08);
   if (res[0]!=0) res[0][5]=a03;
   a12=(a12+a13);
-  a12=(2.*a12);
+  a12=(2*a12);
   if (res[0]!=0) res[0][6]=a12;
   a01=(a01-a06);
-  a01=(2.*a01);
+  a01=(2*a01);
   if (res[0]!=0) res[0][7]=a01;
   a16=(a16+a02);
-  a16=(2.*a16);
+  a16=(2*a16);
   a00=(a00-a16);
   if (res[0]!=0) res[0][8]=a00;
   a16=-5.0000000000000003e-02;

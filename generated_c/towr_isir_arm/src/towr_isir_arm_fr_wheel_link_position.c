@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -261,13 +265,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=arg[0][6];
   a06=(a04*a05);
   a07=(a03-a06);
-  a08=(2.*a07);
+  a08=(2*a07);
   a09=arg[1][0];
   a10=(a08*a09);
   a11=(a01*a04);
   a12=(a02*a05);
   a13=(a11+a12);
-  a13=(2.*a13);
+  a13=(2*a13);
   a14=arg[1][4];
   a15=(a13*a14);
   a10=(a10+a15);
@@ -277,7 +281,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=casadi_sq(a02);
   a19=casadi_sq(a04);
   a20=(a18+a19);
-  a20=(2.*a20);
+  a20=(2*a20);
   a20=(a17-a20);
   a21=arg[1][1];
   a22=(a20*a21);
@@ -314,18 +318,18 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a15;
   a15=casadi_sq(a01);
   a19=(a15+a19);
-  a19=(2.*a19);
+  a19=(2*a19);
   a19=(a17-a19);
   a24=(a19*a09);
   a02=(a02*a04);
   a01=(a01*a05);
   a05=(a02-a01);
-  a05=(2.*a05);
+  a05=(2*a05);
   a04=(a05*a14);
   a24=(a24+a04);
   a04=(a00*a24);
   a03=(a03+a06);
-  a06=(2.*a03);
+  a06=(2*a03);
   a10=(a06*a21);
   a05=(a05*a09);
   a26=(a19*a14);
@@ -354,16 +358,16 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=(a04+a06);
   if (res[0]!=0) res[0][1]=a04;
   a02=(a02+a01);
-  a01=(2.*a02);
+  a01=(2*a02);
   a04=(a01*a09);
   a15=(a15+a18);
-  a15=(2.*a15);
+  a15=(2*a15);
   a17=(a17-a15);
   a15=(a17*a14);
   a04=(a04+a15);
   a00=(a00*a04);
   a11=(a11-a12);
-  a12=(2.*a11);
+  a12=(2*a11);
   a15=(a12*a21);
   a17=(a17*a09);
   a01=(a01*a14);

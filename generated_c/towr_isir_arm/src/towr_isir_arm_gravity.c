@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -291,7 +295,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=arg[0][4];
   a009=casadi_sq(a008);
   a007=(a007+a009);
-  a007=(2.*a007);
+  a007=(2*a007);
   a005=(a005-a007);
   a004=(a004*a005);
   a007=(a003*a004);

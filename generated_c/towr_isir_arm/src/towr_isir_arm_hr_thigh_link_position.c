@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -260,13 +264,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=arg[0][6];
   a06=(a04*a05);
   a07=(a03-a06);
-  a08=(2.*a07);
+  a08=(2*a07);
   a09=arg[1][0];
   a08=(a08*a09);
   a10=(a01*a04);
   a11=(a02*a05);
   a12=(a10+a11);
-  a12=(2.*a12);
+  a12=(2*a12);
   a13=arg[1][4];
   a12=(a12*a13);
   a08=(a08+a12);
@@ -276,7 +280,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=casadi_sq(a02);
   a16=casadi_sq(a04);
   a17=(a15+a16);
-  a17=(2.*a17);
+  a17=(2*a17);
   a17=(a14-a17);
   a12=(a12*a17);
   a17=-2.3999999999999999e-01;
@@ -288,13 +292,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a08;
   a08=casadi_sq(a01);
   a16=(a08+a16);
-  a16=(2.*a16);
+  a16=(2*a16);
   a16=(a14-a16);
   a12=(a16*a09);
   a02=(a02*a04);
   a01=(a01*a05);
   a05=(a02-a01);
-  a05=(2.*a05);
+  a05=(2*a05);
   a05=(a05*a13);
   a12=(a12+a05);
   a12=(a00*a12);
@@ -309,10 +313,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12+a03);
   if (res[0]!=0) res[0][1]=a12;
   a02=(a02+a01);
-  a01=(2.*a02);
+  a01=(2*a02);
   a01=(a01*a09);
   a08=(a08+a15);
-  a08=(2.*a08);
+  a08=(2*a08);
   a14=(a14-a08);
   a14=(a14*a13);
   a01=(a01+a14);

@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -408,7 +412,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=casadi_sq(a003);
   a006=casadi_sq(a006);
   a003=(a003+a006);
-  a003=(2.*a003);
+  a003=(2*a003);
   a048=(a048-a003);
   a047=(a047*a048);
   a046=(a046-a047);

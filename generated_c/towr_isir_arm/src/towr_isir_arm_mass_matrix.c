@@ -21,7 +21,11 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
+#endif
 #endif
 
 #ifndef casadi_int
@@ -824,7 +828,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a143=(a102*a103);
   a140=(a146*a002);
   a140=(a143+a140);
-  a140=(2.*a140);
+  a140=(2*a140);
   a166=(a166+a140);
   a007=3.9360000000000006e-01;
   a166=(a166+a007);
@@ -885,7 +889,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a187=-1.2000000000000000e-01;
   a188=(a187*a087);
   a186=(a186+a188);
-  a186=(2.*a186);
+  a186=(2*a186);
   a183=(a183+a186);
   a189=8.9783999999999986e-01;
   a183=(a183+a189);
@@ -933,7 +937,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a198=1.2000000000000000e-01;
   a199=(a198*a090);
   a197=(a197+a199);
-  a197=(2.*a197);
+  a197=(2*a197);
   a182=(a182+a197);
   a182=(a182+a189);
   a089=(a089+a182);
@@ -981,7 +985,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a210=(a209*a106);
   a211=(a187*a020);
   a210=(a210+a211);
-  a210=(2.*a210);
+  a210=(2*a210);
   a208=(a208+a210);
   a208=(a208+a189);
   a089=(a089+a208);
@@ -1027,7 +1031,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a184=(a209*a109);
   a137=(a198*a038);
   a184=(a184+a137);
-  a184=(2.*a184);
+  a184=(2*a184);
   a207=(a207+a184);
   a207=(a207+a189);
   a089=(a089+a207);

@@ -21,8 +21,13 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
 #endif
+#endif
+#define wbcgen_sqrt(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real)sqrtf((float)(x)) : (casadi_real)sqrt((double)(x)))
 
 #ifndef casadi_int
 #define casadi_int long long int
@@ -392,7 +397,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[6]=a6;
   a7=(a5*a6);
   a8=(a4+a7);
-  a8=(2.*a8);
+  a8=(2*a8);
   a[8]=a8;
   if (res[0]!=0) res[0][24]=a8;
   if (res[0]!=0) res[0][25]=a1;
@@ -431,7 +436,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a9=(a5*a3);
   a10=(a2*a6);
   a11=(a9-a10);
-  a11=(2.*a11);
+  a11=(2*a11);
   a[11]=a11;
   if (res[0]!=0) res[0][58]=a11;
   if (res[0]!=0) res[0][59]=a1;
@@ -470,7 +475,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a12=casadi_sq(a2);
   a13=casadi_sq(a5);
   a14=(a12+a13);
-  a14=(2.*a14);
+  a14=(2*a14);
   a14=(a0-a14);
   a[14]=a14;
   if (res[0]!=0) res[0][92]=a14;
@@ -587,7 +592,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[0]!=0) res[0][203]=a1;
   a15=casadi_sq(a3);
   a13=(a13+a15);
-  a13=(2.*a13);
+  a13=(2*a13);
   a13=(a0-a13);
   a[13]=a13;
   a16=(-a13);
@@ -596,13 +601,13 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a17=(a2*a5);
   a18=(a3*a6);
   a19=(a17+a18);
-  a20=(2.*a19);
+  a20=(2*a19);
   a[20]=a20;
   a21=(-a20);
   a[21]=a21;
   if (res[0]!=0) res[0][205]=a21;
   a4=(a4-a7);
-  a7=(2.*a4);
+  a7=(2*a4);
   a[7]=a7;
   a22=(-a7);
   a[22]=a22;
@@ -639,20 +644,20 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   if (res[0]!=0) res[0][236]=a1;
   if (res[0]!=0) res[0][237]=a1;
   a17=(a17-a18);
-  a18=(2.*a17);
+  a18=(2*a17);
   a[18]=a18;
   a23=(-a18);
   a[23]=a23;
   if (res[0]!=0) res[0][238]=a23;
   a12=(a12+a15);
-  a12=(2.*a12);
+  a12=(2*a12);
   a12=(a0-a12);
   a[12]=a12;
   a15=(-a12);
   a[15]=a15;
   if (res[0]!=0) res[0][239]=a15;
   a9=(a9+a10);
-  a10=(2.*a9);
+  a10=(2*a9);
   a[10]=a10;
   a24=(-a10);
   a[24]=a24;
@@ -984,7 +989,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a130=(a129*a31);
   a[130]=a130;
   a128=(a128+a130);
-  a128=(2.*a128);
+  a128=(2*a128);
   a125=(a125+a128);
   a131=8.9783999999999986e-01;
   a125=(a125+a131);
@@ -1060,7 +1065,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[145]=a145;
   a146=(a145*a49);
   a144=(a144+a146);
-  a144=(2.*a144);
+  a144=(2*a144);
   a133=(a133+a144);
   a133=(a133+a131);
   a125=(a125+a133);
@@ -1137,7 +1142,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a160=(a159*a147);
   a161=(a129*a62);
   a160=(a160+a161);
-  a160=(2.*a160);
+  a160=(2*a160);
   a158=(a158+a160);
   a158=(a158+a131);
   a125=(a125+a158);
@@ -1210,7 +1215,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a126=(a159*a167);
   a170=(a145*a73);
   a126=(a126+a170);
-  a126=(2.*a126);
+  a126=(2*a126);
   a162=(a162+a126);
   a162=(a162+a131);
   a125=(a125+a162);
@@ -1907,7 +1912,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a168=(a168+a233);
   a233=casadi_sq(a110);
   a168=(a168+a233);
-  a168=sqrt(a168);
+  a168=wbcgen_sqrt(a168);
   a[168]=a168;
   a233=(a110/a168);
   a[233]=a233;
@@ -2063,7 +2068,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a277=(a277+a279);
   a279=casadi_sq(a274);
   a277=(a277+a279);
-  a277=sqrt(a277);
+  a277=wbcgen_sqrt(a277);
   a[277]=a277;
   a279=(a274/a277);
   a[279]=a279;
@@ -2215,7 +2220,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a317=(a317+a319);
   a319=casadi_sq(a314);
   a317=(a317+a319);
-  a317=sqrt(a317);
+  a317=wbcgen_sqrt(a317);
   a[317]=a317;
   a319=(a314/a317);
   a[319]=a319;
@@ -2371,7 +2376,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a354=(a354+a356);
   a356=casadi_sq(a272);
   a354=(a354+a356);
-  a354=sqrt(a354);
+  a354=wbcgen_sqrt(a354);
   a[354]=a354;
   a356=(a272/a354);
   a[356]=a356;
@@ -7488,7 +7493,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a763=(a763+a105);
   a105=(a166+a763);
   a[105]=a105;
-  a226=(2.*a105);
+  a226=(2*a105);
   a[226]=a226;
   a210=(a[227]*a226);
   a82=(a[3]*a167);
@@ -7498,7 +7503,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a173=(a[2]*a153);
   a138=(a138+a173);
   a173=(a82+a138);
-  a523=(2.*a173);
+  a523=(2*a173);
   a[521]=a523;
   a714=(a[45]*a523);
   a211=(a[74]*a667);
@@ -7506,12 +7511,12 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a714=(a714-a159);
   a159=(a[45]*a667);
   a145=(a[14]*a159);
-  a692=(2.*a[2]);
+  a692=(2*a[2]);
   a692=(a692*a91);
-  a756=(2.*a[5]);
+  a756=(2*a[5]);
   a756=(a756*a167);
   a694=(a692+a756);
-  a694=(2.*a694);
+  a694=(2*a694);
   a[546]=a694;
   a596=(a[74]*a694);
   a145=(a145-a596);
@@ -7526,7 +7531,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a6=(a6+a5);
   a5=(a91-a6);
   a[5]=a5;
-  a153=(2.*a5);
+  a153=(2*a5);
   a[153]=a153;
   a167=(a[75]*a153);
   a2=(a[79]*a702);
@@ -7584,15 +7589,15 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a210=(a210+a541);
   a541=(a[134]*a153);
   a82=(a82-a138);
-  a82=(2.*a82);
+  a82=(2*a82);
   a[82]=a82;
   a138=(a[74]*a82);
   a127=(a[11]*a159);
   a138=(a138+a127);
-  a3=(2.*a[3]);
+  a3=(2*a[3]);
   a3=(a3*a106);
   a692=(a692+a3);
-  a106=(2.*a692);
+  a106=(2*a692);
   a[106]=a106;
   a127=(a[45]*a106);
   a590=(a[12]*a211);
@@ -7655,20 +7660,20 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a541=(a[13]*a210);
   a756=(a756+a3);
   a[554]=a756;
-  a3=(2.*a756);
+  a3=(2*a756);
   a[3]=a3;
   a163=(a[163]*a3);
   a541=(a541-a163);
   a414=(a[414]*a226);
   a163=(a[246]*a153);
   a166=(a166-a763);
-  a763=(2.*a166);
+  a763=(2*a166);
   a[555]=a763;
   a681=(a[45]*a763);
   a742=(a[18]*a211);
   a681=(a681-a742);
   a91=(a91+a6);
-  a91=(2.*a91);
+  a91=(2*a91);
   a[91]=a91;
   a6=(a[74]*a91);
   a742=(a[8]*a159);
@@ -8648,25 +8653,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a180=(a180+a361);
   a183=(a183-a180);
   a180=(a[234]*a[226]);
-  a361=(2.*a[162]);
+  a361=(2*a[162]);
   a361=(a361*a[549]);
   a255=(a361/a[168]);
   a233=(a[233]/a[168]);
-  a169=(2.*a[169]);
+  a169=(2*a[169]);
   a343=(a[162]*a[543]);
   a112=(a[111]*a[549]);
   a343=(a343+a112);
   a169=(a169*a343);
-  a232=(2.*a[232]);
+  a232=(2*a[232]);
   a112=(a[162]*a[138]);
   a339=(a[137]*a[549]);
   a112=(a112+a339);
   a232=(a232*a112);
   a169=(a169+a232);
-  a110=(2.*a[110]);
+  a110=(2*a[110]);
   a110=(a110*a361);
   a169=(a169-a110);
-  a110=(2.*a[168]);
+  a110=(2*a[168]);
   a169=(a169/a110);
   a233=(a233*a169);
   a255=(a255+a233);
@@ -8907,25 +8912,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a111=(a111+a223);
   a731=(a731-a111);
   a111=(a[280]*a[226]);
-  a223=(2.*a[256]);
+  a223=(2*a[256]);
   a223=(a223*a[156]);
   a109=(a223/a[277]);
   a279=(a[279]/a[277]);
-  a276=(2.*a[276]);
+  a276=(2*a[276]);
   a137=(a[256]*a[243]);
   a252=(a[275]*a[156]);
   a137=(a137+a252);
   a276=(a276*a137);
-  a278=(2.*a[278]);
+  a278=(2*a[278]);
   a252=(a[256]*a[261]);
   a138=(a[265]*a[156]);
   a252=(a252+a138);
   a278=(a278*a252);
   a276=(a276+a278);
-  a274=(2.*a[274]);
+  a274=(2*a[274]);
   a274=(a274*a223);
   a276=(a276-a274);
-  a274=(2.*a[277]);
+  a274=(2*a[277]);
   a276=(a276/a274);
   a279=(a279*a276);
   a109=(a109+a279);
@@ -9156,25 +9161,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a275=(a275+a266);
   a684=(a684-a275);
   a275=(a[320]*a[226]);
-  a266=(2.*a[297]);
+  a266=(2*a[297]);
   a266=(a266*a200);
   a269=(a266/a[317]);
   a319=(a[319]/a[317]);
-  a316=(2.*a[316]);
+  a316=(2*a[316]);
   a265=(a[297]*a289);
   a294=(a[315]*a200);
   a265=(a265+a294);
   a316=(a316*a265);
-  a318=(2.*a[318]);
+  a318=(2*a[318]);
   a294=(a[297]*a302);
   a261=(a[306]*a200);
   a294=(a294+a261);
   a318=(a318*a294);
   a316=(a316+a318);
-  a314=(2.*a[314]);
+  a314=(2*a[314]);
   a314=(a314*a266);
   a316=(a316-a314);
-  a314=(2.*a[317]);
+  a314=(2*a[317]);
   a316=(a316/a314);
   a319=(a319*a316);
   a269=(a269+a319);
@@ -9405,25 +9410,25 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a315=(a315+a307);
   a633=(a633-a315);
   a315=(a[357]*a[226]);
-  a307=(2.*a[338]);
+  a307=(2*a[338]);
   a307=(a307*a194);
   a310=(a307/a[354]);
   a356=(a[356]/a[354]);
-  a353=(2.*a[353]);
+  a353=(2*a[353]);
   a306=(a[338]*a692);
   a335=(a[352]*a194);
   a306=(a306+a335);
   a353=(a353*a306);
-  a355=(2.*a[355]);
+  a355=(2*a[355]);
   a335=(a[338]*a327);
   a302=(a[345]*a194);
   a335=(a335+a302);
   a355=(a355*a335);
   a353=(a353+a355);
-  a272=(2.*a[272]);
+  a272=(2*a[272]);
   a272=(a272*a307);
   a353=(a353-a272);
-  a272=(2.*a[354]);
+  a272=(2*a[354]);
   a353=(a353/a272);
   a356=(a356*a353);
   a310=(a310+a356);

@@ -21,8 +21,13 @@ extern "C" {
 #include <math.h>
 
 #ifndef casadi_real
+#ifdef WBC_REAL
+#define casadi_real WBC_REAL
+#else
 #define casadi_real double
 #endif
+#endif
+#define wbcgen_sqrt(x) (sizeof(casadi_real) == sizeof(float) ? (casadi_real)sqrtf((float)(x)) : (casadi_real)sqrt((double)(x)))
 
 #ifndef casadi_int
 #define casadi_int long long int
@@ -1044,7 +1049,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a164=(a113*a114);
   a12=(a183*a24);
   a12=(a164+a12);
-  a12=(2.*a12);
+  a12=(2*a12);
   a190=(a190+a12);
   a162=3.9360000000000006e-01;
   a190=(a190+a162);
@@ -1109,7 +1114,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[213]=a213;
   a214=(a213*a94);
   a212=(a212+a214);
-  a212=(2.*a212);
+  a212=(2*a212);
   a209=(a209+a212);
   a215=8.9783999999999986e-01;
   a209=(a209+a215);
@@ -1159,7 +1164,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a[226]=a226;
   a227=(a226*a98);
   a225=(a225+a227);
-  a225=(2.*a225);
+  a225=(2*a225);
   a224=(a224+a225);
   a224=(a224+a215);
   a[224]=a224;
@@ -1210,7 +1215,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a239=(a238*a120);
   a240=(a213*a26);
   a239=(a239+a240);
-  a239=(2.*a239);
+  a239=(2*a239);
   a237=(a237+a239);
   a237=(a237+a215);
   a[237]=a237;
@@ -1257,7 +1262,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a210=(a238*a123);
   a246=(a226*a44);
   a210=(a210+a246);
-  a210=(2.*a210);
+  a210=(2*a210);
   a245=(a245+a210);
   a245=(a245+a215);
   a[245]=a245;
@@ -2926,7 +2931,7 @@ static void CASADI_PREFIX(f1_part0)(const casadi_real** arg, casadi_real** res, 
   a88=casadi_sq(a215);
   a[88]=a88;
   a0=(a114+a88);
-  a0=(2.*a0);
+  a0=(2*a0);
   a0=(a87-a0);
   a[0]=a0;
   a171=(a171*a0);
@@ -5894,7 +5899,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   if (res[1]!=0) res[1][27]=a108;
   a108=casadi_sq(a[109]);
   a88=(a[88]+a108);
-  a88=(2.*a88);
+  a88=(2*a88);
   a88=(a[87]-a88);
   a[88]=a88;
   if (res[2]!=0) res[2][0]=a88;
@@ -5902,10 +5907,10 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a177=(a[109]*a[280]);
   a137=(a103+a177);
   a[137]=a137;
-  a145=(2.*a137);
+  a145=(2*a137);
   a[145]=a145;
   if (res[2]!=0) res[2][1]=a145;
-  a189=(2.*a[111]);
+  a189=(2*a[111]);
   a[189]=a189;
   if (res[2]!=0) res[2][2]=a189;
   if (res[2]!=0) res[2][3]=a88;
@@ -5919,15 +5924,15 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   if (res[2]!=0) res[2][11]=a189;
   a103=(a103-a177);
   a[103]=a103;
-  a177=(2.*a103);
+  a177=(2*a103);
   a[177]=a177;
   if (res[2]!=0) res[2][12]=a177;
   a114=(a[114]+a108);
-  a114=(2.*a114);
+  a114=(2*a114);
   a114=(a[87]-a114);
   a[114]=a114;
   if (res[2]!=0) res[2][13]=a114;
-  a108=(2.*a[13]);
+  a108=(2*a[13]);
   a[108]=a108;
   if (res[2]!=0) res[2][14]=a108;
   if (res[2]!=0) res[2][15]=a177;
@@ -5941,12 +5946,12 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   if (res[2]!=0) res[2][23]=a108;
   a174=(a[174]+a[11]);
   a[174]=a174;
-  a11=(2.*a174);
+  a11=(2*a174);
   a[11]=a11;
   if (res[2]!=0) res[2][24]=a11;
   a172=(a[172]-a[169]);
   a[172]=a172;
-  a169=(2.*a172);
+  a169=(2*a172);
   a[169]=a169;
   if (res[2]!=0) res[2][25]=a169;
   if (res[2]!=0) res[2][26]=a[0];
@@ -6043,7 +6048,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a128=(a128+a154);
   a154=casadi_sq(a602);
   a128=(a128+a154);
-  a128=sqrt(a128);
+  a128=wbcgen_sqrt(a128);
   a154=(a602/a128);
   a[154]=a154;
   a129=(a375*a154);
@@ -6182,7 +6187,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a496=(a496+a219);
   a219=casadi_sq(a450);
   a496=(a496+a219);
-  a496=sqrt(a496);
+  a496=wbcgen_sqrt(a496);
   a219=(a450/a496);
   a[219]=a219;
   a445=(a375*a219);
@@ -6329,7 +6334,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a86=(a86+a341);
   a341=casadi_sq(a143);
   a86=(a86+a341);
-  a86=sqrt(a86);
+  a86=wbcgen_sqrt(a86);
   a[86]=a86;
   a341=(a143/a86);
   a[341]=a341;
@@ -6479,7 +6484,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a294=(a294+a580);
   a580=casadi_sq(a87);
   a294=(a294+a580);
-  a294=sqrt(a294);
+  a294=wbcgen_sqrt(a294);
   a[294]=a294;
   a580=(a87/a294);
   a[580]=a580;
@@ -7291,16 +7296,16 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a669=(a[109]*a668);
   a667=(a667+a669);
   a669=(a661-a667);
-  a670=(2.*a669);
+  a670=(2*a669);
   a[667]=a670;
   a671=(a[153]*a670);
-  a672=(2.*a[215]);
+  a672=(2*a[215]);
   a672=(a672*a655);
-  a673=(2.*a[109]);
+  a673=(2*a[109]);
   a673=(a673*a243);
   a674=(a672+a673);
   a[671]=a674;
-  a675=(2.*a674);
+  a675=(2*a674);
   a[672]=a675;
   a676=(a[107]*a675);
   a671=(a671-a676);
@@ -7311,14 +7316,14 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a678=(a[215]*a668);
   a677=(a677+a678);
   a678=(a676+a677);
-  a678=(2.*a678);
+  a678=(2*a678);
   a[675]=a678;
   a679=(a[285]*a678);
   a671=(a671+a679);
   a[668]=a671;
   a661=(a661+a667);
   a[659]=a661;
-  a667=(2.*a661);
+  a667=(2*a661);
   a[665]=a667;
   a679=(a542*a667);
   a109=(a[109]*a655);
@@ -7328,7 +7333,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a668=(a[170]*a668);
   a280=(a280+a668);
   a668=(a109+a280);
-  a215=(2.*a668);
+  a215=(2*a668);
   a[215]=a215;
   a243=(a[75]*a215);
   a655=(a[73]*a[533]);
@@ -7336,10 +7341,10 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a243=(a243-a680);
   a680=(a[75]*a[533]);
   a681=(a[0]*a680);
-  a170=(2.*a[170]);
+  a170=(2*a[170]);
   a170=(a170*a663);
   a672=(a170+a672);
-  a672=(2.*a672);
+  a672=(2*a672);
   a[669]=a672;
   a663=(a[73]*a672);
   a681=(a681-a663);
@@ -7347,7 +7352,7 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a681=(a[391]*a243);
   a676=(a676-a677);
   a[673]=a676;
-  a677=(2.*a676);
+  a677=(2*a676);
   a[674]=a677;
   a663=(a[76]*a677);
   a682=(a[80]*a[547]);
@@ -7404,13 +7409,13 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a679=(a679+a689);
   a689=(a60*a677);
   a109=(a109-a280);
-  a109=(2.*a109);
+  a109=(2*a109);
   a[109]=a109;
   a280=(a[73]*a109);
   a690=(a169*a680);
   a280=(a280+a690);
   a170=(a170+a673);
-  a673=(2.*a170);
+  a673=(2*a170);
   a[670]=a673;
   a690=(a[75]*a673);
   a691=(a114*a655);
@@ -7468,11 +7473,11 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a689=(a689+a695);
   a679=(a679-a689);
   a689=(a129*a667);
-  a695=(2.*a355);
+  a695=(2*a355);
   a695=(a695*a243);
   a696=(a695/a128);
   a697=(a154/a128);
-  a300=(2.*a300);
+  a300=(2*a300);
   a698=(a[75]*a670);
   a699=(a177*a655);
   a698=(a698-a699);
@@ -7484,16 +7489,16 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a700=(a299*a243);
   a699=(a699+a700);
   a300=(a300*a699);
-  a182=(2.*a182);
+  a182=(2*a182);
   a700=(a355*a280);
   a701=(a586*a243);
   a700=(a700+a701);
   a182=(a182*a700);
   a300=(a300+a182);
-  a602=(2.*a602);
+  a602=(2*a602);
   a602=(a602*a695);
   a300=(a300-a602);
-  a602=(2.*a128);
+  a602=(2*a128);
   a300=(a300/a602);
   a697=(a697*a300);
   a696=(a696+a697);
@@ -7949,11 +7954,11 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a572=(a572+a479);
   a503=(a503-a572);
   a572=(a445*a667);
-  a479=(2.*a522);
+  a479=(2*a522);
   a479=(a479*a700);
   a239=(a479/a496);
   a243=(a219/a496);
-  a508=(2.*a508);
+  a508=(2*a508);
   a534=(a[61]*a670);
   a691=(a177*a537);
   a534=(a534-a691);
@@ -7965,16 +7970,16 @@ static void CASADI_PREFIX(f1_part1)(const casadi_real** arg, casadi_real** res, 
   a610=(a501*a700);
   a691=(a691+a610);
   a508=(a508*a691);
-  a288=(2.*a288);
+  a288=(2*a288);
   a610=(a522*a595);
   a337=(a532*a700);
   a610=(a610+a337);
   a288=(a288*a610);
   a508=(a508+a288);
-  a450=(2.*a450);
+  a450=(2*a450);
   a450=(a450*a479);
   a508=(a508-a450);
-  a450=(2.*a496);
+  a450=(2*a496);
   a508=(a508/a450);
   a243=(a243*a508);
   a239=(a239+a243);
@@ -8459,11 +8464,11 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a434=(a434+a233);
   a503=(a503-a434);
   a434=(a[212]*a[665]);
-  a233=(2.*a[381]);
+  a233=(2*a[381]);
   a233=(a233*a[609]);
   a206=(a233/a[86]);
   a551=(a[341]/a[86]);
-  a199=(2.*a[199]);
+  a199=(2*a[199]);
   a545=(a[47]*a[667]);
   a236=(a[177]*a[475]);
   a545=(a545-a236);
@@ -8475,16 +8480,16 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a46=(a[150]*a[609]);
   a236=(a236+a46);
   a199=(a199*a236);
-  a360=(2.*a[360]);
+  a360=(2*a[360]);
   a46=(a[381]*a458);
   a700=(a[133]*a[609]);
   a46=(a46+a700);
   a360=(a360*a46);
   a199=(a199+a360);
-  a143=(2.*a[143]);
+  a143=(2*a[143]);
   a143=(a143*a233);
   a199=(a199-a143);
-  a143=(2.*a[86]);
+  a143=(2*a[86]);
   a199=(a199/a143);
   a551=(a551*a199);
   a206=(a206+a551);
@@ -8916,11 +8921,11 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a668=(a668+a170);
   a503=(a503-a668);
   a668=(a[632]*a[665]);
-  a170=(2.*a[549]);
+  a170=(2*a[549]);
   a170=(a170*a46);
   a534=(a170/a[294]);
   a19=(a[580]/a[294]);
-  a8=(2.*a[8]);
+  a8=(2*a[8]);
   a105=(a[29]*a[667]);
   a330=(a[177]*a385);
   a105=(a105-a330);
@@ -8932,16 +8937,16 @@ static void CASADI_PREFIX(f1_part2)(const casadi_real** arg, casadi_real** res, 
   a618=(a[101]*a46);
   a330=(a330+a618);
   a8=(a8*a330);
-  a228=(2.*a[228]);
+  a228=(2*a[228]);
   a618=(a[549]*a236);
   a416=(a[321]*a46);
   a618=(a618+a416);
   a228=(a228*a618);
   a8=(a8+a228);
-  a87=(2.*a[87]);
+  a87=(2*a[87]);
   a87=(a87*a170);
   a8=(a8-a87);
-  a87=(2.*a[294]);
+  a87=(2*a[294]);
   a8=(a8/a87);
   a19=(a19*a8);
   a534=(a534+a19);
