@@ -42,15 +42,16 @@ class ControllerUnavailable(RuntimeError):
 
 
 def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD, generator: str | None = None,
-                    profile: str | None = None):
+                    profile: str | None = None, real: str | None = None):
     """Controller by name for a robot (name or MujocoRobot). 'pd' is the harness' stand-in; the
     others come from sim_harness.controllers.make(name, robot_name, period). With a motion
     ``generator`` ("wholebody" | "wheel", the ch. 4 scenarios) the controller runs behind it
-    (sim_harness/rolling.py), with the robot.toml gain ``profile`` (default: the loop's)."""
+    (sim_harness/rolling.py), with the robot.toml gain ``profile`` (default: the loop's). ``real``:
+    "float" for the C controller built with WBC_REAL=float (default: WBCGEN_REAL, else double)."""
     robot_name = robot if isinstance(robot, str) else robot.name
     if generator is not None and name != "pd":
         from .rolling import PROFILE, RollingController
-        return RollingController(robot_name, name, generator, profile=profile or PROFILE)
+        return RollingController(robot_name, name, generator, profile=profile or PROFILE, real=real)
     if name == "pd":
         from .pd_controller import PDController
         return PDController(robot_name)
@@ -63,7 +64,7 @@ def make_controller(name: str, robot, period: float = scenarios.CONTROL_PERIOD, 
         raise ControllerUnavailable(f"controller {name!r}: sim_harness.controllers failed to import: {e}") from e
     except ImportError as e:
         raise ControllerUnavailable(f"controller {name!r}: sim_harness.controllers failed to import: {e}") from e
-    return controllers.make(name, robot_name, period)
+    return controllers.make(name, robot_name, period, real=real)
 
 
 def _as_array(x, n=None):
