@@ -3,6 +3,7 @@
 # Extra targets (used by tests/runtime/test_qp.py):
 #   clang     compile the sources with clang, warnings as errors
 #   cross     compile the sources with arm-none-eabi-gcc (Cortex-M7, FPv5-D16) and aarch64 gcc
+#   float     compile the sources in single precision (-DWBC_REAL=float), -Wdouble-promotion as an error
 #   ctest     build and run the C test driver
 #   asan      build and run the C test driver with AddressSanitizer + UBSan (clang)
 #   asan-lib  build/libwbcrt_asan.so: the library with ASan + UBSan (for ctypes tests)
@@ -26,7 +27,7 @@ HDR   := $(wildcard include/*.h src/*.h)
 OBJ   := $(patsubst src/%.c,build/obj/%.o,$(SRC))
 TESTS := tests/test_qp_c.c
 
-.PHONY: all clang cross ctest asan asan-lib valgrind fuzz clean
+.PHONY: all clang cross float ctest asan asan-lib valgrind fuzz clean
 
 all: build/libwbcrt.so build/libwbcrt.a
 
@@ -52,6 +53,10 @@ cross: $(SRC) $(HDR)
 	  $(ARMCC) -O2 $(WARN) $(ARMFLAGS) -Iinclude -c $$f -o build/arm/$$(basename $$f .c).o || exit 1; done
 	@if command -v $(A64CC) >/dev/null 2>&1; then for f in $(SRC); do echo "$(A64CC) $$f"; \
 	  $(A64CC) -O2 $(WARN) -Iinclude -c $$f -o build/aarch64/$$(basename $$f .c).o || exit 1; done; fi
+
+float: $(SRC) $(HDR)
+	@for f in $(SRC); do echo "$(CC) -DWBC_REAL=float $$f"; \
+	  $(CC) -O2 $(WARN) -Wdouble-promotion -DWBC_REAL=float -Iinclude -fsyntax-only $$f || exit 1; done
 
 build/test_qp_c: $(TESTS) $(SRC) $(HDR)
 	@mkdir -p build

@@ -250,7 +250,7 @@ static void leg_pair_impedance(const wbc_config *c, const wbc_task_ws *tk, const
     }
     for (r = 0; r < 6; ++r) {
         const int ax = rows[r][0], a = role[rows[r][1]], b = role[rows[r][2]];
-        const wbc_real sg = rows[r][3];
+        const wbc_real sg = (wbc_real)rows[r][3];
         const wbc_real *Ja = tk->Kall->leg_J + 3 * a + ax, *Jb = tk->Kall->leg_J + 3 * b + ax;
         const wbc_real ra = ax < 2 ? c->leg_rest[3 * a + ax] : WBC_R(0.0), rb = ax < 2 ? c->leg_rest[3 * b + ax] : WBC_R(0.0);
         const wbc_real e = -((tk->Kall->leg_p[3 * a + ax] - ra) + sg * (tk->Kall->leg_p[3 * b + ax] - rb));

@@ -18,11 +18,11 @@ from conftest import REPO as ROOT  # noqa: E402
 INCLUDE = os.path.join(ROOT, "runtime_c", "include")
 
 
-def compiled_layout(tmp_path, include_dir=INCLUDE) -> dict:
+def compiled_layout(tmp_path, include_dir=INCLUDE, flags=()) -> dict:
     """{(struct, field): (offset, size)}, {(struct, '-'): (0, sizeof)}, constants and enums, as the C
-    compiler lays them out (runtime_c/tests/abi_layout.c built against include_dir)."""
+    compiler lays them out (runtime_c/tests/abi_layout.c built against include_dir, with ``flags``)."""
     exe = os.path.join(tmp_path, "abi_layout")
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-I", include_dir,
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", *flags, "-I", include_dir,
                     os.path.join(ROOT, abi.LAYOUT_PATH), "-o", exe], check=True, capture_output=True)
     out = subprocess.run([exe], check=True, capture_output=True, text=True).stdout
     layout = {}
@@ -35,10 +35,10 @@ def compiled_layout(tmp_path, include_dir=INCLUDE) -> dict:
     return layout
 
 
-def mirror_layout(structs=abi.STRUCTS) -> dict:
+def mirror_layout(structs=abi.STRUCTS, real=ct.c_double) -> dict:
     layout = {}
     for s in structs:
-        cls = abi.ctypes_struct(s.name, structs)
+        cls = abi.ctypes_struct(s.name, structs, real=real)
         for f in s.fields:
             desc = getattr(cls, f.name)
             layout[(s.name, f.name)] = (desc.offset, desc.size)
@@ -67,6 +67,14 @@ def test_c_layout_equals_ctypes_mirrors(tmp_path):
     assert not diff, "\n".join(diff)
     # every struct of the description is in the program (a struct left out would compare nothing)
     assert {s.name for s in abi.STRUCTS} <= {k[0] for k in compiled_layout(str(tmp_path))}
+
+
+def test_float_c_layout_equals_float_ctypes_mirrors(tmp_path):
+    """A -DWBC_REAL=float build lays the structs out as the c_float mirrors (sim_harness.wbc_library)."""
+    c_float = compiled_layout(str(tmp_path), flags=["-DWBC_REAL=float"])
+    diff = differences(c_float, mirror_layout(real=ct.c_float))
+    assert not diff, "\n".join(diff)
+    assert c_float != compiled_layout(str(tmp_path))
 
 
 def test_a_field_added_to_the_description_only_is_caught(tmp_path):

@@ -35,6 +35,7 @@ def test_float_build_promotes_nothing_to_double():
     srcs += sorted(os.path.join(gen, "src", f) for f in os.listdir(os.path.join(gen, "src")) if f.endswith(".c"))
     r = _gcc("-Wdouble-promotion", "-Werror", "-DWBC_REAL=float", f"-I{RUNTIME}/include", f"-I{gen}", *srcs)
     assert r.returncode == 0, r.stderr[-3000:]
+    subprocess.run(["make", "-s", "-C", RUNTIME, "float"], check=True, capture_output=True)   # + -Wconversion
 
 
 def test_one_switch_and_its_errors():
