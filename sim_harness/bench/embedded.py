@@ -7,7 +7,8 @@ executed Thumb-2 instruction is one trace line, and the lines between the driver
 (sim_harness/embedded/torque_driver.c) are that tick's instructions. The states are the tick benchmark's
 (sim_harness/bench/tick.py: about the nominal posture; QuadISIR's stance sets alternate diagonally). The host
 figure is callgrind's instruction count of the same driver inside ``ROBOT_wbc_step``, over the same states
-(x86-64, gcc -O2). Printed: the mean and the worst state, and the time they take at 600 MHz if every
+(x86-64, gcc -O2). ``--real float``: the WBC_REAL=float build, on the Cortex-M7 with the single-precision
+FPU (-mfpu=fpv5-sp-d16; the host's float build beside it). Printed: the mean and the worst state, and the time they take at 600 MHz if every
 instruction took one cycle (a lower bound: the M7's double-precision divide and square root take more).
 
 Then the memory a firmware needs, from the same Cortex-M7 build: text, data and bss of the library's
@@ -89,7 +90,7 @@ def host_counts(exe: str, states: str, controller: int, robot: str) -> float:
 
 def parts_sizes(gen: str, robot: str) -> dict:
     """{part: (text, data, bss)} of the Cortex-M7 objects of a built folder (cross.built_folder)."""
-    objs = sorted(glob.glob(os.path.join(gen, "build", "static", "obj", "*.o")))
+    objs = sorted(glob.glob(os.path.join(gen, "build", "static", "obj*", "*.o")))
     out = subprocess.run(["arm-none-eabi-size", *objs], capture_output=True, text=True, check=True).stdout
     parts: dict = {"generated kernels (all of src/)": [0, 0, 0], f"{robot}_wbc_step.c": [0, 0, 0], "runtime_c": [0, 0, 0]}
     for line in out.splitlines()[1:]:
@@ -105,7 +106,7 @@ def parts_sizes(gen: str, robot: str) -> dict:
 def largest_frames(gen: str, top: int = 3) -> list[tuple[int, str]]:
     """The ``top`` largest stack frames [bytes] and their functions (gcc -fstack-usage .su files)."""
     frames = []
-    for su in glob.glob(os.path.join(gen, "build", "static", "obj", "*.su")):
+    for su in glob.glob(os.path.join(gen, "build", "static", "obj*", "*.su")):
         for line in open(su):
             f = line.rsplit("\t", 2)
             if len(f) == 3 and f[1].isdigit():
@@ -122,7 +123,7 @@ def call_graph(gen: str) -> tuple[dict, dict]:
     """The Cortex-M7 build's call graph from gcc -fcallgraph-info=su (.ci files): ({(file, function):
     frame bytes}, {(file, function): [callee titles]}) for every function the library defines."""
     frames, calls = {}, {}
-    for ci in sorted(glob.glob(os.path.join(gen, "build", "static", "obj", "*.ci"))):
+    for ci in sorted(glob.glob(os.path.join(gen, "build", "static", "obj*", "*.ci"))):
         text = open(ci).read()
         f = os.path.basename(ci)
         for title, label in _CI_NODE.findall(text):
@@ -207,8 +208,11 @@ def main(argv=None) -> int:
     ap.add_argument("robot", choices=ROBOTS)
     ap.add_argument("--controller", choices=list(CONTROLLERS), default="phqp")
     ap.add_argument("--states", type=A.int_in(1, 500), default=20, help="recorded states (default 20)")
+    ap.add_argument("--real", choices=("double", "float"), default="double",
+                    help="float: the WBC_REAL=float build, single-precision FPU")
     a = ap.parse_args(argv)
-    missing = cross.missing_tools("cortex_m7") + [t for t in ("valgrind",) if not shutil_which(t)]
+    m7 = "cortex_m7_sp" if a.real == "float" else "cortex_m7"
+    missing = cross.missing_tools(m7) + [t for t in ("valgrind",) if not shutil_which(t)]
     if missing:
         raise WbcgenError("bench embedded", missing[0], "not installed: make setup installs it")
     from .. import oracle as R
@@ -220,18 +224,19 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="wbcgen-embedded-") as tmp:
         states = os.path.join(tmp, "states.bin")
         B.write_states(states, seq, m0.com, len(cm.wheel_v), sets, cm.minimal)
-        m7 = np.array(m7_counts(cross.build(a.robot, "cortex_m7", tmp, len(seq[0][0]), len(seq[0][1]),
-                                            extra_cflags="-fstack-usage -fcallgraph-info=su"), states, c))
-        gen = cross.built_folder(a.robot, "cortex_m7", tmp)
+        exe = cross.build(a.robot, m7, tmp, len(seq[0][0]), len(seq[0][1]),
+                          extra_cflags="-fstack-usage -fcallgraph-info=su", real=a.real)
+        gen = cross.built_folder(a.robot, m7, tmp)
+        m7 = np.array(m7_counts(exe, states, c))
         parts, frames = parts_sizes(gen, a.robot), largest_frames(gen)
         graph = call_graph(gen)
         chains = {fn: worst_stack_chain(*graph, fn, indirect_calls(a.robot)) for fn in entry_points(a.robot, graph[0])}
-        host = host_counts(cross.build(a.robot, "host", tmp, len(seq[0][0]), len(seq[0][1])), states, c,
+        host = host_counts(cross.build(a.robot, "host", tmp, len(seq[0][0]), len(seq[0][1]), real=a.real), states, c,
                            a.robot) / a.states
     if m7.size != a.states:
         raise WbcgenError("bench embedded", "trace", f"{m7.size} ticks counted, {a.states} run")
     worst = int(np.argmax(m7))
-    print(f"{a.robot} {a.controller}, {a.states} states (instructions per tick of {a.robot}_wbc_step):")
+    print(f"{a.robot} {a.controller}, {a.real}, {a.states} states (instructions per tick of {a.robot}_wbc_step):")
     print(f"  Cortex-M7 Thumb-2 (qemu, exact): mean {m7.mean():,.0f}, worst {m7[worst]:,} (state {worst})")
     print(f"  host x86-64 (callgrind):         mean {host:,.0f}")
     for label, n in (("mean", m7.mean()), ("worst", m7[worst])):

@@ -25,6 +25,7 @@ from codegen.build import runtime_dir
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 M7_FLAGS = "-mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard"
+M7_SP_FLAGS = "-mcpu=cortex-m7 -mthumb -mfpu=fpv5-sp-d16 -mfloat-abi=hard"   # the M7 with a single-precision FPU
 TARGETS = {
     "host": dict(cc="cc", cflags="-std=c99 -O2", ldflags=[], emulator=[]),
     "aarch64": dict(cc="aarch64-linux-gnu-gcc", cflags="-std=c99 -O2", ldflags=["-static"],
@@ -33,31 +34,43 @@ TARGETS = {
                       ldflags=["-specs=nano.specs", "-nostartfiles", os.path.join(HERE, "arm_linux_shim.c")],
                       emulator=["qemu-arm-static", "-cpu", "max"]),
 }
+# targets for the float build only (real="float"): not among the cross-target equality tests' TARGETS
+FLOAT_TARGETS = {
+    "cortex_m7_sp": dict(TARGETS["cortex_m7"], cflags=f"-std=c99 -O2 {M7_SP_FLAGS}"),
+}
+
+
+def _target(name: str) -> dict:
+    return TARGETS[name] if name in TARGETS else FLOAT_TARGETS[name]
 
 
 def missing_tools(target: str) -> list[str]:
-    t = TARGETS[target]
+    t = _target(target)
     return [tool for tool in [t["cc"], *t["emulator"][:1]] if shutil.which(tool) is None]
 
 
 def build(robot: str, target: str, work: str, tree_nq: int, tree_nv: int, folder: str | None = None,
-          extra_cflags: str = "") -> str:
+          extra_cflags: str = "", real: str = "double") -> str:
     """The driver for ``target``, linked with lib<robot>_wbc.a from `make static` in a copy of the
     generated folder (default generated_c/<robot>) under ``work`` (built_folder() names it); returns the
-    executable's path. ``extra_cflags`` go to the library's objects only (e.g. -fstack-usage)."""
-    t = TARGETS[target]
+    executable's path. ``extra_cflags`` go to the library's objects only (e.g. -fstack-usage); ``real``:
+    "float" builds lib<robot>_wbc_float.a (make static REAL=float) and the driver with -DWBC_REAL=float."""
+    if real not in ("double", "float"):
+        raise ValueError(f"unknown real type {real!r} (double or float)")
+    sfx = "_float" if real == "float" else ""
+    t = _target(target)
     src = folder or os.path.join(REPO, "generated_c", robot)
     gen = built_folder(robot, target, work)
     if os.path.isdir(gen):
         shutil.rmtree(gen)
     shutil.copytree(src, gen, ignore=shutil.ignore_patterns("build"))
     subprocess.run(["make", "-s", "-j2", "static", f"CC={t['cc']}", f"CFLAGS={t['cflags']}",
-                    f"EXTRA_CFLAGS={extra_cflags}", f"RUNTIME={runtime_dir()}"], cwd=gen, check=True,
+                    f"EXTRA_CFLAGS={extra_cflags}", f"RUNTIME={runtime_dir()}", f"REAL={real}"], cwd=gen, check=True,
                    capture_output=True)
     exe = os.path.join(work, f"torque_driver_{robot}_{target}")
-    subprocess.run([t["cc"], *t["cflags"].split(), f"-DROBOT={robot}", f"-DTREE_NQ={tree_nq}",
+    subprocess.run([t["cc"], *t["cflags"].split(), *(["-DWBC_REAL=float"] if sfx else []), f"-DROBOT={robot}", f"-DTREE_NQ={tree_nq}",
                     f"-DTREE_NV={tree_nv}", "-I", gen, "-I", os.path.join(runtime_dir(), "include"),
-                    os.path.join(HERE, "torque_driver.c"), os.path.join(gen, "build", "static", f"lib{robot}_wbc.a"),
+                    os.path.join(HERE, "torque_driver.c"), os.path.join(gen, "build", "static", f"lib{robot}_wbc{sfx}.a"),
                     *t["ldflags"], "-lm", "-o", exe], check=True, capture_output=True)
     return exe
 
@@ -70,6 +83,6 @@ def built_folder(robot: str, target: str, work: str) -> str:
 def run(exe: str, target: str, states: str, controller: int, na: int) -> np.ndarray:
     """(T, 1 + na): the status and the torques of each tick of the states file."""
     out = exe + ".out"
-    subprocess.run([*TARGETS[target]["emulator"], exe, states, out, str(controller)], check=True,
+    subprocess.run([*_target(target)["emulator"], exe, states, out, str(controller)], check=True,
                    capture_output=True, timeout=600)
     return np.fromfile(out, dtype=np.float64).reshape(-1, 1 + na)

@@ -5,6 +5,7 @@
  * qemu-arm-static). Plain POSIX open/read/write only: newlib and glibc both have them.
  * Input file: the states of sim_harness/bench/tick.py write_states (doubles).
  * Output file (doubles): per tick the status, then the torques (na).
+ * A WBC_REAL=float library takes its states converted to float once, before the first tick.
  * Usage: torque_driver states.bin out.bin controller */
 #include <fcntl.h>
 #include <stdlib.h>
@@ -70,7 +71,8 @@ int main(int argc, char **argv)
     const int nq = TREE_NQ, nv = TREE_NV, mq = CONFIG.nv + 1, mv = CONFIG.nv, nw = CONFIG.nw, nc = CONFIG.nc,
               na = CONFIG.na;
     const long k0 = nq + nv + mq + mv, stride = k0 + 3 + nw + nc;
-    double Td, *data, *rec, zeros[64] = {0};
+    double Td, *data, *rec;
+    wbc_real *rd, tau[64], zeros[64] = {0};
     int stance[WBC_MAX_CONTACTS], fd, i;
     long T, t;
     size_t ws = WORK_SIZE();
@@ -84,12 +86,14 @@ int main(int argc, char **argv)
     T = (long)Td;
     data = (double *)malloc(sizeof(double) * (size_t)(T * stride));
     rec = (double *)malloc(sizeof(double) * (size_t)(1 + na));
+    rd = (wbc_real *)malloc(sizeof(wbc_real) * (size_t)(T * stride));
     work = calloc(ws, 1);
-    if (data == NULL || rec == NULL || work == NULL) return 4;
+    if (data == NULL || rec == NULL || rd == NULL || work == NULL || na > 64) return 4;
     if (!read_all(fd, data, sizeof(double) * (size_t)(T * stride))) return 3;
     close(fd);
+    for (t = 0; t < T * stride; ++t) rd[t] = (wbc_real)data[t];
     memset(&ref, 0, sizeof ref);
-    ref.base_rot[0] = ref.base_rot[4] = ref.base_rot[8] = 1.0;
+    ref.base_rot[0] = ref.base_rot[4] = ref.base_rot[8] = 1;
     ref.wheel_vel = zeros;
     ref.wheel_acc = zeros;
     wbc_tick_default_settings(&st);
@@ -97,18 +101,20 @@ int main(int argc, char **argv)
     fd = open(argv[2], O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd < 0) return 5;
     for (t = 0; t < T; ++t) {
-        double *row = data + t * stride;
-        memcpy(ref.com_pos, row + k0, 3 * sizeof(double));
+        wbc_real *row = rd + t * stride;
+        memcpy(ref.com_pos, row + k0, 3 * sizeof(wbc_real));
         ref.wheel_pos = row + k0 + 3;
-        for (i = 0; i < nc; ++i) stance[i] = row[k0 + 3 + nw + i] != 0.0;
+        for (i = 0; i < nc; ++i) stance[i] = row[k0 + 3 + nw + i] != 0;
         ref.contact_active = stance;
         tick_begin(t);
-        rec[0] = (double)STEP(row, row + nq, &ref, &st, work, ws, rec + 1, &info);
+        rec[0] = (double)STEP(row, row + nq, &ref, &st, work, ws, tau, &info);
         tick_end(t);
+        for (i = 0; i < na; ++i) rec[1 + i] = (double)tau[i];
         if (!write_all(fd, rec, sizeof(double) * (size_t)(1 + na))) return 5;
     }
     close(fd);
     free(data);
+    free(rd);
     free(rec);
     free(work);
     return 0;

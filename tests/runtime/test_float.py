@@ -141,3 +141,37 @@ def test_float_controller_in_the_loop_passes(name):
     m = run.run(scn, ctrl, None, None, plots=False)
     assert m["passed"], m["failed_checks"]
     assert m["sim_seconds"] >= scn.seconds - 1e-6
+
+
+@pytest.mark.slow
+def test_float_cortex_m7_single_precision_fpu(tmp_path):
+    """`make static REAL=float` for a Cortex-M7 with the single-precision FPU (fpv5-sp-d16): the library's
+    objects call no double-precision routine (no soft-float __aeabi_d*, no double libm): all its arithmetic
+    is on the FPU. Under qemu its P-HQP torques, like the host float build's, are the double build's within
+    1e-3 (the two float builds round differently: newlib's float libm, other instruction selection)."""
+    from sim_harness import oracle as R
+    from sim_harness.bench import tick as B
+    from sim_harness.embedded import cross
+    if cross.missing_tools("cortex_m7_sp"):
+        pytest.fail(f"{', '.join(cross.missing_tools('cortex_m7_sp'))} not installed (make test installs it)")
+    cm = R.load_control_model(ROBOT)
+    seq = B.states(cm, 20, seed=0)
+    m0 = R.measure(cm, *seq[0])
+    states = str(tmp_path / "states.bin")
+    B.write_states(states, seq, m0.com, len(cm.wheel_v), B.stance_sets(len(cm.contacts), 20), cm.minimal)
+    nq, nv = len(seq[0][0]), len(seq[0][1])
+    m7 = cross.build(ROBOT, "cortex_m7_sp", str(tmp_path), nq, nv, real="float")
+    objs = os.path.join(cross.built_folder(ROBOT, "cortex_m7_sp", str(tmp_path)), "build", "static", "obj_float")
+    undefined = subprocess.run(["arm-none-eabi-nm", "-u", *[os.path.join(objs, f) for f in sorted(os.listdir(objs))]],
+                               capture_output=True, text=True, check=True).stdout.split()
+    double = [s for s in undefined if s.startswith("__aeabi_d") or s.endswith("df3") or s.endswith("df2")
+              or s in ("sin", "cos", "sqrt", "acos", "atan2", "fabs", "exp", "log")]
+    assert not double, double
+    assert "sqrtf" in undefined
+    out = {"m7": cross.run(m7, "cortex_m7_sp", states, 2, cm.na)}
+    out["host"] = cross.run(cross.build(ROBOT, "host", str(tmp_path), nq, nv, real="float"), "host", states, 2, cm.na)
+    out["double"] = cross.run(cross.build(ROBOT, "host", str(tmp_path / "d"), nq, nv), "host", states, 2, cm.na)
+    assert np.all(out["m7"][:, 0] == 0) and np.all(out["host"][:, 0] == 0) and np.all(out["double"][:, 0] == 0)
+    for t in range(len(seq)):
+        assert rel_norm(out["m7"][t, 1:], out["double"][t, 1:]) < 1e-3, t
+        assert rel_norm(out["host"][t, 1:], out["double"][t, 1:]) < 1e-3, t
