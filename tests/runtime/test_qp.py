@@ -398,7 +398,7 @@ def test_nearly_dependent_rows_are_not_skipped(lib):
 def test_dependent_tol_factor_matches_header():
     import re
     text = (h.RUNTIME / "include" / "wbc_qp.h").read_text()
-    m = re.search(r"#define WBC_QP_DEPENDENT_TOL_FACTOR\s+(\S+)", text)
+    m = re.search(r"#define WBC_QP_DEPENDENT_TOL_FACTOR\s+(?:WBC_R\()?([-+0-9.eE]+)", text)
     assert m and float(m.group(1)) == h.DEPENDENT_TOL_FACTOR
 
 

@@ -19,7 +19,9 @@ from test_tick import controller, tick_input
 CASES = tomllib.load(open(os.path.join(REPO, "tests", "data", "hostile", "tick", "cases.toml"), "rb"))
 HEADER = open(os.path.join(REPO, "runtime_c", "include", "wbc_tick.h")).read()
 STATUS = {m.name: m.value for m in abi.TICK_STATUS.members}
-RELAX = float(re.search(r"#define WBC_TICK_RELAX (\S+)", HEADER).group(1))
+# a header constant's double value: NAME 1e-6, WBC_R(1e-6) or WBC_PICK(1e-6, <float value>) (wbc_real.h)
+_DOUBLE = r"(?:WBC_R\(|WBC_PICK\()?([-+0-9.eE]+)"
+RELAX = float(re.search(r"#define WBC_TICK_RELAX " + _DOUBLE, HEADER).group(1))
 SENTINEL = 12345.678
 _TICKS: dict = {}
 _MODELS: dict = {}
@@ -130,7 +132,7 @@ def test_failure_after_a_good_tick_leaves_no_stale_torque():
 
 def test_quaternion_tolerance_is_the_documented_one():
     """Norms 1 +- 0.99 WBC_QUAT_NORM_TOL run (normalized), 1 +- 1.01 WBC_QUAT_NORM_TOL are rejected."""
-    tol = float(re.search(r"#define WBC_QUAT_NORM_TOL (\S+)", HEADER).group(1))
+    tol = float(re.search(r"#define WBC_QUAT_NORM_TOL " + _DOUBLE, HEADER).group(1))
     g = tick("towr_isir", "phqp")
     q, v, ref = state({}, oracle_model(g.robot))
     unit = q[3:7] / np.linalg.norm(q[3:7])
