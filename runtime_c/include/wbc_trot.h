@@ -89,7 +89,8 @@ int wbc_trot_init(const wbc_trot_params *params, wbc_trot_state *state);
  * and the state is left as it was.
  */
 int wbc_trot_step(const wbc_trot_params *params, const wbc_trot_plan *plan, wbc_trot_state *state, wbc_real t,
-                  const int *s_contact, const wbc_real *p_b, const wbc_real *v, const wbc_leg_com_outputs *K, wbc_trot_output *out);
+                  const int *s_contact, const wbc_real *p_b, const wbc_real *v, const wbc_leg_com_outputs *K,
+                  wbc_trot_output *out);
 
 #ifdef __cplusplus
 }

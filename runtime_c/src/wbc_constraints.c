@@ -132,16 +132,16 @@ static int rows_base_orientation(const wbc_config *c, const wbc_real *v, const w
     ca = wbc_cos(rpy[0]);
     sb = wbc_sin(rpy[1]);
     cb = wbc_cos(rpy[1]);
-    Th[0] = WBC_R(1.0); Th[1] = WBC_R(0.0); Th[2] = -sb;
-    Th[3] = WBC_R(0.0); Th[4] = ca; Th[5] = cb * sa;
-    Th[6] = WBC_R(0.0); Th[7] = -sa; Th[8] = ca * cb;
+    Th[0] = WBC_R(1.0); Th[1] = 0; Th[2] = -sb;
+    Th[3] = 0; Th[4] = ca; Th[5] = cb * sa;
+    Th[6] = 0; Th[7] = -sa; Th[8] = ca * cb;
     if (!wbc_mat3_inv(Th, Ti)) {
         return -1;
     }
     wbc_mat3_vec(Ti, v + 3, thd);
-    Thd[0] = WBC_R(0.0); Thd[1] = WBC_R(0.0); Thd[2] = -cb * thd[1];
-    Thd[3] = WBC_R(0.0); Thd[4] = -sa * thd[0]; Thd[5] = -sb * sa * thd[1] + cb * ca * thd[0];
-    Thd[6] = WBC_R(0.0); Thd[7] = -ca * thd[0]; Thd[8] = -sa * cb * thd[0] - ca * sb * thd[1];
+    Thd[0] = 0; Thd[1] = 0; Thd[2] = -cb * thd[1];
+    Thd[3] = 0; Thd[4] = -sa * thd[0]; Thd[5] = -sb * sa * thd[1] + cb * ca * thd[0];
+    Thd[6] = 0; Thd[7] = -ca * thd[0]; Thd[8] = -sa * cb * thd[0] - ca * sb * thd[1];
     wbc_mat3_vec(Thd, thd, tt);
     for (i = 0; i < 3; ++i) {
         bq[i] = w->cs.Bq[3 + i] - tt[i];
@@ -194,7 +194,7 @@ static int rows_contacts(const wbc_config *c, const wbc_kernel_outputs *K, const
         const wbc_real *Ai = w->cs.Ac + 3 * i * na, *Bi = w->cs.Bc + 3 * i;
         int d;
         for (d = 0; d < 5; ++d, ++row) {
-            wbc_real dir[3], sb = WBC_R(0.0);
+            wbc_real dir[3], sb = 0;
             int l;
             for (l = 0; l < 3; ++l) {
                 const wbc_real sg = (d == 1 || d == 3) ? -WBC_R(1.0) : WBC_R(1.0);

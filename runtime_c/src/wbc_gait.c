@@ -57,9 +57,9 @@ static void output_clear(wbc_gait_output *out)
     out->mode = 0;
     out->step = 0;
     out->switched = 0;
-    out->t_o = WBC_R(0.0);
-    out->phase = WBC_R(0.0);
-    out->h_start = WBC_R(0.0);
+    out->t_o = 0;
+    out->phase = 0;
+    out->h_start = 0;
 }
 
 static int inputs_check(const wbc_gait_params *params, const wbc_gait_state *state, wbc_real t,

@@ -38,7 +38,7 @@ static int level_rows(const wbc_config *c, const wbc_tick_ws *w, int t0, int t1,
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
         const wbc_real *Zt = wbc_level_task_z(c, w, t, t0, Z), *J = w->tk.J + r0 * n;
         for (i = 0; i < m; ++i) {
-            wbc_real b = WBC_R(0.0), b1 = WBC_R(0.0);
+            wbc_real b = 0, b1 = 0;
             wbc_tick_select_act(c, w->md.act0, Zt + i * n, w->lv.At + (rows + i) * na);
             /* B_t: Z s + J Minv Hsum (two chains) */
             for (j = 0; j + 2 <= n; j += 2) {
@@ -82,7 +82,7 @@ static void internal_force_basis(const wbc_config *c, wbc_tick_ws *w)
     w->lv.nz = k - nu;
     for (z = 0; z < w->lv.nz; ++z) {
         for (a = 0; a < na; ++a) {
-            wbc_real s = WBC_R(0.0);
+            wbc_real s = 0;
             for (i = 0; i < k; ++i) {
                 s += w->lv.Nf[z * k + i] * w->md.Jc[i * n + c->act_v[a]];
             }
@@ -139,12 +139,12 @@ int wbc_hqp(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q,
     wbc_real *s = w->sc.v3, *u = w->sc.v2;
     int t0 = 0, t1, level = 0, i, rc, failed = 0;
     for (i = 0; i < na; ++i) {
-        w->lv.L[i] = WBC_R(0.0);
-        tau[i] = WBC_R(0.0);
-        w->cs.e[i] = WBC_R(0.0);
+        w->lv.L[i] = 0;
+        tau[i] = 0;
+        w->cs.e[i] = 0;
     }
     for (i = 0; i < n; ++i) {
-        w->lv.Hs[i] = WBC_R(0.0);
+        w->lv.Hs[i] = 0;
     }
     wbc_constraint_maps(c, &w->md, &w->cd, &w->cs);
     w->lv.nz = 0;

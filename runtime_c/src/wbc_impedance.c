@@ -15,12 +15,12 @@ static void height_impedance(const wbc_config *c, const wbc_kernel_outputs *K, c
 {
     const int n = c->nv;
     const wbc_real *Rb = md->Rb;
-    wbc_real d[3], prel[3], hv = WBC_R(0.0), e;
+    wbc_real d[3], prel[3], hv = 0, e;
     int i, j;
     for (i = 0; i < 3; ++i) d[i] = K->com[i] - K->p_b[i];
     wbc_mat3_tvec(Rb, d, prel);
     for (j = 0; j < n; ++j) {
-        wbc_real s = WBC_R(0.0);
+        wbc_real s = 0;
         for (i = 0; i < 3; ++i) s += Rb[3 * i + 2] * md->JG[i * n + j];
         if (j == 2) s -= WBC_R(1.0);
         if (j == 3) s += -prel[1];
@@ -47,8 +47,8 @@ static void orientation_task(const wbc_config *c, const wbc_real *v, const wbc_r
     wbc_mat3_tvec(md->Rb, er, eb);
     for (i = 0; i < 3; ++i) {
         J[i * n + 3 + i] = WBC_R(1.0);
-        Jdv[i] = WBC_R(0.0);
-        xdd[i] = WBC_R(0.0);
+        Jdv[i] = 0;
+        xdd[i] = 0;
         ti[3 + i] = c->orientation_kp[i] * eb[i] + c->orientation_kd[i] * (ref->base_omega[i] - v[3 + i]);
     }
 }
@@ -63,7 +63,7 @@ static void swing_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const
     wbc_real e[3];
     int i, j;
     for (i = 0; i < 3; ++i) {
-        wbc_real vel = WBC_R(0.0);
+        wbc_real vel = 0;
         for (j = 0; j < n; ++j) {
             J[i * n + j] = tk->Kall->Jc[j * k + 3 * ic + i];
             vel += J[i * n + j] * v[j];
@@ -87,7 +87,7 @@ static void leg_task(const wbc_config *c, const wbc_task_ws *tk, int ic, const w
     wbc_real e[3];
     int i, j;
     for (i = 0; i < 3; ++i) {
-        wbc_real vel = WBC_R(0.0);
+        wbc_real vel = 0;
         for (j = 0; j < n; ++j) {
             J[i * n + j] = tk->Kall->leg_J[j * k + 3 * ic + i];
             vel += J[i * n + j] * v[j];
@@ -148,15 +148,15 @@ void wbc_task_build(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_
             leg_task(c, tk, c->task_contact[t], v, ref, J, Jdv, xdd, ti);
         } else if (c->task_type[t] == WBC_TASK_WHEELS) {
             for (i = 0; i < m * n; ++i) {
-                J[i] = WBC_R(0.0);
+                J[i] = 0;
             }
             for (i = 0; i < n; ++i) {
-                ti[i] = WBC_R(0.0);
+                ti[i] = 0;
             }
             for (i = 0; i < m; ++i) {
                 const int iv = c->wheel_v[i];
                 J[i * n + iv] = WBC_R(1.0);
-                Jdv[i] = WBC_R(0.0);
+                Jdv[i] = 0;
                 xdd[i] = ref->wheel_acc[i];
                 ti[iv] += c->wheel_kp * (ref->wheel_pos[i] - q[iv + 1]) +
                           c->wheel_kd * (ref->wheel_vel[i] - v[iv]);
@@ -252,9 +252,10 @@ static void leg_pair_impedance(const wbc_config *c, const wbc_task_ws *tk, const
         const int ax = rows[r][0], a = role[rows[r][1]], b = role[rows[r][2]];
         const wbc_real sg = (wbc_real)rows[r][3];
         const wbc_real *Ja = tk->Kall->leg_J + 3 * a + ax, *Jb = tk->Kall->leg_J + 3 * b + ax;
-        const wbc_real ra = ax < 2 ? c->leg_rest[3 * a + ax] : WBC_R(0.0), rb = ax < 2 ? c->leg_rest[3 * b + ax] : WBC_R(0.0);
+        const wbc_real ra = ax < 2 ? c->leg_rest[3 * a + ax] : WBC_R(0.0);
+        const wbc_real rb = ax < 2 ? c->leg_rest[3 * b + ax] : WBC_R(0.0);
         const wbc_real e = -((tk->Kall->leg_p[3 * a + ax] - ra) + sg * (tk->Kall->leg_p[3 * b + ax] - rb));
-        wbc_real row[WBC_MAX_NV], ev = WBC_R(0.0), f;
+        wbc_real row[WBC_MAX_NV], ev = 0, f;
         for (j = 0; j < n; ++j) {
             row[j] = Ja[j * k] + sg * Jb[j * k];
             ev -= row[j] * v[j];
@@ -277,7 +278,7 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
     wbc_real Re[9], er[3], eb[3], a[3], b[3];
     int i, kk;
     for (i = 0; i < n; ++i) {
-        tau[i] = WBC_R(0.0);
+        tau[i] = 0;
     }
     /* (3.7a) base orientation, gains per base axis */
     wbc_mat3_mul_nt(ref->base_rot, Rb, Re);
@@ -320,7 +321,7 @@ void wbc_task_indirect_impedance(const wbc_config *c, const wbc_kernel_outputs *
         const wbc_real *J0 = md->Jrel + 2 * n;
         for (kk = 1; kk < c->nc; ++kk) {
             const wbc_real *Jk = md->Jrel + (3 * kk + 2) * n;
-            wbc_real dz = K->wheel_rel[2] - K->wheel_rel[3 * kk + 2], dzv = WBC_R(0.0), f;
+            wbc_real dz = K->wheel_rel[2] - K->wheel_rel[3 * kk + 2], dzv = 0, f;
             for (i = 0; i < n; ++i) dzv += (J0[i] - Jk[i]) * v[i];
             f = -c->level_z_kp * dz - c->level_z_kd * dzv;
             for (i = 0; i < n; ++i) tau[i] += (J0[i] - Jk[i]) * f;
@@ -348,7 +349,7 @@ void wbc_task_gamma(const wbc_config *c, const wbc_priority_ws *pr, wbc_task_ws 
     const int n = c->nv;
     int t, i;
     for (i = 0; i < n; ++i) {
-        tk->Gamma[i] = WBC_R(0.0);
+        tk->Gamma[i] = 0;
     }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;

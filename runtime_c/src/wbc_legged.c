@@ -76,7 +76,7 @@ static int lu_solve(int n, wbc_real *A, wbc_real *b)
 {
     int i, j, k;
     for (i = 0; i < n; ++i) {
-        wbc_real s = WBC_R(0.0);
+        wbc_real s = 0;
         for (j = 0; j < n; ++j) s = wbc_fmax(s, wbc_fabs(A[i * n + j]));
         if (!(s > WBC_R(0.0))) return WBC_LEGGED_SINGULAR;
         for (j = 0; j < n; ++j) A[i * n + j] /= s;
@@ -164,7 +164,7 @@ static void translational_terms(const wbc_legged_input *in, const int *s_control
         c->Pi1[k] = ratio * c->Pi1[k] - in->m_b_c_b[k] / in->m;
         c->Pi2[k] = ratio * (c->Pi2[k] - t[k]);
         c->Pi3[k] = ratio * (c->Pi3[k] - u[k]);
-        c->s[k] = WBC_R(0.0);
+        c->s[k] = 0;
     }
     for (i = 0; i < 4; ++i) {
         const wbc_legged_leg *l = &in->leg[i];
@@ -231,8 +231,8 @@ static void composite_clear(wbc_legged_composite *c)
 {
     int k;
     for (k = 0; k < 3; ++k) {
-        c->Pi1[k] = c->Pi2[k] = c->Pi3[k] = c->s[k] = c->w[k] = WBC_R(0.0);
-        c->Xi1[k] = c->Xi2[k] = c->sum_p[k] = c->sum_v[k] = c->sum_a[k] = WBC_R(0.0);
+        c->Pi1[k] = c->Pi2[k] = c->Pi3[k] = c->s[k] = c->w[k] = 0;
+        c->Xi1[k] = c->Xi2[k] = c->sum_p[k] = c->sum_v[k] = c->sum_a[k] = 0;
     }
 }
 
@@ -257,7 +257,7 @@ int wbc_legged_composite_terms(const wbc_legged_input *in, const int *s_control,
 int wbc_legged_hip_offset(int leg, wbc_real l_r, wbc_real w_r, wbc_real h_r, wbc_real *B)
 {
     if (B == NULL) return WBC_LEGGED_NULL_INPUT;
-    B[0] = B[1] = B[2] = WBC_R(0.0);
+    B[0] = B[1] = B[2] = 0;
     if (leg < WBC_LEG_FL || leg > WBC_LEG_HR) return WBC_LEGGED_INVALID_ARGUMENT;
     if (!isfinite(l_r) || !isfinite(w_r) || !isfinite(h_r)) return WBC_LEGGED_NONFINITE_INPUT;
     /* (5.71), with (5.71b) HR read as [-l_r/2, -w_r/2, h_r] (the print negates h_r too) */
@@ -322,7 +322,7 @@ static int walk_in_trot(const wbc_legged_input *in, const wbc_legged_trot_params
         const wbc_real *ay = level == 0 ? my->p : (level == 1 ? my->pd : my->pdd);
         const wbc_real *ap = level == 0 ? lp->p : (level == 1 ? lp->pd : lp->pdd);
         wbc_real *o = level == 0 ? out->p_sw[0] : (level == 1 ? out->v_sw[0] : out->a_sw[0]);
-        wbc_real rhs = WBC_R(0.0);
+        wbc_real rhs = 0;
         o[0] = share0 * Pi[0] - ax[0];
         o[1] = share1 * Pi[1] - ay[1];
         for (k = 0; k < 3; ++k) {
@@ -351,7 +351,7 @@ static void trot_matrix_v(const wbc_legged_input *in, const trot_roles *r, wbc_r
 {
     wbc_real K[9], Of[9], Oh[9];
     int i, j;
-    for (i = 0; i < 81; ++i) A[i] = WBC_R(0.0);
+    for (i = 0; i < 81; ++i) A[i] = 0;
     mat_mul(in->R_bG, in->Ibar_G, K);
     omega_matrix(in, r->sw_f, Of);
     omega_matrix(in, r->sw_h, Oh);
@@ -388,7 +388,7 @@ static void trot_rhs(const wbc_legged_input *in, const trot_roles *r, const wbc_
     }
     b[6] = tp->r_sw[0] * Pi[0] - st_h[0];
     b[7] = tp->r_sw[1] * Pi[1] - st_f[1];
-    b[8] = WBC_R(0.0);
+    b[8] = 0;
 }
 
 /* A_p (5.73) (6 x 6) and B_p (5.72): unknowns [p~_swf; p~_swh]. */
@@ -398,8 +398,8 @@ static void trot_position_system(const wbc_legged_input *in, const trot_roles *r
 {
     const wbc_real *Bf = tp->B[r->sw_f], *Bh = tp->B[r->sw_h];
     int i;
-    for (i = 0; i < 36; ++i) A[i] = WBC_R(0.0);
-    b[5] = WBC_R(0.0);
+    for (i = 0; i < 36; ++i) A[i] = 0;
+    b[5] = 0;
     for (i = 0; i < 3; ++i) {
         wbc_real z = in->R_bG[3 * i + 2];
         A[i * 6 + i] = WBC_R(1.0);
@@ -450,9 +450,9 @@ static void swing_clear(wbc_legged_swing_output *out)
     out->mode = WBC_LEGGED_STANCE;
     out->swing[0] = out->swing[1] = -1;
     for (j = 0; j < 2; ++j) {
-        for (k = 0; k < 3; ++k) out->p_sw[j][k] = out->v_sw[j][k] = out->a_sw[j][k] = WBC_R(0.0);
+        for (k = 0; k < 3; ++k) out->p_sw[j][k] = out->v_sw[j][k] = out->a_sw[j][k] = 0;
     }
-    for (k = 0; k < 3; ++k) out->omega_G[k] = out->domega_G[k] = WBC_R(0.0);
+    for (k = 0; k < 3; ++k) out->omega_G[k] = out->domega_G[k] = 0;
     composite_clear(&out->comp);
 }
 

@@ -30,13 +30,13 @@ static void bernstein(int n, wbc_real x, wbc_real *b)
  * F = (T/5) sum_k P_k sum_{j>k} B5_j (the integral from 0). */
 static void quartic_eval(const wbc_real *P, wbc_real x, wbc_real T, wbc_real *F, wbc_real *f, wbc_real *df)
 {
-    wbc_real b3[4], b4[5], b5[6], tail = WBC_R(0.0), acc = WBC_R(0.0);
+    wbc_real b3[4], b4[5], b5[6], tail = 0, acc = 0;
     int k;
     bernstein(3, x, b3);
     bernstein(4, x, b4);
     bernstein(5, x, b5);
-    *f = WBC_R(0.0);
-    *df = WBC_R(0.0);
+    *f = 0;
+    *df = 0;
     for (k = 0; k <= 4; ++k) *f += P[k] * b4[k];
     for (k = 0; k <= 3; ++k) *df += (P[k + 1] - P[k]) * b3[k];
     *df *= WBC_R(4.0) / T;
@@ -77,7 +77,7 @@ static void profile_component(const wbc_legged_profile *pr, int c, wbc_real t, w
     if (t < start) {
         *pc = pos + prev * (t - start);
         *vc = prev;
-        *ac = WBC_R(0.0);
+        *ac = 0;
         return;
     }
     for (j = 0; j < pr->n_segments; ++j) {
@@ -95,7 +95,7 @@ static void profile_component(const wbc_legged_profile *pr, int c, wbc_real t, w
                 quartic_eval(P, WBC_R(1.0), T, &F, &f, &df);
                 *pc = pos + F + target * (t - start - T);
                 *vc = target;
-                *ac = WBC_R(0.0);
+                *ac = 0;
                 return;
             }
             quartic_eval(P, x, T, &F, &f, &df);
@@ -120,15 +120,15 @@ int wbc_legged_profile_eval(const wbc_legged_profile *profile, wbc_real t, wbc_r
     if (st != WBC_LEGGED_OK) {
         if (profile->dim >= 1 && profile->dim <= WBC_LEGGED_MAX_DIM) {
             for (c = 0; c < profile->dim; ++c) {
-                if (p != NULL) p[c] = WBC_R(0.0);
-                if (v != NULL) v[c] = WBC_R(0.0);
-                if (a != NULL) a[c] = WBC_R(0.0);
+                if (p != NULL) p[c] = 0;
+                if (v != NULL) v[c] = 0;
+                if (a != NULL) a[c] = 0;
             }
         }
         return st;
     }
     for (c = 0; c < profile->dim; ++c) {
-        wbc_real pc = WBC_R(0.0), vc = WBC_R(0.0), ac = WBC_R(0.0);
+        wbc_real pc = 0, vc = 0, ac = 0;
         profile_component(profile, c, t, &pc, &vc, &ac);
         if (p != NULL) p[c] = pc;
         if (v != NULL) v[c] = vc;
@@ -165,8 +165,8 @@ int wbc_legged_bump_points(const wbc_legged_bump *bump, wbc_real *A, wbc_real *B
     if (bump == NULL || A == NULL || B == NULL) return WBC_LEGGED_NULL_INPUT;
     st = bump_check(bump);
     if (st != WBC_LEGGED_OK) {
-        for (k = 0; k < 6; ++k) A[k] = WBC_R(0.0);
-        for (k = 0; k < 5; ++k) B[k] = WBC_R(0.0);
+        for (k = 0; k < 6; ++k) A[k] = 0;
+        for (k = 0; k < 5; ++k) B[k] = 0;
         return st;
     }
     bump_points(bump, A, B);
@@ -181,7 +181,7 @@ static void bump_curve1(const wbc_real *A, wbc_real x, wbc_real tau, wbc_real *p
     bernstein(3, x, b3);
     bernstein(4, x, b4);
     bernstein(5, x, b5);
-    pva[0] = pva[1] = pva[2] = WBC_R(0.0);
+    pva[0] = pva[1] = pva[2] = 0;
     for (k = 0; k <= 5; ++k) pva[0] += A[k] * b5[k];
     for (k = 0; k <= 4; ++k) pva[1] += (A[k + 1] - A[k]) * b4[k];
     for (k = 0; k <= 3; ++k) pva[2] += (A[k + 2] - WBC_R(2.0) * A[k + 1] + A[k]) * b3[k];
@@ -195,7 +195,7 @@ int wbc_legged_bump_eval(const wbc_legged_bump *bump, wbc_real phase, wbc_real *
     wbc_real A[6], B[5], tau;
     int st;
     if (bump == NULL || pva == NULL) return WBC_LEGGED_NULL_INPUT;
-    pva[0] = pva[1] = pva[2] = WBC_R(0.0);
+    pva[0] = pva[1] = pva[2] = 0;
     st = bump_check(bump);
     if (st != WBC_LEGGED_OK) return st;
     if (!isfinite(phase)) return WBC_LEGGED_NONFINITE_INPUT;

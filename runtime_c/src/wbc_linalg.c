@@ -61,7 +61,7 @@ static int lower_finite(int n, const wbc_real *A)
 int wbc_la_all_finite(const wbc_real *x, int n)
 {
     int i;
-    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), s4 = WBC_R(0.0), s5 = WBC_R(0.0), s6 = WBC_R(0.0), s7 = WBC_R(0.0);
+    wbc_real s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0, s5 = 0, s6 = 0, s7 = 0;
     if (n <= 0) return 1;
     if (x == NULL) return 0;
     /* x_i * 0 is 0 for finite x_i, NaN otherwise: eight independent chains in pairs (SLP) */
@@ -129,7 +129,7 @@ static void axpyn(int n, int cnt, const wbc_real *a, const wbc_real *const *b, w
 /* x . y (k entries). */
 static wbc_real dot1(int k, const wbc_real *restrict x, const wbc_real *restrict y)
 {
-    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0);
+    wbc_real s0 = 0, s1 = 0;
     int p;
     for (p = 0; p + 2 <= k; p += 2) {
         s0 += x[p] * y[p];
@@ -148,7 +148,7 @@ static void dot4(int k, wbc_real alpha, const wbc_real *restrict x, const wbc_re
 {
     const wbc_real *restrict y0 = y, *restrict y1 = y + ld, *restrict y2 = y + 2 * ld,
                  *restrict y3 = y + 3 * ld;
-    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), t0 = WBC_R(0.0), t1 = WBC_R(0.0), t2 = WBC_R(0.0), t3 = WBC_R(0.0);
+    wbc_real s0 = 0, s1 = 0, s2 = 0, s3 = 0, t0 = 0, t1 = 0, t2 = 0, t3 = 0;
     int p;
 #ifdef WBC_V2D
     {
@@ -201,7 +201,7 @@ static void dot2(int k, wbc_real alpha, const wbc_real *restrict x, const wbc_re
                  wbc_real *restrict c)
 {
     const wbc_real *restrict y0 = y, *restrict y1 = y + ld;
-    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), t0 = WBC_R(0.0), t1 = WBC_R(0.0);
+    wbc_real s0 = 0, s1 = 0, t0 = 0, t1 = 0;
     int p;
 #ifdef WBC_V2D
     {
@@ -237,7 +237,7 @@ static void dot2(int k, wbc_real alpha, const wbc_real *restrict x, const wbc_re
 static void dots4(int len, const wbc_real *restrict x, const wbc_real *restrict y, int ld,
                   wbc_real *restrict s)
 {
-    s[0] = s[1] = s[2] = s[3] = WBC_R(0.0);
+    s[0] = s[1] = s[2] = s[3] = 0;
     dot4(len, WBC_R(1.0), x, y, ld, s);
 }
 
@@ -245,7 +245,7 @@ static void dots4(int len, const wbc_real *restrict x, const wbc_real *restrict 
 static void dots22(int len, const wbc_real *restrict u, const wbc_real *restrict v,
                    const wbc_real *restrict x, const wbc_real *restrict y, wbc_real *restrict s)
 {
-    wbc_real a0 = WBC_R(0.0), a1 = WBC_R(0.0), b0 = WBC_R(0.0), b1 = WBC_R(0.0), c0 = WBC_R(0.0), c1 = WBC_R(0.0), d0 = WBC_R(0.0), d1 = WBC_R(0.0);
+    wbc_real a0 = 0, a1 = 0, b0 = 0, b1 = 0, c0 = 0, c1 = 0, d0 = 0, d1 = 0;
     int p;
     for (p = 0; p + 2 <= len; p += 2) {
         a0 += u[p] * x[p];
@@ -442,7 +442,7 @@ static void gemm_nn(int m, int k, int n, wbc_real alpha, const wbc_real *A, int 
             cnt = cnt > g ? cnt - g : 0;
         }
         if (ng == 0 && first) {
-            for (j = 0; j < n; ++j) c0[j] = c1[j] = WBC_R(0.0);
+            for (j = 0; j < n; ++j) c0[j] = c1[j] = 0;
         }
     }
     if (i < m) {
@@ -465,7 +465,7 @@ static void gemm_nn(int m, int k, int n, wbc_real alpha, const wbc_real *A, int 
         if (cnt > 0) {
             axpyn(n, cnt, av, bv, ci, first);
         } else if (first) {
-            for (j = 0; j < n; ++j) ci[j] = WBC_R(0.0);
+            for (j = 0; j < n; ++j) ci[j] = 0;
         }
     }
 }
@@ -495,7 +495,7 @@ int wbc_la_gemm(int transA, int transB, int m, int k, int n, wbc_real alpha, con
 
     /* C = beta C (never reads C when beta == 0) */
     if (beta == WBC_R(0.0)) {
-        for (i = 0; i < m * n; ++i) C[i] = WBC_R(0.0);
+        for (i = 0; i < m * n; ++i) C[i] = 0;
     } else if (beta != WBC_R(1.0)) {
         for (i = 0; i < m * n; ++i) C[i] *= beta;
     }
@@ -520,7 +520,7 @@ int wbc_la_gemm(int transA, int transB, int m, int k, int n, wbc_real alpha, con
             } else {
                 for (j = 0; j < n; ++j) {
                     const wbc_real *bj = B + ix(j, 0, k);
-                    wbc_real s = WBC_R(0.0);
+                    wbc_real s = 0;
                     for (p = 0; p < k; ++p) s += A[ix(p, i, m)] * bj[p];
                     ci[j] += alpha * s;
                 }
@@ -573,7 +573,7 @@ static void lower_row(int i, int k, const wbc_real *restrict ai, const wbc_real 
     }
     for (j = 0; j + 4 <= i + 1; j += 4) {
         const wbc_real *b0 = B + ix(j, 0, k), *b1 = b0 + k, *b2 = b1 + k, *b3 = b2 + k;
-        wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0);
+        wbc_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
         for (q = 0; q < cnt; ++q) {
             const size_t o = off[q];
             const wbc_real a = av[q];
@@ -589,7 +589,7 @@ static void lower_row(int i, int k, const wbc_real *restrict ai, const wbc_real 
     }
     for (; j <= i; ++j) {
         const wbc_real *bj = B + ix(j, 0, k);
-        wbc_real s = WBC_R(0.0);
+        wbc_real s = 0;
         for (q = 0; q < cnt; ++q) s += av[q] * bj[off[q]];
         ci[j] = set ? s : ci[j] + s;
     }
@@ -607,7 +607,7 @@ int wbc_la_matmul_nt_lower(int m, int k, const wbc_real *A, const wbc_real *B, w
     for (i = 0; i < m; ++i) {
         wbc_real *ci = C + ix(i, 0, m);
         if (k == 0) {
-            for (p = 0; p <= i; ++p) ci[p] = WBC_R(0.0);
+            for (p = 0; p <= i; ++p) ci[p] = 0;
         }
         for (p = 0; p < k; p += LOWER_CHUNK) {
             lower_row(i, k, A + ix(i, 0, k), B, ci, p, p == 0);
@@ -630,7 +630,7 @@ int wbc_la_gemv(int trans, int m, int n, wbc_real alpha, const wbc_real *A, cons
     if (nx > 0 && ((const wbc_real *)y == x || (const wbc_real *)y == A)) return WBC_LINALG_ALIASED;
 
     if (beta == WBC_R(0.0)) {
-        for (i = 0; i < ny; ++i) y[i] = WBC_R(0.0);
+        for (i = 0; i < ny; ++i) y[i] = 0;
     } else if (beta != WBC_R(1.0)) {
         for (i = 0; i < ny; ++i) y[i] *= beta;
     }
@@ -647,7 +647,7 @@ int wbc_la_gemv(int trans, int m, int n, wbc_real alpha, const wbc_real *A, cons
     } else {
         /* y += (alpha x_i) A_i:, the nonzero alpha x_i two rows per pass over y */
         const wbc_real *a0p = NULL;
-        wbc_real a0 = WBC_R(0.0);
+        wbc_real a0 = 0;
         for (i = 0; i < m; ++i) {
             const wbc_real *ai = A + ix(i, 0, n);
             wbc_real a = alpha * x[i];
@@ -699,7 +699,7 @@ static int chol_raw(int n, wbc_real *A)
     for (j = 0; j < n; ++j) {
         wbc_real *lj = A + ix(j, 0, n);
         const wbc_real ajj = lj[j];
-        wbc_real d = ajj, d1 = WBC_R(0.0), inv;
+        wbc_real d = ajj, d1 = 0, inv;
         for (p = 0; p + 1 < j; p += 2) {
             d -= lj[p] * lj[p];
             d1 -= lj[p + 1] * lj[p + 1];
@@ -726,7 +726,7 @@ static int chol_raw(int n, wbc_real *A)
         }
     }
     for (j = 0; j < n; ++j)
-        for (p = j + 1; p < n; ++p) A[ix(j, p, n)] = WBC_R(0.0);
+        for (p = j + 1; p < n; ++p) A[ix(j, p, n)] = 0;
     return WBC_LINALG_OK;
 }
 
@@ -757,7 +757,7 @@ static void trsm_ln_raw(int n, int k, const wbc_real *L, wbc_real *B)
         wbc_real *bi = B + ix(i, 0, k);
         wbc_real inv;
         const wbc_real *lp = NULL;
-        wbc_real l0 = WBC_R(0.0);
+        wbc_real l0 = 0;
         for (p = 0; p < i; ++p) { /* the nonzero L_ip two rows per pass (same order) */
             wbc_real l = L[ix(i, p, n)];
             const wbc_real *bp = B + ix(p, 0, k);
@@ -857,7 +857,7 @@ static void chol_inverse_raw(int n, const wbc_real *L, wbc_real *Ainv)
     for (i = n - 1; i >= 0; --i) {
         wbc_real *ui = Ainv + ix(i, 0, n);
         const wbc_real d = WBC_R(1.0) / ui[i];
-        for (j = i + 1; j < n; ++j) ui[j] = WBC_R(0.0);
+        for (j = i + 1; j < n; ++j) ui[j] = 0;
         for (p = i + 1; p + 1 < n; p += 2) { /* two rows per pass */
             const wbc_real c = Ainv[ix(p, i, n)], c2 = Ainv[ix(p + 1, i, n)];
             const wbc_real *up = Ainv + ix(p, 0, n), *up2 = Ainv + ix(p + 1, 0, n);
@@ -875,7 +875,7 @@ static void chol_inverse_raw(int n, const wbc_real *L, wbc_real *Ainv)
      * diagonal entry replaces U_ii after it. */
     for (i = 0; i < n; i += 2) { /* rows i, i+1 of U against rows j, j+1: 2 x 2 dot products */
         const wbc_real *ui = Ainv + ix(i, 0, n), *vi = ui + n;
-        wbc_real d0 = WBC_R(0.0), d1 = WBC_R(0.0), s10 = WBC_R(0.0);
+        wbc_real d0 = 0, d1 = 0, s10 = 0;
         if (i + 1 == n) {
             Ainv[ix(i, i, n)] = ui[i] * ui[i];
             break;
@@ -953,13 +953,13 @@ int wbc_la_lq(int k, int n, wbc_real *A, wbc_real *tau)
     for (j = 0; j < k; ++j) {
         /* reflector for x = A[j, j..]: x H = |x| e_1 */
         wbc_real *aj = A + ix(j, 0, n);
-        wbc_real scale = WBC_R(0.0), x1, sigma = WBC_R(0.0), mu, v1, beta;
+        wbc_real scale = 0, x1, sigma = 0, mu, v1, beta;
         for (i = j; i < n; ++i) {
             const wbc_real a = wbc_fabs(aj[i]);
             if (a > scale) scale = a;
         }
         if (scale == WBC_R(0.0)) { /* zero row: H = I, L_jj = 0 */
-            tau[j] = WBC_R(0.0);
+            tau[j] = 0;
             continue;
         }
         x1 = aj[j] / scale;
@@ -969,7 +969,7 @@ int wbc_la_lq(int k, int n, wbc_real *A, wbc_real *tau)
         }
         if (sigma == WBC_R(0.0)) {
             /* x = x1 e_1: H = I if x1 >= 0, else H = I - 2 e_1 e_1' (sign flip) */
-            for (i = j + 1; i < n; ++i) aj[i] = WBC_R(0.0);
+            for (i = j + 1; i < n; ++i) aj[i] = 0;
             beta = x1 >= WBC_R(0.0) ? WBC_R(0.0) : WBC_R(2.0);
             tau[j] = beta;
             if (beta != WBC_R(0.0)) {
@@ -999,7 +999,7 @@ int wbc_la_lq_null_rows(int k, int n, const wbc_real *LQ, const wbc_real *tau, w
     /* row i of P is (Q e_(k+i))' = (H_0 ... H_(k-1) e_(k+i))' */
     for (i = 0; i < n - k; ++i) {
         wbc_real *b = P + ix(i, 0, n);
-        for (j = 0; j < n; ++j) b[j] = WBC_R(0.0);
+        for (j = 0; j < n; ++j) b[j] = 0;
         b[k + i] = WBC_R(1.0);
         for (j = k - 1; j >= 0; --j) reflect_row(n, j, LQ + ix(j, 0, n), tau[j], b);
     }
@@ -1035,7 +1035,7 @@ int wbc_la_pinv(int m, int n, const wbc_real *A, wbc_real lambda, wbc_real *Apin
         const wbc_real *ai = A + ix(i, 0, n);
         for (j = 0; j <= i; ++j) {
             const wbc_real *aj = A + ix(j, 0, n);
-            wbc_real s = WBC_R(0.0);
+            wbc_real s = 0;
             for (p = 0; p < n; ++p) s += ai[p] * aj[p];
             work[ix(i, j, m)] = i == j ? s + l2 : s;
         }
@@ -1143,8 +1143,8 @@ int wbc_la_spd_inverse_rev(int n, wbc_real *A, wbc_real *work)
         wbc_real *vi = work + ix(i, 0, n);
         const wbc_real inv = WBC_R(1.0) / li[i];
         const wbc_real *v0 = NULL;
-        wbc_real c0 = WBC_R(0.0);
-        for (j = 0; j < n; ++j) vi[j] = WBC_R(0.0);
+        wbc_real c0 = 0;
+        for (j = 0; j < n; ++j) vi[j] = 0;
         vi[i] = inv;
         for (p = 0; p < i; ++p) {
             if (li[p] == WBC_R(0.0)) continue;
@@ -1169,8 +1169,8 @@ int wbc_la_spd_inverse_rev(int n, wbc_real *A, wbc_real *work)
     for (j = n - 1; j >= 0; --j) {
         wbc_real *mj = work + ix(j, 0, n);
         const wbc_real *r0 = NULL;
-        wbc_real c0 = WBC_R(0.0);
-        for (i = j; i < n; ++i) mj[i] = WBC_R(0.0);
+        wbc_real c0 = 0;
+        for (i = j; i < n; ++i) mj[i] = 0;
         for (p = 0; p <= j; ++p) { /* the nonzero V_jp two at a time */
             const wbc_real vjp = A[ix(p, j, n)];
             if (vjp == WBC_R(0.0)) continue;

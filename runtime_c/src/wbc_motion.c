@@ -41,7 +41,7 @@ size_t wbc_motion_solve_work_size(int N, int mC, int mA)
 static int lu_factor(int D, wbc_real *K, int *piv)
 {
     int i, j, k;
-    wbc_real scale = WBC_R(0.0);
+    wbc_real scale = 0;
     for (i = 0; i < D * D; ++i) scale = wbc_fmax(scale, wbc_fabs(K[i]));
     if (!(scale > WBC_R(0.0))) return WBC_MOTION_SINGULAR;
     for (k = 0; k < D; ++k) {
@@ -111,7 +111,7 @@ int wbc_motion_solve(int N, int mC, const wbc_real *C, const wbc_real *d, int mA
                      const wbc_real *b, wbc_real *Y, void *work, size_t work_size)
 {
     int D, i, j, k, st;
-    wbc_real *K, *R, rho = WBC_R(0.0);
+    wbc_real *K, *R, rho = 0;
     int *piv;
     size_t need = wbc_motion_solve_work_size(N, mC, mA);
     if (Y == NULL || work == NULL || (mC > 0 && (C == NULL || d == NULL)) ||
@@ -138,18 +138,18 @@ int wbc_motion_solve(int N, int mC, const wbc_real *C, const wbc_real *d, int mA
         }
     } else {
         /* KKT: [A'A + rho 1, C'; C, 0] [Y; mu] = [A'b; d] */
-        wbc_real maxdiag = WBC_R(0.0);
+        wbc_real maxdiag = 0;
         memset(K, 0, sizeof(wbc_real) * (size_t)D * (size_t)D);
         for (i = 0; i < N; ++i) {
             for (j = i; j < N; ++j) {
-                wbc_real s = WBC_R(0.0);
+                wbc_real s = 0;
                 for (k = 0; k < mA; ++k) s += A[i * mA + k] * A[j * mA + k];
                 K[i * D + j] = s;
                 K[j * D + i] = s;
             }
             maxdiag = wbc_fmax(maxdiag, K[i * D + i]);
-            R[i * 2] = WBC_R(0.0);
-            R[i * 2 + 1] = WBC_R(0.0);
+            R[i * 2] = 0;
+            R[i * 2 + 1] = 0;
             for (k = 0; k < mA; ++k) {
                 R[i * 2] += A[i * mA + k] * b[k];
                 R[i * 2 + 1] += A[i * mA + k] * b[mA + k];

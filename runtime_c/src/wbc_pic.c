@@ -12,7 +12,7 @@ void wbc_pic_torque(const wbc_config *c, const wbc_tick_ws *w, wbc_real *tau)
     wbc_real *Hv = w->sc.v1, *y = w->sc.v2, *s = w->sc.v3;
     int t, i;
     for (i = 0; i < n; ++i) {
-        Hv[i] = WBC_R(0.0);
+        Hv[i] = 0;
     }
     for (t = 0; t < c->ntask; ++t) {
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;

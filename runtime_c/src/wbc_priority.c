@@ -29,7 +29,7 @@ int wbc_priority_project(const wbc_config *c, const wbc_tick_model *md, const wb
         const int r0 = tk->row0[t], m = tk->row0[t + 1] - r0;
         const wbc_real *J = tk->J + r0 * n;
         wbc_real *Jp = pr->Jp + r0 * n, *Lam = pr->Lam + pr->lam0[t], *JbT = pr->JbarT + r0 * n;
-        wbc_real *hb = pr->hb + r0, dmax = WBC_R(0.0);
+        wbc_real *hb = pr->hb + r0, dmax = 0;
         /* J_pre = J N_c - sum_{s<t} (J Jbar'_s') J_pre,s = J - C [Jc; J_pre,<t], C = J [Jbar_c'; Jbar'_<t]'
          * = J JbB (the zeros of J skipped); JbB gains the columns Jbar'_(t-1)' */
         if (t == 0) {

@@ -19,7 +19,7 @@ static void jacobi_columns(int r, int c, wbc_real *U, wbc_real *V)
 {
     int i, p, q, sweep;
     for (i = 0; i < c * c; ++i) {
-        V[i] = WBC_R(0.0);
+        V[i] = 0;
     }
     for (i = 0; i < c; ++i) {
         V[i * c + i] = WBC_R(1.0);
@@ -28,7 +28,7 @@ static void jacobi_columns(int r, int c, wbc_real *U, wbc_real *V)
         int rotated = 0;
         for (p = 0; p < c - 1; ++p) {
             for (q = p + 1; q < c; ++q) {
-                wbc_real al = WBC_R(0.0), be = WBC_R(0.0), ga = WBC_R(0.0), zeta, t, cs, sn;
+                wbc_real al = 0, be = 0, ga = 0, zeta, t, cs, sn;
                 for (i = 0; i < r; ++i) {
                     al += U[i * c + p] * U[i * c + p];
                     be += U[i * c + q] * U[i * c + q];
@@ -39,7 +39,8 @@ static void jacobi_columns(int r, int c, wbc_real *U, wbc_real *V)
                 }
                 rotated = 1;
                 zeta = (be - al) / (WBC_R(2.0) * ga);
-                t = (zeta >= WBC_R(0.0) ? WBC_R(1.0) : -WBC_R(1.0)) / (wbc_fabs(zeta) + wbc_sqrt(WBC_R(1.0) + zeta * zeta));
+                t = (zeta >= WBC_R(0.0) ? WBC_R(1.0) : -WBC_R(1.0)) /
+                    (wbc_fabs(zeta) + wbc_sqrt(WBC_R(1.0) + zeta * zeta));
                 cs = WBC_R(1.0) / wbc_sqrt(WBC_R(1.0) + t * t);
                 sn = cs * t;
                 for (i = 0; i < r; ++i) {
@@ -63,7 +64,7 @@ static void jacobi_columns(int r, int c, wbc_real *U, wbc_real *V)
 /* Squared norm of column j of U (r x c). */
 static wbc_real column_norm2(int r, int c, const wbc_real *U, int j)
 {
-    wbc_real s2 = WBC_R(0.0);
+    wbc_real s2 = 0;
     int i;
     for (i = 0; i < r; ++i) {
         s2 += U[i * c + j] * U[i * c + j];
@@ -78,11 +79,11 @@ static wbc_real column_norm2(int r, int c, const wbc_real *U, int j)
 static void pinv_svd(int r, int c, const wbc_real *A, wbc_real rcond, wbc_real *U, wbc_real *V, wbc_real *Ap)
 {
     int i, j, p, q;
-    wbc_real smax = WBC_R(0.0);
+    wbc_real smax = 0;
     memcpy(U, A, sizeof(wbc_real) * (size_t)(r * c));
     jacobi_columns(r, c, U, V);
     for (i = 0; i < c * r; ++i) {
-        Ap[i] = WBC_R(0.0);
+        Ap[i] = 0;
     }
     for (j = 0; j < c; ++j) {
         const wbc_real s = wbc_sqrt(column_norm2(r, c, U, j));
@@ -110,7 +111,7 @@ static void pinv_svd(int r, int c, const wbc_real *A, wbc_real rcond, wbc_real *
 static int qr_pivoted(int m, int n, wbc_real *R, int *perm, wbc_real *tq, wbc_real rcond)
 {
     int i, j, k;
-    wbc_real r00 = WBC_R(0.0);
+    wbc_real r00 = 0;
     for (j = 0; j < n; ++j) {
         perm[j] = j;
     }
@@ -179,7 +180,7 @@ static int w_matrix_null_space(const wbc_config *c, wbc_projector_ws *pj, const 
     int i, r, q;
     /* M = Q [0; 1_d] = H_0 ... H_(rank-1) [0; 1_d] */
     for (i = 0; i < k * d; ++i) {
-        M[i] = WBC_R(0.0);
+        M[i] = 0;
     }
     for (i = 0; i < d; ++i) {
         M[(rank + i) * d + i] = WBC_R(1.0);

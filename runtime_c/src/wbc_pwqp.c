@@ -16,7 +16,7 @@ int wbc_pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q
         const int r0 = w->tk.row0[t], m = w->tk.row0[t + 1] - r0;
         const wbc_real *Zt = wbc_level_task_z(c, w, t, 0, Z);
         for (i = 0; i < m; ++i) {
-            wbc_real zg = WBC_R(0.0);
+            wbc_real zg = 0;
             wbc_tick_select_act(c, w->md.act0, Zt + i * n, w->lv.At + (r0 + i) * na);
             for (j = 0; j < n; ++j) {
                 zg += Zt[i * n + j] * w->tk.Gamma[j];
@@ -27,11 +27,11 @@ int wbc_pwqp(const wbc_config *c, const wbc_kernel_outputs *K, const wbc_real *q
         wbc_level_task_weights(na, m, w->lv.At + r0 * na, c->task_weight[t], w->lv.wt + r0);
     }
     for (i = 0; i < na * na; ++i) {
-        w->cs.D[i] = WBC_R(0.0);
+        w->cs.D[i] = 0;
     }
     for (i = 0; i < na; ++i) {
         w->cs.D[i * na + i] = WBC_R(1.0);
-        w->cs.e[i] = WBC_R(0.0);
+        w->cs.e[i] = 0;
     }
     wbc_constraint_maps(c, &w->md, &w->cd, &w->cs);
     rc = wbc_constraint_rows(c, K, q, v, w, 1);

@@ -270,7 +270,7 @@ void wbc_qp_default_settings(wbc_qp_settings *s)
 
 static inline wbc_real dot(const wbc_real *a, const wbc_real *b, int n)
 {
-    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0);
+    wbc_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
     int i = 0;
 #ifdef WBC_V2D
     {
@@ -325,7 +325,7 @@ static inline void axpy(wbc_real *y, const wbc_real *a, wbc_real s, int n)
 static wbc_real objective(const wbc_real *H, const wbc_real *g, const wbc_real *x, int n)
 {
     const size_t nn = (size_t)n;
-    wbc_real obj = WBC_R(0.0), h[4];
+    wbc_real obj = 0, h[4];
     int i = 0, r, j;
     for (; i + 4 <= n; i += 4) {
         const wbc_real *a0 = H + (size_t)i * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
@@ -357,7 +357,7 @@ static wbc_real objective(const wbc_real *H, const wbc_real *g, const wbc_real *
         }
 #else
         for (r = 0; r < 4; ++r) {
-            s[r][0] = s[r][1] = s[r][2] = s[r][3] = WBC_R(0.0);
+            s[r][0] = s[r][1] = s[r][2] = s[r][3] = 0;
         }
         for (; j + 4 <= n; j += 4) {
             const wbc_real *rows[4];
@@ -396,7 +396,7 @@ static wbc_real objective(const wbc_real *H, const wbc_real *g, const wbc_real *
  * pairs that -O2 SLP-vectorizes (four chains were add-latency bound). */
 static int all_finite(const wbc_real *a, size_t len)
 {
-    wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), s4 = WBC_R(0.0), s5 = WBC_R(0.0), s6 = WBC_R(0.0), s7 = WBC_R(0.0);
+    wbc_real s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0, s5 = 0, s6 = 0, s7 = 0;
     size_t i = 0;
     for (; i + 8 <= len; i += 8) {
         s0 += a[i] * WBC_R(0.0);
@@ -499,7 +499,7 @@ static void form_m(const qp_ws *w, const wbc_qp_problem *p, int c, int s, wbc_re
     }
     j0 = c - p->m;
     for (i = 0; i < n; ++i) {
-        out[i] = WBC_R(0.0);
+        out[i] = 0;
     }
     out[j0] = (wbc_real)s;
     fwd_subst(w, out, j0);
@@ -563,7 +563,7 @@ static wbc_real ldl_probe(qp_ws *w, wbc_real zero_tol)
 {
     const int n = w->n, nW = w->hdr->nW;
     wbc_real *y = w->tmp, *l = w->lk;
-    wbc_real nrm2, proj = WBC_R(0.0), dk;
+    wbc_real nrm2, proj = 0, dk;
     int i;
     for (i = 0; i < nW; ++i) {
         y[i] = dot(w->MW + (size_t)i * (size_t)n, w->mk, n);
@@ -635,7 +635,7 @@ static int lam_refine(qp_ws *w, const wbc_qp_problem *p, wbc_real ptol)
     wbc_real *u = w->u, *mu = w->tmp;
     int pass, k;
     for (pass = 0; pass < 2; ++pass) {
-        wbc_real worst = WBC_R(0.0);
+        wbc_real worst = 0;
         memset(u, 0, sizeof(wbc_real) * (size_t)n);
         for (k = 0; k < nW; ++k) {
             const wbc_real *mr = w->MW + (size_t)k * (size_t)n;
@@ -664,7 +664,7 @@ static int lam_refine(qp_ws *w, const wbc_qp_problem *p, wbc_real ptol)
 static wbc_real w_residual(const qp_ws *w, const wbc_qp_problem *p, wbc_real *r)
 {
     const int n = w->n, m = w->m, nW = w->hdr->nW;
-    wbc_real worst = WBC_R(0.0);
+    wbc_real worst = 0;
     int k;
     for (k = 0; k < nW; ++k) {
         const int c = w->Widx[k];
@@ -718,7 +718,7 @@ static int polish(qp_ws *w, const wbc_qp_problem *p, wbc_real ptol)
     for (k = 0; k < nW; ++k) {
         w->lam[k] -= r[k];
         if (w->lam[k] < WBC_R(0.0) && !is_equality(p, w->Widx[k])) {
-            w->lam[k] = WBC_R(0.0);
+            w->lam[k] = 0;
         }
     }
     return 1;
@@ -791,7 +791,7 @@ static void ldl_remove(qp_ws *w, int j)
 static int h_finite_symmetric(const wbc_real *H, int n)
 {
     const size_t nn = (size_t)n;
-    wbc_real s = WBC_R(0.0);
+    wbc_real s = 0;
     int i, j;
 #ifdef WBC_V2D
     wbc_v2d acc0 = {0, 0}, acc1 = {0, 0};
@@ -925,7 +925,7 @@ static inline int chol_rows(wbc_real *Uj, const wbc_real *U, const wbc_real *H, 
     wbc_v2d a[4] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}};
     const wbc_real *c = U + (size_t)r;
     const wbc_real *h = H + (size_t)r * nn + (size_t)j;
-    wbc_real sq = WBC_R(0.0);
+    wbc_real sq = 0;
     wbc_v2d d;
     int p, q;
     for (p = 0; p < j; ++p, c += nn) {
@@ -970,7 +970,7 @@ static int chol_col(qp_ws *w, const wbc_real *H, int j)
     wbc_real piv, dj;
     int r, p;
     for (r = j; r < w->n; ++r) {
-        wbc_real a = WBC_R(0.0);
+        wbc_real a = 0;
         for (p = 0; p < j; ++p) {
             a += U[(size_t)p * nn + (size_t)r] * U[(size_t)p * nn + (size_t)j];
         }
@@ -1067,12 +1067,12 @@ static int most_violated(const qp_ws *w, const wbc_qp_problem *p, wbc_real ptol,
     const size_t nn = (size_t)n;
     const wbc_real *x = w->xi;
     const unsigned char *inW = w->inW;
-    wbc_real best = WBC_R(0.0), fin = WBC_R(0.0);
+    wbc_real best = 0, fin = 0;
     int c = 0, j, kbest = -1;
     /* rows of A, four at a time */
     for (; c + 4 <= m; c += 4) {
         const wbc_real *a0 = p->A + (size_t)c * nn, *a1 = a0 + nn, *a2 = a1 + nn, *a3 = a2 + nn;
-        wbc_real s0 = WBC_R(0.0), s1 = WBC_R(0.0), s2 = WBC_R(0.0), s3 = WBC_R(0.0), t0 = WBC_R(0.0), t1 = WBC_R(0.0), t2 = WBC_R(0.0), t3 = WBC_R(0.0);
+        wbc_real s0 = 0, s1 = 0, s2 = 0, s3 = 0, t0 = 0, t1 = 0, t2 = 0, t3 = 0;
         if (inW[c] && inW[c + 1] && inW[c + 2] && inW[c + 3]) {
             continue;
         }
@@ -1205,7 +1205,7 @@ static int warm_rebuild(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings
             continue;
         }
         if (lo != hi && lam0 < WBC_R(0.0)) {
-            lam0 = WBC_R(0.0);
+            lam0 = 0;
         }
         form_m(w, p, c, s, w->mk);
         dk = ldl_probe(w, st->zero_tol);
@@ -1246,7 +1246,8 @@ static int solve_check(const wbc_qp_problem *problem, const wbc_qp_settings *st,
     }
     *fail = FAIL_RESET;
     if (!(st->max_iter >= 0) || !(st->primal_tol > WBC_R(0.0) && st->primal_tol < WBC_R(1.0)) ||
-        !(st->dual_tol >= WBC_R(0.0) && st->dual_tol < WBC_R(1.0)) || !(st->zero_tol > WBC_R(0.0) && st->zero_tol < WBC_R(1.0))) {
+        !(st->dual_tol >= WBC_R(0.0) && st->dual_tol < WBC_R(1.0)) ||
+        !(st->zero_tol > WBC_R(0.0) && st->zero_tol < WBC_R(1.0))) {
         return WBC_QP_INVALID_SETTINGS;
     }
     return WBC_QP_OPTIMAL;
@@ -1347,7 +1348,7 @@ static int ray_block(const qp_ws *w, const wbc_qp_problem *p, const wbc_qp_setti
     /* m_k = M_W'c: every x with W active has s a_k'x = sum c_i btilde_i = btilde_k + gap, so the
      * violation of row k there is gap (Farkas when no multiplier blocks). gap at rounding level: row k
      * is degenerate (satisfied whenever W is active); skip it until W loses a row. */
-    wbc_real gap = -btilde(p, k, side), scale = wbc_fabs(gap), cmax = WBC_R(0.0);
+    wbc_real gap = -btilde(p, k, side), scale = wbc_fabs(gap), cmax = 0;
     int i;
     for (i = 0; i < nWc; ++i) {
         const wbc_real t = pdir[i] * btilde(p, w->Widx[i], w->Wside[i]);
@@ -1387,7 +1388,7 @@ static int ray_block(const qp_ws *w, const wbc_qp_problem *p, const wbc_qp_setti
 static int add_row(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st, int k, int side,
                    int *iter, int max_iter)
 {
-    wbc_real lamk = WBC_R(0.0), dk, dk0;
+    wbc_real lamk = 0, dk, dk0;
     int dropped = 0, i, status;
     form_m(w, p, k, side, w->mk);
     dk0 = form_d(w, p, k, side);
@@ -1410,7 +1411,7 @@ static int add_row(qp_ws *w, const wbc_qp_problem *p, const wbc_qp_settings *st,
         for (i = 0; i < nWc; ++i) {
             w->lam[i] -= amin * pdir[i];
         }
-        w->lam[jblock] = WBC_R(0.0);
+        w->lam[jblock] = 0;
         lamk += amin;
         ldl_remove(w, jblock);
         dropped = 1;
@@ -1541,7 +1542,7 @@ static int solve_once(const wbc_qp_problem *problem, const wbc_qp_settings *sett
     res.iterations = 0;
     res.n_active = 0;
     res.warm_started = 0;
-    res.objective = WBC_R(0.0);
+    res.objective = 0;
     if (settings != NULL) {
         st = *settings;
     } else {

@@ -80,7 +80,7 @@ static void gram_lower(int n, int m, const wbc_real *A, const wbc_real *B, wbc_r
     int r, j, i0;
     if (m == 0) {
         for (r = 0; r < n * n; ++r) {
-            H[r] = WBC_R(0.0);
+            H[r] = 0;
         }
         return;
     }
@@ -107,7 +107,7 @@ static void with_internal_forces(const wbc_config *c, const wbc_constraint_ws *c
     const int r_contacts = m - 5 * c->nc;
     int i, j, z;
     for (i = 0; i < nf * nf; ++i) {
-        lv->Hf[i] = WBC_R(0.0);
+        lv->Hf[i] = 0;
     }
     for (i = 0; i < na; ++i) {
         memcpy(lv->Hf + i * nf, lv->H + i * na, sizeof(wbc_real) * (size_t)na);
@@ -115,13 +115,13 @@ static void with_internal_forces(const wbc_config *c, const wbc_constraint_ws *c
     }
     for (z = 0; z < nz; ++z) {
         lv->Hf[(na + z) * nf + na + z] = eps;
-        lv->gf[na + z] = WBC_R(0.0);
+        lv->gf[na + z] = 0;
     }
     for (i = 0; i < m; ++i) {
         wbc_real *row = lv->Af + i * nf;
         memcpy(row, cs->Acon + i * na, sizeof(wbc_real) * (size_t)na);
         for (z = 0; z < nz; ++z) {
-            wbc_real s = WBC_R(0.0);
+            wbc_real s = 0;
             if (i < na) {
                 s = lv->Zt[z * na + i];
             } else if (i >= r_contacts) {
@@ -144,7 +144,7 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
                     int qp_index, int slot, const wbc_tick_settings *st, wbc_tick_info *info)
 {
     const int na = c->na;
-    wbc_real *WA = lv->WA, *d = lv->d, scale, dmax = WBC_R(0.0);
+    wbc_real *WA = lv->WA, *d = lv->d, scale, dmax = 0;
     int i, j;
     wbc_qp_problem pb;
     wbc_qp_settings qs;
@@ -156,7 +156,7 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
         /* d_j = sum_i wt_i At_ij^2, i ascending for every j (the row order of the sums), rows of At
          * streamed (contiguous j) */
         for (j = 0; j < na; ++j) {
-            d[j] = WBC_R(0.0);
+            d[j] = 0;
         }
         for (i = 0; i < mrows; ++i) {
             const wbc_real wi = lv->wt[i], *ai = lv->At + i * na;
@@ -219,11 +219,11 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
  * its own scale (tasks of a level differ by orders of magnitude in units), see sim_harness/oracle.py. */
 void wbc_level_task_weights(int na, int m, const wbc_real *At, wbc_real weight, wbc_real *wt)
 {
-    wbc_real s = WBC_R(0.0);
+    wbc_real s = 0;
     int i, j;
     wbc_real d[WBC_MAX_NA];
     for (j = 0; j < na; ++j) {
-        d[j] = WBC_R(0.0);
+        d[j] = 0;
     }
     for (i = 0; i < m; ++i) { /* i ascending for every j, rows streamed */
         for (j = 0; j < na; ++j) {

@@ -96,7 +96,7 @@ void wbc_so3_to_rpy(const wbc_real *R, wbc_real *rpy)
     const wbc_real m = wbc_sqrt(R[7] * R[7] + R[8] * R[8]);
     const wbc_real p = wbc_atan2(-R[6], m);
     if (wbc_fabs(wbc_fabs(p) - WBC_R(0.5) * PI_D) < WBC_R(0.001)) {
-        rpy[0] = WBC_R(0.0);
+        rpy[0] = 0;
         rpy[2] = wbc_atan2(-R[1], R[4]);
     } else {
         rpy[0] = wbc_atan2(R[7], R[8]);

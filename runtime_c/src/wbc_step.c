@@ -131,7 +131,7 @@ size_t wbc_step_motion_work_size(const wbc_motion_desc *desc)
 
 static wbc_real max_residual(int m, int N, const wbc_real *C, const wbc_real *Y, const wbc_real *d)
 {
-    wbc_real r = WBC_R(0.0);
+    wbc_real r = 0;
     int i, j;
     for (i = 0; i < m; ++i) {
         wbc_real s = -d[i];

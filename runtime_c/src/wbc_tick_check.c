@@ -191,7 +191,7 @@ int wbc_tick_state_in_range(int nv, const wbc_real *q, const wbc_real *v)
 
 int wbc_tick_check_state(int nv, const wbc_real *q, const wbc_real *v, wbc_real *q_out)
 {
-    wbc_real n2 = WBC_R(0.0), norm;
+    wbc_real n2 = 0, norm;
     int i, rc;
     if (q == NULL || v == NULL || q_out == NULL || nv < 6) {
         return WBC_TICK_NULL_INPUT;

@@ -31,7 +31,7 @@ static int solve3(const wbc_real *A, const wbc_real *b, wbc_real *x)
         scale *= wbc_sqrt(A[3 * i] * A[3 * i] + A[3 * i + 1] * A[3 * i + 1] + A[3 * i + 2] * A[3 * i + 2]);
     }
     if (!(wbc_fabs(det) > WBC_PICK(1e-12, 4.9e-6f) * scale)) { /* eps^0.77 (wbc_real.h) */
-        x[0] = x[1] = x[2] = WBC_R(0.0);
+        x[0] = x[1] = x[2] = 0;
         return 0;
     }
     y[0] = (b[0] * c0 + A[1] * (A[5] * b[2] - b[1] * A[8]) + A[2] * (b[1] * A[7] - A[4] * b[2])) / det;
@@ -65,7 +65,7 @@ static int leg_state(const wbc_trot_params *par, const wbc_leg_com_outputs *K, c
     for (c = 0; c < 3; ++c) qd[c] = v[cols[c]];
     wbc_mat3_vec(A, qd, leg->pd);                                             /* (5.28a) */
     for (r = 0; r < 3; ++r) {
-        wbc_real w = WBC_R(0.0);
+        wbc_real w = 0;
         for (j = 0; j < n; ++j) w += CM(K->J_leg, r6, 6 * i + 3 + r, j) * v[j];
         omega_i[r] = w;
         for (c = 0; c < 3; ++c) {
@@ -84,7 +84,7 @@ static int leg_state(const wbc_trot_params *par, const wbc_leg_com_outputs *K, c
     /* Q_i (5.29d) with coordinate derivatives in base axes: L S_c Jdot^a qdot - S_u Jdot^a qdot */
     wbc_mat3_vec(leg->L, Jr, leg->Q);
     for (r = 0; r < 3; ++r) leg->Q[r] -= Jr[3 + r];
-    for (c = 0; c < 3; ++c) qdd[c] = WBC_R(0.0);
+    for (c = 0; c < 3; ++c) qdd[c] = 0;
     if (stance) {   /* (5.30b): J_foot^b a_b + J_foot^a qddot_a + Jdot_foot v = 0 */
         wbc_real F[9];
         for (r = 0; r < 3; ++r) {
@@ -170,12 +170,12 @@ int wbc_trot_init(const wbc_trot_params *params, wbc_trot_state *state)
     g.T_b = params->T_b;
     g.T_sw = params->T_sw;
     g.sigma = params->sigma;
-    g.H = WBC_R(0.0);
+    g.H = 0;
     g.H_Gb = params->bump;
     st = wbc_gait_init(&g, &state->gait);
     if (st != WBC_LEGGED_OK) return st;
     state->latched = 0;
-    state->H = WBC_R(0.0);
+    state->H = 0;
     return WBC_LEGGED_OK;
 }
 
@@ -193,10 +193,10 @@ static int plan_references(const wbc_trot_params *par, const wbc_trot_plan *plan
         wbc_real pw[3];
         wbc_mat3_vec(Rb, K->p_G_base, pw);
         out->p_Gb_z[0] = pw[2];
-        out->p_Gb_z[1] = out->p_Gb_z[2] = WBC_R(0.0);
+        out->p_Gb_z[1] = out->p_Gb_z[2] = 0;
     } else if (go->mode == WBC_LEGGED_STANCE) {
         out->p_Gb_z[0] = next->gait.h_start;
-        out->p_Gb_z[1] = out->p_Gb_z[2] = WBC_R(0.0);
+        out->p_Gb_z[1] = out->p_Gb_z[2] = 0;
     } else {
         wbc_legged_bump b;
         b.H = next->H;
@@ -290,20 +290,21 @@ static void foothold_feedback(const wbc_trot_params *par, const wbc_leg_com_outp
         const wbc_real dk = -(par->foothold_kp[k] * e_p[k] + par->foothold_kv[k] * (v_ref[k] - v[k]));
         d[k] = wbc_fmax(-par->foothold_max[k], wbc_fmin(par->foothold_max[k], dk));
     }
-    d[2] = WBC_R(0.0);
+    d[2] = 0;
     for (i = 0; i < 4; ++i) {
         if (s_control[i] || !leg_shift(par, K, i, d, s)) continue;
         for (k = 0; k < 3; ++k) mean[k] += s[k];
         ++n;
     }
     if (n != 2) return;
-    mean[2] = WBC_R(0.0);
+    mean[2] = 0;
     wbc_mat3_vec(Rb, mean, w);
     for (k = 0; k < 2; ++k) in->p_Gb[k] += par->m_leg / par->m_G * w[k];   /* 2 m / m_G x (sum / 2) */
 }
 
 int wbc_trot_step(const wbc_trot_params *par, const wbc_trot_plan *plan, wbc_trot_state *state, wbc_real t,
-                  const int *s_contact, const wbc_real *p_b, const wbc_real *v, const wbc_leg_com_outputs *K, wbc_trot_output *out)
+                  const int *s_contact, const wbc_real *p_b, const wbc_real *v, const wbc_leg_com_outputs *K,
+                  wbc_trot_output *out)
 {
     wbc_trot_state next;
     wbc_gait_params g;
