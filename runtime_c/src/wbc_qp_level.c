@@ -221,7 +221,6 @@ int wbc_level_solve(const wbc_config *c, const wbc_constraint_ws *cs, wbc_level_
  * fall under gravity. */
 int wbc_level_weight_block(const wbc_config *c, int t, int m)
 {
-<<<<<<< HEAD
     return c->task_type[t] == WBC_TASK_FRAME ? 1 : m;
 }
 
@@ -236,15 +235,6 @@ void wbc_level_task_weights(int na, int m, int block, const wbc_real *At, wbc_re
     for (b0 = 0; b0 < m; b0 += block) {
         const int b1 = b0 + block < m ? b0 + block : m;
         wbc_real s = WBC_R(0.0);
-=======
-    wbc_real s = 0;
-    int i, j;
-    wbc_real d[WBC_MAX_NA];
-    for (j = 0; j < na; ++j) {
-        d[j] = 0;
-    }
-    for (i = 0; i < m; ++i) { /* i ascending for every j, rows streamed */
->>>>>>> float
         for (j = 0; j < na; ++j) {
             d[j] = WBC_R(0.0);
         }
