@@ -30,6 +30,10 @@ extern const wbc_config quad_isir_wbc_config;
 /* Bytes of work memory quad_isir_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
  * once before the first tick: it carries the QP warm starts). */
 size_t quad_isir_wbc_work_size(void);
+/* Bytes of work quad_isir_wbc_step_with needs with this config (one of the above or a caller's copy of
+ * this robot's sizes, its tasks possibly changed): at most quad_isir_wbc_work_size() for the configs
+ * above; 0 when config is NULL or not valid for this robot. */
+size_t quad_isir_wbc_work_size_for(const wbc_config *config);
 
 /* One control tick: q (23), v (22) in the conventions of quad_isir.h (the entries of the
  * coupled joints are not read: the controller runs in the 18 minimal coordinates of thesis (5.9),

@@ -32,6 +32,10 @@ extern const wbc_config towr_isir_wbc_config_rough_terrain;
 /* Bytes of work memory towr_isir_wbc_step needs (8-byte aligned buffer, owned by the caller; zero it
  * once before the first tick: it carries the QP warm starts): enough for every config above. */
 size_t towr_isir_wbc_work_size(void);
+/* Bytes of work towr_isir_wbc_step_with needs with this config (one of the above or a caller's copy of
+ * this robot's sizes, its tasks possibly changed): at most towr_isir_wbc_work_size() for the configs
+ * above; 0 when config is NULL or not valid for this robot. */
+size_t towr_isir_wbc_work_size_for(const wbc_config *config);
 
 /* One control tick: q (23), v (22) in the conventions of towr_isir.h, the references, settings
  * (NULL: P-HQP, QR projector, warm start) -> tau_out (16, actuated joints in config order) and

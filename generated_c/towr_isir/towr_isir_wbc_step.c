@@ -221,6 +221,12 @@ size_t towr_isir_wbc_work_size(void)
     return most;
 }
 
+size_t towr_isir_wbc_work_size_for(const wbc_config *config)
+{
+    const wbc_step_desc d = step_desc();
+    return wbc_step_work_size_for(&d, config);
+}
+
 int towr_isir_wbc_step(const wbc_real *q, const wbc_real *v, const wbc_reference *ref,
                         const wbc_tick_settings *settings, void *work, size_t work_size,
                         wbc_real *tau_out, wbc_tick_info *info)

@@ -48,6 +48,7 @@
 #define STEP CAT(ROBOT, _wbc_step)
 #define STEP_WITH CAT(ROBOT, _wbc_step_with)
 #define WORK_SIZE CAT(ROBOT, _wbc_work_size)
+#define WORK_SIZE_FOR CAT(ROBOT, _wbc_work_size_for)
 #define MOTION CAT(ROBOT, _wbc_motion)
 #define MOTION_WORK_SIZE CAT(ROBOT, _wbc_motion_work_size)
 #define KERNEL CAT(ROBOT, _wbc_kernels)
@@ -589,7 +590,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (rc == WBC_TICK_OK && !within_tau_max(tau, use_cfg->tau_max, na, 1)) {
             fz_fail("OK with torque beyond tau_max", rc);
         }
-        if (rc == WBC_TICK_OK && (wsize < ws || woff % 8u != 0)) {
+        /* too small for the config the tick ran with: a profile's or a fuzzed config's tasks may need less
+         * than the largest config's WORK_SIZE() */
+        if (rc == WBC_TICK_OK && (wsize < WORK_SIZE_FOR(use_cfg) || woff % 8u != 0)) {
             fz_fail("OK with a work buffer too small or misaligned", rc);
         }
 #ifdef WBC_QUAT_NORM_TOL

@@ -137,6 +137,9 @@ def test_a_buffer_of_exactly_the_macro_bytes_works_and_one_byte_less_does_not(ro
     keep = []
     r = reference_struct(ref, g.manifest.frame_tasks, keep, g.manifest.tasks)
     q, v = np.ascontiguousarray(q, float), np.ascontiguousarray(v, float)
+    size_for = getattr(g.lib, f"{robot}_wbc_work_size_for")
+    size_for.restype, size_for.argtypes = ct.c_size_t, [ct.c_void_p]
+    assert size_for(ct.addressof(g.config)) == n and size_for(None) == 0   # the public per-config size
     work = np.zeros(n // 8 + 1)
     for size, ok in ((n, True), (n - 1, False)):
         work[:] = 0.0
