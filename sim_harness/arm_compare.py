@@ -34,7 +34,7 @@ import numpy as np
 from codegen import cli_args as A
 from codegen.atomic import atomic_dir
 
-from . import arm_plots, arm_scenarios, metrics
+from . import arm_scenarios, metrics
 from . import run as run_mod
 
 NAMES = ("arm_compare", "hierarchy")
@@ -65,8 +65,8 @@ def runs(name: str) -> list[tuple[str, object, str]]:
 
 
 def _fwd_err(log) -> np.ndarray:
-    des, act = arm_plots.forward(log)
-    return act - des
+    h = log["heading"][:, 0:2]
+    return np.sum((log["com"][:, 0:2] - log["com_ref"][:, 0:2]) * h, axis=1)
 
 
 def ratios(name: str, logs: dict) -> dict:
@@ -115,6 +115,7 @@ def run_comparison(name: str, out_dir: str, seconds: float | None = None, plots:
                                              for k, v in per_run.items()},
            "failed_checks": failed, "passed": not failed}
     if plots:
+        from . import arm_plots
         title = {"arm_compare": "Fig. 3.8: P-WQP (arm weight 10) against P-HQP, same gains",
                  "hierarchy": "Fig. 3.9: P-HQP, wheel gains high and x0.1"}[name]
         arm_plots.comparison(logs, os.path.join(out_dir, "comparison.png"), title, wheel=name == "hierarchy")

@@ -26,14 +26,13 @@ def _shade(ax, windows) -> None:
         ax.axvspan(t0, t1, color="tab:orange", alpha=0.15, lw=0)
 
 
-def forward(log) -> tuple[np.ndarray, np.ndarray]:
-    """The CoM forward position along the heading: (desired, actual)."""
+def _fwd(log) -> tuple[np.ndarray, np.ndarray]:
     h = log["heading"][:, 0:2]
     return np.sum(log["com_ref"][:, 0:2] * h, axis=1), np.sum(log["com"][:, 0:2] * h, axis=1)
 
 
 def panel_com(ax, log):
-    des, act = forward(log)
+    des, act = _fwd(log)
     _twin(ax, log["t"], act - des, des, act, "error [m]", "x_G [m]", "(a) CoM forward position")
 
 
@@ -128,7 +127,7 @@ def comparison(logs: dict, out_path: str, title: str, wheel: bool) -> str:
     front-left wheel tracking error (``wheel``, Fig. 3.9). ``logs``: {label: log}."""
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     for label, log in logs.items():
-        des, act = forward(log)
+        des, act = _fwd(log)
         axes[0].plot(log["t"], act - des, lw=1.0, label=label)
         if wheel:
             e = metrics.wheel_tracking_error(log)

@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 
 from . import arm_world, scenarios
 from . import course_planner as planner
@@ -111,6 +110,14 @@ def world_reference(q, v, R_rel, p_rel, dp_rel, ddp_rel) -> dict:
             f"{TASK}_acc": np.r_[R_b @ ddp_rel + 2.0 * np.cross(w, rd), np.zeros(3)]}
 
 
+def _log_so3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of a rotation matrix (angle < pi)."""
+    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
+    a = float(np.arccos(c))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return 0.5 * v if a < 1e-9 else a / (2.0 * np.sin(a)) * v
+
+
 @dataclass
 class ArmScenario(scenarios.Scenario):
     # the end-effector metrics `wbcgen sim` prints after the common ones (ee_metrics)
@@ -154,7 +161,7 @@ class ArmScenario(scenarios.Scenario):
         R_rel = R_b.T @ d.site_xmat[sid].reshape(3, 3)
         p_ref, _, _ = self.ee_plan(robot.time)
         fn = robot.geom_normal_force(self._ee)
-        out = {"ee_rel": p_rel, "ee_rel_ref": p_ref, "ee_rot_err": pin.log3(self.R_rel.T @ R_rel),
+        out = {"ee_rel": p_rel, "ee_rel_ref": p_ref, "ee_rot_err": _log_so3(self.R_rel.T @ R_rel),
                "ee_fn": np.array([fn]), "body_fn": np.array([robot.other_contact_force() - fn])}
         if self._door is not None:
             out["door_angle"] = np.array([d.qpos[m.jnt_qposadr[self._door]]])
